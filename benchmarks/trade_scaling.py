@@ -17,8 +17,8 @@ import os
 import tempfile
 import time
 
-from runs.trade import local_executor, parse_spec, run_trade
-from runs.trade_table import TIMING
+from runs.trade.run import local_executor, parse_spec, run_trade
+from runs.trade.table import TIMING
 
 SPEC = {
     # Short campaigns: the default study stopped after 2 iterations (120 s white noise, 240 s

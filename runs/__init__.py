@@ -1,1 +1,3 @@
-"""Glue of satid: study configs, campaigns, trade studies, reports and the ``satid`` CLI."""
+"""Glue of satid: ``study`` (configs), ``campaign`` (run a study into a ``store`` run folder),
+``cli`` + ``commands/``, ``experimenters/`` (plants), ``trade/`` and ``report/``.
+"""

@@ -15,14 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
-from runs.attitude import AttitudeHold, rigid_inertia
-from runs.report import write_report
-from runs.simulated import SimulatedSpacecraft
+from runs.experimenters.simulated import SimulatedSpacecraft
+from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
+from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.report.page import write_report
 from runs.store import RunFolder
 from runs.study import StudyConfig
-from runs.testbed_experimenter import SimulatedTestbed, testbed_truth_document
-from runs.truth import sampled_response
 from spacecraft import linear_model, modes
 
 __all__ = ["match_modes", "run_study", "signals", "simulated_experimenter", "summarise",
@@ -48,7 +48,7 @@ def run_study(
         stopped campaign finishes with the same result as an uninterrupted one.
     experimenter : Experimenter, optional
         Defaults to the study's simulated plant (``run.plant``) read by its gyro; real
-        hardware is driven by a :class:`runs.hardware.FileExperimenter`.
+        hardware is driven by a :class:`runs.experimenters.hardware.FileExperimenter`.
     truth : bool
         Score the model against the study's linear truth model (``truth.json``, truth modes).
         Off for real hardware, whose truth nobody knows.

@@ -12,13 +12,13 @@ __all__ = ["main"]
 
 # Sub-command name -> module providing HELP, add_arguments(parser) and execute(args) -> int.
 COMMANDS = {
-    "run": "runs.run_command",
-    "config": "runs.config_command",
-    "report": "runs.report_command",
-    "trade": "runs.trade_command",
-    "linearize": "runs.linearize_command",
-    "allan": "runs.allan_command",
-    "identify": "runs.identify_command",
+    "run": "runs.commands.run",
+    "config": "runs.commands.config",
+    "report": "runs.commands.report",
+    "trade": "runs.commands.trade",
+    "linearize": "runs.commands.linearize",
+    "allan": "runs.commands.allan",
+    "identify": "runs.commands.identify",
 }
 
 

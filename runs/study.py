@@ -13,7 +13,7 @@ from typing import Any
 
 from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
-from runs.testbed_experimenter import design_torque_limit
+from runs.experimenters.testbed import design_torque_limit
 from spacecraft import SpacecraftConfig
 from spacecraft.testbed import TestbedConfig
 from tomlconfig import (
@@ -94,7 +94,7 @@ class RunConfig:
 
     ``closed_loop = true`` runs every spacecraft experiment with a PD attitude hold of
     ``controller_bandwidth_hz`` (below the band of interest) on the excitation axis; the
-    identification input is then the total wheel torque (:mod:`runs.attitude`), and the
+    identification input is then the total wheel torque (:mod:`acs.attitude_hold`), and the
     excitation is designed within ``1 - controller_headroom`` of the torque limit so that the
     sum stays inside it.
 
@@ -181,7 +181,7 @@ class StudyConfig(TomlConfig):
 
         The spacecraft's x wheel takes torque commands within its torque limit and momentum
         capacity; the testbed's wheel takes speed commands, within the torque its speed loop
-        may ask (:func:`runs.testbed_experimenter.design_torque_limit`) and its speed limit.
+        may ask (:func:`runs.experimenters.testbed.design_torque_limit`) and its speed limit.
         """
         if self.run.plant == "testbed":
             wheel = self.testbed.wheel

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from acs.attitude_hold import AttitudeHold
 from identification import CampaignSettings, Experiment, design_excitation
 from identification.loop import _check_replay, _digest, _stamped
-from runs.attitude import AttitudeHold, rigid_inertia
 from runs.campaign import run_study
+from runs.experimenters.truth import rigid_inertia
 from runs.store import RunFolder
 from runs.study import StudyConfig
 from spacecraft import Spacecraft, SpacecraftConfig

@@ -1,10 +1,10 @@
-"""``satid allan`` (runs.allan_command): table, figure and one-line user errors."""
+"""``satid allan`` (runs.commands.allan): table, figure and one-line user errors."""
 
 import argparse
 
 import pytest
 
-from runs import allan_command
+from runs.commands import allan as allan_command
 from tomlconfig import ConfigError
 
 

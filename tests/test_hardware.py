@@ -17,8 +17,13 @@ from hypothesis.extra.numpy import arrays
 import spacecraft.testbed as tb
 from gyro import GyroConfig
 from identification import CampaignSettings, Excitation, loop, run_campaign
-from runs import testbed_experimenter as tx
-from runs.hardware import FileExperimenter, profile_checksum, read_profile, write_measurement
+from runs.experimenters import testbed as tx
+from runs.experimenters.hardware import (
+    FileExperimenter,
+    profile_checksum,
+    read_profile,
+    write_measurement,
+)
 from runs.store import RunFolder
 from spacecraft.linear import modes
 

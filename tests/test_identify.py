@@ -11,8 +11,8 @@ import pytest
 from scipy import signal
 
 from identification import Experiment, write_csv
-from runs import identify_command
-from runs.report import read_run
+from runs.commands import identify as identify_command
+from runs.report.page import read_run
 from runs.store import RunFolder
 
 DAISY = "/work/shared/data/daisy-robot-arm.csv"

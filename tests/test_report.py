@@ -26,9 +26,12 @@ from scipy import signal
 
 from identification.data import Experiment
 from identification.model import ArmaxModel
-from runs import cli, figures, report, report_command
-from runs.figures import Signals
-from runs.report import read_run, write_report
+from runs import cli
+from runs.commands import report as report_command
+from runs.report import figures
+from runs.report import page as report
+from runs.report.figures import Signals
+from runs.report.page import read_run, write_report
 
 FIGURES = ("bode", "uncertainty", "convergence", "residuals", "excitation", "disturbance")
 HOSTILE = 'study <img src=x onerror=alert(1)> & "co"'
@@ -424,7 +427,7 @@ def test_folder_without_iterations_is_refused(tmp_path):
 
 def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
         built, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.report_command"})
+    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
     path = _copy_without(built[0], tmp_path / "bare", "truth.json", "summary.json")
     assert cli.main(["report", str(path)]) == 0
     assert capsys.readouterr().out.strip() == f"report written to {path / 'report.html'}"
@@ -457,7 +460,7 @@ def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
 
 
 def test_report_command_reports_a_user_mistake_in_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.report_command"})
+    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
     assert cli.main(["report", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.startswith("satid: error: ") and "not a run folder" in error

@@ -15,7 +15,7 @@ import pytest
 
 from runs.campaign import run_study
 from runs.cli import main
-from runs.simulated import SimulatedSpacecraft
+from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.store import RunFolder
 from runs.study import StudyConfig
 

@@ -10,7 +10,7 @@ import pytest
 
 import spacecraft.testbed as tb
 from gyro import GyroConfig
-from runs import testbed_experimenter as tx
+from runs.experimenters import testbed as tx
 from spacecraft.config import WheelConfig
 from spacecraft.linear import modes
 from tomlconfig import ConfigError

@@ -70,7 +70,7 @@ def test_hardware_output_follows_the_plant(tmp_path: Path):
     import numpy as np
 
     from identification import CampaignSettings, design_excitation
-    from runs.hardware import FileExperimenter, read_profile, write_measurement
+    from runs.experimenters.hardware import FileExperimenter, read_profile, write_measurement
 
     excitation = design_excitation(1, CampaignSettings(white_noise_duration=60.0))
     delta = np.random.default_rng(0).standard_normal(len(excitation)) * 1e-6

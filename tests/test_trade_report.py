@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from runs.trade import TABLE_FILE, claim_folder, parse_spec, trade_table
-from runs.trade_report import Metric, aggregate, write_trade_report
+from runs.trade.report import Metric, aggregate, write_trade_report
+from runs.trade.run import TABLE_FILE, claim_folder, parse_spec, trade_table
 
 AXES = [{"path": "spacecraft.wheels[0].momentum_capacity", "values": [0.02, 0.05],
          "scale": "log"},

@@ -8,8 +8,8 @@ import pytest
 
 from runs import cli
 from runs.campaign import run_study
-from runs.trade import TABLE_FILE, claim_folder, load_spec, parse_spec, run_trade
-from runs.trade_table import TIMING
+from runs.trade.run import TABLE_FILE, claim_folder, load_spec, parse_spec, run_trade
+from runs.trade.table import TIMING
 
 INERTIA = "spacecraft.wheels[0].spin_inertia"
 TORQUE = "spacecraft.wheels[0].torque_limit"
@@ -142,7 +142,7 @@ def test_a_different_spec_into_the_same_folder_is_refused(local):
 
 
 def test_invalid_point_fails_alone_through_the_cli(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.trade_command")
+    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
     spec = tmp_path / "trade.toml"
     spec.write_text(
         "[overrides]\nidentification.white_noise_duration = 60.0\n"

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_info
 
-from runs import cli, trade_exec
+from runs import cli
 from runs.study import StudyConfig
-from runs.trade_spec import apply_values, load_spec, parse_spec
+from runs.trade import execution as trade_exec
+from runs.trade.spec import apply_values, load_spec, parse_spec
 from tomlconfig import ConfigError
 
 TORQUE = "spacecraft.wheels[0].torque_limit"
@@ -149,7 +150,7 @@ def test_study_path_is_relative_to_the_spec_file_and_resolved_spec_reads_back(tm
 
 def test_cli_bad_spec_prints_one_line_and_exits_2_before_any_point(tmp_path, monkeypatch,
                                                                     capsys):
-    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.trade_command")
+    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
     spec = tmp_path / "bad.toml"
     spec.write_text('seeds = 1\n[[axis]]\npath = "spacecraft.wheels[0].torque_limt"\n'
                     'values = [0.005]\n')

@@ -4,7 +4,7 @@ Reference: the continuous linear plant discretised exactly on the gyro's 2 kHz g
 torque is constant between grid points) and run as a transfer function with lfilter, fed
 through the real `gyro.Gyro` (ideal preset: no noise, no quantization), paired with the input
 as the simulated experimenter pairs them; the steady-state sinusoid is fitted by least squares
-and compared with `runs.truth.sampled_response`.
+and compared with `runs.experimenters.truth.sampled_response`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 from scipy import signal
 
 from gyro import Gyro, GyroConfig
-from runs.truth import sampled_response
+from runs.experimenters.truth import sampled_response
 from spacecraft import linear_model
 
 PERIOD = 0.05

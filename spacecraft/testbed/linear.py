@@ -12,7 +12,7 @@
   discretisation of the plant: the torque ``u[k]`` held over period ``k`` as a function of
   the commanded speed ``r[k]``, with the speed measured at ``t = k T``.  The response from
   commanded speed to gyro angle is this times the torque-to-angle response (see
-  :mod:`runs.testbed_experimenter`); it has a zero at DC, since a constant wheel speed exerts
+  :mod:`runs.experimenters.testbed`); it has a zero at DC, since a constant wheel speed exerts
   no torque.
 
 Examples

@@ -43,7 +43,7 @@ from identification import (
 from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
 from runs.campaign import summarise
-from runs.report import write_report
+from runs.report.page import write_report
 from runs.store import RunFolder
 from tomlconfig import dumps_toml
 

@@ -9,7 +9,7 @@ the iteration documents and the band and threshold from ``study.toml``.
 Signal names and units (every label, caption and table that names a signal or unit) come
 from ``summary.json``'s ``signals`` (``input_name``, ``input_unit``, ``output_name``,
 ``output_unit``); without them the report says "input" and "output" and claims no unit
-(:data:`runs.figures.GENERIC_SIGNALS`).  The ETFE points of the Bode diagram are estimated
+(:data:`runs.report.figures.GENERIC_SIGNALS`).  The ETFE points of the Bode diagram are estimated
 from the first white-noise experiment, else from the first experiment of kind ``"measured"``
 (the record ``satid identify`` stores), else left out.
 
@@ -37,8 +37,8 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import ArmaxModel
 from identification.settings import CampaignSettings
-from runs import figures
-from runs.figures import GENERIC_SIGNALS, Signals
+from runs.report import figures
+from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 
 __all__ = ["DPI", "RunContents", "read_run", "write_report"]

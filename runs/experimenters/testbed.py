@@ -4,15 +4,17 @@ Every experiment starts with the block at rest in its static equilibrium and the
 stopped; the gyro noise comes from a generator seeded with ``(seed, 1, iteration)``, so any
 experiment can be run again alone and gives the same bits (what lets a campaign resume).
 
-Pairing of samples, as for the spacecraft (:mod:`runs.simulated`): ``u[k]`` is the wheel speed
-commanded for ``[k T, (k+1) T)``; ``y[k]`` is the gyro's integrated angle read at ``t = k T``
-before ``u[k]`` is commanded, the sum of the delta angles up to ``k T`` (zero at ``t = 0``).
+Pairing of samples, as for the spacecraft (:mod:`runs.experimenters.simulated`): ``u[k]`` is
+the wheel speed commanded for ``[k T, (k+1) T)``; ``y[k]`` is the gyro's integrated angle read
+at ``t = k T`` before ``u[k]`` is commanded, the sum of the delta angles up to ``k T`` (zero at
+``t = 0``).
 The measured wheel speed ``wheel_speed[k]`` is the tachometer reading at ``(k + 1) T``.
 
 Truth (:func:`testbed_truth_response`): the closed speed loop
 (:func:`spacecraft.testbed.speed_loop_model`, command to held torque) times the exact
 held-torque-to-delta-angle response of the linearised block seen through the gyro
-(:func:`runs.truth.sampled_response`), summed into an angle: ``G = L(z) G_d(z) / (1 - z^-1)``.
+(:func:`runs.experimenters.truth.sampled_response`), summed into an angle:
+``G = L(z) G_d(z) / (1 - z^-1)``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
-from runs.truth import sampled_response
+from runs.experimenters.truth import sampled_response
 from spacecraft import frequency_response, modes
 from spacecraft.testbed import (
     Testbed,

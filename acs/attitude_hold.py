@@ -10,8 +10,9 @@ frequency ``bandwidth_hz`` and damping ``damping`` on the rigid-body inertia ``J
 
 with ``theta`` the rotation about the axis and ``omega`` the body rate, both taken from the
 plant's state (ideal attitude determination: at these bandwidths a star tracker with the gyro
-is assumed exact).  With ``bandwidth_hz`` below the band of interest the loop barely touches
-the flexible dynamics the campaign identifies.
+is assumed exact).  ``J`` is given by the caller; the simulation glue takes it from the truth
+model (:func:`runs.experimenters.truth.rigid_inertia`).  With ``bandwidth_hz`` below the band
+of interest the loop barely touches the flexible dynamics the campaign identifies.
 """
 
 from __future__ import annotations
@@ -21,24 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft import SpacecraftConfig, frequency_response, linear_model
-
-__all__ = ["AttitudeHold", "rigid_inertia"]
-
-
-def rigid_inertia(config: SpacecraftConfig) -> float:
-    """Rigid-body inertia about body x seen by the x wheel [kg m^2], from the truth model.
-
-    The model's low-frequency asymptote is ``G(s) = -1 / (J s)``.
-
-    Examples
-    --------
-    >>> round(rigid_inertia(SpacecraftConfig()), 4)
-    0.5722
-    """
-    omega = 2.0 * math.pi * 1e-5
-    response = frequency_response(linear_model(config), [omega / (2.0 * math.pi)])[0]
-    return float(np.real(-1.0 / (1j * omega * response)))
+__all__ = ["AttitudeHold"]
 
 
 @dataclass(frozen=True)

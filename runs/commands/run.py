@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from runs.campaign import run_study
-from runs.hardware import FileExperimenter
+from runs.experimenters.hardware import FileExperimenter
 from runs.progress import CampaignProgress
 from runs.study import StudyConfig
 

@@ -8,7 +8,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TextIO
 
-from runs.trade import (
+from runs.trade.execution import check_workers
+from runs.trade.report import SUMMARY_METRICS, grid_summary, write_trade_report
+from runs.trade.run import (
     TradeResult,
     TradeSpec,
     claim_folder,
@@ -17,8 +19,6 @@ from runs.trade import (
     run_trade,
     trade_table,
 )
-from runs.trade_exec import check_workers
-from runs.trade_report import SUMMARY_METRICS, grid_summary, write_trade_report
 
 __all__ = ["HELP", "TradeProgress", "add_arguments", "execute", "format_trade_summary"]
 
@@ -84,7 +84,7 @@ def execute(args: argparse.Namespace) -> int:
 
     Examples
     --------
-    A trade runs whole campaigns, too slow for an example (see :func:`runs.trade.run_trade`
+    A trade runs whole campaigns, too slow for an example (see :func:`runs.trade.run.run_trade`
     for a one-point one); asking for local workers and a Dask cluster at once is refused
     before anything runs:
 
@@ -124,7 +124,7 @@ def format_trade_summary(spec: TradeSpec, result: TradeResult) -> str:
 
     Examples
     --------
-    >>> from runs.trade import parse_spec
+    >>> from runs.trade.run import parse_spec
     >>> spec = parse_spec({"axis": [{"path": "identification.na", "values": [4, 6]}]})
     >>> rows = [{"point": "0", "status": "ok", "max_weighted_uncertainty_db": "-21.5",
     ...          "reached_threshold": "yes", "iterations": "3", "wheel_speed_fraction": "0.5",

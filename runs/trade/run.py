@@ -4,9 +4,9 @@ Trade folder layout::
 
     DIR/
       trade_spec.toml     the resolved spec (the folder belongs to exactly this trade)
-      trade.csv           one row per point and seed (see runs.trade_table), streamed
+      trade.csv           one row per point and seed (see runs.trade.table), streamed
       points/<id>/        each point's run folder (runs.store), kept
-      figures/*.png, trade_report.html   (runs.trade_report)
+      figures/*.png, trade_report.html   (runs.trade.report)
 
 Rows are appended and flushed as points finish, and the table is rewritten sorted by point at
 the end, so it is the same whatever order the workers finished in.  Rerunning into the same
@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from runs.store import claim
-from runs.trade_exec import dask_executor, default_workers, local_executor, run_point
-from runs.trade_spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
-from runs.trade_table import TradeTable, cell, table_columns
+from runs.trade.execution import dask_executor, default_workers, local_executor, run_point
+from runs.trade.spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
+from runs.trade.table import TradeTable, cell, table_columns
 from spacecraft import linear_model, modes
 
 __all__ = [

@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from runs.store import atomic_write
-from runs.trade_spec import Axis, TradeSpec, load_spec
+from runs.trade.spec import Axis, TradeSpec, load_spec
 
 __all__ = ["SUMMARY_METRICS", "Metric", "aggregate", "axis_label", "grid_summary",
            "metrics_for", "read_table", "write_trade_report"]
@@ -139,7 +139,7 @@ def aggregate(rows: list[dict[str, str]], spec: TradeSpec, metric: Metric,
 
     Examples
     --------
-    >>> from runs.trade_spec import parse_spec
+    >>> from runs.trade.spec import parse_spec
     >>> spec = parse_spec({"seeds": 2, "axis": [{"path": "identification.na", "values": [4, 6]}]})
     >>> rows = [{"point": "0", "status": "ok", "iterations": "2"},
     ...         {"point": "0", "status": "ok", "iterations": "4"},
@@ -179,7 +179,7 @@ def grid_summary(rows: list[dict[str, str]], spec: TradeSpec, metrics: tuple[Met
 
     Examples
     --------
-    >>> from runs.trade_spec import parse_spec
+    >>> from runs.trade.spec import parse_spec
     >>> spec = parse_spec({"axis": [{"path": "identification.na", "values": [4, 6]}]})
     >>> rows = [{"point": "0", "status": "ok", "iterations": "3"},
     ...         {"point": "1", "status": "failed", "iterations": ""}]
@@ -205,7 +205,7 @@ def axis_label(spec: TradeSpec, axis: Axis) -> str:
 
     Examples
     --------
-    >>> from runs.trade_spec import parse_spec
+    >>> from runs.trade.spec import parse_spec
     >>> spec = parse_spec({"axis": [{"path": "spacecraft.wheels[0].torque_limit",
     ...                              "values": [0.005]}]})
     >>> axis_label(spec, spec.axes[0])
@@ -249,7 +249,7 @@ def write_trade_report(out: str | Path) -> Path:
     A trade folder with a hand-written table of one ok and one failed point:
 
     >>> import tempfile
-    >>> from runs.trade import claim_folder, parse_spec, trade_table
+    >>> from runs.trade.run import claim_folder, parse_spec, trade_table
     >>> out = Path(tempfile.mkdtemp())
     >>> spec = parse_spec({"axis": [{"path": "identification.na", "values": [4, 6]}]})
     >>> claim_folder(spec, out)

@@ -7,7 +7,7 @@ that is what lets a killed campaign resume exactly.
 
 Pairing of samples: ``u[k]`` is the torque commanded for ``[k T, (k+1) T)``; ``y[k]`` is the gyro x
 delta angle the flight software reads at ``t = k T`` before it commands ``u[k]``, i.e. the angle
-turned over ``[(k-1) T, k T]`` (see :mod:`runs.truth`).
+turned over ``[(k-1) T, k T]`` (see :mod:`runs.experimenters.truth`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class SimulatedSpacecraft:
     axis : int
         Wheel (and gyro axis) that carries the excitation: 0 = x.
     controller : Feedback, optional
-        An attitude controller in the loop (:class:`runs.attitude.AttitudeHold`).
+        An attitude controller in the loop (:class:`acs.attitude_hold.AttitudeHold`).
 
     The experiment's input ``u`` is the torque the axis' wheel applied: the excitation, plus
     the controller's command in closed loop (what the identification must see, the direct

@@ -25,7 +25,7 @@ from threadpoolctl import threadpool_limits
 from identification import CampaignResult
 from runs.campaign import run_study
 from runs.study import StudyConfig
-from runs.trade_spec import apply_values
+from runs.trade.spec import apply_values
 
 __all__ = ["check_workers", "dask_executor", "default_workers", "local_executor", "point_row",
            "run_point"]
@@ -74,7 +74,7 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
 
 def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any]
               ) -> dict[str, Any]:
-    """The outcome columns of a finished campaign (see :mod:`runs.trade_table`).
+    """The outcome columns of a finished campaign (see :mod:`runs.trade.table`).
 
     Examples
     --------
@@ -161,7 +161,7 @@ def local_executor(workers: int | None = None) -> Iterator[Executor]:
     """
     workers = default_workers() if workers is None else check_workers(workers)
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["runs.trade_exec"])
+    context.set_forkserver_preload(["runs.trade.execution"])
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
         yield pool

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from runs.report import write_report
+from runs.report.page import write_report
 
 __all__ = ["HELP", "add_arguments", "execute"]
 
