@@ -9,10 +9,12 @@ Plain arrays in, small result objects out:
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest;
-- the automated campaign: :func:`run_campaign` with :class:`CampaignSettings`.
+- the automated campaign: :func:`run_campaign` with :class:`CampaignSettings`;
+- certification for control: :class:`Certification`, the :data:`Certifier` seam to ``acs``.
 """
 
 from identification.armax import fit_armax
+from identification.certification import ROBUST_K, Certification, Certifier, robust_index_curve
 from identification.data import Experiment, as_experiments
 from identification.dataio import read_csv, read_npz, write_csv, write_npz
 from identification.etfe import EtfeResult, etfe
@@ -41,10 +43,13 @@ from identification.settings import CampaignSettings, SettingError
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
 __all__ = [
+    "ROBUST_K",
     "ActuatorLimits",
     "ArmaxModel",
     "CampaignResult",
     "CampaignSettings",
+    "Certification",
+    "Certifier",
     "EtfeResult",
     "Excitation",
     "Experiment",
@@ -69,6 +74,7 @@ __all__ = [
     "read_npz",
     "reduce",
     "residual_tests",
+    "robust_index_curve",
     "run_campaign",
     "select_order",
     "uncertain_bands",

@@ -2,10 +2,21 @@
 
 States and transitions (each state is one small function)::
 
-    EXPERIMENT -> PROCESSING -> DECIDE -> EXPERIMENT   (weighted uncertainty above threshold)
+    EXPERIMENT -> PROCESSING -> DECIDE -> EXPERIMENT   (not done yet)
                                        -> REDUCE       (done, and a reduced model is wanted)
+                                       -> SYNTHESIZE   (done, and a validator is given)
                                        -> DONE
-    REDUCE -> DONE
+    REDUCE -> SYNTHESIZE | DONE
+    SYNTHESIZE -> VALIDATE -> DONE
+
+"Done" is ``stop = "threshold"``: the weighted uncertainty is below the threshold in band;
+``stop = "certified"``: the controller a :data:`~identification.certification.Certifier`
+designs from the current model is certified (robust stability index below 1 with every margin
+met); or the iteration limit.  With ``stop = "certified"`` the dwell chirps go where the
+certification's index ``|T| k sigma_G / |G|`` is above 1 (identification for control) rather
+than where the weighted uncertainty is above the threshold.  SYNTHESIZE certifies the final
+model and VALIDATE hands it to the caller's validator (on the truth plant); identification never
+sees the controller itself.
 
 Iteration 1 excites with band-limited white noise, iteration 2 with a log chirp over the band,
 every later iteration with linear dwell chirps over the bands where the weighted relative
@@ -31,6 +42,7 @@ from typing import Protocol
 import numpy as np
 
 from identification.armax import fit_armax
+from identification.certification import Certification, Certifier
 from identification.data import Experiment
 from identification.excitation import (
     MIN_PERIODS,
@@ -54,6 +66,7 @@ __all__ = [
     "Experimenter",
     "IterationRecord",
     "State",
+    "Validator",
     "band_energy",
     "design_excitation",
     "dwell_duration",
@@ -64,13 +77,17 @@ __all__ = [
 ]
 
 
+Validator = Callable[[ArmaxModel, Certification], str]
+"""Validates the final model's controller (on the truth plant); returns a one-line verdict."""
+
+
 class State(Enum):
     """The states of the campaign's state machine.
 
     Examples
     --------
     >>> [state.value for state in State]
-    ['EXPERIMENT', 'PROCESSING', 'DECIDE', 'REDUCE', 'DONE']
+    ['EXPERIMENT', 'PROCESSING', 'DECIDE', 'REDUCE', 'SYNTHESIZE', 'VALIDATE', 'DONE']
     >>> State("DECIDE") is State.DECIDE
     True
     """
@@ -79,6 +96,8 @@ class State(Enum):
     PROCESSING = "PROCESSING"
     DECIDE = "DECIDE"
     REDUCE = "REDUCE"
+    SYNTHESIZE = "SYNTHESIZE"
+    VALIDATE = "VALIDATE"
     DONE = "DONE"
 
 
@@ -143,6 +162,8 @@ class IterationRecord:
         Bands [Hz] the next dwell experiment will excite (empty when the campaign stops).
     wall_seconds : float
         Wall time of the iteration's processing [s] (not part of the result's identity).
+    certification : Certification or None
+        The certification of this iteration's model (``stop = "certified"`` only).
 
     Examples
     --------
@@ -176,6 +197,7 @@ class IterationRecord:
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float = 0.0
     wall_seconds: float = 0.0
+    certification: Certification | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,11 +211,15 @@ class CampaignResult:
     reached_threshold : bool
         True when the last model's weighted uncertainty is at or below the threshold in band.
     stop_reason : str
-        ``"threshold"`` or ``"iteration limit"``.
+        ``"threshold"``, ``"certified"`` or ``"iteration limit"``.
     transitions : tuple of (str, str, str)
         Every state transition as (from, to, reason).
     reduced : ReducedModel or None
         The reduced plant, when ``settings.reduce``.
+    certification : Certification or None
+        The final model's certification (``stop = "certified"`` or a SYNTHESIZE state).
+    validation : str or None
+        The validator's one-line verdict (VALIDATE state), else None.
 
     Examples
     --------
@@ -220,6 +246,8 @@ class CampaignResult:
     stop_reason: str
     transitions: tuple[tuple[str, str, str], ...]
     reduced: ReducedModel | None = None
+    certification: Certification | None = None
+    validation: str | None = None
 
     @property
     def model(self) -> ArmaxModel:
@@ -454,8 +482,10 @@ def run_campaign(
     on_experiment: Callable[[int, Excitation, Experiment], None] | None = None,
     on_iteration: Callable[[IterationRecord], None] | None = None,
     log: Callable[[str], None] | None = None,
+    certifier: Certifier | None = None,
+    validator: Validator | None = None,
 ) -> CampaignResult:
-    """Run the automated identification campaign until the threshold or the iteration limit.
+    """Run the automated identification campaign until it is done or at the iteration limit.
 
     Parameters
     ----------
@@ -474,6 +504,14 @@ def run_campaign(
         Called with each :class:`IterationRecord` when it is complete.
     log : callable, optional
         Called with one line per state transition.
+    certifier : Certifier, optional
+        Designs a controller from a model and certifies it; required for
+        ``settings.stop = "certified"`` (called on every iteration's model) and with a
+        ``validator`` (called once, in SYNTHESIZE, on the final model).
+    validator : callable, optional
+        ``validator(model, certification) -> str``: validates the final model's controller
+        (on the truth plant) in the VALIDATE state and returns a one-line verdict; adds the
+        SYNTHESIZE and VALIDATE states.
 
     Returns
     -------
@@ -482,7 +520,8 @@ def run_campaign(
     Raises
     ------
     ValueError
-        If a recorded experiment does not match the excitation this campaign designs.
+        If a recorded experiment does not match the excitation this campaign designs, or a
+        certifier is needed and not given.
 
     Examples
     --------
@@ -508,12 +547,18 @@ def run_campaign(
     >>> result.model.a.round(3).tolist(), result.model.b.round(3).tolist()
     ([1.0, -0.9], [0.0, 0.05])
     """
-    run = _Run(experimenter, settings, list(recorded), on_experiment, on_iteration, log)
+    if certifier is None and (settings.stop == "certified" or validator is not None):
+        needs = "a validator" if validator is not None else "stop = 'certified'"
+        raise ValueError(f"{needs} needs a certifier (a controller synthesis) to run")
+    run = _Run(experimenter, settings, list(recorded), on_experiment, on_iteration, log,
+               certifier, validator)
     handlers = {
         State.EXPERIMENT: run.experiment,
         State.PROCESSING: run.processing,
         State.DECIDE: run.decide,
         State.REDUCE: run.reduce,
+        State.SYNTHESIZE: run.synthesize,
+        State.VALIDATE: run.validate,
     }
     state = State.EXPERIMENT
     while state is not State.DONE:
@@ -522,9 +567,11 @@ def run_campaign(
         settings=settings,
         iterations=tuple(run.records),
         reached_threshold=run.reached,
-        stop_reason="threshold" if run.reached else "iteration limit",
+        stop_reason=run.stop_reason,
         transitions=tuple(run.transitions),
         reduced=run.reduced,
+        certification=run.certification,
+        validation=run.validation,
     )
 
 
@@ -538,13 +585,18 @@ class _Run:
     on_experiment: Callable[[int, Excitation, Experiment], None] | None
     on_iteration: Callable[[IterationRecord], None] | None
     log: Callable[[str], None] | None
+    certifier: Certifier | None = None
+    validator: Validator | None = None
     records: list[IterationRecord] = field(default_factory=list)
     transitions: list[tuple[str, str, str]] = field(default_factory=list)
     pending: tuple[Excitation, Experiment] | None = None
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
     reached: bool = False
+    stop_reason: str = "iteration limit"
     reduced: ReducedModel | None = None
+    certification: Certification | None = None
+    validation: str | None = None
 
     def experiment(self) -> State:
         index = len(self.records) + 1
@@ -568,18 +620,30 @@ class _Run:
         excitation, measured = self.pending
         record = evaluate_iteration(len(self.records) + 1, excitation,
                                     [*self.experiments(), measured], self.settings)
-        self.records.append(record)
-        self.pending = None
         why = (f"iteration {record.index}: max weighted uncertainty "
                f"{record.max_weighted_db:.1f} dB at {record.worst_frequency_hz:.3g} Hz")
+        if self.settings.stop == "certified":
+            assert self.certifier is not None
+            certification = self.certifier(record.model)
+            record = replace(record, certification=certification)
+            why += (f", robust stability index {certification.robust_index:.3g}"
+                    f"{', certified' if certification.certified else ''}")
+        self.records.append(record)
+        self.pending = None
         return self._go(State.PROCESSING, State.DECIDE, why)
 
     def decide(self) -> State:
         record = self.records[-1]
-        finish = State.REDUCE if self.settings.reduce else State.DONE
-        if record.max_weighted_db <= self.settings.threshold_db:
-            self.reached = True
+        finish = self._finish()
+        self.reached = record.max_weighted_db <= self.settings.threshold_db
+        certification = record.certification
+        self.certification = certification
+        if self.settings.stop == "threshold" and self.reached:
+            self.stop_reason = "threshold"
             target, why = finish, "threshold reached"
+        elif certification is not None and certification.certified:
+            self.stop_reason = "certified"
+            target, why = finish, "controller certified"
         elif record.index >= self.settings.max_iterations:
             target, why = finish, "iteration limit reached"
         elif record.index == 1:
@@ -599,15 +663,46 @@ class _Run:
     def reduce(self) -> State:
         self.reduced = reduce(self.records[-1].model, keep_band=self.settings.band_hz)
         why = f"reduced plant to order {self.reduced.order}"
-        return self._go(State.REDUCE, State.DONE, why)
+        target = State.SYNTHESIZE if self.validator is not None else State.DONE
+        return self._go(State.REDUCE, target, why)
+
+    def synthesize(self) -> State:
+        assert self.certifier is not None
+        record = self.records[-1]
+        self.certification = record.certification or self.certifier(record.model)
+        verdict = "certified" if self.certification.certified else "not certified: " + "; ".join(
+            self.certification.reasons)
+        why = (f"controller from iteration {record.index}'s model, robust stability index "
+               f"{self.certification.robust_index:.3g}, {verdict}")
+        return self._go(State.SYNTHESIZE, State.VALIDATE, why)
+
+    def validate(self) -> State:
+        assert self.validator is not None and self.certification is not None
+        self.validation = self.validator(self.records[-1].model, self.certification)
+        return self._go(State.VALIDATE, State.DONE, self.validation)
+
+    def _finish(self) -> State:
+        """Where a finished identification goes: REDUCE, SYNTHESIZE or DONE."""
+        if self.settings.reduce:
+            return State.REDUCE
+        return State.SYNTHESIZE if self.validator is not None else State.DONE
 
     def experiments(self) -> list[Experiment]:
         return [record.experiment for record in self.records]
 
     def _uncertain_bands(self, record: IterationRecord) -> tuple[tuple[float, float], ...]:
-        bands = uncertain_bands(record.f_hz, record.weighted_db, self.settings.threshold_db,
-                                max_bands=self.settings.max_bands,
-                                band_hz=self.settings.band_hz)
+        """Where the next dwell goes: the index above 1 (stop "certified"), else the weighted
+        uncertainty above the threshold, else around the worst point."""
+        bands: list[tuple[float, float]] = []
+        certification = record.certification
+        if certification is not None:
+            bands = uncertain_bands(certification.f_hz, _index_db(certification), 0.0,
+                                    max_bands=self.settings.max_bands,
+                                    band_hz=self.settings.band_hz)
+        if not bands:
+            bands = uncertain_bands(record.f_hz, record.weighted_db, self.settings.threshold_db,
+                                    max_bands=self.settings.max_bands,
+                                    band_hz=self.settings.band_hz)
         if not bands:  # above threshold only through rounding: excite around the worst point
             centre = record.worst_frequency_hz
             bands = [(centre / 1.1, centre * 1.1)]
@@ -618,6 +713,8 @@ class _Run:
         if not self.settings.adaptive_duration:
             return self.settings.experiment_duration
         excess = record.max_weighted_db - self.settings.threshold_db
+        if record.certification is not None and record.certification.robust_index > 1.0:
+            excess = 20.0 * math.log10(record.certification.robust_index)
         one = dwell_duration(self.experiments(), self.next_bands[0], excess, self.settings)
         total = one * len(self.next_bands)
         return min(max(total, self.settings.experiment_duration),
@@ -628,6 +725,12 @@ class _Run:
         if self.log is not None:
             self.log(f"{source.value} -> {target.value}: {why}")
         return target
+
+
+def _index_db(certification: Certification) -> np.ndarray:
+    """The certification's robust index curve in dB (0 dB = the robust stability limit)."""
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(np.maximum(certification.index, 1e-300))
 
 
 def _dwell_sequence(

@@ -40,6 +40,11 @@ class CampaignSettings:
     threshold_db : float
         Stop when the weighted relative uncertainty 20 log10(sigma_G/|G|) plus the band
         weighting is at or below this everywhere in the band [dB].
+    stop : {"threshold", "certified"}
+        ``"threshold"``: stop at ``threshold_db``; ``"certified"``: stop as soon as the
+        controller synthesised from the current model is certified (needs a certifier, see
+        :func:`identification.run_campaign`), and aim the dwell chirps where the robust
+        stability index ``|T| k sigma_G / |G|`` is above 1.
     max_iterations : int
         Iteration limit (one experiment per iteration).
     white_noise_duration, chirp_duration, experiment_duration : float
@@ -96,6 +101,7 @@ class CampaignSettings:
     order_selection: str = "fixed"
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
+    stop: str = "threshold"
     max_iterations: int = 8
     white_noise_duration: float = 120.0
     chirp_duration: float = 240.0
@@ -120,6 +126,8 @@ class CampaignSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SettingError(name, f"must be a whole number >= {low}, got {value!r}")
+        if self.stop not in ("threshold", "certified"):
+            raise SettingError("stop", f"must be 'threshold' or 'certified', got {self.stop!r}")
         if self.order_selection not in ("fixed", "auto"):
             raise SettingError("order_selection",
                                f"must be 'fixed' or 'auto', got {self.order_selection!r}")

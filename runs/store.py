@@ -214,6 +214,8 @@ class RunFolder:
             "next_bands": jsonable(record.next_bands),
             "next_duration": record.next_duration,
             "wall_seconds": record.wall_seconds,
+            "certification": (None if record.certification is None
+                              else record.certification.to_dict()),
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
 
