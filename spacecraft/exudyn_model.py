@@ -191,6 +191,8 @@ class PeriodStart:
     period, :meth:`start_period` runs at steps 0, ``substeps``, ``2 substeps``, ... (counted
     by calls, since the time Exudyn passes is the end of the coming step).  An exception there
     is kept in :attr:`error` and stops the solver; the caller raises it after the solve.
+    :meth:`within_period` runs before every other step (for a sensor that samples the state
+    between period starts); its errors are kept the same way.
 
     Examples
     --------
@@ -211,10 +213,11 @@ class PeriodStart:
     def __call__(self, mbs: Any, t: float) -> bool:
         step = self.step
         self.step += 1
-        if step % self.substeps:
-            return True
         try:
-            self.start_period(mbs, step)
+            if step % self.substeps:
+                self.within_period(mbs, step)
+            else:
+                self.start_period(mbs, step)
         except BaseException as err:  # Ctrl-C too: reported after the solver returns
             self.error = err
             return False
@@ -223,6 +226,9 @@ class PeriodStart:
     def start_period(self, mbs: Any, step: int) -> None:
         """Set the inputs of the control period that starts at integration step ``step``."""
         raise NotImplementedError
+
+    def within_period(self, mbs: Any, step: int) -> None:
+        """Called before the other integration steps of a period (default: nothing)."""
 
 
 def recorded_steps(mbs: Any, sensor: int, steps: int, step: float) -> np.ndarray:

@@ -68,7 +68,7 @@ from spacecraft.exudyn_model import (
 )
 from spacecraft.tree import axis_frame, box_inertia, tree_layout
 
-__all__ = ["Feedback", "PlantState", "SimulationResult", "Spacecraft"]
+__all__ = ["Feedback", "PlantState", "SimulationResult", "Spacecraft", "StepMonitor"]
 
 REZERO_ANGLE = 0.75
 SPEED_MARGIN = 1e-4
@@ -162,6 +162,9 @@ class SimulationResult:
 Feedback = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
 """A controller in the loop: ``(period, attitude (3, 3), bus_rate (3,)) -> torque (3,)``."""
 
+StepMonitor = Callable[[int, np.ndarray], None]
+"""A sensor on the fine-rate bus: ``(step, bus_rate (3,))`` at every integration step."""
+
 
 def _readonly(array: np.ndarray) -> np.ndarray:
     array = np.array(array, dtype=float)
@@ -173,9 +176,11 @@ class _PeriodController(PeriodStart):
     """Pre-step logic: held torque with limits and friction, and re-zeroing of the base angles."""
 
     def __init__(self, plant: Spacecraft, system: TreeSystem, torque: np.ndarray,
-                 base_rotation: np.ndarray, feedback: Feedback | None):
+                 base_rotation: np.ndarray, feedback: Feedback | None,
+                 monitor: StepMonitor | None):
         super().__init__(plant.config.substeps)
         self.feedback = feedback
+        self.monitor = monitor
         self.plant = plant
         self.system = system
         self.torque = torque
@@ -194,9 +199,13 @@ class _PeriodController(PeriodStart):
             self._rezero(mbs, step, q, v)
         period = step // self.plant.config.substeps
         speed = v[self.plant.wheel_slice].tolist()
+        if self.monitor is not None or self.feedback is not None:
+            rate = body_rate(q[_ANGLES], v[_ANGLES])
+            if self.monitor is not None:
+                self.monitor(step, rate)
         if self.feedback is not None:
             attitude = self.rotation @ cardan_matrix(q[_ANGLES])
-            extra = self.feedback(period, attitude, body_rate(q[_ANGLES], v[_ANGLES]))
+            extra = self.feedback(period, attitude, rate)
             self.commands[period] = [c + float(e) for c, e in
                                      zip(self.commands[period], extra, strict=True)]
         motor = self.plant._held_torque(self.commands[period], speed)
@@ -205,6 +214,13 @@ class _PeriodController(PeriodStart):
         if self.plant.has_friction:
             self.force[self.plant.wheel_slice] += self.plant.friction_torque(np.array(speed))
         mbs.SetObjectParameter(self.system.tree, "jointForceVector", self.force)
+
+    def within_period(self, mbs, step: int) -> None:
+        if self.monitor is not None:
+            data = mbs.systemData
+            q = data.GetODE2Coordinates()
+            v = data.GetODE2Coordinates_t()
+            self.monitor(step, body_rate(q[_ANGLES], v[_ANGLES]))
 
     def _rezero(self, mbs, step: int, q: np.ndarray, v: np.ndarray) -> None:
         exu = exudyn_module()
@@ -354,7 +370,8 @@ class Spacecraft:
 
     def simulate(self, torque: np.ndarray, dt: float,
                  initial_state: PlantState | None = None,
-                 feedback: Feedback | None = None) -> SimulationResult:
+                 feedback: Feedback | None = None,
+                 monitor: StepMonitor | None = None) -> SimulationResult:
         """Simulate commanded wheel torques held over consecutive control periods.
 
         Parameters
@@ -370,6 +387,11 @@ class Spacecraft:
             ``feedback(k, attitude, bus_rate)`` with the bus's body-to-inertial rotation
             (3, 3) and body rate (3,) [rad/s] at ``t = k dt``; the three torques it returns
             [N m] are added to ``torque[k]`` before the limits.
+        monitor : callable, optional
+            A sensor on the fine-rate bus: called before every integration step ``n`` (at
+            ``t = n dt / substeps``, counted from ``initial_state``) as ``monitor(n, bus_rate)``,
+            before the feedback of a period starting there, so an on-board gyro can be fed the
+            same fine-rate samples as ``fine_bus_rate`` (all but the last) while the loop runs.
 
         Returns
         -------
@@ -400,7 +422,8 @@ class Spacecraft:
         steps = len(torque) * substeps
         system = build_tree_system(self.layout, state.base_rotation, state.coordinates,
                                    state.velocities)
-        controller = _PeriodController(self, system, torque, state.base_rotation, feedback)
+        controller = _PeriodController(self, system, torque, state.base_rotation, feedback,
+                                       monitor)
         solve_periods(system.mbs, controller, steps, self.config.integration_step)
         return self._result(system, controller, state)
 

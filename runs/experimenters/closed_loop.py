@@ -1,0 +1,342 @@
+"""The on-board attitude loop on the simulated plant: sensors, attitude determination, controller.
+
+Every control period ``k`` (``t_k = k T``) the flight software, like the one on board,
+
+1. reads the attitude it knows at ``t_k`` (``attitude_determination = "truth"``: the plant's
+   state; ``"mekf"``: the filter's estimate, see :mod:`acs.mekf`),
+2. asks the controller for a wheel command from the attitude relative to the reference
+   (``R_ref(t_k)^T R``, whose rotation vector is minus DESIGN section 7's ``dtheta`` from
+   ``R`` to the target) and the body rate,
+3. holds that command over the NEXT period (one period of computational delay: the loop is
+   ``L(z) = z^-1 C(z) P(z)``); the excitation of period ``k`` is added to the command decided
+   at ``t_(k-1)``.
+
+The gyro that the identification reads is the same gyro (its delta angle ``k`` is the angle
+turned over ``[t_(k-1), t_k]``, read at ``t_k``), and the record's identification input is the
+torque the wheel applied.
+
+Examples
+--------
+A 2 s hold from rest with the truth attitude: nothing moves, nothing is commanded.
+
+>>> from acs import AttitudeHold
+>>> from runs.study import StudyConfig
+>>> hold = AttitudeHold(inertia=0.57, bandwidth_hz=0.01)
+>>> result = simulate_closed_loop(StudyConfig(), hold, 2.0)
+>>> result.t[:3].tolist(), result.attitude.shape, float(abs(result.commanded_torque).max())
+([0.0, 0.05, 0.1], (40, 3, 3), 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gyro import Gyro, GyroConfig
+from identification import Excitation
+from spacecraft import Spacecraft
+
+__all__ = ["ClosedLoopResult", "Controller", "Reference", "simulate_closed_loop", "true_bias"]
+
+Controller = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
+"""``controller(period, attitude (3, 3) body->target, rate (3,) [rad/s]) -> 3 torques [N m]``."""
+
+Reference = np.ndarray | Callable[[float], np.ndarray]
+"""A body-to-inertial target attitude (3, 3), or a function of time [s] returning one."""
+
+GYRO_STREAM = 1  # second word of the gyro's seed sequence: (seed, GYRO_STREAM, iteration)
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopResult:
+    """One closed-loop run, sampled at the start of every control period (``t_k = k T``).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Period start times [s].
+    attitude, estimated_attitude, reference : ndarray, shape (N, 3, 3)
+        True, estimated (what the controller used) and target body-to-inertial attitude.
+    covariance : ndarray, shape (N, 6, 6)
+        Covariance of the estimate's errors (attitude ``dtheta`` [rad^2], gyro bias
+        [(rad/s)^2]); zero with ``attitude_determination = "truth"``.
+    rate, estimated_rate : ndarray, shape (N, 3)
+        True bus rate at ``t_k`` and the rate given to the controller [rad/s].
+    bias_estimate, true_bias : ndarray, shape (N, 3)
+        Estimated gyro bias and the simulated one (constant bias plus bias instability and
+        rate random walk, averaged over the gyro period ending at ``t_k``) [rad/s].
+    delta_angle : ndarray, shape (N, 3)
+        Gyro output read at ``t_k``: the angle turned over ``[t_(k-1), t_k]`` [rad].
+    commanded_torque, applied_torque : ndarray, shape (N, 3)
+        Wheel torque commanded for period ``k`` (excitation plus the controller's command
+        decided at ``t_(k-1)``) and the torque the wheels applied over it [N m].
+    wheel_momentum : ndarray, shape (N, 3)
+        Wheel spin inertia times wheel speed relative to the bus at ``t_k`` [N m s].
+    attitude_determination : str
+        ``"truth"`` or ``"mekf"``.
+
+    Examples
+    --------
+    >>> from acs import AttitudeHold
+    >>> from runs.study import StudyConfig
+    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5)
+    >>> run.knowledge_error.shape, float(np.abs(run.knowledge_error).max())
+    ((10, 3), 0.0)
+    """
+
+    t: np.ndarray
+    attitude: np.ndarray
+    estimated_attitude: np.ndarray
+    reference: np.ndarray
+    covariance: np.ndarray
+    rate: np.ndarray
+    estimated_rate: np.ndarray
+    bias_estimate: np.ndarray
+    true_bias: np.ndarray
+    delta_angle: np.ndarray
+    commanded_torque: np.ndarray
+    applied_torque: np.ndarray
+    wheel_momentum: np.ndarray
+    attitude_determination: str
+
+    @property
+    def knowledge_error(self) -> np.ndarray:
+        """Body-axis rotation vector ``dtheta`` with ``R_true = R_est expm([dtheta x])`` [rad]."""
+        return rotation_vectors(np.einsum("kji,kjl->kil", self.estimated_attitude,
+                                          self.attitude))
+
+    @property
+    def pointing_error(self) -> np.ndarray:
+        """Body-axis rotation vector from the true attitude to the target [rad]."""
+        return rotation_vectors(np.einsum("kji,kjl->kil", self.attitude, self.reference))
+
+
+def rotation_vectors(rotations: np.ndarray) -> np.ndarray:
+    """Rotation vectors [rad] of a stack of rotation matrices (N, 3, 3), angles up to pi."""
+    rotations = np.asarray(rotations, dtype=float)
+    skew = np.stack([rotations[:, 2, 1] - rotations[:, 1, 2],
+                     rotations[:, 0, 2] - rotations[:, 2, 0],
+                     rotations[:, 1, 0] - rotations[:, 0, 1]], axis=1) / 2.0
+    sine = np.linalg.norm(skew, axis=1)
+    cosine = (np.trace(rotations, axis1=1, axis2=2) - 1.0) / 2.0
+    angle = np.arctan2(sine, cosine)
+    scale = np.where(sine > 1e-12, angle / np.where(sine > 1e-12, sine, 1.0), 1.0)
+    return skew * scale[:, None]
+
+
+def true_bias(config: GyroConfig, rng_seed: Sequence[int], count: int) -> np.ndarray:
+    """The slowly varying part of a gyro's error, as the gyro with that seed would add it.
+
+    A gyro built from ``numpy.random.default_rng(rng_seed)`` draws its white noise, bias
+    instability and rate random walk from three independent child streams, so the same seed
+    with the angle random walk switched off (and no quantization) reproduces the gyro's
+    constant bias plus its bias instability and rate random walk exactly, averaged over each
+    output period the way the gyro averages a rate.
+
+    Parameters
+    ----------
+    config : GyroConfig
+    rng_seed : sequence of int
+        The seed the measuring gyro's generator was built from.
+    count : int
+        Number of output periods (the first ``count`` outputs of a record fed one output
+        period of rest first, as :func:`simulate_closed_loop` does).
+
+    Returns
+    -------
+    ndarray, shape (count, 3)
+        Bias [rad/s] of outputs ``0 .. count - 1``.
+
+    Examples
+    --------
+    >>> bias = true_bias(GyroConfig(bias=(0.1, 0.0, 0.0), bias_instability=0.0), [0, 1], 4)
+    >>> (bias[:, 0] * 180 / np.pi).round(12).tolist()
+    [0.1, 0.1, 0.1, 0.1]
+    """
+    slow = replace(config.resolved(), arw=0.0, quantize=False)
+    gyro = Gyro(slow, np.random.default_rng(list(rng_seed)))
+    per_output = round(gyro.dt * 2000.0)  # 2 kHz input: the interpolation is exact on zeros
+    out = gyro.measure(np.zeros((count * per_output + 1, 3)), 1.0 / 2000.0)
+    return out.delta_angle[:count] / gyro.dt
+
+
+@dataclass
+class _Log:
+    """What the flight loop records at each period start (lists of rows)."""
+
+    attitude: list
+    estimated_attitude: list
+    reference: list
+    covariance: list
+    rate: list
+    estimated_rate: list
+    bias_estimate: list
+
+
+class _TruthLoop:
+    """The flight loop's feedback with ideal attitude determination (the plant's state)."""
+
+    def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
+                 period: float):
+        self.controller = controller
+        self.reference = reference
+        self.period = period
+        self.held = [0.0, 0.0, 0.0]
+        self.log = _Log([], [], [], [], [], [], [])
+
+    def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
+        target = self.reference(period * self.period)
+        self._record(attitude, rate, attitude, rate, np.zeros(3), np.zeros((6, 6)), target)
+        applied, self.held = self.held, [float(c) for c in
+                                         self.controller(period, target.T @ attitude, rate)]
+        return applied
+
+    def _record(self, attitude, rate, estimate, estimated_rate, bias, covariance, target):
+        log = self.log
+        log.attitude.append(attitude)
+        log.rate.append(rate)
+        log.estimated_attitude.append(estimate)
+        log.estimated_rate.append(estimated_rate)
+        log.bias_estimate.append(bias)
+        log.covariance.append(covariance)
+        log.reference.append(target)
+
+
+def _reference_function(reference: Reference | None) -> Callable[[float], np.ndarray]:
+    if reference is None:
+        identity = np.eye(3)
+        return lambda t: identity
+    if callable(reference):
+        def checked(t: float) -> np.ndarray:
+            return _check_rotation(reference(t), f"reference({t:g})")
+        return checked
+    fixed = _check_rotation(reference, "reference")
+    return lambda t: fixed
+
+
+def _check_rotation(matrix: np.ndarray, name: str) -> np.ndarray:
+    array = np.asarray(matrix, dtype=float)
+    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got shape "
+                         f"{array.shape}")
+    if (np.max(np.abs(array.T @ array - np.eye(3))) > 1e-6
+            or np.linalg.det(array) < 0):
+        raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
+    return array
+
+
+def _torque_record(excitation: Excitation | np.ndarray | None, periods: int, dt: float,
+                   axis: int) -> np.ndarray:
+    torque = np.zeros((periods, 3))
+    if excitation is None:
+        return torque
+    if isinstance(excitation, Excitation):
+        if abs(excitation.dt - dt) > 1e-12 * dt:
+            raise ValueError(f"excitation dt {excitation.dt} s must equal the control period "
+                             f"{dt} s")
+        values = np.asarray(excitation.u, dtype=float)[:, None] * np.eye(3)[axis]
+    else:
+        values = np.asarray(excitation, dtype=float)
+        if values.ndim == 1:
+            values = values[:, None] * np.eye(3)[axis]
+    if values.ndim != 2 or values.shape[1] != 3 or len(values) > periods:
+        raise ValueError(f"excitation must be an Excitation or (n,) / (n, 3) torques with "
+                         f"n <= {periods} periods, got shape {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("excitation must be finite everywhere")
+    torque[: len(values)] = values
+    return torque
+
+
+def simulate_closed_loop(study, controller: Controller, duration_s: float, *,
+                         reference: Reference | None = None, seed: int | None = None,
+                         excitation: Excitation | np.ndarray | None = None,
+                         iteration: int = 0) -> ClosedLoopResult:
+    """Fly the study's spacecraft from rest under ``controller`` for ``duration_s`` seconds.
+
+    Parameters
+    ----------
+    study : runs.study.StudyConfig
+        The spacecraft, gyro and run settings.
+    controller : callable
+        ``controller(period, attitude, rate) -> 3 wheel torques [N m]`` (the signature of
+        :class:`acs.AttitudeHold`): ``attitude`` is the body-to-target rotation
+        ``R_ref^T R`` it must drive to identity, ``rate`` the body rate [rad/s].
+    duration_s : float
+        Length of the run [s]: ``round(duration_s / T)`` control periods.
+    reference : (3, 3) array or callable of t, optional
+        Target body-to-inertial attitude (default: the initial attitude, identity).
+    seed : int, optional
+        Seed of the sensors' noise (default ``study.run.seed``).
+    excitation : Excitation or array, optional
+        Torque added to the command of each period from ``t = 0`` on: an
+        :class:`identification.Excitation` (on the x wheel) or an (n,) x-wheel / (n, 3)
+        array [N m], n at most the number of periods.
+    iteration : int
+        Third word of the sensors' seed sequence ``(seed, stream, iteration)`` (a campaign
+        passes its iteration so each experiment has its own noise).
+
+    Returns
+    -------
+    ClosedLoopResult
+
+    Raises
+    ------
+    ValueError
+        For a duration shorter than one period, a reference that is not a rotation, or an
+        excitation of the wrong shape or period.
+
+    Examples
+    --------
+    >>> from acs import AttitudeHold
+    >>> from runs.study import StudyConfig
+    >>> roll = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # 90 deg
+    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.2,
+    ...                            reference=roll)
+    >>> run.commanded_torque[:2, 0].round(6).tolist()  # one period of delay, J w^2 (-pi / 2)
+    [0.0, -0.003535]
+    """
+    period = study.spacecraft.control_period
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s)
+            and duration_s >= period):
+        raise ValueError(f"duration_s must be a finite number >= one control period "
+                         f"({period} s), got {duration_s!r}")
+    periods = round(duration_s / period)
+    torque = _torque_record(excitation, periods, period, 0)
+    plant = Spacecraft(study.spacecraft)
+    seed = study.run.seed if seed is None else seed
+    gyro_seed = [seed, GYRO_STREAM, iteration]
+    loop = _TruthLoop(controller, _reference_function(reference), period)
+    result = plant.simulate(torque, period, feedback=loop)
+    gyro = Gyro(study.gyro, np.random.default_rng(gyro_seed))
+    rest = np.repeat(result.fine_bus_rate[:1], plant.config.substeps, axis=0)
+    delta = gyro.measure(np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle
+    return _result(loop.log, result, plant, delta[:periods], true_bias(study.gyro, gyro_seed,
+                                                                         periods), "truth")
+
+
+def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, bias: np.ndarray,
+            determination: str) -> ClosedLoopResult:
+    spin = np.array([w.spin_inertia for w in plant.config.wheels])
+    speed = np.vstack([plant.rest_state().velocities[plant.wheel_slice][None],
+                       result.wheel_speed[:-1]])
+    periods = len(result.t)
+    return ClosedLoopResult(
+        t=np.arange(periods) * plant.config.control_period,
+        attitude=np.array(log.attitude),
+        estimated_attitude=np.array(log.estimated_attitude),
+        reference=np.array(log.reference),
+        covariance=np.array(log.covariance),
+        rate=np.array(log.rate),
+        estimated_rate=np.array(log.estimated_rate),
+        bias_estimate=np.array(log.bias_estimate),
+        true_bias=bias,
+        delta_angle=delta,
+        commanded_torque=result.commanded_torque,
+        applied_torque=result.applied_torque,
+        wheel_momentum=speed * spin,
+        attitude_determination=determination,
+    )
