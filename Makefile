@@ -17,7 +17,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q README.md tomlconfig spacecraft gyro identification acs runs tests
+	$(BIN)/python -m pytest -q -n auto README.md tomlconfig spacecraft gyro identification acs runs tests
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
