@@ -5,7 +5,9 @@ Plain arrays in, small result objects out:
 
 - data: :class:`Experiment` (one record), lists of them (multi-experiment data), CSV/NPZ files;
 - estimation: :func:`fit_armax` -> :class:`ArmaxModel` (frequency response and disturbance
-  spectrum with first-order uncertainty, modes, prediction, simulation, JSON);
+  spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
+  simulation, JSON); every structure's model is a :class:`PolynomialModel` and
+  :func:`load_model` reads any saved one;
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest;
@@ -35,7 +37,16 @@ from identification.loop import (
     design_excitation,
     run_campaign,
 )
-from identification.model import ArmaxModel, ModeEstimate
+from identification.model import (
+    ArmaxModel,
+    ArxModel,
+    BjModel,
+    ModeEstimate,
+    OeModel,
+    PolynomialModel,
+    RealPole,
+    load_model,
+)
 from identification.order import OrderSelection, select_order
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
@@ -46,6 +57,8 @@ __all__ = [
     "ROBUST_K",
     "ActuatorLimits",
     "ArmaxModel",
+    "ArxModel",
+    "BjModel",
     "CampaignResult",
     "CampaignSettings",
     "Certification",
@@ -56,7 +69,10 @@ __all__ = [
     "Experimenter",
     "IterationRecord",
     "ModeEstimate",
+    "OeModel",
     "OrderSelection",
+    "PolynomialModel",
+    "RealPole",
     "ReducedModel",
     "ResidualTests",
     "SettingError",
@@ -69,6 +85,7 @@ __all__ = [
     "dwell_chirp",
     "etfe",
     "fit_armax",
+    "load_model",
     "log_chirp",
     "read_csv",
     "read_npz",

@@ -35,14 +35,15 @@ import scipy.linalg
 
 from identification.data import Experiment, as_experiments
 from identification.model import ArmaxModel
+from identification.polynomials import Polynomials
 from identification.predictor import (
     gradient_rows,
-    k_step_prediction,
+    predict_output,
     prediction_errors,
     start_index,
 )
 
-__all__ = ["MIN_SAMPLES_PER_PARAMETER", "fit_armax"]
+__all__ = ["MIN_SAMPLES_PER_PARAMETER", "fit_armax", "simulation_fit"]
 
 MIN_SAMPLES_PER_PARAMETER = 10
 """Fewest prediction errors per estimated parameter that ``fit_armax`` accepts."""
@@ -366,7 +367,8 @@ def _finish(
     iterations: int,
     termination: str,
 ) -> ArmaxModel:
-    na, nb, _, nk = orders
+    nk = orders[3]
+    one = np.ones(1)
     a, b, c = _polynomials(theta, orders)
     errors = _errors(experiments, orders, theta)
     cost = _cost(errors)
@@ -387,21 +389,28 @@ def _finish(
         0.5 * (covariance + covariance.T),
         cost / n_samples,
         n_samples,
-        _simulation_fit(experiments, a, b, c, start_index(na, nb, nk)),
+        simulation_fit(experiments, Polynomials(a, b, c, one, one, nk, False)),
         iterations,
         termination != "max_iterations",
         termination,
     )
 
 
-def _simulation_fit(
-    experiments: list[Experiment], a: np.ndarray, b: np.ndarray, c: np.ndarray, k0: int
-) -> float:
-    """Return ``100 (1 - |y - y_sim| / |y - mean y|)`` over all experiments (-inf if diverging)."""
+def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
+    """Return ``100 (1 - |y - y_sim| / |y - mean y|)`` over all experiments (-inf if diverging).
+
+    Examples
+    --------
+    >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.ones(1), 1, False)
+    >>> u = np.r_[1.0, np.zeros(9)]
+    >>> simulation_fit([Experiment(u, scipy.signal.lfilter(p.b, p.a, u), 1.0)], p)
+    100.0
+    """
     miss = spread = 0.0
     with np.errstate(over="ignore", invalid="ignore"):
         for e in experiments:
-            simulated = k_step_prediction(a, b, c, e.y, e.u, k0, math.inf)
+            simulated = predict_output(p, e.y, e.u, math.inf)
             miss += float(np.sum((e.y - simulated) ** 2))
             spread += float(np.sum((e.y - e.y.mean()) ** 2))
     if not math.isfinite(miss):

@@ -15,14 +15,19 @@ transient this leaves decays with the roots of C (kept inside the unit circle).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy import signal
 
+from identification.polynomials import Polynomials
+
 __all__ = [
+    "Conditioned",
+    "condition",
     "equation_error",
     "gradient_rows",
-    "k_step_prediction",
+    "predict_output",
     "prediction_errors",
     "start_index",
 ]
@@ -70,38 +75,108 @@ def prediction_errors(
     return signal.lfilter([1.0], c, equation_error(a, b, y, u, k0))
 
 
-def k_step_prediction(
-    a: np.ndarray,
-    b: np.ndarray,
-    c: np.ndarray,
-    y: np.ndarray,
-    u: np.ndarray,
-    k0: int,
-    horizon: float,
-) -> np.ndarray:
-    """Return the ``horizon``-step-ahead prediction of ``y`` (``math.inf``: simulation).
+class Conditioned(NamedTuple):
+    """One experiment seen through a model: simulated plant output, noise-model input, errors.
 
-    With ``C/A = F_k + q^-k G_k/A`` (``F_k`` the first ``k`` impulse-response
-    coefficients of C/A) the k-step predictor is
-    ``y_hat = y - (F_k / C) w``; ``k = 1`` gives ``F_1 = 1`` (the one-step
-    predictor) and ``k = inf`` gives ``y_hat = y - w / A``, the simulation
-    ``A y_hat = B u`` started from the measured outputs of the first ``k0`` samples.
-    For ``t < k0`` the prediction is the measured output.
+    ``x = B/F u`` (plus the estimated free response of ``1/F``), ``w = A y - x`` and
+    ``v = D (1 - q^-1)^i w`` (zero for ``t < start``); the one-step errors are ``e = v / C``.
+    ``basis`` holds the columns ``(1/C) D (1 - q^-1)^i`` of the free responses of ``1/F``
+    (None when F = 1), the directions the initial state was estimated along.
+    """
+
+    x: np.ndarray
+    w: np.ndarray
+    v: np.ndarray
+    e: np.ndarray
+    basis: np.ndarray | None
+
+
+def condition(p: Polynomials, y: np.ndarray, u: np.ndarray) -> Conditioned:
+    """Return the one-step prediction errors of one experiment under the general model.
+
+    With F = 1 the record is conditioned on its first ``max(na, nb + nk - 1)`` samples as for
+    ARMAX (module docstring). With F != 1 the filter ``B/F`` runs from the first sample and
+    its unknown initial state (``p.transient_states`` coefficients of the free response of
+    ``1/F``) is estimated by least squares on the errors from ``p.start`` on, so every
+    experiment carries its own initial state here too. The noise filter ``1/C`` starts at rest
+    at ``p.start``.
 
     Examples
     --------
-    >>> a, b, c = np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.array([1.0])
-    >>> y, u = np.array([2.0, 1.0, 0.5]), np.zeros(3)
-    >>> k_step_prediction(a, b, c, y, u, 1, math.inf)
+    An OE model ``y = 1 / (1 - 0.5 q^-1) u(t - 1)`` on a record that starts with the plant
+    at rest except for an initial output of 2: the free response is found, errors vanish.
+
+    >>> p = Polynomials(np.ones(1), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.array([1.0, -0.5]), 1, False)
+    >>> u = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+    >>> y = 2.0 * 0.5 ** np.arange(5) + np.array([0.0, 1.0, 0.5, 0.25, 0.125])
+    >>> bool(np.abs(condition(p, y, u).e).max() < 1e-12)
+    True
+    """
+    n = y.size
+    k0 = p.start
+    if p.transient_states == 0:
+        x = np.convolve(u, p.b)[:n]
+        w = equation_error(p.a, p.b, y, u, k0 - p.noise_denominator.size + 1)
+        return _finish(p, w, x, None, k0)
+    x = signal.lfilter(p.b, p.f, u)
+    impulse = np.zeros(n)
+    impulse[0] = 1.0
+    free = signal.lfilter([1.0], p.f, impulse)
+    shifts = np.zeros((p.transient_states, n))
+    for j in range(p.transient_states):
+        shifts[j, j:] = free[: n - j]
+    w = np.convolve(y, p.a)[:n] - x
+    first = _finish(p, w, x, None, k0)
+    basis = signal.lfilter([1.0], p.c, _noise_input(p, shifts, k0, axis=1), axis=1)
+    state = np.linalg.lstsq(basis[:, k0:].T, first.e[k0:], rcond=None)[0]
+    transient = state @ shifts
+    return _finish(p, w - transient, x + transient, basis, k0)
+
+
+def _noise_input(p: Polynomials, w: np.ndarray, k0: int, axis: int = -1) -> np.ndarray:
+    """``D (1 - q^-1)^i w`` along ``axis`` (from rest), zero before ``k0``."""
+    denominator = p.noise_denominator
+    v = w.copy() if denominator.size == 1 else signal.lfilter(denominator, [1.0], w, axis=axis)
+    index = [slice(None)] * v.ndim
+    index[axis] = slice(0, k0)
+    v[tuple(index)] = 0.0
+    return v
+
+
+def _finish(p: Polynomials, w: np.ndarray, x: np.ndarray, basis: np.ndarray | None, k0: int
+            ) -> Conditioned:
+    v = _noise_input(p, w, k0)
+    return Conditioned(x, w, v, signal.lfilter([1.0], p.c, v), basis)
+
+
+def predict_output(p: Polynomials, y: np.ndarray, u: np.ndarray, horizon: float) -> np.ndarray:
+    """Return the ``horizon``-step-ahead prediction of ``y`` (``math.inf``: simulation).
+
+    With ``H = C / (A D (1 - q^-1)^i) = F_k + q^-k (...)`` (``F_k`` the first ``k``
+    impulse-response coefficients of H) the k-step predictor is ``y_hat = y - F_k e`` with
+    ``e`` the one-step errors of :func:`condition`; ``k = 1`` gives ``F_1 = 1`` and
+    ``k = inf`` the simulation ``A y_hat = x`` (``x = B/F u`` with its estimated initial
+    state) started from the measured outputs of the first ``p.start`` samples. For
+    ``t < p.start`` the prediction is the measured output.
+
+    Examples
+    --------
+    >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.ones(1), 1, False)
+    >>> predict_output(p, np.array([2.0, 1.0, 0.5]), np.zeros(3), math.inf)
     array([2. , 1. , 0.5])
     """
-    w = equation_error(a, b, y, u, k0)
+    k0 = p.start
+    seen = condition(p, y, u)
     if math.isinf(horizon):
-        return y - signal.lfilter([1.0], a, w)
+        w = seen.w.copy()
+        w[:k0] = 0.0
+        return y - signal.lfilter([1.0], p.a, w)
     impulse = np.zeros(min(int(horizon), y.size + 1))  # longer horizons predict the same
     impulse[0] = 1.0
-    f = signal.lfilter(c, a, impulse)
-    return y - signal.lfilter(f, c, w)
+    f = signal.lfilter(p.c, np.convolve(p.a, p.noise_denominator), impulse)
+    return y - signal.lfilter(f, p.c, seen.v)
 
 
 def gradient_rows(

@@ -1,22 +1,30 @@
-"""First-order (delta-method) uncertainty of ARMAX frequency functions and modes.
+"""First-order (delta-method) uncertainty of frequency functions, roots and modes.
 
-All functions take the parameter vector in the order ``a1..a_na, b_0..b_{nb-1}, c1..c_nc``
-(``b_j`` multiplies ``u(t - nk - j)``) and its covariance ``P``; each returns the
-covariance of a derived quantity as ``J P J^T`` with ``J`` its exact Jacobian.
+All functions take the model's :class:`~identification.polynomials.Polynomials` (the
+parameter vector in the order a, b, c, d, f; ``b_j`` multiplies ``u(t - nk - j)``) and its
+covariance ``P``; each returns the covariance of a derived quantity as ``J P J^T`` with ``J``
+its exact Jacobian.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from identification.polynomials import Polynomials
+
 __all__ = [
+    "INTEGRATOR_SIGMAS",
     "ModeEstimate",
+    "RealPole",
     "check_frequencies",
     "frequency_response_jacobian",
     "modes_with_uncertainty",
+    "plant_roots",
     "re_im_covariance",
+    "real_poles",
     "spectrum_with_variance",
 ]
 
@@ -47,6 +55,40 @@ class ModeEstimate:
     damping: float
     frequency_sd_hz: float
     damping_sd: float
+
+
+INTEGRATOR_SIGMAS = 3.0
+"""A real pole within this many standard deviations of ``z = 1`` is an integrator; a pole
+further than this outside the unit circle makes a model unstable."""
+
+
+@dataclass(frozen=True)
+class RealPole:
+    """One real plant pole of an identified model.
+
+    Attributes
+    ----------
+    kind : str
+        ``"integrator"`` (``z = 1`` within its uncertainty), ``"real"`` (inside, or not
+        significantly outside, the unit circle) or ``"unstable"``.
+    z : float
+        The pole.
+    z_sd : float
+        Its first-order standard deviation.
+    time_constant_s : float
+        ``-dt / ln|z|`` [s] (negative for an unstable pole, inf for an integrator; a negative
+        ``z`` also alternates in sign every sample).
+
+    Examples
+    --------
+    >>> RealPole("real", 0.9, 0.01, 0.474561).kind
+    'real'
+    """
+
+    kind: str
+    z: float
+    z_sd: float
+    time_constant_s: float
 
 
 def check_frequencies(f_hz: object, dt: float) -> np.ndarray:
@@ -83,26 +125,31 @@ def _polynomial(p: np.ndarray, zinv: np.ndarray) -> np.ndarray:
 
 
 def frequency_response_jacobian(
-    a: np.ndarray, b: np.ndarray, nk: int, nc: int, f: np.ndarray, dt: float
+    p: Polynomials, f: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``G = B/A`` on ``f`` [Hz] and its complex Jacobian ``dG/dtheta`` (F, d).
+    """Return ``G = B / (A F)`` on ``f`` [Hz] and its complex Jacobian ``dG/dtheta`` (F, d).
 
-    ``b`` carries its ``nk`` leading zeros; the ``nc`` Jacobian columns for c are zero.
+    Columns follow the parameter layout of :class:`~identification.polynomials.Polynomials`;
+    those of c and d are zero (the plant does not depend on the noise model).
 
     Examples
     --------
-    >>> G, J = frequency_response_jacobian(np.array([1.0, -0.5]), np.array([0.0, 1.0]), 1, 0,
-    ...                                    np.array([0.0]), 1.0)
+    >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.ones(1), 1, False)
+    >>> G, J = frequency_response_jacobian(p, np.array([0.0]), 1.0)
     >>> G.real, J.real
     (array([2.]), array([[-4.,  2.]]))
     """
-    na, nb = a.size - 1, b.size - nk
-    zinv = _delays(f, dt, max(a.size, b.size))
-    A = _polynomial(a, zinv)
-    G = _polynomial(b, zinv) / A
-    jac = np.zeros((f.size, na + nb + nc), dtype=complex)
-    jac[:, :na] = -(G / A)[:, None] * zinv[:, 1 : na + 1]
-    jac[:, na : na + nb] = zinv[:, nk : nk + nb] / A[:, None]
+    nb = p.sizes[1]
+    cut = p.slices()
+    zinv = _delays(f, dt, max(p.a.size, p.b.size, p.f.size))
+    A = _polynomial(p.a, zinv)
+    F = _polynomial(p.f, zinv)
+    G = _polynomial(p.b, zinv) / (A * F)
+    jac = np.zeros((f.size, p.vector().size), dtype=complex)
+    jac[:, cut["a"]] = -(G / A)[:, None] * zinv[:, 1 : p.a.size]
+    jac[:, cut["b"]] = zinv[:, p.nk : p.nk + nb] / (A * F)[:, None]
+    jac[:, cut["f"]] = -(G / F)[:, None] * zinv[:, 1 : p.f.size]
     return G, jac
 
 
@@ -120,37 +167,41 @@ def re_im_covariance(jac: np.ndarray, covariance: np.ndarray) -> np.ndarray:
 
 
 def spectrum_with_variance(
-    a: np.ndarray,
-    c: np.ndarray,
-    n_b: int,
+    p: Polynomials,
     noise_variance: float,
     covariance: np.ndarray,
     n_samples: int,
     f: np.ndarray,
     dt: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``Phi = lambda |C/A|^2`` on ``f`` [Hz] and its first-order variance.
+    """Return ``Phi = lambda |H|^2``, ``H = C / (A D (1 - z^-1)^i)``, and its first-order variance.
 
     The variance adds ``(Phi / lambda)^2 var(lambda)`` with ``var(lambda) = 2 lambda^2 / N``
-    (Gaussian innovations; lambda uncorrelated with the parameters to first order).
+    (Gaussian innovations; lambda uncorrelated with the parameters to first order). With the
+    integrator ``Phi`` is infinite at ``f = 0``.
 
     Examples
     --------
-    >>> phi, var = spectrum_with_variance(np.array([1.0]), np.array([1.0]), 1, 2.0,
-    ...                                   np.zeros((1, 1)), 100, np.array([0.1]), 1.0)
+    >>> p = Polynomials(np.ones(1), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.ones(1),
+    ...                 1, False)
+    >>> phi, var = spectrum_with_variance(p, 2.0, np.zeros((1, 1)), 100, np.array([0.1]), 1.0)
     >>> phi, var
     (array([2.]), array([0.08]))
     """
-    na, nc = a.size - 1, c.size - 1
-    zinv = _delays(f, dt, max(a.size, c.size))
-    A = _polynomial(a, zinv)
-    C = _polynomial(c, zinv)
-    phi = noise_variance * np.abs(C / A) ** 2
-    jac = np.zeros((f.size, na + n_b + nc))
-    jac[:, :na] = -2.0 * phi[:, None] * (zinv[:, 1 : na + 1] / A[:, None]).real
-    jac[:, na + n_b :] = 2.0 * phi[:, None] * (zinv[:, 1 : nc + 1] / C[:, None]).real
-    variance = np.einsum("fi,ij,fj->f", jac, covariance, jac)
-    variance += (phi / noise_variance) ** 2 * 2.0 * noise_variance**2 / n_samples
+    cut = p.slices()
+    denominator = p.noise_denominator
+    zinv = _delays(f, dt, max(p.a.size, p.c.size, denominator.size))
+    A = _polynomial(p.a, zinv)
+    C = _polynomial(p.c, zinv)
+    D = _polynomial(p.d, zinv)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = noise_variance * np.abs(C / (A * _polynomial(denominator, zinv))) ** 2
+        jac = np.zeros((f.size, covariance.shape[0]))
+        jac[:, cut["a"]] = -2.0 * phi[:, None] * (zinv[:, 1 : p.a.size] / A[:, None]).real
+        jac[:, cut["c"]] = 2.0 * phi[:, None] * (zinv[:, 1 : p.c.size] / C[:, None]).real
+        jac[:, cut["d"]] = -2.0 * phi[:, None] * (zinv[:, 1 : p.d.size] / D[:, None]).real
+        variance = np.einsum("fi,ij,fj->f", jac, covariance, jac)
+        variance += (phi / noise_variance) ** 2 * 2.0 * noise_variance**2 / n_samples
     return phi, variance
 
 
@@ -191,35 +242,93 @@ def _pair_modes(
     return sorted(modes, key=lambda m: m.frequency_hz)
 
 
-def modes_with_uncertainty(
-    a: np.ndarray, b_free: np.ndarray, nc: int, covariance: np.ndarray, dt: float
-) -> list[ModeEstimate]:
-    """Return the complex pole pairs (roots of A) and zero pairs (roots of B) as modes.
+def _roots_with_gradient(p: Polynomials, names: tuple[str, ...]
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Roots (in z) of the named polynomials and their gradients w.r.t. the parameter vector."""
+    cut = p.slices()
+    d = p.vector().size
+    roots, gradients = [np.zeros(0, dtype=complex)], [np.zeros((0, d), dtype=complex)]
+    for name in names:
+        coefficients = p.b[p.nk:] if name == "b" else getattr(p, name)
+        if coefficients.size < 2 or coefficients[0] == 0:
+            continue
+        r, grad = _root_gradients(coefficients)
+        full = np.zeros((r.size, d), dtype=complex)
+        full[:, cut[name]] = grad if name == "b" else grad[:, 1:]
+        roots.append(r)
+        gradients.append(full)
+    return np.concatenate(roots), np.concatenate(gradients)
 
-    ``b_free`` holds ``b_0..b_{nb-1}`` (no delay zeros). Only roots with positive imaginary
-    part are listed (one per complex pair); real roots are skipped because they carry no
-    oscillation. Standard deviations use the root sensitivity ``dr/dp = -r^(n-i) / p'(r)``
-    (invalid for repeated roots), mapped through ``s = ln(r) / dt``.
+
+def plant_roots(p: Polynomials, covariance: np.ndarray, kind: str
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Plant poles (roots of A and F) or zeros (roots of B) in z with the sd of ``|root|``.
+
+    Examples
+    --------
+    >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.array([1.0, -1.0]), 1, False)
+    >>> roots, sd = plant_roots(p, np.diag([0.01, 0.0, 0.04]), "pole")
+    >>> np.sort(roots.real).tolist(), np.round(sd, 3).tolist()
+    ([0.5, 1.0], [0.1, 0.2])
+    """
+    roots, grad = _roots_with_gradient(p, ("a", "f") if kind == "pole" else ("b",))
+    if roots.size == 0:
+        return roots, np.zeros(0)
+    unit = np.conj(roots) / np.where(roots == 0, 1.0, np.abs(roots))
+    radius_grad = (unit[:, None] * grad).real
+    variance = np.einsum("ri,ij,rj->r", radius_grad, covariance, radius_grad)
+    return roots, np.sqrt(np.clip(variance, 0.0, None))
+
+
+def modes_with_uncertainty(p: Polynomials, covariance: np.ndarray, dt: float
+                           ) -> list[ModeEstimate]:
+    """Return the complex pole pairs (roots of A and F) and zero pairs (roots of B) as modes.
+
+    Only roots with positive imaginary part are listed (one per complex pair); real roots
+    carry no oscillation (see :func:`real_poles`). Standard deviations use the root
+    sensitivity ``dr/dp = -r^(n-i) / p'(r)`` (invalid for repeated roots), mapped through
+    ``s = ln(r) / dt``.
 
     Examples
     --------
     >>> r = 0.9 * np.exp(1j * 0.5)
-    >>> a = np.real(np.poly([r, np.conj(r)]))
-    >>> [round(m.frequency_hz, 4) for m in modes_with_uncertainty(a, np.array([1.0]), 0,
-    ...                                                          np.zeros((3, 3)), 1.0)]
+    >>> p = Polynomials(np.real(np.poly([r, np.conj(r)])), np.array([0.0, 1.0]), np.ones(1),
+    ...                 np.ones(1), np.ones(1), 1, False)
+    >>> [round(m.frequency_hz, 4) for m in modes_with_uncertainty(p, np.zeros((3, 3)), 1.0)]
     [0.0813]
     """
-    na, nb = a.size - 1, b_free.size
-    d = na + nb + nc
     modes = []
-    if na:
-        roots, grad = _root_gradients(a)
-        full = np.zeros((roots.size, d), dtype=complex)
-        full[:, :na] = grad[:, 1:]
-        modes += _pair_modes("pole", roots, full, covariance, dt)
-    if nb > 1 and b_free[0] != 0:
-        roots, grad = _root_gradients(b_free)
-        full = np.zeros((roots.size, d), dtype=complex)
-        full[:, na : na + nb] = grad
-        modes += _pair_modes("zero", roots, full, covariance, dt)
-    return modes
+    for kind, names in (("pole", ("a", "f")), ("zero", ("b",))):
+        roots, grad = _roots_with_gradient(p, names)
+        modes += _pair_modes(kind, roots, grad, covariance, dt)
+    return sorted(modes, key=lambda m: (m.kind != "pole", m.frequency_hz))
+
+
+def real_poles(p: Polynomials, covariance: np.ndarray, dt: float) -> list[RealPole]:
+    """Return the real plant poles, integrators marked, by decreasing ``z``.
+
+    A pole is an integrator when ``|z - 1|`` is within ``INTEGRATOR_SIGMAS`` standard
+    deviations of zero (or below ``1e-6`` for a model without covariance).
+
+    Examples
+    --------
+    >>> p = Polynomials(np.real(np.poly([1.0, 0.5])), np.array([0.0, 1.0]), np.ones(1),
+    ...                 np.ones(1), np.ones(1), 1, False)
+    >>> [(r.kind, round(r.z, 6), r.time_constant_s) for r in real_poles(p, np.zeros((3, 3)),
+    ...                                                                    0.1)]
+    [('integrator', 1.0, inf), ('real', 0.5, 0.14427)]
+    """
+    roots, sd = plant_roots(p, covariance, "pole")
+    out = []
+    for root, root_sd in zip(roots, sd, strict=True):
+        if abs(root.imag) > 1e-9 * max(1.0, abs(root)):
+            continue
+        z = float(root.real)
+        if abs(z - 1.0) <= max(INTEGRATOR_SIGMAS * root_sd, 1e-6):
+            out.append(RealPole("integrator", z, float(root_sd), math.inf))
+            continue
+        kind = "unstable" if abs(z) > 1.0 + INTEGRATOR_SIGMAS * root_sd else "real"
+        tau = -dt / math.log(abs(z)) if z != 0 and abs(z) != 1 else math.inf
+        out.append(RealPole(kind, z, float(root_sd), round(tau, 6)))
+    return sorted(out, key=lambda r: -r.z)
