@@ -18,7 +18,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import signal
 import sys
+import threading
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -27,8 +29,8 @@ import numpy as np
 
 from spacecraft.tree import TreeLayout
 
-__all__ = ["PeriodStart", "TreeSystem", "build_tree_system", "exudyn_module", "recorded_steps",
-           "solve_periods", "solver_settings"]
+__all__ = ["DeferredInterrupt", "PeriodStart", "TreeSystem", "build_tree_system", "exudyn_module",
+           "recorded_steps", "solve_periods", "solver_settings"]
 
 
 @functools.cache
@@ -42,7 +44,7 @@ def exudyn_module() -> ModuleType:
     """
     if "exudyn" not in sys.modules and not hasattr(sys, "exudynFast"):
         sys.exudynFast = True
-    with contextlib.redirect_stdout(io.StringIO()):
+    with DeferredInterrupt(), contextlib.redirect_stdout(io.StringIO()):
         import exudyn
     exudyn.config.printToConsole = False
     return exudyn
@@ -184,13 +186,60 @@ def solver_settings(steps: int, step: float) -> Any:
     return settings
 
 
+class DeferredInterrupt:
+    """Hold Ctrl-C back while Exudyn's C++ code runs, and raise it once that code has returned.
+
+    A ``KeyboardInterrupt`` raised inside a Python function that C++ calls (a pre-step user
+    function, a property getter) turns into a ``SystemError`` with a long traceback.  Inside
+    this context, SIGINT only sets :attr:`pending` (a :class:`PeriodStart` then stops the
+    solver at its next call); on leaving, a pending interrupt is raised as a plain
+    ``KeyboardInterrupt``.  Only Python's default handler in the main thread is replaced: a
+    handler of the caller's own, an ignored SIGINT or another thread are left as they are.
+
+    Examples
+    --------
+    >>> with DeferredInterrupt() as held:
+    ...     held.pending
+    False
+    >>> try:
+    ...     with DeferredInterrupt() as held:
+    ...         held._hold(signal.SIGINT, None)  # what Ctrl-C does in here
+    ...         print("the C++ call returns first")
+    ... except KeyboardInterrupt:
+    ...     print("then KeyboardInterrupt")
+    the C++ call returns first
+    then KeyboardInterrupt
+    """
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._previous: Any = None
+
+    def __enter__(self) -> DeferredInterrupt:
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._hold)
+        return self
+
+    def _hold(self, signum: int, frame: Any) -> None:
+        self.pending = True
+
+    def __exit__(self, kind: Any, value: Any, traceback: Any) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+        if self.pending and (kind is None or kind is KeyboardInterrupt):
+            raise KeyboardInterrupt from None
+
+
 class PeriodStart:
     """Pre-step user function that acts once, at the first integration step of each period.
 
     Exudyn calls a pre-step function before every step; with ``substeps`` steps per control
     period, :meth:`start_period` runs at steps 0, ``substeps``, ``2 substeps``, ... (counted
     by calls, since the time Exudyn passes is the end of the coming step).  An exception there
-    is kept in :attr:`error` and stops the solver; the caller raises it after the solve.
+    is kept in :attr:`error` and stops the solver; the caller raises it after the solve.  So
+    does a Ctrl-C held back by :attr:`interrupt` (set by :func:`solve_periods`).
     :meth:`within_period` runs before every other step (for a sensor that samples the state
     between period starts); its errors are kept the same way.
 
@@ -209,8 +258,12 @@ class PeriodStart:
         self.substeps = substeps
         self.step = 0
         self.error: BaseException | None = None
+        self.interrupt: DeferredInterrupt | None = None
 
     def __call__(self, mbs: Any, t: float) -> bool:
+        if self.interrupt is not None and self.interrupt.pending:
+            self.error = KeyboardInterrupt()
+            return False
         step = self.step
         self.step += 1
         try:
@@ -307,10 +360,12 @@ def solve_periods(mbs: Any, controller: PeriodStart, steps: int, step: float) ->
     ...
     ValueError: no command for step 4
     """
+    solver = exudyn_module().DynamicSolverType.RK44
     mbs.SetPreStepUserFunction(controller)
-    solved = mbs.SolveDynamic(solver_settings(steps, step),
-                              solverType=exudyn_module().DynamicSolverType.RK44,
-                              showHints=False, showCausingItems=False)
+    with DeferredInterrupt() as controller.interrupt:
+        solved = mbs.SolveDynamic(solver_settings(steps, step), solverType=solver,
+                                  showHints=False, showCausingItems=False)
+    controller.interrupt = None
     if controller.error is not None:
         raise controller.error
     if not solved or controller.step != steps:
