@@ -4,7 +4,8 @@ Depends on numpy, scipy and control only; never imports the other satid packages
 Plain arrays in, small result objects out:
 
 - data: :class:`Experiment` (one record), lists of them (multi-experiment data), CSV/NPZ files;
-- estimation: :func:`fit_armax` -> :class:`ArmaxModel` (frequency response and disturbance
+- estimation: :func:`fit_armax`, :func:`fit_arx`, :func:`fit_oe`, :func:`fit_bj` ->
+  :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
   :func:`load_model` reads any saved one;
@@ -16,6 +17,7 @@ Plain arrays in, small result objects out:
 """
 
 from identification.armax import fit_armax
+from identification.arx import fit_arx
 from identification.certification import ROBUST_K, Certification, Certifier, robust_index_curve
 from identification.data import Experiment, as_experiments
 from identification.dataio import read_csv, read_npz, write_csv, write_npz
@@ -48,6 +50,7 @@ from identification.model import (
     load_model,
 )
 from identification.order import OrderSelection, select_order
+from identification.output_error import fit_bj, fit_oe
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings, SettingError
@@ -85,6 +88,9 @@ __all__ = [
     "dwell_chirp",
     "etfe",
     "fit_armax",
+    "fit_arx",
+    "fit_bj",
+    "fit_oe",
     "load_model",
     "log_chirp",
     "read_csv",

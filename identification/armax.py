@@ -29,12 +29,19 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
-import scipy.linalg
 
 from identification.data import Experiment, as_experiments
 from identification.model import ArmaxModel
+from identification.pem import (
+    covariance,
+    inside_unit_circle,
+    minimise,
+    solve,
+    sum_of_squares,
+)
 from identification.polynomials import Polynomials
 from identification.predictor import (
     gradient_rows,
@@ -43,15 +50,11 @@ from identification.predictor import (
     start_index,
 )
 
-__all__ = ["MIN_SAMPLES_PER_PARAMETER", "fit_armax", "simulation_fit"]
+__all__ = ["MIN_SAMPLES_PER_PARAMETER", "differenced", "fit_armax", "simulation_fit"]
 
 MIN_SAMPLES_PER_PARAMETER = 10
 """Fewest prediction errors per estimated parameter that ``fit_armax`` accepts."""
 
-_MAX_C_RADIUS = 1.0 - 1e-6
-_MAX_DAMPING = 1e12
-_INITIAL_DAMPING = 1e-6
-_MIN_DAMPING = 1e-12
 
 Orders = tuple[int, int, int, int]
 
@@ -66,6 +69,7 @@ def fit_armax(
     max_iterations: int = 100,
     tolerance: float = 1e-7,
     initial: ArmaxModel | None = None,
+    integrator: bool = False,
 ) -> ArmaxModel:
     """Estimate ``A(q) y(t) = B(q) u(t - nk) + C(q) e(t)`` by the prediction-error method.
 
@@ -86,6 +90,11 @@ def fit_armax(
         Relative cost change and relative step size that stop the search (> 0).
     initial : ArmaxModel, optional
         Warm start (same orders), e.g. the previous model of a campaign.
+    integrator : bool
+        Fix an integrator in the noise model, ``C / (A (1 - q^-1))`` (ARIMAX), for outputs
+        that integrate their disturbance (an angle read from integrated rate): the fit is the
+        ARMAX fit of the differenced records ``(1 - q^-1) y``, ``(1 - q^-1) u``, which have the
+        same plant and the noise model C/A.
 
     The model has no offset term: remove the means first (:meth:`Experiment.detrend`).
 
@@ -104,8 +113,9 @@ def fit_armax(
     --------
     >>> rng = np.random.default_rng(1)
     >>> u, e = rng.standard_normal(2000), 0.1 * rng.standard_normal(2000)
-    >>> y = scipy.signal.lfilter([0.0, 1.0], [1.0, -0.8], u)
-    >>> y += scipy.signal.lfilter([1.0, 0.5], [1.0, -0.8], e)
+    >>> from scipy import signal
+    >>> y = signal.lfilter([0.0, 1.0], [1.0, -0.8], u)
+    >>> y += signal.lfilter([1.0, 0.5], [1.0, -0.8], e)
     >>> m = fit_armax(Experiment(u, y, dt=0.05), 1, 1, 1)
     >>> np.round(m.parameters, 2), m.converged
     (array([-0.8 ,  1.  ,  0.49]), True)
@@ -113,15 +123,32 @@ def fit_armax(
     orders = _check_orders(na, nb, nc, nk)
     experiments = as_experiments(data)
     _check_settings(max_iterations, tolerance)
+    if integrator:
+        model = fit_armax([differenced(e) for e in experiments], na, nb, nc, nk,
+                          max_iterations=max_iterations, tolerance=tolerance, initial=initial)
+        p = model.polynomials._replace(integrator=True)
+        return replace(model, integrator=True, fit_percent=simulation_fit(experiments, p))
     n_samples = _check_data(experiments, orders)
     if initial is None:
         theta = _initial_estimate(experiments, orders)
     else:
         theta = _warm_start(initial, orders)
-    theta, iterations, termination = _minimise(
-        experiments, orders, theta, max_iterations, tolerance
+    theta, iterations, termination = minimise(
+        _Criterion(experiments, orders), theta, max_iterations, tolerance
     )
     return _finish(experiments, orders, theta, n_samples, iterations, termination)
+
+
+def differenced(experiment: Experiment) -> Experiment:
+    """The record of ``(1 - q^-1) u`` and ``(1 - q^-1) y`` (one sample shorter).
+
+    Examples
+    --------
+    >>> differenced(Experiment([1.0, 3.0, 6.0], [0.0, 1.0, 1.0], dt=0.5)).u.tolist()
+    [2.0, 3.0]
+    """
+    return Experiment(np.diff(experiment.u), np.diff(experiment.y), experiment.dt,
+                      experiment.name, experiment.metadata)
 
 
 # ----- validation ------------------------------------------------------------------------
@@ -197,19 +224,16 @@ def _polynomials(theta: np.ndarray, orders: Orders) -> tuple[np.ndarray, np.ndar
 
 
 def _stabilised(theta: np.ndarray, orders: Orders) -> np.ndarray:
-    """Return ``theta`` with the roots of C reflected into the disc of radius ``_MAX_C_RADIUS``."""
+    """Return ``theta`` with the roots of C moved into the disc of radius ``MAX_ROOT_RADIUS``."""
     nc = orders[2]
     if nc == 0:
         return theta
-    roots = np.roots(np.concatenate(([1.0], theta[-nc:])))
-    radius = np.abs(roots)
-    if np.all(radius < _MAX_C_RADIUS):
+    c = np.concatenate(([1.0], theta[-nc:]))
+    inside = inside_unit_circle(c)
+    if inside is c:
         return theta
-    roots = np.where(radius > 1.0, 1.0 / np.conj(roots), roots)
-    radius = np.abs(roots)
-    roots = np.where(radius > _MAX_C_RADIUS, roots * (_MAX_C_RADIUS / radius), roots)
     out = theta.copy()
-    out[-nc:] = np.real(np.poly(roots))[1:]
+    out[-nc:] = inside[1:]
     return out
 
 
@@ -217,10 +241,6 @@ def _errors(experiments: list[Experiment], orders: Orders, theta: np.ndarray) ->
     a, b, c = _polynomials(theta, orders)
     k0 = start_index(orders[0], orders[1], orders[3])
     return [prediction_errors(a, b, c, e.y, e.u, k0) for e in experiments]
-
-
-def _cost(errors: list[np.ndarray]) -> float:
-    return float(sum(e @ e for e in errors))
 
 
 def _normal_equations(
@@ -243,20 +263,6 @@ def _normal_equations(
     return hessian, gradient
 
 
-def _solve(hessian: np.ndarray, gradient: np.ndarray, damping: float) -> np.ndarray:
-    """Solve ``(H + damping diag(H)) x = g`` with Jacobi scaling (least squares if singular)."""
-    scale = np.sqrt(np.diag(hessian))
-    scale[scale == 0] = 1.0
-    scaled = hessian / np.outer(scale, scale)
-    scaled[np.diag_indices_from(scaled)] += damping
-    rhs = gradient / scale
-    try:
-        x = scipy.linalg.cho_solve(scipy.linalg.cho_factor(scaled), rhs)
-    except np.linalg.LinAlgError:
-        x = np.linalg.lstsq(scaled, rhs, rcond=None)[0]
-    return x / scale
-
-
 # ----- start: Hannan-Rissanen ------------------------------------------------------------
 
 
@@ -276,7 +282,7 @@ def _least_squares(
     hessian, gradient = _normal_equations(
         experiments, orders, one, noise, [e.y for e in experiments]
     )
-    return _solve(hessian, gradient, 0.0)
+    return solve(hessian, gradient, 0.0)
 
 
 def _initial_estimate(experiments: list[Experiment], orders: Orders) -> np.ndarray:
@@ -293,67 +299,23 @@ def _initial_estimate(experiments: list[Experiment], orders: Orders) -> np.ndarr
 # ----- search ----------------------------------------------------------------------------
 
 
-def _minimise(
-    experiments: list[Experiment],
-    orders: Orders,
-    theta: np.ndarray,
-    max_iterations: int,
-    tolerance: float,
-) -> tuple[np.ndarray, int, str]:
-    """Levenberg-Marquardt on the summed squared prediction errors; return theta, steps, why.
+class _Criterion:
+    """The ARMAX prediction errors and gradient for :func:`identification.pem.minimise`."""
 
-    The damping follows the gain ratio rho = actual / predicted decrease (Nielsen's rule:
-    multiplied by ``max(1/3, 1 - (2 rho - 1)^3)`` after an accepted step, by a growing factor
-    after a rejected one) and is kept from one iteration to the next, so a lightly damped
-    plant does not creep along with a damping that is reset every time.  The search stops when
-    the undamped Gauss-Newton step predicts a relative decrease below ``tolerance``.
-    """
-    errors = _errors(experiments, orders, theta)
-    cost = _cost(errors)
-    damping = _INITIAL_DAMPING
-    for iteration in range(max_iterations):
-        c = _polynomials(theta, orders)[2]
-        hessian, gradient = _normal_equations(experiments, orders, c, errors)
-        newton = _solve(hessian, gradient, 0.0)
-        if newton @ (2 * gradient - hessian @ newton) <= tolerance * cost:
-            trial = _trial(experiments, orders, theta + newton)
-            if trial is not None and trial[2] <= cost:
-                return trial[0], iteration + 1, "cost"
-            return theta, iteration, "cost"
-        growth = 2.0
-        while True:
-            step = _solve(hessian, gradient, damping)
-            predicted = step @ (2 * gradient - hessian @ step)
-            trial = _trial(experiments, orders, theta + step)
-            gain = (cost - trial[2]) / predicted if trial is not None and predicted > 0 else -1.0
-            if gain > 0:
-                damping = max(damping * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
-                              _MIN_DAMPING)
-                break
-            damping *= growth
-            growth *= 2.0
-            if damping > _MAX_DAMPING:
-                return theta, iteration, "no_decrease"
-        new_theta, errors, new_cost = trial
-        decrease = (cost - new_cost) / cost
-        size = np.linalg.norm(new_theta - theta) / (np.linalg.norm(theta) + np.finfo(float).tiny)
-        theta, cost = new_theta, new_cost
-        if decrease < tolerance:
-            return theta, iteration + 1, "cost"
-        if size < tolerance:
-            return theta, iteration + 1, "step"
-    return theta, max_iterations, "max_iterations"
+    def __init__(self, experiments: list[Experiment], orders: Orders):
+        self.experiments = experiments
+        self.orders = orders
 
+    def errors(self, theta: np.ndarray) -> list[np.ndarray]:
+        return _errors(self.experiments, self.orders, theta)
 
-def _trial(experiments: list[Experiment], orders: Orders, theta: np.ndarray
-           ) -> tuple[np.ndarray, list[np.ndarray], float] | None:
-    """The stabilised trial parameters with their errors and cost (None if not finite)."""
-    if not np.all(np.isfinite(theta)):
-        return None
-    theta = _stabilised(theta, orders)
-    errors = _errors(experiments, orders, theta)
-    cost = _cost(errors)
-    return (theta, errors, cost) if np.isfinite(cost) else None
+    def normal_equations(self, theta: np.ndarray, errors: list[np.ndarray]
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        c = _polynomials(theta, self.orders)[2]
+        return _normal_equations(self.experiments, self.orders, c, errors)
+
+    def stabilised(self, theta: np.ndarray) -> np.ndarray:
+        return _stabilised(theta, self.orders)
 
 
 # ----- result ----------------------------------------------------------------------------
@@ -371,14 +333,10 @@ def _finish(
     one = np.ones(1)
     a, b, c = _polynomials(theta, orders)
     errors = _errors(experiments, orders, theta)
-    cost = _cost(errors)
+    cost = sum_of_squares(errors)
     d = theta.size
     noise_variance = cost / (n_samples - d)
     hessian, _ = _normal_equations(experiments, orders, c, errors)
-    scale = np.sqrt(np.diag(hessian))
-    scale[scale == 0] = 1.0
-    inverse = np.linalg.pinv(hessian / np.outer(scale, scale), hermitian=True)
-    covariance = noise_variance * inverse / np.outer(scale, scale)
     return ArmaxModel(
         a,
         b,
@@ -386,7 +344,7 @@ def _finish(
         nk,
         experiments[0].dt,
         noise_variance,
-        0.5 * (covariance + covariance.T),
+        covariance(hessian, noise_variance),
         cost / n_samples,
         n_samples,
         simulation_fit(experiments, Polynomials(a, b, c, one, one, nk, False)),
@@ -404,7 +362,8 @@ def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
     >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
     ...                 np.ones(1), 1, False)
     >>> u = np.r_[1.0, np.zeros(9)]
-    >>> simulation_fit([Experiment(u, scipy.signal.lfilter(p.b, p.a, u), 1.0)], p)
+    >>> from scipy import signal
+    >>> simulation_fit([Experiment(u, signal.lfilter(p.b, p.a, u), 1.0)], p)
     100.0
     """
     miss = spread = 0.0

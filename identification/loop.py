@@ -455,7 +455,7 @@ def evaluate_iteration(
                                        rolloff_decades=settings.rolloff_decades)
     worst_hz, worst_db = max_in_band(f_hz, weighted, settings.band_hz)
     # The first samples of each experiment condition the predictor; their residuals are zero.
-    start = max(len(model.a), len(model.b)) - 1
+    start = model.polynomials.start
     errors = [e[start:] for e in model.residuals(list(experiments))]
     return IterationRecord(
         index=index,

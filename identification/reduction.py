@@ -165,7 +165,8 @@ def reduce(
     >>> bool(r.max_error < 0.01 * r.peak_gain), r.hankel_singular_values.round(3)
     (True, array([15.028,  0.421]))
     """
-    a_poly, b_poly, dt = np.asarray(model.a, float), np.asarray(model.b, float), float(model.dt)
+    a_poly = np.convolve(np.asarray(model.a, float), np.asarray(getattr(model, "f", [1.0]), float))
+    b_poly, dt = np.asarray(model.b, float), float(model.dt)
     method = _choice("method", method, METHODS)
     tolerance = _positive("tolerance", tolerance)
     band = _band(keep_band, dt)

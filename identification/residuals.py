@@ -33,11 +33,12 @@ for one experiment, the textbook form)::
 
     Q = N (N + 2) sum_{k=1}^{M} r_e(k)^2 / n_k   ~   chi^2(M - n_c)
 
-The degrees of freedom subtract the ``n_c`` parameters that only the noise model C has. Box &
-Jenkins' rule for ARMA residuals would subtract ``n_a + n_c``, but in ARMAX the input fixes A
-as well: Monte Carlo of correct ARMAX(2,2,2) models rejected 9.0 % at a 5 % level with
-``M - n_a - n_c`` (M = 10) and 3.5 % with ``M - n_c``, and ARX models (n_c = 0) 6.8 % with
-``M - n_a`` and 4.0 % with ``M``. The whiteness verdict is ``p-value >= alpha``.
+The degrees of freedom subtract the ``n_c`` (BJ: ``n_c + n_d``) parameters that only the
+noise model has. Box & Jenkins' rule for ARMA residuals would subtract ``n_a + n_c``, but in
+ARMAX the input fixes A as well: Monte Carlo of correct ARMAX(2,2,2) models rejected 9.0 % at
+a 5 % level with ``M - n_a - n_c`` (M = 10) and 3.5 % with ``M - n_c``, and ARX models
+(n_c = 0) 6.8 % with ``M - n_a`` and 4.0 % with ``M``. The whiteness verdict is
+``p-value >= alpha``.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ class ResidualTests:
     ljung_box : float
         Ljung-Box statistic Q over lags 1..M.
     ljung_box_dof : int
-        Its chi-square degrees of freedom, ``M - n_c``.
+        Its chi-square degrees of freedom, ``M - n_c - n_d``.
     ljung_box_p_value : float
         ``P(chi^2 > Q)``.
     whiteness_passed, autocorrelation_passed, independence_passed, passed : bool
@@ -168,14 +169,16 @@ def residual_tests(
     (True, 10, 0.0576)
     """
     experiments = as_experiments(data)
-    start = max(len(model.a), len(model.b)) - 1
+    polynomials = getattr(model, "polynomials", None)
+    start = (polynomials.start if polynomials is not None
+             else max(len(model.a), len(model.b)) - 1)
     max_lag = _max_lag(max_lag, min(len(e) for e in experiments) - start)
     alpha = _alpha(alpha)
-    dof = max_lag - (len(model.c) - 1)
+    dof = max_lag - (len(model.c) - 1) - (len(getattr(model, "d", (1.0,))) - 1)
     if dof < 1:
         raise ValueError(
-            f"max_lag must exceed n_c = {max_lag - dof} of the model (Ljung-Box degrees "
-            f"of freedom max_lag - n_c must be >= 1), got max_lag={max_lag}"
+            f"max_lag must exceed n_c + n_d = {max_lag - dof} of the model (Ljung-Box degrees "
+            f"of freedom max_lag - n_c - n_d must be >= 1), got max_lag={max_lag}"
         )
     residuals = _residual_arrays(model, experiments)
     errors = [e[start:] - e[start:].mean() for e in residuals]

@@ -138,7 +138,7 @@ def test_experiments_are_pooled_without_crossing_boundaries():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"max_lag": 1}, "max_lag must exceed n_c = 1"),
+        ({"max_lag": 1}, "max_lag must exceed n_c \\+ n_d = 1"),
         ({"max_lag": 0}, "max_lag must be between 1 and"),
         ({"max_lag": 5000}, "max_lag must be between 1 and 3997"),
         ({"max_lag": 2.5}, "max_lag must be an integer"),

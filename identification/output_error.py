@@ -1,0 +1,335 @@
+"""Output-error and Box-Jenkins estimation: structures whose plant has its own denominator F.
+
+``fit_bj`` estimates ``y = B/F u(t - nk) + C/(D (1 - q^-1)^i) e`` and ``fit_oe`` the special
+case ``C = D = 1`` (MATLAB ``bj`` and ``oe``), by minimising the summed squared one-step
+prediction errors of all experiments jointly with the search of :mod:`identification.pem`.
+
+Each experiment carries its own initial state: ``B/F`` runs from the record's first sample
+and the free response of ``1/F`` it starts with is estimated by least squares at every
+evaluation (:func:`identification.predictor.condition`); these nuisance coefficients are
+projected out of the gradient (variable projection), so the Gauss-Newton step and the
+covariance are those of the joint problem in the model parameters.
+
+The gradient ``Psi = -de/dtheta`` with ``L = D (1 - q^-1)^i / C`` (``w = y - x``,
+``x = B/F u``, the conditioning of the noise filter as in ARMAX)::
+
+    b_j:  L [u(t - nk - j) / F]        f_i: -L [x(t - i) / F]
+    c_i:  e(t - i) / C                 d_i: -(1 / C) [(1 - q^-1)^i w](t - i)
+
+Start: the plant from the Hannan-Rissanen estimate of an ARMAX model with ``na = nf``
+(its A as F, its B as B), the noise model from a Hannan-Rissanen ARMA(nd, nc) fit of the
+plant's output error ``y - B/F u`` (differenced with the integrator). C is kept inside the
+unit circle (the predictor's stability); F is not constrained (an unstable plant only
+costs what its simulation costs, and is reported by ``is_stable``).
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import signal
+
+from identification.armax import MIN_SAMPLES_PER_PARAMETER, fit_armax, simulation_fit
+from identification.data import Experiment, as_experiments
+from identification.model import BjModel, OeModel
+from identification.pem import (
+    covariance,
+    inside_unit_circle,
+    minimise,
+    solve,
+    sum_of_squares,
+)
+from identification.polynomials import Polynomials
+from identification.predictor import Conditioned, condition
+
+__all__ = ["fit_bj", "fit_oe"]
+
+
+def fit_bj(
+    data: Experiment | Sequence[Experiment],
+    nb: int = 8,
+    nc: int = 8,
+    nd: int = 8,
+    nf: int = 8,
+    nk: int = 1,
+    *,
+    integrator: bool = False,
+    max_iterations: int = 100,
+    tolerance: float = 1e-7,
+) -> BjModel:
+    """Estimate the Box-Jenkins model ``y = B/F u(t - nk) + C/D e`` (MATLAB ``bj``).
+
+    Parameters
+    ----------
+    data : Experiment or sequence of Experiment
+        Estimation data; several experiments are fitted jointly, each with its own initial
+        state. Remove the means first (:meth:`Experiment.detrend`).
+    nb : int
+        Number of B coefficients (>= 1).
+    nc, nd : int
+        Orders of the noise model's C and D (>= 0).
+    nf : int
+        Order of F (>= 1).
+    nk : int
+        Input delay in samples (>= 0).
+    integrator : bool
+        Fix an integrator in the noise model, ``C / (D (1 - q^-1))``.
+    max_iterations, tolerance
+        As for :func:`~identification.armax.fit_armax`.
+
+    Returns
+    -------
+    BjModel
+
+    Raises
+    ------
+    ValueError
+        For orders out of range (named), too few samples per parameter, or an input or
+        output without variation.
+
+    Examples
+    --------
+    A second-order plant with a first-order noise model of its own poles:
+
+    >>> rng = np.random.default_rng(1)
+    >>> u, e = rng.standard_normal(3000), 0.1 * rng.standard_normal(3000)
+    >>> y = signal.lfilter([0.0, 1.0, 0.5], [1.0, -1.5, 0.7], u)
+    >>> y += signal.lfilter([1.0, 0.4], [1.0, -0.95], e)
+    >>> m = fit_bj(Experiment(u, y, dt=0.05), nb=2, nc=1, nd=1, nf=2)
+    >>> np.round(m.parameters, 2), m.converged
+    (array([ 1.  ,  0.5 ,  0.39, -0.95, -1.5 ,  0.7 ]), True)
+    """
+    sizes = _check_orders({"nb": nb, "nc": nc, "nd": nd, "nf": nf, "nk": nk})
+    return _fit(BjModel, data, sizes, bool(integrator), max_iterations, tolerance)
+
+
+def fit_oe(
+    data: Experiment | Sequence[Experiment],
+    nb: int = 8,
+    nf: int = 8,
+    nk: int = 1,
+    *,
+    max_iterations: int = 100,
+    tolerance: float = 1e-7,
+) -> OeModel:
+    """Estimate the output-error model ``y = B/F u(t - nk) + e`` (MATLAB ``oe``).
+
+    Parameters as :func:`fit_bj` (no noise model: the criterion is the simulation error).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(2)
+    >>> u = rng.standard_normal(2000)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + 0.1 * rng.standard_normal(2000)
+    >>> m = fit_oe(Experiment(u, y, dt=0.1), nb=1, nf=1)
+    >>> np.round(m.parameters, 2).tolist(), round(m.fit_percent)
+    ([0.5, -0.9], 90)
+    """
+    sizes = _check_orders({"nb": nb, "nc": 0, "nd": 0, "nf": nf, "nk": nk})
+    return _fit(OeModel, data, sizes, False, max_iterations, tolerance)
+
+
+Sizes = dict[str, int]
+
+
+def _check_orders(orders: dict[str, object]) -> Sizes:
+    for name, value in orders.items():
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        smallest = 1 if name in ("nb", "nf") else 0
+        if value < smallest:
+            raise ValueError(f"{name} = {value} is not allowed: need {name} >= {smallest}")
+    return {name: int(value) for name, value in orders.items()}  # type: ignore[arg-type]
+
+
+def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experiment],
+         sizes: Sizes, integrator: bool, max_iterations: int, tolerance: float
+         ) -> OeModel | BjModel:
+    experiments = as_experiments(data)
+    if (isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral)
+            or max_iterations < 0):
+        raise ValueError(f"max_iterations must be an integer >= 0, got {max_iterations!r}")
+    if not isinstance(tolerance, numbers.Real) or not (0 < tolerance < 1):
+        raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
+    template = _template(sizes, integrator)
+    n_samples = _check_data(experiments, template, sizes)
+    criterion = _Criterion(experiments, template)
+    theta = criterion.stabilised(_initial_estimate(experiments, template, sizes))
+    theta, iterations, termination = minimise(criterion, theta, max_iterations, tolerance)
+    errors = criterion.errors(theta)
+    cost = sum_of_squares(errors)
+    noise_variance = cost / (n_samples - theta.size)
+    hessian, _ = criterion.normal_equations(theta, errors)
+    p = template.with_vector(theta)
+    return cls(p.a, p.b, p.c, p.nk, experiments[0].dt, noise_variance,
+               covariance(hessian, noise_variance), cost / n_samples, n_samples,
+               simulation_fit(experiments, p), iterations, termination != "max_iterations",
+               termination, d=p.d, f=p.f, integrator=integrator)
+
+
+def _template(sizes: Sizes, integrator: bool) -> Polynomials:
+    def monic(n: int) -> np.ndarray:
+        return np.concatenate(([1.0], np.zeros(n)))
+
+    b = np.concatenate((np.zeros(sizes["nk"]), np.ones(sizes["nb"])))
+    return Polynomials(np.ones(1), b, monic(sizes["nc"]), monic(sizes["nd"]),
+                       monic(sizes["nf"]), sizes["nk"], integrator)
+
+
+def _check_data(experiments: list[Experiment], template: Polynomials, sizes: Sizes) -> int:
+    k0 = template.start
+    for index, e in enumerate(experiments):
+        if len(e) <= k0 + template.transient_states:
+            raise ValueError(
+                f"experiment {index} has {len(e)} samples; the orders need more than "
+                f"{k0 + template.transient_states} (conditioning and initial state)")
+    n_samples = sum(len(e) - k0 for e in experiments)
+    d = template.vector().size
+    needed = MIN_SAMPLES_PER_PARAMETER * (d + template.transient_states * len(experiments))
+    if n_samples < needed:
+        orders = ", ".join(f"{k}={v}" for k, v in sizes.items())
+        raise ValueError(
+            f"orders {orders} give {d} parameters (and {template.transient_states} initial-state "
+            f"coefficients per experiment), which need at least {needed} prediction errors "
+            f"({MIN_SAMPLES_PER_PARAMETER} per parameter); the data give {n_samples}")
+    for name in ("u", "y"):
+        if all(np.ptp(getattr(e, name)) == 0 for e in experiments):
+            raise ValueError(f"{name} has zero variance in every experiment: nothing to identify")
+    return n_samples
+
+
+class _Criterion:
+    """Prediction errors and projected gradient of B/F + C/(D (1 - q^-1)^i) structures."""
+
+    def __init__(self, experiments: list[Experiment], template: Polynomials):
+        self.experiments = experiments
+        self.template = template
+        self._seen: tuple[bytes, list[Conditioned]] | None = None
+
+    def conditioned(self, theta: np.ndarray) -> list[Conditioned]:
+        key = theta.tobytes()
+        if self._seen is None or self._seen[0] != key:
+            p = self.template.with_vector(theta)
+            self._seen = (key, [condition(p, e.y, e.u) for e in self.experiments])
+        return self._seen[1]
+
+    def errors(self, theta: np.ndarray) -> list[np.ndarray]:
+        return [seen.e for seen in self.conditioned(theta)]
+
+    def stabilised(self, theta: np.ndarray) -> np.ndarray:
+        cut = self.template.slices()["c"]
+        if cut.stop == cut.start:
+            return theta
+        c = np.concatenate(([1.0], theta[cut]))
+        inside = inside_unit_circle(c)
+        if inside is c:
+            return theta
+        out = theta.copy()
+        out[cut] = inside[1:]
+        return out
+
+    def normal_equations(self, theta: np.ndarray, errors: list[np.ndarray]
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        p = self.template.with_vector(theta)
+        k0 = p.start
+        d = theta.size
+        hessian, gradient = np.zeros((d, d)), np.zeros(d)
+        for e, seen in zip(self.experiments, self.conditioned(theta), strict=True):
+            rows = _gradient_rows(p, e.u, seen)[:, k0:]
+            basis = seen.basis[:, k0:] if seen.basis is not None else None
+            if basis is not None:  # project out the initial-state directions
+                q, _ = np.linalg.qr(basis.T)
+                rows = rows - (rows @ q) @ q.T
+            hessian += rows @ rows.T
+            gradient += np.dot(rows, seen.e[k0:])
+        return hessian, gradient
+
+
+def _shifted(s: np.ndarray, lags: range) -> np.ndarray:
+    """Rows ``s(t - lag)`` (zero before the record) for each lag."""
+    out = np.zeros((len(lags), s.size))
+    for row, lag in enumerate(lags):
+        out[row, lag:] = s[: s.size - lag]
+    return out
+
+
+def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarray:
+    """``Psi^T`` over the whole record (rows in parameter order; use columns ``t >= start``)."""
+    nb, nc, nd, nf = p.sizes[1], p.sizes[2], p.sizes[3], p.sizes[4]
+    k0 = p.start
+    n = u.size
+    plant = np.vstack((_shifted(signal.lfilter([1.0], p.f, u), range(p.nk, p.nk + nb)),
+                       -_shifted(signal.lfilter([1.0], p.f, seen.x), range(1, nf + 1))))
+    denominator = p.noise_denominator
+    if denominator.size > 1:
+        plant = signal.lfilter(denominator, [1.0], plant, axis=1)
+    rows = [plant]
+    if nd:
+        dw = np.diff(seen.w, prepend=0.0) if p.integrator else seen.w
+        rows.append(-_shifted(dw, range(1, nd + 1)))
+    if nb + nf + nd:
+        stacked = np.vstack(rows)
+        stacked[:, :k0] = 0.0
+        stacked = signal.lfilter([1.0], p.c, stacked, axis=1) if nc else stacked
+    else:
+        stacked = np.zeros((0, n))
+    noise = _shifted(seen.e, range(1, nc + 1))
+    if nc:
+        noise = signal.lfilter([1.0], p.c, noise, axis=1)
+    ordered = [stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]]
+    return np.vstack(ordered)
+
+
+def _initial_estimate(experiments: list[Experiment], template: Polynomials, sizes: Sizes
+                      ) -> np.ndarray:
+    nb, nf, nk = sizes["nb"], sizes["nf"], sizes["nk"]
+    plant = fit_armax(experiments, nf, nb, nf, nk, max_iterations=0)
+    f = inside_unit_circle(plant.a)  # an unstable start would make the simulation diverge
+    p = template._replace(b=plant.b, f=f)
+    noise = np.zeros(sizes["nc"] + sizes["nd"])
+    if noise.size:
+        noise = _arma_start(experiments, p, sizes["nd"], sizes["nc"])
+    cut = template.slices()
+    theta = np.zeros(template.vector().size)
+    theta[cut["b"]] = plant.b[nk:]
+    theta[cut["f"]] = f[1:]
+    theta[cut["c"]] = noise[sizes["nd"]:]
+    theta[cut["d"]] = noise[: sizes["nd"]]
+    return theta
+
+
+def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
+                ) -> np.ndarray:
+    """Hannan-Rissanen ARMA(nd, nc) of the output error ``v``: ``[d1..d_nd, c1..c_nc]``."""
+    plain = p._replace(c=np.ones(1), d=np.ones(1))
+    series = [condition(plain, e.y, e.u).v[plain.start:] for e in experiments]
+    order = max(3 * max(nd, nc), 8)
+    innovations = _ar_residuals(series, order)
+    regressors, targets = [], []
+    for v, eps in zip(series, innovations, strict=True):
+        lag = order + max(nd, nc)
+        rows = [-v[lag - i: v.size - i] for i in range(1, nd + 1)]
+        rows += [eps[lag - i: v.size - i] for i in range(1, nc + 1)]
+        regressors.append(np.vstack(rows))
+        targets.append(v[lag:])
+    x = np.hstack(regressors)
+    theta = solve(x @ x.T, x @ np.concatenate(targets), 0.0)
+    theta[nd:] = inside_unit_circle(np.concatenate(([1.0], theta[nd:])))[1:]
+    return theta
+
+
+def _ar_residuals(series: list[np.ndarray], order: int) -> list[np.ndarray]:
+    """Residuals of one long AR(order) fitted to all series jointly (zero for t < order)."""
+    x = np.hstack([np.vstack([-v[order - i: v.size - i] for i in range(1, order + 1)])
+                   for v in series])
+    target = np.concatenate([v[order:] for v in series])
+    ar = solve(x @ x.T, x @ target, 0.0)
+    a = np.concatenate(([1.0], ar))
+    out = []
+    for v in series:
+        r = np.convolve(v, a)[: v.size]
+        r[:order] = 0.0
+        out.append(r)
+    return out
