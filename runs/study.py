@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from acs.star_tracker import StarTrackerConfig
 from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
 from runs.experimenters.testbed import design_torque_limit
@@ -96,13 +97,15 @@ class RunConfig:
     ``controller_bandwidth_hz`` (below the band of interest) on the excitation axis; the
     identification input is then the total wheel torque (:mod:`acs.attitude_hold`), and the
     excitation is designed within ``1 - controller_headroom`` of the torque limit so that the
-    sum stays inside it.
+    sum stays inside it.  ``attitude_determination`` says what the hold acts on: ``"mekf"``
+    (the default) the on-board filter's estimate from the gyro and the ``[star_tracker]``,
+    ``"truth"`` the plant's true attitude and rate (:mod:`runs.experimenters.closed_loop`).
 
     Examples
     --------
     >>> RunConfig(seed=3)  # doctest: +NORMALIZE_WHITESPACE
     RunConfig(seed=3, plant='spacecraft', closed_loop=False, controller_bandwidth_hz=0.01,
-              controller_damping=0.7, controller_headroom=0.3)
+              controller_damping=0.7, controller_headroom=0.3, attitude_determination='mekf')
     >>> RunConfig(plant="rig")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
@@ -117,6 +120,9 @@ class RunConfig:
     controller_damping: float = setting(0.7, gt=0, le=10, doc="attitude hold damping ratio")
     controller_headroom: float = setting(0.3, ge=0, lt=1,
                                          doc="share of the torque limit kept for the hold")
+    attitude_determination: str = setting("mekf", choices=("mekf", "truth"),
+                                          doc="what the closed-loop hold acts on: the MEKF "
+                                          "estimate or the true attitude")
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -124,7 +130,8 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class StudyConfig(TomlConfig):
-    """A whole study: ``[spacecraft]``, ``[testbed]``, ``[gyro]``, ``[identification]``, ``[run]``.
+    """A whole study: ``[spacecraft]``, ``[testbed]``, ``[gyro]``, ``[star_tracker]``,
+    ``[identification]``, ``[run]``.
 
     ``run.plant`` says which plant table is driven; the other one is carried along unused.
 
@@ -142,6 +149,7 @@ class StudyConfig(TomlConfig):
     spacecraft: SpacecraftConfig = field(default_factory=SpacecraftConfig)
     testbed: TestbedConfig = field(default_factory=TestbedConfig)
     gyro: GyroConfig = field(default_factory=GyroConfig)
+    star_tracker: StarTrackerConfig = field(default_factory=StarTrackerConfig)
     identification: IdentificationConfig = field(default_factory=IdentificationConfig)
     run: RunConfig = field(default_factory=RunConfig)
 

@@ -1,0 +1,405 @@
+"""Six-state multiplicative extended Kalman filter: gyro delta angles plus star tracker fixes.
+
+Formulation (Markley & Crassidis, *Fundamentals of Spacecraft Attitude Determination and
+Control*, ch. 6, in DESIGN section 7's conventions):
+
+* Reference: the unit quaternion ``q`` of the body-to-inertial attitude, and the gyro bias
+  ``b`` (``measured rate = true rate + b + noise``).  States: the body-axis attitude error
+  ``dtheta`` (``R_true = R_est expm([dtheta x])``) and the bias error ``db = b_true - b``.
+* Propagation over a gyro period ``dt`` with delta angle ``dA``: ``phi = dA - b dt``,
+  ``q <- q * exp(phi)``; error transition for the constant rate ``w = phi / dt`` over the step,
+  exactly: ``Phi11 = expm(-[phi x])``, ``Phi12 = -int_0^dt expm(-[w x] s) ds``; discrete
+  noise for angle random walk ``sigma_v`` [rad/sqrt(s)] and rate random walk ``sigma_u``
+  [rad/s^1.5] (Farrenkopf's form): ``Q11 = (sigma_v^2 dt + sigma_u^2 dt^3 / 3) I``,
+  ``Q12 = -sigma_u^2 dt^2 / 2 I``, ``Q22 = sigma_u^2 dt I``.
+* Update with a fix ``R_m`` of covariance ``Rm``: residual ``z = log(R_est^T R_m)``, ``H = [I 0]``,
+  Joseph-form covariance update, then the reset ``q <- q * exp(dtheta)``, ``b <- b + db``.
+* Latency by the time tag, by reprocessing: the filter keeps the states, covariances and
+  delta angles of the last ``max_latency_s``; a fix tagged ``t_m`` in the past rolls the filter
+  back to ``t_m`` (propagating the part of a gyro period up to it at that period's constant
+  rate), updates there, and propagates the stored delta angles forward again.  The result is
+  exactly the filter that had the fix at ``t_m`` (no approximation of the measurement
+  transition or of the process noise in between), for the cost of re-propagating
+  ``latency / dt`` steps per fix (2 at 0.1 s and 20 Hz).  Fixes must come in time-tag order.
+
+The hot path is plain floats for the quaternion and the transition matrix and two 6 x 6 numpy
+products for the covariance (``benchmarks/mekf_speed.py``).
+
+Examples
+--------
+A still spacecraft, a perfect gyro and one fix 0.001 rad off about x: the estimate moves by
+the Kalman gain's share of it.
+
+>>> f = Mekf(np.eye(3), arw=1e-5, rrw=1e-7, initial_attitude_sigma=1e-3,
+...          initial_bias_sigma=1e-5)
+>>> f.propagate((0.0, 0.0, 0.0), 0.05)
+>>> c, s = math.cos(1e-3), math.sin(1e-3)
+>>> fix = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+>>> innovation = f.update(fix, np.eye(3) * 1e-6, f.t)
+>>> round(float(rotation_vector(f.quaternion)[0] / 1e-3), 4), f.covariance.shape
+(0.5, (6, 6))
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from acs.rotations import (
+    Quaternion,
+    check_rotation,
+    matrix_from_quaternion,
+    multiply,
+    quaternion_from_matrix,
+    quaternion_from_vector,
+    rotation_vector,
+)
+
+__all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
+           "transition"]
+
+_TIME_TOLERANCE = 1e-9
+
+
+def transition(phi: Sequence[float], dt: float) -> np.ndarray:
+    """Exact error-state transition (6, 6) over ``dt`` for the constant rate ``phi / dt``.
+
+    Examples
+    --------
+    >>> transition((0.0, 0.0, 0.0), 0.1)[0].round(12).tolist()
+    [1.0, 0.0, 0.0, -0.1, -0.0, -0.0]
+    """
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-10:  # series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4
+        s1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)
+        c2 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0)
+        s3 = 1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0)
+    else:
+        a = math.sqrt(a2)
+        s1 = math.sin(a) / a
+        c2 = (1.0 - math.cos(a)) / a2
+        s3 = (a - math.sin(a)) / (a2 * a)
+    # K = [phi x], K^2 = phi phi^T - a2 I
+    xx, yy, zz, xy, xz, yz = x * x - a2, y * y - a2, z * z - a2, x * y, x * z, y * z
+    # Phi11 = expm(-K) = I - s1 K + c2 K^2;  Phi12 = -dt (I - c2 K + s3 K^2)
+    d = -dt
+    return np.array([
+        1.0 + c2 * xx, s1 * z + c2 * xy, -s1 * y + c2 * xz,
+        d * (1.0 + s3 * xx), d * (c2 * z + s3 * xy), d * (-c2 * y + s3 * xz),
+        -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
+        d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
+        s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
+        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz),
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 1.0]).reshape(6, 6)
+
+
+def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
+    """Discrete process noise (6, 6) of angle and rate random walk over ``dt`` (Farrenkopf).
+
+    Examples
+    --------
+    >>> float(process_noise(1.0, 0.0, 0.5)[0, 0]), float(process_noise(0.0, 1.0, 2.0)[0, 3])
+    (0.5, -2.0)
+    """
+    v2, u2 = arw * arw, rrw * rrw
+    eye = np.eye(3)
+    return np.block([[(v2 * dt + u2 * dt**3 / 3.0) * eye, -u2 * dt**2 / 2.0 * eye],
+                     [-u2 * dt**2 / 2.0 * eye, u2 * dt * eye]])
+
+
+def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """``Phi P Phi^T + Q``, symmetrized; works on one (6, 6) matrix or a stack (..., 6, 6).
+
+    Examples
+    --------
+    >>> float(propagate_covariance(np.eye(6), transition((0.0, 0.0, 0.0), 1.0), 0 * np.eye(6))[0, 0])
+    2.0
+    """
+    P = Phi @ P @ Phi.swapaxes(-1, -2) + Q
+    return (P + P.swapaxes(-1, -2)) * 0.5
+
+
+def joseph_update(P: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman gain and Joseph-form posterior for an attitude fix (``H = [I 0]``).
+
+    Parameters
+    ----------
+    P : ndarray, shape (..., 6, 6)
+        Prior covariance (one or a stack).
+    noise : ndarray, shape (..., 3, 3)
+        Covariance of the fix [rad^2].
+
+    Returns
+    -------
+    gain : ndarray, shape (..., 6, 3)
+    posterior : ndarray, shape (..., 6, 6)
+        ``(I - K H) P (I - K H)^T + K R K^T``, symmetrized.
+
+    Examples
+    --------
+    >>> gain, posterior = joseph_update(np.eye(6), np.eye(3))
+    >>> float(gain[0, 0]), float(posterior[0, 0]), float(posterior[3, 3])
+    (0.5, 0.5, 1.0)
+    """
+    S = P[..., :3, :3] + noise
+    gain = np.swapaxes(np.linalg.solve(S, P[..., :3, :]), -1, -2)  # P H^T S^-1
+    joseph = np.broadcast_to(np.eye(6), P.shape).copy()
+    joseph[..., :, :3] -= gain
+    P = joseph @ P @ np.swapaxes(joseph, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
+    return gain, 0.5 * (P + np.swapaxes(P, -1, -2))
+
+
+@dataclass(frozen=True)
+class Innovation:
+    """What one fix told the filter.
+
+    Attributes
+    ----------
+    residual : ndarray, shape (3,)
+        ``log(R_est^T R_meas)`` at the fix's time tag, before the update [rad].
+    covariance : ndarray, shape (3, 3)
+        Its predicted covariance ``H P H^T + Rm`` [rad^2].
+
+    Examples
+    --------
+    >>> Innovation(np.zeros(3), np.eye(3)).normalized().tolist()
+    [0.0, 0.0, 0.0]
+    """
+
+    residual: np.ndarray
+    covariance: np.ndarray
+
+    def normalized(self) -> np.ndarray:
+        """The residual whitened by the Cholesky factor of its covariance (unit covariance)."""
+        return np.linalg.solve(np.linalg.cholesky(self.covariance), self.residual)
+
+
+class _State(NamedTuple):
+    t: float
+    q: Quaternion
+    bias: tuple[float, float, float]
+    P: np.ndarray
+
+
+class Mekf:
+    """The six-state MEKF (attitude error, gyro bias), stepped by gyro and star tracker data.
+
+    Parameters
+    ----------
+    initial_attitude : ndarray, shape (3, 3)
+        Body-to-inertial attitude estimate at ``t0``.
+    arw : float
+        Gyro angle random walk [rad/sqrt(s)], >= 0.
+    rrw : float
+        Gyro rate random walk (bias drift) [rad/s^1.5], >= 0.
+    initial_attitude_sigma : float
+        1-sigma error of ``initial_attitude`` per axis [rad], > 0.
+    initial_bias_sigma : float
+        1-sigma error of ``initial_bias`` per axis [rad/s], > 0.
+    initial_bias : sequence of 3 floats
+        Bias estimate at ``t0`` [rad/s].
+    t0 : float
+        Time of the initial estimate [s].
+    max_latency_s : float
+        How far back a fix's time tag may lie [s] (the history kept for reprocessing).
+
+    Examples
+    --------
+    >>> f = Mekf(np.eye(3), arw=2.6e-5, rrw=1e-7)
+    >>> for _ in range(20):
+    ...     f.propagate((0.001, 0.0, 0.0), 0.05)
+    >>> round(f.t, 12), [round(v, 12) for v in rotation_vector(f.quaternion)]
+    (1.0, [0.02, 0.0, 0.0])
+    """
+
+    def __init__(self, initial_attitude: np.ndarray, arw: float, rrw: float, *,
+                 initial_attitude_sigma: float = 0.01, initial_bias_sigma: float = 1e-4,
+                 initial_bias: Sequence[float] = (0.0, 0.0, 0.0), t0: float = 0.0,
+                 max_latency_s: float = 1.0):
+        for name, value in (("arw", arw), ("rrw", rrw), ("max_latency_s", max_latency_s)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name, value in (("initial_attitude_sigma", initial_attitude_sigma),
+                            ("initial_bias_sigma", initial_bias_sigma)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        bias = np.asarray(initial_bias, dtype=float)
+        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
+            raise ValueError(f"initial_bias must be 3 finite numbers [rad/s], got {initial_bias!r}")
+        if not (isinstance(t0, int | float) and math.isfinite(t0)):
+            raise ValueError(f"t0 must be a finite time [s], got {t0!r}")
+        self.arw = float(arw)
+        self.rrw = float(rrw)
+        self.max_latency_s = float(max_latency_s)
+        q = quaternion_from_matrix(check_rotation(initial_attitude, "initial_attitude"))
+        P = np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)
+        self._state = _State(float(t0), q, tuple(bias.tolist()), P)
+        self._history: deque[tuple[_State, tuple[float, float, float], float]] = deque()
+        self._last_fix = -math.inf
+        self._noise: dict[float, np.ndarray] = {}
+
+    # -- estimates --------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time of the current estimate [s]."""
+        return self._state.t
+
+    @property
+    def quaternion(self) -> Quaternion:
+        """Body-to-inertial attitude estimate as a unit quaternion ``(x, y, z, w)``."""
+        return self._state.q
+
+    @property
+    def attitude(self) -> np.ndarray:
+        """Body-to-inertial attitude estimate (3, 3)."""
+        return matrix_from_quaternion(self._state.q)
+
+    @property
+    def bias(self) -> np.ndarray:
+        """Gyro bias estimate (3,) [rad/s]."""
+        return np.array(self._state.bias)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
+        return self._state.P.copy()
+
+    # -- propagation ------------------------------------------------------------------------
+    def propagate(self, delta_angle: Sequence[float], dt: float) -> None:
+        """Advance by one gyro period: ``delta_angle`` [rad] turned over the last ``dt`` [s].
+
+        Raises
+        ------
+        ValueError
+            For a non-finite delta angle or a ``dt`` that is not a finite number > 0.
+        """
+        delta = tuple(map(float, delta_angle))
+        if len(delta) != 3 or not math.isfinite(delta[0] + delta[1] + delta[2] + dt) \
+                or not dt > 0:
+            raise ValueError(f"delta_angle must be 3 finite numbers [rad] and dt a finite "
+                             f"number > 0 [s], got {delta_angle!r}, {dt!r}")
+        state = self._state
+        history = self._history
+        history.append((state, delta, dt))
+        cutoff = state.t + dt - self.max_latency_s - _TIME_TOLERANCE
+        while history[0][0].t < cutoff and len(history) > 1:
+            history.popleft()
+        self._state = self._advance(state, delta, dt)
+
+    def _advance(self, state: _State, delta: tuple[float, float, float], dt: float) -> _State:
+        bx, by, bz = state.bias
+        phi = (delta[0] - bx * dt, delta[1] - by * dt, delta[2] - bz * dt)
+        q = multiply(state.q, quaternion_from_vector(phi))
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+        P = propagate_covariance(state.P, transition(phi, dt), self._process_noise(dt))
+        return _State(state.t + dt, q, state.bias, P)
+
+    def _process_noise(self, dt: float) -> np.ndarray:
+        noise = self._noise.get(dt)
+        if noise is None:
+            noise = self._noise[dt] = process_noise(self.arw, self.rrw, dt)
+        return noise
+
+    # -- update -----------------------------------------------------------------------------
+    def update(self, measured_attitude: np.ndarray, covariance: np.ndarray,
+               t_meas: float | None = None) -> Innovation:
+        """Correct the estimate with a star tracker fix exposed at ``t_meas``.
+
+        Parameters
+        ----------
+        measured_attitude : ndarray, shape (3, 3)
+            Measured body-to-inertial attitude.
+        covariance : ndarray, shape (3, 3)
+            Covariance of the fix's error ``dtheta`` in body axes [rad^2], positive definite.
+        t_meas : float, optional
+            The fix's time tag [s], at most ``max_latency_s`` before :attr:`t` and not after
+            it (default :attr:`t`: no latency).
+
+        Returns
+        -------
+        Innovation
+            The residual at ``t_meas`` and its predicted covariance.
+
+        Raises
+        ------
+        ValueError
+            For a non-rotation or non-finite fix, a covariance that is not symmetric positive
+            definite, or a time tag outside the history or before the previous fix's.
+        """
+        fix = check_rotation(measured_attitude, "measured_attitude")
+        noise = _checked_covariance(covariance)
+        now = self._state.t
+        tag = now if t_meas is None else t_meas
+        if not (isinstance(tag, int | float) and math.isfinite(tag)):
+            raise ValueError(f"t_meas must be a finite time [s], got {t_meas!r}")
+        if tag > now + _TIME_TOLERANCE:
+            raise ValueError(f"t_meas {tag!r} s is after the filter's time {now!r} s")
+        if tag < self._last_fix - _TIME_TOLERANCE:
+            raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
+                             " s (fixes must come in time-tag order)")
+        if tag >= now - _TIME_TOLERANCE:
+            self._state, innovation = self._corrected(self._state, fix, noise)
+        else:
+            innovation = self._reprocess(tag, fix, noise)
+        self._last_fix = tag
+        return innovation
+
+    def _reprocess(self, tag: float, fix: np.ndarray, noise: np.ndarray) -> Innovation:
+        steps = list(self._history)
+        start = next((i for i in range(len(steps) - 1, -1, -1)
+                      if steps[i][0].t <= tag + _TIME_TOLERANCE), None)
+        if start is None:
+            oldest = steps[0][0].t if steps else self._state.t
+            raise ValueError(f"t_meas {tag!r} s is older than the filter's history "
+                             f"(from {oldest!r} s; max_latency_s = {self.max_latency_s:g})")
+        state, delta, dt = steps[start]
+        kept = steps[:start]
+        before = tag - state.t
+        if before > _TIME_TOLERANCE:  # the fix falls inside this gyro period
+            share = before / dt
+            part = tuple(v * share for v in delta)
+            state = self._advance(state, part, before)
+            kept.append((steps[start][0], part, before))
+            rest = tuple(v - p for v, p in zip(delta, part, strict=True))
+            after = [(rest, dt - before)] + [(d, h) for _, d, h in steps[start + 1:]]
+        else:
+            after = [(d, h) for _, d, h in steps[start:]]
+        state, innovation = self._corrected(state, fix, noise)
+        for d, h in after:
+            kept.append((state, d, h))
+            state = self._advance(state, d, h)
+        self._history = deque(kept)
+        self._state = state
+        return innovation
+
+    def _corrected(self, state: _State, fix: np.ndarray, noise: np.ndarray
+                   ) -> tuple[_State, Innovation]:
+        qx, qy, qz, qw = state.q
+        residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_matrix(fix)))
+        gain, P = joseph_update(state.P, noise)
+        correction = gain @ residual
+        q = multiply(state.q, quaternion_from_vector(correction[:3]))
+        norm = math.sqrt(sum(v * v for v in q))
+        bias = tuple((np.array(state.bias) + correction[3:]).tolist())
+        corrected = _State(state.t, tuple(v / norm for v in q), bias, P)
+        return corrected, Innovation(np.array(residual), state.P[:3, :3] + noise)
+
+
+def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
+    array = np.asarray(covariance, dtype=float)
+    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+        raise ValueError(f"covariance must be a finite 3 x 3 matrix [rad^2], got shape "
+                         f"{array.shape}")
+    if np.max(np.abs(array - array.T)) > 1e-9 * np.max(np.abs(array)) or \
+            np.linalg.eigvalsh(array)[0] <= 0:
+        raise ValueError("covariance must be symmetric positive definite")
+    return array

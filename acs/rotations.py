@@ -1,0 +1,173 @@
+"""Rotations for the flight software: unit quaternions (scalar last), matrices, rotation vectors.
+
+Convention (DESIGN section 7): an attitude is the body-to-inertial rotation ``R`` (``v_inertial
+= R v_body``); its quaternion ``q = (x, y, z, w)`` is Hamilton's, so ``R(p * q) = R(p) R(q)``
+and a body-axis rotation increment ``phi`` moves ``q`` to ``q * exp(phi)``.  Scalar functions
+work on plain floats (the filter's hot path); the ``*_vectors`` ones on stacks of arrays.
+
+Examples
+--------
+>>> q = quaternion_from_vector((0.0, 0.0, math.pi / 2))
+>>> matrix_from_quaternion(q).round(12).tolist()[0]
+[0.0, -1.0, 0.0]
+>>> [round(v, 12) for v in rotation_vector(quaternion_from_matrix(matrix_from_quaternion(q)))]
+[0.0, 0.0, 1.570796326795]
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["Quaternion", "check_rotation", "matrix_from_quaternion", "multiply",
+           "quaternion_from_matrix", "quaternion_from_vector", "rotation_vector",
+           "rotation_vectors"]
+
+Quaternion = tuple[float, float, float, float]
+"""A unit quaternion ``(x, y, z, w)``, scalar last."""
+
+
+def multiply(p: Quaternion, q: Quaternion) -> Quaternion:
+    """Hamilton product ``p * q`` (first ``p``, then ``q`` in body axes).
+
+    Examples
+    --------
+    >>> multiply((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0))
+    (1.0, 0.0, 0.0, 0.0)
+    """
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    return (pw * qx + qw * px + py * qz - pz * qy,
+            pw * qy + qw * py + pz * qx - px * qz,
+            pw * qz + qw * pz + px * qy - py * qx,
+            pw * qw - px * qx - py * qy - pz * qz)
+
+
+def quaternion_from_vector(phi: Sequence[float]) -> Quaternion:
+    """Quaternion of the rotation by the rotation vector ``phi`` [rad].
+
+    Examples
+    --------
+    >>> [round(v, 12) for v in quaternion_from_vector((math.pi, 0.0, 0.0))]
+    [1.0, 0.0, 0.0, 0.0]
+    """
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < 1e-8:  # sin(a/2)/a to second order
+        half = 0.5 - angle * angle / 48.0
+        return (half * x, half * y, half * z, 1.0 - angle * angle / 8.0)
+    half = math.sin(0.5 * angle) / angle
+    return (half * x, half * y, half * z, math.cos(0.5 * angle))
+
+
+def rotation_vector(q: Quaternion) -> tuple[float, float, float]:
+    """Rotation vector [rad] of a unit quaternion, angle in [0, pi].
+
+    Examples
+    --------
+    >>> [round(v, 9) + 0.0 for v in rotation_vector((0.0, 0.0, 0.6, -0.8))]  # = (0, 0, -0.6, 0.8)
+    [0.0, 0.0, -1.287002218]
+    """
+    x, y, z, w = q
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    sine = math.sqrt(x * x + y * y + z * z)
+    if sine < 1e-8:
+        scale = 2.0 / w * (1.0 + sine * sine / (3.0 * w * w))
+    else:
+        scale = 2.0 * math.atan2(sine, w) / sine
+    return (scale * x, scale * y, scale * z)
+
+
+def matrix_from_quaternion(q: Quaternion) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion.
+
+    Examples
+    --------
+    >>> matrix_from_quaternion((0.0, 0.0, 0.0, 1.0)).tolist()[1]
+    [0.0, 1.0, 0.0]
+    """
+    x, y, z, w = q
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+def quaternion_from_matrix(matrix: np.ndarray) -> Quaternion:
+    """Unit quaternion (w >= 0) of a rotation matrix, by Shepperd's method.
+
+    Examples
+    --------
+    >>> quaternion_from_matrix(np.eye(3))
+    (0.0, 0.0, 0.0, 1.0)
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(matrix, float).tolist()
+    trace = m00 + m11 + m22
+    if trace >= max(m00, m11, m22):
+        w = 0.5 * math.sqrt(1.0 + trace)
+        f = 0.25 / w
+        q = ((m21 - m12) * f, (m02 - m20) * f, (m10 - m01) * f, w)
+    elif m00 >= m11 and m00 >= m22:
+        x = 0.5 * math.sqrt(1.0 + m00 - m11 - m22)
+        f = 0.25 / x
+        q = (x, (m01 + m10) * f, (m02 + m20) * f, (m21 - m12) * f)
+    elif m11 >= m22:
+        y = 0.5 * math.sqrt(1.0 - m00 + m11 - m22)
+        f = 0.25 / y
+        q = ((m01 + m10) * f, y, (m12 + m21) * f, (m02 - m20) * f)
+    else:
+        z = 0.5 * math.sqrt(1.0 - m00 - m11 + m22)
+        f = 0.25 / z
+        q = ((m02 + m20) * f, (m12 + m21) * f, z, (m10 - m01) * f)
+    if q[3] < 0.0:
+        q = (-q[0], -q[1], -q[2], -q[3])
+    norm = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+
+
+def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np.ndarray:
+    """Return ``matrix`` as a float (3, 3) array, or raise ValueError naming it.
+
+    Raises
+    ------
+    ValueError
+        If it is not finite, not 3 x 3, or not orthonormal with determinant +1 (within
+        ``tolerance``).
+
+    Examples
+    --------
+    >>> check_rotation(2 * np.eye(3), "attitude")
+    Traceback (most recent call last):
+    ...
+    ValueError: attitude must be a rotation matrix (orthonormal, det +1)
+    """
+    array = np.asarray(matrix, dtype=float)
+    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got shape "
+                         f"{array.shape}")
+    if np.max(np.abs(array.T @ array - np.eye(3))) > tolerance or np.linalg.det(array) < 0:
+        raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
+    return array
+
+
+def rotation_vectors(rotations: np.ndarray) -> np.ndarray:
+    """Rotation vectors [rad] of a stack of rotation matrices (N, 3, 3), angles up to pi.
+
+    Examples
+    --------
+    >>> c, s = math.cos(0.3), math.sin(0.3)
+    >>> rotation_vectors(np.array([[[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]])).round(12)
+    array([[0. , 0. , 0.3]])
+    """
+    quaternions = np.array([quaternion_from_matrix(r) for r in np.asarray(rotations, float)])
+    if len(quaternions) == 0:
+        return np.zeros((0, 3))
+    sine = np.linalg.norm(quaternions[:, :3], axis=1)
+    w = quaternions[:, 3]
+    safe = np.where(sine > 1e-8, sine, 1.0)
+    scale = np.where(sine > 1e-8, 2.0 * np.arctan2(sine, w) / safe,
+                     2.0 / w * (1.0 + sine**2 / (3.0 * w**2)))
+    return quaternions[:, :3] * scale[:, None]

@@ -1,0 +1,257 @@
+"""The six-state MEKF against exact rotations, closed-form covariances, Riccati and Monte Carlo.
+
+Synthetic data, no plant: the truth turns at a constant body rate ``w`` (``R(t) = R0 expm([w x]
+t)`` exactly), the gyro is the exact discretisation of angle plus rate random walk
+(``dA = w dt + (b_k + b_k+1) dt / 2 + sqrt(sv^2 dt + su^2 dt^3 / 12) n``, ``b`` a random walk
+of ``su sqrt(dt)`` per step; Markley & Crassidis eq. 6.xx), the star tracker is
+:class:`acs.StarTracker`.  The Monte Carlo runs at a 5 Hz gyro and a 1 Hz tracker (the same
+algebra as 20 Hz / 5 Hz, a quarter of the steps) so that 30 runs of 600 s take seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import linalg, stats
+from scipy.spatial.transform import Rotation
+
+from acs import ARCSEC, Mekf, StarTracker, StarTrackerConfig, estimate_attitude
+from acs.mekf import joseph_update, process_noise, propagate_covariance, transition
+from acs.rotations import rotation_vectors
+
+ARW = 2.6e-5   # rad/sqrt(s): 0.09 deg/sqrt(h), the G364's
+RRW = 2e-7     # rad/s^1.5
+DEG = math.pi / 180.0
+DT = 0.2       # s: the Monte Carlo's gyro period (5 steps per 1 Hz fix)
+
+
+def _truth(rate: np.ndarray, count: int, dt: float, start: np.ndarray) -> np.ndarray:
+    """Attitudes at t_k = k dt, k = 0 .. count, for a constant body rate."""
+    steps = Rotation.from_rotvec(np.outer(np.arange(count + 1) * dt, rate))
+    return (Rotation.from_matrix(start) * steps).as_matrix()
+
+
+def _gyro(rng: np.random.Generator, rate: np.ndarray, count: int, dt: float, bias0: np.ndarray,
+          arw: float = ARW, rrw: float = RRW) -> tuple[np.ndarray, np.ndarray]:
+    """Delta angles over [t_(k-1), t_k], k = 1 .. count, and the true bias at t_k, k = 0 .. count."""
+    walk = rrw * math.sqrt(dt) * rng.standard_normal((count, 3))
+    bias = np.vstack([bias0, bias0 + np.cumsum(walk, axis=0)])
+    white = math.sqrt(arw**2 * dt + rrw**2 * dt**3 / 12.0) * rng.standard_normal((count, 3))
+    delta = rate * dt + 0.5 * (bias[:-1] + bias[1:]) * dt + white
+    return delta, bias
+
+
+def _errors(estimate_attitude_k: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return rotation_vectors(np.einsum("kji,kjl->kil", estimate_attitude_k, truth))
+
+
+def test_noise_free_propagation_follows_an_exact_rotation():
+    """A perfect gyro at a constant rate: < 1e-9 rad from the exact rotation after 100 s."""
+    for rate in (np.array([1.0, 2.0, -3.0]) / math.sqrt(14) * DEG, np.array([0.0, 0.0, 5 * DEG])):
+        start = Rotation.from_rotvec([0.3, -0.2, 0.1]).as_matrix()
+        filt = Mekf(start, ARW, RRW)
+        for _ in range(2000):
+            filt.propagate(rate * 0.05, 0.05)
+        truth = _truth(rate, 2000, 0.05, start)[-1]
+        assert np.linalg.norm(_errors(filt.attitude[None], truth[None])) < 1e-9
+        assert filt.t == pytest.approx(100.0, abs=1e-9)
+
+
+def test_propagated_covariance_is_the_random_walk_closed_form():
+    """At rest, no fixes: P_att(t) = s_a0^2 + s_b0^2 t^2 + s_v^2 t + s_u^2 t^3 / 3 per axis."""
+    sa, sb = 1e-4, 1e-5
+    filt = Mekf(np.eye(3), ARW, RRW, initial_attitude_sigma=sa, initial_bias_sigma=sb)
+    dt = 0.05
+    for _ in range(6000):
+        filt.propagate((0.0, 0.0, 0.0), dt)
+    t = filt.t
+    P = filt.covariance
+    expected_att = sa**2 + sb**2 * t**2 + ARW**2 * t + RRW**2 * t**3 / 3.0
+    np.testing.assert_allclose(np.diag(P)[:3], expected_att, rtol=1e-9)
+    np.testing.assert_allclose(np.diag(P)[3:], sb**2 + RRW**2 * t, rtol=1e-9)
+    np.testing.assert_allclose(np.diag(P[:3, 3:]), -(sb**2 * t + RRW**2 * t**2 / 2), rtol=1e-9)
+
+
+def _monte_carlo(runs: int, duration: float, dt: float, tracker: StarTrackerConfig,
+                 rate: np.ndarray, sigma_a0: float, sigma_b0: float):
+    count = round(duration / dt)
+    out = []
+    for run in range(runs):
+        rng = np.random.default_rng([11, run])
+        start = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+        truth = _truth(rate, count, dt, start)
+        delta, bias = _gyro(rng, rate, count, dt, sigma_b0 * rng.standard_normal(3))
+        fixes = StarTracker(tracker, rng).measure(dt * np.arange(count + 1), truth)
+        initial = truth[0] @ Rotation.from_rotvec(sigma_a0 * rng.standard_normal(3)).as_matrix()
+        est = estimate_attitude(delta, dt, fixes, ARW, RRW, initial, sigma_a0, sigma_b0)
+        error = np.hstack([_errors(est.attitude, truth[1:]), bias[1:] - est.bias])
+        nees = np.einsum("ki,kij,kj->k", error, np.linalg.inv(est.covariance), error)
+        normalized = np.array([i.normalized() for i in est.innovations])
+        out.append((est, error, nees, normalized))
+    return out
+
+
+@pytest.fixture(scope="module")
+def monte_carlo():
+    tracker = StarTrackerConfig(update_rate_hz=1.0, latency_s=0.0)
+    rate = np.array([0.0, 0.0, 0.1 * DEG])  # about the boresight
+    return tracker, rate, _monte_carlo(30, 600.0, DT, tracker, rate, 1e-3, 1e-4)
+
+
+def test_monte_carlo_nees_is_chi_square_with_six_degrees_of_freedom(monte_carlo):
+    """30 runs x 600 s: at 60 instants (every 10 s) the run-average NEES lies in the two-sided
+    95 % chi-square(6 x 30) / 30 interval; expected 57 of 60, at least 51 required (binomial
+    tail 1e-3); the mean over runs of each run's time-averaged NEES is within 3 standard
+    errors (from the 30 run means, which carry the errors' correlation in time) of 6."""
+    _, _, runs = monte_carlo
+    nees = np.array([r[2] for r in runs])           # (30, 3000)
+    per_10_s = round(10.0 / DT)
+    checkpoints = nees[:, per_10_s - 1::per_10_s]   # t = 10, 20, ..., 600 s
+    low, high = stats.chi2.ppf([0.025, 0.975], 6 * 30) / 30
+    inside = np.mean((checkpoints.mean(axis=0) > low) & (checkpoints.mean(axis=0) < high))
+    assert inside >= 51 / 60
+    run_means = nees.mean(axis=1)
+    assert abs(run_means.mean() - 6.0) < 3.0 * run_means.std(ddof=1) / math.sqrt(len(runs))
+
+
+def test_normalized_innovations_are_white_with_unit_variance(monte_carlo):
+    """30 x 600 fixes: lag 1-5 autocorrelation per axis within 3 / sqrt(N), variance 1 +- 3 sqrt(2/N)."""
+    _, _, runs = monte_carlo
+    innovations = [r[3] for r in runs]
+    total = sum(len(v) for v in innovations)
+    variance = sum(np.sum(v**2, axis=0) for v in innovations) / total
+    assert np.all(np.abs(variance - 1.0) < 3 * math.sqrt(2.0 / total))
+    for lag in range(1, 6):
+        products = sum(np.sum(v[lag:] * v[:-lag], axis=0) for v in innovations)
+        correlation = products / (variance * (total - lag * len(innovations)))
+        assert np.all(np.abs(correlation) < 3.0 / math.sqrt(total)), (lag, correlation)
+
+
+def test_steady_state_attitude_sigma_is_the_riccati_solution(monte_carlo):
+    """The filter's covariance after a fix and the Monte Carlo error sd (last 300 s) match the
+    posterior of the discrete algebraic Riccati equation of one fix interval (10 gyro steps)."""
+    tracker, rate, runs = monte_carlo
+    dt, steps = DT, round(1.0 / DT)
+    Phi = transition(rate * dt, dt)
+    Q = process_noise(ARW, RRW, dt)
+    A, Qm = np.eye(6), np.zeros((6, 6))
+    for _ in range(steps):
+        A, Qm = Phi @ A, Phi @ Qm @ Phi.T + Q
+    H = np.hstack([np.eye(3), np.zeros((3, 3))])
+    R = tracker.noise_covariance
+    prior = linalg.solve_discrete_are(A.T, H.T, Qm, R)
+    posterior = prior - prior @ H.T @ np.linalg.solve(H @ prior @ H.T + R, H @ prior)
+    riccati = np.sqrt(np.diag(posterior)[:3])
+    est = runs[0][0]
+    after_fix = est.covariance[steps - 1::steps]       # t = 1, 2, ... s, just after each fix
+    np.testing.assert_allclose(np.sqrt(np.diagonal(after_fix[-1])[:3]), riccati, rtol=0.01)
+    errors = np.concatenate([r[1][steps - 1::steps][300:, :3] for r in runs])
+    np.testing.assert_allclose(errors.std(axis=0), riccati, rtol=0.10)
+    assert riccati[2] > 3 * riccati[0]  # about the boresight, the tracker is 7x worse
+
+
+def test_bias_converges_within_three_sigma_in_under_300_s(monte_carlo):
+    """From 1e-4 rad/s (20 deg/h) initial sigma: by 300 s every run's bias error is inside its
+    3 sigma and stays there (99.7 % expected per sample, 99 % of 30 x 3 x 300 s required),
+    and sigma has fallen below 5 % of the initial one."""
+    _, _, runs = monte_carlo
+    at_300 = round(300.0 / DT) - 1
+    sigma = np.sqrt(np.diagonal(runs[0][0].covariance, axis1=1, axis2=2)[:, 3:])
+    assert np.all(sigma[at_300] < 0.05 * 1e-4)
+    inside = np.array([np.abs(r[1][at_300:, 3:]) <= 3 * sigma[at_300:] for r in runs])
+    assert np.mean(inside[:, 0]) >= 0.97   # at 300 s itself
+    assert np.mean(inside) >= 0.99
+
+
+def test_covariance_stays_symmetric_positive_definite_over_a_million_steps():
+    """200 chains x 5000 steps of the filter's own covariance recursion (random rates, a fix
+    every 4 steps): symmetric to rounding and positive definite at every checked step."""
+    rng = np.random.default_rng(5)
+    chains, steps, dt = 200, 5000, 0.05
+    Phi = np.array([transition(rng.normal(scale=0.05, size=3) * dt, dt) for _ in range(chains)])
+    Q = process_noise(ARW, RRW, dt)
+    noise = StarTrackerConfig().noise_covariance
+    P = np.broadcast_to(np.diag([1e-4] * 3 + [1e-8] * 3), (chains, 6, 6)).copy()
+    smallest = np.inf
+    for step in range(steps):
+        P = propagate_covariance(P, Phi, Q)
+        if step % 4 == 3:
+            _, P = joseph_update(P, noise)
+        if step % 50 == 0 or step == steps - 1:
+            assert np.array_equal(P, np.swapaxes(P, 1, 2))
+            smallest = min(smallest, float(np.linalg.eigvalsh(P)[:, 0].min()))
+            assert smallest > 0
+    assert np.all(np.isfinite(P))
+
+
+def test_latency_compensation_by_time_tag_during_a_slew():
+    """0.5 deg/s about x, fixes 0.2 s late: used as current they pull the estimate ~360 arcsec
+    behind; used at their time tag the error stays at the noise level."""
+    dt, duration = 0.05, 120.0
+    count = round(duration / dt)
+    rate = np.array([0.5 * DEG, 0.0, 0.0])
+    rng = np.random.default_rng(8)
+    truth = _truth(rate, count, dt, np.eye(3))
+    delta, bias = _gyro(rng, rate, count, dt, np.zeros(3))
+    fixes = StarTracker(StarTrackerConfig(latency_s=0.2), rng).measure(
+        dt * np.arange(count + 1), truth)
+    late = {}
+    for compensate in (True, False):
+        est = estimate_attitude(delta, dt, fixes, ARW, RRW, truth[0], 1e-4, 1e-5,
+                                compensate_latency=compensate)
+        late[compensate] = _errors(est.attitude, truth[1:])[count // 2:] / ARCSEC
+    assert np.mean(late[False][:, 0]) == pytest.approx(360.0, rel=0.05)  # R_true = R_est e^+
+    assert abs(np.mean(late[True][:, 0])) < 3.0
+    assert np.sqrt(np.mean(late[True][:, 0] ** 2)) < 10.0
+
+
+def test_reprocessing_a_late_fix_equals_having_it_on_time():
+    """Delayed-state reprocessing is exact: a fix 3 steps late (and one between gyro samples)
+    leaves the same estimate as the same fix used at its time tag."""
+    rng = np.random.default_rng(3)
+    dt = 0.05
+    delta = rng.normal(scale=1e-3, size=(10, 3))
+    fix = Rotation.from_rotvec([1e-3, -2e-3, 5e-4]).as_matrix()
+    noise = np.diag([1e-8, 2e-8, 3e-8])
+    for tag_step in (4.0, 4.4):
+        on_time, late = Mekf(np.eye(3), ARW, RRW), Mekf(np.eye(3), ARW, RRW)
+        for k in range(10):  # gyro period k spans [k dt, (k + 1) dt]
+            share = tag_step - k
+            if 0 < share < 1:  # split this period at the tag, as the late filter must
+                on_time.propagate(delta[k] * share, share * dt)
+                on_time.update(fix, noise)
+                on_time.propagate(delta[k] * (1 - share), (1 - share) * dt)
+            else:
+                on_time.propagate(delta[k], dt)
+                if k + 1 == tag_step:
+                    on_time.update(fix, noise)
+            late.propagate(delta[k], dt)
+            if k + 1 == 7:
+                late.update(fix, noise, t_meas=tag_step * dt)
+        np.testing.assert_allclose(late.attitude, on_time.attitude, atol=1e-13)
+        np.testing.assert_allclose(late.bias, on_time.bias, atol=1e-15)
+        np.testing.assert_allclose(late.covariance, on_time.covariance, rtol=1e-9, atol=1e-22)
+
+
+def test_bad_filter_input_raises_clear_value_errors():
+    filt = Mekf(np.eye(3), ARW, RRW)
+    with pytest.raises(ValueError, match="delta_angle must be 3 finite numbers"):
+        filt.propagate((math.nan, 0.0, 0.0), 0.05)
+    filt.propagate((0.0, 0.0, 0.0), 0.05)
+    with pytest.raises(ValueError, match="measured_attitude must be a rotation matrix"):
+        filt.update(np.diag([1.0, 1.0, -1.0]), np.eye(3) * 1e-8)
+    with pytest.raises(ValueError, match="measured_attitude must be a finite"):
+        filt.update(np.full((3, 3), math.nan), np.eye(3) * 1e-8)
+    with pytest.raises(ValueError, match="covariance must be symmetric positive definite"):
+        filt.update(np.eye(3), -np.eye(3))
+    with pytest.raises(ValueError, match="older than the filter's history"):
+        filt.update(np.eye(3), np.eye(3) * 1e-8, t_meas=-5.0)
+    with pytest.raises(ValueError, match="after the filter's time"):
+        filt.update(np.eye(3), np.eye(3) * 1e-8, t_meas=1.0)
+    with pytest.raises(ValueError, match="arw must be a finite number >= 0"):
+        Mekf(np.eye(3), -1.0, RRW)
+    with pytest.raises(ValueError, match="initial_attitude must be a rotation"):
+        Mekf(np.ones((3, 3)), ARW, RRW)
+    assert np.all(np.isfinite(filt.covariance)) and np.all(np.isfinite(filt.attitude))
