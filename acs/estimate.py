@@ -2,6 +2,8 @@
 
 Examples
 --------
+>>> from acs.star_tracker import StarTrackerSamples
+
 A perfect gyro turning at 0.01 rad/s about z for 10 s and no fixes: the estimate follows.
 
 >>> delta = np.tile([0.0, 0.0, 0.0005], (200, 1))
@@ -21,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from acs.mekf import Mekf
-from acs.star_tracker import StarTrackerSamples
 
 __all__ = ["AttitudeEstimate", "estimate_attitude"]
 

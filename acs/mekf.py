@@ -120,7 +120,8 @@ def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.nd
 
     Examples
     --------
-    >>> float(propagate_covariance(np.eye(6), transition((0.0, 0.0, 0.0), 1.0), 0 * np.eye(6))[0, 0])
+    >>> Phi = transition((0.0, 0.0, 0.0), 1.0)
+    >>> float(propagate_covariance(np.eye(6), Phi, np.zeros((6, 6)))[0, 0])
     2.0
     """
     P = Phi @ P @ Phi.swapaxes(-1, -2) + Q

@@ -32,8 +32,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acs.rotations import matrix_from_quaternion, multiply, quaternion_from_matrix, \
-    quaternion_from_vector
+from acs.rotations import (
+    matrix_from_quaternion,
+    multiply,
+    quaternion_from_matrix,
+    quaternion_from_vector,
+)
 from tomlconfig import ConfigError, TomlConfig, check_fields, setting
 
 __all__ = ["ARCSEC", "StarTracker", "StarTrackerConfig", "StarTrackerSamples", "sensor_frame"]

@@ -35,7 +35,7 @@ def _truth(rate: np.ndarray, count: int, dt: float, start: np.ndarray) -> np.nda
 
 def _gyro(rng: np.random.Generator, rate: np.ndarray, count: int, dt: float, bias0: np.ndarray,
           arw: float = ARW, rrw: float = RRW) -> tuple[np.ndarray, np.ndarray]:
-    """Delta angles over [t_(k-1), t_k], k = 1 .. count, and the true bias at t_k, k = 0 .. count."""
+    """Delta angles over [t_(k-1), t_k] (k = 1 .. count), true bias at t_k (k = 0 .. count)."""
     walk = rrw * math.sqrt(dt) * rng.standard_normal((count, 3))
     bias = np.vstack([bias0, bias0 + np.cumsum(walk, axis=0)])
     white = math.sqrt(arw**2 * dt + rrw**2 * dt**3 / 12.0) * rng.standard_normal((count, 3))
@@ -117,7 +117,8 @@ def test_monte_carlo_nees_is_chi_square_with_six_degrees_of_freedom(monte_carlo)
 
 
 def test_normalized_innovations_are_white_with_unit_variance(monte_carlo):
-    """30 x 600 fixes: lag 1-5 autocorrelation per axis within 3 / sqrt(N), variance 1 +- 3 sqrt(2/N)."""
+    """30 x 600 fixes: lag 1-5 autocorrelation per axis within 3 / sqrt(N), variance
+    1 +- 3 sqrt(2 / N)."""
     _, _, runs = monte_carlo
     innovations = [r[3] for r in runs]
     total = sum(len(v) for v in innovations)
@@ -194,7 +195,7 @@ def test_latency_compensation_by_time_tag_during_a_slew():
     rate = np.array([0.5 * DEG, 0.0, 0.0])
     rng = np.random.default_rng(8)
     truth = _truth(rate, count, dt, np.eye(3))
-    delta, bias = _gyro(rng, rate, count, dt, np.zeros(3))
+    delta, _ = _gyro(rng, rate, count, dt, np.zeros(3))
     fixes = StarTracker(StarTrackerConfig(latency_s=0.2), rng).measure(
         dt * np.arange(count + 1), truth)
     late = {}

@@ -51,8 +51,8 @@ def test_fix_errors_per_axis_have_the_configured_sd_zero_mean_and_no_correlation
 
 def test_gauss_markov_bias_gives_the_expected_variance_and_lag_one_correlation():
     """Bias 30 arcsec, tau 2 s, fixes every 0.2 s: per axis variance sd_n^2 + 30^2, lag-1
-    correlation 30^2 exp(-0.1) / (sd_n^2 + 30^2); 20000 fixes, bounds from the AR(1) sampling
-    sd (sd of the variance ~ sqrt(2 (1 + rho^2) / (1 - rho^2) / N))."""
+    correlation 30^2 exp(-0.1) / (sd_n^2 + 30^2); 20000 fixes, 4-sigma bounds from the AR(1)
+    sampling sd (of the variance ~ sqrt(2 (1 + rho^2) / (1 - rho^2) / N))."""
     config = StarTrackerConfig(bias_arcsec=30.0, bias_time_constant_s=2.0)
     errors = _errors(config, 4000.0, seed=3)
     n = len(errors)
@@ -62,7 +62,10 @@ def test_gauss_markov_bias_gives_the_expected_variance_and_lag_one_correlation()
     rho = 30.0**2 * rho_bias / variance
     relative_sd = math.sqrt(2 * (1 + rho_bias**2) / (1 - rho_bias**2) / n)
     assert np.all(np.abs(errors.var(axis=0) / variance - 1) < 4 * relative_sd)
-    assert np.all(np.abs(_lag1(errors) - rho) < 4 * np.sqrt((1 - rho**2) / n) + 0.02)
+    # the lag-1 estimate of an AR(1) of pole rho_b has sd ~ sqrt((1 + rho_b^2) / (1 - rho_b^2) / N)
+    lag_sd = math.sqrt((1 + rho_bias**2) / (1 - rho_bias**2) / n)
+    assert np.all(np.abs(_lag1(errors) - rho) < 4 * lag_sd)
+    assert np.all(_lag1(errors)[:2] > 0.7)  # the bias dominates across the boresight
 
 
 def test_timing_latency_outages_and_split_feeding():
