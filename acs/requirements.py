@@ -1,0 +1,82 @@
+"""What a synthesised attitude controller must meet: the ``[control]`` requirements, validated."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from identification import SettingError
+
+__all__ = ["Requirements"]
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """Requirements on the loop ``L = z^-1 C P`` designed from an identified model.
+
+    Parameters
+    ----------
+    gain_margin_db : float
+        Smallest gain margin [dB], in (0, 40).
+    phase_margin_deg : float
+        Smallest phase margin [deg], in (0, 90) (a sampled loop with delay cannot have 90).
+    peak_sensitivity_db : float
+        Largest ``|S| = |1 / (1 + L)|`` [dB], > 0 (``|S| <= 1`` everywhere is impossible).
+    delay_margin_periods : float
+        Smallest delay margin [control periods], >= 0.
+    flex_attenuation_db : float
+        A flexible mode is gain-stabilised when ``|L|`` is at most this over its band [dB], < 0.
+    flex_band : float
+        Half-width of that band as a fraction of the mode frequency, in (0, 1).
+    step_deg : float
+        Attitude step [deg] whose response must stay within the wheel's limits, > 0.
+    torque_limit : float
+        Wheel torque limit [N m], > 0.
+    momentum_capacity : float
+        Wheel momentum capacity [N m s], > 0.
+
+    Examples
+    --------
+    >>> Requirements().phase_margin_deg
+    35.0
+    >>> Requirements(phase_margin_deg=90.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    identification.settings.SettingError: phase_margin_deg must be in (0, 90) deg ...
+    """
+
+    gain_margin_db: float = 6.0
+    phase_margin_deg: float = 35.0
+    peak_sensitivity_db: float = 6.0
+    delay_margin_periods: float = 2.0
+    flex_attenuation_db: float = -12.0
+    flex_band: float = 0.2
+    step_deg: float = 1.0
+    torque_limit: float = 0.007
+    momentum_capacity: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, low, high, unit in (
+            ("gain_margin_db", 0.0, 40.0, "dB"),
+            ("phase_margin_deg", 0.0, 90.0, "deg"),
+            ("flex_band", 0.0, 1.0, ""),
+        ):
+            value = getattr(self, name)
+            if not (_finite(value) and low < value < high):
+                raise SettingError(name, f"must be in ({low:g}, {high:g}) {unit} (a sampled "
+                                   f"loop with delay cannot reach the ends), got {value!r}"
+                                   .replace("  (", " ("))
+        for name in ("peak_sensitivity_db", "step_deg", "torque_limit", "momentum_capacity"):
+            value = getattr(self, name)
+            if not (_finite(value) and value > 0):
+                raise SettingError(name, f"must be a finite number > 0, got {value!r}")
+        if not (_finite(self.delay_margin_periods) and self.delay_margin_periods >= 0):
+            raise SettingError("delay_margin_periods",
+                               f"must be a finite number >= 0, got {self.delay_margin_periods!r}")
+        if not (_finite(self.flex_attenuation_db) and self.flex_attenuation_db < 0):
+            raise SettingError("flex_attenuation_db",
+                               f"must be a finite number < 0, got {self.flex_attenuation_db!r}")
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

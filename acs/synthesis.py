@@ -1,0 +1,432 @@
+"""Automated synthesis of the attitude controller from an identified model and its uncertainty.
+
+Loop convention (DESIGN section 7): the identified ``G`` maps the x-wheel torque command to the
+gyro's delta angle per period; the plant is ``P = G / (1 - z^-1)`` (torque to attitude angle),
+the controller ``C(z)`` maps the attitude error [rad] to the torque command [N m], and the
+loop with one period of computational delay is ``L = z^-1 C P``.
+
+The search is a 1-D sweep over the crossover frequency ``f_c`` for each of a small set of
+structures (:mod:`acs.structure`); for each ``(structure, f_c)`` the shape comes from the
+loop-shaping rules, the gain from ``|L(f_c)| = 1``, and every requirement is checked on a
+dense frequency grid (margins, peak sensitivity, flexible-mode attenuation, robust index), by
+the closed-loop poles (nominal stability) and by a simulated attitude step (torque and
+momentum).  The design is the highest crossover meeting every requirement, refined by
+bisection between grid points, with the margins then refined at every crossing; when nothing
+meets every requirement, the candidate failing the fewest (highest crossover first) is
+returned, ``certified = False``, with the reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+from scipy import signal
+
+from acs.margins import LoopMargins, loop_margins
+from acs.requirements import Requirements
+from acs.structure import FlexibleMode, Structure, candidate_structures, shape_polynomials
+from identification import ROBUST_K, Certification
+
+__all__ = ["StepResponse", "SynthesisResult", "certifier", "flexible_mode", "loop_response",
+           "synthesize"]
+
+GRID_POINTS = 1200
+CROSSOVERS = 32
+MAX_FLEX_DAMPING = 0.2
+
+
+@dataclass(frozen=True, eq=False)
+class StepResponse:
+    """The linear closed loop's response to an attitude step on the identified model.
+
+    Attributes
+    ----------
+    t : ndarray
+        Times [s] (sample k at ``k dt``).
+    angle : ndarray
+        Attitude [rad].
+    torque : ndarray
+        Torque command [N m].
+    momentum : ndarray
+        Wheel momentum change ``dt sum(torque)`` [N m s].
+    """
+
+    t: np.ndarray
+    angle: np.ndarray
+    torque: np.ndarray
+    momentum: np.ndarray
+
+    @property
+    def peak_torque(self) -> float:
+        """Largest ``|torque|`` [N m]."""
+        return float(np.max(np.abs(self.torque)))
+
+    @property
+    def peak_momentum(self) -> float:
+        """Largest ``|momentum|`` [N m s]."""
+        return float(np.max(np.abs(self.momentum)))
+
+
+@dataclass(frozen=True, eq=False)
+class SynthesisResult:
+    """A synthesised controller, its margins on the identified model, and its certification.
+
+    Attributes
+    ----------
+    controller : control.TransferFunction
+        ``C(z)`` with ``dt`` (attitude error [rad] -> torque command [N m]).
+    num, den : ndarray
+        Coefficients of ``C`` in powers of ``z^-1`` (``den[0] = 1``).
+    dt : float
+    structure : Structure
+    margins : LoopMargins
+    robust_stability_index : float
+        ``max |T| k sigma_G / |G|`` over ``f_hz``.
+    certified : bool
+        Every requirement met.
+    failures : tuple of str
+        One line per failed requirement, naming it.
+    f_hz, loop, index : ndarray
+        The grid [Hz], ``L`` on it, and ``|T| k sigma_G / |G|`` on it.
+    sigma_ratio : ndarray
+        ``k sigma_G / |G|`` on the grid (the radius of the 95 % disc of ``L``, relative).
+    step : StepResponse or None
+        The step response (None when the closed loop is unstable).
+    flex_mode : FlexibleMode or None
+    requirements : Requirements
+    """
+
+    controller: control.TransferFunction
+    num: np.ndarray
+    den: np.ndarray
+    dt: float
+    structure: Structure
+    margins: LoopMargins
+    robust_stability_index: float
+    certified: bool
+    failures: tuple[str, ...]
+    f_hz: np.ndarray
+    loop: np.ndarray
+    index: np.ndarray
+    sigma_ratio: np.ndarray
+    step: StepResponse | None
+    flex_mode: FlexibleMode | None
+    requirements: Requirements
+
+    @property
+    def sensitivity(self) -> np.ndarray:
+        """``S = 1 / (1 + L)`` on ``f_hz``."""
+        return 1.0 / (1.0 + self.loop)
+
+    @property
+    def complementary(self) -> np.ndarray:
+        """``T = L / (1 + L)`` on ``f_hz``."""
+        return self.loop / (1.0 + self.loop)
+
+    def certification(self) -> Certification:
+        """The campaign's view: certified, ``|T|``, the index curve and the reasons."""
+        return Certification(self.certified, self.f_hz, np.abs(self.complementary),
+                             self.index, self.failures)
+
+
+def flexible_mode(model: Any) -> FlexibleMode | None:
+    """The identified flexible mode: the least damped pole pair below 0.9 x Nyquist.
+
+    Poles with damping above ``MAX_FLEX_DAMPING`` (0.2) do not count; None when none is left.
+
+    Examples
+    --------
+    >>> from identification import ArmaxModel
+    >>> r, w = 0.99, 2 * np.pi * 1.0 * 0.05
+    >>> a = np.convolve([1.0, -1.0], [1.0, -2 * r * np.cos(w), r * r])
+    >>> mode = flexible_mode(ArmaxModel.from_polynomials(a, [0.0, 1e-3], [1.0], dt=0.05))
+    >>> round(mode.frequency_hz, 2), round(mode.damping, 3)
+    (1.0, 0.032)
+    """
+    top = 0.9 * 0.5 / model.dt
+    poles = [m for m in model.modes()
+             if m.kind == "pole" and m.damping < MAX_FLEX_DAMPING and m.frequency_hz < top]
+    if not poles:
+        return None
+    best = min(poles, key=lambda m: m.damping)
+    return FlexibleMode(float(best.frequency_hz), float(best.damping))
+
+
+def loop_response(num: np.ndarray, den: np.ndarray, plant_g: np.ndarray, f_hz: np.ndarray,
+                  dt: float) -> np.ndarray:
+    """``L = z^-1 C(z) G(z) / (1 - z^-1)`` from ``C``'s coefficients and ``G`` on ``f_hz``.
+
+    Examples
+    --------
+    A unit controller on ``G = z^-1`` at a quarter of the sample rate (``z = j``):
+
+    >>> L = loop_response(np.array([1.0]), np.array([1.0]), np.array([-1j]), np.array([5.0]),
+    ...                   0.05)
+    >>> np.round(L, 6)
+    array([-0.5+0.5j])
+    """
+    zinv = np.exp(-2j * np.pi * np.asarray(f_hz, dtype=float) * dt)
+    c = np.polyval(num[::-1], zinv) / np.polyval(den[::-1], zinv)
+    return zinv * c * plant_g / (1.0 - zinv)
+
+
+def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisResult:
+    """Design and certify the attitude controller for an identified model.
+
+    Parameters
+    ----------
+    model : ArmaxModel (or any model of the seam-1 API)
+        x-wheel torque command -> gyro delta angle per period, with its parameter covariance.
+    settings : Requirements, optional
+        Requirements and the wheel's limits (defaults: DESIGN section 2 wheel, the issue's
+        requirements).
+
+    Returns
+    -------
+    SynthesisResult
+
+    Examples
+    --------
+    A rigid body of 0.57 kg m^2 known to 1 % (the exact delta-angle model
+    ``G = T^2 / (2 J) z^-1 (1 + z^-1) / (1 - z^-1)``):
+
+    >>> from identification import ArmaxModel
+    >>> dt, g = 0.05, 0.05**2 / (2 * 0.57)
+    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
+    ...                    dt, 1.0, np.diag([0.0, (0.01 * g) ** 2, (0.01 * g) ** 2]), 1.0, 100)
+    >>> result = synthesize(model)
+    >>> result.certified, result.structure.name
+    (True, 'PD + roll-off')
+    >>> bool(result.margins.phase_margin_deg >= 35), bool(result.step.peak_torque <= 0.007)
+    (True, True)
+    """
+    requirements = settings if settings is not None else Requirements()
+    design = _Design(model, requirements)
+    return design.run()
+
+
+def certifier(settings: Requirements | None = None):
+    """A :data:`identification.Certifier`: ``model -> synthesize(model).certification()``.
+
+    Examples
+    --------
+    >>> callable(certifier())
+    True
+    """
+    def certify(model: Any) -> Certification:
+        return synthesize(model, settings).certification()
+    return certify
+
+
+@dataclass(frozen=True, eq=False)
+class _Candidate:
+    structure: Structure
+    crossover_hz: float
+    num: np.ndarray
+    den: np.ndarray
+    margins: LoopMargins
+    loop: np.ndarray
+    index: np.ndarray
+    step: StepResponse | None
+    failures: tuple[str, ...]
+
+
+class _Design:
+    """One synthesis: the model evaluated once on the grid, then candidates checked on it."""
+
+    def __init__(self, model: Any, requirements: Requirements):
+        self.model = model
+        self.req = requirements
+        self.dt = float(model.dt)
+        nyquist = 0.5 / self.dt
+        self.f = np.geomspace(nyquist * 2e-4, 0.999 * nyquist, GRID_POINTS)
+        g, sigma = model.frequency_response_uncertainty(self.f)
+        self.g = g
+        self.sigma_ratio = ROBUST_K * sigma / np.abs(g)
+        plant = self.g / (1.0 - np.exp(-2j * np.pi * self.f * self.dt))
+        # negative feedback on a double integrator: s^2 P and C have the same sign
+        self.sign = -1.0 if plant[0].real > 0 else 1.0
+        self.mode = flexible_mode(model)
+        self.flex_band = self.mode.band(requirements.flex_band) if self.mode else None
+        tf = model.to_control()[0]
+        self.plant_num = np.atleast_1d(np.squeeze(tf.num[0][0]))
+        self.plant_den = np.atleast_1d(np.squeeze(tf.den[0][0]))
+        self.at_crossovers: dict[float, complex] = {}
+
+    def run(self) -> SynthesisResult:
+        crossovers = np.geomspace(self.f[0] * 5.0, 0.3 * 0.5 / self.dt, CROSSOVERS)
+        self.at_crossovers = dict(zip(crossovers.tolist(),
+                                      self.model.frequency_response(crossovers), strict=True))
+        best: _Candidate | None = None
+        fallback: _Candidate | None = None
+        structures = candidate_structures(self.mode)
+        floor = 0.0  # the grid crossover below which no structure can beat the best
+        for structure in structures:
+            # from the top down: the first feasible grid crossover, bisected towards the next
+            # one up, is this structure's best
+            for fc in crossovers[::-1]:
+                if fc < floor:
+                    break
+                candidate = self.evaluate(structure, float(fc), refine=False, complete=False)
+                if not candidate.failures:
+                    candidate = self.bisect(candidate, crossovers)
+                    if best is None or candidate.crossover_hz > best.crossover_hz:
+                        best, floor = candidate, float(fc)
+                    break
+        if best is None:  # nothing certifiable: the PD candidate failing the fewest checks
+            for structure in structures[:3]:
+                for fc in crossovers[::2]:
+                    candidate = self.evaluate(structure, float(fc), refine=False)
+                    if fallback is None or _worse(fallback, candidate):
+                        fallback = candidate
+        chosen = best if best is not None else fallback
+        assert chosen is not None
+        final = self.evaluate(chosen.structure, chosen.crossover_hz, refine=True)
+        if best is not None and final.failures:  # refined margins slightly below: step down
+            for fc in crossovers[crossovers < chosen.crossover_hz][::-1]:
+                final = self.evaluate(chosen.structure, float(fc), refine=True)
+                if not final.failures:
+                    break
+        return self.result(final)
+
+    def bisect(self, feasible: _Candidate, crossovers: np.ndarray) -> _Candidate:
+        above = crossovers[crossovers > feasible.crossover_hz]
+        if above.size == 0:
+            return feasible
+        lo, hi = feasible.crossover_hz, float(above[0])
+        for _ in range(6):
+            mid = math.sqrt(lo * hi)
+            candidate = self.evaluate(feasible.structure, mid, refine=False, complete=False)
+            if candidate.failures:
+                hi = mid
+            else:
+                lo, feasible = mid, candidate
+        return feasible
+
+    def evaluate(self, structure: Structure, fc: float, *, refine: bool,
+                 complete: bool = True) -> _Candidate:
+        """Check one design; ``complete=False`` stops at the first failure (screening)."""
+        num, den = shape_polynomials(structure, fc, self.dt, self.mode)
+        g_fc = self.at_crossovers.get(fc)
+        if g_fc is None:
+            g_fc = self.model.frequency_response([fc])[0]
+        at_fc = loop_response(num, den, np.array([g_fc]), np.array([fc]), self.dt)[0]
+        num = num * self.sign / abs(at_fc)
+        # the step's first torque is C's direct feed-through: a necessary check, and cheap
+        kick = abs(num[0]) * math.radians(self.req.step_deg)
+        if not complete and kick > self.req.torque_limit:
+            return _Candidate(structure, fc, num, den, _NO_MARGINS, np.empty(0), np.empty(0),
+                              None, (f"{self.req.step_deg:g} deg step needs {kick:.3g} N m > "
+                                     f"torque_limit {self.req.torque_limit:g} N m",))
+        loop = loop_response(num, den, self.g, self.f, self.dt)
+
+        def evaluate_loop(f: np.ndarray) -> np.ndarray:
+            return loop_response(num, den, self.model.frequency_response(f), f, self.dt)
+        margins = loop_margins(evaluate_loop, self.f, flex_band_hz=self.flex_band,
+                               refine=refine, response=loop, dt=self.dt)
+        complementary = loop / (1.0 + loop)
+        index = np.abs(complementary) * self.sigma_ratio
+        failures = self.loop_failures(margins, float(np.max(index)))
+        if failures and not complete:
+            return _Candidate(structure, fc, num, den, margins, loop, index, None, failures)
+        largest_pole = self.largest_closed_loop_pole(num, den)
+        step = self.step(num, den, fc) if largest_pole < 1.0 else None
+        failures = (*self.stability_failures(largest_pole), *failures,
+                    *self.step_failures(step))
+        return _Candidate(structure, fc, num, den, margins, loop, index, step, failures)
+
+    def largest_closed_loop_pole(self, num: np.ndarray, den: np.ndarray) -> float:
+        """``max |z|`` of the roots of ``D_c D_g (z - 1) + N_c N_g`` (descending powers of z)."""
+        char = self.characteristic(num, den)
+        return float(np.max(np.abs(np.roots(char)))) if char.size > 1 else 0.0
+
+    def characteristic(self, num: np.ndarray, den: np.ndarray) -> np.ndarray:
+        first = np.convolve(np.convolve(den, self.plant_den), [1.0, -1.0])
+        second = np.convolve(num, self.plant_num)
+        size = max(first.size, second.size)
+        return _pad(first, size) + _pad(second, size)
+
+    def step(self, num: np.ndarray, den: np.ndarray, fc: float) -> StepResponse:
+        """The response to a ``step_deg`` attitude step: angle, torque and wheel momentum."""
+        char = self.characteristic(num, den)
+        torque_num = np.convolve(np.convolve(num, self.plant_den), [1.0, -1.0])
+        angle_num = np.convolve(num, self.plant_num)
+        length = min(math.ceil(max(12.0 / fc, 20.0) / self.dt), 40000)
+        reference = np.full(length, math.radians(self.req.step_deg))
+        torque = signal.lfilter(_pad(torque_num, char.size), char, reference)
+        angle = signal.lfilter(_pad(angle_num, char.size), char, reference)
+        momentum = np.cumsum(torque) * self.dt
+        return StepResponse(np.arange(length) * self.dt, angle, torque, momentum)
+
+    @staticmethod
+    def stability_failures(largest_pole: float) -> tuple[str, ...]:
+        if largest_pole < 1.0:
+            return ()
+        return (f"closed loop unstable on the identified model (largest pole "
+                f"|z| = {largest_pole:.4g})",)
+
+    def loop_failures(self, margins: LoopMargins, index: float) -> list[str]:
+        """The frequency-domain requirements: margins, flexible mode, robust index."""
+        req = self.req
+        found = []
+        if margins.gain_margin_db < req.gain_margin_db:
+            found.append(f"gain margin {margins.gain_margin_db:.2f} dB < gain_margin_db "
+                         f"{req.gain_margin_db:g} dB")
+        if margins.phase_margin_deg < req.phase_margin_deg:
+            found.append(f"phase margin {margins.phase_margin_deg:.2f} deg < phase_margin_deg "
+                         f"{req.phase_margin_deg:g} deg")
+        if margins.peak_sensitivity_db > req.peak_sensitivity_db:
+            found.append(f"peak sensitivity {margins.peak_sensitivity_db:.2f} dB > "
+                         f"peak_sensitivity_db {req.peak_sensitivity_db:g} dB")
+        if margins.delay_margin_s < req.delay_margin_periods * self.dt:
+            found.append(f"delay margin {margins.delay_margin_s:.3g} s < delay_margin_periods "
+                         f"{req.delay_margin_periods:g} x {self.dt:g} s")
+        if (self.mode is not None and margins.flex_attenuation_db > req.flex_attenuation_db
+                and index >= 1.0):
+            found.append(f"flexible mode at {self.mode.frequency_hz:.3g} Hz neither "
+                         f"gain-stabilised (|L| {margins.flex_attenuation_db:.1f} dB > "
+                         f"flex_attenuation_db {req.flex_attenuation_db:g} dB) nor "
+                         "phase-stabilised with a robust index < 1")
+        if index >= 1.0:
+            found.append(f"robust stability index {index:.3g} >= 1 (|T| k sigma_G / |G|)")
+        return found
+
+    def step_failures(self, step: StepResponse | None) -> tuple[str, ...]:
+        """The actuator requirements on the attitude step (none when there is no step)."""
+        req = self.req
+        found = []
+        if step is not None and step.peak_torque > req.torque_limit:
+            found.append(f"{req.step_deg:g} deg step needs {step.peak_torque:.3g} N m > "
+                         f"torque_limit {req.torque_limit:g} N m")
+        if step is not None and step.peak_momentum > req.momentum_capacity:
+            found.append(f"{req.step_deg:g} deg step needs {step.peak_momentum:.3g} N m s > "
+                         f"momentum_capacity {req.momentum_capacity:g} N m s")
+        return tuple(found)
+
+    def result(self, chosen: _Candidate) -> SynthesisResult:
+        controller = control.TransferFunction(chosen.num, chosen.den, self.dt)
+        return SynthesisResult(
+            controller=controller, num=chosen.num, den=chosen.den, dt=self.dt,
+            structure=chosen.structure, margins=chosen.margins,
+            robust_stability_index=float(np.max(chosen.index)),
+            certified=not chosen.failures, failures=chosen.failures, f_hz=self.f,
+            loop=chosen.loop, index=chosen.index, sigma_ratio=self.sigma_ratio,
+            step=chosen.step, flex_mode=self.mode, requirements=self.req)
+
+
+_NO_MARGINS = LoopMargins(math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
+
+
+def _pad(numerator: np.ndarray, size: int) -> np.ndarray:
+    """Left-pad a descending-power numerator to ``size`` coefficients (same powers of z)."""
+    return np.concatenate([np.zeros(size - numerator.size), numerator])
+
+
+def _worse(current: _Candidate, other: _Candidate) -> bool:
+    """Whether ``other`` is a better fallback: fewer failures, then a higher crossover."""
+    return (len(other.failures), -other.crossover_hz) < (len(current.failures),
+                                                        -current.crossover_hz)
