@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from identification.excitation import MIN_PERIODS, ActuatorLimits, SpeedLimits
+from identification.sizes import sample_count, size_problem
 
 __all__ = ["CampaignSettings", "SettingError"]
 
@@ -169,6 +170,32 @@ class CampaignSettings:
         if not _finite(self.momentum_margin) or not 0 < self.momentum_margin <= 1:
             raise SettingError("momentum_margin",
                                f"must be in (0, 1], got {self.momentum_margin!r}")
+        self._check_sizes()
+
+    def _check_sizes(self) -> None:
+        """Refuse durations, orders and grids whose arrays would not fit in memory."""
+        parameters = self.na + self.nb + self.nc
+        largest = max(("na", "nb", "nc"), key=lambda name: getattr(self, name))
+        # the parameter covariance and normal equations: parameters^2 doubles
+        problem = size_problem(getattr(self, largest), parameters, 8 * (parameters + 8),
+                               "model parameters")
+        if problem:
+            raise SettingError(largest, problem)
+        # a regression row per sample (parameters + a few signals), 8 bytes each
+        row = 8 * (parameters + 8)
+        durations = ("white_noise_duration", "chirp_duration", "experiment_duration",
+                     "max_experiment_duration")
+        for name in durations:
+            value = getattr(self, name)
+            problem = size_problem(value, sample_count(value, self.dt), row,
+                                   f"samples at dt = {self.dt:g} s")
+            if problem:
+                raise SettingError(name, problem)
+        # frequency responses, their gradients and uncertainty curves: complex per parameter
+        problem = size_problem(self.grid_points, self.grid_points, 64 * (parameters + 8),
+                               "frequency points")
+        if problem:
+            raise SettingError("grid_points", problem)
 
     def orders(self) -> tuple[int, int, int, int]:
         """Return (na, nb, nc, nk)."""

@@ -21,7 +21,7 @@ from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
 from runs.experimenters.truth import rigid_inertia, sampled_response
 from runs.report.page import write_report
-from runs.store import RunFolder
+from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
 from spacecraft import linear_model, modes
 
@@ -45,7 +45,8 @@ def run_study(
     study : StudyConfig
     out : str or Path
         Run folder; if it already holds this study's experiments they are replayed, so a
-        stopped campaign finishes with the same result as an uninterrupted one.
+        stopped campaign finishes with the same result as an uninterrupted one.  The folder is
+        held for the whole run (:func:`runs.store.exclusive`): a second process is refused.
     experimenter : Experimenter, optional
         Defaults to the study's simulated plant (``run.plant``) read by its gyro; real
         hardware is driven by a :class:`runs.experimenters.hardware.FileExperimenter`.
@@ -76,29 +77,30 @@ def run_study(
     >>> [row["kind"] for row in summary["mode_errors"]]
     ['pole', 'zero']
     >>> sorted(p.name for p in out.iterdir())
-    ['experiments', 'iterations', 'study.toml', 'summary.json', 'truth.json']
+    ['.satid.lock', 'experiments', 'iterations', 'study.toml', 'summary.json', 'truth.json']
     """
     started = time.perf_counter()
     folder = RunFolder(out)
-    folder.claim(study.to_toml())
     if experimenter is None:
         experimenter = simulated_experimenter(study)
-    result = run_campaign(
-        experimenter,
-        study.campaign_settings(),
-        recorded=folder.experiments(),
-        on_experiment=folder.save_experiment,
-        on_iteration=folder.save_iteration,
-        log=log,
-    )
-    reference = truth_document(study) if truth else None
-    if reference is not None:
-        folder.write_json("truth.json", reference)
-    summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
-    summary["signals"] = signals(study)
-    folder.write_json("summary.json", summary)
-    if report:
-        write_report(folder.path)
+    with exclusive(folder.path):
+        folder.claim(study.to_toml())
+        result = run_campaign(
+            experimenter,
+            study.campaign_settings(),
+            recorded=folder.experiments(),
+            on_experiment=folder.save_experiment,
+            on_iteration=folder.save_iteration,
+            log=log,
+        )
+        reference = truth_document(study) if truth else None
+        if reference is not None:
+            folder.write_json("truth.json", reference)
+        summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
+        summary["signals"] = signals(study)
+        folder.write_json("summary.json", summary)
+        if report:
+            write_report(folder.path)
     return result, summary
 
 

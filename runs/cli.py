@@ -8,7 +8,11 @@ import os
 import sys
 from collections.abc import Sequence
 
-__all__ = ["main"]
+from tomlconfig.echo import safe_text
+
+__all__ = ["MESSAGE_LIMIT", "main"]
+
+MESSAGE_LIMIT = 1000  # characters of an error line after "satid: error: "
 
 # Sub-command name -> module providing HELP, add_arguments(parser) and execute(args) -> int.
 COMMANDS = {
@@ -41,7 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     A user mistake (a bad config value, a missing or malformed file) prints one
     line ``satid: error: ...`` on stderr and returns 2; set ``SATID_DEBUG=1`` to
-    see the traceback instead.
+    see the traceback instead.  The line is made safe whatever the input held: control
+    characters (newlines, ANSI escapes) are printed as escapes and it is cut to
+    ``MESSAGE_LIMIT`` characters (:func:`tomlconfig.echo.safe_text`).
 
     Examples
     --------
@@ -65,7 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as err:
         if os.environ.get("SATID_DEBUG"):
             raise
-        print(f"satid: error: {err}", file=sys.stderr)
+        print(f"satid: error: {safe_text(str(err), MESSAGE_LIMIT)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("satid: interrupted; rerun the same command to resume", file=sys.stderr)

@@ -8,19 +8,30 @@ Layout::
       iterations/NN.json      model, uncertainty curves, statistics, residual tests of iteration NN
       summary.json            the campaign's outcome (DESIGN.md section 6 keys)
       figures/*.png, report.html
+      .satid.lock             held (``fcntl.flock``) by the one process working in the folder
 
 Every file is written to a temporary name in its folder and renamed into place, so a killed
 process leaves either the old file or the new one, never half of one.
+
+One process at a time: :func:`exclusive` holds an exclusive ``flock`` on the folder's
+``.satid.lock`` for the whole run (the operating system releases it when the process ends,
+however it ends, so a killed run leaves no stale lock) and refuses a second process with one
+line naming the folder.  It also refuses a folder holding a symbolic link anywhere inside it,
+so nothing written "into the folder" can land outside it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import io
 import json
 import os
 import tempfile
+import threading
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +39,119 @@ import numpy as np
 
 from identification import Experiment, IterationRecord
 
-__all__ = ["RunFolder", "atomic_write", "claim", "jsonable"]
+__all__ = ["LOCK_FILE", "FolderBusyError", "RunFolder", "atomic_write", "claim", "exclusive",
+           "jsonable", "refuse_links"]
+
+LOCK_FILE = ".satid.lock"
+_HELD: dict[Path, int] = {}  # folders this process holds, with their nesting depth
+_HELD_GUARD = threading.Lock()
+
+
+class FolderBusyError(ValueError):
+    """Another process is working in the folder (it holds the folder's lock).
+
+    Examples
+    --------
+    >>> print(FolderBusyError("out/run", "run folder", "4711"))  # doctest: +NORMALIZE_WHITESPACE
+    run folder out/run is in use by another satid process (pid 4711); wait for it to end or
+    choose another --out
+    """
+
+    def __init__(self, folder: str | Path, what: str, holder: str):
+        who = f" (pid {holder})" if holder else ""
+        super().__init__(f"{what} {folder} is in use by another satid process{who}; wait for "
+                         "it to end or choose another --out")
+
+
+@contextmanager
+def exclusive(folder: str | Path, what: str = "run folder") -> Iterator[Path]:
+    """Hold ``folder`` for this process until the block ends (created when missing).
+
+    The lock is an exclusive, non-blocking ``fcntl.flock`` on ``folder/.satid.lock``; the
+    file holds the owner's pid for the message another process gets.  Nesting in one process
+    is allowed (a trade holds its folder while its points hold theirs).
+
+    Raises
+    ------
+    FolderBusyError
+        If another process holds the folder.
+    ValueError
+        If the folder holds a symbolic link (:func:`refuse_links`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp()) / "run"
+    >>> with exclusive(folder) as held:
+    ...     with exclusive(folder):
+    ...         held == folder.resolve()
+    True
+    """
+    path = Path(folder).resolve()
+    with _HELD_GUARD:
+        if path in _HELD:
+            _HELD[path] += 1
+            handle = None
+        else:
+            handle = _acquire(path, folder, what)
+            _HELD[path] = 1
+    try:
+        refuse_links(path)
+        yield path
+    finally:
+        with _HELD_GUARD:
+            _HELD[path] -= 1
+            if not _HELD[path]:
+                del _HELD[path]
+                if handle is not None:
+                    os.close(handle)
+
+
+def _acquire(path: Path, shown: str | Path, what: str) -> int:
+    if path.is_symlink() or (path.exists() and not path.is_dir()):
+        raise ValueError(f"{what} {shown} is not a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    lock = path / LOCK_FILE
+    if lock.is_symlink():
+        raise ValueError(f"{what} {shown} holds a symbolic link {LOCK_FILE}; satid refuses "
+                         "links inside its folders")
+    handle = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(handle, 32, 0).decode("ascii", "replace").strip()
+        os.close(handle)
+        raise FolderBusyError(shown, what, holder if holder.isdigit() else "") from None
+    except BaseException:
+        os.close(handle)
+        raise
+    os.ftruncate(handle, 0)
+    os.pwrite(handle, f"{os.getpid()}\n".encode("ascii"), 0)
+    return handle
+
+
+def refuse_links(folder: str | Path) -> None:
+    """Raise ValueError naming the first symbolic link found anywhere inside ``folder``.
+
+    A run folder is written and read as a whole: a linked ``figures/`` or ``experiments/``
+    would make a report write, or a resume read, outside it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> (folder / "figures").symlink_to(tempfile.mkdtemp())
+    >>> refuse_links(folder)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: .../figures is a symbolic link; satid refuses links inside its folders ...
+    """
+    for root, directories, files in os.walk(folder, followlinks=False):
+        for name in sorted(directories + files):
+            if os.path.islink(os.path.join(root, name)):
+                raise ValueError(f"{os.path.join(root, name)} is a symbolic link; satid refuses "
+                                 "links inside its folders (replace it by a real folder or "
+                                 "file)")
 
 
 def atomic_write(path: Path, data: bytes) -> None:

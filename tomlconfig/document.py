@@ -53,7 +53,16 @@ class TomlConfig:
             document = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise ConfigError("", f"{source} is not valid TOML: {err}") from None
-        return cls.from_document(document)
+        except RecursionError:
+            raise ConfigError("", f"{source} nests arrays or tables too deeply (a study "
+                                  "needs a few levels)") from None
+        except ValueError as err:  # e.g. an integer of more than 4300 digits
+            raise ConfigError("", f"{source} holds a value TOML reading refuses: {err}") from None
+        try:
+            return cls.from_document(document)
+        except RecursionError:
+            raise ConfigError("", f"{source} nests values too deeply (a study needs a few "
+                                  "levels)") from None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Self:
@@ -68,6 +77,9 @@ class TomlConfig:
             text = Path(path).read_text(encoding="utf-8")
         except OSError as err:
             raise ConfigError("", f"cannot read config file {path}: {err.strerror}") from None
+        except UnicodeDecodeError as err:
+            raise ConfigError("", f"config file {path} is not UTF-8 text ({err.reason} at byte "
+                                  f"{err.start})") from None
         return cls.from_toml_text(text, source=str(path))
 
     def to_dict(self) -> dict[str, Any]:

@@ -8,6 +8,7 @@ import typing
 from collections.abc import Sequence
 from typing import Any
 
+from tomlconfig.echo import echo
 from tomlconfig.errors import ConfigError
 
 __all__ = ["check_fields", "setting"]
@@ -114,24 +115,24 @@ def _check_value(value: Any, hint: Any, limits: dict[str, Any]) -> None:
         _check_tuple(value, hint, limits)
     elif dataclasses.is_dataclass(hint):
         if not isinstance(value, hint):
-            raise ConfigError("", f"must be a {hint.__name__} table, got {value!r}")
+            raise ConfigError("", f"must be a {hint.__name__} table, got {echo(value)}")
     elif hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError("", f"must be true or false, got {value!r}")
+            raise ConfigError("", f"must be true or false, got {echo(value)}")
     elif hint is str:
         if not isinstance(value, str):
-            raise ConfigError("", f"must be a string, got {value!r}")
+            raise ConfigError("", f"must be a string, got {echo(value)}")
     elif hint in (int, float):
         _check_number(value, hint, limits)
     choices = limits.get("choices")
     if choices is not None and value not in choices:
-        allowed = ", ".join(repr(c) for c in choices)
-        raise ConfigError("", f"must be one of {allowed}, got {value!r}")
+        allowed = ", ".join(echo(c) for c in choices)
+        raise ConfigError("", f"must be one of {allowed}, got {echo(value)}")
 
 
 def _check_tuple(value: Any, hint: Any, limits: dict[str, Any]) -> None:
     if not isinstance(value, tuple):
-        raise ConfigError("", f"must be a list, got {value!r}")
+        raise ConfigError("", f"must be a list, got {echo(value)}")
     length = limits.get("length")
     if length is not None and len(value) != length:
         raise ConfigError("", f"must have {length} entries, got {len(value)}")
@@ -146,14 +147,15 @@ def _check_tuple(value: Any, hint: Any, limits: dict[str, Any]) -> None:
 
 def _check_number(value: Any, kind: type, limits: dict[str, Any]) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError("", f"must be a number, got {value!r}")
+        raise ConfigError("", f"must be a number, got {echo(value)}")
     if kind is int and not isinstance(value, int):
-        raise ConfigError("", f"must be a whole number, got {value!r}")
-    if math.isnan(value) or (math.isinf(value) and not limits.get("allow_inf")):
-        raise ConfigError("", f"must be a finite number, got {value!r}")
+        raise ConfigError("", f"must be a whole number, got {echo(value)}")
+    if isinstance(value, float) and (
+            math.isnan(value) or (math.isinf(value) and not limits.get("allow_inf"))):
+        raise ConfigError("", f"must be a finite number, got {echo(value)}")
     bounds = (("gt", ">", lambda v, b: v > b), ("ge", ">=", lambda v, b: v >= b),
               ("lt", "<", lambda v, b: v < b), ("le", "<=", lambda v, b: v <= b))
     for key, symbol, holds in bounds:
         bound = limits.get(key)
         if bound is not None and not holds(value, bound):
-            raise ConfigError("", f"must be {symbol} {bound:g}, got {value!r}")
+            raise ConfigError("", f"must be {symbol} {bound:g}, got {echo(value)}")

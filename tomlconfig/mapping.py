@@ -8,11 +8,13 @@ import re
 import typing
 from typing import Any, TypeVar
 
+from tomlconfig.echo import echo, safe_text
 from tomlconfig.errors import ConfigError
 
 __all__ = ["from_dict", "replace_path", "to_dict"]
 
 T = TypeVar("T")
+KEY_LIMIT = 60  # characters of an unknown key quoted in an error
 
 
 def from_dict(cls: type[T], mapping: Any, base: T | None = None) -> T:
@@ -59,12 +61,12 @@ def from_dict(cls: type[T], mapping: Any, base: T | None = None) -> T:
     tomlconfig.errors.ConfigError: z is not a known setting (known: x, y)
     """
     if not isinstance(mapping, dict):
-        raise ConfigError("", f"must be a table of settings, got {mapping!r}")
+        raise ConfigError("", f"must be a table of settings, got {echo(mapping)}")
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     for key in mapping:
         if key not in names:
-            raise ConfigError(str(key), _unknown(str(key), names))
+            raise ConfigError(safe_text(str(key), KEY_LIMIT), _unknown(str(key), names))
     current = base if base is not None else cls()
     values = {}
     for name in names:
@@ -169,7 +171,7 @@ def _join(walked: str, step: str | int) -> str:
 
 
 def _unknown(key: str, names: list[str]) -> str:
-    close = difflib.get_close_matches(key, names, n=3, cutoff=0.5)
+    close = difflib.get_close_matches(key[:KEY_LIMIT], names, n=3, cutoff=0.5)
     if close:
         return f"is not a known setting (did you mean {', '.join(close)}?)"
     return f"is not a known setting (known: {', '.join(names)})"
@@ -182,13 +184,16 @@ def _convert(value: Any, hint: Any, old: Any) -> Any:
     if origin is tuple:
         return _convert_tuple(value, hint, old)
     if hint is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            raise ConfigError("", f"must be a finite number, got {echo(value)}") from None
     return value
 
 
 def _convert_tuple(value: Any, hint: Any, old: Any) -> tuple[Any, ...]:
     if not isinstance(value, list | tuple):
-        raise ConfigError("", f"must be a list, got {value!r}")
+        raise ConfigError("", f"must be a list, got {echo(value)}")
     element = typing.get_args(hint)[0]
     items = []
     for index, item in enumerate(value):

@@ -44,7 +44,7 @@ from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
 from runs.campaign import summarise
 from runs.report.page import write_report
-from runs.store import RunFolder
+from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
 
 __all__ = ["HELP", "MeasuredInput", "add_arguments", "execute", "identify_file", "parse_orders"]
@@ -180,7 +180,7 @@ def identify_file(
     >>> np.round(record.model.a, 2).tolist(), summary["orders"]
     ([1.0, -0.9], {'na': 1, 'nb': 1, 'nc': 0, 'nk': 1})
     >>> sorted(p.name for p in (folder / "run").iterdir())
-    ['experiments', 'iterations', 'study.toml', 'summary.json']
+    ['.satid.lock', 'experiments', 'iterations', 'study.toml', 'summary.json']
     """
     started = time.perf_counter()
     if detrend not in _DETRENDS:
@@ -192,21 +192,22 @@ def identify_file(
         experiment = experiment.detrend(detrend)
     settings = _settings(band_hz, experiment, orders, threshold_db)
     folder = RunFolder(out)
-    folder.claim(_study_text(Path(data), experiment.dt, settings, detrend))
     excitation = MeasuredInput(settings.band_hz, experiment.duration, {"source": str(data)})
-    record = evaluate_iteration(1, excitation, [experiment], settings)
-    folder.save_experiment(1, excitation, experiment)
-    folder.save_iteration(record)
-    result = CampaignResult(settings=settings, iterations=(record,),
-                            reached_threshold=record.max_weighted_db <= threshold_db,
-                            stop_reason="measured data", transitions=())
-    summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
-    units = experiment.metadata.get("units", {})
-    summary["signals"] = {"input_name": "u", "input_unit": units.get("u", ""),
-                          "output_name": "y", "output_unit": units.get("y", "")}
-    folder.write_json("summary.json", summary)
-    if report:
-        write_report(folder.path)
+    with exclusive(folder.path):
+        folder.claim(_study_text(Path(data), experiment.dt, settings, detrend))
+        record = evaluate_iteration(1, excitation, [experiment], settings)
+        folder.save_experiment(1, excitation, experiment)
+        folder.save_iteration(record)
+        result = CampaignResult(settings=settings, iterations=(record,),
+                                reached_threshold=record.max_weighted_db <= threshold_db,
+                                stop_reason="measured data", transitions=())
+        summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
+        units = experiment.metadata.get("units", {})
+        summary["signals"] = {"input_name": "u", "input_unit": units.get("u", ""),
+                              "output_name": "y", "output_unit": units.get("y", "")}
+        folder.write_json("summary.json", summary)
+        if report:
+            write_report(folder.path)
     return record, summary
 
 

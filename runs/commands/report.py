@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from runs.report.page import write_report
+from runs.store import RunFolder, exclusive
 
 __all__ = ["HELP", "add_arguments", "execute"]
 
@@ -43,6 +44,9 @@ def execute(args: argparse.Namespace) -> int:
     ...
     FileNotFoundError: ... is not a run folder (no study.toml)
     """
-    page = write_report(args.run_dir)
+    folder = RunFolder(args.run_dir)
+    folder.study_text()  # a folder that is not a run folder is refused before it is locked
+    with exclusive(folder.path):
+        page = write_report(folder.path)
     print(f"report written to {page}")
     return 0

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TextIO
 
+from runs.store import exclusive
 from runs.trade.execution import check_workers
 from runs.trade.report import SUMMARY_METRICS, grid_summary, write_trade_report
 from runs.trade.run import (
@@ -104,16 +105,17 @@ def execute(args: argparse.Namespace) -> int:
         check_workers(args.workers)
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is for local processes; a Dask cluster has its own workers")
-    claim_folder(spec, args.out)
-    progress = TradeProgress(len(spec.points()),
-                             already=len(trade_table(spec, args.out).finished()))
-    kwargs = {"point_reports": args.point_reports, "on_row": progress}
-    if args.scheduler is None:
-        result = run_trade(spec, args.out, workers=args.workers, **kwargs)
-    else:
-        with dask_executor(args.scheduler) as executor:
-            result = run_trade(spec, args.out, executor=executor, **kwargs)
-    page = write_trade_report(args.out)
+    with exclusive(args.out, "trade folder"):
+        claim_folder(spec, args.out)
+        progress = TradeProgress(len(spec.points()),
+                                 already=len(trade_table(spec, args.out).finished()))
+        kwargs = {"point_reports": args.point_reports, "on_row": progress}
+        if args.scheduler is None:
+            result = run_trade(spec, args.out, workers=args.workers, **kwargs)
+        else:
+            with dask_executor(args.scheduler) as executor:
+                result = run_trade(spec, args.out, executor=executor, **kwargs)
+        page = write_trade_report(args.out)
     print(format_trade_summary(spec, result))
     print(f"\ntrade folder: {args.out}  (table: {args.out / 'trade.csv'}, report: {page})")
     return 0

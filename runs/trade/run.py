@@ -23,7 +23,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
-from runs.store import claim
+from runs.store import claim, exclusive
 from runs.trade.execution import dask_executor, default_workers, local_executor, run_point
 from runs.trade.spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
 from runs.trade.table import TradeTable, cell, table_columns
@@ -165,23 +165,24 @@ def run_trade(
     []
     """
     out = Path(out).resolve()
-    claim_folder(spec, out)
-    table = trade_table(spec, out)
-    finished = table.finished()
-    points = spec.points()
-    order = {p.id: n for n, p in enumerate(points)}
-    table.start(sorted(finished.values(), key=lambda r: order.get(r["id"], len(order))))
-    todo = [p for p in points if p.id not in finished]
-    rows = dict(finished)
-    if todo:
-        tasks = [_task(spec, p, out, point_reports) for p in todo]
-        if executor is None:
-            with local_executor(workers) as pool:
-                _run_tasks(pool, tasks, table, rows, on_row)
-        else:
-            _run_tasks(executor, tasks, table, rows, on_row)
-    ordered = [rows[p.id] for p in points]
-    table.start(ordered)
+    with exclusive(out, "trade folder"):
+        claim_folder(spec, out)
+        table = trade_table(spec, out)
+        finished = table.finished()
+        points = spec.points()
+        order = {p.id: n for n, p in enumerate(points)}
+        table.start(sorted(finished.values(), key=lambda r: order.get(r["id"], len(order))))
+        todo = [p for p in points if p.id not in finished]
+        rows = dict(finished)
+        if todo:
+            tasks = [_task(spec, p, out, point_reports) for p in todo]
+            if executor is None:
+                with local_executor(workers) as pool:
+                    _run_tasks(pool, tasks, table, rows, on_row)
+            else:
+                _run_tasks(executor, tasks, table, rows, on_row)
+        ordered = [rows[p.id] for p in points]
+        table.start(ordered)
     return TradeResult(ordered, [p.id for p in todo])
 
 
