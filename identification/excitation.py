@@ -51,7 +51,7 @@ __all__ = [
     "white_noise",
 ]
 
-KINDS = ("white", "log_chirp", "dwell_chirp")
+KINDS = ("white", "log_chirp", "dwell_chirp", "multisine")
 """Signal kinds an :class:`Excitation` can carry."""
 
 MIN_PERIODS = 3.0

@@ -20,7 +20,10 @@ sees the controller itself.
 
 Iteration 1 excites with band-limited white noise, iteration 2 with a log chirp over the band,
 every later iteration with linear dwell chirps over the bands where the weighted relative
-uncertainty of the plant frequency response is highest.  Every iteration refits the ARMAX model
+uncertainty of the plant frequency response is highest (``design="heuristic"``), or with the
+shortest multisine predicted to bring it below the threshold everywhere in the band
+(``design="optimal"``, :mod:`identification.input_design`; the prediction is recorded with the
+iteration that designed it).  Every iteration refits the ARMAX model
 on *all* experiments so far (jointly, never concatenated) and records the model, its uncertainty
 curve, its prediction-error statistics and the experiment that produced it.
 
@@ -54,12 +57,18 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.input_design import ExperimentDesign, design_experiment
 from identification.model import ArmaxModel
 from identification.order import select_order
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings
-from identification.weighting import max_in_band, uncertain_bands, weighted_uncertainty_db
+from identification.weighting import (
+    band_weighting,
+    max_in_band,
+    uncertain_bands,
+    weighted_uncertainty_db,
+)
 
 __all__ = [
     "CampaignResult",
@@ -157,9 +166,17 @@ class IterationRecord:
     residuals : ResidualTests
         Whiteness and independence tests of the residuals on all data so far.
     next_duration : float
-        Length [s] of that dwell experiment (0 when there is none).
+        Length [s] of the next experiment (0 when there is none); with ``design="optimal"``
+        the predicted duration the design needs.
     next_bands : tuple of (float, float)
-        Bands [Hz] the next dwell experiment will excite (empty when the campaign stops).
+        Bands [Hz] the next dwell experiment will excite (empty when the campaign stops or
+        the next experiment is designed).
+    predicted_weighted_db : ndarray or None
+        With ``design="optimal"``: the weighted uncertainty on ``f_hz`` [dB] predicted after
+        the next experiment, from its realised signal (None otherwise).
+    design_reason : str
+        With ``design="optimal"``: what was designed, or why no experiment within
+        ``max_experiment_duration`` can reach the threshold (then the longest one is run).
     wall_seconds : float
         Wall time of the iteration's processing [s] (not part of the result's identity).
     certification : Certification or None
@@ -198,6 +215,8 @@ class IterationRecord:
     next_duration: float = 0.0
     wall_seconds: float = 0.0
     certification: Certification | None = None
+    predicted_weighted_db: np.ndarray | None = None
+    design_reason: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -592,6 +611,7 @@ class _Run:
     pending: tuple[Excitation, Experiment] | None = None
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
+    next_design: Excitation | None = None
     reached: bool = False
     stop_reason: str = "iteration limit"
     reduced: ReducedModel | None = None
@@ -600,7 +620,12 @@ class _Run:
 
     def experiment(self) -> State:
         index = len(self.records) + 1
-        excitation = design_excitation(index, self.settings, self.next_bands, self.next_duration)
+        if self.next_design is not None:
+            excitation = replace(self.next_design,
+                                 metadata={**self.next_design.metadata, "iteration": index})
+        else:
+            excitation = design_excitation(index, self.settings, self.next_bands,
+                                           self.next_duration)
         if index <= len(self.recorded):
             measured = self.recorded[index - 1]
             _check_replay(index, excitation, measured)
@@ -648,6 +673,16 @@ class _Run:
             target, why = finish, "iteration limit reached"
         elif record.index == 1:
             target, why = State.EXPERIMENT, "next: log chirp over the band"
+        elif self.settings.design == "optimal":
+            design = self._design(record)
+            self.next_design = design.excitation
+            weighted = weighted_uncertainty_db(record.f_hz, design.predicted_relative_db,
+                                               self.settings.band_hz,
+                                               rolloff_decades=self.settings.rolloff_decades)
+            self.records[-1] = replace(record, next_duration=design.duration,
+                                       predicted_weighted_db=weighted,
+                                       design_reason=design.reason)
+            target, why = State.EXPERIMENT, f"next: {design.reason}"
         else:
             self.next_bands = self._uncertain_bands(record)
             self.next_duration = self._dwell_duration(record)
@@ -707,6 +742,16 @@ class _Run:
             centre = record.worst_frequency_hz
             bands = [(centre / 1.1, centre * 1.1)]
         return tuple(_playable(band, self.settings.dt) for band in bands)
+
+    def _design(self, record: IterationRecord) -> ExperimentDesign:
+        """The least-costly experiment that should bring the in-band uncertainty to threshold."""
+        weight = band_weighting(record.f_hz, self.settings.band_hz,
+                                self.settings.rolloff_decades)
+        low, high = self.settings.band_hz
+        inside = (record.f_hz >= low) & (record.f_hz <= high)
+        target = np.where(inside, self.settings.threshold_db - weight, np.nan)
+        return design_experiment(record.model, self.experiments(), self.settings,
+                                 record.f_hz, target)
 
     def _dwell_duration(self, record: IterationRecord) -> float:
         """The next dwell's length: fixed, or sized for the worst band (each band its share)."""

@@ -65,7 +65,13 @@ class CampaignSettings:
         (:func:`identification.loop.dwell_duration`), between ``experiment_duration`` and
         ``max_experiment_duration``, instead of always ``experiment_duration``.
     max_experiment_duration : float
-        Longest adaptive dwell experiment [s], >= ``experiment_duration``.
+        Longest adaptive dwell or designed experiment [s], >= ``experiment_duration``.
+    design : {"heuristic", "optimal"}
+        How experiments 3, 4, ... are chosen: ``"heuristic"`` (the paper's method) dwells on
+        the most uncertain bands; ``"optimal"`` designs the shortest multisine predicted to
+        bring the weighted uncertainty below the threshold everywhere in the band
+        (:func:`identification.input_design.design_experiment`), at most
+        ``max_experiment_duration`` long.
     grid_points : int
         Points of the log-spaced frequency grid on which uncertainty is evaluated.
     reduce : bool
@@ -114,6 +120,7 @@ class CampaignSettings:
     max_bands: int = 2
     adaptive_duration: bool = False
     max_experiment_duration: float = 600.0
+    design: str = "heuristic"
     grid_points: int = 400
     reduce: bool = False
     seed: int = 0
@@ -162,6 +169,8 @@ class CampaignSettings:
             raise SettingError("max_experiment_duration", "must be >= experiment_duration "
                                f"{self.experiment_duration:g} s, got "
                                f"{self.max_experiment_duration!r}")
+        if self.design not in ("heuristic", "optimal"):
+            raise SettingError("design", f"must be 'heuristic' or 'optimal', got {self.design!r}")
         if self.input not in ("torque", "speed"):
             raise SettingError("input", f"must be 'torque' or 'speed', got {self.input!r}")
         if self.input == "speed" and not (_finite(self.wheel_inertia) and self.wheel_inertia > 0):

@@ -339,6 +339,9 @@ class RunFolder:
             "wall_seconds": record.wall_seconds,
             "certification": (None if record.certification is None
                               else record.certification.to_dict()),
+            "predicted_weighted_db": (None if record.predicted_weighted_db is None
+                                      else jsonable(record.predicted_weighted_db)),
+            "design_reason": record.design_reason,
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
 

@@ -63,7 +63,10 @@ class IdentificationConfig:
     adaptive_duration: bool = setting(_CAMPAIGN.adaptive_duration,
                                       doc="size each dwell from the uncertainty left")
     max_experiment_duration: float = setting(_CAMPAIGN.max_experiment_duration,
-                                             doc="longest adaptive dwell [s]")
+                                             doc="longest adaptive dwell or designed "
+                                             "experiment [s]")
+    design: str = setting(_CAMPAIGN.design, choices=("heuristic", "optimal"),
+                          doc="experiments 3+: uncertain-band dwells or least-costly design")
     grid_points: int = setting(_CAMPAIGN.grid_points, doc="frequency grid size")
     reduce: bool = setting(_CAMPAIGN.reduce, doc="reduce the final model")
 

@@ -1,0 +1,123 @@
+"""Heuristic (fixed and adaptive dwells) against least-costly optimal input design.
+
+Runs the full simulated campaign (`satid run` without the report) for each design on the
+default study and on a harder one (gyro ARW x 6, x-wheel torque limit 0.004 N m, 12 iterations)
+over several seeds, and prints per design and study: reached or not, iterations, total
+experiment seconds, final max weighted uncertainty, the largest resonance and anti-resonance
+errors against truth, and the wall time of designing one optimal experiment.
+
+Targets (issue 13): on the harder study the optimal design reaches -20 dB with at most a third
+of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
+study it is no slower than the heuristic; one design takes < 2 s.
+
+Run: ``nice -n 10 .venv/bin/python benchmarks/input_design.py [SEEDS] [STUDY ...] [DESIGN ...]``
+(studies: ``default``, ``harder``; designs: ``fixed``, ``adaptive``, ``optimal``; all by
+default; the target checks need all three designs).
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from identification import loop
+from runs.campaign import run_study
+from runs.study import StudyConfig
+
+DESIGNS = {
+    "fixed": {"identification.design": "heuristic", "identification.adaptive_duration": False},
+    "adaptive": {"identification.design": "heuristic",
+                 "identification.adaptive_duration": True},
+    "optimal": {"identification.design": "optimal"},
+}
+
+
+def study(name: str, seed: int, design: str) -> StudyConfig:
+    """The named study with one design and seed."""
+    config = StudyConfig().with_value("run.seed", seed)
+    if name == "harder":
+        config = config.with_value("gyro.arw", 6 * 0.09)
+        config = config.with_value("spacecraft.wheels[0].torque_limit", 0.004)
+        config = config.with_value("identification.max_iterations", 12)
+    for path, value in DESIGNS[design].items():
+        config = config.with_value(path, value)
+    return config
+
+
+class _DesignTimer:
+    """Wraps :func:`identification.loop.design_experiment` to time each call."""
+
+    def __init__(self) -> None:
+        self.seconds: list[float] = []
+        self.inner = loop.design_experiment
+
+    def __call__(self, *args, **kwargs):
+        started = time.perf_counter()
+        try:
+            return self.inner(*args, **kwargs)
+        finally:
+            self.seconds.append(time.perf_counter() - started)
+
+
+def main(seeds: int, names: list[str], designs: list[str]) -> int:
+    timer = _DesignTimer()
+    loop.design_experiment = timer
+    print(f"{'study':>7} {'design':>8} {'seed':>4} {'reached':>7} {'iter':>4} {'exp. s':>7} "
+          f"{'max dB':>7} {'pole err %':>10} {'zero err %':>10}")
+    totals: dict[tuple[str, str], list[dict]] = {}
+    for name in names:
+        for design in designs:
+            for seed in range(seeds):
+                with tempfile.TemporaryDirectory() as folder:
+                    _, summary = run_study(study(name, seed, design), folder, report=False)
+                errors = {row["kind"]: abs(row["error_percent"])
+                          for row in summary["mode_errors"]}
+                totals.setdefault((name, design), []).append({**summary, "errors": errors})
+                print(f"{name:>7} {design:>8} {seed:4d} {summary['reached_threshold']!s:>7} "
+                      f"{summary['iterations']:4d} {summary['experiment_seconds']:7.0f} "
+                      f"{summary['max_weighted_uncertainty_db']:7.2f} "
+                      f"{errors.get('pole', np.nan):10.4f} {errors.get('zero', np.nan):10.4f}",
+                      flush=True)
+    print("\nmeans over seeds")
+    print(f"{'study':>7} {'design':>8} {'reached':>7} {'iter':>5} {'exp. s':>7} {'max dB':>7} "
+          f"{'worst mode err %':>16}")
+    for (name, design), rows in totals.items():
+        worst = max(max(r["errors"].values()) for r in rows)
+        print(f"{name:>7} {design:>8} {sum(r['reached_threshold'] for r in rows):>4}/{len(rows)} "
+              f"{np.mean([r['iterations'] for r in rows]):5.1f} "
+              f"{np.mean([r['experiment_seconds'] for r in rows]):7.0f} "
+              f"{np.mean([r['max_weighted_uncertainty_db'] for r in rows]):7.2f} {worst:16.4f}")
+    failures = 0
+    for name in names if set(designs) == set(DESIGNS) else ():
+        adaptive = np.mean([r["experiment_seconds"] for r in totals[(name, "adaptive")]])
+        fixed = np.mean([r["experiment_seconds"] for r in totals[(name, "fixed")]])
+        optimal = totals[(name, "optimal")]
+        seconds = np.mean([r["experiment_seconds"] for r in optimal])
+        reached = all(r["reached_threshold"] for r in optimal)
+        modes = max(max(r["errors"].values()) for r in optimal) < 0.5
+        if name == "harder":
+            ok = reached and seconds <= adaptive / 3 and modes
+            print(f"harder: optimal reached in all seeds {reached}, time ratio to adaptive "
+                  f"{seconds / adaptive:.3f} (target <= 0.333), modes < 0.5 % {modes}"
+                  f"{'' if ok else '  MISSED TARGET'}")
+        else:
+            heuristic = min(fixed, adaptive)
+            ok = reached and seconds <= heuristic
+            print(f"{name}: optimal reached in all seeds {reached}, time ratio to the faster "
+                  f"heuristic {seconds / heuristic:.3f} (target <= 1){'' if ok else '  MISSED'}")
+        failures += not ok
+    if timer.seconds:
+        print(f"design wall time: mean {np.mean(timer.seconds):.2f} s, max "
+              f"{np.max(timer.seconds):.2f} s over {len(timer.seconds)} designs (target < 2 s)")
+        failures += np.max(timer.seconds) >= 2.0
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    count = int(sys.argv[1]) if len(sys.argv) > 1 else 3
+    chosen = [a for a in sys.argv[2:] if a in DESIGNS] or list(DESIGNS)
+    studies = [a for a in sys.argv[2:] if a not in DESIGNS] or ["default", "harder"]
+    sys.exit(main(count, studies, chosen))

@@ -1,0 +1,189 @@
+"""Least-costly input design: the information matrix, its predictions, and the designs.
+
+The plant is a second-order resonance with a zero (ARMAX 2/2/1, simulated with scipy), so the
+first-order predictions can be checked against a second method (the frequency-domain
+information of a long sinusoid), against the covariance the fit reports on the same data, and
+against the spread of estimates over noise realisations (Monte Carlo).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+from test_campaign_loop import LinearPlant
+
+from identification import Experiment, fit_armax
+from identification.excitation import ActuatorLimits
+from identification.input_design import (
+    design_experiment,
+    input_information,
+    noise_information_rate,
+    predicted_uncertainty,
+    spectral_information,
+)
+from identification.loop import frequency_grid, run_campaign
+from identification.multisine import multisine
+from identification.settings import CampaignSettings, SettingError
+from runs.store import RunFolder
+
+DT = 0.05
+R = 0.97 * np.exp(2j * np.pi * 1.0 * DT)          # resonance near 1 Hz
+A = np.real(np.poly([R, np.conj(R)]))
+B = np.array([0.0, 0.01, 0.006])
+C = np.array([1.0, -0.3])
+NOISE = 2e-4
+SETTINGS = CampaignSettings(na=2, nb=2, nc=1, band_hz=(0.3, 3.0), grid_points=60,
+                            white_noise_duration=60.0, chirp_duration=60.0,
+                            experiment_duration=60.0, max_experiment_duration=300.0,
+                            torque_limit=0.007, momentum_capacity=0.05, dt=DT)
+
+
+def _measure(u: np.ndarray, rng: np.random.Generator) -> Experiment:
+    y = signal.lfilter(B, A, u) + signal.lfilter(C, A, NOISE * rng.standard_normal(u.size))
+    return Experiment(u, y, DT)
+
+
+def _first_input() -> np.ndarray:
+    return 0.007 * np.sign(np.random.default_rng(99).standard_normal(1200))
+
+
+def _in_band(f: np.ndarray) -> np.ndarray:
+    return (f >= SETTINGS.band_hz[0]) & (f <= SETTINGS.band_hz[1])
+
+
+def _target(model, f: np.ndarray, below_db: float) -> np.ndarray:
+    G, sigma = model.frequency_response_uncertainty(f)
+    return np.where(_in_band(f), 20 * np.log10(sigma / np.abs(G)) - below_db, np.nan)
+
+
+def test_input_information_agrees_with_the_frequency_domain_formula():
+    # A sinusoid of amplitude a over T seconds carries E = a^2 T / 2; its time-domain
+    # information (the fit's own gradient on noise-free data) must equal E Re[F F^H].
+    model = fit_armax([_measure(_first_input(), np.random.default_rng(0))], 2, 2, 1)
+    t = np.arange(40000) * DT
+    u = 0.005 * np.cos(2 * np.pi * 0.9 * t)
+    F = spectral_information(model, np.array([0.9]))[0]
+    expected = 0.005**2 * t[-1] / 2 * np.outer(F, F.conj()).real
+    got = input_information(model, u)
+    scale = np.max(np.abs(expected))
+    assert np.max(np.abs(got - expected)) < 2e-3 * scale   # transients: < 0.2 %
+
+
+def test_prediction_without_new_data_is_the_models_own_uncertainty():
+    model = fit_armax([_measure(_first_input(), np.random.default_rng(1))], 2, 2, 1)
+    f = frequency_grid(SETTINGS)
+    gain, sigma = predicted_uncertainty(model, np.zeros((5, 5)), f)
+    G, own = model.frequency_response_uncertainty(f)
+    np.testing.assert_allclose(gain, np.abs(G), rtol=1e-12)
+    np.testing.assert_allclose(sigma, own, rtol=1e-9)
+
+
+def _designed_second_input() -> tuple[np.ndarray, object]:
+    data = [_measure(_first_input(), np.random.default_rng(0))]
+    model = fit_armax(data, 2, 2, 1)
+    f = frequency_grid(SETTINGS)
+    return design_experiment(model, data, SETTINGS, f, _target(model, f, 5.0)), f
+
+
+def test_predicted_covariance_matches_monte_carlo_and_the_fit():
+    """Prediction (P^-1 + I_new)^-1 after a designed experiment against what fitting gives.
+
+    Over 60 noise realisations of both experiments: the in-band mean of the ratio of the
+    empirical variance of G(theta_hat) to the mean predicted sigma_G^2 is within 0.7-1.4
+    (the sampling spread of a 60-sample variance is about 18 %; the band mean spreads less),
+    and the prediction made from the first experiment's model alone agrees with the joint fit's
+    own frequency_response_uncertainty within 20 % on average (first-order theory).
+    """
+    design, f = _designed_second_input()
+    u2 = design.excitation.u
+    inside = _in_band(f)
+    responses, predicted, reported = [], [], []
+    for seed in range(60):
+        rng = np.random.default_rng([7, seed])
+        first = _measure(_first_input(), rng)
+        second = _measure(u2, rng)
+        model = fit_armax([first], 2, 2, 1)
+        added = input_information(model, u2)
+        added = added + len(u2) * noise_information_rate(model, [first])
+        predicted.append(predicted_uncertainty(model, added, f[inside])[1] ** 2)
+        joint = fit_armax([first, second], 2, 2, 1)
+        G, sigma = joint.frequency_response_uncertainty(f[inside])
+        responses.append(G)
+        reported.append(sigma**2)
+    responses = np.array(responses)
+    empirical = np.var(responses.real, axis=0) + np.var(responses.imag, axis=0)
+    ratio = empirical / np.mean(predicted, axis=0)
+    assert 0.7 <= float(np.mean(ratio)) <= 1.4, ratio
+    agreement = np.mean(np.array(predicted) / np.array(reported))
+    assert 0.8 <= agreement <= 1.25
+
+
+def test_design_meets_its_target_within_the_limits_on_the_realised_signal():
+    design, f = _designed_second_input()
+    e = design.excitation
+    limits = SETTINGS.limits()
+    assert design.feasible and e.kind == "multisine"
+    assert e.u[0] == 0.0 and e.u[-1] == 0.0
+    assert np.max(np.abs(e.u)) <= limits.torque_limit
+    assert np.max(np.abs(np.concatenate(([0.0], e.momentum())))) <= limits.momentum_limit
+    # One limit binds (the final rescale), so no energy is given away.
+    assert max(np.max(np.abs(e.u)) / limits.torque_limit,
+               np.max(np.abs(e.momentum())) / limits.momentum_limit) > 0.999
+    inside = _in_band(f)
+    assert np.all(design.predicted_relative_db[inside] <= design.target_db[inside] + 1e-9)
+    assert design.duration == e.duration <= SETTINGS.max_experiment_duration
+
+
+def test_a_target_out_of_reach_gives_the_longest_experiment_and_says_so():
+    data = [_measure(_first_input(), np.random.default_rng(0))]
+    model = fit_armax(data, 2, 2, 1)
+    f = frequency_grid(SETTINGS)
+    design = design_experiment(model, data, SETTINGS, f, _target(model, f, 60.0))
+    assert not design.feasible
+    assert design.duration == pytest.approx(SETTINGS.max_experiment_duration)
+    assert "infeasible within max_experiment_duration 300 s" in design.reason
+    inside = _in_band(f)
+    assert np.max(design.predicted_relative_db[inside] - design.target_db[inside]) > 0
+
+
+def test_multisine_keeps_a_low_crest_factor_and_its_components():
+    limits = ActuatorLimits(torque_limit=0.007, momentum_capacity=0.05)
+    f = np.linspace(0.5, 2.0, 16)
+    e = multisine(f, np.ones(16), 120.0, DT, limits)
+    # Schroeder phases and clipping: well below the sqrt(2 * 16) = 5.7 of equal phases.
+    assert e.metadata["crest_factor"] < 2.0
+    spectrum = np.abs(np.fft.rfft(e.u))
+    bins = np.rint(f * e.duration).astype(int)
+    assert np.sum(spectrum[bins] ** 2) > 0.9 * np.sum(spectrum**2)
+
+
+def test_optimal_campaign_replays_bit_for_bit_and_records_predictions(tmp_path):
+    settings = CampaignSettings(na=4, nb=4, nc=4, band_hz=(0.2, 3.0), white_noise_duration=60.0,
+                                chirp_duration=90.0, experiment_duration=60.0, max_iterations=3,
+                                threshold_db=-30.0, grid_points=80, design="optimal",
+                                torque_limit=0.007, momentum_capacity=0.05, seed=3, dt=0.05)
+    folder = RunFolder(tmp_path / "run")
+    first = run_campaign(LinearPlant(seed=1, noise=1e-4), settings,
+                         on_iteration=folder.save_iteration)
+    assert [r.excitation.kind for r in first.iterations] == ["white", "log_chirp", "multisine"]
+    designed = first.iterations[1]
+    assert designed.predicted_weighted_db is not None and designed.design_reason
+    assert designed.next_duration == first.iterations[2].excitation.duration
+    plant = LinearPlant(seed=1, noise=1e-4)
+    again = run_campaign(plant, settings, recorded=first.experiments)
+    assert plant.calls == 0
+    for one, two in zip(first.iterations, again.iterations, strict=True):
+        assert np.array_equal(one.excitation.u, two.excitation.u)
+        assert np.array_equal(one.model.parameters, two.model.parameters)
+    assert np.array_equal(designed.predicted_weighted_db,
+                          again.iterations[1].predicted_weighted_db)
+    stored = folder.iterations()
+    assert stored[0]["predicted_weighted_db"] is None and stored[0]["design_reason"] == ""
+    assert stored[1]["predicted_weighted_db"] == designed.predicted_weighted_db.tolist()
+    assert stored[1]["design_reason"] == designed.design_reason
+
+
+def test_design_setting_is_validated():
+    with pytest.raises(SettingError, match="design must be 'heuristic' or 'optimal'"):
+        CampaignSettings(design="best")
