@@ -50,7 +50,6 @@ from identification.model import ArmaxModel
 from identification.multisine import multisine
 from identification.predictor import gradient_rows
 from identification.settings import CampaignSettings
-from identification.uncertainty import frequency_response_jacobian
 
 __all__ = [
     "DESIGN_MARGIN_DB",
@@ -128,6 +127,8 @@ def input_information(model: ArmaxModel, u: np.ndarray) -> np.ndarray:
     20.0
     """
     u = np.asarray(u, dtype=float)
+    if model.integrator:  # the predictor of an ARIMAX model works on differenced data
+        u = np.diff(u, prepend=0.0)
     orders = (model.na, model.nb, model.nc, model.nk)
     rows = gradient_rows(model.simulate(u), u, np.zeros(u.size), model.c, orders)
     return rows @ rows.T / model.noise_variance
@@ -177,10 +178,11 @@ def spectral_information(model: ArmaxModel, f_hz: np.ndarray) -> np.ndarray:
     100.0
     """
     f = np.asarray(f_hz, dtype=float)
-    _, jac = frequency_response_jacobian(model.a, model.b, model.nk, model.nc, f, model.dt)
-    zinv = np.exp(-2j * np.pi * np.outer(f * model.dt, np.arange(max(model.a.size,
-                                                                     model.c.size))))
+    _, jac = _response_jacobian(model, f)
+    zinv = _delays(model, f)
     ratio = (zinv[:, : model.a.size] @ model.a) / (zinv[:, : model.c.size] @ model.c)
+    if model.integrator:
+        ratio = ratio * (1.0 - zinv[:, 1])
     return ratio[:, None] * jac / math.sqrt(model.noise_variance * model.dt)
 
 
@@ -200,7 +202,7 @@ def predicted_uncertainty(model: ArmaxModel, added: np.ndarray, f_hz: np.ndarray
     (2.0, 0.1)
     """
     f = np.asarray(f_hz, dtype=float)
-    G, jac = frequency_response_jacobian(model.a, model.b, model.nk, model.nc, f, model.dt)
+    G, jac = _response_jacobian(model, f)
     info = np.linalg.inv(model.parameter_covariance) + added
     solved = np.linalg.solve(info, jac.T)
     variance = np.einsum("fd,df->f", jac.conj(), solved).real
@@ -308,7 +310,7 @@ class _Problem:
         top = min(high, 0.95 * 0.5 / settings.dt)
         modes = [m.frequency_hz for m in model.modes() if low <= m.frequency_hz <= top]
         candidates = np.unique(np.concatenate((np.geomspace(low, top, _CANDIDATES), modes)))
-        G, jac = frequency_response_jacobian(model.a, model.b, model.nk, model.nc, f, model.dt)
+        G, jac = _response_jacobian(model, f)
         return cls(model, settings, candidates,
                    amplitude_limit(candidates, settings.limits()),
                    spectral_information(model, candidates),
@@ -412,3 +414,21 @@ class _Problem:
         return multisine(f, amplitudes, length, dt, self.settings.limits())
 
 
+
+
+def _delays(model: ArmaxModel, f: np.ndarray) -> np.ndarray:
+    """``z^-i`` on the unit circle at ``f`` [Hz] for every power the model's polynomials hold."""
+    count = max(model.a.size, model.b.size, model.c.size, 2)
+    return np.exp(-2j * np.pi * np.outer(f * model.dt, np.arange(count)))
+
+
+def _response_jacobian(model: ArmaxModel, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G = B/A`` on ``f`` and ``dG/dtheta`` (F, d) in the order a, b, c (c columns zero)."""
+    zinv = _delays(model, f)
+    A = zinv[:, : model.a.size] @ model.a
+    G = (zinv[:, : model.b.size] @ model.b) / A
+    na, nb, nk = model.na, model.nb, model.nk
+    jac = np.zeros((f.size, na + nb + model.nc), dtype=complex)
+    jac[:, :na] = -(G / A)[:, None] * zinv[:, 1 : na + 1]
+    jac[:, na : na + nb] = zinv[:, nk : nk + nb] / A[:, None]
+    return G, jac
