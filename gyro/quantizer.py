@@ -66,3 +66,29 @@ class DeltaAngleQuantizer:
             counts[start:start + _BLOCK] = np.diff(whole, axis=0, prepend=0)
             self._residual = running[-1] - whole[-1] * _ONE
         return counts * self.lsb
+
+    def one(self, angles: list[float]) -> list[float]:
+        """Quantize one output (a list of k angles [rad]) in plain integers: the same numbers
+        as ``self(np.array([angles]))[0]`` without the array overhead (a gyro stepped once per
+        control period).
+
+        Examples
+        --------
+        >>> q = DeltaAngleQuantizer(1.0)
+        >>> [q.one([0.4]) for _ in range(3)]
+        [[0.0], [1.0], [0.0]]
+        """
+        if self._residual is None:
+            self._residual = np.zeros(len(angles), dtype=np.int64)
+        residual = self._residual.tolist()
+        out = []
+        for i, angle in enumerate(angles):
+            if not abs(angle) < _LIMIT * self.lsb:
+                raise ValueError(f"delta angles must stay below {_LIMIT * self.lsb:g} rad "
+                                 "(2**26 LSB) per output sample to be quantized")
+            running = residual[i] + round(angle / self.lsb * _ONE)
+            whole = (running + _HALF) >> FRACTION_BITS
+            residual[i] = running - whole * _ONE
+            out.append(whole * self.lsb)
+        self._residual = np.array(residual, dtype=np.int64)
+        return out

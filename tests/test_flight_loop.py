@@ -33,7 +33,7 @@ def test_step_monitor_sees_every_fine_rate_sample_while_the_loop_runs():
 
 def test_truth_loop_holds_the_command_one_period_and_tracks_a_step_like_the_design():
     """A 1 deg roll step under the PD hold follows the designed 2nd-order loop, one period late."""
-    study = StudyConfig()
+    study = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}})
     inertia = rigid_inertia(study.spacecraft)
     hold = AttitudeHold(inertia, bandwidth_hz=0.05, damping=0.7)
     target = _roll(math.radians(1.0))
@@ -97,3 +97,33 @@ def test_bad_loop_input_is_refused():
         simulate_closed_loop(study, hold, 1.0, reference=2 * np.eye(3))
     with pytest.raises(ValueError, match="excitation must be"):
         simulate_closed_loop(study, hold, 1.0, excitation=np.zeros((30, 3)))
+
+
+def test_mekf_loop_estimates_consistently_and_the_controller_acts_on_the_estimate():
+    """300 s of hold on the MEKF: knowledge error inside 3 sigma (>= 98 % of samples per axis
+    after the first fix, 99.7 % expected), arcsec-level across the boresight, the bias estimate
+    near the simulated bias, and every command is the controller's answer to the estimate one
+    period earlier; the in-loop gyro is the batch gyro on the same fine-rate record."""
+    study = StudyConfig()
+    hold = AttitudeHold(rigid_inertia(study.spacecraft), bandwidth_hz=0.02)
+    rng = np.random.default_rng(0)
+    excitation = 5e-4 * rng.standard_normal(6000)
+    run = simulate_closed_loop(study, hold, 300.0, excitation=excitation, seed=2)
+    assert run.attitude_determination == "mekf"
+    error = run.knowledge_error
+    sigma = np.sqrt(np.diagonal(run.covariance, axis1=1, axis2=2)[:, :3])
+    settled = slice(100, None)
+    assert np.all(np.mean(np.abs(error[settled]) <= 3 * sigma[settled], axis=0) >= 0.98)
+    arcsec = math.pi / 180 / 3600
+    assert np.all(np.sqrt(np.mean(error[settled, :2] ** 2, axis=0)) < 10 * arcsec)
+    bias_sigma = np.sqrt(np.diagonal(run.covariance, axis1=1, axis2=2)[:, 3:])
+    late = slice(3000, None)
+    assert np.mean(np.abs(run.bias_estimate[late] - run.true_bias[late])
+                   <= 3 * bias_sigma[late]) >= 0.95
+    for k in (1, 50, 4321):
+        target = run.reference[k - 1]
+        expected = hold(k - 1, target.T @ run.estimated_attitude[k - 1], run.estimated_rate[k - 1])
+        np.testing.assert_allclose(run.commanded_torque[k], np.array(expected)
+                                   + excitation[k] * np.eye(3)[0], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(run.estimated_rate[5:], run.delta_angle[5:] / 0.05
+                               - run.bias_estimate[5:], rtol=1e-12, atol=1e-15)

@@ -22,7 +22,8 @@ A 2 s hold from rest with the truth attitude: nothing moves, nothing is commande
 >>> from acs import AttitudeHold
 >>> from runs.study import StudyConfig
 >>> hold = AttitudeHold(inertia=0.57, bandwidth_hz=0.01)
->>> result = simulate_closed_loop(StudyConfig(), hold, 2.0)
+>>> truth = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}})
+>>> result = simulate_closed_loop(truth, hold, 2.0)
 >>> result.t[:3].tolist(), result.attitude.shape, float(abs(result.commanded_torque).max())
 ([0.0, 0.05, 0.1], (40, 3, 3), 0.0)
 """
@@ -35,11 +36,20 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gyro import Gyro, GyroConfig
+from acs import Mekf, StarTracker, StarTrackerConfig
+from acs.rotations import (
+    check_rotation,
+    matrix_from_quaternion,
+    quaternion_from_vector,
+    rotation_vectors,
+)
+from gyro import Gyro, GyroConfig, noise_densities
+from gyro.stream import GyroStream
 from identification import Excitation
 from spacecraft import Spacecraft
 
-__all__ = ["ClosedLoopResult", "Controller", "Reference", "simulate_closed_loop", "true_bias"]
+__all__ = ["ClosedLoopResult", "Controller", "Reference", "filter_noise", "fly",
+           "simulate_closed_loop", "true_bias"]
 
 Controller = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
 """``controller(period, attitude (3, 3) body->target, rate (3,) [rad/s]) -> 3 torques [N m]``."""
@@ -48,6 +58,9 @@ Reference = np.ndarray | Callable[[float], np.ndarray]
 """A body-to-inertial target attitude (3, 3), or a function of time [s] returning one."""
 
 GYRO_STREAM = 1  # second word of the gyro's seed sequence: (seed, GYRO_STREAM, iteration)
+TRACKER_STREAM = 2  # ... of the star tracker's, and of the filter's initial error
+INITIAL_ATTITUDE_SIGMA = 1e-3  # rad: the filter's initial attitude error (one rough fix)
+INITIAL_BIAS_SIGMA = 5e-5      # rad/s (10 deg/h): the filter's initial bias uncertainty
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,9 +95,9 @@ class ClosedLoopResult:
     --------
     >>> from acs import AttitudeHold
     >>> from runs.study import StudyConfig
-    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5)
-    >>> run.knowledge_error.shape, float(np.abs(run.knowledge_error).max())
-    ((10, 3), 0.0)
+    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5)  # MEKF
+    >>> run.knowledge_error.shape, bool(np.abs(run.knowledge_error).max() < 3e-3)
+    ((10, 3), True)
     """
 
     t: np.ndarray
@@ -112,19 +125,6 @@ class ClosedLoopResult:
     def pointing_error(self) -> np.ndarray:
         """Body-axis rotation vector from the true attitude to the target [rad]."""
         return rotation_vectors(np.einsum("kji,kjl->kil", self.attitude, self.reference))
-
-
-def rotation_vectors(rotations: np.ndarray) -> np.ndarray:
-    """Rotation vectors [rad] of a stack of rotation matrices (N, 3, 3), angles up to pi."""
-    rotations = np.asarray(rotations, dtype=float)
-    skew = np.stack([rotations[:, 2, 1] - rotations[:, 1, 2],
-                     rotations[:, 0, 2] - rotations[:, 2, 0],
-                     rotations[:, 1, 0] - rotations[:, 0, 1]], axis=1) / 2.0
-    sine = np.linalg.norm(skew, axis=1)
-    cosine = (np.trace(rotations, axis1=1, axis2=2) - 1.0) / 2.0
-    angle = np.arctan2(sine, cosine)
-    scale = np.where(sine > 1e-12, angle / np.where(sine > 1e-12, sine, 1.0), 1.0)
-    return skew * scale[:, None]
 
 
 def true_bias(config: GyroConfig, rng_seed: Sequence[int], count: int) -> np.ndarray:
@@ -205,27 +205,84 @@ class _TruthLoop:
         log.reference.append(target)
 
 
+class _MekfLoop(_TruthLoop):
+    """The flight loop's feedback on the MEKF: gyro fed the fine-rate bus, star tracker fixes.
+
+    Used as both the plant's ``monitor`` (every integration step's bus rate goes to the gyro)
+    and its ``feedback`` (at each period start: the gyro's delta angle of the last period
+    propagates the filter, due fixes update it, the controller acts on the estimate).
+    """
+
+    def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
+                 period: float, gyro: GyroStream, tracker: StarTracker, mekf: Mekf,
+                 substeps: int):
+        super().__init__(controller, reference, period)
+        self.gyro = gyro
+        self.tracker = tracker
+        self.mekf = mekf
+        self.substeps = substeps
+        self.rates: list[np.ndarray] = []
+        self.delta: list[np.ndarray] = []
+        self.pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
+
+    def monitor(self, step: int, rate: np.ndarray) -> None:
+        if step == 0:  # one period of rest before t = 0 gives the gyro's sample at t = 0
+            self.rates.extend([rate] * self.substeps)
+        self.rates.append(rate)
+
+    def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
+        t = period * self.period
+        delta = self.gyro.measure(np.array(self.rates))[0]
+        self.rates.clear()
+        self.delta.append(delta)
+        self.mekf.propagate(delta, self.period)
+        if t >= self.tracker.next_time - 1e-9:
+            fixes = self.tracker.measure(np.array([t]), attitude[None])
+            self.pending.extend(zip(fixes.arrival.tolist(), fixes.t.tolist(), fixes.attitude,
+                                    fixes.covariance, strict=True))
+        while self.pending and self.pending[0][0] <= t + 1e-9:
+            _, tag, fix, noise = self.pending.pop(0)
+            self.mekf.update(fix, noise, tag)
+        estimate = self.mekf.attitude
+        bias = self.mekf.bias
+        measured_rate = delta / self.period - bias
+        target = self.reference(t)
+        self._record(attitude, rate, estimate, measured_rate, bias, self.mekf.covariance, target)
+        applied, self.held = self.held, [float(c) for c in self.controller(
+            period, target.T @ estimate, measured_rate)]
+        return applied
+
+
+def filter_noise(gyro: GyroConfig) -> tuple[float, float]:
+    """The MEKF's gyro noise for a gyro config: ARW [rad/sqrt(s)], RRW [rad/s^1.5].
+
+    The filter's bias model is a random walk; the gyro's bias instability (a bank of
+    Gauss-Markov processes, :func:`gyro.noise.flicker_bank`) is given to it as the rate random
+    walk whose Allan deviation ``K sqrt(tau / 3)`` equals the flicker plateau ``0.664 B`` at the
+    plateau's start ``flicker_tau_min`` (the shortest time over which the bias wanders by B:
+    a filter tuned so keeps tracking it), added in quadrature to the gyro's own RRW.
+
+    Examples
+    --------
+    >>> arw, rrw = filter_noise(GyroConfig())
+    >>> f"{arw:.4e} {rrw:.3e}"
+    '2.6180e-05 3.879e-06'
+    """
+    arw, bias_instability, rrw = noise_densities(gyro)
+    flicker = 0.664 * bias_instability * math.sqrt(3.0 / gyro.flicker_tau_min)
+    return arw, math.hypot(rrw, flicker)
+
+
 def _reference_function(reference: Reference | None) -> Callable[[float], np.ndarray]:
     if reference is None:
         identity = np.eye(3)
         return lambda t: identity
     if callable(reference):
         def checked(t: float) -> np.ndarray:
-            return _check_rotation(reference(t), f"reference({t:g})")
+            return check_rotation(reference(t), f"reference({t:g})")
         return checked
-    fixed = _check_rotation(reference, "reference")
+    fixed = check_rotation(reference, "reference")
     return lambda t: fixed
-
-
-def _check_rotation(matrix: np.ndarray, name: str) -> np.ndarray:
-    array = np.asarray(matrix, dtype=float)
-    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got shape "
-                         f"{array.shape}")
-    if (np.max(np.abs(array.T @ array - np.eye(3))) > 1e-6
-            or np.linalg.det(array) < 0):
-        raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
-    return array
 
 
 def _torque_record(excitation: Excitation | np.ndarray | None, periods: int, dt: float,
@@ -260,7 +317,8 @@ def simulate_closed_loop(study, controller: Controller, duration_s: float, *,
     Parameters
     ----------
     study : runs.study.StudyConfig
-        The spacecraft, gyro and run settings.
+        The spacecraft, gyro, star tracker and run settings; ``run.attitude_determination``
+        says whether the controller sees the MEKF's estimate or the truth.
     controller : callable
         ``controller(period, attitude, rate) -> 3 wheel torques [N m]`` (the signature of
         :class:`acs.AttitudeHold`): ``attitude`` is the body-to-target rotation
@@ -294,8 +352,8 @@ def simulate_closed_loop(study, controller: Controller, duration_s: float, *,
     >>> from acs import AttitudeHold
     >>> from runs.study import StudyConfig
     >>> roll = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # 90 deg
-    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.2,
-    ...                            reference=roll)
+    >>> truth = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}})
+    >>> run = simulate_closed_loop(truth, AttitudeHold(0.57, 0.01), 0.2, reference=roll)
     >>> run.commanded_torque[:2, 0].round(6).tolist()  # one period of delay, J w^2 (-pi / 2)
     [0.0, -0.003535]
     """
@@ -306,16 +364,73 @@ def simulate_closed_loop(study, controller: Controller, duration_s: float, *,
                          f"({period} s), got {duration_s!r}")
     periods = round(duration_s / period)
     torque = _torque_record(excitation, periods, period, 0)
-    plant = Spacecraft(study.spacecraft)
     seed = study.run.seed if seed is None else seed
-    gyro_seed = [seed, GYRO_STREAM, iteration]
-    loop = _TruthLoop(controller, _reference_function(reference), period)
-    result = plant.simulate(torque, period, feedback=loop)
-    gyro = Gyro(study.gyro, np.random.default_rng(gyro_seed))
-    rest = np.repeat(result.fine_bus_rate[:1], plant.config.substeps, axis=0)
-    delta = gyro.measure(np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle
-    return _result(loop.log, result, plant, delta[:periods], true_bias(study.gyro, gyro_seed,
-                                                                         periods), "truth")
+    return fly(Spacecraft(study.spacecraft), study.gyro, study.star_tracker,
+               study.run.attitude_determination, controller, torque, [seed, iteration],
+               reference)
+
+
+def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determination: str,
+        controller: Controller, torque: np.ndarray, seed: Sequence[int],
+        reference: Reference | None = None) -> ClosedLoopResult:
+    """Run the flight loop on a plant from rest: the core of :func:`simulate_closed_loop`.
+
+    Parameters
+    ----------
+    plant : spacecraft.Spacecraft
+    gyro : GyroConfig
+    tracker : acs.StarTrackerConfig
+    determination : {"mekf", "truth"}
+    controller : callable
+    torque : ndarray, shape (N, 3)
+        Excitation torque of each period [N m].
+    seed : sequence of 2 int
+        ``(seed, iteration)``: the gyro draws from ``(seed, 1, iteration)``, the star tracker
+        and the filter's initial error from ``(seed, 2, iteration)``.
+    reference : optional
+        As in :func:`simulate_closed_loop`.
+
+    Returns
+    -------
+    ClosedLoopResult
+
+    Examples
+    --------
+    >>> from acs import AttitudeHold
+    >>> from spacecraft import SpacecraftConfig
+    >>> run = fly(Spacecraft(), GyroConfig(), StarTrackerConfig(), "mekf",
+    ...           AttitudeHold(0.57, 0.01), np.zeros((100, 3)), [0, 0])
+    >>> bool(np.max(np.abs(run.knowledge_error)) < 3 * INITIAL_ATTITUDE_SIGMA)
+    True
+    """
+    if determination not in ("mekf", "truth"):
+        raise ValueError(f"determination must be 'mekf' or 'truth', got {determination!r}")
+    period = plant.config.control_period
+    periods = len(torque)
+    gyro_seed = [seed[0], GYRO_STREAM, seed[1]]
+    target = _reference_function(reference)
+    if determination == "truth":
+        loop = _TruthLoop(controller, target, period)
+        result = plant.simulate(torque, period, feedback=loop)
+        rest = np.repeat(result.fine_bus_rate[:1], plant.config.substeps, axis=0)
+        delta = Gyro(gyro, np.random.default_rng(gyro_seed)).measure(
+            np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle[:periods]
+    else:
+        rng = np.random.default_rng([seed[0], TRACKER_STREAM, seed[1]])
+        error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
+        start = matrix_from_quaternion(quaternion_from_vector(error))
+        arw, rrw = filter_noise(gyro.resolved())
+        mekf = Mekf(start, arw, rrw, initial_attitude_sigma=INITIAL_ATTITUDE_SIGMA,
+                    initial_bias_sigma=INITIAL_BIAS_SIGMA, t0=-period,
+                    max_latency_s=tracker.latency_s + 2 * period)
+        stream = GyroStream(gyro, np.random.default_rng(gyro_seed), plant.config.integration_step,
+                            periods)
+        loop = _MekfLoop(controller, target, period, stream, StarTracker(tracker, rng), mekf,
+                         plant.config.substeps)
+        result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
+        delta = np.array(loop.delta)
+    return _result(loop.log, result, plant, delta, true_bias(gyro, gyro_seed, periods),
+                   determination)
 
 
 def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, bias: np.ndarray,

@@ -1,0 +1,169 @@
+"""The gyro stepped one output at a time, for a loop that reads it every control period.
+
+:class:`Gyro` is built for records: each call has a fixed cost of some eighty array operations,
+which is many times the plant's own cost per period when a flight loop feeds it one period at a
+time.  Below its range the gyro is linear up to the final quantization:
+
+    output m = Q( sum_s c_s E x[(m + 1) K - s]  +  n_m ),
+
+with ``x`` the true-rate input samples (``K`` per output, constant ``x[0]`` before the first),
+``c`` the response of one output to one input sample (interpolation to 2 kHz, filter and
+delta-angle sum: taken from :class:`Gyro` itself by feeding it unit impulses), ``E`` the
+scale-factor and misalignment matrix, ``n_m`` the filtered bias and noise (the same
+:class:`Gyro`, with the same generator, on a still input: the noise does not depend on the
+rate), and ``Q`` the gyro's own :class:`~gyro.quantizer.DeltaAngleQuantizer`.  So a
+:class:`GyroStream` draws exactly the gyro's noise and gives the gyro's output up to float
+rounding of the sum (the sums are associated differently); after quantization the two agree to
+the LSB (``tests/test_gyro_stream.py``).  The saturation at the rate range is not linear: a
+rate within 1 deg/s of the range is refused.
+
+Examples
+--------
+>>> stream = GyroStream(GyroConfig(preset="ideal"), np.random.default_rng(0), 0.025, 10)
+>>> stream.measure(np.full((3, 3), 0.1)).round(12).tolist()      # output 0 needs K + 1 samples
+[[0.005, 0.005, 0.005]]
+>>> stream.measure(np.full((2, 3), 0.1)).shape
+(1, 3)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from gyro.config import GyroConfig
+from gyro.noise import DEG
+from gyro.quantizer import DeltaAngleQuantizer
+from gyro.sensor import Gyro, error_matrix
+
+__all__ = ["GyroStream", "impulse_response"]
+
+_RANGE_MARGIN = 1.0 * DEG  # rad/s kept below the range for the bias and noise
+
+
+def impulse_response(config: GyroConfig, per_output: int) -> np.ndarray:
+    """Weights ``c_s`` of input sample ``(m + 1) K - s`` in output ``m`` (no noise, no errors).
+
+    Parameters
+    ----------
+    config : GyroConfig
+    per_output : int
+        Input samples per output period ``K``.
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        ``c_0 .. c_(S-1)`` [rad per rad/s]; they sum to the output period.
+
+    Examples
+    --------
+    >>> c = impulse_response(GyroConfig(), 2)
+    >>> len(c), round(float(c.sum()), 12)
+    (7, 0.05)
+    """
+    ideal = dataclasses.replace(config.resolved(), arw=0.0, bias_instability=0.0,
+                                rate_random_walk=0.0, bias=(0.0, 0.0, 0.0),
+                                scale_factor_error=(0.0, 0.0, 0.0),
+                                misalignment=(0.0,) * 6, quantize=False)
+    decimation = ideal.decimation
+    span = per_output * (math.ceil(len(Gyro(ideal, np.random.default_rng(0))._weights)
+                                   / decimation) + 2) + 1
+    lead = span // per_output + 2  # outputs before the probed one, so no impulse meets the start
+    probed = lead
+    count = (probed + 1) * per_output + 1
+    weights = np.zeros(span)
+    for s in range(span):
+        record = np.zeros((count, 3))
+        record[(probed + 1) * per_output - s, 0] = 1.0
+        gyro = Gyro(ideal, np.random.default_rng(0))
+        weights[s] = gyro.measure(record, 1.0 / (ideal.output_rate * per_output)).delta_angle[
+            probed, 0]
+    last = int(np.max(np.nonzero(weights)[0]))
+    return weights[:last + 1]
+
+
+class GyroStream:
+    """A :class:`Gyro` for a known number of outputs, stepped as its input arrives.
+
+    Parameters
+    ----------
+    config : GyroConfig
+    rng : numpy.random.Generator
+        The generator a :class:`Gyro` measuring the same record would get (same noise).
+    dt_in : float
+        Input sample period [s]; the output period must be a whole multiple of it.
+    outputs : int
+        Number of outputs the record will have (their noise is drawn at construction).
+
+    Examples
+    --------
+    >>> stream = GyroStream(GyroConfig(), np.random.default_rng(1), 0.025, 4)
+    >>> stream.measure(np.zeros((9, 3))).shape
+    (4, 3)
+    """
+
+    def __init__(self, config: GyroConfig, rng: np.random.Generator, dt_in: float,
+                 outputs: int):
+        if not (isinstance(outputs, int) and outputs >= 1):
+            raise ValueError(f"outputs must be a whole number >= 1, got {outputs!r}")
+        full = config.resolved()
+        still = dataclasses.replace(full, quantize=False)
+        gyro = Gyro(still, rng)
+        ratio = gyro.dt / dt_in
+        self.per_output = round(ratio)
+        if self.per_output < 1 or abs(ratio - self.per_output) > 1e-9 * ratio:
+            raise ValueError(f"dt_in must divide the output period {gyro.dt:g} s a whole number "
+                             f"of times, got {dt_in!r}")
+        self.dt = gyro.dt
+        self.outputs = outputs
+        self._noise = gyro.measure(np.zeros((outputs * self.per_output + 1, 3)),
+                                   dt_in).delta_angle
+        self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
+        errors = error_matrix(full)
+        self._limit = (full.rate_range * DEG - _RANGE_MARGIN) / np.max(
+            np.sum(np.abs(errors), axis=1))
+        self._errors = None if np.array_equal(errors, np.eye(3)) else errors
+        lsb = full.rate_lsb * DEG / 2000.0
+        self._quantizer = DeltaAngleQuantizer(lsb) if full.quantize else None
+        self._pad = len(self._kernel)
+        self._inputs = np.zeros((self._pad + outputs * self.per_output + 1, 3))
+        self._received = 0
+        self._next = 0
+
+    def measure(self, rate: np.ndarray) -> np.ndarray:
+        """Take the next input samples (n, 3) [rad/s]; return the outputs completed (m, 3) [rad].
+
+        Raises
+        ------
+        ValueError
+            For non-finite samples or samples of the wrong shape, more samples than the
+            ``outputs`` need, or a rate within 1 deg/s of the gyro's range.
+        """
+        samples = np.asarray(rate, dtype=float)
+        if samples.ndim != 2 or samples.shape[1] != 3:
+            raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "
+                             f"{samples.shape}")
+        start = self._pad + self._received
+        if start + len(samples) > len(self._inputs):
+            raise ValueError(f"the stream was built for {self.outputs} outputs "
+                             f"({len(self._inputs) - self._pad} input samples)")
+        if len(samples) and not np.max(np.abs(samples)) <= self._limit:  # NaN fails too
+            raise ValueError(f"rate must be finite and stay below {self._limit:g} rad/s (the "
+                             "range less 1 deg/s) for the streamed gyro")
+        self._inputs[start:start + len(samples)] = samples
+        if self._received == 0 and len(samples):
+            self._inputs[:self._pad] = samples[0]  # the sensor was running at rate[0] before
+        self._received += len(samples)
+        available = min(self.outputs, max(0, (self._received - 1) // self.per_output))
+        rows = []
+        for m in range(self._next, available):
+            end = self._pad + (m + 1) * self.per_output + 1
+            angle = self._kernel @ self._inputs[end - len(self._kernel):end]
+            if self._errors is not None:
+                angle = self._errors @ angle
+            angle = (angle + self._noise[m]).tolist()
+            rows.append(angle if self._quantizer is None else self._quantizer.one(angle))
+        self._next = available
+        return np.array(rows).reshape(len(rows), 3)

@@ -1,0 +1,61 @@
+"""GyroStream, the gyro stepped by superposition, against the gyro itself on the same record."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gyro import Gyro, GyroConfig
+from gyro.stream import GyroStream
+
+ERRORS = {"scale_factor_error": (300.0, -200.0, 100.0),
+          "misalignment": (1e-3, -2e-3, 5e-4, 0.0, 1e-3, -1e-3), "bias": (0.05, 0.0, -0.1)}
+
+
+def _record(n: int, dt: float) -> np.ndarray:
+    t = np.arange(n) * dt
+    return np.column_stack([0.02 * np.sin(2 * np.pi * 1.3 * t), 0.01 * np.cos(2 * np.pi * 0.2 * t),
+                            0.005 * np.sign(np.sin(2 * np.pi * 0.7 * t))])
+
+
+@pytest.mark.parametrize("config", [
+    GyroConfig(quantize=False, **ERRORS),
+    GyroConfig(filter="kaiser", filter_taps=64, kaiser_cutoff=25, quantize=False, **ERRORS),
+    GyroConfig(output_rate=40, quantize=False),
+])
+def test_stream_equals_the_gyro_to_rounding_unquantized(config):
+    dt_out = 1.0 / config.output_rate
+    dt_in = dt_out / 2
+    outputs = 800
+    rate = _record(outputs * 2 + 1, dt_in)
+    expected = Gyro(config, np.random.default_rng([3, 1])).measure(rate, dt_in).delta_angle
+    stream = GyroStream(config, np.random.default_rng([3, 1]), dt_in, outputs)
+    pieces = [stream.measure(rate[:3])] + [stream.measure(rate[i:i + 2])
+                                           for i in range(3, len(rate), 2)]
+    got = np.concatenate(pieces)
+    assert got.shape == expected.shape
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14 * np.max(np.abs(expected)))
+
+
+def test_quantized_stream_agrees_with_the_gyro_to_the_lsb():
+    """Same quantizer, inputs equal to ~1e-16: outputs equal but for rare one-LSB flips."""
+    config = GyroConfig(**ERRORS)
+    dt_in, outputs = 0.025, 4000
+    rate = _record(outputs * 2 + 1, dt_in)
+    expected = Gyro(config, np.random.default_rng(7)).measure(rate, dt_in).delta_angle
+    stream = GyroStream(config, np.random.default_rng(7), dt_in, outputs)
+    got = np.concatenate([stream.measure(rate[:1])] + [stream.measure(rate[i:i + 2])
+                                                       for i in range(1, len(rate), 2)])
+    lsb = config.resolved().rate_lsb * np.pi / 180 / 2000
+    assert np.max(np.abs(got - expected)) <= 1.0001 * lsb
+    assert np.mean(got == expected) > 0.999
+
+
+def test_stream_refuses_what_it_cannot_do():
+    stream = GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2)
+    with pytest.raises(ValueError, match="built for 2 outputs"):
+        stream.measure(np.zeros((6, 3)))
+    with pytest.raises(ValueError, match="rate must be finite and stay below"):
+        GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).measure(np.full((1, 3), 8.0))
+    with pytest.raises(ValueError, match="dt_in must divide"):
+        GyroStream(GyroConfig(), np.random.default_rng(0), 0.03, 2)
