@@ -16,6 +16,7 @@ from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
 from runs.experimenters.testbed import design_torque_limit
 from spacecraft import SpacecraftConfig
+from spacecraft.stability import spacecraft_step_check, testbed_step_check
 from spacecraft.testbed import TestbedConfig
 from tomlconfig import (
     ConfigError,
@@ -180,6 +181,15 @@ class StudyConfig(TomlConfig):
             self.campaign_settings()
         except ConfigError as err:
             raise err.within("identification") from None
+        self._check_integration()
+
+    def _check_integration(self) -> None:
+        """Refuse a driven plant whose integration would diverge, naming its fields."""
+        check = testbed_step_check if self.run.plant == "testbed" else spacecraft_step_check
+        try:
+            check(self.testbed if self.run.plant == "testbed" else self.spacecraft)
+        except ConfigError as err:
+            raise err.within(self.run.plant) from None
 
     @property
     def control_period(self) -> float:

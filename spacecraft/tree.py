@@ -92,8 +92,11 @@ def axis_frame(axis: tuple[float, ...]) -> np.ndarray:
     >>> frame = axis_frame((0.0, 0.0, 2.0))
     >>> frame[:, 0].tolist(), bool(np.allclose(frame.T @ frame, np.eye(3)))
     ([0.0, 0.0, 1.0], True)
+    >>> axis_frame((1e300, 0.0, 0.0))[:, 0].tolist()
+    [1.0, 0.0, 0.0]
     """
     x = np.asarray(axis, dtype=float)
+    x = x / np.max(np.abs(x))  # scaled first: the norm of (1e300, 0, 0) must not overflow
     x = x / np.linalg.norm(x)
     helper = np.eye(3)[int(np.argmin(np.abs(x)))]
     y = np.cross(helper, x)
