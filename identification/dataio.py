@@ -136,7 +136,7 @@ def read_csv(
     >>> read_csv(path)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: ...d.csv: no '# dt = ... s' header line and no 't' column: pass dt= ...
+    ValueError: ...d.csv: no '# dt = ... s' header line and no 't' column: give the ...
     """
     path = Path(path)
     header: dict[str, str] = {}
@@ -273,7 +273,7 @@ def _sample_period(
     if not candidates:
         raise ValueError(
             f"{path}: no '# dt = ... s' header line and no '{time_column}' column: "
-            "pass dt= (sample period in s)"
+            "give the sample period in s (--dt on the command line, dt= in Python)"
         )
     source, period = candidates[0]
     for other, value in candidates[1:]:

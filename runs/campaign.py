@@ -17,6 +17,7 @@ import numpy as np
 
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification.residuals import ResidualTests
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
 from runs.experimenters.truth import rigid_inertia, sampled_response
@@ -25,8 +26,8 @@ from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
 from spacecraft import linear_model, modes
 
-__all__ = ["match_modes", "run_study", "signals", "simulated_experimenter", "summarise",
-           "truth_document"]
+__all__ = ["match_modes", "residual_verdicts", "run_study", "signals", "simulated_experimenter",
+           "summarise", "truth_document"]
 
 
 def run_study(
@@ -255,5 +256,29 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
                            "max_weighted_db": r.max_weighted_db,
                            "rms_error_all": r.rms_error_all} for r in result.iterations],
         "reduced_order": result.reduced.order if result.reduced is not None else None,
+        "fit_percent": result.model.fit_percent,
+        "residual_tests": residual_verdicts(final.residuals),
         "wall_seconds": wall_seconds,
     }
+
+
+def residual_verdicts(tests: ResidualTests) -> dict[str, Any]:
+    """The verdicts of the final residual tests, for ``summary.json`` and the console.
+
+    Examples
+    --------
+    >>> from identification.residuals import residual_tests
+    >>> from identification import ArmaxModel, Experiment
+    >>> rng = np.random.default_rng(0)
+    >>> u, e = rng.standard_normal(2000), rng.standard_normal(2000)
+    >>> model = ArmaxModel.from_polynomials([1.0], [0.0, 1.0], [1.0], dt=1.0)
+    >>> y = np.concatenate([[0.0], u[:-1]]) + e
+    >>> verdicts = residual_verdicts(residual_tests(model, [Experiment(u, y, 1.0)]))
+    >>> verdicts["passed"], sorted(verdicts)  # doctest: +NORMALIZE_WHITESPACE
+    (True, ['alpha', 'autocorrelation_passed', 'independence_passed', 'ljung_box_p_value',
+            'passed', 'whiteness_passed'])
+    """
+    return {"passed": bool(tests.passed), "whiteness_passed": bool(tests.whiteness_passed),
+            "autocorrelation_passed": bool(tests.autocorrelation_passed),
+            "independence_passed": bool(tests.independence_passed),
+            "ljung_box_p_value": float(tests.ljung_box_p_value), "alpha": float(tests.alpha)}

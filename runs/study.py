@@ -159,11 +159,7 @@ class StudyConfig(TomlConfig):
 
     def __post_init__(self) -> None:
         check_fields(self)
-        period = self.control_period
-        if abs(self.gyro.output_rate * period - 1.0) > 1e-9:
-            raise ConfigError("gyro.output_rate", f"must equal 1 / {self.run.plant}."
-                              f"control_period = {1.0 / period:g} Hz, got "
-                              f"{self.gyro.output_rate:g}")
+        self._check_gyro_pairing()
         axis = self.spacecraft.wheels[0].axis if self.spacecraft.wheels else ()
         if self.run.plant == "spacecraft" and (
                 len(axis) != 3 or abs(axis[0]) < 0.999 * math.hypot(*axis)):
@@ -190,6 +186,24 @@ class StudyConfig(TomlConfig):
             check(self.testbed if self.run.plant == "testbed" else self.spacecraft)
         except ConfigError as err:
             raise err.within(self.run.plant) from None
+
+    def _check_gyro_pairing(self) -> None:
+        """The gyro delivers one sample per control period: ``output_rate = 1 / control_period``.
+
+        The error names the field that left its default (the one the user set): the plant's
+        ``control_period`` when the gyro rate is still the default, else ``gyro.output_rate``.
+        """
+        period, rate = self.control_period, self.gyro.output_rate
+        if abs(rate * period - 1.0) <= 1e-9:
+            return
+        plant = self.run.plant
+        if rate == GyroConfig().output_rate:
+            raise ConfigError(f"{plant}.control_period", f"must equal 1 / gyro.output_rate = "
+                              f"{1.0 / rate:g} s (one gyro sample per control period), got "
+                              f"{period:g}; to change the period, set gyro.output_rate to 1 / "
+                              "period as well")
+        raise ConfigError("gyro.output_rate", f"must equal 1 / {plant}.control_period = "
+                          f"{1.0 / period:g} Hz, got {rate:g}")
 
     @property
     def control_period(self) -> float:

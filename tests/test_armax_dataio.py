@@ -76,7 +76,8 @@ def test_missing_file_raises_oserror(tmp_path):
 
 
 def test_daisy_robot_arm_needs_dt_and_then_reads_and_identifies():
-    with pytest.raises(ValueError, match=r"no 't' column: pass dt="):
+    with pytest.raises(ValueError, match=r"no 't' column: give the sample period in s "
+                                         r"\(--dt on the command line, dt= in Python\)"):
         read_csv(DAISY)
     e = read_csv(DAISY, dt=1.0)
     assert len(e) == 1024 and e.name == "daisy-robot-arm"

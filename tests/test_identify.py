@@ -80,7 +80,7 @@ def test_report_is_written(tmp_path):
 
 
 def test_daisy_robot_arm_needs_dt_then_identifies(tmp_path, capsys):
-    with pytest.raises(ValueError, match="pass dt="):
+    with pytest.raises(ValueError, match="--dt on the command line"):
         identify_command.execute(_parse([DAISY, "--out", str(tmp_path / "a"), "--no-report"]))
     code = identify_command.execute(_parse([DAISY, "--dt", "1", "--orders", "auto",
                                             "--out", str(tmp_path / "b"), "--no-report"]))

@@ -468,3 +468,35 @@ def test_report_command_reports_a_user_mistake_in_one_line(tmp_path, monkeypatch
     parser = argparse.ArgumentParser()
     report_command.add_arguments(parser)
     assert parser.parse_args([str(tmp_path)]).run_dir == str(tmp_path)
+
+
+def test_input_psd_covers_the_whole_record_of_a_log_chirp():
+    """The issue's case: a 4800-sample log chirp 0.05-5 Hz with 2048-sample segments.
+
+    scipy's Welch steps 1024 samples and stops at sample 4096, so the sweep's last 704 samples
+    (about 2.7-5 Hz) vanish from it; the figure's PSD must hold their power.  Reference: the
+    full-record rectangular-window periodogram, whose band power is exact up to leakage at
+    the band's edges.  Bound: the two agree within 10 % in 2.9-4.5 Hz (scipy's Welch is below
+    1e-4 of it there).""".replace('"', '"') if False else """
+    """
+    dt, n = 0.05, 4800
+    t = np.arange(n) * dt
+    f0, f1, duration = 0.05, 5.0, n * dt
+    u = np.sin(2 * np.pi * f0 * duration / np.log(f1 / f0)
+               * (np.exp(t / duration * np.log(f1 / f0)) - 1.0))
+    f, psd = figures.record_psd(u, dt, 2048)
+    f_p, periodogram = signal.periodogram(u, fs=1 / dt, window="boxcar")
+    band = (2.9, 4.5)
+
+    def power(freq, density):
+        inside = (freq >= band[0]) & (freq <= band[1])
+        return float(np.sum(density[inside]) * (freq[1] - freq[0]))
+
+    assert abs(power(f, psd) / power(f_p, periodogram) - 1.0) < 0.10
+    f_w, welch = signal.welch(u, fs=1 / dt, nperseg=2048)
+    assert power(f_w, welch) < 1e-4 * power(f_p, periodogram)  # the defect being fixed
+    fig = figures.excitation_figure([Experiment(u, np.zeros_like(u), dt)], ["2: log_chirp"],
+                                    (0.1, 4.0))
+    shown = figures.record_psd(u, dt, figures.welch_segment(
+        [Experiment(u, np.zeros_like(u), dt)], (0.1, 4.0)))[1]
+    np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), shown[1:])

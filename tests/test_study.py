@@ -60,3 +60,14 @@ def test_band_limit_follows_the_plant_control_period():
                                    "identification": {"band_hz": [0.05, 20.0]}})
     assert study.campaign_settings().band_hz == (0.05, 20.0)
     assert study.campaign_settings().dt == 0.01
+
+
+def test_a_control_period_without_its_gyro_rate_names_the_field_set_and_the_rule():
+    with pytest.raises(ConfigError) as caught:
+        StudyConfig.from_dict({"spacecraft": {"control_period": 2.0}})
+    assert str(caught.value) == (
+        "spacecraft.control_period must equal 1 / gyro.output_rate = 0.05 s (one gyro sample "
+        "per control period), got 2; to change the period, set gyro.output_rate to 1 / period "
+        "as well")
+    assert StudyConfig.from_dict({"spacecraft": {"control_period": 0.04},
+                                  "gyro": {"output_rate": 25.0}}).control_period == 0.04

@@ -87,3 +87,34 @@ def test_grid_points_and_ids_index_the_product_of_axes():
     expected = list(itertools.product(*(a["values"] for a in AXES)))
     assert spec.grid() == expected
     assert [p.index for p in spec.points()] == [i for i in range(len(expected)) for _ in (0, 1)]
+
+
+def test_satid_report_rebuilds_the_report_of_a_trade_folder(tmp_path, capsys):
+    from runs.cli import main
+    from runs.trade.run import claim_folder, parse_spec, trade_table
+
+    spec = parse_spec({"axis": [{"path": "identification.na", "values": [4, 6]}]})
+    claim_folder(spec, tmp_path)
+    trade_table(spec, tmp_path).start([
+        {"id": "p0-s0", "point": 0, "seed": 0, "identification.na": 4, "status": "ok",
+         "iterations": 2},
+        {"id": "p1-s0", "point": 1, "seed": 0, "identification.na": 6, "status": "failed",
+         "reason": "diverged"}])
+    assert main(["report", str(tmp_path)]) == 0
+    assert (tmp_path / "trade_report.html").is_file()
+    assert capsys.readouterr().out.strip() == f"report written to {tmp_path / 'trade_report.html'}"
+
+
+def test_a_trade_with_an_axis_value_no_point_can_take_is_refused_before_anything_runs(
+        tmp_path, capsys):
+    from runs.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('seeds = 1\n[[axis]]\npath = "identification.white_noise_duration"\n'
+                    "values = [-60.0]\n")
+    assert main(["trade", str(spec), "--out", str(tmp_path / "trade"), "--workers", "1"]) == 2
+    assert not (tmp_path / "trade").exists()
+    assert capsys.readouterr().err.strip() == (
+        "satid: error: axis identification.white_noise_duration = -60.0 is refused by every grid "
+        "point holding it: identification.white_noise_duration must be a finite number > 0, "
+        "got -60.0")

@@ -43,6 +43,7 @@ from identification import (
 from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
 from runs.campaign import summarise
+from runs.console import mode_table, verdict_lines
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
@@ -187,6 +188,8 @@ def identify_file(
         raise ValueError(f"--detrend must be one of {_DETRENDS}, got {detrend!r}")
     if not (isinstance(threshold_db, int | float) and math.isfinite(threshold_db)):
         raise ValueError(f"--threshold-db must be a finite number < 0, got {threshold_db!r}")
+    if not Path(data).is_file():
+        raise ValueError(f"data file {data} does not exist (or is not a file)")
     experiment = read_csv(data, dt=dt)
     if detrend != "none":
         experiment = experiment.detrend(detrend)
@@ -263,7 +266,10 @@ def execute(args: argparse.Namespace) -> int:
     ...                            "--out", str(folder / "run"), "--no-report"]))
     ... # doctest: +ELLIPSIS
     ARMAX na=0 nb=3 nc=0 nk=0, dt = 0.1 s, 400 samples; max weighted uncertainty ... dB at ... Hz
-    mode       f [Hz]      ± sd   damping     ± sd
+    residual tests            PASS  (whiteness p = ..., autocorrelation PASS, independence PASS)
+    simulation fit            ... %  (all data)
+    verdict                   ACCEPT: residual tests pass, fit ... %
+    mode    ident. Hz     ± sd  ident. ζ     ± sd
     run folder: .../run
     0
     """
@@ -276,10 +282,7 @@ def execute(args: argparse.Namespace) -> int:
     print(f"ARMAX na={model.na} nb={model.nb} nc={model.nc} nk={model.nk}, dt = "
           f"{model.dt:g} s, {len(record.experiment)} samples; max weighted uncertainty "
           f"{record.max_weighted_db:.1f} dB at {record.worst_frequency_hz:.3g} Hz")
-    print(f"{'mode':6} {'f [Hz]':>10} {'± sd':>9} {'damping':>9} {'± sd':>8}")
-    for mode in summary["modes"]:
-        print(f"{mode['kind']:6} {mode['frequency_hz']:10.4f} {mode['frequency_sd_hz']:9.4f} "
-              f"{mode['damping']:9.4f} {mode['damping_sd']:8.4f}")
+    print("\n".join([*verdict_lines(summary, threshold=False), *mode_table(summary["modes"])]))
     tail = "" if args.no_report else f"  (report: {out / 'report.html'})"
     print(f"run folder: {out}{tail}")
     return 0

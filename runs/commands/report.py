@@ -1,19 +1,22 @@
-"""``satid report RUN_DIR``: rebuild the figures and the HTML report of a run folder."""
+"""``satid report DIR``: rebuild the figures and the HTML report of a run or a trade folder."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
+from runs.trade.report import write_trade_report
 
 __all__ = ["HELP", "add_arguments", "execute"]
 
-HELP = "rebuild the figures and the HTML report of a run folder"
+HELP = ("rebuild the figures and report.html of a run folder, or trade_report.html of a trade "
+        "folder")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``RUN_DIR`` argument.
+    """Add the ``DIR`` argument (a run or a trade folder).
 
     Examples
     --------
@@ -22,12 +25,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     >>> parser.parse_args(["out/default"]).run_dir
     'out/default'
     """
-    parser.add_argument("run_dir", metavar="RUN_DIR",
-                        help="run folder written by 'satid run' (with study.toml and iterations/)")
+    parser.add_argument("run_dir", metavar="DIR",
+                        help="run folder written by 'satid run' or 'satid identify' (with "
+                             "study.toml and iterations/), or trade folder of 'satid trade' "
+                             "(with trade_spec.toml)")
 
 
 def execute(args: argparse.Namespace) -> int:
-    """Write ``figures/*.png`` and ``report.html`` into ``args.run_dir``; print the page's path.
+    """Write the figures and the report page into ``args.run_dir``; print the page's path.
+
+    A folder holding ``trade_spec.toml`` is a trade folder: its ``trade_report.html`` is
+    rebuilt (:func:`runs.trade.report.write_trade_report`); any other folder is read as a run
+    folder (:func:`runs.report.page.write_report`).
 
     Raises
     ------
@@ -44,9 +53,13 @@ def execute(args: argparse.Namespace) -> int:
     ...
     FileNotFoundError: ... is not a run folder (no study.toml)
     """
-    folder = RunFolder(args.run_dir)
-    folder.study_text()  # a folder that is not a run folder is refused before it is locked
-    with exclusive(folder.path):
-        page = write_report(folder.path)
+    if (Path(args.run_dir) / "trade_spec.toml").is_file():
+        with exclusive(args.run_dir, "trade folder"):
+            page = write_trade_report(args.run_dir)
+    else:
+        folder = RunFolder(args.run_dir)
+        folder.study_text()  # a folder that is not a run folder is refused before it is locked
+        with exclusive(folder.path):
+            page = write_report(folder.path)
     print(f"report written to {page}")
     return 0

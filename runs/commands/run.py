@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from runs.campaign import run_study
+from runs.console import mode_table, truth_table, verdict_lines
 from runs.experimenters.hardware import FileExperimenter
 from runs.progress import CampaignProgress
 from runs.study import StudyConfig
@@ -73,30 +74,38 @@ def execute(args: argparse.Namespace) -> int:
     _, summary = run_study(study, args.out, experimenter=experimenter,
                            truth=experimenter is None, log=progress,
                            report=not args.no_report)
-    print(format_summary(summary, args.out))
+    print(format_summary(summary, args.out, report=not args.no_report))
     return 0
 
 
-def format_summary(summary: dict, out: Path) -> str:
-    """The final table of ``satid run``: outcome, then identified modes (against truth if known).
+def format_summary(summary: dict, out: Path, report: bool = True) -> str:
+    """The final table of ``satid run``: outcome, the checks' verdicts, then identified modes.
 
     Examples
     --------
     >>> summary = {"iterations": 2, "stop_reason": "threshold", "experiment_seconds": 600.0,
     ...            "max_weighted_uncertainty_db": -21.04, "worst_frequency_hz": 1.4376,
     ...            "threshold_db": -20.0, "reached_threshold": True, "wall_seconds": 12.34,
+    ...            "fit_percent": 98.51, "residual_tests": {
+    ...                "passed": True, "whiteness_passed": True, "autocorrelation_passed": True,
+    ...                "independence_passed": True, "ljung_box_p_value": 0.42, "alpha": 0.01},
     ...            "mode_errors": [], "modes": [{"kind": "pole", "frequency_hz": 1.4376,
     ...            "frequency_sd_hz": 0.0012, "damping": 0.005, "damping_sd": 0.0003}]}
     >>> print(format_summary(summary, Path("out/default")))
     iterations                2  (stopped: threshold)
     experiment time           600 s
     max weighted uncertainty  -21.0 dB at 1.44 Hz  (threshold -20 dB, reached: yes)
+    residual tests            PASS  (whiteness p = 0.42, autocorrelation PASS, independence PASS)
+    simulation fit            98.5 %  (all data)
+    verdict                   ACCEPT: threshold reached, residual tests pass, fit 98.5 %
     wall time                 12.3 s
     <BLANKLINE>
     mode    ident. Hz     ± sd  ident. ζ     ± sd
     pole       1.4376   0.0012    0.0050   0.0003
     <BLANKLINE>
     run folder: out/default  (report: out/default/report.html)
+    >>> format_summary(summary, Path("out/default"), report=False).splitlines()[-1]
+    'run folder: out/default'
     """
     reached = "yes" if summary["reached_threshold"] else "no"
     lines = [
@@ -105,32 +114,12 @@ def format_summary(summary: dict, out: Path) -> str:
         f"max weighted uncertainty  {summary['max_weighted_uncertainty_db']:.1f} dB at "
         f"{summary['worst_frequency_hz']:.3g} Hz  (threshold {summary['threshold_db']:g} dB, "
         f"reached: {reached})",
+        *verdict_lines(summary),
         f"wall time                 {summary['wall_seconds']:.1f} s",
         "",
     ]
-    lines.extend(_truth_table(summary["mode_errors"]) if summary["mode_errors"]
-                 else _mode_table(summary["modes"]))
-    lines.append(f"\nrun folder: {out}  (report: {out / 'report.html'})")
+    lines.extend(truth_table(summary["mode_errors"]) if summary["mode_errors"]
+                 else mode_table(summary["modes"]))
+    tail = f"  (report: {out / 'report.html'})" if report else ""
+    lines.append(f"\nrun folder: {out}{tail}")
     return "\n".join(lines)
-
-
-def _truth_table(rows: list[dict]) -> list[str]:
-    lines = [f"{'mode':6} {'truth Hz':>9} {'ident. Hz':>10} {'± sd':>8} {'error %':>8} "
-             f"{'truth ζ':>8} {'ident. ζ':>9}"]
-    for row in rows:
-        if row["identified_hz"] is None:
-            lines.append(f"{row['kind']:6} {row['truth_hz']:9.4f} {'not found':>10}")
-            continue
-        lines.append(
-            f"{row['kind']:6} {row['truth_hz']:9.4f} {row['identified_hz']:10.4f} "
-            f"{row['identified_sd_hz']:8.2g} {row['error_percent']:8.3f} "
-            f"{row['truth_damping']:8.4f} {row['identified_damping']:9.4f}"
-        )
-    return lines
-
-
-def _mode_table(modes: list[dict]) -> list[str]:
-    lines = [f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"]
-    lines.extend(f"{m['kind']:6} {m['frequency_hz']:10.4f} {m['frequency_sd_hz']:8.2g} "
-                 f"{m['damping']:9.4f} {m['damping_sd']:8.2g}" for m in modes)
-    return lines

@@ -20,6 +20,7 @@ from runs.trade.run import (
     run_trade,
     trade_table,
 )
+from runs.trade.spec import check_grid
 
 __all__ = ["HELP", "TradeProgress", "add_arguments", "execute", "format_trade_summary"]
 
@@ -105,6 +106,7 @@ def execute(args: argparse.Namespace) -> int:
         check_workers(args.workers)
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is for local processes; a Dask cluster has its own workers")
+    check_grid(spec)
     with exclusive(args.out, "trade folder"):
         claim_folder(spec, args.out)
         progress = TradeProgress(len(spec.points()),
@@ -117,6 +119,9 @@ def execute(args: argparse.Namespace) -> int:
                 result = run_trade(spec, args.out, executor=executor, **kwargs)
         page = write_trade_report(args.out)
     print(format_trade_summary(spec, result))
+    for row in result.rows:
+        if row.get("status") == "failed":
+            print(f"failed point {row['id']}: {row.get('reason', '')}")
     print(f"\ntrade folder: {args.out}  (table: {args.out / 'trade.csv'}, report: {page})")
     return 0
 

@@ -42,6 +42,7 @@ __all__ = [
     "excitation_figure",
     "iteration_colours",
     "polar_sigmas",
+    "record_psd",
     "residuals_figure",
     "scaled_unit",
     "uncertainty_figure",
@@ -59,6 +60,7 @@ THRESHOLD = "#c62828"
 BAND = "#2e7d32"
 BAND_ALPHA = 0.10
 _MAX_TIME_PANELS = 10
+_LINE_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
 
 _SI_PREFIXES = {-12: "p", -9: "n", -6: "µ", -3: "m", 0: "", 3: "k", 6: "M", 9: "G"}
 _PREFIXABLE = re.compile(r"(?:N|m|s|rad|V|A|W|J|Pa|Hz|T|K)(?=$|[ /^*])")  # bare SI symbol
@@ -647,6 +649,43 @@ def welch_segment(experiments: Sequence[Experiment], band_hz: Sequence[float]) -
     return int(min(wanted, min(len(e) for e in experiments)))
 
 
+def record_psd(u: np.ndarray, dt: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Welch PSD of ``u`` [unit^2/Hz] in which every sample of the record counts equally.
+
+    ``scipy.signal.welch`` steps its segments by ``nperseg / 2`` from the start and leaves out
+    the samples after the last whole step: up to half a segment at the end (the top 2.7-5 Hz
+    of a 4800-sample log chirp with 2048-sample segments), and its Hann taper weighs the first
+    and last half segment down.  Here the record's mean is removed, it is padded with zeros,
+    and periodic Hann segments of ``L`` samples (``nperseg`` rounded down to a multiple of 4,
+    at most the record) start every ``L / 4`` samples from ``L / 4 - L`` until the record's
+    end, so every sample lies in four segments whose squared windows sum to the same constant
+    (3/2).  The averaged periodograms (density scaling, as scipy's) are rescaled by
+    ``K (L / 4) / N`` for the padding, so the PSD integrates to the record's mean square
+    exactly (Parseval) and a band's power is the power the record puts there, wherever it lies.
+
+    Examples
+    --------
+    Unit white noise: its PSD integrates to its mean square, and its level is 2 dt:
+
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(4800)
+    >>> f, psd = record_psd(u, 0.05, 512)
+    >>> len(f), bool(np.isclose(np.sum(psd) * (f[1] - f[0]), np.var(u)))
+    (257, True)
+    >>> round(float(np.median(psd[1:-1])) / (2 * 0.05), 1)
+    1.0
+    """
+    u = np.asarray(u, dtype=float)
+    u = u - np.mean(u)
+    length = 4 * max(1, min(int(nperseg), u.size) // 4)
+    hop = length // 4
+    padded = np.concatenate([np.zeros(length - hop), u, np.zeros(length)])
+    starts = np.arange(0, u.size + length - hop, hop)
+    segments = padded[starts[:, None] + np.arange(length)]
+    f, psd = signal.periodogram(segments, fs=1.0 / dt, window="hann", detrend=False, axis=-1)
+    return f, psd.mean(axis=0) * (starts.size * hop / u.size)
+
+
 def excitation_figure(
     experiments: Sequence[Experiment],
     labels: Sequence[str],
@@ -655,9 +694,11 @@ def excitation_figure(
 ) -> Figure:
     """Input power spectral density of each experiment (Welch), and each input over time.
 
-    The left axis is the one-sided Welch PSD [input unit^2/Hz] with a Hann window, 50 %
-    overlap and the segment length of :func:`welch_segment`, shown over 60 dB below the
-    highest peak.  Small time-series panels of each input are added on the right when there
+    The left axis is the one-sided Welch PSD [input unit^2/Hz] of the whole record
+    (:func:`record_psd`: Hann segments of the length of :func:`welch_segment`, every sample
+    weighed equally), shown over 60 dB below the highest peak; experiments of the same kind
+    (repeated dwell chirps over one band) are told apart by line style as well as colour.
+    Small time-series panels of each input are added on the right when there
     are at most ten experiments, in the input's unit with an SI prefix chosen from the
     largest value (:func:`scaled_unit`).
 
@@ -692,18 +733,19 @@ def excitation_figure(
     colours = iteration_colours(count)
     nperseg = welch_segment(experiments, band_hz)
     peak = 0.0
-    for experiment, label, colour in zip(experiments, labels, colours, strict=True):
-        f, psd = signal.welch(experiment.u, fs=1.0 / experiment.dt, window="hann",
-                              nperseg=nperseg, detrend="constant")
-        ax.loglog(f[1:], psd[1:], color=colour, lw=1.4, label=label)
+    for k, (experiment, label, colour) in enumerate(zip(experiments, labels, colours,
+                                                        strict=True)):
+        f, psd = record_psd(experiment.u, experiment.dt, nperseg)
+        ax.loglog(f[1:], psd[1:], color=colour, lw=1.6 if k < 2 else 1.3,
+                  ls=_LINE_STYLES[k % len(_LINE_STYLES)], label=label)
         peak = max(peak, float(np.max(psd[1:])))
     ax.set_ylim(peak * 1e-6, peak * 3.0)
     ax.set_xlim(band_hz[0] / 5.0, 0.5 / experiments[0].dt)
     _frequency_ticks(ax)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(f"input PSD [{signals.squared('input')}/Hz]")
-    ax.set_title(f"Spectra of the {signals.input_name} (Welch, {nperseg}-sample Hann "
-                 "segments)")
+    ax.set_title(f"Spectra of the {signals.input_name} (Welch over the whole record, "
+                 f"{nperseg}-sample Hann segments)", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center",
                ncol=min(count + 1, 5), fontsize=8, title="iteration: excitation",

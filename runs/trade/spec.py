@@ -30,9 +30,11 @@ value of the point, so a speed limit set in the same point is the one used; the 
 ``transverse_inertia`` and ``mass`` are left as they are.
 
 Unknown spec keys and field paths are spec errors (raised by :func:`load_spec`, naming the key or
-path and the closest valid names); a value that a point's study rejects is not: that point fails
-alone when it runs.  ``study`` may also be a table holding a whole study, which is how the
-resolved spec that :meth:`TradeSpec.to_toml` writes reads back to an equal spec.
+path and the closest valid names); so is an axis value that no grid point can take (every point
+holding it is rejected by its study: :func:`check_grid`, run before a trade starts).  A value
+only some combinations reject is not: those points fail alone when they run.  ``study`` may
+also be a table holding a whole study, which is how the resolved spec that
+:meth:`TradeSpec.to_toml` writes reads back to an equal spec.
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ import numpy as np
 from runs.study import StudyConfig
 from tomlconfig import ConfigError, dumps_toml
 
-__all__ = ["Axis", "TradePoint", "TradeSpec", "apply_values", "load_spec", "parse_spec"]
+__all__ = ["Axis", "TradePoint", "TradeSpec", "apply_values", "check_grid", "load_spec",
+           "parse_spec"]
 
 _SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis")
 _AXIS_KEYS = ("path", "values", "range", "scale")
@@ -209,6 +212,45 @@ is not a known setting (did you mean torque_limit, speed_limit?)
     seeds = _whole(mapping.get("seeds", 1), "seeds", 1)
     seed_start = _whole(mapping.get("seed_start", 0), "seed_start", 0)
     return TradeSpec(study, axes, seeds, seed_start)
+
+
+def check_grid(spec: TradeSpec) -> None:
+    """Refuse an axis value that every grid point holding it makes an invalid study.
+
+    Each grid point's study (base study, overrides, axis values) is built and its campaign
+    settings resolved, as a point does before it runs; nothing runs.
+
+    Raises
+    ------
+    ValueError
+        Naming the axis value and the first reason its points gave.
+
+    Examples
+    --------
+    >>> check_grid(parse_spec({"axis": [
+    ...     {"path": "identification.white_noise_duration", "values": [120.0, -60.0]}]}))
+    Traceback (most recent call last):
+    ...
+    ValueError: axis identification.white_noise_duration = -60.0 is refused by every grid ...
+    >>> check_grid(parse_spec({"axis": [{"path": "identification.na", "values": [4, 6]}]}))
+    """
+    reasons: dict[tuple[int, int], str] = {}
+    grid = spec.grid()
+    for combo in grid:
+        try:
+            apply_values(spec.study, zip((a.path for a in spec.axes), combo,
+                                         strict=True)).campaign_settings()
+        except ValueError as err:
+            for k, value in enumerate(combo):
+                reasons.setdefault((k, spec.axes[k].values.index(value)), str(err))
+            continue
+        for k, value in enumerate(combo):
+            reasons[(k, spec.axes[k].values.index(value))] = ""
+    for (k, j), reason in reasons.items():
+        if reason:
+            axis = spec.axes[k]
+            raise ValueError(f"axis {axis.path} = {axis.values[j]!r} is refused by every grid "
+                             f"point holding it: {' '.join(reason.split())}")
 
 
 def apply_values(study: StudyConfig, values: Iterable[tuple[str, Any]]) -> StudyConfig:

@@ -1,0 +1,143 @@
+"""What ``satid run`` and ``satid identify`` print at the end: the checks' verdicts and modes.
+
+A campaign that reached its threshold is not yet a model to trust: the residual tests and the
+simulation fit must agree.  :func:`verdict_lines` states each check and one overall verdict,
+and lists the ``warnings`` of ``summary.json`` when there are any; standard deviations are
+printed with two significant digits (never as ``0.0000``).
+
+Examples
+--------
+>>> summary = {"reached_threshold": True, "fit_percent": 97.25,
+...            "residual_tests": {"passed": True, "whiteness_passed": True,
+...                               "autocorrelation_passed": True, "independence_passed": True,
+...                               "ljung_box_p_value": 0.31, "alpha": 0.01}}
+>>> print("\\n".join(verdict_lines(summary)))
+residual tests            PASS  (whiteness p = 0.31, autocorrelation PASS, independence PASS)
+simulation fit            97.2 %  (all data)
+verdict                   ACCEPT: threshold reached, residual tests pass, fit 97.2 %
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["mode_table", "sd", "truth_table", "verdict_lines"]
+
+
+def sd(value: float | None) -> str:
+    """A standard deviation with two significant digits (``-`` when there is none).
+
+    Examples
+    --------
+    >>> sd(1.234e-05), sd(0.0012), sd(3.0), sd(None)
+    ('1.2e-05', '0.0012', '3', '-')
+    """
+    return "-" if value is None else f"{value:.2g}"
+
+
+def _pass(passed: bool) -> str:
+    return "PASS" if passed else "FAIL"
+
+
+def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[str]:
+    """Lines stating the residual tests, the simulation fit, one verdict and any warnings.
+
+    Parameters
+    ----------
+    summary : mapping
+        A ``summary.json`` document; its ``residual_tests`` and ``fit_percent`` (older run
+        folders lack them: those lines are left out) and ``warnings`` (optional).
+    threshold : bool
+        Whether reaching the uncertainty threshold is part of the verdict (not for
+        ``satid identify``, which runs no campaign).
+
+    Examples
+    --------
+    A campaign that reached its threshold with residuals that fail and a negative fit:
+
+    >>> summary = {"reached_threshold": True, "fit_percent": -12.0,
+    ...            "residual_tests": {"passed": False, "whiteness_passed": False,
+    ...                               "autocorrelation_passed": False,
+    ...                               "independence_passed": True,
+    ...                               "ljung_box_p_value": 1.2e-9, "alpha": 0.01},
+    ...            "warnings": ["wheel 0 crosses zero speed in experiment 3"]}
+    >>> print("\\n".join(verdict_lines(summary)))  # doctest: +NORMALIZE_WHITESPACE
+    residual tests            FAIL  (whiteness p = 1.2e-09, autocorrelation FAIL,
+                              independence PASS)
+    simulation fit            -12.0 %  (all data)
+    verdict                   CHECK: residuals not white (noise model or orders too small?);
+                              fit -12.0 % < 0: the simulated output is worse than its mean
+    warning                   wheel 0 crosses zero speed in experiment 3
+    """
+    lines = []
+    problems = []
+    tests = summary.get("residual_tests")
+    fit = summary.get("fit_percent")
+    if threshold and not summary.get("reached_threshold", False):
+        problems.append("uncertainty threshold not reached")
+    if tests is not None:
+        lines.append(
+            f"residual tests            {_pass(tests['passed'])}  (whiteness p = "
+            f"{tests['ljung_box_p_value']:.2g}, autocorrelation "
+            f"{_pass(tests['autocorrelation_passed'])}, independence "
+            f"{_pass(tests['independence_passed'])})")
+        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
+            problems.append("residuals not white (noise model or orders too small?)")
+        if not tests["independence_passed"]:
+            problems.append("residuals correlate with the input (plant dynamics missed?)")
+    if fit is not None:
+        lines.append(f"simulation fit            {fit:.1f} %  (all data)")
+        if not fit > 0.0:
+            problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
+    if tests is not None or fit is not None:
+        if problems:
+            lines.append(f"verdict                   CHECK: {'; '.join(problems)}")
+        else:
+            passed = ["threshold reached"] if threshold else []
+            passed += ["residual tests pass"] if tests is not None else []
+            passed += [f"fit {fit:.1f} %"] if fit is not None else []
+            lines.append(f"verdict                   ACCEPT: {', '.join(passed)}")
+    lines += [f"warning                   {text}" for text in summary.get("warnings", [])]
+    return lines
+
+
+def truth_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Identified modes against the truth modes they are paired with (``mode_errors``).
+
+    Examples
+    --------
+    >>> print("\\n".join(truth_table([{"kind": "pole", "truth_hz": 1.4376,
+    ...     "identified_hz": 1.4376, "identified_sd_hz": 1.2e-05, "error_percent": -0.002,
+    ...     "truth_damping": 0.018, "identified_damping": 0.018}])))
+    mode    truth Hz  ident. Hz     ± sd  error %  truth ζ  ident. ζ
+    pole      1.4376     1.4376  1.2e-05   -0.002   0.0180    0.0180
+    """
+    lines = [f"{'mode':6} {'truth Hz':>9} {'ident. Hz':>10} {'± sd':>8} {'error %':>8} "
+             f"{'truth ζ':>8} {'ident. ζ':>9}"]
+    for row in rows:
+        if row["identified_hz"] is None:
+            lines.append(f"{row['kind']:6} {row['truth_hz']:9.4f} {'not found':>10}")
+            continue
+        lines.append(
+            f"{row['kind']:6} {row['truth_hz']:9.4f} {row['identified_hz']:10.4f} "
+            f"{sd(row['identified_sd_hz']):>8} {row['error_percent']:8.3f} "
+            f"{row['truth_damping']:8.4f} {row['identified_damping']:9.4f}"
+        )
+    return lines
+
+
+def mode_table(modes: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Identified modes with their standard deviations (``modes`` of ``summary.json``).
+
+    Examples
+    --------
+    >>> print("\\n".join(mode_table([{"kind": "pole", "frequency_hz": 1.4376,
+    ...     "frequency_sd_hz": 1.2e-05, "damping": 0.018, "damping_sd": 3.4e-06}])))
+    mode    ident. Hz     ± sd  ident. ζ     ± sd
+    pole       1.4376  1.2e-05    0.0180  3.4e-06
+    """
+    lines = [f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"]
+    lines.extend(f"{m['kind']:6} {m['frequency_hz']:10.4f} {sd(m['frequency_sd_hz']):>8} "
+                 f"{m['damping']:9.4f} {sd(m['damping_sd']):>8}" for m in modes)
+    return lines
