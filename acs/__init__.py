@@ -16,7 +16,14 @@ from acs.mekf import Innovation, Mekf
 from acs.requirements import Requirements
 from acs.star_tracker import ARCSEC, StarTracker, StarTrackerConfig, StarTrackerSamples
 from acs.structure import FlexibleMode, Structure
-from acs.synthesis import StepResponse, SynthesisResult, certifier, flexible_mode, synthesize
+from acs.synthesis import (
+    StepResponse,
+    SynthesisCertifier,
+    SynthesisResult,
+    certifier,
+    flexible_mode,
+    synthesize,
+)
 
 __all__ = [
     "ARCSEC",
@@ -33,6 +40,7 @@ __all__ = [
     "StarTrackerSamples",
     "StepResponse",
     "Structure",
+    "SynthesisCertifier",
     "SynthesisResult",
     "attitude_error",
     "certifier",

@@ -42,7 +42,7 @@ class Requirements:
     >>> Requirements(phase_margin_deg=90.0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    identification.settings.SettingError: phase_margin_deg must be in (0, 90) deg ...
+    identification.settings.SettingError: phase_margin_deg must be in (0, 90) deg, got 90.0
     """
 
     gain_margin_db: float = 6.0
@@ -57,15 +57,13 @@ class Requirements:
 
     def __post_init__(self) -> None:
         for name, low, high, unit in (
-            ("gain_margin_db", 0.0, 40.0, "dB"),
-            ("phase_margin_deg", 0.0, 90.0, "deg"),
+            ("gain_margin_db", 0.0, 40.0, " dB"),
+            ("phase_margin_deg", 0.0, 90.0, " deg"),
             ("flex_band", 0.0, 1.0, ""),
         ):
             value = getattr(self, name)
             if not (_finite(value) and low < value < high):
-                raise SettingError(name, f"must be in ({low:g}, {high:g}) {unit} (a sampled "
-                                   f"loop with delay cannot reach the ends), got {value!r}"
-                                   .replace("  (", " ("))
+                raise SettingError(name, f"must be in ({low:g}, {high:g}){unit}, got {value!r}")
         for name in ("peak_sensitivity_db", "step_deg", "torque_limit", "momentum_capacity"):
             value = getattr(self, name)
             if not (_finite(value) and value > 0):

@@ -31,8 +31,8 @@ from acs.requirements import Requirements
 from acs.structure import FlexibleMode, Structure, candidate_structures, shape_polynomials
 from identification import ROBUST_K, Certification
 
-__all__ = ["StepResponse", "SynthesisResult", "certifier", "flexible_mode", "loop_response",
-           "synthesize"]
+__all__ = ["StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier", "flexible_mode",
+           "loop_response", "synthesize"]
 
 GRID_POINTS = 1200
 CROSSOVERS = 32
@@ -209,17 +209,47 @@ def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisRes
     return design.run()
 
 
-def certifier(settings: Requirements | None = None):
-    """A :data:`identification.Certifier`: ``model -> synthesize(model).certification()``.
+class SynthesisCertifier:
+    """A :data:`identification.Certifier` that keeps its last synthesis for reuse.
+
+    ``certifier(model)`` is ``synthesize(model, settings).certification()``; ``synthesis(model)``
+    returns the full :class:`SynthesisResult`, computed once per model (the campaign certifies
+    a model, then SYNTHESIZE and VALIDATE ask for the same one).
+
+    Examples
+    --------
+    >>> from identification import ArmaxModel
+    >>> g = 0.05**2 / (2 * 0.57)
+    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
+    ...                    0.05, 1.0, np.diag([0.0, (0.01 * g)**2, (0.01 * g)**2]), 1.0, 100)
+    >>> certify = certifier()
+    >>> certify(model).certified, certify.synthesis(model) is certify.synthesis(model)
+    (True, True)
+    """
+
+    def __init__(self, settings: Requirements | None = None):
+        self.settings = settings
+        self._last: tuple[Any, SynthesisResult] | None = None
+
+    def synthesis(self, model: Any) -> SynthesisResult:
+        """The synthesis for ``model`` (cached for the last model asked)."""
+        if self._last is None or self._last[0] is not model:
+            self._last = (model, synthesize(model, self.settings))
+        return self._last[1]
+
+    def __call__(self, model: Any) -> Certification:
+        return self.synthesis(model).certification()
+
+
+def certifier(settings: Requirements | None = None) -> SynthesisCertifier:
+    """A :class:`SynthesisCertifier` for these requirements (the campaign's certifier).
 
     Examples
     --------
     >>> callable(certifier())
     True
     """
-    def certify(model: Any) -> Certification:
-        return synthesize(model, settings).certification()
-    return certify
+    return SynthesisCertifier(settings)
 
 
 @dataclass(frozen=True, eq=False)

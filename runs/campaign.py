@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
 from identification.residuals import ResidualTests
@@ -24,6 +25,7 @@ from runs.experimenters.truth import rigid_inertia, sampled_response
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
+from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
 __all__ = ["match_modes", "residual_verdicts", "run_study", "signals", "simulated_experimenter",
@@ -86,6 +88,11 @@ def run_study(
         experimenter = simulated_experimenter(study)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
+        certify = validator = None
+        if study.control.synthesize or study.identification.stop == "certified":
+            certify = certifier(study.requirements())
+        if study.control.synthesize:
+            validator = CampaignValidator(study, certify)
         result = run_campaign(
             experimenter,
             study.campaign_settings(),
@@ -93,7 +100,11 @@ def run_study(
             on_experiment=folder.save_experiment,
             on_iteration=folder.save_iteration,
             log=log,
+            certifier=certify,
+            validator=validator,
         )
+        if validator is not None and validator.result is not None:
+            save_synthesis(folder, validator.result, validator.validation)
         reference = truth_document(study) if truth else None
         if reference is not None:
             folder.write_json("truth.json", reference)
@@ -258,6 +269,10 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
         "reduced_order": result.reduced.order if result.reduced is not None else None,
         "fit_percent": result.model.fit_percent,
         "residual_tests": residual_verdicts(final.residuals),
+        "certification": None if result.certification is None else {
+            "certified": result.certification.certified,
+            "robust_stability_index": result.certification.robust_index,
+            "reasons": list(result.certification.reasons)},
         "wall_seconds": wall_seconds,
     }
 

@@ -23,6 +23,7 @@ COMMANDS = {
     "linearize": "runs.commands.linearize",
     "allan": "runs.commands.allan",
     "identify": "runs.commands.identify",
+    "synthesize": "runs.commands.synthesize",
 }
 
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from acs.requirements import Requirements
 from acs.star_tracker import StarTrackerConfig
 from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
@@ -25,9 +26,62 @@ from tomlconfig import (
     setting,
 )
 
-__all__ = ["IdentificationConfig", "RunConfig", "StudyConfig"]
+__all__ = ["ControlConfig", "IdentificationConfig", "RunConfig", "StudyConfig"]
 
 _CAMPAIGN = CampaignSettings()
+_REQUIRED = Requirements()
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """The ``[control]`` table: controller synthesis after identification, and its requirements.
+
+    ``synthesize = true`` adds the SYNTHESIZE and VALIDATE states to the campaign and writes
+    ``controller.json``; the requirement fields are those of :class:`acs.Requirements` (the
+    wheel's limits come from ``[spacecraft]``); ``slew_deg`` and ``hold_s`` shape the nonlinear
+    validation (a slew about x, then a hold, on the Exudyn plant).
+
+    Examples
+    --------
+    >>> ControlConfig().phase_margin_deg
+    35.0
+    >>> ControlConfig(phase_margin_deg=90.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    tomlconfig.errors.ConfigError: phase_margin_deg must be in (0, 90) deg, got 90.0
+    """
+
+    synthesize: bool = setting(False, doc="synthesise and validate a controller after "
+                               "identification")
+    gain_margin_db: float = setting(_REQUIRED.gain_margin_db, doc="smallest gain margin [dB]")
+    phase_margin_deg: float = setting(_REQUIRED.phase_margin_deg,
+                                      doc="smallest phase margin [deg]")
+    peak_sensitivity_db: float = setting(_REQUIRED.peak_sensitivity_db,
+                                         doc="largest |S| [dB]")
+    delay_margin_periods: float = setting(_REQUIRED.delay_margin_periods,
+                                          doc="smallest delay margin [control periods]")
+    flex_attenuation_db: float = setting(_REQUIRED.flex_attenuation_db,
+                                         doc="|L| over the flexible mode to gain-stabilise [dB]")
+    flex_band: float = setting(_REQUIRED.flex_band, doc="flexible-mode band half-width "
+                               "[fraction of its frequency]")
+    slew_deg: float = setting(_REQUIRED.step_deg, doc="attitude step the design and the "
+                              "validation slew use [deg]")
+    hold_s: float = setting(60.0, gt=0, doc="validation run length after the slew starts [s]")
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        self.requirements(torque_limit=1.0, momentum_capacity=1.0)
+
+    def requirements(self, torque_limit: float, momentum_capacity: float) -> Requirements:
+        """The synthesis requirements for a wheel with these limits [N m], [N m s]."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)
+                  if f.name not in ("synthesize", "slew_deg", "hold_s")}
+        try:
+            return Requirements(**values, step_deg=self.slew_deg, torque_limit=torque_limit,
+                                momentum_capacity=momentum_capacity)
+        except SettingError as err:
+            raise ConfigError(err.field if err.field != "step_deg" else "slew_deg",
+                              err.problem) from None
 
 
 @dataclass(frozen=True)
@@ -54,6 +108,8 @@ class IdentificationConfig:
     order_selection: str = setting(_CAMPAIGN.order_selection, choices=("fixed", "auto"))
     band_hz: tuple[float, ...] = setting(_CAMPAIGN.band_hz, length=2, doc="band of interest [Hz]")
     threshold_db: float = setting(_CAMPAIGN.threshold_db, doc="stop threshold [dB]")
+    stop: str = setting(_CAMPAIGN.stop, choices=("threshold", "certified"),
+                        doc="stop at the threshold, or once a synthesised controller is certified")
     max_iterations: int = setting(_CAMPAIGN.max_iterations, doc="iteration limit")
     white_noise_duration: float = setting(_CAMPAIGN.white_noise_duration, doc="[s]")
     chirp_duration: float = setting(_CAMPAIGN.chirp_duration, doc="[s]")
@@ -156,6 +212,7 @@ class StudyConfig(TomlConfig):
     star_tracker: StarTrackerConfig = field(default_factory=StarTrackerConfig)
     identification: IdentificationConfig = field(default_factory=IdentificationConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -168,6 +225,13 @@ class StudyConfig(TomlConfig):
         if self.run.closed_loop and self.run.plant != "spacecraft":
             raise ConfigError("run.closed_loop", "is only available for plant 'spacecraft' "
                               "(the testbed's wheel is speed-commanded)")
+        if self.run.plant != "spacecraft":
+            if self.control.synthesize:
+                raise ConfigError("control.synthesize", "is only available for plant "
+                                  "'spacecraft' (the testbed's wheel is speed-commanded)")
+            if self.identification.stop == "certified":
+                raise ConfigError("identification.stop", "'certified' is only available for "
+                                  "plant 'spacecraft' (it synthesises a torque controller)")
         low = self.identification.band_hz[0]
         if self.run.closed_loop and self.run.controller_bandwidth_hz >= low:
             raise ConfigError("run.controller_bandwidth_hz", "must be below the band of "
@@ -204,6 +268,17 @@ class StudyConfig(TomlConfig):
                               "period as well")
         raise ConfigError("gyro.output_rate", f"must equal 1 / {plant}.control_period = "
                           f"{1.0 / period:g} Hz, got {rate:g}")
+
+    def requirements(self) -> Requirements:
+        """The ``[control]`` requirements with the x wheel's torque limit and momentum capacity.
+
+        Examples
+        --------
+        >>> StudyConfig().requirements().torque_limit
+        0.007
+        """
+        wheel = self.spacecraft.wheels[0]
+        return self.control.requirements(wheel.torque_limit, wheel.momentum_capacity)
 
     @property
     def control_period(self) -> float:

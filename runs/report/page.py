@@ -37,7 +37,7 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import ArmaxModel
 from identification.settings import CampaignSettings
-from runs.report import figures
+from runs.report import figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 
@@ -228,6 +228,7 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         "One-sided power spectral density of the final model's output disturbance "
         f"v = (C/A) e on the {signals.described('output')}, with its 95 % confidence band; "
         f"shaded: band of interest {band}."))
+    plan += synthesis.figure_plan(run.folder)
     return plan
 
 
@@ -348,6 +349,7 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str]]) -> str:
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
+        *_synthesis_section(run.folder),
         "<h2>Figures</h2>",
     ]
     for number, (name, caption) in enumerate(shown, start=1):
@@ -365,6 +367,15 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str]]) -> str:
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
+
+
+def _synthesis_section(folder: RunFolder) -> list[str]:
+    """The controller-synthesis table (``satid synthesize``), or nothing without a design."""
+    rows = synthesis.section_rows(folder)
+    if not rows:
+        return []
+    return ["<h2>Controller synthesis</h2>",
+            _table(["quantity", "identified model", "truth"], rows, text_columns=1)]
 
 
 def _sources(run: RunContents) -> str:

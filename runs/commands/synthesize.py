@@ -1,0 +1,99 @@
+"""``satid synthesize RUN_DIR``: a controller from a finished run's model, validated on the truth.
+
+Reads the run folder's study and final model (``model.json``, else the last iteration's),
+synthesises the attitude controller (:func:`acs.synthesize` with the study's ``[control]``
+requirements and its x wheel's limits), validates it on the truth plant
+(:func:`runs.validation.validate`), writes ``controller.json`` and ``synthesis.npz``, and
+rebuilds the report with its controller-synthesis section.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from acs import synthesize
+from identification import load_model
+from runs.report.page import write_report
+from runs.store import RunFolder, exclusive
+from runs.study import StudyConfig
+from runs.validation import save_synthesis, validate, verdict
+from tomlconfig import ConfigError
+
+__all__ = ["HELP", "add_arguments", "execute", "final_model_path"]
+
+HELP = "synthesise and validate an attitude controller from a run folder's identified model"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``RUN_DIR`` and ``--no-report``.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser()
+    >>> add_arguments(parser)
+    >>> args = parser.parse_args(["out/default", "--no-report"])
+    >>> args.run_dir, args.no_report
+    ('out/default', True)
+    """
+    parser.add_argument("run_dir", metavar="RUN_DIR",
+                        help="run folder written by 'satid run' (with study.toml and a model)")
+    parser.add_argument("--no-report", action="store_true",
+                        help="write controller.json only, not the figures and report.html")
+
+
+def final_model_path(folder: RunFolder) -> Path:
+    """``model.json``, else the last ``iterations/NN.json``; a one-line error when neither is there.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> final_model_path(RunFolder(tempfile.mkdtemp()))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: run folder ... holds no model (no model.json and no iterations/NN.json)
+    """
+    model = folder.path / "model.json"
+    if model.is_file():
+        return model
+    iterations = sorted((folder.path / "iterations").glob("[0-9][0-9].json"))
+    if not iterations:
+        raise FileNotFoundError(f"run folder {folder.path} holds no model (no model.json and "
+                                "no iterations/NN.json)")
+    return iterations[-1]
+
+
+def execute(args: argparse.Namespace) -> int:
+    """Synthesise, validate, write ``controller.json`` (and the report); print the verdict.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``args.run_dir`` is not a run folder or holds no model.
+    ValueError
+        If its study drives the testbed (a speed-commanded wheel), or files are damaged.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> execute(argparse.Namespace(run_dir=tempfile.mkdtemp(), no_report=True))
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: ... is not a run folder (no study.toml)
+    """
+    folder = RunFolder(args.run_dir)
+    study = StudyConfig.from_toml_text(folder.study_text(), source=str(folder.path / "study.toml"))
+    if study.run.plant != "spacecraft":
+        raise ConfigError("run.plant", "must be 'spacecraft' for 'satid synthesize' (the "
+                          f"testbed's wheel is speed-commanded), got {study.run.plant!r}")
+    model = load_model(final_model_path(folder))
+    with exclusive(folder.path):
+        result = synthesize(model, study.requirements())
+        validation = validate(study, result)
+        save_synthesis(folder, result, validation)
+        if not args.no_report:
+            write_report(folder.path)
+    print(verdict(result, validation))
+    print(f"controller written to {folder.path / 'controller.json'}")
+    return 0
