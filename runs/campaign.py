@@ -40,6 +40,7 @@ def run_study(
     truth: bool = True,
     log: Callable[[str], None] | None = None,
     report: bool = True,
+    discard_from: int | None = None,
 ) -> tuple[CampaignResult, dict[str, Any]]:
     """Run (or resume) the study's campaign in the run folder ``out``.
 
@@ -60,6 +61,9 @@ def run_study(
         Called with one line per campaign state transition.
     report : bool
         Write figures and ``report.html`` at the end.
+    discard_from : int, optional
+        First stored experiment to drop (with its iteration and every later one) before
+        resuming, so that it is measured again (:meth:`runs.store.RunFolder.discard_from`).
 
     Returns
     -------
@@ -88,6 +92,8 @@ def run_study(
         experimenter = simulated_experimenter(study)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
+        if discard_from is not None:
+            folder.discard_from(discard_from)
         certify = validator = None
         if study.control.synthesize or study.identification.stop == "certified":
             certify = certifier(study.requirements())

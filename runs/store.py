@@ -317,6 +317,40 @@ class RunFolder:
             kinds.append(_read_npz(path)[0])
         return kinds
 
+    def discard_from(self, first: int) -> list[str]:
+        """Delete stored experiments and iterations ``first``, ``first + 1``, ... and the summary.
+
+        A resumed campaign then measures them again (``satid run --discard-from``).  Returns
+        the names of the deleted files.
+
+        Raises
+        ------
+        ValueError
+            If ``first`` is not a whole number >= 1.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> folder = RunFolder(Path(tempfile.mkdtemp()))
+        >>> folder.write_json("iterations/01.json", {})
+        >>> folder.write_json("iterations/02.json", {})
+        >>> folder.discard_from(2), [p.name for p in (folder.path / "iterations").iterdir()]
+        (['iterations/02.json'], ['01.json'])
+        """
+        if isinstance(first, bool) or not isinstance(first, int) or first < 1:
+            raise ValueError(f"--discard-from must be a whole number >= 1, got {first!r}")
+        deleted = []
+        for kind, pattern in (("experiments", "[0-9][0-9].npz"), ("iterations", "[0-9][0-9].json")):
+            for path in sorted((self.path / kind).glob(pattern)):
+                if int(path.stem) >= first:
+                    path.unlink()
+                    deleted.append(f"{kind}/{path.name}")
+        summary = self.path / "summary.json"
+        if summary.exists():
+            summary.unlink()
+            deleted.append(summary.name)
+        return deleted
+
     def save_iteration(self, record: IterationRecord) -> None:
         """Store an iteration's model, uncertainty curves and statistics as JSON."""
         document = {

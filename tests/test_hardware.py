@@ -22,6 +22,7 @@ from runs.experimenters.hardware import (
     FileExperimenter,
     profile_checksum,
     read_profile,
+    seal_line,
     write_measurement,
 )
 from runs.store import RunFolder
@@ -140,7 +141,7 @@ def _drop_column(text: str, name: str) -> str:
 
 CORRUPTIONS = {
     "missing column": (lambda t: _drop_column(t, "wheel_speed"), "missing column 'wheel_speed'"),
-    "wrong length": (lambda t: t.rsplit("\n", 2)[0] + "\n", "rows, the profile has 1200"),
+    "wrong length": (lambda t: _drop_last_row(t), "rows, the profile has 1200"),
     "NaN": (lambda t: _nan_at_row(t, 10), "non-finite value .* data row 10"),
     "wrong checksum": (lambda t: t.replace("# profile_sha256 = ", "# profile_sha256 = 0", 1),
                        "answers another profile"),
@@ -148,6 +149,11 @@ CORRUPTIONS = {
     "time not increasing": (lambda t: t.replace("\n0.1,", "\n0.0,", 1), "not increasing"),
     "not a number": (lambda t: t.replace("\n0.1,", "\n0.1x,", 1), "'0.1x' is not a number"),
 }
+
+
+def _drop_last_row(text: str) -> str:
+    lines = text.splitlines()
+    return "\n".join(lines[:-2] + lines[-1:]) + "\n"
 
 
 def _nan_at_row(text: str, row: int) -> str:
@@ -210,7 +216,8 @@ def test_profile_round_trip_is_exact_and_delta_angles_are_summed(tmp_path):
     assert profile.checksum == profile_checksum(u) and f"# sha256 = {profile.checksum}" in text
     delta = rng.standard_normal(u.size) * 1e-6
     lines = [f"# profile_sha256 = {profile.checksum}", "# dt = 0.05 s", "t,delta_angle,wheel_speed"]
-    lines += [f"{k * DT!r},{d!r},0.0" for k, d in enumerate(delta.tolist())]
+    rows = [f"{k * DT!r},{d!r},0.0" for k, d in enumerate(delta.tolist())]
+    lines += [*rows, seal_line(rows)]
     (tmp_path / "i").mkdir()
     files.measurement_path(4).write_text("\n".join(lines) + "\n")
     experiment = files.run(excitation)

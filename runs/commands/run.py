@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from runs.campaign import run_study
 from runs.console import mode_table, truth_table, verdict_lines
-from runs.experimenters.hardware import FileExperimenter
+from runs.experimenters.hardware import FileExperimenter, SensorLimits
 from runs.progress import CampaignProgress
 from runs.study import StudyConfig
 
@@ -40,6 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --hardware: seconds to wait for a measurement (default 3600)")
     parser.add_argument("--poll", type=float, default=1.0,
                         help="with --hardware: seconds between looks into INBOX (default 1)")
+    parser.add_argument("--discard-from", type=int, metavar="N",
+                        help="drop the stored experiments N, N+1, ... (and their iterations) "
+                             "and measure them again; with --hardware their replies in INBOX "
+                             "are moved aside")
 
 
 def execute(args: argparse.Namespace) -> int:
@@ -66,14 +71,21 @@ def execute(args: argparse.Namespace) -> int:
     settings = study.campaign_settings()
     progress = CampaignProgress(settings.max_iterations)
     experimenter = None
+    discard = getattr(args, "discard_from", None)
+    if discard is not None and discard < 1:
+        raise ValueError(f"--discard-from must be a whole number >= 1, got {discard}")
     if args.hardware:
         speed = settings.input == "speed"
         experimenter = FileExperimenter(*args.hardware, timeout=args.timeout, poll=args.poll,
                                         units="rad/s" if speed else "N m",
-                                        output="angle" if speed else "delta_angle")
+                                        output="angle" if speed else "delta_angle",
+                                        sensor=SensorLimits.of(study.gyro),
+                                        log=lambda line: print(line, file=sys.stderr))
+        if discard is not None:
+            experimenter.discard_replies(discard)
     _, summary = run_study(study, args.out, experimenter=experimenter,
                            truth=experimenter is None, log=progress,
-                           report=not args.no_report)
+                           report=not args.no_report, discard_from=discard)
     print(format_summary(summary, args.out, report=not args.no_report))
     return 0
 

@@ -29,17 +29,30 @@ column exactly as written: every value's text followed by a newline, UTF-8
     t,angle,wheel_speed
     0.0,0.0,0.0
     ...
+    # end: rows = 600, data_sha256 = 5e884...
 
 One row per command sample; ``t`` the read-out times ``0, dt, 2 dt, ...``; ``angle`` the gyro's
 integrated angle read at ``t`` before the command of that row is applied (or instead a
 ``delta_angle`` column, the angle turned over the period ending at ``t``, which is summed);
 ``wheel_speed`` the measured wheel speed.  The file must answer the profile: same checksum,
-same sample period, same number of rows.
+same sample period, same number of rows.  Its last line seals it: the number of data rows and
+the SHA-256 of the data rows exactly as written (every row's text followed by a newline,
+UTF-8; :func:`seal_line`), so a file cut anywhere (a torn last row ``59.95,24.44,2.20`` cut
+from ``2.20e-05`` parses as numbers) or changed after writing is never used.  A file without
+its end line is taken as still being written: the run keeps waiting for it.
 
-A missing answer raises ``TimeoutError`` after ``timeout`` seconds and a malformed one
+A reply is used only if it is *usable* as well as well-formed (:meth:`FileExperimenter.
+usability_problem`): finite, an output that is not constant, within the sensor's range and
+varying by at least the sensor's resolution (a dead gyro's all-zero, constant, 1e308 or
+1e-300-scaled reply is refused).  A rejected reply is moved aside to
+``measurement_NN.rejected-K.csv`` with the reason in ``measurement_NN.rejected-K.txt``, and the
+run waits for a new reply until ``timeout``; nothing rejected is ever stored in the run folder.
+
+A missing answer raises ``TimeoutError`` after ``timeout`` seconds and a rejected one
 ``ValueError``, both naming the file; neither touches the campaign's run folder, so rerunning
 the campaign replays the stored experiments, rewrites the pending profile identically and
-picks the answer up when it is there.
+picks the answer up when it is there.  ``satid run --discard-from N`` drops stored experiments
+N, N+1, ... (and moves their replies in the inbox aside) to measure them again.
 """
 
 from __future__ import annotations
@@ -47,8 +60,9 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+import re
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,10 +71,56 @@ import numpy as np
 from identification import Excitation, Experiment
 from runs.store import atomic_write
 
-__all__ = ["FileExperimenter", "Profile", "profile_checksum", "read_profile",
-           "write_measurement"]
+__all__ = ["FileExperimenter", "IncompleteMeasurementError", "Profile", "SensorLimits",
+           "profile_checksum", "read_profile", "seal_line", "write_measurement"]
 
 _TIME_TOLERANCE = 1e-6  # relative to dt
+_SEAL = re.compile(r"^# end: rows = (\d+), data_sha256 = ([0-9a-f]{64})$")
+
+
+class IncompleteMeasurementError(ValueError):
+    """A measurement file without its end line: still being written, or cut off."""
+
+
+@dataclass(frozen=True)
+class SensorLimits:
+    """What the gyro can report: its rate range and its delta-angle resolution.
+
+    Attributes
+    ----------
+    rate_range : float
+        Largest rate it senses [rad/s] (inf for none).
+    angle_resolution : float
+        Smallest delta-angle step it reports [rad] (its delta-angle LSB).
+
+    Examples
+    --------
+    >>> from gyro import GyroConfig
+    >>> limits = SensorLimits.of(GyroConfig())
+    >>> round(limits.rate_range, 4), f"{limits.angle_resolution:.3g}"
+    (7.854, '6.54e-08')
+    """
+
+    rate_range: float
+    angle_resolution: float
+
+    @classmethod
+    def of(cls, gyro) -> SensorLimits:
+        """The limits of a :class:`gyro.GyroConfig` (its delta-angle LSB is rate_lsb / 2000)."""
+        resolved = gyro.resolved()
+        return cls(math.radians(resolved.rate_range), math.radians(resolved.rate_lsb) / 2000.0)
+
+
+def seal_line(rows: Sequence[str]) -> str:
+    """The end line of a measurement file with these data rows (without newlines).
+
+    Examples
+    --------
+    >>> seal_line(["0.0,0.0,0.0"])[:40]
+    '# end: rows = 1, data_sha256 = 69cbe628b'
+    """
+    digest = hashlib.sha256("".join(f"{row}\n" for row in rows).encode("utf-8")).hexdigest()
+    return f"# end: rows = {len(rows)}, data_sha256 = {digest}"
 
 
 def _values_text(values: Sequence[float]) -> str:
@@ -214,8 +274,8 @@ def write_measurement(path: str | Path, profile: Profile, angle: Sequence[float]
     >>> p = Profile(1, "white", 0.05, np.zeros(2), profile_checksum([0.0, 0.0]))
     >>> target = pathlib.Path(tempfile.mkdtemp()) / "measurement_01.csv"
     >>> write_measurement(target, p, [0.0, 1e-6], [0.0, 0.5])
-    >>> target.read_text().splitlines()[-1]
-    '0.05,1e-06,0.5'
+    >>> target.read_text().splitlines()[-2:]  # doctest: +ELLIPSIS
+    ['0.05,1e-06,0.5', '# end: rows = 2, data_sha256 = ...']
     """
     angle = np.asarray(angle, dtype=float)
     wheel = np.asarray(wheel_speed, dtype=float)
@@ -223,7 +283,8 @@ def write_measurement(path: str | Path, profile: Profile, angle: Sequence[float]
             enumerate(zip(angle.tolist(), wheel.tolist(), strict=True))]
     header = [f"# profile_sha256 = {profile.checksum}", f"# dt = {profile.dt!r} s",
               "# units: t [s], angle [rad], wheel_speed [rad/s]", "t,angle,wheel_speed"]
-    atomic_write(Path(path), ("\n".join(header + rows) + "\n").encode("utf-8"))
+    text = "\n".join([*header, *rows, seal_line(rows)]) + "\n"
+    atomic_write(Path(path), text.encode("utf-8"))
 
 
 class FileExperimenter:
@@ -246,6 +307,10 @@ class FileExperimenter:
         testbed) or the delta angle per sample (the spacecraft).  A measurement file may give
         either column; the other is derived (``cumsum`` of delta angles, or ``diff`` of angles
         with the angle before the first sample taken as 0).
+    sensor : SensorLimits, optional
+        The gyro's range and resolution a usable reply must respect.
+    log : callable, optional
+        Called with one line when a reply is rejected and moved aside.
 
     Examples
     --------
@@ -270,7 +335,9 @@ class FileExperimenter:
     """
 
     def __init__(self, outbox: str | Path, inbox: str | Path, timeout: float = 3600.0,
-                 poll: float = 1.0, units: str = "rad/s", output: str = "angle"):
+                 poll: float = 1.0, units: str = "rad/s", output: str = "angle",
+                 sensor: SensorLimits | None = None,
+                 log: Callable[[str], None] | None = None):
         if output not in ("angle", "delta_angle"):
             raise ValueError(f"output must be 'angle' or 'delta_angle', got {output!r}")
         self.output = output
@@ -283,6 +350,8 @@ class FileExperimenter:
         self.timeout = float(timeout)
         self.poll = float(poll)
         self.units = units
+        self.sensor = sensor
+        self.log = log
 
     def profile_path(self, iteration: int) -> Path:
         """Where the profile of an iteration is written."""
@@ -315,18 +384,109 @@ class FileExperimenter:
         iteration = int(excitation.metadata.get("iteration", 0))
         path = self.measurement_path(iteration)
         deadline = time.monotonic() + self.timeout
-        while not path.exists():
+        rejected: str | None = None
+        incomplete: str | None = None
+        while True:
+            if path.exists():
+                try:
+                    angle, wheel = self.read_measurement(path, excitation)
+                    break
+                except IncompleteMeasurementError as err:  # the rig may still be writing it
+                    incomplete = str(err)
+                except ValueError as err:
+                    rejected = self.reject(path, str(err))[1]
             if time.monotonic() >= deadline:
-                raise TimeoutError(
+                if rejected is not None:
+                    raise ValueError(rejected)
+                raise TimeoutError(incomplete or (
                     f"no measurement {path} after {self.timeout:g} s for profile {profile}; "
                     "rerun the campaign when the rig has written it (stored experiments are "
-                    "kept and replayed)")
+                    "kept and replayed)"))
             time.sleep(min(self.poll, max(deadline - time.monotonic(), 0.0)))
-        angle, wheel = self.read_measurement(path, excitation)
         metadata = {"iteration": iteration, "measurement": path.name,
                     "max_wheel_speed": float(np.max(np.abs(wheel)))}
         return Experiment(excitation.u, angle, excitation.dt,
                           name=f"{iteration:02d} {excitation.kind}", metadata=metadata)
+
+    def discard_replies(self, first: int) -> list[Path]:
+        """Move the inbox replies of iterations ``first``, ``first + 1``, ... aside; return them.
+
+        Used by ``satid run --discard-from``: a discarded experiment is measured again, so its
+        old reply must not be picked up again.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> rig = FileExperimenter(tempfile.mkdtemp(), tempfile.mkdtemp())
+        >>> _ = rig.measurement_path(2).write_text("old reply")
+        >>> [p.name for p in rig.discard_replies(2)], rig.measurement_path(2).exists()
+        (['measurement_02.rejected-1.csv'], False)
+        """
+        moved = []
+        for path in sorted(self.inbox.glob("measurement_[0-9][0-9].csv")):
+            if int(path.stem.split("_")[1]) >= first:
+                moved.append(self.reject(path, f"discarded by --discard-from {first}")[0])
+        return moved
+
+    def reject(self, path: Path, reason: str) -> tuple[Path, str]:
+        """Move a rejected reply aside with its reason; return where, and the message saying so.
+
+        The reply goes to ``measurement_NN.rejected-K.csv`` (K = 1, 2, ...), the reason to
+        the ``.txt`` of the same name, so the rig can write a new reply under the old name.
+        """
+        number = 1
+        while path.with_name(f"{path.stem}.rejected-{number}.csv").exists():
+            number += 1
+        aside = path.with_name(f"{path.stem}.rejected-{number}.csv")
+        path.replace(aside)
+        atomic_write(aside.with_suffix(".txt"), (reason + "\n").encode("utf-8"))
+        message = (f"{reason}; moved aside to {aside.name}: waiting for a new reply (a rerun "
+                   "keeps the stored experiments and waits for it too)")
+        if self.log is not None:
+            self.log(f"rejected {message}")
+        return aside, message
+
+    def usability_problem(self, y: np.ndarray, excitation: Excitation) -> str | None:
+        """Why a well-formed reply's output cannot identify anything, or None if it can.
+
+        ``y`` is the output in this experimenter's ``output`` form.  Refused: non-finite
+        derived values (1e308 angles overflow their differences), a constant output (a dead
+        or disconnected gyro), rates beyond the sensor's range, and delta angles that vary
+        by less than the sensor's resolution (values scaled 1e-300).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> from identification import Excitation
+        >>> e = Excitation([0.0, 1.0, 0.0, -1.0], 0.05, "white", (1.0, 2.0))
+        >>> rig = FileExperimenter(tempfile.mkdtemp(), tempfile.mkdtemp(), output="delta_angle",
+        ...                        sensor=SensorLimits(7.85, 6.5e-8))
+        >>> rig.usability_problem(np.array([0.0, 1e-5, 3e-5, 2e-5]), e) is None
+        True
+        >>> rig.usability_problem(np.zeros(4), e)
+        'the output is constant (0) over all 4 samples: a dead or disconnected gyro'
+        >>> rig.usability_problem(np.array([0.0, 1e-300, 0.0, 2e-300]), e)  # doctest: +ELLIPSIS
+        'the delta angles vary by only 2e-300 rad, below the gyro resolution 6.5e-08 rad...'
+        """
+        with np.errstate(over="ignore", invalid="ignore"):
+            delta = y if self.output == "delta_angle" else np.diff(y, prepend=0.0)
+            spread = float(np.max(delta) - np.min(delta))
+            rate = float(np.max(np.abs(delta))) / excitation.dt
+        if not (math.isfinite(spread) and math.isfinite(rate)):
+            return "the output overflows (its per-sample changes are not finite numbers)"
+        if np.all(y == y[0]):
+            return (f"the output is constant ({float(y[0]):g}) over all {len(y)} samples: a "
+                    "dead or disconnected gyro")
+        if self.sensor is None:
+            return None
+        if rate > self.sensor.rate_range * (1.0 + 1e-9):
+            return (f"the output turns at up to {rate:.3g} rad/s, beyond the gyro's range "
+                    f"{self.sensor.rate_range:.3g} rad/s")
+        if spread < self.sensor.angle_resolution:
+            return (f"the delta angles vary by only {spread:.3g} rad, below the gyro "
+                    f"resolution {self.sensor.angle_resolution:.3g} rad: not a measurement "
+                    "of the commanded motion")
+        return None
 
     def read_measurement(self, path: str | Path, excitation: Excitation
                          ) -> tuple[np.ndarray, np.ndarray]:
@@ -336,11 +496,23 @@ class FileExperimenter:
         ------
         ValueError
             Naming the file and the problem: missing column, wrong length, wrong or
-            non-uniform sample times, wrong sample period, non-finite values, or a checksum
-            of another profile.
+            non-uniform sample times, wrong sample period, non-finite values, a checksum
+            of another profile, a broken seal, or an unusable output
+            (:meth:`usability_problem`).  :class:`IncompleteMeasurementError` (a ValueError)
+            if the end line is missing.
         """
         path = Path(path)
-        lines = path.read_text(encoding="utf-8").splitlines()
+        try:
+            lines = path.read_text(encoding="utf-8").splitlines()
+        except UnicodeDecodeError as err:
+            raise ValueError(f"{path} is not UTF-8 text ({err.reason} at byte "
+                             f"{err.start})") from None
+        filled = [line.strip() for line in lines if line.strip()]
+        if not filled or not filled[-1].startswith("# end"):
+            raise IncompleteMeasurementError(
+                f"{path} has no end line '# end: rows = N, data_sha256 = ...' after its rows "
+                f"after {self.timeout:g} s: the rig is still writing it or it was cut off; "
+                "write it again (under another name, then rename it)")
         comments = _comments(lines)
         profile = self.profile_path(int(excitation.metadata.get("iteration", 0))).name
         expected = profile_checksum(excitation.u)
@@ -377,7 +549,25 @@ class FileExperimenter:
         times = np.arange(len(t)) * excitation.dt
         if np.max(np.abs(t - t[0] - times)) > _TIME_TOLERANCE * excitation.dt * len(t):
             raise ValueError(f"{path}: time column is not sampled every dt = {excitation.dt} s")
+        _check_seal(path, lines, filled[-1])
         y = rows[:, names.index(output)]
         if output != self.output:
-            y = np.cumsum(y) if output == "delta_angle" else np.diff(y, prepend=0.0)
+            with np.errstate(over="ignore", invalid="ignore"):
+                y = np.cumsum(y) if output == "delta_angle" else np.diff(y, prepend=0.0)
+        problem = self.usability_problem(y, excitation)
+        if problem:
+            raise ValueError(f"{path}: unusable reply: {problem}")
         return y, rows[:, names.index("wheel_speed")]
+
+
+def _check_seal(path: Path, lines: list[str], last: str) -> None:
+    """The end line must count and checksum the data rows exactly as they are in the file."""
+    match = _SEAL.match(last)
+    if match is None:
+        raise ValueError(f"{path}: the end line {last[:60]!r} is not '# end: rows = N, "
+                         "data_sha256 = <64 hex digits>'")
+    body = [line for line in lines if line.strip() and not line.lstrip().startswith("#")][1:]
+    if int(match.group(1)) != len(body) or seal_line(body) != last:
+        raise ValueError(f"{path}: its rows do not match its end line (rows = "
+                         f"{match.group(1)}, {len(body)} found, or the data_sha256 differs): "
+                         "the file was cut or changed after the rig wrote it")
