@@ -29,10 +29,10 @@ from scipy import signal
 from acs.margins import LoopMargins, loop_margins
 from acs.requirements import Requirements
 from acs.structure import FlexibleMode, Structure, candidate_structures, shape_polynomials
-from identification import ROBUST_K, Certification
+from identification import ROBUST_K, ArmaxModel, Certification
 
 __all__ = ["StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier", "flexible_mode",
-           "loop_response", "synthesize"]
+           "loop_response", "rigid_body_model", "synthesize"]
 
 GRID_POINTS = 1200
 CROSSOVERS = 32
@@ -156,6 +156,25 @@ def flexible_mode(model: Any) -> FlexibleMode | None:
     return FlexibleMode(float(best.frequency_hz), float(best.damping))
 
 
+def rigid_body_model(inertia: float, dt: float, relative_sd: float) -> ArmaxModel:
+    """The exact delta-angle model of a rigid body, its gain known to ``relative_sd``.
+
+    Torque held over a period, read as the gyro's delta angle one period later:
+    ``G = -T^2 / (2 J) z^-1 (1 + z^-1) / (1 - z^-1)`` (minus: the wheel's torque acts on the
+    bus reversed), with B's two coefficients each of standard deviation ``relative_sd |b|``.
+
+    Examples
+    --------
+    >>> model = rigid_body_model(0.5, 0.1, 0.01)
+    >>> model.b.round(4).tolist(), model.a.tolist()
+    ([0.0, -0.01, -0.01], [1.0, -1.0])
+    """
+    g = -dt**2 / (2.0 * inertia)
+    covariance = np.diag([0.0, (relative_sd * g) ** 2, (relative_sd * g) ** 2])
+    return ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1, dt,
+                      1.0, covariance, 1.0, 100)
+
+
 def loop_response(num: np.ndarray, den: np.ndarray, plant_g: np.ndarray, f_hz: np.ndarray,
                   dt: float) -> np.ndarray:
     """``L = z^-1 C(z) G(z) / (1 - z^-1)`` from ``C``'s coefficients and ``G`` on ``f_hz``.
@@ -191,14 +210,9 @@ def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisRes
 
     Examples
     --------
-    A rigid body of 0.57 kg m^2 known to 1 % (the exact delta-angle model
-    ``G = T^2 / (2 J) z^-1 (1 + z^-1) / (1 - z^-1)``):
+    A rigid body of 0.57 kg m^2 known to 1 %:
 
-    >>> from identification import ArmaxModel
-    >>> dt, g = 0.05, 0.05**2 / (2 * 0.57)
-    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
-    ...                    dt, 1.0, np.diag([0.0, (0.01 * g) ** 2, (0.01 * g) ** 2]), 1.0, 100)
-    >>> result = synthesize(model)
+    >>> result = synthesize(rigid_body_model(0.57, 0.05, 0.01))
     >>> result.certified, result.structure.name
     (True, 'PD + roll-off')
     >>> bool(result.margins.phase_margin_deg >= 35), bool(result.step.peak_torque <= 0.007)
@@ -218,10 +232,7 @@ class SynthesisCertifier:
 
     Examples
     --------
-    >>> from identification import ArmaxModel
-    >>> g = 0.05**2 / (2 * 0.57)
-    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
-    ...                    0.05, 1.0, np.diag([0.0, (0.01 * g)**2, (0.01 * g)**2]), 1.0, 100)
+    >>> model = rigid_body_model(0.57, 0.05, 0.01)
     >>> certify = certifier()
     >>> certify(model).certified, certify.synthesis(model) is certify.synthesis(model)
     (True, True)

@@ -103,10 +103,8 @@ def truth_loop(study: StudyConfig, result: SynthesisResult):
     Examples
     --------
     >>> from acs import synthesize
-    >>> from identification import ArmaxModel
-    >>> g = 0.05**2 / (2 * 0.5722)
-    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
-    ...                    0.05, 1.0, np.diag([0.0, (0.01 * g)**2, (0.01 * g)**2]), 1.0, 100)
+    >>> from acs.synthesis import rigid_body_model
+    >>> model = rigid_body_model(0.5722, 0.05, 0.01)
     >>> loop = truth_loop(StudyConfig(), synthesize(model))
     >>> bool(abs(loop(np.array([0.01]))[0]) > 1)  # well below crossover
     True
@@ -185,10 +183,8 @@ def verdict(result: SynthesisResult, validation: Validation) -> str:
     Examples
     --------
     >>> from acs import synthesize
-    >>> from identification import ArmaxModel
-    >>> g = 0.05**2 / (2 * 0.5722)
-    >>> model = ArmaxModel(np.array([1.0, -1.0]), np.array([0.0, g, g]), np.array([1.0]), 1,
-    ...                    0.05, 1.0, np.diag([0.0, (0.01 * g)**2, (0.01 * g)**2]), 1.0, 100)
+    >>> from acs.synthesis import rigid_body_model
+    >>> model = rigid_body_model(0.5722, 0.05, 0.01)
     >>> result = synthesize(model)
     >>> study = StudyConfig.from_dict({"control": {"hold_s": 5.0}})
     >>> verdict(result, validate(study, result))  # doctest: +ELLIPSIS
