@@ -10,9 +10,11 @@ Targets (issue 13): on the harder study the optimal design reaches -20 dB with a
 of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
 study it is no slower than the heuristic; one design takes < 2 s.
 
-Run: ``nice -n 10 .venv/bin/python benchmarks/input_design.py [SEEDS] [STUDY ...] [DESIGN ...]``
+Run: ``OPENBLAS_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/input_design.py [SEEDS]
+[STUDY ...] [DESIGN ...]``
 (studies: ``default``, ``harder``; designs: ``fixed``, ``adaptive``, ``optimal``; all by
-default; the target checks need all three designs).
+default; the target checks need all three designs).  One BLAS thread: on a shared machine
+multithreaded OpenBLAS makes the small (24 x 24) solves of a design some 50 times slower.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ from typing import Protocol
 import numpy as np
 
 from identification.armax import fit_armax
-from identification.certification import Certification, Certifier
+from identification.certification import ROBUST_K, Certification, Certifier
 from identification.data import Experiment
 from identification.excitation import (
     MIN_PERIODS,
@@ -744,12 +744,20 @@ class _Run:
         return tuple(_playable(band, self.settings.dt) for band in bands)
 
     def _design(self, record: IterationRecord) -> ExperimentDesign:
-        """The least-costly experiment that should bring the in-band uncertainty to threshold."""
-        weight = band_weighting(record.f_hz, self.settings.band_hz,
-                                self.settings.rolloff_decades)
-        low, high = self.settings.band_hz
-        inside = (record.f_hz >= low) & (record.f_hz <= high)
-        target = np.where(inside, self.settings.threshold_db - weight, np.nan)
+        """The least-costly experiment that should bring the uncertainty to the stop target.
+
+        ``stop = "threshold"``: the weighted uncertainty at the threshold in the band;
+        ``stop = "certified"``: the robust index ``|T| k sigma_G / |G|`` below 1 wherever the
+        certification evaluates it, i.e. ``20 log10(sigma_G / |G|) <= -20 log10(k |T|)``.
+        """
+        if record.certification is not None:
+            target = _certified_target(record.certification, record.f_hz)
+        else:
+            weight = band_weighting(record.f_hz, self.settings.band_hz,
+                                    self.settings.rolloff_decades)
+            low, high = self.settings.band_hz
+            inside = (record.f_hz >= low) & (record.f_hz <= high)
+            target = np.where(inside, self.settings.threshold_db - weight, np.nan)
         return design_experiment(record.model, self.experiments(), self.settings,
                                  record.f_hz, target)
 
@@ -776,6 +784,17 @@ def _index_db(certification: Certification) -> np.ndarray:
     """The certification's robust index curve in dB (0 dB = the robust stability limit)."""
     with np.errstate(divide="ignore"):
         return 20.0 * np.log10(np.maximum(certification.index, 1e-300))
+
+
+def _certified_target(certification: Certification, f_hz: np.ndarray) -> np.ndarray:
+    """``-20 log10(k |T|)`` [dB] interpolated in log frequency onto ``f_hz`` (NaN outside)."""
+    f = np.asarray(certification.f_hz, dtype=float)
+    magnitude = np.maximum(np.asarray(certification.complementary_sensitivity, dtype=float),
+                           1e-12)
+    allowed = -20.0 * np.log10(ROBUST_K * magnitude)
+    inside = (f_hz >= f[0]) & (f_hz <= f[-1])
+    values = np.interp(np.log(f_hz), np.log(f), allowed)
+    return np.where(inside, values, np.nan)
 
 
 def _dwell_sequence(

@@ -124,7 +124,7 @@ class AppendagePlant:
                           name=excitation.kind)
 
 
-def campaign_settings(max_iterations: int = 3) -> CampaignSettings:
+def campaign_settings(max_iterations: int = 3, **changes: object) -> CampaignSettings:
     """Small, fast campaign settings for the report tests.
 
     Examples
@@ -132,10 +132,11 @@ def campaign_settings(max_iterations: int = 3) -> CampaignSettings:
     >>> campaign_settings().band_hz
     (0.2, 3.0)
     """
-    return CampaignSettings(na=4, nb=4, nc=2, band_hz=(0.2, 3.0), threshold_db=-20.0,
-                            white_noise_duration=60.0, chirp_duration=90.0,
-                            experiment_duration=60.0, max_iterations=max_iterations,
-                            grid_points=120, seed=7, dt=DT)
+    values: dict[str, object] = dict(
+        na=4, nb=4, nc=2, band_hz=(0.2, 3.0), threshold_db=-20.0, white_noise_duration=60.0,
+        chirp_duration=90.0, experiment_duration=60.0, max_iterations=max_iterations,
+        grid_points=120, seed=7, dt=DT)
+    return CampaignSettings(**{**values, **changes})
 
 
 def _study_toml(settings: CampaignSettings, note: str) -> str:
@@ -179,12 +180,13 @@ def _summary(result: CampaignResult) -> dict:
 
 
 def build_run_folder(path: Path, note: str = "report test study",
-                     max_iterations: int = 3) -> RunFolder:
+                     max_iterations: int = 3, **changes: object) -> RunFolder:
     """Run the campaign on :class:`AppendagePlant` and leave a complete run folder at ``path``.
 
-    ``note`` goes into a comment of ``study.toml`` (so a test can plant hostile text there).
+    ``note`` goes into a comment of ``study.toml`` (so a test can plant hostile text there);
+    ``changes`` override campaign settings (e.g. ``design="optimal"``).
     """
-    settings = campaign_settings(max_iterations)
+    settings = campaign_settings(max_iterations, **changes)
     folder = RunFolder(path)
     folder.claim(_study_toml(settings, note))
     result = run_campaign(AppendagePlant(seed=11), settings,

@@ -187,3 +187,40 @@ def test_optimal_campaign_replays_bit_for_bit_and_records_predictions(tmp_path):
 def test_design_setting_is_validated():
     with pytest.raises(SettingError, match="design must be 'heuristic' or 'optimal'"):
         CampaignSettings(design="best")
+
+
+def test_certified_stop_designs_for_the_robust_index():
+    from test_campaign_loop import _settings
+    from test_certified_campaign import _certifier
+
+    from identification.certification import ROBUST_K
+    from identification.weighting import band_weighting
+
+    settings = _settings(stop="certified", design="optimal", max_iterations=5,
+                         threshold_db=-60.0, grid_points=80)
+    result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=_certifier())
+    assert result.stop_reason == "certified"
+    designed = [r for r in result.iterations if r.predicted_weighted_db is not None]
+    assert any("infeasible" not in r.design_reason for r in designed)
+    assert all(r.excitation.kind == "multisine" for r in result.iterations[2:])
+    for record in designed:
+        cert = record.certification
+        relative = record.predicted_weighted_db - band_weighting(
+            record.f_hz, settings.band_hz, settings.rolloff_decades)
+        predicted = np.interp(np.log(cert.f_hz), np.log(record.f_hz), relative)
+        index = ROBUST_K * cert.complementary_sensitivity * 10 ** (predicted / 20)
+        # the design aims below index 1 (1 dB margin; interpolation between grids)
+        if "infeasible" not in record.design_reason:
+            assert np.max(index) < 1.0
+
+
+def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
+    from report_fixtures import build_run_folder
+
+    from runs.report.page import write_report
+
+    folder = build_run_folder(tmp_path / "run", max_iterations=3, design="optimal",
+                              threshold_db=-30.0, max_experiment_duration=200.0)
+    page = write_report(folder.path).read_text(encoding="utf-8")
+    assert (folder.figures / "design.png").stat().st_size > 10_000
+    assert "design.png" in page and "predicted" in page

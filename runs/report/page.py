@@ -37,7 +37,7 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import ArmaxModel
 from identification.settings import CampaignSettings
-from runs.report import figures, synthesis
+from runs.report import design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 
@@ -210,6 +210,7 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          f"threshold (top) and RMS one-step prediction error of the {signals.described('output')}"
          " on all data so far and on each experiment (bottom); the top axis gives the "
          "cumulative experiment time."),
+        *_design_plan(run),
         ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt),
          f"Residual tests of the final model on all data: autocorrelation of the one-step "
          f"prediction errors and their cross-correlation with the input, with pointwise "
@@ -230,6 +231,18 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         f"shaded: band of interest {band}."))
     plan += synthesis.figure_plan(run.folder)
     return plan
+
+
+def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
+    """The predicted-against-achieved figure when experiments were designed (else nothing)."""
+    if not design.designed_pairs(run.iterations):
+        return []
+    return [("design", lambda: design.prediction_figure(
+        run.iterations, run.band_hz, run.threshold_db),
+        "Designed experiments (design = \"optimal\"): the weighted uncertainty predicted "
+        "after each designed experiment from its realised input (dashed) and what the refit "
+        "achieved (solid, same colour); below, the in-band maxima per experiment with the "
+        "designed duration.")]
 
 
 def _bode_caption(run: RunContents, measured: EtfeResult | None, source: int | None) -> str:
