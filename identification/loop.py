@@ -44,7 +44,6 @@ from typing import Protocol
 
 import numpy as np
 
-from identification.armax import fit_armax
 from identification.certification import ROBUST_K, Certification, Certifier
 from identification.data import Experiment
 from identification.excitation import (
@@ -58,11 +57,12 @@ from identification.excitation import (
     white_noise,
 )
 from identification.input_design import ExperimentDesign, design_experiment
-from identification.model import ArmaxModel
-from identification.order import select_order
+from identification.model import PolynomialModel
+from identification.order import select_model
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings
+from identification.structures import STRUCTURES, fit_structure, model_warnings
 from identification.weighting import (
     band_weighting,
     max_in_band,
@@ -86,7 +86,7 @@ __all__ = [
 ]
 
 
-Validator = Callable[[ArmaxModel, Certification], str]
+Validator = Callable[[PolynomialModel, Certification], str]
 """Validates the final model's controller (on the truth plant); returns a one-line verdict."""
 
 
@@ -147,8 +147,8 @@ class IterationRecord:
         The designed input of this iteration's experiment.
     experiment : Experiment
         The measured record.
-    model : ArmaxModel
-        The model fitted to all experiments up to and including this one.
+    model : PolynomialModel
+        The model (ArmaxModel, BjModel, ...) fitted to all experiments so far, this one included.
     f_hz : ndarray
         Frequency grid [Hz] of the uncertainty curves.
     relative_db : ndarray
@@ -181,6 +181,11 @@ class IterationRecord:
         Wall time of the iteration's processing [s] (not part of the result's identity).
     certification : Certification or None
         The certification of this iteration's model (``stop = "certified"`` only).
+    warnings : tuple of str
+        What is wrong with this iteration's model: a plant pole outside the unit circle, a
+        search that did not converge, an order selection that had to fall back
+        (:func:`~identification.structures.model_warnings`). A model with warnings never
+        counts as having reached the threshold.
 
     Examples
     --------
@@ -202,7 +207,7 @@ class IterationRecord:
     index: int
     excitation: Excitation
     experiment: Experiment
-    model: ArmaxModel
+    model: PolynomialModel
     f_hz: np.ndarray
     relative_db: np.ndarray
     weighted_db: np.ndarray
@@ -217,6 +222,7 @@ class IterationRecord:
     certification: Certification | None = None
     predicted_weighted_db: np.ndarray | None = None
     design_reason: str = ""
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,7 +275,7 @@ class CampaignResult:
     validation: str | None = None
 
     @property
-    def model(self) -> ArmaxModel:
+    def model(self) -> PolynomialModel:
         """The final identified model."""
         return self.iterations[-1].model
 
@@ -402,10 +408,12 @@ def dwell_duration(
     return math.ceil(round(length / settings.dt, 9)) * settings.dt
 
 
-def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> ArmaxModel:
-    """Fit the campaign's ARMAX model jointly to all ``experiments`` (orders from ``settings``).
+def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> PolynomialModel:
+    """Fit the campaign's model jointly to all ``experiments`` (structure, orders: ``settings``).
 
-    ``order_selection="auto"`` chooses (na, nb, nc) by BIC over the default grid.
+    ``order_selection="auto"`` chooses the orders (and with ``structure="auto"`` the
+    structure) by ``settings.criterion`` with :func:`~identification.order.select_model`;
+    a validation choice is refitted on all the data.
 
     Examples
     --------
@@ -419,10 +427,30 @@ def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> 
     >>> model.a.round(2).tolist(), model.b.round(3).tolist(), len(model.c)
     ([1.0, -0.9], [0.0, 0.05], 2)
     """
+    return _fit(experiments, settings)[0]
+
+
+def _fit(experiments: Sequence[Experiment], settings: CampaignSettings
+         ) -> tuple[PolynomialModel, list[str]]:
+    """The campaign's model and the warnings about it (instability, convergence, selection)."""
+    data = list(experiments)
+    notes = []
     if settings.order_selection == "auto":
-        return select_order(list(experiments), nk=settings.nk, criterion="bic").model
-    na, nb, nc, nk = settings.orders()
-    return fit_armax(list(experiments), na, nb, nc, nk)
+        structures = (STRUCTURES if settings.structure == "auto" else (settings.structure,))
+        if settings.noise_integrator:
+            structures = tuple(s for s in structures if s != "oe")
+        table = select_model(data, structures, criterion=settings.criterion, nk=settings.nk,
+                             integrator=settings.noise_integrator)
+        model = table.model
+        if settings.criterion == "validation":
+            model = fit_structure(data, table.structures[table.chosen_index],
+                                  table.orders[table.chosen_index], settings.noise_integrator)
+        if table.note:
+            notes.append(f"order selection: {table.note}")
+    else:
+        model = fit_structure(data, settings.structure, settings.all_orders(),
+                              settings.noise_integrator)
+    return model, notes + model_warnings(model)
 
 
 def evaluate_iteration(
@@ -467,7 +495,7 @@ def evaluate_iteration(
     True
     """
     started = time.perf_counter()
-    model = fit_model(experiments, settings)
+    model, warnings = _fit(experiments, settings)
     f_hz = frequency_grid(settings)
     relative = model.relative_uncertainty_db(f_hz)
     weighted = weighted_uncertainty_db(f_hz, relative, settings.band_hz,
@@ -490,6 +518,7 @@ def evaluate_iteration(
         rms_error_all=float(np.sqrt(np.mean(np.concatenate(errors) ** 2))),
         residuals=residual_tests(model, list(experiments), max_lag=max(25, model.nc + 10)),
         wall_seconds=time.perf_counter() - started,
+        warnings=tuple(warnings),
     )
 
 
@@ -653,6 +682,8 @@ class _Run:
             record = replace(record, certification=certification)
             why += (f", robust stability index {certification.robust_index:.3g}"
                     f"{', certified' if certification.certified else ''}")
+        if record.warnings:
+            why += "; WARNING: " + "; ".join(record.warnings)
         self.records.append(record)
         self.pending = None
         return self._go(State.PROCESSING, State.DECIDE, why)
@@ -660,7 +691,9 @@ class _Run:
     def decide(self) -> State:
         record = self.records[-1]
         finish = self._finish()
-        self.reached = record.max_weighted_db <= self.settings.threshold_db
+        # A model with warnings (unstable, not converged) has not reached anything.
+        self.reached = (record.max_weighted_db <= self.settings.threshold_db
+                        and not record.warnings)
         certification = record.certification
         self.certification = certification
         if self.settings.stop == "threshold" and self.reached:

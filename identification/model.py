@@ -259,6 +259,21 @@ class PolynomialModel:
         return {**{f"n{name}": getattr(self, f"n{name}") for name in self.FREE}, "nk": self.nk}
 
     @property
+    def label(self) -> str:
+        """Structure and orders in one line, e.g. ``"ARMAX na=8 nb=8 nc=8 nk=1"``.
+
+        Examples
+        --------
+        >>> BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=1.0, integrator=True).label
+        'BJ nb=1 nc=0 nd=0 nf=1 nk=1, noise integrator'
+        """
+        return f"{self.STRUCTURE.upper()} {self._orders_text()}"
+
+    def _orders_text(self) -> str:
+        orders = " ".join(f"{key}={value}" for key, value in self.orders.items())
+        return orders + ", noise integrator" * self.integrator
+
+    @property
     def parameters(self) -> np.ndarray:
         """The parameter vector ``a1..a_na, b_0..b_{nb-1}, c1..c_nc, d1..d_nd, f1..f_nf``."""
         return self.polynomials.vector()
@@ -547,10 +562,9 @@ class PolynomialModel:
             else:
                 text = _polynomial_text(values[1:], std[cut[name]], True)
             lines.append(f"  {name.upper()}(z) = {text}")
-        orders = " ".join(f"{key}={value}" for key, value in self.orders.items())
         lines += [
-            f"  orders {orders}; {self.n_samples} prediction errors; {self.iterations} "
-            f"iterations, termination: {self.termination}",
+            f"  orders {self._orders_text()}; {self.n_samples} prediction errors; "
+            f"{self.iterations} iterations, termination: {self.termination}",
             f"  noise variance {self.noise_variance:.6g}, loss {self.loss:.6g}, FPE {self.fpe:.6g},"
             f" fit {self.fit_percent:.2f} %",
         ]
@@ -605,6 +619,8 @@ class PolynomialModel:
             raise ValueError(f"JSON does not hold an {cls.__name__} (kind {kind!r})")
         record.pop("structure", None)
         record = {**_OPTIONAL, **record}
+        if record.get("fit_percent", 0.0) is None:  # a non-finite fit stored as JSON null
+            record["fit_percent"] = math.nan
         missing = sorted(set(_ARRAYS + _SCALARS) - set(record))
         if missing:
             raise ValueError(f"{kind} JSON is missing fields {missing}")

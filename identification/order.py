@@ -1,4 +1,7 @@
-"""Automatic ARMAX order selection over a grid (MATLAB ``selstruc`` / ``arxstruc`` for ARMAX).
+"""Automatic order selection over a grid (MATLAB ``selstruc`` / ``arxstruc``).
+
+:func:`select_order` chooses ARMAX orders over any grid; :func:`select_model` chooses over
+structures and orders, leaving out unstable and non-converged fits.
 
 Every order ``(na, nb, nc)`` of the grid is fitted by :func:`~identification.armax.fit_armax`
 with the same delay ``nk``, and one criterion picks the order:
@@ -31,10 +34,12 @@ import numpy as np
 
 from identification.armax import MIN_SAMPLES_PER_PARAMETER, fit_armax
 from identification.data import Experiment, as_experiments
-from identification.model import ArmaxModel
+from identification.model import ArmaxModel, PolynomialModel
 from identification.predictor import start_index
+from identification.structures import fit_structure, structure_orders
 
-__all__ = ["CRITERIA", "DEFAULT_MAX_ORDER", "OrderSelection", "select_order"]
+__all__ = ["CRITERIA", "DEFAULT_MAX_ORDER", "ModelSelection", "OrderSelection", "select_model",
+           "select_order"]
 
 CRITERIA = ("bic", "aic", "validation")
 """Accepted values of ``select_order(criterion=...)``."""
@@ -313,3 +318,139 @@ def _one_standard_error_choice(
     fewest = n_parameters[candidates].min()
     simplest = candidates[n_parameters[candidates] == fewest]
     return int(simplest[np.argmin(losses[simplest])])
+
+
+@dataclass(frozen=True, eq=False)
+class ModelSelection:
+    """The candidates of :func:`select_model` (structures x orders) and the chosen one.
+
+    Attributes
+    ----------
+    structures : tuple of str
+        Structure of each row.
+    orders : tuple of dict
+        Orders of each row (the structure's own names, e.g. ``{"nb": 2, "nf": 2, "nk": 1}``).
+    n_parameters : ndarray of int
+    bic : ndarray
+        BIC of each fit on the estimation data.
+    validation_loss, validation_fit : ndarray
+        Held-out one-step mean squared error and fit [%] (NaN without held-out data).
+    stable, converged : ndarray of bool
+        ``model.is_stable`` and ``model.converged`` of each row.
+    criterion : str
+    chosen_index : int
+    model : PolynomialModel
+        The chosen model, as fitted on the estimation data.
+    note : str
+        Empty, or why the choice fell back on an unstable or non-converged candidate.
+
+    Examples
+    --------
+    See :func:`select_model`.
+    """
+
+    structures: tuple[str, ...]
+    orders: tuple[dict[str, int], ...]
+    n_parameters: np.ndarray
+    bic: np.ndarray
+    validation_loss: np.ndarray
+    validation_fit: np.ndarray
+    stable: np.ndarray
+    converged: np.ndarray
+    criterion: str
+    chosen_index: int
+    model: PolynomialModel
+    note: str = ""
+
+
+def select_model(
+    data: Experiment | Sequence[Experiment],
+    structures: Sequence[str] = ("armax",),
+    max_order: int = DEFAULT_MAX_ORDER,
+    criterion: str = "bic",
+    nk: int = 1,
+    integrator: bool = False,
+) -> ModelSelection:
+    """Fit every structure at orders ``n = 1..max_order`` (all its orders n) and choose one.
+
+    ``criterion="bic"``: the smallest BIC on all the data; ``"validation"``: the one-step
+    error on the last third of each experiment (fits on the first two thirds), by the
+    one-standard-error rule (module docstring). Candidates with a plant pole outside the unit
+    circle or a search that did not converge are left out, unless no other is left: then the
+    best of all is chosen and :attr:`ModelSelection.note` says so. Orders the data cannot
+    support are left out of the grid (an error if none is left).
+
+    Examples
+    --------
+    >>> from scipy import signal
+    >>> rng = np.random.default_rng(0)
+    >>> u, e = rng.standard_normal(1500), 0.1 * rng.standard_normal(1500)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + signal.lfilter([1.0], [1.0, -0.5], e)
+    >>> table = select_model(Experiment(u, y, dt=0.1), ("oe", "bj"), max_order=2)
+    >>> table.structures, [sum(o.values()) - 1 for o in table.orders]
+    (('oe', 'oe', 'bj', 'bj'), [2, 4, 4, 8])
+    >>> table.structures[table.chosen_index], table.orders[table.chosen_index], table.note
+    ('bj', {'nb': 1, 'nc': 1, 'nd': 1, 'nf': 1, 'nk': 1}, '')
+    """
+    if criterion not in ("bic", "validation"):
+        raise ValueError(f"criterion must be 'bic' or 'validation', got {criterion!r}")
+    if isinstance(max_order, bool) or not isinstance(max_order, numbers.Integral) or max_order < 1:
+        raise ValueError(f"max_order must be an integer >= 1, got {max_order!r}")
+    nk = _delay(nk)
+    if not structures:
+        raise ValueError("structures must name at least one structure")
+    for structure in structures:
+        structure_orders(structure, dict.fromkeys(("na", "nb", "nc", "nd", "nf", "nk"), 1))
+    experiments = as_experiments(data)
+    estimation, held_out = (_split(experiments) if criterion == "validation"
+                            else (experiments, None))
+    rows: list[tuple[str, dict[str, int], PolynomialModel]] = []
+    refused = ""
+    for structure in structures:
+        for n in range(1, int(max_order) + 1):
+            orders = {name: n for name in ("na", "nb", "nc", "nd", "nf")} | {"nk": nk}
+            try:
+                model = fit_structure(estimation, structure, orders, integrator)
+            except ValueError as err:
+                refused = refused or str(err)
+                break  # higher orders need even more data
+            rows.append((structure, structure_orders(structure, orders), model))
+    if not rows:
+        raise ValueError(f"orders: the data support no candidate: {refused}")
+    models = [m for _, _, m in rows]
+    losses = np.full(len(rows), np.nan)
+    fits = np.full(len(rows), np.nan)
+    n_parameters = np.array([m.parameters.size for m in models])
+    squared = None
+    if held_out is not None:
+        start = max(m.polynomials.start for m in models)
+        squared, losses, fits = _held_out_scores(models, held_out, start)
+    stable = np.array([m.is_stable for m in models])
+    converged = np.array([m.converged for m in models])
+    eligible = np.flatnonzero(stable & converged)
+    note = ""
+    if eligible.size == 0:
+        eligible = np.arange(len(rows))
+        note = ("every candidate is unstable or did not converge; chose the best of them "
+                "anyway")
+    bic = np.array([m.bic for m in models])
+    if squared is not None:
+        pick = _one_standard_error_choice(squared[eligible], losses[eligible],
+                                          n_parameters[eligible])
+    else:
+        pick = int(np.argmin(bic[eligible]))
+    index = int(eligible[pick])
+    return ModelSelection(
+        structures=tuple(s for s, _, _ in rows),
+        orders=tuple(o for _, o, _ in rows),
+        n_parameters=n_parameters,
+        bic=bic,
+        validation_loss=losses,
+        validation_fit=fits,
+        stable=stable,
+        converged=converged,
+        criterion=criterion,
+        chosen_index=index,
+        model=models[index],
+        note=note,
+    )

@@ -33,9 +33,22 @@ class CampaignSettings:
     Parameters
     ----------
     na, nb, nc, nk : int
-        ARMAX orders (``nb`` counts B coefficients, ``nk`` is the input delay in samples).
+        Orders (``nb`` counts B coefficients, ``nk`` is the input delay in samples).
+    structure : {"armax", "bj", "oe", "arx", "auto"}
+        Model structure (:mod:`identification.structures`); ``"auto"`` (with
+        ``order_selection = "auto"``) chooses among all four.
+    nd, nf : int
+        Orders of D (BJ) and F (BJ, OE; >= 1).
+    noise_integrator : bool
+        A fixed integrator ``1 / (1 - q^-1)`` in the noise model (ARMAX, ARX, BJ; OE has no
+        noise model): for outputs that integrate their noise, like the testbed's angle.
     order_selection : {"fixed", "auto"}
-        ``"auto"`` chooses (na, nb, nc) by BIC with ``select_order`` at every refit.
+        ``"auto"`` chooses the orders (and with ``structure = "auto"`` the structure) at every
+        refit by ``criterion`` (:func:`identification.order.select_model`), leaving out
+        unstable and non-converged fits unless nothing else is left.
+    criterion : {"bic", "validation"}
+        What ``order_selection = "auto"`` minimises: BIC on all data, or the one-step error
+        on held-out data (the last third of each experiment, one-standard-error rule).
     band_hz : (float, float)
         Band of interest [Hz]; the stop test looks at this band only.
     threshold_db : float
@@ -105,7 +118,12 @@ class CampaignSettings:
     nb: int = 8
     nc: int = 8
     nk: int = 1
+    structure: str = "armax"
+    nd: int = 8
+    nf: int = 8
+    noise_integrator: bool = False
     order_selection: str = "fixed"
+    criterion: str = "bic"
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
     stop: str = "threshold"
@@ -129,7 +147,8 @@ class CampaignSettings:
     dt: float = 0.05
 
     def __post_init__(self) -> None:
-        for name, low in (("na", 0), ("nb", 1), ("nc", 0), ("nk", 0), ("max_iterations", 1),
+        for name, low in (("na", 0), ("nb", 1), ("nc", 0), ("nk", 0), ("nd", 0), ("nf", 1),
+                          ("max_iterations", 1),
                           ("max_bands", 1), ("grid_points", 16), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -139,6 +158,7 @@ class CampaignSettings:
         if self.order_selection not in ("fixed", "auto"):
             raise SettingError("order_selection",
                                f"must be 'fixed' or 'auto', got {self.order_selection!r}")
+        self._check_structure()
         try:
             band = tuple(self.band_hz)
         except TypeError:
@@ -209,6 +229,34 @@ class CampaignSettings:
     def orders(self) -> tuple[int, int, int, int]:
         """Return (na, nb, nc, nk)."""
         return self.na, self.nb, self.nc, self.nk
+
+    def all_orders(self) -> dict[str, int]:
+        """Every order by name: na, nb, nc, nd, nf, nk (each structure takes its own).
+
+        Examples
+        --------
+        >>> CampaignSettings(structure="oe", nf=2).all_orders()["nf"]
+        2
+        """
+        return {name: getattr(self, name) for name in ("na", "nb", "nc", "nd", "nf", "nk")}
+
+    def _check_structure(self) -> None:
+        allowed = ("armax", "bj", "oe", "arx", "auto")
+        if self.structure not in allowed:
+            raise SettingError("structure", f"must be one of {', '.join(allowed)}, got "
+                               f"{self.structure!r}")
+        if self.structure == "auto" and self.order_selection != "auto":
+            raise SettingError("structure", "'auto' chooses among structures and needs "
+                               "order_selection = 'auto'")
+        if not isinstance(self.noise_integrator, bool):
+            raise SettingError("noise_integrator",
+                               f"must be true or false, got {self.noise_integrator!r}")
+        if self.noise_integrator and self.structure == "oe":
+            raise SettingError("noise_integrator", "is not allowed with structure 'oe', which "
+                               "has no noise model (use 'bj' or 'armax')")
+        if self.criterion not in ("bic", "validation"):
+            raise SettingError("criterion",
+                               f"must be 'bic' or 'validation', got {self.criterion!r}")
 
     def limits(self) -> ActuatorLimits | SpeedLimits:
         """The actuator limits every excitation of the campaign is shaped by.

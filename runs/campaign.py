@@ -84,7 +84,8 @@ def run_study(
     >>> [row["kind"] for row in summary["mode_errors"]]
     ['pole', 'zero']
     >>> sorted(p.name for p in out.iterdir())
-    ['.satid.lock', 'experiments', 'iterations', 'study.toml', 'summary.json', 'truth.json']
+    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'study.toml', 'summary.json',
+     'truth.json']
     """
     started = time.perf_counter()
     folder = RunFolder(out)
@@ -111,6 +112,7 @@ def run_study(
         )
         if validator is not None and validator.result is not None:
             save_synthesis(folder, validator.result, validator.validation)
+        folder.save_model(result.model)
         reference = truth_document(study) if truth else None
         if reference is not None:
             folder.write_json("truth.json", reference)
@@ -247,6 +249,8 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
     (1, 25.0, {'na': 1, 'nb': 1, 'nc': 0, 'nk': 1})
     >>> summary["modes"], summary["mode_errors"], summary["per_iteration"][0]["kind"]
     ([], [], 'white')
+    >>> summary["structure"], summary["real_poles"][0]["kind"], summary["warnings"]
+    ('armax', 'real', [])
     """
     final = result.iterations[-1]
     identified = result.model.modes()
@@ -260,8 +264,13 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
         "worst_frequency_hz": final.worst_frequency_hz,
         "threshold_db": result.settings.threshold_db,
         "band_hz": list(result.settings.band_hz),
-        "orders": {"na": result.model.na, "nb": result.model.nb, "nc": result.model.nc,
-                   "nk": result.model.nk},
+        "structure": result.model.STRUCTURE,
+        "noise_integrator": result.model.integrator,
+        "orders": result.model.orders,
+        "stable": result.model.is_stable,
+        "converged": result.model.converged,
+        "real_poles": [vars(p) for p in result.model.real_poles()],
+        "warnings": list(final.warnings),
         "modes": [{"kind": m.kind, "frequency_hz": m.frequency_hz, "damping": m.damping,
                    "frequency_sd_hz": m.frequency_sd_hz, "damping_sd": m.damping_sd}
                   for m in identified],

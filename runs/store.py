@@ -6,6 +6,7 @@ Layout::
       study.toml              the resolved study (the folder belongs to exactly this study)
       experiments/NN.npz      u, y, dt and the excitation of iteration NN, as soon as it is measured
       iterations/NN.json      model, uncertainty curves, statistics, residual tests of iteration NN
+      model.json              the final model (identification.load_model, satid export)
       summary.json            the campaign's outcome (DESIGN.md section 6 keys)
       figures/*.png, report.html
       .satid.lock             held (``fcntl.flock``) by the one process working in the folder
@@ -376,8 +377,13 @@ class RunFolder:
             "predicted_weighted_db": (None if record.predicted_weighted_db is None
                                       else jsonable(record.predicted_weighted_db)),
             "design_reason": record.design_reason,
+            "warnings": list(record.warnings),
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
+
+    def save_model(self, model: Any) -> None:
+        """Store the final model as ``model.json`` (``identification.load_model`` reads it)."""
+        self.write_json("model.json", json.loads(model.to_json()))
 
     def iterations(self) -> list[dict[str, Any]]:
         """Load every stored iteration document, in order."""

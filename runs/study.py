@@ -105,7 +105,15 @@ class IdentificationConfig:
     nb: int = setting(_CAMPAIGN.nb, doc="ARMAX number of B coefficients")
     nc: int = setting(_CAMPAIGN.nc, doc="ARMAX order of C")
     nk: int = setting(_CAMPAIGN.nk, doc="input delay [samples]")
+    structure: str = setting(_CAMPAIGN.structure, choices=("armax", "bj", "oe", "arx", "auto"),
+                             doc="model structure")
+    nd: int = setting(_CAMPAIGN.nd, doc="BJ order of D")
+    nf: int = setting(_CAMPAIGN.nf, doc="BJ/OE order of F")
+    noise_integrator: bool = setting(_CAMPAIGN.noise_integrator,
+                                     doc="fixed integrator in the noise model")
     order_selection: str = setting(_CAMPAIGN.order_selection, choices=("fixed", "auto"))
+    criterion: str = setting(_CAMPAIGN.criterion, choices=("bic", "validation"),
+                             doc="order selection criterion")
     band_hz: tuple[float, ...] = setting(_CAMPAIGN.band_hz, length=2, doc="band of interest [Hz]")
     threshold_db: float = setting(_CAMPAIGN.threshold_db, doc="stop threshold [dB]")
     stop: str = setting(_CAMPAIGN.stop, choices=("threshold", "certified"),

@@ -103,9 +103,9 @@ def test_same_file_same_bits(tmp_path):
 
 
 @pytest.mark.parametrize(("values", "message"), [
-    (["8", "8", "8"], "--orders must be 'auto' or four whole numbers"),
-    (["8", "x", "8", "1"], "--orders must be 'auto' or four whole numbers"),
-    (["8", "0", "8", "1"], "NB >= 1"),
+    (["8", "8", "8"], "--orders must be 'auto' or 4 whole numbers NA NB NC NK for armax"),
+    (["8", "x", "8", "1"], "--orders must be 'auto' or 4 whole numbers NA NB NC NK for armax"),
+    (["8", "0", "8", "1"], "NB, NF >= 1"),
 ])
 def test_bad_orders(values, message):
     with pytest.raises(ValueError, match=message):
@@ -123,3 +123,37 @@ def test_bad_options_name_the_flag(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
         identify_command.identify_file(tmp_path / "d.csv", tmp_path / "run", report=False,
                                        **kwargs)
+
+
+def test_structure_option_fits_that_structure_and_writes_model_json(tmp_path, capsys):
+    _resonant_data(tmp_path / "d.csv")
+    code = identify_command.execute(_parse([str(tmp_path / "d.csv"), "--structure", "bj",
+                                            "--orders", "3", "1", "1", "2", "0",
+                                            "--out", str(tmp_path / "run"), "--no-report"]))
+    assert code == 0
+    assert capsys.readouterr().out.startswith("BJ nb=3 nc=1 nd=1 nf=2 nk=0, dt = 0.1 s")
+    from identification import BjModel, load_model
+    model = load_model(tmp_path / "run" / "model.json")
+    assert isinstance(model, BjModel) and model.nf == 2
+    assert [m.kind for m in model.modes()] == ["pole"]
+    assert model.modes()[0].frequency_hz == pytest.approx(F_MODE, rel=0.01)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["structure"] == "bj" and summary["warnings"] == []
+    assert summary["orders"] == {"nb": 3, "nc": 1, "nd": 1, "nf": 2, "nk": 0}
+    assert read_run(tmp_path / "run").model.nf == 2
+    assert BjModel.load(tmp_path / "run" / "iterations" / "01.json").nf == 2
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--structure", "oe", "--noise-integrator"], "--noise-integrator is not allowed with "
+                                                  "structure 'oe', which has no noise model"),
+    (["--structure", "oe", "--orders", "2", "2"], "--orders must be 'auto' or 3 whole numbers "
+                                                  "NB NF NK for oe"),
+    (["--structure", "bj", "--orders", "20", "20", "20", "20", "1"],
+     "need at least"),
+])
+def test_bad_structure_options_are_one_line(tmp_path, argv, message):
+    _resonant_data(tmp_path / "d.csv", n=300)
+    with pytest.raises(ValueError, match=message):
+        identify_command.execute(_parse([str(tmp_path / "d.csv"), *argv,
+                                         "--out", str(tmp_path / "run"), "--no-report"]))

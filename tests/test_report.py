@@ -130,7 +130,9 @@ def test_modes_table_pairs_each_identified_mode_with_its_truth(built):
     rows = _rows(html, "Identified and truth modes")
     assert rows[0][:3] == ["kind", "identified f [Hz]", "+- sd [Hz]"]
     by_kind = {row[0]: row for row in rows[1:]}
-    assert len(rows) - 1 == len(summary["modes"])
+    real = [row for row in rows[1:] if "real pole" in row[0] or row[0].startswith("integrator")]
+    assert len(rows) - 1 - len(real) == len(summary["modes"])
+    assert len(real) == len(read_run(path).model.real_poles()) > 0
     for error in summary["mode_errors"]:
         row = by_kind[error["kind"]]
         assert row[1] == f"{error['identified_hz']:.4f}"
@@ -231,7 +233,8 @@ def test_folder_without_truth_or_experiments_still_reports(built, tmp_path):
     assert "No truth.json in the folder: no truth curve." in html
     assert "ETFE" not in html  # no white-noise record to estimate it from
     rows = _rows(html, "Identified and truth modes")[1:]
-    assert {row[0] for row in rows} == {"pole", "zero"}  # truth columns still from summary
+    assert {row[0] for row in rows} >= {"pole", "zero"}  # truth columns still from summary
+    assert any(row[0].startswith("integrator, z = ") for row in rows)  # the rigid-body mode
 
 
 def test_bode_without_truth_draws_no_truth_curve(built):
@@ -434,7 +437,9 @@ def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
     html = (path / "report.html").read_text(encoding="utf-8")
     assert all((path / "figures" / f"{name}.png").is_file() for name in FIGURES)
     assert "no truth.json (no truth curve or truth modes)" in html
-    assert len(_rows(html, "Identified and truth modes")) - 1 == len(read_run(path).model.modes())
+    model = read_run(path).model
+    rows = _rows(html, "Identified and truth modes")
+    assert len(rows) - 1 == len(model.modes()) + len(model.real_poles())
     summary = dict((row[0], row[1]) for row in _rows(html, "Study summary")[1:])
     assert summary["iterations"] == f"{len(read_run(path).iterations)} (no summary.json: from "\
         "the iterations)"

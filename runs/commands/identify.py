@@ -1,11 +1,12 @@
-"""``satid identify DATA.csv [--dt S] [--orders NA NB NC NK | auto] [--out DIR]``.
+"""``satid identify DATA.csv [--dt S] [--structure S] [--orders N... | auto] [--out DIR]``.
 
-Identifies an ARMAX model from one measured data file (any CSV :func:`identification.read_csv`
+Identifies a model (ARMAX by default; ``--structure bj | oe | arx``, ``--noise-integrator``)
+from one measured data file (any CSV :func:`identification.read_csv`
 reads: ``u`` and ``y`` columns, a ``# dt`` header line or a time column, else ``--dt``) and
 writes a run folder like a campaign's, with one iteration: ``study.toml`` (the options, as
 an ``[identification]`` and a ``[data]`` table), ``experiments/01.npz``, ``iterations/01.json``,
-``summary.json`` and, unless ``--no-report``, the report (Bode with uncertainty band, ETFE,
-residual tests).  The data's input is stored with the kind ``"measured"``.
+``model.json``, ``summary.json`` and, unless ``--no-report``, the report (Bode with
+uncertainty band, ETFE, residual tests).  The data's input is stored with the kind ``"measured"``.
 
 Examples
 --------
@@ -42,6 +43,7 @@ from identification import (
 )
 from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
+from identification.structures import ORDER_NAMES, STRUCTURES
 from runs.campaign import summarise
 from runs.console import mode_table, verdict_lines
 from runs.report.page import write_report
@@ -50,7 +52,7 @@ from tomlconfig import dumps_toml
 
 __all__ = ["HELP", "MeasuredInput", "add_arguments", "execute", "identify_file", "parse_orders"]
 
-HELP = "identify an ARMAX model from a measured data file and write its report"
+HELP = "identify a model (ARMAX, BJ, OE, ARX) from a measured data file and write its report"
 
 _DETRENDS = ("none", "constant", "linear")
 
@@ -71,30 +73,39 @@ class MeasuredInput:
     kind: str = "measured"
 
 
-def parse_orders(values: list[str]) -> tuple[int, int, int, int] | None:
-    """``["auto"]`` -> None (choose by BIC), four whole numbers -> (na, nb, nc, nk).
+def parse_orders(values: list[str], structure: str = "armax") -> dict[str, int] | None:
+    """``["auto"]`` -> None (choose by BIC), else the structure's orders in MATLAB's order.
+
+    ARMAX ``NA NB NC NK``, ARX ``NA NB NK``, OE ``NB NF NK``, BJ ``NB NC ND NF NK``.
 
     Examples
     --------
     >>> parse_orders(["8", "8", "8", "1"]), parse_orders(["auto"])
-    ((8, 8, 8, 1), None)
+    ({'na': 8, 'nb': 8, 'nc': 8, 'nk': 1}, None)
+    >>> parse_orders(["2", "2", "1"], "oe")
+    {'nb': 2, 'nf': 2, 'nk': 1}
     >>> parse_orders(["8", "8"])
     Traceback (most recent call last):
     ...
-    ValueError: --orders must be 'auto' or four whole numbers NA NB NC NK, got ['8', '8']
+    ValueError: --orders must be 'auto' or 4 whole numbers NA NB NC NK for armax, got ['8', '8']
     """
     if values == ["auto"]:
         return None
-    problem = f"--orders must be 'auto' or four whole numbers NA NB NC NK, got {values}"
-    if len(values) != 4:
+    names = ORDER_NAMES[structure]
+    problem = (f"--orders must be 'auto' or {len(names)} whole numbers "
+               f"{' '.join(n.upper() for n in names)} for {structure}, got {values}")
+    if len(values) != len(names):
         raise ValueError(problem)
     try:
-        na, nb, nc, nk = (int(v) for v in values)
+        orders = {name: int(v) for name, v in zip(names, values, strict=True)}
     except ValueError:
         raise ValueError(problem) from None
-    if min(na, nc, nk) < 0 or nb < 1:
-        raise ValueError(f"--orders needs NA, NC, NK >= 0 and NB >= 1, got {values}")
-    return na, nb, nc, nk
+    if any(v < (1 if k in ("nb", "nf") else 0) for k, v in orders.items()):
+        raise ValueError(f"--orders needs NB, NF >= 1 and the others >= 0, got {values}")
+    return orders
+
+
+_DEFAULT_ORDERS = {"na": 8, "nb": 8, "nc": 8, "nd": 8, "nf": 8, "nk": 1}
 
 
 def _default_band(experiment: Experiment) -> tuple[float, float]:
@@ -103,24 +114,26 @@ def _default_band(experiment: Experiment) -> tuple[float, float]:
 
 
 def _settings(band_hz: tuple[float, float] | None, experiment: Experiment,
-              orders: tuple[int, int, int, int] | None, threshold_db: float
-              ) -> CampaignSettings:
+              orders: dict[str, int] | None, threshold_db: float, structure: str = "armax",
+              noise_integrator: bool = False) -> CampaignSettings:
     band = _default_band(experiment) if band_hz is None else tuple(band_hz)
     nyquist = 0.5 / experiment.dt
     if band[1] >= nyquist:
         raise ValueError(f"--band must end below the Nyquist frequency {nyquist:g} Hz, "
                          f"got {list(band)}")
-    na, nb, nc, nk = (8, 8, 8, 1) if orders is None else orders
+    chosen = {**_DEFAULT_ORDERS, **(orders or {})}
     try:
         # No experiment is designed here: durations only need to satisfy the settings' checks.
         record = max(experiment.duration, MIN_PERIODS / band[0])
-        return CampaignSettings(na=na, nb=nb, nc=nc, nk=nk, band_hz=band,
+        return CampaignSettings(**chosen, structure=structure,
+                                noise_integrator=noise_integrator, band_hz=band,
                                 threshold_db=threshold_db, max_iterations=1,
                                 order_selection="fixed" if orders else "auto",
                                 dt=experiment.dt, white_noise_duration=record,
                                 chirp_duration=record)
     except SettingError as err:
-        flag = {"band_hz": "--band", "threshold_db": "--threshold-db"}.get(err.field, err.field)
+        flag = {"band_hz": "--band", "threshold_db": "--threshold-db",
+                "noise_integrator": "--noise-integrator"}.get(err.field, err.field)
         raise ValueError(f"{flag} {err.problem}") from None
 
 
@@ -129,11 +142,13 @@ def identify_file(
     out: str | Path,
     *,
     dt: float | None = None,
-    orders: tuple[int, int, int, int] | None = (8, 8, 8, 1),
+    orders: tuple[int, int, int, int] | dict[str, int] | None = (8, 8, 8, 1),
     band_hz: tuple[float, float] | None = None,
     threshold_db: float = -20.0,
     detrend: str = "constant",
     report: bool = True,
+    structure: str = "armax",
+    noise_integrator: bool = False,
 ) -> tuple[IterationRecord, dict[str, Any]]:
     """Identify a model from a data file into the run folder ``out``.
 
@@ -145,8 +160,9 @@ def identify_file(
         Run folder to write.
     dt : float, optional
         Sample period [s], required when the file gives none.
-    orders : (na, nb, nc, nk) or None
-        ARMAX orders, or None to choose (na, nb, nc) by BIC with ``nk = 1``.
+    orders : (na, nb, nc, nk), dict or None
+        ARMAX orders, the structure's orders by name (:func:`parse_orders`), or None to
+        choose them by BIC with ``nk = 1``.
     band_hz : (float, float), optional
         Band of interest [Hz]; default from ten periods of the record to 0.8 x Nyquist.
     threshold_db : float
@@ -155,6 +171,10 @@ def identify_file(
         Offset removal from u and y before fitting.
     report : bool
         Write figures and ``report.html``.
+    structure : {"armax", "bj", "oe", "arx"}
+        Model structure.
+    noise_integrator : bool
+        A fixed integrator in the noise model (not for OE).
 
     Returns
     -------
@@ -181,7 +201,7 @@ def identify_file(
     >>> np.round(record.model.a, 2).tolist(), summary["orders"]
     ([1.0, -0.9], {'na': 1, 'nb': 1, 'nc': 0, 'nk': 1})
     >>> sorted(p.name for p in (folder / "run").iterdir())
-    ['.satid.lock', 'experiments', 'iterations', 'study.toml', 'summary.json']
+    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'study.toml', 'summary.json']
     """
     started = time.perf_counter()
     if detrend not in _DETRENDS:
@@ -193,7 +213,11 @@ def identify_file(
     experiment = read_csv(data, dt=dt)
     if detrend != "none":
         experiment = experiment.detrend(detrend)
-    settings = _settings(band_hz, experiment, orders, threshold_db)
+    if structure not in STRUCTURES:
+        raise ValueError(f"--structure must be one of {', '.join(STRUCTURES)}, got {structure!r}")
+    if isinstance(orders, tuple):
+        orders = dict(zip(("na", "nb", "nc", "nk"), orders, strict=True))
+    settings = _settings(band_hz, experiment, orders, threshold_db, structure, noise_integrator)
     folder = RunFolder(out)
     excitation = MeasuredInput(settings.band_hz, experiment.duration, {"source": str(data)})
     with exclusive(folder.path):
@@ -201,8 +225,10 @@ def identify_file(
         record = evaluate_iteration(1, excitation, [experiment], settings)
         folder.save_experiment(1, excitation, experiment)
         folder.save_iteration(record)
+        folder.save_model(record.model)
         result = CampaignResult(settings=settings, iterations=(record,),
-                                reached_threshold=record.max_weighted_db <= threshold_db,
+                                reached_threshold=(record.max_weighted_db <= threshold_db
+                                                   and not record.warnings),
                                 stop_reason="measured data", transitions=())
         summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
         units = experiment.metadata.get("units", {})
@@ -215,8 +241,9 @@ def identify_file(
 
 
 def _study_text(data: Path, dt: float, settings: CampaignSettings, detrend: str) -> str:
-    identification = {"na": settings.na, "nb": settings.nb, "nc": settings.nc,
-                      "nk": settings.nk, "order_selection": settings.order_selection,
+    identification = {**settings.all_orders(), "structure": settings.structure,
+                      "noise_integrator": settings.noise_integrator,
+                      "order_selection": settings.order_selection,
                       "band_hz": list(settings.band_hz), "threshold_db": settings.threshold_db}
     return dumps_toml({"data": {"source": str(data), "dt": dt, "detrend": detrend},
                        "identification": identification})
@@ -230,13 +257,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     >>> parser = argparse.ArgumentParser()
     >>> add_arguments(parser)
     >>> args = parser.parse_args(["d.csv", "--orders", "auto", "--no-report"])
-    >>> args.data, args.orders, args.detrend, args.no_report
-    (PosixPath('d.csv'), ['auto'], 'constant', True)
+    >>> args.data, args.orders, args.detrend, args.no_report, args.structure
+    (PosixPath('d.csv'), ['auto'], 'constant', True, 'armax')
     """
     parser.add_argument("data", type=Path, help="CSV data file with u and y columns")
     parser.add_argument("--dt", type=float, help="sample period [s] (when the file gives none)")
-    parser.add_argument("--orders", nargs="+", default=["8", "8", "8", "1"],
-                        metavar="N", help="NA NB NC NK, or 'auto' (BIC, NK = 1); default 8 8 8 1")
+    parser.add_argument("--structure", choices=STRUCTURES, default="armax",
+                        help="model structure (default armax)")
+    parser.add_argument("--noise-integrator", action="store_true",
+                        help="fixed integrator in the noise model (integrated outputs)")
+    parser.add_argument("--orders", nargs="+", default=None, metavar="N",
+                        help="the structure's orders (armax NA NB NC NK, arx NA NB NK, oe NB NF "
+                             "NK, bj NB NC ND NF NK), or 'auto' (BIC, NK = 1); default 8s, NK 1")
     parser.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"),
                         help="band of interest [Hz] (default: 10 / duration to 0.8 Nyquist)")
     parser.add_argument("--threshold-db", type=float, default=-20.0,
@@ -274,14 +306,18 @@ def execute(args: argparse.Namespace) -> int:
     0
     """
     out = args.out if args.out is not None else Path("out") / f"identify-{args.data.stem}"
+    orders = (None if args.orders == ["auto"] else
+              {k: v for k, v in _DEFAULT_ORDERS.items() if k in ORDER_NAMES[args.structure]}
+              if args.orders is None else parse_orders(args.orders, args.structure))
     record, summary = identify_file(
-        args.data, out, dt=args.dt, orders=parse_orders(args.orders),
+        args.data, out, dt=args.dt, orders=orders,
         band_hz=tuple(args.band) if args.band else None, threshold_db=args.threshold_db,
-        detrend=args.detrend, report=not args.no_report)
+        detrend=args.detrend, report=not args.no_report, structure=args.structure,
+        noise_integrator=args.noise_integrator)
     model = record.model
-    print(f"ARMAX na={model.na} nb={model.nb} nc={model.nc} nk={model.nk}, dt = "
-          f"{model.dt:g} s, {len(record.experiment)} samples; max weighted uncertainty "
-          f"{record.max_weighted_db:.1f} dB at {record.worst_frequency_hz:.3g} Hz")
+    print(f"{model.label}, dt = {model.dt:g} s, {len(record.experiment)} samples; max "
+          f"weighted uncertainty {record.max_weighted_db:.1f} dB at "
+          f"{record.worst_frequency_hz:.3g} Hz")
     print("\n".join([*verdict_lines(summary, threshold=False), *mode_table(summary["modes"])]))
     tail = "" if args.no_report else f"  (report: {out / 'report.html'})"
     print(f"run folder: {out}{tail}")

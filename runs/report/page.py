@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 
 from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
-from identification.model import ArmaxModel
+from identification.model import PolynomialModel
 from identification.settings import CampaignSettings
 from runs.report import design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
@@ -67,7 +67,7 @@ class RunContents:
         Band of interest [Hz].
     threshold_db : float
         Stop threshold [dB].
-    model : ArmaxModel
+    model : PolynomialModel
         The final iteration's model.
     signals : Signals
         Names and units of input and output (generic when ``summary.json`` records none).
@@ -88,7 +88,7 @@ class RunContents:
     truth: dict[str, Any] | None
     band_hz: tuple[float, float]
     threshold_db: float
-    model: ArmaxModel
+    model: PolynomialModel
     signals: Signals
 
     @property
@@ -134,7 +134,7 @@ def read_run(run_dir: str | Path) -> RunContents:
         truth=_optional_json(folder, "truth.json"),
         band_hz=band_hz,
         threshold_db=threshold_db,
-        model=ArmaxModel.from_json(json.dumps(iterations[-1]["model"])),
+        model=PolynomialModel.from_json(json.dumps(iterations[-1]["model"])),
         signals=_signals(summary),
     )
 
@@ -248,8 +248,8 @@ def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
 def _bode_caption(run: RunContents, measured: EtfeResult | None, source: int | None) -> str:
     model = run.model
     caption = (
-        f"Bode diagram of the final model (iteration {run.iterations[-1]['index']}, ARMAX "
-        f"na={model.na} nb={model.nb} nc={model.nc} nk={model.nk}) from "
+        f"Bode diagram of the final model (iteration {run.iterations[-1]['index']}, "
+        f"{model.label}) from "
         f"{run.signals.direction} (magnitude in dB re 1 {run.signals.response_unit}), with its "
         "95 % confidence band (|G| +- 1.96 sigma along the radial direction of the Re/Im "
         "covariance, phase +- 1.96 tangential sigma / |G|). ")
@@ -457,11 +457,11 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
         ["threshold reached", ("yes", "pass") if reached else ("no", "fail")],
         ["stop reason", str(summary.get("stop_reason", "not recorded"))],
         ["wall time", wall],
-        ["final model", f"ARMAX na={run.model.na} nb={run.model.nb} nc={run.model.nc} "
-                        f"nk={run.model.nk}, fit {_number(run.model.fit_percent, '.2f')} %"],
+        ["final model", f"{run.model.label}, fit {_number(run.model.fit_percent, '.2f')} %"],
         ["truth", truth],
     ] + ([["reduced plant order", str(summary["reduced_order"])]]
-         if summary.get("reduced_order") is not None else [])
+         if summary.get("reduced_order") is not None else []) + [
+        ["warning", (warning, "fail")] for warning in summary.get("warnings", [])]
 
 
 def _modes_section(run: RunContents) -> str:
@@ -484,6 +484,7 @@ def _modes_section(run: RunContents) -> str:
     for mode in sorted(modes, key=lambda m: (m["frequency_hz"], m["kind"])):
         paired = [e for e in errors if _pairs(e, mode)] or [{}]
         rows += [_mode_cells(run, mode, truth) for truth in paired]
+    rows += _real_pole_rows(run)
     for error in errors:
         if error.get("identified_hz") is None:
             rows.append([error["kind"], ("not identified", "fail"), "-", "-", "-",
@@ -492,6 +493,26 @@ def _modes_section(run: RunContents) -> str:
     note = (" Truth columns from summary.json mode_errors (error = identified / truth - 1)."
             if errors else " No truth modes recorded.")
     return f"<p>{_e(source + '.' + note)}</p>\n" + _table(headers, rows)
+
+
+def _real_pole_rows(run: RunContents) -> list[list[_Cell]]:
+    """Real poles and integrators: ``s = ln(z) / dt``, f = |s| / 2 pi, damping +-1."""
+    poles = ((run.summary or {}).get("real_poles")
+             or [vars(p) for p in run.model.real_poles()])
+    rows: list[list[_Cell]] = []
+    for pole in poles:
+        z, sd, dt = pole["z"], pole["z_sd"], run.model.dt
+        name = {"integrator": "integrator", "unstable": "UNSTABLE real pole"}.get(
+            pole["kind"], "real pole")
+        text = f"{name}, z = {z:.6g} +- {sd:.2g}"
+        kind: _Cell = (text, "fail") if pole["kind"] == "unstable" else text
+        f_hz = 0.0 if pole["kind"] == "integrator" else abs(math.log(abs(z))) / (2 * math.pi * dt)
+        damping = "-" if pole["kind"] == "integrator" else _number(
+            math.copysign(1.0, 1.0 - abs(z)), ".0f")
+        rows.append([kind, _number(f_hz, ".4f"),
+                     _number(sd / (abs(z) * 2 * math.pi * dt), ".2g"), damping, "-",
+                     _in_band(run, f_hz), "-", "-", "-"])
+    return rows
 
 
 def _pairs(error: dict[str, Any], mode: dict[str, Any]) -> bool:
