@@ -83,7 +83,7 @@ def run_study(
     (1, 'iteration limit', 60.0)
     >>> [row["kind"] for row in summary["mode_errors"]]
     ['pole', 'zero']
-    >>> sorted(p.name for p in out.iterdir())
+    >>> sorted(p.name for p in out.iterdir())  # doctest: +NORMALIZE_WHITESPACE
     ['.satid.lock', 'experiments', 'iterations', 'model.json', 'study.toml', 'summary.json',
      'truth.json']
     """
