@@ -22,6 +22,7 @@ from identification.residuals import ResidualTests
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
 from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.progress import Watched
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
@@ -58,7 +59,9 @@ def run_study(
         Score the model against the study's linear truth model (``truth.json``, truth modes).
         Off for real hardware, whose truth nobody knows.
     log : callable, optional
-        Called with one line per campaign state transition.
+        Called with one line per campaign state transition, and every
+        :data:`runs.progress.HEARTBEAT_SECONDS` while an experiment runs
+        (:class:`runs.progress.Watched`).
     report : bool
         Write figures and ``report.html`` at the end.
     discard_from : int, optional
@@ -91,6 +94,8 @@ def run_study(
     folder = RunFolder(out)
     if experimenter is None:
         experimenter = simulated_experimenter(study)
+    if log is not None:
+        experimenter = Watched(experimenter, log)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
         if discard_from is not None:

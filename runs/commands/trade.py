@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -79,6 +80,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "trade folder must be on a file system the workers share")
     parser.add_argument("--point-reports", action="store_true",
                         help="write each point's figures and report.html (slower)")
+    parser.add_argument("--point-timeout", type=float, metavar="S",
+                        help="stop a point's campaign after S seconds and record it as failed "
+                             "(local workers)")
 
 
 def execute(args: argparse.Namespace) -> int:
@@ -107,11 +111,13 @@ def execute(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is for local processes; a Dask cluster has its own workers")
     check_grid(spec)
+    timeout = _timeout(getattr(args, "point_timeout", None))
     with exclusive(args.out, "trade folder"):
         claim_folder(spec, args.out)
         progress = TradeProgress(len(spec.points()),
                                  already=len(trade_table(spec, args.out).finished()))
-        kwargs = {"point_reports": args.point_reports, "on_row": progress}
+        kwargs = {"point_reports": args.point_reports, "on_row": progress,
+                  "point_timeout": timeout}
         if args.scheduler is None:
             result = run_trade(spec, args.out, workers=args.workers, **kwargs)
         else:
@@ -124,6 +130,13 @@ def execute(args: argparse.Namespace) -> int:
             print(f"failed point {row['id']}: {row.get('reason', '')}")
     print(f"\ntrade folder: {args.out}  (table: {args.out / 'trade.csv'}, report: {page})")
     return 0
+
+
+def _timeout(seconds: float | None) -> float | None:
+    if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"--point-timeout must be a finite number of seconds > 0, got "
+                         f"{seconds!r}")
+    return seconds
 
 
 def format_trade_summary(spec: TradeSpec, result: TradeResult) -> str:

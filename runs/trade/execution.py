@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import signal
+import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -27,8 +29,60 @@ from runs.campaign import run_study
 from runs.study import StudyConfig
 from runs.trade.spec import apply_values
 
-__all__ = ["check_workers", "dask_executor", "default_workers", "local_executor", "point_row",
-           "run_point"]
+__all__ = ["PointTimeoutError", "check_workers", "dask_executor", "default_workers",
+           "failed_row", "local_executor", "point_row", "run_point"]
+
+
+class PointTimeoutError(Exception):
+    """A trade point's campaign ran past its ``timeout``."""
+
+
+def failed_row(task: dict[str, Any], reason: str) -> dict[str, Any]:
+    """The row of a point that did not finish, with its one-line ``reason``.
+
+    Examples
+    --------
+    >>> failed_row({"id": "p0-s0", "point": 0, "seed": 0, "values": [["run.seed", 1]]},
+    ...            "its worker process died")["status"]
+    'failed'
+    """
+    return {"id": task["id"], "point": task["point"], "seed": task["seed"],
+            **{path: value for path, value in task["values"]}, "status": "failed",
+            "reason": " ".join(reason.split())}
+
+
+@contextmanager
+def _deadline(seconds: float | None) -> Iterator[None]:
+    """Raise PointTimeoutError in this (main) thread after ``seconds``; a no-op elsewhere.
+
+    The alarm acts like a Ctrl-C (whatever SIGINT handler is in force: inside an Exudyn
+    solve the interrupt is held until the solver returns, see
+    :class:`spacecraft.exudyn_model.DeferredInterrupt`), then becomes the timeout.
+    """
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    expired: list[bool] = []
+
+    def expire(signum: int, frame: Any) -> None:
+        expired.append(True)
+        handler = signal.getsignal(signal.SIGINT)
+        if not callable(handler):
+            raise KeyboardInterrupt
+        handler(signal.SIGINT, frame)
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    except KeyboardInterrupt:
+        if not expired:
+            raise
+        raise PointTimeoutError(f"timed out after {seconds:g} s (--point-timeout); its run "
+                                "folder keeps what it measured") from None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def run_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -38,7 +92,9 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     ----------
     task : dict
         ``id``, ``point``, ``seed``, ``study`` (a study dict), ``values`` (list of
-        ``[path, value]``), ``folder`` (the point's run folder) and ``report`` (bool).
+        ``[path, value]``), ``folder`` (the point's run folder), ``report`` (bool) and
+        optionally ``timeout`` (seconds, or None; enforced when the point runs in a process's
+        main thread, as in a local worker).
 
     Returns
     -------
@@ -61,9 +117,11 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
         try:
             study = apply_values(StudyConfig.from_dict(task["study"]), task["values"])
             study = study.with_value("run.seed", task["seed"])
-            result, summary = run_study(study, task["folder"], report=task["report"])
+            with _deadline(task.get("timeout")):
+                result, summary = run_study(study, task["folder"], report=task["report"])
         except Exception as err:  # a failed point is recorded, never fatal to the trade
-            message = str(err) if isinstance(err, ValueError) else f"{type(err).__name__}: {err}"
+            plain = isinstance(err, ValueError | PointTimeoutError)
+            message = str(err) if plain else f"{type(err).__name__}: {err}"
             row.update(status="failed", reason=" ".join(message.split()))
         else:
             row.update(status="ok", reason="", **point_row(study, result, summary))

@@ -20,11 +20,18 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 
 from runs.store import claim, exclusive
-from runs.trade.execution import dask_executor, default_workers, local_executor, run_point
+from runs.trade.execution import (
+    dask_executor,
+    default_workers,
+    failed_row,
+    local_executor,
+    run_point,
+)
 from runs.trade.spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
 from runs.trade.table import TradeTable, cell, table_columns
 from spacecraft import linear_model, modes
@@ -115,6 +122,7 @@ def run_trade(
     workers: int | None = None,
     point_reports: bool = False,
     on_row: Callable[[Mapping[str, str]], None] | None = None,
+    point_timeout: float | None = None,
 ) -> TradeResult:
     """Run (or resume) every point of the trade into the folder ``out``.
 
@@ -129,6 +137,9 @@ def run_trade(
         this needs the ``if __name__ == "__main__":`` guard, see :func:`local_executor`).
     point_reports : bool
         Write each point's figures and ``report.html`` (slower).
+    point_timeout : float, optional
+        Seconds a point's campaign may take before it is stopped and recorded as a failed row
+        (its run folder keeps what it measured); enforced in local worker processes.
     on_row : callable, optional
         Called with each new row as it is written; an exception from it stops the trade
         (already written rows stay, so a rerun resumes).  On a stop or an interrupt the points
@@ -143,8 +154,7 @@ def run_trade(
     ------
     ValueError
         If ``out`` holds another trade.
-    RuntimeError
-        If a worker process died (the points without rows run again on a rerun).
+    A point whose worker process dies becomes a failed row (the trade goes on).
 
     Examples
     --------
@@ -175,7 +185,8 @@ def run_trade(
         todo = [p for p in points if p.id not in finished]
         rows = dict(finished)
         if todo:
-            tasks = [_task(spec, p, out, point_reports) for p in todo]
+            tasks = [{**_task(spec, p, out, point_reports), "timeout": point_timeout}
+                     for p in todo]
             if executor is None:
                 with local_executor(workers) as pool:
                     _run_tasks(pool, tasks, table, rows, on_row)
@@ -194,20 +205,45 @@ def _task(spec: TradeSpec, point: TradePoint, out: Path, report: bool) -> dict:
 
 def _run_tasks(executor: Executor, tasks: list[dict], table: TradeTable,
                rows: dict[str, dict[str, str]],
-               on_row: Callable[[Mapping[str, str]], None] | None) -> None:
-    futures: dict[Future, dict] = {executor.submit(run_point, t): t for t in tasks}
+               on_row: Callable[[Mapping[str, str]], None] | None,
+               work: Callable[[dict], dict] = run_point,
+               fresh: Callable[[int], AbstractContextManager[Executor]] = local_executor
+               ) -> None:
+    """Run ``work`` on every task and record its row; a worker's death is a failed row.
+
+    When a local worker process dies (killed, out of memory), its pool is broken and every
+    point still in it fails with ``BrokenProcessPool`` without saying which one killed it.
+    Those points then run again one at a time, each in a fresh one-process pool: the point
+    that kills its worker again becomes a failed row, the others their own rows.
+    """
+    def record(row: dict) -> None:
+        text = {c: cell(row.get(c)) for c in table.columns}
+        table.append(text)
+        rows[text["id"]] = text
+        if on_row is not None:
+            on_row(text)
+
+    futures: dict[Future, dict] = {executor.submit(work, t): t for t in tasks}
+    suspects: list[dict] = []
     try:
         for future in as_completed(futures):
             try:
                 row = future.result()
             except BrokenProcessPool:
-                raise RuntimeError("a trade worker process died (out of memory?); rerun the "
-                                   "same command to resume the unfinished points") from None
-            text = {c: cell(row.get(c)) for c in table.columns}
-            table.append(text)
-            rows[text["id"]] = text
-            if on_row is not None:
-                on_row(text)
+                suspects.append(futures[future])
+                continue
+            except Exception as err:  # the worker machinery failed (e.g. a Dask worker died)
+                row = failed_row(futures[future], f"its worker failed: {type(err).__name__}: "
+                                                  f"{err}")
+            record(row)
     finally:
         for future in futures:
             future.cancel()
+    for task in sorted(suspects, key=lambda t: t["id"]):
+        with fresh(1) as alone:
+            try:
+                row = alone.submit(work, task).result()
+            except BrokenProcessPool:
+                row = failed_row(task, "its worker process died (killed by a signal or out "
+                                       "of memory)")
+        record(row)

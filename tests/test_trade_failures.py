@@ -1,0 +1,63 @@
+"""A trade survives its points: a worker that dies is a failed row, a slow point times out."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+
+from runs.cli import main
+from runs.study import StudyConfig
+from runs.trade.execution import run_point
+from runs.trade.run import _run_tasks
+from runs.trade.table import TradeTable
+
+COLUMNS = ["id", "point", "seed", "status", "reason", "wall_seconds"]
+
+
+def _kill_p1(task: dict) -> dict:
+    """Stands in for run_point: the point p1 kills its own worker (as the OOM killer would)."""
+    if task["id"] == "p1-s0":
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"id": task["id"], "point": task["point"], "seed": 0, "status": "ok", "reason": "",
+            "wall_seconds": 0.0}
+
+
+@contextmanager
+def _forked(workers: int):
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        yield pool
+
+
+def test_a_worker_that_dies_becomes_a_failed_row_and_the_others_finish(tmp_path):
+    tasks = [{"id": f"p{n}-s0", "point": n, "seed": 0, "values": []} for n in range(4)]
+    table = TradeTable(tmp_path / "trade.csv", COLUMNS)
+    table.start([])
+    rows: dict = {}
+    with _forked(2) as pool:
+        _run_tasks(pool, tasks, table, rows, None, work=_kill_p1, fresh=_forked)
+    assert sorted(rows) == ["p0-s0", "p1-s0", "p2-s0", "p3-s0"]
+    assert rows["p1-s0"]["status"] == "failed"
+    assert "worker process died" in rows["p1-s0"]["reason"]
+    assert all(rows[i]["status"] == "ok" for i in ("p0-s0", "p2-s0", "p3-s0"))
+    assert sorted(table.finished()) == sorted(rows)  # streamed to trade.csv as well
+
+
+def test_a_point_past_its_timeout_is_a_failed_row(tmp_path):
+    row = run_point({"id": "p0-s0", "point": 0, "seed": 0, "study": StudyConfig().to_dict(),
+                     "values": [], "folder": str(tmp_path / "p0"), "report": False,
+                     "timeout": 0.5})
+    assert row["status"] == "failed" and row["reason"].startswith("timed out after 0.5 s")
+    assert row["wall_seconds"] < 30.0
+
+
+def test_a_bad_point_timeout_is_refused_before_anything_is_written(tmp_path, capsys):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[[axis]]\npath = "identification.na"\nvalues = [4]\n')
+    out = tmp_path / "trade"
+    assert main(["trade", str(spec), "--out", str(out), "--point-timeout", "-1"]) == 2
+    assert "--point-timeout must be a finite number of seconds > 0, got -1.0" in (
+        capsys.readouterr().err)
+    assert not out.exists()
