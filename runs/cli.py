@@ -24,6 +24,7 @@ COMMANDS = {
     "allan": "runs.commands.allan",
     "identify": "runs.commands.identify",
     "synthesize": "runs.commands.synthesize",
+    "export": "runs.commands.export",
 }
 
 
