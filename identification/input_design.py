@@ -70,7 +70,7 @@ _ACTIVE = 1e-3
 _SCALE = 100.0
 _TOLERANCE = 0.02
 _MAX_CUTS = 200
-_CUTS_PER_ROUND = 8
+_CUTS_PER_ROUND = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -353,54 +353,45 @@ class _Problem:
         power = np.concatenate((np.ones(k), [-1.0]))
         cost = np.concatenate((np.zeros(k), [1.0]))
         bounds = [(0.0, None)] * k + [(shortest, longest)]
-        z = self._cutting_planes(cost, power, bounds, per_second, with_level=False)
+        cuts = _Cuts(k + 1)
+        z = self._cutting_planes(cost, power, bounds, per_second, cuts, with_level=False)
         if z is not None:
             return float(z[k] * _SCALE), z[:k] * per_second, True
+        # The tangent planes found so far bound the ratios below for the level problem too.
         fixed = [(0.0, None)] * k + [(longest, longest), (0.0, None)]
         w = self._cutting_planes(np.concatenate((np.zeros(k + 1), [1.0])),
-                                 np.concatenate((power, [0.0])), fixed, per_second,
+                                 np.concatenate((power, [0.0])), fixed, per_second, cuts,
                                  with_level=True)
         assert w is not None
         return float(longest * _SCALE), w[:k] * per_second, False
 
     def _cutting_planes(self, cost: np.ndarray, power: np.ndarray, bounds: list,
-                        per_second: np.ndarray, *, with_level: bool) -> np.ndarray | None:
+                        per_second: np.ndarray, cuts: _Cuts, *, with_level: bool
+                        ) -> np.ndarray | None:
         """Kelley's method for ``min cost z`` s.t. ratios <= 1 (or <= the level variable)."""
         k = self.candidates.size
-        rows: list[np.ndarray] = [power]
-        limits: list[float] = [0.0]
-        best = None
+        best: tuple[float, np.ndarray] | None = None
+        z = None
         for _ in range(_MAX_CUTS):
-            solution = optimize.linprog(cost, A_ub=np.vstack(rows), b_ub=np.array(limits),
-                                        bounds=bounds, method="highs")
+            rows, limits = cuts.system(power, with_level)
+            solution = optimize.linprog(cost, A_ub=rows, b_ub=limits, bounds=bounds,
+                                        method="highs")
             if solution.status == 2:
                 return None
             z = solution.x
             ratio, jac = self.ratios(z[: k + 1], per_second)
             level = z[-1] if with_level else 1.0
-            if with_level:
-                worst = float(np.max(ratio))
-                if best is None or worst < best[0]:
-                    best = (worst, z)
-                if worst <= level * (1.0 + _TOLERANCE):
-                        return z
-            elif np.max(ratio) <= 1.0 + _TOLERANCE:
+            worst = float(np.max(ratio))
+            if best is None or worst < best[0]:
+                best = (worst, z)
+            if worst <= level * (1.0 + _TOLERANCE):
                 return z
-            cut = np.argsort(ratio)[::-1][:_CUTS_PER_ROUND]
-            cut = cut[ratio[cut] > (level if with_level else 1.0)]
-            # ratio(z) + jac (x - z) <= level  ->  jac x [- level] <= jac z - ratio(z)
-            new = jac[cut]
-            if with_level:
-                new = np.hstack((new, -np.ones((new.shape[0], 1))))
-                rhs = jac[cut] @ z[: k + 1] - ratio[cut]
-            else:
-                rhs = new @ z - ratio[cut] + 1.0
-            rows.extend(new)
-            limits.extend(rhs)
-        if with_level:
-            assert best is not None
-            return best[1]
-        return z
+            chosen = np.argsort(ratio)[::-1][:_CUTS_PER_ROUND]
+            chosen = chosen[ratio[chosen] > level]
+            cuts.add(jac[chosen], jac[chosen] @ z[: k + 1] - ratio[chosen])
+        assert best is not None
+        return best[1] if with_level else z
+
 
     def realise(self, duration: float, energies: np.ndarray) -> Excitation:
         """The multisine carrying ``energies`` at the candidates over at least ``duration``."""
@@ -414,6 +405,25 @@ class _Problem:
         return multisine(f, amplitudes, length, dt, self.settings.limits())
 
 
+
+
+class _Cuts:
+    """Tangent planes ``ratio_j(z) >= jac z - offset`` of the convex ratios, gathered so far."""
+
+    def __init__(self, size: int):
+        self.jac = np.zeros((0, size))
+        self.offset = np.zeros(0)
+
+    def add(self, jac: np.ndarray, offset: np.ndarray) -> None:
+        self.jac = np.vstack((self.jac, jac))
+        self.offset = np.concatenate((self.offset, offset))
+
+    def system(self, power: np.ndarray, with_level: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``A z <= b``: the power row, then ``jac z <= offset + 1`` (or ``- level`` column)."""
+        if with_level:
+            rows = np.hstack((self.jac, -np.ones((self.offset.size, 1))))
+            return np.vstack((power, rows)), np.concatenate(([0.0], self.offset))
+        return np.vstack((power, self.jac)), np.concatenate(([0.0], self.offset + 1.0))
 
 
 def _delays(model: ArmaxModel, f: np.ndarray) -> np.ndarray:
