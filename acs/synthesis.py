@@ -14,6 +14,13 @@ momentum).  The design is the highest crossover meeting every requirement, refin
 bisection between grid points, with the margins then refined at every crossing; when nothing
 meets every requirement, the candidate failing the fewest (highest crossover first) is
 returned, ``certified = False``, with the reasons.
+
+The grid: ``GRID_POINTS`` log-spaced frequencies from ``2e-4`` x Nyquist (0.002 Hz at 20 Hz)
+to just below Nyquist; the robust index is its maximum on this grid.  Its lower end matters:
+an ARMAX model estimates the rigid-body integrator as a free pole near ``z = 1``, so
+``sigma_G / |G|`` grows like ``1 / f`` far below the identification band and, with
+``|T| = 1`` there, the index is often largest at the grid's lowest frequency (a drift slower
+than ~10 minutes per cycle, which the attitude loop's low-frequency gain dominates anyway).
 """
 
 from __future__ import annotations

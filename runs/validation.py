@@ -10,9 +10,10 @@ Two checks (the VALIDATE state of the campaign and ``satid synthesize``):
   determination) through :func:`runs.experimenters.closed_loop.simulate_closed_loop`: a step of
   the target attitude by ``slew_deg`` about body x at t = 0, flown for ``hold_s``.  Reported:
   settling time (the error stays within 2 % of the slew afterwards), overshoot, peak torque
-  command and peak x-wheel momentum change (against the wheel's limits), and over the hold
-  after settling the absolute pointing error (APE: largest ``|pointing error|``, all axes)
-  and the relative pointing error (RPE: largest change of the pointing error over 1 s).
+  command and peak x-wheel momentum change (against the wheel's limits), and over the steady
+  hold (after settling and after half the run) the absolute pointing error (APE: largest
+  ``|pointing error|``, all axes) and the relative pointing error (RPE: largest change of the
+  pointing error over 1 s).
 """
 
 from __future__ import annotations
@@ -147,7 +148,8 @@ def slew(study: StudyConfig, result: SynthesisResult) -> Slew:
     outside = np.flatnonzero(np.abs(x) > SETTLING_BAND * angle)
     settled = int(outside[-1]) + 1 if outside.size else 0
     settling = float(run.t[settled]) if settled < run.t.size else math.inf
-    hold = error[settled:] if settled < run.t.size else error[-1:]
+    steady = max(settled, run.t.size // 2)
+    hold = error[steady:] if steady < run.t.size else error[-1:]
     window = max(1, round(RPE_WINDOW_S / result.dt))
     changes = np.linalg.norm(hold[window:] - hold[:-window], axis=1) if len(hold) > window \
         else np.zeros(1)

@@ -91,8 +91,9 @@ def _slew_caption(document: dict[str, Any]) -> str:
             f"torque {1e3 * slew['peak_torque']:.2f} mN m (limit "
             f"{1e3 * slew['torque_limit']:.1f}), peak momentum "
             f"{1e3 * slew['peak_momentum']:.2f} mN m s (capacity "
-            f"{1e3 * slew['momentum_capacity']:.0f}), APE {1e6 * slew['ape_rad']:.0f} µrad, "
-            f"RPE (1 s) {1e6 * slew['rpe_rad']:.0f} µrad after settling.")
+            f"{1e3 * slew['momentum_capacity']:.0f}), APE {1e6 * slew['ape_rad']:.0f} µrad and "
+            f"RPE (1 s) {1e6 * slew['rpe_rad']:.0f} µrad over the steady hold (after settling "
+            f"and after half the run).")
 
 
 def _db(x: np.ndarray) -> np.ndarray:
@@ -237,6 +238,10 @@ def slew_figure(data: dict[str, np.ndarray], document: dict[str, Any]) -> Figure
     if math.isfinite(slew["settling_s"]):
         angle.axvline(slew["settling_s"], color=BAND, lw=0.8, ls="--",
                       label=f"settled (2 %) {slew['settling_s']:.1f} s")
+    arcsec = math.degrees(1.0) * 3600.0
+    angle.text(0.98, 0.45, f"steady hold: APE {slew['ape_rad'] * arcsec:.1f} arcsec, "
+               f"RPE (1 s) {slew['rpe_rad'] * arcsec:.1f} arcsec", transform=angle.transAxes,
+               ha="right", fontsize=9)
     angle.set_ylabel("error [deg]")
     angle.legend(loc="upper right", fontsize=8)
     limit = slew["torque_limit"]
