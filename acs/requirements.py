@@ -34,6 +34,10 @@ class Requirements:
         Wheel torque limit [N m], > 0.
     momentum_capacity : float
         Wheel momentum capacity [N m s], > 0.
+    min_crossover_hz : float
+        Lowest crossover allowed [Hz], >= 0: a study sets the lower edge of the band the model
+        was identified in, so that no design rests on the model's extrapolation below it
+        (where its delta-method uncertainty is not to be trusted).
 
     Examples
     --------
@@ -54,6 +58,7 @@ class Requirements:
     step_deg: float = 1.0
     torque_limit: float = 0.007
     momentum_capacity: float = 0.05
+    min_crossover_hz: float = 0.0
 
     def __post_init__(self) -> None:
         for name, low, high, unit in (
@@ -68,6 +73,9 @@ class Requirements:
             value = getattr(self, name)
             if not (_finite(value) and value > 0):
                 raise SettingError(name, f"must be a finite number > 0, got {value!r}")
+        if not (_finite(self.min_crossover_hz) and self.min_crossover_hz >= 0):
+            raise SettingError("min_crossover_hz",
+                               f"must be a finite number >= 0, got {self.min_crossover_hz!r}")
         if not (_finite(self.delay_margin_periods) and self.delay_margin_periods >= 0):
             raise SettingError("delay_margin_periods",
                                f"must be a finite number >= 0, got {self.delay_margin_periods!r}")

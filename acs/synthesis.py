@@ -306,7 +306,9 @@ class _Design:
         self.at_crossovers: dict[float, complex] = {}
 
     def run(self) -> SynthesisResult:
-        crossovers = np.geomspace(self.f[0] * 5.0, 0.3 * 0.5 / self.dt, CROSSOVERS)
+        top = 0.3 * 0.5 / self.dt
+        lowest = min(max(self.f[0] * 5.0, self.req.min_crossover_hz), top / 2.0)
+        crossovers = np.geomspace(lowest, top, CROSSOVERS)
         self.at_crossovers = dict(zip(crossovers.tolist(),
                                       self.model.frequency_response(crossovers), strict=True))
         best: _Candidate | None = None
@@ -325,7 +327,7 @@ class _Design:
                     if best is None or candidate.crossover_hz > best.crossover_hz:
                         best, floor = candidate, float(fc)
                     break
-        if best is None:  # nothing certifiable: the PD candidate failing the fewest checks
+        if best is None:  # nothing certifiable: the best-ranked PD candidate (``_worse``)
             for structure in structures[:3]:
                 for fc in crossovers[::2]:
                     candidate = self.evaluate(structure, float(fc), refine=False)
@@ -421,6 +423,9 @@ class _Design:
         """The frequency-domain requirements: margins, flexible mode, robust index."""
         req = self.req
         found = []
+        if not margins.crossover_hz >= req.min_crossover_hz:
+            found.append(f"crossover {margins.crossover_hz:.3g} Hz below min_crossover_hz "
+                         f"{req.min_crossover_hz:g} Hz (the model is not trusted below its band)")
         if margins.gain_margin_db < req.gain_margin_db:
             found.append(f"gain margin {margins.gain_margin_db:.2f} dB < gain_margin_db "
                          f"{req.gain_margin_db:g} dB")
@@ -475,6 +480,9 @@ def _pad(numerator: np.ndarray, size: int) -> np.ndarray:
 
 
 def _worse(current: _Candidate, other: _Candidate) -> bool:
-    """Whether ``other`` is a better fallback: fewer failures, then a higher crossover."""
-    return (len(other.failures), -other.crossover_hz) < (len(current.failures),
-                                                        -current.crossover_hz)
+    """Whether ``other`` is a better fallback: nominally stable first, then fewer failures,
+    then a higher crossover."""
+    def rank(candidate: _Candidate) -> tuple[bool, int, float]:
+        unstable = any(r.startswith("closed loop unstable") for r in candidate.failures)
+        return (unstable, len(candidate.failures), -candidate.crossover_hz)
+    return rank(other) < rank(current)

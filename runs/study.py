@@ -72,13 +72,16 @@ class ControlConfig:
         check_fields(self)
         self.requirements(torque_limit=1.0, momentum_capacity=1.0)
 
-    def requirements(self, torque_limit: float, momentum_capacity: float) -> Requirements:
-        """The synthesis requirements for a wheel with these limits [N m], [N m s]."""
+    def requirements(self, torque_limit: float, momentum_capacity: float,
+                     min_crossover_hz: float = 0.0) -> Requirements:
+        """The synthesis requirements for a wheel with these limits [N m], [N m s], and the
+        lowest crossover [Hz] (the identification band's lower edge)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)
                   if f.name not in ("synthesize", "slew_deg", "hold_s")}
         try:
             return Requirements(**values, step_deg=self.slew_deg, torque_limit=torque_limit,
-                                momentum_capacity=momentum_capacity)
+                                momentum_capacity=momentum_capacity,
+                                min_crossover_hz=min_crossover_hz)
         except SettingError as err:
             raise ConfigError(err.field if err.field != "step_deg" else "slew_deg",
                               err.problem) from None
@@ -278,7 +281,8 @@ class StudyConfig(TomlConfig):
                           f"{1.0 / period:g} Hz, got {rate:g}")
 
     def requirements(self) -> Requirements:
-        """The ``[control]`` requirements with the x wheel's torque limit and momentum capacity.
+        """The ``[control]`` requirements with the x wheel's limits, and the crossover kept at
+        or above the identification band's lower edge (``min_crossover_hz``).
 
         Examples
         --------
@@ -286,7 +290,8 @@ class StudyConfig(TomlConfig):
         0.007
         """
         wheel = self.spacecraft.wheels[0]
-        return self.control.requirements(wheel.torque_limit, wheel.momentum_capacity)
+        return self.control.requirements(wheel.torque_limit, wheel.momentum_capacity,
+                                         self.identification.band_hz[0])
 
     @property
     def control_period(self) -> float:

@@ -223,3 +223,16 @@ def test_unstable_nonminimum_phase_plant_is_not_certified_and_does_not_raise():
 def test_impossible_requirements_name_the_field(field, value):
     with pytest.raises(SettingError, match=f"^{field} "):
         Requirements(**{field: value})
+
+
+def test_no_design_below_the_identified_band():
+    """min_crossover_hz (a study sets the band's lower edge): the search starts there, and a
+    wheel too weak for it leaves the model uncertified, naming the torque limit."""
+    model = _identified_model()
+    free = synthesize(model)
+    assert free.margins.crossover_hz < 0.2
+    bounded = synthesize(model, Requirements(min_crossover_hz=0.2))
+    assert bounded.margins.crossover_hz >= 0.2 * 0.999 or any(
+        "min_crossover_hz" in reason for reason in bounded.failures)
+    assert not bounded.certified
+    assert any("torque_limit" in reason for reason in bounded.failures)
