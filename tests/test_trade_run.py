@@ -141,31 +141,50 @@ def test_a_different_spec_into_the_same_folder_is_refused(local):
     assert load_spec(out / "trade_spec.toml") == spec
 
 
+def test_a_value_no_point_can_take_is_refused_before_the_trade_starts(tmp_path, monkeypatch,
+                                                                      capsys):
+    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
+    spec = tmp_path / "trade.toml"
+    spec.write_text(
+        "[overrides]\nidentification.max_iterations = 1\n"
+        '[[axis]]\npath = "spacecraft.wheels[0].torque_limit"\n'
+        "range = {start = -0.002, stop = 0.007, num = 2}\n")
+    out = tmp_path / "out"
+    assert cli.main(["trade", str(spec), "--out", str(out), "--workers", "1"]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert error == ["satid: error: axis spacecraft.wheels[0].torque_limit = -0.002 is refused by "
+                     "every grid point holding it: spacecraft.wheels[0].torque_limit must be > 0, "
+                     "got -0.002"]
+    assert not out.exists()  # nothing written before the spec is validated
+
+
 def test_invalid_point_fails_alone_through_the_cli(tmp_path, monkeypatch, capsys):
+    """Only the combination (200 s dwells, at most 120 s) is invalid: that point fails alone."""
     monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
     spec = tmp_path / "trade.toml"
     spec.write_text(
         "[overrides]\nidentification.white_noise_duration = 60.0\n"
         "identification.chirp_duration = 60.0\nidentification.max_iterations = 1\n"
-        '[[axis]]\npath = "spacecraft.wheels[0].torque_limit"\n'
-        "range = {start = -0.002, stop = 0.007, num = 2}\n")
+        '[[axis]]\npath = "identification.experiment_duration"\nvalues = [60.0, 200.0]\n'
+        '[[axis]]\npath = "identification.max_experiment_duration"\nvalues = [300.0, 120.0]\n')
     out = tmp_path / "out"
     assert cli.main(["trade", str(spec), "--out", str(out), "--workers", "1",
                      "--point-reports"]) == 0
     captured = capsys.readouterr()
     rows = _read(out / TABLE_FILE)
-    assert [r["status"] for r in rows] == ["failed", "ok"]
-    assert rows[0]["reason"] == "spacecraft.wheels[0].torque_limit must be > 0, got -0.002"
-    assert rows[1]["iterations"] == "1" and rows[1]["experiment_seconds"] == "60.0"
-    assert not (out / "points" / rows[0]["id"]).exists()
-    assert (out / "points" / rows[1]["id"] / "report.html").exists()
-    assert "FAILED: spacecraft.wheels[0].torque_limit must be > 0" in captured.err
-    assert "2/2 p1-s0 ok" in captured.err
+    assert [r["status"] for r in rows] == ["ok", "ok", "ok", "failed"]
+    reason = "identification.max_experiment_duration must be >= experiment_duration 200 s, got 120.0"
+    assert rows[3]["reason"] == reason
+    assert rows[0]["iterations"] == "1" and rows[0]["experiment_seconds"] == "60.0"
+    assert not (out / "points" / rows[3]["id"]).exists()
+    assert all((out / "points" / r["id"] / "report.html").exists() for r in rows[:3])
+    assert f"4/4 p3-s0 FAILED: {reason}" in captured.err
+    assert f"failed point p3-s0: {reason}" in captured.out
     table = captured.out.splitlines()
-    assert table[1].split()[:2] == ["-0.002", "0/1"]
-    assert table[2].split()[:2] == ["0.007", "1/1"]
+    assert table[1].split()[:3] == ["60", "300", "1/1"]
+    assert table[4].split()[:3] == ["200", "120", "0/1"]
     page = (out / "trade_report.html").read_text()
-    assert "spacecraft.wheels[0].torque_limit must be &gt; 0, got -0.002" in page
+    assert reason.replace(">", "&gt;") in page
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert "trade_max_weighted_uncertainty_db.png" in pngs
     assert all(f'src="figures/{name}"' in page for name in pngs)
