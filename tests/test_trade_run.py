@@ -173,7 +173,8 @@ def test_invalid_point_fails_alone_through_the_cli(tmp_path, monkeypatch, capsys
     captured = capsys.readouterr()
     rows = _read(out / TABLE_FILE)
     assert [r["status"] for r in rows] == ["ok", "ok", "ok", "failed"]
-    reason = "identification.max_experiment_duration must be >= experiment_duration 200 s, got 120.0"
+    reason = ("identification.max_experiment_duration must be >= experiment_duration 200 s, "
+              "got 120.0")
     assert rows[3]["reason"] == reason
     assert rows[0]["iterations"] == "1" and rows[0]["experiment_seconds"] == "60.0"
     assert not (out / "points" / rows[3]["id"]).exists()
