@@ -43,6 +43,7 @@ from enum import Enum
 from typing import Protocol
 
 import numpy as np
+from scipy import signal
 
 from identification.certification import ROBUST_K, Certification, Certifier
 from identification.data import Experiment
@@ -82,6 +83,7 @@ __all__ = [
     "evaluate_iteration",
     "fit_model",
     "frequency_grid",
+    "fresh_validation",
     "run_campaign",
 ]
 
@@ -186,6 +188,13 @@ class IterationRecord:
         search that did not converge, an order selection that had to fall back
         (:func:`~identification.structures.model_warnings`). A model with warnings never
         counts as having reached the threshold.
+    fresh_rms_error : float or None
+        Validation on fresh data (the paper's Figure 8): RMS one-step prediction error of the
+        previous iteration's model on this iteration's experiment, which that model was not
+        fitted to (:func:`fresh_validation`; None for iteration 1).
+    fresh_fit_percent : float or None
+        Simulation fit ``100 (1 - |y - y_sim| / |y - mean y|)`` [%] of the previous model on
+        this experiment (None for iteration 1).
 
     Examples
     --------
@@ -223,6 +232,8 @@ class IterationRecord:
     predicted_weighted_db: np.ndarray | None = None
     design_reason: str = ""
     warnings: tuple[str, ...] = ()
+    fresh_rms_error: float | None = None
+    fresh_fit_percent: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -453,6 +464,46 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings
     return model, notes + model_warnings(model)
 
 
+def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:
+    """How well ``model`` predicts an experiment it was not fitted to: (RMS error, fit %).
+
+    The one-step prediction error ``e = D (1 - q^-1)^i / C (A y - B / F u)`` is run from rest
+    (the experiment starts with the plant at rest, as every campaign experiment does) and its
+    RMS taken after the predictor's conditioning samples, as :func:`evaluate_iteration`
+    leaves them out.  Starting from rest, not from the first samples: a model whose noise
+    model C has a root near 1 (a rigid body's integrator) keeps an initial-state error in
+    those samples as a near-constant error offset for the whole record.  The fit is the
+    simulation fit ``100 (1 - |y - B/(A F) u| / |y - mean y|)`` from rest (``-inf`` if the
+    simulation diverges).
+
+    Examples
+    --------
+    The true first-order ARX model on fresh data, ``A y = B u + e`` with e of 0.01 RMS,
+    predicts one step ahead to the innovation:
+
+    >>> from scipy.signal import lfilter
+    >>> rng = np.random.default_rng(3)
+    >>> u, e = rng.standard_normal(4000), 0.01 * rng.standard_normal(4000)
+    >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + lfilter([1.0], [1.0, -0.9], e)
+    >>> from identification import ArmaxModel
+    >>> model = ArmaxModel.from_polynomials([1.0, -0.9], [0.0, 0.05], [1.0], dt=0.05)
+    >>> rms, fit = fresh_validation(model, Experiment(u, y, 0.05))
+    >>> round(rms, 3), bool(fit > 70.0)  # the output noise is a fifth of the output
+    (0.01, True)
+    """
+    p = model.polynomials
+    with np.errstate(over="ignore", invalid="ignore"):
+        plant_error = signal.lfilter(p.a, [1.0], experiment.y) - signal.lfilter(
+            p.b, p.f, experiment.u)
+        error = signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
+        simulated = signal.lfilter(p.b, np.convolve(p.a, p.f), experiment.u)
+        miss = float(np.sum((experiment.y - simulated) ** 2))
+        rms = float(np.sqrt(np.mean(error**2)))
+    spread = float(np.sum((experiment.y - np.mean(experiment.y)) ** 2))
+    fit = 100.0 * (1.0 - math.sqrt(miss / spread)) if math.isfinite(miss) else -math.inf
+    return rms if math.isfinite(rms) else math.inf, fit
+
+
 def evaluate_iteration(
     index: int,
     excitation: Excitation,
@@ -674,6 +725,9 @@ class _Run:
         excitation, measured = self.pending
         record = evaluate_iteration(len(self.records) + 1, excitation,
                                     [*self.experiments(), measured], self.settings)
+        if self.records:  # the previous model meets this experiment before it is fitted
+            rms, fit = fresh_validation(self.records[-1].model, measured)
+            record = replace(record, fresh_rms_error=rms, fresh_fit_percent=fit)
         why = (f"iteration {record.index}: max weighted uncertainty "
                f"{record.max_weighted_db:.1f} dB at {record.worst_frequency_hz:.3g} Hz")
         if self.settings.stop == "certified":

@@ -378,6 +378,8 @@ class RunFolder:
                                       else jsonable(record.predicted_weighted_db)),
             "design_reason": record.design_reason,
             "warnings": list(record.warnings),
+            "fresh_rms_error": jsonable(record.fresh_rms_error),
+            "fresh_fit_percent": jsonable(record.fresh_fit_percent),
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
 

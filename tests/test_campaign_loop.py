@@ -181,3 +181,32 @@ def test_adaptive_dwell_duration_sizes_experiments_from_the_uncertainty_left():
     resumed = run_campaign(LinearPlant(seed=1), settings, recorded=adaptive.experiments[:3])
     assert [r.excitation.duration for r in resumed.iterations] == [
         r.excitation.duration for r in adaptive.iterations]
+
+
+def test_each_model_is_validated_on_the_next_experiment_before_it_is_fitted(tmp_path):
+    """Fresh-data validation (the paper's Figure 8), checked against a hand-computed predictor.
+
+    Iteration k records the error of model k-1 on experiment k.  Reference: the one-step
+    predictor ``e = (A y - B u) / C`` run by scipy from rest on the experiment, skipping the
+    same conditioning samples.  Bound: with 1e-5 white output noise a good model predicts to
+    within 1.5x the noise.
+    """
+    from identification.loop import fresh_validation
+    from runs.store import RunFolder
+
+    result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=2, threshold_db=-80.0))
+    first, second = result.iterations
+    assert first.fresh_rms_error is None and first.fresh_fit_percent is None
+    model, experiment = first.model, second.experiment
+    predicted = signal.lfilter(model.a, model.c, experiment.y) - signal.lfilter(
+        model.b, model.c, experiment.u)
+    start = model.polynomials.start
+    expected = float(np.sqrt(np.mean(predicted[start:] ** 2)))
+    assert second.fresh_rms_error == pytest.approx(expected, rel=1e-6)
+    assert (second.fresh_rms_error, second.fresh_fit_percent) == fresh_validation(
+        model, experiment)
+    assert 1e-5 / 1.5 < second.fresh_rms_error < 1.5e-5
+    assert second.fresh_fit_percent > 80.0
+    folder = RunFolder(tmp_path)
+    folder.save_iteration(second)
+    assert folder.iterations()[0]["fresh_rms_error"] == second.fresh_rms_error

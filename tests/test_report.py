@@ -8,6 +8,7 @@ simulated noise, the input PSD against Parseval (its integral is the input varia
 from __future__ import annotations
 
 import argparse
+import base64
 import dataclasses
 import json
 import re
@@ -33,7 +34,8 @@ from runs.report import page as report
 from runs.report.figures import Signals
 from runs.report.page import read_run, write_report
 
-FIGURES = ("bode", "uncertainty", "convergence", "residuals", "excitation", "disturbance")
+FIGURES = ("bode", "uncertainty", "convergence", "validation", "residuals", "excitation",
+           "disturbance")
 HOSTILE = 'study <img src=x onerror=alert(1)> & "co"'
 TESTBED = {"input_name": "wheel speed command", "input_unit": "rad/s",
            "output_name": "gyro integrated angle", "output_unit": "rad"}
@@ -90,7 +92,7 @@ def test_every_figure_is_a_png_of_sensible_size_with_content(built):
     for name in FIGURES:
         data = (path / "figures" / f"{name}.png").read_bytes()
         width, height = _png_size(data)
-        assert 1000 <= width <= 1800 and 650 <= height <= 1300, (name, width, height)
+        assert 1000 <= width <= 1800 and 650 <= height <= 1500, (name, width, height)
         pixels = imread(path / "figures" / f"{name}.png")[..., :3]
         drawn = np.mean(np.any(pixels < 0.9, axis=-1))
         assert 0.03 < drawn < 0.8, (name, drawn)  # neither blank nor a solid block
@@ -99,13 +101,15 @@ def test_every_figure_is_a_png_of_sensible_size_with_content(built):
 def test_page_references_every_figure_with_a_numbered_caption(built):
     path, html = built
     for number, name in enumerate(FIGURES, start=1):
-        assert f'<img src="figures/{name}.png"' in html
-        assert (path / "figures" / f"{name}.png").is_file()
+        png = (path / "figures" / f"{name}.png").read_bytes()
+        assert f'<img src="data:image/png;base64,{base64.b64encode(png).decode()}"' in html
         figure = html.split(f'<figure id="{name}">', 1)[1].split("</figure>", 1)[0]
         assert f"<b>Figure {number}.</b>" in figure
     assert html.count("<figure ") == len(FIGURES)
+    text = re.sub(r'src="data:image/png;base64,[A-Za-z0-9+/=]+"', "", html).lower()
     for asset in ("<script", "<link", "http", "url("):
-        assert asset not in html.lower()  # self-contained: inline CSS, relative images only
+        assert asset not in text  # self-contained: inline CSS, embedded images only
+    assert html.count("<img ") == html.count('<img src="data:image/png;base64,') == len(FIGURES)
     balance = _TagBalance()
     balance.feed(html)
     assert balance.problems == [] and balance.stack == []
@@ -228,7 +232,7 @@ def test_folder_without_truth_or_experiments_still_reports(built, tmp_path):
     html = write_report(path).read_text(encoding="utf-8")
     shown = [name for name in FIGURES if name != "excitation"]
     assert sorted(p.stem for p in (path / "figures").glob("*.png")) == sorted(shown)
-    assert re.findall(r'<img src="figures/(\w+)\.png"', html) == shown
+    assert re.findall(r'<figure id="(\w+)"><img src="data:image/png;base64,', html) == shown
     assert "no truth.json (no truth curve or truth modes)" in html
     assert "No truth.json in the folder: no truth curve." in html
     assert "ETFE" not in html  # no white-noise record to estimate it from
@@ -323,32 +327,27 @@ def test_dollar_signs_in_signal_names_are_drawn_not_parsed(built):
     assert fig.axes[0].get_ylabel() == r"input PSD [\$$^2$/Hz]"
 
 
-def test_etfe_comes_from_a_measured_experiment_when_there_is_no_white_one(built):
+def test_etfe_pools_every_experiment_of_the_folder(built):
+    from identification.etfe import etfe
+
     run = read_run(built[0])
-    kinds = [dict(kind) for kind in run.kinds]
-    assert [kind["kind"] for kind in kinds][:2] == ["white", "log_chirp"]
-    for stored, chosen in ((["log_chirp", "measured", "white"], 3),  # white first
-                           (["log_chirp", "measured", "measured"], 2),
-                           (["measured", "log_chirp", "dwell_chirp"], 1)):
-        changed = dataclasses.replace(run, kinds=[{**kind, "kind": name}
-                                                  for kind, name in zip(kinds, stored,
-                                                                        strict=True)])
-        assert report._etfe_experiment(changed) == chosen - 1
-        _, build, caption = report._figure_plan(changed)[0]
-        labels = [t.get_text() for t in build().axes[0].get_legend().get_texts()]
-        label = f"ETFE, experiment {chosen} ({stored[chosen - 1]})"
-        assert f"{label}, coherence >= {figures.COHERENCE_MIN:g}" in labels, labels
-        assert f"Points: ETFE of experiment {chosen} ({stored[chosen - 1]})" in caption
+    count = len(run.experiments)
+    assert count >= 2
+    pooled = report._etfe(run.experiments, run.band_hz)
+    alone = [etfe(e, nperseg=pooled.nperseg) for e in run.experiments]
+    assert pooled.n_averages == sum(one.n_averages for one in alone)
+    assert pooled.nperseg <= min(len(e) for e in run.experiments)
+    _, build, caption = report._figure_plan(run)[0]
+    labels = [t.get_text() for t in build().axes[0].get_legend().get_texts()]
+    assert f"ETFE, all {count} experiments, coherence >= {figures.COHERENCE_MIN:g}" in labels
+    assert f"Points: ETFE pooled over all {count} experiments" in caption
     # Long legend entries (a measured ETFE, a band of many digits) still fit the figure.
     fig = figures.bode_figure(run.model, (1 / 102.4, 0.4), truth=report._truth_curve(run.truth),
-                              measured=report._etfe(run.experiments[0], run.band_hz),
+                              measured=report._etfe(run.experiments[:1], run.band_hz),
                               measured_label="ETFE, experiment 1 (measured)")
     fig.canvas.draw()
     legend = fig.axes[0].get_legend().get_window_extent()
     assert legend.x0 >= 0 and legend.x1 <= fig.bbox.width
-    none = dataclasses.replace(run, kinds=[{**kind, "kind": "log_chirp"} for kind in kinds])
-    assert report._etfe_experiment(none) is None
-    assert "ETFE" not in report._figure_plan(none)[0][2]
 
 
 # ----- figure numbers against independent references -------------------------------------------

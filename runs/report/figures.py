@@ -46,6 +46,7 @@ __all__ = [
     "residuals_figure",
     "scaled_unit",
     "uncertainty_figure",
+    "validation_figure",
     "welch_segment",
 ]
 
@@ -244,11 +245,14 @@ def bode_figure(
     is the standard deviation of ``|G|`` and ``sigma_t^2 = t^T C t`` that of ``|G|`` times the
     phase, so the magnitude band is ``|G| +- 1.96 sigma_r`` (in dB; the lower edge is dropped to
     the axis where it would reach zero) and the phase band ``arg G +- 1.96 sigma_t / |G|``
-    (at most +-180 deg).  The bottom axis compares the 95 % bound of the complex error,
-    ``1.96 sigma_G / |G|`` with ``sigma_G^2 = trace C``, with the actual error against the
-    truth when a truth is given.  The truth's unwrapped phase is shifted by a multiple of 360 deg to
-    meet the model's at the band centre; each ETFE phase is wrapped to within 180 deg of the
-    model's.  ETFE points with coherence below :data:`COHERENCE_MIN` are drawn small and grey.
+    (at most +-180 deg).  The third axis compares the 95 % bound of the complex error,
+    ``1.96 sigma_G / |G|`` with ``sigma_G^2 = trace C`` (dash-dotted), with the actual error
+    against the truth when a truth is given (dotted; the truth itself is dashed).  With an
+    ETFE a fourth axis shows its coherence; ETFE points where the input put no power
+    (below 1e-4 of its median spectrum) are left out.  The truth's unwrapped phase is
+    shifted by a multiple of 360 deg to meet the model's at the band centre; each ETFE phase
+    is wrapped to within 180 deg of the model's.  ETFE points with coherence below
+    :data:`COHERENCE_MIN` are drawn small and grey.
 
     Parameters
     ----------
@@ -282,13 +286,25 @@ def bode_figure(
     'torque [N m] to angle [rad]'
     >>> bode_figure(m, (0.2, 3.0)).axes[0].get_ylabel()
     'magnitude [dB re 1 output units/(input units)]'
+
+    With an ETFE, a coherence panel is added at the bottom:
+
+    >>> from identification.etfe import etfe
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(2048)
+    >>> data = Experiment(u, m.simulate(u) + 1e-3 * rng.standard_normal(2048), dt=0.05)
+    >>> fig = bode_figure(m, (0.2, 3.0), measured=etfe(data, nperseg=256))
+    >>> fig.axes[3].get_ylabel()
+    'coherence'
     """
     f = _bode_grid(band_hz, model.dt) if f_hz is None else np.asarray(f_hz, dtype=float)
     G, sigma_r, sigma_t = polar_sigmas(model, f)
     points = _truth_on(truth, f) if truth is not None else None
-    fig = Figure(figsize=(8.0, 8.2), layout="constrained")
-    ax_mag, ax_phase, ax_rel = fig.subplots(3, 1, sharex=True, height_ratios=[3, 2, 1.6])
-    for ax in (ax_mag, ax_phase, ax_rel):
+    rows = 4 if measured is not None else 3
+    fig = Figure(figsize=(8.0, 9.6 if measured is not None else 8.2), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, height_ratios=[3, 2, 1.6, 1.1][:rows])
+    ax_mag, ax_phase, ax_rel = axes[:3]
+    for ax in axes:
         _shade_band(ax, band_hz, label=ax is ax_mag)
         ax.grid(True, which="both", alpha=0.3)
     signals = signals.mathtext_safe()
@@ -297,10 +313,11 @@ def bode_figure(
     phase = _draw_phase(ax_phase, f, G, sigma_t, points, band_hz)
     if measured is not None:
         _draw_etfe(ax_mag, ax_phase, measured, measured_label, f, phase)
+        _draw_coherence(axes[3], measured, f)
     _draw_relative_error(ax_rel, model, f, G, np.hypot(sigma_r, sigma_t), points)
     ax_mag.set_xlim(f[0], f[-1])
-    _frequency_ticks(ax_rel)
-    ax_rel.set_xlabel("frequency [Hz]")
+    _frequency_ticks(axes[-1])
+    axes[-1].set_xlabel("frequency [Hz]")
     handles, labels = ax_mag.get_legend_handles_labels()
     more_handles, more_labels = ax_rel.get_legend_handles_labels()
     ax_mag.legend(handles + more_handles, labels + more_labels, loc="lower center",
@@ -382,11 +399,12 @@ def _draw_relative_error(ax: Any, model: ArmaxModel, f: np.ndarray, G: np.ndarra
         with np.errstate(divide="ignore", invalid="ignore"):
             error_db = _db(np.abs(model.frequency_response(truth[0]) - truth[1])
                            / np.abs(truth[1]))
-        ax.semilogx(truth[0], error_db, color=TRUTH, lw=1.2, ls="--",
+        ax.semilogx(truth[0], error_db, color=TRUTH, lw=1.5, ls=":",
                     label="model error |G - G_truth| / |G_truth|")
         tops.append(error_db[np.isfinite(error_db)])
-    ax.fill_between(f, floor, np.maximum(bound_db, floor), color=MODEL, alpha=0.25, lw=0)
-    ax.semilogx(f, bound_db, color=MODEL, lw=1.2, label="95 % error bound 1.96 sigma_G / |G|")
+    ax.fill_between(f, floor, np.maximum(bound_db, floor), color=MODEL, alpha=0.12, lw=0)
+    ax.semilogx(f, bound_db, color=MODEL, lw=1.3, ls="-.",
+                label="95 % error bound 1.96 sigma_G / |G|")
     ax.set_ylim(floor, min(float(np.max(np.concatenate(tops))), 20.0) + 5.0)
     ax.set_ylabel("relative error [dB]")
 
@@ -399,10 +417,34 @@ def _truth_on(truth: tuple[np.ndarray, np.ndarray], f: np.ndarray
     return tf[shown], tg[shown]
 
 
-def _draw_etfe(ax_mag: Any, ax_phase: Any, measured: EtfeResult, label: str,
-               f_model: np.ndarray, phase_model: np.ndarray) -> None:
+def _excited(measured: EtfeResult, f_model: np.ndarray) -> np.ndarray:
+    """ETFE bins inside the model grid where the input has power (>= 1e-4 of its median).
+
+    Where the input put no power the ratio of spectra is noise over nothing: such points
+    carry no information and would scatter off the axes.
+    """
     inside = (measured.f_hz >= f_model[0]) & (measured.f_hz <= f_model[-1])
     inside &= np.isfinite(measured.response)
+    power = measured.input_spectrum
+    return inside & (power >= 1e-4 * np.median(power[inside])) if inside.any() else inside
+
+
+def _draw_coherence(ax: Any, measured: EtfeResult, f_model: np.ndarray) -> None:
+    """Magnitude-squared coherence of the ETFE's data, with the :data:`COHERENCE_MIN` line."""
+    shown = _excited(measured, f_model)
+    coherence = np.nan_to_num(measured.coherence[shown])
+    good = coherence >= COHERENCE_MIN
+    ax.scatter(measured.f_hz[shown][good], coherence[good], s=6, color=ETFE, lw=0, zorder=5)
+    ax.scatter(measured.f_hz[shown][~good], coherence[~good], s=4, color=LOW_COHERENCE, lw=0,
+               zorder=5)
+    ax.axhline(COHERENCE_MIN, color=THRESHOLD, ls=":", lw=1.0)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("coherence")
+
+
+def _draw_etfe(ax_mag: Any, ax_phase: Any, measured: EtfeResult, label: str,
+               f_model: np.ndarray, phase_model: np.ndarray) -> None:
+    inside = _excited(measured, f_model)
     f = measured.f_hz[inside]
     g = measured.response[inside]
     reference = np.interp(np.log(f), np.log(f_model), phase_model)
@@ -427,8 +469,9 @@ def uncertainty_figure(
     """Weighted relative uncertainty [dB] of every iteration, the threshold and the band.
 
     Each iteration is drawn in its own colour (viridis, by iteration) with a triangle at its
-    worst in-band frequency; the final iteration's unweighted relative uncertainty is dashed
-    grey, so the effect of the band weighting outside the band is visible.
+    worst in-band frequency; outside the band of interest, where the threshold does not
+    apply, the curves are drawn faint and thin; the final iteration's unweighted relative
+    uncertainty is dashed grey, so the effect of the band weighting outside the band is visible.
 
     Parameters
     ----------
@@ -456,11 +499,13 @@ def uncertainty_figure(
     for doc, colour in zip(iterations, colours, strict=True):
         f = _floats(doc["f_hz"])
         weighted = _floats(doc["weighted_db"])
-        ax.semilogx(f, weighted, color=colour, lw=1.5,
+        inside = (f >= band_hz[0]) & (f <= band_hz[1])
+        ax.semilogx(f, np.where(inside, weighted, np.nan), color=colour, lw=1.5,
                     label=f"{doc['index']}: {doc['excitation']['kind']}")
+        for side in (f <= band_hz[0], f >= band_hz[1]):  # out of band: faint, not judged
+            ax.semilogx(f[side], weighted[side], color=colour, lw=0.9, alpha=0.3)
         ax.plot(doc["worst_frequency_hz"], doc["max_weighted_db"], marker="v", color=colour,
                 ms=7, ls="none")
-        inside = (f >= band_hz[0]) & (f <= band_hz[1])
         in_band_values.append(weighted[inside & np.isfinite(weighted)])
     last = iterations[-1]
     ax.semilogx(_floats(last["f_hz"]), _floats(last["relative_db"]), color="0.45", lw=1.0,
@@ -475,7 +520,8 @@ def uncertainty_figure(
     _frequency_ticks(ax)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("weighted relative uncertainty [dB]")
-    ax.set_title("20 log10(sigma_G / |G|) + band weighting, per iteration (v: in-band maximum)")
+    ax.set_title("20 log10(sigma_G / |G|) + band weighting per iteration\n(v: in-band maximum; "
+                 "faint: outside the band, not judged)", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(title="iteration: excitation", fontsize=8, title_fontsize=8,
               loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
@@ -553,6 +599,71 @@ def convergence_figure(
     top.set_xlim(ax_e.get_xlim())
     top.set_xticks(index, [f"{s:g}" for s in cumulative])
     top.set_xlabel("cumulative experiment time [s]")
+    return fig
+
+
+def validation_figure(iterations: Sequence[Mapping[str, Any]],
+                      signals: Signals = GENERIC_SIGNALS) -> Figure:
+    """Validation on fresh data (the paper's Figure 8) next to the in-sample errors.
+
+    At iteration ``k`` the model of iteration ``k - 1`` predicts experiment ``k`` before that
+    experiment is fitted (``fresh_rms_error`` and ``fresh_fit_percent`` of the iteration
+    documents): the top axis shows that one-step RMS error beside the in-sample error of
+    model ``k`` on all data so far; the bottom axis the simulation fit of both.  Iteration 1
+    has no earlier model; run folders written before this validation existed have no fresh
+    values and show the in-sample curves only.
+
+    Parameters
+    ----------
+    iterations : sequence of mapping
+        Iteration documents (``index``, ``rms_error_all``, ``model.fit_percent`` and, when
+        recorded, ``fresh_rms_error`` / ``fresh_fit_percent``).
+    signals : Signals
+        Names and units of input and output (the errors are in the output's unit).
+
+    Examples
+    --------
+    >>> docs = [{"index": 1, "rms_error_all": 1.0e-6, "model": {"fit_percent": 95.0}},
+    ...         {"index": 2, "rms_error_all": 1.1e-6, "model": {"fit_percent": 96.0},
+    ...          "fresh_rms_error": 1.4e-6, "fresh_fit_percent": 93.0}]
+    >>> fig = validation_figure(docs, Signals(output_unit="rad"))
+    >>> fig.axes[0].get_ylabel(), fig.axes[1].get_ylabel()
+    ('RMS one-step prediction error [µrad]', 'simulation fit [%]')
+    >>> [line.get_label() for line in fig.axes[0].get_lines()]
+    ['in sample: model k on all data so far', 'fresh: model k-1 on experiment k (not yet fitted)']
+    """
+    index = np.array([doc["index"] for doc in iterations], dtype=float)
+    fresh_error = _floats([doc.get("fresh_rms_error") for doc in iterations])
+    fresh_fit = _floats([doc.get("fresh_fit_percent") for doc in iterations])
+    inside_error = _floats([doc["rms_error_all"] for doc in iterations])
+    inside_fit = _floats([doc["model"].get("fit_percent") for doc in iterations])
+    signals = signals.mathtext_safe()
+    peak = float(np.nanmax(np.concatenate([inside_error, fresh_error])))
+    scale, unit = scaled_unit(peak, signals.unit("output"))
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
+    ax_e, ax_f = fig.subplots(2, 1, sharex=True)
+    for ax, inside, fresh in ((ax_e, scale * inside_error, scale * fresh_error),
+                              (ax_f, inside_fit, fresh_fit)):
+        ax.plot(index, inside, color=MODEL, marker="s", ms=5, lw=1.4,
+                label="in sample: model k on all data so far")
+        ax.plot(index, fresh, color=THRESHOLD, marker="D", ms=6, lw=1.4, ls="--",
+                label="fresh: model k-1 on experiment k (not yet fitted)")
+        ax.grid(True, alpha=0.3)
+    ax_e.set_ylabel(f"RMS one-step prediction error [{unit}]")
+    ax_e.set_ylim(0.0, 1.35 * scale * peak if np.isfinite(peak) and peak > 0 else 1.0)
+    finite_fit = np.concatenate([inside_fit, fresh_fit])
+    finite_fit = finite_fit[np.isfinite(finite_fit)]
+    if finite_fit.size:
+        ax_f.set_ylim(max(float(np.min(finite_fit)) - 5.0, -100.0), 101.0)
+    ax_f.set_ylabel("simulation fit [%]")
+    ax_f.set_xlabel("iteration k")
+    ax_f.set_xticks(index)
+    ax_f.set_xlim(index[0] - 0.5, index[-1] + 0.5)
+    ax_e.legend(fontsize=8, loc="upper center", ncol=2)
+    note = ("iteration 1 has no earlier model to validate" if np.isfinite(fresh_error).any()
+            else "no fresh-data validation recorded: one iteration, or an older run folder")
+    ax_e.set_title(f"Validation on fresh data, {signals.described('output')}\n({note})",
+                   fontsize=10)
     return fig
 
 

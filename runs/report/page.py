@@ -10,15 +10,16 @@ Signal names and units (every label, caption and table that names a signal or un
 from ``summary.json``'s ``signals`` (``input_name``, ``input_unit``, ``output_name``,
 ``output_unit``); without them the report says "input" and "output" and claims no unit
 (:data:`runs.report.figures.GENERIC_SIGNALS`).  The ETFE points of the Bode diagram are estimated
-from the first white-noise experiment, else from the first experiment of kind ``"measured"``
-(the record ``satid identify`` stores), else left out.
+from all experiments together (their spectra pooled), left out when the folder holds none.
 
-The page is self-contained: inline CSS, figures referenced relatively, no scripts, every text
-escaped.  Every file is written atomically (:func:`runs.store.atomic_write`).
+The page is self-contained, so it can be mailed or attached to a review on its own: inline CSS,
+figures embedded as base64 PNG ``data:`` URIs (the same PNGs are also in ``figures/``), no
+scripts, every text escaped.  Every file is written atomically (:func:`runs.store.atomic_write`).
 """
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import html
 import io
@@ -41,7 +42,7 @@ from runs.report import design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 
-__all__ = ["DPI", "RunContents", "read_run", "write_report"]
+__all__ = ["DPI", "RunContents", "embedded_png", "read_run", "write_report"]
 
 DPI = 150
 
@@ -169,17 +170,30 @@ def write_report(run_dir: str | Path) -> Path:
     shown = []
     for name, build, caption in _figure_plan(run):
         figure = build()
-        _save_png(figure, run.folder.figures / f"{name}.png")
-        shown.append((name, caption))
+        png = _save_png(figure, run.folder.figures / f"{name}.png")
+        shown.append((name, caption, png))
     page = run.folder.path / "report.html"
     atomic_write(page, _render_html(run, shown).encode("utf-8"))
     return page
 
 
-def _save_png(figure: Figure, path: Path) -> None:
+def _save_png(figure: Figure, path: Path) -> bytes:
+    """Write the figure as a PNG file and return its bytes (embedded in the page too)."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=DPI)
     atomic_write(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def embedded_png(png: bytes) -> str:
+    """A ``data:`` URI holding a PNG, so a page shows its figures without their files.
+
+    Examples
+    --------
+    >>> embedded_png(b"PNG")
+    'data:image/png;base64,UE5H'
+    """
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
 def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
@@ -189,15 +203,14 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
     model = run.model
     signals = run.signals
     truth = _truth_curve(run.truth)
-    source = _etfe_experiment(run)
-    measured = _etfe(run.experiments[source], run.band_hz) if source is not None else None
-    etfe_label = (f"ETFE, experiment {source + 1} ({run.kinds[source]['kind']})"
-                  if source is not None else "ETFE")
+    measured = _etfe(run.experiments, run.band_hz) if run.experiments else None
+    count = len(run.experiments)
+    etfe_label = f"ETFE, all {count} experiments" if count > 1 else "ETFE"
     plan: list[tuple[str, Callable[[], Figure], str]] = [
         ("bode", lambda: figures.bode_figure(
             model, run.band_hz, truth=truth, measured=measured, measured_label=etfe_label,
             signals=signals),
-         _bode_caption(run, measured, source)),
+         _bode_caption(run, measured)),
         ("uncertainty", lambda: figures.uncertainty_figure(
             run.iterations, run.band_hz, run.threshold_db),
          f"Weighted relative uncertainty 20 log10(sigma_G/|G|) + band weighting after every "
@@ -211,6 +224,11 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          " on all data so far and on each experiment (bottom); the top axis gives the "
          "cumulative experiment time."),
         *_design_plan(run),
+        ("validation", lambda: figures.validation_figure(run.iterations, signals),
+         "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
+         f"experiment k before it is fitted (one-step RMS error of the "
+         f"{signals.described('output')} and simulation fit, dashed), beside model k on "
+         "all data so far (in sample, solid)."),
         ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt),
          f"Residual tests of the final model on all data: autocorrelation of the one-step "
          f"prediction errors and their cross-correlation with the input, with pointwise "
@@ -245,7 +263,7 @@ def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         "designed duration.")]
 
 
-def _bode_caption(run: RunContents, measured: EtfeResult | None, source: int | None) -> str:
+def _bode_caption(run: RunContents, measured: EtfeResult | None) -> str:
     model = run.model
     caption = (
         f"Bode diagram of the final model (iteration {run.iterations[-1]['index']}, "
@@ -257,35 +275,29 @@ def _bode_caption(run: RunContents, measured: EtfeResult | None, source: int | N
         caption += f"Truth: {run.truth.get('description', 'truth.json')}. "
     else:
         caption += "No truth.json in the folder: no truth curve. "
-    if measured is not None and source is not None:
+    if measured is not None:
         caption += (
-            f"Points: ETFE of experiment {source + 1} ({run.kinds[source]['kind']}), "
-            f"{measured.n_averages} Welch segments of {measured.nperseg} samples; grey where "
-            f"coherence < {figures.COHERENCE_MIN:g}. ")
+            f"Points: ETFE pooled over all {len(run.experiments)} experiments (cross and input "
+            f"spectra averaged over {measured.n_averages} Welch segments of {measured.nperseg} "
+            f"samples); grey where coherence < {figures.COHERENCE_MIN:g}, left out where the "
+            "inputs put no power. ")
     return caption + (
-        "Bottom: the 95 % bound of the complex error 1.96 sigma_G/|G| and, with a truth, the "
-        f"model's actual error. Shaded: band of interest {run.band_hz[0]:g}-"
-        f"{run.band_hz[1]:g} Hz.")
+        "Third axis: the 95 % bound of the complex error 1.96 sigma_G/|G| (dash-dotted) and, "
+        "with a truth, the model's actual error (dotted)"
+        + ("; bottom: the ETFE's coherence" if measured is not None else "")
+        + f". Shaded: band of interest {run.band_hz[0]:g}-{run.band_hz[1]:g} Hz.")
 
 
-def _etfe_experiment(run: RunContents) -> int | None:
-    """Index of the ETFE's data: the first white-noise experiment, else the first measured one.
+def _etfe(experiments: Sequence[Experiment], band_hz: tuple[float, float]) -> EtfeResult:
+    """ETFE of all experiments, segments fine enough for the band's lower edge, >= ~7 averages.
 
-    White noise excites the whole band evenly; a measured record (``satid identify``) is the
-    only data there is.  Designed chirps and dwells are left out: their ETFE is meaningful only
-    where they put power.
+    Segments are at most the shortest experiment (``etfe`` pools segments of one length);
+    white noise excites the whole band, chirps and dwells add where they put power.
     """
-    stored = [kind.get("kind") for kind in run.kinds[: len(run.experiments)]]
-    for wanted in ("white", "measured"):
-        if wanted in stored:
-            return stored.index(wanted)
-    return None
-
-
-def _etfe(experiment: Experiment, band_hz: tuple[float, float]) -> EtfeResult:
-    """ETFE with segments fine enough for the band's lower edge but at least ~7 averages."""
-    coarse = 2 ** int(np.floor(np.log2(max(len(experiment) / 4, 16))))
-    return etfe(experiment, nperseg=min(figures.welch_segment([experiment], band_hz), coarse))
+    shortest = min(len(e) for e in experiments)
+    coarse = 2 ** int(np.floor(np.log2(max(shortest / 4, 16))))
+    return etfe(list(experiments),
+                nperseg=min(figures.welch_segment(experiments, band_hz), coarse))
 
 
 def _truth_curve(truth: dict[str, Any] | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -348,8 +360,8 @@ details summary { cursor: pointer; font-weight: 600; }
 """
 
 
-def _render_html(run: RunContents, shown: Sequence[tuple[str, str]]) -> str:
-    """Return the report page for ``run`` with the figures ``shown`` as (stem, caption)."""
+def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> str:
+    """Return the report page for ``run`` with the figures ``shown`` as (stem, caption, PNG)."""
     title = f"satid campaign report: {run.folder.path.name}"
     parts = [
         "<!DOCTYPE html>",
@@ -365,9 +377,9 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str]]) -> str:
         *_synthesis_section(run.folder),
         "<h2>Figures</h2>",
     ]
-    for number, (name, caption) in enumerate(shown, start=1):
+    for number, (name, caption, png) in enumerate(shown, start=1):
         parts.append(
-            f'<figure id="{_e(name)}"><img src="figures/{_e(name)}.png" '
+            f'<figure id="{_e(name)}"><img src="{embedded_png(png)}" '
             f'alt="{_e(name)} figure"><figcaption><b>Figure {number}.</b> {_e(caption)}'
             "</figcaption></figure>")
     parts += [
