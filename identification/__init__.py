@@ -11,7 +11,9 @@ Plain arrays in, small result objects out:
   :func:`load_model` reads any saved one;
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
 - experiments: :mod:`identification.excitation` signals within actuator limits,
-  :mod:`identification.weighting` of the uncertainty over the band of interest;
+  :mod:`identification.weighting` of the uncertainty over the band of interest,
+  least-costly experiments from the information matrix (:func:`design_experiment`,
+  realised by :mod:`identification.multisine`);
 - the automated campaign: :func:`run_campaign` with :class:`CampaignSettings`;
 - certification for control: :class:`Certification`, the :data:`Certifier` seam to ``acs``.
 """
@@ -31,6 +33,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.input_design import ExperimentDesign, design_experiment
 from identification.loop import (
     CampaignResult,
     Experimenter,
@@ -69,6 +72,7 @@ __all__ = [
     "EtfeResult",
     "Excitation",
     "Experiment",
+    "ExperimentDesign",
     "Experimenter",
     "IterationRecord",
     "ModeEstimate",
@@ -85,6 +89,7 @@ __all__ = [
     "as_experiments",
     "band_weighting",
     "design_excitation",
+    "design_experiment",
     "dwell_chirp",
     "etfe",
     "fit_armax",
