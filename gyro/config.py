@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tomlconfig import ConfigError, TomlConfig, check_fields, setting
+from tomlconfig.echo import echo
 
 __all__ = [
     "INTERNAL_RATE",
@@ -249,14 +250,18 @@ def _checked_governed(name: str, value: Any) -> Any:
         return value
     if name == "quantize":
         if not isinstance(value, bool):
-            raise ConfigError(name, f'must be true, false or "preset", got {value!r}')
+            raise ConfigError(name, f'must be true, false or "preset", got {echo(value)}')
         return value
     kind, bound, allow_inf = _GOVERNED[name]
     symbol = ">=" if kind == "ge" else ">"
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(name, f'must be a number {symbol} {bound:g} or "preset", got {value!r}')
-    number = float(value)
+        raise ConfigError(name, f'must be a number {symbol} {bound:g} or "preset", got '
+                                f'{echo(value)}')
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond any float
+        number = math.inf
     finite_ok = math.isfinite(number) or (allow_inf and number == math.inf)
     if not finite_ok or (number < bound if kind == "ge" else number <= bound):
-        raise ConfigError(name, f'must be {symbol} {bound:g} or "preset", got {value!r}')
+        raise ConfigError(name, f'must be {symbol} {bound:g} or "preset", got {echo(value)}')
     return number

@@ -265,9 +265,12 @@ def _sample_period(
     if header is not None:
         value = header.removesuffix("s").strip()
         try:
-            candidates.append(("the '# dt' line", float(value)))
+            number = float(value)
         except ValueError:
             raise ValueError(f"{path}: '# dt = {header}' is not a number of seconds") from None
+        if not (math.isfinite(number) and number > 0):
+            raise ValueError(f"{path}: '# dt = {header}' must be a finite number of seconds > 0")
+        candidates.append(("the '# dt' line", number))
     if times is not None:
         candidates.append((f"the '{time_column}' column", _uniform_step(path, times, time_column)))
     if not candidates:

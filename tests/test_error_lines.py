@@ -79,3 +79,32 @@ def test_sizes_the_config_drives_are_bounded_naming_field_and_memory(tmp_path, c
     code, err = _config(tmp_path, f"[identification]\n{line}\n", capsys)
     assert code == 2
     assert err.startswith(f"satid: error: {field}") and f"would need {need} of memory" in err
+
+
+def _identify(tmp_path, capsys, lines_before: list[str], scale: float = 1.0,
+              options: tuple[str, ...] = ()) -> tuple[int, str]:
+    import numpy as np
+
+    from identification import Experiment, write_csv
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(300)
+    y = np.convolve(u, [0.0, 0.5, 0.25])[:300] + 0.01 * rng.standard_normal(300)
+    path = tmp_path / "d.csv"
+    write_csv(Experiment(u, y * scale, dt=0.05), path)
+    text = path.read_text().splitlines()
+    path.write_text("\n".join(lines_before + text[1:] if lines_before else text) + "\n")
+    code = main(["identify", str(path), "--orders", "1", "2", "0", "1", "--no-report",
+                 "--out", str(tmp_path / "run"), *options])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("before", "scale", "options", "expected"), [
+    ([], 1.0, ("--band", "0", "1"), "--band must be LO HI in Hz with 0 < LO < HI, got [0.0, 1.0]"),
+    ([], 1e-300, (), "column y varies by only"),
+    (["# dt = nan s"], 1.0, (), "'# dt = nan s' must be a finite number of seconds > 0"),
+])
+def test_identify_refuses_bad_records_before_writing_anything(tmp_path, capsys, before, scale,
+                                                              options, expected):
+    code, err = _identify(tmp_path, capsys, before, scale, options)
+    assert code == 2 and expected in err and err.count("\n") == 1, err
+    assert not (tmp_path / "run").exists()

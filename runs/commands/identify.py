@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from identification import (
     CampaignResult,
     CampaignSettings,
@@ -117,6 +119,8 @@ def _settings(band_hz: tuple[float, float] | None, experiment: Experiment,
               orders: dict[str, int] | None, threshold_db: float, structure: str = "armax",
               noise_integrator: bool = False) -> CampaignSettings:
     band = _default_band(experiment) if band_hz is None else tuple(band_hz)
+    if not (len(band) == 2 and all(math.isfinite(b) for b in band) and 0 < band[0] < band[1]):
+        raise ValueError(f"--band must be LO HI in Hz with 0 < LO < HI, got {list(band)}")
     nyquist = 0.5 / experiment.dt
     if band[1] >= nyquist:
         raise ValueError(f"--band must end below the Nyquist frequency {nyquist:g} Hz, "
@@ -211,6 +215,7 @@ def identify_file(
     if not Path(data).is_file():
         raise ValueError(f"data file {data} does not exist (or is not a file)")
     experiment = read_csv(data, dt=dt)
+    _check_scale(Path(data), experiment)
     if detrend != "none":
         experiment = experiment.detrend(detrend)
     if structure not in STRUCTURES:
@@ -238,6 +243,32 @@ def identify_file(
         if report:
             write_report(folder.path)
     return record, summary
+
+
+_SMALLEST_SPREAD = 1e-150  # below, squared deviations underflow to 0 in the fit
+_LARGEST_VALUE = 1e150  # above, squares overflow
+
+
+def _check_scale(path: Path, experiment: Experiment) -> None:
+    """Refuse a record the fit cannot square: a constant column, or values near 1e-300 or 1e300.
+
+    Examples
+    --------
+    >>> _check_scale(Path("d.csv"), Experiment([0.0, 1.0, 0.0], [1e-300, 0.0, 2e-300], 0.1))
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: d.csv: column y varies by only 2e-300, too little to identify (it must vary ...
+    """
+    for name, values in (("u", experiment.u), ("y", experiment.y)):
+        spread = float(np.max(values) - np.min(values))
+        largest = float(np.max(np.abs(values)))
+        if not spread > _SMALLEST_SPREAD or not largest < _LARGEST_VALUE:
+            what = (f"holds values up to {largest:.3g}" if not largest < _LARGEST_VALUE
+                    else f"varies by only {spread:.3g}, too little to identify")
+            raise ValueError(f"{path}: column {name} {what} (it must vary by more than "
+                             f"{_SMALLEST_SPREAD:g} and stay below {_LARGEST_VALUE:g} in "
+                             "magnitude: rescale it)")
 
 
 def _study_text(data: Path, dt: float, settings: CampaignSettings, detrend: str) -> str:

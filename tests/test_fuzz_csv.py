@@ -1,0 +1,77 @@
+"""Fuzz: hostile CSV records through ``satid identify`` (exit 0, or exit 2 with one safe line
+naming the file or the option).  See tests/fuzz_profile.py for the long profile."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from identification import Experiment, write_csv
+from runs.cli import main
+from tests.fuzz_profile import FUZZ, one_safe_line
+
+_RNG = np.random.default_rng(3)
+_U = _RNG.standard_normal(300)
+_Y = np.convolve(_U, [0.0, 0.5, 0.25])[:300] + 0.01 * _RNG.standard_normal(300)
+
+CELLS = st.one_of(st.sampled_from(["1e-300", "1e308", "-1e308", "nan", "inf", "", "x", "0x1p3",
+                                   "2.20", "1e-320", "9" * 400, " 1.0 "]),
+                  st.floats(allow_nan=True).map(repr), st.text(max_size=8))
+HEADERS = st.sampled_from([
+    "# dt = nan s", "# dt = 0 s", "# dt = -1 s", "# dt = 1e-300 s", "# dt = 1e300 s",
+    "# dt = 0.05", '# metadata = {"units": 5}', '# metadata = {"units": {"u": 5}}',
+    "# metadata = " + "[" * 5000 + "]" * 5000, "# metadata = " + '{"a":' * 3000 + "1" +
+    "}" * 3000, "# metadata = [1, 2]", "# metadata = nan", "# name = a\x1bb",
+    "# units: t [s], u [N m], y [rad]"])
+
+
+@st.composite
+def records(draw) -> tuple[str, list[str]]:
+    scale = draw(st.sampled_from([1.0, 1e-300, 1e300, 0.0]))
+    buffer = io.StringIO()
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "d.csv"
+        write_csv(Experiment(_U * scale if draw(st.booleans()) else _U, _Y * scale, dt=0.05),
+                  path)
+        lines = path.read_text().splitlines()
+    for _ in range(draw(st.integers(0, 3))):
+        lines.insert(draw(st.integers(0, 4)), draw(HEADERS))
+    for _ in range(draw(st.integers(0, 3))):
+        row = draw(st.integers(5, len(lines) - 1))
+        cells = lines[row].split(",")
+        cells[draw(st.integers(0, len(cells) - 1))] = draw(CELLS)
+        lines[row] = ",".join(cells)
+    if draw(st.booleans()):
+        lines = lines[:draw(st.integers(1, len(lines)))]
+    buffer.write("\n".join(lines) + "\n")
+    band = draw(st.one_of(st.none(), st.tuples(st.sampled_from(["0", "1", "-1", "1e300", "nan",
+                                                                "0.5", "3"]),
+                                                st.sampled_from(["1", "0", "5", "nan", "9"]))))
+    options = ["--band", *band] if band else []
+    return buffer.getvalue(), options
+
+
+@FUZZ
+@given(records())
+def test_any_record_is_identified_or_refused_in_one_line_naming_the_file(case):
+    text, options = case
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "d.csv"
+        path.write_text(text, encoding="utf-8")
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = main(["identify", str(path), "--orders", "1", "2", "0", "1", "--no-report",
+                         "--out", str(Path(folder) / "run"), *options])
+        if code == 0:
+            return
+        assert code == 2
+        line = one_safe_line(err.getvalue())
+        assert str(path) in line or "--band" in line or "--dt" in line, line
+        if "--band" not in line and "--dt" not in line:
+            assert not (Path(folder) / "run").exists(), line  # validated before writing
