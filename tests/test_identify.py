@@ -87,6 +87,8 @@ def test_daisy_robot_arm_needs_dt_then_identifies(tmp_path, capsys):
     assert code == 0
     printed = capsys.readouterr().out
     assert "ARMAX na=" in printed and "1024 samples" in printed and "pole" in printed
+    assert "order selection by BIC (smallest wins; * chosen)" in printed
+    assert sum(line.startswith("* ") for line in printed.splitlines()) == 1
     # The arm's lightly damped resonances: the selected model has several in band.
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert sum(m["kind"] == "pole" and m["damping"] < 0.1 for m in summary["modes"]) >= 2
@@ -157,3 +159,24 @@ def test_bad_structure_options_are_one_line(tmp_path, argv, message):
     with pytest.raises(ValueError, match=message):
         identify_command.execute(_parse([str(tmp_path / "d.csv"), *argv,
                                          "--out", str(tmp_path / "run"), "--no-report"]))
+
+
+def test_units_label_the_report_and_the_band_follows_the_input(tmp_path):
+    """--units reach summary.json; the default band ends where the input's power ends.
+
+    The input is white noise low-passed at 1 Hz (sixth order, 20 dB down at 1.47 Hz): the
+    old default (0.8 x Nyquist = 8 Hz) reached far beyond it.
+    """
+    from scipy import signal as sig
+
+    rng = np.random.default_rng(5)
+    u = sig.lfilter(*sig.butter(6, 1.0, fs=20.0), rng.standard_normal(6000))
+    y = sig.lfilter([0.0, 0.1], [1.0, -0.9], u) + 1e-4 * rng.standard_normal(6000)
+    write_csv(Experiment(u, y, dt=0.05), tmp_path / "d.csv")
+    code = identify_command.execute(_parse([str(tmp_path / "d.csv"), "--orders", "1", "1", "0",
+                                            "1", "--units", "N m", "rad", "--out",
+                                            str(tmp_path / "run"), "--no-report"]))
+    assert code == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert (summary["signals"]["input_unit"], summary["signals"]["output_unit"]) == ("N m", "rad")
+    assert 1.2 < summary["band_hz"][1] < 1.7

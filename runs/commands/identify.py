@@ -29,7 +29,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,16 +43,20 @@ from identification import (
     SettingError,
     read_csv,
 )
+from identification.etfe import etfe
 from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
+from identification.order import ModelSelection, select_model
 from identification.structures import ORDER_NAMES, STRUCTURES
 from runs.campaign import summarise
 from runs.console import mode_table, verdict_lines
+from runs.report.figures import COHERENCE_MIN
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
 
-__all__ = ["HELP", "MeasuredInput", "add_arguments", "execute", "identify_file", "parse_orders"]
+__all__ = ["HELP", "MeasuredInput", "add_arguments", "bic_table", "default_band", "execute",
+           "identify_file", "parse_orders", "selection_rows"]
 
 HELP = "identify a model (ARMAX, BJ, OE, ARX) from a measured data file and write its report"
 
@@ -110,15 +114,42 @@ def parse_orders(values: list[str], structure: str = "armax") -> dict[str, int] 
 _DEFAULT_ORDERS = {"na": 8, "nb": 8, "nc": 8, "nd": 8, "nf": 8, "nk": 1}
 
 
-def _default_band(experiment: Experiment) -> tuple[float, float]:
-    """Ten periods of the record up to 0.8 x Nyquist."""
-    return 10.0 / experiment.duration, 0.8 * 0.5 / experiment.dt
+def default_band(experiment: Experiment) -> tuple[float, float]:
+    """The band the record can tell about: where its input has power and the output follows.
+
+    From an ETFE of the record (Hann segments of at most a quarter of it): the span of the
+    frequencies where the input spectrum is within 20 dB of its peak and the coherence is at
+    least :data:`runs.report.figures.COHERENCE_MIN`, kept within ten periods of the record and
+    0.8 x Nyquist.  When no frequency qualifies, that outer span itself.
+
+    Examples
+    --------
+    White noise low-passed at 1 Hz (sixth order, 20 dB down at 1.47 Hz) at dt = 0.05 s: the
+    band stops there, not at 8 Hz (0.8 Nyquist) where the input has no power.
+
+    >>> from scipy import signal
+    >>> rng = np.random.default_rng(0)
+    >>> u = signal.lfilter(*signal.butter(6, 1.0, fs=20.0), rng.standard_normal(8000))
+    >>> y = signal.lfilter([0.0, 0.1], [1.0, -0.9], u) + 1e-4 * rng.standard_normal(8000)
+    >>> low, high = default_band(Experiment(u, y, dt=0.05))
+    >>> bool(low < 0.05), bool(1.3 < high < 1.6)
+    (True, True)
+    """
+    low, high = 10.0 / experiment.duration, 0.8 * 0.5 / experiment.dt
+    segment = 2 ** int(np.floor(np.log2(max(len(experiment) / 4, 16))))
+    result = etfe(experiment, nperseg=segment)
+    excited = result.input_spectrum >= 1e-2 * np.max(result.input_spectrum)
+    usable = excited & (np.nan_to_num(result.coherence) >= COHERENCE_MIN)
+    usable &= (result.f_hz >= low) & (result.f_hz <= high)
+    if not usable.any():
+        return low, high
+    return max(low, float(result.f_hz[usable][0])), min(high, float(result.f_hz[usable][-1]))
 
 
 def _settings(band_hz: tuple[float, float] | None, experiment: Experiment,
               orders: dict[str, int] | None, threshold_db: float, structure: str = "armax",
               noise_integrator: bool = False) -> CampaignSettings:
-    band = _default_band(experiment) if band_hz is None else tuple(band_hz)
+    band = default_band(experiment) if band_hz is None else tuple(band_hz)
     if not (len(band) == 2 and all(math.isfinite(b) for b in band) and 0 < band[0] < band[1]):
         raise ValueError(f"--band must be LO HI in Hz with 0 < LO < HI, got {list(band)}")
     nyquist = 0.5 / experiment.dt
@@ -151,6 +182,7 @@ def identify_file(
     threshold_db: float = -20.0,
     detrend: str = "constant",
     report: bool = True,
+    unit_names: tuple[str, str] | None = None,
     structure: str = "armax",
     noise_integrator: bool = False,
 ) -> tuple[IterationRecord, dict[str, Any]]:
@@ -168,7 +200,8 @@ def identify_file(
         ARMAX orders, the structure's orders by name (:func:`parse_orders`), or None to
         choose them by BIC with ``nk = 1``.
     band_hz : (float, float), optional
-        Band of interest [Hz]; default from ten periods of the record to 0.8 x Nyquist.
+        Band of interest [Hz]; default where the input has power and the coherence is high
+        (:func:`default_band`).
     threshold_db : float
         Uncertainty threshold the report draws [dB], < 0.
     detrend : {"none", "constant", "linear"}
@@ -179,6 +212,9 @@ def identify_file(
         Model structure.
     noise_integrator : bool
         A fixed integrator in the noise model (not for OE).
+    unit_names : (str, str), optional
+        Units of u and y for the report's labels (``--units``); default the CSV's own
+        ``# units`` line, else none.
 
     Returns
     -------
@@ -227,7 +263,15 @@ def identify_file(
     excitation = MeasuredInput(settings.band_hz, experiment.duration, {"source": str(data)})
     with exclusive(folder.path):
         folder.claim(_study_text(Path(data), experiment.dt, settings, detrend))
-        record = evaluate_iteration(1, excitation, [experiment], settings)
+        selection = None
+        if settings.order_selection == "auto":  # the BIC table is kept for the console
+            selection = select_model([experiment], (settings.structure,), criterion="bic",
+                                     nk=settings.nk, integrator=settings.noise_integrator)
+            chosen = selection.orders[selection.chosen_index]
+            record = evaluate_iteration(1, excitation, [experiment], replace(
+                settings, order_selection="fixed", **chosen))
+        else:
+            record = evaluate_iteration(1, excitation, [experiment], settings)
         folder.save_experiment(1, excitation, experiment)
         folder.save_iteration(record)
         folder.save_model(record.model)
@@ -237,8 +281,11 @@ def identify_file(
                                 stop_reason="measured data", transitions=())
         summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
         units = experiment.metadata.get("units", {})
-        summary["signals"] = {"input_name": "u", "input_unit": units.get("u", ""),
-                              "output_name": "y", "output_unit": units.get("y", "")}
+        given = units if unit_names is None else dict(zip("uy", unit_names, strict=True))
+        summary["signals"] = {"input_name": "u", "input_unit": given.get("u", ""),
+                              "output_name": "y", "output_unit": given.get("y", "")}
+        if selection is not None:
+            summary["order_selection"] = selection_rows(selection)
         folder.write_json("summary.json", summary)
         if report:
             write_report(folder.path)
@@ -271,6 +318,49 @@ def _check_scale(path: Path, experiment: Experiment) -> None:
                              "magnitude: rescale it)")
 
 
+def selection_rows(selection: ModelSelection) -> list[dict[str, Any]]:
+    """The candidates of an order selection as ``summary.json`` rows (BIC, chosen flag).
+
+    Examples
+    --------
+    >>> from scipy import signal
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(600)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + 0.05 * rng.standard_normal(600)
+    >>> rows = selection_rows(select_model(Experiment(u, y, dt=0.1), ("arx",), max_order=2))
+    >>> [row["orders"] for row in rows], [row["chosen"] for row in rows].count(True)
+    ([{'na': 1, 'nb': 1, 'nk': 1}, {'na': 2, 'nb': 2, 'nk': 1}], 1)
+    """
+    return [{"structure": structure, "orders": dict(orders), "n_parameters": int(count),
+             "bic": float(bic), "stable": bool(stable), "converged": bool(converged),
+             "chosen": k == selection.chosen_index}
+            for k, (structure, orders, count, bic, stable, converged) in enumerate(zip(
+                selection.structures, selection.orders, selection.n_parameters, selection.bic,
+                selection.stable, selection.converged, strict=True))]
+
+
+def bic_table(rows: list[dict[str, Any]]) -> list[str]:
+    """Console lines of the order selection: every candidate's BIC, the chosen one marked.
+
+    Examples
+    --------
+    >>> print("\\n".join(bic_table([
+    ...     {"structure": "arx", "orders": {"na": 1, "nb": 1, "nk": 1}, "n_parameters": 2,
+    ...      "bic": -1234.5, "stable": True, "converged": True, "chosen": True}])))
+    order selection by BIC (smallest wins; * chosen)
+      structure  orders                 params          BIC
+    * arx        na=1 nb=1 nk=1              2      -1234.5
+    """
+    lines = ["order selection by BIC (smallest wins; * chosen)",
+             f"  {'structure':10} {'orders':22} {'params':>6} {'BIC':>12}"]
+    for row in rows:
+        orders = " ".join(f"{k}={v}" for k, v in row["orders"].items())
+        flags = "" if row["stable"] and row["converged"] else "  (unstable or not converged)"
+        lines.append(f"{'*' if row['chosen'] else ' '} {row['structure']:10} {orders:22} "
+                     f"{row['n_parameters']:6d} {row['bic']:12.1f}{flags}")
+    return lines
+
+
 def _study_text(data: Path, dt: float, settings: CampaignSettings, detrend: str) -> str:
     identification = {**settings.all_orders(), "structure": settings.structure,
                       "noise_integrator": settings.noise_integrator,
@@ -301,13 +391,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the structure's orders (armax NA NB NC NK, arx NA NB NK, oe NB NF "
                              "NK, bj NB NC ND NF NK), or 'auto' (BIC, NK = 1); default 8s, NK 1")
     parser.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"),
-                        help="band of interest [Hz] (default: 10 / duration to 0.8 Nyquist)")
+                        help="band of interest [Hz] (default: where the input has power and the "
+                             "coherence is >= 0.5, within 10 / duration and 0.8 Nyquist)")
     parser.add_argument("--threshold-db", type=float, default=-20.0,
                         help="uncertainty threshold drawn in the report [dB]")
     parser.add_argument("--detrend", choices=_DETRENDS, default="constant",
                         help="remove the mean (default) or a line from u and y, or nothing")
     parser.add_argument("--out", type=Path, help="run folder (default: out/identify-<file>)")
     parser.add_argument("--no-report", action="store_true", help="skip figures and report.html")
+    parser.add_argument("--units", nargs=2, metavar=("U_UNIT", "Y_UNIT"),
+                        help="units of u and y for the report's axes, e.g. --units 'N m' rad "
+                             "(default: the CSV's '# units' line, else none)")
 
 
 def execute(args: argparse.Namespace) -> int:
@@ -344,12 +438,15 @@ def execute(args: argparse.Namespace) -> int:
         args.data, out, dt=args.dt, orders=orders,
         band_hz=tuple(args.band) if args.band else None, threshold_db=args.threshold_db,
         detrend=args.detrend, report=not args.no_report, structure=args.structure,
-        noise_integrator=args.noise_integrator)
+        noise_integrator=args.noise_integrator,
+        unit_names=tuple(args.units) if args.units else None)
     model = record.model
     print(f"{model.label}, dt = {model.dt:g} s, {len(record.experiment)} samples; max "
           f"weighted uncertainty {record.max_weighted_db:.1f} dB at "
           f"{record.worst_frequency_hz:.3g} Hz")
     print("\n".join([*verdict_lines(summary, threshold=False), *mode_table(summary["modes"])]))
+    if "order_selection" in summary:
+        print("\n".join(bic_table(summary["order_selection"])))
     tail = "" if args.no_report else f"  (report: {out / 'report.html'})"
     print(f"run folder: {out}{tail}")
     return 0
