@@ -10,11 +10,14 @@ longer campaign by hand::
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+from collections.abc import Sequence
 
 from hypothesis import HealthCheck, settings
 
-__all__ = ["FUZZ", "one_safe_line"]
+__all__ = ["FUZZ", "one_safe_line", "run_cli"]
 
 _EXAMPLES = {"ci": 40, "long": 2000}
 FUZZ = settings(max_examples=_EXAMPLES[os.environ.get("SATID_FUZZ", "ci")], deadline=None,
@@ -30,3 +33,13 @@ def one_safe_line(err: str) -> str:
     assert line.startswith("satid: error: "), repr(line[:300])
     assert "\x1b" not in line and "\r" not in line and len(line) < 1200
     return line
+
+
+def run_cli(args: Sequence[str]) -> tuple[int, str, str]:
+    """``runs.cli.main(args)`` in this process: (exit code, stdout, stderr)."""
+    from runs.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        code = main(list(args))
+    return code, out.getvalue(), err.getvalue()

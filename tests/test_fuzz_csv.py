@@ -3,7 +3,6 @@ naming the file or the option).  See tests/fuzz_profile.py for the long profile.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import tempfile
 from pathlib import Path
@@ -13,8 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from identification import Experiment, write_csv
-from runs.cli import main
-from tests.fuzz_profile import FUZZ, one_safe_line
+from tests.fuzz_profile import FUZZ, one_safe_line, run_cli
 
 _RNG = np.random.default_rng(3)
 _U = _RNG.standard_normal(300)
@@ -64,14 +62,12 @@ def test_any_record_is_identified_or_refused_in_one_line_naming_the_file(case):
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "d.csv"
         path.write_text(text, encoding="utf-8")
-        err = io.StringIO()
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            code = main(["identify", str(path), "--orders", "1", "2", "0", "1", "--no-report",
-                         "--out", str(Path(folder) / "run"), *options])
+        code, _, err = run_cli(["identify", str(path), "--orders", "1", "2", "0", "1",
+                                "--no-report", "--out", str(Path(folder) / "run"), *options])
         if code == 0:
             return
         assert code == 2
-        line = one_safe_line(err.getvalue())
+        line = one_safe_line(err)
         assert str(path) in line or "--band" in line or "--dt" in line, line
         if "--band" not in line and "--dt" not in line:
             assert not (Path(folder) / "run").exists(), line  # validated before writing

@@ -3,8 +3,6 @@ safe line naming the file or the field).  See tests/fuzz_profile.py for the long
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import tempfile
 from pathlib import Path
@@ -12,9 +10,8 @@ from pathlib import Path
 from hypothesis import given
 from hypothesis import strategies as st
 
-from runs.cli import main
 from runs.study import StudyConfig
-from tests.fuzz_profile import FUZZ, one_safe_line
+from tests.fuzz_profile import FUZZ, one_safe_line, run_cli
 from tomlconfig import dumps_toml, to_dict
 
 DEFAULT = to_dict(StudyConfig())
@@ -82,14 +79,12 @@ def test_any_study_file_is_accepted_or_refused_in_one_line_naming_a_field(case):
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "study.toml"
         path.write_text(text, encoding="utf-8")
-        err, out = io.StringIO(), io.StringIO()
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            code = main(["config", str(path)])
+        code, out, err = run_cli(["config", str(path)])
     if code == 0:
-        StudyConfig.from_toml_text(out.getvalue())  # what config printed reads back
+        StudyConfig.from_toml_text(out)  # what config printed reads back
         return
     assert code == 2
-    line = one_safe_line(err.getvalue())
+    line = one_safe_line(err)
     tables = ("spacecraft", "testbed", "gyro", "identification", "run")
     assert (str(path) in line or any(f"{t}." in line or f"{t}[" in line for t in tables)
             or any(name in line for name in names)), line

@@ -36,12 +36,14 @@ from gyro import (
 )
 from gyro.config import INTERNAL_RATE, PRESETS
 from gyro.plot import plot_allan
+from identification.sizes import sample_count, size_problem
 
 __all__ = ["HELP", "add_arguments", "execute", "preset_values"]
 
 HELP = "simulate a static gyro record and print and plot its Allan deviation coefficients"
 
 _NAMES = ("arw", "bias_instability", "rate_random_walk", "quantization")
+_ARRAYS_PER_SAMPLE = 16  # rate, angle, noise terms and Allan clusters held at once
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -103,12 +105,21 @@ def execute(args: argparse.Namespace) -> int:
     Traceback (most recent call last):
     ...
     ValueError: --hours must be a positive number, got 0.0
+    >>> execute(parser.parse_args(["--hours", "1e9"]))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --hours = 1e+09 asks for 3.6e+14 samples at 100 Sps, which would need ...
     """
     if not (math.isfinite(args.hours) and args.hours > 0):
         raise ValueError(f"--hours must be a positive number, got {args.hours!r}")
     config = GyroConfig(preset=args.preset, output_rate=args.rate)
     rng = np.random.default_rng(args.seed)
     duration = args.hours * 3600.0
+    # three axes of rate, angle and Allan working arrays, 8 bytes each, per output sample
+    problem = size_problem(args.hours, sample_count(duration, 1.0 / config.output_rate),
+                           3 * 8 * _ARRAYS_PER_SAMPLE, f"samples at {config.output_rate:g} Sps")
+    if problem:
+        raise ValueError(f"--hours {problem}")
     if args.full:
         steps = math.floor(duration * config.output_rate) + 1
         record = Gyro(config, rng).measure(np.zeros((steps, 3)), 1.0 / config.output_rate)
