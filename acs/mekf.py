@@ -397,10 +397,14 @@ class Mekf:
 
 def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
     array = np.asarray(covariance, dtype=float)
-    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+    if array.shape != (3, 3):
         raise ValueError(f"covariance must be a finite 3 x 3 matrix [rad^2], got shape "
                          f"{array.shape}")
-    if np.max(np.abs(array - array.T)) > 1e-9 * np.max(np.abs(array)) or \
-            np.linalg.eigvalsh(array)[0] <= 0:
+    (a, b, c), (d, e, f), (g, h, i) = array.tolist()
+    if not math.isfinite(a + b + c + d + e + f + g + h + i):
+        raise ValueError("covariance must be a finite 3 x 3 matrix [rad^2]")
+    scale = max(abs(a), abs(e), abs(i))
+    if max(abs(b - d), abs(c - g), abs(f - h)) > 1e-9 * scale or not (
+            a > 0 and a * e - b * d > 0 and np.linalg.det(array) > 0):
         raise ValueError("covariance must be symmetric positive definite")
     return array

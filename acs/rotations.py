@@ -145,10 +145,19 @@ def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np
     ValueError: attitude must be a rotation matrix (orthonormal, det +1)
     """
     array = np.asarray(matrix, dtype=float)
-    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+    if array.shape != (3, 3):
         raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got shape "
                          f"{array.shape}")
-    if np.max(np.abs(array.T @ array - np.eye(3))) > tolerance or np.linalg.det(array) < 0:
+    a, b, c = array.tolist()
+    if not math.isfinite(sum(a) + sum(b) + sum(c)):
+        raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got non-finite "
+                         "entries")
+    rows = (a, b, c)
+    gram = max(abs(sum(x * y for x, y in zip(rows[i], rows[j], strict=True)) - (i == j))
+               for i in range(3) for j in range(i, 3))
+    det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+           + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    if gram > tolerance or det < 0:
         raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
     return array
 

@@ -29,6 +29,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -43,6 +44,7 @@ __all__ = ["GyroStream", "impulse_response"]
 _RANGE_MARGIN = 1.0 * DEG  # rad/s kept below the range for the bias and noise
 
 
+@functools.lru_cache(maxsize=16)
 def impulse_response(config: GyroConfig, per_output: int) -> np.ndarray:
     """Weights ``c_s`` of input sample ``(m + 1) K - s`` in output ``m`` (no noise, no errors).
 
@@ -81,7 +83,9 @@ def impulse_response(config: GyroConfig, per_output: int) -> np.ndarray:
         weights[s] = gyro.measure(record, 1.0 / (ideal.output_rate * per_output)).delta_angle[
             probed, 0]
     last = int(np.max(np.nonzero(weights)[0]))
-    return weights[:last + 1]
+    weights = weights[:last + 1]
+    weights.flags.writeable = False  # cached: shared by every caller
+    return weights
 
 
 class GyroStream:

@@ -19,6 +19,7 @@ from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
 from identification.residuals import ResidualTests
+from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
 from runs.experimenters.truth import rigid_inertia, sampled_response
@@ -109,7 +110,7 @@ def run_study(
             experimenter,
             study.campaign_settings(),
             recorded=folder.experiments(),
-            on_experiment=folder.save_experiment,
+            on_experiment=_saver(folder, experimenter),
             on_iteration=folder.save_iteration,
             log=log,
             certifier=certify,
@@ -127,6 +128,17 @@ def run_study(
         if report:
             write_report(folder.path)
     return result, summary
+
+
+def _saver(folder: RunFolder, experimenter: Experimenter
+           ) -> Callable[[int, Any, Any], None]:
+    """Store each new experiment, and its flight record when the plant flew a closed loop."""
+    def save(index: int, excitation: Any, experiment: Any) -> None:
+        folder.save_experiment(index, excitation, experiment)
+        flight = getattr(experimenter, "last_flight", None)
+        if flight is not None:
+            folder.save_flight(index, flight_arrays(flight))
+    return save
 
 
 def signals(study: StudyConfig) -> dict[str, str]:
@@ -162,7 +174,8 @@ def simulated_experimenter(study: StudyConfig) -> Experimenter:
         controller = AttitudeHold(rigid_inertia(study.spacecraft),
                                   study.run.controller_bandwidth_hz, study.run.controller_damping)
     return SimulatedSpacecraft(study.spacecraft, study.gyro, study.run.seed,
-                               controller=controller)
+                               controller=controller, star_tracker=study.star_tracker,
+                               attitude_determination=study.run.attitude_determination)
 
 
 def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:

@@ -299,6 +299,27 @@ class RunFolder:
                             metadata=np.array(json.dumps(meta)))
         atomic_write(self.path / "experiments" / f"{index:02d}.npz", buffer)
 
+    def save_flight(self, index: int, arrays: dict[str, np.ndarray]) -> None:
+        """Store the flight record (attitude estimate, errors, torques) of experiment ``index``."""
+        atomic_write(self.path / "attitude" / f"{index:02d}.npz", _npz_bytes(**arrays))
+
+    def flights(self) -> dict[int, dict[str, np.ndarray]]:
+        """The stored flight records by experiment index (empty for an open-loop run).
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> folder = RunFolder(tempfile.mkdtemp())
+        >>> folder.save_flight(1, {"t": np.arange(3.0)})
+        >>> folder.flights()[1]["t"].tolist()
+        [0.0, 1.0, 2.0]
+        """
+        found = {}
+        for path in sorted((self.path / "attitude").glob("[0-9][0-9].npz")):
+            with np.load(path) as data:
+                found[int(path.stem)] = {name: data[name] for name in data.files}
+        return found
+
     def experiments(self) -> list[Experiment]:
         """Load the stored experiments 1, 2, ... up to the first missing one."""
         found = []

@@ -12,9 +12,11 @@ True
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["body_rate", "cardan_matrix"]
+__all__ = ["body_rate", "body_rate_of", "cardan_matrix"]
 
 
 def cardan_matrix(angles: np.ndarray) -> np.ndarray:
@@ -68,3 +70,20 @@ def body_rate(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
     cc, sc = np.cos(angles[..., 2]), np.sin(angles[..., 2])
     da, db, dc = rates[..., 0], rates[..., 1], rates[..., 2]
     return np.stack([cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc], axis=-1)
+
+
+def body_rate_of(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """:func:`body_rate` of one state in plain floats (a sensor sampling every step).
+
+    Equal to :func:`body_rate` to rounding (libm against numpy's vector sine and cosine).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> body_rate_of(np.array([0.3, 0.0, np.pi / 2]), np.array([1.0, 0.0, 0.0])).round(12).tolist()
+    [0.0, -1.0, 0.0]
+    """
+    _, b, c = angles.tolist()
+    da, db, dc = rates.tolist()
+    cb, sb, cc, sc = math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    return np.array([cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc])

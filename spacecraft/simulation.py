@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft.cardan import body_rate, cardan_matrix
+from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix
 from spacecraft.config import SpacecraftConfig
 from spacecraft.exudyn_model import (
     PeriodStart,
@@ -220,7 +220,7 @@ class _PeriodController(PeriodStart):
             data = mbs.systemData
             q = data.GetODE2Coordinates()
             v = data.GetODE2Coordinates_t()
-            self.monitor(step, body_rate(q[_ANGLES], v[_ANGLES]))
+            self.monitor(step, body_rate_of(q[_ANGLES], v[_ANGLES]))
 
     def _rezero(self, mbs, step: int, q: np.ndarray, v: np.ndarray) -> None:
         exu = exudyn_module()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -63,7 +64,10 @@ def test_attitude_hold_settles_a_roll_error_like_a_second_order_loop():
 
 def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_path):
     def study(closed: bool) -> StudyConfig:
-        run = {"closed_loop": closed, "controller_bandwidth_hz": 0.03, "seed": 3}
+        # On the true attitude: the hold's D term on the gyro's period-mean rate (MEKF) lags
+        # the chirp's in-band rate and may touch the torque limit, which this test excludes.
+        run = {"closed_loop": closed, "controller_bandwidth_hz": 0.03, "seed": 3,
+               "attitude_determination": "truth"}
         return StudyConfig.from_dict({"identification": SHORT, "run": run})
 
     _, closed = run_study(study(True), tmp_path / "closed", report=False)
@@ -88,6 +92,33 @@ def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_pa
         k: v for k, v in closed.items() if k != "wall_seconds"}
     summary = json.loads((tmp_path / "closed" / "summary.json").read_text())
     assert summary["iterations"] == closed["iterations"]
+
+
+def test_mekf_closed_loop_campaign_reaches_the_threshold_and_reports_pointing(tmp_path):
+    """The closed-loop default study on the MEKF (the default attitude determination): the
+    threshold is reached, both modes within 0.5 % of truth, every experiment's flight record is
+    kept (the filter consistent off the excited axis) and the report shows the attitude figure
+    and the pointing table."""
+    study = StudyConfig.from_toml(Path(__file__).parents[1] / "studies" / "closed_loop.toml")
+    assert study.run.attitude_determination == "mekf"
+    _, summary = run_study(study, tmp_path / "run")
+    assert summary["reached_threshold"]
+    errors = [abs(row["error_percent"]) for row in summary["mode_errors"]]
+    assert len(errors) == 2 and max(errors) < 0.5
+    folder = RunFolder(tmp_path / "run")
+    flights = folder.flights()
+    assert sorted(flights) == list(range(1, summary["iterations"] + 1))
+    first = flights[1]
+    sigma, error = first["attitude_sigma"][200:], first["knowledge_error"][200:]
+    # y and z: consistent (99.7 % expected inside 3 sigma).  x, the excited axis: the gyro's
+    # moving average delays its delta angles by ~32 ms, which the filter does not model, so the
+    # x estimate lags the excitation's motion by that much (14 arcsec RMS here, sigma 5.5).
+    assert np.all(np.mean(np.abs(error[:, 1:]) <= 3 * sigma[:, 1:], axis=0) > 0.97)
+    arcsec = math.pi / 180 / 3600
+    assert np.sqrt(np.mean(error[:, 0] ** 2)) < 25 * arcsec
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert "<h2>Pointing</h2>" in page and "APE (99.73 %)" in page
+    assert (tmp_path / "run" / "figures" / "attitude.png").stat().st_size > 10_000
 
 
 def test_closed_loop_settings_are_checked():

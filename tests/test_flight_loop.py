@@ -28,7 +28,8 @@ def test_step_monitor_sees_every_fine_rate_sample_while_the_loop_runs():
     result = plant.simulate(torque, 0.05, plant.rest_state(bus_rate=(0.0, 0.01, 0.0)),
                             monitor=lambda step, rate: seen.append((step, rate.copy())))
     assert [s for s, _ in seen] == list(range(60))
-    np.testing.assert_array_equal(np.array([r for _, r in seen]), result.fine_bus_rate[:-1])
+    np.testing.assert_allclose(np.array([r for _, r in seen]), result.fine_bus_rate[:-1],
+                               rtol=1e-13, atol=1e-18)
 
 
 def test_truth_loop_holds_the_command_one_period_and_tracks_a_step_like_the_design():

@@ -48,7 +48,7 @@ from gyro.stream import GyroStream
 from identification import Excitation
 from spacecraft import Spacecraft
 
-__all__ = ["ClosedLoopResult", "Controller", "Reference", "filter_noise", "fly",
+__all__ = ["ClosedLoopResult", "Controller", "Reference", "filter_noise", "flight_arrays", "fly",
            "simulate_closed_loop", "true_bias"]
 
 Controller = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
@@ -125,6 +125,31 @@ class ClosedLoopResult:
     def pointing_error(self) -> np.ndarray:
         """Body-axis rotation vector from the true attitude to the target [rad]."""
         return rotation_vectors(np.einsum("kji,kjl->kil", self.attitude, self.reference))
+
+
+def flight_arrays(flight: ClosedLoopResult) -> dict[str, np.ndarray]:
+    """What a run folder keeps of a closed-loop experiment (``attitude/NN.npz``).
+
+    The estimate and its error against truth, the filter's sigmas, bias estimate and true
+    bias, pointing error, torques and wheel momentum, all at the period starts ``t``.
+
+    Examples
+    --------
+    >>> from acs import AttitudeHold
+    >>> from runs.study import StudyConfig
+    >>> run = simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5)
+    >>> sorted(flight_arrays(run))  # doctest: +NORMALIZE_WHITESPACE
+    ['applied_torque', 'attitude_sigma', 'bias_estimate', 'bias_sigma', 'commanded_torque',
+     'estimated_attitude', 'knowledge_error', 'pointing_error', 't', 'true_bias',
+     'wheel_momentum']
+    """
+    sigma = np.sqrt(np.diagonal(flight.covariance, axis1=1, axis2=2))
+    return {"t": flight.t, "estimated_attitude": flight.estimated_attitude,
+            "knowledge_error": flight.knowledge_error, "pointing_error": flight.pointing_error,
+            "attitude_sigma": sigma[:, :3], "bias_sigma": sigma[:, 3:],
+            "bias_estimate": flight.bias_estimate, "true_bias": flight.true_bias,
+            "commanded_torque": flight.commanded_torque,
+            "applied_torque": flight.applied_torque, "wheel_momentum": flight.wheel_momentum}
 
 
 def true_bias(config: GyroConfig, rng_seed: Sequence[int], count: int) -> np.ndarray:

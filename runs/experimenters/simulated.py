@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from acs import StarTrackerConfig
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
+from runs.experimenters.closed_loop import GYRO_STREAM as _GYRO_STREAM
+from runs.experimenters.closed_loop import ClosedLoopResult, fly
 from spacecraft import Spacecraft, SpacecraftConfig
 from spacecraft.simulation import Feedback
 
 __all__ = ["SimulatedSpacecraft"]
 
-_GYRO_STREAM = 1  # second word of the gyro's seed sequence: (seed, _GYRO_STREAM, iteration)
 
 
 class SimulatedSpacecraft:
@@ -36,7 +38,13 @@ class SimulatedSpacecraft:
     axis : int
         Wheel (and gyro axis) that carries the excitation: 0 = x.
     controller : Feedback, optional
-        An attitude controller in the loop (:class:`acs.attitude_hold.AttitudeHold`).
+        An attitude controller in the loop (:class:`acs.attitude_hold.AttitudeHold`), flown
+        by :func:`runs.experimenters.closed_loop.fly`: its command is held over the next
+        period, on the ``attitude_determination`` (``"mekf"`` from the gyro and the star
+        tracker, or ``"truth"``); the run's record is kept as :attr:`last_flight`.
+    star_tracker : acs.StarTrackerConfig, optional
+        The star tracker of the closed loop (default ``StarTrackerConfig()``).
+    attitude_determination : {"mekf", "truth"}
 
     The experiment's input ``u`` is the torque the axis' wheel applied: the excitation, plus
     the controller's command in closed loop (what the identification must see, the direct
@@ -60,12 +68,17 @@ class SimulatedSpacecraft:
     """
 
     def __init__(self, spacecraft: SpacecraftConfig, gyro: GyroConfig, seed: int, axis: int = 0,
-                 controller: Feedback | None = None):
+                 controller: Feedback | None = None,
+                 star_tracker: StarTrackerConfig | None = None,
+                 attitude_determination: str = "mekf"):
         self.plant = Spacecraft(spacecraft)
         self.gyro = gyro
         self.seed = seed
         self.axis = axis
         self.controller = controller
+        self.star_tracker = StarTrackerConfig() if star_tracker is None else star_tracker
+        self.attitude_determination = attitude_determination
+        self.last_flight: ClosedLoopResult | None = None
 
     def run(self, excitation: Excitation) -> Experiment:
         """Apply the excitation's torque on the chosen wheel and return the gyro record."""
@@ -75,25 +88,35 @@ class SimulatedSpacecraft:
                              f"{period} s")
         torque = np.zeros((len(excitation), 3))
         torque[:, self.axis] = excitation.u
-        result = self.plant.simulate(torque, period, feedback=self.controller)
         iteration = int(excitation.metadata.get("iteration", 0))
-        gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration]))
-        substeps = self.plant.config.substeps
-        # One control period of rest before t = 0 gives the sample read at t = 0.
-        rest = np.repeat(result.fine_bus_rate[:1], substeps, axis=0)
-        measured = gyro.measure(np.vstack([rest, result.fine_bus_rate]), result.fine_dt)
-        y = measured.delta_angle[: len(excitation), self.axis]
-        wheel = result.wheel_speed[:, self.axis]
-        applied = result.applied_torque[:, self.axis]
-        commanded = result.commanded_torque[:, self.axis]
+        if self.controller is None:
+            result = self.plant.simulate(torque, period)
+            gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration]))
+            substeps = self.plant.config.substeps
+            # One control period of rest before t = 0 gives the sample read at t = 0.
+            rest = np.repeat(result.fine_bus_rate[:1], substeps, axis=0)
+            measured = gyro.measure(np.vstack([rest, result.fine_bus_rate]), result.fine_dt)
+            delta, wheel = measured.delta_angle[: len(excitation)], result.wheel_speed
+            applied, commanded = result.applied_torque, result.commanded_torque
+            rate, attitude = result.bus_rate, result.attitude
+        else:
+            flight = fly(self.plant, self.gyro, self.star_tracker, self.attitude_determination,
+                         self.controller, torque, [self.seed, iteration])
+            self.last_flight = flight
+            delta, applied, commanded = (flight.delta_angle, flight.applied_torque,
+                                         flight.commanded_torque)
+            wheel = flight.wheel_momentum / self.plant._spin
+            rate, attitude = flight.rate, flight.attitude
+        y = delta[:, self.axis]
+        applied, commanded = applied[:, self.axis], commanded[:, self.axis]
         metadata = {
             "iteration": iteration,
-            "max_wheel_speed": float(np.max(np.abs(wheel))),
+            "max_wheel_speed": float(np.max(np.abs(wheel[:, self.axis]))),
             "max_applied_torque": float(np.max(np.abs(applied))),
             "torque_limited": bool(np.any(np.abs(applied - commanded) > 1e-12)),
-            "max_bus_rate": float(np.max(np.abs(result.bus_rate))),
+            "max_bus_rate": float(np.max(np.abs(rate))),
             "max_attitude_angle": float(np.max(np.arccos(np.clip(
-                (np.trace(result.attitude, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))),
+                (np.trace(attitude, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))),
         }
         return Experiment(applied, y, period, name=f"{iteration:02d} {excitation.kind}",
                           metadata=metadata)

@@ -38,7 +38,7 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import PolynomialModel
 from identification.settings import CampaignSettings
-from runs.report import design, figures, synthesis
+from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 
@@ -248,6 +248,9 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         f"v = (C/A) e on the {signals.described('output')}, with its 95 % confidence band; "
         f"shaded: band of interest {band}."))
     plan += synthesis.figure_plan(run.folder)
+    flights = run.folder.flights()
+    if any(np.any(record["attitude_sigma"] > 0) for record in flights.values()):
+        plan.append(("attitude", lambda: attitude.attitude_figure(flights), attitude.CAPTION))
     return plan
 
 
@@ -375,8 +378,12 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
         *_synthesis_section(run.folder),
-        "<h2>Figures</h2>",
     ]
+    pointing = attitude.pointing_rows(run.folder.flights())
+    if pointing:
+        parts += ["<h2>Pointing</h2>", f'<p class="sub">{_e(attitude.POINTING_NOTE)}</p>',
+                  _table(["figure", "x", "y", "z", "unit"], pointing)]
+    parts.append("<h2>Figures</h2>")
     for number, (name, caption, png) in enumerate(shown, start=1):
         parts.append(
             f'<figure id="{_e(name)}"><img src="{embedded_png(png)}" '
