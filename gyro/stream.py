@@ -136,6 +136,22 @@ class GyroStream:
         self._received = 0
         self._next = 0
 
+    @property
+    def delay(self) -> float:
+        """How much later than the ideal delta angle the output is [s] (filter group delay).
+
+        The centroid of the impulse response behind an output's time stamp, less the half
+        period an ideal delta angle over the output period would have (0 for no filter).
+
+        Examples
+        --------
+        >>> round(GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 1).delay, 4)
+        0.0315
+        """
+        lags = np.arange(len(self._kernel))[::-1]  # the kernel is stored oldest first
+        centroid = float(lags @ self._kernel / self._kernel.sum()) * self.dt / self.per_output
+        return centroid - self.dt / 2.0
+
     def measure(self, rate: np.ndarray) -> np.ndarray:
         """Take the next input samples (n, 3) [rad/s]; return the outputs completed (m, 3) [rad].
 

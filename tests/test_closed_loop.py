@@ -97,8 +97,8 @@ def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_pa
 def test_mekf_closed_loop_campaign_reaches_the_threshold_and_reports_pointing(tmp_path):
     """The closed-loop default study on the MEKF (the default attitude determination): the
     threshold is reached, both modes within 0.5 % of truth, every experiment's flight record is
-    kept (the filter consistent off the excited axis) and the report shows the attitude figure
-    and the pointing table."""
+    kept (the filter consistent) and the report shows the attitude figure and the pointing
+    table."""
     study = StudyConfig.from_toml(Path(__file__).parents[1] / "studies" / "closed_loop.toml")
     assert study.run.attitude_determination == "mekf"
     _, summary = run_study(study, tmp_path / "run")
@@ -110,12 +110,9 @@ def test_mekf_closed_loop_campaign_reaches_the_threshold_and_reports_pointing(tm
     assert sorted(flights) == list(range(1, summary["iterations"] + 1))
     first = flights[1]
     sigma, error = first["attitude_sigma"][200:], first["knowledge_error"][200:]
-    # y and z: consistent (99.7 % expected inside 3 sigma).  x, the excited axis: the gyro's
-    # moving average delays its delta angles by ~32 ms, which the filter does not model, so the
-    # x estimate lags the excitation's motion by that much (14 arcsec RMS here, sigma 5.5).
-    assert np.all(np.mean(np.abs(error[:, 1:]) <= 3 * sigma[:, 1:], axis=0) > 0.97)
-    arcsec = math.pi / 180 / 3600
-    assert np.sqrt(np.mean(error[:, 0] ** 2)) < 25 * arcsec
+    # 99.7 % expected inside 3 sigma; on x, the excited axis, the estimate carried over the
+    # gyro filter's 32 ms delay at the measured rate is a little worse (98.6 % here)
+    assert np.all(np.mean(np.abs(error) <= 3 * sigma, axis=0) > 0.97)
     page = (tmp_path / "run" / "report.html").read_text()
     assert "<h2>Pointing</h2>" in page and "APE (99.73 %)" in page
     assert (tmp_path / "run" / "figures" / "attitude.png").stat().st_size > 10_000

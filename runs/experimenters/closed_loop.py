@@ -40,6 +40,7 @@ from acs import Mekf, StarTracker, StarTrackerConfig
 from acs.rotations import (
     check_rotation,
     matrix_from_quaternion,
+    multiply,
     quaternion_from_vector,
     rotation_vectors,
 )
@@ -236,6 +237,12 @@ class _MekfLoop(_TruthLoop):
     Used as both the plant's ``monitor`` (every integration step's bus rate goes to the gyro)
     and its ``feedback`` (at each period start: the gyro's delta angle of the last period
     propagates the filter, due fixes update it, the controller acts on the estimate).
+
+    The gyro's filter delays its delta angles by ``gyro.delay`` (31.5 ms for the G364's paired
+    moving average at 20 Sps), so the filter runs on the gyro's clock: its state after delta
+    angle ``k`` is the attitude at ``t_k - delay``, a fix tagged ``t_s`` is used once the
+    filter has reached ``t_s``, and the attitude given to the controller (and recorded) is the
+    filter's, carried forward over ``delay`` at the measured rate.
     """
 
     def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
@@ -246,6 +253,7 @@ class _MekfLoop(_TruthLoop):
         self.tracker = tracker
         self.mekf = mekf
         self.substeps = substeps
+        self.delay = gyro.delay
         self.rates: list[np.ndarray] = []
         self.delta: list[np.ndarray] = []
         self.pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
@@ -260,19 +268,22 @@ class _MekfLoop(_TruthLoop):
         delta = self.gyro.measure(np.array(self.rates))[0]
         self.rates.clear()
         self.delta.append(delta)
-        self.mekf.propagate(delta, self.period)
+        mekf = self.mekf
+        mekf.propagate(delta, self.period)
         if t >= self.tracker.next_time - 1e-9:
             fixes = self.tracker.measure(np.array([t]), attitude[None])
             self.pending.extend(zip(fixes.arrival.tolist(), fixes.t.tolist(), fixes.attitude,
                                     fixes.covariance, strict=True))
-        while self.pending and self.pending[0][0] <= t + 1e-9:
+        while self.pending and self.pending[0][0] <= t + 1e-9 \
+                and self.pending[0][1] <= mekf.t + 1e-9:
             _, tag, fix, noise = self.pending.pop(0)
-            self.mekf.update(fix, noise, tag)
-        estimate = self.mekf.attitude
-        bias = self.mekf.bias
+            mekf.update(fix, noise, tag)
+        bias = mekf.bias
         measured_rate = delta / self.period - bias
+        estimate = matrix_from_quaternion(multiply(mekf.quaternion, quaternion_from_vector(
+            measured_rate * self.delay)))
         target = self.reference(t)
-        self._record(attitude, rate, estimate, measured_rate, bias, self.mekf.covariance, target)
+        self._record(attitude, rate, estimate, measured_rate, bias, mekf.covariance, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, target.T @ estimate, measured_rate)]
         return applied
@@ -445,11 +456,11 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
         start = matrix_from_quaternion(quaternion_from_vector(error))
         arw, rrw = filter_noise(gyro.resolved())
-        mekf = Mekf(start, arw, rrw, initial_attitude_sigma=INITIAL_ATTITUDE_SIGMA,
-                    initial_bias_sigma=INITIAL_BIAS_SIGMA, t0=-period,
-                    max_latency_s=tracker.latency_s + 2 * period)
         stream = GyroStream(gyro, np.random.default_rng(gyro_seed), plant.config.integration_step,
                             periods)
+        mekf = Mekf(start, arw, rrw, initial_attitude_sigma=INITIAL_ATTITUDE_SIGMA,
+                    initial_bias_sigma=INITIAL_BIAS_SIGMA, t0=-period - stream.delay,
+                    max_latency_s=tracker.latency_s + 2 * period)
         loop = _MekfLoop(controller, target, period, stream, StarTracker(tracker, rng), mekf,
                          plant.config.substeps)
         result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
