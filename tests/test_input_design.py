@@ -217,10 +217,11 @@ def test_certified_stop_designs_for_the_robust_index():
 def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
     from report_fixtures import build_run_folder
 
-    from runs.report.page import write_report
+    from runs.report.page import embedded_png, write_report
 
     folder = build_run_folder(tmp_path / "run", max_iterations=3, design="optimal",
                               threshold_db=-30.0, max_experiment_duration=200.0)
     page = write_report(folder.path).read_text(encoding="utf-8")
-    assert (folder.figures / "design.png").stat().st_size > 10_000
-    assert "design.png" in page and "predicted" in page
+    png = (folder.figures / "design.png").read_bytes()
+    assert len(png) > 10_000
+    assert embedded_png(png) in page and "Designed experiments" in page
