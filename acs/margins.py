@@ -108,24 +108,25 @@ def loop_margins(loop: Loop, f_hz: np.ndarray, *,
     """
     f = np.asarray(f_hz, dtype=float)
     response = np.asarray(loop(f) if response is None else response, dtype=complex)
+    magnitude = np.log(np.abs(response))
     if refine:
         def at(x: float) -> complex:
             return complex(np.asarray(loop(np.array([x])))[0])
-        root = _root
+        gains = [_root(lambda x: math.log(abs(at(x))), lo, hi) for lo, hi in
+                 _brackets(f, magnitude)]
+        at_gains = [at(fc) for fc in gains]
+        at_phase = [at(_root(lambda x: at(x).imag, lo, hi)) for lo, hi in
+                    _brackets(f, response.imag)]
     else:
-        at, root = _interpolator(f, response), _secant
-    gains = [root(lambda x: math.log(abs(at(x))), lo, hi)
-             for lo, hi in _brackets(f, np.log(np.abs(response)))]
-    gain_margins = []
-    for lo, hi in _brackets(f, response.imag):
-        value = at(root(lambda x: at(x).imag, lo, hi))
-        if value.real < 0:
-            gain_margins.append(-20.0 * math.log10(abs(value)))
+        gains, at_gains = _grid_crossings(f, response, magnitude)
+        at_phase = _grid_crossings(f, response, response.imag)[1]
+    gain_margins = [-20.0 * math.log10(abs(value)) for value in at_phase if value.real < 0]
     if dt is not None:
         value = complex(np.asarray(loop(np.array([0.5 / dt])))[0])
         if value.real < 0:
             gain_margins.append(-20.0 * math.log10(abs(value)))
-    phases = [float(np.remainder(np.angle(at(fc), deg=True), 360.0) - 180.0) for fc in gains]
+    phases = [float(np.remainder(np.angle(value, deg=True), 360.0) - 180.0)
+              for value in at_gains]
     gain_margin = min(gain_margins, key=abs) if gain_margins else math.inf
     phase_margin = min(phases, key=abs) if phases else math.inf
     delays = [max(pm, 0.0) * math.pi / 180.0 / (2.0 * math.pi * fc)
@@ -141,22 +142,17 @@ def loop_margins(loop: Loop, f_hz: np.ndarray, *,
     )
 
 
-def _interpolator(f: np.ndarray, response: np.ndarray) -> Callable[[float], complex]:
-    """``L`` between grid points: linear in log frequency, real and imaginary parts."""
+def _grid_crossings(f: np.ndarray, response: np.ndarray, values: np.ndarray
+                    ) -> tuple[list[float], list[complex]]:
+    """Where ``values`` changes sign between grid points, by linear interpolation in log
+    frequency, and ``L`` there (its real and imaginary parts interpolated the same way)."""
+    sign = np.sign(values)
+    i = np.flatnonzero(sign[:-1] * sign[1:] < 0)
+    share = values[i] / (values[i] - values[i + 1])
     log_f = np.log(f)
-
-    def at(x: float) -> complex:
-        where = math.log(x)
-        return complex(np.interp(where, log_f, response.real),
-                       np.interp(where, log_f, response.imag))
-    return at
-
-
-def _secant(function: Callable[[float], float], lo: float, hi: float) -> float:
-    """The zero of the straight line (in log frequency) through the bracket's end values."""
-    v_lo, v_hi = function(lo), function(hi)
-    share = v_lo / (v_lo - v_hi)
-    return float(math.exp(math.log(lo) + share * (math.log(hi) - math.log(lo))))
+    where = np.exp(log_f[i] + share * (log_f[i + 1] - log_f[i]))
+    at = response[i] + share * (response[i + 1] - response[i])
+    return where.tolist(), at.tolist()
 
 
 def _brackets(f: np.ndarray, values: np.ndarray) -> list[tuple[float, float]]:

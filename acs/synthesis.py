@@ -41,7 +41,8 @@ from identification import ROBUST_K, ArmaxModel, Certification
 __all__ = ["StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier", "flexible_mode",
            "loop_response", "rigid_body_model", "synthesize"]
 
-GRID_POINTS = 1200
+GRID_POINTS = 1000
+MAX_CONTROLLER_ORDER = 8  # lead 1 + integral 1 + roll-off 2 + notch 2, with room
 CROSSOVERS = 32
 MAX_FLEX_DAMPING = 0.2
 
@@ -294,6 +295,11 @@ class _Design:
         self.f = np.geomspace(nyquist * 2e-4, 0.999 * nyquist, GRID_POINTS)
         g, sigma = model.frequency_response_uncertainty(self.f)
         self.g = g
+        zinv = np.exp(-2j * np.pi * self.f * self.dt)
+        # z^-k on the grid and z^-1 P: the loop of any C is then two small matrix products
+        self.powers = zinv[:, None] ** np.arange(MAX_CONTROLLER_ORDER + 1)[None, :]
+        self.delayed_plant = zinv * g / (1.0 - zinv)
+        self.g_nyquist = complex(model.frequency_response([nyquist])[0])
         self.sigma_ratio = ROBUST_K * sigma / np.abs(g)
         plant = self.g / (1.0 - np.exp(-2j * np.pi * self.f * self.dt))
         # negative feedback on a double integrator: s^2 P and C have the same sign
@@ -372,10 +378,14 @@ class _Design:
             return _Candidate(structure, fc, num, den, _NO_MARGINS, np.empty(0), np.empty(0),
                               None, (f"{self.req.step_deg:g} deg step needs {kick:.3g} N m > "
                                      f"torque_limit {self.req.torque_limit:g} N m",))
-        loop = loop_response(num, den, self.g, self.f, self.dt)
+        # elementwise sums, not BLAS: a threaded zgemv of this size only costs here
+        loop = ((self.powers[:, :num.size] * num).sum(axis=1)
+                / (self.powers[:, :den.size] * den).sum(axis=1) * self.delayed_plant)
 
         def evaluate_loop(f: np.ndarray) -> np.ndarray:
-            return loop_response(num, den, self.model.frequency_response(f), f, self.dt)
+            nyquist = f.size == 1 and f[0] == 0.5 / self.dt
+            g = np.array([self.g_nyquist]) if nyquist else self.model.frequency_response(f)
+            return loop_response(num, den, g, f, self.dt)
         margins = loop_margins(evaluate_loop, self.f, flex_band_hz=self.flex_band,
                                refine=refine, response=loop, dt=self.dt)
         complementary = loop / (1.0 + loop)
