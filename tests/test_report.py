@@ -34,8 +34,8 @@ from runs.report import page as report
 from runs.report.figures import Signals
 from runs.report.page import read_run, write_report
 
-FIGURES = ("bode", "uncertainty", "convergence", "validation", "residuals", "excitation",
-           "disturbance")
+FIGURES = ("bode", "uncertainty", "convergence", "compare", "validation", "residuals",
+           "excitation", "disturbance")
 HOSTILE = 'study <img src=x onerror=alert(1)> & "co"'
 TESTBED = {"input_name": "wheel speed command", "input_unit": "rad/s",
            "output_name": "gyro integrated angle", "output_unit": "rad"}
@@ -230,7 +230,7 @@ def test_folder_without_truth_or_experiments_still_reports(built, tmp_path):
     path = _copy_without(built[0], tmp_path / "copy", "truth.json")
     shutil.rmtree(path / "experiments")
     html = write_report(path).read_text(encoding="utf-8")
-    shown = [name for name in FIGURES if name != "excitation"]
+    shown = [name for name in FIGURES if name not in ("excitation", "compare")]
     assert sorted(p.stem for p in (path / "figures").glob("*.png")) == sorted(shown)
     assert re.findall(r'<figure id="(\w+)"><img src="data:image/png;base64,', html) == shown
     assert "no truth.json (no truth curve or truth modes)" in html

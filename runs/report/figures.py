@@ -16,6 +16,7 @@ time series and RMS values are shown with an SI prefix chosen from the data
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
@@ -37,6 +38,7 @@ __all__ = [
     "GENERIC_SIGNALS",
     "Signals",
     "bode_figure",
+    "compare_figure",
     "convergence_figure",
     "disturbance_figure",
     "excitation_figure",
@@ -599,6 +601,60 @@ def convergence_figure(
     top.set_xlim(ax_e.get_xlim())
     top.set_xticks(index, [f"{s:g}" for s in cumulative])
     top.set_xlabel("cumulative experiment time [s]")
+    return fig
+
+
+def _fit_percent(y: np.ndarray, predicted: np.ndarray) -> float:
+    with np.errstate(over="ignore", invalid="ignore"):
+        miss = float(np.linalg.norm(y - predicted))
+    return 100.0 * (1.0 - miss / float(np.linalg.norm(y - np.mean(y))))
+
+
+def compare_figure(model: Any, experiments: Sequence[Experiment], labels: Sequence[str],
+                   horizon: int = 10, signals: Signals = GENERIC_SIGNALS,
+                   most: int = 3) -> Figure:
+    """Measured output against the model's simulated and ``horizon``-step predicted output.
+
+    One panel per experiment (the last ``most`` of them), as MATLAB ``compare`` draws it:
+    measured (black), simulated ``G u`` (blue) and the ``horizon``-step-ahead prediction
+    (orange, dashed), each with its fit ``100 (1 - |y - y_hat| / |y - mean y|)`` [%] in the
+    legend.  Predictions use the model's own predictor (:meth:`predict`), conditioned on each
+    experiment's first samples.  Outputs are in the output's unit with an SI prefix.
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel
+    >>> m = ArmaxModel.from_polynomials([1.0, -0.9], [0.0, 0.1], [1.0], dt=0.05)
+    >>> u = np.random.default_rng(0).standard_normal(400)
+    >>> e = Experiment(u, m.simulate(u), dt=0.05)
+    >>> fig = compare_figure(m, [e], ["1: white"], signals=Signals(output_unit="rad"))
+    >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    ['measured', 'simulated, fit 100.0 %', '10-step predicted, fit 100.0 %']
+    """
+    shown = list(zip(experiments, labels, strict=True))[-most:]
+    signals = signals.mathtext_safe()
+    peak = max(float(np.max(np.abs(e.y))) for e, _ in shown)
+    scale, unit = scaled_unit(peak, signals.unit("output"))
+    fig = Figure(figsize=(9.0, 2.4 * len(shown) + 1.0), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(shown), 1))
+    for ax, (experiment, label) in zip(axes, shown, strict=True):
+        simulated = model.predict(experiment, math.inf)
+        predicted = model.predict(experiment, horizon)
+        ax.plot(experiment.t, scale * experiment.y, color=TRUTH, lw=1.0, label="measured")
+        ax.plot(experiment.t, scale * simulated, color=MODEL, lw=1.0,
+                label=f"simulated, fit {_fit_percent(experiment.y, simulated):.1f} %")
+        ax.plot(experiment.t, scale * predicted, color=ETFE, lw=1.0, ls="--",
+                label=f"{horizon}-step predicted, fit "
+                      f"{_fit_percent(experiment.y, predicted):.1f} %")
+        ax.set_xlim(0.0, experiment.duration)
+        low, high = ax.get_ylim()
+        ax.set_ylim(low, high + 0.3 * (high - low))  # headroom for the legend
+        ax.set_ylabel(f"[{unit}]")
+        ax.set_title(f"experiment {label}", fontsize=9, loc="left")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right", ncol=3, framealpha=0.9)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Measured and model {signals.described('output')}", fontsize=11)
     return fig
 
 

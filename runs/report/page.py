@@ -224,6 +224,7 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          " on all data so far and on each experiment (bottom); the top axis gives the "
          "cumulative experiment time."),
         *_design_plan(run),
+        *_compare_plan(run),
         ("validation", lambda: figures.validation_figure(run.iterations, signals),
          "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
          f"experiment k before it is fitted (one-step RMS error of the "
@@ -264,6 +265,18 @@ def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         "after each designed experiment from its realised input (dashed) and what the refit "
         "achieved (solid, same colour); below, the in-band maxima per experiment with the "
         "designed duration.")]
+
+
+def _compare_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
+    """The time-domain compare figure when the folder holds experiments (else nothing)."""
+    if not run.experiments:
+        return []
+    labels = [f"{k + 1}: {kind['kind']}" for k, kind in enumerate(run.kinds)]
+    return [("compare", lambda: figures.compare_figure(run.model, run.experiments, labels,
+                                                       signals=run.signals),
+             "Time domain: the measured output of the last experiments (at most three) "
+             "against the final model's simulated output and its 10-step-ahead prediction, "
+             "with their fits 100 (1 - |y - y_hat| / |y - mean y|).")]
 
 
 def _bode_caption(run: RunContents, measured: EtfeResult | None) -> str:
