@@ -64,6 +64,9 @@ __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_co
            "transition"]
 
 _TIME_TOLERANCE = 1e-9
+_ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+_BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+_CROSS_BLOCKS = np.eye(6, k=3) + np.eye(6, k=-3)
 
 
 def transition(phi: Sequence[float], dt: float) -> np.ndarray:
@@ -110,9 +113,8 @@ def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
     (0.5, -2.0)
     """
     v2, u2 = arw * arw, rrw * rrw
-    eye = np.eye(3)
-    return np.block([[(v2 * dt + u2 * dt**3 / 3.0) * eye, -u2 * dt**2 / 2.0 * eye],
-                     [-u2 * dt**2 / 2.0 * eye, u2 * dt * eye]])
+    return ((v2 * dt + u2 * dt**3 / 3.0) * _ATTITUDE_BLOCK - u2 * dt**2 / 2.0 * _CROSS_BLOCKS
+            + u2 * dt * _BIAS_BLOCK)
 
 
 def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -245,7 +247,8 @@ class Mekf:
         self._state = _State(float(t0), q, tuple(bias.tolist()), P)
         self._history: deque[tuple[_State, tuple[float, float, float], float]] = deque()
         self._last_fix = -math.inf
-        self._noise: dict[float, np.ndarray] = {}
+        self._noise_dt: float | None = None
+        self._noise = np.zeros((6, 6))
 
     # -- estimates --------------------------------------------------------------------------
     @property
@@ -305,10 +308,12 @@ class Mekf:
         return _State(state.t + dt, q, state.bias, P)
 
     def _process_noise(self, dt: float) -> np.ndarray:
-        noise = self._noise.get(dt)
-        if noise is None:
-            noise = self._noise[dt] = process_noise(self.arw, self.rrw, dt)
-        return noise
+        """Q for ``dt``, kept for the last full step's ``dt`` (split steps compute theirs)."""
+        if dt != self._noise_dt:
+            if self._noise_dt is not None and abs(dt - self._noise_dt) > 1e-12 * dt:
+                return process_noise(self.arw, self.rrw, dt)
+            self._noise_dt, self._noise = dt, process_noise(self.arw, self.rrw, dt)
+        return self._noise
 
     # -- update -----------------------------------------------------------------------------
     def update(self, measured_attitude: np.ndarray, covariance: np.ndarray,
