@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from identification import Experiment, IterationRecord
+from tomlconfig.echo import echo
 
 __all__ = ["LOCK_FILE", "FolderBusyError", "RunFolder", "atomic_write", "claim", "exclusive",
            "jsonable", "refuse_links"]
@@ -328,8 +329,12 @@ class RunFolder:
             if not path.exists():
                 break
             meta, arrays = _read_npz(path)
-            found.append(Experiment(arrays["u"], arrays["y"], float(arrays["dt"]),
-                                    meta["name"], meta["experiment"]))
+            try:
+                found.append(Experiment(arrays["u"], arrays["y"], float(arrays["dt"]),
+                                        meta["name"], meta["experiment"]))
+            except ValueError as err:
+                raise ValueError(f"{path} is not a usable experiment ({err}); delete it to "
+                                 "run that experiment again") from None
         return found
 
     def experiment_kinds(self) -> list[dict[str, Any]]:
@@ -419,8 +424,54 @@ class RunFolder:
         atomic_write(self.path / name, text.encode("utf-8"))
 
     def read_json(self, name: str) -> Any:
-        """Read the JSON document at ``name`` inside the folder."""
-        return _read_json(self.path / name)
+        """Read the JSON document at ``name`` inside the folder (shape-checked, see below).
+
+        ``truth.json`` must hold equally long number lists ``f_hz``, ``re``, ``im`` (and its
+        ``modes``, if any, a list of objects); a ``summary.json`` ``band_hz`` must be two
+        numbers ``0 < low < high``.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> folder = RunFolder(tempfile.mkdtemp())
+        >>> folder.write_json("truth.json", {"f_hz": [1.0], "re": [0.0], "modes": []})
+        >>> folder.read_json("truth.json")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        ValueError: .../truth.json: 'im' must be a list of numbers; delete the file to have it ...
+        """
+        path = self.path / name
+        document = _read_json(path)
+        problem = _shape_problem(name, document)
+        if problem:
+            raise ValueError(f"{path}: {problem}; delete the file to have it rebuilt")
+        return document
+
+
+def _numbers(value: Any) -> bool:
+    return isinstance(value, list) and all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+
+
+def _shape_problem(name: str, document: Any) -> str | None:
+    """What is wrong with the shape of a known run-folder document, or None."""
+    if name not in ("truth.json", "summary.json"):
+        return None
+    if not isinstance(document, dict):
+        return "must hold a JSON object"
+    if name == "truth.json":
+        for key in ("f_hz", "re", "im"):
+            if not _numbers(document.get(key)):
+                return f"{key!r} must be a list of numbers"
+        if not len(document["f_hz"]) == len(document["re"]) == len(document["im"]):
+            return "'f_hz', 're' and 'im' must have the same length"
+        modes = document.get("modes", [])
+        if not (isinstance(modes, list) and all(isinstance(m, dict) for m in modes)):
+            return "'modes' must be a list of mode objects"
+    band = document.get("band_hz", [1.0, 2.0])
+    if not (_numbers(band) and len(band) == 2 and 0 < band[0] < band[1]):
+        return f"'band_hz' must be two numbers 0 < low < high [Hz], got {echo(band)}"
+    return None
 
 
 def _read_json(path: Path) -> Any:
@@ -429,6 +480,9 @@ def _read_json(path: Path) -> Any:
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ValueError(f"{path} is not a valid JSON document ({err}); delete it to have "
                          "it rebuilt") from None
+    except RecursionError:
+        raise ValueError(f"{path} nests JSON too deeply to be a satid document; delete it to "
+                         "have it rebuilt") from None
 
 
 def _read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -436,10 +490,32 @@ def _read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     try:
         with np.load(path, allow_pickle=False) as archive:
             arrays = {name: np.array(archive[name]) for name in ("u", "y", "dt")}
-            return json.loads(str(archive["metadata"])), arrays
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-        raise ValueError(f"{path} is not a readable experiment file ({err}); delete it to "
-                         "run that experiment again") from None
+            meta = json.loads(str(archive["metadata"]))
+    except (OSError, ValueError, KeyError, EOFError, RecursionError,
+            zipfile.BadZipFile) as err:
+        raise ValueError(f"{path} is not a readable experiment file ({type(err).__name__}: "
+                         f"{err}); delete it to run that experiment again") from None
+    problem = _experiment_problem(meta, arrays)
+    if problem:
+        raise ValueError(f"{path} is not a usable experiment file ({problem}); delete it to "
+                         "run that experiment again")
+    return meta, arrays
+
+
+def _experiment_problem(meta: Any, arrays: dict[str, np.ndarray]) -> str | None:
+    """What is wrong with a stored experiment's metadata and arrays, or None."""
+    if not isinstance(meta, dict):
+        return "its metadata must be a JSON object"
+    if not isinstance(meta.get("name"), str):
+        return "its metadata needs a 'name' string"
+    if not isinstance(meta.get("experiment", {}), dict):
+        return "its 'experiment' metadata must be a JSON object"
+    if not isinstance(meta.get("kind", ""), str):
+        return "its 'kind' must be a string"
+    u, y = arrays["u"], arrays["y"]
+    if arrays["dt"].shape != () or u.ndim != 1 or u.shape != y.shape:
+        return "dt must be one number and u, y equally long 1-D arrays"
+    return None
 
 
 def _npz_bytes(**arrays: np.ndarray) -> bytes:
