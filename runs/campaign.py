@@ -31,7 +31,7 @@ from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
 __all__ = ["match_modes", "residual_verdicts", "run_study", "signals", "simulated_experimenter",
-           "summarise", "truth_document"]
+           "summarise", "synthesis_warnings", "truth_document"]
 
 
 def run_study(
@@ -124,6 +124,10 @@ def run_study(
             folder.write_json("truth.json", reference)
         summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
         summary["signals"] = signals(study)
+        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
+        if validator is not None and validator.validation is not None:
+            summary["warnings"] += [f"truth validation: {line}"
+                                    for line in validator.validation.disagreements]
         folder.write_json("summary.json", summary)
         if report:
             write_report(folder.path)
@@ -139,6 +143,20 @@ def _saver(folder: RunFolder, experimenter: Experimenter
         if flight is not None:
             folder.save_flight(index, flight_arrays(flight))
     return save
+
+
+def synthesis_warnings(result: CampaignResult) -> list[str]:
+    """``summary.json`` warnings of a campaign whose final controller is not certified.
+
+    Examples
+    --------
+    >>> synthesis_warnings(CampaignResult(None, (), False, "iteration limit", ()))
+    []
+    """
+    certification = result.certification
+    if certification is None or certification.certified:
+        return []
+    return [f"controller not certified: {reason}" for reason in certification.reasons]
 
 
 def signals(study: StudyConfig) -> dict[str, str]:

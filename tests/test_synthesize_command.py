@@ -90,6 +90,8 @@ def test_under_identified_model_is_not_certified_and_says_why(tmp_path):
     document = json.loads((tmp_path / "short" / "controller.json").read_text())
     assert not document["certified"] and not summary["certification"]["certified"]
     assert any(reason.startswith("robust stability index") for reason in document["failures"])
+    assert any(w.startswith("controller not certified: robust stability index")
+               for w in summary["warnings"])
 
 
 def test_run_folder_without_a_model_is_one_line_exit_2(tmp_path, capsys):
