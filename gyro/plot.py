@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ _AXES = ("x", "y", "z")
 
 def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
                coefficients: NoiseCoefficients, record_length: float,
-               title: str = "") -> Path:
+               title: str = "", datasheet: Mapping[str, float] | None = None) -> Path:
     """Write a log-log Allan deviation plot (deg/h against tau) as PNG.
 
     Parameters
@@ -34,6 +35,12 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
     record_length : float
         Record length [s], for the confidence band (from the number of clusters).
     title : str
+    datasheet : mapping, optional
+        The preset's datasheet values (``arw`` [deg/sqrt(h)], ``bias_instability`` [deg/h],
+        ``rate_random_walk`` [deg/h/sqrt(h)]), drawn in red over the fitted lines (a zero
+        value is not drawn).  A rate random walk that the record only bounds from above
+        (:attr:`Coefficient.upper_bound`) is drawn as a bound: its line with the region
+        below it hatched.
 
     Returns
     -------
@@ -50,6 +57,13 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     plot_allan(Path(folder) / "a.png", taus, adev, c, 1e3).stat().st_size > 1000
     True
+    >>> sheet = {"arw": 0.1, "bias_instability": 2.2, "rate_random_walk": 0.0}
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     plain = plot_allan(Path(folder) / "a.png", taus, adev, c, 1e3).stat().st_size
+    ...     both = plot_allan(Path(folder) / "b.png", taus, adev, c, 1e3,
+    ...                       datasheet=sheet).stat().st_size
+    >>> both > plain  # the datasheet lines are drawn
+    True
     """
     import matplotlib
 
@@ -65,11 +79,17 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
         axes.fill_between(taus, curves[:, index] * (1 - spread), curves[:, index] * (1 + spread),
                           color=line.get_color(), alpha=0.15, lw=0)
     _slope_lines(axes, np.asarray(taus, dtype=float), coefficients)
+    if datasheet is not None:
+        _datasheet_lines(axes, np.asarray(taus, dtype=float), datasheet)
     axes.axvline(record_length / 10, color="grey", lw=0.8,
                  label=f"record / 10 = {record_length / 10:.4g} s (plateau search limit)")
     axes.set_xlabel("averaging time tau [s]")
     axes.set_ylabel("Allan deviation [deg/h]")
     axes.set_ylim(curves.min() / 3, curves.max() * 3)
+    if coefficients.rate_random_walk.upper_bound:  # the bound: the curve lies below the line
+        walk = coefficients.rate_random_walk.value / 60.0 * np.sqrt(np.asarray(taus) / 3.0)
+        axes.fill_between(taus, curves.min() / 3, walk, facecolor="none", edgecolor="0.8",
+                          hatch="//", lw=0, zorder=0)
     axes.grid(True, which="both", alpha=0.3)
     axes.set_title(title or "Gyro Allan deviation (band: 68 % from the number of clusters)")
     axes.legend(loc="upper right", fontsize=8)
@@ -78,6 +98,22 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
     figure.savefig(target)
     plt.close(figure)
     return target
+
+
+def _datasheet_lines(axes, taus: np.ndarray, values: Mapping[str, float]) -> None:
+    """The preset's datasheet ARW, bias instability and rate random walk, in red."""
+    colour = "#c62828"
+    if values.get("arw", 0.0) > 0.0:
+        axes.loglog(taus, values["arw"] * 60.0 / np.sqrt(taus), color=colour, ls="--", lw=0.9,
+                    alpha=0.8, label=f"datasheet ARW {values['arw']:.3g} deg/sqrt(h)")
+    if values.get("bias_instability", 0.0) > 0.0:
+        axes.axhline(FLICKER_FACTOR * values["bias_instability"], color=colour, ls=":", lw=0.9,
+                     alpha=0.8,
+                     label=f"datasheet 0.664 B: B = {values['bias_instability']:.3g} deg/h")
+    if values.get("rate_random_walk", 0.0) > 0.0:
+        axes.loglog(taus, values["rate_random_walk"] / 60.0 * np.sqrt(taus / 3.0), color=colour,
+                    ls="-.", lw=0.9, alpha=0.8,
+                    label=f"datasheet RRW {values['rate_random_walk']:.3g} deg/h/sqrt(h)")
 
 
 def _slope_lines(axes, taus: np.ndarray, c: NoiseCoefficients) -> None:
@@ -89,5 +125,7 @@ def _slope_lines(axes, taus: np.ndarray, c: NoiseCoefficients) -> None:
                  label=f"0.664 B (slope 0): B = {c.bias_instability.value:.3g} deg/h")
     walk = c.rate_random_walk.value / 60.0  # deg/h/sqrt(s)
     mark = "<= " if c.rate_random_walk.upper_bound else ""
+    bound = " (upper bound: curve below the hatched edge)" if mark else ""
     axes.loglog(taus, walk * np.sqrt(taus / 3.0), "k-.", lw=1,
-                label=f"RRW (slope +1/2): {mark}{c.rate_random_walk.value:.3g} deg/h/sqrt(h)")
+                label=f"RRW (slope +1/2): {mark}{c.rate_random_walk.value:.3g} deg/h/sqrt(h)"
+                      f"{bound}")

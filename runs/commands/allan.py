@@ -132,7 +132,8 @@ def execute(args: argparse.Namespace) -> int:
     print(_table(preset_values(config), fits))
     path = plot_allan(Path(args.out), taus, adev, fits[0], duration,
                       title=f"{args.preset} at {config.output_rate:g} Sps, "
-                            f"{args.hours:g} h static, seed {args.seed}")
+                            f"{args.hours:g} h static, seed {args.seed}",
+                      datasheet=preset_values(config))
     print(f"wrote {path}")
     return 0
 
