@@ -129,6 +129,8 @@ def condition(p: Polynomials, y: np.ndarray, u: np.ndarray) -> Conditioned:
     w = np.convolve(y, p.a)[:n] - x
     first = _finish(p, w, x, None, k0)
     basis = signal.lfilter([1.0], p.c, _noise_input(p, shifts, k0, axis=1), axis=1)
+    if not (np.all(np.isfinite(basis)) and np.all(np.isfinite(first.e))):
+        return first  # a diverging (unstable) B/F: the errors are not finite either
     state = np.linalg.lstsq(basis[:, k0:].T, first.e[k0:], rcond=None)[0]
     transient = state @ shifts
     return _finish(p, w - transient, x + transient, basis, k0)

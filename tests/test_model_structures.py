@@ -214,3 +214,14 @@ def test_present_names_the_structure_and_its_polynomials():
                            "C(z)/(D(z) (1 - z^-1)) e(t)")
     assert "  F(z) = " in text and "  A(z)" not in text
     assert "orders nb=2 nc=1 nd=1 nf=2 nk=1" in text
+
+
+def test_a_diverging_plant_gives_non_finite_errors_not_an_exception():
+    """A search trial with F's root far outside the circle must be rejectable, not raise."""
+    from identification.predictor import condition
+
+    p = OeModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -3.0], dt=DT).polynomials
+    u = np.random.default_rng(0).standard_normal(2000)
+    with np.errstate(over="ignore", invalid="ignore"):
+        errors = condition(p, u, u).e
+    assert not np.all(np.isfinite(errors))
