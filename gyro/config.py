@@ -175,9 +175,28 @@ class GyroConfig(TomlConfig):
             object.__setattr__(self, name, _checked_governed(name, getattr(self, name)))
         check_fields(self)
         self._check_filter()
+        self._check_word()
         if not self.flicker_tau_max >= 10 * self.flicker_tau_min:
             raise ConfigError("flicker_tau_max", f"must be >= 10 * flicker_tau_min "
                               f"({10 * self.flicker_tau_min:g}), got {self.flicker_tau_max!r}")
+
+    def _check_word(self) -> None:
+        """The quantized delta-angle word (2**26 LSB) must hold a full-range output sample."""
+        preset = PRESETS[self.preset]
+        lsb, rate_range, quantize = (preset[name] if getattr(self, name) == PRESET
+                                     else getattr(self, name)
+                                     for name in ("rate_lsb", "rate_range", "quantize"))
+        if not quantize or not math.isfinite(rate_range):
+            return
+        word = 2.0**26 * lsb / INTERNAL_RATE  # [deg] per output sample
+        reach = rate_range / self.output_rate
+        if reach >= word:
+            need = reach / 2.0**26 * INTERNAL_RATE
+            raise ConfigError("rate_lsb", f"= {lsb:g} deg/s makes the delta-angle "
+                              f"word (2**26 LSB of rate_lsb / {INTERNAL_RATE:g}) hold only "
+                              f"{word:.3g} deg per output sample, less than rate_range "
+                              f"{rate_range:g} deg/s turns in one ({reach:.3g} deg): it "
+                              f"must be > {need:.3g} deg/s")
 
     def _check_filter(self) -> None:
         allowed = {"moving_average": MOVING_AVERAGE_TAPS, "kaiser": KAISER_TAPS}.get(self.filter)

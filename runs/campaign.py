@@ -97,6 +97,7 @@ def run_study(
         experimenter = simulated_experimenter(study)
     if log is not None:
         experimenter = Watched(experimenter, log)
+    reference = _checked_truth(study) if truth else None
     with exclusive(folder.path):
         folder.claim(study.to_toml())
         if discard_from is not None:
@@ -119,7 +120,6 @@ def run_study(
         if validator is not None and validator.result is not None:
             save_synthesis(folder, validator.result, validator.validation)
         folder.save_model(result.model)
-        reference = truth_document(study) if truth else None
         if reference is not None:
             folder.write_json("truth.json", reference)
         summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
@@ -157,6 +157,27 @@ def synthesis_warnings(result: CampaignResult) -> list[str]:
     if certification is None or certification.certified:
         return []
     return [f"controller not certified: {reason}" for reason in certification.reasons]
+
+
+def _checked_truth(study: StudyConfig) -> dict[str, Any]:
+    """The truth document, computed before anything runs; a plant it fails on is refused."""
+    try:
+        with np.errstate(all="ignore"):
+            reference = truth_document(study)
+        finite = all(np.all(np.isfinite(np.asarray(reference[key], dtype=float)))
+                     for key in ("f_hz", "re", "im"))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
+        finite, reason = False, f" ({err})"
+    else:
+        reason = ""
+    if not finite:
+        raise ValueError(f"{study.run.plant}: the linearised model of this plant is not finite"
+                         f"{reason}: check its masses, sizes, stiffness and damping for extreme "
+                         f"values (e.g. {study.run.plant}.bus.mass)"
+                         if study.run.plant == "spacecraft" else
+                         f"testbed: the linearised model of this plant is not finite{reason}: "
+                         "check its masses, sizes, stiffness and damping for extreme values")
+    return reference
 
 
 def signals(study: StudyConfig) -> dict[str, str]:

@@ -108,3 +108,19 @@ def test_identify_refuses_bad_records_before_writing_anything(tmp_path, capsys, 
     code, err = _identify(tmp_path, capsys, before, scale, options)
     assert code == 2 and expected in err and err.count("\n") == 1, err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_gyro_word_too_small_for_its_range_names_rate_lsb(tmp_path, capsys):
+    code, err = _config(tmp_path, "[gyro]\nrate_lsb = 1e-12\n", capsys)
+    assert code == 2
+    assert err.startswith("satid: error: gyro.rate_lsb = 1e-12 deg/s makes the delta-angle word")
+
+
+def test_a_plant_whose_truth_model_is_not_finite_is_refused_before_running(tmp_path, capsys):
+    path = tmp_path / "study.toml"
+    path.write_text("[identification]\nmax_iterations = 1\n[spacecraft.bus]\nmass = 1e12\n")
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--no-report"]) == 2
+    err = capsys.readouterr().err
+    assert "satid: error: spacecraft: the linearised model of this plant is not finite" in err
+    assert "spacecraft.bus.mass" in err and err.count("satid: error") == 1
+    assert not (tmp_path / "run" / "experiments").exists()
