@@ -25,6 +25,7 @@ COMMANDS = {
     "identify": "runs.commands.identify",
     "synthesize": "runs.commands.synthesize",
     "export": "runs.commands.export",
+    "compare": "runs.commands.compare",
 }
 
 

@@ -1,0 +1,196 @@
+"""``compare.html``: several run folders side by side (two seeds, open against closed loop, ...).
+
+Each run is read as its report is (:func:`runs.report.page.read_run`); the page overlays the
+final models' Bode diagrams with their 95 % bands and their weighted uncertainty against each
+run's threshold, and tabulates each run's outcome and identified modes.  Like the report it is
+self-contained (figures embedded, also written to ``figures/`` beside the page) and written
+atomically.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+
+from runs.report import figures
+from runs.report.page import (
+    _CSS,
+    RunContents,
+    _e,
+    _number,
+    _save_png,
+    _table,
+    embedded_png,
+    read_run,
+)
+from runs.store import atomic_write
+
+__all__ = ["bode_overlay_figure", "uncertainty_overlay_figure", "write_compare"]
+
+
+def _colours(count: int) -> list[tuple[float, float, float, float]]:
+    cmap = colormaps["tab10"]
+    return [cmap(k % 10) for k in range(count)]
+
+
+def _names(runs: Sequence[RunContents]) -> list[str]:
+    """Each run's folder name, made unique with its parent when two share a name."""
+    names = [run.folder.path.name for run in runs]
+    return [f"{run.folder.path.parent.name}/{name}" if names.count(name) > 1 else name
+            for run, name in zip(runs, names, strict=True)]
+
+
+def bode_overlay_figure(runs: Sequence[RunContents], names: Sequence[str]) -> Figure:
+    """Magnitude and phase of every run's final model with its 95 % band, one colour each.
+
+    The grid spans a tenth of the lowest band edge to the lowest Nyquist frequency; the band
+    of interest of the first run is shaded.
+
+    Examples
+    --------
+    See :func:`write_compare`.
+    """
+    low = min(run.band_hz[0] for run in runs) / 10.0
+    high = 0.999 * 0.5 / max(run.model.dt for run in runs)
+    f = np.geomspace(low, high, 800)
+    fig = Figure(figsize=(8.0, 7.0), layout="constrained")
+    ax_mag, ax_phase = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
+    for ax in (ax_mag, ax_phase):
+        figures._shade_band(ax, runs[0].band_hz, label=ax is ax_mag)
+        ax.grid(True, which="both", alpha=0.3)
+    bottoms = []
+    for run, name, colour in zip(runs, names, _colours(len(runs)), strict=True):
+        G, sigma_r, sigma_t = figures.polar_sigmas(run.model, f)
+        magnitude = np.abs(G)
+        upper = figures._db(magnitude + figures.CONFIDENCE_Z * sigma_r)
+        lower = figures._db(np.maximum(magnitude - figures.CONFIDENCE_Z * sigma_r, 1e-300))
+        ax_mag.fill_between(f, np.maximum(lower, figures._db(magnitude) - 60.0), upper,
+                            color=colour, alpha=0.2, lw=0)
+        ax_mag.semilogx(f, figures._db(magnitude), color=colour, lw=1.5, label=name)
+        phase = np.degrees(np.unwrap(np.angle(G)))
+        half = np.degrees(np.minimum(figures.CONFIDENCE_Z * sigma_t / magnitude, np.pi))
+        ax_phase.fill_between(f, phase - half, phase + half, color=colour, alpha=0.2, lw=0)
+        ax_phase.semilogx(f, phase, color=colour, lw=1.5)
+        bottoms.append(float(np.nanmin(figures._db(magnitude))))
+    ax_mag.set_ylim(bottom=min(bottoms) - 10.0)
+    ax_mag.set_xlim(f[0], f[-1])
+    signals = runs[0].signals.mathtext_safe()
+    ax_mag.set_ylabel(f"magnitude [dB re 1 {signals.response_unit}]")
+    ax_phase.set_ylabel("phase [deg]")
+    figures._frequency_ticks(ax_phase)
+    ax_phase.set_xlabel("frequency [Hz]")
+    ax_mag.legend(fontsize=8, loc="lower left", title="run (shaded: 95 % confidence)",
+                  title_fontsize=8)
+    ax_mag.set_title(f"Final models, {signals.direction}", fontsize=10)
+    return fig
+
+
+def uncertainty_overlay_figure(runs: Sequence[RunContents], names: Sequence[str]) -> Figure:
+    """The final weighted relative uncertainty of every run against its threshold.
+
+    Examples
+    --------
+    See :func:`write_compare`.
+    """
+    fig = Figure(figsize=(8.0, 4.8), layout="constrained")
+    ax = fig.subplots()
+    figures._shade_band(ax, runs[0].band_hz)
+    for run, name, colour in zip(runs, names, _colours(len(runs)), strict=True):
+        last = run.iterations[-1]
+        ax.semilogx(figures._floats(last["f_hz"]), figures._floats(last["weighted_db"]),
+                    color=colour, lw=1.5, label=f"{name}: {last['max_weighted_db']:.1f} dB")
+        ax.axhline(run.threshold_db, color=colour, ls="--", lw=0.9)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("weighted relative uncertainty [dB]")
+    ax.set_title("Final weighted uncertainty (dashed: each run's threshold)", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    figures._frequency_ticks(ax)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[list[str]]:
+    rows = []
+    for run, name in zip(runs, names, strict=True):
+        summary = run.summary or {}
+        last = run.iterations[-1]
+        tests = summary.get("residual_tests", {})
+        rows.append([
+            name, str(len(run.iterations)), f"{sum(run.experiment_seconds):g}",
+            _number(last["max_weighted_db"], ".2f"), f"{run.threshold_db:g}",
+            "yes" if summary.get("reached_threshold", last["max_weighted_db"]
+                                 <= run.threshold_db) else "no",
+            _number(summary.get("fit_percent"), ".1f"),
+            ("pass" if tests.get("passed") else "fail") if tests else "-",
+            getattr(run.model, "label", "model"),
+        ])
+    return rows
+
+
+def _mode_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[list[str]]:
+    rows = []
+    for run, name in zip(runs, names, strict=True):
+        modes = ((run.summary or {}).get("modes")
+                 or [vars(m) for m in run.model.modes()])
+        for mode in sorted(modes, key=lambda m: (m["kind"], m["frequency_hz"])):
+            rows.append([name, mode["kind"], _number(mode["frequency_hz"], ".4f"),
+                         _number(mode.get("frequency_sd_hz"), ".2g"),
+                         _number(mode["damping"], ".4f"), _number(mode.get("damping_sd"), ".2g")])
+    return rows
+
+
+def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
+    """Write ``out/compare.html`` (and its figures in ``out/figures/``); return the page.
+
+    Every run folder is read before anything is written.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        For a folder that is not a run folder or holds no iteration (naming it).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> write_compare([tempfile.mkdtemp()], tempfile.mkdtemp())  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: ... is not a run folder (no study.toml)
+    """
+    runs = [read_run(path) for path in run_dirs]
+    names = _names(runs)
+    out = Path(out)
+    shown = []
+    for stem, build, caption in (
+            ("compare_bode", lambda: bode_overlay_figure(runs, names),
+             "Bode diagrams of the final models with their 95 % confidence bands (radial and "
+             "tangential sigma of G, as in each run's report), one colour per run."),
+            ("compare_uncertainty", lambda: uncertainty_overlay_figure(runs, names),
+             "Final band-weighted relative uncertainty 20 log10(sigma_G/|G|) of each run "
+             "against its threshold (dashed).")):
+        png = _save_png(build(), out / "figures" / f"{stem}.png")
+        shown.append((stem, caption, png))
+    title = f"satid comparison of {len(runs)} runs"
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             f"<title>{_e(title)}</title>", f"<style>{_CSS}</style></head><body>",
+             f"<h1>{_e(title)}</h1>",
+             f'<p class="sub">{_e(", ".join(str(run.folder.path) for run in runs))}</p>',
+             "<h2>Outcome</h2>",
+             _table(["run", "iterations", "experiment time [s]", "max weighted unc. [dB]",
+                     "threshold [dB]", "reached", "fit [%]", "residual tests", "model"],
+                    _outcome_rows(runs, names)),
+             "<h2>Identified modes</h2>",
+             _table(["run", "kind", "f [Hz]", "+- sd [Hz]", "damping", "+- sd"],
+                    _mode_rows(runs, names), text_columns=2),
+             "<h2>Figures</h2>"]
+    for number, (stem, caption, png) in enumerate(shown, start=1):
+        parts.append(f'<figure id="{stem}"><img src="{embedded_png(png)}" alt="{stem}">'
+                     f"<figcaption><b>Figure {number}.</b> {_e(caption)}</figcaption></figure>")
+    parts.append("</body></html>")
+    page = out / "compare.html"
+    atomic_write(page, ("\n".join(parts) + "\n").encode("utf-8"))
+    return page
