@@ -124,3 +124,16 @@ def test_a_plant_whose_truth_model_is_not_finite_is_refused_before_running(tmp_p
     assert "satid: error: spacecraft: the linearised model of this plant is not finite" in err
     assert "spacecraft.bus.mass" in err and err.count("satid: error") == 1
     assert not (tmp_path / "run" / "experiments").exists()
+
+
+def test_a_short_record_is_blamed_on_the_file_not_on_a_band_never_given(tmp_path, capsys):
+    import numpy as np
+
+    from identification import Experiment, write_csv
+    path = tmp_path / "short.csv"
+    write_csv(Experiment(np.arange(20.0) % 3, np.arange(20.0) % 5, dt=0.05), path)
+    assert main(["identify", str(path), "--no-report", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"satid: error: {path}: the record has 20 samples; identification needs at "
+                   "least 32\n")
+    assert not (tmp_path / "run").exists()

@@ -151,6 +151,10 @@ def _settings(band_hz: tuple[float, float] | None, experiment: Experiment,
               noise_integrator: bool = False) -> CampaignSettings:
     band = default_band(experiment) if band_hz is None else tuple(band_hz)
     if not (len(band) == 2 and all(math.isfinite(b) for b in band) and 0 < band[0] < band[1]):
+        if band_hz is None:  # no --band given: the record's fault
+            raise ValueError(f"the record ({len(experiment)} samples, {experiment.duration:g} s) "
+                             f"is too short for a default band (got {list(band)} Hz); give a "
+                             "longer record or --band")
         raise ValueError(f"--band must be LO HI in Hz with 0 < LO < HI, got {list(band)}")
     nyquist = 0.5 / experiment.dt
     if band[1] >= nyquist:
@@ -167,6 +171,11 @@ def _settings(band_hz: tuple[float, float] | None, experiment: Experiment,
                                 dt=experiment.dt, white_noise_duration=record,
                                 chirp_duration=record)
     except SettingError as err:
+        if err.field == "band_hz" and band_hz is None:  # no --band given: the record's fault
+            raise ValueError(f"the record ({len(experiment)} samples, {experiment.duration:g} s "
+                             f"at dt = {experiment.dt:g} s) is too short for its default band "
+                             f"{list(band)} Hz ({err.problem}); give a longer record or "
+                             "--band") from None
         flag = {"band_hz": "--band", "threshold_db": "--threshold-db",
                 "noise_integrator": "--noise-integrator"}.get(err.field, err.field)
         raise ValueError(f"{flag} {err.problem}") from None
@@ -251,6 +260,9 @@ def identify_file(
     if not Path(data).is_file():
         raise ValueError(f"data file {data} does not exist (or is not a file)")
     experiment = read_csv(data, dt=dt)
+    if len(experiment) < MIN_SAMPLES:
+        raise ValueError(f"{data}: the record has {len(experiment)} samples; identification "
+                         f"needs at least {MIN_SAMPLES}")
     _check_scale(Path(data), experiment)
     if detrend != "none":
         experiment = experiment.detrend(detrend)
@@ -292,6 +304,7 @@ def identify_file(
     return record, summary
 
 
+MIN_SAMPLES = 32  # the spectral estimate and a first-order fit need this many samples
 _SMALLEST_SPREAD = 1e-150  # below, squared deviations underflow to 0 in the fit
 _LARGEST_VALUE = 1e150  # above, squares overflow
 
