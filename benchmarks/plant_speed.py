@@ -4,19 +4,23 @@ For 1, 2 and 4 integration substeps per control period this prints the real-time
 Exudyn simulation (from wall time, and from CPU time because other work shares the machine),
 its wall time as a ratio to ``scipy.signal.dlsim`` of the ZOH-discretised linear model over the
 same record (both in this process, best of three), and the relative RMS error of the sampled
-bus rate against a run at a 4x finer step.
+bus rate against a run at a 4x finer step.  Then the cost of realism: the default plant with
+every wheel imperfection (friction with Stribeck peak, torque noise, quantization, imbalance)
+and every environmental torque on, as a ratio to the ideal default plant (target <= 1.3).
 Run: ``.venv/bin/python benchmarks/plant_speed.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
 import scipy.signal
 
 from spacecraft.config import SpacecraftConfig
+from spacecraft.disturbances import DisturbanceConfig
 from spacecraft.linear import linear_model
 from spacecraft.simulation import Spacecraft
 
@@ -38,6 +42,19 @@ def _timed(function, *args):
 
 def _relative_rms(value: np.ndarray, reference: np.ndarray) -> float:
     return float(np.sqrt(np.mean((value - reference) ** 2) / np.mean(reference**2)))
+
+
+def _realistic(base: SpacecraftConfig) -> tuple[SpacecraftConfig, DisturbanceConfig]:
+    """The default plant with every wheel and environment term on (studies/realistic.toml)."""
+    wheel = dict(viscous_friction=1e-8, coulomb_friction=1e-5, stribeck_friction=1e-5,
+                 torque_noise=1e-5, torque_lsb=2.1e-7, static_imbalance=2e-7,
+                 dynamic_imbalance=2e-9)
+    wheels = tuple(dataclasses.replace(w, **wheel) for w in base.wheels)
+    disturbances = DisturbanceConfig(gravity_gradient=True, aero_torque=(1e-7, 0.0, 0.0),
+                                     aero_orbital_torque=(0.0, 5e-8, 0.0),
+                                     solar_torque=(0.0, 0.0, 5e-8),
+                                     residual_dipole=(0.01, 0.01, 0.01))
+    return dataclasses.replace(base, wheels=wheels), disturbances
 
 
 def main() -> None:
@@ -65,6 +82,22 @@ def main() -> None:
         print(f"{substeps:>8d} {config.integration_step:>9.4f} {wall:>9.3f} "
               f"{DURATION / wall:>12.0f} {DURATION / cpu:>11.0f} {wall / linear_time:>8.0f} "
               f"{error:>23.2e}")
+    ideal = Spacecraft(base)
+    realistic = Spacecraft(*_realistic(base))
+    # interleaved, best of 2 REPEATS each: the machine is shared and its load drifts
+    ideal_cpu = real_cpu = math.inf
+    for _ in range(2 * REPEATS):
+        for plant in (ideal, realistic):
+            start = time.process_time()
+            plant.simulate(torque, dt)
+            cpu = time.process_time() - start
+            if plant is ideal:
+                ideal_cpu = min(ideal_cpu, cpu)
+            else:
+                real_cpu = min(real_cpu, cpu)
+    print(f"every wheel and environment term on, default substeps: CPU {real_cpu:.3f} s "
+          f"against {ideal_cpu:.3f} s ideal, ratio {real_cpu / ideal_cpu:.2f} "
+          f"(target <= 1.3)")
 
 
 if __name__ == "__main__":

@@ -214,7 +214,8 @@ def simulated_experimenter(study: StudyConfig) -> Experimenter:
                                   study.run.controller_bandwidth_hz, study.run.controller_damping)
     return SimulatedSpacecraft(study.spacecraft, study.gyro, study.run.seed,
                                controller=controller, star_tracker=study.star_tracker,
-                               attitude_determination=study.run.attitude_determination)
+                               attitude_determination=study.run.attitude_determination,
+                               disturbances=study.disturbances)
 
 
 def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from acs.star_tracker import StarTrackerConfig
 from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
 from runs.experimenters.testbed import design_torque_limit
-from spacecraft import SpacecraftConfig
+from spacecraft import DisturbanceConfig, SpacecraftConfig
 from spacecraft.stability import spacecraft_step_check, testbed_step_check
 from spacecraft.testbed import TestbedConfig
 from tomlconfig import (
@@ -201,8 +201,11 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class StudyConfig(TomlConfig):
-    """A whole study: ``[spacecraft]``, ``[testbed]``, ``[gyro]``, ``[star_tracker]``,
-    ``[identification]``, ``[run]``.
+    """A whole study: ``[spacecraft]``, ``[disturbances]``, ``[testbed]``, ``[gyro]``,
+    ``[star_tracker]``, ``[identification]``, ``[run]``.
+
+    ``[disturbances]`` (:class:`spacecraft.DisturbanceConfig`) holds the orbit and the
+    environmental torques on the spacecraft bus; all are off by default.
 
     ``run.plant`` says which plant table is driven; the other one is carried along unused.
 
@@ -218,6 +221,7 @@ class StudyConfig(TomlConfig):
     """
 
     spacecraft: SpacecraftConfig = field(default_factory=SpacecraftConfig)
+    disturbances: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     testbed: TestbedConfig = field(default_factory=TestbedConfig)
     gyro: GyroConfig = field(default_factory=GyroConfig)
     star_tracker: StarTrackerConfig = field(default_factory=StarTrackerConfig)

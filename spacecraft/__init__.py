@@ -8,6 +8,7 @@ Examples
 """
 
 from spacecraft.config import BusConfig, PanelConfig, SpacecraftConfig, WheelConfig
+from spacecraft.disturbances import DisturbanceConfig
 from spacecraft.linear import Mode, analytic_model, frequency_response, linear_model, modes
 from spacecraft.simulation import PlantState, SimulationResult, Spacecraft
 from tomlconfig import ConfigError
@@ -15,6 +16,7 @@ from tomlconfig import ConfigError
 __all__ = [
     "BusConfig",
     "ConfigError",
+    "DisturbanceConfig",
     "Mode",
     "PanelConfig",
     "PlantState",

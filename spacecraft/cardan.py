@@ -13,10 +13,11 @@ True
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["body_rate", "body_rate_of", "cardan_matrix"]
+__all__ = ["body_rate", "body_rate_of", "cardan_matrix", "rotate", "to_body"]
 
 
 def cardan_matrix(angles: np.ndarray) -> np.ndarray:
@@ -87,3 +88,36 @@ def body_rate_of(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
     da, db, dc = rates.tolist()
     cb, sb, cc, sc = math.cos(b), math.sin(b), math.cos(c), math.sin(c)
     return np.array([cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc])
+
+
+def to_body(angles: Sequence[float], vector: Sequence[float]) -> list[float]:
+    """Components in body axes of a vector given in the base frame, ``Rz^T Ry^T Rx^T v``.
+
+    Plain floats (three elementary rotations undone in turn), for per-period use.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> angles, v = [0.3, -0.2, 1.1], [0.5, -1.0, 2.0]
+    >>> bool(np.allclose(to_body(angles, v), cardan_matrix(np.array(angles)).T @ v))
+    True
+    """
+    a, b, c = angles
+    x, y, z = vector
+    ca, sa = math.cos(a), math.sin(a)
+    y, z = ca * y + sa * z, ca * z - sa * y
+    cb, sb = math.cos(b), math.sin(b)
+    x, z = cb * x - sb * z, cb * z + sb * x
+    cc, sc = math.cos(c), math.sin(c)
+    return [cc * x + sc * y, cc * y - sc * x, z]
+
+
+def rotate(rows: Sequence[Sequence[float]], vector: Sequence[float]) -> list[float]:
+    """A 3 x 3 matrix (as rows of plain floats) times a 3-vector, in plain floats.
+
+    Examples
+    --------
+    >>> rotate([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], [1.0, 2.0, 3.0])
+    [-2.0, 1.0, 3.0]
+    """
+    return [row[0] * vector[0] + row[1] * vector[1] + row[2] * vector[2] for row in rows]

@@ -29,6 +29,7 @@ from typing import Any
 from tomlconfig import ConfigError, TomlConfig, check_fields, from_dict, setting
 
 __all__ = [
+    "BIAS_SPEED",
     "STUDY_TABLES",
     "BusConfig",
     "PanelConfig",
@@ -44,6 +45,9 @@ _PANEL_MODE_HZ = 0.80
 _PANEL_DAMPING_RATIO = 0.01
 _WHEEL_SPEED_LIMIT = 6000.0 * 2.0 * math.pi / 60.0
 _WHEEL_SPIN_INERTIA = 7.96e-5
+_STRIBECK_SPEED = 2.0
+BIAS_SPEED = 0.5 * _WHEEL_SPEED_LIMIT
+"""Default bias speed of the x wheel [rad/s] (3000 rpm, half the speed limit)."""
 
 
 def clamped_panel_inertia(mass: float, size: tuple[float, float, float]) -> float:
@@ -171,11 +175,29 @@ class WheelConfig:
         _WHEEL_SPEED_LIMIT, gt=0, doc="largest speed relative to the bus [rad/s]")
     viscous_friction: float = setting(0.0, ge=0, doc="viscous friction coefficient [N m s/rad]")
     coulomb_friction: float = setting(0.0, ge=0, doc="Coulomb friction torque [N m]")
-    initial_speed: float = setting(0.0, doc="speed relative to the bus at rest state [rad/s]")
+    stribeck_friction: float = setting(
+        0.0, ge=0, doc="static friction peak above Coulomb at zero speed [N m]")
+    stribeck_speed: float = setting(
+        _STRIBECK_SPEED, gt=0, doc="speed over which the Stribeck peak decays [rad/s]")
+    torque_noise: float = setting(0.0, ge=0, doc="white motor torque noise [N m/sqrt(Hz)]")
+    torque_lsb: float = setting(0.0, ge=0, doc="torque command quantum, 0 = none [N m]")
+    static_imbalance: float = setting(0.0, ge=0, doc="rotor mass times COM offset [kg m]")
+    dynamic_imbalance: float = setting(
+        0.0, ge=0, doc="rotor spin-radial product of inertia [kg m^2]")
+    initial_speed: float = setting(
+        0.0, doc="bias speed: speed relative to the bus in the rest state [rad/s]")
 
     def __post_init__(self) -> None:
         check_fields(self)
         _check_direction(self, "axis")
+        if self.static_imbalance > 0.01 * self.mass * self.spin_radius:
+            raise ConfigError("static_imbalance", "must be below 1 % of mass * rotor radius "
+                              f"({0.01 * self.mass * self.spin_radius:g} kg m), got "
+                              f"{self.static_imbalance!r}")
+        if self.dynamic_imbalance > 0.1 * self.transverse_inertia:
+            raise ConfigError("dynamic_imbalance", "must be below 10 % of transverse_inertia "
+                              f"({0.1 * self.transverse_inertia:g} kg m^2), got "
+                              f"{self.dynamic_imbalance!r}")
         if abs(self.initial_speed) > self.speed_limit:
             raise ConfigError(
                 "initial_speed",
@@ -186,12 +208,18 @@ class WheelConfig:
         """Angular momentum at the speed limit, ``spin_inertia * speed_limit`` [N m s]."""
         return self.spin_inertia * self.speed_limit
 
+    @property
+    def spin_radius(self) -> float:
+        """Radius of gyration about the spin axis, ``sqrt(spin_inertia / mass)`` [m]."""
+        return math.sqrt(self.spin_inertia / self.mass)
 
-STUDY_TABLES = ("spacecraft", "gyro", "identification", "run")
+
+STUDY_TABLES = ("spacecraft", "gyro", "identification", "run", "disturbances")
 _DEFAULT_BUS = BusConfig()
 _DEFAULT_PANELS = (PanelConfig(), PanelConfig(hinge_position=(0.0, -_HINGE_Y, 0.0)))
 _DEFAULT_WHEELS = (
-    WheelConfig(), WheelConfig(axis=(0.0, 1.0, 0.0)), WheelConfig(axis=(0.0, 0.0, 1.0)))
+    WheelConfig(initial_speed=BIAS_SPEED), WheelConfig(axis=(0.0, 1.0, 0.0)),
+    WheelConfig(axis=(0.0, 0.0, 1.0)))
 
 
 @dataclass(frozen=True)

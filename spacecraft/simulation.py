@@ -23,16 +23,20 @@ Conventions:
 * ``dt`` passed to :meth:`Spacecraft.simulate` must equal ``config.control_period``; the
   integration step is ``control_period / substeps``.
 * Torque, wheel limits and friction are decided once per control period from the state at the
-  start of the period and held over it.  The motor torque is clipped to ``torque_limit`` and to
+  start of the period and held over it; environmental torques every ``ENVIRONMENT_HOLD``
+  (0.5 s, whole periods) and after every re-zeroing of the base angles.  The command is first
+  rounded to the wheel's ``torque_lsb`` (if any); the motor torque is then clipped to
+  ``torque_limit`` and to
   the headroom left below ``speed_limit (1 - 1e-4)``: the largest torque that, with the
   conservative relative acceleration of wheel against the rigid bus core (panels excluded),
   cannot carry the wheel past that speed by the end of the period.  So the torque falls to zero
   as the wheel reaches its limit in the direction of the torque; if bus motion (gyroscopic or
   panel reaction) has pushed the wheel over it, the motor brakes it back.  The 1e-4 margin
   (0.06 rad/s by default) absorbs the change of bus rate within one period, so the wheel never
-  exceeds ``speed_limit``.  Friction ``-b w - c sign(w)`` acts between wheel and bus (the
-  Coulomb part is capped so that it cannot reverse a wheel within one period) and is not part
-  of ``applied_torque``.
+  exceeds ``speed_limit``.  Friction (:func:`spacecraft.wheel.friction_torque`: viscous,
+  Coulomb and a Stribeck peak, the dry part capped so that it cannot reverse a wheel within one
+  period) and the motor torque noise act between wheel and bus and are not part of
+  ``applied_torque``; environmental torques (:mod:`spacecraft.disturbances`) act on the bus.
 * The Cardan base angles are re-zeroed (their rotation moved into the reference rotation of
   the base) at the start of any period where one of them exceeds 0.75 rad, so the middle angle
   stays far from its 90 deg singularity at any bus rate below 16 rad/s.  The attitude is tracked
@@ -51,13 +55,16 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix
+from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix, rotate
+from spacecraft.cardan import to_body as cardan_to_body
 from spacecraft.config import SpacecraftConfig
+from spacecraft.disturbances import DisturbanceConfig, EnvironmentTorque, rigid_inertia
 from spacecraft.exudyn_model import (
     PeriodStart,
     TreeSystem,
@@ -67,10 +74,13 @@ from spacecraft.exudyn_model import (
     solve_periods,
 )
 from spacecraft.tree import axis_frame, box_inertia, tree_layout
+from spacecraft.wheel import TorqueNoise, friction_torque, quantize
 
 __all__ = ["Feedback", "PlantState", "SimulationResult", "Spacecraft", "StepMonitor"]
 
 REZERO_ANGLE = 0.75
+ENVIRONMENT_HOLD = 0.5
+"""Environmental torques are evaluated every this many seconds (whole periods) and held."""
 SPEED_MARGIN = 1e-4
 _ANGLES = slice(3, 6)
 
@@ -176,9 +186,12 @@ class _PeriodController(PeriodStart):
     """Pre-step logic: held torque with limits and friction, and re-zeroing of the base angles."""
 
     def __init__(self, plant: Spacecraft, system: TreeSystem, torque: np.ndarray,
-                 base_rotation: np.ndarray, feedback: Feedback | None,
-                 monitor: StepMonitor | None):
+                 state: PlantState, feedback: Feedback | None,
+                 monitor: StepMonitor | None, noise: list | None):
         super().__init__(plant.config.substeps)
+        self.first_period = state.period
+        self.noise = noise
+        self.next_environment = 0
         self.feedback = feedback
         self.monitor = monitor
         self.plant = plant
@@ -186,7 +199,7 @@ class _PeriodController(PeriodStart):
         self.torque = torque
         self.commands = torque.tolist()
         self.applied: list[list[float]] = []
-        self.rotation = np.array(base_rotation, dtype=float)
+        self.rotation = np.array(state.base_rotation, dtype=float)
         self.rezeros: list[tuple[int, np.ndarray]] = []
         self.force = np.zeros(plant.layout.size)
         self.current = exudyn_module().ConfigurationType.Current
@@ -195,7 +208,8 @@ class _PeriodController(PeriodStart):
         data = mbs.systemData
         q = data.GetODE2Coordinates()  # the current configuration
         v = data.GetODE2Coordinates_t()
-        if abs(q[3]) > REZERO_ANGLE or abs(q[4]) > REZERO_ANGLE or abs(q[5]) > REZERO_ANGLE:
+        rezeroed = abs(q[3]) > REZERO_ANGLE or abs(q[4]) > REZERO_ANGLE or abs(q[5]) > REZERO_ANGLE
+        if rezeroed:
             self._rezero(mbs, step, q, v)
         period = step // self.plant.config.substeps
         speed = v[self.plant.wheel_slice].tolist()
@@ -208,11 +222,20 @@ class _PeriodController(PeriodStart):
             extra = self.feedback(period, attitude, rate)
             self.commands[period] = [c + float(e) for c, e in
                                      zip(self.commands[period], extra, strict=True)]
-        motor = self.plant._held_torque(self.commands[period], speed)
+        plant = self.plant
+        command = self.commands[period]
+        if plant.quantized:
+            command = quantize(command, plant.torque_lsb)
+        motor = plant._held_torque(command, speed)
         self.applied.append(motor)
-        self.force[self.plant.wheel_slice] = motor
-        if self.plant.has_friction:
-            self.force[self.plant.wheel_slice] += self.plant.friction_torque(np.array(speed))
+        wheel = motor
+        if self.noise is not None:
+            wheel = [m + e for m, e in zip(wheel, self.noise[period], strict=True)]
+        if plant.has_friction:
+            wheel = [m + f for m, f in zip(wheel, plant._friction(speed), strict=True)]
+        self.force[plant.wheel_slice] = wheel
+        if plant.environment is not None and (rezeroed or period >= self.next_environment):
+            self._environment(q, period)
         mbs.SetObjectParameter(self.system.tree, "jointForceVector", self.force)
 
     def within_period(self, mbs, step: int) -> None:
@@ -221,6 +244,20 @@ class _PeriodController(PeriodStart):
             q = data.GetODE2Coordinates()
             v = data.GetODE2Coordinates_t()
             self.monitor(step, body_rate_of(q[_ANGLES], v[_ANGLES]))
+
+    def _environment(self, q: np.ndarray, period: int) -> None:
+        """Generalized forces on the Cardan angles of the environment's body torque."""
+        self.next_environment = period + self.plant.environment_hold
+        t = (self.first_period + period) * self.plant.config.control_period
+        angles = q[_ANGLES].tolist()
+        base = self.rotation.T.tolist()  # inertial -> base frame
+
+        tx, ty, tz = self.plant.environment.torque(
+            t, lambda vector: cardan_to_body(angles, rotate(base, vector)))
+        cb, sb = math.cos(angles[1]), math.sin(angles[1])
+        cc, sc = math.cos(angles[2]), math.sin(angles[2])
+        # body rate = E q', so the generalized force is E^T torque
+        self.force[_ANGLES] = (cc * cb * tx - sc * cb * ty + sb * tz, sc * tx + cc * ty, tz)
 
     def _rezero(self, mbs, step: int, q: np.ndarray, v: np.ndarray) -> None:
         exu = exudyn_module()
@@ -244,6 +281,11 @@ class Spacecraft:
     ----------
     config : SpacecraftConfig, optional
         Defaults to ``SpacecraftConfig()``.
+    disturbances : DisturbanceConfig, optional
+        Environmental torques on the bus (:mod:`spacecraft.disturbances`); none by default.
+
+    The wheel imperfections of :mod:`spacecraft.wheel` (friction, torque noise, command
+    quantization, imbalance) are those of the config's wheels.
 
     Examples
     --------
@@ -254,10 +296,14 @@ class Spacecraft:
     0.007
     """
 
-    def __init__(self, config: SpacecraftConfig | None = None):
+    def __init__(self, config: SpacecraftConfig | None = None,
+                 disturbances: DisturbanceConfig | None = None):
         self.config = SpacecraftConfig() if config is None else config
         if not isinstance(self.config, SpacecraftConfig):
             raise TypeError(f"config must be a SpacecraftConfig, got {type(config).__name__}")
+        if disturbances is not None and not isinstance(disturbances, DisturbanceConfig):
+            raise TypeError("disturbances must be a DisturbanceConfig, got "
+                            f"{type(disturbances).__name__}")
         self.layout = tree_layout(self.config)
         start = self.layout.wheel_index
         self.wheel_slice = slice(start, start + 3)
@@ -265,10 +311,19 @@ class Spacecraft:
         self._spin = np.array([w.spin_inertia for w in wheels])
         self._torque_limit = [w.torque_limit for w in wheels]
         self._speed_limit = [w.speed_limit for w in wheels]
-        self._viscous = np.array([w.viscous_friction for w in wheels])
-        self._coulomb = np.array([w.coulomb_friction for w in wheels])
-        self.has_friction = bool(np.any(self._viscous) or np.any(self._coulomb))
+        self.has_friction = any(w.viscous_friction or w.coulomb_friction or w.stribeck_friction
+                                for w in wheels)
+        self.torque_lsb = [w.torque_lsb for w in wheels]
+        self.quantized = any(self.torque_lsb)
+        self._noise_density = [w.torque_noise for w in wheels]
+        self.environment = (EnvironmentTorque(disturbances, rigid_inertia(self.layout))
+                            if disturbances is not None and disturbances.enabled else None)
+        self.environment_hold = max(1, round(ENVIRONMENT_HOLD / self.config.control_period))
         self._gain = self._speed_gain().tolist()
+        self._friction_terms = [
+            (w.viscous_friction, w.coulomb_friction, w.stribeck_friction, w.stribeck_speed,
+             1.0 / (self.config.control_period * gain))
+            for w, gain in zip(wheels, self._gain, strict=True)]
         # below these speeds no torque within the limit can pass the speed target in one period
         period = self.config.control_period
         self._free_speed = [lim * (1.0 - SPEED_MARGIN) - tau * period * gain for lim, tau, gain
@@ -331,6 +386,9 @@ class Spacecraft:
     def friction_torque(self, speed: np.ndarray) -> np.ndarray:
         """Friction torque on each wheel (reaction on the bus) for wheel speeds [N m].
 
+        The model of :func:`spacecraft.wheel.friction_torque`, its dry part capped at the torque
+        that would stop the wheel (against a rigid bus core) within one control period.
+
         Examples
         --------
         >>> import numpy as np
@@ -340,10 +398,12 @@ class Spacecraft:
         >>> plant.friction_torque(np.array([10.0, -10.0, 0.01])).round(9).tolist()
         [-0.00011, 0.00011, -1.5923e-05]
         """
-        if not self.has_friction:
-            return np.zeros(3)
-        reach = np.abs(speed) / (self.config.control_period * np.array(self._gain))
-        return -self._viscous * speed - np.sign(speed) * np.minimum(self._coulomb, reach)
+        return np.array(self._friction(np.asarray(speed, dtype=float).tolist()))
+
+    def _friction(self, speed: list[float]) -> list[float]:
+        """:meth:`friction_torque` on plain lists (the per-period hot path)."""
+        return [friction_torque(w, b, c, s, ws, abs(w) * reach) for w, (b, c, s, ws, reach)
+                in zip(speed, self._friction_terms, strict=True)]
 
     def rest_state(self, bus_rate: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> PlantState:
         """State at t = 0: zero attitude, panels undeflected, wheels at their initial speeds.
@@ -356,8 +416,8 @@ class Spacecraft:
         Examples
         --------
         >>> plant = Spacecraft()
-        >>> plant.rest_state().velocities[plant.wheel_slice].tolist()
-        [0.0, 0.0, 0.0]
+        >>> plant.rest_state().velocities[plant.wheel_slice].round(4).tolist()  # x wheel bias
+        [314.1593, 0.0, 0.0]
         """
         rate = np.asarray(bus_rate, dtype=float)
         if rate.shape != (3,) or not np.all(np.isfinite(rate)):
@@ -371,7 +431,8 @@ class Spacecraft:
     def simulate(self, torque: np.ndarray, dt: float,
                  initial_state: PlantState | None = None,
                  feedback: Feedback | None = None,
-                 monitor: StepMonitor | None = None) -> SimulationResult:
+                 monitor: StepMonitor | None = None,
+                 noise_seed: Sequence[int] = (0,)) -> SimulationResult:
         """Simulate commanded wheel torques held over consecutive control periods.
 
         Parameters
@@ -392,6 +453,9 @@ class Spacecraft:
             ``t = n dt / substeps``, counted from ``initial_state``) as ``monitor(n, bus_rate)``,
             before the feedback of a period starting there, so an on-board gyro can be fed the
             same fine-rate samples as ``fine_bus_rate`` (all but the last) while the loop runs.
+        noise_seed : sequence of int
+            Seed of the wheels' motor torque noise (:class:`spacecraft.wheel.TorqueNoise`,
+            indexed by the period count of the state, so pieces equal one call).
 
         Returns
         -------
@@ -422,8 +486,11 @@ class Spacecraft:
         steps = len(torque) * substeps
         system = build_tree_system(self.layout, state.base_rotation, state.coordinates,
                                    state.velocities)
-        controller = _PeriodController(self, system, torque, state.base_rotation, feedback,
-                                       monitor)
+        noise = None
+        if any(self._noise_density):
+            noise = TorqueNoise(self._noise_density, period, noise_seed).periods(
+                state.period, state.period + len(torque)).tolist()
+        controller = _PeriodController(self, system, torque, state, feedback, monitor, noise)
         solve_periods(system.mbs, controller, steps, self.config.integration_step)
         return self._result(system, controller, state)
 

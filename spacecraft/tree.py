@@ -11,6 +11,10 @@ link  joint       parent  body
 last  revolute x  5       three wheels, joint frame x = spin axis
 ====  ==========  ======  ==============================================
 
+A wheel's imbalance is part of its rotor link: the static imbalance ``U`` puts the rotor's
+centre of mass ``U / m`` along the link's y axis, the dynamic imbalance ``D`` is the x-y
+product of inertia (inertia entry ``-D``), so both rotate with the wheel.
+
 The bus attitude is ``R = R_ref Rx(a) Ry(b) Rz(c)``; ``R_ref`` is the joint transformation of
 link 3 and lets the simulator re-zero the Cardan angles away from their singularity.
 
@@ -123,9 +127,12 @@ def _panel_link(panel: PanelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return frame, frame.T @ centre, inertia
 
 
-def _wheel_link(wheel: WheelConfig) -> tuple[np.ndarray, np.ndarray]:
+def _wheel_link(wheel: WheelConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotor frame, inertia about its centre of mass and centre of mass (imbalance included)."""
     inertia = np.diag([wheel.spin_inertia, wheel.transverse_inertia, wheel.transverse_inertia])
-    return axis_frame(wheel.axis), inertia
+    inertia[0, 1] = inertia[1, 0] = -wheel.dynamic_imbalance
+    com = np.array([0.0, wheel.static_imbalance / wheel.mass, 0.0])
+    return axis_frame(wheel.axis), inertia, com
 
 
 def tree_layout(config: SpacecraftConfig) -> TreeLayout:
@@ -167,13 +174,13 @@ def tree_layout(config: SpacecraftConfig) -> TreeLayout:
         stiffness.append(panel.hinge_stiffness)
         damping.append(panel.hinge_damping)
     for wheel in config.wheels:
-        frame, inertia = _wheel_link(wheel)
+        frame, inertia, com = _wheel_link(wheel)
         kinds.append("RevoluteX")
         parents.append(BUS_LINK)
         frames.append(frame)
         offsets.append(np.zeros(3))
         inertias.append(inertia)
-        coms.append(np.zeros(3))
+        coms.append(com)
         masses.append(wheel.mass)
         stiffness.append(0.0)
         damping.append(0.0)

@@ -16,6 +16,11 @@ from spacecraft.tree import BUS_LINK, tree_layout
 DT = 0.05
 
 
+def _without_bias(config):
+    wheels = tuple(dataclasses.replace(w, initial_speed=0.0) for w in config.wheels)
+    return dataclasses.replace(config, wheels=wheels)
+
+
 def _relative_rms(value, reference):
     return np.sqrt(np.mean((value - reference) ** 2) / np.mean(reference**2))
 
@@ -45,8 +50,9 @@ def test_default_substeps_are_within_1e3_of_a_4x_finer_step():
 
 def test_steady_spin_through_ninety_degrees_follows_the_exact_rotation():
     # a spin about body y (the panel plane holds y) is an exact steady motion: R(t) = Ry(w t)
+    # when no wheel stores momentum (a biased x wheel would make the spin precess)
     rate = 0.2
-    plant = Spacecraft()
+    plant = Spacecraft(_without_bias(SpacecraftConfig()))
     result = plant.simulate(np.zeros((400, 3)), DT, plant.rest_state((0.0, rate, 0.0)))
     angle = rate * result.t
     c, s = np.cos(angle), np.sin(angle)

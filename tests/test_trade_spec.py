@@ -61,14 +61,16 @@ def test_bad_capacity_names_the_capacity_path_and_the_rule():
 
 
 @pytest.mark.parametrize("path, closest", [
-    ("spacecraft.wheels[0].torque_limt", "(did you mean torque_limit, speed_limit?)"),
+    ("spacecraft.wheels[0].torque_limt", "(did you mean torque_limit, torque_lsb, torque_noise?)"),
     ("spacecraft.wheelz[0].mass", "spacecraft.wheelz is not a known setting (did you mean "
                                   "wheels?)"),
     ("identification.threshold", "(did you mean threshold_db"),
     ("spacecraft.wheels[7].mass", "spacecraft.wheels[7] is out of range (the list has 3 "
                                   "entries)"),
     ("spacecraft.wheels[0].momentum_capacty", "known: axis, spin_inertia, transverse_inertia, "
-     "mass, torque_limit, speed_limit, viscous_friction, coulomb_friction, initial_speed); "
+     "mass, torque_limit, speed_limit, viscous_friction, coulomb_friction, stribeck_friction, "
+     "stribeck_speed, torque_noise, torque_lsb, static_imbalance, dynamic_imbalance, "
+     "initial_speed); "
      "spacecraft.wheels[0].momentum_capacity is accepted too (it sets spin_inertia)"),
 ])
 def test_unknown_axis_paths_are_rejected_naming_path_and_closest(path, closest):
@@ -160,7 +162,7 @@ def test_cli_bad_spec_prints_one_line_and_exits_2_before_any_point(tmp_path, mon
     assert code == 2
     assert err.count("\n") == 1
     assert err == ("satid: error: axis[0].path names no setting: spacecraft.wheels[0].torque_limt"
-                   " is not a known setting (did you mean torque_limit, speed_limit?)\n")
+                   " is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)\n")
     assert not out.exists()
     missing = cli.main(["trade", str(tmp_path / "none.toml"), "--out", str(out)])
     assert missing == 2 and "cannot read trade spec" in capsys.readouterr().err

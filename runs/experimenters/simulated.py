@@ -19,11 +19,12 @@ from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
 from runs.experimenters.closed_loop import GYRO_STREAM as _GYRO_STREAM
 from runs.experimenters.closed_loop import ClosedLoopResult, fly
-from spacecraft import Spacecraft, SpacecraftConfig
+from spacecraft import DisturbanceConfig, Spacecraft, SpacecraftConfig
 from spacecraft.simulation import Feedback
 
 __all__ = ["SimulatedSpacecraft"]
 
+_WHEEL_STREAM = 2  # second word of the wheel torque-noise seed: (seed, _WHEEL_STREAM, iteration)
 
 
 class SimulatedSpacecraft:
@@ -45,6 +46,8 @@ class SimulatedSpacecraft:
     star_tracker : acs.StarTrackerConfig, optional
         The star tracker of the closed loop (default ``StarTrackerConfig()``).
     attitude_determination : {"mekf", "truth"}
+    disturbances : DisturbanceConfig, optional
+        Environmental torques on the bus (none by default).
 
     The experiment's input ``u`` is the torque the axis' wheel applied: the excitation, plus
     the controller's command in closed loop (what the identification must see, the direct
@@ -64,14 +67,15 @@ class SimulatedSpacecraft:
     (40, 0.05, 0.0)
     >>> sorted(experiment.metadata)  # doctest: +NORMALIZE_WHITESPACE
     ['iteration', 'max_applied_torque', 'max_attitude_angle', 'max_bus_rate',
-     'max_wheel_speed', 'torque_limited']
+     'max_wheel_speed', 'min_wheel_speed', 'torque_limited', 'wheel_zero_crossings']
     """
 
     def __init__(self, spacecraft: SpacecraftConfig, gyro: GyroConfig, seed: int, axis: int = 0,
                  controller: Feedback | None = None,
                  star_tracker: StarTrackerConfig | None = None,
-                 attitude_determination: str = "mekf"):
-        self.plant = Spacecraft(spacecraft)
+                 attitude_determination: str = "mekf",
+                 disturbances: DisturbanceConfig | None = None):
+        self.plant = Spacecraft(spacecraft, disturbances)
         self.gyro = gyro
         self.seed = seed
         self.axis = axis
@@ -90,7 +94,8 @@ class SimulatedSpacecraft:
         torque[:, self.axis] = excitation.u
         iteration = int(excitation.metadata.get("iteration", 0))
         if self.controller is None:
-            result = self.plant.simulate(torque, period)
+            result = self.plant.simulate(torque, period,
+                                         noise_seed=(self.seed, _WHEEL_STREAM, iteration))
             gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration]))
             substeps = self.plant.config.substeps
             # One control period of rest before t = 0 gives the sample read at t = 0.
@@ -112,6 +117,8 @@ class SimulatedSpacecraft:
         metadata = {
             "iteration": iteration,
             "max_wheel_speed": float(np.max(np.abs(wheel[:, self.axis]))),
+            "min_wheel_speed": float(np.min(np.abs(wheel[:, self.axis]))),
+            "wheel_zero_crossings": int(np.count_nonzero(np.diff(np.signbit(wheel[:, self.axis])))),
             "max_applied_torque": float(np.max(np.abs(applied))),
             "torque_limited": bool(np.any(np.abs(applied - commanded) > 1e-12)),
             "max_bus_rate": float(np.max(np.abs(rate))),

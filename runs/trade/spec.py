@@ -188,7 +188,7 @@ def parse_spec(mapping: dict[str, Any], base_dir: str | Path = ".") -> TradeSpec
     Traceback (most recent call last):
     ...
     tomlconfig.errors.ConfigError: axis[0].path names no setting: spacecraft.wheels[0].torque_limt \
-is not a known setting (did you mean torque_limit, speed_limit?)
+is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
     >>> parse_spec({"axes": []})
     Traceback (most recent call last):
     ...
