@@ -9,6 +9,16 @@ flicker_tau_max]``; the design is flat there to well under 1 %.
 
 Each noise term draws from its own child of the generator given to :class:`RateNoise`, in
 time order, so drawing a record in pieces gives the same numbers as drawing it at once.
+
+The bias-instability processes are slow (time constants of seconds and more against the 0.5 ms
+internal step), so :class:`RateNoise` generates them at the rate they need: exactly, as the
+same Gauss-Markov processes, on a coarse grid of nodes ``hop`` internal samples apart (``hop =
+markov_hop(smallest time constant)``, at most 64, so that a node step is at most 1/50 of the
+fastest time constant), and linearly interpolated between nodes.  The process is exact at the
+nodes; between them interpolation lowers its variance by at most ``hop dt / (4 T) < 0.5 %``,
+which changes the total Allan variance of the default gyro by less than 1e-3 of itself at every
+averaging time (``tests/test_gyro_noise.py`` computes it exactly from the covariance).  This is
+about 30 times cheaper than advancing nine processes at 2 kHz.
 """
 
 from __future__ import annotations
@@ -29,6 +39,7 @@ __all__ = [
     "RateNoise",
     "flicker_bank",
     "gauss_markov_allan_variance",
+    "markov_hop",
     "noise_densities",
     "noise_processes",
 ]
@@ -41,6 +52,24 @@ FLICKER_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 _PER_DECADE = 2
 _FIT_POINTS = 60
+_MAX_HOP = 64
+_HOP_FRACTION = 50.0  # nodes per fastest time constant, at least
+
+
+def markov_hop(time_constant: float) -> int:
+    """Internal samples between the nodes of slow Gauss-Markov noise with this time constant.
+
+    Parameters
+    ----------
+    time_constant : float
+        The fastest time constant of the bank [s].
+
+    Examples
+    --------
+    >>> markov_hop(3.16), markov_hop(0.01), markov_hop(1e-4)
+    (64, 1, 1)
+    """
+    return max(1, min(_MAX_HOP, math.floor(time_constant * INTERNAL_RATE / _HOP_FRACTION)))
 
 
 def noise_densities(config: GyroConfig) -> tuple[float, float, float]:
@@ -212,9 +241,13 @@ class RateNoise:
         self._white_sd = terms[0].drive
         self._walk_sd = terms[-1].drive
         markov = terms[1:-1]
-        self._poles = np.array([term.pole for term in markov])
-        self._drive = np.array([term.drive for term in markov])
+        dt = 1.0 / INTERNAL_RATE
+        fastest = min((-dt / math.log(t.pole) for t in markov), default=math.inf)
+        self.hop = markov_hop(fastest) if markov else 1
+        # the same processes, stepped from node to node
+        self._poles = np.array([term.pole**self.hop for term in markov])
         self._stationary_sd = np.array([term.start_sd for term in markov])
+        self._drive = self._stationary_sd * np.sqrt(1.0 - self._poles**2)
         self._streams = rng.spawn(3)
         self._initial = [copy.deepcopy(s.bit_generator.state) for s in self._streams]
         self.reset()
@@ -224,6 +257,9 @@ class RateNoise:
         for stream, state in zip(self._streams, self._initial, strict=True):
             stream.bit_generator.state = copy.deepcopy(state)
         self._markov_state: np.ndarray | None = None
+        self._nodes = np.zeros((0, 3))  # node sums from node self._first_node on
+        self._first_node = 0
+        self._drawn = 0
         self._walk_state = np.zeros((1, 3))
 
     def draw(self, n: int) -> np.ndarray:
@@ -234,6 +270,7 @@ class RateNoise:
             total += self._white_sd * white.standard_normal((n, 3))
         if len(self._poles):
             total += self._markov(markov, n)
+        self._drawn += n
         if self._walk_sd > 0:
             steps = self._walk_sd * walk.standard_normal((n, 3))
             path, self._walk_state = signal.lfilter([1.0], [1.0, -1.0], steps, axis=0,
@@ -242,13 +279,32 @@ class RateNoise:
         return total
 
     def _markov(self, stream: np.random.Generator, n: int) -> np.ndarray:
-        count = len(self._poles)
+        """Samples ``drawn .. drawn + n - 1``, interpolated between nodes ``hop`` apart."""
+        hop = self.hop
+        first, offset = divmod(self._drawn, hop)
+        last = (self._drawn + n - 1) // hop  # node steps first .. last are touched
+        needed = last + 2 - self._first_node
+        if needed > len(self._nodes):
+            self._nodes = np.concatenate([self._nodes,
+                                          self._new_nodes(stream, needed - len(self._nodes))])
+        nodes = self._nodes[first - self._first_node:needed]
+        ramp = (np.arange(hop) / hop)[None, :, None]
+        steps = nodes[:-1, None, :] * (1.0 - ramp) + nodes[1:, None, :] * ramp
+        values = steps.reshape(-1, 3)[offset:offset + n]
+        keep = (self._drawn + n) // hop - self._first_node
+        self._nodes = self._nodes[keep:]
+        self._first_node += keep
+        return values
+
+    def _new_nodes(self, stream: np.random.Generator, count: int) -> np.ndarray:
+        """The next ``count`` node values, summed over the terms, shape (count, 3)."""
+        terms = len(self._poles)
         if self._markov_state is None:
-            start = self._stationary_sd[:, None] * stream.standard_normal((count, 3))
+            start = self._stationary_sd[:, None] * stream.standard_normal((terms, 3))
             self._markov_state = (self._poles[:, None] * start)[:, None, :]
-        shocks = stream.standard_normal((n, count, 3))
-        total = np.zeros((n, 3))
-        for k in range(count):
+        shocks = stream.standard_normal((count, terms, 3))
+        total = np.zeros((count, 3))
+        for k in range(terms):
             path, self._markov_state[k] = signal.lfilter(
                 [self._drive[k]], [1.0, -self._poles[k]], shocks[:, k, :], axis=0,
                 zi=self._markov_state[k])

@@ -17,7 +17,7 @@ from gyro import (
     noise_coefficients,
     simulate_static,
 )
-from gyro.noise import FLICKER_FACTOR, MarkovTerm, noise_processes
+from gyro.noise import FLICKER_FACTOR, MarkovTerm, RateNoise, noise_processes
 from gyro.static import _term_output
 
 
@@ -121,3 +121,37 @@ def test_static_simulation_checks_its_arguments():
         simulate_static(GyroConfig(), 0.0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="rate range"):
         simulate_static(GyroConfig(), 10.0, np.random.default_rng(0), rate=(8.0, 0.0, 0.0))
+
+
+def _allan_variance_of_interpolated_markov(pole, sd, hop, m, offset):
+    """Exact AVAR at tau = m / 2 kHz of a Gauss-Markov process with node correlation ``pole``
+    (variance sd^2), sampled every 1/hop of a node step by linear interpolation, for two
+    adjacent blocks starting ``offset`` samples into a node step: w^T Sigma w from the nodes'
+    covariance sd^2 pole^|i - j| (hop = 1 is the process itself)."""
+    samples = offset + np.arange(2 * m)
+    node, fraction = np.divmod(samples, hop)
+    sign = np.where(np.arange(2 * m) < m, -1.0, 1.0) / m
+    size = node[-1] + 2
+    weights = (np.bincount(node, sign * (1 - fraction / hop), size)
+               + np.bincount(node + 1, sign * fraction / hop, size))
+    forward = signal.lfilter([1.0], [1.0, -pole], weights)
+    backward = signal.lfilter([1.0], [1.0, -pole], weights[::-1])[::-1]
+    return 0.5 * sd**2 * weights @ (forward + backward - weights)
+
+
+def test_slow_bias_noise_on_a_coarse_grid_keeps_the_allan_variance_within_1e3():
+    config = GyroConfig()
+    terms = noise_processes(config)
+    noise = RateNoise(config, np.random.default_rng(0))
+    hop = noise.hop
+    assert hop == 64
+    arw = terms[0].drive**2 / 2000.0  # white: AVAR = q^2 / tau with q^2 = drive^2 dt
+    for tau in (0.05, 1.0, 10.0, 100.0):
+        m = round(tau * 2000)
+        exact = coarse = 0.0
+        for term in terms[1:-1]:
+            exact += _allan_variance_of_interpolated_markov(term.pole, term.start_sd, 1, m, 0)
+            coarse += np.mean([_allan_variance_of_interpolated_markov(
+                term.pole**hop, term.start_sd, hop, m, offset) for offset in (0, hop // 2)])
+        total = arw / tau + exact
+        assert abs(coarse - exact) < 1e-3 * total, tau
