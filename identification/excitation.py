@@ -46,6 +46,7 @@ __all__ = [
     "Excitation",
     "SpeedLimits",
     "amplitude_limit",
+    "crosses_zero",
     "dwell_chirp",
     "log_chirp",
     "white_noise",
@@ -81,6 +82,15 @@ class ActuatorLimits:
     inertia : float or None
         Rigid-body inertia about the wheel axis [kg m^2] (bus plus panels), > 0; required with
         ``angle_limit``.
+    bias_momentum : float
+        Wheel momentum at rest, its bias speed times its inertia [N m s], within
+        ``+-momentum_capacity``.  With a bias the excursion also keeps the wheel
+        ``zero_margin * momentum_capacity`` away from zero speed and from the speed limit, so
+        that it never crosses zero (where friction is nonlinear); with no bias every excitation
+        crosses zero (:func:`crosses_zero`).
+    zero_margin : float
+        Share of the capacity kept between the wheel and zero speed (and the speed limit), in
+        [0, 0.5).
 
     Raises
     ------
@@ -92,6 +102,8 @@ class ActuatorLimits:
     >>> limits = ActuatorLimits(torque_limit=0.007, momentum_capacity=0.05)
     >>> limits.momentum_limit
     0.025
+    >>> round(ActuatorLimits(0.007, 0.05, bias_momentum=0.025).momentum_limit, 12)  # 0.45 H
+    0.0225
     >>> ActuatorLimits(0.007, 0.05, margin=1.5)
     Traceback (most recent call last):
     ...
@@ -103,9 +115,19 @@ class ActuatorLimits:
     margin: float = 0.5
     angle_limit: float | None = None
     inertia: float | None = None
+    bias_momentum: float = 0.0
+    zero_margin: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "torque_limit", _positive("torque_limit", self.torque_limit))
+        zero_margin = _finite("zero_margin", self.zero_margin)
+        if not 0.0 <= zero_margin < 0.5:
+            raise ValueError(f"zero_margin must be in [0, 0.5), got {self.zero_margin!r}")
+        bias = _finite("bias_momentum", self.bias_momentum)
+        if abs(bias) > self.momentum_capacity:
+            raise ValueError(f"bias_momentum must be within +-momentum_capacity "
+                             f"({self.momentum_capacity:g} N m s), got {bias!r}")
+        object.__setattr__(self, "bias_momentum", bias)
         object.__setattr__(
             self, "momentum_capacity", _positive("momentum_capacity", self.momentum_capacity)
         )
@@ -120,10 +142,42 @@ class ActuatorLimits:
         if self.angle_limit is not None and self.inertia is None:
             raise ValueError("inertia must be given (> 0 kg m^2) when angle_limit is set")
 
+        if self.momentum_limit <= 0.0:
+            raise ValueError(f"bias_momentum {bias:g} N m s leaves no room for an excitation "
+                             f"{self.zero_margin:g} of the capacity away from zero speed and "
+                             "the speed limit; bias the wheel nearer half its capacity")
+
     @property
     def momentum_limit(self) -> float:
-        """Allowed momentum excursion ``margin * momentum_capacity`` [N m s]."""
-        return self.margin * self.momentum_capacity
+        """Allowed momentum excursion [N m s]: ``margin * momentum_capacity``, and with a bias
+        at most ``|bias| - zero_margin H`` and ``(1 - zero_margin) H - |bias|``."""
+        limit = self.margin * self.momentum_capacity
+        if self.bias_momentum:
+            bias, room = abs(self.bias_momentum), self.zero_margin * self.momentum_capacity
+            limit = min(limit, bias - room, self.momentum_capacity - room - bias)
+        return limit
+
+
+def crosses_zero(momentum: np.ndarray, bias_momentum: float) -> bool:
+    """Whether a wheel with this bias reaches zero speed under an excitation's momentum.
+
+    Parameters
+    ----------
+    momentum : ndarray
+        Momentum put into the wheel, :meth:`Excitation.momentum` [N m s].
+    bias_momentum : float
+        The wheel's momentum at rest [N m s].
+
+    Examples
+    --------
+    >>> h = np.array([0.0, 0.01, -0.02])
+    >>> crosses_zero(h, 0.025), crosses_zero(h, 0.015), crosses_zero(h, 0.0)
+    (False, True, True)
+    """
+    total = bias_momentum + np.asarray(momentum, dtype=float)
+    if bias_momentum == 0.0:
+        return bool(np.any(total != 0.0))
+    return bool(np.any(np.sign(total) != np.sign(bias_momentum)))
 
 
 @dataclass(frozen=True)

@@ -69,6 +69,9 @@ class CampaignSettings:
         Wheel momentum capacity [N m s].
     momentum_margin : float
         Fraction of the capacity the excitation may use, in (0, 1].
+    bias_momentum : float
+        The torque-commanded wheel's momentum at rest (its bias speed) [N m s]: the excitation
+        keeps the wheel away from zero speed (:class:`~identification.excitation.ActuatorLimits`).
     rolloff_decades : float
         Width of the band weighting's roll-off outside the band [decades].
     max_bands : int
@@ -134,6 +137,7 @@ class CampaignSettings:
     torque_limit: float = 0.007
     momentum_capacity: float = 0.05
     momentum_margin: float = 0.5
+    bias_momentum: float = 0.0
     rolloff_decades: float = 0.5
     max_bands: int = 2
     adaptive_duration: bool = False
@@ -199,6 +203,11 @@ class CampaignSettings:
         if not _finite(self.momentum_margin) or not 0 < self.momentum_margin <= 1:
             raise SettingError("momentum_margin",
                                f"must be in (0, 1], got {self.momentum_margin!r}")
+        if self.input == "torque" and self.bias_momentum:
+            try:
+                self.limits()
+            except ValueError as err:
+                raise SettingError("bias_momentum", str(err)) from None
         self._check_sizes()
 
     def _check_sizes(self) -> None:
@@ -272,7 +281,7 @@ class CampaignSettings:
             return SpeedLimits(self.torque_limit, self.momentum_capacity / self.wheel_inertia,
                                self.wheel_inertia, margin=self.momentum_margin)
         return ActuatorLimits(self.torque_limit, self.momentum_capacity,
-                              margin=self.momentum_margin)
+                              margin=self.momentum_margin, bias_momentum=self.bias_momentum)
 
 
 def _finite(value: object) -> bool:

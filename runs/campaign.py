@@ -31,7 +31,7 @@ from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
 __all__ = ["match_modes", "residual_verdicts", "run_study", "signals", "simulated_experimenter",
-           "summarise", "synthesis_warnings", "truth_document"]
+           "summarise", "synthesis_warnings", "truth_document", "zero_speed_warnings"]
 
 
 def run_study(
@@ -347,7 +347,38 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
             "robust_stability_index": result.certification.robust_index,
             "reasons": list(result.certification.reasons)},
         "wall_seconds": wall_seconds,
+        "warnings": zero_speed_warnings(result),
     }
+
+
+def zero_speed_warnings(result: CampaignResult) -> list[str]:
+    """One warning per experiment whose excited wheel crossed zero speed (friction distorts it).
+
+    Read from the simulated experimenter's ``wheel_zero_crossings`` (records without it, from
+    hardware or older run folders, give none).
+
+    Examples
+    --------
+    >>> from identification import CampaignSettings, Excitation, Experiment
+    >>> from identification.loop import evaluate_iteration
+    >>> u = np.random.default_rng(1).standard_normal(400)
+    >>> y = np.concatenate([[0.0], u[:-1]])
+    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)
+    >>> crossing = Experiment(u, y, 0.05, metadata={"wheel_zero_crossings": 3})
+    >>> record = evaluate_iteration(1, Excitation(u, 0.05, "white", (0.5, 5.0)), [crossing],
+    ...                             settings)
+    >>> zero_speed_warnings(CampaignResult(settings, (record,), False, "iteration limit", ()))
+    ['wheel 0 crosses zero speed in experiment 1 (3 times): friction is nonlinear there; \
+set spacecraft.wheels[0].initial_speed (a bias speed)']
+    """
+    warnings = []
+    for number, experiment in enumerate(result.experiments, start=1):
+        count = int(experiment.metadata.get("wheel_zero_crossings", 0))
+        if count:
+            warnings.append(f"wheel 0 crosses zero speed in experiment {number} ({count} "
+                            "times): friction is nonlinear there; set "
+                            "spacecraft.wheels[0].initial_speed (a bias speed)")
+    return warnings
 
 
 def residual_verdicts(tests: ResidualTests) -> dict[str, Any]:

@@ -318,4 +318,5 @@ class StudyConfig(TomlConfig):
         wheel = self.spacecraft.wheels[0]
         share = 1.0 - self.run.controller_headroom if self.run.closed_loop else 1.0
         return self.identification.settings(wheel.torque_limit * share, wheel.momentum_capacity,
-                                            self.run.seed, dt=self.control_period)
+                                            self.run.seed, dt=self.control_period,
+                                            bias_momentum=wheel.initial_speed * wheel.spin_inertia)

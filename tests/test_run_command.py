@@ -82,7 +82,11 @@ def test_run_folder_holds_everything_needed(short_run):
     for experiment in experiments:
         assert not experiment.metadata["torque_limited"]
         assert experiment.metadata["max_applied_torque"] <= wheel.torque_limit
-        assert experiment.metadata["max_wheel_speed"] < 0.5 * wheel.speed_limit
+        # around the bias speed, never through zero nor within 5 % of the limits
+        assert experiment.metadata["max_wheel_speed"] < 0.951 * wheel.speed_limit
+        assert experiment.metadata["min_wheel_speed"] > 0.049 * wheel.speed_limit
+        assert experiment.metadata["wheel_zero_crossings"] == 0
+    assert summary["warnings"] == []
 
 
 class _Interrupting(SimulatedSpacecraft):

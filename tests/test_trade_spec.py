@@ -162,7 +162,8 @@ def test_cli_bad_spec_prints_one_line_and_exits_2_before_any_point(tmp_path, mon
     assert code == 2
     assert err.count("\n") == 1
     assert err == ("satid: error: axis[0].path names no setting: spacecraft.wheels[0].torque_limt"
-                   " is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)\n")
+                   " is not a known setting (did you mean torque_limit, torque_lsb, "
+                   "torque_noise?)\n")
     assert not out.exists()
     missing = cli.main(["trade", str(tmp_path / "none.toml"), "--out", str(out)])
     assert missing == 2 and "cannot read trade spec" in capsys.readouterr().err
