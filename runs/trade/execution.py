@@ -111,7 +111,8 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     ('failed', 'spacecraft.wheels[0].torque_limit must be > 0, got -1.0')
     """
     started, cpu = time.perf_counter(), time.process_time()
-    row: dict[str, Any] = {"id": task["id"], "point": task["point"], "seed": task["seed"],
+    row: dict[str, Any] = {"id": task["id"], "point": task["point"],
+                           "sample": task.get("sample"), "seed": task["seed"],
                            **{path: value for path, value in task["values"]}}
     with threadpool_limits(limits=1):
         try:

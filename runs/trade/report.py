@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from runs.store import atomic_write
+from runs.trade.sensitivity import dispersion_section
 from runs.trade.spec import Axis, TradeSpec, load_spec
 
 __all__ = ["SUMMARY_METRICS", "Metric", "aggregate", "axis_label", "grid_summary",
@@ -268,15 +269,18 @@ def write_trade_report(out: str | Path) -> Path:
     columns, rows = read_table(out / "trade.csv")
     threshold = spec.study.identification.threshold_db
     shown = []
-    for metric in metrics_for(columns, rows):
+    metrics = metrics_for(columns, rows)
+    for metric in metrics if spec.axes else ():
         if not aggregate(rows, spec, metric, ()):
             continue  # no successful point has this metric
         figure = _metric_figure(rows, spec, metric, threshold)
         name = f"trade_{metric.column}.png"
         _save_png(figure, out / "figures" / name)
         shown.append((metric, f"figures/{name}"))
+    dispersed = (dispersion_section(out, spec, rows, metrics, _save_png)
+                 if spec.dispersions else "")
     page = out / "trade_report.html"
-    atomic_write(page, _render_html(spec, columns, rows, shown).encode("utf-8"))
+    atomic_write(page, _render_html(spec, columns, rows, shown, dispersed).encode("utf-8"))
     return page
 
 
@@ -409,7 +413,7 @@ img { max-width: 100%; }
 
 
 def _render_html(spec: TradeSpec, columns: list[str], rows: list[dict[str, str]],
-                 shown: list[tuple[Metric, str]]) -> str:
+                 shown: list[tuple[Metric, str]], dispersed: str = "") -> str:
     ok = sum(r["status"] == "ok" for r in rows)
     axes = "".join(
         f"<li><code>{_e(a.path)}</code> ({a.scale}): "
@@ -422,14 +426,15 @@ def _render_html(spec: TradeSpec, columns: list[str], rows: list[dict[str, str]]
     return (
         "<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>satid trade report</title>"
         f"<style>{_STYLE}</style></head><body>\n<h1>Trade study</h1>\n"
-        f"<p>{len(spec.grid())} grid points x {spec.seeds} seed(s) "
+        f"<p>{len(spec.grid())} grid points x "
+        f"{f'{spec.samples} draws x ' if spec.dispersions else ''}{spec.seeds} seed(s) "
         f"(seeds {spec.seed_start}..{spec.seed_start + spec.seeds - 1}): {len(rows)} campaigns, "
         f"{ok} ok, {len(rows) - ok} failed. Threshold "
         f"{spec.study.identification.threshold_db:g} dB; band "
         f"{'-'.join(f'{b:g}' for b in spec.study.identification.band_hz)} Hz.</p>\n"
         f"<h2>Axes</h2><ul>{axes}</ul>\n"
         f"<h2>Per grid point (mean ± 1 sd over the seeds)</h2>{_summary_table(spec, rows)}\n"
-        f"<h2>Metrics</h2>{figures}\n"
+        f"<h2>Metrics</h2>{figures}\n{dispersed}\n"
         f"<h2>Table</h2><div class='scroll'><table><tr>{header}</tr>{body}</table></div>\n"
         "</body></html>\n")
 

@@ -88,7 +88,9 @@ def trade_table(spec: TradeSpec, out: str | Path) -> TradeTable:
     ['id', 'point', 'seed', 'run.plant']
     """
     kinds = [m.kind for m in modes(linear_model(spec.study.spacecraft))]
-    return TradeTable(Path(out) / TABLE_FILE, table_columns([a.path for a in spec.axes], kinds))
+    paths = [a.path for a in spec.axes] + [d.path for d in spec.dispersions]
+    return TradeTable(Path(out) / TABLE_FILE,
+                      table_columns(paths, kinds, sampled=bool(spec.dispersions)))
 
 
 def claim_folder(spec: TradeSpec, out: str | Path) -> None:
@@ -198,7 +200,7 @@ def run_trade(
 
 
 def _task(spec: TradeSpec, point: TradePoint, out: Path, report: bool) -> dict:
-    return {"id": point.id, "point": point.index, "seed": point.seed,
+    return {"id": point.id, "point": point.index, "sample": point.sample, "seed": point.seed,
             "study": spec.study.to_dict(), "values": [list(v) for v in point.values],
             "folder": str(out / "points" / point.id), "report": report}
 

@@ -23,6 +23,28 @@ per seed, the seed set as ``run.seed``.  Unquoted dotted keys in ``[overrides]``
 tables and are flattened back to dotted paths, so ``identification.max_iterations = 4`` works
 too; a path with a list index must be quoted.
 
+Monte Carlo dispersions (DESIGN.md section 7) draw study fields at random instead::
+
+    samples = 20                 # draws per grid point
+    [[dispersion]]
+    path = "spacecraft.bus.mass"
+    distribution = "normal"      # mean, sd
+    mean = 20.0
+    sd = 1.0
+    [[dispersion]]
+    path = "spacecraft.panels[0].hinge_damping"
+    distribution = "lognormal"   # median, sigma (of the natural log)
+    median = 0.06
+    sigma = 0.3
+    # "uniform": low, high
+
+Every grid point (there may be no axis: one point) runs ``samples`` draws times ``seeds``; draw
+``j`` of every dispersion is the same at every grid point, drawn from a generator seeded with
+``(DRAW_STREAM, seed_start, dispersion index)``, so adding a dispersion leaves the others' draws
+alone and the same spec draws the same values.  A dispersion's path must name a real-valued
+(float) field, not one an axis sets.  A draw the field refuses (a negative mass) is never
+clipped: that row fails with the field's reason.
+
 ``spacecraft.wheels[N].momentum_capacity`` is accepted (in axes and overrides) although the
 wheel stores no such field: it sets ``spin_inertia = H / speed_limit`` with the wheel's speed
 limit, so capacity, inertia and speed limit stay consistent.  It is applied after every other
@@ -54,10 +76,15 @@ import numpy as np
 from runs.study import StudyConfig
 from tomlconfig import ConfigError, dumps_toml
 
-__all__ = ["Axis", "TradePoint", "TradeSpec", "apply_values", "check_grid", "load_spec",
-           "parse_spec"]
+__all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "TradePoint", "TradeSpec",
+           "apply_values", "check_grid", "load_spec", "parse_spec"]
 
-_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis")
+_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion")
+DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"),
+                 "lognormal": ("median", "sigma")}
+"""Each distribution's parameters, in order."""
+DRAW_STREAM = 0xD15
+"""First word of the seed of every dispersion draw."""
 _AXIS_KEYS = ("path", "values", "range", "scale")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _SCALES = ("linear", "log")
@@ -80,6 +107,39 @@ class Axis:
 
 
 @dataclass(frozen=True)
+class Dispersion:
+    """A study field drawn at random: its path, distribution and the distribution's parameters.
+
+    Examples
+    --------
+    >>> d = Dispersion("spacecraft.bus.mass", "uniform", (("low", 18.0), ("high", 22.0)))
+    >>> values = d.draw(0, 0, 1000)
+    >>> bool(18.0 <= values.min() and values.max() < 22.0)
+    True
+    >>> bool(np.array_equal(d.draw(0, 0, 3), values[:3]))  # the same seed, the same draws
+    True
+    """
+
+    path: str
+    distribution: str
+    parameters: tuple[tuple[str, float], ...]
+
+    def draw(self, seed_start: int, index: int, samples: int) -> np.ndarray:
+        """The ``samples`` draws of dispersion number ``index`` of a spec."""
+        rng = np.random.default_rng([DRAW_STREAM, seed_start, index])
+        p = dict(self.parameters)
+        if self.distribution == "normal":
+            return rng.normal(p["mean"], p["sd"], samples)
+        if self.distribution == "uniform":
+            return rng.uniform(p["low"], p["high"], samples)
+        return p["median"] * np.exp(p["sigma"] * rng.standard_normal(samples))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[[dispersion]]`` table of this dispersion."""
+        return {"path": self.path, "distribution": self.distribution, **dict(self.parameters)}
+
+
+@dataclass(frozen=True)
 class TradePoint:
     """One campaign of the trade: a grid point (its axis values) and a seed.
 
@@ -94,6 +154,7 @@ class TradePoint:
     index: int
     seed: int
     values: tuple[tuple[str, Any], ...]
+    sample: int | None = None
 
 
 @dataclass(frozen=True)
@@ -114,6 +175,8 @@ class TradeSpec:
     axes: tuple[Axis, ...]
     seeds: int = 1
     seed_start: int = 0
+    dispersions: tuple[Dispersion, ...] = ()
+    samples: int = 1
 
     @property
     def seed_values(self) -> range:
@@ -124,22 +187,51 @@ class TradeSpec:
         """The axis values of every grid point, last axis varying fastest."""
         return list(itertools.product(*(axis.values for axis in self.axes)))
 
+    def draws(self) -> np.ndarray:
+        """The drawn values, shape (samples, dispersions): row ``j`` is draw ``j``.
+
+        Examples
+        --------
+        >>> spec = parse_spec({"samples": 3, "dispersion": [{"path": "spacecraft.bus.mass",
+        ...     "distribution": "normal", "mean": 20.0, "sd": 1.0}]})
+        >>> spec.draws().shape, [p.id for p in spec.points()]
+        ((3, 1), ['p0-d0-s0', 'p0-d1-s0', 'p0-d2-s0'])
+        """
+        return np.column_stack([np.zeros(self.samples)] + [
+            d.draw(self.seed_start, k, self.samples) for k, d in enumerate(self.dispersions)
+        ])[:, 1:]
+
     def points(self) -> list[TradePoint]:
-        """Every (grid point, seed) campaign, in table order, with stable ids."""
+        """Every (grid point, draw, seed) campaign, in table order, with stable ids."""
         grid = self.grid()
         width = len(str(len(grid) - 1))
         seed_width = len(str(self.seed_values[-1]))
         paths = [axis.path for axis in self.axes]
-        return [TradePoint(f"p{index:0{width}d}-s{seed:0{seed_width}d}", index, seed,
-                           tuple(zip(paths, combo, strict=True)))
-                for index, combo in enumerate(grid) for seed in self.seed_values]
+        if not self.dispersions:
+            return [TradePoint(f"p{index:0{width}d}-s{seed:0{seed_width}d}", index, seed,
+                               tuple(zip(paths, combo, strict=True)))
+                    for index, combo in enumerate(grid) for seed in self.seed_values]
+        draws = self.draws().tolist()
+        drawn = [d.path for d in self.dispersions]
+        sample_width = len(str(self.samples - 1))
+        return [TradePoint(f"p{index:0{width}d}-d{j:0{sample_width}d}-s{seed:0{seed_width}d}",
+                           index, seed, (*zip(paths, combo, strict=True),
+                                         *zip(drawn, draws[j], strict=True)), j)
+                for index, combo in enumerate(grid) for j in range(self.samples)
+                for seed in self.seed_values]
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved spec as plain values (the study written out in full)."""
-        return {"seeds": self.seeds, "seed_start": self.seed_start,
-                "study": self.study.to_dict(),
-                "axis": [{"path": a.path, "values": list(a.values), "scale": a.scale}
-                         for a in self.axes]}
+        document = {"seeds": self.seeds, "seed_start": self.seed_start,
+                    "study": self.study.to_dict(),
+                    "axis": [{"path": a.path, "values": list(a.values), "scale": a.scale}
+                             for a in self.axes]}
+        if self.dispersions:
+            document["samples"] = self.samples
+            document["dispersion"] = [d.to_dict() for d in self.dispersions]
+        if not self.axes:
+            del document["axis"]
+        return document
 
     def to_toml(self) -> str:
         """The resolved spec as TOML text; :func:`parse_spec` of it gives an equal spec."""
@@ -192,7 +284,7 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
     >>> parse_spec({"axes": []})
     Traceback (most recent call last):
     ...
-    tomlconfig.errors.ConfigError: axes is not a trade spec key (did you mean axis?)
+    tomlconfig.errors.ConfigError: axes is not a trade spec key (did you mean axis, samples?)
     """
     _check_keys(mapping, _SPEC_KEYS, "")
     study = _base_study(mapping.get("study", "default"), Path(base_dir))
@@ -203,15 +295,60 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
         study = apply_values(study, overrides.items())
     except ConfigError as err:
         raise ConfigError("overrides", f"give a bad value: {err}") from None
-    raw_axes = mapping.get("axis")
-    if not isinstance(raw_axes, list) or not raw_axes:
+    raw_axes = mapping.get("axis", [] if "dispersion" in mapping else None)
+    if not isinstance(raw_axes, list) or not (raw_axes or "dispersion" in mapping):
         raise ConfigError("axis", "must be one or more [[axis]] tables with path and values "
-                                  "or range")
+                                  "or range (or give [[dispersion]] tables)")
     axes = tuple(_axis(raw, f"axis[{i}]", study) for i, raw in enumerate(raw_axes))
-    _check_distinct(axes)
+    dispersions = _dispersions(mapping, study)
+    _check_distinct([(f"axis[{i}]", a.path) for i, a in enumerate(axes)]
+                    + [(f"dispersion[{i}]", d.path) for i, d in enumerate(dispersions)])
     seeds = _whole(mapping.get("seeds", 1), "seeds", 1)
     seed_start = _whole(mapping.get("seed_start", 0), "seed_start", 0)
-    return TradeSpec(study, axes, seeds, seed_start)
+    samples = _whole(mapping.get("samples", 1), "samples", 1)
+    if "samples" in mapping and not dispersions:
+        raise ConfigError("samples", "needs [[dispersion]] tables to draw from")
+    return TradeSpec(study, axes, seeds, seed_start, dispersions, samples)
+
+
+def _dispersions(mapping: dict[str, Any], study: StudyConfig) -> tuple[Dispersion, ...]:
+    raw = mapping.get("dispersion", [])
+    if not isinstance(raw, list) or ("dispersion" in mapping and not raw):
+        raise ConfigError("dispersion", "must be one or more [[dispersion]] tables")
+    return tuple(_dispersion(table, f"dispersion[{i}]", study) for i, table in enumerate(raw))
+
+
+def _dispersion(raw: Any, where: str, study: StudyConfig) -> Dispersion:
+    table = _table(raw, where)
+    distribution = _choice(table.get("distribution"), tuple(DISTRIBUTIONS),
+                           f"{where}.distribution")
+    names = DISTRIBUTIONS[distribution]
+    _check_keys(table, ("path", "distribution", *names), where)
+    path = table.get("path")
+    if not isinstance(path, str):
+        raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
+    _check_path(study, path, f"{where}.path")
+    match = _CAPACITY.match(path)
+    current = _lookup(study.to_dict(), f"{match.group(1)}.spin_inertia" if match else path)
+    if current == "preset" and path.startswith("gyro."):  # the preset's number, resolved
+        current = getattr(study.gyro.resolved(), path.removeprefix("gyro."), None)
+    if not isinstance(current, float):
+        raise ConfigError(f"{where}.path", f"must name a real-valued (float) field, {path} "
+                                           f"holds {current!r}")
+    values = []
+    for name in names:
+        if name not in table:
+            raise ConfigError(f"{where}.{name}", f"is missing ({distribution} needs "
+                                                 f"{', '.join(names)})")
+        values.append(float(_number(table[name], f"{where}.{name}")))
+    first, second = values
+    if distribution == "uniform" and not first < second:
+        raise ConfigError(f"{where}.high", f"must be > low ({first:g}), got {second:g}")
+    if distribution != "uniform" and second <= 0:
+        raise ConfigError(f"{where}.{names[1]}", f"must be > 0, got {second:g}")
+    if distribution == "lognormal" and first <= 0:
+        raise ConfigError(f"{where}.median", f"must be > 0, got {first:g}")
+    return Dispersion(path, distribution, tuple(zip(names, values, strict=True)))
 
 
 def check_grid(spec: TradeSpec) -> None:
@@ -396,15 +533,15 @@ def _lookup(tree: Any, path: str) -> Any:
     return node
 
 
-def _check_distinct(axes: Sequence[Axis]) -> None:
-    seen: dict[str, int] = {}
-    for index, axis in enumerate(axes):
-        match = _CAPACITY.match(axis.path)
-        field = f"{match.group(1)}.spin_inertia" if match else axis.path
+def _check_distinct(paths: Sequence[tuple[str, str]]) -> None:
+    """Refuse two ``(where, path)`` entries (axes, dispersions) that set the same field."""
+    seen: dict[str, str] = {}
+    for where, path in paths:
+        match = _CAPACITY.match(path)
+        field = f"{match.group(1)}.spin_inertia" if match else path
         if field in seen:
-            raise ConfigError(f"axis[{index}].path", f"{axis.path} sets the same field as "
-                                                     f"axis[{seen[field]}]")
-        seen[field] = index
+            raise ConfigError(f"{where}.path", f"{path} sets the same field as {seen[field]}")
+        seen[field] = where
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:

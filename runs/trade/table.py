@@ -1,7 +1,9 @@
 """The trade table ``trade.csv``: its columns, the row of one campaign, streaming and reading.
 
-One row per (grid point, seed).  Columns, in order: ``id``, ``point`` (grid index), ``seed``, one
-column per axis (named by its path), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
+One row per (grid point, seed), or per (grid point, draw, seed) with dispersions.  Columns, in
+order: ``id``, ``point`` (grid index), ``sample`` (the draw, with dispersions only), ``seed``,
+one column per axis and then per dispersion (named by its path, holding the value set or
+drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
 ``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no), actuator use on the excited x
 wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
@@ -53,7 +55,8 @@ def mode_columns(kind: str, rank: int) -> list[str]:
     return [f"{kind}{rank}_{name}" for name in _MODE_FIELDS]
 
 
-def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str]) -> list[str]:
+def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str],
+                  sampled: bool = False) -> list[str]:
     """All columns of a trade table, given the axis paths and the truth modes' kinds in order.
 
     Examples
@@ -69,7 +72,8 @@ def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str]) -> list[
     for kind in mode_kinds:
         counts[kind] = counts.get(kind, 0) + 1
         modes += mode_columns(kind, counts[kind])
-    return ["id", "point", "seed", *axis_paths, "status", "reason", *_OUTCOME, *modes,
+    sample = ["sample"] if sampled else []
+    return ["id", "point", *sample, "seed", *axis_paths, "status", "reason", *_OUTCOME, *modes,
             *TIMING]
 
 
