@@ -34,7 +34,7 @@ def test_draws_follow_their_distributions():
     logs = np.log(draws[:, 1])
     assert abs(logs.mean() - math.log(0.06)) < 4 * 0.3 / math.sqrt(n)
     assert logs.std() == pytest.approx(0.3, rel=4 / math.sqrt(2 * n))
-    assert 0.05 <= draws[:, 2].min() and draws[:, 2].max() < 0.15
+    assert draws[:, 2].min() >= 0.05 and draws[:, 2].max() < 0.15
     assert abs(draws[:, 2].mean() - 0.1) < 4 * 0.1 / math.sqrt(12 * n)
 
 
