@@ -103,7 +103,7 @@ def test_nested_and_quoted_overrides_are_applied_to_the_base_study():
 
 
 @pytest.mark.parametrize("mapping, message", [
-    ({"axes": []}, "axes is not a trade spec key (did you mean axis?)"),
+    ({"axes": []}, "axes is not a trade spec key (did you mean axis, samples?)"),
     ({"seed": 2, "axis": [{"path": TORQUE, "values": [1]}]}, "seed is not a trade spec key"),
     ({"axis": [{"path": TORQUE, "value": [1]}]}, "axis[0].value is not a trade spec key (did you "
                                                   "mean values, scale?)"),
