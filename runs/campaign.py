@@ -328,7 +328,7 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
         "stable": result.model.is_stable,
         "converged": result.model.converged,
         "real_poles": [vars(p) for p in result.model.real_poles()],
-        "warnings": list(final.warnings),
+        "warnings": [*final.warnings, *zero_speed_warnings(result)],
         "modes": [{"kind": m.kind, "frequency_hz": m.frequency_hz, "damping": m.damping,
                    "frequency_sd_hz": m.frequency_sd_hz, "damping_sd": m.damping_sd}
                   for m in identified],
@@ -347,7 +347,6 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
             "robust_stability_index": result.certification.robust_index,
             "reasons": list(result.certification.reasons)},
         "wall_seconds": wall_seconds,
-        "warnings": zero_speed_warnings(result),
     }
 
 

@@ -34,7 +34,9 @@ def test_step_monitor_sees_every_fine_rate_sample_while_the_loop_runs():
 
 def test_truth_loop_holds_the_command_one_period_and_tracks_a_step_like_the_design():
     """A 1 deg roll step under the PD hold follows the designed 2nd-order loop, one period late."""
-    study = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}})
+    # the x wheel without its bias speed, so that its momentum is the bus's, exchanged
+    study = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}, "spacecraft": {
+        "wheels": [{"initial_speed": 0.0}, {}, {}]}})
     inertia = rigid_inertia(study.spacecraft)
     hold = AttitudeHold(inertia, bandwidth_hz=0.05, damping=0.7)
     target = _roll(math.radians(1.0))
