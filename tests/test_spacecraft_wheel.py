@@ -106,13 +106,16 @@ def _harmonic_amplitude(t, signal, omega):
     return math.hypot(coef[2], coef[3])
 
 
+def _spinning(speed, **imbalance):
+    """The default plant, its x wheel at ``speed`` with an imbalance, 8 steps per period."""
+    config = _with_wheel(SpacecraftConfig(), 0, initial_speed=speed, **imbalance)
+    return Spacecraft(dataclasses.replace(config, substeps=8))
+
+
 def test_dynamic_imbalance_gives_the_hand_computed_bus_wobble():
     # D rotating at w: radial momentum D w, so bus rate amplitudes D w / I_y and D w / I_z
     speed, imbalance = 50.0, 2e-7
-    config = dataclasses.replace(
-        _with_wheel(SpacecraftConfig(), 0, initial_speed=speed, dynamic_imbalance=imbalance),
-        substeps=8)
-    plant = Spacecraft(config)
+    plant = _spinning(speed, dynamic_imbalance=imbalance)
     result = plant.simulate(np.zeros((100, 3)), DT)
     inertia = rigid_inertia(plant.layout)
     t = result.fine_t
@@ -127,10 +130,7 @@ def test_static_imbalance_force_has_amplitude_u_w_squared():
     # at U / M, pushed by a force of amplitude (M - m) w^2 U / M.  Along z the bus circles
     # wider: z translation drives the symmetric panel flap, which lags at the 8 Hz harmonic.
     speed, imbalance = 50.0, 1e-6
-    config = dataclasses.replace(
-        _with_wheel(SpacecraftConfig(), 0, initial_speed=speed, static_imbalance=imbalance),
-        substeps=8)
-    plant = Spacecraft(config)
+    plant = _spinning(speed, static_imbalance=imbalance)
     state, times, positions = plant.rest_state(), [], []
     for _ in range(60):
         state = plant.simulate(np.zeros((1, 3)), DT, state).final_state
@@ -138,7 +138,7 @@ def test_static_imbalance_force_has_amplitude_u_w_squared():
         positions.append(state.coordinates[:3].copy())
     times, positions = np.array(times), np.array(positions)
     total = float(plant.layout.masses.sum())
-    rotor = config.wheels[0].mass
+    rotor = plant.config.wheels[0].mass
     y, z = (_harmonic_amplitude(times, positions[:, axis], speed) for axis in (1, 2))
     force = (total - rotor) * speed**2 * y
     assert force == pytest.approx((total - rotor) / total * imbalance * speed**2, rel=2e-3)
