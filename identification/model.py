@@ -269,6 +269,25 @@ class PolynomialModel:
         """
         return f"{self.STRUCTURE.upper()} {self._orders_text()}"
 
+    @property
+    def noise_text(self) -> str:
+        """The noise model H as text, e.g. ``"C/A"`` (ARMAX) or ``"C/(D (1 - z^-1))"``.
+
+        Examples
+        --------
+        >>> BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=1.0,
+        ...                          integrator=True).noise_text
+        'C/(D (1 - z^-1))'
+        >>> OeModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=1.0).noise_text
+        '1'
+        """
+        numerator = "C" if "c" in self.FREE else "1"
+        below = [name.upper() for name in ("a", "d") if name in self.FREE]
+        below += ["(1 - z^-1)"] * self.integrator
+        if not below:
+            return numerator
+        return f"{numerator}/" + (below[0] if len(below) == 1 else f"({' '.join(below)})")
+
     def _orders_text(self) -> str:
         orders = " ".join(f"{key}={value}" for key, value in self.orders.items())
         return orders + ", noise integrator" * self.integrator

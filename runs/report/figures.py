@@ -990,7 +990,8 @@ def disturbance_figure(
     _frequency_ticks(ax)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(f"disturbance PSD [{signals.squared('output')}/Hz]")
-    ax.set_title(f"Output disturbance v = (C/A) e on the {signals.output_name}, one-sided\n"
+    ax.set_title(f"Output disturbance v = ({model.noise_text}) e on the {signals.output_name}, "
+                 "one-sided\n"
                  f"innovation variance lambda = {model.noise_variance:.3g} "
                  f"{signals.squared('output')}", fontsize=11)
     ax.grid(True, which="both", alpha=0.3)

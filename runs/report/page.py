@@ -246,8 +246,8 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
     plan.append(("disturbance", lambda: figures.disturbance_figure(
         model, run.band_hz, signals=signals),
         "One-sided power spectral density of the final model's output disturbance "
-        f"v = (C/A) e on the {signals.described('output')}, with its 95 % confidence band; "
-        f"shaded: band of interest {band}."))
+        f"v = ({run.model.noise_text}) e on the {signals.described('output')}, with its 95 % "
+        f"confidence band; shaded: band of interest {band}."))
     plan += synthesis.figure_plan(run.folder)
     flights = run.folder.flights()
     if any(np.any(record["attitude_sigma"] > 0) for record in flights.values()):
