@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from runs.cli import main
-from runs.store import FolderBusyError, exclusive
+from runs.store import LOCK_FILE, FolderBusyError, exclusive
 
 ROOT = Path(__file__).resolve().parents[1]
 ROUNDS = 4
@@ -105,19 +105,22 @@ def test_two_concurrent_runs_one_wins_and_the_folder_is_consistent(tmp_path):
             process.wait(timeout=60)
 
 
+# Another process holding a folder the way runs.store.exclusive does (flock on the lock file,
+# its pid inside), without the imports, so the test starts it in a blink.
 HOLDER = textwrap.dedent("""
-    import sys, time
-    from runs.store import exclusive
-    with exclusive(sys.argv[1], "trade folder"):
-        print("held", flush=True)
-        time.sleep(600)
+    import fcntl, os, sys, time
+    os.makedirs(sys.argv[1], exist_ok=True)
+    handle = os.open(os.path.join(sys.argv[1], sys.argv[2]), os.O_RDWR | os.O_CREAT)
+    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.pwrite(handle, f"{os.getpid()}\\n".encode(), 0)
+    print("held", flush=True)
+    time.sleep(600)
 """)
 
 
 def _holder(folder: Path) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    process = subprocess.Popen([sys.executable, "-c", HOLDER, str(folder)],
-                               stdout=subprocess.PIPE, text=True, env=env)
+    process = subprocess.Popen([sys.executable, "-c", HOLDER, str(folder), LOCK_FILE],
+                               stdout=subprocess.PIPE, text=True)
     assert process.stdout.readline().strip() == "held"
     return process
 
