@@ -34,8 +34,8 @@ from runs.report import page as report
 from runs.report.figures import Signals
 from runs.report.page import read_run, write_report
 
-FIGURES = ("bode", "uncertainty", "convergence", "compare", "validation", "residuals",
-           "excitation", "disturbance")
+FIGURES = ("bode", "uncertainty", "convergence", "compare", "poles", "validation",
+           "residuals", "excitation", "disturbance")
 HOSTILE = 'study <img src=x onerror=alert(1)> & "co"'
 TESTBED = {"input_name": "wheel speed command", "input_unit": "rad/s",
            "output_name": "gyro integrated angle", "output_unit": "rad"}
@@ -504,3 +504,24 @@ def test_input_psd_covers_the_whole_record_of_a_log_chirp():
     shown = figures.record_psd(u, dt, figures.welch_segment(
         [Experiment(u, np.zeros_like(u), dt)], (0.1, 4.0)))[1]
     np.testing.assert_allclose(fig.axes[0].get_lines()[0].get_ydata(), shown[1:])
+
+
+def test_root_covariances_match_finite_differences_of_the_roots():
+    """Reference: the Jacobian of the resonant pole pair by central differences in (a1, a2)."""
+    a = np.array([1.0, -1.8, 0.95])
+    model = ArmaxModel.from_polynomials(a, [0.0, 0.1, 0.05], [1.0], dt=0.05)
+    covariance = np.diag([4e-6, 1e-6, 1e-8, 1e-8])
+    model = ArmaxModel(model.a, model.b, model.c, 1, 0.05, 1.0, covariance, 1.0, 1000)
+    roots, cov = figures.root_covariances(model, "pole")
+    upper = int(np.argmax(roots.imag))
+    step = 1e-7
+    columns = []
+    for k in (1, 2):
+        plus, minus = a.copy(), a.copy()
+        plus[k] += step
+        minus[k] -= step
+        pick = [np.roots(p)[np.argmax(np.roots(p).imag)] for p in (plus, minus)]
+        columns.append((pick[0] - pick[1]) / (2 * step))
+    jacobian = np.array([[c.real for c in columns], [c.imag for c in columns]])
+    expected = jacobian @ covariance[:2, :2] @ jacobian.T
+    np.testing.assert_allclose(cov[upper], expected, rtol=1e-5)

@@ -225,6 +225,10 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          "cumulative experiment time."),
         *_design_plan(run),
         *_compare_plan(run),
+        ("poles", lambda: figures.poles_figure(model, run.band_hz),
+         "Pole-zero map of the final model's plant in z (x poles, o zeros) with each root's "
+         "95 % region (first-order covariance of Re/Im from the parameter covariance, "
+         "chi-square 2 dof); right: zoom on the roots in the band of interest (green arc)."),
         ("validation", lambda: figures.validation_figure(run.iterations, signals),
          "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
          f"experiment k before it is fitted (one-step RMS error of the "
