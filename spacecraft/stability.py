@@ -94,17 +94,17 @@ def fastest_unstable_mode(mass: np.ndarray, stiffness: np.ndarray, damping: np.n
 def _substeps_needed(value: complex, period: float, substeps: int) -> str:
     for count in range(substeps, _MAX_SUBSTEPS + 1):
         if rk4_amplification(value * period / count) <= 1.0 + _GROWTH_TOLERANCE:
-            return f"raise substeps to >= {count}"
-    return f"no substeps <= {_MAX_SUBSTEPS} can"
+            return f", or raise substeps to >= {count}"
+    return f" (no substeps <= {_MAX_SUBSTEPS} are enough)"
 
 
-def _mode_problem(fields: str, value: complex, period: float, substeps: int) -> str:
+def _mode_problem(companions: str, value: complex, period: float, substeps: int) -> str:
     rate = abs(value)
     shown = "an infinitely fast mode" if not math.isfinite(rate) else (
         f"a mode at |lambda| = {rate:.3g} 1/s")
-    return (f"{fields} give {shown} that RK4 integration at control_period / substeps = "
+    return (f"with {companions} gives {shown} that RK4 integration at control_period / substeps = "
             f"{period / substeps:.3g} s cannot follow (|lambda| x step must stay below about "
-            f"2.8): lower the stiffness or damping, raise the inertia, or "
+            f"2.8): lower the stiffness or damping or raise the inertia"
             f"{_substeps_needed(value, period, substeps)}")
 
 
@@ -132,8 +132,8 @@ def _check(matrices: Callable[[], Sequence[np.ndarray]], period: float, substeps
     value_coordinate = fastest_unstable_mode(*matrices(), period / substeps)
     if value_coordinate is not None:
         value, coordinate = value_coordinate
-        field, fields = name_of(coordinate)
-        raise ConfigError(field, _mode_problem(fields, value, period, substeps))
+        field, companions = name_of(coordinate)
+        raise ConfigError(field, _mode_problem(companions, value, period, substeps))
 
 
 def spacecraft_step_check(config) -> None:
@@ -147,7 +147,7 @@ def spacecraft_step_check(config) -> None:
     >>> spacecraft_step_check(stiff)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    tomlconfig.errors.ConfigError: panels[0].hinge_damping ... give a mode at ... cannot follow ...
+    tomlconfig.errors.ConfigError: panels[0].hinge_damping with ... cannot follow ...
     """
     from spacecraft.exudyn_model import build_tree_system, exudyn_module, solver_settings
     from spacecraft.tree import tree_layout
@@ -168,12 +168,11 @@ def spacecraft_step_check(config) -> None:
         panel = coordinate - layout.panel_index
         if 0 <= panel < len(config.panels) and coordinate < layout.wheel_index:
             field = f"panels[{panel}].hinge_damping"
-            return field, (f"panels[{panel}].hinge_damping and hinge_stiffness with the "
-                           "panel's mass and size")
+            return field, "hinge_stiffness and the panel's mass and size"
         wheel = coordinate - layout.wheel_index
         if 0 <= wheel < len(config.wheels):
-            return f"wheels[{wheel}].spin_inertia", f"wheels[{wheel}] inertias"
-        return "bus.mass", "the bus mass and size with the panel hinges"
+            return f"wheels[{wheel}].spin_inertia", "the wheel's transverse inertia and mass"
+        return "bus.mass", "the bus size and the panel hinges"
 
     _check(matrices, period, config.substeps, name_of)
 
@@ -188,7 +187,7 @@ def testbed_step_check(config) -> None:
     >>> testbed_step_check(TestbedConfig(spring_damping=1e6))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    tomlconfig.errors.ConfigError: spring_damping ... cannot follow ...
+    tomlconfig.errors.ConfigError: spring_damping with spring_stiffness ... cannot follow ...
     """
     from spacecraft.exudyn_model import exudyn_module, solver_settings
     from spacecraft.testbed.model import WHEEL_INDEX, build_testbed_system
@@ -205,8 +204,8 @@ def testbed_step_check(config) -> None:
 
     def name_of(coordinate: int) -> tuple[str, str]:
         if coordinate == WHEEL_INDEX:
-            return "wheel.spin_inertia", "wheel inertias"
-        return "spring_damping", ("spring_damping and spring_stiffness with the block mass "
+            return "wheel.spin_inertia", "the wheel's other inertias"
+        return "spring_damping", ("spring_stiffness and the block mass "
                                   "(density x block_size)")
 
     _check(matrices, period, config.substeps, name_of)
