@@ -69,12 +69,21 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     verdict                   CHECK: residuals not white (noise model or orders too small?);
                               fit -12.0 % < 0: the simulated output is worse than its mean
     warning                   wheel 0 crosses zero speed in experiment 3
+
+    A ``stop = "certified"`` campaign ends when its controller is certified, which is its
+    verdict (the uncertainty threshold is not its goal):
+
+    >>> summary = {"stop_reason": "certified", "reached_threshold": False, "fit_percent": 97.0,
+    ...            "certification": {"certified": True, "robust_stability_index": 0.33}}
+    >>> verdict_lines(summary)[-1]
+    'verdict                   ACCEPT: controller certified (robust index 0.33), fit 97.0 %'
     """
     lines = []
     problems = []
     tests = summary.get("residual_tests")
     fit = summary.get("fit_percent")
-    if threshold and not summary.get("reached_threshold", False):
+    certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
+    if threshold and not certified and not summary.get("reached_threshold", False):
         problems.append("uncertainty threshold not reached")
     if tests is not None:
         lines.append(
@@ -94,7 +103,10 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
         if problems:
             lines.append(f"verdict                   CHECK: {'; '.join(problems)}")
         else:
-            passed = ["threshold reached"] if threshold else []
+            passed = ["threshold reached"] if threshold and not certified else []
+            passed += [f"controller certified (robust index "
+                       f"{summary['certification']['robust_stability_index']:.2g})"
+                       ] if threshold and certified else []
             passed += ["residual tests pass"] if tests is not None else []
             passed += [f"fit {fit:.1f} %"] if fit is not None else []
             lines.append(f"verdict                   ACCEPT: {', '.join(passed)}")
