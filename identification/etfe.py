@@ -1,19 +1,31 @@
 """Empirical transfer-function estimate (ETFE) by Welch-averaged spectra, with coherence.
 
-The estimate is the H1 estimator ``G = Puy / Puu`` from one-sided Welch spectra: each record is
-cut into overlapping windowed segments, each segment has its mean removed, and the segment
-periodograms are averaged. Several experiments are pooled by averaging *all* their segments
-together; a segment never straddles two experiments.
+The estimate is the H1 estimator ``G = Puy / Puu`` from one-sided Welch spectra in which every
+sample of every record counts: each record has its mean removed, is padded with zeros and cut
+into overlapping windowed segments that start one hop before its first sample and run past its
+last (:func:`identification.segments.record_segments`; ``scipy.signal.welch`` instead drops up
+to a segment's worth of samples at the end, e.g. the top of a log chirp).  With the default
+Hann window at 75 % overlap the squared windows overlap-add to a constant, so every sample
+weighs the same; other windows or overlaps keep every sample but with a ripple in weight.
+The segment (cross-)periodograms of all experiments are summed and scaled by ``hop / N``
+(``N`` all experiments' samples), so each spectrum integrates to the records' pooled mean
+square (Parseval); a segment never straddles two experiments.
 
 The uncertainty is the first-order random error of Bendat & Piersol (Random Data, 4th ed.,
 table 9.6) for an estimate from ``n`` independent averages with coherence ``gamma^2``::
 
     sd(|G|) / |G| = sd(arg G) [rad] = sqrt(1 - gamma^2) / (|gamma| sqrt(2 n))
 
-Overlapping segments are not independent; ``n`` is Welch's (1967) equivalent number of
-independent averages, computed from the window's overlap correlation (about 0.95 K for K
-Hann segments at 50 % overlap). The error ignores leakage bias, which is small when the
-resonance bandwidths span several frequency bins (``1 / (nperseg dt)`` Hz).
+Overlapping and partial segments are not independent averages; ``n`` is the equivalent
+number ``(sum_i C_ii)^2 / sum_ij C_ij^2`` of the variance of a sum of periodograms of white
+noise, ``C_ij = sum_n w_i(n) w_j(n)`` the overlap of segments ``i`` and ``j``'s windows over
+the record's samples (the padding carries no data).  For whole, equal segments it is Welch's
+(1967) ``K / (1 + 2 sum_l (1 - l/K) rho_l^2)``: about ``2.1 N / L`` for Hann segments of
+``L`` samples at 75 % overlap (about half the segment count ``K = N / hop + 3``; 50 %
+overlap would give ``1.9 N / L``), so ``n_effective``, not ``n_averages``, is the count of
+independent averages.  The
+error ignores leakage bias, which is small when the resonance bandwidths span several
+frequency bins (``1 / (nperseg dt)`` Hz).
 """
 
 from __future__ import annotations
@@ -25,6 +37,7 @@ import numpy as np
 from scipy import signal
 
 from identification.data import Experiment, as_experiments
+from identification.segments import record_segments
 
 __all__ = ["EtfeResult", "etfe"]
 
@@ -39,7 +52,7 @@ class EtfeResult:
     ----------
     f_hz : ndarray, shape (F,)
         Frequencies [Hz], from ``1 / (nperseg dt)`` up to Nyquist (the DC bin, which the
-        per-segment mean removal empties, is left out).
+        record's mean removal nearly empties, is left out).
     response : ndarray of complex, shape (F,)
         ``G = Puy / Puu`` (output units per input unit); NaN where the input has no power.
     coherence : ndarray, shape (F,)
@@ -53,22 +66,24 @@ class EtfeResult:
     cross_spectrum : ndarray of complex, shape (F,)
         One-sided cross spectral density ``Puy = E[conj(U) Y]`` [units^2 / Hz].
     n_averages : int
-        Number of segments averaged, over all experiments.
+        Number of segments averaged, over all experiments (partial ones at the ends included).
     n_effective : float
-        Equivalent number of independent averages (overlap accounted for).
+        Equivalent number of independent averages (overlap and partial segments accounted
+        for, module docstring); the one used in ``magnitude_sd`` and ``phase_sd``.
     nperseg : int
         Segment length [samples].
 
     Examples
     --------
-    An inverting gain: 2048 samples in Hann segments of 256 at 50 % overlap give 15
-    averages; coherence 1 makes the random error vanish:
+    An inverting gain: 2048 samples in Hann segments of 256 at 75 % overlap give 35
+    segments (hop 64, whole record covered), worth 16.9 independent averages; coherence 1
+    makes the random error vanish:
 
     >>> rng = np.random.default_rng(2)
     >>> u = rng.standard_normal(2048)
     >>> result = etfe(Experiment(u, -u, dt=0.1), nperseg=256)
     >>> result.f_hz.shape, result.n_averages, round(result.n_effective, 1)
-    ((128,), 15, 14.3)
+    ((128,), 35, 16.9)
     >>> bool(np.allclose(result.response, -1.0)), bool(np.allclose(result.magnitude_sd, 0.0))
     (True, True)
     >>> bool(np.allclose(result.output_spectrum, result.input_spectrum))
@@ -92,7 +107,7 @@ def etfe(
     data: Experiment | Sequence[Experiment],
     nperseg: int | None = None,
     window: str | tuple = "hann",
-    overlap: float = 0.5,
+    overlap: float = 0.75,
 ) -> EtfeResult:
     """Estimate the frequency response from input/output data by Welch-averaged spectra.
 
@@ -103,11 +118,13 @@ def etfe(
     nperseg : int, optional
         Segment length [samples], 4 <= nperseg <= length of the shortest experiment. Default:
         the largest power of two not above 1/8 of the shortest experiment (at least 16, at most
-        that experiment's length), giving about 15 averages per experiment at 50 % overlap.
+        that experiment's length), giving about 17 independent averages per experiment at
+        the default 75 % overlap.
     window : str or tuple
         Window specification accepted by :func:`scipy.signal.get_window`.
     overlap : float
-        Fraction of a segment shared with the next one, 0 <= overlap < 1.
+        Fraction of a segment shared with the next one, 0 <= overlap < 1; 0.75 weighs every
+        sample equally with the Hann window.
 
     Returns
     -------
@@ -127,7 +144,7 @@ def etfe(
     >>> u = rng.standard_normal(1024)
     >>> result = etfe(Experiment(u, 2.0 * u, dt=0.05))
     >>> result.nperseg, result.n_averages, float(result.f_hz[-1])
-    (128, 15, 10.0)
+    (128, 35, 10.0)
     >>> bool(np.allclose(result.response, 2.0)), bool(np.allclose(result.coherence, 1.0))
     (True, True)
     """
@@ -137,30 +154,32 @@ def etfe(
     nperseg = _segment_length(nperseg, shortest)
     taper = _window(window, nperseg)
     noverlap = _overlap_samples(overlap, nperseg)
-    options = {
-        "fs": 1.0 / dt,
-        "window": taper,
-        "nperseg": nperseg,
-        "noverlap": noverlap,
-        "detrend": "constant",
-        "scaling": "density",
-    }
+    hop = nperseg - noverlap
+    scale = 1.0 / (float(np.dot(taper, taper)) / dt)  # density: 1 / (fs sum w^2)
     puu = pyy = puy = 0.0
     n_averages = 0
-    n_effective = 0.0
+    energy = overlap_energy = 0.0
     for experiment in experiments:
-        count = (len(experiment) - nperseg) // (nperseg - noverlap) + 1
-        f, suu = signal.welch(experiment.u, **options)
-        _, syy = signal.welch(experiment.y, **options)
-        _, suy = signal.csd(experiment.u, experiment.y, **options)
-        puu = puu + count * suu
-        pyy = pyy + count * syy
-        puy = puy + count * suy
-        n_averages += count
-        n_effective += _effective_averages(taper, nperseg - noverlap, count)
-    # Bin 0 (DC) is emptied by the per-segment mean removal.
-    puu, pyy, puy = (spectrum[1:] / n_averages for spectrum in (puu, pyy, puy))
-    f = f[1:]
+        spectra = [
+            np.fft.rfft(taper * record_segments(x - np.mean(x), nperseg, hop), axis=-1)
+            for x in (experiment.u, experiment.y)
+        ]
+        puu = puu + np.sum(np.abs(spectra[0]) ** 2, axis=0)
+        pyy = pyy + np.sum(np.abs(spectra[1]) ** 2, axis=0)
+        puy = puy + np.sum(np.conj(spectra[0]) * spectra[1], axis=0)
+        n_averages += spectra[0].shape[0]
+        terms = _window_overlaps(taper, hop, len(experiment))
+        energy += terms[0]
+        overlap_energy += terms[1]
+    n_effective = energy**2 / overlap_energy
+    # One-sided density, each sample weighed by hop / N (Parseval), bin 0 (DC) left out.
+    one_sided = np.full(nperseg // 2 + 1, 2.0)
+    one_sided[0] = 1.0
+    if nperseg % 2 == 0:
+        one_sided[-1] = 1.0
+    weight = one_sided * scale * hop / sum(len(e) for e in experiments)
+    puu, pyy, puy = (spectrum[1:] * weight[1:] for spectrum in (puu, pyy, puy))
+    f = np.fft.rfftfreq(nperseg, dt)[1:]
     response = _ratio(puy, puu)
     coherence = np.clip(_ratio(np.abs(puy) ** 2, puu * pyy), 0.0, 1.0)
     phase_sd = _relative_error(coherence, n_effective)
@@ -209,17 +228,20 @@ def _overlap_samples(overlap: float, nperseg: int) -> int:
     return min(round(overlap * nperseg), nperseg - 1)
 
 
-def _effective_averages(taper: np.ndarray, step: int, count: int) -> float:
-    """Welch's equivalent number of independent averages for ``count`` overlapping segments."""
-    energy = float(np.dot(taper, taper))
-    total = 1.0
-    for lag in range(1, count):
-        shift = lag * step
-        if shift >= taper.size:
-            break
-        rho = float(np.dot(taper[shift:], taper[:-shift])) / energy
-        total += 2.0 * (1.0 - lag / count) * rho**2
-    return count / total
+def _window_overlaps(taper: np.ndarray, hop: int, size: int) -> tuple[float, float]:
+    """Sums ``sum_i C_ii`` and ``sum_ij C_ij^2`` of one record's segment-window overlaps.
+
+    ``C_ij = sum_n w_i(n) w_j(n)`` over the record's samples, ``w_i`` segment ``i``'s window
+    restricted to the record (padding carries no data).
+    """
+    masked = taper * record_segments(np.ones(size), taper.size, hop)
+    energies = np.sum(masked**2, axis=1)
+    total = float(np.sum(energies**2))
+    for lag in range(1, -(-taper.size // hop)):
+        shift = lag * hop
+        overlaps = np.sum(masked[:-lag, shift:] * masked[lag:, : taper.size - shift], axis=1)
+        total += 2.0 * float(np.sum(overlaps**2))
+    return float(np.sum(energies)), total
 
 
 def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:

@@ -73,22 +73,39 @@ def test_effective_averages_match_monte_carlo_variance_of_welch_psd():
     spectra = np.array(spectra)
     measured = 1.0 / np.mean(spectra.var(axis=0) / spectra.mean(axis=0) ** 2)
     result = etfe(Experiment(u, u, DT), nperseg=256)
-    assert result.n_averages == 15
-    # Welch: K / (1 + 2 (1 - 1/K) rho^2), rho = 1/6 for Hann at 50 % overlap
-    assert result.n_effective == pytest.approx(15 / (1 + 2 * (14 / 15) / 36))
+    # 2048 / 64 + 3 segments (hop 256 / 4, zero-padded at both ends) cover the whole record
+    assert result.n_averages == 35
+    # Bound: 300 records give the measured equivalent count to ~1/sqrt(300 * 120 bins) and
+    # a few % of window-spectrum correlation between neighbouring bins; 8 % covers both.
     assert measured == pytest.approx(result.n_effective, rel=0.08)
+
+
+def test_effective_averages_reduce_to_welch_formula_for_equal_energy_segments():
+    """Reference: Welch (1967), K / (1 + 2 sum_l rho_l^2) for K >> 1 whole segments.
+
+    A long record makes the partial segments at its ends negligible: the count per segment
+    must approach Welch's for Hann at 75 % overlap (rho = 0.6592, 1/6, 0.0075).
+    """
+    taper = signal.get_window("hann", 256)
+    rho = [float(np.dot(taper[64 * k:], taper[:256 - 64 * k]) / np.dot(taper, taper))
+           for k in (1, 2, 3)]
+    result = etfe(Experiment(np.ones(64 * 400), np.ones(64 * 400), DT), nperseg=256)
+    welch = 400 / (1 + 2 * sum(r**2 for r in rho))
+    assert result.n_averages == 403
+    assert result.n_effective == pytest.approx(welch, rel=0.01)
 
 
 def test_experiments_are_pooled_by_segments_never_across_boundaries():
     first, second = record(1, 3000, 0.3), record(2, 1700, 0.3)
     pooled = etfe([first, second], nperseg=256)
     one, two = etfe(first, nperseg=256), etfe(second, nperseg=256)
-    assert pooled.n_averages == one.n_averages + two.n_averages == 22 + 12
-    weights = np.array([one.n_averages, two.n_averages]) / pooled.n_averages
+    assert pooled.n_averages == one.n_averages + two.n_averages == 50 + 30
+    weights = np.array([3000, 1700]) / 4700  # every sample weighs the same
     for name in ("input_spectrum", "output_spectrum", "cross_spectrum"):
         expected = weights[0] * getattr(one, name) + weights[1] * getattr(two, name)
         np.testing.assert_allclose(getattr(pooled, name), expected, rtol=1e-12)
-    assert pooled.n_effective == pytest.approx(one.n_effective + two.n_effective)
+    # independent records: equivalent counts add (to the ratio of end effects, < 1 %)
+    assert pooled.n_effective == pytest.approx(one.n_effective + two.n_effective, rel=0.01)
     swapped = etfe([second, first], nperseg=256)
     np.testing.assert_allclose(swapped.response, pooled.response, rtol=1e-12)
 
@@ -118,3 +135,29 @@ def test_unexcited_input_gives_nan_response_without_warnings():
 def test_bad_arguments_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
         etfe(record(0, 4096, 0.1), **kwargs)
+
+
+def test_the_end_of_a_record_is_estimated_like_its_start():
+    """A 4800-sample log chirp 0.05-5 Hz puts its top (2.9-4.5 Hz) in the last ~700 samples.
+
+    scipy's Welch with 2048-sample segments at 50 % overlap stops at sample 4096: the old
+    estimate there rests on leakage alone and, with 1 % output noise, has coherence near 0
+    and errors far above 100 % (measured: 1e5 in magnitude, 3.1 rad).  Reference: the
+    system's exact response (scipy.signal.freqz).  Bound: within 10 % in magnitude and
+    0.1 rad in phase over 2.9-4.5 Hz (measured 5.4 %, 0.053 rad: the 1 % noise and the
+    chirp's brief stay in each 0.01 Hz bin), coherence > 0.95 (measured 0.993).
+    """
+    n = 4800
+    t = np.arange(n) * DT
+    f0, f1, duration = 0.05, 5.0, n * DT
+    u = np.sin(2 * np.pi * f0 * duration / np.log(f1 / f0)
+               * (np.exp(t / duration * np.log(f1 / f0)) - 1.0))
+    b, a = resonance()
+    y = signal.lfilter(b, a, u) + 0.01 * np.random.default_rng(3).standard_normal(n)
+    result = etfe(Experiment(u, y, DT), nperseg=2048)
+    band = (result.f_hz >= 2.9) & (result.f_hz <= 4.5)
+    expected = truth(result.f_hz[band])
+    ratio = result.response[band] / expected
+    assert np.max(np.abs(np.abs(ratio) - 1.0)) < 0.10
+    assert np.max(np.abs(np.angle(ratio))) < 0.10
+    assert result.coherence[band].min() > 0.95

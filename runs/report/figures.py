@@ -31,6 +31,7 @@ from scipy import signal
 from identification.data import Experiment
 from identification.etfe import EtfeResult
 from identification.model import ArmaxModel
+from identification.segments import record_segments
 
 __all__ = [
     "COHERENCE_MIN",
@@ -930,10 +931,11 @@ def record_psd(u: np.ndarray, dt: float, nperseg: int) -> tuple[np.ndarray, np.n
     and last half segment down.  Here the record's mean is removed, it is padded with zeros,
     and periodic Hann segments of ``L`` samples (``nperseg`` rounded down to a multiple of 4,
     at most the record) start every ``L / 4`` samples from ``L / 4 - L`` until the record's
-    end, so every sample lies in four segments whose squared windows sum to the same constant
-    (3/2).  The averaged periodograms (density scaling, as scipy's) are rescaled by
-    ``K (L / 4) / N`` for the padding, so the PSD integrates to the record's mean square
-    exactly (Parseval) and a band's power is the power the record puts there, wherever it lies.
+    end (:func:`identification.segments.record_segments`), so every sample lies in four
+    segments whose squared windows sum to the same constant (3/2).  The ``K`` averaged
+    periodograms (density scaling, as scipy's) are rescaled by ``K (L / 4) / N`` for the
+    padding, so the PSD integrates to the record's mean square exactly (Parseval) and a
+    band's power is the power the record puts there, wherever it lies.
 
     Examples
     --------
@@ -951,11 +953,9 @@ def record_psd(u: np.ndarray, dt: float, nperseg: int) -> tuple[np.ndarray, np.n
     u = u - np.mean(u)
     length = 4 * max(1, min(int(nperseg), u.size) // 4)
     hop = length // 4
-    padded = np.concatenate([np.zeros(length - hop), u, np.zeros(length)])
-    starts = np.arange(0, u.size + length - hop, hop)
-    segments = padded[starts[:, None] + np.arange(length)]
+    segments = record_segments(u, length, hop)
     f, psd = signal.periodogram(segments, fs=1.0 / dt, window="hann", detrend=False, axis=-1)
-    return f, psd.mean(axis=0) * (starts.size * hop / u.size)
+    return f, psd.sum(axis=0) * (hop / u.size)
 
 
 def excitation_figure(
