@@ -37,7 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(module_name)
-        command = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        # argparse %-formats help strings (not descriptions): a literal % must be doubled.
+        command = sub.add_parser(name, help=module.HELP.replace("%", "%%"),
+                                 description=module.HELP)
         module.add_arguments(command)
         command.set_defaults(execute=module.execute)
     return parser
