@@ -238,12 +238,15 @@ class _Criterion:
         hessian, gradient = np.zeros((d, d)), np.zeros(d)
         for e, seen in zip(self.experiments, self.conditioned(theta), strict=True):
             rows = _gradient_rows(p, e.u, seen)[:, k0:]
-            basis = seen.basis[:, k0:] if seen.basis is not None else None
-            if basis is not None:  # project out the initial-state directions
-                q, _ = np.linalg.qr(basis.T)
-                rows = rows - (rows @ q) @ q.T
+            errors_k0 = seen.e[k0:]
             hessian += rows @ rows.T
-            gradient += np.dot(rows, seen.e[k0:])
+            gradient += rows @ errors_k0
+            if seen.basis is not None:  # project out the initial-state directions
+                # The basis is zero after its length: the projection touches only that part.
+                q, _ = np.linalg.qr(seen.basis[:, k0:].T)
+                along = rows[:, : q.shape[0]] @ q
+                hessian -= along @ along.T
+                gradient -= along @ (q.T @ errors_k0[: q.shape[0]])
         return hessian, gradient
 
 
@@ -256,30 +259,30 @@ def _shifted(s: np.ndarray, lags: range) -> np.ndarray:
 
 
 def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarray:
-    """``Psi^T`` over the whole record (rows in parameter order; use columns ``t >= start``)."""
+    """``Psi^T`` over the whole record (rows in parameter order; use columns ``t >= start``).
+
+    Each family of rows is the shifts of one signal: the filters that run from the record's
+    start (``1/F``, ``D (1 - q^-1)^i``) commute with the shifts and are applied once; only
+    ``1/C``, which starts at rest at ``p.start``, is applied to the shifted rows (in one call).
+    """
     nb, nc, nd, nf = p.sizes[1], p.sizes[2], p.sizes[3], p.sizes[4]
     k0 = p.start
-    n = u.size
-    plant = np.vstack((_shifted(signal.lfilter([1.0], p.f, u), range(p.nk, p.nk + nb)),
-                       -_shifted(signal.lfilter([1.0], p.f, seen.x), range(1, nf + 1))))
     denominator = p.noise_denominator
-    if denominator.size > 1:
-        plant = signal.lfilter(denominator, [1.0], plant, axis=1)
-    rows = [plant]
-    if nd:
-        dw = np.diff(seen.w, prepend=0.0) if p.integrator else seen.w
-        rows.append(-_shifted(dw, range(1, nd + 1)))
-    if nb + nf + nd:
-        stacked = np.vstack(rows)
-        stacked[:, :k0] = 0.0
-        stacked = signal.lfilter([1.0], p.c, stacked, axis=1) if nc else stacked
-    else:
-        stacked = np.zeros((0, n))
-    noise = _shifted(seen.e, range(1, nc + 1))
-    if nc:
-        noise = signal.lfilter([1.0], p.c, noise, axis=1)
-    ordered = [stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]]
-    return np.vstack(ordered)
+
+    def noise_filtered(s: np.ndarray) -> np.ndarray:
+        s = signal.lfilter([1.0], p.f, s)
+        return np.convolve(s, denominator)[: s.size] if denominator.size > 1 else s
+
+    dw = np.diff(seen.w, prepend=0.0) if p.integrator else seen.w
+    stacked = np.vstack((_shifted(noise_filtered(u), range(p.nk, p.nk + nb)),
+                         -_shifted(noise_filtered(seen.x), range(1, nf + 1)),
+                         -_shifted(dw, range(1, nd + 1))))
+    stacked[:, :k0] = 0.0
+    if nc and stacked.shape[0]:
+        stacked = signal.lfilter([1.0], p.c, stacked, axis=1)
+    # e is zero before the start, so 1/C commutes with its shifts: one filter for all lags.
+    noise = _shifted(signal.lfilter([1.0], p.c, seen.e) if nc else seen.e, range(1, nc + 1))
+    return np.vstack((stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]))
 
 
 def _initial_estimate(experiments: list[Experiment], template: Polynomials, sizes: Sizes

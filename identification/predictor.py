@@ -80,8 +80,9 @@ class Conditioned(NamedTuple):
 
     ``x = B/F u`` (plus the estimated free response of ``1/F``), ``w = A y - x`` and
     ``v = D (1 - q^-1)^i w`` (zero for ``t < start``); the one-step errors are ``e = v / C``.
-    ``basis`` holds the columns ``(1/C) D (1 - q^-1)^i`` of the free responses of ``1/F``
-    (None when F = 1), the directions the initial state was estimated along.
+    ``basis`` holds the rows ``(1/C) D (1 - q^-1)^i`` of the free responses of ``1/F``
+    (None when F = 1), the directions the initial state was estimated along, over the first
+    ``basis.shape[1]`` samples only (they are zero to working precision after).
     """
 
     x: np.ndarray
@@ -120,20 +121,53 @@ def condition(p: Polynomials, y: np.ndarray, u: np.ndarray) -> Conditioned:
         w = equation_error(p.a, p.b, y, u, k0 - p.noise_denominator.size + 1)
         return _finish(p, w, x, None, k0)
     x = signal.lfilter(p.b, p.f, u)
-    impulse = np.zeros(n)
-    impulse[0] = 1.0
-    free = signal.lfilter([1.0], p.f, impulse)
-    shifts = np.zeros((p.transient_states, n))
-    for j in range(p.transient_states):
-        shifts[j, j:] = free[: n - j]
     w = np.convolve(y, p.a)[:n] - x
     first = _finish(p, w, x, None, k0)
-    basis = signal.lfilter([1.0], p.c, _noise_input(p, shifts, k0, axis=1), axis=1)
+    shifts, basis = _transient_basis(p, n)
     if not (np.all(np.isfinite(basis)) and np.all(np.isfinite(first.e))):
         return first  # a diverging (unstable) B/F: the errors are not finite either
-    state = np.linalg.lstsq(basis[:, k0:].T, first.e[k0:], rcond=None)[0]
-    transient = state @ shifts
+    length = basis.shape[1]
+    state = np.linalg.lstsq(basis[:, k0:].T, first.e[k0:length], rcond=None)[0]
+    transient = np.zeros(n)
+    transient[:length] = state @ shifts
     return _finish(p, w - transient, x + transient, basis, k0)
+
+
+_TRANSIENT_FLOOR = 1e-17
+"""Relative size below which a decaying initial-state response counts as ended."""
+
+
+def _transient_basis(p: Polynomials, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Free responses of ``1/F`` (shifted) and the errors they cause, cut where both end.
+
+    Returns ``shifts`` (``p.transient_states`` x L) and ``basis`` = ``(1/C) D (1 - q^-1)^i``
+    of them (zero before ``p.start``), with ``L <= n`` the first length (doubling from
+    ``8 (nf + nc) + transient_states``) after whose last quarter every row is below
+    ``_TRANSIENT_FLOOR`` times its peak: beyond it the responses are zero to working precision,
+    so the least squares of the initial state and its projection only need the first L
+    samples (and denormal arithmetic on a decayed tail is avoided).
+    """
+    states = p.transient_states
+    length = min(n, 8 * (p.f.size + p.c.size) + states)
+    while True:
+        impulse = np.zeros(length)
+        impulse[0] = 1.0
+        free = signal.lfilter([1.0], p.f, impulse)
+        shifts = np.zeros((states, length))
+        for j in range(states):
+            shifts[j, j:] = free[: length - j]
+        basis = signal.lfilter([1.0], p.c, _noise_input(p, shifts, p.start, axis=1), axis=1)
+        if length == n or not np.all(np.isfinite(basis)):
+            return shifts, basis
+        tail = slice(length - length // 4, length)
+        if (_ended(shifts, tail) and _ended(basis, tail)):
+            return shifts, basis
+        length = min(n, 2 * length)
+
+
+def _ended(rows: np.ndarray, tail: slice) -> bool:
+    peak = np.abs(rows).max(axis=1)
+    return bool(np.all(np.abs(rows[:, tail]).max(axis=1) <= _TRANSIENT_FLOOR * peak))
 
 
 def _noise_input(p: Polynomials, w: np.ndarray, k0: int, axis: int = -1) -> np.ndarray:
