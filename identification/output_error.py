@@ -237,52 +237,60 @@ class _Criterion:
         d = theta.size
         hessian, gradient = np.zeros((d, d)), np.zeros(d)
         for e, seen in zip(self.experiments, self.conditioned(theta), strict=True):
-            rows = _gradient_rows(p, e.u, seen)[:, k0:]
+            rows = _gradient_rows(p, e.u, seen)
             errors_k0 = seen.e[k0:]
             hessian += rows @ rows.T
             gradient += rows @ errors_k0
             if seen.basis is not None:  # project out the initial-state directions
                 # The basis is zero after its length: the projection touches only that part.
-                q, _ = np.linalg.qr(seen.basis[:, k0:].T)
+                q = seen.basis
                 along = rows[:, : q.shape[0]] @ q
                 hessian -= along @ along.T
                 gradient -= along @ (q.T @ errors_k0[: q.shape[0]])
         return hessian, gradient
 
 
-def _shifted(s: np.ndarray, lags: range) -> np.ndarray:
-    """Rows ``s(t - lag)`` (zero before the record) for each lag."""
-    out = np.zeros((len(lags), s.size))
-    for row, lag in enumerate(lags):
-        out[row, lag:] = s[: s.size - lag]
-    return out
-
-
 def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarray:
-    """``Psi^T`` over the whole record (rows in parameter order; use columns ``t >= start``).
+    """``Psi^T`` for ``t >= start`` (rows in parameter order).
 
     Each family of rows is the shifts of one signal: the filters that run from the record's
     start (``1/F``, ``D (1 - q^-1)^i``) commute with the shifts and are applied once; only
     ``1/C``, which starts at rest at ``p.start``, is applied to the shifted rows (in one call).
     """
     nb, nc, nd, nf = p.sizes[1], p.sizes[2], p.sizes[3], p.sizes[4]
-    k0 = p.start
+    k0, n = p.start, u.size
     denominator = p.noise_denominator
 
     def noise_filtered(s: np.ndarray) -> np.ndarray:
         s = signal.lfilter([1.0], p.f, s)
-        return np.convolve(s, denominator)[: s.size] if denominator.size > 1 else s
+        return np.convolve(s, denominator)[:n] if denominator.size > 1 else s
 
     dw = np.diff(seen.w, prepend=0.0) if p.integrator else seen.w
-    stacked = np.vstack((_shifted(noise_filtered(u), range(p.nk, p.nk + nb)),
-                         -_shifted(noise_filtered(seen.x), range(1, nf + 1)),
-                         -_shifted(dw, range(1, nd + 1))))
-    stacked[:, :k0] = 0.0
+    families = ((noise_filtered(u), range(p.nk, p.nk + nb), 1.0),
+                (noise_filtered(seen.x), range(1, nf + 1), -1.0),
+                (dw, range(1, nd + 1), -1.0))
+    stacked = np.zeros((nb + nf + nd, n - k0))
+    row = 0
+    for source, lags, sign in families:
+        for lag in lags:  # source(t - lag) for t >= k0 (zero before the record)
+            first = max(lag - k0, 0)
+            stacked[row, first:] = sign * source[k0 + first - lag: n - lag]
+            row += 1
     if nc and stacked.shape[0]:
         stacked = signal.lfilter([1.0], p.c, stacked, axis=1)
     # e is zero before the start, so 1/C commutes with its shifts: one filter for all lags.
-    noise = _shifted(signal.lfilter([1.0], p.c, seen.e) if nc else seen.e, range(1, nc + 1))
+    filtered = signal.lfilter([1.0], p.c, seen.e) if nc else seen.e
+    noise = np.zeros((nc, n - k0))
+    for lag in range(1, nc + 1):
+        noise[lag - 1, lag:] = filtered[k0: n - lag]
     return np.vstack((stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]))
+
+
+_REFINEMENTS = 12
+"""Most Steiglitz-McBride refinements of the starting plant."""
+
+_WHITENING_ORDER = 20
+"""Order of the AR model of the output error that whitens the refinement's regression."""
 
 
 def _initial_estimate(experiments: list[Experiment], template: Polynomials, sizes: Sizes
@@ -290,17 +298,61 @@ def _initial_estimate(experiments: list[Experiment], template: Polynomials, size
     nb, nf, nk = sizes["nb"], sizes["nf"], sizes["nk"]
     plant = fit_armax(experiments, nf, nb, nf, nk, max_iterations=0)
     f = inside_unit_circle(plant.a)  # an unstable start would make the simulation diverge
-    p = template._replace(b=plant.b, f=f)
+    p = _refined_plant(experiments, template._replace(b=plant.b, f=f))
     noise = np.zeros(sizes["nc"] + sizes["nd"])
     if noise.size:
         noise = _arma_start(experiments, p, sizes["nd"], sizes["nc"])
     cut = template.slices()
     theta = np.zeros(template.vector().size)
-    theta[cut["b"]] = plant.b[nk:]
-    theta[cut["f"]] = f[1:]
+    theta[cut["b"]] = p.b[nk:]
+    theta[cut["f"]] = p.f[1:]
     theta[cut["c"]] = noise[sizes["nd"]:]
     theta[cut["d"]] = noise[: sizes["nd"]]
     return theta
+
+
+def _refined_plant(experiments: list[Experiment], p: Polynomials) -> Polynomials:
+    """``B/F`` of ``p`` refined by Steiglitz-McBride iterations with a whitening prefilter.
+
+    Each refinement regresses ``L y / F`` on its past and on ``L u / F`` (``F`` the current
+    estimate, ``L`` an AR whitening filter of the current output error ``y - B/F u``), a
+    linear least-squares problem whose fixed point is close to the prediction-error estimate
+    of the plant when ``L`` whitens the noise (Steiglitz and McBride 1965; Ljung 1999, sec.
+    10.4). It brings the lightly damped poles the search would otherwise reach slowly (an
+    ARMAX start lumps ``F`` with the noise poles) for the cost of a few filters per
+    refinement. The refined plant is kept only if its output error is smaller.
+    """
+    nb, nf, nk = p.sizes[1], p.sizes[4], p.nk
+    lag = nf + nb + nk + _WHITENING_ORDER
+    refined = p
+    for _ in range(_REFINEMENTS):
+        residuals = [e.y - signal.lfilter(refined.b, refined.f, e.u) for e in experiments]
+        whitening = _ar_polynomial([r[lag:] for r in residuals if r.size > 2 * lag],
+                                   _WHITENING_ORDER)
+        hessian, gradient = np.zeros((nf + nb, nf + nb)), np.zeros(nf + nb)
+        for e in experiments:
+            if len(e) <= 2 * lag:
+                continue
+            yf = signal.lfilter(whitening, refined.f, e.y)
+            uf = signal.lfilter(whitening, refined.f, e.u)
+            rows = np.vstack([-yf[lag - i: yf.size - i] for i in range(1, nf + 1)]
+                             + [uf[lag - nk - j: uf.size - nk - j] for j in range(nb)])
+            hessian += rows @ rows.T
+            gradient += rows @ yf[lag:]
+        x = solve(hessian, gradient, 0.0)
+        if not np.all(np.isfinite(x)):
+            break
+        f = inside_unit_circle(np.concatenate(([1.0], x[:nf])))
+        step = np.max(np.abs(f - refined.f))
+        refined = refined._replace(f=f, b=np.concatenate((np.zeros(nk), x[nf:])))
+        if step < 1e-6:
+            break
+
+    def cost(q: Polynomials) -> float:
+        plain = q._replace(c=np.ones(1), d=np.ones(1), integrator=False)
+        return sum_of_squares([condition(plain, e.y, e.u).e for e in experiments])
+
+    return refined if cost(refined) < cost(p) else p
 
 
 def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
@@ -323,13 +375,17 @@ def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
     return theta
 
 
-def _ar_residuals(series: list[np.ndarray], order: int) -> list[np.ndarray]:
-    """Residuals of one long AR(order) fitted to all series jointly (zero for t < order)."""
+def _ar_polynomial(series: list[np.ndarray], order: int) -> np.ndarray:
+    """Monic ``A`` of one long AR(order) fitted to all series jointly by least squares."""
     x = np.hstack([np.vstack([-v[order - i: v.size - i] for i in range(1, order + 1)])
                    for v in series])
     target = np.concatenate([v[order:] for v in series])
-    ar = solve(x @ x.T, x @ target, 0.0)
-    a = np.concatenate(([1.0], ar))
+    return np.concatenate(([1.0], solve(x @ x.T, x @ target, 0.0)))
+
+
+def _ar_residuals(series: list[np.ndarray], order: int) -> list[np.ndarray]:
+    """Residuals of one long AR(order) fitted to all series jointly (zero for t < order)."""
+    a = _ar_polynomial(series, order)
     out = []
     for v in series:
         r = np.convolve(v, a)[: v.size]

@@ -80,9 +80,10 @@ class Conditioned(NamedTuple):
 
     ``x = B/F u`` (plus the estimated free response of ``1/F``), ``w = A y - x`` and
     ``v = D (1 - q^-1)^i w`` (zero for ``t < start``); the one-step errors are ``e = v / C``.
-    ``basis`` holds the rows ``(1/C) D (1 - q^-1)^i`` of the free responses of ``1/F``
-    (None when F = 1), the directions the initial state was estimated along, over the first
-    ``basis.shape[1]`` samples only (they are zero to working precision after).
+    ``basis`` (None when F = 1) holds orthonormal columns spanning the errors ``(1/C) D
+    (1 - q^-1)^i`` of the free responses of ``1/F`` from ``start`` on: the directions the
+    initial state was estimated along, over the first ``basis.shape[0]`` samples from
+    ``start`` only (the responses are zero to working precision after).
     """
 
     x: np.ndarray
@@ -127,10 +128,14 @@ def condition(p: Polynomials, y: np.ndarray, u: np.ndarray) -> Conditioned:
     if not (np.all(np.isfinite(basis)) and np.all(np.isfinite(first.e))):
         return first  # a diverging (unstable) B/F: the errors are not finite either
     length = basis.shape[1]
-    state = np.linalg.lstsq(basis[:, k0:].T, first.e[k0:length], rcond=None)[0]
+    # Least squares by the SVD, whose left singular vectors the gradient's projection reuses.
+    left, singular, right = np.linalg.svd(basis[:, k0:].T, full_matrices=False)
+    rank = int(np.sum(singular > singular[0] * max(basis.shape) * np.finfo(float).eps))
+    left, singular, right = left[:, :rank], singular[:rank], right[:rank]
+    state = right.T @ ((left.T @ first.e[k0:length]) / singular)
     transient = np.zeros(n)
     transient[:length] = state @ shifts
-    return _finish(p, w - transient, x + transient, basis, k0)
+    return _finish(p, w - transient, x + transient, left, k0)
 
 
 _TRANSIENT_FLOOR = 1e-17
@@ -141,26 +146,32 @@ def _transient_basis(p: Polynomials, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Free responses of ``1/F`` (shifted) and the errors they cause, cut where both end.
 
     Returns ``shifts`` (``p.transient_states`` x L) and ``basis`` = ``(1/C) D (1 - q^-1)^i``
-    of them (zero before ``p.start``), with ``L <= n`` the first length (doubling from
-    ``8 (nf + nc) + transient_states``) after whose last quarter every row is below
-    ``_TRANSIENT_FLOOR`` times its peak: beyond it the responses are zero to working precision,
-    so the least squares of the initial state and its projection only need the first L
-    samples (and denormal arithmetic on a decayed tail is avoided).
+    of them (zero before ``p.start``), with ``L <= n`` a length after whose last quarter every
+    row is below ``_TRANSIENT_FLOOR`` times its peak (first guessed from the largest root
+    radius of F and C, doubled until true): beyond it the responses are zero to working
+    precision, so the least squares of the initial state and its projection only need the
+    first L samples (and no arithmetic on a decayed, denormal tail).
     """
     states = p.transient_states
-    length = min(n, 8 * (p.f.size + p.c.size) + states)
+    radius = max(np.abs(np.roots(p.f)).max(), np.abs(np.roots(p.c)).max(initial=0.0))
+    decay = math.log(_TRANSIENT_FLOOR) / math.log(radius) if radius < 1.0 else n
+    length = min(n, int(1.5 * decay) + 4 * (p.f.size + p.c.size) + states + p.start)
+    shifted = np.zeros((states, n))
     while True:
         impulse = np.zeros(length)
         impulse[0] = 1.0
         free = signal.lfilter([1.0], p.f, impulse)
-        shifts = np.zeros((states, length))
+        noise_input = _noise_input(p, free, 0)
+        shifts, rows = shifted[:, :length], np.zeros((states, length))
         for j in range(states):
             shifts[j, j:] = free[: length - j]
-        basis = signal.lfilter([1.0], p.c, _noise_input(p, shifts, p.start, axis=1), axis=1)
+            rows[j, j:] = noise_input[: length - j]  # D (1 - q^-1)^i commutes with the shift
+        rows[:, : p.start] = 0.0
+        basis = signal.lfilter([1.0], p.c, rows, axis=1) if p.c.size > 1 else rows
         if length == n or not np.all(np.isfinite(basis)):
             return shifts, basis
         tail = slice(length - length // 4, length)
-        if (_ended(shifts, tail) and _ended(basis, tail)):
+        if _ended(shifts, tail) and _ended(basis, tail):
             return shifts, basis
         length = min(n, 2 * length)
 

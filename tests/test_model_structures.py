@@ -225,3 +225,39 @@ def test_a_diverging_plant_gives_non_finite_errors_not_an_exception():
     with np.errstate(over="ignore", invalid="ignore"):
         errors = condition(p, u, u).e
     assert not np.all(np.isfinite(errors))
+
+
+@pytest.mark.parametrize("radius", [0.9, 0.999])
+def test_initial_state_cut_to_its_decay_equals_the_full_length_least_squares(radius):
+    """The initial state, estimated on the first samples only, is the full-record one."""
+    from identification.predictor import condition
+
+    pole = radius * np.exp(0.3j)
+    f = np.real(np.poly([pole, np.conj(pole), 0.5]))
+    p = BjModel.from_polynomials(b=[0.0, 0.4, 0.2, -0.1], c=[1.0, -0.97], d=[1.0, -0.6],
+                                 f=f, dt=DT).polynomials
+    rng = np.random.default_rng(5)
+    n = 6000
+    u = rng.standard_normal(n + 300)
+    y = signal.lfilter(p.b, f, u) + signal.lfilter(p.c, p.d, 0.1 * rng.standard_normal(n + 300))
+    u, y = u[300:], y[300:]  # the plant's state at the record's start is unknown
+    k0, states = p.start, p.transient_states
+    # Independent reference: every shifted free response of 1/F over the whole record,
+    # through D (from the record's start) and 1/C (from rest at k0), and one least-squares
+    # fit on all errors.
+
+    def through_noise_filter(w: np.ndarray) -> np.ndarray:
+        v = signal.lfilter(p.d, [1.0], w)
+        v[:k0] = 0.0
+        return signal.lfilter([1.0], p.c, v)
+
+    e_zero_state = through_noise_filter(y - signal.lfilter(p.b, f, u))
+    free = signal.lfilter([1.0], f, np.r_[1.0, np.zeros(n - 1)])
+    basis = np.array([through_noise_filter(np.r_[np.zeros(j), free[: n - j]])
+                      for j in range(states)])
+    state = np.linalg.lstsq(basis[:, k0:].T, e_zero_state[k0:], rcond=None)[0]
+    expected = e_zero_state - state @ basis
+    seen = condition(p, y, u)
+    if radius < 0.99:  # the fast decay is cut short
+        assert seen.basis.shape[0] < (n - k0) / 2
+    np.testing.assert_allclose(seen.e, expected, atol=1e-10 * np.abs(expected).max())
