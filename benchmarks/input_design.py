@@ -4,7 +4,16 @@ Runs the full simulated campaign (`satid run` without the report) for each desig
 default study and on a harder one (gyro ARW x 6, x-wheel torque limit 0.004 N m, 12 iterations)
 over several seeds, and prints per design and study: reached or not, iterations, total
 experiment seconds, final max weighted uncertainty, the largest resonance and anti-resonance
-errors against truth, and the wall time of designing one optimal experiment.
+errors against truth, the mean power of the designed experiments (after the white noise and
+the chirp) as a fraction of the torque limit squared, and the CPU time of designing one optimal
+experiment.
+
+Lower bound (harder study, per seed): a reference model is fitted to the experiments of all
+three campaigns of the seed pooled (some 15 000 s), and
+:func:`identification.input_design.experiment_time_bound` gives, to first order at that model
+and with the study's noise, the least time any input within the torque limit needs to bring
+the white noise and chirp data to the threshold; adding their 360 s gives the least total
+experiment time any design can have, to compare with a third of the adaptive heuristic's.
 
 Targets (issue 13): on the harder study the optimal design reaches -20 dB with at most a third
 of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
@@ -19,6 +28,7 @@ multithreaded OpenBLAS makes the small (24 x 24) solves of a design some 50 time
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import tempfile
 import time
@@ -26,7 +36,14 @@ import time
 import numpy as np
 
 from identification import loop
+from identification.input_design import (
+    experiment_time_bound,
+    input_information,
+    noise_information_rate,
+)
+from identification.weighting import band_weighting
 from runs.campaign import run_study
+from runs.store import RunFolder
 from runs.study import StudyConfig
 
 DESIGNS = {
@@ -66,24 +83,55 @@ class _DesignTimer:
             self.wall.append(time.perf_counter() - wall)
 
 
+def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, float]:
+    """Least total experiment time [s] to the threshold, to first order, and the pooled seconds.
+
+    The reference model is the campaign's model structure fitted to ``pooled``; the prior is
+    the information of ``first`` (the white noise and chirp) at that model.
+    """
+    settings = dataclasses.replace(config.campaign_settings(), max_experiment_duration=1e5)
+    model = loop.fit_model(pooled, settings)
+    rate = noise_information_rate(model, pooled)
+    prior = sum(input_information(model, e.u) + len(e.u) * rate for e in first)
+    f = loop.frequency_grid(settings)
+    low, high = settings.band_hz
+    weight = band_weighting(f, settings.band_hz, settings.rolloff_decades)
+    target = np.where((f >= low) & (f <= high), settings.threshold_db - weight, np.nan)
+    bound = experiment_time_bound(model, prior, rate, settings, f, target)
+    return bound + sum(e.duration for e in first), sum(e.duration for e in pooled)
+
+
 def main(seeds: range, names: list[str], designs: list[str]) -> int:
     timer = _DesignTimer()
     loop.design_experiment = timer
     print(f"{'study':>7} {'design':>8} {'seed':>4} {'reached':>7} {'iter':>4} {'exp. s':>7} "
-          f"{'max dB':>7} {'pole err %':>10} {'zero err %':>10}")
+          f"{'max dB':>7} {'pole err %':>10} {'zero err %':>10} {'power %':>7}")
     totals: dict[tuple[str, str], list[dict]] = {}
+    bounds: dict[str, list[float]] = {}
     for name in names:
-        for design in designs:
-            for seed in seeds:
+        for seed in seeds:
+            pooled: list = []
+            for design in designs:
+                config = study(name, seed, design)
                 with tempfile.TemporaryDirectory() as folder:
-                    _, summary = run_study(study(name, seed, design), folder, report=False)
+                    _, summary = run_study(config, folder, report=False)
+                    experiments = RunFolder(folder).experiments()
+                pooled += experiments
+                limit = config.campaign_settings().torque_limit
+                power = [np.mean(e.u**2) / limit**2 for e in experiments[2:]]
                 errors = {row["kind"]: abs(row["error_percent"])
                           for row in summary["mode_errors"]}
                 totals.setdefault((name, design), []).append({**summary, "errors": errors})
                 print(f"{name:>7} {design:>8} {seed:4d} {summary['reached_threshold']!s:>7} "
                       f"{summary['iterations']:4d} {summary['experiment_seconds']:7.0f} "
                       f"{summary['max_weighted_uncertainty_db']:7.2f} "
-                      f"{errors.get('pole', np.nan):10.4f} {errors.get('zero', np.nan):10.4f}",
+                      f"{errors.get('pole', np.nan):10.4f} {errors.get('zero', np.nan):10.4f} "
+                      f"{100 * np.mean(power) if power else np.nan:7.1f}", flush=True)
+            if name == "harder":
+                least, seconds = time_bound(study(name, seed, "optimal"), pooled, pooled[:2])
+                bounds.setdefault(name, []).append(least)
+                print(f"{name:>7} {'bound':>8} {seed:4d}: any design needs >= {least:.0f} s of "
+                      f"experiment (first order, reference model fitted to {seconds:.0f} s)",
                       flush=True)
     print("\nmeans over seeds")
     print(f"{'study':>7} {'design':>8} {'reached':>7} {'iter':>5} {'exp. s':>7} {'max dB':>7} "
@@ -107,6 +155,11 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
             print(f"harder: optimal reached in all seeds {reached}, time ratio to adaptive "
                   f"{seconds / adaptive:.3f} (target <= 0.333), modes < 0.5 % {modes}"
                   f"{'' if ok else '  MISSED TARGET'}")
+            least = float(np.mean(bounds[name]))
+            verdict = ("  (a third of the adaptive time is below it: infeasible for every design)"
+                       if least > adaptive / 3 else "")
+            print(f"harder: lower bound for any design {least:.0f} s = {least / adaptive:.3f} of "
+                  f"the adaptive time; optimal / bound {seconds / least:.2f}{verdict}")
         else:
             heuristic = min(fixed, adaptive)
             ok = reached and seconds <= heuristic

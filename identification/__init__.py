@@ -13,7 +13,7 @@ Plain arrays in, small result objects out:
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
-  realised by :mod:`identification.multisine`);
+  realised by :mod:`identification.stepped`);
 - the automated campaign: :func:`run_campaign` with :class:`CampaignSettings`;
 - certification for control: :class:`Certification`, the :data:`Certifier` seam to ``acs``.
 """

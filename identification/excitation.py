@@ -52,7 +52,7 @@ __all__ = [
     "white_noise",
 ]
 
-KINDS = ("white", "log_chirp", "dwell_chirp", "multisine")
+KINDS = ("white", "log_chirp", "dwell_chirp", "stepped_dwell")
 """Signal kinds an :class:`Excitation` can carry."""
 
 MIN_PERIODS = 3.0

@@ -23,16 +23,22 @@ After a new experiment the parameter covariance is predicted as
 (:func:`predicted_uncertainty`).
 
 :func:`design_experiment` then solves the least-costly design problem on a frequency grid:
-minimise the duration ``T`` over the energies ``x_k`` at candidate frequencies ``f_k`` such
-that ``g_j^H (I_0 + T R + sum_k x_k M_k)^-1 g_j <= gamma_j`` at every grid frequency of the band
-(convex: a matrix-fractional function of the energies) and the input stays within the limits:
-with a multisine of realised crest factor ``c``, ``sum_k x_k / a(f_k)^2 <= T / c^2`` bounds
-both the torque and the momentum (or speed and torque) RMS by the amplitude limit curve
-``a(f)`` of :func:`~identification.excitation.amplitude_limit`.  SciPy's SLSQP solves it with
-analytic gradients; the multisine is realised (:func:`identification.multisine.multisine`),
-its information recomputed *from the realised signal*, and the crest factor updated until the
-realised experiment meets the target.  When no experiment within ``max_experiment_duration``
-can, the design is the longest one that maximises the worst-case margin, and says so.
+minimise the duration ``T`` over the seconds ``T_k`` spent at candidate frequencies ``f_k``
+such that ``g_j^H (I_0 + T R + sum_k T_k p a_k^2 M_k)^-1 g_j <= gamma_j`` at every grid
+frequency of the band (convex: a matrix-fractional function of the ``T_k``), with
+``sum_k T_k <= T``.  The experiment is a stepped dwell (:func:`identification.stepped.
+stepped_dwell`): one tone after the other, each at the peak ``a_k`` the torque and momentum
+limits allow (:func:`~identification.stepped.tone_limit`), carrying ``p a_k^2`` per second at
+``f_k`` (``p = 8 / pi^2`` for the square waves of a torque command).  Time-sharing keeps all of
+the peak limit for every tone; a multisine shares it between its tones (the earlier design
+realised one, with crest factors 2.2-2.8, i.e. a quarter of the power of a dwell chirp).  The
+dwell is realised, its information recomputed *from the realised signal* (harmonics included),
+and the time scaled up until the realised experiment meets the target.  When no experiment
+within ``max_experiment_duration`` can, the design is the longest one that minimises the
+worst ratio, and says so.
+
+:func:`experiment_time_bound` solves the same programme for a lower bound on the time *any*
+input within the peak limit needs (its energy per second is at most the peak squared).
 """
 
 from __future__ import annotations
@@ -45,16 +51,17 @@ import numpy as np
 from scipy import optimize
 
 from identification.data import Experiment
-from identification.excitation import MIN_PERIODS, Excitation, amplitude_limit
+from identification.excitation import MIN_PERIODS, Excitation, SpeedLimits
 from identification.model import ArmaxModel
-from identification.multisine import multisine
 from identification.predictor import gradient_rows
 from identification.settings import CampaignSettings
+from identification.stepped import stepped_dwell, tone_limit, tone_power
 
 __all__ = [
     "DESIGN_MARGIN_DB",
     "ExperimentDesign",
     "design_experiment",
+    "experiment_time_bound",
     "input_information",
     "noise_information_rate",
     "predicted_uncertainty",
@@ -80,7 +87,7 @@ class ExperimentDesign:
     Attributes
     ----------
     excitation : Excitation
-        The realised multisine (``kind="multisine"``).
+        The realised stepped dwell (``kind="stepped_dwell"``).
     duration : float
         Its length [s].
     f_hz : ndarray
@@ -216,7 +223,7 @@ def design_experiment(
     f_hz: np.ndarray,
     target_db: np.ndarray,
 ) -> ExperimentDesign:
-    """The shortest multisine after which the predicted relative uncertainty meets ``target_db``.
+    """The shortest stepped dwell after which the predicted uncertainty meets ``target_db``.
 
     Parameters
     ----------
@@ -256,7 +263,7 @@ def design_experiment(
     >>> design.feasible, bool(np.all(design.predicted_relative_db <= target + 1e-9))
     (True, True)
     >>> design.excitation.kind, bool(np.max(np.abs(design.excitation.u)) <= s.torque_limit)
-    ('multisine', True)
+    ('stepped_dwell', True)
     """
     f = np.asarray(f_hz, dtype=float)
     limit = np.asarray(target_db, dtype=float) - DESIGN_MARGIN_DB
@@ -264,10 +271,10 @@ def design_experiment(
     if not np.any(constrained):
         raise ValueError("target_db must be finite at one frequency at least")
     problem = _Problem.build(model, experiments, settings, f[constrained], limit[constrained])
-    crest_squared = 2.0
+    loss = 1.0
     for _ in range(_ROUNDS):
-        duration, energies, feasible = problem.solve(crest_squared)
-        excitation = problem.realise(duration, energies)
+        duration, seconds, feasible = problem.solve(problem.energy_rate / loss)
+        excitation = problem.realise(duration, seconds)
         added = (input_information(model, excitation.u)
                  + len(excitation) * problem.noise_rate)
         gain, sigma = predicted_uncertainty(model, added, f)
@@ -275,18 +282,87 @@ def design_experiment(
         shortfall = float(np.max(relative[constrained] - limit[constrained]))
         if shortfall <= 0.0 or not feasible:
             break
-        crest_squared *= 10.0 ** (shortfall / 10.0) * 1.02
+        loss *= 10.0 ** (shortfall / 10.0) * 1.02
     worst = float(np.max(relative[constrained] - limit[constrained] - DESIGN_MARGIN_DB))
     feasible = worst <= 0.0
+    tones = len(excitation.metadata["tones"])
     if feasible:
-        reason = (f"optimal multisine of {excitation.duration:g} s, predicted worst margin "
-                  f"{-worst:.1f} dB below target")
+        reason = (f"optimal stepped dwell of {excitation.duration:g} s ({tones} tones), "
+                  f"predicted worst margin {-worst:.1f} dB below target")
     else:
         reason = (f"infeasible within max_experiment_duration "
-                  f"{settings.max_experiment_duration:g} s: the longest experiment is "
-                  f"predicted to stay {worst:.1f} dB above target")
+                  f"{settings.max_experiment_duration:g} s: the longest experiment "
+                  f"({tones} tones) is predicted to stay {worst:.1f} dB above target")
     return ExperimentDesign(excitation, excitation.duration, f, relative, np.asarray(target_db),
                             feasible, reason)
+
+
+def experiment_time_bound(
+    model: ArmaxModel,
+    prior_information: np.ndarray,
+    noise_rate: np.ndarray,
+    settings: CampaignSettings,
+    f_hz: np.ndarray,
+    target_db: np.ndarray,
+) -> float:
+    """Least experiment time [s] in which *any* input within the peak limit meets ``target_db``.
+
+    To first order at ``model``: an input whose peak stays within the limit (the torque limit
+    for a torque command, the speed amplitude for a speed command) carries at most the peak
+    squared of energy per second, however it spreads it over frequency.  So the programme of
+    :func:`design_experiment` with that rate at every candidate (on a grid four times denser,
+    without the design margin), started from ``prior_information`` and with ``noise_rate`` per
+    sample, is a relaxation of every experiment design; the value of its last cutting-plane
+    linear programme is below the exact optimum (each cut under-estimates a convex ratio).
+
+    Parameters
+    ----------
+    model : ArmaxModel
+        The reference model (ideally the truth, or a fit to a long record).
+    prior_information : ndarray, shape (d, d)
+        Information of the data before the experiment (e.g. the first two experiments).
+    noise_rate : ndarray, shape (d, d)
+        Information per sample the innovations carry (:func:`noise_information_rate`).
+    settings : CampaignSettings
+        Band, limits, ``dt``; ``max_experiment_duration`` is the longest time searched.
+    f_hz, target_db : ndarray
+        As for :func:`design_experiment`.
+
+    Returns
+    -------
+    float
+        The bound [s]; ``inf`` when not even ``max_experiment_duration`` can meet the target.
+
+    Examples
+    --------
+    The bound is below the length of the experiment :func:`design_experiment` finds:
+
+    >>> from identification.armax import fit_armax
+    >>> from scipy import signal
+    >>> rng = np.random.default_rng(0)
+    >>> u = 0.007 * np.sign(rng.standard_normal(1200))
+    >>> y = signal.lfilter([0.0, 1.0], [1.0, -0.9], u) + 1e-3 * rng.standard_normal(1200)
+    >>> data = [Experiment(u, y, 0.05)]
+    >>> model = fit_armax(data, 1, 1, 1)
+    >>> s = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=40)
+    >>> f = np.geomspace(0.2, 2.0, 40)
+    >>> G, sigma = model.frequency_response_uncertainty(f)
+    >>> target = 20 * np.log10(sigma / np.abs(G)) - 10.0
+    >>> bound = experiment_time_bound(model, np.linalg.inv(model.parameter_covariance),
+    ...                               noise_information_rate(model, data), s, f, target)
+    >>> bool(0.0 < bound < design_experiment(model, data, s, f, target).duration)
+    True
+    """
+    f = np.asarray(f_hz, dtype=float)
+    target = np.asarray(target_db, dtype=float)
+    constrained = np.isfinite(target)
+    problem = _Problem.build(model, (), settings, f[constrained], target[constrained],
+                             info0=prior_information, noise_rate=noise_rate,
+                             candidates=4 * _CANDIDATES)
+    limits = settings.limits()
+    peak = limits.speed_amplitude if isinstance(limits, SpeedLimits) else limits.torque_limit
+    duration, _, feasible = problem.solve(np.full(problem.candidates.size, peak**2))
+    return duration if feasible else math.inf
 
 
 @dataclass
@@ -296,7 +372,7 @@ class _Problem:
     model: ArmaxModel
     settings: CampaignSettings
     candidates: np.ndarray      # (K,) frequencies [Hz]
-    amplitude: np.ndarray       # (K,) amplitude limits a(f_k)
+    energy_rate: np.ndarray     # (K,) energy per second of a tone at its limit [unit^2]
     spectral: np.ndarray        # (K, d) complex F_u
     noise_rate: np.ndarray      # (d, d) per sample
     info0: np.ndarray           # (d, d)
@@ -305,17 +381,21 @@ class _Problem:
 
     @classmethod
     def build(cls, model: ArmaxModel, experiments: Sequence[Experiment],
-              settings: CampaignSettings, f: np.ndarray, limit_db: np.ndarray) -> _Problem:
+              settings: CampaignSettings, f: np.ndarray, limit_db: np.ndarray, *,
+              info0: np.ndarray | None = None, noise_rate: np.ndarray | None = None,
+              candidates: int = _CANDIDATES) -> _Problem:
         low, high = settings.band_hz
         top = min(high, 0.95 * 0.5 / settings.dt)
         modes = [m.frequency_hz for m in model.modes() if low <= m.frequency_hz <= top]
-        candidates = np.unique(np.concatenate((np.geomspace(low, top, _CANDIDATES), modes)))
+        grid = np.unique(np.concatenate((np.geomspace(low, top, candidates), modes)))
+        limits = settings.limits()
         G, jac = _response_jacobian(model, f)
-        return cls(model, settings, candidates,
-                   amplitude_limit(candidates, settings.limits()),
-                   spectral_information(model, candidates),
-                   noise_rate=noise_information_rate(model, experiments),
-                   info0=np.linalg.inv(model.parameter_covariance),
+        return cls(model, settings, grid,
+                   tone_power(limits) * tone_limit(grid, limits) ** 2,
+                   spectral_information(model, grid),
+                   noise_rate=(noise_information_rate(model, experiments)
+                               if noise_rate is None else noise_rate),
+                   info0=np.linalg.inv(model.parameter_covariance) if info0 is None else info0,
                    gradient=jac,
                    gamma=np.abs(G) ** 2 * 10.0 ** (limit_db / 10.0))
 
@@ -337,8 +417,10 @@ class _Problem:
         gamma = self.gamma[:, None]
         return value / self.gamma, np.vstack((d_energy, d_time[None, :])).T / gamma
 
-    def solve(self, crest_squared: float) -> tuple[float, np.ndarray, bool]:
-        """Duration [s], energies [unit^2 s] per candidate, and whether the target is met.
+    def solve(self, energy_rate: np.ndarray) -> tuple[float, np.ndarray, bool]:
+        """Duration [s], seconds per candidate, and whether the target is met.
+
+        ``energy_rate`` is the energy one second at each candidate adds [unit^2].
 
         Kelley's cutting-plane method: each ratio is convex in the variables, so its tangent
         planes bound it from below and the linear programme over the cuts so far (HiGHS) is a
@@ -347,7 +429,7 @@ class _Problem:
         infeasible; the longest experiment then minimises the largest ratio the same way.
         """
         k = self.candidates.size
-        per_second = self.amplitude**2 / crest_squared * _SCALE
+        per_second = energy_rate * _SCALE
         shortest = MIN_PERIODS / self.candidates[0] / _SCALE
         longest = self.settings.max_experiment_duration / _SCALE
         power = np.concatenate((np.ones(k), [-1.0]))
@@ -356,14 +438,14 @@ class _Problem:
         cuts = _Cuts(k + 1)
         z = self._cutting_planes(cost, power, bounds, per_second, cuts, with_level=False)
         if z is not None:
-            return float(z[k] * _SCALE), z[:k] * per_second, True
+            return float(z[k] * _SCALE), z[:k] * _SCALE, True
         # The tangent planes found so far bound the ratios below for the level problem too.
         fixed = [(0.0, None)] * k + [(longest, longest), (0.0, None)]
         w = self._cutting_planes(np.concatenate((np.zeros(k + 1), [1.0])),
                                  np.concatenate((power, [0.0])), fixed, per_second, cuts,
                                  with_level=True)
         assert w is not None
-        return float(longest * _SCALE), w[:k] * per_second, False
+        return float(longest * _SCALE), w[:k] * _SCALE, False
 
     def _cutting_planes(self, cost: np.ndarray, power: np.ndarray, bounds: list,
                         per_second: np.ndarray, cuts: _Cuts, *, with_level: bool
@@ -392,19 +474,17 @@ class _Problem:
         assert best is not None
         return best[1] if with_level else z
 
+    def realise(self, duration: float, seconds: np.ndarray) -> Excitation:
+        """The stepped dwell spending ``seconds`` at the candidates, stretched to ``duration``.
 
-    def realise(self, duration: float, energies: np.ndarray) -> Excitation:
-        """The multisine carrying ``energies`` at the candidates over at least ``duration``."""
-        active = energies > _ACTIVE * np.max(energies)
-        f = self.candidates[active]
-        dt = self.settings.dt
-        length = max(duration, MIN_PERIODS / f[0])
-        length = min(math.ceil(round(length / dt, 9)) * dt,
-                     max(self.settings.max_experiment_duration, MIN_PERIODS / f[0]))
-        amplitudes = np.sqrt(2.0 * energies[active] / length)
-        return multisine(f, amplitudes, length, dt, self.settings.limits())
-
-
+        More time at the same tones only adds information, so the tones share out what the
+        programme left free (the duration's floor, or the longest experiment when infeasible).
+        """
+        active = seconds > _ACTIVE * np.max(seconds)
+        share = seconds[active]
+        length = min(max(duration, float(np.sum(share))), self.settings.max_experiment_duration)
+        return stepped_dwell(self.candidates[active], share * (length / np.sum(share)),
+                             self.settings.dt, self.settings.limits())
 
 
 class _Cuts:

@@ -21,7 +21,8 @@ sees the controller itself.
 Iteration 1 excites with band-limited white noise, iteration 2 with a log chirp over the band,
 every later iteration with linear dwell chirps over the bands where the weighted relative
 uncertainty of the plant frequency response is highest (``design="heuristic"``), or with the
-shortest multisine predicted to bring it below the threshold everywhere in the band
+shortest stepped dwell (tones one after another, each at its limit) predicted to bring it
+below the threshold everywhere in the band
 (``design="optimal"``, :mod:`identification.input_design`; the prediction is recorded with the
 iteration that designed it).  Every iteration refits the ARMAX model
 on *all* experiments so far (jointly, never concatenated) and records the model, its uncertainty

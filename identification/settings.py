@@ -84,7 +84,7 @@ class CampaignSettings:
         Longest adaptive dwell or designed experiment [s], >= ``experiment_duration``.
     design : {"heuristic", "optimal"}
         How experiments 3, 4, ... are chosen: ``"heuristic"`` (the paper's method) dwells on
-        the most uncertain bands; ``"optimal"`` designs the shortest multisine predicted to
+        the most uncertain bands; ``"optimal"`` designs the shortest stepped dwell predicted to
         bring the weighted uncertainty below the threshold everywhere in the band
         (:func:`identification.input_design.design_experiment`), at most
         ``max_experiment_duration`` long.

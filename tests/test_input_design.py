@@ -14,7 +14,7 @@ from scipy import signal
 from test_campaign_loop import LinearPlant
 
 from identification import Experiment, fit_armax
-from identification.excitation import ActuatorLimits
+from identification.excitation import ActuatorLimits, SpeedLimits
 from identification.input_design import (
     design_experiment,
     input_information,
@@ -23,8 +23,8 @@ from identification.input_design import (
     spectral_information,
 )
 from identification.loop import frequency_grid, run_campaign
-from identification.multisine import multisine
 from identification.settings import CampaignSettings, SettingError
+from identification.stepped import SQUARE_POWER, stepped_dwell, tone_limit
 from runs.store import RunFolder
 
 DT = 0.05
@@ -123,7 +123,7 @@ def test_design_meets_its_target_within_the_limits_on_the_realised_signal():
     design, f = _designed_second_input()
     e = design.excitation
     limits = SETTINGS.limits()
-    assert design.feasible and e.kind == "multisine"
+    assert design.feasible and e.kind == "stepped_dwell"
     assert e.u[0] == 0.0 and e.u[-1] == 0.0
     assert np.max(np.abs(e.u)) <= limits.torque_limit
     assert np.max(np.abs(np.concatenate(([0.0], e.momentum())))) <= limits.momentum_limit
@@ -141,21 +141,47 @@ def test_a_target_out_of_reach_gives_the_longest_experiment_and_says_so():
     f = frequency_grid(SETTINGS)
     design = design_experiment(model, data, SETTINGS, f, _target(model, f, 60.0))
     assert not design.feasible
-    assert design.duration == pytest.approx(SETTINGS.max_experiment_duration)
+    # the longest: whole cycles of its tones fill all but less than a cycle of the highest
+    longest = SETTINGS.max_experiment_duration
+    assert longest - 1.0 < design.duration <= longest
     assert "infeasible within max_experiment_duration 300 s" in design.reason
     inside = _in_band(f)
     assert np.max(design.predicted_relative_db[inside] - design.target_db[inside]) > 0
 
 
-def test_multisine_keeps_a_low_crest_factor_and_its_components():
+def _tone_energy(u: np.ndarray, f: float) -> float:
+    """Energy [unit^2 s] of a record at one frequency (a whole number of its cycles)."""
+    t = np.arange(u.size) * DT
+    return 2.0 * abs(np.sum(u * np.exp(-2j * np.pi * f * t))) ** 2 / u.size * DT
+
+
+def test_stepped_dwell_gives_every_tone_the_whole_limit():
+    # A multisine shares the peak between its tones (power a^2 / c^2, c >= sqrt 2); one tone
+    # after another, each square wave carries 8/pi^2 of its limit squared at its frequency.
     limits = ActuatorLimits(torque_limit=0.007, momentum_capacity=0.05)
-    f = np.linspace(0.5, 2.0, 16)
-    e = multisine(f, np.ones(16), 120.0, DT, limits)
-    # Schroeder phases and clipping: well below the sqrt(2 * 16) = 5.7 of equal phases.
-    assert e.metadata["crest_factor"] < 2.0
-    spectrum = np.abs(np.fft.rfft(e.u))
-    bins = np.rint(f * e.duration).astype(int)
-    assert np.sum(spectrum[bins] ** 2) > 0.9 * np.sum(spectrum**2)
+    e = stepped_dwell([1.7, 0.02, 0.8], [40.0, 150.0, 100.0], DT, limits)
+    assert e.kind == "stepped_dwell" and e.u[0] == 0.0 and e.u[-1] == 0.0
+    assert np.max(np.abs(e.u)) <= limits.torque_limit
+    assert np.max(np.abs(e.momentum())) <= limits.momentum_limit
+    start = 0
+    for tone in e.metadata["tones"]:
+        n = round(tone["seconds"] / DT)
+        a = tone["amplitude"]
+        # the 0.02 Hz tone is momentum-limited (a / (4 f) = momentum_limit); the final
+        # rescale (drift removal at that peak) takes a few per cent off every tone
+        assert a == pytest.approx(float(tone_limit([tone["f_hz"]], limits)[0]), rel=0.08)
+        # the hold averages over dt: the fundamental shrinks by sinc(f dt)
+        expected = SQUARE_POWER * a**2 * tone["seconds"] * np.sinc(tone["f_hz"] * DT) ** 2
+        got = _tone_energy(e.u[start:start + n], tone["f_hz"])
+        assert got == pytest.approx(expected, rel=0.06)   # 2 s tapers at the record's ends
+        start += n
+    assert [round(t["f_hz"], 3) for t in e.metadata["tones"]] == [0.02, 0.8, 1.7]
+    speed = SpeedLimits(torque_limit=0.007, speed_limit=628.0, wheel_inertia=7.96e-5)
+    s = stepped_dwell([0.8], [100.0], DT, speed)
+    assert s.metadata["waveform"] == "sine"
+    assert _tone_energy(s.u, 0.8) == pytest.approx(np.sum(s.u**2) * DT, rel=0.02)
+    with pytest.raises(ValueError, match="seconds"):
+        stepped_dwell([0.8], [0.5], DT, limits)
 
 
 def test_optimal_campaign_replays_bit_for_bit_and_records_predictions(tmp_path):
@@ -166,7 +192,7 @@ def test_optimal_campaign_replays_bit_for_bit_and_records_predictions(tmp_path):
     folder = RunFolder(tmp_path / "run")
     first = run_campaign(LinearPlant(seed=1, noise=1e-4), settings,
                          on_iteration=folder.save_iteration)
-    assert [r.excitation.kind for r in first.iterations] == ["white", "log_chirp", "multisine"]
+    assert [r.excitation.kind for r in first.iterations] == ["white", "log_chirp", "stepped_dwell"]
     designed = first.iterations[1]
     assert designed.predicted_weighted_db is not None and designed.design_reason
     assert designed.next_duration == first.iterations[2].excitation.duration
@@ -202,7 +228,7 @@ def test_certified_stop_designs_for_the_robust_index():
     assert result.stop_reason == "certified"
     designed = [r for r in result.iterations if r.predicted_weighted_db is not None]
     assert any("infeasible" not in r.design_reason for r in designed)
-    assert all(r.excitation.kind == "multisine" for r in result.iterations[2:])
+    assert all(r.excitation.kind == "stepped_dwell" for r in result.iterations[2:])
     for record in designed:
         cert = record.certification
         relative = record.predicted_weighted_db - band_weighting(
