@@ -335,23 +335,19 @@ def experiment_time_bound(
 
     Examples
     --------
-    The bound is below the length of the experiment :func:`design_experiment` finds:
+    For ``y = 2 u + e`` (``lambda`` = 1e-3, dt = 0.05 s) a second within the 0.007 N m limit
+    adds at most ``0.007^2 / (lambda dt) = 0.98`` to the information on ``b``; bringing
+    ``sigma_G / |G|`` from 0.1 to 0.05 takes it from 25 to 100:
 
-    >>> from identification.armax import fit_armax
-    >>> from scipy import signal
-    >>> rng = np.random.default_rng(0)
-    >>> u = 0.007 * np.sign(rng.standard_normal(1200))
-    >>> y = signal.lfilter([0.0, 1.0], [1.0, -0.9], u) + 1e-3 * rng.standard_normal(1200)
-    >>> data = [Experiment(u, y, 0.05)]
-    >>> model = fit_armax(data, 1, 1, 1)
-    >>> s = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=40)
-    >>> f = np.geomspace(0.2, 2.0, 40)
-    >>> G, sigma = model.frequency_response_uncertainty(f)
-    >>> target = 20 * np.log10(sigma / np.abs(G)) - 10.0
-    >>> bound = experiment_time_bound(model, np.linalg.inv(model.parameter_covariance),
-    ...                               noise_information_rate(model, data), s, f, target)
-    >>> bool(0.0 < bound < design_experiment(model, data, s, f, target).duration)
-    True
+    >>> m = ArmaxModel(np.array([1.0]), np.array([0.0, 2.0]), np.array([1.0]), 1, 1e-3, 0.05,
+    ...                np.array([[0.04]]), 1.0, 100)
+    >>> s = CampaignSettings(na=0, nb=1, nc=0, band_hz=(0.2, 2.0), torque_limit=0.007)
+    >>> f = np.geomspace(0.2, 2.0, 5)
+    >>> bound = experiment_time_bound(m, np.array([[25.0]]), np.zeros((1, 1)), s, f,
+    ...                               np.full(5, 20 * np.log10(0.05)))
+    >>> exact = 75.0 / 0.98
+    >>> round(exact, 2), bool(0.97 * exact <= bound <= exact)
+    (76.53, True)
     """
     f = np.asarray(f_hz, dtype=float)
     target = np.asarray(target_db, dtype=float)
