@@ -17,6 +17,7 @@ from identification import Experiment, fit_armax
 from identification.excitation import ActuatorLimits, SpeedLimits
 from identification.input_design import (
     design_experiment,
+    experiment_time_bound,
     input_information,
     noise_information_rate,
     predicted_uncertainty,
@@ -48,8 +49,8 @@ def _first_input() -> np.ndarray:
     return 0.007 * np.sign(np.random.default_rng(99).standard_normal(1200))
 
 
-def _in_band(f: np.ndarray) -> np.ndarray:
-    return (f >= SETTINGS.band_hz[0]) & (f <= SETTINGS.band_hz[1])
+def _in_band(f: np.ndarray, band: tuple[float, float] = SETTINGS.band_hz) -> np.ndarray:
+    return (f >= band[0]) & (f <= band[1])
 
 
 def _target(model, f: np.ndarray, below_db: float) -> np.ndarray:
@@ -133,6 +134,36 @@ def test_design_meets_its_target_within_the_limits_on_the_realised_signal():
     inside = _in_band(f)
     assert np.all(design.predicted_relative_db[inside] <= design.target_db[inside] + 1e-9)
     assert design.duration == e.duration <= SETTINGS.max_experiment_duration
+
+
+def test_time_bound_is_below_the_design_and_what_one_square_wave_needs():
+    # The bound relaxes every peak-limited input: it must be below the designed experiment
+    # (which aims 1 dB lower still) and below the time a single square wave of the design's
+    # best tone needs (found by bisection on its realised information), yet not far below it.
+    data = [_measure(_first_input(), np.random.default_rng(0))]
+    model = fit_armax(data, 2, 2, 1)
+    f = frequency_grid(SETTINGS)
+    target = _target(model, f, 5.0)
+    rate = noise_information_rate(model, data)
+    bound = experiment_time_bound(model, np.linalg.inv(model.parameter_covariance), rate,
+                                  SETTINGS, f, target)
+    design = design_experiment(model, data, SETTINGS, f, target)
+    assert 0.0 < bound < design.duration
+
+    def worst(seconds: float, tone: float) -> float:
+        e = stepped_dwell([tone], [seconds], DT, SETTINGS.limits())
+        added = input_information(model, e.u) + len(e) * rate
+        gain, sigma = predicted_uncertainty(model, added, f)
+        return float(np.max((20 * np.log10(sigma / gain) - target)[_in_band(f)]))
+
+    tones = design.excitation.metadata["tones"]
+    tone = max(tones, key=lambda t: t["seconds"])["f_hz"]
+    low, high = 10.0, SETTINGS.max_experiment_duration
+    assert worst(high, tone) <= 0.0
+    for _ in range(12):
+        middle = 0.5 * (low + high)
+        low, high = (low, middle) if worst(middle, tone) <= 0.0 else (middle, high)
+    assert bound <= high <= 3.0 * bound   # here 101 s, 203 s
 
 
 def test_a_target_out_of_reach_gives_the_longest_experiment_and_says_so():
@@ -241,13 +272,26 @@ def test_certified_stop_designs_for_the_robust_index():
 
 
 def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
+    # Only the design figure is drawn (the page's other figures have their own tests): it is
+    # in the report's plan with its caption, shows the predicted and the achieved maximum of
+    # every designed experiment, and the rendered page embeds it.
     from report_fixtures import build_run_folder
 
-    from runs.report.page import embedded_png, write_report
+    from runs.report.page import _figure_plan, _render_html, _save_png, embedded_png, read_run
 
     folder = build_run_folder(tmp_path / "run", max_iterations=3, design="optimal",
                               threshold_db=-30.0, max_experiment_duration=200.0)
-    page = write_report(folder.path).read_text(encoding="utf-8")
-    png = (folder.figures / "design.png").read_bytes()
+    run = read_run(folder.path)
+    plan = {name: (build, caption) for name, build, caption in _figure_plan(run)}
+    build, caption = plan["design"]
+    figure = build()
+    markers = {line.get_label(): line.get_ydata() for line in figure.axes[1].get_lines()}
+    stored = folder.iterations()
+    achieved = [max(np.array(doc["weighted_db"])[_in_band(np.array(doc["f_hz"]), (0.2, 3.0))])
+                for doc in stored[2:]]
+    np.testing.assert_allclose(markers["achieved"], achieved)
+    assert len(markers["predicted"]) == len(achieved) == 1
+    png = _save_png(figure, folder.figures / "design.png")
     assert len(png) > 10_000
+    page = _render_html(run, [("design", caption, png)])
     assert embedded_png(png) in page and "Designed experiments" in page
