@@ -134,5 +134,5 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
             innovations.append(mekf.update(samples.attitude[j], samples.covariance[j], tag))
         attitude[k] = mekf.attitude
         bias[k] = mekf.bias
-        covariance[k] = mekf._state.P
+        covariance[k] = mekf._P
     return AttitudeEstimate(times, attitude, bias, covariance, innovations)

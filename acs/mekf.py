@@ -14,13 +14,25 @@ Control*, ch. 6, in DESIGN section 7's conventions):
   ``Q12 = -sigma_u^2 dt^2 / 2 I``, ``Q22 = sigma_u^2 dt I``.
 * Update with a fix ``R_m`` of covariance ``Rm``: residual ``z = log(R_est^T R_m)``, ``H = [I 0]``,
   Joseph-form covariance update, then the reset ``q <- q * exp(dtheta)``, ``b <- b + db``.
-* Latency by the time tag, by reprocessing: the filter keeps the states, covariances and
-  delta angles of the last ``max_latency_s``; a fix tagged ``t_m`` in the past rolls the filter
-  back to ``t_m`` (propagating the part of a gyro period up to it at that period's constant
-  rate), updates there, and propagates the stored delta angles forward again.  The result is
-  exactly the filter that had the fix at ``t_m`` (no approximation of the measurement
-  transition or of the process noise in between), for the cost of re-propagating
-  ``latency / dt`` steps per fix (2 at 0.1 s and 20 Hz).  Fixes must come in time-tag order.
+* Latency by the time tag, with the delayed-state (stochastic-cloning) update: the filter keeps,
+  for the last ``max_latency_s``, every gyro period's starting estimate, covariance ``P_k`` and
+  transition ``Phi_k``.  A fix tagged ``t_s`` in the past is compared with the estimate at
+  ``t_s`` (the stored one, carried over the part of its gyro period at that period's constant
+  rate, which splits the stored period there): residual ``z``, ``S = P_s[:3, :3] + Rm``.  The
+  error now is correlated with the error at the tag by ``cov(e_now, e_s) = Phi(now, t_s) P_s``
+  (the product of the stored transitions; the process noise after ``t_s`` is independent of
+  ``e_s``), so with ``A = Phi(now, t_s) P_s H^T`` the fix corrects the current state by
+  ``K z``, ``K = A S^-1``, and its covariance by the Joseph form of the update of the state
+  augmented by a clone of the state at ``t_s``, restricted to the current state:
+  ``P <- P - K A^T - A K^T + K S K^T`` (positive semidefinite for any gain).  The stored
+  estimates after ``t_s`` are corrected the same way (a fixed-lag smoother over the history),
+  so a fix tagged before the previous one arrived (latency longer than the update interval)
+  meets the state the on-time filter had at its tag.  For the linearised filter this is
+  exactly the filter that had the fix at ``t_s``; the extended filter differs by the
+  second-order terms of linearising the steps after ``t_s`` about the uncorrected estimate
+  (``tests/test_acs_mekf.py`` bounds them).  Cost per fix: one matrix product per stored gyro
+  period after the tag (2 at 0.1 s latency and 20 Hz) and one stacked Joseph update.  Fixes
+  must come in time-tag order.
 
 The hot path is plain floats for the quaternion and the transition matrix and two 6 x 6 numpy
 products for the covariance (``benchmarks/mekf_speed.py``).
@@ -130,34 +142,42 @@ def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.nd
     return (P + P.swapaxes(-1, -2)) * 0.5
 
 
-def joseph_update(P: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Kalman gain and Joseph-form posterior for an attitude fix (``H = [I 0]``).
+def joseph_update(P: np.ndarray, S: np.ndarray, cross: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman gain and Joseph-form posterior of a state for an attitude fix (``H = [I 0]``).
 
     Parameters
     ----------
     P : ndarray, shape (..., 6, 6)
-        Prior covariance (one or a stack).
-    noise : ndarray, shape (..., 3, 3)
-        Covariance of the fix [rad^2].
+        Prior covariance of the state corrected (one or a stack).
+    S : ndarray, shape (..., 3, 3)
+        Innovation covariance ``H P_s H^T + Rm`` (``P_s`` the covariance at the fix's time
+        tag, ``Rm`` the fix's) [rad^2].
+    cross : ndarray, shape (..., 6, 3)
+        ``A = cov(e, e_s) H^T``, the cross-covariance of this state's error with the attitude
+        error at the tag: ``P[..., :, :3]`` for a fix at the state's own time.
 
     Returns
     -------
     gain : ndarray, shape (..., 6, 3)
+        ``K = A S^-1``.
     posterior : ndarray, shape (..., 6, 6)
-        ``(I - K H) P (I - K H)^T + K R K^T``, symmetrized.
+        ``P - K A^T - A K^T + K S K^T``, symmetrized: the Joseph form ``(I - K H) P (I - K H)^T
+        + K Rm K^T`` (for a delayed fix, of the state augmented by a clone of the state at the
+        tag, restricted to this state), positive semidefinite for any gain.
 
     Examples
     --------
-    >>> gain, posterior = joseph_update(np.eye(6), np.eye(3))
+    >>> P = np.eye(6)
+    >>> gain, posterior = joseph_update(P, P[:3, :3] + np.eye(3), P[:, :3])
     >>> float(gain[0, 0]), float(posterior[0, 0]), float(posterior[3, 3])
     (0.5, 0.5, 1.0)
     """
-    S = P[..., :3, :3] + noise
-    gain = np.swapaxes(np.linalg.solve(S, P[..., :3, :]), -1, -2)  # P H^T S^-1
-    joseph = np.broadcast_to(np.eye(6), P.shape).copy()
-    joseph[..., :, :3] -= gain
-    P = joseph @ P @ np.swapaxes(joseph, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
-    return gain, 0.5 * (P + np.swapaxes(P, -1, -2))
+    cross_t = cross.swapaxes(-1, -2)
+    gain = np.linalg.solve(S, cross_t).swapaxes(-1, -2)  # S is symmetric
+    shared = gain @ cross_t
+    P = P - shared - shared.swapaxes(-1, -2) + gain @ S @ gain.swapaxes(-1, -2)
+    return gain, 0.5 * (P + P.swapaxes(-1, -2))
 
 
 @dataclass(frozen=True)
@@ -185,11 +205,23 @@ class Innovation:
         return np.linalg.solve(np.linalg.cholesky(self.covariance), self.residual)
 
 
-class _State(NamedTuple):
+class _Step(NamedTuple):
+    """One stored gyro period: the estimate at its start and the step taken from there."""
+
     t: float
     q: Quaternion
     bias: tuple[float, float, float]
     P: np.ndarray
+    delta: tuple[float, float, float]
+    dt: float
+    Phi: np.ndarray
+
+
+def _turned(q: Quaternion, phi: Sequence[float]) -> Quaternion:
+    """``q * exp(phi)``, renormalized."""
+    x, y, z, w = multiply(q, quaternion_from_vector(phi))
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return (x / norm, y / norm, z / norm, w / norm)
 
 
 class Mekf:
@@ -212,7 +244,7 @@ class Mekf:
     t0 : float
         Time of the initial estimate [s].
     max_latency_s : float
-        How far back a fix's time tag may lie [s] (the history kept for reprocessing).
+        How far back a fix's time tag may lie [s] (the history kept for delayed fixes).
 
     Examples
     --------
@@ -242,10 +274,11 @@ class Mekf:
         self.arw = float(arw)
         self.rrw = float(rrw)
         self.max_latency_s = float(max_latency_s)
-        q = quaternion_from_matrix(check_rotation(initial_attitude, "initial_attitude"))
-        P = np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)
-        self._state = _State(float(t0), q, tuple(bias.tolist()), P)
-        self._history: deque[tuple[_State, tuple[float, float, float], float]] = deque()
+        self._t = float(t0)
+        self._q = quaternion_from_matrix(check_rotation(initial_attitude, "initial_attitude"))
+        self._bias: tuple[float, float, float] = tuple(bias.tolist())
+        self._P = np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)
+        self._history: deque[_Step] = deque()
         self._last_fix = -math.inf
         self._noise_dt: float | None = None
         self._noise = np.zeros((6, 6))
@@ -254,27 +287,27 @@ class Mekf:
     @property
     def t(self) -> float:
         """Time of the current estimate [s]."""
-        return self._state.t
+        return self._t
 
     @property
     def quaternion(self) -> Quaternion:
         """Body-to-inertial attitude estimate as a unit quaternion ``(x, y, z, w)``."""
-        return self._state.q
+        return self._q
 
     @property
     def attitude(self) -> np.ndarray:
         """Body-to-inertial attitude estimate (3, 3)."""
-        return matrix_from_quaternion(self._state.q)
+        return matrix_from_quaternion(self._q)
 
     @property
     def bias(self) -> np.ndarray:
         """Gyro bias estimate (3,) [rad/s]."""
-        return np.array(self._state.bias)
+        return np.array(self._bias)
 
     @property
     def covariance(self) -> np.ndarray:
         """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
-        return self._state.P.copy()
+        return self._P.copy()
 
     # -- propagation ------------------------------------------------------------------------
     def propagate(self, delta_angle: Sequence[float], dt: float) -> None:
@@ -285,30 +318,29 @@ class Mekf:
         ValueError
             For a non-finite delta angle or a ``dt`` that is not a finite number > 0.
         """
-        delta = tuple(map(float, delta_angle))
-        if len(delta) != 3 or not math.isfinite(delta[0] + delta[1] + delta[2] + dt) \
-                or not dt > 0:
+        values = delta_angle.tolist() if isinstance(delta_angle, np.ndarray) else delta_angle
+        try:
+            dx, dy, dz = map(float, values)
+            finite = math.isfinite(dx + dy + dz + dt) and dt > 0
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
             raise ValueError(f"delta_angle must be 3 finite numbers [rad] and dt a finite "
                              f"number > 0 [s], got {delta_angle!r}, {dt!r}")
-        state = self._state
+        bx, by, bz = self._bias
+        phi = (dx - bx * dt, dy - by * dt, dz - bz * dt)
+        Phi = transition(phi, dt)
         history = self._history
-        history.append((state, delta, dt))
-        cutoff = state.t + dt - self.max_latency_s - _TIME_TOLERANCE
-        while history[0][0].t < cutoff and len(history) > 1:
+        history.append(_Step(self._t, self._q, self._bias, self._P, (dx, dy, dz), dt, Phi))
+        self._t += dt
+        self._q = _turned(self._q, phi)
+        self._P = propagate_covariance(self._P, Phi, self._process_noise(dt))
+        cutoff = self._t - self.max_latency_s - _TIME_TOLERANCE
+        while history[0].t < cutoff and len(history) > 1:
             history.popleft()
-        self._state = self._advance(state, delta, dt)
-
-    def _advance(self, state: _State, delta: tuple[float, float, float], dt: float) -> _State:
-        bx, by, bz = state.bias
-        phi = (delta[0] - bx * dt, delta[1] - by * dt, delta[2] - bz * dt)
-        q = multiply(state.q, quaternion_from_vector(phi))
-        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
-        P = propagate_covariance(state.P, transition(phi, dt), self._process_noise(dt))
-        return _State(state.t + dt, q, state.bias, P)
 
     def _process_noise(self, dt: float) -> np.ndarray:
-        """Q for ``dt``, kept for the last full step's ``dt`` (split steps compute theirs)."""
+        """Q for ``dt``, kept for the full gyro period's ``dt``."""
         if dt != self._noise_dt:
             if self._noise_dt is not None and abs(dt - self._noise_dt) > 1e-12 * dt:
                 return process_noise(self.arw, self.rrw, dt)
@@ -343,7 +375,7 @@ class Mekf:
         """
         fix = check_rotation(measured_attitude, "measured_attitude")
         noise = _checked_covariance(covariance)
-        now = self._state.t
+        now = self._t
         tag = now if t_meas is None else t_meas
         if not (isinstance(tag, int | float) and math.isfinite(tag)):
             raise ValueError(f"t_meas must be a finite time [s], got {t_meas!r}")
@@ -352,52 +384,67 @@ class Mekf:
         if tag < self._last_fix - _TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
-        if tag >= now - _TIME_TOLERANCE:
-            self._state, innovation = self._corrected(self._state, fix, noise)
-        else:
-            innovation = self._reprocess(tag, fix, noise)
+        first = len(self._history) if tag >= now - _TIME_TOLERANCE else self._step_at(tag)
         self._last_fix = tag
-        return innovation
+        return self._delayed_update(first, fix, noise)
 
-    def _reprocess(self, tag: float, fix: np.ndarray, noise: np.ndarray) -> Innovation:
-        steps = list(self._history)
-        start = next((i for i in range(len(steps) - 1, -1, -1)
-                      if steps[i][0].t <= tag + _TIME_TOLERANCE), None)
-        if start is None:
-            oldest = steps[0][0].t if steps else self._state.t
+    def _step_at(self, tag: float) -> int:
+        """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
+        history = self._history
+        index = next((i for i in range(len(history) - 1, -1, -1)
+                      if history[i].t <= tag + _TIME_TOLERANCE), None)
+        if index is None:
+            oldest = history[0].t if history else self._t
             raise ValueError(f"t_meas {tag!r} s is older than the filter's history "
                              f"(from {oldest!r} s; max_latency_s = {self.max_latency_s:g})")
-        state, delta, dt = steps[start]
-        kept = steps[:start]
-        before = tag - state.t
-        if before > _TIME_TOLERANCE:  # the fix falls inside this gyro period
-            share = before / dt
-            part = tuple(v * share for v in delta)
-            state = self._advance(state, part, before)
-            kept.append((steps[start][0], part, before))
-            rest = tuple(v - p for v, p in zip(delta, part, strict=True))
-            after = [(rest, dt - before)] + [(d, h) for _, d, h in steps[start + 1:]]
-        else:
-            after = [(d, h) for _, d, h in steps[start:]]
-        state, innovation = self._corrected(state, fix, noise)
-        for d, h in after:
-            kept.append((state, d, h))
-            state = self._advance(state, d, h)
-        self._history = deque(kept)
-        self._state = state
-        return innovation
+        step = history[index]
+        before = tag - step.t
+        if before <= _TIME_TOLERANCE:
+            return index
+        after = step.dt - before
+        share = before / step.dt
+        part = tuple(v * share for v in step.delta)
+        rest = tuple(v - p for v, p in zip(step.delta, part, strict=True))
+        bx, by, bz = step.bias
+        phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
+        head = transition(phi, before)
+        tail = transition((rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after),
+                          after)
+        at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_covariance(
+            step.P, head, process_noise(self.arw, self.rrw, before)), rest, after, tail)
+        history[index] = step._replace(delta=part, dt=before, Phi=head)
+        history.insert(index + 1, at_tag)
+        return index + 1
 
-    def _corrected(self, state: _State, fix: np.ndarray, noise: np.ndarray
-                   ) -> tuple[_State, Innovation]:
-        qx, qy, qz, qw = state.q
+    def _delayed_update(self, first: int, fix: np.ndarray, noise: np.ndarray) -> Innovation:
+        """Apply a fix taken at the start of stored period ``first`` (``len(history)``: now)."""
+        history = self._history
+        later = [history[i] for i in range(first, len(history))]
+        at_tag = later[0] if later else None
+        q, P = (at_tag.q, at_tag.P) if at_tag else (self._q, self._P)
+        qx, qy, qz, qw = q
         residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_matrix(fix)))
-        gain, P = joseph_update(state.P, noise)
-        correction = gain @ residual
-        q = multiply(state.q, quaternion_from_vector(correction[:3]))
-        norm = math.sqrt(sum(v * v for v in q))
-        bias = tuple((np.array(state.bias) + correction[3:]).tolist())
-        corrected = _State(state.t, tuple(v / norm for v in q), bias, P)
-        return corrected, Innovation(np.array(residual), state.P[:3, :3] + noise)
+        S = P[:3, :3] + noise
+        cross = [P[:, :3]]
+        for step in later:
+            cross.append(step.Phi @ cross[-1])
+        gain, posterior = joseph_update(np.array([step.P for step in later] + [self._P]), S,
+                                        np.array(cross))
+        corrections = (gain @ np.array(residual)).tolist()
+        for j, step in enumerate(later):
+            q, bias = self._corrected(step.q, step.bias, corrections[j])
+            history[first + j] = _Step(step.t, q, bias, posterior[j], step.delta, step.dt,
+                                       step.Phi)
+        self._q, self._bias = self._corrected(self._q, self._bias, corrections[-1])
+        self._P = posterior[-1]
+        return Innovation(np.array(residual), S)
+
+    @staticmethod
+    def _corrected(q: Quaternion, bias: tuple[float, float, float], correction: list[float]
+                   ) -> tuple[Quaternion, tuple[float, float, float]]:
+        """The reset: ``q * exp(dtheta)``, ``b + db``."""
+        return _turned(q, correction[:3]), (bias[0] + correction[3], bias[1] + correction[4],
+                                            bias[2] + correction[5])
 
 
 def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
@@ -409,7 +456,8 @@ def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
     if not math.isfinite(a + b + c + d + e + f + g + h + i):
         raise ValueError("covariance must be a finite 3 x 3 matrix [rad^2]")
     scale = max(abs(a), abs(e), abs(i))
+    determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if max(abs(b - d), abs(c - g), abs(f - h)) > 1e-9 * scale or not (
-            a > 0 and a * e - b * d > 0 and np.linalg.det(array) > 0):
+            a > 0 and a * e - b * d > 0 and determinant > 0):
         raise ValueError("covariance must be symmetric positive definite")
     return array

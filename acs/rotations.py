@@ -152,11 +152,11 @@ def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np
     if not math.isfinite(sum(a) + sum(b) + sum(c)):
         raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got non-finite "
                          "entries")
-    rows = (a, b, c)
-    gram = max(abs(sum(x * y for x, y in zip(rows[i], rows[j], strict=True)) - (i == j))
-               for i in range(3) for j in range(i, 3))
-    det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-           + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = a, b, c
+    gram = max(abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0), abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0),
+               abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0), abs(a0 * b0 + a1 * b1 + a2 * b2),
+               abs(a0 * c0 + a1 * c1 + a2 * c2), abs(b0 * c0 + b1 * c1 + b2 * c2))
+    det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
     if gram > tolerance or det < 0:
         raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
     return array

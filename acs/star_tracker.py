@@ -188,14 +188,14 @@ class StarTracker:
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.config = config
         self.rng = rng
-        self._frame = sensor_frame(config.boresight)
-        self._sd = np.array([config.cross_boresight_arcsec, config.cross_boresight_arcsec,
-                             config.about_boresight_arcsec]) * ARCSEC
+        self._frame_rows = sensor_frame(config.boresight).tolist()
+        cross = config.cross_boresight_arcsec * ARCSEC
+        self._sd = (cross, cross, config.about_boresight_arcsec * ARCSEC)
         self._covariance = config.noise_covariance
         self._interval = 1.0 / config.update_rate_hz
         self._slot = 0
         self._last_time: float | None = None
-        self._bias = np.zeros(3)
+        self._bias = [0.0, 0.0, 0.0]
         self._bias_time: float | None = None
         self._previous_truth = -math.inf
 
@@ -229,49 +229,55 @@ class StarTracker:
         if times.ndim != 1 or rotations.shape != (len(times), 3, 3):
             raise ValueError(f"t must be (N,) and attitude (N, 3, 3), got {times.shape} and "
                              f"{rotations.shape}")
-        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(rotations))):
+        stamps = times.tolist()
+        if not (all(map(math.isfinite, stamps)) and np.isfinite(rotations).all()):
             raise ValueError("t and attitude must be finite")
-        if len(times) and (np.any(np.diff(times) <= 0) or times[0] <= self._previous_truth):
+        if stamps and any(b <= a for a, b in zip([self._previous_truth, *stamps[:-1]], stamps,
+                                                 strict=True)):
             raise ValueError("t must increase, also from one call to the next")
-        taken = []
-        for index, time in enumerate(times.tolist()):
+        tags, measured = [], []
+        for index, time in enumerate(stamps):
             if time >= self.next_time - _SLOT_TOLERANCE:
-                taken.append(index)
                 # the slots passed up to this time are used by this one fix
                 self._slot = math.floor((time + _SLOT_TOLERANCE) / self._interval) + 1
-        if len(times):
-            self._previous_truth = float(times[-1])
-        return self._fixes(times[taken], rotations[taken])
+                fix = self._fix(time, rotations[index], self.rng.standard_normal(6).tolist())
+                if fix is not None:
+                    tags.append(time)
+                    measured.append(fix)
+        if stamps:
+            self._previous_truth = stamps[-1]
+        arrays = np.array(tags), np.array(measured).reshape(len(tags), 3, 3)
+        return StarTrackerSamples(arrays[0], arrays[1],
+                                  np.repeat(self._covariance[None], len(tags), axis=0),
+                                  arrays[0] + self.config.latency_s)
 
-    def _fixes(self, times: np.ndarray, rotations: np.ndarray) -> StarTrackerSamples:
-        count = len(times)
-        draws = self.rng.standard_normal((count, 6))
-        errors = draws[:, :3] * self._sd
+    def _fix(self, time: float, rotation: np.ndarray, draw: list[float]) -> np.ndarray | None:
+        """The fix of a slot taken at ``time`` from six standard normal draws (white noise,
+        then the bias's shocks), or None in an outage (the draws are used all the same)."""
+        s0, s1, s2 = self._sd
+        e0, e1, e2 = draw[0] * s0, draw[1] * s1, draw[2] * s2
         if self.config.bias_arcsec > 0:
-            errors += self._bias_path(times, draws[:, 3:])
-        vectors = errors @ self._frame.T
-        keep = [i for i, time in enumerate(times.tolist()) if not self._blinded(time)]
-        measured = np.array([matrix_from_quaternion(multiply(
-            quaternion_from_matrix(rotations[i]), quaternion_from_vector(vectors[i])))
-            for i in keep]).reshape(len(keep), 3, 3)
-        tags = times[keep]
-        return StarTrackerSamples(tags, measured,
-                                  np.repeat(self._covariance[None], len(keep), axis=0),
-                                  tags + self.config.latency_s)
+            b0, b1, b2 = self._bias_step(time, draw[3:])
+            e0, e1, e2 = e0 + b0, e1 + b1, e2 + b2
+        if self._blinded(time):
+            return None
+        (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = self._frame_rows
+        vector = (f00 * e0 + f01 * e1 + f02 * e2, f10 * e0 + f11 * e1 + f12 * e2,
+                  f20 * e0 + f21 * e1 + f22 * e2)
+        return matrix_from_quaternion(multiply(quaternion_from_matrix(rotation),
+                                               quaternion_from_vector(vector)))
 
-    def _bias_path(self, times: np.ndarray, shocks: np.ndarray) -> np.ndarray:
+    def _bias_step(self, time: float, shocks: list[float]) -> list[float]:
+        """Advance the Gauss-Markov bias to ``time`` (exact discretisation) [rad]."""
         sd = self.config.bias_arcsec * ARCSEC
-        tau = self.config.bias_time_constant_s
-        path = np.zeros((len(times), 3))
-        for i, time in enumerate(times.tolist()):
-            if self._bias_time is None:
-                self._bias = sd * shocks[i]
-            else:
-                pole = math.exp(-(time - self._bias_time) / tau)
-                self._bias = pole * self._bias + sd * math.sqrt(1.0 - pole * pole) * shocks[i]
-            self._bias_time = time
-            path[i] = self._bias
-        return path
+        if self._bias_time is None:
+            self._bias = [sd * w for w in shocks]
+        else:
+            pole = math.exp(-(time - self._bias_time) / self.config.bias_time_constant_s)
+            kick = sd * math.sqrt(1.0 - pole * pole)
+            self._bias = [pole * b + kick * w for b, w in zip(self._bias, shocks, strict=True)]
+        self._bias_time = time
+        return self._bias
 
     def _blinded(self, time: float) -> bool:
         return any(start <= time < end for start, end in self.config.outages)

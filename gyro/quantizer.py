@@ -39,7 +39,7 @@ class DeltaAngleQuantizer:
 
     def __init__(self, lsb: float):
         self.lsb = float(lsb)
-        self._residual: np.ndarray | None = None
+        self._residual: np.ndarray | list[int] | None = None
 
     def reset(self) -> None:
         """Forget the carried residual."""
@@ -59,6 +59,7 @@ class DeltaAngleQuantizer:
         fixed = np.rint(angles / self.lsb * _ONE).astype(np.int64)
         if self._residual is None:
             self._residual = np.zeros(fixed.shape[1:], dtype=np.int64)
+        self._residual = np.asarray(self._residual, dtype=np.int64)
         counts = np.empty_like(fixed)
         for start in range(0, len(fixed), _BLOCK):
             running = self._residual + np.cumsum(fixed[start:start + _BLOCK], axis=0)
@@ -80,7 +81,8 @@ class DeltaAngleQuantizer:
         """
         if self._residual is None:
             self._residual = np.zeros(len(angles), dtype=np.int64)
-        residual = self._residual.tolist()
+        residual = self._residual if isinstance(self._residual, list) else \
+            self._residual.tolist()
         out = []
         for i, angle in enumerate(angles):
             if not abs(angle) < _LIMIT * self.lsb:
@@ -90,5 +92,5 @@ class DeltaAngleQuantizer:
             whole = (running + _HALF) >> FRACTION_BITS
             residual[i] = running - whole * _ONE
             out.append(whole * self.lsb)
-        self._residual = np.array(residual, dtype=np.int64)
+        self._residual = residual  # plain ints until the next array call
         return out

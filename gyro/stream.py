@@ -124,15 +124,18 @@ class GyroStream:
         self.outputs = outputs
         self._noise = gyro.measure(np.zeros((outputs * self.per_output + 1, 3)),
                                    dt_in).delta_angle
+        self._noise_rows = self._noise.tolist()
         self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
+        self._weights = self._kernel.tolist()
         errors = error_matrix(full)
-        self._limit = (full.rate_range * DEG - _RANGE_MARGIN) / np.max(
-            np.sum(np.abs(errors), axis=1))
-        self._errors = None if np.array_equal(errors, np.eye(3)) else errors
+        self._limit = float((full.rate_range * DEG - _RANGE_MARGIN) / np.max(
+            np.sum(np.abs(errors), axis=1)))
+        self._errors = None if np.array_equal(errors, np.eye(3)) else errors.tolist()
         lsb = full.rate_lsb * DEG / 2000.0
         self._quantizer = DeltaAngleQuantizer(lsb) if full.quantize else None
-        self._pad = len(self._kernel)
-        self._inputs = np.zeros((self._pad + outputs * self.per_output + 1, 3))
+        self._capacity = outputs * self.per_output + 1
+        self._recent: list[list[float]] = []  # the input samples the next output still needs
+        self._first = 0  # index of self._recent[0] in the record (negative: before the start)
         self._received = 0
         self._next = 0
 
@@ -165,25 +168,42 @@ class GyroStream:
         if samples.ndim != 2 or samples.shape[1] != 3:
             raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "
                              f"{samples.shape}")
-        start = self._pad + self._received
-        if start + len(samples) > len(self._inputs):
+        if self._received + len(samples) > self._capacity:
             raise ValueError(f"the stream was built for {self.outputs} outputs "
-                             f"({len(self._inputs) - self._pad} input samples)")
-        if len(samples) and not np.max(np.abs(samples)) <= self._limit:  # NaN fails too
-            raise ValueError(f"rate must be finite and stay below {self._limit:g} rad/s (the "
+                             f"({self._capacity} input samples)")
+        rows = samples.tolist()
+        limit = self._limit
+        if not all(abs(x) <= limit and abs(y) <= limit and abs(z) <= limit  # NaN fails too
+                   for x, y, z in rows):
+            raise ValueError(f"rate must be finite and stay below {limit:g} rad/s (the "
                              "range less 1 deg/s) for the streamed gyro")
-        self._inputs[start:start + len(samples)] = samples
-        if self._received == 0 and len(samples):
-            self._inputs[:self._pad] = samples[0]  # the sensor was running at rate[0] before
-        self._received += len(samples)
+        if self._received == 0 and rows:  # the sensor was running at rate[0] before
+            self._recent = [rows[0]] * len(self._weights)
+            self._first = -len(self._weights)
+        self._recent.extend(rows)
+        self._received += len(rows)
         available = min(self.outputs, max(0, (self._received - 1) // self.per_output))
-        rows = []
-        for m in range(self._next, available):
-            end = self._pad + (m + 1) * self.per_output + 1
-            angle = self._kernel @ self._inputs[end - len(self._kernel):end]
-            if self._errors is not None:
-                angle = self._errors @ angle
-            angle = (angle + self._noise[m]).tolist()
-            rows.append(angle if self._quantizer is None else self._quantizer.one(angle))
+        out = [self._output(m) for m in range(self._next, available)]
         self._next = available
-        return np.array(rows).reshape(len(rows), 3)
+        spent = (available + 1) * self.per_output + 1 - len(self._weights) - self._first
+        if spent > 0:
+            del self._recent[:spent]
+            self._first += spent
+        return np.array(out).reshape(len(out), 3)
+
+    def _output(self, m: int) -> list[float]:
+        """Output ``m`` from the inputs it spans (all received), in plain floats."""
+        end = (m + 1) * self.per_output + 1 - self._first
+        x = y = z = 0.0
+        for weight, (a, b, c) in zip(self._weights, self._recent[end - len(self._weights):end],
+                                     strict=True):
+            x += weight * a
+            y += weight * b
+            z += weight * c
+        if self._errors is not None:
+            (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = self._errors
+            x, y, z = e00 * x + e01 * y + e02 * z, e10 * x + e11 * y + e12 * z, \
+                e20 * x + e21 * y + e22 * z
+        n0, n1, n2 = self._noise_rows[m]
+        angle = [x + n0, y + n1, z + n2]
+        return angle if self._quantizer is None else self._quantizer.one(angle)

@@ -179,7 +179,7 @@ def test_covariance_stays_symmetric_positive_definite_over_a_million_steps():
     for step in range(steps):
         P = propagate_covariance(P, Phi, Q)
         if step % 4 == 3:
-            _, P = joseph_update(P, noise)
+            _, P = joseph_update(P, P[:, :3, :3] + noise, P[:, :, :3])
         if step % 50 == 0 or step == steps - 1:
             assert np.array_equal(P, np.swapaxes(P, 1, 2))
             smallest = min(smallest, float(np.linalg.eigvalsh(P)[:, 0].min()))
@@ -208,32 +208,64 @@ def test_latency_compensation_by_time_tag_during_a_slew():
     assert np.sqrt(np.mean(late[True][:, 0] ** 2)) < 10.0
 
 
-def test_reprocessing_a_late_fix_equals_having_it_on_time():
-    """Delayed-state reprocessing is exact: a fix 3 steps late (and one between gyro samples)
-    leaves the same estimate as the same fix used at its time tag."""
+def _late_and_on_time(tags: list[float], lag: float, bias_sigma: float, rrw: float):
+    """The same gyro periods and fixes (time tags in gyro periods) to two filters: one has each
+    fix at its tag (splitting the period it falls in), the other gets it ``lag`` periods
+    later, at the first period end at or after ``tag + lag``, with its time tag.  Returns
+    both and the on-time filter's corrections (|dtheta|, |db|) of every fix."""
     rng = np.random.default_rng(3)
-    dt = 0.05
-    delta = rng.normal(scale=1e-3, size=(10, 3))
-    fix = Rotation.from_rotvec([1e-3, -2e-3, 5e-4]).as_matrix()
+    dt, count = 0.05, 30
+    delta = rng.normal(scale=1e-3, size=(count, 3))
+    fixes = {tag: Rotation.from_rotvec(rng.normal(scale=2e-3, size=3)).as_matrix()
+             for tag in tags}
     noise = np.diag([1e-8, 2e-8, 3e-8])
-    for tag_step in (4.0, 4.4):
-        on_time, late = Mekf(np.eye(3), ARW, RRW), Mekf(np.eye(3), ARW, RRW)
-        for k in range(10):  # gyro period k spans [k dt, (k + 1) dt]
-            share = tag_step - k
-            if 0 < share < 1:  # split this period at the tag, as the late filter must
-                on_time.propagate(delta[k] * share, share * dt)
-                on_time.update(fix, noise)
-                on_time.propagate(delta[k] * (1 - share), (1 - share) * dt)
-            else:
-                on_time.propagate(delta[k], dt)
-                if k + 1 == tag_step:
-                    on_time.update(fix, noise)
-            late.propagate(delta[k], dt)
-            if k + 1 == 7:
-                late.update(fix, noise, t_meas=tag_step * dt)
-        np.testing.assert_allclose(late.attitude, on_time.attitude, atol=1e-13)
-        np.testing.assert_allclose(late.bias, on_time.bias, atol=1e-15)
-        np.testing.assert_allclose(late.covariance, on_time.covariance, rtol=1e-9, atol=1e-22)
+    filters = [Mekf(np.eye(3), ARW, rrw, initial_bias_sigma=bias_sigma) for _ in range(2)]
+    on_time, late = filters
+    corrections = []
+    for k in range(count):
+        done = 0.0
+        for tag in sorted({tag for tag in tags if k < tag <= k + 1} | {k + 1.0}):
+            if tag > k + done:
+                on_time.propagate(delta[k] * (tag - k - done), (tag - k - done) * dt)
+                done = tag - k
+            if tag in fixes:
+                before = on_time.bias, on_time.attitude
+                on_time.update(fixes[tag], noise)
+                corrections.append((np.linalg.norm(rotation_vectors(
+                    (before[1].T @ on_time.attitude)[None])), np.linalg.norm(
+                        on_time.bias - before[0])))
+        late.propagate(delta[k], dt)
+        for tag in tags:
+            if math.ceil(tag + lag - 1e-9) == k + 1:
+                late.update(fixes[tag], noise, t_meas=tag * dt)
+    rate = np.max(np.linalg.norm(delta, axis=1)) / dt
+    return on_time, late, np.array(corrections), lag * dt, rate
+
+
+@pytest.mark.parametrize("tags, lag", [([4.0], 3), ([4.4], 3),
+                                       ([4.4, 6.4, 8.4, 10.4, 12.4], 5),  # latency > interval
+                                       ([2.0, 4.0, 6.0, 8.0, 10.0], 3)])
+def test_delayed_state_update_equals_having_the_fix_on_time(tags, lag):
+    """The delayed-state update is exact for the linearised filter: with the bias known (no
+    bias correction, so nothing to re-linearise) the late filter is the on-time one to
+    rounding, for a fix on a gyro sample, one between samples, and fixes whose latency is
+    longer than their interval.  With a free bias, the steps after each tag are linearised
+    about the uncorrected bias, which changes each transition by |db| dt: relative covariance
+    difference <= sum |db| tau, attitude <= sum |db| tau (|dtheta| + |w| tau), bias <=
+    sum |db| tau sum |db| (the gains' difference), tau the latency."""
+    on_time, late, _, _, _ = _late_and_on_time(tags, lag, 1e-12, 1e-15)
+    assert np.linalg.norm(rotation_vectors((on_time.attitude.T @ late.attitude)[None])) < 1e-14
+    P = on_time.covariance
+    assert np.max(np.abs(late.covariance - P)) < 1e-10 * np.max(np.abs(P))
+    on_time, late, corrections, tau, rate = _late_and_on_time(tags, lag, 1e-4, RRW)
+    dtheta, db = corrections.T
+    relinearised = np.sum(db) * tau
+    assert relinearised > 1e-9  # the bias is corrected: the second check is not the first
+    attitude = np.linalg.norm(rotation_vectors((on_time.attitude.T @ late.attitude)[None]))
+    assert attitude <= np.sum(db * tau * (dtheta + rate * tau)) + 1e-14
+    P = on_time.covariance
+    assert np.max(np.abs(late.covariance - P)) <= relinearised * np.max(np.abs(P))
+    assert np.max(np.abs(late.bias - on_time.bias)) <= relinearised * np.sum(db) + 1e-18
 
 
 def test_bad_filter_input_raises_clear_value_errors():
