@@ -37,9 +37,10 @@ from identification.data import Experiment, as_experiments
 from identification.model import ArmaxModel
 from identification.pem import (
     covariance,
-    inside_unit_circle,
     minimise,
+    pinned_rows,
     solve,
+    stabilised_slice,
     sum_of_squares,
 )
 from identification.polynomials import Polynomials
@@ -223,18 +224,14 @@ def _polynomials(theta: np.ndarray, orders: Orders) -> tuple[np.ndarray, np.ndar
     return a, b, c
 
 
-def _stabilised(theta: np.ndarray, orders: Orders) -> np.ndarray:
+def _c_slice(orders: Orders) -> slice:
+    na, nb, nc, _ = orders
+    return slice(na + nb, na + nb + nc)
+
+
+def _stabilised(theta: np.ndarray, orders: Orders, reflect: bool = True) -> np.ndarray:
     """Return ``theta`` with the roots of C moved into the disc of radius ``MAX_ROOT_RADIUS``."""
-    nc = orders[2]
-    if nc == 0:
-        return theta
-    c = np.concatenate(([1.0], theta[-nc:]))
-    inside = inside_unit_circle(c)
-    if inside is c:
-        return theta
-    out = theta.copy()
-    out[-nc:] = inside[1:]
-    return out
+    return stabilised_slice(theta, _c_slice(orders), reflect)
 
 
 def _errors(experiments: list[Experiment], orders: Orders, theta: np.ndarray) -> list[np.ndarray]:
@@ -314,8 +311,11 @@ class _Criterion:
         c = _polynomials(theta, self.orders)[2]
         return _normal_equations(self.experiments, self.orders, c, errors)
 
-    def stabilised(self, theta: np.ndarray) -> np.ndarray:
-        return _stabilised(theta, self.orders)
+    def stabilised(self, theta: np.ndarray, reflect: bool = True) -> np.ndarray:
+        return _stabilised(theta, self.orders, reflect)
+
+    def pinned(self, theta: np.ndarray) -> np.ndarray:
+        return pinned_rows(theta, _c_slice(self.orders))
 
 
 # ----- result ----------------------------------------------------------------------------

@@ -64,7 +64,12 @@ from identification.order import select_model
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings
-from identification.structures import STRUCTURES, fit_structure, model_warnings
+from identification.structures import (
+    STRUCTURES,
+    fit_structure,
+    model_notes,
+    model_warnings,
+)
 from identification.weighting import (
     band_weighting,
     max_in_band,
@@ -188,7 +193,9 @@ class IterationRecord:
         What is wrong with this iteration's model: a plant pole outside the unit circle, a
         search that did not converge, an order selection that had to fall back
         (:func:`~identification.structures.model_warnings`). A model with warnings never
-        counts as having reached the threshold.
+        counts as having reached the threshold. Also the notes of
+        :func:`~identification.structures.model_notes` (a noise zero held on the unit
+        circle), which are shown with them but do not block the threshold.
     fresh_rms_error : float or None
         Validation on fresh data (the paper's Figure 8): RMS one-step prediction error of the
         previous iteration's model on this iteration's experiment, which that model was not
@@ -444,7 +451,8 @@ def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> 
 
 def _fit(experiments: Sequence[Experiment], settings: CampaignSettings
          ) -> tuple[PolynomialModel, list[str]]:
-    """The campaign's model and the warnings about it (instability, convergence, selection)."""
+    """The campaign's model and the warnings about it (instability, convergence, selection,
+    and the notes of :func:`~identification.structures.model_notes`, which do not block)."""
     data = list(experiments)
     notes = []
     if settings.order_selection == "auto":
@@ -462,7 +470,7 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings
     else:
         model = fit_structure(data, settings.structure, settings.all_orders(),
                               settings.noise_integrator)
-    return model, notes + model_warnings(model)
+    return model, notes + model_warnings(model) + model_notes(model)
 
 
 def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:
@@ -746,9 +754,11 @@ class _Run:
     def decide(self) -> State:
         record = self.records[-1]
         finish = self._finish()
-        # A model with warnings (unstable, not converged) has not reached anything.
+        # A model with warnings (unstable, not converged) has not reached anything; a note
+        # (a noise zero held on the unit circle) is shown but does not make the model wrong.
+        notes = model_notes(record.model)
         self.reached = (record.max_weighted_db <= self.settings.threshold_db
-                        and not record.warnings)
+                        and not [w for w in record.warnings if w not in notes])
         certification = record.certification
         self.certification = certification
         if self.settings.stop == "threshold" and self.reached:

@@ -38,7 +38,9 @@ from identification.pem import (
     covariance,
     inside_unit_circle,
     minimise,
+    pinned_rows,
     solve,
+    stabilised_slice,
     sum_of_squares,
 )
 from identification.polynomials import Polynomials
@@ -218,17 +220,11 @@ class _Criterion:
     def errors(self, theta: np.ndarray) -> list[np.ndarray]:
         return [seen.e for seen in self.conditioned(theta)]
 
-    def stabilised(self, theta: np.ndarray) -> np.ndarray:
-        cut = self.template.slices()["c"]
-        if cut.stop == cut.start:
-            return theta
-        c = np.concatenate(([1.0], theta[cut]))
-        inside = inside_unit_circle(c)
-        if inside is c:
-            return theta
-        out = theta.copy()
-        out[cut] = inside[1:]
-        return out
+    def stabilised(self, theta: np.ndarray, reflect: bool = True) -> np.ndarray:
+        return stabilised_slice(theta, self.template.slices()["c"], reflect)
+
+    def pinned(self, theta: np.ndarray) -> np.ndarray:
+        return pinned_rows(theta, self.template.slices()["c"])
 
     def normal_equations(self, theta: np.ndarray, errors: list[np.ndarray]
                          ) -> tuple[np.ndarray, np.ndarray]:

@@ -16,8 +16,10 @@ from identification.arx import fit_arx
 from identification.data import Experiment
 from identification.model import MODEL_CLASSES, PolynomialModel
 from identification.output_error import fit_bj, fit_oe
+from identification.pem import MAX_ROOT_RADIUS, roots_at_limit
 
-__all__ = ["ORDER_NAMES", "STRUCTURES", "fit_structure", "model_warnings", "structure_orders"]
+__all__ = ["ORDER_NAMES", "STRUCTURES", "fit_structure", "model_notes", "model_warnings",
+           "structure_orders"]
 
 STRUCTURES = ("armax", "bj", "oe", "arx")
 """The structure names, as in ``[identification] structure``."""
@@ -94,6 +96,36 @@ def model_warnings(model: PolynomialModel) -> list[str]:
         out.append(f"model fit did not converge ({model.termination} after "
                    f"{model.iterations} iterations)")
     return out
+
+
+def model_notes(model: PolynomialModel) -> list[str]:
+    """What a user is told about a fitted model that does not make it wrong: a noise zero
+    held on the unit circle.
+
+    A root of C at the search's limit (``MAX_ROOT_RADIUS``) is a constrained optimum: the
+    noise model says the disturbance vanishes at that frequency, which is right when the
+    noise is integrated like the plant (white noise on the output of an integrating plant
+    gives ``C = A``, with A's root at z = 1) and wrong for an over-differenced output
+    (``noise_integrator`` on a record that is not integrated). The plant and its band are
+    still valid; C's own covariance is not.
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel
+    >>> model_notes(ArmaxModel.from_polynomials([1.0, -0.5], [0.0, 1.0],
+    ...                                         [1.0, -MAX_ROOT_RADIUS], 1.0))[0][:58]
+    'noise model C has a zero on the unit circle (z = 1, held a'
+    """
+    pinned = roots_at_limit(model.c)
+    if not pinned.size:
+        return []
+    where = ", ".join(f"z = {z.real:.4g}" if abs(z.imag) < 1e-9 else
+                      f"|z| = {abs(z):.6g} at {np.angle(z) / (2 * np.pi * model.dt):.4g} Hz"
+                      for z in pinned)
+    return [f"noise model C has a zero on the unit circle ({where}, held at the search's "
+            f"limit |z| = {MAX_ROOT_RADIUS}): the model says the disturbance vanishes there "
+            "(right for noise integrated like the plant; check noise_integrator is not "
+            "over-differencing the output)"]
 
 
 def _known(structure: str) -> str:
