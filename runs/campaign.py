@@ -21,7 +21,11 @@ from identification import CampaignResult, Experimenter, ModeEstimate, run_campa
 from identification.residuals import ResidualTests
 from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
-from runs.experimenters.testbed import SimulatedTestbed, testbed_truth_document
+from runs.experimenters.testbed import (
+    SimulatedTestbed,
+    testbed_truth_document,
+    testbed_truth_response,
+)
 from runs.experimenters.truth import rigid_inertia, sampled_response
 from runs.progress import Watched
 from runs.report.page import write_report
@@ -30,8 +34,9 @@ from runs.study import StudyConfig
 from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
-__all__ = ["match_modes", "residual_verdicts", "run_study", "signals", "simulated_experimenter",
-           "summarise", "synthesis_warnings", "truth_document", "zero_speed_warnings"]
+__all__ = ["match_modes", "nominal_response", "residual_verdicts", "run_study", "signals",
+           "simulated_experimenter", "summarise", "synthesis_warnings", "truth_document",
+           "zero_speed_warnings"]
 
 
 def run_study(
@@ -235,7 +240,7 @@ def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
     period = study.spacecraft.control_period
     f_hz = np.geomspace(study.identification.band_hz[0] / 5.0, 0.99 * 0.5 / period, points)
     plant = linear_model(study.spacecraft)
-    response = sampled_response(plant, study.gyro, period, f_hz)
+    response = _spacecraft_response(study, plant)(f_hz)
     return {
         "description": "Exudyn model linearised about rest (x-wheel torque to bus x-rate), "
                        "sampled through the gyro's filter and delta-angle accumulation",
@@ -245,6 +250,33 @@ def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
         "modes": [{"kind": m.kind, "frequency_hz": m.frequency_hz, "damping": m.damping,
                    "frequency_sd_hz": 0.0, "damping_sd": 0.0} for m in modes(plant)],
     }
+
+
+def nominal_response(study: StudyConfig) -> Callable[[np.ndarray], np.ndarray]:
+    """The response the study's linear plant model predicts from ``u`` to the campaign's ``y``.
+
+    ``response(f_hz)`` gives the complex response at frequencies 0 < f < 1 / (2 T): the
+    spacecraft's held torque to gyro delta angle (:func:`runs.experimenters.truth.
+    sampled_response`), or the testbed's speed command to gyro angle
+    (:func:`runs.experimenters.testbed.testbed_truth_response`).  A hardware reply is checked
+    against it (:mod:`runs.experimenters.plausibility`).
+
+    Examples
+    --------
+    >>> response = nominal_response(StudyConfig())
+    >>> f = np.array([0.01])  # the rigid body: -T / (J s) per sample
+    >>> g = response(f)[0]
+    >>> bool(abs(abs(g) * 0.5722 * 2 * np.pi * 0.01 / 0.05 - 1) < 0.01)
+    True
+    """
+    if study.run.plant == "testbed":
+        return lambda f_hz: testbed_truth_response(study.testbed, study.gyro, f_hz)
+    return _spacecraft_response(study, linear_model(study.spacecraft))
+
+
+def _spacecraft_response(study: StudyConfig, plant: Any) -> Callable[[np.ndarray], np.ndarray]:
+    period = study.spacecraft.control_period
+    return lambda f_hz: sampled_response(plant, study.gyro, period, f_hz)
 
 
 def match_modes(identified: list[ModeEstimate], truth: list[dict[str, Any]]

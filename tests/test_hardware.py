@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import tempfile
@@ -94,7 +95,9 @@ def test_rig_campaign_identifies_both_modes_and_resumes_from_the_folder(tmp_path
     rig.start()
     folder = RunFolder(tmp_path / "run")
     try:
-        result = _campaign(folder, FileExperimenter(outbox, inbox, timeout=120.0, poll=0.01))
+        model = functools.partial(tx.testbed_truth_response, TESTBED, GyroConfig())
+        result = _campaign(folder, FileExperimenter(outbox, inbox, timeout=120.0, poll=0.01,
+                                                    model=model))  # every reply is plausible
     finally:
         rig.stop.set()
         rig.join()

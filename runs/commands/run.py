@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from runs.campaign import run_study
+from runs.campaign import nominal_response, run_study
 from runs.console import mode_table, truth_table, verdict_lines
 from runs.experimenters.hardware import FileExperimenter, SensorLimits
 from runs.progress import CampaignProgress
@@ -80,6 +80,7 @@ def execute(args: argparse.Namespace) -> int:
                                         units="rad/s" if speed else "N m",
                                         output="angle" if speed else "delta_angle",
                                         sensor=SensorLimits.of(study.gyro),
+                                        model=nominal_response(study),
                                         log=lambda line: print(line, file=sys.stderr))
         if discard is not None:
             experimenter.discard_replies(discard)

@@ -44,9 +44,12 @@ its end line is taken as still being written: the run keeps waiting for it.
 A reply is used only if it is *usable* as well as well-formed (:meth:`FileExperimenter.
 usability_problem`): finite, an output that is not constant, within the sensor's range and
 varying by at least the sensor's resolution (a dead gyro's all-zero, constant, 1e308 or
-1e-300-scaled reply is refused).  A rejected reply is moved aside to
-``measurement_NN.rejected-K.csv`` with the reason in ``measurement_NN.rejected-K.txt``, and the
-run waits for a new reply until ``timeout``; nothing rejected is ever stored in the run folder.
+1e-300-scaled reply is refused), and, given the study's model, a response to the profile of
+plausible magnitude and sign (:mod:`runs.experimenters.plausibility`: a reply of pure sensor
+noise, one in the wrong units or with its sign flipped is refused).  A rejected reply is moved
+aside to ``measurement_NN.rejected-K.csv`` with the reason in ``measurement_NN.rejected-K.txt``,
+and the run waits for a new reply until ``timeout``; nothing rejected is ever stored in the run
+folder.
 
 A missing answer raises ``TimeoutError`` after ``timeout`` seconds and a rejected one
 ``ValueError``, both naming the file; neither touches the campaign's run folder, so rerunning
@@ -69,6 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from identification import Excitation, Experiment
+from runs.experimenters.plausibility import reply_plausibility
 from runs.store import atomic_write
 
 __all__ = ["FileExperimenter", "IncompleteMeasurementError", "Profile", "SensorLimits",
@@ -309,6 +313,11 @@ class FileExperimenter:
         with the angle before the first sample taken as 0).
     sensor : SensorLimits, optional
         The gyro's range and resolution a usable reply must respect.
+    model : callable, optional
+        ``model(f_hz)``: the complex response from the command to the output (in the
+        ``output`` form) that the study predicts (:func:`runs.campaign.nominal_response`); a
+        usable reply must respond to its profile with about that magnitude and sign
+        (:func:`runs.experimenters.plausibility.reply_plausibility`).
     log : callable, optional
         Called with one line when a reply is rejected and moved aside.
 
@@ -337,6 +346,7 @@ class FileExperimenter:
     def __init__(self, outbox: str | Path, inbox: str | Path, timeout: float = 3600.0,
                  poll: float = 1.0, units: str = "rad/s", output: str = "angle",
                  sensor: SensorLimits | None = None,
+                 model: Callable[[np.ndarray], np.ndarray] | None = None,
                  log: Callable[[str], None] | None = None):
         if output not in ("angle", "delta_angle"):
             raise ValueError(f"output must be 'angle' or 'delta_angle', got {output!r}")
@@ -351,6 +361,7 @@ class FileExperimenter:
         self.poll = float(poll)
         self.units = units
         self.sensor = sensor
+        self.model = model
         self.log = log
 
     def profile_path(self, iteration: int) -> Path:
@@ -452,7 +463,9 @@ class FileExperimenter:
         ``y`` is the output in this experimenter's ``output`` form.  Refused: non-finite
         derived values (1e308 angles overflow their differences), a constant output (a dead
         or disconnected gyro), rates beyond the sensor's range, and delta angles that vary
-        by less than the sensor's resolution (values scaled 1e-300).
+        by less than the sensor's resolution (values scaled 1e-300); with a ``model``, a reply
+        that is no response to the profile or one of implausible magnitude or sign
+        (:meth:`Plausibility.problem <runs.experimenters.plausibility.Plausibility.problem>`).
 
         Examples
         --------
@@ -477,16 +490,23 @@ class FileExperimenter:
         if np.all(y == y[0]):
             return (f"the output is constant ({float(y[0]):g}) over all {len(y)} samples: a "
                     "dead or disconnected gyro")
-        if self.sensor is None:
-            return None
-        if rate > self.sensor.rate_range * (1.0 + 1e-9):
+        if self.sensor is not None and rate > self.sensor.rate_range * (1.0 + 1e-9):
             return (f"the output turns at up to {rate:.3g} rad/s, beyond the gyro's range "
                     f"{self.sensor.rate_range:.3g} rad/s")
-        if spread < self.sensor.angle_resolution:
+        if self.sensor is not None and spread < self.sensor.angle_resolution:
             return (f"the delta angles vary by only {spread:.3g} rad, below the gyro "
                     f"resolution {self.sensor.angle_resolution:.3g} rad: not a measurement "
                     "of the commanded motion")
-        return None
+        if self.model is None:
+            return None
+        return reply_plausibility(excitation.u, delta, excitation.dt, excitation.band_hz,
+                                  self._delta_model(excitation.dt)).problem()
+
+    def _delta_model(self, dt: float) -> Callable[[np.ndarray], np.ndarray]:
+        """The model's response to delta angles (an angle's response times 1 - z^-1)."""
+        if self.output == "delta_angle":
+            return self.model
+        return lambda f_hz: self.model(f_hz) * (1.0 - np.exp(-2j * np.pi * f_hz * dt))
 
     def read_measurement(self, path: str | Path, excitation: Excitation
                          ) -> tuple[np.ndarray, np.ndarray]:
