@@ -1,8 +1,10 @@
 """50-seed Monte Carlo calibration of sigma_G for every structure (target 0.8-1.25).
 
 Each structure is fitted, with its true orders, to data its own structure generates (a
-lightly damped second-order plant, N = 8000 per seed); the empirical standard deviation of G
-over the seeds is divided by the mean predicted sigma_G at five frequencies.
+lightly damped second-order plant, N = 8000 per seed), and OE also to a plant with the
+coloured noise C/D (its covariance is Ljung's fixed-noise-model sandwich); the empirical
+standard deviation of G over the seeds is divided by the mean predicted sigma_G at five
+frequencies.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ CASES = {
     "armax+integrator": (lambda d: fit_armax(d, 2, 2, 1, integrator=True), (C, F), True),
     "arx": (lambda d: fit_arx(d, 2, 2), (np.ones(1), F), False),
     "oe": (lambda d: fit_oe(d, 2, 2), (np.ones(1), np.ones(1)), False),
+    "oe, coloured noise": (lambda d: fit_oe(d, 2, 2), (C, D), False),
     "bj": (lambda d: fit_bj(d, 2, 1, 1, 2), (C, D), False),
     "bj+integrator": (lambda d: fit_bj(d, 2, 1, 1, 2, integrator=True), (C, D), True),
 }
@@ -54,7 +57,7 @@ def main(seeds: int = 50, n: int = 8000) -> None:
         spread = np.abs(responses - responses.mean(axis=0)) ** 2
         ratio = np.sqrt(spread.sum(axis=0) / (seeds - 1)) / np.mean(sigmas, axis=0)
         inside = "yes" if np.all((ratio >= 0.8) & (ratio <= 1.25)) else "NO"
-        print(f"{name:17} {np.array2string(ratio, precision=2)}  within 0.8-1.25: {inside}  "
+        print(f"{name:18} {np.array2string(ratio, precision=2)}  within 0.8-1.25: {inside}  "
               f"({time.perf_counter() - started:.1f} s)")
 
 

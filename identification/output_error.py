@@ -6,9 +6,10 @@ prediction errors of all experiments jointly with the search of :mod:`identifica
 
 Each experiment carries its own initial state: ``B/F`` runs from the record's first sample
 and the free response of ``1/F`` it starts with is estimated by least squares at every
-evaluation (:func:`identification.predictor.condition`); these nuisance coefficients are
-projected out of the gradient (variable projection), so the Gauss-Newton step and the
-covariance are those of the joint problem in the model parameters.
+evaluation (:func:`identification.predictor.condition`, over the samples where that free
+response has not yet decayed, which is cheap); these nuisance coefficients are projected out
+of the gradient (variable projection), so the Gauss-Newton step and the covariance are those
+of the joint problem in the model parameters.
 
 The gradient ``Psi = -de/dtheta`` with ``L = D (1 - q^-1)^i / C`` (``w = y - x``,
 ``x = B/F u``, the conditioning of the noise filter as in ARMAX)::
@@ -16,15 +17,22 @@ The gradient ``Psi = -de/dtheta`` with ``L = D (1 - q^-1)^i / C`` (``w = y - x``
     b_j:  L [u(t - nk - j) / F]        f_i: -L [x(t - i) / F]
     c_i:  e(t - i) / C                 d_i: -(1 / C) [(1 - q^-1)^i w](t - i)
 
-Start: the plant from the Hannan-Rissanen estimate of an ARMAX model with ``na = nf``
-(its A as F, its B as B), the noise model from a Hannan-Rissanen ARMA(nd, nc) fit of the
-plant's output error ``y - B/F u`` (differenced with the integrator). C is kept inside the
-unit circle (the predictor's stability); F is not constrained (an unstable plant only
+Start (as MATLAB's ``bj``: the plant first, then the noise model of its output error): the
+plant from the Hannan-Rissanen estimate of an ARMAX model with ``na = nf`` (its A as F, its
+B as B), refined by whitened Steiglitz-McBride iterations (:func:`_refined_plant`); the noise
+model from a Hannan-Rissanen ARMA(nd, nc) fit of the plant's output error ``y - B/F u``
+(differenced with the integrator). C is kept inside the unit circle (the predictor's
+stability, see :mod:`identification.pem`); F is not constrained (an unstable plant only
 costs what its simulation costs, and is reported by ``is_stable``).
+
+Covariance: ``lambda (Psi^T Psi)^-1`` for BJ (its noise model is estimated); for OE, whose
+noise model is fixed at 1, Ljung's sandwich that holds when the output noise is coloured
+(:meth:`_Criterion.coloured_noise_covariance`).
 """
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Sequence
 
@@ -119,6 +127,10 @@ def fit_oe(
     """Estimate the output-error model ``y = B/F u(t - nk) + e`` (MATLAB ``oe``).
 
     Parameters as :func:`fit_bj` (no noise model: the criterion is the simulation error).
+    The output noise need not be white: the estimate stays consistent when it is coloured,
+    and the covariance accounts for the colour (Ljung's covariance for a fixed noise model,
+    with the residuals' autocovariance from an AR model of them; it is ``lambda
+    (Psi^T Psi)^-1`` again when they are white).
 
     Examples
     --------
@@ -165,8 +177,12 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
     noise_variance = cost / (n_samples - theta.size)
     hessian, _ = criterion.normal_equations(theta, errors)
     p = template.with_vector(theta)
+    if cls is OeModel:
+        p_theta = criterion.coloured_noise_covariance(theta, hessian)
+    else:
+        p_theta = covariance(hessian, noise_variance)
     return cls(p.a, p.b, p.c, p.nk, experiments[0].dt, noise_variance,
-               covariance(hessian, noise_variance), cost / n_samples, n_samples,
+               p_theta, cost / n_samples, n_samples,
                simulation_fit(experiments, p), iterations, termination != "max_iterations",
                termination, d=p.d, f=p.f, integrator=integrator)
 
@@ -228,22 +244,46 @@ class _Criterion:
 
     def normal_equations(self, theta: np.ndarray, errors: list[np.ndarray]
                          ) -> tuple[np.ndarray, np.ndarray]:
+        hessian, gradient = 0.0, 0.0
+        for seen, rows in zip(self.conditioned(theta), self._projected_rows(theta), strict=True):
+            hessian = hessian + rows @ rows.T
+            gradient = gradient + rows @ seen.e[self.template.start:]
+        return hessian, gradient
+
+    def coloured_noise_covariance(self, theta: np.ndarray, hessian: np.ndarray) -> np.ndarray:
+        """Ljung's covariance of an estimate whose noise model (here ``H = 1``) is fixed.
+
+        ``P = H^-1 (Psi^T R_v Psi) H^-1`` with ``H = Psi^T Psi`` and ``R_v`` the covariance
+        of the output noise (Ljung 1999, eq. 9.42 and sec. 9.3: the estimate stays
+        consistent when the noise is coloured, but ``lambda H^-1`` is then wrong). ``R_v``
+        is that of an AR model of the residuals (order by BIC, at most
+        ``_COVARIANCE_AR_ORDER``), ``v = e / A_v``, so ``Psi^T R_v Psi = lambda_e Phi^T Phi``
+        with ``Phi`` the rows of ``Psi`` filtered by ``1/A_v`` backwards in time; white
+        residuals give order 0 and ``lambda H^-1`` again.
+        """
+        k0 = self.template.start
+        residuals = [seen.e[k0:] for seen in self.conditioned(theta)]
+        a, innovation_variance = _ar_by_bic(residuals, _COVARIANCE_AR_ORDER)
+        middle = 0.0
+        for rows in self._projected_rows(theta):
+            if a.size > 1:
+                rows = signal.lfilter([1.0], a, rows[:, ::-1], axis=1)[:, ::-1]
+            middle = middle + rows @ rows.T
+        inverse = covariance(hessian, 1.0)
+        p = innovation_variance * inverse @ middle @ inverse
+        return 0.5 * (p + p.T)
+
+    def _projected_rows(self, theta: np.ndarray) -> list[np.ndarray]:
+        """``Psi^T`` of each experiment (t >= start) with the initial-state directions removed."""
         p = self.template.with_vector(theta)
-        k0 = p.start
-        d = theta.size
-        hessian, gradient = np.zeros((d, d)), np.zeros(d)
+        out = []
         for e, seen in zip(self.experiments, self.conditioned(theta), strict=True):
             rows = _gradient_rows(p, e.u, seen)
-            errors_k0 = seen.e[k0:]
-            hessian += rows @ rows.T
-            gradient += rows @ errors_k0
-            if seen.basis is not None:  # project out the initial-state directions
-                # The basis is zero after its length: the projection touches only that part.
+            if seen.basis is not None:  # the basis is zero after its length
                 q = seen.basis
-                along = rows[:, : q.shape[0]] @ q
-                hessian -= along @ along.T
-                gradient -= along @ (q.T @ errors_k0[: q.shape[0]])
-        return hessian, gradient
+                rows[:, : q.shape[0]] -= (rows[:, : q.shape[0]] @ q) @ q.T
+            out.append(rows)
+        return out
 
 
 def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarray:
@@ -281,6 +321,9 @@ def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarr
         noise[lag - 1, lag:] = filtered[k0: n - lag]
     return np.vstack((stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]))
 
+
+_COVARIANCE_AR_ORDER = 30
+"""Highest order of the AR model of OE residuals behind the coloured-noise covariance."""
 
 _REFINEMENTS = 12
 """Most Steiglitz-McBride refinements of the starting plant."""
@@ -369,6 +412,30 @@ def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
     theta = solve(x @ x.T, x @ np.concatenate(targets), 0.0)
     theta[nd:] = inside_unit_circle(np.concatenate(([1.0], theta[nd:])))[1:]
     return theta
+
+
+def _ar_by_bic(series: list[np.ndarray], highest: int) -> tuple[np.ndarray, float]:
+    """Yule-Walker AR model of the series jointly, order 0..highest by BIC: ``A``, variance.
+
+    Levinson-Durbin recursion on the pooled biased autocovariance (which keeps the model
+    stable).
+    """
+    count = sum(v.size for v in series)
+    highest = min(highest, count // 20)
+    r = np.array([sum(float(v[lag:] @ v[: v.size - lag]) for v in series if v.size > lag)
+                  for lag in range(highest + 1)]) / count
+    a, variance = np.ones(1), r[0]
+    best = (math.log(variance), a, variance)
+    for order in range(1, highest + 1):
+        reflection = -(r[order] + a[1:] @ r[order - 1:0:-1]) / variance
+        a = np.concatenate((a, [0.0])) + reflection * np.concatenate((a, [0.0]))[::-1]
+        variance *= 1.0 - reflection ** 2
+        if variance <= 0:
+            break
+        bic = math.log(variance) + order * math.log(count) / count
+        if bic < best[0]:
+            best = (bic, a, variance)
+    return best[1], float(best[2])
 
 
 def _ar_polynomial(series: list[np.ndarray], order: int) -> np.ndarray:

@@ -85,6 +85,20 @@ CALIBRATION = {
 }
 
 
+def _calibration(fit, seeds: int, n: int, noise: tuple[np.ndarray, np.ndarray],
+                 integrator: bool) -> np.ndarray:
+    """Empirical sd of G over ``seeds`` fits / their mean predicted sigma_G at FREQUENCIES."""
+    responses, sigmas = [], []
+    for seed in range(seeds):
+        model = fit(_data(100 + seed, n, noise, integrator))
+        G, sigma = model.frequency_response_uncertainty(FREQUENCIES)
+        responses.append(G)
+        sigmas.append(sigma)
+    responses = np.array(responses)
+    spread = np.sum(np.abs(responses - responses.mean(axis=0)) ** 2, axis=0) / (seeds - 1)
+    return np.sqrt(spread) / np.mean(sigmas, axis=0)
+
+
 @pytest.mark.parametrize("name", list(CALIBRATION))
 def test_sigma_g_is_calibrated_by_monte_carlo(name):
     """30 seeds, N = 4000: empirical / predicted sigma_G within [0.67, 1.4] at 5 frequencies.
@@ -94,15 +108,7 @@ def test_sigma_g_is_calibrated_by_monte_carlo(name):
     (the benchmark benchmarks/structure_calibration.py runs 50 seeds against 0.8-1.25).
     """
     fit, noise, integrator = CALIBRATION[name]
-    responses, sigmas = [], []
-    for seed in range(30):
-        model = fit(_data(100 + seed, 4000, noise, integrator))
-        G, sigma = model.frequency_response_uncertainty(FREQUENCIES)
-        responses.append(G)
-        sigmas.append(sigma)
-    responses = np.array(responses)
-    empirical = np.sqrt(np.sum(np.abs(responses - responses.mean(axis=0)) ** 2, axis=0) / 29)
-    ratio = empirical / np.mean(sigmas, axis=0)
+    ratio = _calibration(fit, 30, 4000, noise, integrator)
     assert np.all((ratio > 0.67) & (ratio < 1.4)), ratio
 
 
@@ -128,3 +134,15 @@ def test_integrator_makes_the_residuals_of_an_integrated_disturbance_white():
 def test_bad_orders_are_named(call, message):
     with pytest.raises(ValueError, match=message):
         call(_data(0, 500, (C, D)))
+
+
+def test_oe_sigma_g_is_calibrated_under_coloured_noise():
+    """OE on coloured (ARMA(1, 1), C/D) output noise, 150 seeds, N = 2000: empirical /
+    predicted sigma_G in [0.8, 1.25] at 5 frequencies.
+
+    With 150 seeds the ratio has a relative standard error of 1 / sqrt(2 * 149) = 0.058, so
+    the bound is about 3.8 standard errors wide each way. The white-noise covariance
+    ``lambda (Psi^T Psi)^-1`` gave ratios of 1.1-1.9 here (sigma_G too small).
+    """
+    ratio = _calibration(lambda d: fit_oe(d, 2, 2), 150, 2000, (C, D), False)
+    assert np.all((ratio > 0.8) & (ratio < 1.25)), ratio
