@@ -1,4 +1,8 @@
-"""Gyro rate noise at the 2 kHz internal rate: white (ARW), bias instability, rate random walk.
+"""Gyro rate noise: white (ARW), bias instability, rate random walk, generated per output.
+
+The model is the 2 kHz one: each axis's sensed rate carries first-order noise terms
+``x[n] = a x[n-1] + d e[n]`` at the internal rate (:func:`noise_processes`): white noise
+(``a = 0``), the bias-instability Gauss-Markov bank and the rate random walk (``a = 1``).
 
 Bias instability ``B`` is realised as a sum of stationary first-order Gauss-Markov processes,
 each started from its stationary distribution, with time constants spaced two per decade from
@@ -7,18 +11,21 @@ each started from its stationary distribution, with time constants spaced two pe
 ``FLICKER_FACTOR * B`` (``sqrt(2 ln 2 / pi) = 0.664``) over ``[flicker_tau_min,
 flicker_tau_max]``; the design is flat there to well under 1 %.
 
-Each noise term draws from its own child of the generator given to :class:`RateNoise`, in
-time order, so drawing a record in pieces gives the same numbers as drawing it at once.
+The gyro sees the noise only through its filter and delta-angle sum, ``sum_j w[j] x[(m+1) D -
+j]``, so :class:`OutputNoise` generates that sum directly at the output rate, exactly in law
+(:func:`block_innovations`): split the weights into ``P = ceil(len(w)/D)`` phases ``W[p, r] =
+w[p D + r]`` and the internal samples into blocks of ``D``; given the state ``s_b`` before
+block ``b``, block ``b`` contributes ``a_p s_b + eta[b, p]`` to phase ``p`` and the next state
+is ``a^D s_b + eta[b, P]``, where the ``P + 1`` innovations ``eta[b]`` are jointly Gaussian
+with covariance ``d^2 F F^T``, ``F[p, l] = sum_{r <= D-l} W[p, r] a^(D-r-l)`` and ``F[P, l] =
+a^(D-l)`` (``l = 1..D``).  That takes ``min(D, P + 1)`` random numbers per block and term
+instead of ``D`` (4 instead of 100 at the default 20 Sps), and no 2 kHz array at all.  Block
+``b`` is the last block of output ``b - P + 1``: the first output's window is full of noise
+(the sensor was running), and the random walk starts at zero at the start of block 0.
 
-The bias-instability processes are slow (time constants of seconds and more against the 0.5 ms
-internal step), so :class:`RateNoise` generates them at the rate they need: exactly, as the
-same Gauss-Markov processes, on a coarse grid of nodes ``hop`` internal samples apart (``hop =
-markov_hop(smallest time constant)``, at most 64, so that a node step is at most 1/50 of the
-fastest time constant), and linearly interpolated between nodes.  The process is exact at the
-nodes; between them interpolation lowers its variance by at most ``hop dt / (4 T) < 0.5 %``,
-which changes the total Allan variance of the default gyro by less than 1e-3 of itself at every
-averaging time (``tests/test_gyro_noise.py`` computes it exactly from the covariance).  This is
-about 30 times cheaper than advancing nine processes at 2 kHz.
+White noise, the bias-instability bank and the random walk draw from their own child of the
+generator given to :class:`OutputNoise`, whole blocks in time order, so drawing a record in
+pieces gives the same numbers, bit for bit, as drawing it at once.
 """
 
 from __future__ import annotations
@@ -31,15 +38,16 @@ import numpy as np
 from scipy import optimize, signal
 
 from gyro.config import INTERNAL_RATE, GyroConfig
+from gyro.response import delta_angle_weights
 
 __all__ = [
     "DEG",
     "FLICKER_FACTOR",
     "MarkovTerm",
-    "RateNoise",
+    "OutputNoise",
+    "block_innovations",
     "flicker_bank",
     "gauss_markov_allan_variance",
-    "markov_hop",
     "noise_densities",
     "noise_processes",
 ]
@@ -52,24 +60,6 @@ FLICKER_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 _PER_DECADE = 2
 _FIT_POINTS = 60
-_MAX_HOP = 64
-_HOP_FRACTION = 50.0  # nodes per fastest time constant, at least
-
-
-def markov_hop(time_constant: float) -> int:
-    """Internal samples between the nodes of slow Gauss-Markov noise with this time constant.
-
-    Parameters
-    ----------
-    time_constant : float
-        The fastest time constant of the bank [s].
-
-    Examples
-    --------
-    >>> markov_hop(3.16), markov_hop(0.01), markov_hop(1e-4)
-    (64, 1, 1)
-    """
-    return max(1, min(_MAX_HOP, math.floor(time_constant * INTERNAL_RATE / _HOP_FRACTION)))
 
 
 def noise_densities(config: GyroConfig) -> tuple[float, float, float]:
@@ -216,8 +206,114 @@ def noise_processes(config: GyroConfig) -> list[MarkovTerm]:
     return terms
 
 
-class RateNoise:
-    """Three-axis rate noise [rad/s] sampled at the 2 kHz internal rate, drawn in time order.
+@dataclass(frozen=True)
+class BlockInnovations:
+    """One noise term seen block by block at the output rate (:func:`block_innovations`).
+
+    Attributes
+    ----------
+    root : numpy.ndarray
+        (k, P + 1): ``eta[b] = root^T g_b`` with ``g_b`` standard normal (drive included).
+    state_gain : numpy.ndarray
+        (P,) ``a_p``: the weight of the state before a block in each phase.
+    decay : float
+        ``a^D``, the state's decay over one block.
+    start_sd : float
+        Standard deviation of the state before block 0.
+
+    Examples
+    --------
+    >>> term = MarkovTerm(pole=0.0, drive=1.0, start_sd=0.0)
+    >>> block = block_innovations(term, np.full(3, 1.0), 2)
+    >>> block.root.shape, block.decay
+    ((2, 3), 0.0)
+    """
+
+    root: np.ndarray
+    state_gain: np.ndarray
+    decay: float
+    start_sd: float
+
+
+def block_innovations(term: MarkovTerm, weights: np.ndarray, decimation: int) -> BlockInnovations:
+    """The per-block innovation factor of one first-order term (module text).
+
+    Parameters
+    ----------
+    term : MarkovTerm
+    weights : numpy.ndarray
+        :func:`gyro.response.delta_angle_weights`.
+    decimation : int
+        ``D``, internal samples per output period.
+
+    Returns
+    -------
+    BlockInnovations
+
+    Examples
+    --------
+    White noise through a 2-sample sum at D = 2: one phase, variance 2 d^2 per output.
+
+    >>> block = block_innovations(MarkovTerm(0.0, 1.0, 0.0), np.array([1.0, 1.0]), 2)
+    >>> round(float((block.root[:, 0] ** 2).sum()), 12)
+    2.0
+    """
+    D = decimation
+    phases = -(-len(weights) // D)
+    W = np.zeros(phases * D)
+    W[:len(weights)] = weights
+    W = W.reshape(phases, D)
+    powers = term.pole ** np.arange(D + 1)
+    spread = np.array([np.convolve(row, powers) for row in W])
+    lags = D - np.arange(1, D + 1)
+    F = np.vstack([spread[:, lags], powers[lags]])
+    root = term.drive * np.linalg.qr(F.T, mode="r")
+    return BlockInnovations(root, spread[:, D], float(term.pole**D), term.start_sd)
+
+
+class _TermGroup:
+    """Terms that share one random stream, drawn together block by block."""
+
+    def __init__(self, terms: list[MarkovTerm], weights: np.ndarray, decimation: int):
+        blocks = [block_innovations(t, weights, decimation) for t in terms
+                  if t.drive > 0 or t.start_sd > 0]
+        self.size = len(blocks)
+        if blocks:
+            self.roots = np.stack([b.root for b in blocks])          # (n, k, P + 1)
+            self.gains = np.stack([b.state_gain for b in blocks])    # (n, P)
+            self.decays = [b.decay for b in blocks]
+            self.start_sd = np.array([b.start_sd for b in blocks])
+        self.states: np.ndarray | None = None  # (n, 3) state before the next block
+        self.carry: np.ndarray | None = None   # (n, 1, 3) lfilter state for the next block
+
+    def parts(self, stream: np.random.Generator, blocks: int) -> np.ndarray:
+        """Phase contributions (blocks, 3, P) of the next ``blocks`` blocks, summed over terms."""
+        n, k, width = self.roots.shape
+        phases = width - 1
+        if self.states is None:
+            self.states = self.start_sd[:, None] * stream.standard_normal((n, 3))
+            self.carry = (np.array(self.decays)[:, None] * self.states)[:, None, :]
+        shocks = stream.standard_normal((blocks, 3, n, k))
+        # einsum's own loops (no BLAS): every element summed in the same order, however the
+        # record is split
+        total = np.einsum("bsj,jp->bsp", shocks.reshape(blocks, 3, n * k),
+                          self.roots[:, :, :phases].reshape(n * k, phases))
+        innovation = np.einsum("bsnk,nk->bsn", shocks, self.roots[:, :, phases])
+        before = np.empty((blocks, 3, n))
+        for i in range(n):
+            after, self.carry[i] = signal.lfilter([1.0], [1.0, -self.decays[i]],
+                                                  innovation[:, :, i], axis=0, zi=self.carry[i])
+            before[0, :, i] = self.states[i]
+            before[1:, :, i] = after[:-1]
+            self.states[i] = after[-1]
+        return total + np.einsum("bsn,np->bsp", before, self.gains)
+
+
+class OutputNoise:
+    """The noise's part of each output delta angle [rad], three axes, drawn in time order.
+
+    Exactly in law the 2 kHz noise of :func:`noise_processes` through the gyro's filter and
+    delta-angle sum (module text), without generating it at 2 kHz.
 
     Parameters
     ----------
@@ -228,26 +324,21 @@ class RateNoise:
 
     Examples
     --------
-    >>> noise = RateNoise(GyroConfig(), np.random.default_rng(1))
-    >>> a = noise.draw(1000)
+    >>> noise = OutputNoise(GyroConfig(), np.random.default_rng(1))
+    >>> a = noise.draw(100)
     >>> noise.reset()
-    >>> b = np.concatenate([noise.draw(300), noise.draw(700)])
+    >>> b = np.concatenate([noise.draw(30), noise.draw(70)])
     >>> a.shape, bool(np.array_equal(a, b))
-    ((1000, 3), True)
+    ((100, 3), True)
     """
 
     def __init__(self, config: GyroConfig, rng: np.random.Generator):
-        terms = noise_processes(config)
-        self._white_sd = terms[0].drive
-        self._walk_sd = terms[-1].drive
-        markov = terms[1:-1]
-        dt = 1.0 / INTERNAL_RATE
-        fastest = min((-dt / math.log(t.pole) for t in markov), default=math.inf)
-        self.hop = markov_hop(fastest) if markov else 1
-        # the same processes, stepped from node to node
-        self._poles = np.array([term.pole**self.hop for term in markov])
-        self._stationary_sd = np.array([term.start_sd for term in markov])
-        self._drive = self._stationary_sd * np.sqrt(1.0 - self._poles**2)
+        full = config.resolved()
+        weights = delta_angle_weights(full)
+        self.phases = -(-len(weights) // full.decimation)
+        terms = noise_processes(full)
+        self._groups = [_TermGroup(group, weights, full.decimation)
+                        for group in (terms[:1], terms[1:-1], terms[-1:])]
         self._streams = rng.spawn(3)
         self._initial = [copy.deepcopy(s.bit_generator.state) for s in self._streams]
         self.reset()
@@ -256,57 +347,30 @@ class RateNoise:
         """Go back to the state just after construction (same numbers again)."""
         for stream, state in zip(self._streams, self._initial, strict=True):
             stream.bit_generator.state = copy.deepcopy(state)
-        self._markov_state: np.ndarray | None = None
-        self._nodes = np.zeros((0, 3))  # node sums from node self._first_node on
-        self._first_node = 0
-        self._drawn = 0
-        self._walk_state = np.zeros((1, 3))
+        for group in self._groups:
+            group.states = group.carry = None
+        self._pending = np.zeros((self.phases - 1, 3, self.phases))
+        self._started = False
 
-    def draw(self, n: int) -> np.ndarray:
-        """Return the next ``n`` internal samples of rate noise, shape (n, 3) [rad/s]."""
-        total = np.zeros((n, 3))
-        white, markov, walk = self._streams
-        if self._white_sd > 0:
-            total += self._white_sd * white.standard_normal((n, 3))
-        if len(self._poles):
-            total += self._markov(markov, n)
-        self._drawn += n
-        if self._walk_sd > 0:
-            steps = self._walk_sd * walk.standard_normal((n, 3))
-            path, self._walk_state = signal.lfilter([1.0], [1.0, -1.0], steps, axis=0,
-                                                    zi=self._walk_state)
-            total += path
-        return total
-
-    def _markov(self, stream: np.random.Generator, n: int) -> np.ndarray:
-        """Samples ``drawn .. drawn + n - 1``, interpolated between nodes ``hop`` apart."""
-        hop = self.hop
-        first, offset = divmod(self._drawn, hop)
-        last = (self._drawn + n - 1) // hop  # node steps first .. last are touched
-        needed = last + 2 - self._first_node
-        if needed > len(self._nodes):
-            self._nodes = np.concatenate([self._nodes,
-                                          self._new_nodes(stream, needed - len(self._nodes))])
-        nodes = self._nodes[first - self._first_node:needed]
-        ramp = (np.arange(hop) / hop)[None, :, None]
-        steps = nodes[:-1, None, :] * (1.0 - ramp) + nodes[1:, None, :] * ramp
-        values = steps.reshape(-1, 3)[offset:offset + n]
-        keep = (self._drawn + n) // hop - self._first_node
-        self._nodes = self._nodes[keep:]
-        self._first_node += keep
-        return values
-
-    def _new_nodes(self, stream: np.random.Generator, count: int) -> np.ndarray:
-        """The next ``count`` node values, summed over the terms, shape (count, 3)."""
-        terms = len(self._poles)
-        if self._markov_state is None:
-            start = self._stationary_sd[:, None] * stream.standard_normal((terms, 3))
-            self._markov_state = (self._poles[:, None] * start)[:, None, :]
-        shocks = stream.standard_normal((count, terms, 3))
+    def draw(self, count: int) -> np.ndarray:
+        """Return the noise of the next ``count`` outputs, shape (count, 3) [rad]."""
+        P = self.phases
+        if count <= 0:
+            return np.zeros((0, 3))
+        parts = np.zeros((count, 3, P))
+        first = not self._started
+        self._started = True
+        blocks = count + (P - 1 if first else 0)
+        for group, stream in zip(self._groups, self._streams, strict=True):
+            if group.size:
+                drawn = group.parts(stream, blocks)
+                if first:  # blocks 0 .. P - 2 belong to outputs before the first one
+                    self._pending += drawn[:P - 1]
+                    drawn = drawn[P - 1:]
+                parts += drawn
+        window = np.concatenate([self._pending, parts])
         total = np.zeros((count, 3))
-        for k in range(terms):
-            path, self._markov_state[k] = signal.lfilter(
-                [self._drive[k]], [1.0, -self._poles[k]], shocks[:, k, :], axis=0,
-                zi=self._markov_state[k])
-            total += path
+        for p in range(P):
+            total += window[P - 1 - p:P - 1 - p + count, :, p]
+        self._pending = window[len(window) - (P - 1):]
         return total

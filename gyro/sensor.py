@@ -6,21 +6,30 @@ Timing conventions (``T`` output period, ``Ts = 1/2000 s`` internal period, ``D 
   be a whole number ``K >= 1`` of ``dt_in``.  Before ``t = 0`` the rate is taken as constant at
   ``rate[0]`` (the sensor was already running, its filter full of samples of that rate with
   their noise: the first output's filter window reaches back ``len(w) - D`` internal samples).
-- To 2 kHz, period by period: internal sample ``n`` (at ``t = n Ts``) lies in output period
-  ``p = (n - 1) // D`` (``n`` in ``(p D, (p+1) D]``); it is the Lagrange interpolant of degree
-  ``min(3, K)`` through input samples of that period only (indices ``p K .. (p+1) K``; the four
-  nearest ones when ``K >= 3``, centred where possible).  A kink in the rate at an
-  output-period boundary, such as every torque step of a zero-order hold at the output rate,
-  is therefore not smeared into the neighbouring periods.  Against the plant run at 2 kHz
-  (``tests/test_gyro_plant.py``, 40 Hz plant rate, square-wave torque) this is within 2e-4 of
-  the peak delta angle, twice the plant's own step error; a cubic spline through all samples
-  is off by 1.3e-2, and a centred 4-point cubic by 1.2e-2.  The
-  interpolant equals the input sample where the two grids meet; positions are computed in
-  exact integer arithmetic.
-- Sensed rate: ``(1 + s_a) w_a + sum_b m_ab w_b + bias_a + noise_a``, clipped at the rate range.
+- To 2 kHz, period by period (:mod:`gyro.interpolation`): internal sample ``n`` (at ``t = n
+  Ts``) lies in output period ``p = (n - 1) // D`` (``n`` in ``(p D, (p+1) D]``); it is the
+  Lagrange interpolant of degree ``min(3, K)`` through input samples of that period only
+  (indices ``p K .. (p+1) K``; the four nearest ones when ``K >= 3``, centred where
+  possible).  A kink in the rate at an output-period boundary, such as every torque step of a
+  zero-order hold at the output rate, is therefore not smeared into the neighbouring periods.
+  Against the plant run at 2 kHz (``tests/test_gyro_plant.py``, 40 Hz plant rate,
+  square-wave torque) this is within 2e-4 of the peak delta angle, twice the plant's own step
+  error; a cubic spline through all samples is off by 1.3e-2, and a centred 4-point cubic by
+  1.2e-2.  The interpolant equals the input sample where the two grids meet; positions are
+  computed in exact integer arithmetic.
+- Sensed rate: ``(1 + s_a) w_a + sum_b m_ab w_b + bias_a``, clipped at the rate range, plus
+  the noise of :mod:`gyro.noise` (the noise is added after the clip: its 2 kHz standard
+  deviation, about 1e-3 rad/s by default, is far below any range).
 - Output ``m`` (time stamp ``t_m = (m + 1) T``) is the delta angle of
   :func:`gyro.response.delta_angle_weights` over the internal samples up to ``t_m``, then
   quantized (:class:`gyro.quantizer.DeltaAngleQuantizer`).
+- Computed at the output rate: interpolation, filter and delta-angle sum are linear, so the
+  signal part of output ``m`` is ``E sum_s c_s x[(m + 1) K - s] + T bias``
+  (:func:`gyro.interpolation.input_weights`, a handful of input samples), and the noise part is
+  drawn per output by :class:`gyro.noise.OutputNoise`.  Only an output whose interpolated rate
+  could reach the range (its input samples times the interpolation's Lebesgue constant, through
+  ``E``, plus the bias) is computed from its 2 kHz samples, clipped.  Nothing is materialised
+  at 2 kHz otherwise.
 - Output ``m`` needs input samples up to index ``(m + 1) K`` (its own time stamp), so ``N``
   samples in total give ``M = max(0, (N - 1) // K)`` outputs.
 
@@ -37,13 +46,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from gyro.config import INTERNAL_RATE, GyroConfig
-from gyro.noise import DEG, RateNoise
+from gyro.interpolation import input_weights, interpolation_stencil, lebesgue_constant
+from gyro.noise import DEG, OutputNoise
 from gyro.quantizer import DeltaAngleQuantizer
 from gyro.response import delta_angle_weights
 
 __all__ = ["DeltaAngles", "Gyro", "error_matrix"]
 
-_INTERNAL_BLOCK = 1 << 16  # internal samples per processing step (bounds memory)
+_OUTPUT_BLOCK = 4096  # outputs per processing step (bounds memory)
 
 
 @dataclass(frozen=True)
@@ -131,7 +141,8 @@ class Gyro:
         self._range = self.config.rate_range * DEG
         self._decimation = self.config.decimation
         self.dt = 1.0 / self.config.output_rate
-        self._noise = RateNoise(self.config, rng)
+        self._noise = OutputNoise(self.config, rng)
+        self._period = float(self._weights.sum())
         lsb = self.config.rate_lsb * DEG / INTERNAL_RATE
         self._quantizer = DeltaAngleQuantizer(lsb) if self.config.quantize else None
         self.reset()
@@ -147,8 +158,6 @@ class Gyro:
         self._input_start = 0
         self._received = 0
         self._next_output = 0
-        self._next_internal = self._decimation - len(self._weights) + 1
-        self._history = np.zeros((0, 3))
 
     def measure(self, rate: np.ndarray, dt_in: float) -> DeltaAngles:
         """Measure the next piece of a true body-rate record.
@@ -178,9 +187,9 @@ class Gyro:
         self._received += len(samples)
         available = max(0, (self._received - 1) // self._per_output)
         first = self._next_output
-        step = max(1, _INTERNAL_BLOCK // self._decimation)
         pieces = [self._advance(min(stop, available))
-                  for stop in range(first + step, available + step, step)]
+                  for stop in range(first + _OUTPUT_BLOCK, available + _OUTPUT_BLOCK,
+                                    _OUTPUT_BLOCK)]
         angles = np.concatenate([np.zeros((0, 3)), *pieces])
         t = np.arange(first + 1, available + 1) * self.dt
         return DeltaAngles(t=t, delta_angle=angles, dt=self.dt)
@@ -201,58 +210,55 @@ class Gyro:
                              f"got {dt_in!r}")
         self._per_output = whole
         self._dt_in = dt_in
+        self._input_weights = input_weights(self._weights, whole, self._decimation)
+        self._reach = lebesgue_constant(whole, self._decimation) * np.abs(self._errors)
 
     def _advance(self, stop: int) -> np.ndarray:
         """Produce outputs ``next_output .. stop - 1``; return their delta angles."""
-        D = self._decimation
-        n = np.arange(self._next_internal, stop * D + 1)
-        sensed = self._sensed(n)
-        signal = np.concatenate([self._history, sensed])
-        origin = self._next_internal - len(self._history)
-        count = stop - self._next_output
-        end = (self._next_output + 1) * D - origin
-        angles = np.zeros((count, 3))
-        for lag, weight in enumerate(self._weights):
-            angles += weight * signal[end - lag:end - lag + D * (count - 1) + 1:D]
-        keep = len(self._weights) - D
-        self._history = signal[len(signal) - keep:]
-        self._next_internal = stop * D + 1
+        K = self._per_output
+        outputs = np.arange(self._next_output, stop)
+        newest = (outputs + 1) * K - self._input_start
+        lags = len(self._input_weights)
+        linear = np.zeros((len(outputs), 3))
+        peak = np.zeros((len(outputs), 3))
+        for lag, weight in enumerate(self._input_weights):
+            # before t = 0 the rate is rate[0]
+            sample = self._inputs[np.maximum(newest - lag, -self._input_start)]
+            linear += weight * sample
+            np.maximum(peak, np.abs(sample), out=peak)
+        e = self._errors
+        angles = (linear[:, 0:1] * e[:, 0] + linear[:, 1:2] * e[:, 1] + linear[:, 2:3] * e[:, 2]
+                  + self._period * self._bias)
+        r = self._reach
+        reach = peak[:, 0:1] * r[:, 0] + peak[:, 1:2] * r[:, 1] + peak[:, 2:3] * r[:, 2]
+        clipped = np.nonzero(np.any(reach + np.abs(self._bias) >= self._range, axis=1))[0]
+        if len(clipped):
+            angles[clipped] = self._saturated(outputs[clipped])
+        angles += self._noise.draw(len(outputs))
         self._next_output = stop
-        self._drop_used_inputs()
+        first_needed = max(0, stop * K - (lags - 1))
+        if first_needed > self._input_start:
+            self._inputs = self._inputs[first_needed - self._input_start:]
+            self._input_start = first_needed
         return self._quantizer(angles) if self._quantizer is not None else angles
 
-    def _sensed(self, n: np.ndarray) -> np.ndarray:
-        true_rate = self._interpolate(n)
-        sensed = (true_rate[:, 0:1] * self._errors[:, 0] + true_rate[:, 1:2] * self._errors[:, 1]
-                  + true_rate[:, 2:3] * self._errors[:, 2])
-        sensed += self._bias + self._noise.draw(len(n))
-        return np.clip(sensed, -self._range, self._range)
-
-    def _interpolate(self, n: np.ndarray) -> np.ndarray:
-        K, D = self._per_output, self._decimation
-        degree = min(3, K)
-        period = (n - 1) // D
-        scaled = n * K
-        whole = scaled // D
-        start = np.clip(whole - 1, period * K, (period + 1) * K - degree)
-        position = (whole - start) + (scaled % D) / D  # from the first stencil node [samples]
-        total = np.zeros((len(n), 3))
-        for node in range(degree + 1):
-            weight = np.ones(len(n))
-            for other in range(degree + 1):
-                if other != node:
-                    weight *= (position - other) / (node - other)
+    def _saturated(self, outputs: np.ndarray) -> np.ndarray:
+        """Noise-free delta angles of these outputs from their 2 kHz samples, clipped."""
+        D, K = self._decimation, self._per_output
+        n = ((outputs + 1) * D)[:, None] - np.arange(len(self._weights))  # (F, L)
+        start, stencil = interpolation_stencil(n.ravel(), K, D)
+        true_rate = np.zeros((n.size, 3))
+        for node in range(stencil.shape[1]):
             index = np.clip(start + node, 0, self._received - 1) - self._input_start
-            total += weight[:, None] * self._inputs[index]
-        return total
-
-    def _drop_used_inputs(self) -> None:
-        period = (self._next_internal - 1) // self._decimation
-        first_needed = max(0, period * self._per_output)
-        drop = first_needed - self._input_start
-        if drop > 0:
-            self._inputs = self._inputs[drop:]
-            self._input_start = first_needed
+            true_rate += stencil[:, node, None] * self._inputs[index]
+        e = self._errors
+        sensed = (true_rate[:, 0:1] * e[:, 0] + true_rate[:, 1:2] * e[:, 1]
+                  + true_rate[:, 2:3] * e[:, 2]) + self._bias
+        sensed = np.clip(sensed, -self._range, self._range).reshape(*n.shape, 3)
+        angles = np.zeros((len(outputs), 3))
+        for lag, weight in enumerate(self._weights):
+            angles += weight * sensed[:, lag]
+        return angles
 
 
 def _checked_rate(rate: np.ndarray) -> np.ndarray:

@@ -2,17 +2,11 @@
 
 For a constant true rate that keeps the sensed rate inside the rate range, the sensor is
 linear up to the quantizer, so each output is ``T (C w + bias)`` plus the sum over the noise
-terms of ``sum_j w[j] x[(m+1) D - j]`` (:mod:`gyro.response`).  For one first-order term
-``x[n] = a x[n-1] + d e[n]`` at 2 kHz, split the weights into ``P = ceil(len(w)/D)`` phases
-``W[p, r] = w[p D + r]`` and the internal samples into blocks of ``D`` ending at ``b D``.  Given
-the state ``s_b`` before block ``b``, block ``b`` contributes ``a_p s_b + eta[b, p]`` to phase
-``p`` and the next state is ``a^D s_b + eta[b, P]``, where the ``P + 1`` innovations
-``eta[b]`` are jointly Gaussian with covariance ``d^2 F F^T``,
-``F[p, l] = sum_{r <= D-l} W[p, r] a^(D-r-l)`` and ``F[P, l] = a^(D-l)`` (``l = 1..D``).
-Drawing ``eta[b]`` from that covariance gives outputs with exactly the joint distribution of
-the 2 kHz model, with ``P + 1`` instead of ``D`` random numbers per block and term.  The
-random numbers differ from :meth:`gyro.Gyro.measure`'s, so the records agree in law, not in
-value.  The quantizer is the same.
+terms of ``sum_j w[j] x[(m+1) D - j]`` (:mod:`gyro.response`), drawn exactly in law by the
+block method of :mod:`gyro.noise` (:func:`gyro.noise.block_innovations`), one term after the
+other from ``rng`` itself.  :meth:`gyro.Gyro.measure` draws the same law from children of its
+generator block by block, so the two records agree in law, not in value.  The quantizer is
+the same.
 """
 
 from __future__ import annotations
@@ -23,7 +17,7 @@ import numpy as np
 from scipy import signal
 
 from gyro.config import INTERNAL_RATE, GyroConfig
-from gyro.noise import DEG, MarkovTerm, noise_processes
+from gyro.noise import DEG, MarkovTerm, block_innovations, noise_processes
 from gyro.quantizer import DeltaAngleQuantizer
 from gyro.response import delta_angle_weights
 from gyro.sensor import DeltaAngles, error_matrix
@@ -83,23 +77,16 @@ def simulate_static(config: GyroConfig, duration: float, rng: np.random.Generato
 def _term_output(term: MarkovTerm, weights: np.ndarray, D: int, count: int,
                  rng: np.random.Generator) -> np.ndarray:
     """Exact output-rate contribution (count, 3) of one first-order noise term."""
-    phases = -(-len(weights) // D)
-    W = np.zeros(phases * D)
-    W[:len(weights)] = weights
-    W = W.reshape(phases, D)
-    powers = term.pole ** np.arange(D + 1)
-    spread = np.array([np.convolve(row, powers) for row in W])
-    lags = D - np.arange(1, D + 1)
-    F = np.vstack([spread[:, lags], powers[lags]])
-    state_gain = spread[:, D]
-    root = np.linalg.qr(F.T, mode="r")
+    block = block_innovations(term, weights, D)
+    phases = len(block.state_gain)
+    root, state_gain = block.root, block.state_gain
     blocks = count + phases - 1
     shocks = rng.standard_normal((blocks, 3, root.shape[0]))
     eta = np.zeros((blocks, 3, phases + 1))
     for k, row in enumerate(root):  # elementwise, not BLAS: tiny inner dimension
-        eta += shocks[:, :, k, None] * (term.drive * row)
+        eta += shocks[:, :, k, None] * row
     start = term.start_sd * rng.standard_normal(3)
-    decay = term.pole**D
+    decay = block.decay
     states = np.empty((blocks, 3))
     states[0] = start
     states[1:] = signal.lfilter([1.0], [1.0, -decay], eta[:-1, :, phases], axis=0,

@@ -17,7 +17,7 @@ from gyro import (
     noise_coefficients,
     simulate_static,
 )
-from gyro.noise import FLICKER_FACTOR, MarkovTerm, RateNoise, noise_processes
+from gyro.noise import FLICKER_FACTOR, MarkovTerm, noise_processes
 from gyro.static import _term_output
 
 
@@ -123,35 +123,36 @@ def test_static_simulation_checks_its_arguments():
         simulate_static(GyroConfig(), 10.0, np.random.default_rng(0), rate=(8.0, 0.0, 0.0))
 
 
-def _allan_variance_of_interpolated_markov(pole, sd, hop, m, offset):
-    """Exact AVAR at tau = m / 2 kHz of a Gauss-Markov process with node correlation ``pole``
-    (variance sd^2), sampled every 1/hop of a node step by linear interpolation, for two
-    adjacent blocks starting ``offset`` samples into a node step: w^T Sigma w from the nodes'
-    covariance sd^2 pole^|i - j| (hop = 1 is the process itself)."""
-    samples = offset + np.arange(2 * m)
-    node, fraction = np.divmod(samples, hop)
-    sign = np.where(np.arange(2 * m) < m, -1.0, 1.0) / m
-    size = node[-1] + 2
-    weights = (np.bincount(node, sign * (1 - fraction / hop), size)
-               + np.bincount(node + 1, sign * fraction / hop, size))
-    forward = signal.lfilter([1.0], [1.0, -pole], weights)
-    backward = signal.lfilter([1.0], [1.0, -pole], weights[::-1])[::-1]
-    return 0.5 * sd**2 * weights @ (forward + backward - weights)
-
-
-def test_slow_bias_noise_on_a_coarse_grid_keeps_the_allan_variance_within_1e3():
-    config = GyroConfig()
+def test_gyro_noise_has_the_exact_output_covariance_of_the_2khz_white_and_markov_terms():
+    """Gyro.measure of a still input: the noise of every output is drawn at the output rate
+    (gyro.noise.OutputNoise); its autocovariance must be that of the 2 kHz terms filtered and
+    decimated (w^T Sigma w per term, summed).  A fast bias-instability bank (time constants
+    0.03-3 s) makes the Markov part large; 200 000 outputs: sample-covariance sd about 0.3 %
+    of lag 0 (correlation over tens of outputs), bound 3 %."""
+    config = GyroConfig(arw=0.2, bias_instability=2000.0, flicker_tau_min=0.1,
+                        flicker_tau_max=1.0, quantize=False, output_rate=50.0)
+    out = Gyro(config, np.random.default_rng(7)).measure(np.zeros((200_001, 3)), 0.02)
     terms = noise_processes(config)
-    noise = RateNoise(config, np.random.default_rng(0))
-    hop = noise.hop
-    assert hop == 64
-    arw = terms[0].drive**2 / 2000.0  # white: AVAR = q^2 / tau with q^2 = drive^2 dt
-    for tau in (0.05, 1.0, 10.0, 100.0):
-        m = round(tau * 2000)
-        exact = coarse = 0.0
-        for term in terms[1:-1]:
-            exact += _allan_variance_of_interpolated_markov(term.pole, term.start_sd, 1, m, 0)
-            coarse += np.mean([_allan_variance_of_interpolated_markov(
-                term.pole**hop, term.start_sd, hop, m, offset) for offset in (0, hop // 2)])
-        total = arw / tau + exact
-        assert abs(coarse - exact) < 1e-3 * total, tau
+    weights = delta_angle_weights(config)
+    lags = [0, 1, 2, 5, 20]
+    exact = sum(_exact_output_autocovariance(term, weights, 40, lags) for term in terms[:-1])
+    markov = exact - _exact_output_autocovariance(terms[0], weights, 40, lags)
+    assert markov[0] > 0.3 * exact[0]  # the Markov bank is a large part of the variance
+    np.testing.assert_allclose(_sample_autocovariance(out.delta_angle, lags), exact,
+                               atol=0.03 * exact[0])
+
+
+def test_gyro_rate_random_walk_increments_have_the_exact_covariance():
+    """For the random walk x = cumsum(d e) at 2 kHz, the output increment is the white e
+    through w * box_D, a stationary moving average: autocovariance d^2 sum_k v_k v_(k + l D).
+    100 000 increments: sd of the sample variance about 0.5 %, bound 3 %."""
+    config = GyroConfig(arw=0.0, bias_instability=0.0, rate_random_walk=100.0, quantize=False,
+                        output_rate=100.0)
+    out = Gyro(config, np.random.default_rng(8)).measure(np.zeros((200_001, 3)), 0.005)
+    drive = noise_processes(config)[-1].drive
+    v = np.convolve(delta_angle_weights(config), np.ones(20))
+    lags = [0, 1, 2]
+    exact = np.array([drive**2 * v[:len(v) - 20 * lag] @ v[20 * lag:] for lag in lags])
+    increments = np.diff(out.delta_angle, axis=0)
+    np.testing.assert_allclose(_sample_autocovariance(increments, lags), exact,
+                               atol=0.03 * exact[0])
