@@ -30,6 +30,7 @@ from tomlconfig import ConfigError, TomlConfig, check_fields, from_dict, setting
 
 __all__ = [
     "BIAS_SPEED",
+    "IMBALANCE_STEPS",
     "STUDY_TABLES",
     "BusConfig",
     "PanelConfig",
@@ -48,6 +49,8 @@ _WHEEL_SPIN_INERTIA = 7.96e-5
 _STRIBECK_SPEED = 2.0
 BIAS_SPEED = 0.5 * _WHEEL_SPEED_LIMIT
 """Default bias speed of the x wheel [rad/s] (3000 rpm, half the speed limit)."""
+IMBALANCE_STEPS = 8
+"""Integration steps per wheel revolution, at the speed limit, an imbalanced wheel needs."""
 
 
 def clamped_panel_inertia(mass: float, size: tuple[float, float, float]) -> float:
@@ -179,6 +182,9 @@ class WheelConfig:
         0.0, ge=0, doc="static friction peak above Coulomb at zero speed [N m]")
     stribeck_speed: float = setting(
         _STRIBECK_SPEED, gt=0, doc="speed over which the Stribeck peak decays [rad/s]")
+    friction_compensation: float = setting(
+        0.0, ge=0, le=1, doc="share of the Coulomb and viscous friction the wheel drive adds "
+        "back to the motor torque (its calibrated estimate; the Stribeck peak is not)")
     torque_noise: float = setting(0.0, ge=0, doc="white motor torque noise [N m/sqrt(Hz)]")
     torque_lsb: float = setting(0.0, ge=0, doc="torque command quantum, 0 = none [N m]")
     static_imbalance: float = setting(0.0, ge=0, doc="rotor mass times COM offset [kg m]")
@@ -254,6 +260,24 @@ class SpacecraftConfig(TomlConfig):
                 if not isinstance(entry, kind):
                     problem = f"must be a {kind.__name__} table, got {entry!r}"
                     raise ConfigError(f"{name}[{index}]", problem)
+        self._check_imbalance_steps()
+
+    def _check_imbalance_steps(self) -> None:
+        """An imbalanced wheel needs IMBALANCE_STEPS integration steps per revolution at its
+        speed limit, or its harmonic is aliased."""
+        for index, wheel in enumerate(self.wheels):
+            if not (wheel.static_imbalance or wheel.dynamic_imbalance):
+                continue
+            revolution = 2.0 * math.pi / wheel.speed_limit  # [s] at the speed limit
+            steps = revolution / self.integration_step
+            if steps < IMBALANCE_STEPS * (1.0 - 1e-9):
+                need = math.ceil(IMBALANCE_STEPS * self.control_period / revolution - 1e-9)
+                raise ConfigError(
+                    "substeps", f"= {self.substeps} gives {steps:.3g} integration steps per "
+                    f"revolution of wheels[{index}] at its speed_limit {wheel.speed_limit:g} "
+                    f"rad/s; its static_imbalance and dynamic_imbalance need "
+                    f"{IMBALANCE_STEPS} or more: substeps >= {need} (or a lower "
+                    f"wheels[{index}].speed_limit)")
 
     @property
     def integration_step(self) -> float:

@@ -15,6 +15,15 @@ x wheel's bias speed; each switched on by giving it a nonzero value):
   brought to rest and never reversed by friction.  The torque is continuous in ``w`` (it goes
   to zero linearly through zero speed) and bounded by ``T_c + T_s + b |w|``; this is the
   smooth, bounded zero crossing that lets a fixed-step integrator run through it.
+* Friction compensation: the wheel drive adds its calibrated friction estimate to the motor
+  torque, ``-friction_compensation`` times the model above without the Stribeck peak (the
+  Coulomb and viscous parts, which a spin-down test calibrates; the static peak near zero
+  speed is not known well enough to feed forward).  A biased wheel then keeps its speed under
+  a zero command instead of slowing and spinning the bus up in open loop: with compensation
+  0.95 the steady drag of the representative wheel at 3000 rpm falls from 1.3e-5 to 6.6e-7
+  N m.  At zero crossings the uncompensated Stribeck peak still acts.  Like the noise, the
+  compensation is not part of ``applied_torque`` and is not limited (it is some 1e-3 of the
+  torque limit for a real wheel).
 * Motor torque noise: white, one-sided amplitude spectral density ``torque_noise``
   [N m/sqrt(Hz)], held over each control period, so the held value has standard deviation
   ``torque_noise / sqrt(2 T)`` and the held sequence a one-sided density ``torque_noise^2`` at

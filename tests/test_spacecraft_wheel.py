@@ -42,16 +42,19 @@ def test_friction_curve_is_coulomb_viscous_plus_stribeck_peak():
     assert np.all(np.sign(torque[:2]) == -np.sign(tiny[:2]))
 
 
-def test_friction_decelerates_the_y_wheel_at_the_hand_computed_rate():
-    # about y the panels are rigid, so the relative acceleration is T (1/J_w + 1/I_rest)
+@pytest.mark.parametrize("compensation", [0.0, 0.95])
+def test_friction_decelerates_the_y_wheel_at_the_hand_computed_rate(compensation):
+    # about y the panels are rigid, so the relative acceleration is T (1/J_w + 1/I_rest); the
+    # drive's compensation takes back its share of the Coulomb part, not the Stribeck peak
     config = _with_wheel(_no_bias(), 1, coulomb_friction=1e-5, stribeck_friction=1.5e-5,
-                         stribeck_speed=2.0, initial_speed=1.0)
+                         stribeck_speed=2.0, initial_speed=1.0,
+                         friction_compensation=compensation)
     plant = Spacecraft(config)
     result = plant.simulate(np.zeros((1, 3)), DT)
     wheel = config.wheels[1]
     rest = rigid_inertia(plant.layout)[1, 1] - wheel.spin_inertia  # all but the rotor's spin
     gain = 1.0 / wheel.spin_inertia + 1.0 / rest
-    friction = 1e-5 + 1.5e-5 * math.exp(-(1.0 / 2.0) ** 2)
+    friction = (1.0 - compensation) * 1e-5 + 1.5e-5 * math.exp(-(1.0 / 2.0) ** 2)
     change = result.wheel_speed[0, 1] - 1.0
     assert change == pytest.approx(-friction * gain * DT, rel=2e-3)
 
@@ -107,9 +110,24 @@ def _harmonic_amplitude(t, signal, omega):
 
 
 def _spinning(speed, **imbalance):
-    """The default plant, its x wheel at ``speed`` with an imbalance, 8 steps per period."""
-    config = _with_wheel(SpacecraftConfig(), 0, initial_speed=speed, **imbalance)
-    return Spacecraft(dataclasses.replace(config, substeps=8))
+    """The default plant, its x wheel at ``speed`` (limit 1.2 ``speed``) with an imbalance,
+    8 steps per period (the 8 steps per revolution it needs at its limit, and more)."""
+    config = dataclasses.replace(SpacecraftConfig(), substeps=8)
+    return Spacecraft(_with_wheel(config, 0, initial_speed=speed, speed_limit=1.2 * speed,
+                                  **imbalance))
+
+
+def test_imbalance_needs_8_steps_per_revolution_at_the_speed_limit():
+    from tomlconfig import ConfigError
+
+    # default speed limit 628.3 rad/s at 0.05 s: 8 steps per revolution need 40 substeps
+    with pytest.raises(ConfigError, match=r"substeps = 20 gives 4 integration steps per "
+                       r"revolution of wheels\[0\] .* substeps >= 40"):
+        _with_wheel(dataclasses.replace(SpacecraftConfig(), substeps=20), 0,
+                    static_imbalance=1e-7)
+    config = _with_wheel(dataclasses.replace(SpacecraftConfig(), substeps=40), 0,
+                         dynamic_imbalance=1e-9)
+    assert config.wheels[0].dynamic_imbalance == 1e-9
 
 
 def test_dynamic_imbalance_gives_the_hand_computed_bus_wobble():
@@ -165,6 +183,7 @@ def test_bias_speed_is_the_default_and_leaves_the_x_axis_response_unchanged():
     ({"stribeck_friction": -1e-5}, "stribeck_friction must be >= 0"),
     ({"stribeck_speed": 0.0}, "stribeck_speed must be > 0"),
     ({"torque_noise": -1.0}, "torque_noise must be >= 0"),
+    ({"friction_compensation": 1.5}, "friction_compensation must be <= 1"),
     ({"torque_lsb": -1.0}, "torque_lsb must be >= 0"),
     ({"static_imbalance": 1.0}, "static_imbalance must be below"),
     ({"dynamic_imbalance": -1e-9}, "dynamic_imbalance must be >= 0"),

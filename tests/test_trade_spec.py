@@ -69,7 +69,8 @@ def test_bad_capacity_names_the_capacity_path_and_the_rule():
                                   "entries)"),
     ("spacecraft.wheels[0].momentum_capacty", "known: axis, spin_inertia, transverse_inertia, "
      "mass, torque_limit, speed_limit, viscous_friction, coulomb_friction, stribeck_friction, "
-     "stribeck_speed, torque_noise, torque_lsb, static_imbalance, dynamic_imbalance, "
+     "stribeck_speed, friction_compensation, torque_noise, torque_lsb, static_imbalance, "
+     "dynamic_imbalance, "
      "initial_speed); "
      "spacecraft.wheels[0].momentum_capacity is accepted too (it sets spin_inertia)"),
 ])
