@@ -5,8 +5,15 @@ Exudyn simulation (from wall time, and from CPU time because other work shares t
 its wall time as a ratio to ``scipy.signal.dlsim`` of the ZOH-discretised linear model over the
 same record (both in this process, best of three), and the relative RMS error of the sampled
 bus rate against a run at a 4x finer step.  Then the cost of realism: the default plant with
-every wheel imperfection (friction with Stribeck peak, torque noise, quantization, imbalance)
-and every environmental torque on, as a ratio to the ideal default plant (target <= 1.3).
+the wheel imperfections (friction with Stribeck peak and the drive's compensation, torque
+noise, quantization; imbalance costs nothing per step but needs a finer step) and every
+environmental torque on, as a ratio to the ideal default plant (target <= 1.3).
+Last, the figure the issue's experiment target names: a whole 600 s simulated experiment
+(plant + gyro, as :class:`runs.experimenters.simulated.SimulatedSpacecraft` runs it: the
+default plant at the default substeps, the default G364PDC0 gyro fed the plant's fine bus
+rate), real-time factor from CPU time with the plant and gyro parts separately (target >=
+800x), next to Exudyn's bare solve of the same model (RK44, the same steps, no pre-step user
+function, no sensors): the floor no Python-side work can go below.
 Run: ``.venv/bin/python benchmarks/plant_speed.py``.
 """
 
@@ -19,8 +26,10 @@ import time
 import numpy as np
 import scipy.signal
 
+from gyro import Gyro, GyroConfig
 from spacecraft.config import SpacecraftConfig
 from spacecraft.disturbances import DisturbanceConfig
+from spacecraft.exudyn_model import build_tree_system, exudyn_module, solver_settings
 from spacecraft.linear import linear_model
 from spacecraft.simulation import Spacecraft
 
@@ -45,16 +54,66 @@ def _relative_rms(value: np.ndarray, reference: np.ndarray) -> float:
 
 
 def _realistic(base: SpacecraftConfig) -> tuple[SpacecraftConfig, DisturbanceConfig]:
-    """The default plant with every wheel and environment term on (studies/realistic.toml)."""
+    """The default plant with the wheel and environment terms of studies/realistic.toml on.
+
+    Not the imbalance: it is the rotor's mass properties (no cost per step), but resolving its
+    harmonic needs 8 steps per revolution at the speed limit (substeps >= 40), a cost of the
+    step size, not of the model.
+    """
     wheel = dict(viscous_friction=1e-8, coulomb_friction=1e-5, stribeck_friction=1e-5,
-                 torque_noise=1e-5, torque_lsb=2.1e-7, static_imbalance=2e-7,
-                 dynamic_imbalance=2e-9)
+                 friction_compensation=0.95, torque_noise=1e-5, torque_lsb=2.1e-7)
     wheels = tuple(dataclasses.replace(w, **wheel) for w in base.wheels)
     disturbances = DisturbanceConfig(gravity_gradient=True, aero_torque=(1e-7, 0.0, 0.0),
                                      aero_orbital_torque=(0.0, 5e-8, 0.0),
                                      solar_torque=(0.0, 0.0, 5e-8),
                                      residual_dipole=(0.01, 0.01, 0.01))
     return dataclasses.replace(base, wheels=wheels), disturbances
+
+
+def _experiment_cpu(plant: Spacecraft, torque: np.ndarray) -> tuple[float, float]:
+    """CPU time [s] of the plant and of the gyro in one simulated experiment."""
+    dt = plant.config.control_period
+    start = time.process_time()
+    result = plant.simulate(torque, dt, noise_seed=(0, 1, 0))
+    middle = time.process_time()
+    substeps = plant.config.substeps
+    rest = np.repeat(result.fine_bus_rate[:1], substeps, axis=0)
+    Gyro(GyroConfig(), np.random.default_rng([0, 2, 0])).measure(
+        np.vstack([rest, result.fine_bus_rate]), result.fine_dt)
+    return middle - start, time.process_time() - middle
+
+
+def _bare_solve_cpu(config: SpacecraftConfig, steps: int) -> float:
+    """CPU time [s] of Exudyn alone: the same tree and RK44 steps, no user function, no sensor."""
+    plant = Spacecraft(config)
+    state = plant.rest_state()
+    system = build_tree_system(plant.layout, state.base_rotation, state.coordinates,
+                               state.velocities, record=False)
+    settings = solver_settings(steps, config.integration_step)
+    start = time.process_time()
+    system.mbs.SolveDynamic(settings, solverType=exudyn_module().DynamicSolverType.RK44,
+                            showHints=False, showCausingItems=False)
+    return time.process_time() - start
+
+
+def _experiment(base: SpacecraftConfig, torque: np.ndarray) -> None:
+    """Print the whole-experiment real-time factor against Exudyn's own floor."""
+    plant = Spacecraft(base)
+    steps = len(torque) * base.substeps
+    plant_cpu = gyro_cpu = bare_cpu = math.inf
+    for _ in range(REPEATS):  # interleaved, best of REPEATS: the machine is shared
+        plant_part, gyro_part = _experiment_cpu(plant, torque)
+        plant_cpu, gyro_cpu = min(plant_cpu, plant_part), min(gyro_cpu, gyro_part)
+        bare_cpu = min(bare_cpu, _bare_solve_cpu(base, steps))
+    total = plant_cpu + gyro_cpu
+    print(f"whole {DURATION:g} s simulated experiment (plant + gyro), default substeps "
+          f"{base.substeps}, CPU time:")
+    print(f"  plant {plant_cpu:.3f} s (x{DURATION / plant_cpu:.0f}), gyro {gyro_cpu:.3f} s "
+          f"(x{DURATION / gyro_cpu:.0f}), total {total:.3f} s: real time x{DURATION / total:.0f} "
+          f"(target >= 800)")
+    print(f"  Exudyn's bare solve of the same model ({steps} RK44 steps, no user function, no "
+          f"sensors): {bare_cpu:.3f} s, x{DURATION / bare_cpu:.0f} real time; 800x needs the "
+          f"whole experiment in {DURATION / 800:.3f} s")
 
 
 def main() -> None:
@@ -95,9 +154,10 @@ def main() -> None:
                 ideal_cpu = min(ideal_cpu, cpu)
             else:
                 real_cpu = min(real_cpu, cpu)
-    print(f"every wheel and environment term on, default substeps: CPU {real_cpu:.3f} s "
+    print(f"wheel (but imbalance) and environment terms on, default substeps: CPU {real_cpu:.3f} s "
           f"against {ideal_cpu:.3f} s ideal, ratio {real_cpu / ideal_cpu:.2f} "
           f"(target <= 1.3)")
+    _experiment(base, torque)
 
 
 if __name__ == "__main__":

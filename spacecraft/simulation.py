@@ -203,16 +203,19 @@ class _PeriodController(PeriodStart):
         self.rezeros: list[tuple[int, np.ndarray]] = []
         self.force = np.zeros(plant.layout.size)
         self.current = exudyn_module().ConfigurationType.Current
+        self.data = system.mbs.systemData
+        self.wheel_slice = plant.wheel_slice
 
     def start_period(self, mbs, step: int) -> None:
-        data = mbs.systemData
+        data = self.data
         q = data.GetODE2Coordinates()  # the current configuration
         v = data.GetODE2Coordinates_t()
-        rezeroed = abs(q[3]) > REZERO_ANGLE or abs(q[4]) > REZERO_ANGLE or abs(q[5]) > REZERO_ANGLE
+        a, b, c = q[_ANGLES].tolist()
+        rezeroed = abs(a) > REZERO_ANGLE or abs(b) > REZERO_ANGLE or abs(c) > REZERO_ANGLE
         if rezeroed:
             self._rezero(mbs, step, q, v)
-        period = step // self.plant.config.substeps
-        speed = v[self.plant.wheel_slice].tolist()
+        period = step // self.substeps
+        speed = v[self.wheel_slice].tolist()
         if self.monitor is not None or self.feedback is not None:
             rate = body_rate(q[_ANGLES], v[_ANGLES])
             if self.monitor is not None:
@@ -322,7 +325,7 @@ class Spacecraft:
         self._gain = self._speed_gain().tolist()
         self._friction_terms = [
             (w.viscous_friction, w.coulomb_friction, w.stribeck_friction, w.stribeck_speed,
-             1.0 / (self.config.control_period * gain))
+             1.0 / (self.config.control_period * gain), w.friction_compensation)
             for w, gain in zip(wheels, self._gain, strict=True)]
         # below these speeds no torque within the limit can pass the speed target in one period
         period = self.config.control_period
@@ -371,9 +374,13 @@ class Spacecraft:
 
     def _held_torque(self, command: list[float], speed: list[float]) -> list[float]:
         """:meth:`limit_torque` on plain lists (the per-period hot path of the simulator)."""
-        if all(abs(c) <= lim and abs(w) <= free for c, w, lim, free
-               in zip(command, speed, self._torque_limit, self._free_speed, strict=True)):
-            return command
+        c0, c1, c2 = command
+        w0, w1, w2 = speed
+        l0, l1, l2 = self._torque_limit
+        f0, f1, f2 = self._free_speed
+        if (-l0 <= c0 <= l0 and -l1 <= c1 <= l1 and -l2 <= c2 <= l2
+                and -f0 <= w0 <= f0 and -f1 <= w1 <= f1 and -f2 <= w2 <= f2):
+            return command  # within every limit (unrolled: this runs once per period)
         period = self.config.control_period
         applied = []
         for i in range(3):
@@ -387,7 +394,9 @@ class Spacecraft:
         """Friction torque on each wheel (reaction on the bus) for wheel speeds [N m].
 
         The model of :func:`spacecraft.wheel.friction_torque`, its dry part capped at the torque
-        that would stop the wheel (against a rigid bus core) within one control period.
+        that would stop the wheel (against a rigid bus core) within one control period, less
+        the drive's friction compensation (``friction_compensation`` times the same model
+        without the Stribeck peak, added to the motor torque).
 
         Examples
         --------
@@ -402,8 +411,13 @@ class Spacecraft:
 
     def _friction(self, speed: list[float]) -> list[float]:
         """:meth:`friction_torque` on plain lists (the per-period hot path)."""
-        return [friction_torque(w, b, c, s, ws, abs(w) * reach) for w, (b, c, s, ws, reach)
-                in zip(speed, self._friction_terms, strict=True)]
+        torques = []
+        for w, (b, c, s, ws, reach, share) in zip(speed, self._friction_terms, strict=True):
+            torque = friction_torque(w, b, c, s, ws, abs(w) * reach)
+            if share:  # the drive's estimate: the same model without the Stribeck peak
+                torque -= share * friction_torque(w, b, c, 0.0, ws, abs(w) * reach)
+            torques.append(torque)
+        return torques
 
     def rest_state(self, bus_rate: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> PlantState:
         """State at t = 0: zero attitude, panels undeflected, wheels at their initial speeds.
