@@ -54,6 +54,7 @@ from identification.excitation import (
     Excitation,
     SpeedLimits,
     amplitude_limit,
+    crosses_zero,
     dwell_chirp,
     log_chirp,
     white_noise,
@@ -203,6 +204,11 @@ class IterationRecord:
     fresh_fit_percent : float or None
         Simulation fit ``100 (1 - |y - y_sim| / |y - mean y|)`` [%] of the previous model on
         this experiment (None for iteration 1).
+    design_crosses_zero : bool
+        Whether the designed excitation takes the wheel, from ``settings.bias_momentum``,
+        across zero speed (:func:`~identification.excitation.crosses_zero`, checked when the
+        excitation is designed, before the experiment runs; False in folders written before
+        the check).
 
     Examples
     --------
@@ -242,6 +248,7 @@ class IterationRecord:
     warnings: tuple[str, ...] = ()
     fresh_rms_error: float | None = None
     fresh_fit_percent: float | None = None
+    design_crosses_zero: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -647,6 +654,7 @@ def run_campaign(
     >>> settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50,
     ...                             white_noise_duration=60.0, max_iterations=1)
     >>> result = run_campaign(Plant(seed=0), settings, log=print)  # doctest: +ELLIPSIS
+    EXPERIMENT: iteration 1: WARNING: the designed white takes the wheel across zero speed ...
     EXPERIMENT -> PROCESSING: iteration 1: ran white 60 s
     PROCESSING -> DECIDE: iteration 1: max weighted uncertainty ... dB at ... Hz
     DECIDE -> DONE: threshold reached
@@ -697,7 +705,7 @@ class _Run:
     validator: Validator | None = None
     records: list[IterationRecord] = field(default_factory=list)
     transitions: list[tuple[str, str, str]] = field(default_factory=list)
-    pending: tuple[Excitation, Experiment] | None = None
+    pending: tuple[Excitation, Experiment, bool] | None = None
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
     next_design: Excitation | None = None
@@ -715,6 +723,11 @@ class _Run:
         else:
             excitation = design_excitation(index, self.settings, self.next_bands,
                                            self.next_duration)
+        crosses = crosses_zero(excitation.momentum(), self.settings.bias_momentum)
+        if crosses and self.log is not None:
+            self.log(f"{State.EXPERIMENT.value}: iteration {index}: WARNING: the designed "
+                     f"{excitation.kind} takes the wheel across zero speed (bias momentum "
+                     f"{self.settings.bias_momentum:g} N m s): friction is nonlinear there")
         if index <= len(self.recorded):
             measured = self.recorded[index - 1]
             _check_replay(index, excitation, measured)
@@ -726,14 +739,15 @@ class _Run:
             if self.on_experiment is not None:
                 self.on_experiment(index, excitation, measured)
             why = f"iteration {index}: ran {excitation.kind} {excitation.duration:g} s"
-        self.pending = (excitation, measured)
+        self.pending = (excitation, measured, crosses)
         return self._go(State.EXPERIMENT, State.PROCESSING, why)
 
     def processing(self) -> State:
         assert self.pending is not None
-        excitation, measured = self.pending
+        excitation, measured, crosses = self.pending
         record = evaluate_iteration(len(self.records) + 1, excitation,
                                     [*self.experiments(), measured], self.settings)
+        record = replace(record, design_crosses_zero=crosses)
         if self.records:  # the previous model meets this experiment before it is fitted
             rms, fit = fresh_validation(self.records[-1].model, measured)
             record = replace(record, fresh_rms_error=rms, fresh_fit_percent=fit)

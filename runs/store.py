@@ -406,6 +406,7 @@ class RunFolder:
             "warnings": list(record.warnings),
             "fresh_rms_error": jsonable(record.fresh_rms_error),
             "fresh_fit_percent": jsonable(record.fresh_fit_percent),
+            "design_crosses_zero": record.design_crosses_zero,
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
 

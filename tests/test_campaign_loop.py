@@ -80,13 +80,37 @@ def test_campaign_identifies_the_resonance_and_records_every_iteration():
     assert result.iterations[-1].max_weighted_db < result.iterations[0].max_weighted_db
     assert result.transitions[0][:2] == (State.EXPERIMENT.value, State.PROCESSING.value)
     assert result.transitions[-1][1] == State.DONE.value
-    assert len(log) == len(result.transitions)
+    assert len([line for line in log if "->" in line]) == len(result.transitions)
     if result.reached_threshold:
         assert result.iterations[-1].max_weighted_db <= -20.0
         assert result.stop_reason == "threshold"
     else:
         assert len(result.iterations) == 4
         assert result.stop_reason == "iteration limit"
+
+
+def test_excitation_that_takes_the_wheel_across_zero_is_flagged_before_it_runs():
+    """crosses_zero is checked at design time: a wheel at rest (bias 0) crosses zero with any
+    excitation, a wheel biased at half its capacity never does (the design keeps it away)."""
+    for bias, expected in ((0.0, True), (0.025, False)):
+        log: list[str] = []
+        calls_at_warning: list[int] = []
+        plant = LinearPlant(seed=1)
+
+        def logged(line, plant=plant, log=log, calls=calls_at_warning):
+            log.append(line)
+            calls.append(plant.calls)
+
+        result = run_campaign(plant, _settings(max_iterations=2, bias_momentum=bias),
+                              log=logged)
+        flags = [record.design_crosses_zero for record in result.iterations]
+        assert flags == [expected, expected]
+        warnings = [i for i, line in enumerate(log) if "->" not in line]
+        assert len(warnings) == (2 if expected else 0)
+        for number, i in enumerate(warnings):  # logged before that iteration's experiment
+            assert log[i].startswith(f"EXPERIMENT: iteration {number + 1}: WARNING: the "
+                                     "designed")
+            assert calls_at_warning[i] == number
 
 
 def test_threshold_stops_the_campaign_early():
