@@ -11,7 +11,8 @@ from runs.study import StudyConfig
 from runs.trade.execution import run_point
 from runs.trade.report import write_trade_report
 from runs.trade.run import run_trade
-from runs.trade.spec import parse_spec
+from runs.trade.spec import apply_values, parse_spec
+from runs.trade.table import TIMING
 from tomlconfig import ConfigError
 
 MASS = "spacecraft.bus.mass"
@@ -114,6 +115,38 @@ def test_a_dispersion_trade_runs_resumes_and_reports(tmp_path):
     assert [r["sample"] for r in result.rows] == ["0", "1", "2"]
     assert all(r["status"] == "ok" for r in result.rows)
     assert run_trade(spec, tmp_path, executor=None).ran == []
+    # on Dask (a small local cluster) exactly as on the local pool
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        on_dask = run_trade(spec, tmp_path / "dask", executor=client.get_executor(pure=False))
+
+    def untimed(rows):
+        return [{k: v for k, v in row.items() if k not in TIMING} for row in rows]
+
+    assert untimed(on_dask.rows) == untimed(result.rows)
     page = write_trade_report(tmp_path).read_text()
     assert "Spearman" in page and "dispersion_outcomes.png" in page
     assert (tmp_path / "figures" / "dispersion_sensitivity.png").stat().st_size > 1000
+
+
+def test_one_draw_on_a_star_path_sets_every_panel():
+    stiffness = "spacecraft.panels[*].hinge_stiffness"
+    spec = parse_spec({"samples": 2, "dispersion": [
+        {"path": stiffness, "distribution": "lognormal", "median": 3.032, "sigma": 0.1}]})
+    for point in spec.points():
+        value = dict(point.values)[stiffness]
+        study = apply_values(spec.study, point.values)
+        assert [p.hinge_stiffness for p in study.spacecraft.panels] == [value, value]
+    assert dict(spec.points()[0].values)[stiffness] != dict(spec.points()[1].values)[stiffness]
+    with pytest.raises(ConfigError, match=r"dispersion\[0\]\.path .* same field as axis\[0\]"):
+        parse_spec({"axis": [{"path": "spacecraft.panels[1].hinge_stiffness", "values": [3.0]}],
+                    "dispersion": [{"path": stiffness, "distribution": "normal", "mean": 3.0,
+                                    "sd": 0.1}]})
+    with pytest.raises(ConfigError, match=r"dispersion\[0\]\.path names no setting: "
+                                          r"spacecraft\.bus\[\*\]\.mass \[\*\] must follow"):
+        parse_spec({"samples": 2, "dispersion": [
+            {"path": "spacecraft.bus[*].mass", "distribution": "normal", "mean": 20.0,
+             "sd": 1.0}]})

@@ -45,6 +45,10 @@ alone and the same spec draws the same values.  A dispersion's path must name a 
 (float) field, not one an axis sets.  A draw the field refuses (a negative mass) is never
 clipped: that row fails with the field's reason.
 
+``[*]`` in place of a list index addresses every entry of that list with the one value (in
+axes, dispersions and overrides): ``spacecraft.panels[*].hinge_stiffness`` sets both panels to
+the same draw, so a symmetric spacecraft stays symmetric.
+
 ``spacecraft.wheels[N].momentum_capacity`` is accepted (in axes and overrides) although the
 wheel stores no such field: it sets ``spin_inertia = H / speed_limit`` with the wheel's speed
 limit, so capacity, inertia and speed limit stay consistent.  It is applied after every other
@@ -77,7 +81,7 @@ from runs.study import StudyConfig
 from tomlconfig import ConfigError, dumps_toml
 
 __all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "TradePoint", "TradeSpec",
-           "apply_values", "check_grid", "load_spec", "parse_spec"]
+           "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
 
 _SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion")
 DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"),
@@ -88,6 +92,7 @@ DRAW_STREAM = 0xD15
 _AXIS_KEYS = ("path", "values", "range", "scale")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _SCALES = ("linear", "log")
+_EVERY = "[*]"
 _CAPACITY = re.compile(r"^(spacecraft\.wheels\[\d+\])\.momentum_capacity$")
 
 
@@ -328,8 +333,9 @@ def _dispersion(raw: Any, where: str, study: StudyConfig) -> Dispersion:
     if not isinstance(path, str):
         raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
     _check_path(study, path, f"{where}.path")
-    match = _CAPACITY.match(path)
-    current = _lookup(study.to_dict(), f"{match.group(1)}.spin_inertia" if match else path)
+    first = expand_path(study, path)[0]  # [*]: every entry holds the same kind of field
+    match = _CAPACITY.match(first)
+    current = _lookup(study.to_dict(), f"{match.group(1)}.spin_inertia" if match else first)
     if current == "preset" and path.startswith("gyro."):  # the preset's number, resolved
         current = getattr(study.gyro.resolved(), path.removeprefix("gyro."), None)
     if not isinstance(current, float):
@@ -410,13 +416,40 @@ def apply_values(study: StudyConfig, values: Iterable[tuple[str, Any]]) -> Study
     ...
     tomlconfig.errors.ConfigError: spacecraft.wheels[0].torque_limit must be > 0, got -0.001
     """
-    pairs = list(values)
+    pairs = [(concrete, value) for path, value in values
+             for concrete in expand_path(study, path)]
     derived = [(p, v) for p, v in pairs if _CAPACITY.match(p)]
     for path, value in [(p, v) for p, v in pairs if not _CAPACITY.match(p)]:
         study = study.with_value(path, value)
     for path, value in derived:
         study = _set_capacity(study, path, value)
     return study
+
+
+def expand_path(study: StudyConfig, path: str) -> list[str]:
+    """The concrete field paths a path stands for: ``[*]`` addresses every entry of its list.
+
+    Raises
+    ------
+    ConfigError
+        Naming the path, if what precedes a ``[*]`` is not a non-empty list of the study.
+
+    Examples
+    --------
+    >>> expand_path(StudyConfig(), "spacecraft.panels[*].mass")
+    ['spacecraft.panels[0].mass', 'spacecraft.panels[1].mass']
+    >>> expand_path(StudyConfig(), "spacecraft.bus.mass")
+    ['spacecraft.bus.mass']
+    """
+    if _EVERY not in path:
+        return [path]
+    head, _, tail = path.partition(_EVERY)
+    entries = _lookup(study.to_dict(), head)
+    if not isinstance(entries, list) or not entries:
+        raise ConfigError(path, f"{_EVERY} must follow a non-empty list of the study; {head} "
+                                f"holds {entries!r}")
+    return [concrete for index in range(len(entries))
+            for concrete in expand_path(study, f"{head}[{index}]{tail}")]
 
 
 def _set_capacity(study: StudyConfig, path: str, capacity: Any) -> StudyConfig:
@@ -504,13 +537,19 @@ def _range_values(raw: Any, where: str) -> tuple[tuple[Any, ...], str]:
 
 
 def _check_path(study: StudyConfig, path: str, where: str) -> None:
-    """Raise unless ``path`` names a study field (or a derived wheel capacity)."""
-    match = _CAPACITY.match(path)
-    target = f"{match.group(1)}.spin_inertia" if match else path
+    """Raise unless ``path`` names a study field (or a derived wheel capacity), every entry of
+    a ``[*]`` list included."""
     try:
-        study.with_value(target, _lookup(study.to_dict(), target))
+        concrete = expand_path(study, path)
     except ConfigError as err:
-        raise ConfigError(where, f"names no setting: {err}{_capacity_hint(path)}") from None
+        raise ConfigError(where, f"names no setting: {err}") from None
+    for each in concrete:
+        match = _CAPACITY.match(each)
+        target = f"{match.group(1)}.spin_inertia" if match else each
+        try:
+            study.with_value(target, _lookup(study.to_dict(), target))
+        except ConfigError as err:
+            raise ConfigError(where, f"names no setting: {err}{_capacity_hint(each)}") from None
 
 
 def _capacity_hint(path: str) -> str:
@@ -535,13 +574,22 @@ def _lookup(tree: Any, path: str) -> Any:
 
 def _check_distinct(paths: Sequence[tuple[str, str]]) -> None:
     """Refuse two ``(where, path)`` entries (axes, dispersions) that set the same field."""
-    seen: dict[str, str] = {}
+    seen: list[tuple[str, str]] = []
     for where, path in paths:
-        match = _CAPACITY.match(path)
-        field = f"{match.group(1)}.spin_inertia" if match else path
-        if field in seen:
-            raise ConfigError(f"{where}.path", f"{path} sets the same field as {seen[field]}")
-        seen[field] = where
+        match = _CAPACITY.match(path.replace(_EVERY, "[0]"))
+        field = f"{path.rsplit('.', 1)[0]}.spin_inertia" if match else path
+        for other, owner in seen:
+            if _overlap(field, other):
+                raise ConfigError(f"{where}.path", f"{path} sets the same field as {owner}")
+        seen.append((field, where))
+
+
+def _overlap(first: str, second: str) -> bool:
+    """Whether two field paths can name the same field (``[*]`` matches any index)."""
+    a, b = re.split(r"(\[[^\]]*\])", first), re.split(r"(\[[^\]]*\])", second)
+    return len(a) == len(b) and all(
+        x == y or (x.startswith("[") and y.startswith("[") and _EVERY in (x, y))
+        for x, y in zip(a, b, strict=True))
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
