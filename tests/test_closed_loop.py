@@ -108,11 +108,12 @@ def test_mekf_closed_loop_campaign_reaches_the_threshold_and_reports_pointing(tm
     folder = RunFolder(tmp_path / "run")
     flights = folder.flights()
     assert sorted(flights) == list(range(1, summary["iterations"] + 1))
-    first = flights[1]
-    sigma, error = first["attitude_sigma"][200:], first["knowledge_error"][200:]
-    # 99.7 % expected inside 3 sigma; on x, the excited axis, the estimate carried over the
-    # gyro filter's 32 ms delay at the measured rate is a little worse (98.6 % here)
-    assert np.all(np.mean(np.abs(error) <= 3 * sigma, axis=0) > 0.97)
+    for flight in flights.values():  # white noise, then the chirp through the modes
+        sigma, error = flight["attitude_sigma"][200:], flight["knowledge_error"][200:]
+        inside = np.mean(np.abs(error) <= 3 * sigma, axis=0)
+        # 99.73 % expected; x is the excited axis, carried over the gyro's 32 ms delay
+        # (99.9 % here, 94 % with the period-mean rate and the filter's own covariance)
+        assert inside[0] >= 0.995 and np.all(inside >= 0.985), inside
     page = (tmp_path / "run" / "report.html").read_text()
     assert "<h2>Pointing</h2>" in page and "APE (99.73 %)" in page
     assert (tmp_path / "run" / "figures" / "attitude.png").stat().st_size > 10_000

@@ -44,6 +44,7 @@ from acs.rotations import (
     quaternion_from_vector,
     rotation_vectors,
 )
+from acs.sensor_delay import carried_covariance, carry_rate
 from gyro import Gyro, GyroConfig, noise_densities
 from gyro.stream import GyroStream
 from identification import Excitation
@@ -76,7 +77,9 @@ class ClosedLoopResult:
         True, estimated (what the controller used) and target body-to-inertial attitude.
     covariance : ndarray, shape (N, 6, 6)
         Covariance of the estimate's errors (attitude ``dtheta`` [rad^2], gyro bias
-        [(rad/s)^2]); zero with ``attitude_determination = "truth"``.
+        [(rad/s)^2]): the filter's, carried with the estimate over the gyro's delay
+        (:func:`acs.sensor_delay.carried_covariance`); zero with
+        ``attitude_determination = "truth"``.
     rate, estimated_rate : ndarray, shape (N, 3)
         True bus rate at ``t_k`` and the rate given to the controller [rad/s].
     bias_estimate, true_bias : ndarray, shape (N, 3)
@@ -242,7 +245,9 @@ class _MekfLoop(_TruthLoop):
     moving average at 20 Sps), so the filter runs on the gyro's clock: its state after delta
     angle ``k`` is the attitude at ``t_k - delay``, a fix tagged ``t_s`` is used once the
     filter has reached ``t_s``, and the attitude given to the controller (and recorded) is the
-    filter's, carried forward over ``delay`` at the measured rate.
+    filter's, carried forward over ``delay`` at the rate extrapolated from the last two gyro
+    periods (:mod:`acs.sensor_delay`, which also gives the covariance of the carried estimate).
+    The controller's rate is the bias-corrected mean rate of the last gyro period.
     """
 
     def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
@@ -255,7 +260,9 @@ class _MekfLoop(_TruthLoop):
         self.substeps = substeps
         self.delay = gyro.delay
         self.rates: list[np.ndarray] = []
-        self.delta: list[np.ndarray] = []
+        self.delta: list[list[float]] = []
+        self.carried: list[tuple[float, float, float]] = []
+        self.previous_rate: list[float] | None = None
         self.pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
 
     def monitor(self, step: int, rate: np.ndarray) -> None:
@@ -265,7 +272,7 @@ class _MekfLoop(_TruthLoop):
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         t = period * self.period
-        delta = self.gyro.measure(np.array(self.rates))[0]
+        delta = self.gyro.measure(self.rates)[0].tolist()
         self.rates.clear()
         self.delta.append(delta)
         mekf = self.mekf
@@ -279,10 +286,14 @@ class _MekfLoop(_TruthLoop):
             _, tag, fix, noise = self.pending.pop(0)
             mekf.update(fix, noise, tag)
         bias = mekf.bias
-        measured_rate = delta / self.period - bias
+        mean_rate = [d / self.period - b for d, b in zip(delta, bias.tolist(), strict=True)]
+        carried = carry_rate(mean_rate, self.previous_rate or mean_rate, self.period, self.delay)
+        self.previous_rate = mean_rate
+        self.carried.append(carried)
         estimate = matrix_from_quaternion(multiply(mekf.quaternion, quaternion_from_vector(
-            measured_rate * self.delay)))
+            [w * self.delay for w in carried])))
         target = self.reference(t)
+        measured_rate = np.array(mean_rate)
         self._record(attitude, rate, estimate, measured_rate, bias, mekf.covariance, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, target.T @ estimate, measured_rate)]
@@ -465,6 +476,9 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
                          plant.config.substeps)
         result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
         delta = np.array(loop.delta)
+        loop.log.covariance = carried_covariance(
+            np.array(loop.log.covariance), np.array(loop.carried),
+            np.array(loop.log.estimated_rate), period, stream.delay, arw, rrw)
     return _result(loop.log, result, plant, delta, true_bias(gyro, gyro_seed, periods),
                    determination)
 
