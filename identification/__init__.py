@@ -13,7 +13,7 @@ Plain arrays in, small result objects out:
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
-  realised by :mod:`identification.stepped`);
+  realised by :func:`stepped_dwell`; :func:`experiment_time_bound` for any input);
 - the automated campaign: :func:`run_campaign` with :class:`CampaignSettings`;
 - certification for control: :class:`Certification`, the :data:`Certifier` seam to ``acs``.
 """
@@ -33,7 +33,11 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
-from identification.input_design import ExperimentDesign, design_experiment
+from identification.input_design import (
+    ExperimentDesign,
+    design_experiment,
+    experiment_time_bound,
+)
 from identification.loop import (
     CampaignResult,
     Experimenter,
@@ -57,6 +61,7 @@ from identification.output_error import fit_bj, fit_oe
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings, SettingError
+from identification.stepped import stepped_dwell
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
 __all__ = [
@@ -92,6 +97,7 @@ __all__ = [
     "design_experiment",
     "dwell_chirp",
     "etfe",
+    "experiment_time_bound",
     "fit_armax",
     "fit_arx",
     "fit_bj",
@@ -105,6 +111,7 @@ __all__ = [
     "robust_index_curve",
     "run_campaign",
     "select_order",
+    "stepped_dwell",
     "uncertain_bands",
     "weighted_uncertainty_db",
     "white_noise",
