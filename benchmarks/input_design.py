@@ -8,12 +8,14 @@ errors against truth, the mean power of the designed experiments (after the whit
 the chirp) as a fraction of the torque limit squared, and the CPU time of designing one optimal
 experiment.
 
-Lower bound (harder study, per seed): a reference model is fitted to the experiments of all
-three campaigns of the seed pooled (some 15 000 s), and
-:func:`identification.input_design.experiment_time_bound` gives, to first order at that model
-and with the study's noise, the least time any input within the torque limit needs to bring
-the white noise and chirp data to the threshold; adding their 360 s gives the least total
-experiment time any design can have, to compare with a third of the adaptive heuristic's.
+Lower bound (harder study, per seed): the reference model is the study's linear truth in the
+campaign's model structure, fitted to the exact noise-free gyro output for the inputs of all
+three campaigns of the seed pooled (some 11 000 s) plus a tenth of the measured noise, with
+the noise level scaled back (:func:`reference_model`).  At that model and with the study's
+noise, :func:`identification.input_design.experiment_time_bound` gives, to first order, the
+least time any input within the torque limit needs to bring the white noise and chirp data
+to the threshold; adding their 360 s gives the least total experiment time any design can
+have, to compare with a third of the adaptive heuristic's.
 
 Targets (issue 13): on the harder study the optimal design reaches -20 dB with at most a third
 of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
@@ -35,7 +37,7 @@ import time
 
 import numpy as np
 
-from identification import loop
+from identification import ArmaxModel, Experiment, loop
 from identification.input_design import (
     experiment_time_bound,
     input_information,
@@ -43,8 +45,10 @@ from identification.input_design import (
 )
 from identification.weighting import band_weighting
 from runs.campaign import run_study
+from runs.experimenters.truth import sampled_output
 from runs.store import RunFolder
 from runs.study import StudyConfig
+from spacecraft import linear_model
 
 DESIGNS = {
     "fixed": {"identification.design": "heuristic", "identification.adaptive_duration": False},
@@ -83,14 +87,33 @@ class _DesignTimer:
             self.wall.append(time.perf_counter() - wall)
 
 
-def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, float]:
-    """Least total experiment time [s] to the threshold, to first order, and the pooled seconds.
+def reference_model(config: StudyConfig, pooled: list, scale: float = 0.1) -> ArmaxModel:
+    """The truth in the campaign's model structure, with the study's noise.
 
-    The reference model is the campaign's model structure fitted to ``pooled``; the prior is
-    the information of ``first`` (the white noise and chirp) at that model.
+    The measured output is the study's exact linear truth seen through the gyro
+    (:func:`runs.experimenters.truth.sampled_output`) plus the gyro's noise; the model is
+    fitted to the truth plus ``scale`` times that noise (the same realisation, so the noise
+    model keeps its shape, and the plant part is ``scale`` times closer to the truth), and its
+    noise variance and covariance are then scaled back to the study's noise level.
+    """
+    plant = linear_model(config.spacecraft)
+    records = []
+    for e in pooled:
+        truth = sampled_output(plant, config.gyro, e.dt, e.u)
+        records.append(Experiment(e.u, truth + scale * (e.y - truth), e.dt))
+    model = loop.fit_model(records, config.campaign_settings())
+    return dataclasses.replace(model, noise_variance=model.noise_variance / scale**2,
+                               parameter_covariance=model.parameter_covariance / scale**2)
+
+
+def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, str]:
+    """Least total experiment time [s] to the threshold, to first order, and its reference.
+
+    At :func:`reference_model`; the prior is the information of ``first`` (the white noise
+    and chirp).
     """
     settings = dataclasses.replace(config.campaign_settings(), max_experiment_duration=1e5)
-    model = loop.fit_model(pooled, settings)
+    model = reference_model(config, pooled)
     rate = noise_information_rate(model, pooled)
     prior = sum(input_information(model, e.u) + len(e.u) * rate for e in first)
     f = loop.frequency_grid(settings)
@@ -98,7 +121,11 @@ def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, f
     weight = band_weighting(f, settings.band_hz, settings.rolloff_decades)
     target = np.where((f >= low) & (f <= high), settings.threshold_db - weight, np.nan)
     bound = experiment_time_bound(model, prior, rate, settings, f, target)
-    return bound + sum(e.duration for e in first), sum(e.duration for e in pooled)
+    zeros = ", ".join(f"{m.frequency_hz:.4f} Hz / {m.damping:.4f}" for m in model.modes()
+                      if m.kind == "zero" and low <= m.frequency_hz <= high)
+    reference = (f"truth fitted on {sum(e.duration for e in pooled):.0f} s of pooled inputs, "
+                 f"in-band zeros {zeros}")
+    return bound + sum(e.duration for e in first), reference
 
 
 def main(seeds: range, names: list[str], designs: list[str]) -> int:
@@ -128,10 +155,10 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
                       f"{errors.get('pole', np.nan):10.4f} {errors.get('zero', np.nan):10.4f} "
                       f"{100 * np.mean(power) if power else np.nan:7.1f}", flush=True)
             if name == "harder":
-                least, seconds = time_bound(study(name, seed, "optimal"), pooled, pooled[:2])
+                least, reference = time_bound(study(name, seed, "optimal"), pooled, pooled[:2])
                 bounds.setdefault(name, []).append(least)
                 print(f"{name:>7} {'bound':>8} {seed:4d}: any design needs >= {least:.0f} s of "
-                      f"experiment (first order, reference model fitted to {seconds:.0f} s)",
+                      f"experiment (first order; {reference})",
                       flush=True)
     print("\nmeans over seeds")
     print(f"{'study':>7} {'design':>8} {'reached':>7} {'iter':>5} {'exp. s':>7} {'max dB':>7} "

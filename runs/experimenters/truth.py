@@ -27,7 +27,7 @@ from gyro.config import INTERNAL_RATE, GyroConfig
 from gyro.response import delta_angle_weights
 from spacecraft import SpacecraftConfig, frequency_response, linear_model
 
-__all__ = ["rigid_inertia", "sampled_response"]
+__all__ = ["rigid_inertia", "sampled_output", "sampled_response"]
 
 
 def sampled_response(plant: control.StateSpace, gyro: GyroConfig, period: float,
@@ -85,6 +85,65 @@ def sampled_response(plant: control.StateSpace, gyro: GyroConfig, period: float,
         rates = C[0] @ (phis @ state + gammas[:, :, 0]).T
         response[index] = np.sum(weights * rates[within] * zk ** shift.astype(float)) / zk
     return response
+
+
+def sampled_output(plant: control.StateSpace, gyro: GyroConfig, period: float,
+                   u: np.ndarray) -> np.ndarray:
+    """Noise-free gyro samples ``y[k]`` for the held torque ``u`` from rest: the time-domain twin
+    of :func:`sampled_response`.
+
+    With ``x_k`` the state at ``k T``, ``x_(k+1) = Phi x_k + Gamma u[k]`` and the rate ``i``
+    internal samples into period ``k`` is ``C (Phi_i x_k + Gamma_i u[k])``; the gyro weight
+    ``w[j]`` takes the internal sample ``j`` before ``k T``, which lies ``s = floor(-j / D)``
+    periods back, so ``y[k] = sum_s (L_s x_(k+s) + m_s u[k+s])`` with the weights gathered per
+    ``s``.  The gyro's noise and error terms do not enter.
+
+    Parameters
+    ----------
+    plant, gyro, period
+        As for :func:`sampled_response`.
+    u : array_like, shape (N,)
+        Torque [N m] held over ``[k T, (k+1) T)``.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Delta angles [rad].
+
+    Examples
+    --------
+    A steady sinusoid comes out scaled by :func:`sampled_response`:
+
+    >>> body = control.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0], [1.0]], [[0.0, 1.0]], [[0.0]])
+    >>> gyro = GyroConfig(output_rate=20.0, filter="moving_average", filter_taps=16)
+    >>> k = np.arange(4000)
+    >>> y = sampled_output(body, gyro, 0.05, np.cos(2 * np.pi * 0.5 * 0.05 * k))
+    >>> g = sampled_response(body, gyro, 0.05, [0.5])[0]
+    >>> tail = k[2000:]
+    >>> expected = np.real(g * np.exp(2j * np.pi * 0.5 * 0.05 * tail))
+    >>> bool(np.max(np.abs(y[2000:] - expected)) < 1e-8 * abs(g))  # the transient: e^-20
+    True
+    """
+    u = np.asarray(u, dtype=float)
+    steps = round(period * INTERNAL_RATE)
+    A, B, C = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C))
+    phis, gammas = _hold_transitions(A, B, steps)
+    phi, gamma = phis[steps], gammas[steps][:, 0]
+    states = np.zeros((u.size, A.shape[0]))
+    for k in range(u.size - 1):
+        states[k + 1] = phi @ states[k] + gamma * u[k]
+    weights = delta_angle_weights(gyro)
+    lags = np.arange(len(weights))
+    within = (-lags) % steps
+    back = np.floor_divide(-lags, steps)
+    y = np.zeros(u.size)
+    for shift in np.unique(back):
+        chosen = back == shift
+        gain = weights[chosen] @ np.einsum("m,jmn->jn", C[0], phis[within[chosen]])
+        feed = weights[chosen] @ (gammas[within[chosen], :, 0] @ C[0])
+        delay = -int(shift)
+        y[delay:] += states[: u.size - delay] @ gain + feed * u[: u.size - delay]
+    return y
 
 
 def _hold_transitions(A: np.ndarray, B: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
