@@ -8,7 +8,9 @@ prints the fully resolved default.
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 from acs.requirements import Requirements
@@ -26,7 +28,7 @@ from tomlconfig import (
     setting,
 )
 
-__all__ = ["ControlConfig", "IdentificationConfig", "RunConfig", "StudyConfig"]
+__all__ = ["ControlConfig", "IdentificationConfig", "RunConfig", "StudyConfig", "folder_study"]
 
 _CAMPAIGN = CampaignSettings()
 _REQUIRED = Requirements()
@@ -320,3 +322,55 @@ class StudyConfig(TomlConfig):
         return self.identification.settings(wheel.torque_limit * share, wheel.momentum_capacity,
                                             self.run.seed, dt=self.control_period,
                                             bias_momentum=wheel.initial_speed * wheel.spin_inertia)
+
+
+def folder_study(text: str, path: str | Path) -> StudyConfig | None:
+    """Validate a run folder's ``study.toml`` like any study file; errors name the file.
+
+    A campaign's folder holds a whole study: it is returned.  A ``satid identify`` folder
+    holds a ``[data]`` table and the ``[identification]`` settings it used: those settings
+    are checked (:class:`identification.CampaignSettings`) and None is returned.
+
+    Raises
+    ------
+    ConfigError
+        ``PATH: <field> <problem>``, for text that is not TOML, nests too deeply, or holds a
+        value a study file may not (e.g. ``band_hz = [1.0]``).
+
+    Examples
+    --------
+    >>> folder_study(StudyConfig().to_toml(), "run/study.toml").run.seed
+    0
+    >>> folder_study('[data]\\ndt = 0.05\\n[identification]\\nband_hz = [1.0]\\n', "run/study.toml")
+    Traceback (most recent call last):
+    ...
+    tomlconfig.errors.ConfigError: run/study.toml: identification.band_hz must be (low, high) \
+with 0 < low < high, got (1.0,)
+    """
+    try:
+        document = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError, ValueError):
+        document = None  # from_toml_text says what is wrong, naming the file
+    try:
+        if document is None or "data" not in document:
+            return StudyConfig.from_toml_text(text, source=str(path))
+        _identify_settings(document.get("identification", {}))
+        return None
+    except ValueError as err:
+        message = str(err)
+        raise ConfigError("", message if message.startswith(str(path))
+                          else f"{path}: {message}") from None
+
+
+def _identify_settings(table: Any) -> None:
+    """Check the ``[identification]`` table a ``satid identify`` folder's study.toml holds."""
+    if not isinstance(table, dict):
+        raise ConfigError("identification", "must be a table")
+    try:
+        CampaignSettings(**{key: tuple(value) if isinstance(value, list) else value
+                            for key, value in table.items()})
+    except SettingError as err:
+        raise ConfigError(f"identification.{err.field}", err.problem) from None
+    except TypeError as err:  # a key CampaignSettings does not have, or a value of no type
+        raise ConfigError("identification", f"is not a table of campaign settings ({err})"
+                          ) from None

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from runs.cli import main
+from runs.study import folder_study
 
 TINY = ("[identification]\nna = 2\nnb = 2\nnc = 0\nband_hz = [0.5, 5.0]\n"
         "white_noise_duration = 10.0\nmax_iterations = 1\n")
@@ -57,6 +58,13 @@ DAMAGES = {
         "truth.json: 'im' must be a list of numbers"),
     "band_hz = [1.0]": (lambda f: _json(f, "summary.json", lambda d: {**d, "band_hz": [1.0]}),
                         "summary.json: 'band_hz' must be two numbers 0 < low < high"),
+    "study.toml band_hz = [1.0], no summary": (
+        lambda f: ((f / "summary.json").unlink(), (f / "study.toml").write_text(
+            (f / "study.toml").read_text().replace("band_hz = [0.5, 5.0]", "band_hz = [1.0]"))),
+        "study.toml: identification.band_hz must have 2 entries, got 1"),
+    "study.toml with an unknown key": (
+        lambda f: (f / "study.toml").write_text((f / "study.toml").read_text() + "bogus = 1\n"),
+        "study.toml: "),
     "deeply nested summary": (
         lambda f: (f / "summary.json").write_text("[" * 100_000 + "]" * 100_000),
         "summary.json nests JSON too deeply"),
@@ -76,3 +84,22 @@ def test_damaged_run_folder_is_one_line_naming_the_file(finished, tmp_path, caps
         assert main(["run", str(finished / "tiny.toml"), "--out", str(folder),
                      "--no-report"]) == 2
         assert expected in capsys.readouterr().err
+
+
+def test_an_identify_folder_with_a_bad_band_in_study_toml_is_refused_naming_it(tmp_path, capsys):
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal(400)
+    y = np.concatenate([[0.0], 0.5 * u[:-1]]) + 0.01 * rng.standard_normal(400)
+    data = tmp_path / "data.csv"
+    rows = "".join(f"{a!r},{b!r}\n" for a, b in zip(u.tolist(), y.tolist(), strict=True))
+    data.write_text("# dt = 0.05 s\nu,y\n" + rows)
+    out = tmp_path / "ident"
+    assert main(["identify", str(data), "--out", str(out), "--orders", "1", "1", "0", "1",
+                 "--band", "0.5", "5", "--no-report"]) == 0
+    study = out / "study.toml"
+    assert folder_study(study.read_text(), study) is None  # a valid identify folder passes
+    study.write_text(study.read_text().replace("band_hz = [0.5, 5.0]", "band_hz = [1.0]"))
+    (out / "summary.json").unlink(missing_ok=True)
+    assert main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{study}: identification.band_hz must be" in err, err

@@ -16,7 +16,7 @@ from acs import synthesize
 from identification import load_model
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
-from runs.study import StudyConfig
+from runs.study import folder_study
 from runs.validation import save_synthesis, validate, verdict
 from tomlconfig import ConfigError
 
@@ -83,7 +83,10 @@ def execute(args: argparse.Namespace) -> int:
     FileNotFoundError: ... is not a run folder (no study.toml)
     """
     folder = RunFolder(args.run_dir)
-    study = StudyConfig.from_toml_text(folder.study_text(), source=str(folder.path / "study.toml"))
+    study = folder_study(folder.study_text(), folder.path / "study.toml")
+    if study is None:
+        raise ConfigError("", f"{folder.path} is a 'satid identify' folder (its study.toml has "
+                          "no plant): 'satid synthesize' needs a campaign's run folder")
     if study.run.plant != "spacecraft":
         raise ConfigError("run.plant", "must be 'spacecraft' for 'satid synthesize' (the "
                           f"testbed's wheel is speed-commanded), got {study.run.plant!r}")

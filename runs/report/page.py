@@ -41,6 +41,7 @@ from identification.settings import CampaignSettings
 from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
+from runs.study import folder_study
 
 __all__ = ["DPI", "RunContents", "embedded_png", "read_run", "write_report"]
 
@@ -119,6 +120,7 @@ def read_run(run_dir: str | Path) -> RunContents:
     """
     folder = RunFolder(run_dir)
     study_text = folder.study_text()
+    folder_study(study_text, folder.path / "study.toml")
     iterations = folder.iterations()
     if not iterations:
         raise ValueError(f"run folder {folder.path} holds no iteration yet; nothing to report")
