@@ -8,12 +8,13 @@ gives ``P = lambda (Psi^T Psi)^-1``.
 
 The predictor's denominator C must keep its roots inside the unit circle; its optimum can
 lie on the circle (an over-differenced output: the noise then has a zero at z = 1). A trial
-that leaves the disc is reflected into it (``1/conj r``, as MATLAB does) or clipped to the
-limit radius ``MAX_ROOT_RADIUS``, whichever has the lower cost, so the search reaches the
-limit instead of bouncing off it; a root at the limit is a bound the search holds, so the
-step is taken with the radius of such a root fixed to first order whenever the free step
-would push it outward (an equality-constrained Gauss-Newton step), and the convergence
-test is that of this constrained step (the KKT point on the bound).
+that leaves the disc is reflected into it (``1/conj r``, as MATLAB does); a root just
+outside (radius <= 1.01) is also tried clipped to the limit radius ``MAX_ROOT_RADIUS`` and
+the lower cost wins, so the search reaches the limit instead of bouncing off it (clipping a
+root from far outside would trap the search on the circle). A root at the limit is a bound
+the search holds: the step is taken with the radius of such a root fixed to first order
+whenever the free step would push it outward (an equality-constrained Gauss-Newton step),
+and the convergence test is that of this constrained step (the KKT point on the bound).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ __all__ = ["MAX_ROOT_RADIUS", "Criterion", "covariance", "inside_unit_circle", "
 
 MAX_ROOT_RADIUS = 1.0 - 1e-6
 """Largest root radius :func:`inside_unit_circle` leaves in a predictor's denominator."""
+
+_BOUNCE = 1.01
+"""Radius up to which a root outside the circle is also tried clipped to the limit."""
 
 _AT_LIMIT = 1.0 - 2e-6
 """Root radius from which a root counts as held at the limit."""
@@ -76,14 +80,15 @@ def inside_unit_circle(coefficients: np.ndarray, reflect: bool = True) -> np.nda
     """Monic ``[1, p1..pn]`` with roots outside reflected in (``1/conj r``) and clipped.
 
     Roots are kept at radius <= ``MAX_ROOT_RADIUS``; the array is returned unchanged (same
-    object) when every root already is. ``reflect=False`` clips the roots beyond the limit
-    to it (same angle) instead of reflecting them.
+    object) when every root already is. ``reflect=False`` clips the roots just beyond the
+    circle (radius up to ``_BOUNCE``, whose reflection would bounce off the circle) to the
+    limit (same angle) instead of reflecting them; roots farther out are reflected still.
 
     Examples
     --------
     >>> inside_unit_circle(np.array([1.0, -2.0])).tolist()
     [1.0, -0.5]
-    >>> inside_unit_circle(np.array([1.0, -2.0]), reflect=False).tolist()
+    >>> inside_unit_circle(np.array([1.0, -1.001]), reflect=False).tolist()
     [1.0, -0.999999]
     """
     if coefficients.size < 2:
@@ -92,9 +97,9 @@ def inside_unit_circle(coefficients: np.ndarray, reflect: bool = True) -> np.nda
     radius = np.abs(roots)
     if np.all(radius < MAX_ROOT_RADIUS):
         return coefficients
-    if reflect:
-        roots = np.where(radius > 1.0, 1.0 / np.conj(roots), roots)
-        radius = np.abs(roots)
+    outside = radius > (_BOUNCE if not reflect else 1.0)
+    roots = np.where(outside, 1.0 / np.conj(roots), roots)
+    radius = np.abs(roots)
     roots = np.where(radius > MAX_ROOT_RADIUS, roots * (MAX_ROOT_RADIUS / radius), roots)
     return np.real(np.poly(roots))
 
@@ -282,8 +287,8 @@ def _trial(criterion: Criterion, theta: np.ndarray
            ) -> tuple[np.ndarray, list[np.ndarray], float] | None:
     """The stabilised trial parameters with their errors and cost (None if not finite).
 
-    A trial whose denominator left the disc is tried both reflected and clipped to the
-    limit; the one with the lower cost is returned.
+    A trial whose denominator left the disc is tried both reflected and with the roots just
+    outside clipped to the limit; the one with the lower cost is returned.
     """
     if not np.all(np.isfinite(theta)):
         return None

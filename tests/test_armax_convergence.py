@@ -56,7 +56,7 @@ def test_a_noise_zero_near_the_unit_circle_no_longer_stalls():
     reference = least_squares(lambda t: np.concatenate(_errors([data], (2, 2, 1, 1), t)), start,
                               method="lm", x_scale="jac")
     ours = sum(float(e @ e) for e in _errors([data], (2, 2, 1, 1), model.parameters))
-    assert ours <= 2.0 * reference.cost * (1 + 1e-9)
+    assert ours <= 2.0 * reference.cost * (1 + 1e-6)  # as the MINPACK test above
 
 
 def test_a_noise_zero_on_the_unit_circle_converges_to_the_constrained_optimum():
