@@ -19,9 +19,9 @@ The gradient ``Psi = -de/dtheta`` with ``L = D (1 - q^-1)^i / C`` (``w = y - x``
 
 Start (as MATLAB's ``bj``: the plant first, then the noise model of its output error): the
 plant from the Hannan-Rissanen estimate of an ARMAX model with ``na = nf`` (its A as F, its
-B as B), refined by whitened Steiglitz-McBride iterations (:func:`_refined_plant`); the noise
-model from a Hannan-Rissanen ARMA(nd, nc) fit of the plant's output error ``y - B/F u``
-(differenced with the integrator). C is kept inside the unit circle (the predictor's
+B as B), for BJ refined by whitened Steiglitz-McBride iterations (:func:`_refined_plant`);
+the noise model from a Hannan-Rissanen ARMA(nd, nc) fit of the plant's output error
+``y - B/F u`` (differenced with the integrator). C is kept inside the unit circle (the predictor's
 stability, see :mod:`identification.pem`); F is not constrained (an unstable plant only
 costs what its simulation costs, and is reported by ``is_stable``).
 
@@ -337,8 +337,10 @@ def _initial_estimate(experiments: list[Experiment], template: Polynomials, size
     nb, nf, nk = sizes["nb"], sizes["nf"], sizes["nk"]
     plant = fit_armax(experiments, nf, nb, nf, nk, max_iterations=0)
     f = inside_unit_circle(plant.a)  # an unstable start would make the simulation diverge
-    p = _refined_plant(experiments, template._replace(b=plant.b, f=f))
+    p = template._replace(b=plant.b, f=f)
     noise = np.zeros(sizes["nc"] + sizes["nd"])
+    if noise.size or template.integrator:  # BJ, whose criterion whitens the output error
+        p = _refined_plant(experiments, p)
     if noise.size:
         noise = _arma_start(experiments, p, sizes["nd"], sizes["nc"])
     cut = template.slices()
@@ -359,7 +361,9 @@ def _refined_plant(experiments: list[Experiment], p: Polynomials) -> Polynomials
     of the plant when ``L`` whitens the noise (Steiglitz and McBride 1965; Ljung 1999, sec.
     10.4). It brings the lightly damped poles the search would otherwise reach slowly (an
     ARMAX start lumps ``F`` with the noise poles) for the cost of a few filters per
-    refinement. The refined plant is kept only if its output error is smaller.
+    refinement. The refined plant is kept only if its output error is smaller. Used for BJ
+    only: its fixed point approximates the plant of the whitened (BJ) criterion, not OE's
+    (on the robot-arm record it led OE(4) to a local minimum of 2.4 times the cost).
     """
     nb, nf, nk = p.sizes[1], p.sizes[4], p.nk
     lag = nf + nb + nk + _WHITENING_ORDER
