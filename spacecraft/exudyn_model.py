@@ -21,6 +21,8 @@ import io
 import signal
 import sys
 import threading
+import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
@@ -29,8 +31,9 @@ import numpy as np
 
 from spacecraft.tree import TreeLayout
 
-__all__ = ["DeferredInterrupt", "PeriodStart", "TreeSystem", "build_tree_system", "exudyn_module",
-           "recorded_steps", "solve_periods", "solver_settings"]
+__all__ = ["DeadlineExpiredError", "DeferredInterrupt", "PeriodStart", "TreeSystem",
+           "build_tree_system", "deadline", "exudyn_module", "recorded_steps", "solve_periods",
+           "solver_settings"]
 
 
 @functools.cache
@@ -232,6 +235,50 @@ class DeferredInterrupt:
             raise KeyboardInterrupt from None
 
 
+class DeadlineExpiredError(Exception):
+    """This thread's :func:`deadline` passed while an Exudyn solve ran (it was stopped)."""
+
+
+_DEADLINE = threading.local()
+
+
+@contextlib.contextmanager
+def deadline(seconds: float) -> Iterator[None]:
+    """Stop every Exudyn solve of this thread once ``seconds`` have passed.
+
+    The cooperative twin of a held Ctrl-C for threads that no signal reaches (a Dask worker
+    runs its tasks in threads): :class:`PeriodStart` looks at the deadline before every
+    integration step and stops the solver there; :func:`solve_periods` then raises
+    :class:`DeadlineExpiredError`.  Nested deadlines keep the earliest one.
+
+    Examples
+    --------
+    >>> from spacecraft.config import SpacecraftConfig
+    >>> from spacecraft.tree import tree_layout
+    >>> class Idle(PeriodStart):
+    ...     def start_period(self, mbs, step):
+    ...         pass
+    >>> system = build_tree_system(tree_layout(SpacecraftConfig()), record=False)
+    >>> with deadline(0.0):
+    ...     solve_periods(system.mbs, Idle(substeps=2), 8, 0.025)
+    Traceback (most recent call last):
+    ...
+    spacecraft.exudyn_model.DeadlineExpiredError: deadline passed at integration step 0
+    """
+    previous = getattr(_DEADLINE, "at", None)
+    at = time.monotonic() + seconds
+    _DEADLINE.at = at if previous is None else min(at, previous)
+    try:
+        yield
+    finally:
+        _DEADLINE.at = previous
+
+
+def _expired() -> bool:
+    at = getattr(_DEADLINE, "at", None)
+    return at is not None and time.monotonic() >= at
+
+
 class PeriodStart:
     """Pre-step user function that acts once, at the first integration step of each period.
 
@@ -239,7 +286,8 @@ class PeriodStart:
     period, :meth:`start_period` runs at steps 0, ``substeps``, ``2 substeps``, ... (counted
     by calls, since the time Exudyn passes is the end of the coming step).  An exception there
     is kept in :attr:`error` and stops the solver; the caller raises it after the solve.  So
-    does a Ctrl-C held back by :attr:`interrupt` (set by :func:`solve_periods`).
+    does a Ctrl-C held back by :attr:`interrupt` (set by :func:`solve_periods`), and the
+    passing of the thread's :func:`deadline`.
     :meth:`within_period` runs before every other step (for a sensor that samples the state
     between period starts); its errors are kept the same way.
 
@@ -263,6 +311,9 @@ class PeriodStart:
     def __call__(self, mbs: Any, t: float) -> bool:
         if self.interrupt is not None and self.interrupt.pending:
             self.error = KeyboardInterrupt()
+            return False
+        if _expired():
+            self.error = DeadlineExpiredError(f"deadline passed at integration step {self.step}")
             return False
         step = self.step
         self.step += 1

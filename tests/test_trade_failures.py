@@ -8,10 +8,13 @@ import signal
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 
+import pytest
+
 from runs.cli import main
 from runs.study import StudyConfig
 from runs.trade.execution import run_point
-from runs.trade.run import _run_tasks
+from runs.trade.run import _run_tasks, run_trade
+from runs.trade.spec import parse_spec
 from runs.trade.table import TradeTable
 
 COLUMNS = ["id", "point", "seed", "status", "reason", "wall_seconds"]
@@ -61,3 +64,22 @@ def test_a_bad_point_timeout_is_refused_before_anything_is_written(tmp_path, cap
     assert "--point-timeout must be a finite number of seconds > 0, got -1.0" in (
         capsys.readouterr().err)
     assert not out.exists()
+
+
+def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
+    """Before: the alarm only works in a main thread, so a Dask worker's point ran on."""
+    distributed = pytest.importorskip("dask.distributed")
+    spec = parse_spec({"overrides": {"identification.white_noise_duration": 60.0,
+                                     "identification.max_iterations": 1},
+                       "axis": [{"path": "spacecraft.substeps", "values": [1, 400]}]})
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        result = run_trade(spec, tmp_path, executor=client.get_executor(pure=False),
+                           point_timeout=3.0)
+    rows = {r["spacecraft.substeps"]: r for r in result.rows}
+    slow, fast = rows["400"], rows["1"]
+    assert slow["status"] == "failed" and slow["reason"].startswith("timed out after 3 s")
+    assert float(slow["wall_seconds"]) < 30.0  # stopped: its whole campaign takes minutes
+    assert fast["status"] == "ok" and fast["iterations"] == "1"

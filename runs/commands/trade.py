@@ -82,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write each point's figures and report.html (slower)")
     parser.add_argument("--point-timeout", type=float, metavar="S",
                         help="stop a point's campaign after S seconds and record it as failed "
-                             "(local workers)")
+                             "(local workers and Dask)")
 
 
 def execute(args: argparse.Namespace) -> int:

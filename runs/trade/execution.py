@@ -28,6 +28,7 @@ from identification import CampaignResult
 from runs.campaign import run_study
 from runs.study import StudyConfig
 from runs.trade.spec import apply_values
+from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
 __all__ = ["PointTimeoutError", "check_workers", "dask_executor", "default_workers",
            "failed_row", "local_executor", "point_row", "run_point"]
@@ -53,14 +54,27 @@ def failed_row(task: dict[str, Any], reason: str) -> dict[str, Any]:
 
 @contextmanager
 def _deadline(seconds: float | None) -> Iterator[None]:
-    """Raise PointTimeoutError in this (main) thread after ``seconds``; a no-op elsewhere.
+    """Raise PointTimeoutError in this thread after ``seconds`` (None: no limit).
 
-    The alarm acts like a Ctrl-C (whatever SIGINT handler is in force: inside an Exudyn
-    solve the interrupt is held until the solver returns, see
-    :class:`spacecraft.exudyn_model.DeferredInterrupt`), then becomes the timeout.
+    In a process's main thread (a local worker) the alarm acts like a Ctrl-C (whatever SIGINT
+    handler is in force: inside an Exudyn solve the interrupt is held until the solver
+    returns, see :class:`spacecraft.exudyn_model.DeferredInterrupt`), then becomes the
+    timeout.  No signal reaches another thread (a Dask worker runs its tasks in threads):
+    there the deadline is cooperative (:func:`spacecraft.exudyn_model.deadline`), checked
+    before every integration step of every experiment; a campaign stops at the first step
+    after it.
     """
-    if seconds is None or threading.current_thread() is not threading.main_thread():
+    if seconds is None:
         yield
+        return
+    message = (f"timed out after {seconds:g} s (--point-timeout); its run folder keeps what "
+               "it measured")
+    if threading.current_thread() is not threading.main_thread():
+        try:
+            with deadline(seconds):
+                yield
+        except DeadlineExpiredError:
+            raise PointTimeoutError(message) from None
         return
     expired: list[bool] = []
 
@@ -78,8 +92,7 @@ def _deadline(seconds: float | None) -> Iterator[None]:
     except KeyboardInterrupt:
         if not expired:
             raise
-        raise PointTimeoutError(f"timed out after {seconds:g} s (--point-timeout); its run "
-                                "folder keeps what it measured") from None
+        raise PointTimeoutError(message) from None
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
@@ -93,8 +106,9 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
     task : dict
         ``id``, ``point``, ``seed``, ``study`` (a study dict), ``values`` (list of
         ``[path, value]``), ``folder`` (the point's run folder), ``report`` (bool) and
-        optionally ``timeout`` (seconds, or None; enforced when the point runs in a process's
-        main thread, as in a local worker).
+        optionally ``timeout`` (seconds, or None; in a local worker's main thread by an
+        alarm, in any other thread, e.g. a Dask worker's, at the next integration step:
+        :func:`_deadline`).
 
     Returns
     -------

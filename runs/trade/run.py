@@ -141,7 +141,8 @@ def run_trade(
         Write each point's figures and ``report.html`` (slower).
     point_timeout : float, optional
         Seconds a point's campaign may take before it is stopped and recorded as a failed row
-        (its run folder keeps what it measured); enforced in local worker processes.
+        (its run folder keeps what it measured); enforced in local worker processes and on
+        Dask workers alike.
     on_row : callable, optional
         Called with each new row as it is written; an exception from it stops the trade
         (already written rows stay, so a rerun resumes).  On a stop or an interrupt the points
