@@ -15,6 +15,7 @@ from identification import Experiment
 from identification.excitation import Excitation
 from identification.loop import State, design_excitation, run_campaign
 from identification.settings import CampaignSettings, SettingError
+from identification.structures import model_notes
 
 DT = 0.05
 F_ZERO, F_POLE = 0.8, 1.2
@@ -114,12 +115,18 @@ def test_excitation_that_takes_the_wheel_across_zero_is_flagged_before_it_runs()
 
 
 def test_threshold_stops_the_campaign_early():
-    """A loose threshold is met after the first experiment, so no second one is run."""
+    """A loose threshold is met after the first experiment, so no second one is run.
+
+    Its model holds a root of C on the unit circle (white noise on the integrating plant:
+    C = A, with A's root at z = 1): the note is among the warnings but does not block.
+    """
     plant = LinearPlant(seed=2)
     result = run_campaign(plant, _settings(threshold_db=-3.0))
     assert result.reached_threshold
     assert plant.calls == len(result.iterations) == 1
     assert result.iterations[0].max_weighted_db <= -3.0
+    notes = model_notes(result.iterations[0].model)
+    assert notes and set(notes) <= set(result.iterations[0].warnings)
 
 
 def test_dwell_experiments_target_the_worst_band():
