@@ -181,3 +181,28 @@ def test_a_noise_reply_is_moved_aside_with_its_reason(tmp_path, spacecraft_repli
     write_measurement(rig.measurement_path(profile.iteration), profile, np.cumsum(y),
                       np.zeros(len(y)))
     np.testing.assert_allclose(rig.run(excitation).y, y, rtol=1e-9, atol=1e-15)
+
+
+def test_the_predicted_response_agrees_with_the_exact_time_domain_response():
+    """predicted_response (FFT of the model, zero-padded) against sampled_output (state space).
+
+    Seen: in-band error 0.3 % (white, dwell) and 3 % (log chirp, whose sweep ends at the band's
+    edges where the prediction is cut), gain ratio within 7e-4 of 1.
+    """
+    from runs.experimenters.plausibility import predicted_response
+    from runs.experimenters.truth import sampled_output
+    from spacecraft import linear_model
+    plant = linear_model(SPACECRAFT.spacecraft)
+    for excitation in _profiles(SPACECRAFT, 3):
+        exact = sampled_output(plant, SPACECRAFT.gyro, excitation.dt, excitation.u)
+        check = _check(SPACECRAFT, excitation, exact)
+        assert abs(check.gain_ratio - 1.0) < 0.005 and check.correlation > 0.999
+        assert check.p_value < 1e-12
+        predicted = predicted_response(excitation.u, excitation.dt, excitation.band_hz,
+                                       SPACECRAFT_MODEL)
+        spectrum = np.fft.rfft(exact - predicted)
+        f = np.fft.rfftfreq(exact.size, excitation.dt)
+        low, high = excitation.band_hz
+        inside = (f >= low) & (f <= high)
+        assert np.sqrt(np.mean(np.abs(spectrum[inside]) ** 2)) < 0.05 * np.sqrt(
+            np.mean(np.abs(np.fft.rfft(exact)[inside]) ** 2))
