@@ -173,11 +173,22 @@ def joseph_update(P: np.ndarray, S: np.ndarray, cross: np.ndarray
     >>> float(gain[0, 0]), float(posterior[0, 0]), float(posterior[3, 3])
     (0.5, 0.5, 1.0)
     """
-    cross_t = cross.swapaxes(-1, -2)
-    gain = np.linalg.solve(S, cross_t).swapaxes(-1, -2)  # S is symmetric
-    shared = gain @ cross_t
+    gain = cross @ _inverse(S)
+    shared = gain @ cross.swapaxes(-1, -2)
     P = P - shared - shared.swapaxes(-1, -2) + gain @ S @ gain.swapaxes(-1, -2)
     return gain, 0.5 * (P + P.swapaxes(-1, -2))
+
+
+def _inverse(S: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric 3 x 3 by its cofactors in plain floats (a stack: by numpy)."""
+    if S.ndim > 2:
+        return np.linalg.inv(S)
+    (a, b, c), (_, e, f), (_, _, i) = S.tolist()
+    m00, m01, m02 = e * i - f * f, c * f - b * i, b * f - c * e
+    m11, m12, m22 = a * i - c * c, b * c - a * f, a * e - b * b
+    det = a * m00 + b * m01 + c * m02
+    return np.array([[m00 / det, m01 / det, m02 / det], [m01 / det, m11 / det, m12 / det],
+                     [m02 / det, m12 / det, m22 / det]])
 
 
 @dataclass(frozen=True)

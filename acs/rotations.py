@@ -21,8 +21,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["Quaternion", "check_rotation", "matrix_from_quaternion", "multiply",
-           "quaternion_from_matrix", "quaternion_from_vector", "rotation_vector",
+__all__ = ["Quaternion", "check_rotation", "matrices_from_quaternions", "matrix_from_quaternion",
+           "multiply", "quaternion_from_matrix", "quaternion_from_vector", "rotation_vector",
            "rotation_vectors"]
 
 Quaternion = tuple[float, float, float, float]
@@ -94,6 +94,25 @@ def matrix_from_quaternion(q: Quaternion) -> np.ndarray:
         [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
         [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
         [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+def matrices_from_quaternions(quaternions: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4): :func:`matrix_from_quaternion`
+    of each, as arrays (the same operations, so the same numbers).
+
+    Examples
+    --------
+    >>> q = quaternion_from_vector((0.1, -0.2, 0.3))
+    >>> bool(np.array_equal(matrices_from_quaternions(np.array([q]))[0],
+    ...                     matrix_from_quaternion(q)))
+    True
+    """
+    x, y, z, w = np.asarray(quaternions, dtype=float).reshape(-1, 4).T
+    return np.stack([
+        1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
+        2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
+        2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        axis=-1).reshape(-1, 3, 3)
 
 
 def quaternion_from_matrix(matrix: np.ndarray) -> Quaternion:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -40,7 +41,8 @@ from acs.rotations import (
 )
 from tomlconfig import ConfigError, TomlConfig, check_fields, setting
 
-__all__ = ["ARCSEC", "StarTracker", "StarTrackerConfig", "StarTrackerSamples", "sensor_frame"]
+__all__ = ["ARCSEC", "Fix", "StarTracker", "StarTrackerConfig", "StarTrackerSamples",
+           "sensor_frame"]
 
 ARCSEC = math.pi / 180.0 / 3600.0
 """One arcsecond [rad]."""
@@ -131,6 +133,16 @@ def sensor_frame(boresight: tuple[float, ...]) -> np.ndarray:
     return np.column_stack([first, np.cross(axis, first), axis])
 
 
+class Fix(NamedTuple):
+    """One star tracker fix: time tag [s], measured attitude (3, 3), its covariance (3, 3)
+    [rad^2] (shared, read-only) and arrival time [s]."""
+
+    t: float
+    attitude: np.ndarray
+    covariance: np.ndarray
+    arrival: float
+
+
 @dataclass(frozen=True, eq=False)
 class StarTrackerSamples:
     """Star tracker fixes.
@@ -192,6 +204,7 @@ class StarTracker:
         cross = config.cross_boresight_arcsec * ARCSEC
         self._sd = (cross, cross, config.about_boresight_arcsec * ARCSEC)
         self._covariance = config.noise_covariance
+        self._covariance.flags.writeable = False  # shared by every fix
         self._interval = 1.0 / config.update_rate_hz
         self._slot = 0
         self._last_time: float | None = None
@@ -235,21 +248,49 @@ class StarTracker:
         if stamps and any(b <= a for a, b in zip([self._previous_truth, *stamps[:-1]], stamps,
                                                  strict=True)):
             raise ValueError("t must increase, also from one call to the next")
-        tags, measured = [], []
-        for index, time in enumerate(stamps):
-            if time >= self.next_time - _SLOT_TOLERANCE:
-                # the slots passed up to this time are used by this one fix
-                self._slot = math.floor((time + _SLOT_TOLERANCE) / self._interval) + 1
-                fix = self._fix(time, rotations[index], self.rng.standard_normal(6).tolist())
-                if fix is not None:
-                    tags.append(time)
-                    measured.append(fix)
+        taken = [fix for fix in (self._take(time, rotations[index])
+                                 for index, time in enumerate(stamps)) if fix is not None]
         if stamps:
             self._previous_truth = stamps[-1]
-        arrays = np.array(tags), np.array(measured).reshape(len(tags), 3, 3)
-        return StarTrackerSamples(arrays[0], arrays[1],
-                                  np.repeat(self._covariance[None], len(tags), axis=0),
-                                  arrays[0] + self.config.latency_s)
+        tags = np.array([fix.t for fix in taken])
+        return StarTrackerSamples(tags, np.array([fix.attitude for fix in taken]).reshape(
+            len(taken), 3, 3), np.repeat(self._covariance[None], len(taken), axis=0),
+            tags + self.config.latency_s)
+
+    def take(self, t: float, attitude: np.ndarray) -> Fix | None:
+        """:meth:`measure` for one truth sample (a loop stepping the tracker): its fix or None.
+
+        Examples
+        --------
+        >>> tracker = StarTracker(StarTrackerConfig(), np.random.default_rng(0))
+        >>> tracker.take(0.0, np.eye(3)).arrival, tracker.take(0.05, np.eye(3))
+        (0.1, None)
+
+        Raises
+        ------
+        ValueError
+            As :meth:`measure`.
+        """
+        time = float(t)
+        rotation = np.asarray(attitude, dtype=float)
+        if rotation.shape != (3, 3):
+            raise ValueError(f"attitude must be (3, 3), got {rotation.shape}")
+        if not (math.isfinite(time) and math.isfinite(sum(rotation.ravel().tolist()))):
+            raise ValueError("t and attitude must be finite")
+        if time <= self._previous_truth:
+            raise ValueError("t must increase, also from one call to the next")
+        self._previous_truth = time
+        return self._take(time, rotation)
+
+    def _take(self, time: float, rotation: np.ndarray) -> Fix | None:
+        """The fix of the slot due at ``time``, if one is (and not blinded)."""
+        if time < self.next_time - _SLOT_TOLERANCE:
+            return None
+        # the slots passed up to this time are used by this one fix
+        self._slot = math.floor((time + _SLOT_TOLERANCE) / self._interval) + 1
+        fix = self._fix(time, rotation, self.rng.standard_normal(6).tolist())
+        return None if fix is None else Fix(time, fix, self._covariance,
+                                            time + self.config.latency_s)
 
     def _fix(self, time: float, rotation: np.ndarray, draw: list[float]) -> np.ndarray | None:
         """The fix of a slot taken at ``time`` from six standard normal draws (white noise,

@@ -164,6 +164,18 @@ class GyroStream:
             For non-finite samples or samples of the wrong shape, more samples than the
             ``outputs`` need, or a rate within 1 deg/s of the gyro's range.
         """
+        out = self.step(rate)
+        return np.array(out).reshape(len(out), 3)
+
+    def step(self, rate: np.ndarray) -> list[list[float]]:
+        """:meth:`measure` returning the outputs as lists of 3 plain floats (a loop's step).
+
+        Examples
+        --------
+        >>> stream = GyroStream(GyroConfig(preset="ideal"), np.random.default_rng(0), 0.025, 2)
+        >>> stream.step(np.zeros((3, 3)))
+        [[0.0, 0.0, 0.0]]
+        """
         samples = np.asarray(rate, dtype=float)
         if samples.ndim != 2 or samples.shape[1] != 3:
             raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "
@@ -189,7 +201,7 @@ class GyroStream:
         if spent > 0:
             del self._recent[:spent]
             self._first += spent
-        return np.array(out).reshape(len(out), 3)
+        return out
 
     def _output(self, m: int) -> list[float]:
         """Output ``m`` from the inputs it spans (all received), in plain floats."""

@@ -39,12 +39,15 @@ import numpy as np
 from acs import Mekf, StarTracker, StarTrackerConfig
 from acs.rotations import (
     check_rotation,
+    matrices_from_quaternions,
     matrix_from_quaternion,
     multiply,
+    quaternion_from_matrix,
     quaternion_from_vector,
     rotation_vectors,
 )
 from acs.sensor_delay import carried_covariance, carry_rate
+from acs.star_tracker import Fix
 from gyro import Gyro, GyroConfig, noise_densities
 from gyro.stream import GyroStream
 from identification import Excitation
@@ -263,7 +266,9 @@ class _MekfLoop(_TruthLoop):
         self.delta: list[list[float]] = []
         self.carried: list[tuple[float, float, float]] = []
         self.previous_rate: list[float] | None = None
-        self.pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
+        self.pending: list[Fix] = []
+        self.target: np.ndarray | None = None
+        self.target_inverse = (0.0, 0.0, 0.0, 1.0)
 
     def monitor(self, step: int, rate: np.ndarray) -> None:
         if step == 0:  # one period of rest before t = 0 gives the gyro's sample at t = 0
@@ -272,32 +277,39 @@ class _MekfLoop(_TruthLoop):
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         t = period * self.period
-        delta = self.gyro.measure(self.rates)[0].tolist()
+        delta = self.gyro.step(self.rates)[0]
         self.rates.clear()
         self.delta.append(delta)
         mekf = self.mekf
         mekf.propagate(delta, self.period)
         if t >= self.tracker.next_time - 1e-9:
-            fixes = self.tracker.measure(np.array([t]), attitude[None])
-            self.pending.extend(zip(fixes.arrival.tolist(), fixes.t.tolist(), fixes.attitude,
-                                    fixes.covariance, strict=True))
-        while self.pending and self.pending[0][0] <= t + 1e-9 \
-                and self.pending[0][1] <= mekf.t + 1e-9:
-            _, tag, fix, noise = self.pending.pop(0)
-            mekf.update(fix, noise, tag)
+            fix = self.tracker.take(t, attitude)
+            if fix is not None:
+                self.pending.append(fix)
+        pending = self.pending
+        while pending and pending[0].arrival <= t + 1e-9 and pending[0].t <= mekf.t + 1e-9:
+            fix = pending.pop(0)
+            mekf.update(fix.attitude, fix.covariance, fix.t)
         bias = mekf.bias
         mean_rate = [d / self.period - b for d, b in zip(delta, bias.tolist(), strict=True)]
         carried = carry_rate(mean_rate, self.previous_rate or mean_rate, self.period, self.delay)
         self.previous_rate = mean_rate
         self.carried.append(carried)
-        estimate = matrix_from_quaternion(multiply(mekf.quaternion, quaternion_from_vector(
-            [w * self.delay for w in carried])))
+        estimate = multiply(mekf.quaternion, quaternion_from_vector(
+            [w * self.delay for w in carried]))
         target = self.reference(t)
+        if target is not self.target:  # a fixed reference is the same array every period
+            self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
         measured_rate = np.array(mean_rate)
         self._record(attitude, rate, estimate, measured_rate, bias, mekf.covariance, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
-            period, target.T @ estimate, measured_rate)]
+            period, matrix_from_quaternion(multiply(self.target_inverse, estimate)),
+            measured_rate)]
         return applied
+
+
+def _inverse(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    return (-q[0], -q[1], -q[2], q[3])
 
 
 def filter_noise(gyro: GyroConfig) -> tuple[float, float]:
@@ -476,6 +488,8 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
                          plant.config.substeps)
         result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
         delta = np.array(loop.delta)
+        loop.log.estimated_attitude = matrices_from_quaternions(
+            np.array(loop.log.estimated_attitude))
         loop.log.covariance = carried_covariance(
             np.array(loop.log.covariance), np.array(loop.carried),
             np.array(loop.log.estimated_rate), period, stream.delay, arw, rrw)
