@@ -14,8 +14,10 @@ three campaigns of the seed pooled (some 11 000 s) plus a tenth of the measured 
 the noise level scaled back (:func:`reference_model`).  At that model and with the study's
 noise, :func:`identification.input_design.experiment_time_bound` gives, to first order, the
 least time any input within the torque limit needs to bring the white noise and chirp data
-to the threshold; adding their 360 s gives the least total experiment time any design can
-have, to compare with a third of the adaptive heuristic's.
+to the threshold with energy in the band (as every design here has); adding their 360 s gives
+the least total experiment time of any such design, to compare with a third of the adaptive
+heuristic's.  The same programme with candidates also outside the band is printed too; there
+the model is extrapolated and the value depends on the candidate grid (see the note).
 
 Targets (issue 13): on the harder study the optimal design reaches -20 dB with at most a third
 of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
@@ -121,11 +123,16 @@ def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, s
     weight = band_weighting(f, settings.band_hz, settings.rolloff_decades)
     target = np.where((f >= low) & (f <= high), settings.threshold_db - weight, np.nan)
     bound = experiment_time_bound(model, prior, rate, settings, f, target)
+    wide = experiment_time_bound(model, prior, rate, settings, f, target,
+                                 span_hz=(low / 30.0, 0.95 * 0.5 / settings.dt))
     zeros = ", ".join(f"{m.frequency_hz:.4f} Hz / {m.damping:.4f}" for m in model.modes()
                       if m.kind == "zero" and low <= m.frequency_hz <= high)
+    first_seconds = sum(e.duration for e in first)
     reference = (f"truth fitted on {sum(e.duration for e in pooled):.0f} s of pooled inputs, "
-                 f"in-band zeros {zeros}")
-    return bound + sum(e.duration for e in first), reference
+                 f"in-band zeros {zeros}; with energy also outside the band, "
+                 f"{low / 30.0:.4g}-{0.95 * 0.5 / settings.dt:.3g} Hz: "
+                 f"{wide + first_seconds:.0f} s")
+    return bound + first_seconds, reference
 
 
 def main(seeds: range, names: list[str], designs: list[str]) -> int:
@@ -157,8 +164,8 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
             if name == "harder":
                 least, reference = time_bound(study(name, seed, "optimal"), pooled, pooled[:2])
                 bounds.setdefault(name, []).append(least)
-                print(f"{name:>7} {'bound':>8} {seed:4d}: any design needs >= {least:.0f} s of "
-                      f"experiment (first order; {reference})",
+                print(f"{name:>7} {'bound':>8} {seed:4d}: any in-band design needs >= "
+                      f"{least:.0f} s of experiment (first order; {reference})",
                       flush=True)
     print("\nmeans over seeds")
     print(f"{'study':>7} {'design':>8} {'reached':>7} {'iter':>5} {'exp. s':>7} {'max dB':>7} "
@@ -183,10 +190,11 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
                   f"{seconds / adaptive:.3f} (target <= 0.333), modes < 0.5 % {modes}"
                   f"{'' if ok else '  MISSED TARGET'}")
             least = float(np.mean(bounds[name]))
-            verdict = ("  (a third of the adaptive time is below it: infeasible for every design)"
+            verdict = ("  (a third of the adaptive time is below it: infeasible in band)"
                        if least > adaptive / 3 else "")
-            print(f"harder: lower bound for any design {least:.0f} s = {least / adaptive:.3f} of "
-                  f"the adaptive time; optimal / bound {seconds / least:.2f}{verdict}")
+            print(f"harder: lower bound for any in-band design {least:.0f} s = "
+                  f"{least / adaptive:.3f} of the adaptive time; optimal / bound "
+                  f"{seconds / least:.2f}{verdict}")
         else:
             heuristic = min(fixed, adaptive)
             ok = reached and seconds <= heuristic

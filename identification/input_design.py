@@ -51,7 +51,7 @@ import numpy as np
 from scipy import optimize
 
 from identification.data import Experiment
-from identification.excitation import MIN_PERIODS, Excitation, SpeedLimits
+from identification.excitation import MIN_PERIODS, ActuatorLimits, Excitation, SpeedLimits
 from identification.model import ArmaxModel
 from identification.predictor import gradient_rows
 from identification.settings import CampaignSettings
@@ -304,16 +304,21 @@ def experiment_time_bound(
     settings: CampaignSettings,
     f_hz: np.ndarray,
     target_db: np.ndarray,
+    span_hz: tuple[float, float] | None = None,
 ) -> float:
-    """Least experiment time [s] in which *any* input within the peak limit meets ``target_db``.
+    """Least experiment time [s] in which *any* input within the peak limits meets ``target_db``.
 
-    To first order at ``model``: an input whose peak stays within the limit (the torque limit
-    for a torque command, the speed amplitude for a speed command) carries at most the peak
-    squared of energy per second, however it spreads it over frequency.  So the programme of
-    :func:`design_experiment` with that rate at every candidate (on a grid four times denser,
-    without the design margin), started from ``prior_information`` and with ``noise_rate`` per
-    sample, is a relaxation of every experiment design; the value of its last cutting-plane
-    linear programme is below the exact optimum (each cut under-estimates a convex ratio).
+    To first order at ``model``: an input whose peaks stay within the limits carries at most
+    the peak squared of energy per second, however it spreads it over frequency, and so does
+    its integral (the momentum) within the momentum limit (:func:`_peak_rates`).  So the
+    programme of :func:`design_experiment` with these limits instead of the tones' (on six
+    times as many candidates over ``span_hz``, without the design margin or a least
+    duration), started from ``prior_information`` and with ``noise_rate`` per sample, is a
+    relaxation of every experiment design whose input energy lies on those candidates; the
+    value of its last cutting-plane linear programme is below the exact optimum (each cut
+    under-estimates a convex ratio).  Over the band the value is a smooth function of the
+    candidates (the designs' own frequencies); far outside it, where the model is
+    extrapolated, narrow features can make it depend on where the candidates fall.
 
     Parameters
     ----------
@@ -327,6 +332,9 @@ def experiment_time_bound(
         Band, limits, ``dt``; ``max_experiment_duration`` is the longest time searched.
     f_hz, target_db : ndarray
         As for :func:`design_experiment`.
+    span_hz : (float, float), optional
+        Lowest and highest candidate [Hz]; default the band of interest (below 0.95 x
+        Nyquist), where :func:`design_experiment` puts its tones too.
 
     Returns
     -------
@@ -354,11 +362,30 @@ def experiment_time_bound(
     constrained = np.isfinite(target)
     problem = _Problem.build(model, (), settings, f[constrained], target[constrained],
                              info0=prior_information, noise_rate=noise_rate,
-                             candidates=4 * _CANDIDATES)
-    limits = settings.limits()
-    peak = limits.speed_amplitude if isinstance(limits, SpeedLimits) else limits.torque_limit
-    duration, _, feasible = problem.solve(np.full(problem.candidates.size, peak**2))
+                             candidates=6 * _CANDIDATES, span=span_hz)
+    rates = _peak_rates(problem.candidates, settings.limits())
+    duration, _, feasible = problem.solve(rates, shortest=0.0, tolerance=_TOLERANCE / 10.0)
     return duration if feasible else math.inf
+
+
+def _peak_rates(f: np.ndarray, limits: ActuatorLimits | SpeedLimits) -> np.ndarray:
+    """Energy per second at ``f`` each peak limit allows any signal, one row per limit.
+
+    A signal's mean square is at most its peak squared, and the energy at ``f`` of its
+    integral (the momentum) is the torque's over ``(2 pi f)^2``: so the energies ``x_k`` of a
+    torque within the torque, momentum and angle limits obey ``sum_k x_k / r_k <= T`` with
+    ``r = torque_limit^2``, ``(momentum_limit 2 pi f)^2``, ``(angle_limit J (2 pi f)^2)^2``
+    (a speed command: ``speed_amplitude^2`` and ``(torque_limit / (J_w 2 pi f))^2``).
+    """
+    omega = 2.0 * np.pi * f
+    if isinstance(limits, SpeedLimits):
+        rows = [np.full(f.size, limits.speed_amplitude**2),
+                (limits.torque_limit / (limits.wheel_inertia * omega)) ** 2]
+    else:
+        rows = [np.full(f.size, limits.torque_limit**2), (limits.momentum_limit * omega) ** 2]
+        if limits.angle_limit is not None:
+            rows.append((limits.angle_limit * limits.inertia * omega**2) ** 2)
+    return np.array(rows)
 
 
 @dataclass
@@ -379,9 +406,12 @@ class _Problem:
     def build(cls, model: ArmaxModel, experiments: Sequence[Experiment],
               settings: CampaignSettings, f: np.ndarray, limit_db: np.ndarray, *,
               info0: np.ndarray | None = None, noise_rate: np.ndarray | None = None,
-              candidates: int = _CANDIDATES) -> _Problem:
+              candidates: int = _CANDIDATES, span: tuple[float, float] | None = None
+              ) -> _Problem:
         low, high = settings.band_hz
         top = min(high, 0.95 * 0.5 / settings.dt)
+        if span is not None:
+            low, top = span
         modes = [m.frequency_hz for m in model.modes() if low <= m.frequency_hz <= top]
         grid = np.unique(np.concatenate((np.geomspace(low, top, candidates), modes)))
         limits = settings.limits()
@@ -413,39 +443,50 @@ class _Problem:
         gamma = self.gamma[:, None]
         return value / self.gamma, np.vstack((d_energy, d_time[None, :])).T / gamma
 
-    def solve(self, energy_rate: np.ndarray) -> tuple[float, np.ndarray, bool]:
+    def solve(self, energy_rate: np.ndarray, *, shortest: float | None = None,
+              tolerance: float = _TOLERANCE) -> tuple[float, np.ndarray, bool]:
         """Duration [s], seconds per candidate, and whether the target is met.
 
-        ``energy_rate`` is the energy one second at each candidate adds [unit^2].
+        ``energy_rate`` is the energy one second at each candidate adds [unit^2], or a
+        row of such rates for each of several limits that must all hold (the seconds at the
+        first row's rates, added over the candidates with the ratio of the rates, stay within
+        the duration for every row);
+        ``shortest`` the least duration [s] (default: MIN_PERIODS of the lowest candidate).
 
         Kelley's cutting-plane method: each ratio is convex in the variables, so its tangent
         planes bound it from below and the linear programme over the cuts so far (HiGHS) is a
-        relaxation; it stops when its solution meets every constraint within ``_TOLERANCE``.
+        relaxation; it stops when its solution meets every constraint within ``tolerance``.
         A relaxation without solution within ``max_experiment_duration`` proves the target
         infeasible; the longest experiment then minimises the largest ratio the same way.
         """
         k = self.candidates.size
-        per_second = energy_rate * _SCALE
-        shortest = MIN_PERIODS / self.candidates[0] / _SCALE
+        rates = np.atleast_2d(energy_rate)
+        per_second = rates[0] * _SCALE
+        if shortest is None:
+            shortest = MIN_PERIODS / self.candidates[0]
+        shortest = shortest / _SCALE
         longest = self.settings.max_experiment_duration / _SCALE
-        power = np.concatenate((np.ones(k), [-1.0]))
+        # sum_k z_k rate_0k / rate_rk <= T for every limit r (z_k: seconds at rate 0)
+        power = np.hstack((rates[0] / rates, -np.ones((rates.shape[0], 1))))
         cost = np.concatenate((np.zeros(k), [1.0]))
         bounds = [(0.0, None)] * k + [(shortest, longest)]
         cuts = _Cuts(k + 1)
-        z = self._cutting_planes(cost, power, bounds, per_second, cuts, with_level=False)
+        z = self._cutting_planes(cost, power, bounds, per_second, cuts, tolerance,
+                                 with_level=False)
         if z is not None:
             return float(z[k] * _SCALE), z[:k] * _SCALE, True
         # The tangent planes found so far bound the ratios below for the level problem too.
         fixed = [(0.0, None)] * k + [(longest, longest), (0.0, None)]
         w = self._cutting_planes(np.concatenate((np.zeros(k + 1), [1.0])),
-                                 np.concatenate((power, [0.0])), fixed, per_second, cuts,
-                                 with_level=True)
+                                 np.hstack((power, np.zeros((power.shape[0], 1)))), fixed,
+                                 per_second, cuts,
+                                 tolerance, with_level=True)
         assert w is not None
         return float(longest * _SCALE), w[:k] * _SCALE, False
 
     def _cutting_planes(self, cost: np.ndarray, power: np.ndarray, bounds: list,
-                        per_second: np.ndarray, cuts: _Cuts, *, with_level: bool
-                        ) -> np.ndarray | None:
+                        per_second: np.ndarray, cuts: _Cuts, tolerance: float, *,
+                        with_level: bool) -> np.ndarray | None:
         """Kelley's method for ``min cost z`` s.t. ratios <= 1 (or <= the level variable)."""
         k = self.candidates.size
         best: tuple[float, np.ndarray] | None = None
@@ -462,7 +503,7 @@ class _Problem:
             worst = float(np.max(ratio))
             if best is None or worst < best[0]:
                 best = (worst, z)
-            if worst <= level * (1.0 + _TOLERANCE):
+            if worst <= level * (1.0 + tolerance):
                 return z
             chosen = np.argsort(ratio)[::-1][:_CUTS_PER_ROUND]
             chosen = chosen[ratio[chosen] > level]
@@ -495,11 +536,12 @@ class _Cuts:
         self.offset = np.concatenate((self.offset, offset))
 
     def system(self, power: np.ndarray, with_level: bool) -> tuple[np.ndarray, np.ndarray]:
-        """``A z <= b``: the power row, then ``jac z <= offset + 1`` (or ``- level`` column)."""
+        """``A z <= b``: the power rows, then ``jac z <= offset + 1`` (or ``- level`` column)."""
+        free = np.zeros(power.shape[0])
         if with_level:
             rows = np.hstack((self.jac, -np.ones((self.offset.size, 1))))
-            return np.vstack((power, rows)), np.concatenate(([0.0], self.offset))
-        return np.vstack((power, self.jac)), np.concatenate(([0.0], self.offset + 1.0))
+            return np.vstack((power, rows)), np.concatenate((free, self.offset))
+        return np.vstack((power, self.jac)), np.concatenate((free, self.offset + 1.0))
 
 
 def _delays(model: ArmaxModel, f: np.ndarray) -> np.ndarray:
