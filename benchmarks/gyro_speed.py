@@ -2,7 +2,8 @@
 
 Prints (best of ``REPEATS``):
 - ``Gyro.measure`` of one hour of three-axis rate given at 100 Hz (the default G364PDC0 at
-  20 Sps, every noise term and the quantizer on, 7.2 million internal 2 kHz samples per axis):
+  20 Sps, every noise term and the quantizer on: a model of 7.2 million internal 2 kHz
+  samples per axis, evaluated at the output rate since issue 16):
   wall time, real-time factor, and the ratio to drawing the 2 kHz white noise alone
   (``Generator.standard_normal`` of 7.2e6 x 3 samples) in the same run; the same hour fed in
   one-minute pieces; and the output-rate fast path (``simulate_static``) for a static hour.

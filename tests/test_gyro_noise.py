@@ -18,7 +18,6 @@ from gyro import (
     simulate_static,
 )
 from gyro.noise import FLICKER_FACTOR, MarkovTerm, noise_processes
-from gyro.static import _term_output
 
 
 def _allan_variance_by_quadrature(tau, time_constant, variance):
@@ -65,16 +64,15 @@ def _sample_autocovariance(x, lags):
     return np.array([np.mean(x[lag:] * x[:len(x) - lag]) for lag in lags])
 
 
-def test_fast_path_term_has_the_exact_covariance_of_the_2khz_model():
+def test_the_exact_output_covariance_is_that_of_the_2khz_recursion_filtered_and_decimated():
+    """The reference the noise tests use (w^T Sigma w): a fast Gauss-Markov term run at 2 kHz,
+    filtered with the weights and decimated; 50 000 outputs, bound 4 % of lag 0."""
     config = GyroConfig(output_rate=100.0)
     weights = delta_angle_weights(config)
     pole = math.exp(-1 / 2000 / 0.03)
     term = MarkovTerm(pole, math.sqrt(1 - pole**2), 1.0)
     lags = [0, 1, 2, 4]
     exact = _exact_output_autocovariance(term, weights, 20, lags)
-    fast = _term_output(term, weights, 20, 200_000, np.random.default_rng(1))
-    np.testing.assert_allclose(_sample_autocovariance(fast, lags), exact, atol=0.02 * exact[0])
-    # the 2 kHz recursion itself, filtered and decimated, agrees too
     rng = np.random.default_rng(2)
     start = rng.standard_normal((1, 3)) * pole
     internal = signal.lfilter([term.drive], [1, -pole], rng.standard_normal((1_000_000, 3)),
@@ -95,15 +93,16 @@ def test_fast_path_white_noise_variance_is_exact():
     assert exact[1] > 0.1 * exact[0] and exact[3] == 0.0   # 64 taps + 40 span three outputs
 
 
-def test_fast_path_and_full_measurement_agree_in_distribution():
-    config = GyroConfig()
-    full = Gyro(config, np.random.default_rng(4)).measure(np.zeros((60_001, 3)), 0.01)
-    fast = simulate_static(config, 600.0, np.random.default_rng(5))
-    assert full.delta_angle.shape == fast.delta_angle.shape
-    lags = [0, 1, 5]
-    a = _sample_autocovariance(full.delta_angle, lags)
-    b = _sample_autocovariance(fast.delta_angle, lags)
-    np.testing.assert_allclose(a, b, atol=0.05 * a[0])
+def test_static_record_equals_the_measured_constant_rate_with_the_same_generator():
+    config = GyroConfig(quantize=False, bias=(0.1, 0.0, -0.2), misalignment=(1e-3,) + (0.0,) * 5)
+    rate = (0.02, -0.01, 0.005)
+    static = simulate_static(config, 300.0, np.random.default_rng(5), rate=rate)
+    measured = Gyro(config, np.random.default_rng(5)).measure(np.tile(rate, (12_001, 1)), 0.025)
+    assert static.delta_angle.shape == measured.delta_angle.shape == (6000, 3)
+    np.testing.assert_allclose(static.t, measured.t, rtol=1e-15)
+    np.testing.assert_allclose(static.delta_angle, measured.delta_angle, rtol=0, atol=1e-15)
+    other = simulate_static(config, 300.0, np.random.default_rng(6), rate=rate)
+    assert np.max(np.abs(other.delta_angle - static.delta_angle)) > 1e-7  # the noise itself
 
 
 def test_rate_random_walk_shows_on_the_plus_half_slope():
