@@ -21,6 +21,8 @@ Bounds stated and tested here:
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -206,3 +208,22 @@ def test_the_predicted_response_agrees_with_the_exact_time_domain_response():
         inside = (f >= low) & (f <= high)
         assert np.sqrt(np.mean(np.abs(spectrum[inside]) ** 2)) < 0.05 * np.sqrt(
             np.mean(np.abs(np.fft.rfft(exact)[inside]) ** 2))
+
+
+def test_extreme_replies_and_profiles_give_a_verdict_not_an_exception():
+    rng = np.random.default_rng(8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for n in (32, 33, 1000):
+            u = rng.standard_normal(n)
+            replies = [np.zeros(n), np.full(n, 1e300), 1e300 * rng.standard_normal(n),
+                       1e-300 * rng.standard_normal(n), np.arange(n) * 1.0, u]
+            for profile in (u, np.zeros(n), np.full(n, 1e300)):
+                for reply in replies:
+                    check = reply_plausibility(profile, reply, 0.05, (0.5, 5.0),
+                                               lambda f: 1.0 / (1j * f))
+                    problem = check.problem()
+                    assert problem is None or "\n" not in problem
+        huge = reply_plausibility(u, 1e300 * rng.standard_normal(n), 0.05, (0.5, 5.0),
+                                  lambda f: 1.0 / (1j * f)).problem()
+        assert huge is not None

@@ -179,33 +179,42 @@ def reply_plausibility(u: np.ndarray, delta: np.ndarray, dt: float,
     u = np.asarray(u, dtype=float)
     delta = np.asarray(delta, dtype=float)
     length = min(MAX_SEGMENT, 2 ** math.floor(math.log2(max(len(u) // MIN_SEGMENTS, 1))))
-    count = len(u) // length
     k = np.arange(1, length // 2)
     f = k / (length * dt)
     spacing = 1.0 / (length * dt)  # the band widened by a bin: a dwell may fall between bins
     in_band = k[(f >= band_hz[0] - spacing) & (f <= band_hz[1] + spacing)]
     if length < 4 or in_band.size == 0:
         return Plausibility(0, 0, 0.0, 0.0, 0.0, 0.0)
+    with np.errstate(all="ignore"):  # extreme replies give inf / nan: refused below
+        return _statistics(predicted_response(u, dt, band_hz, response), delta, length,
+                           in_band)
+
+
+def _statistics(p: np.ndarray, delta: np.ndarray, length: int, in_band: np.ndarray
+                ) -> Plausibility:
+    """The three checks' statistics of the reply ``delta`` against the prediction ``p``."""
+    count = len(p) // length
     window = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(length) / length)
     spectra = [np.fft.rfft(window * _detrended(x[: count * length].reshape(count, length)),
-                           axis=1)[:, in_band]
-               for x in (predicted_response(u, dt, band_hz, response), delta)]
+                           axis=1)[:, in_band] for x in (p, delta)]
     s_pp = np.sum(np.abs(spectra[0]) ** 2, axis=0)
+    if not (np.all(np.isfinite(s_pp)) and np.max(s_pp) > 0):
+        return Plausibility(0, 0, 0.0, 0.0, 0.0, 0.0)  # the model predicts no response here
     s_dd = np.sum(np.abs(spectra[1]) ** 2, axis=0)
     s_dp = np.sum(np.conj(spectra[0]) * spectra[1], axis=0)
     excited = s_pp >= _EXCITED * np.max(s_pp)
     bins, s_pp, s_dd, s_dp = in_band[excited], s_pp[excited], s_dd[excited], s_dp[excited]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        coherence = np.abs(s_dp) ** 2 / (s_pp * s_dd)
-        coherence = np.where(np.isfinite(coherence), coherence, 0.0)
-        tested = _spaced(bins)
-        statistic = float(-2.0 * (count - 1) * np.sum(
-            np.log(np.maximum(1.0 - coherence[tested], 1e-300))))
-        measured = float(np.sum(np.abs(s_dp) ** 2 / s_pp))
-        ratio = math.sqrt(measured / float(np.sum(s_pp)))
-        agreement = float(np.sum(np.real(s_dp))) / math.sqrt(measured * float(np.sum(s_pp)))
+    coherence = np.abs(s_dp) ** 2 / (s_pp * s_dd)
+    coherence = np.where(np.isfinite(coherence), coherence, 0.0)
+    tested = _spaced(bins)
+    statistic = float(-2.0 * (count - 1) * np.sum(
+        np.log(np.maximum(1.0 - coherence[tested], 1e-300))))
+    measured = np.sum(np.abs(s_dp) ** 2 / s_pp)
+    ratio = float(np.sqrt(measured / np.sum(s_pp)))
+    agreement = float(np.sum(np.real(s_dp)) / np.sqrt(measured * np.sum(s_pp)))
     threshold = float(stats.chi2.isf(FALSE_ALARM, 2 * int(np.count_nonzero(tested))))
-    return Plausibility(count, int(np.count_nonzero(tested)), statistic, threshold, ratio,
+    return Plausibility(count, int(np.count_nonzero(tested)), statistic, threshold,
+                        ratio if math.isfinite(ratio) else math.inf,
                         agreement if math.isfinite(agreement) else 0.0)
 
 
@@ -228,7 +237,7 @@ def predicted_response(u: np.ndarray, dt: float, band_hz: tuple[float, float],
     True
     """
     padded = scipy.fft.next_fast_len(len(u) + max(len(u), 2400), real=True)
-    spectrum = np.fft.rfft(u, padded)
+    spectrum = np.fft.rfft(np.asarray(u, dtype=float), padded)
     f = np.fft.rfftfreq(padded, dt)
     power = np.abs(spectrum) ** 2
     near = (f >= 0.5 * band_hz[0]) & (f <= min(2.0 * band_hz[1], 0.999 * 0.5 / dt))
