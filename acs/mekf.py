@@ -291,8 +291,7 @@ class Mekf:
         self._P = np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)
         self._history: deque[_Step] = deque()
         self._last_fix = -math.inf
-        self._noise_dt: float | None = None
-        self._noise = np.zeros((6, 6))
+        self._noise: dict[float, np.ndarray] = {}
 
     # -- estimates --------------------------------------------------------------------------
     @property
@@ -351,12 +350,14 @@ class Mekf:
             history.popleft()
 
     def _process_noise(self, dt: float) -> np.ndarray:
-        """Q for ``dt``, kept for the full gyro period's ``dt``."""
-        if dt != self._noise_dt:
-            if self._noise_dt is not None and abs(dt - self._noise_dt) > 1e-12 * dt:
-                return process_noise(self.arw, self.rrw, dt)
-            self._noise_dt, self._noise = dt, process_noise(self.arw, self.rrw, dt)
-        return self._noise
+        """Q for ``dt``, from a cache of the last few (the gyro period and the split of a
+        period at a fix's tag, which in a loop is the same every time)."""
+        noise = self._noise.get(dt)
+        if noise is None:
+            if len(self._noise) >= 4:
+                self._noise.clear()
+            noise = self._noise[dt] = process_noise(self.arw, self.rrw, dt)
+        return noise
 
     # -- update -----------------------------------------------------------------------------
     def update(self, measured_attitude: np.ndarray, covariance: np.ndarray,
@@ -422,7 +423,7 @@ class Mekf:
         tail = transition((rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after),
                           after)
         at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_covariance(
-            step.P, head, process_noise(self.arw, self.rrw, before)), rest, after, tail)
+            step.P, head, self._process_noise(before)), rest, after, tail)
         history[index] = step._replace(delta=part, dt=before, Phi=head)
         history.insert(index + 1, at_tag)
         return index + 1
