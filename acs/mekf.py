@@ -73,7 +73,7 @@ from acs.rotations import (
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
-           "transition"]
+           "transition", "transition_entries"]
 
 _TIME_TOLERANCE = 1e-9
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
@@ -88,6 +88,18 @@ def transition(phi: Sequence[float], dt: float) -> np.ndarray:
     --------
     >>> transition((0.0, 0.0, 0.0), 0.1)[0].round(12).tolist()
     [1.0, 0.0, 0.0, -0.1, -0.0, -0.0]
+    """
+    return np.array(transition_entries(phi, dt)).reshape(6, 6)
+
+
+def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
+    """The 36 entries of :func:`transition`, row by row, as plain floats (to build many at
+    once: ``np.array([transition_entries(p, dt) for p in phis]).reshape(-1, 6, 6)``).
+
+    Examples
+    --------
+    >>> transition_entries((0.0, 0.0, 0.0), 0.1)[3]
+    -0.1
     """
     x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
     a2 = x * x + y * y + z * z
@@ -104,7 +116,7 @@ def transition(phi: Sequence[float], dt: float) -> np.ndarray:
     xx, yy, zz, xy, xz, yz = x * x - a2, y * y - a2, z * z - a2, x * y, x * z, y * z
     # Phi11 = expm(-K) = I - s1 K + c2 K^2;  Phi12 = -dt (I - c2 K + s3 K^2)
     d = -dt
-    return np.array([
+    return [
         1.0 + c2 * xx, s1 * z + c2 * xy, -s1 * y + c2 * xz,
         d * (1.0 + s3 * xx), d * (c2 * z + s3 * xy), d * (-c2 * y + s3 * xz),
         -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
@@ -113,7 +125,7 @@ def transition(phi: Sequence[float], dt: float) -> np.ndarray:
         d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz),
         0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
         0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
-        0.0, 0.0, 0.0, 0.0, 0.0, 1.0]).reshape(6, 6)
+        0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
 
 
 def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:

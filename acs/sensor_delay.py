@@ -37,7 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from acs.mekf import process_noise, propagate_covariance, transition
+from acs.mekf import process_noise, propagate_covariance, transition_entries
 
 __all__ = ["carried_covariance", "carry_rate"]
 
@@ -105,9 +105,9 @@ def carried_covariance(covariance: np.ndarray, carried: np.ndarray, mean_rate: n
     """
     covariance = np.asarray(covariance, dtype=float)
     count = len(covariance)
-    Phi = np.array([transition(phi, delay) for phi in (np.asarray(carried) * delay).tolist()])
-    P = propagate_covariance(covariance, Phi.reshape(count, 6, 6),
-                             process_noise(arw, rrw, delay))
+    Phi = np.array([transition_entries(phi, delay)
+                    for phi in (np.asarray(carried) * delay).tolist()]).reshape(count, 6, 6)
+    P = propagate_covariance(covariance, Phi, process_noise(arw, rrw, delay))
     w = np.asarray(mean_rate, dtype=float)
     second = np.zeros_like(w)
     second[2:] = w[2:] - 2.0 * w[1:-1] + w[:-2]
