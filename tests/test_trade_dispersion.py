@@ -119,7 +119,7 @@ def test_a_dispersion_trade_runs_resumes_and_reports(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         on_dask = run_trade(spec, tmp_path / "dask", executor=client.get_executor(pure=False))
 

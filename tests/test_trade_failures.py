@@ -74,7 +74,7 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
                        "axis": [{"path": "spacecraft.substeps", "values": [1, 400]}]})
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         result = run_trade(spec, tmp_path, executor=client.get_executor(pure=False),
                            point_timeout=3.0)

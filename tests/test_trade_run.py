@@ -75,7 +75,7 @@ def test_dask_local_cluster_gives_the_same_table(local, tmp_path):
     spec, _, reference = local
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         result = run_trade(spec, tmp_path, executor=client.get_executor(pure=False))
     assert _without_timing(result.rows) == _without_timing(reference.rows)

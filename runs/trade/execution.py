@@ -257,7 +257,7 @@ def dask_executor(address: str, timeout: float = 10.0) -> Iterator[Executor]:
     --------
     >>> from dask.distributed import LocalCluster
     >>> with LocalCluster(n_workers=1, processes=False, protocol="tcp", host="127.0.0.1",
-    ...                   dashboard_address=None) as cluster:
+    ...                   dashboard_address=":0") as cluster:
     ...     with dask_executor(cluster.scheduler_address) as executor:
     ...         executor.submit(abs, -3).result()
     3
