@@ -122,8 +122,8 @@ class GyroStream:
                              f"of times, got {dt_in!r}")
         self.dt = gyro.dt
         self.outputs = outputs
-        self._noise = gyro.measure(np.zeros((outputs * self.per_output + 1, 3)),
-                                   dt_in).delta_angle
+        # the noise is drawn per output, whatever the input rate: one still sample per output
+        self._noise = gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle
         self._noise_rows = self._noise.tolist()
         self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
         self._weights = self._kernel.tolist()

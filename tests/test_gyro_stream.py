@@ -37,6 +37,21 @@ def test_stream_equals_the_gyro_to_rounding_unquantized(config):
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14 * np.max(np.abs(expected)))
 
 
+@pytest.mark.parametrize("config", [
+    GyroConfig(quantize=False, **ERRORS),
+    GyroConfig(filter="kaiser", filter_taps=64, kaiser_cutoff=25, quantize=False),
+    GyroConfig(output_rate=40, quantize=False, rate_random_walk=0.5),
+])
+def test_still_record_noise_is_the_same_bits_at_every_input_rate(config):
+    """GyroStream and the flight's true bias take the noise from one still sample per output."""
+    dt_out = 1.0 / config.output_rate
+    records = [Gyro(config, np.random.default_rng([5, 2])).measure(
+        np.zeros((300 * k + 1, 3)), dt_out / k).delta_angle for k in (1, 2, 5, 40)]
+    assert np.std(records[0]) > 0
+    for record in records[1:]:
+        assert np.array_equal(record, records[0])
+
+
 def test_quantized_stream_agrees_with_the_gyro_to_the_lsb():
     """Same quantizer, inputs equal to ~1e-16: outputs equal but for rare one-LSB flips."""
     config = GyroConfig(**ERRORS)

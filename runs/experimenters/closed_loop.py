@@ -190,8 +190,9 @@ def true_bias(config: GyroConfig, rng_seed: Sequence[int], count: int) -> np.nda
     """
     slow = replace(config.resolved(), arw=0.0, quantize=False)
     gyro = Gyro(slow, np.random.default_rng(list(rng_seed)))
-    per_output = round(gyro.dt * 2000.0)  # 2 kHz input: the interpolation is exact on zeros
-    out = gyro.measure(np.zeros((count * per_output + 1, 3)), 1.0 / 2000.0)
+    # a still input at one sample per output: the noise is drawn per output, so any input rate
+    # gives the same bits, and the interpolation of zeros is exact
+    out = gyro.measure(np.zeros((count + 1, 3)), gyro.dt)
     return out.delta_angle[:count] / gyro.dt
 
 
