@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["body_rate", "body_rate_of", "cardan_matrix", "rotate", "to_body"]
+__all__ = ["body_rate", "body_rate_of", "cardan_matrix", "cardan_matrix_of", "rotate", "to_body"]
 
 
 def cardan_matrix(angles: np.ndarray) -> np.ndarray:
@@ -46,6 +46,27 @@ def cardan_matrix(angles: np.ndarray) -> np.ndarray:
         [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb],
     ]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def cardan_matrix_of(angles: np.ndarray) -> np.ndarray:
+    """:func:`cardan_matrix` of one set of angles in plain floats (a loop's every period).
+
+    Equal to :func:`cardan_matrix` to rounding (libm against numpy's vector sine and cosine),
+    at a fraction of the cost of its nine stacked arrays.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> angles = np.array([0.3, -0.2, 1.1])
+    >>> bool(np.allclose(cardan_matrix_of(angles), cardan_matrix(angles), rtol=0, atol=1e-15))
+    True
+    """
+    a, b, c = angles.tolist()
+    ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+    cc, sc = math.cos(c), math.sin(c)
+    return np.array([[cb * cc, -cb * sc, sb],
+                     [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
+                     [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb]])
 
 
 def body_rate(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:

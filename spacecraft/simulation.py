@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix, rotate
+from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix, cardan_matrix_of, rotate
 from spacecraft.cardan import to_body as cardan_to_body
 from spacecraft.config import SpacecraftConfig
 from spacecraft.disturbances import DisturbanceConfig, EnvironmentTorque, rigid_inertia
@@ -217,11 +217,11 @@ class _PeriodController(PeriodStart):
         period = step // self.substeps
         speed = v[self.wheel_slice].tolist()
         if self.monitor is not None or self.feedback is not None:
-            rate = body_rate(q[_ANGLES], v[_ANGLES])
+            rate = body_rate_of(q[_ANGLES], v[_ANGLES])
             if self.monitor is not None:
                 self.monitor(step, rate)
         if self.feedback is not None:
-            attitude = self.rotation @ cardan_matrix(q[_ANGLES])
+            attitude = self.rotation @ cardan_matrix_of(q[_ANGLES])
             extra = self.feedback(period, attitude, rate)
             self.commands[period] = [c + float(e) for c, e in
                                      zip(self.commands[period], extra, strict=True)]
