@@ -8,7 +8,7 @@ time.  Below its range the gyro is linear up to the final quantization:
 
 with ``x`` the true-rate input samples (``K`` per output, constant ``x[0]`` before the first),
 ``c`` the response of one output to one input sample (interpolation to 2 kHz, filter and
-delta-angle sum: taken from :class:`Gyro` itself by feeding it unit impulses), ``E`` the
+delta-angle sum: :func:`gyro.interpolation.input_weights`, as :class:`Gyro` uses them), ``E`` the
 scale-factor and misalignment matrix, ``n_m`` the filtered bias and noise (the same
 :class:`Gyro`, with the same generator, on a still input: the noise does not depend on the
 rate), and ``Q`` the gyro's own :class:`~gyro.quantizer.DeltaAngleQuantizer`.  So a
@@ -30,13 +30,14 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import numpy as np
 
 from gyro.config import GyroConfig
+from gyro.interpolation import input_weights
 from gyro.noise import DEG
 from gyro.quantizer import DeltaAngleQuantizer
+from gyro.response import delta_angle_weights
 from gyro.sensor import Gyro, error_matrix
 
 __all__ = ["GyroStream", "impulse_response"]
@@ -65,23 +66,8 @@ def impulse_response(config: GyroConfig, per_output: int) -> np.ndarray:
     >>> len(c), round(float(c.sum()), 12)
     (7, 0.05)
     """
-    ideal = dataclasses.replace(config.resolved(), arw=0.0, bias_instability=0.0,
-                                rate_random_walk=0.0, bias=(0.0, 0.0, 0.0),
-                                scale_factor_error=(0.0, 0.0, 0.0),
-                                misalignment=(0.0,) * 6, quantize=False)
-    decimation = ideal.decimation
-    span = per_output * (math.ceil(len(Gyro(ideal, np.random.default_rng(0))._weights)
-                                   / decimation) + 2) + 1
-    lead = span // per_output + 2  # outputs before the probed one, so no impulse meets the start
-    probed = lead
-    count = (probed + 1) * per_output + 1
-    weights = np.zeros(span)
-    for s in range(span):
-        record = np.zeros((count, 3))
-        record[(probed + 1) * per_output - s, 0] = 1.0
-        gyro = Gyro(ideal, np.random.default_rng(0))
-        weights[s] = gyro.measure(record, 1.0 / (ideal.output_rate * per_output)).delta_angle[
-            probed, 0]
+    full = config.resolved()
+    weights = input_weights(delta_angle_weights(full), per_output, full.decimation)
     last = int(np.max(np.nonzero(weights)[0]))
     weights = weights[:last + 1]
     weights.flags.writeable = False  # cached: shared by every caller
