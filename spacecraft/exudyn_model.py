@@ -274,11 +274,6 @@ def deadline(seconds: float) -> Iterator[None]:
         _DEADLINE.at = previous
 
 
-def _expired() -> bool:
-    at = getattr(_DEADLINE, "at", None)
-    return at is not None and time.monotonic() >= at
-
-
 class PeriodStart:
     """Pre-step user function that acts once, at the first integration step of each period.
 
@@ -287,7 +282,7 @@ class PeriodStart:
     by calls, since the time Exudyn passes is the end of the coming step).  An exception there
     is kept in :attr:`error` and stops the solver; the caller raises it after the solve.  So
     does a Ctrl-C held back by :attr:`interrupt` (set by :func:`solve_periods`), and the
-    passing of the thread's :func:`deadline`.
+    passing of the thread's :func:`deadline` (read into :attr:`deadline` by :func:`solve_periods`).
     :meth:`within_period` runs before every other step (for a sensor that samples the state
     between period starts); its errors are kept the same way.
 
@@ -307,12 +302,13 @@ class PeriodStart:
         self.step = 0
         self.error: BaseException | None = None
         self.interrupt: DeferredInterrupt | None = None
+        self.deadline: float | None = None  # the thread's deadline, read once per solve
 
     def __call__(self, mbs: Any, t: float) -> bool:
         if self.interrupt is not None and self.interrupt.pending:
             self.error = KeyboardInterrupt()
             return False
-        if _expired():
+        if self.deadline is not None and time.monotonic() >= self.deadline:
             self.error = DeadlineExpiredError(f"deadline passed at integration step {self.step}")
             return False
         step = self.step
@@ -413,6 +409,7 @@ def solve_periods(mbs: Any, controller: PeriodStart, steps: int, step: float) ->
     """
     solver = exudyn_module().DynamicSolverType.RK44
     mbs.SetPreStepUserFunction(controller)
+    controller.deadline = getattr(_DEADLINE, "at", None)
     with DeferredInterrupt() as controller.interrupt:
         solved = mbs.SolveDynamic(solver_settings(steps, step), solverType=solver,
                                   showHints=False, showCausingItems=False)
