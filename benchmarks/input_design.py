@@ -16,8 +16,12 @@ noise, :func:`identification.input_design.experiment_time_bound` gives, to first
 least time any input within the torque limit needs to bring the white noise and chirp data
 to the threshold with energy in the band (as every design here has); adding their 360 s gives
 the least total experiment time of any such design, to compare with a third of the adaptive
-heuristic's.  The same programme with candidates also outside the band is printed too; there
-the model is extrapolated and the value depends on the candidate grid (see the note).
+heuristic's.  :func:`identification.input_design.certified_time_bound` then proves, by
+Lagrangian duality, a lower bound for *any* input spectrum from 0 to Nyquist (not only on
+candidates; the energy coefficient checked at some 1e5 frequencies, the residual printed);
+over the band it must coincide with the cutting-plane bound, and per seed it is compared
+with a third of the adaptive heuristic's time: below it, no design of any spectrum can meet
+the 1/3 target (to first order at the truth).
 
 Targets (issue 13): on the harder study the optimal design reaches -20 dB with at most a third
 of the experiment time of the adaptive heuristic and mode errors within 0.5 %; on the default
@@ -41,6 +45,7 @@ import numpy as np
 
 from identification import ArmaxModel, Experiment, loop
 from identification.input_design import (
+    certified_time_bound,
     experiment_time_bound,
     input_information,
     noise_information_rate,
@@ -108,11 +113,15 @@ def reference_model(config: StudyConfig, pooled: list, scale: float = 0.1) -> Ar
                                parameter_covariance=model.parameter_covariance / scale**2)
 
 
-def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, str]:
-    """Least total experiment time [s] to the threshold, to first order, and its reference.
+def time_bound(config: StudyConfig, pooled: list, first: list) -> dict:
+    """Least total experiment times [s] to the threshold, to first order, and their reference.
 
-    At :func:`reference_model`; the prior is the information of ``first`` (the white noise
-    and chirp).
+    At :func:`reference_model`, with the information of ``first`` (the white noise and chirp)
+    as the prior: the cutting-plane bound for inputs with their energy in the band
+    (``"band"``), the Lagrangian certificate for any input spectrum over the band
+    (``"band_certified"``, which must coincide with it) and over the whole axis, 0 to
+    Nyquist (``"certified"``, the :class:`~identification.input_design.TimeBoundCertificate`
+    in ``"certificate"``).  Each adds the seconds of ``first``.
     """
     settings = dataclasses.replace(config.campaign_settings(), max_experiment_duration=1e5)
     model = reference_model(config, pooled)
@@ -122,17 +131,28 @@ def time_bound(config: StudyConfig, pooled: list, first: list) -> tuple[float, s
     low, high = settings.band_hz
     weight = band_weighting(f, settings.band_hz, settings.rolloff_decades)
     target = np.where((f >= low) & (f <= high), settings.threshold_db - weight, np.nan)
-    bound = experiment_time_bound(model, prior, rate, settings, f, target)
-    wide = experiment_time_bound(model, prior, rate, settings, f, target,
-                                 span_hz=(low / 30.0, 0.95 * 0.5 / settings.dt))
+    first_seconds = sum(e.duration for e in first)
+    band = experiment_time_bound(model, prior, rate, settings, f, target)
+    in_band = certified_time_bound(model, prior, rate, settings, f, target,
+                                   span_hz=(low, min(high, 0.95 * 0.5 / settings.dt)))
+    anywhere = certified_time_bound(model, prior, rate, settings, f, target)
     zeros = ", ".join(f"{m.frequency_hz:.4f} Hz / {m.damping:.4f}" for m in model.modes()
                       if m.kind == "zero" and low <= m.frequency_hz <= high)
-    first_seconds = sum(e.duration for e in first)
-    reference = (f"truth fitted on {sum(e.duration for e in pooled):.0f} s of pooled inputs, "
-                 f"in-band zeros {zeros}; with energy also outside the band, "
-                 f"{low / 30.0:.4g}-{0.95 * 0.5 / settings.dt:.3g} Hz: "
-                 f"{wide + first_seconds:.0f} s")
-    return bound + first_seconds, reference
+    return {"band": band + first_seconds, "band_certified": in_band.seconds + first_seconds,
+            "certified": anywhere.seconds + first_seconds, "certificate": anywhere,
+            "reference": f"truth fitted on {sum(e.duration for e in pooled):.0f} s of pooled "
+                         f"inputs, in-band zeros {zeros}"}
+
+
+def _energy_outside(certificate, band: tuple[float, float]) -> str:
+    """Where the certificate's tangent point spends its time outside the band."""
+    outside = (certificate.energy_hz < band[0]) | (certificate.energy_hz > band[1])
+    total = float(np.sum(certificate.energy_seconds))
+    spent = float(np.sum(certificate.energy_seconds[outside]))
+    top = np.argsort(certificate.energy_seconds * outside)[::-1][:3]
+    where = ", ".join(f"{certificate.energy_hz[i]:.3g} Hz {certificate.energy_seconds[i]:.0f} s"
+                      for i in top if outside[i])
+    return f"{100 * spent / total:.0f} % of its time outside the band ({where})"
 
 
 def main(seeds: range, names: list[str], designs: list[str]) -> int:
@@ -162,11 +182,24 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
                       f"{errors.get('pole', np.nan):10.4f} {errors.get('zero', np.nan):10.4f} "
                       f"{100 * np.mean(power) if power else np.nan:7.1f}", flush=True)
             if name == "harder":
-                least, reference = time_bound(study(name, seed, "optimal"), pooled, pooled[:2])
-                bounds.setdefault(name, []).append(least)
-                print(f"{name:>7} {'bound':>8} {seed:4d}: any in-band design needs >= "
-                      f"{least:.0f} s of experiment (first order; {reference})",
-                      flush=True)
+                config = study(name, seed, "optimal")
+                band_hz = config.campaign_settings().band_hz
+                bound = time_bound(config, pooled, pooled[:2])
+                bounds.setdefault(name, []).append(bound)
+                certificate = bound["certificate"]
+                print(f"{name:>7} {'bound':>8} {seed:4d}: least total experiment time, first "
+                      f"order ({bound['reference']}): energy in the band {bound['band']:.0f} s "
+                      f"(cutting planes), {bound['band_certified']:.0f} s (certificate); "
+                      f"ANY spectrum 0-Nyquist {bound['certified']:.0f} s (certificate: "
+                      f"{certificate.checked} frequencies checked, residual "
+                      f"{certificate.residual:.1e}, tangent {certificate.tangent_seconds:.0f} "
+                      f"s, {_energy_outside(certificate, band_hz)})", flush=True)
+                if "adaptive" in designs:
+                    third = totals[(name, "adaptive")][-1]["experiment_seconds"] / 3
+                    verdict = "below it: infeasible" if third < bound["certified"] else "above it"
+                    print(f"{name:>7} {'bound':>8} {seed:4d}: a third of the adaptive time "
+                          f"{third:.0f} s is {verdict} (certified / adaptive "
+                          f"{bound['certified'] / (3 * third):.3f})", flush=True)
     print("\nmeans over seeds")
     print(f"{'study':>7} {'design':>8} {'reached':>7} {'iter':>5} {'exp. s':>7} {'max dB':>7} "
           f"{'worst mode err %':>16}")
@@ -189,12 +222,17 @@ def main(seeds: range, names: list[str], designs: list[str]) -> int:
             print(f"harder: optimal reached in all seeds {reached}, time ratio to adaptive "
                   f"{seconds / adaptive:.3f} (target <= 0.333), modes < 0.5 % {modes}"
                   f"{'' if ok else '  MISSED TARGET'}")
-            least = float(np.mean(bounds[name]))
-            verdict = ("  (a third of the adaptive time is below it: infeasible in band)"
-                       if least > adaptive / 3 else "")
-            print(f"harder: lower bound for any in-band design {least:.0f} s = "
-                  f"{least / adaptive:.3f} of the adaptive time; optimal / bound "
-                  f"{seconds / least:.2f}{verdict}")
+            per_seed = [(b["certified"], 3 * b["certified"], r["experiment_seconds"])
+                        for b, r in zip(bounds[name], totals[(name, "adaptive")], strict=True)]
+            infeasible = all(adaptive_s < triple for _, triple, adaptive_s in per_seed)
+            least = float(np.mean([b["certified"] for b in bounds[name]]))
+            band = float(np.mean([b["band"] for b in bounds[name]]))
+            print(f"harder: certified lower bound for ANY input spectrum {least:.0f} s = "
+                  f"{least / adaptive:.3f} of the adaptive time (in-band bound {band:.0f} s); "
+                  f"optimal / certified bound {seconds / least:.2f}")
+            print("harder: a third of the adaptive time is below the certified bound on "
+                  + ("every seed: the target is infeasible for any design, to first order at "
+                     "the truth" if infeasible else "not every seed: the target is not excluded"))
         else:
             heuristic = min(fixed, adaptive)
             ok = reached and seconds <= heuristic

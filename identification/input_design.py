@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import optimize
@@ -60,6 +60,8 @@ from identification.stepped import stepped_dwell, tone_limit, tone_power
 __all__ = [
     "DESIGN_MARGIN_DB",
     "ExperimentDesign",
+    "TimeBoundCertificate",
+    "certified_time_bound",
     "design_experiment",
     "experiment_time_bound",
     "input_information",
@@ -78,6 +80,11 @@ _SCALE = 100.0
 _TOLERANCE = 0.02
 _MAX_CUTS = 200
 _CUTS_PER_ROUND = 16
+_CHECK_POINTS = 100_000
+_CHECK_TOLERANCE = 1e-9
+_CERTIFICATE_ROUNDS = 3
+_POLISH_ITERATIONS = 300
+_LOWEST = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,6 +375,259 @@ def experiment_time_bound(
     return duration if feasible else math.inf
 
 
+@dataclass(frozen=True, eq=False)
+class TimeBoundCertificate:
+    """A first-order lower bound on the time of *any* experiment, proven by Lagrangian duality.
+
+    Attributes
+    ----------
+    seconds : float
+        The bound [s]: to first order at the model, no input within the peak limits whose
+        energy lies anywhere in the checked span meets the target in less time.
+    tangent_seconds : float
+        Duration of the tangent point, the cutting-plane optimum on candidate frequencies [s]
+        (the bound is at most a little below it when that point is near the optimum).
+    multipliers : ndarray, shape (J,)
+        ``mu_j >= 0`` of the ratio constraints at the constrained frequencies.
+    limit_multipliers : ndarray, shape (L,)
+        ``nu_l >= 0`` of the peak limits' power rows (torque, momentum[, angle]).
+    checked : int
+        Number of frequencies at which the energy coefficient was checked (>= 0 at each).
+    residual : float
+        Largest relative shortfall of the energy coefficient found at the checked
+        frequencies before the repair (``max_f A(f) / N(f) - 1``, see
+        :func:`certified_time_bound`); the limit multipliers were scaled up by it.
+    energy_hz, energy_seconds : ndarray
+        Where the tangent point puts its energy [Hz], in seconds at the first limit's rate
+        (the torque limit squared): where a least-time input spends its time.
+    active_hz : ndarray
+        Frequencies where the certificate's energy coefficient vanishes (local minima within
+        0.1 %): the only ones where an input that attains the bound can put energy.
+
+    Examples
+    --------
+    See :func:`certified_time_bound`.
+    """
+
+    seconds: float
+    tangent_seconds: float
+    multipliers: np.ndarray
+    limit_multipliers: np.ndarray
+    checked: int
+    residual: float
+    energy_hz: np.ndarray
+    energy_seconds: np.ndarray
+    active_hz: np.ndarray
+
+
+def certified_time_bound(
+    model: ArmaxModel,
+    prior_information: np.ndarray,
+    noise_rate: np.ndarray,
+    settings: CampaignSettings,
+    f_hz: np.ndarray,
+    target_db: np.ndarray,
+    span_hz: tuple[float, float] | None = None,
+    points: int = _CHECK_POINTS,
+) -> TimeBoundCertificate:
+    """Least experiment time [s] of any peak-limited input, energy anywhere in ``span_hz``.
+
+    The programme of :func:`experiment_time_bound` over input energy *densities* ``E(f) >= 0``
+    on the whole span instead of candidate frequencies: minimise ``T`` subject to
+    ``ratio_j(E, T) = g_j^H I(E, T)^-1 g_j / gamma_j <= 1`` (``I`` affine in ``E`` and ``T``)
+    and ``int E / r_l df <= T`` for each peak limit (:func:`_peak_rates`).  Each ratio is
+    convex, so its tangent plane at any point ``(E*, T*)`` lies below it everywhere, and for
+    multipliers ``mu, nu >= 0`` weak duality gives
+
+        T >= sum_j mu_j (ratio_j* - 1 - <grad ratio_j*, (E*, T*)>)
+
+    for every feasible ``(E, T)``, provided the coefficient of ``T`` in the Lagrangian,
+    ``1 + sum_j mu_j d ratio_j / dT - sum_l nu_l``, and that of ``E(f)``,
+    ``N(f) - A(f)`` with ``N = sum_l nu_l / r_l(f)`` and ``A = sum_j mu_j v_j^H Re[F F^H]
+    v_j / gamma_j`` (``v_j = I*^-1 g_j``, ``F = F_u(f)``), are ``>= 0`` at *every* ``f``.
+
+    The tangent point is the optimum on candidates over the span (cutting planes, then
+    sequential quadratic programming); the multipliers maximise the bound (a linear programme, HiGHS)
+    with the ``E(f)`` constraint imposed where it binds, found among ``points`` log-spaced
+    frequencies from ``1e-12`` x Nyquist (or the span's lower edge) to the upper edge, plus
+    2001 within 30 bandwidths of each lightly damped root of ``A`` and ``C``, where ``F_u`` is
+    sharp.  Every local maximum of ``A / N`` is then refined ten times finer, and ``nu`` is
+    scaled up by the largest shortfall left (``residual``), all multipliers shrunk if the
+    ``T`` coefficient turns negative.  (Below ``1e-12`` x Nyquist ``A / N`` has reached its
+    limit: with the momentum limit both go as ``1 / f^2`` when ``A`` has a root at 1, else
+    ``A`` stays finite.)  While the bound is more than 2 % below the tangent point, the
+    frequencies where the ``E(f)`` coefficient nearly vanishes join the candidates and all
+    is repeated (three rounds at most); the highest bound is returned.  The bound is first
+    order at the model, as the design's predictions are.
+
+    Parameters
+    ----------
+    model, prior_information, noise_rate, settings, f_hz, target_db
+        As for :func:`experiment_time_bound`.
+    span_hz : (float, float), optional
+        Where the input may put energy [Hz]; default ``(0, Nyquist)``.
+    points : int
+        Log-spaced check frequencies.
+
+    Returns
+    -------
+    TimeBoundCertificate
+
+    Examples
+    --------
+    The case of :func:`experiment_time_bound`, whose exact answer is ``75 / 0.98`` s, now for
+    any input spectrum up to Nyquist:
+
+    >>> m = ArmaxModel(np.array([1.0]), np.array([0.0, 2.0]), np.array([1.0]), 1, 1e-3, 0.05,
+    ...                np.array([[0.04]]), 1.0, 100)
+    >>> s = CampaignSettings(na=0, nb=1, nc=0, band_hz=(0.2, 2.0), torque_limit=0.007)
+    >>> f = np.geomspace(0.2, 2.0, 5)
+    >>> c = certified_time_bound(m, np.array([[25.0]]), np.zeros((1, 1)), s, f,
+    ...                          np.full(5, 20 * np.log10(0.05)), points=2000)
+    >>> exact = 75.0 / 0.98
+    >>> round(c.seconds, 2), bool(c.seconds <= exact), bool(c.residual < 1e-9)
+    (76.53, True, True)
+    """
+    f = np.asarray(f_hz, dtype=float)
+    target = np.asarray(target_db, dtype=float)
+    constrained = np.isfinite(target)
+    nyquist = 0.5 / settings.dt
+    low, high = (0.0, nyquist) if span_hz is None else span_hz
+    limits = settings.limits()
+    candidates = (max(low, settings.band_hz[0] / 30.0), min(high, 0.95 * nyquist))
+    problem = _Problem.build(model, (), settings, f[constrained], target[constrained],
+                             info0=prior_information, noise_rate=noise_rate,
+                             candidates=6 * _CANDIDATES, span=candidates)
+    check = _DualCheck.build(model, limits, low, high, points)
+    rates = _peak_rates(problem.candidates, limits)
+    duration, seconds, _ = problem.solve(rates, shortest=0.0, tolerance=_TOLERANCE / 10.0)
+    best: TimeBoundCertificate | None = None
+    for _ in range(_CERTIFICATE_ROUNDS):
+        duration, seconds = problem.polish(seconds, duration, rates)
+        certificate = check.certify(problem, seconds * rates[0], duration)
+        if best is None or certificate.seconds > best.seconds:
+            best = certificate
+        if certificate.seconds >= (1.0 - _TOLERANCE) * duration:
+            break
+        old = problem.candidates
+        problem = problem.with_candidates(np.concatenate((old, certificate.active_hz)))
+        seconds = _spread(seconds, old, problem.candidates)
+        rates = _peak_rates(problem.candidates, limits)
+    assert best is not None
+    return best
+
+
+@dataclass(frozen=True)
+class _DualCheck:
+    """The check frequencies of :func:`certified_time_bound`, with ``F_u`` and ``1 / r_l``."""
+
+    model: ArmaxModel
+    limits: ActuatorLimits | SpeedLimits
+    f: np.ndarray               # (n,) [Hz]
+    spectral: np.ndarray        # (n, d)
+    inverse_rates: np.ndarray   # (L, n) in units of the first limit's rate
+
+    @classmethod
+    def build(cls, model: ArmaxModel, limits: ActuatorLimits | SpeedLimits, low: float,
+              high: float, points: int) -> _DualCheck:
+        bottom = low if low > 0.0 else _LOWEST * 0.5 / model.dt
+        parts = [np.geomspace(bottom, high, points)]
+        for root in np.concatenate((np.roots(model.a), np.roots(model.c))):
+            if abs(root) > 0.9 and root.imag >= 0.0:
+                centre = np.angle(root) / (2.0 * np.pi * model.dt)
+                width = max(-math.log(abs(root)), 1e-9) / (2.0 * np.pi * model.dt)
+                parts.append(centre + width * np.linspace(-30.0, 30.0, 2001))
+        f = np.unique(np.concatenate(parts))
+        return cls._at(model, limits, f[(f >= bottom) & (f <= high)])
+
+    @classmethod
+    def _at(cls, model: ArmaxModel, limits: ActuatorLimits | SpeedLimits, f: np.ndarray
+            ) -> _DualCheck:
+        rates = _peak_rates(f, limits)
+        return cls(model, limits, f, spectral_information(model, f), rates[0] / rates)
+
+    def certify(self, problem: _Problem, energy: np.ndarray, duration: float
+                ) -> TimeBoundCertificate:
+        """The best multipliers for the tangent point ``(energy, duration)`` and their bound."""
+        dt = self.model.dt
+        unit = float(_peak_rates(problem.candidates[:1], self.limits)[0, 0])  # energy per s
+        v = problem.solved_gradient(energy, duration)                         # (d, J)
+        gamma = problem.gamma
+        ratio = np.sum(problem.gradient.T.conj() * v, axis=0).real / gamma
+        d_time = -np.sum(v.conj() * (problem.noise_rate @ v), axis=0).real / (dt * gamma)
+        slopes = _energy_slopes(problem.spectral, v) / gamma                  # (K, J)
+        offset = ratio - 1.0 + energy @ slopes - d_time * duration
+        rows = np.unique(np.searchsorted(self.f, np.concatenate(
+            (np.geomspace(self.f[0], self.f[-1], 2000), problem.candidates))).clip(
+            0, self.f.size - 1))
+        # mu_j = column_j m_j with m_j = O(1): the slopes span many decades
+        column = 1.0 / np.max(unit * _energy_slopes(self.spectral[rows], v) / gamma, axis=0)
+        levels = self.inverse_rates.shape[0]
+        cost = -np.concatenate((offset * column, np.zeros(levels)))
+        time_row = np.concatenate((-d_time * column, np.ones(levels)))[None, :]
+        for _ in range(_MAX_CUTS):
+            block = np.hstack((unit * _energy_slopes(self.spectral[rows], v) * (column / gamma),
+                               -self.inverse_rates[:, rows].T))
+            block /= np.max(np.abs(block), axis=1, keepdims=True)
+            solution = optimize.linprog(cost, A_ub=np.vstack((time_row, block)),
+                                        b_ub=np.concatenate(([1.0], np.zeros(rows.size))),
+                                        bounds=[(0.0, None)] * cost.size, method="highs")
+            x = np.clip(solution.x, 0.0, None)  # HiGHS may return -1e-11
+            mu, nu = x[: gamma.size] * column, x[gamma.size :]
+            shortfall = self._shortfall(v, mu / gamma * unit, nu)
+            worst = _local_maxima(shortfall)
+            new = np.setdiff1d(worst[shortfall[worst] > _CHECK_TOLERANCE], rows)
+            if new.size == 0:
+                break
+            rows = np.union1d(rows, new[np.argsort(shortfall[new])[::-1][:_CUTS_PER_ROUND]])
+        residual = max(0.0, self._refined_shortfall(v, mu / gamma * unit, nu, shortfall))
+        nu = nu * (1.0 + residual)
+        spent_time = float(np.concatenate((-d_time, np.ones(levels))) @ np.concatenate((mu, nu)))
+        scale = min(1.0, 1.0 / spent_time)
+        active = np.unique(self.f[worst[shortfall[worst] > -1e-3]])
+        spent = energy > _ACTIVE * np.max(energy)
+        return TimeBoundCertificate(float(scale * (offset @ mu)), duration, scale * mu,
+                                    scale * nu, self.f.size, residual,
+                                    problem.candidates[spent], energy[spent] / unit, active)
+
+    def _shortfall(self, v: np.ndarray, weights: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """``A(f) / N(f) - 1`` at the check frequencies (``A`` per first-limit second)."""
+        demand = _weighted_demand(self.spectral, v, weights)
+        supply = nu @ self.inverse_rates
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(supply > 0.0, demand / supply, np.where(demand > 0, np.inf, 0.0)) - 1
+
+    def _refined_shortfall(self, v: np.ndarray, weights: np.ndarray, nu: np.ndarray,
+                           shortfall: np.ndarray) -> float:
+        """The largest shortfall, ten times finer around each local maximum."""
+        peaks = _local_maxima(shortfall)
+        f = self.f
+        finer = []
+        for i in peaks:
+            finer.append(np.linspace(f[max(i - 1, 0)], f[min(i + 1, f.size - 1)], 21))
+        refined = _DualCheck._at(self.model, self.limits, np.unique(np.concatenate(finer)))
+        return float(max(np.max(shortfall), np.max(refined._shortfall(v, weights, nu))))
+
+
+def _weighted_demand(spectral: np.ndarray, v: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``sum_j w_j v_j^H Re[F F^H] v_j`` at each row ``F`` of ``spectral`` (``w_j > 0`` only)."""
+    used = weights > 0.0
+    return _energy_slopes(spectral, v[:, used]) @ weights[used]
+
+
+def _spread(seconds: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``seconds`` at the candidates ``old`` placed on ``new`` (which holds them), else 0."""
+    spread = np.zeros(new.size)
+    spread[np.searchsorted(new, old)] = seconds
+    return spread
+
+
+def _local_maxima(values: np.ndarray) -> np.ndarray:
+    """Indices of the local maxima of ``values`` (ends included)."""
+    padded = np.concatenate(([-np.inf], values, [-np.inf]))
+    return np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]))
+
+
 def _peak_rates(f: np.ndarray, limits: ActuatorLimits | SpeedLimits) -> np.ndarray:
     """Energy per second at ``f`` each peak limit allows any signal, one row per limit.
 
@@ -425,6 +685,21 @@ class _Problem:
                    gradient=jac,
                    gamma=np.abs(G) ** 2 * 10.0 ** (limit_db / 10.0))
 
+    def with_candidates(self, f: np.ndarray) -> _Problem:
+        """The same programme on the candidate frequencies ``f`` [Hz]."""
+        grid = np.unique(f)
+        limits = self.settings.limits()
+        return replace(self, candidates=grid,
+                       energy_rate=tone_power(limits) * tone_limit(grid, limits) ** 2,
+                       spectral=spectral_information(self.model, grid))
+
+    def solved_gradient(self, energy: np.ndarray, duration: float) -> np.ndarray:
+        """``v_j = I^-1 g_j`` (d, J), ``energy`` [unit^2 s] on the candidates in ``duration``."""
+        weighted = self.spectral * np.sqrt(energy)[:, None]
+        info = (self.info0 + duration / self.model.dt * self.noise_rate
+                + (weighted.T.conj() @ weighted).real)
+        return np.linalg.solve(info, self.gradient.T)
+
     def ratios(self, z: np.ndarray, per_second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``sigma_G^2 / gamma`` at the constrained frequencies and its gradient (J, K + 1).
 
@@ -432,13 +707,9 @@ class _Problem:
         ``_SCALE`` seconds; ``per_second`` the energy one such second puts at each candidate.
         """
         k = self.candidates.size
-        weighted = self.spectral * np.sqrt(per_second * z[:k])[:, None]
-        samples = z[k] * _SCALE / self.model.dt
-        info = self.info0 + samples * self.noise_rate + (weighted.T.conj() @ weighted).real
-        v = np.linalg.solve(info, self.gradient.T)                      # (d, J)
+        v = self.solved_gradient(per_second * z[:k], z[k] * _SCALE)     # (d, J)
         value = np.sum(self.gradient.T.conj() * v, axis=0).real
-        first, second = self.spectral.conj() @ v, self.spectral @ v     # (K, J)
-        d_energy = -0.5 * per_second[:, None] * (np.abs(first) ** 2 + np.abs(second) ** 2)
+        d_energy = -per_second[:, None] * _energy_slopes(self.spectral, v)
         d_time = -np.sum(v.conj() * (self.noise_rate @ v), axis=0).real * _SCALE / self.model.dt
         gamma = self.gamma[:, None]
         return value / self.gamma, np.vstack((d_energy, d_time[None, :])).T / gamma
@@ -484,6 +755,31 @@ class _Problem:
         assert w is not None
         return float(longest * _SCALE), w[:k] * _SCALE, False
 
+    def polish(self, seconds: np.ndarray, duration: float, energy_rate: np.ndarray
+               ) -> tuple[float, np.ndarray]:
+        """A closer approach to the optimum of :meth:`solve`'s programme, from its solution.
+
+        Sequential quadratic programming (SLSQP) with the exact ratios and gradients; Kelley's
+        method converges slowly when many candidates share the energy.  Returns the duration
+        [s] and the seconds per candidate.
+        """
+        k = self.candidates.size
+        rates = np.atleast_2d(energy_rate)
+        per_second = rates[0] * _SCALE
+        power = np.hstack((rates[0] / rates, -np.ones((rates.shape[0], 1))))
+        objective = np.concatenate((np.zeros(k), [1.0]))
+        constraints = [
+            {"type": "ineq", "fun": lambda z: 1.0 - self.ratios(z, per_second)[0],
+             "jac": lambda z: -self.ratios(z, per_second)[1]},
+            {"type": "ineq", "fun": lambda z: -power @ z, "jac": lambda z: -power}]
+        start = np.concatenate((np.clip(seconds, 0.0, None), [duration])) / _SCALE
+        solution = optimize.minimize(lambda z: z[k], start, jac=lambda z: objective,
+                                     method="SLSQP", bounds=[(0.0, None)] * (k + 1),
+                                     constraints=constraints,
+                                     options={"maxiter": _POLISH_ITERATIONS, "ftol": 1e-12})
+        z = np.clip(solution.x, 0.0, None)
+        return float(z[k] * _SCALE), z[:k] * _SCALE
+
     def _cutting_planes(self, cost: np.ndarray, power: np.ndarray, bounds: list,
                         per_second: np.ndarray, cuts: _Cuts, tolerance: float, *,
                         with_level: bool) -> np.ndarray | None:
@@ -522,6 +818,12 @@ class _Problem:
         length = min(max(duration, float(np.sum(share))), self.settings.max_experiment_duration)
         return stepped_dwell(self.candidates[active], share * (length / np.sum(share)),
                              self.settings.dt, self.settings.limits())
+
+
+def _energy_slopes(spectral: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``v_j^H Re[F F^H] v_j`` (F, J): minus the slope of ``g_j^H I^-1 g_j`` per unit energy."""
+    first, second = spectral.conj() @ v, spectral @ v
+    return 0.5 * (np.abs(first) ** 2 + np.abs(second) ** 2)
 
 
 class _Cuts:

@@ -16,6 +16,7 @@ from test_campaign_loop import LinearPlant
 from identification import Experiment, fit_armax
 from identification.excitation import ActuatorLimits, SpeedLimits
 from identification.input_design import (
+    certified_time_bound,
     design_experiment,
     experiment_time_bound,
     input_information,
@@ -136,15 +137,19 @@ def test_design_meets_its_target_within_the_limits_on_the_realised_signal():
     assert design.duration == e.duration <= SETTINGS.max_experiment_duration
 
 
+def _five_db_below():
+    """The first record, its fit, the grid, a target 5 dB below the fit, the noise rate."""
+    data = [_measure(_first_input(), np.random.default_rng(0))]
+    model = fit_armax(data, 2, 2, 1)
+    f = frequency_grid(SETTINGS)
+    return data, model, f, _target(model, f, 5.0), noise_information_rate(model, data)
+
+
 def test_time_bound_is_below_the_design_and_what_one_square_wave_needs():
     # The bound relaxes every peak-limited input: it must be below the designed experiment
     # (which aims 1 dB lower still) and below the time a single square wave of the design's
     # best tone needs (found by bisection on its realised information), yet not far below it.
-    data = [_measure(_first_input(), np.random.default_rng(0))]
-    model = fit_armax(data, 2, 2, 1)
-    f = frequency_grid(SETTINGS)
-    target = _target(model, f, 5.0)
-    rate = noise_information_rate(model, data)
+    data, model, f, target, rate = _five_db_below()
     bound = experiment_time_bound(model, np.linalg.inv(model.parameter_covariance), rate,
                                   SETTINGS, f, target)
     design = design_experiment(model, data, SETTINGS, f, target)
@@ -164,6 +169,42 @@ def test_time_bound_is_below_the_design_and_what_one_square_wave_needs():
         middle = 0.5 * (low + high)
         low, high = (low, middle) if worst(middle, tone) <= 0.0 else (middle, high)
     assert bound <= high <= 3.0 * bound   # here 101 s, 203 s
+
+
+def test_certified_bound_matches_the_band_programme_and_no_spectrum_beats_it():
+    # Lagrangian certificate over every spectrum in (0, Nyquist): over the band alone it must
+    # coincide with the cutting-plane bound on band candidates (a smooth problem there); over
+    # the whole axis it may only be lower; and by weak duality no input, of any spectrum
+    # within the peak limits, can meet the target in less time (checked on 40 random
+    # spectra, half of them with a tone near the resonance or above the band; the best of
+    # them needs 1.08 x the bound).
+    _, model, f, target, rate = _five_db_below()
+    prior = np.linalg.inv(model.parameter_covariance)
+    band = experiment_time_bound(model, prior, rate, SETTINGS, f, target)
+    in_band = certified_time_bound(model, prior, rate, SETTINGS, f, target,
+                                   span_hz=SETTINGS.band_hz, points=20_000)
+    anywhere = certified_time_bound(model, prior, rate, SETTINGS, f, target, points=20_000)
+    assert abs(in_band.seconds / band - 1.0) < 0.02        # here 0.4 % apart
+    assert anywhere.seconds <= 1.001 * in_band.seconds
+    assert in_band.residual < 1e-6 and anywhere.residual < 1e-6
+    assert anywhere.seconds <= anywhere.tangent_seconds <= 1.05 * anywhere.seconds
+
+    nyquist = 0.5 / DT
+    rng = np.random.default_rng(5)
+    limits = SETTINGS.limits()
+    omega_h = 2 * np.pi * limits.momentum_limit
+    for trial in range(40):
+        tones = rng.uniform(0.02, nyquist, 6)
+        if trial % 2:
+            tones[:2] = [1.0 + 0.01 * rng.standard_normal(), rng.uniform(3.0, nyquist)]
+        shape = rng.random(6)
+        # energy per second within the torque (mean square) and momentum limits
+        per_second = shape / max(shape.sum() / limits.torque_limit**2,
+                                 np.sum(shape / (omega_h * tones) ** 2))
+        F = spectral_information(model, tones)
+        added = anywhere.seconds * (((F.T.conj() * per_second) @ F).real + rate / DT)
+        gain, sigma = predicted_uncertainty(model, added, f)
+        assert np.nanmax(20 * np.log10(sigma / gain) - target) > 0.0, tones
 
 
 def test_a_target_out_of_reach_gives_the_longest_experiment_and_says_so():
