@@ -447,18 +447,18 @@ def certified_time_bound(
     v_j / gamma_j`` (``v_j = I*^-1 g_j``, ``F = F_u(f)``), are ``>= 0`` at *every* ``f``.
 
     The tangent point is the optimum on candidates over the span (cutting planes, then
-    sequential quadratic programming); the multipliers maximise the bound (a linear programme, HiGHS)
-    with the ``E(f)`` constraint imposed where it binds, found among ``points`` log-spaced
-    frequencies from ``1e-12`` x Nyquist (or the span's lower edge) to the upper edge, plus
-    2001 within 30 bandwidths of each lightly damped root of ``A`` and ``C``, where ``F_u`` is
-    sharp.  Every local maximum of ``A / N`` is then refined ten times finer, and ``nu`` is
-    scaled up by the largest shortfall left (``residual``), all multipliers shrunk if the
-    ``T`` coefficient turns negative.  (Below ``1e-12`` x Nyquist ``A / N`` has reached its
-    limit: with the momentum limit both go as ``1 / f^2`` when ``A`` has a root at 1, else
-    ``A`` stays finite.)  While the bound is more than 2 % below the tangent point, the
-    frequencies where the ``E(f)`` coefficient nearly vanishes join the candidates and all
-    is repeated (three rounds at most); the highest bound is returned.  The bound is first
-    order at the model, as the design's predictions are.
+    sequential quadratic programming); the multipliers maximise the bound (a linear programme,
+    HiGHS) with the ``E(f)`` constraint imposed where it binds, found among ``points``
+    log-spaced frequencies from ``1e-12`` x Nyquist (or the span's lower edge) to the upper
+    edge, plus 2001 within 30 bandwidths of each lightly damped root of ``A`` and ``C``, where
+    ``F_u`` is sharp.  Every local maximum of ``A / N`` is then refined ten times finer, and
+    ``nu`` is scaled up by the largest shortfall left (``residual``), all multipliers shrunk if
+    the ``T`` coefficient turns negative.  (Below ``1e-12`` x Nyquist ``A / N`` has reached its
+    limit: with the momentum limit both go as ``1 / f^2`` when ``A`` has a root at 1, else ``A``
+    stays finite.)  While the bound is more than 2 % below the tangent point, the frequencies
+    where the ``E(f)`` coefficient nearly vanishes join the candidates and all is repeated
+    (three rounds at most); the highest bound is returned.  The bound is first order at the
+    model, as the design's predictions are.
 
     Parameters
     ----------
