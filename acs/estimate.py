@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from acs.mekf import Mekf
+from acs.packed_covariance import unpack
 
 __all__ = ["AttitudeEstimate", "estimate_attitude"]
 
@@ -119,7 +120,7 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
     order = np.argsort(due, kind="stable")
     attitude = np.zeros((count, 3, 3))
     bias = np.zeros((count, 3))
-    covariance = np.zeros((count, 6, 6))
+    covariance = []
     innovations = []
     next_fix = 0
     rows = delta.tolist()
@@ -134,5 +135,6 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
             innovations.append(mekf.update(samples.attitude[j], samples.covariance[j], tag))
         attitude[k] = mekf.attitude
         bias[k] = mekf.bias
-        covariance[k] = mekf._P
-    return AttitudeEstimate(times, attitude, bias, covariance, innovations)
+        covariance.append(mekf.packed_covariance)
+    return AttitudeEstimate(times, attitude, bias, unpack(np.array(covariance).reshape(-1, 21)),
+                            innovations)

@@ -27,15 +27,21 @@ Control*, ch. 6, in DESIGN section 7's conventions):
   ``P <- P - K A^T - A K^T + K S K^T`` (positive semidefinite for any gain).  The stored
   estimates after ``t_s`` are corrected the same way (a fixed-lag smoother over the history),
   so a fix tagged before the previous one arrived (latency longer than the update interval)
-  meets the state the on-time filter had at its tag.  For the linearised filter this is
-  exactly the filter that had the fix at ``t_s``; the extended filter differs by the
-  second-order terms of linearising the steps after ``t_s`` about the uncorrected estimate
-  (``tests/test_acs_mekf.py`` bounds them).  Cost per fix: one matrix product per stored gyro
-  period after the tag (2 at 0.1 s latency and 20 Hz) and one stacked Joseph update.  Fixes
-  must come in time-tag order.
+  meets the state the on-time filter had at its tag; that correction is made when such a fix
+  comes (until then it waits, with the same arithmetic), so a loop whose latency is shorter
+  than its update interval never pays for it.  For the linearised filter this is exactly the
+  filter that had the fix at ``t_s``; the extended filter differs by the second-order terms of
+  linearising the steps after ``t_s`` about the uncorrected estimate
+  (``tests/test_acs_mekf.py`` bounds them).  Cost per fix: one 6 x 3 product per stored gyro
+  period after the tag (3 at 0.13 s latency and 20 Hz) and one Joseph update.  Fixes must come
+  in time-tag order.
 
-The hot path is plain floats for the quaternion and the transition matrix and two 6 x 6 numpy
-products for the covariance (``benchmarks/mekf_speed.py``).
+The hot path is plain floats: the quaternion, the transition's top rows, and the covariance
+kept as its 21 distinct entries with the block algebra written out
+(:mod:`acs.packed_covariance`; in a flight, between two Exudyn integrations, that is two to
+three times cheaper than numpy on 6 x 6 arrays, ``benchmarks/mekf_speed.py``).  The numpy
+functions of this module (:func:`transition`, :func:`propagate_covariance`,
+:func:`joseph_update`) are the same algebra on arrays and stacks.
 
 Examples
 --------
@@ -62,6 +68,17 @@ from typing import NamedTuple
 
 import numpy as np
 
+from acs.packed_covariance import (
+    Packed,
+    attitude_block,
+    carry_cross,
+    cross_columns,
+    joseph,
+    pack,
+    symmetric_inverse,
+    unpack,
+)
+from acs.packed_covariance import propagate as propagate_packed
 from acs.rotations import (
     Quaternion,
     check_rotation,
@@ -73,7 +90,7 @@ from acs.rotations import (
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
-           "transition", "transition_entries"]
+           "transition", "transition_entries", "transition_rows"]
 
 _TIME_TOLERANCE = 1e-9
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
@@ -101,6 +118,23 @@ def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
     >>> transition_entries((0.0, 0.0, 0.0), 0.1)[3]
     -0.1
     """
+    return transition_rows(phi, dt) + _LOWER_ROWS
+
+
+_LOWER_ROWS = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+               0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+               0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+
+
+def transition_rows(phi: Sequence[float], dt: float) -> list[float]:
+    """The top three rows of :func:`transition` (``Phi11``, ``Phi12`` side by side), as 18
+    plain floats row by row; the bottom three are ``[0 I]``.
+
+    Examples
+    --------
+    >>> transition_rows((0.0, 0.0, 0.0), 0.1)[:6]
+    [1.0, 0.0, 0.0, -0.1, -0.0, -0.0]
+    """
     x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
     a2 = x * x + y * y + z * z
     if a2 < 1e-10:  # series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4
@@ -122,10 +156,7 @@ def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
         -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
         d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
         s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
-        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz),
-        0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-        0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
-        0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz)]
 
 
 def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
@@ -136,9 +167,14 @@ def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
     >>> float(process_noise(1.0, 0.0, 0.5)[0, 0]), float(process_noise(0.0, 1.0, 2.0)[0, 3])
     (0.5, -2.0)
     """
+    attitude, cross, bias = _noise_terms(arw, rrw, dt)
+    return attitude * _ATTITUDE_BLOCK + cross * _CROSS_BLOCKS + bias * _BIAS_BLOCK
+
+
+def _noise_terms(arw: float, rrw: float, dt: float) -> tuple[float, float, float]:
+    """``Q``'s attitude, attitude-bias and bias diagonal entries (each block is that times I)."""
     v2, u2 = arw * arw, rrw * rrw
-    return ((v2 * dt + u2 * dt**3 / 3.0) * _ATTITUDE_BLOCK - u2 * dt**2 / 2.0 * _CROSS_BLOCKS
-            + u2 * dt * _BIAS_BLOCK)
+    return v2 * dt + u2 * dt**3 / 3.0, -u2 * dt**2 / 2.0, u2 * dt
 
 
 def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -196,11 +232,13 @@ def _inverse(S: np.ndarray) -> np.ndarray:
     if S.ndim > 2:
         return np.linalg.inv(S)
     (a, b, c), (_, e, f), (_, _, i) = S.tolist()
-    m00, m01, m02 = e * i - f * f, c * f - b * i, b * f - c * e
-    m11, m12, m22 = a * i - c * c, b * c - a * f, a * e - b * b
-    det = a * m00 + b * m01 + c * m02
-    return np.array([[m00 / det, m01 / det, m02 / det], [m01 / det, m11 / det, m12 / det],
-                     [m02 / det, m12 / det, m22 / det]])
+    return _symmetric3(symmetric_inverse((a, b, c, e, f, i)))
+
+
+def _symmetric3(upper: Sequence[float]) -> np.ndarray:
+    """The symmetric 3 x 3 array of its upper triangle ``00 01 02 11 12 22``."""
+    a, b, c, e, f, i = upper
+    return np.array([[a, b, c], [b, e, f], [c, f, i]])
 
 
 @dataclass(frozen=True)
@@ -229,15 +267,29 @@ class Innovation:
 
 
 class _Step(NamedTuple):
-    """One stored gyro period: the estimate at its start and the step taken from there."""
+    """One stored gyro period: the estimate at its start and the step taken from there
+    (``rows``: the transition's top rows, :func:`transition_rows`)."""
 
     t: float
     q: Quaternion
     bias: tuple[float, float, float]
-    P: np.ndarray
+    P: Packed
     delta: tuple[float, float, float]
     dt: float
-    Phi: np.ndarray
+    rows: list[float]
+
+
+class _Correction(NamedTuple):
+    """A fix's correction of the stored states it has not been applied to yet (see
+    :meth:`Mekf._settle`): those starting in ``[tag, until)``."""
+
+    tag: float
+    until: float
+    top: Packed
+    bottom: Packed
+    S: tuple[float, ...]
+    S_inverse: tuple[float, ...]
+    residual: tuple[float, float, float]
 
 
 def _turned(q: Quaternion, phi: Sequence[float]) -> Quaternion:
@@ -300,10 +352,11 @@ class Mekf:
         self._t = float(t0)
         self._q = quaternion_from_matrix(check_rotation(initial_attitude, "initial_attitude"))
         self._bias: tuple[float, float, float] = tuple(bias.tolist())
-        self._P = np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)
+        self._P = pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3))
         self._history: deque[_Step] = deque()
         self._last_fix = -math.inf
-        self._noise: dict[float, np.ndarray] = {}
+        self._noise: dict[float, tuple[float, float, float]] = {}
+        self._pending: list[_Correction] = []
 
     # -- estimates --------------------------------------------------------------------------
     @property
@@ -315,6 +368,11 @@ class Mekf:
     def quaternion(self) -> Quaternion:
         """Body-to-inertial attitude estimate as a unit quaternion ``(x, y, z, w)``."""
         return self._q
+
+    @property
+    def estimate(self) -> tuple[Quaternion, tuple[float, float, float]]:
+        """:attr:`quaternion` and :attr:`bias` as plain floats (what a loop reads each step)."""
+        return self._q, self._bias
 
     @property
     def attitude(self) -> np.ndarray:
@@ -329,7 +387,13 @@ class Mekf:
     @property
     def covariance(self) -> np.ndarray:
         """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
-        return self._P.copy()
+        return unpack(self._P)
+
+    @property
+    def packed_covariance(self) -> Packed:
+        """:attr:`covariance` as its 21 distinct entries (:mod:`acs.packed_covariance`): what a
+        loop records each step, to unpack them all at once at the end."""
+        return self._P
 
     # -- propagation ------------------------------------------------------------------------
     def propagate(self, delta_angle: Sequence[float], dt: float) -> None:
@@ -351,24 +415,24 @@ class Mekf:
                              f"number > 0 [s], got {delta_angle!r}, {dt!r}")
         bx, by, bz = self._bias
         phi = (dx - bx * dt, dy - by * dt, dz - bz * dt)
-        Phi = transition(phi, dt)
+        rows = transition_rows(phi, dt)
         history = self._history
-        history.append(_Step(self._t, self._q, self._bias, self._P, (dx, dy, dz), dt, Phi))
+        history.append(_Step(self._t, self._q, self._bias, self._P, (dx, dy, dz), dt, rows))
         self._t += dt
         self._q = _turned(self._q, phi)
-        self._P = propagate_covariance(self._P, Phi, self._process_noise(dt))
+        self._P = propagate_packed(self._P, rows, self._process_noise(dt))
         cutoff = self._t - self.max_latency_s - _TIME_TOLERANCE
         while history[0].t < cutoff and len(history) > 1:
             history.popleft()
 
-    def _process_noise(self, dt: float) -> np.ndarray:
-        """Q for ``dt``, from a cache of the last few (the gyro period and the split of a
-        period at a fix's tag, which in a loop is the same every time)."""
+    def _process_noise(self, dt: float) -> tuple[float, float, float]:
+        """Q's terms for ``dt``, from a cache of the last few (the gyro period and the split of
+        a period at a fix's tag, which in a loop is the same every time)."""
         noise = self._noise.get(dt)
         if noise is None:
             if len(self._noise) >= 4:
                 self._noise.clear()
-            noise = self._noise[dt] = process_noise(self.arw, self.rrw, dt)
+            noise = self._noise[dt] = _noise_terms(self.arw, self.rrw, dt)
         return noise
 
     # -- update -----------------------------------------------------------------------------
@@ -408,9 +472,37 @@ class Mekf:
         if tag < self._last_fix - _TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
+        self._settle(tag)
         first = len(self._history) if tag >= now - _TIME_TOLERANCE else self._step_at(tag)
         self._last_fix = tag
         return self._delayed_update(first, fix, noise)
+
+    def _settle(self, tag: float) -> None:
+        """Bring the stored states from ``tag`` on up to date with the earlier fixes.
+
+        A fix corrects the stored states between its tag and the time it arrived only when a
+        later fix is tagged in that span (a latency longer than the update interval): until
+        then the correction waits in ``_pending``.  Fixes come in tag order, so one whose span
+        ends before ``tag`` is never needed again; the others are applied now, in order, with
+        the same arithmetic they would have had at once.
+        """
+        waiting = [c for c in self._pending if c.until > tag + _TIME_TOLERANCE]
+        self._pending = []
+        for correction in waiting:
+            self._correct_history(correction)
+
+    def _correct_history(self, c: _Correction) -> None:
+        """Apply fix ``c`` to the stored states that start in ``[c.tag, c.until)``."""
+        history = self._history
+        top = c.top
+        for i in range(len(history)):
+            step = history[i]
+            if not c.tag - _TIME_TOLERANCE <= step.t < c.until - _TIME_TOLERANCE:
+                continue
+            posterior, correction = joseph(step.P, top, c.bottom, c.S, c.S_inverse, c.residual)
+            q, bias = self._corrected(step.q, step.bias, correction)
+            history[i] = _Step(step.t, q, bias, posterior, step.delta, step.dt, step.rows)
+            top = carry_cross(top, c.bottom, step.rows)
 
     def _step_at(self, tag: float) -> int:
         """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
@@ -431,12 +523,12 @@ class Mekf:
         rest = tuple(v - p for v, p in zip(step.delta, part, strict=True))
         bx, by, bz = step.bias
         phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
-        head = transition(phi, before)
-        tail = transition((rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after),
-                          after)
-        at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_covariance(
+        head = transition_rows(phi, before)
+        tail = transition_rows(
+            (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after), after)
+        at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_packed(
             step.P, head, self._process_noise(before)), rest, after, tail)
-        history[index] = step._replace(delta=part, dt=before, Phi=head)
+        history[index] = step._replace(delta=part, dt=before, rows=head)
         history.insert(index + 1, at_tag)
         return index + 1
 
@@ -448,23 +540,22 @@ class Mekf:
         q, P = (at_tag.q, at_tag.P) if at_tag else (self._q, self._P)
         qx, qy, qz, qw = q
         residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_matrix(fix)))
-        S = P[:3, :3] + noise
-        cross = [P[:, :3]]
-        for step in later:
-            cross.append(step.Phi @ cross[-1])
-        gain, posterior = joseph_update(np.array([step.P for step in later] + [self._P]), S,
-                                        np.array(cross))
-        corrections = (gain @ np.array(residual)).tolist()
-        for j, step in enumerate(later):
-            q, bias = self._corrected(step.q, step.bias, corrections[j])
-            history[first + j] = _Step(step.t, q, bias, posterior[j], step.delta, step.dt,
-                                       step.Phi)
-        self._q, self._bias = self._corrected(self._q, self._bias, corrections[-1])
-        self._P = posterior[-1]
-        return Innovation(np.array(residual), S)
+        (r00, r01, r02), (_, r11, r12), (_, _, r22) = noise.tolist()
+        p00, p01, p02, p11, p12, p22 = attitude_block(P)
+        S = (p00 + r00, p01 + r01, p02 + r02, p11 + r11, p12 + r12, p22 + r22)
+        S_inverse = symmetric_inverse(S)
+        top, bottom = cross_columns(P)  # cov(e_s, e_s) H^T
+        if later:
+            self._pending.append(_Correction(at_tag.t, self._t, top, bottom, S, S_inverse,
+                                             residual))
+        for step in later:  # ... carried to now
+            top = carry_cross(top, bottom, step.rows)
+        self._P, correction = joseph(self._P, top, bottom, S, S_inverse, residual)
+        self._q, self._bias = self._corrected(self._q, self._bias, correction)
+        return Innovation(np.array(residual), _symmetric3(S))
 
     @staticmethod
-    def _corrected(q: Quaternion, bias: tuple[float, float, float], correction: list[float]
+    def _corrected(q: Quaternion, bias: tuple[float, float, float], correction: Sequence[float]
                    ) -> tuple[Quaternion, tuple[float, float, float]]:
         """The reset: ``q * exp(dtheta)``, ``b + db``."""
         return _turned(q, correction[:3]), (bias[0] + correction[3], bias[1] + correction[4],

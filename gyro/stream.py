@@ -153,23 +153,22 @@ class GyroStream:
         out = self.step(rate)
         return np.array(out).reshape(len(out), 3)
 
-    def step(self, rate: np.ndarray) -> list[list[float]]:
-        """:meth:`measure` returning the outputs as lists of 3 plain floats (a loop's step).
+    def step(self, rate: np.ndarray | list[list[float]]) -> list[list[float]]:
+        """:meth:`measure` returning the outputs as lists of 3 plain floats (a loop's step);
+        ``rate`` may also be a list of rows of 3 floats (what a loop gathers per sample).
 
         Examples
         --------
         >>> stream = GyroStream(GyroConfig(preset="ideal"), np.random.default_rng(0), 0.025, 2)
         >>> stream.step(np.zeros((3, 3)))
         [[0.0, 0.0, 0.0]]
+        >>> stream.step([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        [[0.0, 0.0, 0.0]]
         """
-        samples = np.asarray(rate, dtype=float)
-        if samples.ndim != 2 or samples.shape[1] != 3:
-            raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "
-                             f"{samples.shape}")
-        if self._received + len(samples) > self._capacity:
+        rows = _rows(rate)
+        if self._received + len(rows) > self._capacity:
             raise ValueError(f"the stream was built for {self.outputs} outputs "
                              f"({self._capacity} input samples)")
-        rows = samples.tolist()
         limit = self._limit
         if not all(abs(x) <= limit and abs(y) <= limit and abs(z) <= limit  # NaN fails too
                    for x, y, z in rows):
@@ -205,3 +204,16 @@ class GyroStream:
         n0, n1, n2 = self._noise_rows[m]
         angle = [x + n0, y + n1, z + n2]
         return angle if self._quantizer is None else self._quantizer.one(angle)
+
+
+def _rows(rate: np.ndarray | list[list[float]]) -> list[list[float]]:
+    """The samples as rows of 3 plain floats, or ValueError for any other shape."""
+    if isinstance(rate, list) and all(
+            isinstance(row, list) and len(row) == 3 and all(type(v) is float for v in row)
+            for row in rate):
+        return rate
+    samples = np.asarray(rate, dtype=float)
+    if samples.ndim != 2 or samples.shape[1] != 3:
+        raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "
+                         f"{samples.shape}")
+    return samples.tolist()

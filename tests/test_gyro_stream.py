@@ -35,6 +35,10 @@ def test_stream_equals_the_gyro_to_rounding_unquantized(config):
     got = np.concatenate(pieces)
     assert got.shape == expected.shape
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14 * np.max(np.abs(expected)))
+    rows = GyroStream(config, np.random.default_rng([3, 1]), dt_in, outputs)  # a loop's lists
+    stepped = [rows.step(rate[:3].tolist())] + [rows.step(rate[i:i + 2].tolist())
+                                                for i in range(3, len(rate), 2)]
+    assert np.array_equal(np.array(stepped).reshape(-1, 3), got)
 
 
 @pytest.mark.parametrize("config", [
@@ -72,5 +76,8 @@ def test_stream_refuses_what_it_cannot_do():
         stream.measure(np.zeros((6, 3)))
     with pytest.raises(ValueError, match="rate must be finite and stay below"):
         GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).measure(np.full((1, 3), 8.0))
+    for bad in ([[0.0, 0.0]], [[0.0, 0.0, float("nan")]], [[0.0, 0.0, 9]], [0.0, 0.0, 0.0]):
+        with pytest.raises(ValueError, match="rate must be"):
+            GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).step(bad)
     with pytest.raises(ValueError, match="dt_in must divide"):
         GyroStream(GyroConfig(), np.random.default_rng(0), 0.03, 2)

@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from acs import Mekf, StarTracker, StarTrackerConfig
+from acs.packed_covariance import unpack
 from acs.rotations import (
     check_rotation,
     matrices_from_quaternions,
@@ -263,7 +264,7 @@ class _MekfLoop(_TruthLoop):
         self.mekf = mekf
         self.substeps = substeps
         self.delay = gyro.delay
-        self.rates: list[np.ndarray] = []
+        self.rates: list[list[float]] = []
         self.delta: list[list[float]] = []
         self.carried: list[tuple[float, float, float]] = []
         self.previous_rate: list[float] | None = None
@@ -272,14 +273,15 @@ class _MekfLoop(_TruthLoop):
         self.target_inverse = (0.0, 0.0, 0.0, 1.0)
 
     def monitor(self, step: int, rate: np.ndarray) -> None:
+        row = rate.tolist()
         if step == 0:  # one period of rest before t = 0 gives the gyro's sample at t = 0
-            self.rates.extend([rate] * self.substeps)
-        self.rates.append(rate)
+            self.rates.extend([row] * self.substeps)
+        self.rates.append(row)
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         t = period * self.period
         delta = self.gyro.step(self.rates)[0]
-        self.rates.clear()
+        self.rates = []
         self.delta.append(delta)
         mekf = self.mekf
         mekf.propagate(delta, self.period)
@@ -291,21 +293,19 @@ class _MekfLoop(_TruthLoop):
         while pending and pending[0].arrival <= t + 1e-9 and pending[0].t <= mekf.t + 1e-9:
             fix = pending.pop(0)
             mekf.update(fix.attitude, fix.covariance, fix.t)
-        bias = mekf.bias
-        mean_rate = [d / self.period - b for d, b in zip(delta, bias.tolist(), strict=True)]
+        quaternion, bias = mekf.estimate
+        mean_rate = [d / self.period - b for d, b in zip(delta, bias, strict=True)]
         carried = carry_rate(mean_rate, self.previous_rate or mean_rate, self.period, self.delay)
         self.previous_rate = mean_rate
         self.carried.append(carried)
-        estimate = multiply(mekf.quaternion, quaternion_from_vector(
-            [w * self.delay for w in carried]))
+        estimate = multiply(quaternion, quaternion_from_vector([w * self.delay for w in carried]))
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
-        measured_rate = np.array(mean_rate)
-        self._record(attitude, rate, estimate, measured_rate, bias, mekf.covariance, target)
+        self._record(attitude, rate, estimate, mean_rate, bias, mekf.packed_covariance, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, matrix_from_quaternion(multiply(self.target_inverse, estimate)),
-            measured_rate)]
+            np.array(mean_rate))]
         return applied
 
 
@@ -492,7 +492,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         loop.log.estimated_attitude = matrices_from_quaternions(
             np.array(loop.log.estimated_attitude))
         loop.log.covariance = carried_covariance(
-            np.array(loop.log.covariance), np.array(loop.carried),
+            unpack(np.array(loop.log.covariance)), np.array(loop.carried),
             np.array(loop.log.estimated_rate), period, stream.delay, arw, rrw)
     return _result(loop.log, result, plant, delta, true_bias(gyro, gyro_seed, periods),
                    determination)
