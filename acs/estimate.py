@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from acs.mekf import Mekf
-from acs.packed_covariance import unpack
 
 __all__ = ["AttitudeEstimate", "estimate_attitude"]
 
@@ -112,7 +111,7 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
     latency = float(np.max(arrival - tags)) if len(tags) else 0.0
     mekf = Mekf(initial_attitude, arw, rrw, initial_attitude_sigma=initial_attitude_sigma,
                 initial_bias_sigma=initial_bias_sigma, t0=start - dt,
-                max_latency_s=latency + 2.0 * dt)
+                max_latency_s=latency + 2.0 * dt, record_covariance=True)
     count = len(delta)
     times = start + dt * np.arange(count)
     # fix j is used at the first gyro step k with t_k >= arrival_j
@@ -120,7 +119,6 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
     order = np.argsort(due, kind="stable")
     attitude = np.zeros((count, 3, 3))
     bias = np.zeros((count, 3))
-    covariance = []
     innovations = []
     next_fix = 0
     rows = delta.tolist()
@@ -135,6 +133,4 @@ def estimate_attitude(delta_angle: np.ndarray, dt: float, samples: Any, arw: flo
             innovations.append(mekf.update(samples.attitude[j], samples.covariance[j], tag))
         attitude[k] = mekf.attitude
         bias[k] = mekf.bias
-        covariance.append(mekf.packed_covariance)
-    return AttitudeEstimate(times, attitude, bias, unpack(np.array(covariance).reshape(-1, 21)),
-                            innovations)
+    return AttitudeEstimate(times, attitude, bias, mekf.covariance_record, innovations)

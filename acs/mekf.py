@@ -268,15 +268,18 @@ class Innovation:
 
 class _Step(NamedTuple):
     """One stored gyro period: the estimate at its start and the step taken from there
-    (``rows``: the transition's top rows, :func:`transition_rows`)."""
+    (``phi``: the turn, ``rows``: the transition's top rows, :func:`transition_rows`).
+    ``P`` and ``rows`` are None while the covariance step is deferred (:meth:`Mekf._catch_up`).
+    """
 
     t: float
     q: Quaternion
     bias: tuple[float, float, float]
-    P: Packed
+    P: Packed | None
     delta: tuple[float, float, float]
     dt: float
-    rows: list[float]
+    rows: list[float] | None
+    phi: tuple[float, float, float]
 
 
 class _Correction(NamedTuple):
@@ -320,6 +323,8 @@ class Mekf:
         Time of the initial estimate [s].
     max_latency_s : float
         How far back a fix's time tag may lie [s] (the history kept for delayed fixes).
+    record_covariance : bool
+        Keep the covariance after every step (:attr:`covariance_record`).
 
     Examples
     --------
@@ -333,7 +338,7 @@ class Mekf:
     def __init__(self, initial_attitude: np.ndarray, arw: float, rrw: float, *,
                  initial_attitude_sigma: float = 0.01, initial_bias_sigma: float = 1e-4,
                  initial_bias: Sequence[float] = (0.0, 0.0, 0.0), t0: float = 0.0,
-                 max_latency_s: float = 1.0):
+                 max_latency_s: float = 1.0, record_covariance: bool = False):
         for name, value in (("arw", arw), ("rrw", rrw), ("max_latency_s", max_latency_s)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -357,6 +362,8 @@ class Mekf:
         self._last_fix = -math.inf
         self._noise: dict[float, tuple[float, float, float]] = {}
         self._pending: list[_Correction] = []
+        self._deferred = 0  # the last history steps whose covariance step is still to do
+        self._record: list[Packed] | None = [] if record_covariance else None
 
     # -- estimates --------------------------------------------------------------------------
     @property
@@ -387,13 +394,28 @@ class Mekf:
     @property
     def covariance(self) -> np.ndarray:
         """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
+        self._catch_up()
         return unpack(self._P)
 
     @property
-    def packed_covariance(self) -> Packed:
-        """:attr:`covariance` as its 21 distinct entries (:mod:`acs.packed_covariance`): what a
-        loop records each step, to unpack them all at once at the end."""
-        return self._P
+    def covariance_record(self) -> np.ndarray:
+        """The covariance after each :meth:`propagate` so far, with the fixes given before the
+        next one (N, 6, 6), when built with ``record_covariance=True``.
+
+        Examples
+        --------
+        >>> f = Mekf(np.eye(3), 1e-3, 0.0, initial_attitude_sigma=1e-3, initial_bias_sigma=1e-9,
+        ...          record_covariance=True)
+        >>> for _ in range(3):
+        ...     f.propagate((0.0, 0.0, 0.0), 1.0)
+        >>> (f.covariance_record[:, 0, 0] / 1e-6).round(9).tolist()
+        [2.0, 3.0, 4.0]
+        """
+        if self._record is None:
+            raise ValueError("covariance_record needs Mekf(..., record_covariance=True)")
+        self._catch_up()
+        kept = [*self._record[1:], self._P] if self._record else []
+        return unpack(np.array(kept).reshape(-1, 21))
 
     # -- propagation ------------------------------------------------------------------------
     def propagate(self, delta_angle: Sequence[float], dt: float) -> None:
@@ -415,15 +437,41 @@ class Mekf:
                              f"number > 0 [s], got {delta_angle!r}, {dt!r}")
         bx, by, bz = self._bias
         phi = (dx - bx * dt, dy - by * dt, dz - bz * dt)
-        rows = transition_rows(phi, dt)
         history = self._history
-        history.append(_Step(self._t, self._q, self._bias, self._P, (dx, dy, dz), dt, rows))
+        history.append(_Step(self._t, self._q, self._bias, None, (dx, dy, dz), dt, None, phi))
+        self._deferred += 1
         self._t += dt
         self._q = _turned(self._q, phi)
-        self._P = propagate_packed(self._P, rows, self._process_noise(dt))
         cutoff = self._t - self.max_latency_s - _TIME_TOLERANCE
         while history[0].t < cutoff and len(history) > 1:
+            if history[0].P is None:
+                self._catch_up()
             history.popleft()
+
+    def _catch_up(self) -> None:
+        """Do the deferred covariance steps, oldest first.
+
+        The covariance does not feed the estimate between fixes, so :meth:`propagate` only
+        turns the quaternion and stores the step; ``P <- Phi P Phi^T + Q`` for the steps since
+        then is done here, when a fix, a reader or the history's end needs it (in a flight
+        loop: once per fix for four gyro periods, where the code is warm).  The arithmetic is
+        the same whenever it runs.
+        """
+        count = self._deferred
+        if not count:
+            return
+        history = self._history
+        P = self._P
+        record = self._record
+        for i in range(len(history) - count, len(history)):
+            step = history[i]
+            if record is not None:
+                record.append(P)
+            rows = transition_rows(step.phi, step.dt)
+            history[i] = _Step(step.t, step.q, step.bias, P, step.delta, step.dt, rows, step.phi)
+            P = propagate_packed(P, rows, self._process_noise(step.dt))
+        self._P = P
+        self._deferred = 0
 
     def _process_noise(self, dt: float) -> tuple[float, float, float]:
         """Q's terms for ``dt``, from a cache of the last few (the gyro period and the split of
@@ -472,6 +520,7 @@ class Mekf:
         if tag < self._last_fix - _TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
+        self._catch_up()
         self._settle(tag)
         first = len(self._history) if tag >= now - _TIME_TOLERANCE else self._step_at(tag)
         self._last_fix = tag
@@ -501,7 +550,8 @@ class Mekf:
                 continue
             posterior, correction = joseph(step.P, top, c.bottom, c.S, c.S_inverse, c.residual)
             q, bias = self._corrected(step.q, step.bias, correction)
-            history[i] = _Step(step.t, q, bias, posterior, step.delta, step.dt, step.rows)
+            history[i] = _Step(step.t, q, bias, posterior, step.delta, step.dt, step.rows,
+                               step.phi)
             top = carry_cross(top, c.bottom, step.rows)
 
     def _step_at(self, tag: float) -> int:
@@ -523,12 +573,12 @@ class Mekf:
         rest = tuple(v - p for v, p in zip(step.delta, part, strict=True))
         bx, by, bz = step.bias
         phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
+        turn = (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after)
         head = transition_rows(phi, before)
-        tail = transition_rows(
-            (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after), after)
         at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_packed(
-            step.P, head, self._process_noise(before)), rest, after, tail)
-        history[index] = step._replace(delta=part, dt=before, rows=head)
+            step.P, head, self._process_noise(before)), rest, after,
+            transition_rows(turn, after), turn)
+        history[index] = step._replace(delta=part, dt=before, rows=head, phi=phi)
         history.insert(index + 1, at_tag)
         return index + 1
 

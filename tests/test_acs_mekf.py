@@ -288,3 +288,35 @@ def test_bad_filter_input_raises_clear_value_errors():
     with pytest.raises(ValueError, match="initial_attitude must be a rotation"):
         Mekf(np.ones((3, 3)), ARW, RRW)
     assert np.all(np.isfinite(filt.covariance)) and np.all(np.isfinite(filt.attitude))
+
+
+def test_packed_float_algebra_equals_the_numpy_forms():
+    """The filter's plain-float covariance steps against Phi P Phi^T + Q and joseph_update."""
+    from acs import packed_covariance as packed
+    from acs.mekf import transition_rows
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        root = rng.normal(size=(6, 6)) * np.array([1e-3] * 3 + [1e-5] * 3)
+        P = root @ root.T
+        phi, dt = rng.normal(scale=0.3, size=3), float(rng.uniform(0.01, 0.5))
+        Q = process_noise(ARW, RRW, dt)
+        noise = (Q[0, 0], Q[0, 3], Q[3, 3])
+        expected = propagate_covariance(P, transition(phi, dt), Q)
+        got = packed.unpack(packed.propagate(packed.pack(P), transition_rows(phi, dt), noise))
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15 * np.abs(P).max())
+        # a delayed fix: the cross-covariance carried over one step, then the Joseph update
+        Phi = transition(phi, dt)
+        cross = Phi @ P[:, :3]
+        top, bottom = packed.cross_columns(packed.pack(P))
+        top = packed.carry_cross(top, bottom, transition_rows(phi, dt))
+        np.testing.assert_allclose(np.reshape(top + bottom, (6, 3)), cross, rtol=1e-12,
+                                   atol=1e-15 * np.abs(cross).max())
+        S = P[:3, :3] + np.diag(rng.uniform(1e-9, 1e-7, 3))
+        gain, posterior = joseph_update(expected, S, cross)
+        upper = tuple(S[np.triu_indices(3)].tolist())
+        z = rng.normal(scale=1e-4, size=3)
+        got_posterior, correction = packed.joseph(packed.pack(expected), top, bottom, upper,
+                                                  packed.symmetric_inverse(upper), z)
+        np.testing.assert_allclose(packed.unpack(got_posterior), posterior, rtol=1e-9,
+                                   atol=1e-12 * np.abs(expected).max())
+        np.testing.assert_allclose(correction, gain @ z, rtol=1e-9, atol=1e-15)

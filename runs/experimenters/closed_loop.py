@@ -37,7 +37,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from acs import Mekf, StarTracker, StarTrackerConfig
-from acs.packed_covariance import unpack
 from acs.rotations import (
     check_rotation,
     matrices_from_quaternions,
@@ -204,7 +203,6 @@ class _Log:
     attitude: list
     estimated_attitude: list
     reference: list
-    covariance: list
     rate: list
     estimated_rate: list
     bias_estimate: list
@@ -219,23 +217,22 @@ class _TruthLoop:
         self.reference = reference
         self.period = period
         self.held = [0.0, 0.0, 0.0]
-        self.log = _Log([], [], [], [], [], [], [])
+        self.log = _Log([], [], [], [], [], [])
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         target = self.reference(period * self.period)
-        self._record(attitude, rate, attitude, rate, np.zeros(3), np.zeros((6, 6)), target)
+        self._record(attitude, rate, attitude, rate, (0.0, 0.0, 0.0), target)
         applied, self.held = self.held, [float(c) for c in
                                          self.controller(period, target.T @ attitude, rate)]
         return applied
 
-    def _record(self, attitude, rate, estimate, estimated_rate, bias, covariance, target):
+    def _record(self, attitude, rate, estimate, estimated_rate, bias, target):
         log = self.log
         log.attitude.append(attitude)
         log.rate.append(rate)
         log.estimated_attitude.append(estimate)
         log.estimated_rate.append(estimated_rate)
         log.bias_estimate.append(bias)
-        log.covariance.append(covariance)
         log.reference.append(target)
 
 
@@ -302,7 +299,7 @@ class _MekfLoop(_TruthLoop):
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
-        self._record(attitude, rate, estimate, mean_rate, bias, mekf.packed_covariance, target)
+        self._record(attitude, rate, estimate, mean_rate, bias, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, matrix_from_quaternion(multiply(self.target_inverse, estimate)),
             np.array(mean_rate))]
@@ -475,6 +472,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         rest = np.repeat(result.fine_bus_rate[:1], plant.config.substeps, axis=0)
         delta = Gyro(gyro, np.random.default_rng(gyro_seed)).measure(
             np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle[:periods]
+        covariance = np.zeros((periods, 6, 6))
     else:
         rng = np.random.default_rng([seed[0], TRACKER_STREAM, seed[1]])
         error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
@@ -484,22 +482,22 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
                             periods)
         mekf = Mekf(start, arw, rrw, initial_attitude_sigma=INITIAL_ATTITUDE_SIGMA,
                     initial_bias_sigma=INITIAL_BIAS_SIGMA, t0=-period - stream.delay,
-                    max_latency_s=tracker.latency_s + 2 * period)
+                    max_latency_s=tracker.latency_s + 2 * period, record_covariance=True)
         loop = _MekfLoop(controller, target, period, stream, StarTracker(tracker, rng), mekf,
                          plant.config.substeps)
         result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
         delta = np.array(loop.delta)
         loop.log.estimated_attitude = matrices_from_quaternions(
             np.array(loop.log.estimated_attitude))
-        loop.log.covariance = carried_covariance(
-            unpack(np.array(loop.log.covariance)), np.array(loop.carried),
-            np.array(loop.log.estimated_rate), period, stream.delay, arw, rrw)
-    return _result(loop.log, result, plant, delta, true_bias(gyro, gyro_seed, periods),
-                   determination)
+        covariance = carried_covariance(
+            mekf.covariance_record, np.array(loop.carried), np.array(loop.log.estimated_rate),
+            period, stream.delay, arw, rrw)
+    return _result(loop.log, result, plant, delta, covariance,
+                   true_bias(gyro, gyro_seed, periods), determination)
 
 
-def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, bias: np.ndarray,
-            determination: str) -> ClosedLoopResult:
+def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, covariance: np.ndarray,
+            bias: np.ndarray, determination: str) -> ClosedLoopResult:
     spin = np.array([w.spin_inertia for w in plant.config.wheels])
     speed = np.vstack([plant.rest_state().velocities[plant.wheel_slice][None],
                        result.wheel_speed[:-1]])
@@ -509,7 +507,7 @@ def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, bias: np.nd
         attitude=np.array(log.attitude),
         estimated_attitude=np.array(log.estimated_attitude),
         reference=np.array(log.reference),
-        covariance=np.array(log.covariance),
+        covariance=covariance,
         rate=np.array(log.rate),
         estimated_rate=np.array(log.estimated_rate),
         bias_estimate=np.array(log.bias_estimate),
