@@ -68,17 +68,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from acs.packed_covariance import (
-    Packed,
-    attitude_block,
-    carry_cross,
-    cross_columns,
-    joseph,
-    pack,
-    symmetric_inverse,
-    unpack,
-)
-from acs.packed_covariance import propagate as propagate_packed
+from acs.packed_covariance import Packed, attitude_block, cross_columns, kernels, pack, unpack
 from acs.rotations import (
     Quaternion,
     check_rotation,
@@ -90,9 +80,15 @@ from acs.rotations import (
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
-           "transition", "transition_entries", "transition_rows"]
+           "transition", "transition_entries"]
 
 _TIME_TOLERANCE = 1e-9
+# the filter's per-step algebra: compiled where it was built, else the Python forms
+transition_rows = kernels.transition_rows
+propagate_packed = kernels.propagate
+carry_cross = kernels.carry_cross
+joseph = kernels.joseph
+symmetric_inverse = kernels.symmetric_inverse
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 _BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
 _CROSS_BLOCKS = np.eye(6, k=3) + np.eye(6, k=-3)
@@ -118,45 +114,12 @@ def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
     >>> transition_entries((0.0, 0.0, 0.0), 0.1)[3]
     -0.1
     """
-    return transition_rows(phi, dt) + _LOWER_ROWS
+    return list(transition_rows(phi, dt)) + _LOWER_ROWS
 
 
 _LOWER_ROWS = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
                0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
                0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-
-
-def transition_rows(phi: Sequence[float], dt: float) -> list[float]:
-    """The top three rows of :func:`transition` (``Phi11``, ``Phi12`` side by side), as 18
-    plain floats row by row; the bottom three are ``[0 I]``.
-
-    Examples
-    --------
-    >>> transition_rows((0.0, 0.0, 0.0), 0.1)[:6]
-    [1.0, 0.0, 0.0, -0.1, -0.0, -0.0]
-    """
-    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
-    a2 = x * x + y * y + z * z
-    if a2 < 1e-10:  # series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4
-        s1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)
-        c2 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0)
-        s3 = 1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0)
-    else:
-        a = math.sqrt(a2)
-        s1 = math.sin(a) / a
-        c2 = (1.0 - math.cos(a)) / a2
-        s3 = (a - math.sin(a)) / (a2 * a)
-    # K = [phi x], K^2 = phi phi^T - a2 I
-    xx, yy, zz, xy, xz, yz = x * x - a2, y * y - a2, z * z - a2, x * y, x * z, y * z
-    # Phi11 = expm(-K) = I - s1 K + c2 K^2;  Phi12 = -dt (I - c2 K + s3 K^2)
-    d = -dt
-    return [
-        1.0 + c2 * xx, s1 * z + c2 * xy, -s1 * y + c2 * xz,
-        d * (1.0 + s3 * xx), d * (c2 * z + s3 * xy), d * (-c2 * y + s3 * xz),
-        -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
-        d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
-        s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
-        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz)]
 
 
 def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
@@ -278,7 +241,7 @@ class _Step(NamedTuple):
     P: Packed | None
     delta: tuple[float, float, float]
     dt: float
-    rows: list[float] | None
+    rows: Sequence[float] | None
     phi: tuple[float, float, float]
 
 

@@ -19,6 +19,12 @@ with the arithmetic written out, using the structure of the problem:
 The numpy forms (:func:`acs.mekf.propagate_covariance`, :func:`acs.mekf.joseph_update`) are
 the reference these are tested against (equal to rounding, ``tests/test_acs_mekf.py``).
 
+:data:`kernels` is what the filter calls: the five per-step functions (:func:`transition_rows`,
+:func:`propagate`, :func:`carry_cross`, :func:`joseph`, :func:`symmetric_inverse`) compiled
+from ``acs/_packed.c`` where ``pip install`` found a C compiler (about seven times cheaper in a
+flight loop), else these Python forms.  The C code does the same operations in the same order
+without floating-point contraction, so both give the same bits (tested).
+
 Examples
 --------
 >>> import numpy as np
@@ -30,12 +36,14 @@ Examples
 
 from __future__ import annotations
 
+import math
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["Packed", "attitude_block", "carry_cross", "cross_columns", "joseph", "pack",
-           "propagate", "symmetric_inverse", "unpack"]
+__all__ = ["Packed", "attitude_block", "carry_cross", "cross_columns", "joseph", "kernels",
+           "pack", "propagate", "symmetric_inverse", "transition_rows", "unpack"]
 
 Packed = tuple[float, ...]
 """21 floats: ``Paa`` (00 01 02 11 12 22), ``Pab`` (3 x 3 row by row), ``Pbb`` (as ``Paa``)."""
@@ -297,3 +305,44 @@ def symmetric_inverse(S: Sequence[float]) -> tuple[float, float, float, float, f
     m11, m12, m22 = a * i - c * c, b * c - a * f, a * e - b * b
     det = a * m00 + b * m01 + c * m02
     return m00 / det, m01 / det, m02 / det, m11 / det, m12 / det, m22 / det
+
+
+def transition_rows(phi: Sequence[float], dt: float) -> tuple[float, ...]:
+    """The top three rows of the exact error transition over ``dt`` for the turn ``phi``
+    (:func:`acs.mekf.transition`: ``Phi11``, ``Phi12`` side by side), 18 floats row by row;
+    the bottom three rows are ``[0 I]``.
+
+    Examples
+    --------
+    >>> transition_rows((0.0, 0.0, 0.0), 0.1)[:6]
+    (1.0, 0.0, 0.0, -0.1, -0.0, -0.0)
+    """
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-10:  # series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4
+        s1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)
+        c2 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0)
+        s3 = 1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0)
+    else:
+        a = math.sqrt(a2)
+        s1 = math.sin(a) / a
+        c2 = (1.0 - math.cos(a)) / a2
+        s3 = (a - math.sin(a)) / (a2 * a)
+    # K = [phi x], K^2 = phi phi^T - a2 I
+    xx, yy, zz, xy, xz, yz = x * x - a2, y * y - a2, z * z - a2, x * y, x * z, y * z
+    # Phi11 = expm(-K) = I - s1 K + c2 K^2;  Phi12 = -dt (I - c2 K + s3 K^2)
+    d = -dt
+    return (
+        1.0 + c2 * xx, s1 * z + c2 * xy, -s1 * y + c2 * xz,
+        d * (1.0 + s3 * xx), d * (c2 * z + s3 * xy), d * (-c2 * y + s3 * xz),
+        -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
+        d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
+        s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
+        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz))
+
+
+try:  # the same five functions compiled (acs/_packed.c), built by pip where there is a C compiler
+    from acs import _packed as kernels
+except ImportError:
+    kernels = sys.modules[__name__]
+"""What the filter calls: :mod:`acs._packed` if it was built, else this module (same bits)."""

@@ -290,33 +290,68 @@ def test_bad_filter_input_raises_clear_value_errors():
     assert np.all(np.isfinite(filt.covariance)) and np.all(np.isfinite(filt.attitude))
 
 
-def test_packed_float_algebra_equals_the_numpy_forms():
+def _kernel_modules():
+    from acs import _packed, packed_covariance
+    return {"python": packed_covariance, "compiled": _packed}
+
+
+@pytest.mark.parametrize("name", ["python", "compiled"])
+def test_packed_float_algebra_equals_the_numpy_forms(name):
     """The filter's plain-float covariance steps against Phi P Phi^T + Q and joseph_update."""
     from acs import packed_covariance as packed
-    from acs.mekf import transition_rows
+    kernel = _kernel_modules()[name]
     rng = np.random.default_rng(11)
     for _ in range(20):
         root = rng.normal(size=(6, 6)) * np.array([1e-3] * 3 + [1e-5] * 3)
         P = root @ root.T
         phi, dt = rng.normal(scale=0.3, size=3), float(rng.uniform(0.01, 0.5))
+        Phi = transition(phi, dt)
+        rows = kernel.transition_rows(tuple(phi.tolist()), dt)
+        np.testing.assert_allclose(np.reshape(rows, (3, 6)), Phi[:3], rtol=0, atol=1e-15)
         Q = process_noise(ARW, RRW, dt)
         noise = (Q[0, 0], Q[0, 3], Q[3, 3])
-        expected = propagate_covariance(P, transition(phi, dt), Q)
-        got = packed.unpack(packed.propagate(packed.pack(P), transition_rows(phi, dt), noise))
+        expected = propagate_covariance(P, Phi, Q)
+        got = packed.unpack(kernel.propagate(packed.pack(P), rows, noise))
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15 * np.abs(P).max())
         # a delayed fix: the cross-covariance carried over one step, then the Joseph update
-        Phi = transition(phi, dt)
         cross = Phi @ P[:, :3]
         top, bottom = packed.cross_columns(packed.pack(P))
-        top = packed.carry_cross(top, bottom, transition_rows(phi, dt))
+        top = kernel.carry_cross(top, bottom, rows)
         np.testing.assert_allclose(np.reshape(top + bottom, (6, 3)), cross, rtol=1e-12,
                                    atol=1e-15 * np.abs(cross).max())
         S = P[:3, :3] + np.diag(rng.uniform(1e-9, 1e-7, 3))
         gain, posterior = joseph_update(expected, S, cross)
         upper = tuple(S[np.triu_indices(3)].tolist())
+        inverse = kernel.symmetric_inverse(upper)
+        np.testing.assert_allclose(packed.unpack((*inverse,) + (0.0,) * 15)[:3, :3],
+                                   np.linalg.inv(S), rtol=1e-9)
         z = rng.normal(scale=1e-4, size=3)
-        got_posterior, correction = packed.joseph(packed.pack(expected), top, bottom, upper,
-                                                  packed.symmetric_inverse(upper), z)
+        got_posterior, correction = kernel.joseph(packed.pack(expected), top, bottom, upper,
+                                                  inverse, tuple(z.tolist()))
         np.testing.assert_allclose(packed.unpack(got_posterior), posterior, rtol=1e-9,
                                    atol=1e-12 * np.abs(expected).max())
         np.testing.assert_allclose(correction, gain @ z, rtol=1e-9, atol=1e-15)
+
+
+def test_compiled_kernels_are_built_and_give_the_python_forms_bits():
+    """The filter runs acs._packed (pip built it), and it is the Python algebra to the bit."""
+    from acs import packed_covariance
+    modules = _kernel_modules()
+    assert packed_covariance.kernels is modules["compiled"], "acs/_packed.c was not built"
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        values = {"phi": tuple(rng.normal(scale=10.0 ** rng.uniform(-6, 0), size=3).tolist()),
+                  "P": tuple(rng.normal(size=21).tolist()), "top": tuple(rng.normal(size=9)),
+                  "bottom": tuple(rng.normal(size=9)), "S": (2.0, 0.1, -0.2, 3.0, 0.3, 4.0),
+                  "z": tuple(rng.normal(size=3).tolist())}
+        results = []
+        for kernel in modules.values():
+            rows = kernel.transition_rows(values["phi"], 0.05)
+            inverse = kernel.symmetric_inverse(values["S"])
+            results.append((rows, kernel.propagate(values["P"], rows, (1e-9, -1e-12, 1e-11)),
+                            kernel.carry_cross(values["top"], values["bottom"], rows), inverse,
+                            kernel.joseph(values["P"], values["top"], values["bottom"],
+                                          values["S"], inverse, values["z"])))
+        assert results[0] == results[1]
+    with pytest.raises(TypeError, match="rows must hold 18 floats"):
+        modules["compiled"].propagate((0.0,) * 21, (0.0,) * 17, (0.0, 0.0, 0.0))

@@ -1,0 +1,250 @@
+/* The MEKF's per-step covariance algebra, compiled: the functions of acs/packed_covariance.py
+ * (and acs.packed_covariance.transition_rows), same arguments, same results to rounding.
+ *
+ * Built by `pip install` where a C compiler is found (pyproject.toml, optional extension);
+ * without it acs.mekf runs the Python forms.  Plain C99 on doubles, no numpy: arguments are
+ * sequences of floats, results tuples of floats.  Layout of a packed covariance (21 floats):
+ * Paa upper triangle (00 01 02 11 12 22), Pab row by row, Pbb upper triangle.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+/* Read exactly n floats from a sequence into out; 0 on success, -1 with a TypeError set. */
+static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
+{
+    PyObject *fast = PySequence_Fast(object, name);
+    if (fast == NULL)
+        return -1;
+    if (PySequence_Fast_GET_SIZE(fast) != n) {
+        PyErr_Format(PyExc_TypeError, "%s must hold %zd floats, got %zd", name, n,
+                     PySequence_Fast_GET_SIZE(fast));
+        Py_DECREF(fast);
+        return -1;
+    }
+    PyObject **items = PySequence_Fast_ITEMS(fast);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(items[i]);
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    }
+    Py_DECREF(fast);
+    return 0;
+}
+
+static PyObject *tuple_of(const double *values, Py_ssize_t n)
+{
+    PyObject *tuple = PyTuple_New(n);
+    if (tuple == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *value = PyFloat_FromDouble(values[i]);
+        if (value == NULL) {
+            Py_DECREF(tuple);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(tuple, i, value);
+    }
+    return tuple;
+}
+
+static int arity(Py_ssize_t got, Py_ssize_t wanted, const char *function)
+{
+    if (got == wanted)
+        return 0;
+    PyErr_Format(PyExc_TypeError, "%s() takes %zd arguments, got %zd", function, wanted, got);
+    return -1;
+}
+
+/* The top three rows of the exact error transition for the turn phi over dt. */
+static PyObject *transition_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double phi[3];
+    if (arity(nargs, 2, "transition_rows") || read_floats(args[0], phi, 3, "phi"))
+        return NULL;
+    double dt = PyFloat_AsDouble(args[1]);
+    if (dt == -1.0 && PyErr_Occurred())
+        return NULL;
+    double x = phi[0], y = phi[1], z = phi[2];
+    double a2 = x * x + y * y + z * z, s1, c2, s3;
+    if (a2 < 1e-10) { /* series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4 */
+        s1 = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0);
+        c2 = 0.5 - a2 / 24.0 * (1.0 - a2 / 30.0);
+        s3 = 1.0 / 6.0 - a2 / 120.0 * (1.0 - a2 / 42.0);
+    } else {
+        double a = sqrt(a2);
+        s1 = sin(a) / a;
+        c2 = (1.0 - cos(a)) / a2;
+        s3 = (a - sin(a)) / (a2 * a);
+    }
+    double xx = x * x - a2, yy = y * y - a2, zz = z * z - a2, xy = x * y, xz = x * z,
+           yz = y * z, d = -dt;
+    double rows[18] = {
+        1.0 + c2 * xx, s1 * z + c2 * xy, -s1 * y + c2 * xz,
+        d * (1.0 + s3 * xx), d * (c2 * z + s3 * xy), d * (-c2 * y + s3 * xz),
+        -s1 * z + c2 * xy, 1.0 + c2 * yy, s1 * x + c2 * yz,
+        d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
+        s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
+        d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz)};
+    return tuple_of(rows, 18);
+}
+
+/* Full 6 x 6 of a packed covariance. */
+static void unpack(const double *p, double P[6][6])
+{
+    static const int pairs[21][2] = {
+        {0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2},
+        {0, 3}, {0, 4}, {0, 5}, {1, 3}, {1, 4}, {1, 5}, {2, 3}, {2, 4}, {2, 5},
+        {3, 3}, {3, 4}, {3, 5}, {4, 4}, {4, 5}, {5, 5}};
+    for (int n = 0; n < 21; n++) {
+        P[pairs[n][0]][pairs[n][1]] = p[n];
+        P[pairs[n][1]][pairs[n][0]] = p[n];
+    }
+}
+
+/* Phi P Phi^T + Q for Phi = [[A, B], [0, I]], in the order of the Python form. */
+static PyObject *propagate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double p[21], r[18], q[3], P[6][6], out[21];
+    if (arity(nargs, 3, "propagate") || read_floats(args[0], p, 21, "packed")
+        || read_floats(args[1], r, 18, "rows") || read_floats(args[2], q, 3, "noise"))
+        return NULL;
+    unpack(p, P);
+    double A[3][3], B[3][3], N[3][3], M[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            A[i][j] = r[6 * i + j];
+            B[i][j] = r[6 * i + 3 + j];
+        }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            /* N = A Pab + B Pbb,  M = A Paa + B Pab^T */
+            N[i][j] = A[i][0] * P[0][3 + j] + A[i][1] * P[1][3 + j] + A[i][2] * P[2][3 + j]
+                      + B[i][0] * P[3][3 + j] + B[i][1] * P[4][3 + j] + B[i][2] * P[5][3 + j];
+            M[i][j] = A[i][0] * P[0][j] + A[i][1] * P[1][j] + A[i][2] * P[2][j]
+                      + B[i][0] * P[3][j] + B[i][1] * P[4][j] + B[i][2] * P[5][j];
+        }
+    int n = 0; /* the noise is added to the diagonals only (x + 0.0 would turn -0.0 into 0.0) */
+    for (int i = 0; i < 3; i++)
+        for (int j = i; j < 3; j++) {
+            out[n] = M[i][0] * A[j][0] + M[i][1] * A[j][1] + M[i][2] * A[j][2]
+                     + N[i][0] * B[j][0] + N[i][1] * B[j][1] + N[i][2] * B[j][2];
+            if (i == j)
+                out[n] += q[0];
+            n++;
+        }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            out[n] = N[i][j];
+            if (i == j)
+                out[n] += q[1];
+            n++;
+        }
+    for (int i = 0; i < 3; i++)
+        for (int j = i; j < 3; j++) {
+            out[n] = P[3 + i][3 + j];
+            if (i == j)
+                out[n] += q[2];
+            n++;
+        }
+    return tuple_of(out, 21);
+}
+
+/* The attitude rows of Phi C for a cross-covariance C = [top; bottom] (3 x 3 each). */
+static PyObject *carry_cross(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double t[9], c[9], r[18], out[9];
+    if (arity(nargs, 3, "carry_cross") || read_floats(args[0], t, 9, "top")
+        || read_floats(args[1], c, 9, "bottom") || read_floats(args[2], r, 18, "rows"))
+        return NULL;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            const double *a = r + 6 * i, *b = r + 6 * i + 3;
+            out[3 * i + j] = a[0] * t[j] + a[1] * t[3 + j] + a[2] * t[6 + j]
+                             + b[0] * c[j] + b[1] * c[3 + j] + b[2] * c[6 + j];
+        }
+    return tuple_of(out, 9);
+}
+
+/* Joseph update P + E K^T + K E^T (K = C S^-1, E = K S / 2 - C) and the correction K z. */
+static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double p[21], top[9], bottom[9], s[6], si[6], z[3];
+    if (arity(nargs, 6, "joseph") || read_floats(args[0], p, 21, "packed")
+        || read_floats(args[1], top, 9, "top") || read_floats(args[2], bottom, 9, "bottom")
+        || read_floats(args[3], s, 6, "S") || read_floats(args[4], si, 6, "S_inverse")
+        || read_floats(args[5], z, 3, "residual"))
+        return NULL;
+    double C[6][3], K[6][3], E[6][3], out[21], correction[6];
+    double S[3][3] = {{s[0], s[1], s[2]}, {s[1], s[3], s[4]}, {s[2], s[4], s[5]}};
+    double I[3][3] = {{si[0], si[1], si[2]}, {si[1], si[3], si[4]}, {si[2], si[4], si[5]}};
+    for (int j = 0; j < 3; j++)
+        for (int i = 0; i < 3; i++) {
+            C[i][j] = top[3 * i + j];
+            C[3 + i][j] = bottom[3 * i + j];
+        }
+    for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 3; j++)
+            K[i][j] = C[i][0] * I[0][j] + C[i][1] * I[1][j] + C[i][2] * I[2][j];
+    for (int i = 0; i < 6; i++)
+        for (int j = 0; j < 3; j++)
+            E[i][j] = 0.5 * (K[i][0] * S[0][j] + K[i][1] * S[1][j] + K[i][2] * S[2][j])
+                      - C[i][j];
+    static const int pairs[21][2] = {
+        {0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2},
+        {0, 3}, {0, 4}, {0, 5}, {1, 3}, {1, 4}, {1, 5}, {2, 3}, {2, 4}, {2, 5},
+        {3, 3}, {3, 4}, {3, 5}, {4, 4}, {4, 5}, {5, 5}};
+    for (int n = 0; n < 21; n++) {
+        int i = pairs[n][0], j = pairs[n][1];
+        out[n] = p[n] + E[i][0] * K[j][0] + E[i][1] * K[j][1] + E[i][2] * K[j][2]
+                 + K[i][0] * E[j][0] + K[i][1] * E[j][1] + K[i][2] * E[j][2];
+    }
+    for (int i = 0; i < 6; i++)
+        correction[i] = K[i][0] * z[0] + K[i][1] * z[1] + K[i][2] * z[2];
+    PyObject *posterior = tuple_of(out, 21);
+    if (posterior == NULL)
+        return NULL;
+    PyObject *gain = tuple_of(correction, 6);
+    if (gain == NULL) {
+        Py_DECREF(posterior);
+        return NULL;
+    }
+    return Py_BuildValue("(NN)", posterior, gain);
+}
+
+/* Inverse of a symmetric 3 x 3 by its cofactors, upper triangles in and out. */
+static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double s[6];
+    if (arity(nargs, 1, "symmetric_inverse") || read_floats(args[0], s, 6, "S"))
+        return NULL;
+    double a = s[0], b = s[1], c = s[2], e = s[3], f = s[4], i = s[5];
+    double m00 = e * i - f * f, m01 = c * f - b * i, m02 = b * f - c * e;
+    double m11 = a * i - c * c, m12 = b * c - a * f, m22 = a * e - b * b;
+    double det = a * m00 + b * m01 + c * m02;
+    double out[6] = {m00 / det, m01 / det, m02 / det, m11 / det, m12 / det, m22 / det};
+    return tuple_of(out, 6);
+}
+
+static PyMethodDef methods[] = {
+    {"transition_rows", (PyCFunction)(void (*)(void))transition_rows, METH_FASTCALL,
+     "transition_rows(phi, dt): acs.packed_covariance.transition_rows, compiled."},
+    {"propagate", (PyCFunction)(void (*)(void))propagate, METH_FASTCALL,
+     "propagate(packed, rows, noise): acs.packed_covariance.propagate, compiled."},
+    {"carry_cross", (PyCFunction)(void (*)(void))carry_cross, METH_FASTCALL,
+     "carry_cross(top, bottom, rows): acs.packed_covariance.carry_cross, compiled."},
+    {"joseph", (PyCFunction)(void (*)(void))joseph, METH_FASTCALL,
+     "joseph(packed, top, bottom, S, S_inverse, residual): acs.packed_covariance.joseph, "
+     "compiled."},
+    {"symmetric_inverse", (PyCFunction)(void (*)(void))symmetric_inverse, METH_FASTCALL,
+     "symmetric_inverse(S): acs.packed_covariance.symmetric_inverse, compiled."},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_packed",
+    "The MEKF's per-step covariance algebra, compiled (see acs/packed_covariance.py).", -1,
+    methods};
+
+PyMODINIT_FUNC PyInit__packed(void) { return PyModule_Create(&module); }
