@@ -80,7 +80,7 @@ from acs.rotations import (
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
-           "transition", "transition_entries"]
+           "transition", "transition_entries", "transitions"]
 
 _TIME_TOLERANCE = 1e-9
 # the filter's per-step algebra: compiled where it was built, else the Python forms
@@ -105,9 +105,25 @@ def transition(phi: Sequence[float], dt: float) -> np.ndarray:
     return np.array(transition_entries(phi, dt)).reshape(6, 6)
 
 
+def transitions(phis: np.ndarray, dt: float) -> np.ndarray:
+    """:func:`transition` for each of the turns ``phis`` (N, 3) over ``dt``: (N, 6, 6).
+
+    Examples
+    --------
+    >>> many = transitions(np.array([[0.0, 0.0, 0.1], [0.2, 0.0, 0.0]]), 0.5)
+    >>> bool(np.array_equal(many[1], transition((0.2, 0.0, 0.0), 0.5))), many.shape
+    (True, (2, 6, 6))
+    """
+    turns = np.asarray(phis, dtype=float).reshape(-1, 3)
+    stack = np.zeros((len(turns), 6, 6))
+    stack[:, :3] = np.array([transition_rows(phi, dt) for phi in turns.tolist()]
+                            ).reshape(-1, 3, 6)
+    stack[:, 3:, 3:] = np.eye(3)
+    return stack
+
+
 def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
-    """The 36 entries of :func:`transition`, row by row, as plain floats (to build many at
-    once: ``np.array([transition_entries(p, dt) for p in phis]).reshape(-1, 6, 6)``).
+    """The 36 entries of :func:`transition`, row by row, as plain floats.
 
     Examples
     --------

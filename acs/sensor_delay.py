@@ -37,7 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from acs.mekf import process_noise, propagate_covariance, transition_entries
+from acs.mekf import process_noise, propagate_covariance, transitions
 
 __all__ = ["carried_covariance", "carry_rate"]
 
@@ -105,8 +105,7 @@ def carried_covariance(covariance: np.ndarray, carried: np.ndarray, mean_rate: n
     """
     covariance = np.asarray(covariance, dtype=float)
     count = len(covariance)
-    Phi = np.array([transition_entries(phi, delay)
-                    for phi in (np.asarray(carried) * delay).tolist()]).reshape(count, 6, 6)
+    Phi = transitions(np.asarray(carried) * delay, delay)
     P = propagate_covariance(covariance, Phi, process_noise(arw, rrw, delay))
     w = np.asarray(mean_rate, dtype=float)
     second = np.zeros_like(w)

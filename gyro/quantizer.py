@@ -68,6 +68,22 @@ class DeltaAngleQuantizer:
             self._residual = running[-1] - whole[-1] * _ONE
         return counts * self.lsb
 
+    def carried(self, k: int) -> list[int]:
+        """The residuals carried to the next output, ``k`` plain ints: the list :meth:`one`
+        updates in place (a compiled stream, :mod:`gyro.stream`, updates it the same way).
+
+        Examples
+        --------
+        >>> q = DeltaAngleQuantizer(1.0)
+        >>> state = q.carried(1)
+        >>> q.one([0.4]), state
+        ([0.0], [6710886])
+        """
+        if not isinstance(self._residual, list):
+            self._residual = ([0] * k if self._residual is None
+                              else self._residual.tolist())
+        return self._residual
+
     def one(self, angles: list[float]) -> list[float]:
         """Quantize one output (a list of k angles [rad]) in plain integers: the same numbers
         as ``self(np.array([angles]))[0]`` without the array overhead (a gyro stepped once per
@@ -79,10 +95,7 @@ class DeltaAngleQuantizer:
         >>> [q.one([0.4]) for _ in range(3)]
         [[0.0], [1.0], [0.0]]
         """
-        if self._residual is None:
-            self._residual = np.zeros(len(angles), dtype=np.int64)
-        residual = self._residual if isinstance(self._residual, list) else \
-            self._residual.tolist()
+        residual = self.carried(len(angles))
         out = []
         for i, angle in enumerate(angles):
             if not abs(angle) < _LIMIT * self.lsb:
@@ -92,5 +105,4 @@ class DeltaAngleQuantizer:
             whole = (running + _HALF) >> FRACTION_BITS
             residual[i] = running - whole * _ONE
             out.append(whole * self.lsb)
-        self._residual = residual  # plain ints until the next array call
         return out

@@ -42,6 +42,11 @@ from gyro.sensor import Gyro, error_matrix
 
 __all__ = ["GyroStream", "impulse_response"]
 
+try:  # _output and the quantizer's step compiled (gyro/_stream.c), where pip built it
+    from gyro import _stream as _compiled
+except ImportError:
+    _compiled = None
+
 _RANGE_MARGIN = 1.0 * DEG  # rad/s kept below the range for the bias and noise
 
 
@@ -117,8 +122,10 @@ class GyroStream:
         self._limit = float((full.rate_range * DEG - _RANGE_MARGIN) / np.max(
             np.sum(np.abs(errors), axis=1)))
         self._errors = None if np.array_equal(errors, np.eye(3)) else errors.tolist()
-        lsb = full.rate_lsb * DEG / 2000.0
-        self._quantizer = DeltaAngleQuantizer(lsb) if full.quantize else None
+        self._errors_flat = None if self._errors is None else errors.ravel().tolist()
+        self._lsb = full.rate_lsb * DEG / 2000.0
+        self._quantizer = DeltaAngleQuantizer(self._lsb) if full.quantize else None
+        self._carried = None if self._quantizer is None else self._quantizer.carried(3)
         self._capacity = outputs * self.per_output + 1
         self._recent: list[list[float]] = []  # the input samples the next output still needs
         self._first = 0  # index of self._recent[0] in the record (negative: before the start)
@@ -191,6 +198,9 @@ class GyroStream:
     def _output(self, m: int) -> list[float]:
         """Output ``m`` from the inputs it spans (all received), in plain floats."""
         end = (m + 1) * self.per_output + 1 - self._first
+        if _compiled is not None:
+            return _compiled.output(self._weights, self._recent, end, self._errors_flat,
+                                    self._noise_rows[m], self._lsb, self._carried)
         x = y = z = 0.0
         for weight, (a, b, c) in zip(self._weights, self._recent[end - len(self._weights):end],
                                      strict=True):
@@ -209,8 +219,8 @@ class GyroStream:
 def _rows(rate: np.ndarray | list[list[float]]) -> list[list[float]]:
     """The samples as rows of 3 plain floats, or ValueError for any other shape."""
     if isinstance(rate, list) and all(
-            isinstance(row, list) and len(row) == 3 and all(type(v) is float for v in row)
-            for row in rate):
+            type(row) is list and len(row) == 3 and type(row[0]) is float
+            and type(row[1]) is float and type(row[2]) is float for row in rate):
         return rate
     samples = np.asarray(rate, dtype=float)
     if samples.ndim != 2 or samples.shape[1] != 3:

@@ -81,3 +81,18 @@ def test_stream_refuses_what_it_cannot_do():
             GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).step(bad)
     with pytest.raises(ValueError, match="dt_in must divide"):
         GyroStream(GyroConfig(), np.random.default_rng(0), 0.03, 2)
+
+
+def test_compiled_output_is_built_and_gives_the_python_forms_bits(monkeypatch):
+    """gyro/_stream.c (pip built it) against the Python _output and quantizer, to the bit."""
+    import gyro.stream as streamed
+    assert streamed._compiled is not None, "gyro/_stream.c was not built"
+    for config in (GyroConfig(**ERRORS), GyroConfig(quantize=False, **ERRORS), GyroConfig()):
+        rate = _record(2 * 600 + 1, 0.025).tolist()
+        outputs = []
+        for compiled in (streamed._compiled, None):
+            monkeypatch.setattr(streamed, "_compiled", compiled)
+            stream = GyroStream(config, np.random.default_rng(9), 0.025, 600)
+            outputs.append([stream.step(rate[:3])] + [stream.step(rate[i:i + 2])
+                                                      for i in range(3, len(rate), 2)])
+        assert outputs[0] == outputs[1]
