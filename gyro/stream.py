@@ -28,6 +28,7 @@ Examples
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 
@@ -92,6 +93,13 @@ class GyroStream:
     outputs : int
         Number of outputs the record will have (their noise is drawn at construction).
 
+    Attributes
+    ----------
+    bias_record : ndarray, shape (outputs, 3)
+        The slowly varying part of each output's error [rad/s]: constant bias, bias
+        instability and rate random walk, averaged over the output period (what
+        ``runs.experimenters.closed_loop.true_bias`` computes for the same seed).
+
     Examples
     --------
     >>> stream = GyroStream(GyroConfig(), np.random.default_rng(1), 0.025, 4)
@@ -105,7 +113,12 @@ class GyroStream:
             raise ValueError(f"outputs must be a whole number >= 1, got {outputs!r}")
         full = config.resolved()
         still = dataclasses.replace(full, quantize=False)
-        gyro = Gyro(still, rng)
+        # the noise in two parts drawn from the same child streams as one gyro's: the slowly
+        # varying error (constant bias, bias instability, rate random walk) from a copy of the
+        # generator, the angle random walk from the generator itself
+        slow = Gyro(dataclasses.replace(still, arw=0.0), copy.deepcopy(rng))
+        gyro = Gyro(dataclasses.replace(still, bias=(0.0, 0.0, 0.0), bias_instability=0.0,
+                                        rate_random_walk=0.0), rng)
         ratio = gyro.dt / dt_in
         self.per_output = round(ratio)
         if self.per_output < 1 or abs(ratio - self.per_output) > 1e-9 * ratio:
@@ -114,7 +127,10 @@ class GyroStream:
         self.dt = gyro.dt
         self.outputs = outputs
         # the noise is drawn per output, whatever the input rate: one still sample per output
-        self._noise = gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle
+        still_input = np.zeros((outputs + 1, 3))
+        drift = slow.measure(still_input, gyro.dt).delta_angle
+        self.bias_record = drift / gyro.dt
+        self._noise = gyro.measure(still_input, gyro.dt).delta_angle + drift
         self._noise_rows = self._noise.tolist()
         self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
         self._weights = self._kernel.tolist()

@@ -96,3 +96,13 @@ def test_compiled_output_is_built_and_gives_the_python_forms_bits(monkeypatch):
             outputs.append([stream.step(rate[:3])] + [stream.step(rate[i:i + 2])
                                                       for i in range(3, len(rate), 2)])
         assert outputs[0] == outputs[1]
+
+
+def test_bias_record_is_the_true_bias_of_the_same_seed():
+    """The stream's slow error part is, to the bit, what the flight's true bias recomputes."""
+    from runs.experimenters.closed_loop import true_bias
+    config = GyroConfig(bias=(0.1, -0.2, 0.05), rate_random_walk=0.5)
+    stream = GyroStream(config, np.random.default_rng([4, 1, 2]), 0.025, 500)
+    expected = true_bias(config, [4, 1, 2], 500)
+    assert np.std(expected[:, 0]) > 0
+    assert np.array_equal(stream.bias_record, expected)

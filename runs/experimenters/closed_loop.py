@@ -473,6 +473,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         delta = Gyro(gyro, np.random.default_rng(gyro_seed)).measure(
             np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle[:periods]
         covariance = np.zeros((periods, 6, 6))
+        bias = true_bias(gyro, gyro_seed, periods)
     else:
         rng = np.random.default_rng([seed[0], TRACKER_STREAM, seed[1]])
         error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
@@ -492,8 +493,8 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         covariance = carried_covariance(
             mekf.covariance_record, np.array(loop.carried), np.array(loop.log.estimated_rate),
             period, stream.delay, arw, rrw)
-    return _result(loop.log, result, plant, delta, covariance,
-                   true_bias(gyro, gyro_seed, periods), determination)
+        bias = stream.bias_record
+    return _result(loop.log, result, plant, delta, covariance, bias, determination)
 
 
 def _result(log: _Log, result, plant: Spacecraft, delta: np.ndarray, covariance: np.ndarray,
