@@ -71,11 +71,11 @@ import numpy as np
 from acs.packed_covariance import Packed, attitude_block, cross_columns, kernels, pack, unpack
 from acs.rotations import (
     Quaternion,
-    check_rotation,
     matrix_from_quaternion,
     multiply,
-    quaternion_from_matrix,
+    quaternion_from_rows,
     quaternion_from_vector,
+    rotation_rows,
     rotation_vector,
 )
 
@@ -334,7 +334,7 @@ class Mekf:
         self.rrw = float(rrw)
         self.max_latency_s = float(max_latency_s)
         self._t = float(t0)
-        self._q = quaternion_from_matrix(check_rotation(initial_attitude, "initial_attitude"))
+        self._q = quaternion_from_rows(rotation_rows(initial_attitude, "initial_attitude"))
         self._bias: tuple[float, float, float] = tuple(bias.tolist())
         self._P = pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3))
         self._history: deque[_Step] = deque()
@@ -488,7 +488,7 @@ class Mekf:
             For a non-rotation or non-finite fix, a covariance that is not symmetric positive
             definite, or a time tag outside the history or before the previous fix's.
         """
-        fix = check_rotation(measured_attitude, "measured_attitude")
+        fix = rotation_rows(measured_attitude, "measured_attitude")
         noise = _checked_covariance(covariance)
         now = self._t
         tag = now if t_meas is None else t_meas
@@ -536,9 +536,10 @@ class Mekf:
     def _step_at(self, tag: float) -> int:
         """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
         history = self._history
-        index = next((i for i in range(len(history) - 1, -1, -1)
-                      if history[i].t <= tag + _TIME_TOLERANCE), None)
-        if index is None:
+        index = len(history) - 1
+        while index >= 0 and history[index].t > tag + _TIME_TOLERANCE:
+            index -= 1
+        if index < 0:
             oldest = history[0].t if history else self._t
             raise ValueError(f"t_meas {tag!r} s is older than the filter's history "
                              f"(from {oldest!r} s; max_latency_s = {self.max_latency_s:g})")
@@ -548,8 +549,9 @@ class Mekf:
             return index
         after = step.dt - before
         share = before / step.dt
-        part = tuple(v * share for v in step.delta)
-        rest = tuple(v - p for v, p in zip(step.delta, part, strict=True))
+        dx, dy, dz = step.delta
+        part = (dx * share, dy * share, dz * share)
+        rest = (dx - part[0], dy - part[1], dz - part[2])
         bx, by, bz = step.bias
         phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
         turn = (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after)
@@ -557,19 +559,20 @@ class Mekf:
         at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_packed(
             step.P, head, self._process_noise(before)), rest, after,
             transition_rows(turn, after), turn)
-        history[index] = step._replace(delta=part, dt=before, rows=head, phi=phi)
+        history[index] = _Step(step.t, step.q, step.bias, step.P, part, before, head, phi)
         history.insert(index + 1, at_tag)
         return index + 1
 
-    def _delayed_update(self, first: int, fix: np.ndarray, noise: np.ndarray) -> Innovation:
+    def _delayed_update(self, first: int, fix: list[list[float]],
+                        noise: tuple[float, ...]) -> Innovation:
         """Apply a fix taken at the start of stored period ``first`` (``len(history)``: now)."""
         history = self._history
         later = [history[i] for i in range(first, len(history))]
         at_tag = later[0] if later else None
         q, P = (at_tag.q, at_tag.P) if at_tag else (self._q, self._P)
         qx, qy, qz, qw = q
-        residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_matrix(fix)))
-        (r00, r01, r02), (_, r11, r12), (_, _, r22) = noise.tolist()
+        residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_rows(fix)))
+        r00, r01, r02, r11, r12, r22 = noise
         p00, p01, p02, p11, p12, p22 = attitude_block(P)
         S = (p00 + r00, p01 + r01, p02 + r02, p11 + r11, p12 + r12, p22 + r22)
         S_inverse = symmetric_inverse(S)
@@ -591,7 +594,8 @@ class Mekf:
                                             bias[2] + correction[5])
 
 
-def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
+def _checked_covariance(covariance: np.ndarray) -> tuple[float, ...]:
+    """The upper triangle (00 01 02 11 12 22) of a fix's covariance, or ValueError."""
     array = np.asarray(covariance, dtype=float)
     if array.shape != (3, 3):
         raise ValueError(f"covariance must be a finite 3 x 3 matrix [rad^2], got shape "
@@ -604,4 +608,4 @@ def _checked_covariance(covariance: np.ndarray) -> np.ndarray:
     if max(abs(b - d), abs(c - g), abs(f - h)) > 1e-9 * scale or not (
             a > 0 and a * e - b * d > 0 and determinant > 0):
         raise ValueError("covariance must be symmetric positive definite")
-    return array
+    return a, b, c, e, f, i

@@ -22,8 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = ["Quaternion", "check_rotation", "matrices_from_quaternions", "matrix_from_quaternion",
-           "multiply", "quaternion_from_matrix", "quaternion_from_vector", "rotation_vector",
-           "rotation_vectors"]
+           "multiply", "quaternion_from_matrix", "quaternion_from_rows", "quaternion_from_vector",
+           "rotation_rows", "rotation_vector", "rotation_vectors"]
 
 Quaternion = tuple[float, float, float, float]
 """A unit quaternion ``(x, y, z, w)``, scalar last."""
@@ -123,7 +123,18 @@ def quaternion_from_matrix(matrix: np.ndarray) -> Quaternion:
     >>> quaternion_from_matrix(np.eye(3))
     (0.0, 0.0, 0.0, 1.0)
     """
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(matrix, float).tolist()
+    return quaternion_from_rows(np.asarray(matrix, float).tolist())
+
+
+def quaternion_from_rows(rows: Sequence[Sequence[float]]) -> Quaternion:
+    """:func:`quaternion_from_matrix` of a matrix given as three rows of plain floats.
+
+    Examples
+    --------
+    >>> quaternion_from_rows([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    (0.0, 0.0, 0.0, 1.0)
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
     trace = m00 + m11 + m22
     if trace >= max(m00, m11, m22):
         w = 0.5 * math.sqrt(1.0 + trace)
@@ -164,10 +175,28 @@ def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np
     ValueError: attitude must be a rotation matrix (orthonormal, det +1)
     """
     array = np.asarray(matrix, dtype=float)
+    _checked_rows(array, name, tolerance)
+    return array
+
+
+def rotation_rows(matrix: np.ndarray, name: str, tolerance: float = 1e-6
+                  ) -> list[list[float]]:
+    """:func:`check_rotation`, returning the matrix as three rows of plain floats.
+
+    Examples
+    --------
+    >>> rotation_rows(np.eye(3), "fix")[2]
+    [0.0, 0.0, 1.0]
+    """
+    return _checked_rows(np.asarray(matrix, dtype=float), name, tolerance)
+
+
+def _checked_rows(array: np.ndarray, name: str, tolerance: float) -> list[list[float]]:
     if array.shape != (3, 3):
         raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got shape "
                          f"{array.shape}")
-    a, b, c = array.tolist()
+    rows = array.tolist()
+    a, b, c = rows
     if not math.isfinite(sum(a) + sum(b) + sum(c)):
         raise ValueError(f"{name} must be a finite 3 x 3 rotation matrix, got non-finite "
                          "entries")
@@ -178,7 +207,7 @@ def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np
     det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
     if gram > tolerance or det < 0:
         raise ValueError(f"{name} must be a rotation matrix (orthonormal, det +1)")
-    return array
+    return rows
 
 
 def rotation_vectors(rotations: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from acs.rotations import (
     matrix_from_quaternion,
     multiply,
-    quaternion_from_matrix,
+    quaternion_from_rows,
     quaternion_from_vector,
 )
 from tomlconfig import ConfigError, TomlConfig, check_fields, setting
@@ -275,24 +275,27 @@ class StarTracker:
         rotation = np.asarray(attitude, dtype=float)
         if rotation.shape != (3, 3):
             raise ValueError(f"attitude must be (3, 3), got {rotation.shape}")
-        if not (math.isfinite(time) and math.isfinite(sum(rotation.ravel().tolist()))):
+        rows = rotation.tolist()
+        if not (math.isfinite(time) and math.isfinite(sum(rows[0]) + sum(rows[1]) + sum(rows[2]))):
             raise ValueError("t and attitude must be finite")
         if time <= self._previous_truth:
             raise ValueError("t must increase, also from one call to the next")
         self._previous_truth = time
-        return self._take(time, rotation)
+        return self._take(time, rows)
 
-    def _take(self, time: float, rotation: np.ndarray) -> Fix | None:
+    def _take(self, time: float, rotation: np.ndarray | list[list[float]]) -> Fix | None:
         """The fix of the slot due at ``time``, if one is (and not blinded)."""
         if time < self.next_time - _SLOT_TOLERANCE:
             return None
         # the slots passed up to this time are used by this one fix
         self._slot = math.floor((time + _SLOT_TOLERANCE) / self._interval) + 1
-        fix = self._fix(time, rotation, self.rng.standard_normal(6).tolist())
+        rows = rotation if isinstance(rotation, list) else rotation.tolist()
+        fix = self._fix(time, rows, self.rng.standard_normal(6).tolist())
         return None if fix is None else Fix(time, fix, self._covariance,
                                             time + self.config.latency_s)
 
-    def _fix(self, time: float, rotation: np.ndarray, draw: list[float]) -> np.ndarray | None:
+    def _fix(self, time: float, rotation: list[list[float]], draw: list[float]
+             ) -> np.ndarray | None:
         """The fix of a slot taken at ``time`` from six standard normal draws (white noise,
         then the bias's shocks), or None in an outage (the draws are used all the same)."""
         s0, s1, s2 = self._sd
@@ -305,7 +308,7 @@ class StarTracker:
         (f00, f01, f02), (f10, f11, f12), (f20, f21, f22) = self._frame_rows
         vector = (f00 * e0 + f01 * e1 + f02 * e2, f10 * e0 + f11 * e1 + f12 * e2,
                   f20 * e0 + f21 * e1 + f22 * e2)
-        return matrix_from_quaternion(multiply(quaternion_from_matrix(rotation),
+        return matrix_from_quaternion(multiply(quaternion_from_rows(rotation),
                                                quaternion_from_vector(vector)))
 
     def _bias_step(self, time: float, shocks: list[float]) -> list[float]:
