@@ -188,13 +188,18 @@ class GyroStream:
         >>> stream.step([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
         [[0.0, 0.0, 0.0]]
         """
-        rows = _rows(rate)
+        rows = rate if type(rate) is list else _array_rows(rate)
         if self._received + len(rows) > self._capacity:
             raise ValueError(f"the stream was built for {self.outputs} outputs "
                              f"({self._capacity} input samples)")
         limit = self._limit
-        if not all(abs(x) <= limit and abs(y) <= limit and abs(z) <= limit  # NaN fails too
-                   for x, y, z in rows):
+        try:
+            inside = all(abs(x) <= limit and abs(y) <= limit and abs(z) <= limit  # NaN: False
+                         for x, y, z in rows)
+        except (TypeError, ValueError):  # a row that is not 3 numbers
+            raise ValueError("rate must be a finite (n, 3) array [rad/s] or rows of 3 floats"
+                             ) from None
+        if not inside:
             raise ValueError(f"rate must be finite and stay below {limit:g} rad/s (the "
                              "range less 1 deg/s) for the streamed gyro")
         if self._received == 0 and rows:  # the sensor was running at rate[0] before
@@ -232,12 +237,8 @@ class GyroStream:
         return angle if self._quantizer is None else self._quantizer.one(angle)
 
 
-def _rows(rate: np.ndarray | list[list[float]]) -> list[list[float]]:
-    """The samples as rows of 3 plain floats, or ValueError for any other shape."""
-    if isinstance(rate, list) and all(
-            type(row) is list and len(row) == 3 and type(row[0]) is float
-            and type(row[1]) is float and type(row[2]) is float for row in rate):
-        return rate
+def _array_rows(rate: np.ndarray) -> list[list[float]]:
+    """An (n, 3) array's rows as lists of plain floats, or ValueError for any other shape."""
     samples = np.asarray(rate, dtype=float)
     if samples.ndim != 2 or samples.shape[1] != 3:
         raise ValueError(f"rate must be a finite (n, 3) array [rad/s], got shape "

@@ -17,7 +17,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["body_rate", "body_rate_of", "cardan_matrix", "cardan_matrix_of", "rotate", "to_body"]
+__all__ = ["body_rate", "body_rate_list", "cardan_matrix", "cardan_matrix_of", "rotate",
+           "to_body"]
 
 
 def cardan_matrix(angles: np.ndarray) -> np.ndarray:
@@ -94,21 +95,21 @@ def body_rate(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
     return np.stack([cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc], axis=-1)
 
 
-def body_rate_of(angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """:func:`body_rate` of one state in plain floats (a sensor sampling every step).
+def body_rate_list(angles: np.ndarray, rates: np.ndarray) -> list[float]:
+    """:func:`body_rate` of one state as three plain floats (a sensor sampling every step).
 
     Equal to :func:`body_rate` to rounding (libm against numpy's vector sine and cosine).
 
     Examples
     --------
     >>> import numpy as np
-    >>> body_rate_of(np.array([0.3, 0.0, np.pi / 2]), np.array([1.0, 0.0, 0.0])).round(12).tolist()
-    [0.0, -1.0, 0.0]
+    >>> body_rate_list(np.zeros(3), np.array([0.0, 2.0, 0.0]))
+    [0.0, 2.0, 0.0]
     """
     _, b, c = angles.tolist()
     da, db, dc = rates.tolist()
     cb, sb, cc, sc = math.cos(b), math.sin(b), math.cos(c), math.sin(c)
-    return np.array([cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc])
+    return [cc * cb * da + sc * db, -sc * cb * da + cc * db, sb * da + dc]
 
 
 def to_body(angles: Sequence[float], vector: Sequence[float]) -> list[float]:

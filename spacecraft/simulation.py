@@ -61,7 +61,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft.cardan import body_rate, body_rate_of, cardan_matrix, cardan_matrix_of, rotate
+from spacecraft.cardan import (
+    body_rate,
+    body_rate_list,
+    cardan_matrix,
+    cardan_matrix_of,
+    rotate,
+)
 from spacecraft.cardan import to_body as cardan_to_body
 from spacecraft.config import SpacecraftConfig
 from spacecraft.disturbances import DisturbanceConfig, EnvironmentTorque, rigid_inertia
@@ -172,8 +178,9 @@ class SimulationResult:
 Feedback = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
 """A controller in the loop: ``(period, attitude (3, 3), bus_rate (3,)) -> torque (3,)``."""
 
-StepMonitor = Callable[[int, np.ndarray], None]
-"""A sensor on the fine-rate bus: ``(step, bus_rate (3,))`` at every integration step."""
+StepMonitor = Callable[[int, list[float]], None]
+"""A sensor on the fine-rate bus: ``(step, bus_rate)`` at every integration step, the rate
+[rad/s] as a list of three plain floats (a fresh list each call)."""
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -217,12 +224,12 @@ class _PeriodController(PeriodStart):
         period = step // self.substeps
         speed = v[self.wheel_slice].tolist()
         if self.monitor is not None or self.feedback is not None:
-            rate = body_rate_of(q[_ANGLES], v[_ANGLES])
+            rate = body_rate_list(q[_ANGLES], v[_ANGLES])
             if self.monitor is not None:
                 self.monitor(step, rate)
         if self.feedback is not None:
             attitude = self.rotation @ cardan_matrix_of(q[_ANGLES])
-            extra = self.feedback(period, attitude, rate)
+            extra = self.feedback(period, attitude, np.array(rate))
             self.commands[period] = [c + float(e) for c, e in
                                      zip(self.commands[period], extra, strict=True)]
         plant = self.plant
@@ -246,7 +253,7 @@ class _PeriodController(PeriodStart):
             data = mbs.systemData
             q = data.GetODE2Coordinates()
             v = data.GetODE2Coordinates_t()
-            self.monitor(step, body_rate_of(q[_ANGLES], v[_ANGLES]))
+            self.monitor(step, body_rate_list(q[_ANGLES], v[_ANGLES]))
 
     def _environment(self, q: np.ndarray, period: int) -> None:
         """Generalized forces on the Cardan angles of the environment's body torque."""
@@ -464,7 +471,8 @@ class Spacecraft:
             [N m] are added to ``torque[k]`` before the limits.
         monitor : callable, optional
             A sensor on the fine-rate bus: called before every integration step ``n`` (at
-            ``t = n dt / substeps``, counted from ``initial_state``) as ``monitor(n, bus_rate)``,
+            ``t = n dt / substeps``, counted from ``initial_state``) as ``monitor(n, bus_rate)``
+            (three plain floats [rad/s]),
             before the feedback of a period starting there, so an on-board gyro can be fed the
             same fine-rate samples as ``fine_bus_rate`` (all but the last) while the loop runs.
         noise_seed : sequence of int

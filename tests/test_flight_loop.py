@@ -22,7 +22,7 @@ def _roll(angle: float) -> np.ndarray:
 
 def test_step_monitor_sees_every_fine_rate_sample_while_the_loop_runs():
     plant = Spacecraft()
-    seen: list[tuple[int, np.ndarray]] = []
+    seen: list[tuple[int, list[float]]] = []
     torque = np.zeros((30, 3))
     torque[:, 0] = 1e-3
     result = plant.simulate(torque, 0.05, plant.rest_state(bus_rate=(0.0, 0.01, 0.0)),

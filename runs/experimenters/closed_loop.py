@@ -269,19 +269,19 @@ class _MekfLoop(_TruthLoop):
         self.target: np.ndarray | None = None
         self.target_inverse = (0.0, 0.0, 0.0, 1.0)
 
-    def monitor(self, step: int, rate: np.ndarray) -> None:
-        row = rate.tolist()
+    def monitor(self, step: int, rate: list[float]) -> None:
         if step == 0:  # one period of rest before t = 0 gives the gyro's sample at t = 0
-            self.rates.extend([row] * self.substeps)
-        self.rates.append(row)
+            self.rates.extend([rate] * self.substeps)
+        self.rates.append(rate)
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
-        t = period * self.period
+        T = self.period
+        t = period * T
         delta = self.gyro.step(self.rates)[0]
         self.rates = []
         self.delta.append(delta)
         mekf = self.mekf
-        mekf.propagate(delta, self.period)
+        mekf.propagate(delta, T)
         if t >= self.tracker.next_time - 1e-9:
             fix = self.tracker.take(t, attitude)
             if fix is not None:
@@ -291,11 +291,14 @@ class _MekfLoop(_TruthLoop):
             fix = pending.pop(0)
             mekf.update(fix.attitude, fix.covariance, fix.t)
         quaternion, bias = mekf.estimate
-        mean_rate = [d / self.period - b for d, b in zip(delta, bias, strict=True)]
-        carried = carry_rate(mean_rate, self.previous_rate or mean_rate, self.period, self.delay)
+        (dx, dy, dz), (bx, by, bz) = delta, bias
+        mean_rate = [dx / T - bx, dy / T - by, dz / T - bz]
+        carried = carry_rate(mean_rate, self.previous_rate or mean_rate, T, self.delay)
         self.previous_rate = mean_rate
         self.carried.append(carried)
-        estimate = multiply(quaternion, quaternion_from_vector([w * self.delay for w in carried]))
+        d = self.delay
+        estimate = multiply(quaternion, quaternion_from_vector(
+            (carried[0] * d, carried[1] * d, carried[2] * d)))
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
