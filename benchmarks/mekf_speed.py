@@ -2,10 +2,12 @@
 and a closed-loop campaign with the MEKF against the same campaign on the true attitude.
 
 Part 1 (per control period, all measured here, in this process, as CPU time): the plant's
-cost per 0.05 s period (Exudyn, 2 substeps, the hold as feedback), the MEKF propagation, the
-MEKF update (one per 4 periods at 5 Hz, each fix 0.1 s late: the delayed-state update), the
-streamed gyro step, the star tracker fix, and the controller; in microseconds and as a share of
-the plant.
+cost per 0.05 s period (Exudyn, 2 substeps, the hold as feedback), the MEKF propagation (the
+quaternion; its covariance step is deferred to the next fix), the MEKF update (one per 4
+periods at 5 Hz, each fix 0.1 s late: the four deferred covariance steps and the delayed-state
+update), the streamed gyro step, the star tracker fix, and the controller; in microseconds and
+as a share of the plant.  It says whether the compiled kernels (``acs/_packed.c``,
+``gyro/_stream.c``) were built; without them the same arithmetic runs in Python.
 
 Part 2: the closed-loop default study (``studies/closed_loop.toml``) run with
 ``attitude_determination = "truth"`` and ``"mekf"``, interleaved, ``REPEATS`` times each (the
@@ -26,8 +28,9 @@ import time
 
 import numpy as np
 
-from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig
+from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig, packed_covariance
 from gyro import GyroConfig
+from gyro import stream as stream_module
 from gyro.stream import GyroStream
 from runs.campaign import run_study
 from runs.study import StudyConfig
@@ -56,21 +59,21 @@ def per_period_costs(periods: int = 2000) -> dict[str, float]:
     tracker = StarTracker(StarTrackerConfig(), rng)
     clock = iter(range(1, 10 * periods))
     costs["star tracker fix, per period (1 in 4)"] = _cpu_per_call(
-        lambda: tracker.measure(np.array([0.2 * next(clock)]), np.eye(3)[None]), periods) / 4
-    fix = tracker.measure(np.array([1e6]), np.eye(3)[None])
+        lambda: tracker.take(0.2 * next(clock), np.eye(3)), periods) / 4
+    fix = tracker.take(1e6, np.eye(3))
 
     def four_periods_and_a_late_fix() -> None:  # tag 0.1 s and a bit before now
         for _ in range(4):
             mekf.propagate(delta, 0.05)
-        mekf.update(fix.attitude[0], fix.covariance[0], mekf.t - 0.1 - 0.0315)
+        mekf.update(fix.attitude, fix.covariance, mekf.t - 0.1 - 0.0315)
     fixes = _cpu_per_call(four_periods_and_a_late_fix, periods // 4)
     costs["MEKF update, per period (1 in 4)"] = fixes / 4 - costs["MEKF propagate"]
     stream = GyroStream(GyroConfig(), rng, 0.025, periods + 1)
-    stream.measure(np.zeros((3, 3)))
-    rates = np.zeros((2, 3))
-    costs["gyro step (streamed)"] = _cpu_per_call(lambda: stream.measure(rates), periods - 1)
+    stream.step([[0.0, 0.0, 0.0]] * 3)
+    rates = [[0.0, 0.0, 0.0]] * 2  # what the loop gathers: two fine-rate rows per period
+    costs["gyro step (streamed)"] = _cpu_per_call(lambda: stream.step(rates), periods - 1)
     attitude = np.eye(3)
-    costs["controller"] = _cpu_per_call(lambda: hold(0, attitude, rates[0]), periods)
+    costs["controller"] = _cpu_per_call(lambda: hold(0, attitude, np.zeros(3)), periods)
     return costs
 
 
@@ -86,6 +89,8 @@ def campaign(determination: str, seed: int) -> tuple[float, float, dict]:
 
 def main(seed: int, repeats: int) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    built = packed_covariance.kernels is not packed_covariance and stream_module._compiled
+    print(f"compiled kernels: {'yes' if built else 'NO (Python forms)'}")
     costs = per_period_costs()
     plant = costs["plant period (Exudyn + hold)"]
     print(f"{'per control period (CPU)':40} {'us':>8} {'x plant':>8}")
