@@ -228,6 +228,32 @@ static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssi
     return tuple_of(out, 6);
 }
 
+/* q * exp(phi), renormalized: acs.rotations.turned (quaternion_from_vector, multiply). */
+static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q[4], phi[3], r[4];
+    if (arity(nargs, 2, "turned") || read_floats(args[0], q, 4, "q")
+        || read_floats(args[1], phi, 3, "phi"))
+        return NULL;
+    double x = phi[0], y = phi[1], z = phi[2];
+    double angle = sqrt(x * x + y * y + z * z);
+    if (angle < 1e-8) { /* sin(a/2)/a to second order */
+        double half = 0.5 - angle * angle / 48.0;
+        r[0] = half * x, r[1] = half * y, r[2] = half * z, r[3] = 1.0 - angle * angle / 8.0;
+    } else {
+        double half = sin(0.5 * angle) / angle;
+        r[0] = half * x, r[1] = half * y, r[2] = half * z, r[3] = cos(0.5 * angle);
+    }
+    double px = q[0], py = q[1], pz = q[2], pw = q[3];
+    double ox = pw * r[0] + r[3] * px + py * r[2] - pz * r[1];
+    double oy = pw * r[1] + r[3] * py + pz * r[0] - px * r[2];
+    double oz = pw * r[2] + r[3] * pz + px * r[1] - py * r[0];
+    double ow = pw * r[3] - px * r[0] - py * r[1] - pz * r[2];
+    double norm = sqrt(ox * ox + oy * oy + oz * oz + ow * ow);
+    double out[4] = {ox / norm, oy / norm, oz / norm, ow / norm};
+    return tuple_of(out, 4);
+}
+
 static PyMethodDef methods[] = {
     {"transition_rows", (PyCFunction)(void (*)(void))transition_rows, METH_FASTCALL,
      "transition_rows(phi, dt): acs.packed_covariance.transition_rows, compiled."},
@@ -238,6 +264,8 @@ static PyMethodDef methods[] = {
     {"joseph", (PyCFunction)(void (*)(void))joseph, METH_FASTCALL,
      "joseph(packed, top, bottom, S, S_inverse, residual): acs.packed_covariance.joseph, "
      "compiled."},
+    {"turned", (PyCFunction)(void (*)(void))turned, METH_FASTCALL,
+     "turned(q, phi): acs.rotations.turned, compiled."},
     {"symmetric_inverse", (PyCFunction)(void (*)(void))symmetric_inverse, METH_FASTCALL,
      "symmetric_inverse(S): acs.packed_covariance.symmetric_inverse, compiled."},
     {NULL, NULL, 0, NULL}};

@@ -74,7 +74,6 @@ from acs.rotations import (
     matrix_from_quaternion,
     multiply,
     quaternion_from_rows,
-    quaternion_from_vector,
     rotation_rows,
     rotation_vector,
 )
@@ -89,6 +88,7 @@ propagate_packed = kernels.propagate
 carry_cross = kernels.carry_cross
 joseph = kernels.joseph
 symmetric_inverse = kernels.symmetric_inverse
+_turned = kernels.turned
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 _BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
 _CROSS_BLOCKS = np.eye(6, k=3) + np.eye(6, k=-3)
@@ -272,13 +272,6 @@ class _Correction(NamedTuple):
     S: tuple[float, ...]
     S_inverse: tuple[float, ...]
     residual: tuple[float, float, float]
-
-
-def _turned(q: Quaternion, phi: Sequence[float]) -> Quaternion:
-    """``q * exp(phi)``, renormalized."""
-    x, y, z, w = multiply(q, quaternion_from_vector(phi))
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    return (x / norm, y / norm, z / norm, w / norm)
 
 
 class Mekf:

@@ -19,9 +19,10 @@ with the arithmetic written out, using the structure of the problem:
 The numpy forms (:func:`acs.mekf.propagate_covariance`, :func:`acs.mekf.joseph_update`) are
 the reference these are tested against (equal to rounding, ``tests/test_acs_mekf.py``).
 
-:data:`kernels` is what the filter calls: the five per-step functions (:func:`transition_rows`,
-:func:`propagate`, :func:`carry_cross`, :func:`joseph`, :func:`symmetric_inverse`) compiled
-from ``acs/_packed.c`` where ``pip install`` found a C compiler (about seven times cheaper in a
+:data:`kernels` is what the filter calls: its per-step functions (:func:`transition_rows`,
+:func:`propagate`, :func:`carry_cross`, :func:`joseph`, :func:`symmetric_inverse`, and the
+quaternion's step :func:`acs.rotations.turned`) compiled
+from ``acs/_packed.c`` where ``pip install`` found a C compiler (five to fifteen times cheaper in a
 flight loop), else these Python forms.  The C code does the same operations in the same order
 without floating-point contraction, so both give the same bits (tested).
 
@@ -42,8 +43,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from acs.rotations import turned  # the quaternion's step, one of the kernels
+
 __all__ = ["Packed", "attitude_block", "carry_cross", "cross_columns", "joseph", "kernels",
-           "pack", "propagate", "symmetric_inverse", "transition_rows", "unpack"]
+           "pack", "propagate", "symmetric_inverse", "transition_rows", "turned", "unpack"]
 
 Packed = tuple[float, ...]
 """21 floats: ``Paa`` (00 01 02 11 12 22), ``Pab`` (3 x 3 row by row), ``Pbb`` (as ``Paa``)."""
@@ -341,7 +344,7 @@ def transition_rows(phi: Sequence[float], dt: float) -> tuple[float, ...]:
         d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz))
 
 
-try:  # the same five functions compiled (acs/_packed.c), built by pip where there is a C compiler
+try:  # the same functions compiled (acs/_packed.c), built by pip where there is a C compiler
     from acs import _packed as kernels
 except ImportError:
     kernels = sys.modules[__name__]

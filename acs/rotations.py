@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["Quaternion", "check_rotation", "matrices_from_quaternions", "matrix_from_quaternion",
            "multiply", "quaternion_from_matrix", "quaternion_from_rows", "quaternion_from_vector",
-           "rotation_rows", "rotation_vector", "rotation_vectors"]
+           "rotation_rows", "rotation_vector", "rotation_vectors", "turned"]
 
 Quaternion = tuple[float, float, float, float]
 """A unit quaternion ``(x, y, z, w)``, scalar last."""
@@ -60,6 +60,19 @@ def quaternion_from_vector(phi: Sequence[float]) -> Quaternion:
         return (half * x, half * y, half * z, 1.0 - angle * angle / 8.0)
     half = math.sin(0.5 * angle) / angle
     return (half * x, half * y, half * z, math.cos(0.5 * angle))
+
+
+def turned(q: Quaternion, phi: Sequence[float]) -> Quaternion:
+    """``q * exp(phi)``, renormalized: ``q`` turned by the body-axis rotation vector ``phi``.
+
+    Examples
+    --------
+    >>> [round(v, 12) for v in turned((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, math.pi))]
+    [0.0, 0.0, 1.0, 0.0]
+    """
+    x, y, z, w = multiply(q, quaternion_from_vector(phi))
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return (x / norm, y / norm, z / norm, w / norm)
 
 
 def rotation_vector(q: Quaternion) -> tuple[float, float, float]:

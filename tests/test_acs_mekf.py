@@ -338,6 +338,8 @@ def test_compiled_kernels_are_built_and_give_the_python_forms_bits():
     from acs import packed_covariance
     modules = _kernel_modules()
     assert packed_covariance.kernels is modules["compiled"], "acs/_packed.c was not built"
+    assert modules["python"].turned((0.0, 0.0, 0.0, 1.0), (1e-9, 0.0, 0.0)) == \
+        modules["compiled"].turned((0.0, 0.0, 0.0, 1.0), (1e-9, 0.0, 0.0))  # the series branch
     rng = np.random.default_rng(5)
     for _ in range(50):
         values = {"phi": tuple(rng.normal(scale=10.0 ** rng.uniform(-6, 0), size=3).tolist()),
@@ -348,7 +350,8 @@ def test_compiled_kernels_are_built_and_give_the_python_forms_bits():
         for kernel in modules.values():
             rows = kernel.transition_rows(values["phi"], 0.05)
             inverse = kernel.symmetric_inverse(values["S"])
-            results.append((rows, kernel.propagate(values["P"], rows, (1e-9, -1e-12, 1e-11)),
+            q = kernel.turned((0.1, -0.2, 0.3, 0.927361849549570), values["phi"])
+            results.append((q, rows, kernel.propagate(values["P"], rows, (1e-9, -1e-12, 1e-11)),
                             kernel.carry_cross(values["top"], values["bottom"], rows), inverse,
                             kernel.joseph(values["P"], values["top"], values["bottom"],
                                           values["S"], inverse, values["z"])))
