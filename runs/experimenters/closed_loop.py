@@ -280,7 +280,7 @@ class _MekfLoop(_TruthLoop):
         t = period * T
         delta = self.gyro.step(self.rates)[0]
         self.rates = []
-        self.delta.append(delta)
+        self.delta.append(tuple(delta))  # tuples of floats leave the garbage collector's lists
         mekf = self.mekf
         mekf.propagate(delta, T)
         if t >= self.tracker.next_time - 1e-9:
@@ -293,7 +293,7 @@ class _MekfLoop(_TruthLoop):
             mekf.update(fix.attitude, fix.covariance, fix.t)
         quaternion, bias = mekf.estimate
         (dx, dy, dz), (bx, by, bz) = delta, bias
-        mean_rate = [dx / T - bx, dy / T - by, dz / T - bz]
+        mean_rate = (dx / T - bx, dy / T - by, dz / T - bz)
         carried = carry_rate(mean_rate, self.previous_rate or mean_rate, T, self.delay)
         self.previous_rate = mean_rate
         self.carried.append(carried)
