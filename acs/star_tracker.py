@@ -324,4 +324,5 @@ class StarTracker:
         return self._bias
 
     def _blinded(self, time: float) -> bool:
-        return any(start <= time < end for start, end in self.config.outages)
+        outages = self.config.outages
+        return bool(outages) and any(start <= time < end for start, end in outages)

@@ -250,10 +250,9 @@ class _PeriodController(PeriodStart):
 
     def within_period(self, mbs, step: int) -> None:
         if self.monitor is not None:
-            data = mbs.systemData
-            q = data.GetODE2Coordinates()
-            v = data.GetODE2Coordinates_t()
-            self.monitor(step, body_rate_list(q[_ANGLES], v[_ANGLES]))
+            data = self.data
+            self.monitor(step, body_rate_list(data.GetODE2Coordinates()[_ANGLES],
+                                              data.GetODE2Coordinates_t()[_ANGLES]))
 
     def _environment(self, q: np.ndarray, period: int) -> None:
         """Generalized forces on the Cardan angles of the environment's body torque."""
