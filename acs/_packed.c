@@ -9,6 +9,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <string.h>
 
 /* Read exactly n floats from a sequence into out; 0 on success, -1 with a TypeError set. */
 static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
@@ -59,14 +60,8 @@ static int arity(Py_ssize_t got, Py_ssize_t wanted, const char *function)
 }
 
 /* The top three rows of the exact error transition for the turn phi over dt. */
-static PyObject *transition_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_transition_rows(const double *phi, double dt, double *out)
 {
-    double phi[3];
-    if (arity(nargs, 2, "transition_rows") || read_floats(args[0], phi, 3, "phi"))
-        return NULL;
-    double dt = PyFloat_AsDouble(args[1]);
-    if (dt == -1.0 && PyErr_Occurred())
-        return NULL;
     double x = phi[0], y = phi[1], z = phi[2];
     double a2 = x * x + y * y + z * z, s1, c2, s3;
     if (a2 < 1e-10) { /* series of sin(a)/a, (1 - cos a)/a^2, (a - sin a)/a^3 to a^4 */
@@ -88,7 +83,19 @@ static PyObject *transition_rows(PyObject *self, PyObject *const *args, Py_ssize
         d * (-c2 * z + s3 * xy), d * (1.0 + s3 * yy), d * (c2 * x + s3 * yz),
         s1 * y + c2 * xz, -s1 * x + c2 * yz, 1.0 + c2 * zz,
         d * (c2 * y + s3 * xz), d * (-c2 * x + s3 * yz), d * (1.0 + s3 * zz)};
-    return tuple_of(rows, 18);
+    memcpy(out, rows, sizeof rows);
+}
+
+static PyObject *transition_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double phi[3], out[18];
+    if (arity(nargs, 2, "transition_rows") || read_floats(args[0], phi, 3, "phi"))
+        return NULL;
+    double dt = PyFloat_AsDouble(args[1]);
+    if (dt == -1.0 && PyErr_Occurred())
+        return NULL;
+    c_transition_rows(phi, dt, out);
+    return tuple_of(out, 18);
 }
 
 /* Full 6 x 6 of a packed covariance. */
@@ -105,12 +112,9 @@ static void unpack(const double *p, double P[6][6])
 }
 
 /* Phi P Phi^T + Q for Phi = [[A, B], [0, I]], in the order of the Python form. */
-static PyObject *propagate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_propagate(const double *p, const double *r, const double *q, double *out)
 {
-    double p[21], r[18], q[3], P[6][6], out[21];
-    if (arity(nargs, 3, "propagate") || read_floats(args[0], p, 21, "packed")
-        || read_floats(args[1], r, 18, "rows") || read_floats(args[2], q, 3, "noise"))
-        return NULL;
+    double P[6][6];
     unpack(p, P);
     double A[3][3], B[3][3], N[3][3], M[3][3];
     for (int i = 0; i < 3; i++)
@@ -149,35 +153,44 @@ static PyObject *propagate(PyObject *self, PyObject *const *args, Py_ssize_t nar
                 out[n] += q[2];
             n++;
         }
+}
+
+static PyObject *propagate(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double p[21], r[18], q[3], out[21];
+    if (arity(nargs, 3, "propagate") || read_floats(args[0], p, 21, "packed")
+        || read_floats(args[1], r, 18, "rows") || read_floats(args[2], q, 3, "noise"))
+        return NULL;
+    c_propagate(p, r, q, out);
     return tuple_of(out, 21);
 }
 
 /* The attitude rows of Phi C for a cross-covariance C = [top; bottom] (3 x 3 each). */
-static PyObject *carry_cross(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_carry_cross(const double *t, const double *c, const double *r, double *out)
 {
-    double t[9], c[9], r[18], out[9];
-    if (arity(nargs, 3, "carry_cross") || read_floats(args[0], t, 9, "top")
-        || read_floats(args[1], c, 9, "bottom") || read_floats(args[2], r, 18, "rows"))
-        return NULL;
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) {
             const double *a = r + 6 * i, *b = r + 6 * i + 3;
             out[3 * i + j] = a[0] * t[j] + a[1] * t[3 + j] + a[2] * t[6 + j]
                              + b[0] * c[j] + b[1] * c[3 + j] + b[2] * c[6 + j];
         }
+}
+
+static PyObject *carry_cross(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double t[9], c[9], r[18], out[9];
+    if (arity(nargs, 3, "carry_cross") || read_floats(args[0], t, 9, "top")
+        || read_floats(args[1], c, 9, "bottom") || read_floats(args[2], r, 18, "rows"))
+        return NULL;
+    c_carry_cross(t, c, r, out);
     return tuple_of(out, 9);
 }
 
 /* Joseph update P + E K^T + K E^T (K = C S^-1, E = K S / 2 - C) and the correction K z. */
-static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_joseph(const double *p, const double *top, const double *bottom, const double *s,
+                     const double *si, const double *z, double *out, double *correction)
 {
-    double p[21], top[9], bottom[9], s[6], si[6], z[3];
-    if (arity(nargs, 6, "joseph") || read_floats(args[0], p, 21, "packed")
-        || read_floats(args[1], top, 9, "top") || read_floats(args[2], bottom, 9, "bottom")
-        || read_floats(args[3], s, 6, "S") || read_floats(args[4], si, 6, "S_inverse")
-        || read_floats(args[5], z, 3, "residual"))
-        return NULL;
-    double C[6][3], K[6][3], E[6][3], out[21], correction[6];
+    double C[6][3], K[6][3], E[6][3];
     double S[3][3] = {{s[0], s[1], s[2]}, {s[1], s[3], s[4]}, {s[2], s[4], s[5]}};
     double I[3][3] = {{si[0], si[1], si[2]}, {si[1], si[3], si[4]}, {si[2], si[4], si[5]}};
     for (int j = 0; j < 3; j++)
@@ -203,6 +216,17 @@ static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     for (int i = 0; i < 6; i++)
         correction[i] = K[i][0] * z[0] + K[i][1] * z[1] + K[i][2] * z[2];
+}
+
+static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double p[21], top[9], bottom[9], s[6], si[6], z[3], out[21], correction[6];
+    if (arity(nargs, 6, "joseph") || read_floats(args[0], p, 21, "packed")
+        || read_floats(args[1], top, 9, "top") || read_floats(args[2], bottom, 9, "bottom")
+        || read_floats(args[3], s, 6, "S") || read_floats(args[4], si, 6, "S_inverse")
+        || read_floats(args[5], z, 3, "residual"))
+        return NULL;
+    c_joseph(p, top, bottom, s, si, z, out, correction);
     PyObject *posterior = tuple_of(out, 21);
     if (posterior == NULL)
         return NULL;
@@ -215,26 +239,29 @@ static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 }
 
 /* Inverse of a symmetric 3 x 3 by its cofactors, upper triangles in and out. */
-static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_symmetric_inverse(const double *s, double *out)
 {
-    double s[6];
-    if (arity(nargs, 1, "symmetric_inverse") || read_floats(args[0], s, 6, "S"))
-        return NULL;
     double a = s[0], b = s[1], c = s[2], e = s[3], f = s[4], i = s[5];
     double m00 = e * i - f * f, m01 = c * f - b * i, m02 = b * f - c * e;
     double m11 = a * i - c * c, m12 = b * c - a * f, m22 = a * e - b * b;
     double det = a * m00 + b * m01 + c * m02;
-    double out[6] = {m00 / det, m01 / det, m02 / det, m11 / det, m12 / det, m22 / det};
+    out[0] = m00 / det, out[1] = m01 / det, out[2] = m02 / det;
+    out[3] = m11 / det, out[4] = m12 / det, out[5] = m22 / det;
+}
+
+static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double s[6], out[6];
+    if (arity(nargs, 1, "symmetric_inverse") || read_floats(args[0], s, 6, "S"))
+        return NULL;
+    c_symmetric_inverse(s, out);
     return tuple_of(out, 6);
 }
 
 /* q * exp(phi), renormalized: acs.rotations.turned (quaternion_from_vector, multiply). */
-static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+static void c_turned(const double *q, const double *phi, double *out)
 {
-    double q[4], phi[3], r[4];
-    if (arity(nargs, 2, "turned") || read_floats(args[0], q, 4, "q")
-        || read_floats(args[1], phi, 3, "phi"))
-        return NULL;
+    double r[4];
     double x = phi[0], y = phi[1], z = phi[2];
     double angle = sqrt(x * x + y * y + z * z);
     if (angle < 1e-8) { /* sin(a/2)/a to second order */
@@ -250,7 +277,16 @@ static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     double oz = pw * r[2] + r[3] * pz + px * r[1] - py * r[0];
     double ow = pw * r[3] - px * r[0] - py * r[1] - pz * r[2];
     double norm = sqrt(ox * ox + oy * oy + oz * oz + ow * ow);
-    double out[4] = {ox / norm, oy / norm, oz / norm, ow / norm};
+    out[0] = ox / norm, out[1] = oy / norm, out[2] = oz / norm, out[3] = ow / norm;
+}
+
+static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    double q[4], phi[3], out[4];
+    if (arity(nargs, 2, "turned") || read_floats(args[0], q, 4, "q")
+        || read_floats(args[1], phi, 3, "phi"))
+        return NULL;
+    c_turned(q, phi, out);
     return tuple_of(out, 4);
 }
 

@@ -54,6 +54,7 @@ the Kalman gain's share of it.
 >>> c, s = math.cos(1e-3), math.sin(1e-3)
 >>> fix = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 >>> innovation = f.update(fix, np.eye(3) * 1e-6, f.t)
+>>> from acs.rotations import rotation_vector
 >>> round(float(rotation_vector(f.quaternion)[0] / 1e-3), 4), f.covariance.shape
 (0.5, (6, 6))
 """
@@ -61,34 +62,25 @@ the Kalman gain's share of it.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from acs.packed_covariance import Packed, attitude_block, cross_columns, kernels, pack, unpack
+from acs.filter_core import Core, noise_terms
+from acs.packed_covariance import kernels, pack, symmetric_inverse, unpack
 from acs.rotations import (
     Quaternion,
     matrix_from_quaternion,
-    multiply,
     quaternion_from_rows,
     rotation_rows,
-    rotation_vector,
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
            "transition", "transition_entries", "transitions"]
 
 _TIME_TOLERANCE = 1e-9
-# the filter's per-step algebra: compiled where it was built, else the Python forms
-transition_rows = kernels.transition_rows
-propagate_packed = kernels.propagate
-carry_cross = kernels.carry_cross
-joseph = kernels.joseph
-symmetric_inverse = kernels.symmetric_inverse
-_turned = kernels.turned
+transition_rows = kernels.transition_rows  # compiled where it was built, else the Python form
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 _BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
 _CROSS_BLOCKS = np.eye(6, k=3) + np.eye(6, k=-3)
@@ -146,14 +138,8 @@ def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
     >>> float(process_noise(1.0, 0.0, 0.5)[0, 0]), float(process_noise(0.0, 1.0, 2.0)[0, 3])
     (0.5, -2.0)
     """
-    attitude, cross, bias = _noise_terms(arw, rrw, dt)
+    attitude, cross, bias = noise_terms(arw, rrw, dt)
     return attitude * _ATTITUDE_BLOCK + cross * _CROSS_BLOCKS + bias * _BIAS_BLOCK
-
-
-def _noise_terms(arw: float, rrw: float, dt: float) -> tuple[float, float, float]:
-    """``Q``'s attitude, attitude-bias and bias diagonal entries (each block is that times I)."""
-    v2, u2 = arw * arw, rrw * rrw
-    return v2 * dt + u2 * dt**3 / 3.0, -u2 * dt**2 / 2.0, u2 * dt
 
 
 def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -245,35 +231,6 @@ class Innovation:
         return np.linalg.solve(np.linalg.cholesky(self.covariance), self.residual)
 
 
-class _Step(NamedTuple):
-    """One stored gyro period: the estimate at its start and the step taken from there
-    (``phi``: the turn, ``rows``: the transition's top rows, :func:`transition_rows`).
-    ``P`` and ``rows`` are None while the covariance step is deferred (:meth:`Mekf._catch_up`).
-    """
-
-    t: float
-    q: Quaternion
-    bias: tuple[float, float, float]
-    P: Packed | None
-    delta: tuple[float, float, float]
-    dt: float
-    rows: Sequence[float] | None
-    phi: tuple[float, float, float]
-
-
-class _Correction(NamedTuple):
-    """A fix's correction of the stored states it has not been applied to yet (see
-    :meth:`Mekf._settle`): those starting in ``[tag, until)``."""
-
-    tag: float
-    until: float
-    top: Packed
-    bottom: Packed
-    S: tuple[float, ...]
-    S_inverse: tuple[float, ...]
-    residual: tuple[float, float, float]
-
-
 class Mekf:
     """The six-state MEKF (attitude error, gyro bias), stepped by gyro and star tracker data.
 
@@ -303,6 +260,7 @@ class Mekf:
     >>> f = Mekf(np.eye(3), arw=2.6e-5, rrw=1e-7)
     >>> for _ in range(20):
     ...     f.propagate((0.001, 0.0, 0.0), 0.05)
+    >>> from acs.rotations import rotation_vector
     >>> round(f.t, 12), [round(v, 12) for v in rotation_vector(f.quaternion)]
     (1.0, [0.02, 0.0, 0.0])
     """
@@ -326,48 +284,45 @@ class Mekf:
         self.arw = float(arw)
         self.rrw = float(rrw)
         self.max_latency_s = float(max_latency_s)
-        self._t = float(t0)
-        self._q = quaternion_from_rows(rotation_rows(initial_attitude, "initial_attitude"))
-        self._bias: tuple[float, float, float] = tuple(bias.tolist())
-        self._P = pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3))
-        self._history: deque[_Step] = deque()
+        self._recording = bool(record_covariance)
         self._last_fix = -math.inf
-        self._noise: dict[float, tuple[float, float, float]] = {}
-        self._pending: list[_Correction] = []
-        self._deferred = 0  # the last history steps whose covariance step is still to do
-        self._record: list[Packed] | None = [] if record_covariance else None
+        self._core = Core(float(t0), quaternion_from_rows(rotation_rows(initial_attitude,
+                                                                       "initial_attitude")),
+                          tuple(bias.tolist()), pack(np.diag([initial_attitude_sigma**2] * 3
+                                                             + [initial_bias_sigma**2] * 3)),
+                          self.arw, self.rrw, self.max_latency_s, self._recording)
 
     # -- estimates --------------------------------------------------------------------------
     @property
     def t(self) -> float:
         """Time of the current estimate [s]."""
-        return self._t
+        return self._core.t
 
     @property
     def quaternion(self) -> Quaternion:
         """Body-to-inertial attitude estimate as a unit quaternion ``(x, y, z, w)``."""
-        return self._q
+        return self._core.q
 
     @property
     def estimate(self) -> tuple[Quaternion, tuple[float, float, float]]:
         """:attr:`quaternion` and :attr:`bias` as plain floats (what a loop reads each step)."""
-        return self._q, self._bias
+        core = self._core
+        return core.q, core.bias
 
     @property
     def attitude(self) -> np.ndarray:
         """Body-to-inertial attitude estimate (3, 3)."""
-        return matrix_from_quaternion(self._q)
+        return matrix_from_quaternion(self._core.q)
 
     @property
     def bias(self) -> np.ndarray:
         """Gyro bias estimate (3,) [rad/s]."""
-        return np.array(self._bias)
+        return np.array(self._core.bias)
 
     @property
     def covariance(self) -> np.ndarray:
         """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
-        self._catch_up()
-        return unpack(self._P)
+        return unpack(self._core.covariance())
 
     @property
     def covariance_record(self) -> np.ndarray:
@@ -383,10 +338,10 @@ class Mekf:
         >>> (f.covariance_record[:, 0, 0] / 1e-6).round(9).tolist()
         [2.0, 3.0, 4.0]
         """
-        if self._record is None:
+        if not self._recording:
             raise ValueError("covariance_record needs Mekf(..., record_covariance=True)")
-        self._catch_up()
-        kept = [*self._record[1:], self._P] if self._record else []
+        starts = self._core.record()
+        kept = [*starts[1:], self._core.covariance()] if starts else []
         return unpack(np.array(kept).reshape(-1, 21))
 
     # -- propagation ------------------------------------------------------------------------
@@ -407,53 +362,7 @@ class Mekf:
         if not finite:
             raise ValueError(f"delta_angle must be 3 finite numbers [rad] and dt a finite "
                              f"number > 0 [s], got {delta_angle!r}, {dt!r}")
-        bx, by, bz = self._bias
-        phi = (dx - bx * dt, dy - by * dt, dz - bz * dt)
-        history = self._history
-        history.append(_Step(self._t, self._q, self._bias, None, (dx, dy, dz), dt, None, phi))
-        self._deferred += 1
-        self._t += dt
-        self._q = _turned(self._q, phi)
-        cutoff = self._t - self.max_latency_s - _TIME_TOLERANCE
-        while history[0].t < cutoff and len(history) > 1:
-            if history[0].P is None:
-                self._catch_up()
-            history.popleft()
-
-    def _catch_up(self) -> None:
-        """Do the deferred covariance steps, oldest first.
-
-        The covariance does not feed the estimate between fixes, so :meth:`propagate` only
-        turns the quaternion and stores the step; ``P <- Phi P Phi^T + Q`` for the steps since
-        then is done here, when a fix, a reader or the history's end needs it (in a flight
-        loop: once per fix for four gyro periods, where the code is warm).  The arithmetic is
-        the same whenever it runs.
-        """
-        count = self._deferred
-        if not count:
-            return
-        history = self._history
-        P = self._P
-        record = self._record
-        for i in range(len(history) - count, len(history)):
-            step = history[i]
-            if record is not None:
-                record.append(P)
-            rows = transition_rows(step.phi, step.dt)
-            history[i] = _Step(step.t, step.q, step.bias, P, step.delta, step.dt, rows, step.phi)
-            P = propagate_packed(P, rows, self._process_noise(step.dt))
-        self._P = P
-        self._deferred = 0
-
-    def _process_noise(self, dt: float) -> tuple[float, float, float]:
-        """Q's terms for ``dt``, from a cache of the last few (the gyro period and the split of
-        a period at a fix's tag, which in a loop is the same every time)."""
-        noise = self._noise.get(dt)
-        if noise is None:
-            if len(self._noise) >= 4:
-                self._noise.clear()
-            noise = self._noise[dt] = _noise_terms(self.arw, self.rrw, dt)
-        return noise
+        self._core.propagate(dx, dy, dz, dt)
 
     # -- update -----------------------------------------------------------------------------
     def update(self, measured_attitude: np.ndarray, covariance: np.ndarray,
@@ -483,7 +392,8 @@ class Mekf:
         """
         fix = rotation_rows(measured_attitude, "measured_attitude")
         noise = _checked_covariance(covariance)
-        now = self._t
+        core = self._core
+        now = core.t
         tag = now if t_meas is None else t_meas
         if not (isinstance(tag, int | float) and math.isfinite(tag)):
             raise ValueError(f"t_meas must be a finite time [s], got {t_meas!r}")
@@ -492,99 +402,14 @@ class Mekf:
         if tag < self._last_fix - _TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
-        self._catch_up()
-        self._settle(tag)
-        first = len(self._history) if tag >= now - _TIME_TOLERANCE else self._step_at(tag)
+        oldest = core.oldest()
+        if tag < now - _TIME_TOLERANCE and (oldest is None or oldest > tag + _TIME_TOLERANCE):
+            raise ValueError(f"t_meas {tag!r} s is older than the filter's history (from "
+                             f"{now if oldest is None else oldest!r} s; max_latency_s = "
+                             f"{self.max_latency_s:g})")
+        residual, S = core.update(quaternion_from_rows(fix), noise, float(tag))
         self._last_fix = tag
-        return self._delayed_update(first, fix, noise)
-
-    def _settle(self, tag: float) -> None:
-        """Bring the stored states from ``tag`` on up to date with the earlier fixes.
-
-        A fix corrects the stored states between its tag and the time it arrived only when a
-        later fix is tagged in that span (a latency longer than the update interval): until
-        then the correction waits in ``_pending``.  Fixes come in tag order, so one whose span
-        ends before ``tag`` is never needed again; the others are applied now, in order, with
-        the same arithmetic they would have had at once.
-        """
-        waiting = [c for c in self._pending if c.until > tag + _TIME_TOLERANCE]
-        self._pending = []
-        for correction in waiting:
-            self._correct_history(correction)
-
-    def _correct_history(self, c: _Correction) -> None:
-        """Apply fix ``c`` to the stored states that start in ``[c.tag, c.until)``."""
-        history = self._history
-        top = c.top
-        for i in range(len(history)):
-            step = history[i]
-            if not c.tag - _TIME_TOLERANCE <= step.t < c.until - _TIME_TOLERANCE:
-                continue
-            posterior, correction = joseph(step.P, top, c.bottom, c.S, c.S_inverse, c.residual)
-            q, bias = self._corrected(step.q, step.bias, correction)
-            history[i] = _Step(step.t, q, bias, posterior, step.delta, step.dt, step.rows,
-                               step.phi)
-            top = carry_cross(top, c.bottom, step.rows)
-
-    def _step_at(self, tag: float) -> int:
-        """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
-        history = self._history
-        index = len(history) - 1
-        while index >= 0 and history[index].t > tag + _TIME_TOLERANCE:
-            index -= 1
-        if index < 0:
-            oldest = history[0].t if history else self._t
-            raise ValueError(f"t_meas {tag!r} s is older than the filter's history "
-                             f"(from {oldest!r} s; max_latency_s = {self.max_latency_s:g})")
-        step = history[index]
-        before = tag - step.t
-        if before <= _TIME_TOLERANCE:
-            return index
-        after = step.dt - before
-        share = before / step.dt
-        dx, dy, dz = step.delta
-        part = (dx * share, dy * share, dz * share)
-        rest = (dx - part[0], dy - part[1], dz - part[2])
-        bx, by, bz = step.bias
-        phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
-        turn = (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after)
-        head = transition_rows(phi, before)
-        at_tag = _Step(tag, _turned(step.q, phi), step.bias, propagate_packed(
-            step.P, head, self._process_noise(before)), rest, after,
-            transition_rows(turn, after), turn)
-        history[index] = _Step(step.t, step.q, step.bias, step.P, part, before, head, phi)
-        history.insert(index + 1, at_tag)
-        return index + 1
-
-    def _delayed_update(self, first: int, fix: list[list[float]],
-                        noise: tuple[float, ...]) -> Innovation:
-        """Apply a fix taken at the start of stored period ``first`` (``len(history)``: now)."""
-        history = self._history
-        later = [history[i] for i in range(first, len(history))]
-        at_tag = later[0] if later else None
-        q, P = (at_tag.q, at_tag.P) if at_tag else (self._q, self._P)
-        qx, qy, qz, qw = q
-        residual = rotation_vector(multiply((-qx, -qy, -qz, qw), quaternion_from_rows(fix)))
-        r00, r01, r02, r11, r12, r22 = noise
-        p00, p01, p02, p11, p12, p22 = attitude_block(P)
-        S = (p00 + r00, p01 + r01, p02 + r02, p11 + r11, p12 + r12, p22 + r22)
-        S_inverse = symmetric_inverse(S)
-        top, bottom = cross_columns(P)  # cov(e_s, e_s) H^T
-        if later:
-            self._pending.append(_Correction(at_tag.t, self._t, top, bottom, S, S_inverse,
-                                             residual))
-        for step in later:  # ... carried to now
-            top = carry_cross(top, bottom, step.rows)
-        self._P, correction = joseph(self._P, top, bottom, S, S_inverse, residual)
-        self._q, self._bias = self._corrected(self._q, self._bias, correction)
         return Innovation(np.array(residual), _symmetric3(S))
-
-    @staticmethod
-    def _corrected(q: Quaternion, bias: tuple[float, float, float], correction: Sequence[float]
-                   ) -> tuple[Quaternion, tuple[float, float, float]]:
-        """The reset: ``q * exp(dtheta)``, ``b + db``."""
-        return _turned(q, correction[:3]), (bias[0] + correction[3], bias[1] + correction[4],
-                                            bias[2] + correction[5])
 
 
 def _checked_covariance(covariance: np.ndarray) -> tuple[float, ...]:
