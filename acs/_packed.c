@@ -290,6 +290,360 @@ static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     return tuple_of(out, 4);
 }
 
+
+/* ---- The filter's core: acs.filter_core.PythonCore, compiled ------------------------------ */
+
+#define TOLERANCE 1e-9
+
+typedef struct {
+    double t, q[4], bias[3], P[21], delta[3], dt, rows[18], phi[3];
+    int ready; /* P and rows done (the covariance step is no longer deferred) */
+} Step;
+
+typedef struct {
+    double tag, until, top[9], bottom[9], S[6], Si[6], z[3];
+} Correction;
+
+typedef struct {
+    PyObject_HEAD
+    double t, q[4], bias[3], P[21], arw, rrw, max_latency;
+    Step *steps;
+    Py_ssize_t count, capacity, deferred;
+    Correction *pending;
+    Py_ssize_t npending, cpending;
+    PyObject *record; /* list of packed covariances at each step's start, or NULL */
+} Core;
+
+static void noise_terms(const Core *c, double dt, double *out)
+{
+    double v2 = c->arw * c->arw, u2 = c->rrw * c->rrw;
+    out[0] = v2 * dt + u2 * pow(dt, 3.0) / 3.0;
+    out[1] = -u2 * pow(dt, 2.0) / 2.0;
+    out[2] = u2 * dt;
+}
+
+static void corrected(double *q, double *bias, const double *correction)
+{
+    double turned_q[4];
+    c_turned(q, correction, turned_q);
+    memcpy(q, turned_q, sizeof turned_q);
+    for (int i = 0; i < 3; i++)
+        bias[i] = bias[i] + correction[3 + i];
+}
+
+static int grow_steps(Core *c)
+{
+    if (c->count < c->capacity)
+        return 0;
+    Py_ssize_t capacity = c->capacity ? 2 * c->capacity : 16;
+    Step *steps = PyMem_Realloc(c->steps, capacity * sizeof(Step));
+    if (steps == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    c->steps = steps, c->capacity = capacity;
+    return 0;
+}
+
+static int catch_up(Core *c)
+{
+    for (Py_ssize_t i = c->count - c->deferred; i < c->count; i++) {
+        Step *step = &c->steps[i];
+        if (c->record != NULL) {
+            PyObject *start = tuple_of(c->P, 21);
+            if (start == NULL || PyList_Append(c->record, start) < 0) {
+                Py_XDECREF(start);
+                return -1;
+            }
+            Py_DECREF(start);
+        }
+        double noise[3], next[21];
+        c_transition_rows(step->phi, step->dt, step->rows);
+        memcpy(step->P, c->P, sizeof c->P);
+        step->ready = 1;
+        noise_terms(c, step->dt, noise);
+        c_propagate(c->P, step->rows, noise, next);
+        memcpy(c->P, next, sizeof next);
+    }
+    c->deferred = 0;
+    return 0;
+}
+
+static void correct_history(Core *c, const Correction *k)
+{
+    double top[9];
+    memcpy(top, k->top, sizeof top);
+    for (Py_ssize_t i = 0; i < c->count; i++) {
+        Step *step = &c->steps[i];
+        if (!(k->tag - TOLERANCE <= step->t && step->t < k->until - TOLERANCE))
+            continue;
+        double posterior[21], correction[6], carried[9];
+        c_joseph(step->P, top, k->bottom, k->S, k->Si, k->z, posterior, correction);
+        corrected(step->q, step->bias, correction);
+        memcpy(step->P, posterior, sizeof posterior);
+        c_carry_cross(top, k->bottom, step->rows, carried);
+        memcpy(top, carried, sizeof top);
+    }
+}
+
+static void settle(Core *c, double tag)
+{
+    Py_ssize_t waiting = 0;
+    for (Py_ssize_t i = 0; i < c->npending; i++)
+        if (c->pending[i].until > tag + TOLERANCE)
+            c->pending[waiting++] = c->pending[i];
+    c->npending = 0;
+    for (Py_ssize_t i = 0; i < waiting; i++)
+        correct_history(c, &c->pending[i]);
+}
+
+/* Index of the stored period that starts at tag, splitting the one it falls in; -1 with an
+ * exception set when none starts at or before it. */
+static Py_ssize_t step_at(Core *c, double tag)
+{
+    Py_ssize_t index = c->count - 1;
+    while (index >= 0 && c->steps[index].t > tag + TOLERANCE)
+        index--;
+    if (index < 0) {
+        PyErr_SetObject(PyExc_LookupError, PyFloat_FromDouble(tag));
+        return -1;
+    }
+    double before = tag - c->steps[index].t;
+    if (before <= TOLERANCE)
+        return index;
+    if (grow_steps(c) < 0)
+        return -1;
+    Step *step = &c->steps[index];
+    double after = step->dt - before, share = before / step->dt, part[3], rest[3], phi[3],
+           turn[3], noise[3];
+    for (int i = 0; i < 3; i++) {
+        part[i] = step->delta[i] * share;
+        rest[i] = step->delta[i] - part[i];
+        phi[i] = part[i] - step->bias[i] * before;
+        turn[i] = rest[i] - step->bias[i] * after;
+    }
+    Step at_tag;
+    at_tag.t = tag;
+    c_turned(step->q, phi, at_tag.q);
+    memcpy(at_tag.bias, step->bias, sizeof at_tag.bias);
+    c_transition_rows(phi, before, step->rows);
+    noise_terms(c, before, noise);
+    c_propagate(step->P, step->rows, noise, at_tag.P);
+    memcpy(at_tag.delta, rest, sizeof rest);
+    at_tag.dt = after;
+    c_transition_rows(turn, after, at_tag.rows);
+    memcpy(at_tag.phi, turn, sizeof turn);
+    at_tag.ready = 1;
+    memcpy(step->delta, part, sizeof part);
+    step->dt = before;
+    memcpy(step->phi, phi, sizeof phi);
+    memmove(&c->steps[index + 2], &c->steps[index + 1],
+            (c->count - index - 1) * sizeof(Step));
+    c->steps[index + 1] = at_tag;
+    c->count++;
+    return index + 1;
+}
+
+static void rotation_vector(const double *q, double *out)
+{
+    double x = q[0], y = q[1], z = q[2], w = q[3];
+    if (w < 0.0)
+        x = -x, y = -y, z = -z, w = -w;
+    double sine = sqrt(x * x + y * y + z * z), scale;
+    if (sine < 1e-8)
+        scale = 2.0 / w * (1.0 + sine * sine / (3.0 * w * w));
+    else
+        scale = 2.0 * atan2(sine, w) / sine;
+    out[0] = scale * x, out[1] = scale * y, out[2] = scale * z;
+}
+
+static PyObject *Core_propagate(Core *c, PyObject *const *args, Py_ssize_t nargs)
+{
+    double v[4];
+    if (arity(nargs, 4, "propagate"))
+        return NULL;
+    for (int i = 0; i < 4; i++) {
+        v[i] = PyFloat_AsDouble(args[i]);
+        if (v[i] == -1.0 && PyErr_Occurred())
+            return NULL;
+    }
+    if (grow_steps(c) < 0)
+        return NULL;
+    double dt = v[3];
+    Step *step = &c->steps[c->count++];
+    step->t = c->t;
+    memcpy(step->q, c->q, sizeof c->q);
+    memcpy(step->bias, c->bias, sizeof c->bias);
+    for (int i = 0; i < 3; i++) {
+        step->delta[i] = v[i];
+        step->phi[i] = v[i] - c->bias[i] * dt;
+    }
+    step->dt = dt;
+    step->ready = 0;
+    c->deferred++;
+    c->t += dt;
+    double turned_q[4];
+    c_turned(c->q, step->phi, turned_q);
+    memcpy(c->q, turned_q, sizeof turned_q);
+    double cutoff = c->t - c->max_latency - TOLERANCE;
+    while (c->steps[0].t < cutoff && c->count > 1) {
+        if (!c->steps[0].ready && catch_up(c) < 0)
+            return NULL;
+        memmove(&c->steps[0], &c->steps[1], (c->count - 1) * sizeof(Step));
+        c->count--;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *Core_update(Core *c, PyObject *const *args, Py_ssize_t nargs)
+{
+    double fix[4], noise[6];
+    if (arity(nargs, 3, "update") || read_floats(args[0], fix, 4, "fix")
+        || read_floats(args[1], noise, 6, "noise"))
+        return NULL;
+    double tag = PyFloat_AsDouble(args[2]);
+    if (tag == -1.0 && PyErr_Occurred())
+        return NULL;
+    if (catch_up(c) < 0)
+        return NULL;
+    settle(c, tag);
+    Py_ssize_t first = c->count;
+    if (tag < c->t - TOLERANCE && (first = step_at(c, tag)) < 0)
+        return NULL;
+    const double *q = first < c->count ? c->steps[first].q : c->q;
+    const double *P = first < c->count ? c->steps[first].P : c->P;
+    double inverse[4] = {-q[0], -q[1], -q[2], q[3]}, relative[4], residual[3], S[6], Si[6];
+    double pw = inverse[3], px = inverse[0], py = inverse[1], pz = inverse[2];
+    relative[0] = pw * fix[0] + fix[3] * px + py * fix[2] - pz * fix[1];
+    relative[1] = pw * fix[1] + fix[3] * py + pz * fix[0] - px * fix[2];
+    relative[2] = pw * fix[2] + fix[3] * pz + px * fix[1] - py * fix[0];
+    relative[3] = pw * fix[3] - px * fix[0] - py * fix[1] - pz * fix[2];
+    rotation_vector(relative, residual);
+    for (int i = 0; i < 6; i++)
+        S[i] = P[i] + noise[i];
+    c_symmetric_inverse(S, Si);
+    double top[9] = {P[0], P[1], P[2], P[1], P[3], P[4], P[2], P[4], P[5]};
+    double bottom[9] = {P[6], P[9], P[12], P[7], P[10], P[13], P[8], P[11], P[14]};
+    if (first < c->count) {
+        if (c->npending == c->cpending) {
+            Py_ssize_t capacity = c->cpending ? 2 * c->cpending : 8;
+            Correction *pending = PyMem_Realloc(c->pending, capacity * sizeof(Correction));
+            if (pending == NULL)
+                return PyErr_NoMemory();
+            c->pending = pending, c->cpending = capacity;
+        }
+        Correction *k = &c->pending[c->npending++];
+        k->tag = c->steps[first].t, k->until = c->t;
+        memcpy(k->top, top, sizeof top);
+        memcpy(k->bottom, bottom, sizeof bottom);
+        memcpy(k->S, S, sizeof S);
+        memcpy(k->Si, Si, sizeof Si);
+        memcpy(k->z, residual, sizeof residual);
+    }
+    for (Py_ssize_t i = first; i < c->count; i++) {
+        double carried[9];
+        c_carry_cross(top, bottom, c->steps[i].rows, carried);
+        memcpy(top, carried, sizeof top);
+    }
+    double posterior[21], correction[6];
+    c_joseph(c->P, top, bottom, S, Si, residual, posterior, correction);
+    memcpy(c->P, posterior, sizeof posterior);
+    corrected(c->q, c->bias, correction);
+    PyObject *r = tuple_of(residual, 3);
+    if (r == NULL)
+        return NULL;
+    PyObject *s = tuple_of(S, 6);
+    if (s == NULL) {
+        Py_DECREF(r);
+        return NULL;
+    }
+    return Py_BuildValue("(NN)", r, s);
+}
+
+static PyObject *Core_covariance(Core *c, PyObject *unused)
+{
+    if (catch_up(c) < 0)
+        return NULL;
+    return tuple_of(c->P, 21);
+}
+
+static PyObject *Core_record(Core *c, PyObject *unused)
+{
+    if (catch_up(c) < 0)
+        return NULL;
+    return c->record ? PyList_GetSlice(c->record, 0, PyList_GET_SIZE(c->record)) : PyList_New(0);
+}
+
+static PyObject *Core_oldest(Core *c, PyObject *unused)
+{
+    if (c->count == 0)
+        Py_RETURN_NONE;
+    return PyFloat_FromDouble(c->steps[0].t);
+}
+
+static PyObject *Core_get_t(Core *c, void *closure) { return PyFloat_FromDouble(c->t); }
+static PyObject *Core_get_q(Core *c, void *closure) { return tuple_of(c->q, 4); }
+static PyObject *Core_get_bias(Core *c, void *closure) { return tuple_of(c->bias, 3); }
+
+static int Core_init(Core *c, PyObject *args, PyObject *kwargs)
+{
+    PyObject *q, *bias, *P;
+    double t0, arw, rrw, max_latency;
+    int record;
+    if (!PyArg_ParseTuple(args, "dOOOdddp", &t0, &q, &bias, &P, &arw, &rrw, &max_latency,
+                          &record))
+        return -1;
+    if (read_floats(q, c->q, 4, "q") || read_floats(bias, c->bias, 3, "bias")
+        || read_floats(P, c->P, 21, "P"))
+        return -1;
+    c->t = t0, c->arw = arw, c->rrw = rrw, c->max_latency = max_latency;
+    c->count = c->deferred = c->npending = 0;
+    Py_CLEAR(c->record);
+    if (record && (c->record = PyList_New(0)) == NULL)
+        return -1;
+    return 0;
+}
+
+static void Core_dealloc(Core *c)
+{
+    PyMem_Free(c->steps);
+    PyMem_Free(c->pending);
+    Py_XDECREF(c->record);
+    Py_TYPE(c)->tp_free((PyObject *)c);
+}
+
+static PyMethodDef Core_methods[] = {
+    {"propagate", (PyCFunction)(void (*)(void))Core_propagate, METH_FASTCALL,
+     "propagate(dx, dy, dz, dt): one gyro period."},
+    {"update", (PyCFunction)(void (*)(void))Core_update, METH_FASTCALL,
+     "update(fix, noise, tag) -> (residual, S): one star tracker fix."},
+    {"covariance", (PyCFunction)Core_covariance, METH_NOARGS, "The current covariance."},
+    {"record", (PyCFunction)Core_record, METH_NOARGS,
+     "The covariance at the start of every step so far."},
+    {"oldest", (PyCFunction)Core_oldest, METH_NOARGS,
+     "Start of the oldest stored gyro period, or None."},
+    {NULL, NULL, 0, NULL}};
+
+static PyGetSetDef Core_getset[] = {
+    {"t", (getter)Core_get_t, NULL, "time of the estimate [s]", NULL},
+    {"q", (getter)Core_get_q, NULL, "attitude quaternion (x, y, z, w)", NULL},
+    {"bias", (getter)Core_get_bias, NULL, "gyro bias [rad/s]", NULL},
+    {NULL, NULL, NULL, NULL, NULL}};
+
+static PyTypeObject CoreType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "acs._packed.Core",
+    .tp_doc = "Core(t0, q, bias, P, arw, rrw, max_latency, record): "
+              "acs.filter_core.PythonCore, compiled.",
+    .tp_basicsize = sizeof(Core),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Core_init,
+    .tp_dealloc = (destructor)Core_dealloc,
+    .tp_methods = Core_methods,
+    .tp_getset = Core_getset,
+};
+
 static PyMethodDef methods[] = {
     {"transition_rows", (PyCFunction)(void (*)(void))transition_rows, METH_FASTCALL,
      "transition_rows(phi, dt): acs.packed_covariance.transition_rows, compiled."},
@@ -311,4 +665,18 @@ static struct PyModuleDef module = {
     "The MEKF's per-step covariance algebra, compiled (see acs/packed_covariance.py).", -1,
     methods};
 
-PyMODINIT_FUNC PyInit__packed(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__packed(void)
+{
+    if (PyType_Ready(&CoreType) < 0)
+        return NULL;
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL)
+        return NULL;
+    Py_INCREF(&CoreType);
+    if (PyModule_AddObject(m, "Core", (PyObject *)&CoreType) < 0) {
+        Py_DECREF(&CoreType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -358,3 +358,36 @@ def test_compiled_kernels_are_built_and_give_the_python_forms_bits():
         assert results[0] == results[1]
     with pytest.raises(TypeError, match="rows must hold 18 floats"):
         modules["compiled"].propagate((0.0,) * 21, (0.0,) * 17, (0.0, 0.0, 0.0))
+
+
+def test_compiled_filter_core_gives_the_python_cores_bits():
+    """acs._packed.Core against acs.filter_core.PythonCore on one random history: gyro periods,
+    fixes late by less and by more than their interval (stored-state corrections), tags on and
+    between periods, and the records, to the bit."""
+    from acs import _packed, filter_core
+    assert filter_core.Core is _packed.Core, "acs/_packed.c was not built"
+    rng = np.random.default_rng(21)
+    from acs.packed_covariance import pack
+    P0 = pack(np.diag([1e-6] * 3 + [1e-9] * 3))
+    cores = [kind(0.0, (0.1, -0.2, 0.3, 0.927361849549570), (1e-5, 0.0, -2e-5), P0, ARW, RRW,
+                  0.6, True) for kind in (filter_core.PythonCore, _packed.Core)]
+    seen: list[list] = [[], []]
+    noise = (1e-9, 1e-12, 0.0, 2e-9, 0.0, 5e-9)
+    for k in range(400):
+        delta = tuple(rng.normal(scale=1e-3, size=3).tolist())
+        fix = None
+        if k % 5 == 4:
+            tag = 0.05 * (k + 1) - (0.05 * rng.integers(0, 6) + rng.choice([0.0, 0.0137]))
+            axis = rng.normal(size=3)
+            fix = (*(0.01 * axis / np.linalg.norm(axis)).tolist(), 0.0)
+        for core, out in zip(cores, seen, strict=True):
+            core.propagate(*delta, 0.05)
+            if fix is not None:
+                q = list(fix)
+                q[3] = float(np.sqrt(1.0 - sum(v * v for v in q[:3])))
+                out.append(core.update(tuple(q), noise, float(tag)))
+            out.append((core.t, core.q, core.bias))
+    assert seen[0] == seen[1]
+    assert cores[0].covariance() == cores[1].covariance()
+    assert cores[0].record() == cores[1].record()
+    assert cores[0].oldest() == cores[1].oldest()
