@@ -36,12 +36,15 @@ Control*, ch. 6, in DESIGN section 7's conventions):
   period after the tag (3 at 0.13 s latency and 20 Hz) and one Joseph update.  Fixes must come
   in time-tag order.
 
-The hot path is plain floats: the quaternion, the transition's top rows, and the covariance
-kept as its 21 distinct entries with the block algebra written out
-(:mod:`acs.packed_covariance`; in a flight, between two Exudyn integrations, that is two to
-three times cheaper than numpy on 6 x 6 arrays, ``benchmarks/mekf_speed.py``).  The numpy
-functions of this module (:func:`transition`, :func:`propagate_covariance`,
-:func:`joseph_update`) are the same algebra on arrays and stacks.
+The filter's state and steps are a ``Core`` (:mod:`acs.filter_core`): the estimate, the
+covariance as its 21 distinct entries (:mod:`acs.packed_covariance`), the stored gyro periods;
+between fixes only the quaternion turns, the covariance steps are done at the next fix or read.
+Where ``pip install`` found a C compiler the core is compiled (``acs/_packed.c``, the Python
+core's bits); in a flight loop, between two Exudyn integrations, that makes the filter a small
+share of a control period (``benchmarks/mekf_speed.py``).  :class:`Mekf` checks the inputs.  The
+numpy functions of this module (:func:`transition`, :func:`propagate_covariance`,
+:func:`joseph_update`) are the same algebra on arrays and stacks, the reference the core is
+tested against.
 
 Examples
 --------

@@ -6,8 +6,9 @@ cost per 0.05 s period (Exudyn, 2 substeps, the hold as feedback), the MEKF prop
 quaternion; its covariance step is deferred to the next fix), the MEKF update (one per 4
 periods at 5 Hz, each fix 0.1 s late: the four deferred covariance steps and the delayed-state
 update), the streamed gyro step, the star tracker fix, and the controller; in microseconds and
-as a share of the plant.  It says whether the compiled kernels (``acs/_packed.c``,
-``gyro/_stream.c``) were built; without them the same arithmetic runs in Python.
+as a share of the plant.  It says whether the compiled kernels (``acs/_packed.c``: the
+filter's core and algebra, ``gyro/_stream.c``) were built; without them the same arithmetic runs
+in Python.
 
 Part 2: the closed-loop default study (``studies/closed_loop.toml``) run with
 ``attitude_determination = "truth"`` and ``"mekf"``, interleaved, ``REPEATS`` times each (the
@@ -28,7 +29,7 @@ import time
 
 import numpy as np
 
-from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig, packed_covariance
+from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig, filter_core, packed_covariance
 from gyro import GyroConfig
 from gyro import stream as stream_module
 from gyro.stream import GyroStream
@@ -89,7 +90,8 @@ def campaign(determination: str, seed: int) -> tuple[float, float, dict]:
 
 def main(seed: int, repeats: int) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    built = packed_covariance.kernels is not packed_covariance and stream_module._compiled
+    built = (packed_covariance.kernels is not packed_covariance and stream_module._compiled
+             and filter_core.Core is not filter_core.PythonCore)
     print(f"compiled kernels: {'yes' if built else 'NO (Python forms)'}")
     costs = per_period_costs()
     plant = costs["plant period (Exudyn + hold)"]
