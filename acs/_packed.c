@@ -405,7 +405,11 @@ static Py_ssize_t step_at(Core *c, double tag)
     while (index >= 0 && c->steps[index].t > tag + TOLERANCE)
         index--;
     if (index < 0) {
-        PyErr_SetObject(PyExc_LookupError, PyFloat_FromDouble(tag));
+        PyObject *value = PyFloat_FromDouble(tag);
+        if (value != NULL) {
+            PyErr_SetObject(PyExc_LookupError, value);
+            Py_DECREF(value);
+        }
         return -1;
     }
     double before = tag - c->steps[index].t;
