@@ -23,6 +23,7 @@ import numpy as np
 
 __all__ = ["Quaternion", "check_rotation", "matrices_from_quaternions", "matrix_from_quaternion",
            "multiply", "quaternion_from_matrix", "quaternion_from_rows", "quaternion_from_vector",
+           "quaternions_from_matrices",
            "rotation_rows", "rotation_vector", "rotation_vectors", "turned"]
 
 Quaternion = tuple[float, float, float, float]
@@ -171,6 +172,49 @@ def quaternion_from_rows(rows: Sequence[Sequence[float]]) -> Quaternion:
     return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
 
 
+def quaternions_from_matrices(rotations: np.ndarray) -> np.ndarray:
+    """:func:`quaternion_from_matrix` of each of a stack of rotation matrices (N, 3, 3), as
+    arrays (N, 4): the same branches and operations, equal to rounding (the norm's squares are
+    products here, libm's ``pow`` there: rarely one unit in the last place apart).
+
+    Examples
+    --------
+    >>> R = np.array([np.eye(3), np.diag([1.0, -1.0, -1.0])])
+    >>> quaternions_from_matrices(R).tolist()
+    [[0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0]]
+    """
+    m = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    trace = m00 + m11 + m22
+    by_trace = trace >= np.maximum(np.maximum(m00, m11), m22)
+    by_x = ~by_trace & (m00 >= m11) & (m00 >= m22)
+    by_y = ~by_trace & ~by_x & (m11 >= m22)
+    q = np.empty((len(m), 4))
+    with np.errstate(invalid="ignore", divide="ignore"):  # each row keeps its own branch
+        branches = []
+        w = 0.5 * np.sqrt(1.0 + trace)
+        f = 0.25 / w
+        branches.append((by_trace, ((m21 - m12) * f, (m02 - m20) * f, (m10 - m01) * f, w)))
+        x = 0.5 * np.sqrt(1.0 + m00 - m11 - m22)
+        f = 0.25 / x
+        branches.append((by_x, (x, (m01 + m10) * f, (m02 + m20) * f, (m21 - m12) * f)))
+        y = 0.5 * np.sqrt(1.0 - m00 + m11 - m22)
+        f = 0.25 / y
+        branches.append((by_y, ((m01 + m10) * f, y, (m12 + m21) * f, (m02 - m20) * f)))
+        z = 0.5 * np.sqrt(1.0 - m00 - m11 + m22)
+        f = 0.25 / z
+        branches.append((~by_trace & ~by_x & ~by_y,
+                         ((m02 + m20) * f, (m12 + m21) * f, z, (m10 - m01) * f)))
+        for rows, values in branches:
+            for i, value in enumerate(values):
+                q[rows, i] = value[rows]
+    q[q[:, 3] < 0.0] *= -1.0
+    norm = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2 + q[:, 3] ** 2)
+    return q / norm[:, None]
+
+
 def check_rotation(matrix: np.ndarray, name: str, tolerance: float = 1e-6) -> np.ndarray:
     """Return ``matrix`` as a float (3, 3) array, or raise ValueError naming it.
 
@@ -232,7 +276,7 @@ def rotation_vectors(rotations: np.ndarray) -> np.ndarray:
     >>> rotation_vectors(np.array([[[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]])).round(12)
     array([[0. , 0. , 0.3]])
     """
-    quaternions = np.array([quaternion_from_matrix(r) for r in np.asarray(rotations, float)])
+    quaternions = quaternions_from_matrices(rotations)
     if len(quaternions) == 0:
         return np.zeros((0, 3))
     sine = np.linalg.norm(quaternions[:, :3], axis=1)
