@@ -10,6 +10,7 @@ algebra as 20 Hz / 5 Hz, a quarter of the steps) so that 30 runs of 600 s take s
 
 from __future__ import annotations
 
+import importlib
 import math
 
 import numpy as np
@@ -299,7 +300,7 @@ def _kernel_modules():
 def test_packed_float_algebra_equals_the_numpy_forms(name):
     """The filter's plain-float covariance steps against Phi P Phi^T + Q and joseph_update."""
     from acs import packed_covariance as packed
-    kernel = _kernel_modules()[name]
+    kernel = packed if name == "python" else importlib.import_module("acs._packed")
     rng = np.random.default_rng(11)
     for _ in range(20):
         root = rng.normal(size=(6, 6)) * np.array([1e-3] * 3 + [1e-5] * 3)
