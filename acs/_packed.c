@@ -14,24 +14,24 @@
 /* Read exactly n floats from a sequence into out; 0 on success, -1 with a TypeError set. */
 static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
 {
-    PyObject *fast = PySequence_Fast(object, name);
-    if (fast == NULL)
+    /* a snapshot (the same object for a tuple): converting an item cannot change the rest */
+    PyObject *items = PySequence_Tuple(object);
+    if (items == NULL)
         return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != n) {
+    if (PyTuple_GET_SIZE(items) != n) {
         PyErr_Format(PyExc_TypeError, "%s must hold %zd floats, got %zd", name, n,
-                     PySequence_Fast_GET_SIZE(fast));
-        Py_DECREF(fast);
+                     PyTuple_GET_SIZE(items));
+        Py_DECREF(items);
         return -1;
     }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
     for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
+        out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(items, i));
         if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
+            Py_DECREF(items);
             return -1;
         }
     }
-    Py_DECREF(fast);
+    Py_DECREF(items);
     return 0;
 }
 
@@ -239,14 +239,18 @@ static PyObject *joseph(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 }
 
 /* Inverse of a symmetric 3 x 3 by its cofactors, upper triangles in and out. */
-static void c_symmetric_inverse(const double *s, double *out)
+/* 0 on success, -1 for a singular S (out untouched), as Python's division by zero. */
+static int c_symmetric_inverse(const double *s, double *out)
 {
     double a = s[0], b = s[1], c = s[2], e = s[3], f = s[4], i = s[5];
     double m00 = e * i - f * f, m01 = c * f - b * i, m02 = b * f - c * e;
     double m11 = a * i - c * c, m12 = b * c - a * f, m22 = a * e - b * b;
     double det = a * m00 + b * m01 + c * m02;
+    if (det == 0.0)
+        return -1;
     out[0] = m00 / det, out[1] = m01 / det, out[2] = m02 / det;
     out[3] = m11 / det, out[4] = m12 / det, out[5] = m22 / det;
+    return 0;
 }
 
 static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -254,12 +258,16 @@ static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssi
     double s[6], out[6];
     if (arity(nargs, 1, "symmetric_inverse") || read_floats(args[0], s, 6, "S"))
         return NULL;
-    c_symmetric_inverse(s, out);
+    if (c_symmetric_inverse(s, out) < 0) {
+        PyErr_SetString(PyExc_ZeroDivisionError, "float division by zero");
+        return NULL;
+    }
     return tuple_of(out, 6);
 }
 
 /* q * exp(phi), renormalized: acs.rotations.turned (quaternion_from_vector, multiply). */
-static void c_turned(const double *q, const double *phi, double *out)
+/* 0 on success, -1 for a zero quaternion (out untouched), as Python's division by zero. */
+static int c_turned(const double *q, const double *phi, double *out)
 {
     double r[4];
     double x = phi[0], y = phi[1], z = phi[2];
@@ -277,7 +285,10 @@ static void c_turned(const double *q, const double *phi, double *out)
     double oz = pw * r[2] + r[3] * pz + px * r[1] - py * r[0];
     double ow = pw * r[3] - px * r[0] - py * r[1] - pz * r[2];
     double norm = sqrt(ox * ox + oy * oy + oz * oz + ow * ow);
+    if (norm == 0.0)
+        return -1;
     out[0] = ox / norm, out[1] = oy / norm, out[2] = oz / norm, out[3] = ow / norm;
+    return 0;
 }
 
 static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
@@ -286,7 +297,10 @@ static PyObject *turned(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (arity(nargs, 2, "turned") || read_floats(args[0], q, 4, "q")
         || read_floats(args[1], phi, 3, "phi"))
         return NULL;
-    c_turned(q, phi, out);
+    if (c_turned(q, phi, out) < 0) {
+        PyErr_SetString(PyExc_ZeroDivisionError, "float division by zero");
+        return NULL;
+    }
     return tuple_of(out, 4);
 }
 
@@ -508,6 +522,10 @@ static PyObject *Core_update(Core *c, PyObject *const *args, Py_ssize_t nargs)
     double tag = PyFloat_AsDouble(args[2]);
     if (tag == -1.0 && PyErr_Occurred())
         return NULL;
+    if (!isfinite(tag)) {
+        PyErr_SetString(PyExc_ValueError, "tag must be a finite time");
+        return NULL;
+    }
     if (catch_up(c) < 0)
         return NULL;
     settle(c, tag);
@@ -525,7 +543,10 @@ static PyObject *Core_update(Core *c, PyObject *const *args, Py_ssize_t nargs)
     rotation_vector(relative, residual);
     for (int i = 0; i < 6; i++)
         S[i] = P[i] + noise[i];
-    c_symmetric_inverse(S, Si);
+    if (c_symmetric_inverse(S, Si) < 0) {
+        PyErr_SetString(PyExc_ZeroDivisionError, "float division by zero");
+        return NULL;
+    }
     double top[9] = {P[0], P[1], P[2], P[1], P[3], P[4], P[2], P[4], P[5]};
     double bottom[9] = {P[6], P[9], P[12], P[7], P[10], P[13], P[8], P[11], P[14]};
     if (first < c->count) {
@@ -594,8 +615,10 @@ static int Core_init(Core *c, PyObject *args, PyObject *kwargs)
     PyObject *q, *bias, *P;
     double t0, arw, rrw, max_latency;
     int record;
-    if (!PyArg_ParseTuple(args, "dOOOdddp", &t0, &q, &bias, &P, &arw, &rrw, &max_latency,
-                          &record))
+    static char *names[] = {"t0", "q", "bias", "P", "arw", "rrw", "max_latency", "record",
+                            NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "dOOOdddp", names, &t0, &q, &bias, &P, &arw,
+                                     &rrw, &max_latency, &record))
         return -1;
     if (read_floats(q, c->q, 4, "q") || read_floats(bias, c->bias, 3, "bias")
         || read_floats(P, c->P, 21, "P"))

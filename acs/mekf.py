@@ -83,6 +83,8 @@ __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_co
            "transition", "transition_entries", "transitions"]
 
 _TIME_TOLERANCE = 1e-9
+_LARGEST_TURN = 1e3  # rad in one gyro period: far beyond any gyro, well inside float range
+_LONGEST_STEP = 1e6  # s
 transition_rows = kernels.transition_rows  # compiled where it was built, else the Python form
 _ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 _BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
@@ -359,12 +361,14 @@ class Mekf:
         values = delta_angle.tolist() if isinstance(delta_angle, np.ndarray) else delta_angle
         try:
             dx, dy, dz = map(float, values)
-            finite = math.isfinite(dx + dy + dz + dt) and dt > 0
+            finite = (abs(dx) + abs(dy) + abs(dz) <= _LARGEST_TURN
+                      and 0 < dt <= _LONGEST_STEP)  # NaN fails too
         except (TypeError, ValueError):
             finite = False
         if not finite:
-            raise ValueError(f"delta_angle must be 3 finite numbers [rad] and dt a finite "
-                             f"number > 0 [s], got {delta_angle!r}, {dt!r}")
+            raise ValueError(f"delta_angle must be 3 finite numbers [rad] (|sum| <= "
+                             f"{_LARGEST_TURN:g}) and dt a number in (0, {_LONGEST_STEP:g}] "
+                             f"[s], got {delta_angle!r}, {dt!r}")
         self._core.propagate(dx, dy, dz, dt)
 
     # -- update -----------------------------------------------------------------------------

@@ -15,23 +15,24 @@
 
 static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
 {
-    PyObject *fast = PySequence_Fast(object, name);
-    if (fast == NULL)
+    /* a snapshot (the same object for a tuple): converting an item cannot change the rest */
+    PyObject *items = PySequence_Tuple(object);
+    if (items == NULL)
         return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != n) {
-        PyErr_Format(PyExc_TypeError, "%s must hold %zd floats", name, n);
-        Py_DECREF(fast);
+    if (PyTuple_GET_SIZE(items) != n) {
+        PyErr_Format(PyExc_TypeError, "%s must hold %zd floats, got %zd", name, n,
+                     PyTuple_GET_SIZE(items));
+        Py_DECREF(items);
         return -1;
     }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
     for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
+        out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(items, i));
         if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
+            Py_DECREF(items);
             return -1;
         }
     }
-    Py_DECREF(fast);
+    Py_DECREF(items);
     return 0;
 }
 
@@ -52,30 +53,41 @@ static PyObject *output(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "output() takes 7 arguments");
         return NULL;
     }
-    PyObject *weights = args[0], *recent = args[1];
     Py_ssize_t end = PyLong_AsSsize_t(args[2]);
     if (end == -1 && PyErr_Occurred())
         return NULL;
-    if (!PyList_Check(weights) || !PyList_Check(recent)) {
+    if (!PyList_Check(args[0]) || !PyList_Check(args[1])) {
         PyErr_SetString(PyExc_TypeError, "weights and recent must be lists");
         return NULL;
     }
-    Py_ssize_t S = PyList_GET_SIZE(weights);
-    if (end < S || end > PyList_GET_SIZE(recent)) {
+    Py_ssize_t S = PyList_GET_SIZE(args[0]);
+    if (end < S || end > PyList_GET_SIZE(args[1])) {
         PyErr_SetString(PyExc_IndexError, "end out of the recent samples");
+        return NULL;
+    }
+    /* snapshots: converting an item cannot change what is summed */
+    PyObject *weights = PySequence_Tuple(args[0]);
+    PyObject *recent = weights ? PyList_GetSlice(args[1], end - S, end) : NULL;
+    if (recent == NULL) {
+        Py_XDECREF(weights);
         return NULL;
     }
     double x = 0.0, y = 0.0, z = 0.0;
     for (Py_ssize_t s = 0; s < S; s++) {
-        double w = PyFloat_AsDouble(PyList_GET_ITEM(weights, s));
+        double w = PyFloat_AsDouble(PyTuple_GET_ITEM(weights, s));
         double row[3];
         if ((w == -1.0 && PyErr_Occurred())
-            || read_floats(PyList_GET_ITEM(recent, end - S + s), row, 3, "a rate sample"))
+            || read_floats(PyList_GET_ITEM(recent, s), row, 3, "a rate sample")) {
+            Py_DECREF(weights);
+            Py_DECREF(recent);
             return NULL;
+        }
         x += w * row[0];
         y += w * row[1];
         z += w * row[2];
     }
+    Py_DECREF(weights);
+    Py_DECREF(recent);
     if (args[3] != Py_None) {
         double e[9];
         if (read_floats(args[3], e, 9, "errors"))
@@ -104,7 +116,12 @@ static PyObject *output(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                              "sample to be quantized", LIMIT * lsb);
                 return NULL;
             }
-            int64_t carried = PyLong_AsLongLong(PyList_GET_ITEM(residual, i));
+            PyObject *item = PyList_GET_ITEM(residual, i);
+            if (!PyLong_CheckExact(item)) {
+                PyErr_SetString(PyExc_TypeError, "residual must be a list of 3 ints");
+                return NULL;
+            }
+            int64_t carried = PyLong_AsLongLong(item);
             if (carried == -1 && PyErr_Occurred())
                 return NULL;
             /* Python's round(): to nearest, ties to even (the default rounding mode) */
@@ -114,7 +131,8 @@ static PyObject *output(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
             PyObject *left = PyLong_FromLongLong(running - whole * (1LL << FRACTION_BITS));
             if (left == NULL)
                 return NULL;
-            PyList_SetItem(residual, i, left); /* steals the reference */
+            if (PyList_SetItem(residual, i, left) < 0) /* steals the reference */
+                return NULL;
             angle[i] = (double)whole * lsb;
         }
     }

@@ -271,8 +271,10 @@ def test_delayed_state_update_equals_having_the_fix_on_time(tags, lag):
 
 def test_bad_filter_input_raises_clear_value_errors():
     filt = Mekf(np.eye(3), ARW, RRW)
-    with pytest.raises(ValueError, match="delta_angle must be 3 finite numbers"):
-        filt.propagate((math.nan, 0.0, 0.0), 0.05)
+    for delta, dt in (((math.nan, 0.0, 0.0), 0.05), ((1e200, 0.0, 0.0), 0.05),
+                      ((0.0, 0.0, 0.0), 1e103), ((0.0, 0.0, 0.0), -0.05)):
+        with pytest.raises(ValueError, match="delta_angle must be 3 finite numbers"):
+            filt.propagate(delta, dt)  # never a silent NaN estimate
     filt.propagate((0.0, 0.0, 0.0), 0.05)
     with pytest.raises(ValueError, match="measured_attitude must be a rotation matrix"):
         filt.update(np.diag([1.0, 1.0, -1.0]), np.eye(3) * 1e-8)
@@ -289,6 +291,9 @@ def test_bad_filter_input_raises_clear_value_errors():
     with pytest.raises(ValueError, match="initial_attitude must be a rotation"):
         Mekf(np.ones((3, 3)), ARW, RRW)
     assert np.all(np.isfinite(filt.covariance)) and np.all(np.isfinite(filt.attitude))
+    with pytest.raises(TypeError):  # the compiled core takes its arguments by name too
+        type(filt._core)(t0=0.0, q=(0.0, 0.0, 0.0, 1.0), bias=(0.0,) * 3, P=(1.0,) * 21,
+                         arw=0.0, rrw=0.0, max_latency=1.0, record=False, bogus=1)
 
 
 def _kernel_modules():

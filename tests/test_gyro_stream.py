@@ -106,3 +106,22 @@ def test_bias_record_is_the_true_bias_of_the_same_seed():
     expected = true_bias(config, [4, 1, 2], 500)
     assert np.std(expected[:, 0]) > 0
     assert np.array_equal(stream.bias_record, expected)
+
+
+def test_compiled_output_survives_arguments_that_change_under_it():
+    """Hostile rows and residuals (a float or int that empties the lists as it converts) give
+    an exception, never a crash (the compiled step works on snapshots)."""
+    import gyro.stream as streamed
+    recent = [[0.0, 0.0, 0.0]] * 7
+
+    class Emptying:
+        def __float__(self):
+            recent.clear()
+            return 0.0
+    rows = list(recent)
+    rows[0] = [Emptying(), 0.0, 0.0]
+    recent[:] = rows
+    assert streamed._compiled.output([0.1] * 7, recent, 7, None, [0.0] * 3, 1.0, None)[0] == 0.0
+    with pytest.raises(TypeError, match="residual must be a list of 3 ints"):
+        streamed._compiled.output([0.1] * 7, [[0.0] * 3] * 7, 7, None, [0.0] * 3, 1.0,
+                                  [0, 0.5, 0])
