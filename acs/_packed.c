@@ -14,7 +14,18 @@
 /* Read exactly n floats from a sequence into out; 0 on success, -1 with a TypeError set. */
 static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
 {
-    /* a snapshot (the same object for a tuple): converting an item cannot change the rest */
+    if (PyList_CheckExact(object) && PyList_GET_SIZE(object) == n) {
+        /* a list of exact floats: reading them runs no Python code, so nothing can change */
+        Py_ssize_t i = 0;
+        while (i < n && PyFloat_CheckExact(PyList_GET_ITEM(object, i)))
+            i++;
+        if (i == n) {
+            for (i = 0; i < n; i++)
+                out[i] = PyFloat_AS_DOUBLE(PyList_GET_ITEM(object, i));
+            return 0;
+        }
+    }
+    /* else a snapshot (the same object for a tuple): converting an item cannot change the rest */
     PyObject *items = PySequence_Tuple(object);
     if (items == NULL)
         return -1;

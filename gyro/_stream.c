@@ -15,7 +15,18 @@
 
 static int read_floats(PyObject *object, double *out, Py_ssize_t n, const char *name)
 {
-    /* a snapshot (the same object for a tuple): converting an item cannot change the rest */
+    if (PyList_CheckExact(object) && PyList_GET_SIZE(object) == n) {
+        /* a list of exact floats: reading them runs no Python code, so nothing can change */
+        Py_ssize_t i = 0;
+        while (i < n && PyFloat_CheckExact(PyList_GET_ITEM(object, i)))
+            i++;
+        if (i == n) {
+            for (i = 0; i < n; i++)
+                out[i] = PyFloat_AS_DOUBLE(PyList_GET_ITEM(object, i));
+            return 0;
+        }
+    }
+    /* else a snapshot (the same object for a tuple): converting an item cannot change the rest */
     PyObject *items = PySequence_Tuple(object);
     if (items == NULL)
         return -1;
@@ -65,8 +76,8 @@ static PyObject *output(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_IndexError, "end out of the recent samples");
         return NULL;
     }
-    /* snapshots: converting an item cannot change what is summed */
-    PyObject *weights = PySequence_Tuple(args[0]);
+    /* snapshots: converting an item cannot change what is summed (cheap next to the sum) */
+    PyObject *weights = PyList_GetSlice(args[0], 0, S);
     PyObject *recent = weights ? PyList_GetSlice(args[1], end - S, end) : NULL;
     if (recent == NULL) {
         Py_XDECREF(weights);
@@ -74,7 +85,7 @@ static PyObject *output(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     double x = 0.0, y = 0.0, z = 0.0;
     for (Py_ssize_t s = 0; s < S; s++) {
-        double w = PyFloat_AsDouble(PyTuple_GET_ITEM(weights, s));
+        double w = PyFloat_AsDouble(PyList_GET_ITEM(weights, s));
         double row[3];
         if ((w == -1.0 && PyErr_Occurred())
             || read_floats(PyList_GET_ITEM(recent, s), row, 3, "a rate sample")) {
