@@ -109,16 +109,18 @@ static PyObject *transition_rows(PyObject *self, PyObject *const *args, Py_ssize
     return tuple_of(out, 18);
 }
 
+/* (row, column) of each packed entry: Paa's upper triangle, Pab, Pbb's upper triangle. */
+static const int PAIRS[21][2] = {
+    {0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2},
+    {0, 3}, {0, 4}, {0, 5}, {1, 3}, {1, 4}, {1, 5}, {2, 3}, {2, 4}, {2, 5},
+    {3, 3}, {3, 4}, {3, 5}, {4, 4}, {4, 5}, {5, 5}};
+
 /* Full 6 x 6 of a packed covariance. */
 static void unpack(const double *p, double P[6][6])
 {
-    static const int pairs[21][2] = {
-        {0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2},
-        {0, 3}, {0, 4}, {0, 5}, {1, 3}, {1, 4}, {1, 5}, {2, 3}, {2, 4}, {2, 5},
-        {3, 3}, {3, 4}, {3, 5}, {4, 4}, {4, 5}, {5, 5}};
     for (int n = 0; n < 21; n++) {
-        P[pairs[n][0]][pairs[n][1]] = p[n];
-        P[pairs[n][1]][pairs[n][0]] = p[n];
+        P[PAIRS[n][0]][PAIRS[n][1]] = p[n];
+        P[PAIRS[n][1]][PAIRS[n][0]] = p[n];
     }
 }
 
@@ -216,12 +218,8 @@ static void c_joseph(const double *p, const double *top, const double *bottom, c
         for (int j = 0; j < 3; j++)
             E[i][j] = 0.5 * (K[i][0] * S[0][j] + K[i][1] * S[1][j] + K[i][2] * S[2][j])
                       - C[i][j];
-    static const int pairs[21][2] = {
-        {0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2},
-        {0, 3}, {0, 4}, {0, 5}, {1, 3}, {1, 4}, {1, 5}, {2, 3}, {2, 4}, {2, 5},
-        {3, 3}, {3, 4}, {3, 5}, {4, 4}, {4, 5}, {5, 5}};
     for (int n = 0; n < 21; n++) {
-        int i = pairs[n][0], j = pairs[n][1];
+        int i = PAIRS[n][0], j = PAIRS[n][1];
         out[n] = p[n] + E[i][0] * K[j][0] + E[i][1] * K[j][1] + E[i][2] * K[j][2]
                  + K[i][0] * E[j][0] + K[i][1] * E[j][1] + K[i][2] * E[j][2];
     }
@@ -276,6 +274,16 @@ static PyObject *symmetric_inverse(PyObject *self, PyObject *const *args, Py_ssi
     return tuple_of(out, 6);
 }
 
+/* The Hamilton product p * q: acs.rotations.multiply. */
+static void c_multiply(const double *p, const double *q, double *out)
+{
+    double px = p[0], py = p[1], pz = p[2], pw = p[3];
+    out[0] = pw * q[0] + q[3] * px + py * q[2] - pz * q[1];
+    out[1] = pw * q[1] + q[3] * py + pz * q[0] - px * q[2];
+    out[2] = pw * q[2] + q[3] * pz + px * q[1] - py * q[0];
+    out[3] = pw * q[3] - px * q[0] - py * q[1] - pz * q[2];
+}
+
 /* q * exp(phi), renormalized: acs.rotations.turned (quaternion_from_vector, multiply). */
 /* 0 on success, -1 for a zero quaternion (out untouched), as Python's division by zero. */
 static int c_turned(const double *q, const double *phi, double *out)
@@ -290,15 +298,12 @@ static int c_turned(const double *q, const double *phi, double *out)
         double half = sin(0.5 * angle) / angle;
         r[0] = half * x, r[1] = half * y, r[2] = half * z, r[3] = cos(0.5 * angle);
     }
-    double px = q[0], py = q[1], pz = q[2], pw = q[3];
-    double ox = pw * r[0] + r[3] * px + py * r[2] - pz * r[1];
-    double oy = pw * r[1] + r[3] * py + pz * r[0] - px * r[2];
-    double oz = pw * r[2] + r[3] * pz + px * r[1] - py * r[0];
-    double ow = pw * r[3] - px * r[0] - py * r[1] - pz * r[2];
-    double norm = sqrt(ox * ox + oy * oy + oz * oz + ow * ow);
+    double o[4];
+    c_multiply(q, r, o);
+    double norm = sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2] + o[3] * o[3]);
     if (norm == 0.0)
         return -1;
-    out[0] = ox / norm, out[1] = oy / norm, out[2] = oz / norm, out[3] = ow / norm;
+    out[0] = o[0] / norm, out[1] = o[1] / norm, out[2] = o[2] / norm, out[3] = o[3] / norm;
     return 0;
 }
 
@@ -546,11 +551,7 @@ static PyObject *Core_update(Core *c, PyObject *const *args, Py_ssize_t nargs)
     const double *q = first < c->count ? c->steps[first].q : c->q;
     const double *P = first < c->count ? c->steps[first].P : c->P;
     double inverse[4] = {-q[0], -q[1], -q[2], q[3]}, relative[4], residual[3], S[6], Si[6];
-    double pw = inverse[3], px = inverse[0], py = inverse[1], pz = inverse[2];
-    relative[0] = pw * fix[0] + fix[3] * px + py * fix[2] - pz * fix[1];
-    relative[1] = pw * fix[1] + fix[3] * py + pz * fix[0] - px * fix[2];
-    relative[2] = pw * fix[2] + fix[3] * pz + px * fix[1] - py * fix[0];
-    relative[3] = pw * fix[3] - px * fix[0] - py * fix[1] - pz * fix[2];
+    c_multiply(inverse, fix, relative);
     rotation_vector(relative, residual);
     for (int i = 0; i < 6; i++)
         S[i] = P[i] + noise[i];
