@@ -34,9 +34,9 @@ from acs.packed_covariance import (
 from acs.packed_covariance import propagate as propagate_packed
 from acs.rotations import Quaternion, multiply, rotation_vector, turned
 
-__all__ = ["Core", "PythonCore", "noise_terms"]
+__all__ = ["TIME_TOLERANCE", "Core", "PythonCore", "noise_terms"]
 
-_TIME_TOLERANCE = 1e-9
+TIME_TOLERANCE = 1e-9  # s: times closer than this are the same (stored periods, fix tags)
 
 
 def noise_terms(arw: float, rrw: float, dt: float) -> tuple[float, float, float]:
@@ -135,7 +135,7 @@ class PythonCore:
         self._deferred += 1
         self.t += dt
         self.q = turned(self.q, phi)
-        cutoff = self.t - self.max_latency_s - _TIME_TOLERANCE
+        cutoff = self.t - self.max_latency_s - TIME_TOLERANCE
         while history[0].t < cutoff and len(history) > 1:
             if history[0].P is None:
                 self.catch_up()
@@ -153,7 +153,7 @@ class PythonCore:
         """
         self.catch_up()
         self.settle(tag)
-        first = (len(self._history) if tag >= self.t - _TIME_TOLERANCE
+        first = (len(self._history) if tag >= self.t - TIME_TOLERANCE
                  else self._step_at(tag))
         return self._delayed_update(first, fix, noise)
 
@@ -201,7 +201,7 @@ class PythonCore:
         ends before ``tag`` is never needed again; the others are applied now, in order, with
         the same arithmetic they would have had at once.
         """
-        waiting = [c for c in self._pending if c.until > tag + _TIME_TOLERANCE]
+        waiting = [c for c in self._pending if c.until > tag + TIME_TOLERANCE]
         self._pending = []
         for correction in waiting:
             self._correct_history(correction)
@@ -212,7 +212,7 @@ class PythonCore:
         top = c.top
         for i in range(len(history)):
             step = history[i]
-            if not c.tag - _TIME_TOLERANCE <= step.t < c.until - _TIME_TOLERANCE:
+            if not c.tag - TIME_TOLERANCE <= step.t < c.until - TIME_TOLERANCE:
                 continue
             posterior, correction = joseph(step.P, top, c.bottom, c.S, c.S_inverse, c.residual)
             q, bias = self._corrected(step.q, step.bias, correction)
@@ -224,13 +224,13 @@ class PythonCore:
         """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
         history = self._history
         index = len(history) - 1
-        while index >= 0 and history[index].t > tag + _TIME_TOLERANCE:
+        while index >= 0 and history[index].t > tag + TIME_TOLERANCE:
             index -= 1
         if index < 0:
             raise LookupError(tag)
         step = history[index]
         before = tag - step.t
-        if before <= _TIME_TOLERANCE:
+        if before <= TIME_TOLERANCE:
             return index
         after = step.dt - before
         share = before / step.dt

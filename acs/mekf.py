@@ -70,7 +70,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acs.filter_core import Core, noise_terms
+from acs.filter_core import TIME_TOLERANCE, Core, noise_terms
 from acs.packed_covariance import kernels, pack, symmetric_inverse, unpack
 from acs.rotations import (
     Quaternion,
@@ -82,7 +82,6 @@ from acs.rotations import (
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
            "transition", "transition_entries", "transitions"]
 
-_TIME_TOLERANCE = 1e-9
 _LARGEST_TURN = 1e3  # rad in one gyro period: far beyond any gyro, well inside float range
 _LONGEST_STEP = 1e6  # s
 transition_rows = kernels.transition_rows  # compiled where it was built, else the Python form
@@ -404,17 +403,18 @@ class Mekf:
         tag = now if t_meas is None else t_meas
         if not (isinstance(tag, int | float) and math.isfinite(tag)):
             raise ValueError(f"t_meas must be a finite time [s], got {t_meas!r}")
-        if tag > now + _TIME_TOLERANCE:
+        if tag > now + TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is after the filter's time {now!r} s")
-        if tag < self._last_fix - _TIME_TOLERANCE:
+        if tag < self._last_fix - TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
-        oldest = core.oldest()
-        if tag < now - _TIME_TOLERANCE and (oldest is None or oldest > tag + _TIME_TOLERANCE):
+        try:  # the core only does its pending steps before it finds the tag too old
+            residual, S = core.update(quaternion_from_rows(fix), noise, float(tag))
+        except LookupError:
+            oldest = core.oldest()
             raise ValueError(f"t_meas {tag!r} s is older than the filter's history (from "
                              f"{now if oldest is None else oldest!r} s; max_latency_s = "
-                             f"{self.max_latency_s:g})")
-        residual, S = core.update(quaternion_from_rows(fix), noise, float(tag))
+                             f"{self.max_latency_s:g})") from None
         self._last_fix = tag
         return Innovation(np.array(residual), _symmetric3(S))
 
