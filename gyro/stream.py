@@ -41,7 +41,7 @@ from gyro.quantizer import DeltaAngleQuantizer
 from gyro.response import delta_angle_weights
 from gyro.sensor import Gyro, error_matrix
 
-__all__ = ["GyroStream", "impulse_response"]
+__all__ = ["GyroStream", "drift_angles", "impulse_response"]
 
 try:  # _output and the quantizer's step compiled (gyro/_stream.c), where pip built it
     from gyro import _stream as _compiled
@@ -80,6 +80,24 @@ def impulse_response(config: GyroConfig, per_output: int) -> np.ndarray:
     return weights
 
 
+def drift_angles(config: GyroConfig, rng: np.random.Generator, outputs: int) -> np.ndarray:
+    """The slowly varying part of a gyro's delta angles, as a :class:`Gyro` built from ``rng``
+    would add it: constant bias, bias instability and rate random walk (no angle random walk,
+    no quantization) over each of the first ``outputs`` output periods [rad], (outputs, 3).
+
+    A still input at one sample per output: the noise is drawn per output, so any input rate
+    gives the same bits, and the interpolation of zeros is exact.
+
+    Examples
+    --------
+    >>> config = GyroConfig(bias=(0.1, 0.0, 0.0), bias_instability=0.0)
+    >>> (drift_angles(config, np.random.default_rng(0), 2)[:, 0] * 20 * 180 / np.pi).round(12)
+    array([0.1, 0.1])
+    """
+    gyro = Gyro(dataclasses.replace(config.resolved(), arw=0.0, quantize=False), rng)
+    return gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle[:outputs]
+
+
 class GyroStream:
     """A :class:`Gyro` for a known number of outputs, stepped as its input arrives.
 
@@ -116,7 +134,7 @@ class GyroStream:
         # the noise in two parts drawn from the same child streams as one gyro's: the slowly
         # varying error (constant bias, bias instability, rate random walk) from a copy of the
         # generator, the angle random walk from the generator itself
-        slow = Gyro(dataclasses.replace(still, arw=0.0), copy.deepcopy(rng))
+        drift = drift_angles(full, copy.deepcopy(rng), outputs)
         gyro = Gyro(dataclasses.replace(still, bias=(0.0, 0.0, 0.0), bias_instability=0.0,
                                         rate_random_walk=0.0), rng)
         ratio = gyro.dt / dt_in
@@ -127,10 +145,8 @@ class GyroStream:
         self.dt = gyro.dt
         self.outputs = outputs
         # the noise is drawn per output, whatever the input rate: one still sample per output
-        still_input = np.zeros((outputs + 1, 3))
-        drift = slow.measure(still_input, gyro.dt).delta_angle
         self.bias_record = drift / gyro.dt
-        self._noise = gyro.measure(still_input, gyro.dt).delta_angle + drift
+        self._noise = gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle + drift
         self._noise_rows = self._noise.tolist()
         self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
         self._weights = self._kernel.tolist()

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,7 +50,7 @@ from acs.rotations import (
 from acs.sensor_delay import carried_covariance, carry_rate
 from acs.star_tracker import Fix
 from gyro import Gyro, GyroConfig, noise_densities
-from gyro.stream import GyroStream
+from gyro.stream import GyroStream, drift_angles
 from identification import Excitation
 from spacecraft import Spacecraft
 
@@ -189,12 +189,8 @@ def true_bias(config: GyroConfig, rng_seed: Sequence[int], count: int) -> np.nda
     >>> (bias[:, 0] * 180 / np.pi).round(12).tolist()
     [0.1, 0.1, 0.1, 0.1]
     """
-    slow = replace(config.resolved(), arw=0.0, quantize=False)
-    gyro = Gyro(slow, np.random.default_rng(list(rng_seed)))
-    # a still input at one sample per output: the noise is drawn per output, so any input rate
-    # gives the same bits, and the interpolation of zeros is exact
-    out = gyro.measure(np.zeros((count + 1, 3)), gyro.dt)
-    return out.delta_angle[:count] / gyro.dt
+    dt = 1.0 / config.resolved().output_rate
+    return drift_angles(config, np.random.default_rng(list(rng_seed)), count) / dt
 
 
 @dataclass
