@@ -1,16 +1,21 @@
-"""The MEKF's state and steps in plain floats: what :class:`acs.mekf.Mekf` runs.
+"""The MEKF's state and steps on numpy arrays: the readable form of what :class:`acs.Mekf` runs.
 
-:class:`acs.mekf.Mekf` checks its inputs and keeps the public interface; the filter itself,
-its estimate, covariance (21 packed floats, :mod:`acs.packed_covariance`), the stored gyro
-periods for late fixes and the deferred covariance steps, is a ``Core``: the compiled
-:class:`acs._packed.Core` where ``pip install`` built it, else :class:`PythonCore`, the same
-algorithm in Python.  The C code does the same operations in the same order (no floating-point
-contraction), so the two give the same bits (``tests/test_acs_mekf.py``).
+A :class:`DelayedStateFilter` holds the estimate (quaternion, bias), its 6 x 6 covariance and,
+for the last ``max_latency`` seconds, every gyro period's starting estimate, covariance and
+transition, so that a late fix is applied at its time tag (the delayed-state update described
+in :mod:`acs.mekf`).  Between fixes only the quaternion turns; the covariance steps of those
+periods are done when a fix or a reader needs them (:meth:`DelayedStateFilter.catch_up`).
+
+:class:`acs.Mekf` checks the inputs and runs the filter :mod:`acs.kernels` chose: the compiled
+one (``acs/_mekf.c``, the same algorithm on plain doubles) where it was built, else this one.
+Both take and give plain floats (covariances as :func:`acs.mekf_algebra.pack`'s 21 entries) and
+exchange their whole state (:meth:`DelayedStateFilter.state`), so a filter can be copied,
+pickled and moved between the two forms.
 
 Examples
 --------
->>> core = PythonCore(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1e-6,) * 21, 1e-5, 1e-7,
-...                   1.0, False)
+>>> core = DelayedStateFilter(t0=0.0, q=(0.0, 0.0, 0.0, 1.0), bias=(0.0, 0.0, 0.0),
+...                           P=(1e-6,) * 21, arw=1e-5, rrw=1e-7, max_latency=1.0, record=False)
 >>> core.propagate(0.001, 0.0, 0.0, 0.05)
 >>> round(core.t, 12), [round(v, 12) for v in core.q]
 (0.05, [0.000499999979, 0.0, 0.0, 0.999999875])
@@ -18,70 +23,68 @@ Examples
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Sequence
-from typing import NamedTuple
+from dataclasses import dataclass
 
-from acs.packed_covariance import (
-    Packed,
-    attitude_block,
-    carry_cross,
-    cross_columns,
-    joseph,
-    symmetric_inverse,
-    transition_rows,
+import numpy as np
+
+from acs.mekf_algebra import (
+    joseph_update,
+    pack,
+    process_noise,
+    propagate_covariance,
+    transition,
+    unpack,
 )
-from acs.packed_covariance import propagate as propagate_packed
-from acs.rotations import Quaternion, multiply, rotation_vector, turned
+from acs.rotations import Quaternion, multiply, rotated_by, rotation_vector
 
-__all__ = ["TIME_TOLERANCE", "Core", "PythonCore", "noise_terms"]
+__all__ = ["CORRECTION_SIZE", "STEP_SIZE", "TIME_TOLERANCE", "DelayedStateFilter", "State"]
 
 TIME_TOLERANCE = 1e-9  # s: times closer than this are the same (stored periods, fix tags)
 
+STEP_SIZE = 55
+"""Floats per stored period in :meth:`DelayedStateFilter.state`: start time, quaternion (4),
+bias (3), packed covariance (21), delta angle (3), period, the transition's top rows (3 x 6),
+turn (3), and 1.0 where the covariance step is done (else 0.0, the covariance and rows 0)."""
 
-def noise_terms(arw: float, rrw: float, dt: float) -> tuple[float, float, float]:
-    """``Q``'s attitude, attitude-bias and bias diagonal entries over ``dt`` (Farrenkopf; each
-    block of ``Q`` is that times I).
+CORRECTION_SIZE = 29
+"""Floats per waiting correction: tag, until, cross-covariance (6 x 3), ``S`` (upper
+triangle, 6), residual (3)."""
 
-    Examples
-    --------
-    >>> noise_terms(1.0, 0.0, 0.5)
-    (0.5, -0.0, 0.0)
-    """
-    v2, u2 = arw * arw, rrw * rrw
-    return v2 * dt + u2 * dt**3 / 3.0, -u2 * dt**2 / 2.0, u2 * dt
+State = tuple
+"""``(t, q, bias, P, deferred, steps, corrections, record)``: :meth:`DelayedStateFilter.state`."""
+
+_S_UPPER = ([0, 0, 0, 1, 1, 2], [0, 1, 2, 1, 2, 2])
 
 
-class _Step(NamedTuple):
-    """One stored gyro period: the estimate at its start and the step taken from there
-    (``phi``: the turn, ``rows``: the transition's top rows, :func:`transition_rows`).
-    ``P`` and ``rows`` are None while the covariance step is deferred (:meth:`PythonCore.catch_up`).
-    """
+@dataclass
+class _Period:
+    """One stored gyro period: the estimate at its start and the step taken from there.
+    ``P`` (its starting covariance) and ``Phi`` are None while the covariance step waits."""
 
     t: float
     q: Quaternion
-    bias: tuple[float, float, float]
-    P: Packed | None
-    delta: tuple[float, float, float]
+    bias: np.ndarray
+    delta: np.ndarray
     dt: float
-    rows: Sequence[float] | None
-    phi: tuple[float, float, float]
+    phi: np.ndarray
+    P: np.ndarray | None = None
+    Phi: np.ndarray | None = None
 
 
-class _Correction(NamedTuple):
-    """A fix's correction of the stored states it has not been applied to yet (see
-    :meth:`PythonCore.settle`): those starting in ``[tag, until)``."""
+@dataclass
+class _Correction:
+    """A fix's correction of the stored periods that start in ``[tag, until)``, not yet
+    applied to them (:meth:`DelayedStateFilter.settle`)."""
 
     tag: float
     until: float
-    top: Packed
-    bottom: Packed
-    S: tuple[float, ...]
-    S_inverse: tuple[float, ...]
-    residual: tuple[float, float, float]
+    cross: np.ndarray
+    S: np.ndarray
+    residual: np.ndarray
 
 
-class PythonCore:
+class DelayedStateFilter:
     """The filter's state and steps (see the module docstring); inputs are not checked here.
 
     Parameters
@@ -89,8 +92,8 @@ class PythonCore:
     t0 : float
     q : Quaternion
     bias : (float, float, float)
-    P : Packed
-        Initial time [s], attitude, bias [rad/s] and covariance.
+    P : sequence of 21 floats
+        Initial time [s], attitude, bias [rad/s] and covariance (packed).
     arw, rrw : float
         Gyro noise [rad/sqrt(s)], [rad/s^1.5].
     max_latency : float
@@ -99,28 +102,32 @@ class PythonCore:
         Keep the covariance at the start of every step (:meth:`record`).
     """
 
-    def __init__(self, t0: float, q: Quaternion, bias: Sequence[float], P: Packed, arw: float,
-                 rrw: float, max_latency: float, record: bool):
+    def __init__(self, *, t0: float, q: Quaternion, bias: Sequence[float], P: Sequence[float],
+                 arw: float, rrw: float, max_latency: float, record: bool):
         self.t = float(t0)
         self.q = tuple(q)
-        self.bias = tuple(bias)
-        self._P = tuple(P)
-        self.arw, self.rrw, self.max_latency_s = arw, rrw, max_latency
-        self._history: deque[_Step] = deque()
-        self._noise: dict[float, tuple[float, float, float]] = {}
+        self._bias = np.array(bias, dtype=float)
+        self._P = unpack(P)
+        self.arw, self.rrw, self.max_latency = arw, rrw, max_latency
+        self._history: list[_Period] = []
         self._pending: list[_Correction] = []
-        self._deferred = 0  # the last history steps whose covariance step is still to do
-        self._record: list[Packed] | None = [] if record else None
+        self._deferred = 0  # the last stored periods whose covariance step is still to do
+        self._record: list[np.ndarray] | None = [] if record else None
 
-    def covariance(self) -> Packed:
-        """The current covariance (the deferred steps done)."""
-        self.catch_up()
-        return self._P
+    @property
+    def bias(self) -> tuple[float, float, float]:
+        """The bias estimate [rad/s]."""
+        return tuple(self._bias.tolist())
 
-    def record(self) -> list[Packed]:
-        """The covariance at the start of every step so far (the deferred steps done)."""
+    def covariance(self) -> tuple[float, ...]:
+        """The current covariance, packed (the deferred steps done)."""
         self.catch_up()
-        return list(self._record or [])
+        return pack(self._P)
+
+    def record(self) -> list[tuple[float, ...]]:
+        """The covariance at the start of every step so far, packed."""
+        self.catch_up()
+        return [pack(P) for P in self._record or []]
 
     def oldest(self) -> float | None:
         """Start of the oldest stored gyro period [s] (None: nothing stored)."""
@@ -128,18 +135,29 @@ class PythonCore:
 
     def propagate(self, dx: float, dy: float, dz: float, dt: float) -> None:
         """One gyro period: the delta angle ``(dx, dy, dz)`` [rad] over ``dt`` [s]."""
-        bx, by, bz = self.bias
-        phi = (dx - bx * dt, dy - by * dt, dz - bz * dt)
-        history = self._history
-        history.append(_Step(self.t, self.q, self.bias, None, (dx, dy, dz), dt, None, phi))
+        delta = np.array([dx, dy, dz])
+        phi = delta - self._bias * dt
+        q = rotated_by(self.q, phi.tolist())  # first: nothing changes if this raises
+        self._history.append(_Period(self.t, self.q, self._bias, delta, dt, phi))
         self._deferred += 1
         self.t += dt
-        self.q = turned(self.q, phi)
-        cutoff = self.t - self.max_latency_s - TIME_TOLERANCE
-        while history[0].t < cutoff and len(history) > 1:
-            if history[0].P is None:
+        self.q = q
+        cutoff = self.t - self.max_latency - TIME_TOLERANCE
+        while self._history[0].t < cutoff and len(self._history) > 1:
+            if self._history[0].P is None:
                 self.catch_up()
-            history.popleft()
+            self._history.pop(0)
+
+    def catch_up(self) -> None:
+        """Do the deferred covariance steps ``P <- Phi P Phi^T + Q``, oldest first."""
+        history = self._history
+        for period in history[len(history) - self._deferred:]:
+            if self._record is not None:
+                self._record.append(self._P)
+            period.P, period.Phi = self._P, transition(period.phi, period.dt)
+            self._P = propagate_covariance(self._P, period.Phi,
+                                           process_noise(self.arw, self.rrw, period.dt))
+        self._deferred = 0
 
     def update(self, fix: Quaternion, noise: Sequence[float], tag: float
                ) -> tuple[tuple[float, float, float], tuple[float, ...]]:
@@ -154,73 +172,42 @@ class PythonCore:
         self.catch_up()
         self.settle(tag)
         first = (len(self._history) if tag >= self.t - TIME_TOLERANCE
-                 else self._step_at(tag))
-        return self._delayed_update(first, fix, noise)
-
-    def catch_up(self) -> None:
-        """Do the deferred covariance steps, oldest first.
-
-        The covariance does not feed the estimate between fixes, so :meth:`propagate` only
-        turns the quaternion and stores the step; ``P <- Phi P Phi^T + Q`` for the steps since
-        then is done here, when a fix, a reader or the history's end needs it (in a flight
-        loop: once per fix for four gyro periods, where the code is warm).  The arithmetic is
-        the same whenever it runs.
-        """
-        count = self._deferred
-        if not count:
-            return
-        history = self._history
-        P = self._P
-        record = self._record
-        for i in range(len(history) - count, len(history)):
-            step = history[i]
-            if record is not None:
-                record.append(P)
-            rows = transition_rows(step.phi, step.dt)
-            history[i] = _Step(step.t, step.q, step.bias, P, step.delta, step.dt, rows, step.phi)
-            P = propagate_packed(P, rows, self._process_noise(step.dt))
-        self._P = P
-        self._deferred = 0
-
-    def _process_noise(self, dt: float) -> tuple[float, float, float]:
-        """Q's terms for ``dt``, from a cache of the last few (the gyro period and the split of
-        a period at a fix's tag, which in a loop is the same every time)."""
-        noise = self._noise.get(dt)
-        if noise is None:
-            if len(self._noise) >= 4:
-                self._noise.clear()
-            noise = self._noise[dt] = noise_terms(self.arw, self.rrw, dt)
-        return noise
+                 else self._period_at(tag))
+        later = self._history[first:]
+        q_tag, P_tag = (later[0].q, later[0].P) if later else (self.q, self._P)
+        qx, qy, qz, qw = q_tag
+        residual = np.array(rotation_vector(multiply((-qx, -qy, -qz, qw), fix)))
+        S = P_tag[:3, :3] + _symmetric3(noise)
+        cross = P_tag[:, :3]  # cov(e_tag, e_tag) H^T ...
+        if later:
+            self._pending.append(_Correction(later[0].t, self.t, cross, S, residual))
+        for period in later:  # ... carried to now
+            cross = period.Phi @ cross
+        gain, self._P = joseph_update(self._P, S, cross)
+        self.q, self._bias = _reset(self.q, self._bias, gain @ residual)
+        return tuple(residual.tolist()), tuple(S[_S_UPPER].tolist())
 
     def settle(self, tag: float) -> None:
-        """Bring the stored states from ``tag`` on up to date with the earlier fixes.
+        """Bring the stored periods from ``tag`` on up to date with the earlier fixes.
 
-        A fix corrects the stored states between its tag and the time it arrived only when a
+        A fix corrects the stored periods between its tag and the time it arrived only when a
         later fix is tagged in that span (a latency longer than the update interval): until
-        then the correction waits in ``_pending``.  Fixes come in tag order, so one whose span
-        ends before ``tag`` is never needed again; the others are applied now, in order, with
-        the same arithmetic they would have had at once.
+        then the correction waits.  Fixes come in tag order, so one whose span ends before
+        ``tag`` is never needed again; the others are applied now, in order.
         """
         waiting = [c for c in self._pending if c.until > tag + TIME_TOLERANCE]
         self._pending = []
         for correction in waiting:
-            self._correct_history(correction)
+            cross = correction.cross
+            for period in self._history:
+                if (correction.tag - TIME_TOLERANCE <= period.t
+                        < correction.until - TIME_TOLERANCE):
+                    gain, period.P = joseph_update(period.P, correction.S, cross)
+                    period.q, period.bias = _reset(period.q, period.bias,
+                                                   gain @ correction.residual)
+                    cross = period.Phi @ cross
 
-    def _correct_history(self, c: _Correction) -> None:
-        """Apply fix ``c`` to the stored states that start in ``[c.tag, c.until)``."""
-        history = self._history
-        top = c.top
-        for i in range(len(history)):
-            step = history[i]
-            if not c.tag - TIME_TOLERANCE <= step.t < c.until - TIME_TOLERANCE:
-                continue
-            posterior, correction = joseph(step.P, top, c.bottom, c.S, c.S_inverse, c.residual)
-            q, bias = self._corrected(step.q, step.bias, correction)
-            history[i] = _Step(step.t, q, bias, posterior, step.delta, step.dt, step.rows,
-                               step.phi)
-            top = carry_cross(top, c.bottom, step.rows)
-
-    def _step_at(self, tag: float) -> int:
+    def _period_at(self, tag: float) -> int:
         """Index of the stored period that starts at ``tag`` (splitting the one it falls in)."""
         history = self._history
         index = len(history) - 1
@@ -228,58 +215,70 @@ class PythonCore:
             index -= 1
         if index < 0:
             raise LookupError(tag)
-        step = history[index]
-        before = tag - step.t
+        period = history[index]
+        before = tag - period.t
         if before <= TIME_TOLERANCE:
             return index
-        after = step.dt - before
-        share = before / step.dt
-        dx, dy, dz = step.delta
-        part = (dx * share, dy * share, dz * share)
-        rest = (dx - part[0], dy - part[1], dz - part[2])
-        bx, by, bz = step.bias
-        phi = (part[0] - bx * before, part[1] - by * before, part[2] - bz * before)
-        turn = (rest[0] - bx * after, rest[1] - by * after, rest[2] - bz * after)
-        head = transition_rows(phi, before)
-        at_tag = _Step(tag, turned(step.q, phi), step.bias, propagate_packed(
-            step.P, head, self._process_noise(before)), rest, after,
-            transition_rows(turn, after), turn)
-        history[index] = _Step(step.t, step.q, step.bias, step.P, part, before, head, phi)
+        after = period.dt - before
+        head = period.delta * (before / period.dt)
+        rest = period.delta - head
+        phi = head - period.bias * before
+        turn = rest - period.bias * after
+        Phi = transition(phi, before)
+        at_tag = _Period(tag, rotated_by(period.q, phi.tolist()), period.bias, rest, after,
+                         turn, propagate_covariance(period.P, Phi, process_noise(
+                             self.arw, self.rrw, before)), transition(turn, after))
+        history[index] = _Period(period.t, period.q, period.bias, head, before, phi, period.P,
+                                 Phi)
         history.insert(index + 1, at_tag)
         return index + 1
 
-    def _delayed_update(self, first: int, fix: Quaternion, noise: Sequence[float]
-                        ) -> tuple[tuple[float, float, float], tuple[float, ...]]:
-        """Apply a fix taken at the start of stored period ``first`` (``len(history)``: now)."""
-        history = self._history
-        later = [history[i] for i in range(first, len(history))]
-        at_tag = later[0] if later else None
-        q, P = (at_tag.q, at_tag.P) if at_tag else (self.q, self._P)
-        qx, qy, qz, qw = q
-        residual = rotation_vector(multiply((-qx, -qy, -qz, qw), fix))
-        r00, r01, r02, r11, r12, r22 = noise
-        p00, p01, p02, p11, p12, p22 = attitude_block(P)
-        S = (p00 + r00, p01 + r01, p02 + r02, p11 + r11, p12 + r12, p22 + r22)
-        S_inverse = symmetric_inverse(S)
-        top, bottom = cross_columns(P)  # cov(e_s, e_s) H^T
-        if later:
-            self._pending.append(_Correction(at_tag.t, self.t, top, bottom, S, S_inverse,
-                                             residual))
-        for step in later:  # ... carried to now
-            top = carry_cross(top, bottom, step.rows)
-        self._P, correction = joseph(self._P, top, bottom, S, S_inverse, residual)
-        self.q, self.bias = self._corrected(self.q, self.bias, correction)
-        return residual, S
+    # -- the whole state, in the layout both forms share ------------------------------------
+    def state(self) -> State:
+        """Everything the filter holds as plain floats (see :data:`STEP_SIZE`)."""
+        steps: list[float] = []
+        for period in self._history:
+            ready = period.P is not None
+            steps += [period.t, *period.q, *period.bias.tolist(),
+                      *(pack(period.P) if ready else (0.0,) * 21), *period.delta.tolist(),
+                      period.dt, *(period.Phi[:3].ravel().tolist() if ready else (0.0,) * 18),
+                      *period.phi.tolist(), float(ready)]
+        corrections: list[float] = []
+        for c in self._pending:
+            corrections += [c.tag, c.until, *c.cross.ravel().tolist(),
+                            *c.S[_S_UPPER].tolist(), *c.residual.tolist()]
+        record = None if self._record is None else [pack(P) for P in self._record]
+        return (self.t, self.q, self.bias, pack(self._P), self._deferred, tuple(steps),
+                tuple(corrections), record)
 
-    @staticmethod
-    def _corrected(q: Quaternion, bias: tuple[float, float, float], correction: Sequence[float]
-                   ) -> tuple[Quaternion, tuple[float, float, float]]:
-        """The reset: ``q * exp(dtheta)``, ``b + db``."""
-        return turned(q, correction[:3]), (bias[0] + correction[3], bias[1] + correction[4],
-                                            bias[2] + correction[5])
+    def restore(self, state: State) -> None:
+        """Take the whole state of a filter of either form (:meth:`state`)."""
+        t, q, bias, P, deferred, steps, corrections, record = state
+        self.t, self.q, self._bias, self._P = float(t), tuple(q), np.array(bias), unpack(P)
+        self._deferred = int(deferred)
+        self._history = [_period(v) for v in np.reshape(steps, (-1, STEP_SIZE))]
+        self._pending = [_Correction(v[0], v[1], v[2:20].reshape(6, 3), _symmetric3(v[20:26]),
+                                     v[26:29].copy())
+                         for v in np.reshape(corrections, (-1, CORRECTION_SIZE))]
+        self._record = None if record is None else [unpack(P) for P in record]
 
 
-try:  # the same core compiled (acs/_packed.c), built by pip where there is a C compiler
-    from acs._packed import Core
-except ImportError:
-    Core = PythonCore
+def _period(v: np.ndarray) -> _Period:
+    """A stored period from its :data:`STEP_SIZE` floats."""
+    ready = v[54] != 0.0
+    Phi = np.vstack([v[33:51].reshape(3, 6), np.hstack([np.zeros((3, 3)), np.eye(3)])])
+    return _Period(float(v[0]), tuple(v[1:5].tolist()), v[5:8].copy(), v[29:32].copy(),
+                   float(v[32]), v[51:54].copy(), unpack(v[8:29]) if ready else None,
+                   Phi if ready else None)
+
+
+def _symmetric3(upper: Sequence[float]) -> np.ndarray:
+    """The symmetric 3 x 3 array of its upper triangle ``00 01 02 11 12 22``."""
+    a, b, c, e, f, i = upper
+    return np.array([[a, b, c], [b, e, f], [c, f, i]], dtype=float)
+
+
+def _reset(q: Quaternion, bias: np.ndarray, correction: np.ndarray
+           ) -> tuple[Quaternion, np.ndarray]:
+    """The MEKF's reset: ``q * exp(dtheta)``, ``b + db``."""
+    return rotated_by(q, correction[:3].tolist()), bias + correction[3:]

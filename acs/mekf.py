@@ -36,15 +36,13 @@ Control*, ch. 6, in DESIGN section 7's conventions):
   period after the tag (3 at 0.13 s latency and 20 Hz) and one Joseph update.  Fixes must come
   in time-tag order.
 
-The filter's state and steps are a ``Core`` (:mod:`acs.filter_core`): the estimate, the
-covariance as its 21 distinct entries (:mod:`acs.packed_covariance`), the stored gyro periods;
-between fixes only the quaternion turns, the covariance steps are done at the next fix or read.
-Where ``pip install`` found a C compiler the core is compiled (``acs/_packed.c``, the Python
-core's bits); in a flight loop, between two Exudyn integrations, that makes the filter a small
-share of a control period (``benchmarks/mekf_speed.py``).  :class:`Mekf` checks the inputs.  The
-numpy functions of this module (:func:`transition`, :func:`propagate_covariance`,
-:func:`joseph_update`) are the same algebra on arrays and stacks, the reference the core is
-tested against.
+The filter's state and steps are a :class:`acs.filter_core.DelayedStateFilter`, on numpy
+arrays (:mod:`acs.mekf_algebra`), or its compiled form (``acs/_mekf.c``) where it was built
+(:mod:`acs.kernels` chooses; ``SATID_PURE_PYTHON=1`` takes the Python form); between fixes only
+the quaternion turns, the covariance steps are done at the next fix or read.  In a flight loop,
+between two Exudyn integrations, the compiled filter is a small share of a control period
+(``benchmarks/mekf_speed.py``).  :class:`Mekf` checks the inputs; it copies and pickles with
+either form (its state is plain floats in one layout).
 
 Examples
 --------
@@ -70,8 +68,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acs.filter_core import TIME_TOLERANCE, Core, noise_terms
-from acs.packed_covariance import kernels, pack, symmetric_inverse, unpack
+from acs import kernels
+from acs.filter_core import TIME_TOLERANCE
+from acs.mekf_algebra import (
+    joseph_update,
+    pack,
+    process_noise,
+    propagate_covariance,
+    transition,
+    transitions,
+    unpack,
+)
 from acs.rotations import (
     Quaternion,
     matrix_from_quaternion,
@@ -80,134 +87,10 @@ from acs.rotations import (
 )
 
 __all__ = ["Innovation", "Mekf", "joseph_update", "process_noise", "propagate_covariance",
-           "transition", "transition_entries", "transitions"]
+           "transition", "transitions"]
 
 _LARGEST_TURN = 1e3  # rad in one gyro period: far beyond any gyro, well inside float range
 _LONGEST_STEP = 1e6  # s
-transition_rows = kernels.transition_rows  # compiled where it was built, else the Python form
-_ATTITUDE_BLOCK = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
-_BIAS_BLOCK = np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
-_CROSS_BLOCKS = np.eye(6, k=3) + np.eye(6, k=-3)
-
-
-def transition(phi: Sequence[float], dt: float) -> np.ndarray:
-    """Exact error-state transition (6, 6) over ``dt`` for the constant rate ``phi / dt``.
-
-    Examples
-    --------
-    >>> transition((0.0, 0.0, 0.0), 0.1)[0].round(12).tolist()
-    [1.0, 0.0, 0.0, -0.1, -0.0, -0.0]
-    """
-    return np.array(transition_entries(phi, dt)).reshape(6, 6)
-
-
-def transitions(phis: np.ndarray, dt: float) -> np.ndarray:
-    """:func:`transition` for each of the turns ``phis`` (N, 3) over ``dt``: (N, 6, 6).
-
-    Examples
-    --------
-    >>> many = transitions(np.array([[0.0, 0.0, 0.1], [0.2, 0.0, 0.0]]), 0.5)
-    >>> bool(np.array_equal(many[1], transition((0.2, 0.0, 0.0), 0.5))), many.shape
-    (True, (2, 6, 6))
-    """
-    turns = np.asarray(phis, dtype=float).reshape(-1, 3)
-    stack = np.zeros((len(turns), 6, 6))
-    stack[:, :3] = np.array([transition_rows(phi, dt) for phi in turns.tolist()]
-                            ).reshape(-1, 3, 6)
-    stack[:, 3:, 3:] = np.eye(3)
-    return stack
-
-
-def transition_entries(phi: Sequence[float], dt: float) -> list[float]:
-    """The 36 entries of :func:`transition`, row by row, as plain floats.
-
-    Examples
-    --------
-    >>> transition_entries((0.0, 0.0, 0.0), 0.1)[3]
-    -0.1
-    """
-    return list(transition_rows(phi, dt)) + _LOWER_ROWS
-
-
-_LOWER_ROWS = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-               0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
-               0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-
-
-def process_noise(arw: float, rrw: float, dt: float) -> np.ndarray:
-    """Discrete process noise (6, 6) of angle and rate random walk over ``dt`` (Farrenkopf).
-
-    Examples
-    --------
-    >>> float(process_noise(1.0, 0.0, 0.5)[0, 0]), float(process_noise(0.0, 1.0, 2.0)[0, 3])
-    (0.5, -2.0)
-    """
-    attitude, cross, bias = noise_terms(arw, rrw, dt)
-    return attitude * _ATTITUDE_BLOCK + cross * _CROSS_BLOCKS + bias * _BIAS_BLOCK
-
-
-def propagate_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """``Phi P Phi^T + Q``, symmetrized; works on one (6, 6) matrix or a stack (..., 6, 6).
-
-    Examples
-    --------
-    >>> Phi = transition((0.0, 0.0, 0.0), 1.0)
-    >>> float(propagate_covariance(np.eye(6), Phi, np.zeros((6, 6)))[0, 0])
-    2.0
-    """
-    P = Phi @ P @ Phi.swapaxes(-1, -2) + Q
-    return (P + P.swapaxes(-1, -2)) * 0.5
-
-
-def joseph_update(P: np.ndarray, S: np.ndarray, cross: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Kalman gain and Joseph-form posterior of a state for an attitude fix (``H = [I 0]``).
-
-    Parameters
-    ----------
-    P : ndarray, shape (..., 6, 6)
-        Prior covariance of the state corrected (one or a stack).
-    S : ndarray, shape (..., 3, 3)
-        Innovation covariance ``H P_s H^T + Rm`` (``P_s`` the covariance at the fix's time
-        tag, ``Rm`` the fix's) [rad^2].
-    cross : ndarray, shape (..., 6, 3)
-        ``A = cov(e, e_s) H^T``, the cross-covariance of this state's error with the attitude
-        error at the tag: ``P[..., :, :3]`` for a fix at the state's own time.
-
-    Returns
-    -------
-    gain : ndarray, shape (..., 6, 3)
-        ``K = A S^-1``.
-    posterior : ndarray, shape (..., 6, 6)
-        ``P - K A^T - A K^T + K S K^T``, symmetrized: the Joseph form ``(I - K H) P (I - K H)^T
-        + K Rm K^T`` (for a delayed fix, of the state augmented by a clone of the state at the
-        tag, restricted to this state), positive semidefinite for any gain.
-
-    Examples
-    --------
-    >>> P = np.eye(6)
-    >>> gain, posterior = joseph_update(P, P[:3, :3] + np.eye(3), P[:, :3])
-    >>> float(gain[0, 0]), float(posterior[0, 0]), float(posterior[3, 3])
-    (0.5, 0.5, 1.0)
-    """
-    gain = cross @ _inverse(S)
-    shared = gain @ cross.swapaxes(-1, -2)
-    P = P - shared - shared.swapaxes(-1, -2) + gain @ S @ gain.swapaxes(-1, -2)
-    return gain, 0.5 * (P + P.swapaxes(-1, -2))
-
-
-def _inverse(S: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric 3 x 3 by its cofactors in plain floats (a stack: by numpy)."""
-    if S.ndim > 2:
-        return np.linalg.inv(S)
-    (a, b, c), (_, e, f), (_, _, i) = S.tolist()
-    return _symmetric3(symmetric_inverse((a, b, c, e, f, i)))
-
-
-def _symmetric3(upper: Sequence[float]) -> np.ndarray:
-    """The symmetric 3 x 3 array of its upper triangle ``00 01 02 11 12 22``."""
-    a, b, c, e, f, i = upper
-    return np.array([[a, b, c], [b, e, f], [c, f, i]])
 
 
 @dataclass(frozen=True)
@@ -290,11 +173,29 @@ class Mekf:
         self.max_latency_s = float(max_latency_s)
         self._recording = bool(record_covariance)
         self._last_fix = -math.inf
-        self._core = Core(float(t0), quaternion_from_rows(rotation_rows(initial_attitude,
-                                                                       "initial_attitude")),
-                          tuple(bias.tolist()), pack(np.diag([initial_attitude_sigma**2] * 3
-                                                             + [initial_bias_sigma**2] * 3)),
-                          self.arw, self.rrw, self.max_latency_s, self._recording)
+        self._core = self._new_core(
+            float(t0), quaternion_from_rows(rotation_rows(initial_attitude, "initial_attitude")),
+            tuple(bias.tolist()),
+            pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)))
+
+    def _new_core(self, t0: float, q: Quaternion, bias: tuple[float, ...],
+                  P: tuple[float, ...]) -> kernels.DelayedStateFilter:
+        return kernels.DelayedStateFilter(t0=t0, q=q, bias=bias, P=P, arw=self.arw,
+                                          rrw=self.rrw, max_latency=self.max_latency_s,
+                                          record=self._recording)
+
+    # -- copy and pickle: the core's state as plain floats, the same layout in both forms ----
+    def __getstate__(self) -> dict:
+        state = {k: v for k, v in self.__dict__.items() if k != "_core"}
+        state["_core_state"] = self._core.state()
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        core_state = state.pop("_core_state")
+        self.__dict__.update(state)
+        self._core = self._new_core(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0,) * 21)
+        self._core.restore(core_state)
 
     # -- estimates --------------------------------------------------------------------------
     @property
@@ -416,7 +317,8 @@ class Mekf:
                              f"{now if oldest is None else oldest!r} s; max_latency_s = "
                              f"{self.max_latency_s:g})") from None
         self._last_fix = tag
-        return Innovation(np.array(residual), _symmetric3(S))
+        a, b, c, e, f, i = S
+        return Innovation(np.array(residual), np.array([[a, b, c], [b, e, f], [c, f, i]]))
 
 
 def _checked_covariance(covariance: np.ndarray) -> tuple[float, ...]:

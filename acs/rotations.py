@@ -21,13 +21,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["Quaternion", "check_rotation", "matrices_from_quaternions", "matrix_from_quaternion",
-           "multiply", "quaternion_from_matrix", "quaternion_from_rows", "quaternion_from_vector",
-           "quaternions_from_matrices",
-           "rotation_rows", "rotation_vector", "rotation_vectors", "turned"]
+__all__ = ["SMALL_ANGLE", "Quaternion", "check_rotation", "matrices_from_quaternions",
+           "matrix_from_quaternion", "multiply", "quaternion_from_matrix", "quaternion_from_rows",
+           "quaternion_from_vector", "quaternions_from_matrices", "rotated_by", "rotation_rows",
+           "rotation_vector", "rotation_vectors"]
 
 Quaternion = tuple[float, float, float, float]
 """A unit quaternion ``(x, y, z, w)``, scalar last."""
+
+SMALL_ANGLE = 1e-8
+"""rad: below this angle (or the sine of half of it) the quaternion and rotation-vector
+conversions use their series."""
 
 
 def multiply(p: Quaternion, q: Quaternion) -> Quaternion:
@@ -56,19 +60,21 @@ def quaternion_from_vector(phi: Sequence[float]) -> Quaternion:
     """
     x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
     angle = math.sqrt(x * x + y * y + z * z)
-    if angle < 1e-8:  # sin(a/2)/a to second order
+    if angle < SMALL_ANGLE:  # sin(a/2)/a to second order
         half = 0.5 - angle * angle / 48.0
         return (half * x, half * y, half * z, 1.0 - angle * angle / 8.0)
     half = math.sin(0.5 * angle) / angle
     return (half * x, half * y, half * z, math.cos(0.5 * angle))
 
 
-def turned(q: Quaternion, phi: Sequence[float]) -> Quaternion:
-    """``q * exp(phi)``, renormalized: ``q`` turned by the body-axis rotation vector ``phi``.
+def rotated_by(q: Quaternion, phi: Sequence[float]) -> Quaternion:
+    """``q * exp(phi)``, renormalized: ``q`` rotated by the body-axis rotation vector ``phi``.
+
+    (:func:`acs.kernels.rotated_by` is this, compiled where it was built.)
 
     Examples
     --------
-    >>> [round(v, 12) for v in turned((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, math.pi))]
+    >>> [round(v, 12) for v in rotated_by((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, math.pi))]
     [0.0, 0.0, 1.0, 0.0]
     """
     x, y, z, w = multiply(q, quaternion_from_vector(phi))
@@ -88,7 +94,7 @@ def rotation_vector(q: Quaternion) -> tuple[float, float, float]:
     if w < 0.0:
         x, y, z, w = -x, -y, -z, -w
     sine = math.sqrt(x * x + y * y + z * z)
-    if sine < 1e-8:
+    if sine < SMALL_ANGLE:
         scale = 2.0 / w * (1.0 + sine * sine / (3.0 * w * w))
     else:
         scale = 2.0 * math.atan2(sine, w) / sine
@@ -281,7 +287,7 @@ def rotation_vectors(rotations: np.ndarray) -> np.ndarray:
         return np.zeros((0, 3))
     sine = np.linalg.norm(quaternions[:, :3], axis=1)
     w = quaternions[:, 3]
-    safe = np.where(sine > 1e-8, sine, 1.0)
-    scale = np.where(sine > 1e-8, 2.0 * np.arctan2(sine, w) / safe,
+    safe = np.where(sine > SMALL_ANGLE, sine, 1.0)
+    scale = np.where(sine > SMALL_ANGLE, 2.0 * np.arctan2(sine, w) / safe,
                      2.0 / w * (1.0 + sine**2 / (3.0 * w**2)))
     return quaternions[:, :3] * scale[:, None]

@@ -6,9 +6,9 @@ cost per 0.05 s period (Exudyn, 2 substeps, the hold as feedback), the MEKF prop
 quaternion; its covariance step is deferred to the next fix), the MEKF update (one per 4
 periods at 5 Hz, each fix 0.1 s late: the four deferred covariance steps and the delayed-state
 update), the streamed gyro step, the star tracker fix, and the controller; in microseconds and
-as a share of the plant.  It says whether the compiled kernels (``acs/_packed.c``: the
-filter's core and algebra, ``gyro/_stream.c``) were built; without them the same arithmetic runs
-in Python.
+as a share of the plant.  It says which forms ran: compiled (``acs/_mekf.c``: the filter,
+``gyro/_stream.c``: a gyro output) where they were built, else (or with ``SATID_PURE_PYTHON=1``)
+the readable numpy forms, whose cost this shows.
 
 Part 2: the closed-loop default study (``studies/closed_loop.toml``) run with
 ``attitude_determination = "truth"`` and ``"mekf"``, interleaved, ``REPEATS`` times each (the
@@ -29,9 +29,10 @@ import time
 
 import numpy as np
 
-from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig, filter_core, packed_covariance
+from acs import AttitudeHold, Mekf, StarTracker, StarTrackerConfig
+from acs import kernels as acs_kernels
 from gyro import GyroConfig
-from gyro import stream as stream_module
+from gyro import kernels as gyro_kernels
 from gyro.stream import GyroStream
 from runs.campaign import run_study
 from runs.study import StudyConfig
@@ -90,9 +91,8 @@ def campaign(determination: str, seed: int) -> tuple[float, float, dict]:
 
 def main(seed: int, repeats: int) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    built = (packed_covariance.kernels is not packed_covariance and stream_module._compiled
-             and filter_core.Core is not filter_core.PythonCore)
-    print(f"compiled kernels: {'yes' if built else 'NO (Python forms)'}")
+    print(f"forms: MEKF {'compiled' if acs_kernels.COMPILED else 'numpy (readable)'}, gyro "
+          f"output {'compiled' if gyro_kernels.COMPILED else 'numpy (readable)'}")
     costs = per_period_costs()
     plant = costs["plant period (Exudyn + hold)"]
     print(f"{'per control period (CPU)':40} {'us':>8} {'x plant':>8}")

@@ -14,8 +14,9 @@ scale-factor and misalignment matrix, ``n_m`` the filtered bias and noise (the s
 rate), and ``Q`` the gyro's own :class:`~gyro.quantizer.DeltaAngleQuantizer`.  So a
 :class:`GyroStream` draws exactly the gyro's noise and gives the gyro's output up to float
 rounding of the sum (the sums are associated differently); after quantization the two agree to
-the LSB (``tests/test_gyro_stream.py``).  The saturation at the rate range is not linear: a
-rate within 1 deg/s of the range is refused.
+the LSB (``tests/test_gyro_stream.py``).  Each output's arithmetic is a
+:class:`gyro.stream_output.DeltaAngleOutput` (compiled where it was built, :mod:`gyro.kernels`).
+The saturation at the rate range is not linear: a rate within 1 deg/s of the range is refused.
 
 Examples
 --------
@@ -36,17 +37,12 @@ import numpy as np
 
 from gyro.config import GyroConfig
 from gyro.interpolation import input_weights
+from gyro.kernels import DeltaAngleOutput
 from gyro.noise import DEG
-from gyro.quantizer import DeltaAngleQuantizer
 from gyro.response import delta_angle_weights
 from gyro.sensor import Gyro, error_matrix
 
 __all__ = ["GyroStream", "drift_angles", "impulse_response"]
-
-try:  # _output and the quantizer's step compiled (gyro/_stream.c), where pip built it
-    from gyro import _stream as _compiled
-except ImportError:
-    _compiled = None
 
 _RANGE_MARGIN = 1.0 * DEG  # rad/s kept below the range for the bias and noise
 
@@ -146,18 +142,16 @@ class GyroStream:
         self.outputs = outputs
         # the noise is drawn per output, whatever the input rate: one still sample per output
         self.bias_record = drift / gyro.dt
-        self._noise = gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle + drift
-        self._noise_rows = self._noise.tolist()
+        noise = gyro.measure(np.zeros((outputs + 1, 3)), gyro.dt).delta_angle + drift
         self._kernel = impulse_response(full, self.per_output)[::-1].copy()  # oldest first
-        self._weights = self._kernel.tolist()
         errors = error_matrix(full)
         self._limit = float((full.rate_range * DEG - _RANGE_MARGIN) / np.max(
             np.sum(np.abs(errors), axis=1)))
-        self._errors = None if np.array_equal(errors, np.eye(3)) else errors.tolist()
-        self._errors_flat = None if self._errors is None else errors.ravel().tolist()
-        self._lsb = full.rate_lsb * DEG / 2000.0
-        self._quantizer = DeltaAngleQuantizer(self._lsb) if full.quantize else None
-        self._carried = None if self._quantizer is None else self._quantizer.carried(3)
+        self._window = len(self._kernel)
+        self._outputs = DeltaAngleOutput(
+            self._kernel.tolist(), None if np.array_equal(errors, np.eye(3))
+            else errors.ravel().tolist(), noise[:outputs].tolist(),
+            full.rate_lsb * DEG / 2000.0, full.quantize)
         self._capacity = outputs * self.per_output + 1
         self._recent: list[list[float]] = []  # the input samples the next output still needs
         self._first = 0  # index of self._recent[0] in the record (negative: before the start)
@@ -219,38 +213,20 @@ class GyroStream:
             raise ValueError(f"rate must be finite and stay below {limit:g} rad/s (the "
                              "range less 1 deg/s) for the streamed gyro")
         if self._received == 0 and rows:  # the sensor was running at rate[0] before
-            self._recent = [rows[0]] * len(self._weights)
-            self._first = -len(self._weights)
+            self._recent = [rows[0]] * self._window
+            self._first = -self._window
         self._recent.extend(rows)
         self._received += len(rows)
         available = min(self.outputs, max(0, (self._received - 1) // self.per_output))
-        out = [self._output(m) for m in range(self._next, available)]
+        output, K, first = self._outputs.output, self.per_output, self._first
+        out = [output(self._recent, (m + 1) * K + 1 - first, m)  # the inputs output m spans
+               for m in range(self._next, available)]
         self._next = available
-        spent = (available + 1) * self.per_output + 1 - len(self._weights) - self._first
+        spent = (available + 1) * self.per_output + 1 - self._window - self._first
         if spent > 0:
             del self._recent[:spent]
             self._first += spent
         return out
-
-    def _output(self, m: int) -> list[float]:
-        """Output ``m`` from the inputs it spans (all received), in plain floats."""
-        end = (m + 1) * self.per_output + 1 - self._first
-        if _compiled is not None:
-            return _compiled.output(self._weights, self._recent, end, self._errors_flat,
-                                    self._noise_rows[m], self._lsb, self._carried)
-        x = y = z = 0.0
-        for weight, (a, b, c) in zip(self._weights, self._recent[end - len(self._weights):end],
-                                     strict=True):
-            x += weight * a
-            y += weight * b
-            z += weight * c
-        if self._errors is not None:
-            (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = self._errors
-            x, y, z = e00 * x + e01 * y + e02 * z, e10 * x + e11 * y + e12 * z, \
-                e20 * x + e21 * y + e22 * z
-        n0, n1, n2 = self._noise_rows[m]
-        angle = [x + n0, y + n1, z + n2]
-        return angle if self._quantizer is None else self._quantizer.one(angle)
 
 
 def _array_rows(rate: np.ndarray) -> list[list[float]]:

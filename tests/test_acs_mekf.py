@@ -10,16 +10,29 @@ algebra as 20 Hz / 5 Hz, a quarter of the steps) so that 30 runs of 600 s take s
 
 from __future__ import annotations
 
-import importlib
+import copy
 import math
+import os
+import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from scipy import linalg, stats
 from scipy.spatial.transform import Rotation
 
-from acs import ARCSEC, Mekf, StarTracker, StarTrackerConfig, estimate_attitude
+from acs import (
+    ARCSEC,
+    Mekf,
+    StarTracker,
+    StarTrackerConfig,
+    estimate_attitude,
+    filter_core,
+    kernels,
+)
 from acs.mekf import joseph_update, process_noise, propagate_covariance, transition
+from acs.mekf_algebra import pack, skew
 from acs.rotations import rotation_vectors
 
 ARW = 2.6e-5   # rad/sqrt(s): 0.09 deg/sqrt(h), the G364's
@@ -291,109 +304,131 @@ def test_bad_filter_input_raises_clear_value_errors():
     with pytest.raises(ValueError, match="initial_attitude must be a rotation"):
         Mekf(np.ones((3, 3)), ARW, RRW)
     assert np.all(np.isfinite(filt.covariance)) and np.all(np.isfinite(filt.attitude))
-    with pytest.raises(TypeError):  # the compiled core takes its arguments by name too
-        type(filt._core)(t0=0.0, q=(0.0, 0.0, 0.0, 1.0), bias=(0.0,) * 3, P=(1.0,) * 21,
-                         arw=0.0, rrw=0.0, max_latency=1.0, record=False, bogus=1)
+    with pytest.raises(TypeError):  # both forms take their arguments by name only
+        kernels.DelayedStateFilter(0.0, (0.0, 0.0, 0.0, 1.0), (0.0,) * 3, (1.0,) * 21, 0.0,
+                                   0.0, 1.0, False)
 
 
-def _kernel_modules():
-    from acs import _packed, packed_covariance
-    return {"python": packed_covariance, "compiled": _packed}
+compiled_only = pytest.mark.skipif(not kernels.COMPILED,
+                                   reason="acs/_mekf.c not built or SATID_PURE_PYTHON=1")
 
 
-@pytest.mark.parametrize("name", ["python", "compiled"])
-def test_packed_float_algebra_equals_the_numpy_forms(name):
-    """The filter's plain-float covariance steps against Phi P Phi^T + Q and joseph_update."""
-    from acs import packed_covariance as packed
-    kernel = packed if name == "python" else importlib.import_module("acs._packed")
-    rng = np.random.default_rng(11)
-    for _ in range(20):
-        root = rng.normal(size=(6, 6)) * np.array([1e-3] * 3 + [1e-5] * 3)
-        P = root @ root.T
-        phi, dt = rng.normal(scale=0.3, size=3), float(rng.uniform(0.01, 0.5))
-        Phi = transition(phi, dt)
-        rows = kernel.transition_rows(tuple(phi.tolist()), dt)
-        np.testing.assert_allclose(np.reshape(rows, (3, 6)), Phi[:3], rtol=0, atol=1e-15)
-        Q = process_noise(ARW, RRW, dt)
-        noise = (Q[0, 0], Q[0, 3], Q[3, 3])
-        expected = propagate_covariance(P, Phi, Q)
-        got = packed.unpack(kernel.propagate(packed.pack(P), rows, noise))
-        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15 * np.abs(P).max())
-        # a delayed fix: the cross-covariance carried over one step, then the Joseph update
-        cross = Phi @ P[:, :3]
-        top, bottom = packed.cross_columns(packed.pack(P))
-        top = kernel.carry_cross(top, bottom, rows)
-        np.testing.assert_allclose(np.reshape(top + bottom, (6, 3)), cross, rtol=1e-12,
-                                   atol=1e-15 * np.abs(cross).max())
-        S = P[:3, :3] + np.diag(rng.uniform(1e-9, 1e-7, 3))
-        gain, posterior = joseph_update(expected, S, cross)
-        upper = tuple(S[np.triu_indices(3)].tolist())
-        inverse = kernel.symmetric_inverse(upper)
-        np.testing.assert_allclose(packed.unpack((*inverse,) + (0.0,) * 15)[:3, :3],
-                                   np.linalg.inv(S), rtol=1e-9)
-        z = rng.normal(scale=1e-4, size=3)
-        got_posterior, correction = kernel.joseph(packed.pack(expected), top, bottom, upper,
-                                                  inverse, tuple(z.tolist()))
-        np.testing.assert_allclose(packed.unpack(got_posterior), posterior, rtol=1e-9,
-                                   atol=1e-12 * np.abs(expected).max())
-        np.testing.assert_allclose(correction, gain @ z, rtol=1e-9, atol=1e-15)
+def test_transition_is_the_matrix_exponential_of_the_error_dynamics():
+    """The closed form against scipy's expm of the continuous error dynamics at the constant
+    rate w = phi / dt, d/dt [dtheta, db] = [[-[w x], -I], [0, 0]] [dtheta, db], for turns on
+    both sides of the series' cut-off and a stack."""
+    rng = np.random.default_rng(2)
+    turns = [rng.normal(scale=scale, size=3) for scale in (1e-7, 1e-4, 0.3, 2.0)]
+    dt = 0.05
+    for phi in turns:
+        F = np.zeros((6, 6))
+        F[:3, :3] = -skew(phi / dt)
+        F[:3, 3:] = -np.eye(3)
+        np.testing.assert_allclose(transition(phi, dt), linalg.expm(F * dt), rtol=0,
+                                   atol=1e-14)
+    np.testing.assert_array_equal(transition(np.array(turns), dt),
+                                  [transition(phi, dt) for phi in turns])
 
 
-def test_compiled_kernels_are_built_and_give_the_python_forms_bits():
-    """The filter runs acs._packed (pip built it), and it is the Python algebra to the bit."""
-    from acs import packed_covariance
-    modules = _kernel_modules()
-    assert packed_covariance.kernels is modules["compiled"], "acs/_packed.c was not built"
-    assert modules["python"].turned((0.0, 0.0, 0.0, 1.0), (1e-9, 0.0, 0.0)) == \
-        modules["compiled"].turned((0.0, 0.0, 0.0, 1.0), (1e-9, 0.0, 0.0))  # the series branch
-    rng = np.random.default_rng(5)
-    for _ in range(50):
-        values = {"phi": tuple(rng.normal(scale=10.0 ** rng.uniform(-6, 0), size=3).tolist()),
-                  "P": tuple(rng.normal(size=21).tolist()), "top": tuple(rng.normal(size=9)),
-                  "bottom": tuple(rng.normal(size=9)), "S": (2.0, 0.1, -0.2, 3.0, 0.3, 4.0),
-                  "z": tuple(rng.normal(size=3).tolist())}
-        results = []
-        for kernel in modules.values():
-            rows = kernel.transition_rows(values["phi"], 0.05)
-            inverse = kernel.symmetric_inverse(values["S"])
-            q = kernel.turned((0.1, -0.2, 0.3, 0.927361849549570), values["phi"])
-            results.append((q, rows, kernel.propagate(values["P"], rows, (1e-9, -1e-12, 1e-11)),
-                            kernel.carry_cross(values["top"], values["bottom"], rows), inverse,
-                            kernel.joseph(values["P"], values["top"], values["bottom"],
-                                          values["S"], inverse, values["z"])))
-        assert results[0] == results[1]
-    with pytest.raises(TypeError, match="rows must hold 18 floats"):
-        modules["compiled"].propagate((0.0,) * 21, (0.0,) * 17, (0.0, 0.0, 0.0))
-
-
-def test_compiled_filter_core_gives_the_python_cores_bits():
-    """acs._packed.Core against acs.filter_core.PythonCore on one random history: gyro periods,
-    fixes late by less and by more than their interval (stored-state corrections), tags on and
-    between periods, and the records, to the bit."""
-    from acs import _packed, filter_core
-    assert filter_core.Core is _packed.Core, "acs/_packed.c was not built"
-    rng = np.random.default_rng(21)
-    from acs.packed_covariance import pack
-    P0 = pack(np.diag([1e-6] * 3 + [1e-9] * 3))
-    cores = [kind(0.0, (0.1, -0.2, 0.3, 0.927361849549570), (1e-5, 0.0, -2e-5), P0, ARW, RRW,
-                  0.6, True) for kind in (filter_core.PythonCore, _packed.Core)]
-    seen: list[list] = [[], []]
+def _random_history(core, rng: np.random.Generator, periods: int) -> list:
+    """Gyro periods and fixes late by less and by more than their interval (stored-state
+    corrections), tagged on and between periods; what the core said at each step."""
     noise = (1e-9, 1e-12, 0.0, 2e-9, 0.0, 5e-9)
-    for k in range(400):
-        delta = tuple(rng.normal(scale=1e-3, size=3).tolist())
-        fix = None
+    seen = []
+    for k in range(periods):
+        core.propagate(*rng.normal(scale=1e-3, size=3).tolist(), 0.05)
         if k % 5 == 4:
-            tag = 0.05 * (k + 1) - (0.05 * rng.integers(0, 6) + rng.choice([0.0, 0.0137]))
+            tag = core.t - (0.05 * rng.integers(0, 6) + rng.choice([0.0, 0.0137]))
             axis = rng.normal(size=3)
             fix = (*(0.01 * axis / np.linalg.norm(axis)).tolist(), 0.0)
-        for core, out in zip(cores, seen, strict=True):
-            core.propagate(*delta, 0.05)
-            if fix is not None:
-                q = list(fix)
-                q[3] = float(np.sqrt(1.0 - sum(v * v for v in q[:3])))
-                out.append(core.update(tuple(q), noise, float(tag)))
-            out.append((core.t, core.q, core.bias))
-    assert seen[0] == seen[1]
-    assert cores[0].covariance() == cores[1].covariance()
-    assert cores[0].record() == cores[1].record()
-    assert cores[0].oldest() == cores[1].oldest()
+            fix = (*fix[:3], float(np.sqrt(1.0 - sum(v * v for v in fix[:3]))))
+            seen.append(core.update(fix, noise, float(tag)))
+        seen.append((core.t, core.q, core.bias))
+    return seen
+
+
+def _core(form, **changes):
+    settings = dict(t0=0.0, q=(0.1, -0.2, 0.3, 0.927361849549570), bias=(1e-5, 0.0, -2e-5),
+                    P=pack(np.diag([1e-6] * 3 + [1e-9] * 3)), arw=ARW, rrw=RRW,
+                    max_latency=0.6, record=True)
+    return form(**{**settings, **changes})
+
+
+@compiled_only
+def test_compiled_filter_agrees_with_the_numpy_filter():
+    """acs/_mekf.c against acs.filter_core on one random history of 400 gyro periods and 80
+    fixes (``_random_history``): times equal, attitudes and residuals within 1e-12 rad, bias
+    within 1e-14 rad/s, S, covariances and records within 1e-9 of their largest entry (the
+    algebra is the same, its rounding is not: the numpy form symmetrizes, associates sums
+    differently and inverts S by LAPACK)."""
+    from acs import _mekf
+    compiled = _core(kernels.DelayedStateFilter)
+    assert isinstance(compiled, _mekf.DelayedStateFilter)
+    readable = _core(filter_core.DelayedStateFilter)
+    seen = [_random_history(core, np.random.default_rng(21), 400) for core in (compiled, readable)]
+    for got, expected in zip(*seen, strict=True):
+        if len(got) == 3:  # (t, q, bias)
+            assert got[0] == expected[0]
+            np.testing.assert_allclose(got[1], expected[1], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(got[2], expected[2], rtol=0, atol=1e-14)
+        else:  # (residual, S)
+            np.testing.assert_allclose(got[0], expected[0], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(got[1], expected[1], rtol=0,
+                                       atol=1e-9 * np.abs(expected[1]).max())
+    P = np.array(readable.covariance())
+    np.testing.assert_allclose(compiled.covariance(), P, rtol=0, atol=1e-9 * np.abs(P).max())
+    records = np.array(readable.record())
+    np.testing.assert_allclose(compiled.record(), records, rtol=0,
+                               atol=1e-9 * np.abs(records).max())
+    assert compiled.oldest() == readable.oldest()
+
+
+def test_the_compiled_filter_is_built_unless_the_python_form_is_asked_for():
+    """CI builds the extension: a failed build must not pass silently as the slower form."""
+    assert kernels.COMPILED != kernels.PURE_PYTHON
+
+
+def test_the_python_switch_loads_no_compiled_extension():
+    """With SATID_PURE_PYTHON=1 a whole closed-loop flight imports no extension of satid's."""
+    code = ("import sys; from runs.experimenters.closed_loop import simulate_closed_loop; "
+            "from runs.study import StudyConfig; from acs import AttitudeHold; "
+            "simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('acs', 'gyro') and m.split('.')[-1].startswith('_')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "SATID_PURE_PYTHON": "1"})
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("form", ["installed", "numpy"])
+def test_a_zero_quaternion_raises_and_leaves_the_filter_unchanged(form):
+    """Both forms refuse to normalise a zero quaternion (the compiled one used to copy
+    uninitialised memory into its state)."""
+    kind = kernels.DelayedStateFilter if form == "installed" else filter_core.DelayedStateFilter
+    core = _core(kind, q=(0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(ZeroDivisionError):
+        core.propagate(1e-3, 0.0, 0.0, 0.05)
+    assert core.t == 0.0 and core.oldest() is None
+
+
+def test_a_filter_copies_and_pickles_to_the_same_bits_and_moves_between_forms():
+    """Mekf mid-flight (deferred covariance steps, stored periods, a waiting correction):
+    copy.deepcopy and a pickle round trip continue to the bits of the original; its state
+    taken by the other form continues within the forms' tolerance."""
+    rng = np.random.default_rng(4)
+    original = Mekf(np.eye(3), ARW, RRW, max_latency_s=0.6, record_covariance=True)
+    _random_history(original._core, rng, 37)
+    assert original._core.state()[4] > 0 and original._core.state()[6]  # deferred, waiting
+    copies = [copy.deepcopy(original), pickle.loads(pickle.dumps(original))]
+    seen = [_random_history(f._core, np.random.default_rng(5), 60)
+            for f in (original, *copies)]
+    assert seen[0] == seen[1] == seen[2]
+    for f in copies:
+        assert np.array_equal(f.covariance_record, original.covariance_record)
+    other = filter_core.DelayedStateFilter if kernels.COMPILED else None
+    if other is not None:
+        moved = _core(other)
+        moved.restore(copies[0]._core.state())
+        ahead = [_random_history(core, np.random.default_rng(6), 60)
+                 for core in (copies[0]._core, moved)]
+        np.testing.assert_allclose(ahead[0][-1][1], ahead[1][-1][1], rtol=0, atol=1e-12)

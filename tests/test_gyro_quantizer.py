@@ -27,5 +27,5 @@ def test_reset_forgets_the_residual_and_huge_angles_are_refused():
     first = q(np.full((3, 2), 0.3))
     q.reset()
     assert np.array_equal(q(np.full((3, 2), 0.3)), first)
-    with pytest.raises(ValueError, match="2\\*\\*26 LSB"):
+    with pytest.raises(ValueError, match="67108864 LSB"):
         q(np.array([[2.0**26 * 0.5, 0.0]]))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gyro import Gyro, GyroConfig
+from gyro import Gyro, GyroConfig, kernels
 from gyro.stream import GyroStream
 
 ERRORS = {"scale_factor_error": (300.0, -200.0, 100.0),
@@ -83,19 +83,40 @@ def test_stream_refuses_what_it_cannot_do():
         GyroStream(GyroConfig(), np.random.default_rng(0), 0.03, 2)
 
 
-def test_compiled_output_is_built_and_gives_the_python_forms_bits(monkeypatch):
-    """gyro/_stream.c (pip built it) against the Python _output and quantizer, to the bit."""
-    import gyro.stream as streamed
-    assert streamed._compiled is not None, "gyro/_stream.c was not built"
-    for config in (GyroConfig(**ERRORS), GyroConfig(quantize=False, **ERRORS), GyroConfig()):
-        rate = _record(2 * 600 + 1, 0.025).tolist()
-        outputs = []
-        for compiled in (streamed._compiled, None):
-            monkeypatch.setattr(streamed, "_compiled", compiled)
-            stream = GyroStream(config, np.random.default_rng(9), 0.025, 600)
-            outputs.append([stream.step(rate[:3])] + [stream.step(rate[i:i + 2])
-                                                      for i in range(3, len(rate), 2)])
-        assert outputs[0] == outputs[1]
+compiled_only = pytest.mark.skipif(not kernels.COMPILED,
+                                   reason="gyro/_stream.c not built or SATID_PURE_PYTHON=1")
+
+
+def test_the_compiled_output_is_built_unless_the_python_form_is_asked_for():
+    """CI builds the extension: a failed build must not pass silently as the slower form."""
+    assert kernels.COMPILED != kernels.PURE_PYTHON
+
+
+@compiled_only
+def test_compiled_output_agrees_with_the_numpy_form_to_the_lsb():
+    """gyro/_stream.c against gyro.stream_output on 600 outputs of three gyros: unquantized
+    equal to 1e-14 of the largest output (the sums are associated differently), quantized
+    within one LSB with at least 99.5 % of the outputs equal; the same bits when rerun."""
+    from gyro import _stream, stream_output
+    rng = np.random.default_rng(9)
+    weights = rng.uniform(0.0, 0.01, 7).tolist()
+    errors = (np.eye(3) + rng.normal(scale=1e-3, size=(3, 3))).ravel().tolist()
+    noise = rng.normal(scale=1e-6, size=(600, 3)).tolist()
+    recent = _record(600 + 7, 0.025).tolist()
+    lsb = 1e-7
+    for quantize in (False, True):
+        forms = [stream_output.DeltaAngleOutput(weights, errors, noise, lsb, quantize),
+                 kernels.DeltaAngleOutput(weights, errors, noise, lsb, quantize),
+                 kernels.DeltaAngleOutput(weights, errors, noise, lsb, quantize)]
+        assert isinstance(forms[1], _stream.DeltaAngleOutput)
+        got = np.array([[form.output(recent, m + 7, m) for m in range(600)] for form in forms])
+        assert np.array_equal(got[1], got[2])
+        if quantize:
+            assert np.max(np.abs(got[1] - got[0])) <= 1.0001 * lsb
+            assert np.mean(got[1] == got[0]) >= 0.995
+        else:
+            np.testing.assert_allclose(got[1], got[0], rtol=0,
+                                       atol=1e-14 * np.max(np.abs(got[0])))
 
 
 def test_bias_record_is_the_true_bias_of_the_same_seed():
@@ -108,10 +129,10 @@ def test_bias_record_is_the_true_bias_of_the_same_seed():
     assert np.array_equal(stream.bias_record, expected)
 
 
+@compiled_only
 def test_compiled_output_survives_arguments_that_change_under_it():
-    """Hostile rows and residuals (a float or int that empties the lists as it converts) give
-    an exception, never a crash (the compiled step works on snapshots)."""
-    import gyro.stream as streamed
+    """Hostile rows (a float that empties the list as it converts) give an exception or the
+    snapshot's value, never a crash (the compiled step works on a snapshot)."""
     recent = [[0.0, 0.0, 0.0]] * 7
 
     class Emptying:
@@ -121,7 +142,9 @@ def test_compiled_output_survives_arguments_that_change_under_it():
     rows = list(recent)
     rows[0] = [Emptying(), 0.0, 0.0]
     recent[:] = rows
-    assert streamed._compiled.output([0.1] * 7, recent, 7, None, [0.0] * 3, 1.0, None)[0] == 0.0
-    with pytest.raises(TypeError, match="residual must be a list of 3 ints"):
-        streamed._compiled.output([0.1] * 7, [[0.0] * 3] * 7, 7, None, [0.0] * 3, 1.0,
-                                  [0, 0.5, 0])
+    step = kernels.DeltaAngleOutput([0.1] * 7, None, [[0.0] * 3], 1.0, False)
+    assert step.output(recent, 7, 0)[0] == 0.0
+    with pytest.raises(IndexError, match="out of range"):
+        step.output([[0.0] * 3] * 7, 7, 1)
+    with pytest.raises(ValueError, match="67108864 LSB"):
+        kernels.DeltaAngleOutput([1.0], None, [[0.0] * 3], 1.0, True).output([[1e9] * 3], 1, 0)

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acs import Mekf, StarTracker, StarTrackerConfig
-from acs.packed_covariance import kernels
+from acs.kernels import rotated_by
 from acs.rotations import (
     check_rotation,
     matrices_from_quaternions,
@@ -294,7 +294,7 @@ class _MekfLoop(_TruthLoop):
         self.previous_rate = mean_rate
         self.carried.append(carried)
         d = self.delay
-        estimate = kernels.turned(quaternion, (carried[0] * d, carried[1] * d, carried[2] * d))
+        estimate = rotated_by(quaternion, (carried[0] * d, carried[1] * d, carried[2] * d))
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
