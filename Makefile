@@ -15,9 +15,14 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/satid run --out out/default
 
+# The filter, stream and closed-loop tests run a second time on the readable Python forms.
+FALLBACK_TESTS := tests/test_acs_mekf.py tests/test_gyro_stream.py tests/test_gyro_quantizer.py \
+	tests/test_flight_loop.py tests/test_closed_loop.py
+
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n auto README.md tomlconfig spacecraft gyro identification acs runs tests
+	SATID_PURE_PYTHON=1 $(BIN)/python -m pytest -q -n auto $(FALLBACK_TESTS) acs gyro
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done

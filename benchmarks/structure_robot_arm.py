@@ -1,8 +1,8 @@
-"""Every structure on the DaISy robot-arm record (shared data): validation third fits.
+"""Every structure on the DaISy robot-arm record (data/): validation third fits.
 
 Estimation on the first two thirds, validation on the last third (conditioned on its own
 first samples): simulation fit and one-step fit ``100 (1 - |y - y_hat| / |y - mean y|)``,
-Ljung-Box p of the validation residuals, stability and fit time. Reference (issue 14):
+Ljung-Box p of the validation residuals, stability and fit time. Reference figures:
 SIPPY ILLS 95.6 %, satid ARMAX(8,8,8,1) 89.1 % in simulation.
 """
 
@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 
 from identification import read_csv, residual_tests
 from identification.structures import fit_structure
 
-PATH = "/work/shared/data/daisy-robot-arm.csv"
+PATH = Path(__file__).resolve().parents[1] / "data" / "daisy-robot-arm.csv"
 CASES = [
     ("armax", {"na": 8, "nb": 8, "nc": 8, "nk": 1}),
     ("arx", {"na": 8, "nb": 8, "nk": 1}),

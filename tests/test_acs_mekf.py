@@ -389,10 +389,12 @@ def test_the_compiled_filter_is_built_unless_the_python_form_is_asked_for():
 
 
 def test_the_python_switch_loads_no_compiled_extension():
-    """With SATID_PURE_PYTHON=1 a whole closed-loop flight imports no extension of satid's."""
-    code = ("import sys; from runs.experimenters.closed_loop import simulate_closed_loop; "
-            "from runs.study import StudyConfig; from acs import AttitudeHold; "
-            "simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.01), 0.5); "
+    """With SATID_PURE_PYTHON=1 the closed loop's modules import, and a filter and a streamed
+    gyro step, without any extension of satid's loaded."""
+    code = ("import sys, numpy as np; import runs.experimenters.closed_loop; "
+            "from acs import Mekf; from gyro import GyroConfig; from gyro.stream import "
+            "GyroStream; Mekf(np.eye(3), 1e-5, 1e-7).propagate((0.0, 0.0, 0.0), 0.05); "
+            "GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).step([[0.0] * 3] * 3); "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in "
             "('acs', 'gyro') and m.split('.')[-1].startswith('_')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

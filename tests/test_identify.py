@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from runs.commands import identify as identify_command
 from runs.report.page import read_run
 from runs.store import RunFolder
 
-DAISY = "/work/shared/data/daisy-robot-arm.csv"
+DAISY = str(Path(__file__).resolve().parents[1] / "data" / "daisy-robot-arm.csv")
 DT = 0.1
 F_MODE, ZETA = 1.2, 0.03
 
