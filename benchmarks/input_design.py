@@ -12,11 +12,11 @@ Lower bound (harder study, per seed): the reference model is the study's linear 
 campaign's model structure, fitted to the exact noise-free gyro output for the inputs of all
 three campaigns of the seed pooled (some 11 000 s) plus a tenth of the measured noise, with
 the noise level scaled back (:func:`reference_model`).  At that model and with the study's
-noise, :func:`identification.input_design.experiment_time_bound` gives, to first order, the
+noise, :func:`identification.time_bound.experiment_time_bound` gives, to first order, the
 least time any input within the torque limit needs to bring the white noise and chirp data
 to the threshold with energy in the band (as every design here has); adding their 360 s gives
 the least total experiment time of any such design, to compare with a third of the adaptive
-heuristic's.  :func:`identification.input_design.certified_time_bound` then proves, by
+heuristic's.  :func:`identification.time_bound.certified_time_bound` then proves, by
 Lagrangian duality, a lower bound for *any* input spectrum from 0 to Nyquist (not only on
 candidates; the energy coefficient checked at some 1e5 frequencies, the residual printed);
 over the band it must coincide with the cutting-plane bound, and per seed it is compared
@@ -44,12 +44,8 @@ import time
 import numpy as np
 
 from identification import ArmaxModel, Experiment, loop
-from identification.input_design import (
-    certified_time_bound,
-    experiment_time_bound,
-    input_information,
-    noise_information_rate,
-)
+from identification.input_design import input_information, noise_information_rate
+from identification.time_bound import certified_time_bound, experiment_time_bound
 from identification.weighting import band_weighting
 from runs.campaign import run_study
 from runs.experimenters.truth import sampled_output
@@ -120,7 +116,7 @@ def time_bound(config: StudyConfig, pooled: list, first: list) -> dict:
     as the prior: the cutting-plane bound for inputs with their energy in the band
     (``"band"``), the Lagrangian certificate for any input spectrum over the band
     (``"band_certified"``, which must coincide with it) and over the whole axis, 0 to
-    Nyquist (``"certified"``, the :class:`~identification.input_design.TimeBoundCertificate`
+    Nyquist (``"certified"``, the :class:`~identification.time_bound.TimeBoundCertificate`
     in ``"certificate"``).  Each adds the seconds of ``first``.
     """
     settings = dataclasses.replace(config.campaign_settings(), max_experiment_duration=1e5)

@@ -33,11 +33,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
-from identification.input_design import (
-    ExperimentDesign,
-    design_experiment,
-    experiment_time_bound,
-)
+from identification.input_design import ExperimentDesign, design_experiment
 from identification.loop import (
     CampaignResult,
     Experimenter,
@@ -62,6 +58,7 @@ from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import stepped_dwell
+from identification.time_bound import experiment_time_bound
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
 __all__ = [

@@ -16,9 +16,7 @@ from test_campaign_loop import LinearPlant
 from identification import Experiment, fit_armax
 from identification.excitation import ActuatorLimits, SpeedLimits
 from identification.input_design import (
-    certified_time_bound,
     design_experiment,
-    experiment_time_bound,
     input_information,
     noise_information_rate,
     predicted_uncertainty,
@@ -27,6 +25,7 @@ from identification.input_design import (
 from identification.loop import frequency_grid, run_campaign
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import SQUARE_POWER, stepped_dwell, tone_limit
+from identification.time_bound import certified_time_bound, experiment_time_bound
 from runs.store import RunFolder
 
 DT = 0.05
