@@ -1,20 +1,14 @@
 """Stability margins of a discrete loop from its frequency response, dense grid then refined.
 
-The loop is any callable ``loop(f_hz) -> L`` (complex, ``L`` of ``z = exp(j 2 pi f dt)``), so
-the same code measures the loop on an identified model and on the truth plant.  Crossings are
-found on a dense grid and each is refined by Brent's method on the callable; the definitions
-are those of ``control.stability_margins`` (the gain margin and the phase margin closest to
-instability when there are several crossings):
+The loop is any callable ``loop(f_hz) -> L`` (``L`` of ``z = exp(j 2 pi f dt)``), so the same
+code measures the loop on an identified model and on the truth plant.  Crossings are found on a
+dense grid and each is refined by Brent's method; the definitions are those of
+``control.stability_margins`` (gain, phase and delay margins, peak sensitivity, crossover, and
+the flexible-mode attenuation over a band around the mode).
 
-- gain margin: ``-20 log10 |L|`` where ``L`` crosses the negative real axis, the one of
-  smallest magnitude (negative when a gain *decrease* destabilises first); +inf when none;
-- phase margin: ``angle(L) + 180 deg`` (wrapped to (-180, 180]) where ``|L| = 1``, the one
-  of smallest magnitude; +inf when ``|L|`` never crosses 1;
-- delay margin: the smallest ``phase margin / (2 pi f_c)`` over the gain crossings [s]
-  (0 when a phase margin is negative);
-- peak sensitivity: ``max |1 / (1 + L)|`` [dB], the grid maximum refined locally;
-- crossover: the lowest gain crossover [Hz];
-- flexible-mode attenuation: ``max 20 log10 |L|`` over a band around the flexible mode [dB].
+Notes
+-----
+The definitions in full: docs/control.md#margins-acsmarginspy.
 """
 
 from __future__ import annotations

@@ -1,18 +1,15 @@
 """The star tracker: noisy, time-tagged, latent attitude fixes at its update rate.
 
-Measurement model (body axes, DESIGN section 7's error convention): a fix taken at ``t`` is
-``R_meas = R_true(t) expm([v x])`` with ``v = F (n + b)``, where ``F`` is the sensor frame
-(third column the boresight), ``n`` white with standard deviations (cross, cross, about)
-boresight and ``b`` an optional first-order Gauss-Markov bias (stationary standard deviation
-``bias_arcsec`` on each sensor axis, time constant ``bias_time_constant_s``).  The reported
-covariance is that of ``F n`` (the white part, which the filter weighs each fix by).
+A fix taken at ``t`` is ``R_meas = R_true(t) expm([v x])``, ``v = F (n + b)``: ``F`` the sensor
+frame (third column the boresight), ``n`` white (cross, cross, about the boresight), ``b`` an
+optional Gauss-Markov bias; the reported covariance is that of ``F n``.  Fixes are scheduled
+every ``1 / update_rate_hz``, tagged with the time they were taken, and arrive ``latency_s``
+later; outages give no fix but draw their noise, so they change no other fix.
+:meth:`StarTracker.measure` continues between calls.
 
-Timing: fixes are scheduled every ``1 / update_rate_hz`` from ``t = 0``; each is taken at the
-first truth time at or after its slot (within 1e-9 s) and tagged with that time.  The fix
-reaches the flight software ``latency_s`` later (``arrival``).  Slots inside an outage
-interval ``[start, end)`` give no fix (their noise is drawn all the same, so an outage does not
-change the other fixes).  :meth:`StarTracker.measure` continues between calls: feeding a truth
-record in pieces gives the same fixes as feeding it at once.
+Notes
+-----
+The error convention: docs/conventions.md#attitude; the model: docs/attitude.md.
 
 Examples
 --------

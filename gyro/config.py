@@ -1,51 +1,16 @@
 """Gyro configuration: the G364-class presets, the device timing tables and their validation.
 
-A :class:`GyroConfig` names a ``preset`` and may override any of the preset-governed fields
-(``arw``, ``bias_instability``, ``rate_random_walk``, ``rate_lsb``, ``rate_range``,
-``quantize``).  Those fields hold either a value or the string ``"preset"``, meaning "the
-preset's value"; :meth:`GyroConfig.resolved` fills them in.  Because the unresolved form is
-what is stored, a study ``[gyro]`` table that gives only ``preset = "G364PDCA"`` and
-``arw = 0.1`` is read by the generic :func:`tomlconfig.from_dict` into exactly "G364PDCA with
-ARW 0.1", and writing a config and reading it back gives an equal config.
+A :class:`GyroConfig` names a ``preset`` and may override any preset-governed field (``arw``,
+``bias_instability``, ``rate_random_walk``, ``rate_lsb``, ``rate_range``, ``quantize``); the
+string ``"preset"`` means "the preset's value" and :meth:`GyroConfig.resolved` fills it in, so
+a study that gives only ``preset`` and ``arw`` reads back as exactly that.  Output rates are
+the device's (2000 Sps divided by 1 ... 128); ``filter = "paired"`` uses the moving average the
+device pairs with the output rate (the smallest power-of-two tap count not below the decimation
+factor, capped at 128).
 
-Presets (values at the surface in datasheet units):
-
-============  =========  =========  ==========  ===========  ==========  =========
-preset        rate_lsb   rate_range arw         bias_instab. rate r. w.  quantize
-============  =========  =========  ==========  ===========  ==========  =========
-G364PDC0      0.0075     450        0.09        2.2          0           true
-G364PDCA      0.00375    122.88     0.09        2.2          0           true
-ideal         0.0075     inf        0           0            0           false
-============  =========  =========  ==========  ===========  ==========  =========
-
-``rate_lsb`` is the LSB of the 16-bit rate word [deg/s]; the delta-angle LSB is
-``rate_lsb / 2000`` [deg] (one internal sample period).  ``rate_range`` [deg/s] is where the
-sensing element saturates: the M-G364PDC0 datasheet class is +-450 deg/s (its 16-bit rate word
-alone would stop at +-245.76 deg/s, but the model outputs delta angles, not the rate word); for
-the M-G364PDCA it is the +-122.88 deg/s span of its 16-bit word.  The datasheets do not
-distinguish the two parts' noise in this model, so both carry the DESIGN defaults.
-
-Output rates are the device's (2000 Sps divided by 1, 2, 4, 5, 8, 10, 16, 20, 25, 32, 40, 50,
-64, 80, 100, 128).  ``filter = "paired"`` uses the moving average the device pairs with the
-output rate: the smallest power-of-two tap count not below the decimation factor, capped at
-128 (so its first null falls at or below the output rate):
-
-=================  ======  =================  ======
-output rate [Sps]  taps    output rate [Sps]  taps
-=================  ======  =================  ======
-2000               0       80                 32
-1000               2       62.5               32
-500                4       50                 64
-400                8       40                 64
-250                8       31.25              64
-200                16      25                 128
-125                16      20                 128
-100                32      15.625             128
-=================  ======  =================  ======
-
-(0 taps = no filter.)  ``filter = "moving_average"`` takes ``filter_taps`` from 0, 2, 4, ...,
-128; ``filter = "kaiser"`` a Kaiser-window FIR with ``filter_taps`` 32, 64 or 128 and
-``kaiser_cutoff`` 25, 50, 100, 200 or 400 Hz.
+Notes
+-----
+The presets' values and the filters: docs/gyro.md#model.
 """
 
 from __future__ import annotations

@@ -1,31 +1,15 @@
 """Gyro rate noise: white (ARW), bias instability, rate random walk, generated per output.
 
-The model is the 2 kHz one: each axis's sensed rate carries first-order noise terms
-``x[n] = a x[n-1] + d e[n]`` at the internal rate (:func:`noise_processes`): white noise
-(``a = 0``), the bias-instability Gauss-Markov bank and the rate random walk (``a = 1``).
+Each axis's sensed rate carries first-order noise terms ``x[n] = a x[n-1] + d e[n]`` at the
+2 kHz internal rate (:func:`noise_processes`): white noise, a bias-instability bank of
+Gauss-Markov processes whose summed Allan deviation is 0.664 B over its range, and the rate
+random walk.  :class:`OutputNoise` draws their sum through the gyro's filter and delta-angle
+accumulation directly at the output rate, exactly in law (:func:`block_innovations`), from one
+child generator per term in time order, so drawing a record in pieces equals drawing it at once.
 
-Bias instability ``B`` is realised as a sum of stationary first-order Gauss-Markov processes,
-each started from its stationary distribution, with time constants spaced two per decade from
-``flicker_tau_min / sqrt(10)`` to ``flicker_tau_max * sqrt(10)`` and variances fitted
-(non-negative least squares) so that their summed Allan deviation equals
-``FLICKER_FACTOR * B`` (``sqrt(2 ln 2 / pi) = 0.664``) over ``[flicker_tau_min,
-flicker_tau_max]``; the design is flat there to well under 1 %.
-
-The gyro sees the noise only through its filter and delta-angle sum, ``sum_j w[j] x[(m+1) D -
-j]``, so :class:`OutputNoise` generates that sum directly at the output rate, exactly in law
-(:func:`block_innovations`): split the weights into ``P = ceil(len(w)/D)`` phases ``W[p, r] =
-w[p D + r]`` and the internal samples into blocks of ``D``; given the state ``s_b`` before
-block ``b``, block ``b`` contributes ``a_p s_b + eta[b, p]`` to phase ``p`` and the next state
-is ``a^D s_b + eta[b, P]``, where the ``P + 1`` innovations ``eta[b]`` are jointly Gaussian
-with covariance ``d^2 F F^T``, ``F[p, l] = sum_{r <= D-l} W[p, r] a^(D-r-l)`` and ``F[P, l] =
-a^(D-l)`` (``l = 1..D``).  That takes ``min(D, P + 1)`` random numbers per block and term
-instead of ``D`` (4 instead of 100 at the default 20 Sps), and no 2 kHz array at all.  Block
-``b`` is the last block of output ``b - P + 1``: the first output's window is full of noise
-(the sensor was running), and the random walk starts at zero at the start of block 0.
-
-White noise, the bias-instability bank and the random walk draw from their own child of the
-generator given to :class:`OutputNoise`, whole blocks in time order, so drawing a record in
-pieces gives the same numbers, bit for bit, as drawing it at once.
+Notes
+-----
+The block innovations' covariance: docs/gyro.md#noise-at-the-output-rate-exactly-in-law.
 """
 
 from __future__ import annotations

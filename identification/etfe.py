@@ -1,31 +1,15 @@
 """Empirical transfer-function estimate (ETFE) by Welch-averaged spectra, with coherence.
 
-The estimate is the H1 estimator ``G = Puy / Puu`` from one-sided Welch spectra in which every
-sample of every record counts: each record has its mean removed, is padded with zeros and cut
-into overlapping windowed segments that start one hop before its first sample and run past its
-last (:func:`identification.segments.record_segments`; ``scipy.signal.welch`` instead drops up
-to a segment's worth of samples at the end, e.g. the top of a log chirp).  With the default
-Hann window at 75 % overlap the squared windows overlap-add to a constant, so every sample
-weighs the same; other windows or overlaps keep every sample but with a ripple in weight.
-The segment (cross-)periodograms of all experiments are summed and scaled by ``hop / N``
-(``N`` all experiments' samples), so each spectrum integrates to the records' pooled mean
-square (Parseval); a segment never straddles two experiments.
+The H1 estimate ``G = Puy / Puu`` from one-sided Welch spectra in which every sample of every
+record counts (:func:`identification.segments.record_segments`; a segment never straddles two
+experiments), with the coherence and the first-order random error of Bendat & Piersol for the
+equivalent number of independent averages of the overlapping windows (``n_effective``, about
+half the segment count for Hann windows at 75 % overlap).  Leakage bias is ignored.
 
-The uncertainty is the first-order random error of Bendat & Piersol (Random Data, 4th ed.,
-table 9.6) for an estimate from ``n`` independent averages with coherence ``gamma^2``::
-
-    sd(|G|) / |G| = sd(arg G) [rad] = sqrt(1 - gamma^2) / (|gamma| sqrt(2 n))
-
-Overlapping and partial segments are not independent averages; ``n`` is the equivalent
-number ``(sum_i C_ii)^2 / sum_ij C_ij^2`` of the variance of a sum of periodograms of white
-noise, ``C_ij = sum_n w_i(n) w_j(n)`` the overlap of segments ``i`` and ``j``'s windows over
-the record's samples (the padding carries no data).  For whole, equal segments it is Welch's
-(1967) ``K / (1 + 2 sum_l (1 - l/K) rho_l^2)``: about ``2.1 N / L`` for Hann segments of
-``L`` samples at 75 % overlap (about half the segment count ``K = N / hop + 3``; 50 %
-overlap would give ``1.9 N / L``), so ``n_effective``, not ``n_averages``, is the count of
-independent averages.  The
-error ignores leakage bias, which is small when the resonance bandwidths span several
-frequency bins (``1 / (nperseg dt)`` Hz).
+Notes
+-----
+The error formula and the equivalent number of averages:
+docs/identification.md#empirical-transfer-function-estimate.
 """
 
 from __future__ import annotations

@@ -1,31 +1,16 @@
 """Excitation signals that keep a reaction wheel linear: white noise, log chirp, dwell chirp.
 
-The input is the commanded wheel torque [N m], one value per control period ``dt`` held over
-``[k dt, (k+1) dt)`` (zero-order hold). A wheel stays linear while
+The input is the commanded wheel torque [N m] (or, for a speed-commanded wheel, a wheel speed
+[rad/s]) held over each control period.  Every signal is shaped by the amplitude the wheel's
+torque, momentum (and optionally attitude) limits allow at each frequency
+(:func:`amplitude_limit`, :class:`SpeedLimits`), tapered to start and end at zero, freed of net
+momentum and drift, and rescaled once so the realised held sequence just reaches the binding
+limit.
 
-- the torque stays below its limit, and
-- the momentum excursion (the integral of the torque) stays below ``margin`` times the wheel's
-  momentum capacity, so the wheel never reaches its speed limit, and, optionally,
-- the attitude excursion of the rigid body of inertia ``J`` (the double integral of the torque
-  divided by ``J``) stays below an angle limit.
-
-A sinusoid of torque amplitude ``A`` at ``f`` has momentum amplitude ``A / (2 pi f)`` and angle
-amplitude ``A / (J (2 pi f)^2)``, so the amplitude allowed at ``f`` (:func:`amplitude_limit`)
-falls at low frequency. Every generator shapes its amplitude by that curve, tapers both ends with
-raised cosines so the signal starts and ends at zero, subtracts a few slow sines (below a quarter
-of the band's lower edge) that leave no net momentum and no attitude drift, and finally rescales
-the *realised* held sequence by one deterministic factor,
-``min(torque_limit / peak torque, momentum_limit / peak momentum, angle_limit / peak angle)``,
-so that all three are within the limits and the binding one is just reached. Peaks are taken
-over continuous time for the held torque (momentum is piecewise linear, the angle piecewise
-quadratic, both evaluated exactly).
-
-A wheel commanded in *speed* (the testbed's wheel, whose own speed loop makes the torque) is
-limited by :class:`SpeedLimits` instead: the command is a wheel speed [rad/s], a sinusoid of
-amplitude ``W`` at ``f`` needs the torque ``J_w 2 pi f W``, so the allowed amplitude is
-``min(margin * speed_limit, torque_limit / (J_w 2 pi f))`` and falls at *high* frequency.  The
-final rescale then bounds the realised peak speed and the torque the loop needs to follow the
-held sequence, ``J_w max |w[k] - w[k-1]| / dt`` (steps from and back to rest included).
+Notes
+-----
+The limits and why the amplitude falls at low (torque) or high (speed) frequency:
+docs/identification.md#excitation-identificationexcitationpy.
 """
 
 from __future__ import annotations

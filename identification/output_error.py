@@ -1,33 +1,15 @@
 """Output-error and Box-Jenkins estimation: structures whose plant has its own denominator F.
 
-``fit_bj`` estimates ``y = B/F u(t - nk) + C/(D (1 - q^-1)^i) e`` and ``fit_oe`` the special
-case ``C = D = 1`` (MATLAB ``bj`` and ``oe``), by minimising the summed squared one-step
-prediction errors of all experiments jointly with the search of :mod:`identification.pem`.
+``fit_bj`` estimates ``y = B/F u(t - nk) + C/(D (1 - q^-1)^i) e`` and ``fit_oe`` the case
+``C = D = 1`` (MATLAB ``bj`` and ``oe``) by the search of :mod:`identification.pem` on all
+experiments jointly.  Each experiment's initial state of ``1/F`` is estimated by least squares
+at every evaluation and projected out of the gradient (variable projection); the start is a
+Hannan-Rissanen ARMAX refined by whitened Steiglitz-McBride iterations; OE's covariance is
+Ljung's sandwich for coloured output noise.
 
-Each experiment carries its own initial state: ``B/F`` runs from the record's first sample
-and the free response of ``1/F`` it starts with is estimated by least squares at every
-evaluation (:func:`identification.predictor.condition`, over the samples where that free
-response has not yet decayed, which is cheap); these nuisance coefficients are projected out
-of the gradient (variable projection), so the Gauss-Newton step and the covariance are those
-of the joint problem in the model parameters.
-
-The gradient ``Psi = -de/dtheta`` with ``L = D (1 - q^-1)^i / C`` (``w = y - x``,
-``x = B/F u``, the conditioning of the noise filter as in ARMAX)::
-
-    b_j:  L [u(t - nk - j) / F]        f_i: -L [x(t - i) / F]
-    c_i:  e(t - i) / C                 d_i: -(1 / C) [(1 - q^-1)^i w](t - i)
-
-Start (as MATLAB's ``bj``: the plant first, then the noise model of its output error): the
-plant from the Hannan-Rissanen estimate of an ARMAX model with ``na = nf`` (its A as F, its
-B as B), for BJ refined by whitened Steiglitz-McBride iterations (:func:`_refined_plant`);
-the noise model from a Hannan-Rissanen ARMA(nd, nc) fit of the plant's output error
-``y - B/F u`` (differenced with the integrator). C is kept inside the unit circle (the predictor's
-stability, see :mod:`identification.pem`); F is not constrained (an unstable plant only
-costs what its simulation costs, and is reported by ``is_stable``).
-
-Covariance: ``lambda (Psi^T Psi)^-1`` for BJ (its noise model is estimated); for OE, whose
-noise model is fixed at 1, Ljung's sandwich that holds when the output noise is coloured
-(:meth:`_Criterion.coloured_noise_covariance`).
+Notes
+-----
+The gradients and the start: docs/identification.md#prediction-error-fit.
 """
 
 from __future__ import annotations

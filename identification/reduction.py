@@ -1,36 +1,15 @@
 """Model reduction of an identified plant ``B/A`` by balanced truncation (MATLAB ``balred``).
 
-python-control's ``balred``/``hsvd`` need Slycot for discrete-time systems, which is not a
-dependency of satid, so the square-root balanced truncation is done here with SciPy
-(Gramians from ``solve_discrete_lyapunov``, Laub's square-root algorithm) and the result is
-returned as a ``control.StateSpace``. Steps, for a model of order n:
+python-control's ``balred`` needs Slycot for discrete systems, so square-root balanced
+truncation is done here with SciPy and returned as a ``control.StateSpace``.  Poles on or
+outside the unit circle are kept exactly; the stable part is balanced and truncated (or
+singularly perturbed, ``"matchdc"``); with ``keep_band`` the modes above the band become their
+static gain.  The order is ``order`` if given, else the fewest states within ``tolerance`` of
+the band's peak gain.
 
-1. Realise ``B/A`` (powers of ``q^-1``) in observer canonical form and bring it to real Schur
-   form (an orthogonal, hence well-conditioned, change of coordinates).
-2. Split off the poles on or outside the unit circle (``|z| >= 1 - 1e-9``, so that an exact
-   integrator is not misclassified by rounding) by an ordered Schur form and a Sylvester
-   equation (additive decomposition). As in MATLAB, these are kept exactly and count towards
-   the order; their Hankel singular values are reported as ``inf``.
-3. Balance the stable part. States with Hankel singular values below ``n eps`` times the
-   largest are uncontrollable/unobservable to working precision and are dropped; the weakest
-   of the rest are removed by state truncation (``"truncate"``, error at most twice the sum of
-   the removed singular values at every frequency) or by singular perturbation
-   (``"matchdc"``, MATLAB's default, which keeps the DC gain exactly).
-4. With ``keep_band = (f_lo, f_hi)``: split what is kept into the modes of natural frequency
-   ``f_n = |ln z| / (2 pi dt) <= f_hi`` and the faster ones, which are replaced by their static
-   gain, a feed-through term, so the DC gain is unchanged. Modes below the band stay with those
-   in it: they set the DC and low-frequency behaviour (such as a rigid-body near-integrator) and
-   their roll-off reaches into the band. Balancing first (step 3) removes the near-cancelling
-   pole-zero pairs an over-parameterised fit produces, which a split by frequency alone would
-   tear apart when they straddle ``f_hi``.
-
-The order is ``order`` if given; with ``keep_band`` alone, the fewest balanced states for which
-``max |G - G_r|`` over the band is at most ``tolerance`` times the band's peak gain
-``max |G|`` (the most accurate candidate if none is). The error is measured on 2000
-logarithmically spaced frequencies over the band (from ``1e-3`` Nyquist if ``f_lo`` is lower)
-plus the natural frequencies of the poles in it; without ``keep_band`` the band is that whole
-range up to Nyquist. The peak-relative measure is used because the pointwise relative error
-``|G - G_r| / |G|`` (also reported) is large at an anti-resonance whose notch moves slightly.
+Notes
+-----
+The steps and the error measure: docs/identification.md#model-reduction.
 """
 
 from __future__ import annotations

@@ -1,44 +1,16 @@
 """Residual analysis of an identified model: whiteness and independence tests (MATLAB ``resid``).
 
-The residuals ``e`` are the one-step-ahead prediction errors of the model on the data, from the
-first sample whose regressors are all measured, ``k0 = max(n_a, len(b) - 1)``, on (the model
-returns zeros over the conditioning samples before it; they are dropped, together with the
-matching inputs). For each experiment the means of ``e`` and ``u`` are removed; sample
-covariances are the sums of lagged products *within* each experiment (a lag never pairs samples
-of two experiments), pooled over experiments and divided by the total sample count ``N`` (the
-biased estimator)::
+The residuals are the one-step prediction errors from the first sample whose regressors are all
+measured; each experiment's means are removed and lagged products never pair samples of two
+experiments.  The verdicts hold their level: family-wise (Sidak) bounds over the lags tested
+(lags 1..M for whiteness, 0..M for independence), and the Ljung-Box statistic with
+``M - n_c`` degrees of freedom (the noise-only parameters).  The pointwise bounds are those
+MATLAB's ``resid`` draws.
 
-    R_e(k)    = sum_i sum_t e_i(t + k) e_i(t) / N
-    R_eu(tau) = sum_i sum_t e_i(t) u_i(t - tau) / N     (tau > 0: past inputs)
-    r_e(k) = R_e(k) / R_e(0),   r_eu(tau) = R_eu(tau) / sqrt(R_e(0) R_u(0))
-
-Confidence bounds (normal approximation, as MATLAB; ``z = Phi^-1(1 - alpha / 2)``):
-
-- autocorrelation, residuals white: ``|r_e(k)| <= z / sqrt(N)``;
-- cross-correlation, residuals independent of the input (Ljung, System Identification, 2nd ed.,
-  eq. 16.63): ``sqrt(N) R_eu(tau) -> N(0, P)``, ``P = sum_k R_e(k) R_u(k)``, so
-  ``|r_eu(tau)| <= z sqrt(p / N)`` with ``p = sum_{|k| <= M} (1 - |k| / (M + 1)) r_e(k) r_u(k)``.
-  The input's own autocorrelation widens the bound for coloured inputs (``p = 1`` for a
-  white input or white residual); the Bartlett weights keep ``p >= 0``.
-
-These pointwise bounds are those MATLAB draws. A pass/fail verdict over many lags at one
-pointwise level would reject a correct model far more often than ``alpha`` (22 % for 25 lags
-at 1 %), so the verdicts use family-wise (Šidák) bounds at level ``1 - alpha`` over the ``m``
-lags tested: ``z_m = Phi^-1((1 + (1 - alpha)^(1/m)) / 2)``. The autocorrelation test covers lags
-1..M (``m = M``); the independence test covers lags 0..M (``m = M + 1``), because correlation
-at negative lags reveals output feedback in the data rather than a model error (MATLAB's note).
-
-Portmanteau test: the Ljung-Box statistic with the lag-k sample counts ``n_k`` (``n_k = N - k``
-for one experiment, the textbook form)::
-
-    Q = N (N + 2) sum_{k=1}^{M} r_e(k)^2 / n_k   ~   chi^2(M - n_c)
-
-The degrees of freedom subtract the ``n_c`` (BJ: ``n_c + n_d``) parameters that only the
-noise model has. Box & Jenkins' rule for ARMA residuals would subtract ``n_a + n_c``, but in
-ARMAX the input fixes A as well: Monte Carlo of correct ARMAX(2,2,2) models rejected 9.0 % at
-a 5 % level with ``M - n_a - n_c`` (M = 10) and 3.5 % with ``M - n_c``, and ARX models
-(n_c = 0) 6.8 % with ``M - n_a`` and 4.0 % with ``M``. The whiteness verdict is
-``p-value >= alpha``.
+Notes
+-----
+The statistics, the bounds (Ljung, *System Identification*, eq. 16.63) and the Monte Carlo
+behind the degrees of freedom: docs/identification.md#residual-tests.
 """
 
 from __future__ import annotations

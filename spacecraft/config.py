@@ -1,13 +1,10 @@
 """Validated, frozen configuration of the flexible spacecraft (bus, panels, wheels, timing).
 
-Every number is SI (m, kg, s, rad, N m).  Defaults are the 12U spacecraft of DESIGN.md
-section 2.  The panel hinge spring and damper defaults are derived so that a default panel
-clamped at its hinge has its first mode at 0.80 Hz with 1 % damping:
-``k = I_h (2 pi 0.8)^2`` and ``c = 2 * 0.01 * I_h * 2 pi 0.8`` with ``I_h`` the exact hinge-axis
-inertia of the thin plate, ``m (b^2 / 3 + t^2 / 12)`` (b the outward length, t the thickness).
-DESIGN.md writes ``I_h = m L^2 / 3``, which leaves out the thickness term; the difference is
-1.7e-5 relative and keeping the term makes the clamped mode exactly 0.80 Hz.  The derived
-defaults are numbers: changing a panel's mass or size does not re-derive its spring.
+Every number is SI (m, kg, s, rad, N m).  The defaults are the 12U of docs/plant.md: a panel
+clamped at its hinge has its first mode at 0.80 Hz with 1 % damping,
+``k = I_h (2 pi 0.8)^2``, ``c = 2 * 0.01 * I_h * 2 pi 0.8``, with ``I_h = m (b^2 / 3 + t^2 / 12)``
+the exact hinge-axis inertia of the thin plate.  Derived defaults are numbers: changing a
+panel's mass or size does not re-derive its spring.
 
 Examples
 --------

@@ -1,29 +1,14 @@
 """Environmental disturbance torques on the bus: the ``[disturbances]`` study table.
 
-All terms are off by default.  The spacecraft flies a circular orbit of ``altitude`` and
-``inclination``; its argument of latitude is ``u(t) = n t + orbit_phase`` with the orbital rate
-``n = sqrt(mu / r^3)``, and its position direction in the inertial frame is
-``r = (cos u, sin u cos i, sin u sin i)``.  With ``R`` the body-to-inertial attitude and
-``r_b = R^T r`` (body axes), the torques on the bus [N m, body axes] are:
+All terms are off by default: gravity gradient on the rigid inertia, aerodynamic and solar
+pressure torques (a constant plus an orbital-rate term each) and a residual magnetic dipole in
+the Earth's dipole field, on a circular orbit of ``altitude`` and ``inclination``.  The plant
+evaluates the torque every 0.5 s and holds it.
 
-* gravity gradient (``gravity_gradient = true``): ``3 n^2 r_b x (J r_b)``, ``J`` the rigid
-  inertia of the whole spacecraft about its centre of mass (panels undeflected);
-* aerodynamic and solar pressure, each a constant plus an orbital-rate term stated directly:
-  ``aero_torque + aero_orbital_torque cos u`` and ``solar_torque + solar_orbital_torque cos u``;
-* residual magnetic dipole ``m`` [A m^2, body] in the Earth's dipole field (axis along -z of
-  the inertial frame, tilt neglected): ``m x R^T B``, ``B = B0 (R_E / r)^3 (3 (d . r) r - d)``
-  with ``d = (0, 0, -1)`` and ``B0 = 3.12e-5`` T (equatorial surface field).
-
-The formulas are those of Wertz (ed.), *Spacecraft Attitude Determination and Control*, section
-17.2 (Reidel, 1978), and Larson and Wertz, *Space Mission Analysis and Design*, table 11-9.
-Magnitudes for this 12U at 500 km: gravity gradient up to ``3 n^2 dJ ~ 1e-6`` N m (``n =
-1.1e-3`` rad/s, inertia differences ``dJ ~ 0.3`` kg m^2); aerodynamic ``~ 1e-7`` N m (density
-``~ 1e-12`` kg/m^3, 0.1 m^2 at 7.6 km/s, drag coefficient 2.2, 1 cm centre-of-pressure offset);
-solar pressure ``~ 5e-8`` N m (4.6e-6 N/m^2 on 0.5 m^2, 2 cm offset); a residual dipole of
-0.01-0.1 A m^2, typical of CubeSats, gives 3e-7 to 3e-6 N m in the ~3e-5 T field.
-
-The plant evaluates the torque from its state every 0.5 s and holds it in between (it changes
-at the orbital rate and with the attitude, both slow against that).
+Notes
+-----
+Formulas (Wertz, *Spacecraft Attitude Determination and Control*, section 17.2) and 12U
+magnitudes: docs/plant.md#environmental-torques-spacecraftdisturbancespy.
 
 Examples
 --------

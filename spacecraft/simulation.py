@@ -1,48 +1,16 @@
 """Nonlinear simulation of the flexible spacecraft with Exudyn (minimal coordinates, RK44).
 
-Why this formulation and integrator (measured on this shared 2-core machine, 600 s of 1 mN m
-white torque per wheel; ``benchmarks/plant_speed.py`` reproduces the figures):
+One Exudyn ``ObjectKinematicTree`` (11 minimal coordinates) integrated by explicit fixed-step
+RK44 with ``config.substeps`` steps per control period; ``dt`` passed to
+:meth:`Spacecraft.simulate` must equal ``config.control_period``.  Torque, wheel limits and
+friction are decided once per period from the state at its start and held over it; the Cardan
+base angles are re-zeroed past 0.75 rad; simulating a record in chunks equals one call bit for
+bit.
 
-* One ``ObjectKinematicTree`` (11 coordinates: massless free base of three prismatic and three
-  revolute joints, bus, two panel hinges, three wheels) integrated by explicit fixed-step RK44.
-  Redundant-coordinate rigid bodies with implicit solvers ran 35-60x real time (EXUDYN_NOTES.md)
-  and Euler-parameter bodies returned silently wrong results with spinning wheels.  Exudyn's
-  RK44 on the tree costs about 20-26 us per step here, so the real-time factor is set by the
-  number of steps: from CPU time 1100-1450x with one step per 0.05 s period and 750-930x with
-  two (Exudyn alone, without the pre-step function and sensors, about 1000-1100x at two), so
-  the 1000x target is met only with one step, which misses the accuracy target below.
-* RK44 needs the input constant over a step: the torque of control period k is set in the
-  pre-step function of the first integration step of the period, so every RK stage of a period
-  sees the same held torque (a zero-order hold with no half-step delay).
-* Default ``substeps = 2`` (0.025 s steps): relative RMS error of the sampled bus rate against
-  a 4x finer step is 1.2e-4 (one substep: 1.9e-3, which misses the 1e-3 target; four: 7e-6 at
-  a quarter of the speed), and the gyro gets a 40 Hz bus rate.
-
-Conventions:
-
-* ``dt`` passed to :meth:`Spacecraft.simulate` must equal ``config.control_period``; the
-  integration step is ``control_period / substeps``.
-* Torque, wheel limits and friction are decided once per control period from the state at the
-  start of the period and held over it; environmental torques every ``ENVIRONMENT_HOLD``
-  (0.5 s, whole periods) and after every re-zeroing of the base angles.  The command is first
-  rounded to the wheel's ``torque_lsb`` (if any); the motor torque is then clipped to
-  ``torque_limit`` and to
-  the headroom left below ``speed_limit (1 - 1e-4)``: the largest torque that, with the
-  conservative relative acceleration of wheel against the rigid bus core (panels excluded),
-  cannot carry the wheel past that speed by the end of the period.  So the torque falls to zero
-  as the wheel reaches its limit in the direction of the torque; if bus motion (gyroscopic or
-  panel reaction) has pushed the wheel over it, the motor brakes it back.  The 1e-4 margin
-  (0.06 rad/s by default) absorbs the change of bus rate within one period, so the wheel never
-  exceeds ``speed_limit``.  Friction (:func:`spacecraft.wheel.friction_torque`: viscous,
-  Coulomb and a Stribeck peak, the dry part capped so that it cannot reverse a wheel within one
-  period) and the motor torque noise act between wheel and bus and are not part of
-  ``applied_torque``; environmental torques (:mod:`spacecraft.disturbances`) act on the bus.
-* The Cardan base angles are re-zeroed (their rotation moved into the reference rotation of
-  the base) at the start of any period where one of them exceeds 0.75 rad, so the middle angle
-  stays far from its 90 deg singularity at any bus rate below 16 rad/s.  The attitude is tracked
-  outside as ``R_ref Rx Ry Rz``.
-* Every decision depends on the state only, so simulating a record in chunks, each starting
-  from the previous ``final_state``, equals one call bit for bit.
+Notes
+-----
+Why this formulation and integrator (measured, ``benchmarks/plant_speed.py``), the torque
+limits and the re-zeroing: docs/plant.md#simulation.
 
 Examples
 --------

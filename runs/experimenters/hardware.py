@@ -1,61 +1,18 @@
 """Driving real hardware through files: command profiles out, measurements in.
 
-For every experiment the :class:`FileExperimenter` writes the command profile to the outbox
-folder and waits for the rig's answer in the inbox folder.  Both are CSV; ``NN`` is the
-2-digit iteration number.
+For every experiment :class:`FileExperimenter` writes the command profile to
+``OUTBOX/profile_NN.csv`` (atomically, with the SHA-256 of its command column) and waits for
+the rig's sealed answer ``INBOX/measurement_NN.csv`` (the profile's checksum, the sample
+period, one row per command sample, and a last line ``# end: rows = N, data_sha256 = ...``; a
+file without it is still being written).  A reply is used only if it is well-formed and usable
+(:meth:`FileExperimenter.usability_problem`, :mod:`runs.experimenters.plausibility`); a
+rejected one is moved aside with its reason and the run waits.  A missing answer raises
+``TimeoutError`` after ``timeout`` seconds, a rejected one ``ValueError``, both naming the file
+and neither touching the run folder, so rerunning resumes.
 
-``OUTBOX/profile_NN.csv`` (written atomically: a temporary name, then a rename)::
-
-    # satid command profile
-    # iteration = 3
-    # kind = dwell_chirp
-    # dt = 0.05 s
-    # samples = 600
-    # units: t [s], command [rad/s]
-    # sha256 = 9f86d0...
-    t,command
-    0.0,0.0
-    0.05,0.0123...
-
-``command[k]`` is held over ``[t_k, t_k + dt)``.  The checksum is the SHA-256 of the command
-column exactly as written: every value's text followed by a newline, UTF-8
-(:func:`profile_checksum`).
-
-``INBOX/measurement_NN.csv`` (the rig should write it under another name and rename it)::
-
-    # profile_sha256 = 9f86d0...
-    # dt = 0.05 s
-    # units: t [s], angle [rad], wheel_speed [rad/s]
-    t,angle,wheel_speed
-    0.0,0.0,0.0
-    ...
-    # end: rows = 600, data_sha256 = 5e884...
-
-One row per command sample; ``t`` the read-out times ``0, dt, 2 dt, ...``; ``angle`` the gyro's
-integrated angle read at ``t`` before the command of that row is applied (or instead a
-``delta_angle`` column, the angle turned over the period ending at ``t``, which is summed);
-``wheel_speed`` the measured wheel speed.  The file must answer the profile: same checksum,
-same sample period, same number of rows.  Its last line seals it: the number of data rows and
-the SHA-256 of the data rows exactly as written (every row's text followed by a newline,
-UTF-8; :func:`seal_line`), so a file cut anywhere (a torn last row ``59.95,24.44,2.20`` cut
-from ``2.20e-05`` parses as numbers) or changed after writing is never used.  A file without
-its end line is taken as still being written: the run keeps waiting for it.
-
-A reply is used only if it is *usable* as well as well-formed (:meth:`FileExperimenter.
-usability_problem`): finite, an output that is not constant, within the sensor's range and
-varying by at least the sensor's resolution (a dead gyro's all-zero, constant, 1e308 or
-1e-300-scaled reply is refused), and, given the study's model, a response to the profile of
-plausible magnitude and sign (:mod:`runs.experimenters.plausibility`: a reply of pure sensor
-noise, one in the wrong units or with its sign flipped is refused).  A rejected reply is moved
-aside to ``measurement_NN.rejected-K.csv`` with the reason in ``measurement_NN.rejected-K.txt``,
-and the run waits for a new reply until ``timeout``; nothing rejected is ever stored in the run
-folder.
-
-A missing answer raises ``TimeoutError`` after ``timeout`` seconds and a rejected one
-``ValueError``, both naming the file; neither touches the campaign's run folder, so rerunning
-the campaign replays the stored experiments, rewrites the pending profile identically and
-picks the answer up when it is there.  ``satid run --discard-from N`` drops stored experiments
-N, N+1, ... (and moves their replies in the inbox aside) to measure them again.
+Notes
+-----
+The file formats and the checks: docs/formats.md#real-hardware-through-files.
 """
 
 from __future__ import annotations

@@ -1,42 +1,17 @@
 """Is a hardware reply a response to its profile?  A statistical check against the study's model.
 
-A well-formed reply can still be no measurement of the commanded motion: the noise of a dead or
-disconnected gyro, or a true response in the wrong units (scaled 1e-3 or 1e3), or with its sign
-flipped.  :func:`reply_plausibility` compares the reply's delta angles ``d`` with ``p``, the
-response to the whole profile from rest that the study's linear model predicts (the nominal
-plant seen through the gyro, :func:`predicted_response`; comparing with ``p`` rather than with
-the profile means that the ringing a segment inherits from earlier ones is predicted too).  Both
-are cut into ``K`` non-overlapping segments of ``L`` samples (periodic Hann window, each
-segment's line removed) and compared at the bins ``f_k = k / (L dt)`` of the profile's band
-(widened by one bin) where ``p`` has power (>= 1e-4 of the most), with the segment sums
-``S_pp = sum_i |P_i|^2``, ``S_dd = sum_i |D_i|^2``, ``S_dp = sum_i conj(P_i) D_i``:
+:func:`reply_plausibility` compares a reply's delta angles with the response to the whole
+profile that the study's linear model predicts, segment-averaged at the bins of the profile's
+band: a response must be present (Fisher's sum of the magnitude-squared coherences, which are
+Beta(1, K-1) under no response; false-alarm probability :data:`FALSE_ALARM` = 1e-6), of
+plausible magnitude (within :data:`GAIN_FACTOR` = 10 of the prediction) and of the right sign.
+A record too short for :data:`MIN_SEGMENTS` segments, or with no bin near its band, is not
+tested (:attr:`Plausibility.tested` is False).
 
-* **Response present.**  The magnitude-squared coherence ``C_k = |S_dp|^2 / (S_pp S_dd)`` is,
-  when ``d`` holds no response (Gaussian noise, stationary, segments independent), Beta(1, K-1)
-  distributed whatever ``p`` and the noise spectrum: ``P(C_k > c) = (1 - c)^(K - 1)`` (the
-  squared multiple correlation of ``K`` complex observations on one regressor; Carter, Knapp &
-  Nuttall 1973).  Bins three apart are uncorrelated under the periodic Hann window, so Fisher's
-  sum ``T = -2 (K - 1) sum_k ln(1 - C_k)`` over every third bin is chi-square with ``2 M``
-  degrees of freedom for ``M`` bins.  The reply is refused if ``T`` stays below the quantile of
-  false-alarm probability :data:`FALSE_ALARM` (1e-6): a reply that holds no response passes
-  once in a million.
-* **Magnitude.**  The ratio of the measured to the predicted response's RMS,
-  ``rho = sqrt(sum |S_dp|^2 / S_pp / sum S_pp)`` (the part of ``d`` that coheres with ``p``,
-  so noise barely enters it), must lie within ``[1 / GAIN_FACTOR, GAIN_FACTOR]``.
-  :data:`GAIN_FACTOR` = 10 (20 dB) is generous on purpose: the hardware is not the nominal
-  model (that is why it is identified).  Doubling or halving the bus mass, the panel mode 30 %
-  off or a 2 % scale-factor error keep ``rho`` within a factor 5 (0.30 at worst, see
-  tests/test_reply_plausibility.py), while a reply in mrad, urad, deg or krad is off by 57 to
-  1000.
-* **Sign.**  The correlation ``c = Re sum S_dp / sqrt(sum S_pp sum |S_dp|^2 / S_pp)`` in
-  [-1, 1] must be positive: the reply turns the way the model says, on average over the band
-  (a phase error up to 90 degrees passes).  A sign-flipped reply gives ``-c``; flipped and
-  shifted by much less than a quarter period of its dominant frequency, still negative;
-  shifted by more than a segment, it no longer coheres.  In between, a flip can look like a
-  delay and is not caught.
-
-A record too short for :data:`MIN_SEGMENTS` segments of 4 samples, or with no bin near its
-band, is not tested (:attr:`Plausibility.tested` is False): its problem is ``None``.
+Notes
+-----
+The statistics and the margins behind the factor 10: docs/formats.md#real-hardware-through-files
+and ``tests/test_reply_plausibility.py``.
 """
 
 from __future__ import annotations

@@ -1,29 +1,15 @@
 """Validated, frozen configuration of the reaction-wheel testbed (mass, springs, wheel, loop).
 
-The testbed is an aluminium block hung from two crossbeams by four helical springs, one at each
-corner of a rectangle above the block; the reaction wheel sits on the block's top face with
-its spin axis along body x, and the gyro is on the bottom face.  Body axes: origin at the
-block's centre, x along the wheel axis, z up (gravity along -z).  Every number is SI.
+An aluminium block hung from two crossbeams by four helical springs, the reaction wheel on its
+top face (spin axis x), the gyro on the bottom; body axes at the block's centre, z up.  The
+default springs give a pendulum mode at 2 Hz and a rocking mode at 6 Hz, the damper 2 % of
+critical damping in bounce, and the discrete PI speed loop a 2 Hz loop for the default wheel.
+Derived defaults are numbers: changing the block does not re-derive the springs.
 
-Default springs.  Rolling about x and swaying along y are coupled through the height ``h`` of
-the spring attachments above the centre of mass; about the static equilibrium (each spring
-carrying a quarter of the weight ``W = M g``, loaded length ``L``) the roll-sway stiffness and
-mass matrices are::
-
-    K = [[W / L, -W h / L], [-W h / L, 4 k b^2 + W h^2 / L + W h]],   M = diag(M, J)
-
-(``b`` the half spacing along y, ``k`` one spring's rate, ``J`` the roll inertia about the
-centre of mass without the wheel rotor's spin inertia, which the free wheel does not carry).
-With ``p = g / L`` and ``q = (4 k b^2 + W h) / J`` the eigenvalues satisfy
-``p (1 + M h^2 / J) + q = w1^2 + w2^2`` and ``p q = w1^2 w2^2``; the defaults solve these for
-a pendulum mode at 2 Hz and a rocking mode at 6 Hz (the smaller root ``p``, i.e. the longer
-spring).  The damper gives the vertical bounce 2 % of critical damping.  Like the spacecraft,
-derived defaults are numbers: changing the block does not re-derive the springs.
-
-The speed loop is a discrete PI run every control period: ``e = command - measured speed``,
-``torque = clip(Kp e + I, +-torque_limit)`` and the integral ``I += Ki T e`` unless the torque
-is clipped in the direction of ``e`` (conditional integration, no wind-up).  The default gains
-give a 2 Hz loop for the default wheel: ``Kp = J_w 2 pi 2``, ``Ki = Kp 2 pi 2 / 4``.
+Notes
+-----
+The roll-sway stiffness and mass matrices the defaults solve:
+docs/plant.md#the-laboratory-testbed-spacecrafttestbed.
 
 Examples
 --------
