@@ -38,6 +38,16 @@ class Requirements:
         Lowest crossover allowed [Hz], >= 0: a study sets the lower edge of the band the model
         was identified in, so that no design rests on the model's extrapolation below it
         (where its delta-method uncertainty is not to be trusted).
+    max_overshoot_percent : float
+        Largest overshoot of the ``step_deg`` attitude step [% of the step], >= 0; ``inf``
+        checks none.  The default, 25 %, is a 12U slew-and-settle figure (a second-order loop
+        with 40 % damping overshoots by 25 %).
+    max_settling_s : float
+        Longest 2 % settling time of that step [s], > 0; ``inf`` (the default) checks none
+        (the settling time scales with the crossover the design chooses).
+
+    Both slew requirements are checked on the linear step on the identified model by the
+    design search (:func:`acs.synthesize`) and on the validation slew on the truth.
 
     Examples
     --------
@@ -59,6 +69,8 @@ class Requirements:
     torque_limit: float = 0.007
     momentum_capacity: float = 0.05
     min_crossover_hz: float = 0.0
+    max_overshoot_percent: float = 25.0
+    max_settling_s: float = math.inf
 
     def __post_init__(self) -> None:
         for name, low, high, unit in (
@@ -76,12 +88,23 @@ class Requirements:
         if not (_finite(self.min_crossover_hz) and self.min_crossover_hz >= 0):
             raise SettingError("min_crossover_hz",
                                f"must be a finite number >= 0, got {self.min_crossover_hz!r}")
+        if not (_number(self.max_overshoot_percent) and self.max_overshoot_percent >= 0):
+            raise SettingError("max_overshoot_percent", "must be a number >= 0 [%] (inf: not "
+                               f"checked), got {self.max_overshoot_percent!r}")
+        if not (_number(self.max_settling_s) and self.max_settling_s > 0):
+            raise SettingError("max_settling_s", "must be a number > 0 [s] (inf: not checked), "
+                               f"got {self.max_settling_s!r}")
         if not (_finite(self.delay_margin_periods) and self.delay_margin_periods >= 0):
             raise SettingError("delay_margin_periods",
                                f"must be a finite number >= 0, got {self.delay_margin_periods!r}")
         if not (_finite(self.flex_attenuation_db) and self.flex_attenuation_db < 0):
             raise SettingError("flex_attenuation_db",
                                f"must be a finite number < 0, got {self.flex_attenuation_db!r}")
+
+
+def _number(value: object) -> bool:
+    """A real number, +inf allowed, NaN not."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and value == value
 
 
 def _finite(value: object) -> bool:

@@ -38,13 +38,54 @@ from acs.requirements import Requirements
 from acs.structure import FlexibleMode, Structure, candidate_structures, shape_polynomials
 from identification import ROBUST_K, ArmaxModel, Certification
 
-__all__ = ["StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier", "flexible_mode",
-           "loop_response", "rigid_body_model", "synthesize"]
+__all__ = ["SETTLING_BAND", "StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier",
+           "flexible_mode", "loop_response", "rigid_body_model", "settling_time", "slew_failures",
+           "synthesize"]
 
 GRID_POINTS = 1000
 MAX_CONTROLLER_ORDER = 8  # lead 1 + integral 1 + roll-off 2 + notch 2, with room
 CROSSOVERS = 32
 MAX_FLEX_DAMPING = 0.2
+SETTLING_BAND = 0.02  # settled: within 2 % of the step for good
+
+
+def settling_time(t: np.ndarray, angle: np.ndarray, step: float) -> float:
+    """The first time after which ``|angle - step|`` stays within 2 % of ``|step|`` [s].
+
+    ``inf`` when the last sample is still outside (the response never settles in ``t``).
+
+    Examples
+    --------
+    >>> t = np.arange(6.0)
+    >>> settling_time(t, np.array([0.0, 1.5, 0.9, 1.01, 0.99, 1.0]), 1.0)
+    3.0
+    >>> settling_time(t, np.array([0.0, 0.5, 0.9, 0.95, 0.97, 0.9]), 1.0)
+    inf
+    """
+    outside = np.flatnonzero(np.abs(np.asarray(angle) - step) > SETTLING_BAND * abs(step))
+    settled = int(outside[-1]) + 1 if outside.size else 0
+    return float(t[settled]) if settled < len(t) else math.inf
+
+
+def slew_failures(step_deg: float, overshoot_percent: float, settling_s: float,
+                  requirements: Requirements) -> tuple[str, ...]:
+    """The slew requirements (``max_overshoot_percent``, ``max_settling_s``) a step misses.
+
+    Examples
+    --------
+    >>> slew_failures(1.0, 45.0, 20.0, Requirements(max_settling_s=30.0))
+    ('1 deg step overshoots 45 % > max_overshoot_percent 25 %',)
+    >>> slew_failures(1.0, 10.0, 20.0, Requirements())
+    ()
+    """
+    found = []
+    if overshoot_percent > requirements.max_overshoot_percent:
+        found.append(f"{step_deg:g} deg step overshoots {overshoot_percent:.0f} % > "
+                     f"max_overshoot_percent {requirements.max_overshoot_percent:g} %")
+    if settling_s > requirements.max_settling_s:
+        found.append(f"{step_deg:g} deg step settles (2 %) in {settling_s:.3g} s > "
+                     f"max_settling_s {requirements.max_settling_s:g} s")
+    return tuple(found)
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +118,18 @@ class StepResponse:
     def peak_momentum(self) -> float:
         """Largest ``|momentum|`` [N m s]."""
         return float(np.max(np.abs(self.momentum)))
+
+    @property
+    def overshoot_percent(self) -> float:
+        """Largest excursion past the step [% of the step], 0 for none."""
+        step = self.angle[-1] if self.angle[-1] != 0.0 else 1.0
+        return float(max(0.0, float(np.max(self.angle / step)) - 1.0) * 100.0)
+
+    @property
+    def settling_s(self) -> float:
+        """Time after which the angle stays within 2 % of the step [s]; inf if it never does
+        within the simulated response."""
+        return settling_time(self.t, self.angle, float(self.angle[-1]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -459,7 +512,7 @@ class _Design:
         return found
 
     def step_failures(self, step: StepResponse | None) -> tuple[str, ...]:
-        """The actuator requirements on the attitude step (none when there is no step)."""
+        """The actuator and slew requirements on the attitude step (none without a step)."""
         req = self.req
         found = []
         if step is not None and step.peak_torque > req.torque_limit:
@@ -468,6 +521,8 @@ class _Design:
         if step is not None and step.peak_momentum > req.momentum_capacity:
             found.append(f"{req.step_deg:g} deg step needs {step.peak_momentum:.3g} N m s > "
                          f"momentum_capacity {req.momentum_capacity:g} N m s")
+        if step is not None:
+            found += slew_failures(req.step_deg, step.overshoot_percent, step.settling_s, req)
         return tuple(found)
 
     def result(self, chosen: _Candidate) -> SynthesisResult:

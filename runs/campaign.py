@@ -131,8 +131,9 @@ def run_study(
         summary["signals"] = signals(study)
         summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
         if validator is not None and validator.validation is not None:
-            summary["warnings"] += [f"truth validation: {line}"
-                                    for line in validator.validation.disagreements]
+            found = validator.validation
+            summary["warnings"] += [*found.failures, *(f"truth validation: {line}"
+                                                       for line in found.disagreements)]
         folder.write_json("summary.json", summary)
         if report:
             write_report(folder.path)

@@ -69,6 +69,12 @@ class ControlConfig:
     slew_deg: float = setting(_REQUIRED.step_deg, doc="attitude step the design and the "
                               "validation slew use [deg]")
     hold_s: float = setting(60.0, gt=0, doc="validation run length after the slew starts [s]")
+    max_overshoot_percent: float = setting(_REQUIRED.max_overshoot_percent, ge=0,
+                                           allow_inf=True, doc="largest overshoot of the slew "
+                                           "[% of the slew]; inf: not checked")
+    max_settling_s: float = setting(_REQUIRED.max_settling_s, gt=0, allow_inf=True,
+                                    doc="longest 2 % settling time of the slew [s]; inf: not "
+                                    "checked")
 
     def __post_init__(self) -> None:
         check_fields(self)

@@ -13,7 +13,10 @@ Two checks (the VALIDATE state of the campaign and ``satid synthesize``):
   command and peak x-wheel momentum change (against the wheel's limits), and over the steady
   hold (after settling and after half the run) the absolute pointing error (APE: largest
   ``|pointing error|``, all axes) and the relative pointing error (RPE: largest change of the
-  pointing error over 1 s).
+  pointing error over 1 s).  The slew requirements of ``[control]`` (``max_overshoot_percent``,
+  ``max_settling_s``) are checked on this slew: a miss is a validation failure, and the
+  controller is certified only when the design met every requirement on the model and the
+  validation slew meets the slew requirements on the truth.
 """
 
 from __future__ import annotations
@@ -33,17 +36,16 @@ from acs import (
     SynthesisResult,
     loop_margins,
 )
-from acs.synthesis import loop_response
+from acs.synthesis import loop_response, settling_time, slew_failures
 from runs.experimenters.closed_loop import simulate_closed_loop
 from runs.experimenters.truth import sampled_response
 from runs.store import RunFolder, atomic_write
 from runs.study import StudyConfig
 from spacecraft import linear_model, modes
 
-__all__ = ["CampaignValidator", "Slew", "Validation", "controller_document", "save_synthesis",
-           "slew", "truth_loop", "validate", "verdict"]
+__all__ = ["CampaignValidator", "Slew", "Validation", "certified", "controller_document",
+           "save_synthesis", "slew", "truth_loop", "validate", "verdict"]
 
-SETTLING_BAND = 0.02
 RPE_WINDOW_S = 1.0
 AGREEMENT_DB = 2.0
 AGREEMENT_DEG = 10.0
@@ -90,12 +92,14 @@ class Slew:
 
 @dataclass(frozen=True, eq=False)
 class Validation:
-    """Truth margins, the truth loop on the design grid, the slew, and what disagrees."""
+    """Truth margins, the truth loop on the design grid, the slew, what disagrees with the
+    prediction and which slew requirements the slew misses (``failures``)."""
 
     truth_margins: LoopMargins
     truth_loop: np.ndarray
     slew: Slew
     disagreements: tuple[str, ...]
+    failures: tuple[str, ...] = ()
 
 
 def truth_loop(study: StudyConfig, result: SynthesisResult):
@@ -132,8 +136,28 @@ def validate(study: StudyConfig, result: SynthesisResult) -> Validation:
     grid_loop = loop(result.f_hz)
     margins = loop_margins(loop, result.f_hz, flex_band_hz=band, response=grid_loop,
                            dt=result.dt)
-    return Validation(margins, grid_loop, slew(study, result), _disagreements(result.margins,
-                                                                              margins))
+    flown = slew(study, result)
+    failures = tuple(f"validation slew: {line}" for line in slew_failures(
+        result.requirements.step_deg, flown.overshoot_percent, flown.settling_s,
+        result.requirements))
+    return Validation(margins, grid_loop, flown, _disagreements(result.margins, margins),
+                      failures)
+
+
+def certified(result: SynthesisResult, validation: Validation) -> bool:
+    """Whether the controller is certified: every requirement met on the identified model by
+    the design, and the slew requirements on the validation slew.
+
+    Examples
+    --------
+    >>> from acs import synthesize
+    >>> from acs.synthesis import rigid_body_model
+    >>> result = synthesize(rigid_body_model(0.5722, 0.05, 0.01))
+    >>> study = StudyConfig.from_dict({"control": {"hold_s": 20.0}})
+    >>> certified(result, validate(study, result))
+    True
+    """
+    return result.certified and not validation.failures
 
 
 def slew(study: StudyConfig, result: SynthesisResult) -> Slew:
@@ -145,9 +169,8 @@ def slew(study: StudyConfig, result: SynthesisResult) -> Slew:
     run = simulate_closed_loop(study, controller, study.control.hold_s, reference=target)
     error = run.pointing_error
     x = error[:, 0]
-    outside = np.flatnonzero(np.abs(x) > SETTLING_BAND * angle)
-    settled = int(outside[-1]) + 1 if outside.size else 0
-    settling = float(run.t[settled]) if settled < run.t.size else math.inf
+    settling = settling_time(run.t, angle - x, angle)  # attitude = target - error about x
+    settled = int(np.searchsorted(run.t, settling)) if math.isfinite(settling) else run.t.size
     steady = max(settled, run.t.size // 2)
     hold = error[steady:] if steady < run.t.size else error[-1:]
     window = max(1, round(RPE_WINDOW_S / result.dt))
@@ -193,18 +216,23 @@ def verdict(result: SynthesisResult, validation: Validation) -> str:
     'certified; truth GM ... dB, PM ... deg; 1 deg slew: settling ... s, overshoot ... %, ...'
     """
     m, s = validation.truth_margins, validation.slew
-    head = "certified" if result.certified else "NOT certified"
+    head = "certified" if certified(result, validation) else "NOT certified"
     text = (f"{head}; truth GM {m.gain_margin_db:.1f} dB, PM {m.phase_margin_deg:.1f} deg; "
             f"{math.degrees(s.slew_rad):g} deg slew: settling {s.settling_s:.1f} s, overshoot "
             f"{s.overshoot_percent:.0f} %, peak {1e3 * s.peak_torque:.2f} mN m, "
             f"{1e3 * s.peak_momentum:.2f} mN m s")
-    if validation.disagreements:
-        text += "; " + "; ".join(validation.disagreements)
+    if validation.disagreements or validation.failures:
+        text += "; " + "; ".join((*validation.failures, *validation.disagreements))
     return text
 
 
 def controller_document(result: SynthesisResult, validation: Validation) -> dict[str, Any]:
-    """``controller.json`` (DESIGN section 7 keys, plus the structure and the failures)."""
+    """``controller.json``: C, its margins and certification, and the validation on the truth.
+
+    ``certified`` is :func:`certified` (design and validation slew), ``failures`` every
+    requirement missed (the design's on the model, then the validation slew's on the truth,
+    prefixed ``validation slew:``); ``certified_on_model`` is the design's own verdict.
+    """
     return {
         "num": result.num.tolist(),
         "den": result.den.tolist(),
@@ -212,8 +240,9 @@ def controller_document(result: SynthesisResult, validation: Validation) -> dict
         "structure": result.structure.name,
         "margins": result.margins.to_dict(),
         "robust_stability_index": result.robust_stability_index,
-        "certified": result.certified,
-        "failures": list(result.failures),
+        "certified": certified(result, validation),
+        "certified_on_model": result.certified,
+        "failures": [*result.failures, *validation.failures],
         "requirements": dataclasses.asdict(result.requirements),
         "validation": {
             "truth_margins": validation.truth_margins.to_dict(),
@@ -221,9 +250,10 @@ def controller_document(result: SynthesisResult, validation: Validation) -> dict
                      result.requirements.torque_limit,
                      "momentum_capacity": result.requirements.momentum_capacity},
             "disagreements": list(validation.disagreements),
-            "figures": ["synthesis_bode.png", "synthesis_nyquist.png",
-                        "synthesis_robust.png", "synthesis_sensitivity.png",
-                        "synthesis_slew.png"],
+            "failures": list(validation.failures),
+            "figures": ["synthesis_bode.png", "synthesis_controller.png",
+                        "synthesis_nyquist.png", "synthesis_robust.png",
+                        "synthesis_sensitivity.png", "synthesis_slew.png"],
         },
     }
 

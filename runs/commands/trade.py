@@ -1,4 +1,8 @@
-"""``satid trade SPEC [--out DIR] [--workers N] [--scheduler tcp://host:port]``: a trade study."""
+"""``satid trade SPEC [--out DIR] [--workers N] [--scheduler tcp://host:port]``: a trade study.
+
+With ``[[requirement]]`` tables in the spec it also prints the sizing answer (the smallest grid
+point meeting every requirement and how many rows support each there, :mod:`runs.trade.sizing`).
+"""
 
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from runs.trade.run import (
     run_trade,
     trade_table,
 )
+from runs.trade.sizing import SIZING_FILE, size, sizing_lines
 from runs.trade.spec import check_grid
 
 __all__ = ["HELP", "TradeProgress", "add_arguments", "execute", "format_trade_summary"]
@@ -128,7 +133,11 @@ def execute(args: argparse.Namespace) -> int:
     for row in result.rows:
         if row.get("status") == "failed":
             print(f"failed point {row['id']}: {row.get('reason', '')}")
-    print(f"\ntrade folder: {args.out}  (table: {args.out / 'trade.csv'}, report: {page})")
+    if spec.requirements:
+        print("\n" + "\n".join(sizing_lines(size(spec, result.rows))))
+    sized = f", sizing: {args.out / SIZING_FILE}" if spec.requirements else ""
+    print(f"\ntrade folder: {args.out}  (table: {args.out / 'trade.csv'}, report: {page}"
+          f"{sized})")
     return 0
 
 

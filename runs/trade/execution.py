@@ -11,6 +11,7 @@ writes its point's run folder there.
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import os
@@ -20,6 +21,7 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from threadpoolctl import threadpool_limits
@@ -30,8 +32,8 @@ from runs.study import StudyConfig
 from runs.trade.spec import apply_values
 from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
-__all__ = ["PointTimeoutError", "check_workers", "dask_executor", "default_workers",
-           "failed_row", "local_executor", "point_row", "run_point"]
+__all__ = ["PointTimeoutError", "check_workers", "control_row", "dask_executor",
+           "default_workers", "failed_row", "local_executor", "point_row", "run_point"]
 
 
 class PointTimeoutError(Exception):
@@ -139,7 +141,8 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
             message = str(err) if plain else f"{type(err).__name__}: {err}"
             row.update(status="failed", reason=" ".join(message.split()))
         else:
-            row.update(status="ok", reason="", **point_row(study, result, summary))
+            row.update(status="ok", reason="", **point_row(study, result, summary),
+                       **control_row(study, Path(task["folder"])))
     row["wall_seconds"] = time.perf_counter() - started
     row["cpu_seconds"] = time.process_time() - cpu
     return row
@@ -185,6 +188,31 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
             row[prefix + "damping_error_percent"] = _percent(mode["identified_damping"],
                                                              mode["truth_damping"])
     return row
+
+
+def control_row(study: StudyConfig, folder: Path) -> dict[str, Any]:
+    """The controller's columns (:data:`runs.trade.table.CONTROL`) from a point's
+    ``controller.json``; empty when the study does not synthesise.
+
+    Examples
+    --------
+    >>> control_row(StudyConfig(), Path("unused"))
+    {}
+    """
+    if not study.control.synthesize:
+        return {}
+    document = json.loads((folder / "controller.json").read_text(encoding="utf-8"))
+    margins, slew = document["margins"], document["validation"]["slew"]
+    wheel = study.spacecraft.wheels[0]
+    settling, gain = slew["settling_s"], margins["gain_margin_db"]
+    return {"certified": document["certified"], "crossover_hz": margins["crossover_hz"],
+            "gain_margin_db": math.inf if gain is None else gain,  # null: no phase crossover
+            "phase_margin_deg": margins["phase_margin_deg"],
+            "overshoot_percent": slew["overshoot_percent"],
+            "settling_s": math.inf if settling is None else settling,  # null: never settled
+            "slew_peak_torque_nm": slew["peak_torque"],
+            "slew_torque_fraction": slew["peak_torque"] / wheel.torque_limit,
+            "slew_momentum_fraction": slew["peak_momentum"] / wheel.momentum_capacity}
 
 
 def _percent(value: float, truth: float) -> float | None:

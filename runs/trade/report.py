@@ -5,6 +5,12 @@ averaged over the seeds of a grid point, with one standard deviation over the se
 bars; failed points are left out (and counted in the table).  One axis: line plots.  Two axes:
 heat maps, each cell labelled with its mean and spread.  More axes: one line plot per axis,
 averaging over all the other axes and the seeds.  Log-scale axes are drawn on log axes.
+
+With ``[[requirement]]`` tables the report sizes the trade (:mod:`runs.trade.sizing`, written
+to ``sizing.json``): a sizing section with the smallest feasible grid point and how many rows
+support each requirement there, a figure of which requirements each grid point meets, and the
+feasible region outlined on every metric's figure (hatched cells of a heat map, a green span
+on a line plot) with the smallest point marked.
 """
 
 from __future__ import annotations
@@ -21,9 +27,11 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from runs.store import atomic_write
 from runs.trade.sensitivity import dispersion_section
+from runs.trade.sizing import Sizing, sizing_lines, write_sizing
 from runs.trade.spec import Axis, TradeSpec, load_spec
 
 __all__ = ["SUMMARY_METRICS", "Metric", "aggregate", "axis_label", "grid_summary",
@@ -33,6 +41,7 @@ DPI = 130
 _FAILED_COLOUR = "#d0d0d0"
 _THRESHOLD_COLOUR = "#c62828"
 _LINE_COLOUR = "#1f5fa8"
+_FEASIBLE_COLOUR = "#2e7d32"
 _WHEEL_LABELS = {
     "momentum_capacity": "wheel momentum capacity [N m s]",
     "spin_inertia": "wheel spin inertia [kg m²]",
@@ -86,6 +95,14 @@ def metrics_for(columns: list[str], rows: list[dict[str, str]] = ()) -> list[Met
         Metric("experiment_seconds", "simulated experiment time [s]"),
         Metric("wheel_speed_fraction", "peak wheel speed / speed limit"),
         Metric("max_applied_torque_nm", "peak applied wheel torque [N m]"),
+        Metric("certified", "fraction of certified controllers", fraction=True),
+        Metric("crossover_hz", "controller crossover [Hz]"),
+        Metric("phase_margin_deg", "phase margin on the identified model [deg]"),
+        Metric("gain_margin_db", "gain margin on the identified model [dB]"),
+        Metric("overshoot_percent", "validation slew overshoot [%]"),
+        Metric("settling_s", "validation slew settling time (2 %) [s]"),
+        Metric("slew_torque_fraction", "validation slew peak torque / torque limit"),
+        Metric("slew_momentum_fraction", "validation slew peak momentum / capacity"),
     ]
     found = [m for m in fixed if m.column in columns]
     for column in columns:
@@ -268,20 +285,96 @@ def write_trade_report(out: str | Path) -> Path:
     spec = load_spec(out / "trade_spec.toml")
     columns, rows = read_table(out / "trade.csv")
     threshold = spec.study.identification.threshold_db
+    sizing = write_sizing(out, spec, rows)
     shown = []
     metrics = metrics_for(columns, rows)
     for metric in metrics if spec.axes else ():
         if not aggregate(rows, spec, metric, ()):
             continue  # no successful point has this metric
-        figure = _metric_figure(rows, spec, metric, threshold)
+        figure = _metric_figure(rows, spec, metric, threshold, sizing)
         name = f"trade_{metric.column}.png"
         _save_png(figure, out / "figures" / name)
         shown.append((metric, f"figures/{name}"))
     dispersed = (dispersion_section(out, spec, rows, metrics, _save_png)
                  if spec.dispersions else "")
+    sized = _sizing_section(out, spec, sizing) if sizing is not None else ""
     page = out / "trade_report.html"
-    atomic_write(page, _render_html(spec, columns, rows, shown, dispersed).encode("utf-8"))
+    atomic_write(page, _render_html(spec, columns, rows, shown, dispersed + sized
+                                    ).encode("utf-8"))
     return page
+
+
+def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
+    """The report's sizing section: the answer, the requirements and the per-point support."""
+    answer = "".join(f"<li>{_e(line.strip())}</li>" for line in sizing_lines(sizing)[1:])
+    header = "".join(f"<th>{_e(h)}</th>" for h in
+                     [*(a.path for a in spec.axes),
+                      *(r.text for r in sizing.requirements), "feasible"])
+    lines = []
+    for point in sizing.points:
+        cells = [f"<td>{_e(_tick(v))}</td>" for _, v in point.values]
+        cells += [f"<td class='{'' if s.met else 'failed'}'>{s.meeting}/{s.rows}"
+                  f"{'' if s.met else f' (needs {s.needed})'}</td>" for s in point.support]
+        mark = " (smallest)" if point is sizing.smallest else ""
+        cells.append(f"<td>{'yes' if point.feasible else 'no'}{mark}</td>")
+        lines.append(f"<tr>{''.join(cells)}</tr>")
+    figure = ""
+    if 1 <= len(spec.axes) <= 2:
+        _save_png(_sizing_figure(spec, sizing), out / "figures" / "trade_sizing.png")
+        figure = ('<img src="figures/trade_sizing.png" alt="requirements met per grid point">'
+                  "<p>Each grid point's rows meeting each requirement (green: every requirement "
+                  "met; the smallest feasible point is boxed).</p>")
+    return (f"<h2>Sizing</h2><p><b>{_e(sizing_lines(sizing)[0])}</b></p><ul>{answer}</ul>"
+            "<p>A requirement is met at a grid point when at least ceil(share x rows) of its "
+            f"{spec.seeds * spec.samples} rows (seeds x samples) meet it; failed rows count "
+            "against. Smallest: the feasible point with the smallest first-axis value, then "
+            "the second's (see sizing.json for every feasible point, the smallest value of "
+            "each axis and the points no other undercuts on every axis). The lower bound is "
+            "the one-sided 95 % Clopper-Pearson bound on the share of campaigns meeting "
+            "the requirement.</p>"
+            f"{figure}<table><tr>{header}</tr>{''.join(lines)}</table>\n")
+
+
+def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
+    """Per grid point, the rows meeting each requirement; feasible points green."""
+    two = len(spec.axes) == 2
+    first = spec.axes[0]
+    second = spec.axes[1] if two else None
+    shape = (len(first.values), len(second.values) if second else 1)
+    feasible = np.zeros(shape)
+    figure = Figure(figsize=(7.5 if two else 6.5, 1.4 + 1.1 * shape[0] if two else 4.5),
+                    layout="constrained")
+    ax = figure.add_subplot()
+    for point in sizing.points:
+        r, c = divmod(point.index, shape[1])
+        feasible[r, c] = 1.0 if point.feasible else 0.0
+    grid = feasible if two else feasible.T
+    ax.imshow(grid, origin="lower", aspect="auto", cmap="RdYlGn", vmin=-0.6, vmax=1.4)
+    for point in sizing.points:
+        r, c = divmod(point.index, shape[1])
+        x, y = (c, r) if two else (r, 0)
+        text = "\n".join(f"{s.requirement.metric}: {s.meeting}/{s.rows}"
+                         f"{'' if s.met else ' ✗'}" for s in point.support)
+        ax.text(x, y, text, ha="center", va="center", fontsize=7)
+        if point is sizing.smallest:
+            ax.add_patch(Rectangle((x - 0.48, y - 0.48), 0.96, 0.96, fill=False, lw=2.5,
+                                   edgecolor="black"))
+    if two:
+        ax.set_xticks(range(shape[1]), [_tick(v) for v in second.values])
+        ax.set_xlabel(axis_label(spec, second))
+        ax.set_yticks(range(shape[0]), [_tick(v) for v in first.values])
+        ax.set_ylabel(axis_label(spec, first))
+    else:
+        ax.set_xticks(range(shape[0]), [_tick(v) for v in first.values])
+        ax.set_xlabel(axis_label(spec, first))
+        ax.set_yticks([])
+    smallest = ("smallest feasible: " + ", ".join(f"{p.rsplit('.', 1)[-1]} = {_tick(v)}"
+                                                 for p, v in sizing.smallest.values)
+                if sizing.smallest is not None else "no feasible grid point")
+    ax.set_title(f"Rows meeting each requirement per grid point (green: all met; ✗: not "
+                 f"met)\n{smallest}", fontsize=10)
+    return figure
+
 
 
 def _save_png(figure: Figure, path: Path) -> None:
@@ -291,10 +384,12 @@ def _save_png(figure: Figure, path: Path) -> None:
 
 
 def _metric_figure(rows: list[dict[str, str]], spec: TradeSpec, metric: Metric,
-                   threshold: float) -> Figure:
+                   threshold: float, sizing: Sizing | None = None) -> Figure:
     if len(spec.axes) == 2:
         figure = Figure(figsize=(7.0, 5.2), layout="constrained")
         _heat_map(figure.add_subplot(), rows, spec, metric, threshold)
+        if sizing is not None:
+            _outline_feasible(figure.axes[0], spec, sizing)
     else:
         count = len(spec.axes)
         figure = Figure(figsize=(5.6 * min(count, 3), 4.2 * math.ceil(count / 3)),
@@ -302,8 +397,38 @@ def _metric_figure(rows: list[dict[str, str]], spec: TradeSpec, metric: Metric,
         for index in range(count):
             ax = figure.add_subplot(math.ceil(count / 3), min(count, 3), index + 1)
             _line(ax, rows, spec, metric, index, threshold)
-    figure.suptitle(f"{metric.label}\n({_spread_note(spec, metric)})")
+            if sizing is not None and count == 1:
+                _shade_feasible(ax, spec, sizing)
+    sized = ("; hatched green: meets every requirement, boxed: the smallest such"
+             if sizing is not None and len(spec.axes) == 2 else "")
+    figure.suptitle(f"{metric.label}\n({_spread_note(spec, metric)}{sized})",
+                    fontsize=11 if sized else None)
     return figure
+
+
+def _outline_feasible(ax: Any, spec: TradeSpec, sizing: Sizing) -> None:
+    """Hatch the feasible cells of a heat map and box the smallest feasible one."""
+    columns = len(spec.axes[1].values)
+    for point in sizing.feasible:
+        r, c = divmod(point.index, columns)
+        ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1.0, 1.0, fill=False, hatch="//",
+                               edgecolor=_FEASIBLE_COLOUR, lw=1.5, alpha=0.9))
+    if sizing.smallest is not None:
+        r, c = divmod(sizing.smallest.index, columns)
+        ax.add_patch(Rectangle((c - 0.46, r - 0.46), 0.92, 0.92, fill=False, lw=3.0,
+                               edgecolor="black"))
+
+
+def _shade_feasible(ax: Any, spec: TradeSpec, sizing: Sizing) -> None:
+    """Shade the feasible values of a one-axis line plot and mark the smallest."""
+    positions, _ = _positions(spec.axes[0])
+    where = dict(zip(spec.axes[0].values, positions, strict=True))
+    for point in sizing.feasible:
+        ax.axvline(where[point.values[0][1]], color=_FEASIBLE_COLOUR, lw=10, alpha=0.15)
+    if sizing.smallest is not None:
+        ax.axvline(where[sizing.smallest.values[0][1]], color=_FEASIBLE_COLOUR, lw=1.5,
+                   ls="--", label="smallest meeting every requirement")
+        ax.legend(loc="best", fontsize=8)
 
 
 def _spread_note(spec: TradeSpec, metric: Metric) -> str:

@@ -21,10 +21,11 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from runs.store import claim, exclusive
+from runs.store import atomic_write, claim, exclusive
 from runs.trade.execution import (
     dask_executor,
     default_workers,
@@ -33,8 +34,8 @@ from runs.trade.execution import (
     run_point,
 )
 from runs.trade.spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
-from runs.trade.table import TradeTable, cell, table_columns
-from spacecraft import linear_model, modes
+from runs.trade.table import TradeTable, cell
+from tomlconfig import dumps_toml
 
 __all__ = [
     "Axis",
@@ -87,14 +88,15 @@ def trade_table(spec: TradeSpec, out: str | Path) -> TradeTable:
     >>> trade_table(spec, "out").columns[:4]
     ['id', 'point', 'seed', 'run.plant']
     """
-    kinds = [m.kind for m in modes(linear_model(spec.study.spacecraft))]
-    paths = [a.path for a in spec.axes] + [d.path for d in spec.dispersions]
-    return TradeTable(Path(out) / TABLE_FILE,
-                      table_columns(paths, kinds, sampled=bool(spec.dispersions)))
+    return TradeTable(Path(out) / TABLE_FILE, spec.columns())
 
 
 def claim_folder(spec: TradeSpec, out: str | Path) -> None:
     """Make ``out`` hold this trade, or check that it already does.
+
+    The requirements are not part of what a folder holds: the same trade with other
+    ``[[requirement]]`` tables takes the folder (its spec file is rewritten with them), so
+    the finished rows are sized again without running anything.
 
     Raises
     ------
@@ -113,7 +115,22 @@ def claim_folder(spec: TradeSpec, out: str | Path) -> None:
     ...
     ValueError: ... holds a different trade spec ...
     """
-    claim(Path(out) / SPEC_FILE, spec.to_toml(), "trade spec")
+    path = Path(out) / SPEC_FILE
+    if path.exists() and _campaigns_text(path) == spec.campaigns_toml():
+        if path.read_text(encoding="utf-8") != spec.to_toml():  # new requirements: re-size
+            atomic_write(path, spec.to_toml().encode("utf-8"))
+        return
+    claim(path, spec.to_toml(), "trade spec")
+
+
+def _campaigns_text(path: Path) -> str | None:
+    """The held spec's text without its requirements (None if it is not a readable spec)."""
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    document.pop("requirement", None)
+    return dumps_toml(document)
 
 
 def run_trade(

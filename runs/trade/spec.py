@@ -55,6 +55,22 @@ limit, so capacity, inertia and speed limit stay consistent.  It is applied afte
 value of the point, so a speed limit set in the same point is the one used; the rotor's
 ``transverse_inertia`` and ``mass`` are left as they are.
 
+Wheel sizing: ``[[requirement]]`` tables say what a grid point must achieve::
+
+    [[requirement]]
+    metric = "certified"         # a trade.csv column (yes/no columns count as 1/0)
+    at_least = 1                 # or at_most = ...: exactly one, the bound inclusive
+    share = 0.9                  # optional: fraction of the point's rows, default 1.0
+
+    [[requirement]]
+    metric = "slew_torque_fraction"
+    at_most = 1.0
+
+A requirement names an outcome column of the trade's ``trade.csv`` (not an identity, axis,
+status or timing column; the controller's columns need ``[control] synthesize = true``).
+Requirements are applied to the finished table (:mod:`runs.trade.sizing`), so changing them and
+running the trade again into its folder re-sizes without running a campaign.
+
 Unknown spec keys and field paths are spec errors (raised by :func:`load_spec`, naming the key or
 path and the closest valid names); so is an axis value that no grid point can take (every point
 holding it is rejected by its study: :func:`check_grid`, run before a trade starts).  A value
@@ -65,6 +81,7 @@ also be a table holding a whole study, which is how the resolved spec that
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import itertools
 import math
@@ -78,12 +95,16 @@ from typing import Any
 import numpy as np
 
 from runs.study import StudyConfig
+from runs.trade.table import TIMING, table_columns
+from spacecraft import linear_model, modes
 from tomlconfig import ConfigError, dumps_toml
 
-__all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "TradePoint", "TradeSpec",
-           "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
+__all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "Requirement", "TradePoint",
+           "TradeSpec", "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
 
-_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion")
+_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion",
+              "requirement")
+_REQUIREMENT_KEYS = ("metric", "at_most", "at_least", "share")
 DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"),
                  "lognormal": ("median", "sigma")}
 """Each distribution's parameters, in order."""
@@ -145,6 +166,54 @@ class Dispersion:
 
 
 @dataclass(frozen=True)
+class Requirement:
+    """What every grid point must achieve: a metric within a bound in a share of its rows.
+
+    A row meets the requirement when its ``metric`` is a number (``yes``/``no`` read as 1/0)
+    with ``value <= bound`` (``at_most``) or ``value >= bound`` (``at_least``); a failed row
+    or an empty cell never meets it.
+
+    Examples
+    --------
+    >>> r = Requirement("slew_torque_fraction", 1.0, at_most=True)
+    >>> r.meets({"status": "ok", "slew_torque_fraction": "0.99"}), r.text
+    (True, 'slew_torque_fraction <= 1 in every row')
+    >>> Requirement("certified", 1.0, at_most=False, share=0.9).meets(
+    ...     {"status": "ok", "certified": "no"})
+    False
+    """
+
+    metric: str
+    bound: float
+    at_most: bool
+    share: float = 1.0
+
+    def meets(self, row: dict[str, str]) -> bool:
+        """Whether one ``trade.csv`` row (strings) meets the requirement."""
+        text = row.get(self.metric, "")
+        if row.get("status") != "ok" or text == "":
+            return False
+        try:
+            value = {"yes": 1.0, "no": 0.0}[text] if text in ("yes", "no") else float(text)
+        except ValueError:
+            return False
+        if math.isnan(value):
+            return False
+        return value <= self.bound if self.at_most else value >= self.bound
+
+    @property
+    def text(self) -> str:
+        """``metric <= bound in every row`` (or ``in 90 % of rows``)."""
+        share = "every row" if self.share == 1.0 else f"{100 * self.share:g} % of rows"
+        return f"{self.metric} {'<=' if self.at_most else '>='} {self.bound:g} in {share}"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[[requirement]]`` table of this requirement."""
+        return {"metric": self.metric, "at_most" if self.at_most else "at_least": self.bound,
+                "share": self.share}
+
+
+@dataclass(frozen=True)
 class TradePoint:
     """One campaign of the trade: a grid point (its axis values) and a seed.
 
@@ -182,6 +251,33 @@ class TradeSpec:
     seed_start: int = 0
     dispersions: tuple[Dispersion, ...] = ()
     samples: int = 1
+    requirements: tuple[Requirement, ...] = ()
+
+    @property
+    def synthesizes(self) -> bool:
+        """Whether the trade's campaigns synthesise controllers (its rows carry their columns)."""
+        return self.study.control.synthesize or any(
+            a.path == "control.synthesize" and any(a.values) for a in self.axes)
+
+    def columns(self) -> list[str]:
+        """The columns of this trade's ``trade.csv`` (:func:`runs.trade.table.table_columns`).
+
+        Examples
+        --------
+        >>> spec = parse_spec({"axis": [{"path": "run.plant", "values": ["spacecraft"]}]})
+        >>> spec.columns()[:4]
+        ['id', 'point', 'seed', 'run.plant']
+        """
+        kinds = [m.kind for m in modes(linear_model(self.study.spacecraft))]
+        paths = [a.path for a in self.axes] + [d.path for d in self.dispersions]
+        return table_columns(paths, kinds, sampled=bool(self.dispersions),
+                             control=self.synthesizes)
+
+    def metric_columns(self) -> list[str]:
+        """The columns a requirement may name: every outcome column of :meth:`columns`."""
+        given = {"id", "point", "sample", "seed", "status", "reason", *TIMING,
+                 *(a.path for a in self.axes), *(d.path for d in self.dispersions)}
+        return [c for c in self.columns() if c not in given]
 
     @property
     def seed_values(self) -> range:
@@ -234,6 +330,8 @@ class TradeSpec:
         if self.dispersions:
             document["samples"] = self.samples
             document["dispersion"] = [d.to_dict() for d in self.dispersions]
+        if self.requirements:
+            document["requirement"] = [r.to_dict() for r in self.requirements]
         if not self.axes:
             del document["axis"]
         return document
@@ -241,6 +339,18 @@ class TradeSpec:
     def to_toml(self) -> str:
         """The resolved spec as TOML text; :func:`parse_spec` of it gives an equal spec."""
         return dumps_toml(self.to_dict())
+
+    def campaigns_toml(self) -> str:
+        """The resolved spec without its requirements: what decides the campaigns and rows.
+
+        Examples
+        --------
+        >>> spec = parse_spec({"axis": [{"path": "identification.na", "values": [4]}],
+        ...     "requirement": [{"metric": "iterations", "at_most": 3}]})
+        >>> "requirement" in spec.to_toml(), "requirement" in spec.campaigns_toml()
+        (True, False)
+        """
+        return dumps_toml({k: v for k, v in self.to_dict().items() if k != "requirement"})
 
 
 def load_spec(path: str | Path) -> TradeSpec:
@@ -313,7 +423,39 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
     samples = _whole(mapping.get("samples", 1), "samples", 1)
     if "samples" in mapping and not dispersions:
         raise ConfigError("samples", "needs [[dispersion]] tables to draw from")
-    return TradeSpec(study, axes, seeds, seed_start, dispersions, samples)
+    spec = TradeSpec(study, axes, seeds, seed_start, dispersions, samples)
+    if "requirement" not in mapping:
+        return spec
+    raw = mapping["requirement"]
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError("requirement", "must be one or more [[requirement]] tables with "
+                                         "metric and at_most or at_least")
+    allowed = spec.metric_columns()
+    return dataclasses.replace(spec, requirements=tuple(
+        _requirement(table, f"requirement[{i}]", allowed) for i, table in enumerate(raw)))
+
+
+def _requirement(raw: Any, where: str, allowed: Sequence[str]) -> Requirement:
+    """One ``[[requirement]]`` table, its metric one of the trade's outcome columns."""
+    table = _table(raw, where)
+    _check_keys(table, _REQUIREMENT_KEYS, where)
+    metric = table.get("metric")
+    if metric not in allowed:
+        close = difflib.get_close_matches(str(metric), allowed, n=3, cutoff=0.5)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        synthesis = "" if "certified" in allowed else (
+            "; the controller's columns need [control] synthesize = true")
+        raise ConfigError(f"{where}.metric", f"must be a trade.csv column of this trade, got "
+                          f"{metric!r} ({hint}allowed: {', '.join(allowed)}{synthesis})")
+    if ("at_most" in table) == ("at_least" in table):
+        raise ConfigError(where, "must give exactly one of at_most or at_least")
+    key = "at_most" if "at_most" in table else "at_least"
+    bound = float(_number(table[key], f"{where}.{key}"))
+    share = table.get("share", 1.0)
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
+        raise ConfigError(f"{where}.share", f"must be a fraction of rows in (0, 1], got "
+                                            f"{share!r}")
+    return Requirement(metric, bound, key == "at_most", float(share))
 
 
 def _dispersions(mapping: dict[str, Any], study: StudyConfig) -> tuple[Dispersion, ...]:

@@ -7,7 +7,8 @@ drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
 ``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no), actuator use on the excited x
 wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
-``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), then per truth mode
+``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), with ``[control] synthesize``
+the controller's figures (:data:`CONTROL`), then per truth mode
 (``pole1``, ``zero1``, ... in order of the truth's modes of each kind) its truth and identified
 frequency [Hz] and damping ratio and their errors in percent of the truth, and the timing
 columns ``wall_seconds`` and ``cpu_seconds`` (CPU time of the worker process over the point; a
@@ -29,7 +30,8 @@ from typing import Any
 
 from runs.store import atomic_write
 
-__all__ = ["FINISHED", "TIMING", "TradeTable", "cell", "mode_columns", "table_columns"]
+__all__ = ["CONTROL", "FINISHED", "TIMING", "TradeTable", "cell", "mode_columns",
+           "table_columns"]
 
 FINISHED = ("ok", "failed")
 """Statuses of a finished point (its row is kept and the point not run again)."""
@@ -40,6 +42,15 @@ TIMING = ("wall_seconds", "cpu_seconds")
 _OUTCOME = ("iterations", "experiment_seconds", "max_weighted_uncertainty_db",
             "reached_threshold", "max_wheel_speed_rad_s", "wheel_speed_fraction",
             "max_applied_torque_nm", "torque_fraction")
+CONTROL = ("certified", "crossover_hz", "gain_margin_db", "phase_margin_deg",
+           "overshoot_percent", "settling_s", "slew_peak_torque_nm", "slew_torque_fraction",
+           "slew_momentum_fraction")
+"""The controller's columns of a trade that synthesises (``[control] synthesize = true``):
+``certified`` (yes/no: the design on the identified model and the validation slew on the truth
+met every requirement), the design's ``crossover_hz``, ``gain_margin_db`` and
+``phase_margin_deg`` on the identified model, and the validation slew's ``overshoot_percent``,
+``settling_s`` (2 %), peak torque command [N m] and its fractions of the wheel's torque limit
+and of its momentum capacity (peak momentum change)."""
 _MODE_FIELDS = ("truth_hz", "hz", "error_percent", "truth_damping", "damping",
                 "damping_error_percent")
 
@@ -56,8 +67,9 @@ def mode_columns(kind: str, rank: int) -> list[str]:
 
 
 def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str],
-                  sampled: bool = False) -> list[str]:
-    """All columns of a trade table, given the axis paths and the truth modes' kinds in order.
+                  sampled: bool = False, control: bool = False) -> list[str]:
+    """All columns of a trade table, given the axis paths and the truth modes' kinds in order
+    (``control``: the trade synthesises controllers, :data:`CONTROL`).
 
     Examples
     --------
@@ -73,8 +85,9 @@ def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str],
         counts[kind] = counts.get(kind, 0) + 1
         modes += mode_columns(kind, counts[kind])
     sample = ["sample"] if sampled else []
-    return ["id", "point", *sample, "seed", *axis_paths, "status", "reason", *_OUTCOME, *modes,
-            *TIMING]
+    synthesis = list(CONTROL) if control else []
+    return ["id", "point", *sample, "seed", *axis_paths, "status", "reason", *_OUTCOME,
+            *synthesis, *modes, *TIMING]
 
 
 def cell(value: Any) -> str:
