@@ -358,7 +358,10 @@ class _Design:
         # negative feedback on a double integrator: s^2 P and C have the same sign
         self.sign = -1.0 if plant[0].real > 0 else 1.0
         self.mode = flexible_mode(model)
-        self.flex_band = self.mode.band(requirements.flex_band) if self.mode else None
+        self.flex_band = None
+        if self.mode is not None:  # a mode near Nyquist: its band ends at the grid's top
+            low, high = self.mode.band(requirements.flex_band)
+            self.flex_band = (min(low, self.f[-1]), min(high, self.f[-1]))
         tf = model.to_control()[0]
         self.plant_num = np.atleast_1d(np.squeeze(tf.num[0][0]))
         self.plant_den = np.atleast_1d(np.squeeze(tf.den[0][0]))

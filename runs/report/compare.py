@@ -16,7 +16,8 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from runs.report import figures
+from runs.report import style
+from runs.report.bode import polar_sigmas
 from runs.report.page import (
     _CSS,
     RunContents,
@@ -60,28 +61,28 @@ def bode_overlay_figure(runs: Sequence[RunContents], names: Sequence[str]) -> Fi
     fig = Figure(figsize=(8.0, 7.0), layout="constrained")
     ax_mag, ax_phase = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
     for ax in (ax_mag, ax_phase):
-        figures._shade_band(ax, runs[0].band_hz, label=ax is ax_mag)
+        style.shade_band(ax, runs[0].band_hz, label=ax is ax_mag)
         ax.grid(True, which="both", alpha=0.3)
     bottoms = []
     for run, name, colour in zip(runs, names, _colours(len(runs)), strict=True):
-        G, sigma_r, sigma_t = figures.polar_sigmas(run.model, f)
+        G, sigma_r, sigma_t = polar_sigmas(run.model, f)
         magnitude = np.abs(G)
-        upper = figures._db(magnitude + figures.CONFIDENCE_Z * sigma_r)
-        lower = figures._db(np.maximum(magnitude - figures.CONFIDENCE_Z * sigma_r, 1e-300))
-        ax_mag.fill_between(f, np.maximum(lower, figures._db(magnitude) - 60.0), upper,
+        upper = style.db(magnitude + style.CONFIDENCE_Z * sigma_r)
+        lower = style.db(np.maximum(magnitude - style.CONFIDENCE_Z * sigma_r, 1e-300))
+        ax_mag.fill_between(f, np.maximum(lower, style.db(magnitude) - 60.0), upper,
                             color=colour, alpha=0.2, lw=0)
-        ax_mag.semilogx(f, figures._db(magnitude), color=colour, lw=1.5, label=name)
+        ax_mag.semilogx(f, style.db(magnitude), color=colour, lw=1.5, label=name)
         phase = np.degrees(np.unwrap(np.angle(G)))
-        half = np.degrees(np.minimum(figures.CONFIDENCE_Z * sigma_t / magnitude, np.pi))
+        half = np.degrees(np.minimum(style.CONFIDENCE_Z * sigma_t / magnitude, np.pi))
         ax_phase.fill_between(f, phase - half, phase + half, color=colour, alpha=0.2, lw=0)
         ax_phase.semilogx(f, phase, color=colour, lw=1.5)
-        bottoms.append(float(np.nanmin(figures._db(magnitude))))
+        bottoms.append(float(np.nanmin(style.db(magnitude))))
     ax_mag.set_ylim(bottom=min(bottoms) - 10.0)
     ax_mag.set_xlim(f[0], f[-1])
     signals = runs[0].signals.mathtext_safe()
     ax_mag.set_ylabel(f"magnitude [dB re 1 {signals.response_unit}]")
     ax_phase.set_ylabel("phase [deg]")
-    figures._frequency_ticks(ax_phase)
+    style.frequency_ticks(ax_phase)
     ax_phase.set_xlabel("frequency [Hz]")
     ax_mag.legend(fontsize=8, loc="lower left", title="run (shaded: 95 % confidence)",
                   title_fontsize=8)
@@ -98,17 +99,17 @@ def uncertainty_overlay_figure(runs: Sequence[RunContents], names: Sequence[str]
     """
     fig = Figure(figsize=(8.0, 4.8), layout="constrained")
     ax = fig.subplots()
-    figures._shade_band(ax, runs[0].band_hz)
+    style.shade_band(ax, runs[0].band_hz)
     for run, name, colour in zip(runs, names, _colours(len(runs)), strict=True):
         last = run.iterations[-1]
-        ax.semilogx(figures._floats(last["f_hz"]), figures._floats(last["weighted_db"]),
+        ax.semilogx(style.floats(last["f_hz"]), style.floats(last["weighted_db"]),
                     color=colour, lw=1.5, label=f"{name}: {last['max_weighted_db']:.1f} dB")
         ax.axhline(run.threshold_db, color=colour, ls="--", lw=0.9)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("weighted relative uncertainty [dB]")
     ax.set_title("Final weighted uncertainty (dashed: each run's threshold)", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    figures._frequency_ticks(ax)
+    style.frequency_ticks(ax)
     ax.legend(fontsize=8, loc="best")
     return fig
 

@@ -16,13 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from runs.report.figures import (
-    THRESHOLD,
-    _floats,
-    _frequency_ticks,
-    _shade_band,
-    iteration_colours,
-)
+from runs.report.style import THRESHOLD, floats, frequency_ticks, iteration_colours, shade_band
 
 __all__ = ["designed_pairs", "prediction_figure"]
 
@@ -76,14 +70,14 @@ def prediction_figure(
         raise ValueError("no iteration holds a predicted uncertainty (design = 'optimal')")
     fig = Figure(figsize=(8.0, 7.0), layout="constrained")
     top, bottom = fig.subplots(2, 1, height_ratios=(3, 2))
-    _shade_band(top, band_hz)
+    shade_band(top, band_hz)
     colours = iteration_colours(len(pairs))
     in_band, maxima = [], []
     for (before, after), colour in zip(pairs, colours, strict=True):
-        f = _floats(after["f_hz"])
+        f = floats(after["f_hz"])
         inside = (f >= band_hz[0]) & (f <= band_hz[1])
-        predicted = _floats(before["predicted_weighted_db"])
-        achieved = _floats(after["weighted_db"])
+        predicted = floats(before["predicted_weighted_db"])
+        achieved = floats(after["weighted_db"])
         label = f"experiment {after['index']}"
         top.semilogx(f, predicted, color=colour, ls="--", lw=1.3)
         top.semilogx(f, achieved, color=colour, lw=1.6, label=label)
@@ -97,7 +91,7 @@ def prediction_figure(
     top.set_ylim(min(threshold_db, float(np.min(values))) - 10.0,
                  max(threshold_db, float(np.max(values))) + 5.0)
     top.set_xlim(f[0], f[-1])
-    _frequency_ticks(top)
+    frequency_ticks(top)
     top.set_xlabel("frequency [Hz]")
     top.set_ylabel("weighted relative uncertainty [dB]")
     top.set_title("Designed experiments: predicted (dashed) and achieved (solid) uncertainty")

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
@@ -336,28 +337,32 @@ def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
 
 
 def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
-    """Per grid point, the rows meeting each requirement; feasible points green."""
+    """Per grid point, which requirements its rows miss; feasible points green."""
     two = len(spec.axes) == 2
     first = spec.axes[0]
     second = spec.axes[1] if two else None
     shape = (len(first.values), len(second.values) if second else 1)
-    feasible = np.zeros(shape)
-    figure = Figure(figsize=(7.5 if two else 6.5, 1.4 + 1.1 * shape[0] if two else 4.5),
+    width = max(7.5, 1.9 * shape[1] + 2.0 if two else 1.9 * shape[0] + 1.0)
+    figure = Figure(figsize=(width, 1.6 + 0.9 * shape[0] if two else 3.2),
                     layout="constrained")
     ax = figure.add_subplot()
+    feasible = np.zeros(shape)
     for point in sizing.points:
-        r, c = divmod(point.index, shape[1])
-        feasible[r, c] = 1.0 if point.feasible else 0.0
-    grid = feasible if two else feasible.T
-    ax.imshow(grid, origin="lower", aspect="auto", cmap="RdYlGn", vmin=-0.6, vmax=1.4)
+        feasible[divmod(point.index, shape[1])] = 1.0 if point.feasible else 0.0
+    colours = ListedColormap(["#f3d6d6", "#c8e6c9"])
+    ax.imshow(feasible if two else feasible.T, origin="lower", aspect="auto", cmap=colours,
+              vmin=0.0, vmax=1.0)
     for point in sizing.points:
         r, c = divmod(point.index, shape[1])
         x, y = (c, r) if two else (r, 0)
-        text = "\n".join(f"{s.requirement.metric}: {s.meeting}/{s.rows}"
-                         f"{'' if s.met else ' ✗'}" for s in point.support)
-        ax.text(x, y, text, ha="center", va="center", fontsize=7)
+        missed = [s for s in point.support if not s.met]
+        text = (f"all met\neach by {min(s.meeting for s in point.support)}/{point.support[0].rows}"
+                " rows or more" if not missed else
+                "\n".join(f"{s.requirement.metric} {s.meeting}/{s.rows}" for s in missed))
+        ax.text(x, y, text, ha="center", va="center", fontsize=7.5,
+                color=_FEASIBLE_COLOUR if not missed else "#8b1a1a")
         if point is sizing.smallest:
-            ax.add_patch(Rectangle((x - 0.48, y - 0.48), 0.96, 0.96, fill=False, lw=2.5,
+            ax.add_patch(Rectangle((x - 0.47, y - 0.47), 0.94, 0.94, fill=False, lw=2.5,
                                    edgecolor="black"))
     if two:
         ax.set_xticks(range(shape[1]), [_tick(v) for v in second.values])
@@ -368,13 +373,12 @@ def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
         ax.set_xticks(range(shape[0]), [_tick(v) for v in first.values])
         ax.set_xlabel(axis_label(spec, first))
         ax.set_yticks([])
-    smallest = ("smallest feasible: " + ", ".join(f"{p.rsplit('.', 1)[-1]} = {_tick(v)}"
-                                                 for p, v in sizing.smallest.values)
-                if sizing.smallest is not None else "no feasible grid point")
-    ax.set_title(f"Rows meeting each requirement per grid point (green: all met; ✗: not "
-                 f"met)\n{smallest}", fontsize=10)
+    smallest = ("smallest feasible (boxed): " + ", ".join(
+        f"{p.rsplit('.', 1)[-1]} = {_tick(v)}" for p, v in sizing.smallest.values)
+        if sizing.smallest is not None else "no feasible grid point")
+    ax.set_title("Sizing: green meets every requirement, red lists those missed (rows "
+                 f"meeting / rows)\n{smallest}", fontsize=10)
     return figure
-
 
 
 def _save_png(figure: Figure, path: Path) -> None:
@@ -399,9 +403,9 @@ def _metric_figure(rows: list[dict[str, str]], spec: TradeSpec, metric: Metric,
             _line(ax, rows, spec, metric, index, threshold)
             if sizing is not None and count == 1:
                 _shade_feasible(ax, spec, sizing)
-    sized = ("; hatched green: meets every requirement, boxed: the smallest such"
+    sized = ("\nhatched green: meets every requirement; boxed: the smallest such"
              if sizing is not None and len(spec.axes) == 2 else "")
-    figure.suptitle(f"{metric.label}\n({_spread_note(spec, metric)}{sized})",
+    figure.suptitle(f"{metric.label}\n({_spread_note(spec, metric)}){sized}",
                     fontsize=11 if sized else None)
     return figure
 

@@ -17,11 +17,11 @@ already measured.
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Callable, Mapping
 from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
