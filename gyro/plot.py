@@ -73,7 +73,7 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
     to_deg_h = 180.0 / math.pi * 3600.0
     curves = np.asarray(adev, dtype=float).reshape(len(taus), -1) * to_deg_h
     spread = np.minimum(allan_relative_error(taus, record_length), 0.99)
-    figure, axes = plt.subplots(figsize=(8, 5.5), dpi=110)
+    figure, axes = plt.subplots(figsize=(11, 5.5), dpi=110, layout="constrained")
     for index in range(curves.shape[1]):
         line, = axes.loglog(taus, curves[:, index], lw=1.6, label=f"{_AXES[index]} axis")
         axes.fill_between(taus, curves[:, index] * (1 - spread), curves[:, index] * (1 + spread),
@@ -92,8 +92,7 @@ def plot_allan(path: str | Path, taus: np.ndarray, adev: np.ndarray,
                           hatch="//", lw=0, zorder=0)
     axes.grid(True, which="both", alpha=0.3)
     axes.set_title(title or "Gyro Allan deviation (band: 68 % from the number of clusters)")
-    axes.legend(loc="upper right", fontsize=8)
-    figure.tight_layout()
+    figure.legend(loc="outside right upper", fontsize=8)  # beside: it hides no long-tau data
     target = Path(path)
     figure.savefig(target)
     plt.close(figure)

@@ -282,7 +282,8 @@ def _compare_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str
                                                        signals=run.signals),
              "Time domain: the measured output of the last experiments (at most three) "
              "against the final model's simulated output and its 10-step-ahead prediction, "
-             "with their fits 100 (1 - |y - y_hat| / |y - mean y|).")]
+             "with their fits 100 (1 - |y - y_hat| / |y - mean y|); below each, the residual "
+             "y - y_hat of both on its own scale (for a good model, the sensor noise).")]
 
 
 def _bode_caption(run: RunContents, measured: EtfeResult | None) -> str:

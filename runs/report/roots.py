@@ -63,7 +63,7 @@ def poles_figure(model: Any, band_hz: Sequence[float]) -> Figure:
     upper half plane whose angle ``2 pi f dt`` lies in the band of interest and whose radius
     exceeds 0.8 (the lightly damped modes, near the unit circle); a region smaller than its
     marker is hidden under it (its size is in the modes table).  The green arc marks the band
-    of interest on the unit circle.
+    of interest on the unit circle; the legend sits below the axes, where it hides nothing.
 
     Examples
     --------
@@ -72,7 +72,7 @@ def poles_figure(model: Any, band_hz: Sequence[float]) -> Figure:
     >>> [ax.get_xlabel() for ax in poles_figure(m, (0.2, 3.0)).axes]
     ['Re z', 'Re z']
     """
-    fig = Figure(figsize=(10.0, 5.0), layout="constrained")
+    fig = Figure(figsize=(10.0, 5.4), layout="constrained")
     axes = fig.subplots(1, 2)
     circle = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 400))
     arc = np.exp(1j * 2.0 * np.pi * np.geomspace(band_hz[0], band_hz[1], 200) * model.dt)
@@ -89,8 +89,7 @@ def poles_figure(model: Any, band_hz: Sequence[float]) -> Figure:
             region = _ellipse(root, cov)
             for ax in axes:
                 ax.fill(region.real, region.imag, color=colour, alpha=0.3, lw=0.8,
-                        label="95 % regions" if (ax is axes[0] and k == 0
-                                                 and kind == "pole") else None)
+                        label=f"{kind} 95 % regions" if ax is axes[0] and k == 0 else None)
                 ax.plot(root.real, root.imag, marker=marker, color=colour, ms=7,
                         mfc="none" if marker == "o" else colour, ls="none",
                         label=f"{kind}s" if ax is axes[0] and k == 0 else None)
@@ -100,7 +99,8 @@ def poles_figure(model: Any, band_hz: Sequence[float]) -> Figure:
     axes[0].set_xlim(-1.1, 1.1)
     axes[0].set_ylim(-1.1, 1.1)
     axes[0].set_title("plant poles and zeros in z", fontsize=10)
-    axes[0].legend(fontsize=8, loc="lower left")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=4,
+               fontsize=8)  # outside: inside the disc it would hide a root's region
     if inside:
         points = np.concatenate(inside)
         half = 0.5 * max(float(np.ptp(points.real)), float(np.ptp(points.imag))) + 0.02

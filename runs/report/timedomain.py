@@ -36,47 +36,77 @@ def compare_figure(model: Any, experiments: Sequence[Experiment], labels: Sequen
                    most: int = 3) -> Figure:
     """Measured output against the model's simulated and ``horizon``-step predicted output.
 
-    One panel per experiment (the last ``most`` of them), as MATLAB ``compare`` draws it:
-    measured (black), simulated ``G u`` (blue) and the ``horizon``-step-ahead prediction
-    (orange, dashed), each with its fit ``100 (1 - |y - y_hat| / |y - mean y|)`` [%] in the
-    legend.  Predictions use the model's own predictor (:meth:`predict`), conditioned on each
-    experiment's first samples.  Outputs are in the output's unit with an SI prefix.
+    Two panels per experiment (the last ``most`` of them), as MATLAB ``compare`` draws it:
+    above, measured (wide grey under the others), simulated ``G u`` (blue) and the
+    ``horizon``-step-ahead prediction (orange, dashed), each with its fit
+    ``100 (1 - |y - y_hat| / |y - mean y|)`` [%] in the legend; below, what the model misses,
+    ``y - y_hat`` of both, on its own scale (a good model's curves coincide above, so the
+    residual is where they differ).  Predictions use the model's own predictor
+    (:meth:`predict`), conditioned on each experiment's first samples.  The output is named
+    and in its unit with an SI prefix chosen from the data.
 
     Examples
     --------
     >>> from identification.model import ArmaxModel
     >>> m = ArmaxModel.from_polynomials([1.0, -0.9], [0.0, 0.1], [1.0], dt=0.05)
-    >>> u = np.random.default_rng(0).standard_normal(400)
-    >>> e = Experiment(u, m.simulate(u), dt=0.05)
-    >>> fig = compare_figure(m, [e], ["1: white"], signals=Signals(output_unit="rad"))
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(400)
+    >>> e = Experiment(u, m.simulate(u) + 1e-3 * rng.standard_normal(400), dt=0.05)
+    >>> fig = compare_figure(m, [e], ["1: white"], signals=Signals("torque", "N m", "angle",
+    ...                                                            "rad"))
     >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    ['measured', 'simulated, fit 100.0 %', '10-step predicted, fit 100.0 %']
+    ['measured', 'simulated, fit 99.5 %', '10-step predicted, fit 99.5 %']
+    >>> fig.axes[0].get_ylabel(), fig.axes[1].get_ylabel()
+    ('angle [mrad]', 'measured - model\\n[mrad]')
     """
     shown = list(zip(experiments, labels, strict=True))[-most:]
     signals = signals.mathtext_safe()
     peak = max(float(np.max(np.abs(e.y))) for e, _ in shown)
     scale, unit = scaled_unit(peak, signals.unit("output"))
-    fig = Figure(figsize=(9.0, 2.4 * len(shown) + 1.0), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(len(shown), 1))
-    for ax, (experiment, label) in zip(axes, shown, strict=True):
+    fig = Figure(figsize=(9.0, 3.6 * len(shown) + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(2 * len(shown), 1, height_ratios=[2.2, 1.2] * len(shown)))
+    for k, (experiment, label) in enumerate(shown):
+        ax, below = axes[2 * k], axes[2 * k + 1]
         simulated = model.predict(experiment, math.inf)
         predicted = model.predict(experiment, horizon)
-        ax.plot(experiment.t, scale * experiment.y, color=TRUTH, lw=1.0, label="measured")
-        ax.plot(experiment.t, scale * simulated, color=MODEL, lw=1.0,
+        ax.plot(experiment.t, scale * experiment.y, color="0.55", lw=2.6, label="measured")
+        ax.plot(experiment.t, scale * simulated, color=MODEL, lw=0.9,
                 label=f"simulated, fit {_fit_percent(experiment.y, simulated):.1f} %")
-        ax.plot(experiment.t, scale * predicted, color=ETFE, lw=1.0, ls="--",
+        ax.plot(experiment.t, scale * predicted, color=ETFE, lw=0.9, ls="--",
                 label=f"{horizon}-step predicted, fit "
                       f"{_fit_percent(experiment.y, predicted):.1f} %")
-        ax.set_xlim(0.0, experiment.duration)
         low, high = ax.get_ylim()
         ax.set_ylim(low, high + 0.3 * (high - low))  # headroom for the legend
-        ax.set_ylabel(f"[{unit}]")
+        ax.set_ylabel(f"{signals.output_name} [{unit}]")
         ax.set_title(f"experiment {label}", fontsize=9, loc="left")
-        ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right", ncol=3, framealpha=0.9)
+        _draw_misses(below, experiment, simulated, predicted, horizon, signals)
+        for each in (ax, below):
+            each.set_xlim(0.0, experiment.duration)
+            each.grid(True, alpha=0.3)
+        ax.tick_params(labelbottom=False)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"Measured and model {signals.described('output')}", fontsize=11)
+    fig.suptitle(f"Measured and model {signals.output_name}, and what the model misses",
+                 fontsize=11)
     return fig
+
+
+def _draw_misses(ax: Any, experiment: Experiment, simulated: np.ndarray,
+                 predicted: np.ndarray, horizon: int, signals: Signals) -> None:
+    """``y - y_hat`` of the simulation and the prediction, with their RMS."""
+    misses = experiment.y - simulated, experiment.y - predicted
+    peak = max(float(np.nanmax(np.abs(m))) for m in misses)
+    scale, unit = scaled_unit(peak, signals.unit("output"))
+    for miss, colour, style, what in ((misses[0], MODEL, "-", "simulation"),
+                                      (misses[1], ETFE, "--", f"{horizon}-step prediction")):
+        rms = float(np.sqrt(np.nanmean(miss ** 2)))
+        ax.plot(experiment.t, scale * miss, color=colour, lw=0.8, ls=style,
+                label=f"{what}: RMS {scale * rms:.3g} {unit}")
+    ax.axhline(0.0, color="0.3", lw=0.6)
+    low, high = ax.get_ylim()
+    ax.set_ylim(low, high + 0.45 * (high - low))
+    ax.set_ylabel(f"measured - model\n[{unit}]", fontsize=9)
+    ax.legend(fontsize=7.5, loc="upper right", ncol=2, framealpha=0.9)
 
 
 def residuals_figure(tests: Mapping[str, Any], dt: float) -> Figure:

@@ -19,11 +19,15 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from runs.trade.spec import TradeSpec
 
-__all__ = ["dispersion_section", "rank_correlations"]
+__all__ = ["CONSTANT", "dispersion_section", "rank_correlations"]
+
+CONSTANT = 1e-4
+"""An outcome whose values all lie within this fraction of their median is drawn as one value."""
 
 
 def _values(rows: list[dict[str, str]], column: str) -> np.ndarray:
@@ -147,12 +151,23 @@ def _outcome_figure(ok: list[dict[str, str]], metrics: list) -> Figure:
             ax.set_ylabel("share of campaigns")
             ax.set_title(f"{metric.label}: {share:.0%}", fontsize=9)
             continue
-        ax.hist(values, bins=max(5, min(30, len(values) // 3)), color="#1f5fa8", alpha=0.8)
         low, median, high = np.percentile(values, [5, 50, 95])
-        ax.axvline(median, color="black", lw=1.2)
-        ax.axvspan(low, high, color="#1f5fa8", alpha=0.08)
         ax.set_xlabel(metric.label, fontsize=9)
         ax.set_ylabel("campaigns")
+        if np.ptp(values) <= CONSTANT * max(abs(median), np.finfo(float).tiny):
+            # one value (a design limit, a fixed duration): a histogram of rounding noise
+            # would only draw its tick offset over the label
+            ax.bar([0], [len(values)], width=0.5, color="#1f5fa8", alpha=0.8)
+            ax.set_xticks([0], [f"{median:.4g}"])
+            ax.set_xlim(-1, 1)
+            same = "equal" if np.ptp(values) == 0 else f"within {100 * CONSTANT:g} % of"
+            ax.set_title(f"all {len(values)} {same} {median:.4g}", fontsize=9)
+            continue
+        ax.hist(values, bins=max(5, min(30, len(values) // 3)), color="#1f5fa8", alpha=0.8)
+        ax.axvline(median, color="black", lw=1.2)
+        ax.axvspan(low, high, color="#1f5fa8", alpha=0.08)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.ticklabel_format(axis="x", useOffset=False)  # no offset text over the label
         ax.set_title(f"median {median:.3g}, 5-95 % {low:.3g} .. {high:.3g}", fontsize=9)
     return figure
 
