@@ -19,6 +19,7 @@ from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
 from identification.residuals import ResidualTests
+from runs.console import verdict
 from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import (
@@ -27,16 +28,18 @@ from runs.experimenters.testbed import (
     testbed_truth_response,
 )
 from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.plausibility import plausibility_warnings
 from runs.progress import Watched
+from runs.provenance import process_seconds, provenance
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
 from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
-__all__ = ["match_modes", "nominal_response", "residual_verdicts", "run_study", "signals",
-           "simulated_experimenter", "summarise", "synthesis_warnings", "truth_document",
-           "zero_speed_warnings"]
+__all__ = ["finish_summary", "match_modes", "nominal_response", "residual_verdicts", "run_study",
+           "signals", "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
+           "truth_document", "zero_speed_warnings"]
 
 
 def run_study(
@@ -112,10 +115,12 @@ def run_study(
             certify = certifier(study.requirements())
         if study.control.synthesize:
             validator = CampaignValidator(study, certify)
+        previous = None if discard_from is not None else _optional_summary(folder)
+        recorded = folder.experiments()
         result = run_campaign(
             experimenter,
             study.campaign_settings(),
-            recorded=folder.experiments(),
+            recorded=recorded,
             on_experiment=_saver(folder, experimenter),
             on_iteration=folder.save_iteration,
             log=log,
@@ -127,16 +132,69 @@ def run_study(
         folder.save_model(result.model)
         if reference is not None:
             folder.write_json("truth.json", reference)
-        summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
+        compute = time.perf_counter() - started
+        summary = summarise(result, reference, wall_seconds=compute)
         summary["signals"] = signals(study)
-        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
+        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result),
+                               *plausibility_warnings(study)]
         if validator is not None and validator.validation is not None:
             summary["warnings"] += [f"truth validation: {line}"
                                     for line in validator.validation.disagreements]
-        folder.write_json("summary.json", summary)
-        if report:
-            write_report(folder.path)
+        summary.update(timing(compute, previous, resumed=bool(recorded)))
+        summary["verdict"] = verdict(summary)
+        summary["provenance"] = provenance()
+        finish_summary(folder, summary, report)
     return result, summary
+
+
+def finish_summary(folder: RunFolder, summary: dict[str, Any], report: bool) -> None:
+    """Write ``summary.json``, the report when asked, then ``process_seconds`` into the summary.
+
+    ``summary.json`` is complete before the report is drawn (the report reads it) and is
+    written again, atomically, with the process's time including the report.
+    """
+    folder.write_json("summary.json", summary)
+    if report:
+        write_report(folder.path)
+    summary["process_seconds"] = process_seconds()
+    folder.write_json("summary.json", summary)
+
+
+def timing(compute_seconds: float, previous: dict[str, Any] | None, resumed: bool
+           ) -> dict[str, float | None]:
+    """The wall-time keys of ``summary.json`` (all in seconds).
+
+    ``wall_seconds``
+        Computing the campaign: from claiming the run folder to the summary, without the
+        interpreter's start-up, imports and the report.  A rerun into a folder whose campaign
+        had finished (it only replays) keeps the time of the run that finished it.
+    ``resume_wall_seconds``
+        The same span of this process when it resumed or replayed a folder that held
+        experiments, else ``None``.
+    ``process_seconds``
+        The whole process up to the end of the report (start-up and imports included); set by
+        :func:`finish_summary`, ``None`` until then.
+
+    Examples
+    --------
+    >>> timing(12.0, None, resumed=False)
+    {'wall_seconds': 12.0, 'resume_wall_seconds': None, 'process_seconds': None}
+    >>> timing(0.2, {"wall_seconds": 12.0}, resumed=True)
+    {'wall_seconds': 12.0, 'resume_wall_seconds': 0.2, 'process_seconds': None}
+    """
+    first = (previous or {}).get("wall_seconds")
+    kept = first if resumed and isinstance(first, int | float) else compute_seconds
+    return {"wall_seconds": float(kept),
+            "resume_wall_seconds": compute_seconds if resumed else None, "process_seconds": None}
+
+
+def _optional_summary(folder: RunFolder) -> dict[str, Any] | None:
+    """The folder's ``summary.json`` (of a campaign that finished before), if it can be read."""
+    try:
+        found = folder.read_json("summary.json")
+    except (OSError, ValueError):
+        return None
+    return found if isinstance(found, dict) else None
 
 
 def _saver(folder: RunFolder, experimenter: Experimenter

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["mode_table", "sd", "truth_table", "verdict_lines"]
+__all__ = ["mode_table", "sd", "truth_table", "verdict", "verdict_lines"]
 
 
 def sd(value: float | None) -> str:
@@ -40,6 +40,57 @@ def _pass(passed: bool) -> str:
     return "PASS" if passed else "FAIL"
 
 
+def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any]:
+    """The overall verdict of a campaign or identification: ``ACCEPT`` or ``CHECK`` and why.
+
+    The ``verdict`` entry of ``summary.json`` and the ``verdict`` line of the console are this.
+
+    Parameters
+    ----------
+    summary : mapping
+        A ``summary.json`` document: its ``reached_threshold``, ``stop_reason``,
+        ``residual_tests``, ``fit_percent`` and ``certification`` are read (each optional).
+    threshold : bool
+        Whether reaching the uncertainty threshold is part of the verdict (not for
+        ``satid identify``, which runs no campaign).
+
+    Returns
+    -------
+    dict
+        ``status`` (``"ACCEPT"`` or ``"CHECK"``) and ``reasons``: for ``CHECK`` every problem
+        found, for ``ACCEPT`` every check that passed.
+
+    Examples
+    --------
+    >>> verdict({"reached_threshold": True, "fit_percent": -45.1})
+    {'status': 'CHECK', 'reasons': ['fit -45.1 % < 0: the simulated output is worse than its mean']}
+    >>> verdict({"reached_threshold": False, "fit_percent": 90.0}, threshold=False)
+    {'status': 'ACCEPT', 'reasons': ['fit 90.0 %']}
+    """
+    problems = []
+    tests = summary.get("residual_tests")
+    fit = summary.get("fit_percent")
+    certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
+    if threshold and not certified and not summary.get("reached_threshold", False):
+        problems.append("uncertainty threshold not reached")
+    if tests is not None:
+        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
+            problems.append("residuals not white (noise model or orders too small?)")
+        if not tests["independence_passed"]:
+            problems.append("residuals correlate with the input (plant dynamics missed?)")
+    if fit is not None and not fit > 0.0:
+        problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
+    if problems:
+        return {"status": "CHECK", "reasons": problems}
+    passed = ["threshold reached"] if threshold and not certified else []
+    passed += [f"controller certified (robust index "
+               f"{summary['certification']['robust_stability_index']:.2g})"
+               ] if threshold and certified else []
+    passed += ["residual tests pass"] if tests is not None else []
+    passed += [f"fit {fit:.1f} %"] if fit is not None else []
+    return {"status": "ACCEPT", "reasons": passed}
+
+
 def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[str]:
     """Lines stating the residual tests, the simulation fit, one verdict and any warnings.
 
@@ -49,8 +100,7 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
         A ``summary.json`` document; its ``residual_tests`` and ``fit_percent`` (older run
         folders lack them: those lines are left out) and ``warnings`` (optional).
     threshold : bool
-        Whether reaching the uncertainty threshold is part of the verdict (not for
-        ``satid identify``, which runs no campaign).
+        As :func:`verdict`.
 
     Examples
     --------
@@ -79,37 +129,21 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     'verdict                   ACCEPT: controller certified (robust index 0.33), fit 97.0 %'
     """
     lines = []
-    problems = []
     tests = summary.get("residual_tests")
     fit = summary.get("fit_percent")
-    certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
-    if threshold and not certified and not summary.get("reached_threshold", False):
-        problems.append("uncertainty threshold not reached")
     if tests is not None:
         lines.append(
             f"residual tests            {_pass(tests['passed'])}  (whiteness p = "
             f"{tests['ljung_box_p_value']:.2g}, autocorrelation "
             f"{_pass(tests['autocorrelation_passed'])}, independence "
             f"{_pass(tests['independence_passed'])})")
-        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
-            problems.append("residuals not white (noise model or orders too small?)")
-        if not tests["independence_passed"]:
-            problems.append("residuals correlate with the input (plant dynamics missed?)")
     if fit is not None:
         lines.append(f"simulation fit            {fit:.1f} %  (all data)")
-        if not fit > 0.0:
-            problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
     if tests is not None or fit is not None:
-        if problems:
-            lines.append(f"verdict                   CHECK: {'; '.join(problems)}")
-        else:
-            passed = ["threshold reached"] if threshold and not certified else []
-            passed += [f"controller certified (robust index "
-                       f"{summary['certification']['robust_stability_index']:.2g})"
-                       ] if threshold and certified else []
-            passed += ["residual tests pass"] if tests is not None else []
-            passed += [f"fit {fit:.1f} %"] if fit is not None else []
-            lines.append(f"verdict                   ACCEPT: {', '.join(passed)}")
+        outcome = verdict(summary, threshold)
+        joiner = "; " if outcome["status"] == "CHECK" else ", "
+        lines.append(f"verdict                   {outcome['status']}: "
+                     f"{joiner.join(outcome['reasons'])}")
     lines += [f"warning                   {text}" for text in summary.get("warnings", [])]
     return lines
 

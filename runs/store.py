@@ -30,6 +30,7 @@ import json
 import os
 import tempfile
 import threading
+import tomllib
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -42,7 +43,7 @@ from identification import Experiment, IterationRecord
 from tomlconfig.echo import echo
 
 __all__ = ["LOCK_FILE", "FolderBusyError", "RunFolder", "atomic_write", "claim", "exclusive",
-           "jsonable", "refuse_links"]
+           "first_difference", "jsonable", "refuse_links"]
 
 LOCK_FILE = ".satid.lock"
 _HELD: dict[Path, int] = {}  # folders this process holds, with their nesting depth
@@ -181,7 +182,7 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def claim(path: Path, text: str, what: str) -> None:
+def claim(path: Path, text: str, what: str, hint: str = "") -> None:
     """Write ``text`` at ``path`` once; later calls check that the same text is there.
 
     This is how a folder is bound to one study (or one trade spec): resuming into it with
@@ -190,25 +191,74 @@ def claim(path: Path, text: str, what: str) -> None:
     Raises
     ------
     ValueError
-        If ``path`` holds other text; the message says it holds a different ``what``.
+        If ``path`` holds other text; the message says it holds a different ``what``, names
+        the first field (dotted path) whose value differs when both texts are TOML, and ends
+        with the ways out (``hint`` adds one, e.g. ``", pass --fresh to replace it"``).
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> target = pathlib.Path(tempfile.mkdtemp()) / "study.toml"
-    >>> claim(target, "a = 1\\n", "study")
-    >>> claim(target, "a = 1\\n", "study")
-    >>> claim(target, "a = 2\\n", "study")  # doctest: +ELLIPSIS
+    >>> claim(target, "[run]\\nseed = 1\\n", "study")
+    >>> claim(target, "[run]\\nseed = 1\\n", "study")
+    >>> claim(target, "[run]\\nseed = 2\\n", "study")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: ... holds a different study (study.toml); choose another --out or delete ...
+    ValueError: ... holds a different study (study.toml: run.seed is 1 there, 2 here); choose ...
     """
     if path.exists():
-        if path.read_text(encoding="utf-8") != text:
-            raise ValueError(f"{path.parent} holds a different {what} ({path.name}); choose "
-                             "another --out or delete the folder")
+        held = path.read_text(encoding="utf-8")
+        if held != text:
+            differs = first_difference(held, text)
+            detail = (f": {differs[0]} is {_shown(differs[1])} there, {_shown(differs[2])} here"
+                      if differs else "")
+            raise ValueError(f"{path.parent} holds a different {what} ({path.name}{detail}); "
+                             f"choose another --out{hint} or delete the folder")
         return
     atomic_write(path, text.encode("utf-8"))
+
+
+_MISSING = object()
+
+
+def _shown(value: Any) -> str:
+    return "not set" if value is _MISSING else json.dumps(value, default=str)
+
+
+def first_difference(old_toml: str, new_toml: str) -> tuple[str, Any, Any] | None:
+    """The first dotted field whose value differs between two TOML texts, and both values.
+
+    A field one text lacks has a value that prints as "not set".  ``None`` when either text
+    is not TOML or they hold the same values.
+
+    Examples
+    --------
+    >>> first_difference("[a]\\nb = [1, 2]\\n", "[a]\\nb = [1, 3]\\n")
+    ('a.b[1]', 2, 3)
+    >>> first_difference("x = 1", "x = 1\\ny = 2")[0]
+    'y'
+    """
+    try:
+        return _difference(tomllib.loads(old_toml), tomllib.loads(new_toml), "")
+    except tomllib.TOMLDecodeError:
+        return None
+
+
+def _difference(old: Any, new: Any, path: str) -> tuple[str, Any, Any] | None:
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in [*old, *(k for k in new if k not in old)]:
+            found = _difference(old.get(key, _MISSING), new.get(key, _MISSING),
+                                f"{path}.{key}" if path else key)
+            if found:
+                return found
+        return None
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        for index, (a, b) in enumerate(zip(old, new, strict=True)):
+            found = _difference(a, b, f"{path}[{index}]")
+            if found:
+                return found
+        return None
+    return None if old == new and type(old) is type(new) else (path, old, new)
 
 
 def _umask() -> int:
@@ -274,15 +324,16 @@ class RunFolder:
         """Folder of the report's PNG figures."""
         return self.path / "figures"
 
-    def claim(self, study_toml: str) -> None:
+    def claim(self, study_toml: str, hint: str = "") -> None:
         """Make the folder hold this study, or check that it already does.
 
         Raises
         ------
         ValueError
-            If the folder holds another study (resuming it would mix two campaigns).
+            If the folder holds another study (resuming it would mix two campaigns), naming
+            the first field that differs (:func:`claim`; ``hint`` as there).
         """
-        claim(self.path / "study.toml", study_toml, "study")
+        claim(self.path / "study.toml", study_toml, "study", hint)
 
     def study_text(self) -> str:
         """The resolved study this folder belongs to, as TOML text."""

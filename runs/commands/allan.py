@@ -38,9 +38,7 @@ from gyro.config import INTERNAL_RATE, PRESETS
 from gyro.plot import plot_allan
 from identification.sizes import sample_count, size_problem
 
-__all__ = ["HELP", "add_arguments", "execute", "preset_values"]
-
-HELP = "simulate a static gyro record and print and plot its Allan deviation coefficients"
+__all__ = ["add_arguments", "execute", "preset_values"]
 
 _NAMES = ("arw", "bias_instability", "rate_random_walk", "quantization")
 _ARRAYS_PER_SAMPLE = 16  # rate, angle, noise terms and Allan clusters held at once

@@ -7,10 +7,7 @@ from pathlib import Path
 
 from runs.report.compare import write_compare
 
-__all__ = ["HELP", "add_arguments", "execute"]
-
-HELP = ("compare run folders: overlaid Bode with 95 % bands, uncertainty, outcome and modes "
-        "tables in DIR/compare.html")
+__all__ = ["add_arguments", "execute"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,9 +7,7 @@ from pathlib import Path
 
 from runs.study import StudyConfig
 
-__all__ = ["HELP", "add_arguments", "execute"]
-
-HELP = "print the resolved study (the built-in default, or a study file with defaults filled in)"
+__all__ = ["add_arguments", "execute"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

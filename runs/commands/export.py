@@ -25,9 +25,7 @@ import scipy.io
 from identification import PolynomialModel, load_model
 from runs.store import atomic_write
 
-__all__ = ["FORMATS", "HELP", "add_arguments", "execute", "export_model", "read_model"]
-
-HELP = "export a run folder's final model as JSON, MATLAB .mat or CSV"
+__all__ = ["FORMATS", "add_arguments", "execute", "export_model", "read_model"]
 
 FORMATS = ("json", "mat", "csv")
 

@@ -55,10 +55,8 @@ from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
 
-__all__ = ["HELP", "MeasuredInput", "add_arguments", "bic_table", "default_band", "execute",
+__all__ = ["MeasuredInput", "add_arguments", "bic_table", "default_band", "execute",
            "identify_file", "parse_orders", "selection_rows"]
-
-HELP = "identify a model (ARMAX, BJ, OE, ARX) from a measured data file and write its report"
 
 _DETRENDS = ("none", "constant", "linear")
 

@@ -28,9 +28,7 @@ from spacecraft.config import SpacecraftConfig
 from spacecraft.linear import Mode, analytic_model, frequency_response, linear_model, modes
 from spacecraft.testbed import TestbedConfig, testbed_linear_model
 
-__all__ = ["HELP", "add_arguments", "execute", "read_spacecraft_config"]
-
-HELP = "print the flexible modes of the linearized and analytic plant models"
+__all__ = ["add_arguments", "execute", "read_spacecraft_config"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the ``linearize`` options on ``parser``.

@@ -9,10 +9,7 @@ from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.trade.report import write_trade_report
 
-__all__ = ["HELP", "add_arguments", "execute"]
-
-HELP = ("rebuild the figures and report.html of a run folder, or trade_report.html of a trade "
-        "folder")
+__all__ = ["add_arguments", "execute"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

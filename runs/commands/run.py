@@ -6,15 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from runs.campaign import nominal_response, run_study
 from runs.console import mode_table, truth_table, verdict_lines
-from runs.experimenters.hardware import FileExperimenter, SensorLimits
 from runs.progress import CampaignProgress
-from runs.study import StudyConfig
 
-__all__ = ["HELP", "add_arguments", "execute", "format_summary"]
-
-HELP = "run the automated identification campaign of a study (default: the built-in 12U study)"
+__all__ = ["add_arguments", "execute", "format_summary", "wall_time_line"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,9 +60,16 @@ def execute(args: argparse.Namespace) -> int:
     ...
     tomlconfig.errors.ConfigError: identification.threshold_db must be a finite number < 0, got 5.0
     """
+    from runs.campaign import nominal_response, run_study  # the heavy imports: not for --help
+    from runs.experimenters.hardware import FileExperimenter, SensorLimits
+    from runs.plausibility import plausibility_warnings
+    from runs.study import StudyConfig
+
     study = StudyConfig.from_toml(args.study) if args.study else StudyConfig()
     if args.seed is not None:
         study = study.with_value("run.seed", args.seed)
+    for warning in plausibility_warnings(study):
+        print(f"satid: warning: {warning}", file=sys.stderr)
     settings = study.campaign_settings()
     progress = CampaignProgress(settings.max_iterations)
     experimenter = None
@@ -91,6 +93,28 @@ def execute(args: argparse.Namespace) -> int:
     return 0
 
 
+def wall_time_line(summary: dict) -> str:
+    """The console's wall-time line: the campaign's compute time, a resume's, the process's.
+
+    See :func:`runs.campaign.timing` for what each of ``summary.json``'s keys measures.
+
+    Examples
+    --------
+    >>> wall_time_line({"wall_seconds": 12.34, "resume_wall_seconds": 0.21,
+    ...                 "process_seconds": 3.5})  # doctest: +NORMALIZE_WHITESPACE
+    'wall time                 12.3 s computing the campaign (first run); this resume 0.2 s;
+     whole process 3.5 s (with start-up and report)'
+    """
+    resumed = summary.get("resume_wall_seconds")
+    process = summary.get("process_seconds")
+    text = f"wall time                 {summary['wall_seconds']:.1f} s computing the campaign"
+    if resumed is not None:
+        text += f" (first run); this resume {resumed:.1f} s"
+    if process is not None:
+        return text + f"; whole process {process:.1f} s (with start-up and report)"
+    return text + " (without start-up and report)"
+
+
 def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     """The final table of ``satid run``: outcome, the checks' verdicts, then identified modes.
 
@@ -111,7 +135,7 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     residual tests            PASS  (whiteness p = 0.42, autocorrelation PASS, independence PASS)
     simulation fit            98.5 %  (all data)
     verdict                   ACCEPT: threshold reached, residual tests pass, fit 98.5 %
-    wall time                 12.3 s
+    wall time                 12.3 s computing the campaign (without start-up and report)
     <BLANKLINE>
     mode    ident. Hz     ± sd  ident. ζ     ± sd
     pole       1.4376   0.0012    0.0050   0.0003
@@ -128,7 +152,7 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
         f"{summary['worst_frequency_hz']:.3g} Hz  (threshold {summary['threshold_db']:g} dB, "
         f"reached: {reached})",
         *verdict_lines(summary),
-        f"wall time                 {summary['wall_seconds']:.1f} s",
+        wall_time_line(summary),
         "",
     ]
     lines.extend(truth_table(summary["mode_errors"]) if summary["mode_errors"]

@@ -20,9 +20,7 @@ from runs.study import folder_study
 from runs.validation import save_synthesis, validate, verdict
 from tomlconfig import ConfigError
 
-__all__ = ["HELP", "add_arguments", "execute", "final_model_path"]
-
-HELP = "synthesise and validate an attitude controller from a run folder's identified model"
+__all__ = ["add_arguments", "execute", "final_model_path"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -23,10 +23,7 @@ from runs.trade.run import (
 )
 from runs.trade.spec import check_grid
 
-__all__ = ["HELP", "TradeProgress", "add_arguments", "execute", "format_trade_summary"]
-
-HELP = ("run a trade study: one campaign per grid point and seed, on local processes or a Dask "
-        "cluster; writes trade.csv and trade_report.html")
+__all__ = ["TradeProgress", "add_arguments", "execute", "format_trade_summary"]
 
 
 class TradeProgress:
