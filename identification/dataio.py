@@ -107,6 +107,7 @@ def read_csv(
     u_column: str = "u",
     y_column: str = "y",
     time_column: str = "t",
+    dt_name: str = "the dt argument",
 ) -> Experiment:
     """Read one experiment from CSV (layout in the module docstring).
 
@@ -117,6 +118,8 @@ def read_csv(
         Sample period [s]; required when the file has neither a ``# dt`` line nor a time column.
     u_column, y_column, time_column : str
         Column names of input, output and (optional) time [s].
+    dt_name : str
+        What messages call ``dt`` (a command line passes its flag, e.g. ``"--dt"``).
 
     Raises
     ------
@@ -146,12 +149,18 @@ def read_csv(
         lines = path.read_text(encoding="utf-8-sig").splitlines()
     except UnicodeDecodeError as err:
         raise ValueError(f"{path} is not UTF-8 text ({err.reason} at byte {err.start})") from None
+    comment: list[str] = []  # the column names of the last comment line, if it names u and y
     for number, line in enumerate(lines, start=1):
         text = line.strip()
         if not text:
             continue
         if text.startswith("#"):
             _header_line(text[1:].strip(), header)
+            comment = [name.strip() for name in next(csv.reader([text[1:].strip()]), [])]
+        elif names is None and _numeric(text) and {u_column, y_column} <= set(comment):
+            names = comment  # numpy's savetxt(..., header="u,y") writes "# u,y"
+            _check_columns(path, names, (u_column, y_column))
+            rows.append(_data_row(path, number, text, names))
         elif names is None:
             names = [name.strip() for name in next(csv.reader([text]))]
             _check_columns(path, names, (u_column, y_column))
@@ -161,7 +170,8 @@ def read_csv(
         raise ValueError(f"{path}: no header line of column names followed by data rows")
     table = np.array(rows)
     column = {name: table[:, i] for i, name in enumerate(names)}
-    period = _sample_period(path, dt, header.get("dt"), column.get(time_column), time_column)
+    period = _sample_period(path, (dt_name, dt), header.get("dt"), column.get(time_column),
+                            time_column)
     metadata = _metadata(path, header)
     if "units" in header:
         metadata.setdefault("units", _units(header["units"]))
@@ -221,6 +231,15 @@ def _header_line(text: str, header: dict[str, str]) -> None:
             return
 
 
+def _numeric(text: str) -> bool:
+    """Whether every field of a CSV line reads as a number (a data row, not a header)."""
+    try:
+        [float(field) for field in next(csv.reader([text]))]
+    except ValueError:
+        return False
+    return True
+
+
 def _check_columns(path: Path, names: list[str], required: tuple[str, ...]) -> None:
     duplicated = sorted({n for n in names if names.count(n) > 1})
     if duplicated:
@@ -252,16 +271,18 @@ def _data_row(path: Path, number: int, text: str, names: list[str]) -> list[floa
 
 def _sample_period(
     path: Path,
-    given: float | None,
+    argument: tuple[str, float | None],
     header: str | None,
     times: np.ndarray | None,
     time_column: str,
 ) -> float:
     candidates: list[tuple[str, float]] = []
+    name, given = argument
     if given is not None:
         if not isinstance(given, int | float) or not (math.isfinite(given) and given > 0):
-            raise ValueError(f"dt must be a finite number > 0 (seconds), got {given!r}")
-        candidates.append(("the dt argument", float(given)))
+            raise ValueError(f"{name.removeprefix('the ').removesuffix(' argument')} must be a "
+                             f"finite number > 0 (seconds), got {given!r}")
+        candidates.append((name, float(given)))
     if header is not None:
         value = header.removesuffix("s").strip()
         try:
@@ -288,16 +309,28 @@ def _sample_period(
 def _uniform_step(path: Path, times: np.ndarray, name: str) -> float:
     if times.size < 2:
         raise ValueError(f"{path}: column '{name}' needs two samples to give the sample period")
-    step = (times[-1] - times[0]) / (times.size - 1)
-    deviation = np.abs(np.diff(times) - step)
+    with np.errstate(over="ignore", invalid="ignore"):  # steps of huge times overflow
+        steps = np.diff(times)
+        step = (times[-1] - times[0]) / (times.size - 1)
+        deviation = np.abs(steps - step)
+    if not (math.isfinite(step) and np.all(np.isfinite(steps))):
+        raise ValueError(f"{path}: column '{name}' holds times whose differences overflow "
+                         f"(from {float(np.min(times)):g} to {float(np.max(times)):g} s)")
     worst = int(np.argmax(deviation))
     if not step > 0 or deviation[worst] > _STEP_TOLERANCE * abs(step):
         raise ValueError(
             f"{path}: column '{name}' is not uniformly increasing (step {worst} to {worst + 1} "
-            f"is {float(times[worst + 1] - times[worst]):g} s, mean step {float(step):g} s)"
+            f"is {float(steps[worst]):g} s, mean step {float(step):g} s)"
         )
     # The mean of rounded time stamps is the nominal period up to rounding: 12 digits.
     return float(f"{step:.12g}")
+
+
+_METADATA_DEPTH = 32  # nesting levels a '# metadata' object may have
+_METADATA_TYPES = {"units": "an object of strings (column -> unit)",
+                   "wheel_zero_crossings": "a whole number >= 0",
+                   "excitation_sha256": "a string"}
+"""Metadata keys the tools read, and the JSON type each must have."""
 
 
 def _metadata(path: Path, header: dict[str, str]) -> dict:
@@ -307,9 +340,40 @@ def _metadata(path: Path, header: dict[str, str]) -> dict:
         metadata = json.loads(header["metadata"])
     except json.JSONDecodeError as error:
         raise ValueError(f"{path}: '# metadata' line is not JSON: {error}") from None
+    except RecursionError:
+        metadata = None  # nested far too deeply: refused below
+    if metadata is None or _depth(metadata) > _METADATA_DEPTH:
+        raise ValueError(f"{path}: '# metadata' line nests deeper than {_METADATA_DEPTH} levels")
     if not isinstance(metadata, dict):
         raise ValueError(f"{path}: '# metadata' line must hold a JSON object")
+    for key, wanted in _METADATA_TYPES.items():
+        if key in metadata and not _has_type(key, metadata[key]):
+            raise ValueError(f"{path}: '# metadata' {key} must be {wanted}, got "
+                             f"{json.dumps(metadata[key])[:60]}")
     return metadata
+
+
+def _has_type(key: str, value: object) -> bool:
+    if key == "units":
+        return isinstance(value, dict) and all(isinstance(v, str) for v in value.values())
+    if key == "wheel_zero_crossings":
+        return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+    return isinstance(value, str)
+
+
+def _depth(value: object) -> int:
+    """Nesting depth of a JSON value (a scalar is 0), without recursion."""
+    deepest, level = 0, [(value, 0)]
+    while level:
+        node, depth = level.pop()
+        children = (node.values() if isinstance(node, dict)
+                    else node if isinstance(node, list) else ())
+        for child in children:
+            level.append((child, depth + 1))
+        deepest = max(deepest, depth + (1 if isinstance(node, dict | list) else 0))
+        if deepest > _METADATA_DEPTH:
+            break
+    return deepest
 
 
 def _units(text: str) -> dict[str, str]:

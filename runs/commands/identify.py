@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -48,10 +49,10 @@ from identification.excitation import MIN_PERIODS
 from identification.loop import evaluate_iteration
 from identification.order import ModelSelection, select_model
 from identification.structures import ORDER_NAMES, STRUCTURES
-from runs.campaign import summarise
-from runs.console import mode_table, verdict_lines
+from runs.campaign import finish_summary, summarise, timing
+from runs.console import mode_table, verdict, verdict_lines
+from runs.provenance import provenance
 from runs.report.figures import COHERENCE_MIN
-from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
 
@@ -192,6 +193,7 @@ def identify_file(
     unit_names: tuple[str, str] | None = None,
     structure: str = "armax",
     noise_integrator: bool = False,
+    fresh: bool = False,
 ) -> tuple[IterationRecord, dict[str, Any]]:
     """Identify a model from a data file into the run folder ``out``.
 
@@ -222,6 +224,10 @@ def identify_file(
     unit_names : (str, str), optional
         Units of u and y for the report's labels (``--units``); default the CSV's own
         ``# units`` line, else none.
+    fresh : bool
+        Replace a folder that holds another identification (``--fresh``): the new one is
+        built beside it, after the data and options are validated, and renamed into place;
+        without it such a folder is refused, naming the first option that differs.
 
     Returns
     -------
@@ -257,7 +263,7 @@ def identify_file(
         raise ValueError(f"--threshold-db must be a finite number < 0, got {threshold_db!r}")
     if not Path(data).is_file():
         raise ValueError(f"data file {data} does not exist (or is not a file)")
-    experiment = read_csv(data, dt=dt)
+    experiment = read_csv(data, dt=dt, dt_name="--dt")
     if len(experiment) < MIN_SAMPLES:
         raise ValueError(f"{data}: the record has {len(experiment)} samples; identification "
                          f"needs at least {MIN_SAMPLES}")
@@ -269,10 +275,33 @@ def identify_file(
     if isinstance(orders, tuple):
         orders = dict(zip(("na", "nb", "nc", "nk"), orders, strict=True))
     settings = _settings(band_hz, experiment, orders, threshold_db, structure, noise_integrator)
+    study_text = _study_text(Path(data), experiment.dt, settings, detrend)
+    target = Path(out)
+    if not fresh:
+        return _identify_into(target, study_text, Path(data), experiment, settings, report,
+                              unit_names, started)
+    with exclusive(target):  # held while the new folder is built beside it and swapped in
+        staging = target.with_name(f".{target.name}.fresh")
+        shutil.rmtree(staging, ignore_errors=True)
+        found = _identify_into(staging, study_text, Path(data), experiment, settings, report,
+                               unit_names, started)
+        old = target.with_name(f".{target.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        target.rename(old)
+        staging.rename(target)
+        shutil.rmtree(old, ignore_errors=True)
+    return found
+
+
+def _identify_into(out: Path, study_text: str, data: Path, experiment: Experiment,
+                   settings: CampaignSettings, report: bool,
+                   unit_names: tuple[str, str] | None, started: float
+                   ) -> tuple[IterationRecord, dict[str, Any]]:
+    """Fit the validated record and write the run folder ``out`` (see :func:`identify_file`)."""
     folder = RunFolder(out)
     excitation = MeasuredInput(settings.band_hz, experiment.duration, {"source": str(data)})
     with exclusive(folder.path):
-        folder.claim(_study_text(Path(data), experiment.dt, settings, detrend))
+        folder.claim(study_text, hint=", pass --fresh to replace it")
         selection = None
         if settings.order_selection == "auto":  # the BIC table is kept for the console
             selection = select_model([experiment], (settings.structure,), criterion="bic",
@@ -286,7 +315,7 @@ def identify_file(
         folder.save_iteration(record)
         folder.save_model(record.model)
         result = CampaignResult(settings=settings, iterations=(record,),
-                                reached_threshold=(record.max_weighted_db <= threshold_db
+                                reached_threshold=(record.max_weighted_db <= settings.threshold_db
                                                    and not record.warnings),
                                 stop_reason="measured data", transitions=())
         summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
@@ -296,9 +325,10 @@ def identify_file(
                               "output_name": "y", "output_unit": given.get("y", "")}
         if selection is not None:
             summary["order_selection"] = selection_rows(selection)
-        folder.write_json("summary.json", summary)
-        if report:
-            write_report(folder.path)
+        summary.update(timing(summary["wall_seconds"], None, resumed=False))
+        summary["verdict"] = verdict(summary, threshold=False)
+        summary["provenance"] = provenance()
+        finish_summary(folder, summary, report)
     return record, summary
 
 
@@ -410,6 +440,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="remove the mean (default) or a line from u and y, or nothing")
     parser.add_argument("--out", type=Path, help="run folder (default: out/identify-<file>)")
     parser.add_argument("--no-report", action="store_true", help="skip figures and report.html")
+    parser.add_argument("--fresh", action="store_true",
+                        help="replace the run folder when it holds another identification "
+                             "(built beside it once the data are validated, then swapped in)")
     parser.add_argument("--units", nargs=2, metavar=("U_UNIT", "Y_UNIT"),
                         help="units of u and y for the report's axes, e.g. --units 'N m' rad "
                              "(default: the CSV's '# units' line, else none)")
@@ -450,7 +483,7 @@ def execute(args: argparse.Namespace) -> int:
         band_hz=tuple(args.band) if args.band else None, threshold_db=args.threshold_db,
         detrend=args.detrend, report=not args.no_report, structure=args.structure,
         noise_integrator=args.noise_integrator,
-        unit_names=tuple(args.units) if args.units else None)
+        unit_names=tuple(args.units) if args.units else None, fresh=args.fresh)
     model = record.model
     print(f"{model.label}, dt = {model.dt:g} s, {len(record.experiment)} samples; max "
           f"weighted uncertainty {record.max_weighted_db:.1f} dB at "
