@@ -18,8 +18,11 @@ three points to fit, the raw minimum is used); rate random walk ``K`` and quanti
 are the ``+1/2`` and ``-1`` lines (``sigma = K sqrt(tau / 3)``, so ``K`` is the line's value
 at ``tau = 3 s``, and ``sigma = sqrt(3) Q / tau``) drawn tangent to the curve from below over
 ``tau <= record / 10``.  Where the curve's local log-log slope at the touching point is not
-within 0.25 of the term's own slope, the term is hidden by the others and the reading is only
-an upper bound; it is flagged as such.  Confidence intervals use the relative error of an Allan
+within 0.25 of the term's own slope (quantization), or where the curve at the touching point
+is not above the white + flat fit ``AVAR = a / tau + b`` by more than two standard errors of
+AVAR (rate random walk: the rising tail of a short record is mostly the noise of few
+clusters), the data do not resolve the term and the reading is only an upper bound; it is
+flagged as such.  Confidence intervals use the relative error of an Allan
 deviation estimated from ``n = record / tau`` clusters, ``1 / sqrt(2 (n - 1))``, as a normal
 interval.
 """
@@ -39,6 +42,7 @@ __all__ = ["Coefficient", "NoiseCoefficients", "allan_deviation", "allan_relativ
 
 _PER_DECADE = 10
 _SLOPE_MARGIN = 0.25  # a tangent reading counts only where the local slope is this close
+_RESOLVED_Z = 2.0  # standard errors by which a rate random walk must lift the curve
 
 
 def allan_deviation(rate: np.ndarray, dt: float,
@@ -152,6 +156,8 @@ class Coefficient:
     --------
     >>> str(Coefficient(0.09, 0.085, 0.095, 1.0, "deg/sqrt(h)", False))
     '0.09 deg/sqrt(h) [0.085, 0.095] at tau = 1 s'
+    >>> str(Coefficient(13.2, 10.4, 15.9, 180.0, "deg/h/sqrt(h)", True))
+    'not resolved (< 13.2 deg/h/sqrt(h)) at tau = 180 s'
     """
 
     value: float
@@ -162,8 +168,9 @@ class Coefficient:
     upper_bound: bool
 
     def __str__(self) -> str:
-        mark = "<= " if self.upper_bound else ""
-        return (f"{mark}{self.value:.4g} {self.unit} [{self.low:.4g}, {self.high:.4g}] "
+        if self.upper_bound:  # an interval around a bound would claim a value
+            return f"not resolved (< {self.value:.4g} {self.unit}) at tau = {self.tau:.4g} s"
+        return (f"{self.value:.4g} {self.unit} [{self.low:.4g}, {self.high:.4g}] "
                 f"at tau = {self.tau:.4g} s")
 
 
@@ -257,7 +264,8 @@ def noise_coefficients(taus: np.ndarray, adev: np.ndarray, record_length: float,
         bias_instability=interval(smooth[plateau] / FLICKER_FACTOR / DEG * 3600.0,
                                   tau_e[plateau], "deg/h", not flat),
         rate_random_walk=interval(walk[touch_walk] / DEG * 3600.0 * 60.0, tau_e[touch_walk],
-                                  "deg/h/sqrt(h)", abs(slope[touch_walk] - 0.5) > _SLOPE_MARGIN),
+                                  "deg/h/sqrt(h)",
+                                  not _walk_resolved(tau_e, sigma_e, record_length, touch_walk)),
         quantization=interval(quant[touch_quant] / DEG, tau_e[touch_quant], "deg",
                               abs(slope[touch_quant] + 1.0) > _SLOPE_MARGIN),
         confidence=confidence,
@@ -267,15 +275,45 @@ def noise_coefficients(taus: np.ndarray, adev: np.ndarray, record_length: float,
 def _smoothed(tau: np.ndarray, sigma: np.ndarray,
               record_length: float) -> tuple[np.ndarray, bool]:
     """Curve from the white + flat + random-walk fit, and whether the flat term is present."""
-    used = tau >= 1.0
-    if np.count_nonzero(used) < 3:
+    terms = _fit(tau, sigma, record_length, (-1, 0, 1))
+    if terms is None:
         return sigma, True
-    t, avar = tau[used], sigma[used] ** 2
-    spread = 2.0 * allan_relative_error(t, record_length) * avar  # standard error of AVAR
-    basis = np.column_stack([1.0 / t, np.ones_like(t), t])
-    terms, _ = optimize.nnls(basis / spread[:, None], avar / spread)
     fitted = np.column_stack([1.0 / tau, np.ones_like(tau), tau]) @ terms
     return np.sqrt(fitted), bool(terms[1] > 0)
+
+
+def _fit(tau: np.ndarray, sigma: np.ndarray, record_length: float,
+         powers: tuple[int, ...]) -> np.ndarray | None:
+    """Weighted non-negative least squares of ``AVAR = sum_p c_p tau^p`` over ``tau >= 1 s``.
+
+    The weights are the standard errors of AVAR, ``2 sigma^2 / sqrt(2 (n - 1))``; ``None``
+    with fewer than three points to fit.
+    """
+    used = tau >= 1.0
+    if np.count_nonzero(used) < 3:
+        return None
+    t, avar = tau[used], sigma[used] ** 2
+    spread = 2.0 * allan_relative_error(t, record_length) * avar  # standard error of AVAR
+    basis = np.column_stack([t ** float(p) for p in powers])
+    terms, _ = optimize.nnls(basis / spread[:, None], avar / spread)
+    return terms
+
+
+def _walk_resolved(tau: np.ndarray, sigma: np.ndarray, record_length: float,
+                   touch: int) -> bool:
+    """Whether the curve where the ``+1/2`` line touches it lies above what white noise and a
+    flat bias instability explain, by more than :data:`_RESOLVED_Z` standard errors.
+
+    A rising tail of a short record is often noise (few clusters): a rate random walk read
+    there is only an upper bound.
+    """
+    terms = _fit(tau, sigma, record_length, (-1, 0))
+    if terms is None or tau[touch] < 1.0:
+        return False
+    explained = terms[0] / tau[touch] + terms[1]
+    measured = sigma[touch] ** 2
+    error = 2.0 * float(allan_relative_error(tau[touch:touch + 1], record_length)[0]) * measured
+    return bool(measured - explained > _RESOLVED_Z * error)
 
 
 def _checked_curve(taus: np.ndarray, adev: np.ndarray, record_length: float,

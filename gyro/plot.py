@@ -124,8 +124,7 @@ def _slope_lines(axes, taus: np.ndarray, c: NoiseCoefficients) -> None:
     axes.axhline(level, color="k", ls=":", lw=1,
                  label=f"0.664 B (slope 0): B = {c.bias_instability.value:.3g} deg/h")
     walk = c.rate_random_walk.value / 60.0  # deg/h/sqrt(s)
-    mark = "<= " if c.rate_random_walk.upper_bound else ""
-    bound = " (upper bound: curve below the hatched edge)" if mark else ""
+    value = f"{c.rate_random_walk.value:.3g} deg/h/sqrt(h)"
     axes.loglog(taus, walk * np.sqrt(taus / 3.0), "k-.", lw=1,
-                label=f"RRW (slope +1/2): {mark}{c.rate_random_walk.value:.3g} deg/h/sqrt(h)"
-                      f"{bound}")
+                label=(f"RRW not resolved: < {value} (the curve stays below the hatched edge)"
+                       if c.rate_random_walk.upper_bound else f"RRW (slope +1/2): {value}"))

@@ -110,3 +110,34 @@ def test_two_hour_static_record_recovers_the_preset(seed):
         assert result.arw.value == pytest.approx(0.09, rel=0.05)
         assert result.bias_instability.value == pytest.approx(2.2, rel=0.20)
         assert result.bias_instability.tau <= 720.0
+
+
+def _resolved_walks(config, hours, seeds):
+    """How many of the 3 x len(seeds) axis curves resolve a rate random walk."""
+    from gyro import simulate_static
+
+    count = 0
+    for seed in seeds:
+        record = simulate_static(config, hours * 3600.0, np.random.default_rng(seed))
+        taus, adev = allan_deviation(record.rate(), record.dt)
+        count += sum(not noise_coefficients(taus, adev[:, axis], hours * 3600.0)
+                     .rate_random_walk.upper_bound for axis in range(3))
+    return count
+
+
+def test_a_short_record_of_a_gyro_without_rate_random_walk_does_not_resolve_one():
+    # 12 curves of 0.5 h (the rising, noisy tail once read as 13 deg/h/sqrt(h)): a 2-sigma
+    # one-sided criterion resolves a term that is not there with probability ~2.3 % per
+    # curve, so P(>= 2 of 12) < 3.2 % if the curves were independent; none is expected.
+    from gyro import GyroConfig
+
+    assert _resolved_walks(GyroConfig(), 0.5, range(4)) <= 1
+
+
+def test_a_rate_random_walk_that_lifts_the_curve_is_resolved():
+    # 60 deg/h/sqrt(h) over 2 h lifts the long-tau curve well above white noise + plateau;
+    # 12 curves, every one resolves it (0 misses seen in 24 trials while calibrating).
+    from gyro import GyroConfig
+
+    config = GyroConfig(arw=0.05, bias_instability=0.0, rate_random_walk=60.0)
+    assert _resolved_walks(config, 2.0, range(4)) >= 11

@@ -31,12 +31,13 @@ def test_full_path_option_runs_the_2khz_model(tmp_path, capsys):
     assert "arw" in capsys.readouterr().out and out.exists()
 
 
-@pytest.mark.parametrize(("argv", "field"), [
-    (["--preset", "G999"], "preset"), (["--rate", "30"], "output_rate")])
-def test_bad_options_raise_config_errors_naming_the_field(argv, field, tmp_path):
+@pytest.mark.parametrize(("argv", "flag"), [
+    (["--preset", "G999"], "--preset"), (["--rate", "30"], "--rate")])
+def test_bad_options_raise_config_errors_naming_the_flag(argv, flag, tmp_path):
+    # the flag the user typed, not the config field behind it (was output_rate for --rate)
     with pytest.raises(ConfigError) as caught:
         allan_command.execute(_parse(*argv, "--out", str(tmp_path / "x.png")))
-    assert caught.value.field == field
+    assert caught.value.field == flag and str(caught.value).startswith(f"{flag} must be one of")
 
 
 def test_too_short_or_negative_records_are_rejected(tmp_path):

@@ -23,20 +23,12 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+from tomlconfig import ConfigError
 
-from gyro import (
-    Gyro,
-    GyroConfig,
-    NoiseCoefficients,
-    allan_deviation,
-    noise_coefficients,
-    simulate_static,
-)
-from gyro.config import INTERNAL_RATE, PRESETS
-from gyro.plot import plot_allan
-from identification.sizes import sample_count, size_problem
+if TYPE_CHECKING:
+    from gyro import GyroConfig, NoiseCoefficients
 
 __all__ = ["add_arguments", "execute", "preset_values"]
 
@@ -55,7 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     >>> args.preset, args.hours, args.rate, args.full
     ('G364PDC0', 0.5, 100.0, False)
     """
-    parser.add_argument("--preset", default="G364PDC0", help=f"one of {', '.join(PRESETS)}")
+    parser.add_argument("--preset", default="G364PDC0",
+                        help="device preset (default G364PDC0; an unknown name is refused with "
+                             "the list of presets)")
     parser.add_argument("--hours", type=float, default=2.0, help="record length [h]")
     parser.add_argument("--rate", type=float, default=100.0,
                         help="output data rate [Sps], one the device offers")
@@ -73,9 +67,12 @@ def preset_values(config: GyroConfig) -> dict[str, float]:
 
     Examples
     --------
+    >>> from gyro import GyroConfig
     >>> preset_values(GyroConfig())["bias_instability"]
     2.2
     """
+    from gyro.config import INTERNAL_RATE
+
     full = config.resolved()
     lsb = full.rate_lsb / INTERNAL_RATE
     return {"arw": full.arw, "bias_instability": full.bias_instability,
@@ -108,9 +105,19 @@ def execute(args: argparse.Namespace) -> int:
     ...
     ValueError: --hours = 1e+09 asks for 3.6e+14 samples at 100 Sps, which would need ...
     """
+    import numpy as np
+
+    from gyro import Gyro, GyroConfig, allan_deviation, noise_coefficients, simulate_static
+    from gyro.plot import plot_allan
+    from identification.sizes import sample_count, size_problem
+
     if not (math.isfinite(args.hours) and args.hours > 0):
         raise ValueError(f"--hours must be a positive number, got {args.hours!r}")
-    config = GyroConfig(preset=args.preset, output_rate=args.rate)
+    try:
+        config = GyroConfig(preset=args.preset, output_rate=args.rate)
+    except ConfigError as err:  # named by the flag the user typed, not the config field
+        flag = {"output_rate": "--rate", "preset": "--preset"}.get(err.field, err.field)
+        raise ConfigError(flag, err.problem) from None
     rng = np.random.default_rng(args.seed)
     duration = args.hours * 3600.0
     # three axes of rate, angle and Allan working arrays, 8 bytes each, per output sample
@@ -137,16 +144,18 @@ def execute(args: argparse.Namespace) -> int:
 
 
 def _table(expected: dict[str, float], fits: list[NoiseCoefficients]) -> str:
-    header = (f"{'coefficient':<17} {'unit':<14} {'preset':>10} {'x':>10} "
-              f"{'x 68% interval':>23} {'y':>10} {'z':>10}")
+    """The coefficients of the three axes; a term the data do not resolve is ``< bound``."""
+    header = (f"{'coefficient':<17} {'unit':<14} {'preset':>10} {'x':>11} "
+              f"{'x 68% interval':>23} {'y':>11} {'z':>11}")
     rows = [header]
     for name in _NAMES:
         first = getattr(fits[0], name)
         values = [getattr(fit, name) for fit in fits]
-        marks = ["<=" if v.upper_bound else "" for v in values]
-        cells = [f"{m}{v.value:.4g}" for m, v in zip(marks, values, strict=True)]
-        interval = f"[{first.low:.4g}, {first.high:.4g}]"
-        rows.append(f"{name:<17} {first.unit:<14} {expected[name]:>10.4g} {cells[0]:>10} "
-                    f"{interval:>23} {cells[1]:>10} {cells[2]:>10}")
-    rows.append("(<= : the term is hidden by the others; the value is an upper bound)")
+        cells = [f"< {v.value:.4g}" if v.upper_bound else f"{v.value:.4g}" for v in values]
+        interval = ("not resolved" if first.upper_bound
+                    else f"[{first.low:.4g}, {first.high:.4g}]")
+        rows.append(f"{name:<17} {first.unit:<14} {expected[name]:>10.4g} {cells[0]:>11} "
+                    f"{interval:>23} {cells[1]:>11} {cells[2]:>11}")
+    rows.append("(< X: not resolved by the data, hidden by the other terms; they only bound it "
+                "below X)")
     return "\n".join(rows)
