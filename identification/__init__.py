@@ -10,6 +10,8 @@ Plain arrays in, small result objects out:
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
   :func:`load_model` reads any saved one;
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
+  :func:`classify_modes` puts every identified mode in one class (physical, out of band,
+  cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
@@ -56,6 +58,7 @@ from identification.model import (
     RealPole,
     load_model,
 )
+from identification.modes import ClassifiedMode, classify_modes, mode_warnings, physical_modes
 from identification.order import OrderSelection, select_order
 from identification.output_error import fit_bj, fit_oe
 from identification.reduction import ReducedModel, reduce
@@ -74,6 +77,7 @@ __all__ = [
     "CampaignSettings",
     "Certification",
     "Certifier",
+    "ClassifiedMode",
     "EtfeResult",
     "Excitation",
     "Experiment",
@@ -93,6 +97,7 @@ __all__ = [
     "amplitude_limit",
     "as_experiments",
     "band_weighting",
+    "classify_modes",
     "design_excitation",
     "design_experiment",
     "dwell_chirp",
@@ -104,6 +109,8 @@ __all__ = [
     "fit_oe",
     "load_model",
     "log_chirp",
+    "mode_warnings",
+    "physical_modes",
     "read_csv",
     "read_npz",
     "reduce",

@@ -63,6 +63,7 @@ from identification.uncertainty import ModeEstimate, _roots_with_gradient
 __all__ = [
     "CANCEL_CHI2",
     "MODE_CLASSES",
+    "MODE_CLASS_LABELS",
     "MODE_SIGMAS",
     "ClassifiedMode",
     "classify_modes",
@@ -72,6 +73,11 @@ __all__ = [
 
 MODE_CLASSES = ("physical", "out_of_band", "cancelling", "non_minimum_phase", "spurious")
 """Every class a mode can be put in (``summary.json`` ``modes[i]["class"]``)."""
+
+MODE_CLASS_LABELS = {"physical": "physical", "out_of_band": "out of band",
+                     "cancelling": "cancelling", "non_minimum_phase": "non-minimum phase",
+                     "spurious": "spurious"}
+"""Each class as printed in tables."""
 
 MODE_SIGMAS = 3.0
 """k of the k-sigma rules."""

@@ -18,6 +18,7 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
@@ -343,7 +344,8 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
     ('armax', 'real', [])
     """
     final = result.iterations[-1]
-    identified = result.model.modes()
+    classified = classify_modes(result.model, result.settings.band_hz)
+    physical = [c.mode for c in classified if c.mode_class == "physical"]
     truth_modes = truth["modes"] if truth else []
     return {
         "iterations": len(result.iterations),
@@ -360,12 +362,11 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
         "stable": result.model.is_stable,
         "converged": result.model.converged,
         "real_poles": [vars(p) for p in result.model.real_poles()],
-        "warnings": [*final.warnings, *zero_speed_warnings(result)],
-        "modes": [{"kind": m.kind, "frequency_hz": m.frequency_hz, "damping": m.damping,
-                   "frequency_sd_hz": m.frequency_sd_hz, "damping_sd": m.damping_sd}
-                  for m in identified],
+        "warnings": [*final.warnings, *zero_speed_warnings(result),
+                     *mode_warnings(classified)],
+        "modes": [c.summary_entry() for c in classified],  # each with its class
         "truth_modes": truth_modes,
-        "mode_errors": match_modes(identified, truth_modes),
+        "mode_errors": match_modes(physical, truth_modes),  # the physical modes scored
         "per_iteration": [{"index": r.index, "kind": r.excitation.kind,
                            "band_hz": list(r.excitation.band_hz),
                            "duration": r.excitation.duration,

@@ -22,6 +22,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from identification.modes import MODE_CLASS_LABELS
+
 __all__ = ["mode_table", "sd", "truth_table", "verdict_lines"]
 
 
@@ -114,16 +116,23 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     return lines
 
 
-def truth_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
-    """Identified modes against the truth modes they are paired with (``mode_errors``).
+def truth_table(rows: Sequence[Mapping[str, Any]],
+                modes: Sequence[Mapping[str, Any]] = ()) -> list[str]:
+    """Identified modes against the truth modes they are paired with (``mode_errors``, whose
+    identified modes are the physical ones), then the other ``modes`` with their class.
 
     Examples
     --------
     >>> print("\\n".join(truth_table([{"kind": "pole", "truth_hz": 1.4376,
     ...     "identified_hz": 1.4376, "identified_sd_hz": 1.2e-05, "error_percent": -0.002,
-    ...     "truth_damping": 0.018, "identified_damping": 0.018}])))
+    ...     "truth_damping": 0.018, "identified_damping": 0.018}], [{"kind": "zero",
+    ...     "frequency_hz": 7.598, "frequency_sd_hz": 0.27, "damping": -0.086,
+    ...     "damping_sd": 0.014, "class": "non_minimum_phase"}])))
     mode    truth Hz  ident. Hz     ± sd  error %  truth ζ  ident. ζ
     pole      1.4376     1.4376  1.2e-05   -0.002   0.0180    0.0180
+    not physical (left out of synthesis, trades and truth scores):
+    mode    ident. Hz     ± sd  ident. ζ     ± sd  class
+    zero       7.5980     0.27   -0.0860    0.014  non-minimum phase
     """
     lines = [f"{'mode':6} {'truth Hz':>9} {'ident. Hz':>10} {'± sd':>8} {'error %':>8} "
              f"{'truth ζ':>8} {'ident. ζ':>9}"]
@@ -136,20 +145,45 @@ def truth_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             f"{sd(row['identified_sd_hz']):>8} {row['error_percent']:8.3f} "
             f"{row['truth_damping']:8.4f} {row['identified_damping']:9.4f}"
         )
-    return lines
+    return lines + _other_modes(modes)
 
 
 def mode_table(modes: Sequence[Mapping[str, Any]]) -> list[str]:
-    """Identified modes with their standard deviations (``modes`` of ``summary.json``).
+    """The physical modes with their standard deviations, then the others with their class.
+
+    ``modes`` is ``summary.json``'s; an entry without ``class`` (an older run folder) counts
+    as physical.
 
     Examples
     --------
     >>> print("\\n".join(mode_table([{"kind": "pole", "frequency_hz": 1.4376,
-    ...     "frequency_sd_hz": 1.2e-05, "damping": 0.018, "damping_sd": 3.4e-06}])))
+    ...     "frequency_sd_hz": 1.2e-05, "damping": 0.018, "damping_sd": 3.4e-06,
+    ...     "class": "physical"}, {"kind": "pole", "frequency_hz": 3.5542,
+    ...     "frequency_sd_hz": 0.044, "damping": 0.142, "damping_sd": 0.017,
+    ...     "class": "cancelling"}])))
     mode    ident. Hz     ± sd  ident. ζ     ± sd
     pole       1.4376  1.2e-05    0.0180  3.4e-06
+    not physical (left out of synthesis, trades and truth scores):
+    mode    ident. Hz     ± sd  ident. ζ     ± sd  class
+    pole       3.5542    0.044    0.1420    0.017  cancelling
     """
-    lines = [f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"]
-    lines.extend(f"{m['kind']:6} {m['frequency_hz']:10.4f} {sd(m['frequency_sd_hz']):>8} "
-                 f"{m['damping']:9.4f} {sd(m['damping_sd']):>8}" for m in modes)
-    return lines
+    physical = [m for m in modes if m.get("class", "physical") == "physical"]
+    return [_MODE_HEADER] + [_mode_row(m) for m in physical] + _other_modes(modes)
+
+
+def _mode_row(m: Mapping[str, Any]) -> str:
+    return (f"{m['kind']:6} {m['frequency_hz']:10.4f} {sd(m['frequency_sd_hz']):>8} "
+            f"{m['damping']:9.4f} {sd(m['damping_sd']):>8}")
+
+
+_MODE_HEADER = f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"
+
+
+def _other_modes(modes: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The modes that are not physical, each with its class (none: no lines)."""
+    others = [m for m in modes if m.get("class", "physical") != "physical"]
+    if not others:
+        return []
+    return (["not physical (left out of synthesis, trades and truth scores):",
+             f"{_MODE_HEADER}  class"]
+            + [f"{_mode_row(m)}  {MODE_CLASS_LABELS.get(m['class'], m['class'])}" for m in others])

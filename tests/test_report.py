@@ -140,8 +140,8 @@ def test_modes_table_pairs_each_identified_mode_with_its_truth(built):
     for error in summary["mode_errors"]:
         row = by_kind[error["kind"]]
         assert row[1] == f"{error['identified_hz']:.4f}"
-        assert row[6] == f"{error['truth_hz']:.4f}"
-        assert row[8] == f"{error['error_percent']:+.3f}"
+        assert row[7] == f"{error['truth_hz']:.4f}"
+        assert row[9] == f"{error['error_percent']:+.3f}"
     # The campaign really found the plant: pole and zero within 1 % of the closed-form truth.
     for truth in truth_modes():
         identified = float(by_kind[truth["kind"]][1])
@@ -162,10 +162,10 @@ def test_modes_table_lists_shared_and_missing_partners(built):
     changed = dataclasses.replace(run, summary={**run.summary, "mode_errors": errors})
     rows = _rows("<h2>M</h2>" + report._modes_section(changed), "M")[1:]
     poles = [row for row in rows if row[0] == "pole"]
-    assert [row[6] for row in poles] == ["1.0700", "1.2000", "2.5000"]
+    assert [row[7] for row in poles] == ["1.0700", "1.2000", "2.5000"]
     assert poles[0][1] == poles[1][1] == f"{pole['frequency_hz']:.4f}"
     assert poles[2][1] == "not identified" and poles[2][5] == "yes"
-    assert [row[8] for row in rows if row[0] == "zero"] == ["-"]  # no truth paired
+    assert [row[9] for row in rows if row[0] == "zero"] == ["-"]  # no truth paired
 
 
 def test_iteration_table_has_one_row_per_iteration_with_verdicts(built):

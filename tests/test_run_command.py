@@ -63,8 +63,13 @@ def test_short_default_campaign_finds_the_flexible_modes(short_run):
     for key in ("iterations", "experiment_seconds", "reached_threshold",
                 "max_weighted_uncertainty_db", "modes", "truth_modes", "wall_seconds"):
         assert key in summary
-    for mode in summary["modes"] + summary["truth_modes"]:
-        assert set(mode) == {"kind", "frequency_hz", "damping", "frequency_sd_hz", "damping_sd"}
+    keys = {"kind", "frequency_hz", "damping", "frequency_sd_hz", "damping_sd"}
+    assert all(set(mode) == keys | {"class"} for mode in summary["modes"])
+    assert all(set(mode) == keys for mode in summary["truth_modes"])
+    # the truth is scored on the physical modes only
+    physical = {(m["kind"], m["frequency_hz"]) for m in summary["modes"]
+                if m["class"] == "physical"}
+    assert {(row["kind"], row["identified_hz"]) for row in errors.values()} <= physical
 
 
 def test_run_folder_holds_everything_needed(short_run):
@@ -86,7 +91,14 @@ def test_run_folder_holds_everything_needed(short_run):
         assert experiment.metadata["max_wheel_speed"] < 0.951 * wheel.speed_limit
         assert experiment.metadata["min_wheel_speed"] > 0.049 * wheel.speed_limit
         assert experiment.metadata["wheel_zero_crossings"] == 0
-    assert summary["warnings"] == []
+    # no warning but the flags of modes that are not physical (one per pair, zero, pole)
+    flagged = [m for m in summary["modes"]
+               if m["class"] in ("cancelling", "non_minimum_phase", "spurious")
+               and not (m["class"] == "cancelling" and m["kind"] == "zero")]
+    assert len(summary["warnings"]) == len(flagged)
+    assert all(w.startswith(("cancelling pole/zero pair at", "non-minimum-phase zero at",
+                             "spurious pole at", "spurious zero at"))
+               for w in summary["warnings"])
 
 
 class _Interrupting(SimulatedSpacecraft):

@@ -131,7 +131,7 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
         f"wall time                 {summary['wall_seconds']:.1f} s",
         "",
     ]
-    lines.extend(truth_table(summary["mode_errors"]) if summary["mode_errors"]
+    lines.extend(truth_table(summary["mode_errors"], summary["modes"]) if summary["mode_errors"]
                  else mode_table(summary["modes"]))
     tail = f"  (report: {out / 'report.html'})" if report else ""
     lines.append(f"\nrun folder: {out}{tail}")

@@ -37,6 +37,7 @@ from matplotlib.figure import Figure
 from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import PolynomialModel
+from identification.modes import MODE_CLASS_LABELS, classify_modes
 from identification.settings import CampaignSettings
 from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
@@ -503,7 +504,8 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
 
 
 def _modes_section(run: RunContents) -> str:
-    """Identified modes, each with the truth modes summary.json pairs it with (if any).
+    """Identified modes with their class, each with the truth modes summary.json pairs it
+    with (if any: the physical modes are the ones paired).
 
     An identified mode paired with two truth modes gets a row for each; an identified mode
     paired with none has empty truth columns; a truth mode with no identified partner is
@@ -513,11 +515,11 @@ def _modes_section(run: RunContents) -> str:
         modes = run.summary["modes"]
         source = "Identified modes from summary.json"
     else:
-        modes = [vars(m) for m in run.model.modes()]
+        modes = [c.summary_entry() for c in classify_modes(run.model, run.band_hz)]
         source = "Identified modes of the final model (no summary.json)"
     errors = (run.summary or {}).get("mode_errors", [])
     headers = ["kind", "identified f [Hz]", "+- sd [Hz]", "identified damping", "+- sd",
-               "in band", "truth f [Hz]", "truth damping", "error [%]"]
+               "in band", "class", "truth f [Hz]", "truth damping", "error [%]"]
     rows: list[list[_Cell]] = []
     for mode in sorted(modes, key=lambda m: (m["frequency_hz"], m["kind"])):
         paired = [e for e in errors if _pairs(e, mode)] or [{}]
@@ -526,11 +528,11 @@ def _modes_section(run: RunContents) -> str:
     for error in errors:
         if error.get("identified_hz") is None:
             rows.append([error["kind"], ("not identified", "fail"), "-", "-", "-",
-                         _in_band(run, error["truth_hz"]), _number(error["truth_hz"], ".4f"),
+                         _in_band(run, error["truth_hz"]), "-", _number(error["truth_hz"], ".4f"),
                          _number(error.get("truth_damping"), ".4f"), "-"])
     note = (" Truth columns from summary.json mode_errors (error = identified / truth - 1)."
             if errors else " No truth modes recorded.")
-    return f"<p>{_e(source + '.' + note)}</p>\n" + _table(headers, rows)
+    return f"<p>{_e(source + '.' + note + _CLASS_NOTE)}</p>\n" + _table(headers, rows)
 
 
 def _real_pole_rows(run: RunContents) -> list[list[_Cell]]:
@@ -549,7 +551,7 @@ def _real_pole_rows(run: RunContents) -> list[list[_Cell]]:
             math.copysign(1.0, 1.0 - abs(z)), ".0f")
         rows.append([kind, _number(f_hz, ".4f"),
                      _number(sd / (abs(z) * 2 * math.pi * dt), ".2g"), damping, "-",
-                     _in_band(run, f_hz), "-", "-", "-"])
+                     _in_band(run, f_hz), "-", "-", "-", "-"])
     return rows
 
 
@@ -563,12 +565,29 @@ def _in_band(run: RunContents, f_hz: float) -> str:
     return "yes" if run.band_hz[0] <= f_hz <= run.band_hz[1] else "no"
 
 
+_CLASS_NOTE = (" Class: physical (in band, resolved by the data, no cancelling partner: the "
+               "modes synthesis, trades and truth scores use), out of band, cancelling (a pole "
+               "and a zero within 3 sigma of each other), non-minimum phase (a zero outside "
+               "the unit circle) or spurious (3 sd of the frequency or damping at least the "
+               "half-power width: not resolved).")
+
+
+def _mode_class(mode: dict[str, Any]) -> _Cell:
+    """The class cell: the three that raise a warning in red (older summaries: ``-``)."""
+    name = mode.get("class")
+    if name is None:
+        return "-"
+    text = MODE_CLASS_LABELS.get(name, name)
+    return text if name in ("physical", "out_of_band") else (text, "fail")
+
+
 def _mode_cells(run: RunContents, mode: dict[str, Any], truth: dict[str, Any]) -> list[_Cell]:
     return [
         mode["kind"], _number(mode["frequency_hz"], ".4f"),
         _number(mode.get("frequency_sd_hz"), ".2g"), _number(mode["damping"], ".4f"),
         _number(mode.get("damping_sd"), ".2g"), _in_band(run, mode["frequency_hz"]),
-        _number(truth.get("truth_hz"), ".4f"), _number(truth.get("truth_damping"), ".4f"),
+        _mode_class(mode), _number(truth.get("truth_hz"), ".4f"),
+        _number(truth.get("truth_damping"), ".4f"),
         _number(truth.get("error_percent"), "+.3f"),
     ]
 
