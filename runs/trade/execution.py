@@ -26,12 +26,13 @@ from threadpoolctl import threadpool_limits
 
 from identification import CampaignResult
 from runs.campaign import run_study
+from runs.console import verdict_lines
 from runs.study import StudyConfig
 from runs.trade.spec import apply_values
 from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
 __all__ = ["PointTimeoutError", "check_workers", "dask_executor", "default_workers",
-           "failed_row", "local_executor", "point_row", "run_point"]
+           "failed_row", "local_executor", "point_row", "run_point", "verdict_status"]
 
 
 class PointTimeoutError(Exception):
@@ -167,6 +168,7 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
         "experiment_seconds": summary["experiment_seconds"],
         "max_weighted_uncertainty_db": summary["max_weighted_uncertainty_db"],
         "reached_threshold": summary["reached_threshold"],
+        "verdict": verdict_status(summary),
         "max_wheel_speed_rad_s": speed,
         "wheel_speed_fraction": speed / wheel.speed_limit,
         "max_applied_torque_nm": torque,
@@ -185,6 +187,25 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
             row[prefix + "damping_error_percent"] = _percent(mode["identified_damping"],
                                                              mode["truth_damping"])
     return row
+
+
+def verdict_status(summary: dict[str, Any]) -> str:
+    """The campaign's verdict, ``"ACCEPT"`` or ``"CHECK"``: the one the console prints.
+
+    ``summary.json`` states it as ``verdict.status``; a summary without one (an older run
+    folder) gets it from :func:`runs.console.verdict_lines`, as ``satid run`` prints it.
+
+    Examples
+    --------
+    >>> verdict_status({"verdict": {"status": "CHECK", "reasons": ["threshold not reached"]}})
+    'CHECK'
+    >>> verdict_status({"reached_threshold": True, "fit_percent": 97.0})
+    'ACCEPT'
+    """
+    if "verdict" in summary:
+        return summary["verdict"]["status"]
+    line = next(text for text in verdict_lines(summary) if text.startswith("verdict "))
+    return line.split()[1].rstrip(":")
 
 
 def _percent(value: float, truth: float) -> float | None:

@@ -49,11 +49,18 @@ clipped: that row fails with the field's reason.
 axes, dispersions and overrides): ``spacecraft.panels[*].hinge_stiffness`` sets both panels to
 the same draw, so a symmetric spacecraft stays symmetric.
 
-``spacecraft.wheels[N].momentum_capacity`` is accepted (in axes and overrides) although the
-wheel stores no such field: it sets ``spin_inertia = H / speed_limit`` with the wheel's speed
-limit, so capacity, inertia and speed limit stay consistent.  It is applied after every other
-value of the point, so a speed limit set in the same point is the one used; the rotor's
-``transverse_inertia`` and ``mass`` are left as they are.
+Two derived fields are accepted (in axes, dispersions and overrides) although the study
+stores neither; each is applied after every other value of the point, so the values it is
+derived from are the point's own:
+
+- ``spacecraft.wheels[N].momentum_capacity`` sets ``spin_inertia = H / speed_limit`` with the
+  wheel's speed limit, so capacity, inertia and speed limit stay consistent; the rotor's
+  ``transverse_inertia`` and ``mass`` are left as they are.
+- ``spacecraft.panels[N].damping_ratio`` sets ``hinge_damping = 2 zeta sqrt(k I_h)``, the
+  damping ratio ``zeta`` of the panel clamped at its hinge, with the point's hinge stiffness
+  ``k`` and the plate's hinge inertia ``I_h`` (:func:`spacecraft.config.clamped_panel_inertia`
+  of its mass and size), so a population whose stiffness, mass and span vary keeps its modes'
+  damping in the range drawn.
 
 Unknown spec keys and field paths are spec errors (raised by :func:`load_spec`, naming the key or
 path and the closest valid names); so is an axis value that no grid point can take (every point
@@ -78,6 +85,7 @@ from typing import Any
 import numpy as np
 
 from runs.study import StudyConfig
+from spacecraft.config import clamped_panel_inertia
 from tomlconfig import ConfigError, dumps_toml
 
 __all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "TradePoint", "TradeSpec",
@@ -93,7 +101,10 @@ _AXIS_KEYS = ("path", "values", "range", "scale")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _SCALES = ("linear", "log")
 _EVERY = "[*]"
-_CAPACITY = re.compile(r"^(spacecraft\.wheels\[\d+\])\.momentum_capacity$")
+_DERIVED = re.compile(r"^(spacecraft\.wheels\[(\d+)\])\.(momentum_capacity)$"
+                      r"|^(spacecraft\.panels\[(\d+)\])\.(damping_ratio)$")
+_STORED = {"momentum_capacity": "spin_inertia", "damping_ratio": "hinge_damping"}
+"""The stored field each derived field sets."""
 
 
 @dataclass(frozen=True)
@@ -334,8 +345,7 @@ def _dispersion(raw: Any, where: str, study: StudyConfig) -> Dispersion:
         raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
     _check_path(study, path, f"{where}.path")
     first = expand_path(study, path)[0]  # [*]: every entry holds the same kind of field
-    match = _CAPACITY.match(first)
-    current = _lookup(study.to_dict(), f"{match.group(1)}.spin_inertia" if match else first)
+    current = _lookup(study.to_dict(), _stored(first))
     if current == "preset" and path.startswith("gyro."):  # the preset's number, resolved
         current = getattr(study.gyro.resolved(), path.removeprefix("gyro."), None)
     if not isinstance(current, float):
@@ -418,11 +428,11 @@ def apply_values(study: StudyConfig, values: Iterable[tuple[str, Any]]) -> Study
     """
     pairs = [(concrete, value) for path, value in values
              for concrete in expand_path(study, path)]
-    derived = [(p, v) for p, v in pairs if _CAPACITY.match(p)]
-    for path, value in [(p, v) for p, v in pairs if not _CAPACITY.match(p)]:
+    derived = [(p, v) for p, v in pairs if _derived(p)]
+    for path, value in [(p, v) for p, v in pairs if not _derived(p)]:
         study = study.with_value(path, value)
     for path, value in derived:
-        study = _set_capacity(study, path, value)
+        study = _set_derived(study, path, value)
     return study
 
 
@@ -452,18 +462,42 @@ def expand_path(study: StudyConfig, path: str) -> list[str]:
             for concrete in expand_path(study, f"{head}[{index}]{tail}")]
 
 
-def _set_capacity(study: StudyConfig, path: str, capacity: Any) -> StudyConfig:
-    wheel_path = _CAPACITY.match(path).group(1)
-    if isinstance(capacity, bool) or not isinstance(capacity, int | float):
-        raise ConfigError(path, f"must be a number [N m s], got {capacity!r}")
-    index = int(wheel_path[wheel_path.index("[") + 1:-1])
-    speed_limit = study.spacecraft.wheels[index].speed_limit
-    inertia = float(capacity) / speed_limit
+def _derived(path: str) -> tuple[str, int, str] | None:
+    """``(owner path, list index, derived field name)`` of a derived field's path, else None."""
+    match = _DERIVED.match(path)
+    if match is None:
+        return None
+    owner, index, name = match.group(1, 2, 3) if match.group(1) else match.group(4, 5, 6)
+    return owner, int(index), name
+
+
+def _stored(path: str) -> str:
+    """The stored field a concrete path sets: a derived field's stored field, else the path."""
+    derived = _derived(path)
+    return path if derived is None else f"{derived[0]}.{_STORED[derived[2]]}"
+
+
+def _set_derived(study: StudyConfig, path: str, value: Any) -> StudyConfig:
+    owner, index, name = _derived(path)
+    if name == "momentum_capacity":
+        unit, told = "N m s", "spin_inertia = H / speed_limit"
+    else:
+        unit, told = "1 (of critical)", "hinge_damping = 2 zeta sqrt(k I_h)"
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(path, f"must be a number [{unit}], got {value!r}")
+    if name == "momentum_capacity":
+        stored = float(value) / study.spacecraft.wheels[index].speed_limit
+        told += f" = {stored:g} kg m^2"
+    else:
+        panel = study.spacecraft.panels[index]
+        stored = 2.0 * float(value) * math.sqrt(
+            panel.hinge_stiffness * clamped_panel_inertia(panel.mass, panel.size))
+        told += f" = {stored:g} N m s/rad"
     try:
-        return study.with_value(f"{wheel_path}.spin_inertia", inertia)
+        return study.with_value(f"{owner}.{_STORED[name]}", stored)
     except ConfigError as err:
-        raise ConfigError(path, f"= {capacity!r} N m s gives spin_inertia = H / speed_limit = "
-                                f"{inertia:g} kg m^2, which {err.problem}") from None
+        shown = f"{value!r} N m s" if name == "momentum_capacity" else f"{value!r}"
+        raise ConfigError(path, f"= {shown} gives {told}, which {err.problem}") from None
 
 
 def _base_study(study: Any, base_dir: Path) -> StudyConfig:
@@ -537,15 +571,14 @@ def _range_values(raw: Any, where: str) -> tuple[tuple[Any, ...], str]:
 
 
 def _check_path(study: StudyConfig, path: str, where: str) -> None:
-    """Raise unless ``path`` names a study field (or a derived wheel capacity), every entry of
-    a ``[*]`` list included."""
+    """Raise unless ``path`` names a study field (or a derived field), every entry of a ``[*]``
+    list included."""
     try:
         concrete = expand_path(study, path)
     except ConfigError as err:
         raise ConfigError(where, f"names no setting: {err}") from None
     for each in concrete:
-        match = _CAPACITY.match(each)
-        target = f"{match.group(1)}.spin_inertia" if match else each
+        target = _stored(each)
         try:
             study.with_value(target, _lookup(study.to_dict(), target))
         except ConfigError as err:
@@ -576,8 +609,8 @@ def _check_distinct(paths: Sequence[tuple[str, str]]) -> None:
     """Refuse two ``(where, path)`` entries (axes, dispersions) that set the same field."""
     seen: list[tuple[str, str]] = []
     for where, path in paths:
-        match = _CAPACITY.match(path.replace(_EVERY, "[0]"))
-        field = f"{path.rsplit('.', 1)[0]}.spin_inertia" if match else path
+        derived = _derived(path.replace(_EVERY, "[0]"))
+        field = path if derived is None else f"{path.rsplit('.', 1)[0]}.{_STORED[derived[2]]}"
         for other, owner in seen:
             if _overlap(field, other):
                 raise ConfigError(f"{where}.path", f"{path} sets the same field as {owner}")

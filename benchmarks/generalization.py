@@ -1,0 +1,189 @@
+"""Does the automated campaign hold on spacecraft it was not developed on?  Two populations.
+
+Population A and B (``benchmarks/populations/stiffness_sigma_0.1.toml`` and ``..._0.3.toml``,
+trade specs ``satid trade`` runs as they are) are 60 spacecraft each, drawn by the trade's
+dispersions: each wing's hinge stiffness on its own, lognormal with sigma 0.1 (A) or 0.3 (B)
+in the log; each wing's clamped damping ratio uniform in 0.3 % .. 5 %; panel mass 0.5 .. 3 kg
+and span 0.4 .. 0.8 m; bus mass 12 .. 40 kg; gyro angle random walk 1 .. 4 times the
+G364PDC0's; x-wheel torque limit 2 .. 7 mN m.  Every spacecraft runs one campaign with the
+campaign's defaults, and again with the fixed ARMAX(8,8,8) of the paper
+(``identification.order_selection = "fixed"``); where the defaults are that fixed ARMAX(8) the
+two tables are one.  Each campaign is scored against its linear truth model
+(:mod:`runs.trade.scoring`: the identifiable rule, the one-to-one pairing, spurious, false
+accept and false stop are defined there) and the table printed per population and variant.
+
+Everything runs on the trade machinery (:func:`runs.trade.run.run_trade`): local worker
+processes by default, a Dask cluster with ``--scheduler``.  The trade folders go to a fresh
+temporary folder, or to ``--out`` (rerunning into it resumes; after a code change give
+another one).  Nothing outside the repository is read, and the draws and campaigns are
+deterministic (the same table but for the timing columns).
+
+    .venv/bin/python benchmarks/generalization.py                   # 2 x 60 spacecraft
+    .venv/bin/python benchmarks/generalization.py --smoke           # 3 of each, quick
+    .venv/bin/python benchmarks/generalization.py --samples 20 --fixed-only --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from runs.trade.run import dask_executor, load_spec, run_trade
+from runs.trade.scoring import Score, score
+from runs.trade.spec import TradeSpec, apply_values
+
+POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}
+"""Population name -> its trade spec in benchmarks/populations/."""
+FIXED = (("identification.order_selection", "fixed"), ("identification.structure", "armax"),
+         ("identification.na", 8), ("identification.nb", 8), ("identification.nc", 8))
+"""The fixed ARMAX(8,8,8) of the paper (today's default before the loop chose orders)."""
+SMOKE_SAMPLES = 3
+
+
+def population_spec(name: str, samples: int | None = None, fixed: bool = False) -> TradeSpec:
+    """The trade spec of a population: its first ``samples`` draws, defaults or fixed ARMAX(8).
+
+    Draw ``j`` is the same whatever ``samples`` is (a smaller run is a prefix of the full one).
+
+    Examples
+    --------
+    >>> spec = population_spec("A", samples=2, fixed=True)
+    >>> len(spec.points()), spec.study.identification.na, len(spec.dispersions)
+    (2, 8, 9)
+    """
+    spec = load_spec(Path(__file__).parent / "populations" / POPULATIONS[name])
+    if samples is not None:
+        spec = replace(spec, samples=samples)
+    if fixed:
+        spec = replace(spec, study=apply_values(spec.study, FIXED))
+    return spec
+
+
+def scored_rows(out: Path, rows: Sequence[dict[str, str]]) -> list[tuple[dict, Score | None]]:
+    """Each trade row with the score of its point's summary (None for a failed point)."""
+    scored = []
+    for row in rows:
+        summary = out / "points" / row["id"] / "summary.json"
+        result = score(json.loads(summary.read_text())) if row["status"] == "ok" else None
+        scored.append((row, result))
+    return scored
+
+
+def _spread(values: Sequence[float]) -> str:
+    if not values:
+        return "-"
+    median, p90 = np.percentile(values, [50, 90])
+    return f"median {median:7.1f}   90 % {p90:7.1f}   max {max(values):7.1f}"
+
+
+def _share(count: int, n: int) -> str:
+    return f"{count:3d} / {n}  ({100.0 * count / n:5.1f} %)" if n else "-"
+
+
+def table_lines(title: str, scored: Sequence[tuple[dict, Score | None]]) -> list[str]:
+    """The printed table of one population and variant.
+
+    Examples
+    --------
+    >>> good = Score(accept=True, reached=True, identifiable=4, off=(), spurious=())
+    >>> row = {"experiment_seconds": "360.0", "cpu_seconds": "9.5", "wall_seconds": "10.0",
+    ...        "stop_reason": "threshold"}
+    >>> print("\\n".join(table_lines("A", [(row, good)])[:3]))
+    A: N = 1 spacecraft (0 failed to run)
+      end ACCEPT                                         1 / 1  (100.0 %)
+      every identifiable in-band mode within 1 %         1 / 1  (100.0 %)
+    """
+    n = len(scored)
+    ok = [(row, s) for row, s in scored if s is not None]
+    bound = 100.0 * (1.0 - 0.05 ** (1.0 / n)) if n else math.nan
+    count = {name: sum(getattr(s, name) for _, s in ok)
+             for name in ("accept", "reached", "modes_ok", "good", "false_accept",
+                          "false_stop")}
+    spurious = sum(bool(s.spurious) for _, s in ok)
+    worst = [s.worst_error_percent for _, s in ok if s.worst_error_percent is not None]
+    finite = [w for w in worst if math.isfinite(w)]
+    rows = [
+        ("end ACCEPT", _share(count["accept"], n)),
+        ("every identifiable in-band mode within 1 %", _share(count["modes_ok"], n)),
+        ("ACCEPT, all of them within 1 %, no spurious", _share(count["good"], n)),
+        ("reached (stopped on the threshold)", _share(count["reached"], n)),
+        ("FALSE ACCEPTS (ACCEPT/reached, off or spurious)", _share(count["false_accept"], n)),
+        ("FALSE STOPS (reached, a mode off)", _share(count["false_stop"], n)),
+        ("with a spurious in-band mode", _share(spurious, n)),
+        ("identifiable truth modes per spacecraft",
+         _spread([float(s.identifiable) for _, s in ok])),
+        ("worst identifiable mode error [%]", _spread(finite) + (
+            f"  ({len(worst) - len(finite)} with one not found)" if len(finite) < len(worst)
+            else "")),
+        ("experiment time [s]", _spread([float(r["experiment_seconds"]) for r, _ in ok])),
+        ("compute time, CPU [s]", _spread([float(r["cpu_seconds"]) for r, _ in scored])),
+        ("compute time, wall [s]", _spread([float(r["wall_seconds"]) for r, _ in scored])),
+    ]
+    return [f"{title}: N = {n} spacecraft ({n - len(ok)} failed to run)",
+            *(f"  {label:<48} {value}" for label, value in rows),
+            f"  (none observed in N = {n}: 95 % upper bound on its rate 1 - 0.05^(1/N) = "
+            f"{bound:.1f} %)"]
+
+
+def run_population(name: str, fixed: bool, samples: int | None, out: Path,
+                   workers: int | None, scheduler: str | None) -> list[tuple[dict, Score | None]]:
+    """Run (or resume) one population's trade into ``out`` and score every point."""
+    spec = population_spec(name, samples, fixed)
+    if scheduler is None:
+        result = run_trade(spec, out, workers=workers)
+    else:
+        with dask_executor(scheduler) as executor:
+            result = run_trade(spec, out, executor=executor)
+    return scored_rows(out.resolve(), result.rows)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--samples", type=int, default=None,
+                        help="spacecraft per population (default: the specs' 60)")
+    parser.add_argument("--smoke", action="store_true",
+                        help=f"{SMOKE_SAMPLES} spacecraft per population (a quick check)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local worker processes (default: the cores)")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    parser.add_argument("--populations", default="AB", help="which populations: A, B or AB")
+    variant = parser.add_mutually_exclusive_group()
+    variant.add_argument("--fixed-only", action="store_true",
+                         help="only the fixed ARMAX(8,8,8)")
+    variant.add_argument("--auto-only", action="store_true",
+                         help="only the campaign's defaults")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="folder for the trade folders (default: a fresh temporary one)")
+    args = parser.parse_args(argv)
+    samples = SMOKE_SAMPLES if args.smoke else args.samples
+    out = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="generalization-"))
+    variants = [("campaign defaults", False), ("fixed ARMAX(8,8,8)", True)]
+    if args.fixed_only:
+        variants = variants[1:]
+    if args.auto_only:
+        variants = variants[:1]
+    print(f"trade folders under {out}")
+    for name in args.populations:
+        specs = {fixed: population_spec(name, samples, fixed).to_toml() for _, fixed in variants}
+        for label, fixed in variants:
+            if not fixed and specs.get(True) == specs[False]:
+                print(f"\npopulation {name}: the campaign defaults are the fixed ARMAX(8,8,8) "
+                      "here: one table")
+                continue
+            folder = out / f"{name}-{'fixed' if fixed else 'defaults'}"
+            scored = run_population(name, fixed, samples, folder, args.workers, args.scheduler)
+            sigma = POPULATIONS[name].removeprefix("stiffness_sigma_").removesuffix(".toml")
+            print()
+            print("\n".join(table_lines(f"population {name} (hinge stiffness sigma {sigma}), "
+                                        f"{label}", scored)))
+
+
+if __name__ == "__main__":
+    main()
