@@ -357,6 +357,12 @@ def _finish(
 def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
     """Return ``100 (1 - |y - y_sim| / |y - mean y|)`` over all experiments (-inf if diverging).
 
+    With a noise integrator (``p.integrator``) the fit is on the increments, ``(1 - q^-1) y``
+    against ``(1 - q^-1) y_sim``: such a model says the output's noise is integrated (an
+    integrated angle's random walk and bias drift), so ``y - y_sim`` wanders without bound
+    however good the plant model is, while its increments are the stationary
+    ``C / D e``.  The increments are what the model claims to explain.
+
     Examples
     --------
     >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
@@ -365,13 +371,27 @@ def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
     >>> from scipy import signal
     >>> simulation_fit([Experiment(u, signal.lfilter(p.b, p.a, u), 1.0)], p)
     100.0
+
+    The same plant's output with a random walk on it: the output fit is poor, the fit of the
+    increments (the integrator's criterion) is not:
+
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(4000)
+    >>> y = signal.lfilter(p.b, p.a, u) + np.cumsum(0.1 * rng.standard_normal(4000))
+    >>> plain, integrated = simulation_fit([Experiment(u, y, 1.0)], p), simulation_fit(
+    ...     [Experiment(u, y, 1.0)], p._replace(integrator=True))
+    >>> bool(plain < 0.0 < 90.0 < integrated)
+    True
     """
     miss = spread = 0.0
     with np.errstate(over="ignore", invalid="ignore"):
         for e in experiments:
             simulated = predict_output(p, e.y, e.u, math.inf)
-            miss += float(np.sum((e.y - simulated) ** 2))
-            spread += float(np.sum((e.y - e.y.mean()) ** 2))
+            y = e.y
+            if p.integrator:
+                y, simulated = np.diff(y), np.diff(simulated)
+            miss += float(np.sum((y - simulated) ** 2))
+            spread += float(np.sum((y - y.mean()) ** 2))
     if not math.isfinite(miss):
         return -math.inf
     return 100.0 * (1.0 - math.sqrt(miss / spread))

@@ -101,7 +101,9 @@ class PolynomialModel:
         conditioning samples).
     fit_percent : float
         Simulation fit ``100 (1 - |y - y_sim| / |y - mean(y)|)`` on the estimation data
-        (norms over all experiments, each with its own mean; see :meth:`predict`).
+        (norms over all experiments, each with its own mean; see :meth:`predict`), of the
+        increments ``(1 - q^-1) y`` with a noise integrator
+        (:func:`identification.armax.simulation_fit`).
     iterations : int
         Accepted Gauss-Newton / Levenberg-Marquardt steps.
     converged : bool

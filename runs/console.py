@@ -47,7 +47,8 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     ----------
     summary : mapping
         A ``summary.json`` document; its ``residual_tests`` and ``fit_percent`` (older run
-        folders lack them: those lines are left out) and ``warnings`` (optional).
+        folders lack them: those lines are left out; with ``noise_integrator`` the fit is of
+        the increments) and ``warnings`` (optional).
     threshold : bool
         Whether reaching the uncertainty threshold is part of the verdict (not for
         ``satid identify``, which runs no campaign).
@@ -96,7 +97,8 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
         if not tests["independence_passed"]:
             problems.append("residuals correlate with the input (plant dynamics missed?)")
     if fit is not None:
-        lines.append(f"simulation fit            {fit:.1f} %  (all data)")
+        basis = "increments, all data" if summary.get("noise_integrator") else "all data"
+        lines.append(f"simulation fit            {fit:.1f} %  ({basis})")
         if not fit > 0.0:
             problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
     if tests is not None or fit is not None:
