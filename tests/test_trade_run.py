@@ -48,6 +48,9 @@ def test_local_pool_runs_every_point_and_rows_match_their_run_folders(local):
         assert float(row["experiment_seconds"]) == summary["experiment_seconds"] == 120.0
         assert float(row["max_weighted_uncertainty_db"]) == summary["max_weighted_uncertainty_db"]
         assert row["reached_threshold"] == ("yes" if summary["reached_threshold"] else "no")
+        accept = (summary["reached_threshold"] and summary["residual_tests"]["passed"]
+                  and summary["fit_percent"] > 0.0)
+        assert row["verdict"] == ("ACCEPT" if accept else "CHECK")
         errors = {m["kind"]: m for m in summary["mode_errors"]}
         assert float(row["pole1_hz"]) == errors["pole"]["identified_hz"]
         assert float(row["zero1_error_percent"]) == errors["zero"]["error_percent"]

@@ -1,4 +1,5 @@
-"""Trade spec: grid, ranges, derived wheel capacity, rejection of unknown keys and paths."""
+"""Trade spec: grid, ranges, derived wheel capacity and panel damping ratio, rejection of unknown
+keys and paths."""
 
 import sys
 import tomllib
@@ -58,6 +59,34 @@ def test_bad_capacity_names_the_capacity_path_and_the_rule():
     with pytest.raises(ConfigError, match=r"momentum_capacity = -0.01 N m s gives spin_inertia "
                                           r"= H / speed_limit = .* which must be > 0"):
         apply_values(StudyConfig(), [(CAPACITY, -0.01)])
+
+
+def test_damping_ratio_sets_the_clamped_panels_hinge_damping_from_the_points_own_values():
+    """zeta = c / (2 sqrt(k I_h)): the clamped wing's free decay, a textbook second-order
+    mode, has that damping ratio; applied after the stiffness, mass and span of the point."""
+    from spacecraft.config import clamped_panel_inertia
+
+    values = [("spacecraft.panels[*].damping_ratio", 0.02), ("spacecraft.panels[1].mass", 2.0),
+              ("spacecraft.panels[1].hinge_stiffness", 5.0), ("spacecraft.panels[1].size[1]", 0.7)]
+    panels = apply_values(StudyConfig(), values).spacecraft.panels
+    for panel in panels:
+        inertia = clamped_panel_inertia(panel.mass, panel.size)
+        omega = np.sqrt(panel.hinge_stiffness / inertia)
+        assert panel.hinge_damping / (2.0 * inertia * omega) == pytest.approx(0.02, rel=1e-14)
+    assert panels[1].hinge_damping > panels[0].hinge_damping
+    # the default damping is 1 % of critical: the derived field gives it back
+    default = apply_values(StudyConfig(), [("spacecraft.panels[0].damping_ratio", 0.01)])
+    assert default.spacecraft.panels[0].hinge_damping == pytest.approx(
+        StudyConfig().spacecraft.panels[0].hinge_damping, rel=1e-12)
+    with pytest.raises(ConfigError, match=r"panels\[0\].damping_ratio = -0.1 gives hinge_damping"
+                                          r" = 2 zeta sqrt\(k I_h\) = .* which must be >= 0"):
+        apply_values(StudyConfig(), [("spacecraft.panels[0].damping_ratio", -0.1)])
+    with pytest.raises(ConfigError, match="sets the same field as dispersion"):
+        parse_spec({"dispersion": [
+            {"path": "spacecraft.panels[0].hinge_damping", "distribution": "uniform",
+             "low": 0.01, "high": 0.02},
+            {"path": "spacecraft.panels[*].damping_ratio", "distribution": "uniform",
+             "low": 0.003, "high": 0.05}]})
 
 
 @pytest.mark.parametrize("path, closest", [

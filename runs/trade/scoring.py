@@ -13,12 +13,14 @@ than :data:`PAIR_RADIUS` apart left unpaired: one identified mode that stands fo
 truth modes matches only one of them.  A truth mode is **off** when it is identifiable and
 unpaired or paired with a frequency error above the tolerance (1 % by default).
 
-A **spurious** mode is an in-band identified mode that ``summary.json`` classes
-``"spurious"``; a summary without mode classes counts every in-band lightly damped
-(``zeta <`` :data:`LIGHT_DAMPING`) identified mode paired with no truth mode, unless it
-cancels: an identified mode of the other kind lies within the pair's half-power bandwidth
-(the rule of the identifiable truth modes, applied to the model; such a pair is
-``"cancelling"`` in the mode classes, not spurious).
+Where ``summary.json`` classes its modes, only the ``"physical"`` ones are the model's claims:
+they alone are paired with the truth, and a **spurious** mode is an in-band one classed
+``"spurious"`` or a ``"physical"`` one paired with no truth mode (a claim the truth does not
+bear out).  A summary without mode classes pairs every identified mode, and counts as
+spurious every in-band lightly damped (``zeta <`` :data:`LIGHT_DAMPING`) identified mode
+paired with no truth mode, unless it cancels: an identified mode of the other kind lies within
+the pair's half-power bandwidth (the rule of the identifiable truth modes applied to the
+model; such a pair is ``"cancelling"`` in the mode classes, not spurious).
 
 A **false accept** is a campaign that ends ACCEPT or reached (its stop took the model for
 final) with an off mode or a spurious mode; a **false stop** one that ends reached with an
@@ -200,7 +202,9 @@ def score(summary: Mapping[str, Any], tolerance: float = 0.01) -> Score:
     """
     truth, found = summary["truth_modes"], summary["modes"]
     band = summary["band_hz"]
-    pairs = pair_modes(found, truth)
+    classed = any("class" in m for m in found)
+    claimed = [j for j, m in enumerate(found) if not classed or m["class"] == "physical"]
+    pairs = {i: claimed[j] for i, j in pair_modes([found[j] for j in claimed], truth).items()}
     off, errors = [], []
     for i, flag in enumerate(identifiable(truth, band)):
         if not flag:
@@ -212,13 +216,12 @@ def score(summary: Mapping[str, Any], tolerance: float = 0.01) -> Score:
         if error is None or abs(error) > 100.0 * tolerance:
             off.append(Miss(mode["kind"], mode["frequency_hz"], error))
     paired = set(pairs.values())
-    classed = any("class" in m for m in found)
     clear = identifiable(found, (0.0, math.inf))
     spurious = tuple(
         (m["kind"], m["frequency_hz"], m["damping"]) for j, m in enumerate(found)
-        if band[0] <= m["frequency_hz"] <= band[1]
-        and (m.get("class") == "spurious" if classed
-             else j not in paired and m["damping"] < LIGHT_DAMPING and clear[j]))
+        if band[0] <= m["frequency_hz"] <= band[1] and j not in paired
+        and (m["class"] in ("spurious", "physical") if classed
+             else m["damping"] < LIGHT_DAMPING and clear[j]))
     reached = bool(summary.get("reached_threshold")) or summary.get("stop_reason") == "certified"
     return Score(verdict_status(summary) == "ACCEPT", reached, len(errors), tuple(off), spurious,
                  max(errors) if errors else None)
