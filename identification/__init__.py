@@ -8,7 +8,8 @@ Plain arrays in, small result objects out:
   :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
-  :func:`load_model` reads any saved one;
+  :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
+  parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
@@ -33,6 +34,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
 from identification.input_design import (
     ExperimentDesign,
     design_experiment,
@@ -79,6 +81,7 @@ __all__ = [
     "Experiment",
     "ExperimentDesign",
     "Experimenter",
+    "GreyboxModel",
     "IterationRecord",
     "ModeEstimate",
     "OeModel",
@@ -87,6 +90,7 @@ __all__ = [
     "RealPole",
     "ReducedModel",
     "ResidualTests",
+    "SampledSensor",
     "SettingError",
     "SpeedLimits",
     "State",
@@ -101,6 +105,7 @@ __all__ = [
     "fit_armax",
     "fit_arx",
     "fit_bj",
+    "fit_greybox",
     "fit_oe",
     "load_model",
     "log_chirp",

@@ -764,7 +764,7 @@ MODEL_CLASSES: dict[str, type[PolynomialModel]] = {
 
 
 def load_model(path: str | Path) -> PolynomialModel:
-    """Read any saved model (ARMAX, ARX, OE, BJ) or the model of a run folder's iteration file.
+    """Read any saved model (ARMAX, ARX, OE, BJ, grey-box) or an iteration file's model.
 
     Examples
     --------
@@ -774,6 +774,14 @@ def load_model(path: str | Path) -> PolynomialModel:
     >>> type(load_model(path)).__name__
     'OeModel'
     """
+    try:
+        kind = json.loads(Path(path).read_text(encoding="utf-8")).get("kind")
+    except (ValueError, AttributeError, UnicodeDecodeError):
+        kind = None
+    if kind == "GreyboxModel":
+        from identification.greybox import GreyboxModel  # it builds on this module
+
+        return GreyboxModel.load(path)
     return PolynomialModel.load(path)
 
 

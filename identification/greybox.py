@@ -1,0 +1,826 @@
+"""Grey-box (structured) prediction-error identification of a continuous-time model.
+
+The caller writes the physics: ``model(theta)`` returns the continuous-time plant (a
+``control.StateSpace`` or transfer function) for a dict of named parameters. The fit then
+
+1. discretises the plant exactly for a zero-order-hold input (the input is held over each
+   sample period ``[k dt, (k+1) dt)``) and passes its output through the known, fixed sensor:
+   ``None`` (the output sampled at ``k dt``), a discrete response in z with the same ``dt``
+   (applied to those samples), or a :class:`SampledSensor` that weights the continuous output
+   on a finer grid (an integrating, filtering sensor such as a gyro's delta angles; the plant
+   is solved exactly between the fine samples, so nothing is approximated);
+2. adds a Box-Jenkins-like noise model ``H = C(q) / (D(q) (1 - q^-1)^i)`` (orders
+   ``noise = (nc, nd)``, optional integrator);
+3. minimises the sum of squared one-step prediction errors over all experiments jointly,
+   each experiment with its own initial state (the free response of the sampled plant, as
+   :func:`identification.fit_bj` does), by ``scipy.optimize.least_squares`` (trust-region
+   reflective, bounds honoured). A parameter with a lower bound >= 0 is searched in its
+   logarithm, so a positive parameter stays positive and its steps are relative;
+4. returns the parameter covariance from the Fisher information,
+   ``P = lambda (J^T J)^-1`` at the optimum (``J`` the Jacobian of the prediction errors,
+   ``lambda = V / (N - d)``), mapped to the natural parameters by the delta method.
+
+The result (:class:`GreyboxModel`) keeps the sampled model as a
+:class:`~identification.model.BjModel` whose coefficient covariance is the delta-method
+image of ``P``, so everything a polynomial model answers (frequency response with its
+uncertainty, poles, zeros, modes, prediction, residuals) it answers too, and it is saved
+and loaded without the Python callable.
+
+A parametrisation whose Fisher information is rank-deficient at the initial point (two
+parameters that only enter as a combination) is refused, naming the combination.
+
+Examples
+--------
+A mass-spring-damper ``1 / (m s^2 + c s + k)`` read by an ideal sampler:
+
+>>> import control
+>>> from scipy import signal
+>>> def plant(p):
+...     return control.tf([1.0], [p["m"], p["c"], p["k"]])
+>>> truth = {"m": 1.0, "c": 0.4, "k": 4.0}
+>>> b, f = sampled_polynomials(control.ss(plant(truth)), 0.1, None)
+>>> rng = np.random.default_rng(0)
+>>> u = rng.standard_normal(2000)
+>>> y = signal.lfilter(b, f, u) + 1e-3 * rng.standard_normal(2000)
+>>> fit = fit_greybox(Experiment(u, y, 0.1), plant, {"m": 2.0, "c": 1.0, "k": 2.0},
+...                   noise=(0, 0))
+>>> {name: round(value, 2) for name, value in fit.parameters.items()}
+{'m': 1.0, 'c': 0.4, 'k': 4.0}
+>>> fit.converged, fit.warnings
+(True, ())
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Self
+
+import control
+import numpy as np
+from scipy import optimize, signal
+
+from identification.data import Experiment, as_experiments
+from identification.model import BjModel
+from identification.pem import covariance, inside_unit_circle
+from identification.polynomials import Polynomials
+from identification.predictor import condition
+
+__all__ = ["GreyboxModel", "SampledSensor", "fit_greybox", "sampled_polynomials"]
+
+Plant = control.StateSpace | control.TransferFunction
+Sensor = Any  # None | SampledSensor | control.TransferFunction | (num, den)
+
+_RANK_RATIO = 1e-7
+"""Smallest singular value of the column-scaled Jacobian, relative to the largest, below
+which the initial point's Fisher information counts as rank-deficient."""
+
+_MIN_SAMPLES_PER_PARAMETER = 10
+
+
+@dataclass(frozen=True)
+class SampledSensor:
+    """A sensor that weights the continuous output on a grid ``substeps`` times finer.
+
+    Sample ``k`` (read at ``t = k dt``, before the input ``u[k]`` is applied) is::
+
+        y[k] = sum_j weights[j] r(k dt - j dt / substeps)
+
+    with ``r`` the plant's continuous output: a filter and an accumulation such as a gyro's
+    delta angle (weights in seconds for a rate, summing to the accumulation period).
+
+    Parameters
+    ----------
+    weights : array_like
+        Finite weights, at least one.
+    substeps : int
+        Fine samples per sample period, >= 1.
+
+    Examples
+    --------
+    >>> s = SampledSensor([0.5, 0.5], 2)
+    >>> s.weights.tolist(), s.substeps
+    ([0.5, 0.5], 2)
+    """
+
+    weights: np.ndarray
+    substeps: int
+
+    def __post_init__(self) -> None:
+        weights = np.array(self.weights, dtype=float)
+        if weights.ndim != 1 or weights.size == 0 or not np.all(np.isfinite(weights)):
+            raise ValueError("sensor weights must be a non-empty 1-D array of finite numbers")
+        substeps = self.substeps
+        if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or substeps < 1:
+            raise ValueError(f"sensor substeps must be an integer >= 1, got {substeps!r}")
+        weights.setflags(write=False)
+        object.__setattr__(self, "weights", weights)
+        object.__setattr__(self, "substeps", int(substeps))
+
+
+# ----- exact sampling --------------------------------------------------------------------
+
+
+def _matrices(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A, B, C, D of a continuous-time SISO plant (a transfer function is realised)."""
+    if not isinstance(plant, control.StateSpace | control.TransferFunction):
+        raise ValueError("model(theta) must return a control.StateSpace or "
+                         f"control.TransferFunction, got {type(plant).__name__}")
+    if not control.isctime(plant, strict=True):
+        raise ValueError(f"model(theta) must be continuous-time (dt = 0), got dt = {plant.dt}")
+    if plant.ninputs != 1 or plant.noutputs != 1:
+        raise ValueError(f"model(theta) must have one input and one output, got "
+                         f"{plant.ninputs} and {plant.noutputs}")
+    ss = control.ss(plant) if isinstance(plant, control.TransferFunction) else plant
+    return tuple(np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
+
+
+def _expm(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small matrix by scaling, a Taylor series and squaring.
+
+    NumPy products only: ``scipy.linalg.expm`` goes through threaded BLAS calls that cost
+    milliseconds for a 4 x 4 matrix on a busy machine, and the fit calls this hundreds of
+    times. The series is summed to 18 terms on ``m / 2^s`` with ``|m / 2^s|_1 <= 1/2``
+    (truncation below 1e-21).
+
+    Examples
+    --------
+    >>> m = np.array([[0.0, 1.0], [-4.0, -0.4]]) * 3.0
+    >>> from scipy import linalg
+    >>> bool(np.allclose(_expm(m), linalg.expm(m), rtol=1e-13, atol=1e-15))
+    True
+    """
+    norm = float(np.abs(m).sum(axis=0).max()) if m.size else 0.0
+    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    x = m / 2.0**squarings
+    term = np.eye(m.shape[0])
+    total = term.copy()
+    for k in range(1, 19):
+        term = term @ x / k
+        total += term
+    for _ in range(squarings):
+        total = total @ total
+    return total
+
+
+def _hold_powers(a: np.ndarray, b: np.ndarray, h: float, count: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi_i = e^(A i h)`` and ``Gamma_i = int_0^(i h) e^(A s) ds B`` for i = 0..count."""
+    n = a.shape[0]
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n:] = a, b
+    step = _expm(block * h)
+    powers = np.empty((count + 1, n + 1, n + 1))
+    powers[0] = np.eye(n + 1)
+    for i in range(1, count + 1):
+        powers[i] = powers[i - 1] @ step
+    return powers[:, :n, :n], powers[:, :n, n]
+
+
+def _z_to_q(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A causal ``num(z) / den(z)`` (descending powers of z) in powers of ``q^-1``, den monic."""
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if den.size == 0 or num.size > den.size:
+        raise ValueError("the sensor response must be causal (numerator degree <= denominator's)")
+    num = np.concatenate((np.zeros(den.size - num.size), num)) if num.size else np.zeros(1)
+    return num / den[0], den / den[0]
+
+
+def _sensor_polynomials(sensor: Sensor, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """A discrete sensor as ``(num, den)`` in powers of ``q^-1`` (den monic)."""
+    if isinstance(sensor, control.TransferFunction):
+        if sensor.ninputs != 1 or sensor.noutputs != 1 or not control.isdtime(sensor, strict=True):
+            raise ValueError("sensor must be a discrete-time SISO transfer function")
+        if not math.isclose(float(sensor.dt), dt, rel_tol=1e-9):
+            raise ValueError(f"sensor dt = {sensor.dt} s differs from the data's dt = {dt} s")
+        return _z_to_q(sensor.num[0][0], sensor.den[0][0])
+    if isinstance(sensor, tuple) and len(sensor) == 2:
+        num, den = (np.atleast_1d(np.asarray(p, dtype=float)) for p in sensor)
+        if (num.ndim != 1 or den.ndim != 1 or den.size == 0 or den[0] == 0
+                or not np.all(np.isfinite(num)) or not np.all(np.isfinite(den))):
+            raise ValueError("sensor (num, den) must be finite 1-D arrays in powers of z^-1 "
+                             "with den[0] != 0")
+        return num / den[0], den / den[0]
+    raise ValueError("sensor must be None, a SampledSensor, a discrete control.TransferFunction "
+                     f"or a (num, den) pair, got {type(sensor).__name__}")
+
+
+def sampled_polynomials(plant: Plant, dt: float, sensor: Sensor = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The exact sampled response ``B(q) / F(q)`` from the held input to the sensor output.
+
+    Parameters
+    ----------
+    plant : control.StateSpace or control.TransferFunction
+        Continuous-time SISO plant.
+    dt : float
+        Sample period [s]; the input is held over ``[k dt, (k+1) dt)``.
+    sensor : None, SampledSensor, control.TransferFunction or (num, den)
+        ``None``: ``y[k] = r(k dt)`` (the zero-order-hold model). A :class:`SampledSensor`:
+        its weights on the fine grid, the plant solved exactly between fine samples. A
+        discrete transfer function in z with the same ``dt`` (or ``(num, den)`` in powers of
+        ``z^-1``): applied to the samples ``r(k dt)``.
+
+    Returns
+    -------
+    (b, f) : ndarray
+        Coefficients in powers of ``q^-1``; ``f`` monic; ``scipy.signal.lfilter(b, f, u)``
+        simulates the sensor output from rest.
+
+    Examples
+    --------
+    An integrator ``1/s`` sampled with a hold is ``dt q^-1 / (1 - q^-1)``:
+
+    >>> b, f = sampled_polynomials(control.tf([1.0], [1.0, 0.0]), 0.5)
+    >>> b.round(12).tolist(), f.round(12).tolist()
+    ([0.0, 0.5], [1.0, -1.0])
+
+    A sensor that averages the two fine samples ``r(k dt)`` and ``r(k dt - dt/2)``:
+
+    >>> b, f = sampled_polynomials(control.tf([1.0], [1.0, 0.0]), 0.5, SampledSensor([0.5, 0.5], 2))
+    >>> b.round(12).tolist(), f.round(12).tolist()
+    ([0.0, 0.375, 0.125], [1.0, -1.0])
+    """
+    a, b, c, d = _matrices(plant)
+    if isinstance(sensor, SampledSensor):
+        return _fine_sampled(a, b, c, d, dt, sensor)
+    phis, gammas = _hold_powers(a, b, dt, 1)
+    num, den = signal.ss2tf(phis[1], gammas[1][:, None], c, d)
+    num, den = num[0], den
+    if sensor is None:
+        return num, den
+    s_num, s_den = _sensor_polynomials(sensor, dt)
+    return np.convolve(num, s_num), np.convolve(den, s_den)
+
+
+def _fine_sampled(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, dt: float,
+                  sensor: SampledSensor) -> tuple[np.ndarray, np.ndarray]:
+    """``y[k] = sum_s (L_s x_(k-s) + m_s u[k-s])`` gathered per period back, as B/F."""
+    steps = sensor.substeps
+    phis, gammas = _hold_powers(a, b, dt / steps, steps)
+    lags = np.arange(sensor.weights.size)
+    within = (-lags) % steps  # fine samples into the period the lag falls in
+    back = -np.floor_divide(-lags, steps)  # periods before k (0 for the sample at k dt)
+    n = a.shape[0]
+    den = np.poly(phis[steps]) if n else np.ones(1)
+    total = np.zeros(n + 1 + int(back.max()))
+    for shift in np.unique(back):
+        chosen = back == shift
+        w = sensor.weights[chosen]
+        gain = w @ np.einsum("m,jmn->jn", c[0], phis[within[chosen]])
+        feed = w @ (gammas[within[chosen]] @ c[0] + d[0, 0])
+        if n:
+            num = signal.ss2tf(phis[steps], gammas[steps][:, None], gain[None, :],
+                               [[feed]])[0][0]
+        else:
+            num = np.array([feed])
+        total[shift: shift + num.size] += num
+    return total, den
+
+
+# ----- the fit ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """How the search vector maps to the parameters and the noise coefficients."""
+
+    names: tuple[str, ...]
+    free: tuple[int, ...]      # indices into names of the searched parameters
+    log: np.ndarray            # per free parameter: searched in its logarithm
+    fixed_values: np.ndarray   # every parameter's value (the free ones overwritten)
+    nc: int
+    nd: int
+    integrator: bool
+
+    def natural(self, phi: np.ndarray) -> np.ndarray:
+        values = self.fixed_values.copy()
+        part = phi[: len(self.free)]
+        values[list(self.free)] = np.where(self.log, np.exp(part), part)
+        return values
+
+    def noise(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = len(self.free)
+        c = inside_unit_circle(np.concatenate(([1.0], phi[k: k + self.nc])))
+        d = np.concatenate(([1.0], phi[k + self.nc: k + self.nc + self.nd]))
+        return c, d
+
+
+class _Problem:
+    """The prediction errors of every experiment for a search vector (plant cached)."""
+
+    def __init__(self, experiments: list[Experiment], model: Callable[[dict[str, float]], Plant],
+                 layout: _Layout, sensor: Sensor):
+        self.experiments = experiments
+        self.model = model
+        self.layout = layout
+        self.sensor = sensor
+        self.dt = experiments[0].dt
+        self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
+
+    def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = values.tobytes()
+        if self._cache is None or self._cache[0] != key:
+            theta = dict(zip(self.layout.names, map(float, values), strict=True))
+            self._cache = (key, sampled_polynomials(self.model(theta), self.dt, self.sensor))
+        return self._cache[1]
+
+    def polynomials(self, phi: np.ndarray) -> Polynomials:
+        b, f = self.plant(self.layout.natural(phi))
+        nonzero = np.flatnonzero(b)
+        nk = int(nonzero[0]) if nonzero.size else 0
+        c, d = self.layout.noise(phi)
+        return Polynomials(np.ones(1), b, c, d, f, nk, self.layout.integrator)
+
+    def errors(self, phi: np.ndarray) -> np.ndarray:
+        p = self.polynomials(phi)
+        with np.errstate(all="ignore"):
+            parts = [condition(p, e.y, e.u).e[p.start:] for e in self.experiments]
+            out = np.concatenate(parts)
+        return out if np.all(np.isfinite(out)) else np.full(out.size, 1e150)
+
+
+def _central_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                      columns: Sequence[int] | None = None) -> np.ndarray:
+    """Central-difference Jacobian of ``function`` at ``x`` (the given columns, else all)."""
+    columns = range(x.size) if columns is None else columns
+    out = []
+    for j in columns:
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        out.append((function(up) - function(down)) / (2.0 * h))
+    return np.column_stack(out)
+
+
+def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
+                      bounds: Mapping[str, tuple[float, float]] | None
+                      ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
+    if not isinstance(initial, Mapping) or not initial:
+        raise ValueError("initial must be a non-empty dict of parameter name -> value")
+    names = tuple(initial)
+    for name in names:
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"initial: parameter names must be non-empty strings, got {name!r}")
+    values = np.array([initial[n] for n in names], dtype=float)
+    bounds = {} if bounds is None else dict(bounds)
+    unknown = sorted(set(bounds) - set(names)) + sorted(set(fixed) - set(names))
+    if unknown:
+        raise ValueError(f"fixed/bounds name {unknown[0]!r}, which is not in initial "
+                         f"(parameters: {', '.join(names)})")
+    low, high = np.zeros(len(names)), np.full(len(names), np.inf)
+    for index, name in enumerate(names):
+        if name in bounds:
+            pair = bounds[name]
+            if (not isinstance(pair, Sequence) or len(pair) != 2
+                    or not all(isinstance(v, numbers.Real) for v in pair)
+                    or math.isnan(pair[0]) or math.isnan(pair[1]) or not pair[0] < pair[1]):
+                raise ValueError(f"bounds[{name!r}] must be (low, high) with low < high, "
+                                 f"got {pair!r}")
+            low[index], high[index] = float(pair[0]), float(pair[1])
+        value = values[index]
+        if not math.isfinite(value) or not low[index] <= value <= high[index]:
+            raise ValueError(f"initial[{name!r}] = {initial[name]!r} must be finite and within "
+                             f"its bounds [{low[index]:g}, {high[index]:g}]")
+        if low[index] >= 0.0 and value <= 0.0 and name not in fixed:
+            raise ValueError(f"initial[{name!r}] = {value:g}: a parameter bounded below by "
+                             f"{low[index]:g} >= 0 is searched in its logarithm and must "
+                             "start > 0 (or give it bounds that allow <= 0)")
+    return names, values, low, high
+
+
+def _check_noise(noise: object, integrator: object) -> tuple[int, int]:
+    valid = (isinstance(noise, tuple | list) and len(noise) == 2
+             and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 0
+                     for v in noise))
+    if not valid:
+        raise ValueError(f"noise must be (nc, nd), two integers >= 0, got {noise!r}")
+    if not isinstance(integrator, bool):
+        raise ValueError(f"integrator must be True or False, got {integrator!r}")
+    return int(noise[0]), int(noise[1])
+
+
+def _refuse_unidentifiable(jacobian: np.ndarray, names: Sequence[str], log: np.ndarray) -> None:
+    """Raise ValueError naming the combination the Jacobian's columns leave undetermined."""
+    scale = np.linalg.norm(jacobian, axis=0)
+    dead = np.flatnonzero(scale == 0.0)
+    if dead.size:
+        raise ValueError(f"unidentifiable parametrisation: the output does not depend on "
+                         f"{names[dead[0]]} at the initial point (fix it)")
+    _, singular, right = np.linalg.svd(jacobian / scale, full_matrices=False)
+    if singular[-1] >= _RANK_RATIO * singular[0]:
+        return
+    direction = right[-1] / scale
+    direction /= direction[np.argmax(np.abs(direction))]
+    terms = [f"{value:+.3g} {'log ' if is_log else ''}{name}"
+             for value, name, is_log in zip(direction, names, log, strict=True)
+             if abs(value) > 1e-3]
+    rank = int(np.sum(singular >= _RANK_RATIO * singular[0]))
+    raise ValueError(
+        f"unidentifiable parametrisation: the data do not determine the combination "
+        f"{' '.join(terms)} at the initial point (Fisher information rank {rank} of "
+        f"{len(names)}): fix or tie these parameters")
+
+
+def fit_greybox(
+    data: Experiment | Sequence[Experiment],
+    model: Callable[[dict[str, float]], Plant],
+    initial: Mapping[str, float],
+    *,
+    fixed: Sequence[str] = (),
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    sensor: Sensor = None,
+    noise: tuple[int, int] = (2, 2),
+    integrator: bool = False,
+    max_evaluations: int = 400,
+    tolerance: float = 1e-10,
+) -> GreyboxModel:
+    """Fit the named parameters of a continuous-time model by the prediction-error method.
+
+    Parameters
+    ----------
+    data : Experiment or sequence of Experiment
+        Estimation data (input held over each period); several experiments are fitted
+        jointly, each with its own initial state. Remove offsets first if the plant has none.
+    model : callable
+        ``model(theta) -> control.StateSpace | control.TransferFunction``, continuous time,
+        one input, one output, for ``theta`` a dict name -> value (all parameters).
+    initial : dict
+        Starting value of every parameter (its order is that of :attr:`GreyboxModel.names`).
+    fixed : sequence of str
+        Parameters held at their initial value (covariance zero).
+    bounds : dict, optional
+        ``name -> (low, high)``; default ``(0, inf)`` for every parameter. A parameter
+        whose lower bound is >= 0 is searched in its logarithm (it must start > 0).
+    sensor : None, SampledSensor, control.TransferFunction or (num, den)
+        Known, fixed sensor dynamics (see :func:`sampled_polynomials`).
+    noise : (int, int)
+        Orders ``(nc, nd)`` of the noise model ``C / D``; ``(0, 0)`` is output error.
+    integrator : bool
+        A fixed integrator ``1 / (1 - q^-1)`` in the noise model.
+    max_evaluations : int
+        Most evaluations of the prediction errors by the search (>= 1); stopping on it is
+        reported as not converged.
+    tolerance : float
+        Relative change of the cost, of the step and of the gradient that stop the search.
+
+    Returns
+    -------
+    GreyboxModel
+
+    Raises
+    ------
+    ValueError
+        For bad arguments (named), too few data for the parameters, or an unidentifiable
+        parametrisation: a Fisher information that is rank-deficient at the initial point,
+        the message naming the combination the data do not determine.
+
+    Examples
+    --------
+    Two parameters that enter only as a product are refused:
+
+    >>> u = np.random.default_rng(1).standard_normal(500)
+    >>> gain = lambda p: control.tf([p["a"] * p["b"]], [1.0, 1.0])
+    >>> fit_greybox(Experiment(u, u, 0.1), gain, {"a": 1.0, "b": 2.0})
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: unidentifiable parametrisation: the data do not determine the combination \
+... log a ... log b at the initial point (Fisher information rank 1 of 2): fix or tie these ...
+    """
+    experiments = as_experiments(data)
+    if not callable(model):
+        raise ValueError(f"model must be a callable theta -> control.StateSpace, got "
+                         f"{type(model).__name__}")
+    fixed = tuple(fixed)
+    names, values, low, high = _check_parameters(initial, fixed, bounds)
+    nc, nd = _check_noise(noise, integrator)
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, numbers.Integral) \
+            or max_evaluations < 1:
+        raise ValueError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    if not isinstance(tolerance, numbers.Real) or not 0.0 < tolerance < 1.0:
+        raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
+    if sensor is not None and not isinstance(sensor, SampledSensor):
+        _sensor_polynomials(sensor, experiments[0].dt)
+    free = tuple(i for i, name in enumerate(names) if name not in fixed)
+    if not free:
+        raise ValueError("fixed holds every parameter: nothing to fit")
+    log = low[list(free)] >= 0.0
+    layout = _Layout(names, free, log, values, nc, nd, integrator)
+    problem = _Problem(experiments, model, layout, sensor)
+    start = np.concatenate((np.where(log, np.log(values[list(free)]), values[list(free)]),
+                            np.zeros(nc), np.real(np.atleast_1d(np.poly(np.full(nd, 0.5))))[1:]))
+    first = problem.polynomials(start)
+    n_samples = sum(max(len(e) - first.start, 0) for e in experiments)
+    d = start.size
+    if n_samples < _MIN_SAMPLES_PER_PARAMETER * d:
+        raise ValueError(f"{d} parameters (with the noise model) need at least "
+                         f"{_MIN_SAMPLES_PER_PARAMETER * d} prediction errors; the data give "
+                         f"{n_samples}")
+    free_names = [names[i] for i in free]
+    _refuse_unidentifiable(_central_jacobian(problem.errors, start, range(len(free))),
+                           free_names, log)
+    with np.errstate(divide="ignore"):
+        lower = np.concatenate((np.where(log, np.log(low[list(free)]), low[list(free)]),
+                                np.full(nc + nd, -np.inf)))
+        upper = np.concatenate((np.where(log, np.log(high[list(free)]), high[list(free)]),
+                                np.full(nc + nd, np.inf)))
+    result = optimize.least_squares(problem.errors, start, bounds=(lower, upper),
+                                    method="trf", x_scale="jac", ftol=tolerance,
+                                    xtol=tolerance, gtol=tolerance, max_nfev=max_evaluations)
+    return _finish(problem, result, n_samples, (lower, upper))
+
+
+def _finish(problem: _Problem, result: optimize.OptimizeResult, n_samples: int,
+            limits: tuple[np.ndarray, np.ndarray]) -> GreyboxModel:
+    layout = problem.layout
+    phi = result.x.copy()
+    k = len(layout.free)
+    c, _ = layout.noise(phi)
+    phi[k: k + layout.nc] = c[1:]  # the stabilised noise numerator the errors used
+    errors = problem.errors(phi)
+    cost = float(errors @ errors)
+    d = phi.size
+    noise_variance = cost / (n_samples - d)
+    jacobian = _central_jacobian(problem.errors, phi)
+    search_covariance = covariance(jacobian.T @ jacobian, noise_variance)
+    values = layout.natural(phi)
+    chain = np.where(layout.log, values[list(layout.free)], 1.0)
+    natural = np.zeros((len(layout.names), len(layout.names)))
+    natural[np.ix_(layout.free, layout.free)] = (
+        chain[:, None] * search_covariance[:k, :k] * chain[None, :])
+    p = problem.polynomials(phi)
+    coefficient_jacobian = _central_jacobian(lambda x: problem.polynomials(x).vector(), phi)
+    poly_covariance = coefficient_jacobian @ search_covariance @ coefficient_jacobian.T
+    discrete = BjModel(a=np.ones(1), b=p.b, c=p.c, d=p.d, f=p.f, nk=p.nk, dt=problem.dt,
+                       noise_variance=noise_variance,
+                       parameter_covariance=0.5 * (poly_covariance + poly_covariance.T),
+                       loss=cost / n_samples, n_samples=n_samples,
+                       iterations=int(result.nfev), converged=result.status > 0,
+                       termination=_TERMINATIONS.get(result.status, "no_decrease"),
+                       integrator=layout.integrator)
+    warnings = []
+    if result.status <= 0:
+        warnings.append(f"grey-box fit did not converge ({result.message.strip()}): its values "
+                        "are not a minimum of the prediction errors")
+    lower, upper = limits
+    for index, name in enumerate(layout.names[i] for i in layout.free):
+        span = 1e-6 * max(1.0, abs(phi[index]))
+        if phi[index] - lower[index] <= span or upper[index] - phi[index] <= span:
+            warnings.append(f"grey-box parameter {name} = {values[layout.free[index]]:.6g} is "
+                            "at its bound: its value and sd are not those of a free minimum")
+    a, b, cc, dd = _matrices(problem.model(dict(zip(layout.names, map(float, values),
+                                                    strict=True))))
+    return GreyboxModel(layout.names, values, natural, tuple(n for i, n in enumerate(layout.names)
+                                                            if i not in layout.free),
+                        discrete, (a, b, cc, dd), result.status > 0, tuple(warnings))
+
+
+_TERMINATIONS = {1: "gradient", 2: "cost", 3: "step", 4: "cost", 0: "max_iterations"}
+
+
+# ----- result ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class GreyboxModel:
+    """A fitted grey-box model: named physical parameters, their covariance, the sampled model.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Every parameter, in the order of ``initial``.
+    values : ndarray
+        Their estimates (fixed ones at their given value).
+    covariance : ndarray, shape (p, p)
+        Parameter covariance in the natural parameters, ordered as :attr:`names` (rows and
+        columns of fixed parameters are zero).
+    fixed : tuple of str
+        The parameters that were held.
+    discrete : BjModel
+        The sampled model from the held input to the sensor output, ``B/F`` with the noise
+        model ``C / (D (1 - q^-1)^i)``, carrying the delta-method covariance of its
+        coefficients (what its frequency-response uncertainty uses).
+    continuous_matrices : tuple of ndarray
+        ``(A, B, C, D)`` of ``model(parameters)``: the physical plant, without the sensor.
+    converged : bool
+        Whether the search stopped on a tolerance.
+    warnings : tuple of str
+        Not converged; a parameter at its bound. A value is never to be quoted without them.
+
+    Examples
+    --------
+    >>> m = GreyboxModel(("k",), np.array([2.0]), np.array([[0.01]]), (),
+    ...                  BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=0.1),
+    ...                  (np.array([[-1.0]]), np.array([[1.0]]), np.array([[2.0]]),
+    ...                   np.zeros((1, 1))), True, ())
+    >>> m.parameters, m.sd
+    ({'k': 2.0}, {'k': 0.1})
+    """
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    covariance: np.ndarray
+    fixed: tuple[str, ...]
+    discrete: BjModel
+    continuous_matrices: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    converged: bool
+    warnings: tuple[str, ...]
+
+    STRUCTURE: ClassVar[str] = "greybox"
+
+    def __post_init__(self) -> None:
+        values = np.array(self.values, dtype=float)
+        cov = np.array(self.covariance, dtype=float)
+        names = tuple(str(n) for n in self.names)
+        if values.shape != (len(names),) or cov.shape != (len(names), len(names)):
+            raise ValueError(f"values and covariance must match the {len(names)} names")
+        for array in (values, cov):
+            array.setflags(write=False)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "covariance", cov)
+        object.__setattr__(self, "fixed", tuple(str(n) for n in self.fixed))
+        object.__setattr__(self, "continuous_matrices",
+                           tuple(np.array(m, dtype=float) for m in self.continuous_matrices))
+        object.__setattr__(self, "warnings", tuple(str(w) for w in self.warnings))
+        object.__setattr__(self, "converged", bool(self.converged))
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Estimates by name."""
+        return dict(zip(self.names, map(float, self.values), strict=True))
+
+    @property
+    def sd(self) -> dict[str, float]:
+        """Standard deviations by name (0 for fixed parameters)."""
+        spread = np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+        return dict(zip(self.names, map(float, spread), strict=True))
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return self.discrete.dt
+
+    def correlation(self) -> np.ndarray:
+        """Parameter correlation matrix (zero rows and columns for fixed parameters)."""
+        spread = np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+        scale = np.where(spread > 0, spread, 1.0)
+        return self.covariance / np.outer(scale, scale)
+
+    # ----- what the sampled model answers -------------------------------------------------
+
+    def frequency_response(self, f_hz: object) -> np.ndarray:
+        """Sampled response ``B/F`` from input to sensor output at ``f_hz`` [Hz]."""
+        return self.discrete.frequency_response(f_hz)
+
+    def frequency_response_uncertainty(self, f_hz: object) -> tuple[np.ndarray, np.ndarray]:
+        """``G`` and ``sigma_G`` (delta method from the parameter covariance)."""
+        return self.discrete.frequency_response_uncertainty(f_hz)
+
+    def frequency_response_covariance(self, f_hz: object) -> tuple[np.ndarray, np.ndarray]:
+        """``G`` and the (F, 2, 2) covariance of its real and imaginary parts."""
+        return self.discrete.frequency_response_covariance(f_hz)
+
+    def relative_uncertainty_db(self, f_hz: object) -> np.ndarray:
+        """``20 log10(sigma_G / |G|)`` [dB]."""
+        return self.discrete.relative_uncertainty_db(f_hz)
+
+    def disturbance_spectrum(self, f_hz: object) -> np.ndarray:
+        """``lambda |H|^2`` of the noise model."""
+        return self.discrete.disturbance_spectrum(f_hz)
+
+    def poles(self) -> np.ndarray:
+        """Sampled plant poles in z."""
+        return self.discrete.poles()
+
+    def zeros(self) -> np.ndarray:
+        """Sampled plant zeros in z (the sensor's included)."""
+        return self.discrete.zeros()
+
+    @property
+    def is_stable(self) -> bool:
+        """No sampled plant pole outside the unit circle (an integrator is allowed)."""
+        return self.discrete.is_stable
+
+    def modes(self) -> list:
+        """Complex pole and zero pairs of the sampled model (:class:`ModeEstimate`)."""
+        return self.discrete.modes()
+
+    def predict(self, data: Experiment | Sequence[Experiment], horizon: float | None = 1
+                ) -> np.ndarray | list[np.ndarray]:
+        """``horizon``-step-ahead prediction (see :meth:`PolynomialModel.predict`)."""
+        return self.discrete.predict(data, horizon)
+
+    def residuals(self, data: Experiment | Sequence[Experiment]
+                  ) -> np.ndarray | list[np.ndarray]:
+        """One-step prediction errors on ``data``."""
+        return self.discrete.residuals(data)
+
+    def to_control(self) -> tuple[control.TransferFunction, control.TransferFunction]:
+        """The sampled plant and noise model in z, as every model gives them."""
+        return self.discrete.to_control()
+
+    def continuous(self) -> control.StateSpace:
+        """The continuous-time physical plant at the estimate (without the sensor).
+
+        Examples
+        --------
+        >>> m = GreyboxModel(("k",), np.array([2.0]), np.zeros((1, 1)), (),
+        ...                  BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=0.1),
+        ...                  ([[-1.0]], [[1.0]], [[2.0]], [[0.0]]), True, ())
+        >>> float(m.continuous().dcgain())
+        2.0
+        """
+        return control.ss(*self.continuous_matrices)
+
+    def present(self) -> str:
+        """Parameters with standard deviations and the fit's flags, as text.
+
+        Examples
+        --------
+        >>> m = GreyboxModel(("k", "c"), np.array([2.0, 0.5]), np.diag([0.01, 0.0]), ("c",),
+        ...                  BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=0.1),
+        ...                  ([[-1.0]], [[1.0]], [[2.0]], [[0.0]]), True, ())
+        >>> print(m.present())
+        Grey-box model, dt = 0.1 s, converged
+          k = 2 +/- 0.1
+          c = 0.5 (fixed)
+        """
+        flag = "converged" if self.converged else "NOT converged"
+        lines = [f"Grey-box model, dt = {self.dt:g} s, {flag}"]
+        for name, value in self.parameters.items():
+            tail = "(fixed)" if name in self.fixed else f"+/- {self.sd[name]:.6g}"
+            lines.append(f"  {name} = {value:.6g} {tail}")
+        lines += [f"  warning: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+    # ----- persistence --------------------------------------------------------------------
+
+    def to_json(self) -> str:
+        """The model as JSON (parameter table, sampled model, continuous matrices).
+
+        Examples
+        --------
+        >>> m = GreyboxModel(("k",), np.array([2.0]), np.array([[0.01]]), (),
+        ...                  BjModel.from_polynomials(b=[0.0, 1.0], f=[1.0, -0.5], dt=0.1),
+        ...                  ([[-1.0]], [[1.0]], [[2.0]], [[0.0]]), True, ())
+        >>> GreyboxModel.from_json(m.to_json()).parameters
+        {'k': 2.0}
+        """
+        return json.dumps({
+            "kind": type(self).__name__,
+            "structure": self.STRUCTURE,
+            "names": list(self.names),
+            "values": self.values.tolist(),
+            "covariance": self.covariance.tolist(),
+            "fixed": list(self.fixed),
+            "discrete": json.loads(self.discrete.to_json()),
+            "continuous": {key: np.asarray(m).tolist()
+                           for key, m in zip("ABCD", self.continuous_matrices, strict=True)},
+            "converged": self.converged,
+            "warnings": list(self.warnings),
+        })
+
+    @classmethod
+    def from_json(cls, text: str) -> Self:
+        """The model stored by :meth:`to_json` (example there)."""
+        record = json.loads(text)
+        if not isinstance(record, dict) or record.get("kind") != cls.__name__:
+            kind = record.get("kind") if isinstance(record, dict) else None
+            raise ValueError(f"JSON does not hold a {cls.__name__} (kind {kind!r})")
+        missing = sorted({"names", "values", "covariance", "fixed", "discrete", "continuous",
+                          "converged", "warnings"} - set(record))
+        if missing:
+            raise ValueError(f"{cls.__name__} JSON is missing fields {missing}")
+        continuous = record["continuous"]
+        return cls(tuple(record["names"]), record["values"], record["covariance"],
+                   tuple(record["fixed"]), BjModel.from_json(json.dumps(record["discrete"])),
+                   tuple(np.array(continuous[key], dtype=float).reshape(_shape(continuous, key))
+                         for key in "ABCD"),
+                   record["converged"], tuple(record["warnings"]))
+
+    def save(self, path: str | Path) -> None:
+        """Write :meth:`to_json` to ``path``."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path) -> Self:
+        """Read a model written by :meth:`save`; ValueError naming the file if it holds none."""
+        try:
+            return cls.from_json(Path(path).read_text(encoding="utf-8"))
+        except (ValueError, TypeError, KeyError, UnicodeDecodeError) as err:
+            raise ValueError(f"{path}: {err}") from None
+
+
+def _shape(continuous: dict[str, Any], key: str) -> tuple[int, int]:
+    """Shape of a stored matrix (an empty state-space keeps its 0 x m, n x 0 shapes)."""
+    n = len(continuous["A"])
+    sizes = {"A": (n, n), "B": (n, 1), "C": (1, n), "D": (1, 1)}
+    return sizes[key]
