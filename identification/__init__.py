@@ -8,7 +8,8 @@ Plain arrays in, small result objects out:
   :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
-  :func:`load_model` reads any saved one;
+  :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
+  parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
   :func:`classify_modes` puts every identified mode in one class (physical, out of band,
   cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
@@ -35,6 +36,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
 from identification.input_design import (
     ExperimentDesign,
     design_experiment,
@@ -83,6 +85,7 @@ __all__ = [
     "Experiment",
     "ExperimentDesign",
     "Experimenter",
+    "GreyboxModel",
     "IterationRecord",
     "ModeEstimate",
     "OeModel",
@@ -91,6 +94,7 @@ __all__ = [
     "RealPole",
     "ReducedModel",
     "ResidualTests",
+    "SampledSensor",
     "SettingError",
     "SpeedLimits",
     "State",
@@ -106,6 +110,7 @@ __all__ = [
     "fit_armax",
     "fit_arx",
     "fit_bj",
+    "fit_greybox",
     "fit_oe",
     "load_model",
     "log_chirp",
