@@ -1,0 +1,324 @@
+"""The validation gate: may a campaign stop on this model?
+
+A model whose uncertainty is below the threshold has only *reached* something if it is also
+valid.  The uncertainty is variance only; a structure too small to hold the truth is biased,
+and its variance then means nothing.  Four checks, each a test with a stated false-alarm rate
+(the probability that a correct model fails it):
+
+``whiteness``
+    Ljung-Box portmanteau p-value >= ``alpha`` and every residual autocorrelation within its
+    family-wise (Šidák) bound (:func:`~identification.residuals.residual_tests`): at most
+    ``2 alpha`` for a correct model.
+``independence``
+    Every residual-input cross-correlation at lags ``0..M`` within its family-wise bound:
+    ``alpha``.
+``etfe``
+    Agreement with the nonparametric evidence where it is informative.  The Welch ETFE of the
+    data is compared with the *same estimator* applied to the model's noise-free simulation,
+    i.e. the ETFE ``D`` of the simulation error ``w = y - G u`` (the estimator is linear in
+    ``y``, and its leakage at sharp resonances cancels).  For a correct model ``w`` is noise
+    independent of ``u``, so ``D`` is zero-mean with total variance
+    ``(1 - gamma_uw^2) P_ww / (P_uu n_eff)`` (Bendat & Piersol's H1 error for ``u -> w``); the
+    model's own ``sigma_G^2`` is added.  Only bins inside the band where the data's coherence
+    ``gamma_uy^2 >= COHERENCE_MIN`` (0.9) are judged.  With ``|D|^2 / sigma^2 ~ Exp(1)``
+    (circular complex Gaussian) the bound is ``k`` sigma with ``exp(-k^2) = 1 - (1 -
+    alpha)^(1/m)`` over the ``m`` judged bins (about 3.0 sigma for 100 bins at alpha = 0.01):
+    family-wise ``alpha``, less because neighbouring bins are correlated.  A structure too
+    small to hold a mode leaves a bias there that this check sees.
+``fresh``
+    Fresh-data validation: the previous iteration's model (fitted without this iteration's
+    experiment) predicts it one step ahead.  ``r = mean(e^2) / lambda`` (lambda the model's
+    noise variance) against ``F(1 - alpha; N_fresh, N_est - d) (1 + d / N_est)``, Akaike's
+    parameter-error inflation of a ``d``-parameter model fitted to ``N_est`` samples:
+    ``alpha`` when the fresh input has the estimation data's spectrum.  Not available in
+    iteration 1 (no fresh data), and a campaign cannot stop without it.
+
+Criteria that suit the output: a model with a noise integrator (an integrated angle) is
+judged on increments: the ETFE check differences ``y`` and the simulation before comparing,
+and the residual and fresh checks use the one-step prediction errors, which the integrator
+already differences.  No check uses a simulation fit, which drifts for such outputs.
+
+With all four at ``alpha = 0.01`` a correct model fails the gate with probability at most
+about 5 % per iteration; that costs one more experiment, never a wrong stop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal, stats
+
+from identification.data import Experiment
+from identification.etfe import etfe
+from identification.model import PolynomialModel
+from identification.residuals import ResidualTests
+
+__all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "Check", "Validation", "etfe_check",
+           "fresh_check", "residual_checks", "validate"]
+
+ALPHA = 0.01
+"""Significance level of every check (the false-alarm rate of each, see the module)."""
+
+COHERENCE_MIN = 0.9
+"""Magnitude-squared coherence above which an ETFE bin is informative enough to judge."""
+
+CHECKS = ("whiteness", "independence", "etfe", "fresh")
+"""The checks of :class:`Validation`, in order."""
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of the gate.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`CHECKS`.
+    passed : bool or None
+        None when the check has nothing to judge (no fresh data, no informative ETFE bin).
+    statistic, bound : float
+        The test statistic and the bound it must stay within (NaN when not applicable).
+    frequency_hz : float
+        Where an ETFE check is worst [Hz] (NaN for the other checks).
+    detail : str
+        One line saying what was compared.
+
+    Examples
+    --------
+    >>> Check("fresh", None, math.nan, math.nan, detail="no fresh data").status
+    'n/a'
+    """
+
+    name: str
+    passed: bool | None
+    statistic: float
+    bound: float
+    frequency_hz: float = math.nan
+    detail: str = ""
+
+    @property
+    def status(self) -> str:
+        """``"pass"``, ``"FAIL"`` or ``"n/a"``."""
+        return "n/a" if self.passed is None else ("pass" if self.passed else "FAIL")
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready dict (NaN as None)."""
+        return {"name": self.name, "passed": self.passed,
+                "statistic": _number(self.statistic), "bound": _number(self.bound),
+                "frequency_hz": _number(self.frequency_hz), "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The gate's verdict on one model: its checks, in :data:`CHECKS` order.
+
+    Examples
+    --------
+    >>> v = Validation((Check("whiteness", True, 0.2, 0.01), Check("fresh", None, 0.0, 0.0)))
+    >>> v.passed, v.complete, v.failed, v.summary
+    (True, False, (), 'whiteness pass, fresh n/a')
+    """
+
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        """No check failed (checks with nothing to judge do not count)."""
+        return not self.failed
+
+    @property
+    def complete(self) -> bool:
+        """Every check had something to judge."""
+        return all(c.passed is not None for c in self.checks)
+
+    @property
+    def valid(self) -> bool:
+        """Passed and complete: the model may end a campaign."""
+        return self.passed and self.complete
+
+    @property
+    def failed(self) -> tuple[str, ...]:
+        """Names of the failed checks."""
+        return tuple(c.name for c in self.checks if c.passed is False)
+
+    @property
+    def summary(self) -> str:
+        """One line: each check and its status."""
+        return ", ".join(f"{c.name} {c.status}" for c in self.checks)
+
+    def check(self, name: str) -> Check:
+        """The check called ``name``."""
+        return next(c for c in self.checks if c.name == name)
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready dict: ``passed``, ``complete`` and the checks."""
+        return {"passed": self.passed, "complete": self.complete,
+                "checks": [c.to_dict() for c in self.checks]}
+
+
+def residual_checks(tests: ResidualTests) -> tuple[Check, Check]:
+    """The whiteness and independence checks from residual tests.
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel
+    >>> from identification.residuals import residual_tests
+    >>> rng = np.random.default_rng(3)
+    >>> u, e = rng.standard_normal(2000), 0.1 * rng.standard_normal(2000)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + e
+    >>> wrong = ArmaxModel.from_polynomials([1.0, -0.8], [0.0, 0.5], [1.0], dt=0.1)
+    >>> [c.status for c in residual_checks(residual_tests(wrong, Experiment(u, y, 0.1)))]
+    ['FAIL', 'FAIL']
+    """
+    white = tests.whiteness_passed and tests.autocorrelation_passed
+    worst_auto = float(np.max(np.abs(tests.autocorrelation[1:])))
+    worst_cross = float(np.max(np.abs(tests.cross_correlation[tests.cross_lags >= 0])))
+    return (
+        Check("whiteness", bool(white), tests.ljung_box_p_value, tests.alpha,
+              detail=f"Ljung-Box p = {tests.ljung_box_p_value:.3g} (>= {tests.alpha:g}), "
+                     f"max |r_e| {worst_auto:.3g} (<= {tests.autocorrelation_family_bound:.3g})"),
+        Check("independence", bool(tests.independence_passed), worst_cross,
+              tests.cross_correlation_family_bound,
+              detail=f"max |r_eu| {worst_cross:.3g} (<= "
+                     f"{tests.cross_correlation_family_bound:.3g})"),
+    )
+
+
+def etfe_check(
+    model: PolynomialModel,
+    experiments: Sequence[Experiment],
+    band_hz: tuple[float, float],
+    alpha: float = ALPHA,
+    coherence_min: float = COHERENCE_MIN,
+) -> Check:
+    """Compare the model with the ETFE where the data's coherence is high (module docstring).
+
+    Examples
+    --------
+    The true model passes; a model with its resonance 1 % off fails:
+
+    >>> from identification.model import ArmaxModel
+    >>> rng = np.random.default_rng(0)
+    >>> a = [1.0, -1.8 * np.cos(0.3), 0.81]
+    >>> u = rng.standard_normal(8000)
+    >>> y = signal.lfilter([0.0, 0.1], a, u) + 0.01 * rng.standard_normal(8000)
+    >>> data = [Experiment(u, y, 0.1)]
+    >>> truth = ArmaxModel.from_polynomials(a, [0.0, 0.1], [1.0], dt=0.1)
+    >>> etfe_check(truth, data, (0.1, 1.0)).passed
+    True
+    >>> off = ArmaxModel.from_polynomials([1.0, -1.8 * np.cos(0.303), 0.81], [0.0, 0.1], [1.0],
+    ...                                   dt=0.1)
+    >>> check = etfe_check(off, data, (0.1, 1.0))
+    >>> check.passed, round(check.frequency_hz, 2)
+    (False, 0.47)
+    """
+    increments = model.polynomials.integrator
+    measured, errors = [], []
+    for e in experiments:
+        y = _difference(e.y) if increments else e.y
+        simulated = model.simulate(e.u)
+        error = _difference(e.y - simulated) if increments else e.y - simulated
+        measured.append(Experiment(e.u, y, e.dt))
+        errors.append(Experiment(e.u, error, e.dt))
+    data, miss = etfe(measured), etfe(errors)
+    f = data.f_hz
+    judged = ((f >= band_hz[0]) & (f <= band_hz[1])
+              & (np.nan_to_num(data.coherence) >= coherence_min))
+    if not judged.any():
+        return Check("etfe", None, math.nan, math.nan,
+                     detail=f"no in-band ETFE bin with coherence >= {coherence_min:g}")
+    _, sigma_g = model.frequency_response_uncertainty(f[judged])
+    if increments:
+        sigma_g = sigma_g * np.abs(1.0 - np.exp(-2j * np.pi * f[judged] * model.dt))
+    noise = ((1.0 - miss.coherence[judged]) * miss.output_spectrum[judged]
+             / (miss.input_spectrum[judged] * miss.n_effective))
+    z = np.abs(miss.response[judged]) / np.sqrt(noise + sigma_g**2)
+    m = int(judged.sum())
+    k = math.sqrt(-math.log(-math.expm1(math.log1p(-alpha) / m)))
+    worst = int(np.argmax(z))
+    where = float(f[judged][worst])
+    return Check("etfe", bool(z[worst] <= k), float(z[worst]), k, where,
+                 detail=f"max |G_etfe - G_model| / sigma = {z[worst]:.2f} at {where:.3g} Hz "
+                        f"(<= {k:.2f} over {m} bins with coherence >= {coherence_min:g})")
+
+
+def fresh_check(previous: PolynomialModel | None, experiment: Experiment,
+                alpha: float = ALPHA) -> Check:
+    """Does ``previous`` predict ``experiment`` (which it was not fitted to) within its error?
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from identification.model import ArmaxModel
+    >>> rng = np.random.default_rng(2)
+    >>> u, e = rng.standard_normal(4000), 0.01 * rng.standard_normal(4000)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + signal.lfilter([1.0], [1.0, -0.9], e)
+    >>> fresh = Experiment(u, y, 0.1)
+    >>> def model(pole):  # fitted to 4000 samples with noise variance 1e-4
+    ...     return replace(ArmaxModel.from_polynomials([1.0, -pole], [0.0, 0.5], [1.0], dt=0.1,
+    ...                                                noise_variance=1e-4), n_samples=4000)
+    >>> fresh_check(model(0.9), fresh).passed, fresh_check(model(0.89), fresh).passed
+    (True, False)
+    >>> fresh_check(None, fresh).status
+    'n/a'
+    """
+    if previous is None:
+        return Check("fresh", None, math.nan, math.nan, detail="no fresh data (iteration 1)")
+    p = previous.polynomials
+    with np.errstate(over="ignore", invalid="ignore"):
+        plant_error = (signal.lfilter(p.a, [1.0], experiment.y)
+                       - signal.lfilter(p.b, p.f, experiment.u))
+        error = signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
+        ratio = float(np.mean(error**2)) / previous.noise_variance
+    d = previous.parameters.size
+    n_est = max(previous.n_samples - d, 1)
+    bound = float(stats.f.ppf(1.0 - alpha, error.size, n_est)) * (1.0 + d / previous.n_samples)
+    ratio = ratio if math.isfinite(ratio) else math.inf
+    return Check("fresh", bool(ratio <= bound), ratio, bound,
+                 detail=f"fresh one-step mean-square error / noise variance = {ratio:.3g} "
+                        f"(<= {bound:.3g})")
+
+
+def validate(
+    model: PolynomialModel,
+    experiments: Sequence[Experiment],
+    residuals: ResidualTests,
+    band_hz: tuple[float, float],
+    previous: PolynomialModel | None = None,
+    alpha: float = ALPHA,
+) -> Validation:
+    """Run every check of the gate on ``model`` (fitted to ``experiments``).
+
+    ``previous`` is the same structure fitted to all experiments but the last (None in
+    iteration 1); ``residuals`` are the model's residual tests on ``experiments``.
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel
+    >>> from identification.residuals import residual_tests
+    >>> rng = np.random.default_rng(1)
+    >>> u = rng.standard_normal(6000)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + 0.01 * rng.standard_normal(6000)
+    >>> data = [Experiment(u, y, 0.1)]
+    >>> truth = ArmaxModel.from_polynomials([1.0, -0.9], [0.0, 0.5], [1.0, -0.9], dt=0.1,
+    ...                                     noise_variance=1e-4)
+    >>> v = validate(truth, data, residual_tests(truth, data), (0.1, 1.0))
+    >>> v.summary, v.valid
+    ('whiteness pass, independence pass, etfe pass, fresh n/a', False)
+    """
+    whiteness, independence = residual_checks(residuals)
+    return Validation((whiteness, independence,
+                       etfe_check(model, experiments, band_hz, alpha),
+                       fresh_check(previous, experiments[-1], alpha)))
+
+
+def _difference(x: np.ndarray) -> np.ndarray:
+    """``x(k) - x(k - 1)`` from rest."""
+    return signal.lfilter([1.0, -1.0], [1.0], x)
+
+
+def _number(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
