@@ -101,7 +101,9 @@ class PolynomialModel:
         conditioning samples).
     fit_percent : float
         Simulation fit ``100 (1 - |y - y_sim| / |y - mean(y)|)`` on the estimation data
-        (norms over all experiments, each with its own mean; see :meth:`predict`).
+        (norms over all experiments, each with its own mean; see :meth:`predict`), of the
+        increments ``(1 - q^-1) y`` with a noise integrator
+        (:func:`identification.armax.simulation_fit`).
     iterations : int
         Accepted Gauss-Newton / Levenberg-Marquardt steps.
     converged : bool
@@ -764,7 +766,7 @@ MODEL_CLASSES: dict[str, type[PolynomialModel]] = {
 
 
 def load_model(path: str | Path) -> PolynomialModel:
-    """Read any saved model (ARMAX, ARX, OE, BJ) or the model of a run folder's iteration file.
+    """Read any saved model (ARMAX, ARX, OE, BJ, grey-box) or an iteration file's model.
 
     Examples
     --------
@@ -774,6 +776,14 @@ def load_model(path: str | Path) -> PolynomialModel:
     >>> type(load_model(path)).__name__
     'OeModel'
     """
+    try:
+        kind = json.loads(Path(path).read_text(encoding="utf-8")).get("kind")
+    except (ValueError, AttributeError, UnicodeDecodeError):
+        kind = None
+    if kind == "GreyboxModel":
+        from identification.greybox import GreyboxModel  # it builds on this module
+
+        return GreyboxModel.load(path)
     return PolynomialModel.load(path)
 
 

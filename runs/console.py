@@ -22,7 +22,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["mode_table", "sd", "truth_table", "verdict_lines"]
+from identification.modes import MODE_CLASS_LABELS
+
+__all__ = ["mode_table", "sd", "truth_table", "verdict", "verdict_lines"]
 
 
 def sd(value: float | None) -> str:
@@ -40,6 +42,57 @@ def _pass(passed: bool) -> str:
     return "PASS" if passed else "FAIL"
 
 
+def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any]:
+    """The overall verdict of a campaign or identification: ``ACCEPT`` or ``CHECK`` and why.
+
+    The ``verdict`` entry of ``summary.json`` and the ``verdict`` line of the console are this.
+
+    Parameters
+    ----------
+    summary : mapping
+        A ``summary.json`` document: its ``reached_threshold``, ``stop_reason``,
+        ``residual_tests``, ``fit_percent`` and ``certification`` are read (each optional).
+    threshold : bool
+        Whether reaching the uncertainty threshold is part of the verdict (not for
+        ``satid identify``, which runs no campaign).
+
+    Returns
+    -------
+    dict
+        ``status`` (``"ACCEPT"`` or ``"CHECK"``) and ``reasons``: for ``CHECK`` every problem
+        found, for ``ACCEPT`` every check that passed.
+
+    Examples
+    --------
+    >>> verdict({"reached_threshold": True, "fit_percent": -45.1})
+    {'status': 'CHECK', 'reasons': ['fit -45.1 % < 0: the simulated output is worse than its mean']}
+    >>> verdict({"reached_threshold": False, "fit_percent": 90.0}, threshold=False)
+    {'status': 'ACCEPT', 'reasons': ['fit 90.0 %']}
+    """
+    problems = []
+    tests = summary.get("residual_tests")
+    fit = summary.get("fit_percent")
+    certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
+    if threshold and not certified and not summary.get("reached_threshold", False):
+        problems.append("uncertainty threshold not reached")
+    if tests is not None:
+        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
+            problems.append("residuals not white (noise model or orders too small?)")
+        if not tests["independence_passed"]:
+            problems.append("residuals correlate with the input (plant dynamics missed?)")
+    if fit is not None and not fit > 0.0:
+        problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
+    if problems:
+        return {"status": "CHECK", "reasons": problems}
+    passed = ["threshold reached"] if threshold and not certified else []
+    passed += [f"controller certified (robust index "
+               f"{summary['certification']['robust_stability_index']:.2g})"
+               ] if threshold and certified else []
+    passed += ["residual tests pass"] if tests is not None else []
+    passed += [f"fit {fit:.1f} %"] if fit is not None else []
+    return {"status": "ACCEPT", "reasons": passed}
+
+
 def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[str]:
     """Lines stating the residual tests, the simulation fit, one verdict and any warnings.
 
@@ -47,10 +100,10 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     ----------
     summary : mapping
         A ``summary.json`` document; its ``residual_tests`` and ``fit_percent`` (older run
-        folders lack them: those lines are left out) and ``warnings`` (optional).
+        folders lack them: those lines are left out; with ``noise_integrator`` the fit is of
+        the increments) and ``warnings`` (optional).
     threshold : bool
-        Whether reaching the uncertainty threshold is part of the verdict (not for
-        ``satid identify``, which runs no campaign).
+        As :func:`verdict`.
 
     Examples
     --------
@@ -79,51 +132,43 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     'verdict                   ACCEPT: controller certified (robust index 0.33), fit 97.0 %'
     """
     lines = []
-    problems = []
     tests = summary.get("residual_tests")
     fit = summary.get("fit_percent")
-    certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
-    if threshold and not certified and not summary.get("reached_threshold", False):
-        problems.append("uncertainty threshold not reached")
     if tests is not None:
         lines.append(
             f"residual tests            {_pass(tests['passed'])}  (whiteness p = "
             f"{tests['ljung_box_p_value']:.2g}, autocorrelation "
             f"{_pass(tests['autocorrelation_passed'])}, independence "
             f"{_pass(tests['independence_passed'])})")
-        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
-            problems.append("residuals not white (noise model or orders too small?)")
-        if not tests["independence_passed"]:
-            problems.append("residuals correlate with the input (plant dynamics missed?)")
     if fit is not None:
-        lines.append(f"simulation fit            {fit:.1f} %  (all data)")
-        if not fit > 0.0:
-            problems.append(f"fit {fit:.1f} % < 0: the simulated output is worse than its mean")
+        basis = "increments, all data" if summary.get("noise_integrator") else "all data"
+        lines.append(f"simulation fit            {fit:.1f} %  ({basis})")
     if tests is not None or fit is not None:
-        if problems:
-            lines.append(f"verdict                   CHECK: {'; '.join(problems)}")
-        else:
-            passed = ["threshold reached"] if threshold and not certified else []
-            passed += [f"controller certified (robust index "
-                       f"{summary['certification']['robust_stability_index']:.2g})"
-                       ] if threshold and certified else []
-            passed += ["residual tests pass"] if tests is not None else []
-            passed += [f"fit {fit:.1f} %"] if fit is not None else []
-            lines.append(f"verdict                   ACCEPT: {', '.join(passed)}")
+        outcome = verdict(summary, threshold)
+        joiner = "; " if outcome["status"] == "CHECK" else ", "
+        lines.append(f"verdict                   {outcome['status']}: "
+                     f"{joiner.join(outcome['reasons'])}")
     lines += [f"warning                   {text}" for text in summary.get("warnings", [])]
     return lines
 
 
-def truth_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
-    """Identified modes against the truth modes they are paired with (``mode_errors``).
+def truth_table(rows: Sequence[Mapping[str, Any]],
+                modes: Sequence[Mapping[str, Any]] = ()) -> list[str]:
+    """Identified modes against the truth modes they are paired with (``mode_errors``, whose
+    identified modes are the physical ones), then the other ``modes`` with their class.
 
     Examples
     --------
     >>> print("\\n".join(truth_table([{"kind": "pole", "truth_hz": 1.4376,
     ...     "identified_hz": 1.4376, "identified_sd_hz": 1.2e-05, "error_percent": -0.002,
-    ...     "truth_damping": 0.018, "identified_damping": 0.018}])))
+    ...     "truth_damping": 0.018, "identified_damping": 0.018}], [{"kind": "zero",
+    ...     "frequency_hz": 7.598, "frequency_sd_hz": 0.27, "damping": -0.086,
+    ...     "damping_sd": 0.014, "class": "non_minimum_phase"}])))
     mode    truth Hz  ident. Hz     ± sd  error %  truth ζ  ident. ζ
     pole      1.4376     1.4376  1.2e-05   -0.002   0.0180    0.0180
+    not physical (left out of synthesis, trades and truth scores):
+    mode    ident. Hz     ± sd  ident. ζ     ± sd  class
+    zero       7.5980     0.27   -0.0860    0.014  non-minimum phase
     """
     lines = [f"{'mode':6} {'truth Hz':>9} {'ident. Hz':>10} {'± sd':>8} {'error %':>8} "
              f"{'truth ζ':>8} {'ident. ζ':>9}"]
@@ -136,20 +181,45 @@ def truth_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             f"{sd(row['identified_sd_hz']):>8} {row['error_percent']:8.3f} "
             f"{row['truth_damping']:8.4f} {row['identified_damping']:9.4f}"
         )
-    return lines
+    return lines + _other_modes(modes)
 
 
 def mode_table(modes: Sequence[Mapping[str, Any]]) -> list[str]:
-    """Identified modes with their standard deviations (``modes`` of ``summary.json``).
+    """The physical modes with their standard deviations, then the others with their class.
+
+    ``modes`` is ``summary.json``'s; an entry without ``class`` (an older run folder) counts
+    as physical.
 
     Examples
     --------
     >>> print("\\n".join(mode_table([{"kind": "pole", "frequency_hz": 1.4376,
-    ...     "frequency_sd_hz": 1.2e-05, "damping": 0.018, "damping_sd": 3.4e-06}])))
+    ...     "frequency_sd_hz": 1.2e-05, "damping": 0.018, "damping_sd": 3.4e-06,
+    ...     "class": "physical"}, {"kind": "pole", "frequency_hz": 3.5542,
+    ...     "frequency_sd_hz": 0.044, "damping": 0.142, "damping_sd": 0.017,
+    ...     "class": "cancelling"}])))
     mode    ident. Hz     ± sd  ident. ζ     ± sd
     pole       1.4376  1.2e-05    0.0180  3.4e-06
+    not physical (left out of synthesis, trades and truth scores):
+    mode    ident. Hz     ± sd  ident. ζ     ± sd  class
+    pole       3.5542    0.044    0.1420    0.017  cancelling
     """
-    lines = [f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"]
-    lines.extend(f"{m['kind']:6} {m['frequency_hz']:10.4f} {sd(m['frequency_sd_hz']):>8} "
-                 f"{m['damping']:9.4f} {sd(m['damping_sd']):>8}" for m in modes)
-    return lines
+    physical = [m for m in modes if m.get("class", "physical") == "physical"]
+    return [_MODE_HEADER] + [_mode_row(m) for m in physical] + _other_modes(modes)
+
+
+def _mode_row(m: Mapping[str, Any]) -> str:
+    return (f"{m['kind']:6} {m['frequency_hz']:10.4f} {sd(m['frequency_sd_hz']):>8} "
+            f"{m['damping']:9.4f} {sd(m['damping_sd']):>8}")
+
+
+_MODE_HEADER = f"{'mode':6} {'ident. Hz':>10} {'± sd':>8} {'ident. ζ':>9} {'± sd':>8}"
+
+
+def _other_modes(modes: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The modes that are not physical, each with its class (none: no lines)."""
+    others = [m for m in modes if m.get("class", "physical") != "physical"]
+    if not others:
+        return []
+    return (["not physical (left out of synthesis, trades and truth scores):",
+             f"{_MODE_HEADER}  class"]
+            + [f"{_mode_row(m)}  {MODE_CLASS_LABELS.get(m['class'], m['class'])}" for m in others])
