@@ -1,4 +1,4 @@
-"""Every structure on the DaISy robot-arm record (data/): validation third fits.
+"""Every structure on the DaISy robot-arm record (tests/data/): validation third fits.
 
 Estimation on the first two thirds, validation on the last third (conditioned on its own
 first samples): simulation fit and one-step fit ``100 (1 - |y - y_hat| / |y - mean y|)``,
@@ -17,7 +17,7 @@ import numpy as np
 from identification import read_csv, residual_tests
 from identification.structures import fit_structure
 
-PATH = Path(__file__).resolve().parents[1] / "data" / "daisy-robot-arm.csv"
+PATH = Path(__file__).resolve().parents[1] / "tests" / "data" / "daisy-robot-arm.csv"
 CASES = [
     ("armax", {"na": 8, "nb": 8, "nc": 8, "nk": 1}),
     ("arx", {"na": 8, "nb": 8, "nk": 1}),

@@ -11,7 +11,7 @@ from identification.armax import fit_armax
 from identification.data import Experiment
 from identification.dataio import read_csv, read_npz, write_csv, write_npz
 
-DAISY = Path(__file__).resolve().parents[1] / "data" / "daisy-robot-arm.csv"
+DAISY = Path(__file__).resolve().parent / "data" / "daisy-robot-arm.csv"
 
 
 def written(tmp_path, text, name="data.csv"):

@@ -16,7 +16,7 @@ from runs.commands import identify as identify_command
 from runs.report.page import read_run
 from runs.store import RunFolder
 
-DAISY = str(Path(__file__).resolve().parents[1] / "data" / "daisy-robot-arm.csv")
+DAISY = str(Path(__file__).resolve().parent / "data" / "daisy-robot-arm.csv")
 DT = 0.1
 F_MODE, ZETA = 1.2, 0.03
 

@@ -1,5 +1,5 @@
 """No test or benchmark reads a path outside the repository: what they need is shipped in it
-(``data/``) and found relative to the file that uses it.
+(``tests/data/``) and found relative to the file that uses it.
 
 A static scan of every string literal in ``tests/`` and ``benchmarks/``: an absolute path
 (``/dir/...``, ``~/...``, ``C:\\...``) or a ``../`` escape is a path that works only on one
