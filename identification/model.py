@@ -28,16 +28,18 @@ from scipy import signal
 from identification.data import Experiment, as_experiments
 from identification.polynomials import NAMES, Polynomials
 from identification.predictor import predict_output
-from identification.uncertainty import (
+from identification.roots import (
     INTEGRATOR_SIGMAS,
     ModeEstimate,
     RealPole,
-    check_frequencies,
-    frequency_response_jacobian,
     modes_with_uncertainty,
     plant_roots,
-    re_im_covariance,
     real_poles,
+)
+from identification.uncertainty import (
+    check_frequencies,
+    frequency_response_jacobian,
+    re_im_covariance,
     spectrum_with_variance,
 )
 

@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from scipy import special
 
-from identification.uncertainty import ModeEstimate, _roots_with_gradient
+from identification.roots import ModeEstimate, _roots_with_gradient
 
 __all__ = [
     "CANCEL_CHI2",

@@ -37,7 +37,7 @@ def root_covariances(model: Any, kind: str) -> tuple[np.ndarray, np.ndarray]:
     >>> roots.real.tolist(), np.round(cov, 6).tolist()
     ([0.5], [[[0.01, 0.0], [0.0, 0.0]]])
     """
-    from identification.uncertainty import _roots_with_gradient
+    from identification.roots import _roots_with_gradient
 
     names = ("a", "f") if kind == "pole" else ("b",)
     roots, grad = _roots_with_gradient(model.polynomials, names)
