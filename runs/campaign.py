@@ -19,6 +19,7 @@ from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
 from identification.residuals import ResidualTests
+from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
 from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import (
@@ -26,13 +27,14 @@ from runs.experimenters.testbed import (
     testbed_truth_document,
     testbed_truth_response,
 )
-from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.experimenters.truth import sampled_response
 from runs.progress import Watched
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
 from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
+from spacecraft.linear import AXES, inertia_tensor
 
 __all__ = ["match_modes", "nominal_response", "residual_verdicts", "run_study", "signals",
            "simulated_experimenter", "summarise", "synthesis_warnings", "truth_document",
@@ -97,52 +99,90 @@ def run_study(
      'truth.json']
     """
     started = time.perf_counter()
-    folder = RunFolder(out)
-    if experimenter is None:
-        experimenter = simulated_experimenter(study)
+    plans = axis_plans(study, out)
+    if experimenter is not None and len(plans) > 1:
+        raise ValueError(f"run.axes: a given experimenter (hardware) drives one axis, got "
+                         f"{list(study.run.axes)}; identify one axis per run")
+    drivers = [experimenter if experimenter is not None else
+               simulated_experimenter(study, plan.name) for plan in plans]
     if log is not None:
-        experimenter = Watched(experimenter, log)
-    reference = _checked_truth(study) if truth else None
+        drivers = [Watched(driver, log) for driver in drivers]
+    references = [_checked_truth(study, plan.name) if truth else None for plan in plans]
+    folder = RunFolder(out)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
-        if discard_from is not None:
-            folder.discard_from(discard_from)
-        certify = validator = None
-        if study.control.synthesize or study.identification.stop == "certified":
-            certify = certifier(study.requirements())
-        if study.control.synthesize:
-            validator = CampaignValidator(study, certify)
-        result = run_campaign(
-            experimenter,
-            study.campaign_settings(),
-            recorded=folder.experiments(),
-            on_experiment=_saver(folder, experimenter),
-            on_iteration=folder.save_iteration,
-            log=log,
-            certifier=certify,
-            validator=validator,
-        )
-        if validator is not None and validator.result is not None:
-            save_synthesis(folder, validator.result, validator.validation)
-        folder.save_model(result.model)
-        if reference is not None:
-            folder.write_json("truth.json", reference)
-        summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
-        summary["signals"] = signals(study)
-        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
-        if validator is not None and validator.validation is not None:
-            summary["warnings"] += [f"truth validation: {line}"
-                                    for line in validator.validation.disagreements]
+        outcomes = []
+        for plan, driver, reference in zip(plans, drivers, references, strict=True):
+            if log is not None and len(plans) > 1:
+                log(f"axis {plan.name} (wheel {plan.index}"
+                    f"{', rigid: short experiments' if plan.rigid else ''})")
+            outcomes.append(_run_axis(study, plan, driver, reference, log, discard_from,
+                                      keep_axes=study.run.axes != ("x",)))
+            if plan.folder != folder.path:
+                RunFolder(plan.folder).write_json("summary.json", outcomes[-1][1])
+        result, summary = outcomes[0]
+        if len(plans) > 1:
+            summary = {**summary, "axes": {plan.name: axis_summary for plan, (_, axis_summary)
+                                           in zip(plans, outcomes, strict=True)}}
+        if study.run.axes != ("x",):
+            rows, notes = inertia_rows(study, plans, [r for r, _ in outcomes], truth)
+            summary["physical"] = [*summary.get("physical", []), *rows]
+            summary["warnings"] = [*summary["warnings"], *notes]
+        summary["wall_seconds"] = time.perf_counter() - started
         folder.write_json("summary.json", summary)
         if report:
             write_report(folder.path)
     return result, summary
 
 
-def _saver(folder: RunFolder, experimenter: Experimenter
+def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
+              reference: dict[str, Any] | None, log: Callable[[str], None] | None,
+              discard_from: int | None, keep_axes: bool) -> tuple[CampaignResult, dict[str, Any]]:
+    """One axis's campaign in its folder (resumed from its stored experiments) and summary."""
+    started = time.perf_counter()
+    folder = RunFolder(plan.folder)
+    folder.claim(study.to_toml())
+    if discard_from is not None:
+        folder.discard_from(discard_from)
+    certify = validator = None
+    if plan.name == "x" and (study.control.synthesize
+                             or study.identification.stop == "certified"):
+        certify = certifier(study.requirements())
+    if plan.name == "x" and study.control.synthesize:
+        validator = CampaignValidator(study, certify)
+    result = run_campaign(
+        experimenter,
+        plan.settings,
+        recorded=folder.experiments(),
+        on_experiment=_saver(folder, experimenter, keep_axes),
+        on_iteration=folder.save_iteration,
+        log=log,
+        certifier=certify,
+        validator=validator,
+    )
+    if validator is not None and validator.result is not None:
+        save_synthesis(folder, validator.result, validator.validation)
+    folder.save_model(result.model)
+    if reference is not None:
+        folder.write_json("truth.json", reference)
+    summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
+    summary["signals"] = signals(study, plan.name)
+    summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
+    if validator is not None and validator.validation is not None:
+        summary["warnings"] += [f"truth validation: {line}"
+                                for line in validator.validation.disagreements]
+    return result, summary
+
+
+def _saver(folder: RunFolder, experimenter: Experimenter, keep_axes: bool
            ) -> Callable[[int, Any, Any], None]:
-    """Store each new experiment, and its flight record when the plant flew a closed loop."""
+    """Store each new experiment, its flight record when the plant flew a closed loop, and
+    (``keep_axes``) its three gyro axes and wheel torques, those before the experiment so that
+    a stored experiment always has them."""
     def save(index: int, excitation: Any, experiment: Any) -> None:
+        record = getattr(experimenter, "last_axes", None)
+        if keep_axes and record is not None:
+            save_rates(folder, index, record)
         folder.save_experiment(index, excitation, experiment)
         flight = getattr(experimenter, "last_flight", None)
         if flight is not None:
@@ -164,11 +204,11 @@ def synthesis_warnings(result: CampaignResult) -> list[str]:
     return [f"controller not certified: {reason}" for reason in certification.reasons]
 
 
-def _checked_truth(study: StudyConfig) -> dict[str, Any]:
+def _checked_truth(study: StudyConfig, axis: str = "x") -> dict[str, Any]:
     """The truth document, computed before anything runs; a plant it fails on is refused."""
     try:
         with np.errstate(all="ignore"):
-            reference = truth_document(study)
+            reference = truth_document(study, axis=axis)
         finite = all(np.all(np.isfinite(np.asarray(reference[key], dtype=float)))
                      for key in ("f_hz", "re", "im"))
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
@@ -185,23 +225,28 @@ def _checked_truth(study: StudyConfig) -> dict[str, Any]:
     return reference
 
 
-def signals(study: StudyConfig) -> dict[str, str]:
+def signals(study: StudyConfig, axis: str = "x") -> dict[str, str]:
     """Names and units of the campaign's input and output, for tables and figure labels.
 
     Examples
     --------
     >>> signals(StudyConfig())["input_unit"]
     'N m'
+    >>> signals(StudyConfig(), "y")["output_name"]
+    'gyro y delta angle'
     """
     if study.run.plant == "testbed":
         return {"input_name": "wheel speed command", "input_unit": "rad/s",
                 "output_name": "gyro integrated angle", "output_unit": "rad"}
-    return {"input_name": "x-wheel torque command", "input_unit": "N m",
-            "output_name": "gyro x delta angle", "output_unit": "rad"}
+    return {"input_name": f"{axis}-wheel torque command", "input_unit": "N m",
+            "output_name": f"gyro {axis} delta angle", "output_unit": "rad"}
 
 
-def simulated_experimenter(study: StudyConfig) -> Experimenter:
+def simulated_experimenter(study: StudyConfig, axis: str = "x") -> Experimenter:
     """The study's simulated plant (``run.plant``) read by its gyro, seeded by ``run.seed``.
+
+    On the spacecraft, ``axis``'s wheel carries the excitation; in closed loop the three-axis
+    attitude hold (:class:`acs.AttitudeHold`, each axis's gain from its inertia) flies it.
 
     Examples
     --------
@@ -215,16 +260,20 @@ def simulated_experimenter(study: StudyConfig) -> Experimenter:
         return SimulatedTestbed(study.testbed, study.gyro, study.run.seed)
     controller = None
     if study.run.closed_loop:
-        controller = AttitudeHold(rigid_inertia(study.spacecraft),
+        inertia = np.diag(inertia_tensor(study.spacecraft))
+        controller = AttitudeHold(tuple(float(j) for j in inertia),
                                   study.run.controller_bandwidth_hz, study.run.controller_damping)
     return SimulatedSpacecraft(study.spacecraft, study.gyro, study.run.seed,
-                               controller=controller, star_tracker=study.star_tracker,
+                               axis=AXES.index(axis), controller=controller,
+                               star_tracker=study.star_tracker,
                                attitude_determination=study.run.attitude_determination,
                                disturbances=study.disturbances)
 
 
-def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
+def truth_document(study: StudyConfig, points: int = 600, axis: str = "x") -> dict[str, Any]:
     """The truth for the report: plant linear model x gyro, sampled, and its flexible modes.
+
+    On the spacecraft, about ``axis`` (its wheel's torque to the bus rate about it).
 
     Examples
     --------
@@ -239,11 +288,12 @@ def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
                                       points)
     period = study.spacecraft.control_period
     f_hz = np.geomspace(study.identification.band_hz[0] / 5.0, 0.99 * 0.5 / period, points)
-    plant = linear_model(study.spacecraft)
+    plant = linear_model(study.spacecraft, axis=axis)
     response = _spacecraft_response(study, plant)(f_hz)
     return {
-        "description": "Exudyn model linearised about rest (x-wheel torque to bus x-rate), "
-                       "sampled through the gyro's filter and delta-angle accumulation",
+        "description": f"Exudyn model linearised about rest ({axis}-wheel torque to bus "
+                       f"{axis}-rate), sampled through the gyro's filter and delta-angle "
+                       "accumulation",
         "f_hz": f_hz,
         "re": response.real,
         "im": response.imag,

@@ -19,6 +19,7 @@ from gyro import GyroConfig
 from identification.settings import CampaignSettings, SettingError
 from runs.experimenters.testbed import design_torque_limit
 from spacecraft import DisturbanceConfig, SpacecraftConfig
+from spacecraft.linear import AXES
 from spacecraft.stability import spacecraft_step_check, testbed_step_check
 from spacecraft.testbed import TestbedConfig
 from tomlconfig import (
@@ -27,6 +28,7 @@ from tomlconfig import (
     check_fields,
     setting,
 )
+from tomlconfig.echo import echo
 
 __all__ = ["ControlConfig", "IdentificationConfig", "RunConfig", "StudyConfig", "folder_study"]
 
@@ -173,16 +175,26 @@ class RunConfig:
     sum stays inside it.  ``attitude_determination`` says what the hold acts on: ``"mekf"``
     (the default) the on-board filter's estimate from the gyro and the ``[star_tracker]``,
     ``"truth"`` the plant's true attitude and rate (:mod:`runs.experimenters.closed_loop`).
+    The hold acts on all three body axes, each on its own wheel.
+
+    ``axes`` lists the body axes the campaign identifies, one campaign per axis in turn
+    (:func:`runs.campaign.run_study`), each excited by its own wheel within that wheel's limits.
 
     Examples
     --------
     >>> RunConfig(seed=3)  # doctest: +NORMALIZE_WHITESPACE
     RunConfig(seed=3, plant='spacecraft', closed_loop=False, controller_bandwidth_hz=0.01,
-              controller_damping=0.7, controller_headroom=0.3, attitude_determination='mekf')
+              controller_damping=0.7, controller_headroom=0.3, attitude_determination='mekf',
+              axes=('x',))
     >>> RunConfig(plant="rig")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     tomlconfig.errors.ConfigError: plant must be one of ...
+    >>> RunConfig(axes=("x", "y", "x"))
+    Traceback (most recent call last):
+    ...
+    tomlconfig.errors.ConfigError: axes must list distinct body axes from 'x', 'y', 'z' (at \
+least one), got ['x', 'y', 'x']
     """
 
     seed: int = setting(0, ge=0, doc="seed of every random number of the run")
@@ -196,9 +208,15 @@ class RunConfig:
     attitude_determination: str = setting("mekf", choices=("mekf", "truth"),
                                           doc="what the closed-loop hold acts on: the MEKF "
                                           "estimate or the true attitude")
+    axes: tuple[str, ...] = setting(("x",), doc="body axes the campaign identifies, in order, "
+                                    "each with its own wheel (x: wheels[0], y: [1], z: [2])")
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if not self.axes or any(a not in AXES for a in self.axes) or len(set(self.axes)) != len(
+                self.axes):
+            raise ConfigError("axes", "must list distinct body axes from 'x', 'y', 'z' (at "
+                              f"least one), got {echo(list(self.axes))}")
 
 
 @dataclass(frozen=True)
@@ -234,11 +252,11 @@ class StudyConfig(TomlConfig):
     def __post_init__(self) -> None:
         check_fields(self)
         self._check_gyro_pairing()
-        axis = self.spacecraft.wheels[0].axis if self.spacecraft.wheels else ()
-        if self.run.plant == "spacecraft" and (
-                len(axis) != 3 or abs(axis[0]) < 0.999 * math.hypot(*axis)):
-            raise ConfigError("spacecraft.wheels[0].axis", "must be along body x: wheel 0 "
-                              f"excites the identified x axis, got {list(axis)}")
+        if self.run.plant == "spacecraft":
+            self._check_wheel_axes()
+        elif self.run.axes != ("x",):
+            raise ConfigError("run.axes", "must be ['x'] for plant 'testbed' (its one wheel "
+                              f"turns it about x), got {echo(list(self.run.axes))}")
         if self.run.closed_loop and self.run.plant != "spacecraft":
             raise ConfigError("run.closed_loop", "is only available for plant 'spacecraft' "
                               "(the testbed's wheel is speed-commanded)")
@@ -255,10 +273,25 @@ class StudyConfig(TomlConfig):
                               f"interest, < {low:g} Hz, got "
                               f"{self.run.controller_bandwidth_hz:g}")
         try:
-            self.campaign_settings()
+            for axis in self.run.axes if self.run.plant == "spacecraft" else ("x",):
+                self.campaign_settings(axis)
         except ConfigError as err:
             raise err.within("identification") from None
         self._check_integration()
+
+    def _check_wheel_axes(self) -> None:
+        """Each identified axis (and, in closed loop, every axis the hold acts on) has its own
+        wheel along it: ``wheels[0]`` along x, ``[1]`` along y, ``[2]`` along z."""
+        wheels = self.spacecraft.wheels
+        needed = AXES if self.run.closed_loop else self.run.axes
+        for name in sorted(needed, key=AXES.index):
+            index = AXES.index(name)
+            why = ("the attitude hold acts on every axis" if name not in self.run.axes else
+                   f"wheel {index} excites the identified {name} axis")
+            axis = wheels[index].axis
+            if len(axis) != 3 or abs(axis[index]) < 0.999 * math.hypot(*axis):
+                raise ConfigError(f"spacecraft.wheels[{index}].axis", f"must be along body "
+                                  f"{name}: {why}, got {list(axis)}")
 
     def _check_integration(self) -> None:
         """Refuse a driven plant whose integration would diverge, naming its fields."""
@@ -305,19 +338,25 @@ class StudyConfig(TomlConfig):
         plant = self.testbed if self.run.plant == "testbed" else self.spacecraft
         return plant.control_period
 
-    def campaign_settings(self) -> CampaignSettings:
+    def campaign_settings(self, axis: str = "x") -> CampaignSettings:
         """Return the campaign's settings for the driven plant's wheel and this study's seed.
 
-        The spacecraft's x wheel takes torque commands within its torque limit and momentum
-        capacity; the testbed's wheel takes speed commands, within the torque its speed loop
-        may ask (:func:`runs.experimenters.testbed.design_torque_limit`) and its speed limit.
+        The spacecraft's wheel of ``axis`` (x: ``wheels[0]``, y: ``[1]``, z: ``[2]``) takes
+        torque commands within its torque limit and momentum capacity; the testbed's wheel
+        takes speed commands, within the torque its speed loop may ask
+        (:func:`runs.experimenters.testbed.design_torque_limit`) and its speed limit.
+
+        Examples
+        --------
+        >>> StudyConfig().campaign_settings("y").bias_momentum
+        0.0
         """
         if self.run.plant == "testbed":
             wheel = self.testbed.wheel
             return self.identification.settings(
                 design_torque_limit(self.testbed), wheel.momentum_capacity, self.run.seed,
                 input="speed", wheel_inertia=wheel.spin_inertia, dt=self.control_period)
-        wheel = self.spacecraft.wheels[0]
+        wheel = self.spacecraft.wheels[AXES.index(axis)]
         share = 1.0 - self.run.controller_headroom if self.run.closed_loop else 1.0
         return self.identification.settings(wheel.torque_limit * share, wheel.momentum_capacity,
                                             self.run.seed, dt=self.control_period,

@@ -1,4 +1,4 @@
-"""Linear truth models of the roll axis: x-wheel torque to bus x-rate [rad/s per N m].
+"""Linear truth models: a wheel's torque to the bus rate about its axis [rad/s per N m].
 
 Two independent derivations that must agree:
 
@@ -6,7 +6,8 @@ Two independent derivations that must agree:
   rates zero, wheels not spinning) with ``exudyn.ComputeLinearizedSystem``, giving
   ``M q'' + D q' + K q = b u`` in the 11 tree coordinates, and keeps the minimal part (the
   controllable and observable subspace, found by an orthogonal staircase) of the state-space
-  model from the torque on wheel 0 to the bus x-rate.
+  model from the torque on wheel 0 to the bus x-rate (``axis="y"`` / ``"z"``: wheel 1 / 2 to
+  the bus y / z rate); :func:`inertia_tensor` is the three-wheel model's low-frequency limit.
 * :func:`analytic_model` is the closed-form single-axis Lagrange model of bus + two mirrored
   panels + x-wheel, written out below.
 
@@ -53,8 +54,8 @@ from spacecraft.exudyn_model import build_tree_system, exudyn_module, solver_set
 from spacecraft.tree import axis_frame, box_inertia, tree_layout
 
 __all__ = [
-    "Mode", "analytic_model", "finite_zeros", "frequency_response", "linear_model",
-    "minimal_part", "modes",
+    "AXES", "Mode", "analytic_model", "finite_zeros", "frequency_response", "inertia_tensor",
+    "linear_model", "minimal_part", "modes",
 ]
 
 _RIGID = 1e-6
@@ -123,26 +124,20 @@ def minimal_part(a: np.ndarray, b: np.ndarray, c: np.ndarray,
     return basis.T @ a @ basis, basis.T @ b, c @ basis
 
 
-def linear_model(config: SpacecraftConfig | None = None) -> control.StateSpace:
-    """Exudyn model linearised about rest: x-wheel torque to bus x-rate (continuous time).
+AXES = ("x", "y", "z")
+"""Body axes by name; the wheel of index ``i`` (``wheels[i]``) drives axis ``AXES[i]``."""
 
-    Parameters
-    ----------
-    config : SpacecraftConfig, optional
-        Defaults to ``SpacecraftConfig()``.  The input is the torque of wheel 0.
 
-    Returns
-    -------
-    control.StateSpace
-        Minimal SISO model [rad/s per N m].
+def _linearised(config: SpacecraftConfig, axes: tuple[int, ...]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B, C)`` of the tree linearised about rest: wheels ``axes`` torques to bus rates.
 
-    Examples
-    --------
-    >>> model = linear_model()
-    >>> model.nstates, [m.kind for m in modes(model)]
-    (3, ['pole', 'zero'])
+    Column ``i`` of B is the torque of wheel ``axes[i]``, row ``i`` of C the bus rate about
+    body axis ``axes[i]`` (the Cardan rates at rest are the body rates).
     """
-    config = SpacecraftConfig() if config is None else config
+    if len(config.wheels) <= max(axes):
+        raise ValueError(f"axis {AXES[max(axes)]} needs wheels[{max(axes)}], the spacecraft "
+                         f"has {len(config.wheels)} wheels")
     layout = tree_layout(config)
     system = build_tree_system(layout, record=False)
     mass, stiffness, damping = exudyn_module().ComputeLinearizedSystem(
@@ -150,13 +145,72 @@ def linear_model(config: SpacecraftConfig | None = None) -> control.StateSpace:
     n = layout.size
     inverse = np.linalg.inv(mass)
     a = np.block([[np.zeros((n, n)), np.eye(n)], [-inverse @ stiffness, -inverse @ damping]])
-    force = np.zeros((n, 1))
-    force[layout.wheel_index, 0] = 1.0
-    b = np.vstack([np.zeros((n, 1)), inverse @ force])
-    c = np.zeros((1, 2 * n))
-    c[0, n + _ROLL_RATE] = 1.0
-    a, b, c = minimal_part(a, b, c)
+    force = np.zeros((n, len(axes)))
+    c = np.zeros((len(axes), 2 * n))
+    for column, axis in enumerate(axes):
+        force[layout.wheel_index + axis, column] = 1.0
+        c[column, n + _ROLL_RATE + axis] = 1.0
+    b = np.vstack([np.zeros((n, len(axes))), inverse @ force])
+    return a, b, c
+
+
+def _axis_number(axis: str) -> int:
+    if axis not in AXES:
+        raise ValueError(f"axis must be one of {', '.join(AXES)}, got {axis!r}")
+    return AXES.index(axis)
+
+
+def linear_model(config: SpacecraftConfig | None = None, axis: str = "x") -> control.StateSpace:
+    """Exudyn model linearised about rest: one wheel's torque to the bus rate about its axis.
+
+    Parameters
+    ----------
+    config : SpacecraftConfig, optional
+        Defaults to ``SpacecraftConfig()``.
+    axis : {"x", "y", "z"}
+        The input is the torque of wheel ``0``, ``1`` or ``2`` (the x, y, z wheels), the
+        output the bus rate about body x, y or z.  ``"x"`` (the default) is the roll model.
+
+    Returns
+    -------
+    control.StateSpace
+        Minimal SISO model [rad/s per N m].  The panels hinge about x, so on the default
+        spacecraft the y and z models are rigid (one state: ``-1 / (J s)``, no modes).
+
+    Examples
+    --------
+    >>> model = linear_model()
+    >>> model.nstates, [m.kind for m in modes(model)]
+    (3, ['pole', 'zero'])
+    >>> pitch = linear_model(axis="y")
+    >>> pitch.nstates, modes(pitch)
+    (1, [])
+    """
+    config = SpacecraftConfig() if config is None else config
+    a, b, c = minimal_part(*_linearised(config, (_axis_number(axis),)))
     return control.ss(a, b, c, np.zeros((1, 1)))
+
+
+def inertia_tensor(config: SpacecraftConfig | None = None) -> np.ndarray:
+    """The inertia the three wheels' torques see at low frequency, body axes [kg m^2].
+
+    The linearised model from the three wheel torques to the three bus rates is
+    ``G(s) -> -J^-1 / s`` as ``s -> 0`` (the panels follow the bus on their springs); this
+    returns that ``J``: the whole spacecraft about its centre of mass, less each wheel
+    rotor's spin inertia about its own axis (a torque-driven rotor does not turn with the
+    bus).  Needs three wheels.
+
+    Examples
+    --------
+    >>> np.diag(inertia_tensor()).round(4).tolist()
+    [0.5722, 0.298, 0.6994]
+    """
+    config = SpacecraftConfig() if config is None else config
+    a, b, c = minimal_part(*_linearised(config, (0, 1, 2)))
+    s = 2j * math.pi * 1e-6
+    response = c @ np.linalg.solve(s * np.eye(a.shape[0]) - a, b)
+    inverse = -np.real(s * response)
+    return np.linalg.inv(0.5 * (inverse + inverse.T))
 
 
 def _roll_parameters(config: SpacecraftConfig) -> dict[str, float]:

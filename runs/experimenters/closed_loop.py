@@ -440,9 +440,10 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
     controller : callable
     torque : ndarray, shape (N, 3)
         Excitation torque of each period [N m].
-    seed : sequence of 2 int
-        ``(seed, iteration)``: the gyro draws from ``(seed, 1, iteration)``, the star tracker
-        and the filter's initial error from ``(seed, 2, iteration)``.
+    seed : sequence of int
+        ``(seed, iteration, ...)``: the gyro draws from ``(seed, 1, iteration, ...)``, the
+        star tracker and the filter's initial error from ``(seed, 2, iteration, ...)`` (a
+        campaign on the y or z axis adds the axis, so that each axis has its own noise).
     reference : optional
         As in :func:`simulate_closed_loop`.
 
@@ -463,7 +464,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         raise ValueError(f"determination must be 'mekf' or 'truth', got {determination!r}")
     period = plant.config.control_period
     periods = len(torque)
-    gyro_seed = [seed[0], GYRO_STREAM, seed[1]]
+    gyro_seed = [seed[0], GYRO_STREAM, *seed[1:]]
     target = _reference_function(reference)
     if determination == "truth":
         loop = _TruthLoop(controller, target, period)
@@ -474,7 +475,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         covariance = np.zeros((periods, 6, 6))
         bias = true_bias(gyro, gyro_seed, periods)
     else:
-        rng = np.random.default_rng([seed[0], TRACKER_STREAM, seed[1]])
+        rng = np.random.default_rng([seed[0], TRACKER_STREAM, *seed[1:]])
         error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
         start = matrix_from_quaternion(quaternion_from_vector(error))
         arw, rrw = filter_noise(gyro.resolved())

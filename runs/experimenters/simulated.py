@@ -1,13 +1,16 @@
-"""The simulated experimenter: the Exudyn spacecraft driven by the x wheel, read by the gyro.
+"""The simulated experimenter: the Exudyn spacecraft driven by one wheel, read by the gyro.
 
 Every experiment starts from the spacecraft at rest (on orbit, the attitude controller brings the
 bus back between experiments) and is measured by a gyro whose noise comes from a generator seeded
-with ``(seed, iteration)``, so any experiment can be run again alone and gives the same bits;
-that is what lets a killed campaign resume exactly.
+with ``(seed, iteration)`` (``(seed, iteration, axis)`` for the y and z wheels, so each axis
+has its own noise), so any experiment can be run again alone and gives the same bits; that is
+what lets a killed campaign resume exactly.
 
-Pairing of samples: ``u[k]`` is the torque commanded for ``[k T, (k+1) T)``; ``y[k]`` is the gyro x
-delta angle the flight software reads at ``t = k T`` before it commands ``u[k]``, i.e. the angle
-turned over ``[(k-1) T, k T]`` (see :mod:`runs.experimenters.truth`).
+Pairing of samples: ``u[k]`` is the torque commanded for ``[k T, (k+1) T)``; ``y[k]`` is the gyro
+delta angle about the excited axis the flight software reads at ``t = k T`` before it commands
+``u[k]``, i.e. the angle turned over ``[(k-1) T, k T]`` (see :mod:`runs.experimenters.truth`).
+The other two gyro axes and wheels are kept too (:attr:`SimulatedSpacecraft.last_axes`): their
+responses to the excited axis's torque carry the products of inertia (:mod:`runs.inertia`).
 """
 
 from __future__ import annotations
@@ -52,7 +55,9 @@ class SimulatedSpacecraft:
     The experiment's input ``u`` is the torque the axis' wheel applied: the excitation, plus
     the controller's command in closed loop (what the identification must see, the direct
     closed-loop method), after the wheel's limits (equal to the command unless a limit bound,
-    which ``metadata["torque_limited"]`` reports).
+    which ``metadata["torque_limited"]`` reports).  Every run also keeps
+    :attr:`last_axes`: the gyro's delta angles, the torques the wheels applied and their
+    momentum at each period's start on all three axes, (N, 3) each.
 
     Examples
     --------
@@ -83,6 +88,8 @@ class SimulatedSpacecraft:
         self.star_tracker = StarTrackerConfig() if star_tracker is None else star_tracker
         self.attitude_determination = attitude_determination
         self.last_flight: ClosedLoopResult | None = None
+        self.last_axes: dict[str, np.ndarray] | None = None
+        self._stream = (axis,) if axis else ()
 
     def run(self, excitation: Excitation) -> Experiment:
         """Apply the excitation's torque on the chosen wheel and return the gyro record."""
@@ -94,9 +101,10 @@ class SimulatedSpacecraft:
         torque[:, self.axis] = excitation.u
         iteration = int(excitation.metadata.get("iteration", 0))
         if self.controller is None:
-            result = self.plant.simulate(torque, period,
-                                         noise_seed=(self.seed, _WHEEL_STREAM, iteration))
-            gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration]))
+            result = self.plant.simulate(
+                torque, period, noise_seed=(self.seed, _WHEEL_STREAM, iteration, *self._stream))
+            gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration,
+                                                          *self._stream]))
             substeps = self.plant.config.substeps
             # One control period of rest before t = 0 gives the sample read at t = 0.
             rest = np.repeat(result.fine_bus_rate[:1], substeps, axis=0)
@@ -104,14 +112,19 @@ class SimulatedSpacecraft:
             delta, wheel = measured.delta_angle[: len(excitation)], result.wheel_speed
             applied, commanded = result.applied_torque, result.commanded_torque
             rate, attitude = result.bus_rate, result.attitude
+            start = self.plant.rest_state().velocities[self.plant.wheel_slice]
+            momentum = np.vstack([start[None], wheel[:-1]]) * self.plant._spin
         else:
             flight = fly(self.plant, self.gyro, self.star_tracker, self.attitude_determination,
-                         self.controller, torque, [self.seed, iteration])
+                         self.controller, torque, [self.seed, iteration, *self._stream])
             self.last_flight = flight
             delta, applied, commanded = (flight.delta_angle, flight.applied_torque,
                                          flight.commanded_torque)
-            wheel = flight.wheel_momentum / self.plant._spin
+            momentum = flight.wheel_momentum
+            wheel = momentum / self.plant._spin
             rate, attitude = flight.rate, flight.attitude
+        self.last_axes = {"delta_angle": delta, "applied_torque": applied,
+                          "wheel_momentum": momentum}
         y = delta[:, self.axis]
         applied, commanded = applied[:, self.axis], commanded[:, self.axis]
         metadata = {

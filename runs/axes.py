@@ -1,0 +1,234 @@
+"""The axes of a campaign (``[run] axes``): each axis's wheel, folder and experiment lengths.
+
+A study identifies its axes in turn, each with its own wheel (x: ``wheels[0]``, y: ``[1]``,
+z: ``[2]``), the same validated stop and that wheel's limits.  Run-folder layout: the first
+axis keeps the run folder's own files exactly as a one-axis run (``experiments/``,
+``iterations/``, ``model.json``, ``truth.json``, ``summary.json``'s keys); every further axis
+has the same files in ``axes/<name>/``.  A run of more than the x axis alone also keeps, per
+experiment, the gyro's three axes and the three wheels' applied torques in ``rates/NN.npz``
+of that axis's folder: the off-axis responses that carry the products of inertia
+(:mod:`runs.inertia`).
+
+A rigid axis (the study's linear model has no flexible mode in the band: the default panels
+hinge about x, so y and z are rigid to first order) needs only short experiments and a small
+model: every experiment lasts the shortest record the band allows (``MIN_PERIODS`` periods of
+its lower edge) and the ARMAX model is one integrator seen through the gyro's filter
+(:func:`rigid_settings`).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gyro import GyroConfig
+from gyro.config import INTERNAL_RATE
+from gyro.response import delta_angle_weights
+from identification import CampaignResult, CampaignSettings
+from identification.excitation import MIN_PERIODS
+from runs.inertia import ENTRIES, RigidRecord, estimate_inertia
+from runs.store import RunFolder, atomic_write
+from runs.study import StudyConfig
+from spacecraft import linear_model, modes
+from spacecraft.linear import AXES, inertia_tensor
+
+__all__ = ["AxisPlan", "axis_plans", "inertia_rows", "is_rigid", "load_rates", "rigid_asymptote",
+           "rigid_settings", "save_rates"]
+
+
+@dataclass(frozen=True)
+class AxisPlan:
+    """One axis of a campaign.
+
+    Attributes
+    ----------
+    name : str
+        ``"x"``, ``"y"`` or ``"z"``.
+    index : int
+        Its wheel and gyro axis (0, 1, 2).
+    folder : Path
+        Where its records go: the run folder for the first axis, ``axes/<name>/`` otherwise.
+    rigid : bool
+        No flexible mode in the band (:func:`is_rigid`): short experiments, small model.
+    settings : CampaignSettings
+        The campaign's settings on this axis (``stop = "certified"`` is the x axis's: the
+        controller synthesis is about x, so the other axes stop at the threshold).
+    """
+
+    name: str
+    index: int
+    folder: Path
+    rigid: bool
+    settings: CampaignSettings
+
+
+def is_rigid(study: StudyConfig, axis: str) -> bool:
+    """Whether the study's linear model about ``axis`` has no flexible mode in the band.
+
+    Examples
+    --------
+    >>> study = StudyConfig()
+    >>> [is_rigid(study, axis) for axis in ("x", "y", "z")]
+    [False, True, True]
+    """
+    if study.run.plant != "spacecraft":
+        return False
+    low, high = study.identification.band_hz
+    return not any(low <= m.frequency_hz <= high
+                   for m in modes(linear_model(study.spacecraft, axis=axis)))
+
+
+def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSettings:
+    """The settings of a rigid axis: shortest experiments, an integrator through the gyro.
+
+    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge; the model is
+    ARMAX with ``na = 1`` (the rigid body's integrator), ``nb`` the control periods the
+    gyro's delta-angle weights span plus the hold's one, ``nc = 1``.
+
+    Examples
+    --------
+    >>> s = rigid_settings(StudyConfig().campaign_settings("y"), GyroConfig())
+    >>> s.orders(), s.white_noise_duration, s.experiment_duration
+    ((1, 4, 1, 1), 60.0, 60.0)
+    """
+    shortest = MIN_PERIODS / settings.band_hz[0]
+    steps = round(settings.dt * INTERNAL_RATE)
+    span = math.ceil(len(delta_angle_weights(gyro)) / steps) + 1
+    return replace(settings, structure="armax", order_selection="fixed", na=1, nb=span, nc=1,
+                   white_noise_duration=shortest, chirp_duration=shortest,
+                   experiment_duration=shortest,
+                   max_experiment_duration=max(shortest, settings.max_experiment_duration))
+
+
+def axis_plans(study: StudyConfig, out: str | Path) -> list[AxisPlan]:
+    """The study's axes in order, each with its folder, rigidity and settings.
+
+    Examples
+    --------
+    >>> study = StudyConfig.from_dict({"run": {"axes": ["x", "z"]}})
+    >>> [(p.name, p.index, str(p.folder), p.rigid) for p in axis_plans(study, "run")]
+    [('x', 0, 'run', False), ('z', 2, 'run/axes/z', True)]
+    """
+    plans = []
+    for number, name in enumerate(study.run.axes):
+        rigid = is_rigid(study, name)
+        settings = study.campaign_settings(name)
+        if name != "x":  # the certified stop synthesises the x-axis controller
+            settings = replace(settings, stop="threshold")
+        plans.append(AxisPlan(
+            name=name, index=AXES.index(name), rigid=rigid,
+            folder=Path(out) if number == 0 else Path(out) / "axes" / name,
+            settings=rigid_settings(settings, study.gyro) if rigid else settings))
+    return plans
+
+
+def save_rates(folder: RunFolder, index: int, record: dict[str, np.ndarray]) -> None:
+    """Store an experiment's three gyro axes, wheel torques and momenta as ``rates/NN.npz``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = RunFolder(tempfile.mkdtemp())
+    >>> zeros = np.zeros((2, 3))
+    >>> save_rates(folder, 1, {"delta_angle": zeros, "applied_torque": zeros,
+    ...                        "wheel_momentum": zeros})
+    >>> [r.delta_angle.shape for r in load_rates(folder)]
+    [(2, 3)]
+    """
+    buffer = io.BytesIO()
+    np.savez(buffer, **{name: record[name] for name in ("delta_angle", "applied_torque",
+                                                        "wheel_momentum")})
+    atomic_write(folder.path / "rates" / f"{index:02d}.npz", buffer.getvalue())
+
+
+def load_rates(folder: RunFolder) -> list[RigidRecord]:
+    """The stored three-axis records of a folder's experiments 1, 2, ... (to the first gap)."""
+    found = []
+    for index in range(1, 1000):
+        path = folder.path / "rates" / f"{index:02d}.npz"
+        if not path.exists():
+            break
+        with np.load(path) as data:
+            found.append(RigidRecord(data["delta_angle"], data["applied_torque"],
+                                     data["wheel_momentum"]))
+    return found
+
+
+def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[CampaignResult],
+                 truth: bool) -> tuple[list[dict[str, Any]], list[str]]:
+    """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and warnings.
+
+    With rigid y and z axes (and x rigid too, or identified for its own inertia) the whole
+    tensor is resolved: ``inertia_yy``, ``inertia_zz``, the products ``inertia_xy``,
+    ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is rigid), with ``P_xx = 1 /
+    J_xx`` of a flexible x axis taken from the x campaign's model at the band's lower edge
+    (:func:`rigid_asymptote`; it enters the products to first order and the diagonal only
+    through the products).  With fewer rigid axes only their diagonal entries ``1 / P_aa``
+    are reported, the products left unresolved (a warning says so).
+
+    Examples
+    --------
+    >>> rows, notes = inertia_rows(StudyConfig(), [], [], truth=True)
+    >>> rows, notes
+    ([], [])
+    """
+    rigid = [plan for plan in plans if plan.rigid]
+    if not rigid:
+        return [], []
+    records = [record for plan in rigid for record in load_rates(RunFolder(plan.folder))]
+    excited = {plan.index for plan in rigid}
+    nominal = np.linalg.inv(inertia_tensor(study.spacecraft))
+    fixed = {f"{AXES[i]}{AXES[j]}": (float(nominal[i, j]), 0.0) for i, j in ENTRIES
+             if i not in excited and j not in excited}
+    notes = []
+    by_name = {plan.name: result for plan, result in zip(plans, results, strict=True)}
+    if "xx" in fixed and "x" in by_name:
+        inertia, sd = rigid_asymptote(by_name["x"].model, study.identification.band_hz[0])
+        fixed["xx"] = (1.0 / inertia, sd / inertia**2)
+    elif "xx" in fixed:
+        notes.append("inertia: x not identified; P_xx held at the study's nominal "
+                     f"1 / {1.0 / fixed['xx'][0]:.4g} kg m^2")
+    fit = estimate_inertia(records, study.gyro, study.control_period, fixed)
+    exact = inertia_tensor(study.spacecraft) if truth else None
+    whole = {1, 2} <= excited
+    rows = []
+    for k, (i, j) in enumerate(ENTRIES):
+        name = f"{AXES[i]}{AXES[j]}"
+        if whole and name in fit.identified:
+            value, sd = fit.tensor[i, j], fit.sd[k]
+        elif not whole and i == j and i in excited:
+            p, p_sd = fit.inverse[i, i], math.sqrt(fit.inverse_covariance[k, k])
+            value, sd = 1.0 / p, p_sd / p**2
+        else:
+            continue
+        rows.append({"name": f"inertia_{name}", "value": float(value), "sd": float(sd),
+                     "unit": "kg m^2",
+                     "truth": None if exact is None else float(exact[i, j])})
+    if not whole:
+        notes.append("inertia: products of inertia need rigid y and z axes ([run] axes = "
+                     "['x', 'y', 'z']); the diagonal entries given are 1 / (J^-1)_aa")
+    return rows, notes
+
+
+def rigid_asymptote(model: Any, f_hz: float) -> tuple[float, float]:
+    """Rigid-body inertia [kg m^2] and its sd from a delta-angle model's low-frequency gain.
+
+    At low frequency the held torque to delta-angle response is ``T / (J j 2 pi f)`` in
+    magnitude, so ``J = T / (2 pi f |G|)``; its sd follows from ``sigma_G / |G|``.  Below a
+    flexible axis's modes this is the rigid inertia to ``(f / f_mode)^2``.
+
+    Examples
+    --------
+    >>> from identification import ArmaxModel
+    >>> body = ArmaxModel.from_polynomials([1.0, -1.0], [0.0, 0.05 * 0.05 / 0.5], [1.0], 0.05)
+    >>> round(rigid_asymptote(body, 0.001)[0], 4)
+    0.5
+    """
+    g, sigma = model.frequency_response_uncertainty([f_hz])
+    inertia = model.dt / (2.0 * math.pi * f_hz * abs(g[0]))
+    return float(inertia), float(inertia * sigma[0] / abs(g[0]))
