@@ -8,8 +8,11 @@ Plain arrays in, small result objects out:
   :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
-  :func:`load_model` reads any saved one;
+  :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
+  parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
+  :func:`classify_modes` puts every identified mode in one class (physical, out of band,
+  cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
@@ -33,6 +36,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
 from identification.input_design import (
     ExperimentDesign,
     design_experiment,
@@ -56,6 +60,7 @@ from identification.model import (
     RealPole,
     load_model,
 )
+from identification.modes import ClassifiedMode, classify_modes, mode_warnings, physical_modes
 from identification.order import OrderSelection, select_order
 from identification.output_error import fit_bj, fit_oe
 from identification.reduction import ReducedModel, reduce
@@ -74,11 +79,13 @@ __all__ = [
     "CampaignSettings",
     "Certification",
     "Certifier",
+    "ClassifiedMode",
     "EtfeResult",
     "Excitation",
     "Experiment",
     "ExperimentDesign",
     "Experimenter",
+    "GreyboxModel",
     "IterationRecord",
     "ModeEstimate",
     "OeModel",
@@ -87,12 +94,14 @@ __all__ = [
     "RealPole",
     "ReducedModel",
     "ResidualTests",
+    "SampledSensor",
     "SettingError",
     "SpeedLimits",
     "State",
     "amplitude_limit",
     "as_experiments",
     "band_weighting",
+    "classify_modes",
     "design_excitation",
     "design_experiment",
     "dwell_chirp",
@@ -101,9 +110,12 @@ __all__ = [
     "fit_armax",
     "fit_arx",
     "fit_bj",
+    "fit_greybox",
     "fit_oe",
     "load_model",
     "log_chirp",
+    "mode_warnings",
+    "physical_modes",
     "read_csv",
     "read_npz",
     "reduce",
