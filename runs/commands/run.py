@@ -157,6 +157,44 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     ]
     lines.extend(truth_table(summary["mode_errors"], summary["modes"]) if summary["mode_errors"]
                  else mode_table(summary["modes"]))
+    lines.extend(axes_lines(summary))
     tail = f"  (report: {out / 'report.html'})" if report else ""
     lines.append(f"\nrun folder: {out}{tail}")
     return "\n".join(lines)
+
+
+def axes_lines(summary: dict) -> list[str]:
+    """Per-axis outcome of a run of several axes, and its inertia rows (nothing for one axis).
+
+    Examples
+    --------
+    >>> axis = {"iterations": 1, "experiment_seconds": 60.0, "max_weighted_uncertainty_db": -27.9,
+    ...         "reached_threshold": True}
+    >>> summary = {"axes": {"x": {**axis, "iterations": 2}, "y": axis},
+    ...            "physical": [{"name": "inertia_yy", "value": 0.2981, "sd": 0.0003,
+    ...                          "unit": "kg m^2", "truth": 0.2980}]}
+    >>> print("\\n".join(axes_lines(summary)))
+    <BLANKLINE>
+    axis  iterations  experiment s  max weighted dB  reached
+    x              2            60            -27.9  yes
+    y              1            60            -27.9  yes
+    <BLANKLINE>
+    physical           value        ± sd        truth  unit
+    inertia_yy        0.2981      0.0003       0.2980  kg m^2
+    """
+    axes = summary.get("axes")
+    if not axes:
+        return []
+    lines = ["", "axis  iterations  experiment s  max weighted dB  reached"]
+    for name, axis in axes.items():
+        lines.append(f"{name:<4}  {axis['iterations']:>10}  {axis['experiment_seconds']:>12.0f}  "
+                     f"{axis['max_weighted_uncertainty_db']:>15.1f}  "
+                     f"{'yes' if axis['reached_threshold'] else 'no'}")
+    rows = [row for row in summary.get("physical", []) if row["name"].startswith("inertia_")]
+    if rows:
+        lines += ["", "physical           value        ± sd        truth  unit"]
+        for row in rows:
+            truth = "" if row["truth"] is None else f"{row['truth']:.4f}"
+            lines.append(f"{row['name']:<12}  {row['value']:>10.4f}  {row['sd']:>10.4f}  "
+                         f"{truth:>11}  {row['unit']}")
+    return lines

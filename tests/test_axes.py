@@ -1,0 +1,113 @@
+"""[run] axes: validation, the x-only default unchanged, and a three-axis campaign's inertia."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runs.axes import axis_plans
+from runs.campaign import run_study
+from runs.study import StudyConfig
+from spacecraft import SpacecraftConfig, linear_model, modes
+from spacecraft.disturbances import rigid_inertia
+from spacecraft.linear import inertia_tensor
+from spacecraft.tree import tree_layout
+from tomlconfig import ConfigError
+
+SHORT = {"identification": {"white_noise_duration": 60.0, "max_iterations": 1}}
+
+
+@pytest.mark.parametrize("axes", [["x", "w"], ["x", "y", "x"], [], ["X"]])
+def test_bad_axes_are_refused_naming_the_field(axes):
+    with pytest.raises(ConfigError, match=r"^run\.axes must list distinct body axes"):
+        StudyConfig.from_dict({"run": {"axes": axes}})
+
+
+def test_bad_axes_exit_2_with_one_line(tmp_path):
+    study = tmp_path / "study.toml"
+    study.write_text('[run]\naxes = ["x", "q"]\n')
+    done = subprocess.run([sys.executable, "-m", "runs.cli", "run", str(study), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and "run.axes" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_identified_axis_needs_its_wheel_along_it():
+    wheels = [{}, {"axis": [0.0, 0.0, 1.0]}, {}]
+    with pytest.raises(ConfigError, match=r"spacecraft\.wheels\[1\]\.axis must be along body y"):
+        StudyConfig.from_dict({"run": {"axes": ["x", "y"]}, "spacecraft": {"wheels": wheels}})
+
+
+def test_the_y_and_z_axes_are_rigid_and_their_inertia_is_the_analytic_one():
+    """Second method: parallel-axis sum of the tree's bodies less each rotor's spin inertia."""
+    config = SpacecraftConfig()
+    assert [m.kind for m in modes(linear_model(config, axis="x"))] == ["pole", "zero"]
+    assert modes(linear_model(config, axis="y")) == [] == modes(linear_model(config, axis="z"))
+    analytic = rigid_inertia(tree_layout(config)) - np.diag(
+        [w.spin_inertia for w in config.wheels])
+    np.testing.assert_allclose(inertia_tensor(config), analytic, rtol=1e-9, atol=1e-12)
+    study = StudyConfig.from_dict({"run": {"axes": ["x", "y", "z"]}})
+    assert [(p.rigid, p.settings.white_noise_duration) for p in axis_plans(study, "r")] == [
+        (False, 120.0), (True, 60.0), (True, 60.0)]
+
+
+def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
+    study = StudyConfig.from_dict(SHORT)
+    _, summary = run_study(study, tmp_path / "run", report=False)
+    assert "axes" not in summary and "physical" not in summary
+    assert not (tmp_path / "run" / "axes").exists() and not (tmp_path / "run" / "rates").exists()
+    assert summary["signals"]["input_name"] == "x-wheel torque command"
+
+
+@pytest.fixture(scope="module")
+def three_axes(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("axes") / "run"
+    study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y", "z"]}})
+    _, summary = run_study(study, out, report=False)
+    return out, summary
+
+
+def test_three_axis_campaign_identifies_inertia_yy_and_zz_within_4_sd(three_axes):
+    """One draw: |error| < 4 sd fails with probability 6e-5 per entry if the sd is right."""
+    _, summary = three_axes
+    found = {row["name"]: row for row in summary["physical"]}
+    assert {"inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"} <= set(found)
+    for name in ("inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"):
+        row = found[name]
+        assert row["unit"] == "kg m^2" and row["sd"] > 0
+        assert abs(row["value"] - row["truth"]) < 4 * row["sd"], row
+    assert found["inertia_yy"]["sd"] < 0.01 * found["inertia_yy"]["truth"]
+    assert found["inertia_zz"]["sd"] < 0.01 * found["inertia_zz"]["truth"]
+
+
+def test_three_axis_folder_layout_and_per_axis_summaries(three_axes):
+    out, summary = three_axes
+    assert sorted(summary["axes"]) == ["x", "y", "z"]
+    assert summary["axes"]["x"]["mode_errors"] == summary["mode_errors"]
+    for axis in ("y", "z"):
+        folder = out / "axes" / axis
+        stored = json.loads((folder / "summary.json").read_text())
+        assert stored["signals"]["output_name"] == f"gyro {axis} delta angle"
+        assert stored["truth_modes"] == []
+        assert len(list((folder / "rates").glob("*.npz"))) == stored["iterations"]
+    assert (out / "rates" / "01.npz").exists()
+
+
+def test_three_axis_resume_gives_the_same_bits(three_axes, tmp_path):
+    out, summary = three_axes
+    copy = tmp_path / "copy"
+    subprocess.run(["cp", "-r", str(out), str(copy)], check=True)
+    for path in (copy / "axes" / "z").glob("*/01.*"):
+        path.unlink()  # z's experiment lost: measured again from its seed
+    for path in (copy / "axes" / "z" / "iterations").glob("*.json"):
+        path.unlink()
+    study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y", "z"]}})
+    _, again = run_study(study, copy, report=False)
+    assert again["physical"] == summary["physical"]
+    assert again["axes"]["z"]["modes"] == summary["axes"]["z"]["modes"]
