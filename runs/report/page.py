@@ -398,6 +398,7 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
+        *_axes_section(run.summary),
         *_synthesis_section(run.folder),
     ]
     pointing = attitude.pointing_rows(run.folder.flights())
@@ -420,6 +421,27 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
+
+
+def _axes_section(summary: dict[str, Any] | None) -> list[str]:
+    """Each axis's outcome and the inertia identified from the rigid axes (``[run] axes``);
+    nothing for a one-axis run.  The page above is the first axis's; the others' records are
+    in ``axes/<name>/``."""
+    axes = (summary or {}).get("axes")
+    if not axes:
+        return []
+    rows = [[name, str(axis["iterations"]), _number(axis["experiment_seconds"], ".0f"),
+             _number(axis["max_weighted_uncertainty_db"], ".1f"),
+             "yes" if axis["reached_threshold"] else "no"] for name, axis in axes.items()]
+    parts = ["<h2>Axes</h2>",
+             _table(["axis", "iterations", "experiment [s]", "max weighted [dB]", "reached"],
+                    rows)]
+    inertia = [row for row in summary.get("physical", []) if row["name"].startswith("inertia_")]
+    if inertia:
+        parts.append(_table(["parameter", "value", "sd", "truth", "unit"], [
+            [row["name"], _number(row["value"], ".5f"), _number(row["sd"], ".5f"),
+             _number(row["truth"], ".5f"), row["unit"]] for row in inertia]))
+    return parts
 
 
 def _synthesis_section(folder: RunFolder) -> list[str]:
