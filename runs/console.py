@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["mode_table", "sd", "truth_table", "verdict", "verdict_lines"]
+__all__ = ["mode_table", "recorded_verdict", "sd", "truth_table", "verdict", "verdict_lines"]
 
 
 def sd(value: float | None) -> str:
@@ -89,6 +89,30 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     passed += ["residual tests pass"] if tests is not None else []
     passed += [f"fit {fit:.1f} %"] if fit is not None else []
     return {"status": "ACCEPT", "reasons": passed}
+
+
+def recorded_verdict(summary: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """The verdict a ``summary.json`` records, or :func:`verdict` of it for an older folder.
+
+    ``satid identify`` folders (``stop_reason`` ``"measured data"``) leave the threshold out.
+    ``None`` without a summary or one holding none of the checks.
+
+    Examples
+    --------
+    >>> recorded_verdict({"verdict": {"status": "ACCEPT", "reasons": ["fit 97.0 %"]}})
+    {'status': 'ACCEPT', 'reasons': ['fit 97.0 %']}
+    >>> recorded_verdict({"stop_reason": "measured data", "fit_percent": -3.0})["status"]
+    'CHECK'
+    >>> recorded_verdict({}) is None
+    True
+    """
+    if not summary:
+        return None
+    if isinstance(summary.get("verdict"), Mapping):
+        return dict(summary["verdict"])
+    if summary.get("residual_tests") is None and summary.get("fit_percent") is None:
+        return None
+    return verdict(summary, threshold=summary.get("stop_reason") != "measured data")
 
 
 def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[str]:

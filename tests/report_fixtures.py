@@ -26,6 +26,8 @@ from identification import Experiment
 from identification.excitation import Excitation
 from identification.loop import CampaignResult, run_campaign
 from identification.settings import CampaignSettings
+from runs.console import verdict
+from runs.provenance import provenance
 from runs.store import RunFolder
 
 __all__ = [
@@ -163,7 +165,7 @@ def _summary(result: CampaignResult) -> dict:
             "truth_damping": truth["damping"], "identified_damping": best["damping"],
         })
     last = result.iterations[-1]
-    return {
+    doc = {
         "iterations": len(result.iterations),
         "experiment_seconds": result.experiment_seconds,
         "reached_threshold": result.reached_threshold,
@@ -176,7 +178,11 @@ def _summary(result: CampaignResult) -> dict:
         "mode_errors": errors,
         "wall_seconds": 1.25,  # a fixed figure so that reports of the same folder compare equal
         "signals": SIGNALS,
+        "fit_percent": result.model.fit_percent,
     }
+    doc["verdict"] = verdict(doc)
+    doc["provenance"] = {**provenance(["satid", "run"]), "created_utc": "2026-01-01T00:00:00Z"}
+    return doc
 
 
 def build_run_folder(path: Path, note: str = "report test study",

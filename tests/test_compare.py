@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import re
 
 from report_fixtures import build_run_folder
 
@@ -21,8 +22,11 @@ def test_compare_overlays_two_runs_and_tabulates_both(tmp_path, capsys):
         png = (out / "figures" / f"{stem}.png").read_bytes()
         assert f'src="data:image/png;base64,{base64.b64encode(png).decode()}"' in html
     outcome = html.split("<h2>Outcome</h2>", 1)[1].split("</table>", 1)[0]
-    assert "<td class=\"text\">one</td><td>1</td>" in outcome
-    assert "<td class=\"text\">two</td><td>2</td>" in outcome
+    for name in ("one", "two"):
+        status = read_run(tmp_path / name).summary["verdict"]["status"]
+        assert f'<td class="text">{name}</td><td class="' in outcome
+        assert re.search(f'<td class="text">{name}</td><td class="[a-z ]+">{status}[^<]*</td>'
+                         f'<td>{1 if name == "one" else 2}</td>', outcome)
     modes = html.split("<h2>Identified modes</h2>", 1)[1].split("</table>", 1)[0]
     runs = [read_run(tmp_path / name) for name in ("one", "two")]
     expected = sum(len((run.summary or {}).get("modes") or run.model.modes()) for run in runs)

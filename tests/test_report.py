@@ -15,6 +15,7 @@ import re
 import shutil
 import struct
 import zlib
+from html import escape as html_escape
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -123,9 +124,24 @@ def test_summary_table_matches_summary_json(built):
     assert rows["experiment time"] == f"{summary['experiment_seconds']:g} s"
     assert rows["final max weighted uncertainty"].startswith(
         f"{summary['max_weighted_uncertainty_db']:.2f} dB (threshold {summary['threshold_db']:g}")
-    assert rows["threshold reached"] == ("yes" if summary["reached_threshold"] else "no")
+    assert rows["uncertainty threshold reached (one check of the verdict)"] == (
+        "yes" if summary["reached_threshold"] else "no")
     assert rows["stop reason"] == summary["stop_reason"]
-    assert rows["wall time"] == f"{summary['wall_seconds']:.1f} s"
+    assert rows["wall time"] == (f"{summary['wall_seconds']:.1f} s computing the campaign "
+                                 "(without start-up and report)")
+
+
+def test_the_page_opens_with_the_verdict_and_the_provenance(built):
+    path, html = built
+    summary = json.loads((path / "summary.json").read_text())
+    head = html.split("<h2>Study summary</h2>", 1)[0]
+    status = summary["verdict"]["status"]
+    assert f"<b>Verdict: {status}</b>" in head
+    assert all(html_escape(reason) in head for reason in summary["verdict"]["reasons"])
+    assert head.index("Verdict:") < head.index("Provenance")
+    provenance = summary["provenance"]
+    assert html_escape(" ".join(provenance["command"])) in head
+    assert all(f"{name} {version}" in head for name, version in provenance["packages"].items())
 
 
 def test_modes_table_pairs_each_identified_mode_with_its_truth(built):
@@ -429,7 +445,6 @@ def test_folder_without_iterations_is_refused(tmp_path):
 
 def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
         built, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
     path = _copy_without(built[0], tmp_path / "bare", "truth.json", "summary.json")
     assert cli.main(["report", str(path)]) == 0
     assert capsys.readouterr().out.strip() == f"report written to {path / 'report.html'}"
@@ -464,7 +479,6 @@ def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
 
 
 def test_report_command_reports_a_user_mistake_in_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
     assert cli.main(["report", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.startswith("satid: error: ") and "not a run folder" in error

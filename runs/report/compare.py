@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
+from runs.console import recorded_verdict
 from runs.report import figures
 from runs.report.page import (
     _CSS,
@@ -113,14 +114,16 @@ def uncertainty_overlay_figure(runs: Sequence[RunContents], names: Sequence[str]
     return fig
 
 
-def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[list[str]]:
-    rows = []
+def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]
+                  ) -> list[list[str | tuple[str, str]]]:
+    rows: list[list[str | tuple[str, str]]] = []
     for run, name in zip(runs, names, strict=True):
         summary = run.summary or {}
         last = run.iterations[-1]
         tests = summary.get("residual_tests", {})
         rows.append([
-            name, str(len(run.iterations)), f"{sum(run.experiment_seconds):g}",
+            name, _verdict_cell(summary), str(len(run.iterations)),
+            f"{sum(run.experiment_seconds):g}",
             _number(last["max_weighted_db"], ".2f"), f"{run.threshold_db:g}",
             "yes" if summary.get("reached_threshold", last["max_weighted_db"]
                                  <= run.threshold_db) else "no",
@@ -129,6 +132,17 @@ def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[lis
             getattr(run.model, "label", "model"),
         ])
     return rows
+
+
+def _verdict_cell(summary: dict) -> tuple[str, str]:
+    """``ACCEPT`` or ``CHECK: <reasons>`` of a run (its report's header), coloured."""
+    found = recorded_verdict(summary)
+    if found is None:
+        return "not recorded", "fail"
+    status = str(found.get("status"))
+    reasons = found.get("reasons") if isinstance(found.get("reasons"), list) else []
+    text = status if status == "ACCEPT" else f"{status}: {'; '.join(map(str, reasons))}"
+    return text, "pass" if status == "ACCEPT" else "fail"
 
 
 def _mode_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[list[str]]:
@@ -180,9 +194,9 @@ def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
              f"<h1>{_e(title)}</h1>",
              f'<p class="sub">{_e(", ".join(str(run.folder.path) for run in runs))}</p>',
              "<h2>Outcome</h2>",
-             _table(["run", "iterations", "experiment time [s]", "max weighted unc. [dB]",
-                     "threshold [dB]", "reached", "fit [%]", "residual tests", "model"],
-                    _outcome_rows(runs, names)),
+             _table(["run", "verdict", "iterations", "experiment time [s]",
+                     "max weighted unc. [dB]", "threshold [dB]", "threshold reached", "fit [%]",
+                     "residual tests", "model"], _outcome_rows(runs, names), text_columns=2),
              "<h2>Identified modes</h2>",
              _table(["run", "kind", "f [Hz]", "+- sd [Hz]", "damping", "+- sd"],
                     _mode_rows(runs, names), text_columns=2),

@@ -38,12 +38,14 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import PolynomialModel
 from identification.settings import CampaignSettings
+from runs.console import recorded_verdict
 from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
 
-__all__ = ["DPI", "RunContents", "embedded_png", "read_run", "write_report"]
+__all__ = ["DPI", "RunContents", "embedded_png", "provenance_block", "read_run", "verdict_block",
+           "write_report"]
 
 DPI = 150
 
@@ -379,6 +381,9 @@ figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd
 figcaption { font-size: 0.9em; color: #333; max-width: 60em; }
 pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
 details summary { cursor: pointer; font-weight: 600; }
+.verdict { padding: 0.5em 1em; margin: 0.8em 0; border-left: 6px solid; font-size: 1.05em; }
+.verdict ul { margin: 0.3em 0 0 0; } .verdict.accept { border-color: #1b5e20;
+background: #edf7ee; } .verdict.check { border-color: #b71c1c; background: #fdeeee; }
 """
 
 
@@ -392,6 +397,8 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1>",
         f'<p class="sub">Rebuilt from the run folder alone: {_e(_sources(run))}</p>',
+        *verdict_block(run.summary),
+        *provenance_block(run.summary),
         "<h2>Study summary</h2>",
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
@@ -418,6 +425,57 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
+
+
+def verdict_block(summary: dict[str, Any] | None) -> list[str]:
+    """The page's header: the verdict the console printed (``ACCEPT`` / ``CHECK``) and why.
+
+    Examples
+    --------
+    >>> print("\\n".join(verdict_block({"verdict": {"status": "CHECK",
+    ...                                           "reasons": ["fit -45.1 % < 0"]}})))
+    <div class="verdict check"><b>Verdict: CHECK</b><ul><li>fit -45.1 % &lt; 0</li></ul></div>
+    >>> verdict_block(None)
+    ['<div class="verdict check"><b>Verdict: not recorded</b> (no summary.json)</div>']
+    """
+    found = recorded_verdict(summary)
+    if found is None:
+        return ['<div class="verdict check"><b>Verdict: not recorded</b> (no summary.json)</div>']
+    status = str(found.get("status", "not recorded"))
+    reasons = found.get("reasons")
+    reasons = reasons if isinstance(reasons, list) else []
+    css = "accept" if status == "ACCEPT" else "check"
+    items = "".join(f"<li>{_e(str(reason))}</li>" for reason in reasons)
+    return [f'<div class="verdict {css}"><b>Verdict: {_e(status)}</b><ul>{items}</ul></div>']
+
+
+def provenance_block(summary: dict[str, Any] | None) -> list[str]:
+    """Where the results came from (``summary.json`` ``provenance``), as one small table.
+
+    Examples
+    --------
+    >>> block = provenance_block({"provenance": {"satid_version": "0.1.0", "git_commit": None,
+    ...     "created_utc": "2026-12-21T00:00:00Z", "command": ["satid", "run"],
+    ...     "python": "3.11.7", "platform": "Linux", "packages": {"numpy": "2.1.0"}}})
+    >>> "satid run" in block[1], "not a git checkout" in block[1]
+    (True, True)
+    """
+    found = (summary or {}).get("provenance")
+    if not isinstance(found, dict):
+        return ['<p class="sub">Provenance: not recorded (summary.json has none).</p>']
+    command = found.get("command")
+    packages = found.get("packages")
+    rows = [
+        ["satid", f"{found.get('satid_version')}, commit "
+                  f"{found.get('git_commit') or 'unknown (not a git checkout)'}"],
+        ["created (UTC)", str(found.get("created_utc"))],
+        ["command", " ".join(map(str, command)) if isinstance(command, list) else str(command)],
+        ["Python, platform", f"{found.get('python')}, {found.get('platform')}"],
+        ["packages", ", ".join(f"{name} {version}" for name, version in packages.items())
+         if isinstance(packages, dict) else str(packages)],
+    ]
+    return ["<details open><summary>Provenance</summary>",
+            _table(["recorded", "value"], rows, text_columns=2), "</details>"]
 
 
 def _synthesis_section(folder: RunFolder) -> list[str]:
@@ -477,7 +535,7 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
     final_db = summary.get("max_weighted_uncertainty_db", last["max_weighted_db"])
     reached = summary.get("reached_threshold", final_db <= run.threshold_db)
     if "wall_seconds" in summary:
-        wall = f"{summary['wall_seconds']:.1f} s"
+        wall = _wall_text(summary)
     else:
         processing = sum(doc.get("wall_seconds", 0.0) for doc in run.iterations)
         wall = f"not recorded (model processing {processing:.1f} s)"
@@ -492,7 +550,8 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
         ["band of interest", f"{run.band_hz[0]:g}-{run.band_hz[1]:g} Hz"],
         ["final max weighted uncertainty",
          f"{_number(final_db, '.2f')} dB (threshold {run.threshold_db:g} dB)"],
-        ["threshold reached", ("yes", "pass") if reached else ("no", "fail")],
+        ["uncertainty threshold reached (one check of the verdict)",
+         ("yes", "pass") if reached else ("no", "fail")],
         ["stop reason", str(summary.get("stop_reason", "not recorded"))],
         ["wall time", wall],
         ["final model", f"{run.model.label}, fit {_number(run.model.fit_percent, '.2f')} %"],
@@ -500,6 +559,15 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
     ] + ([["reduced plant order", str(summary["reduced_order"])]]
          if summary.get("reduced_order") is not None else []) + [
         ["warning", (warning, "fail")] for warning in summary.get("warnings", [])]
+
+
+def _wall_text(summary: dict[str, Any]) -> str:
+    """The wall-time keys of ``summary.json`` (see :func:`runs.campaign.timing`) in words."""
+    text = (f"{_number(summary['wall_seconds'], '.1f')} s computing the campaign (without "
+            "start-up and report)")
+    if summary.get("resume_wall_seconds") is not None:
+        text += f"; its last resume {_number(summary['resume_wall_seconds'], '.1f')} s"
+    return text
 
 
 def _modes_section(run: RunContents) -> str:

@@ -167,6 +167,7 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
         "experiment_seconds": summary["experiment_seconds"],
         "max_weighted_uncertainty_db": summary["max_weighted_uncertainty_db"],
         "reached_threshold": summary["reached_threshold"],
+        "verdict": summary["verdict"]["status"],
         "max_wheel_speed_rad_s": speed,
         "wheel_speed_fraction": speed / wheel.speed_limit,
         "max_applied_torque_nm": torque,

@@ -5,7 +5,8 @@ order: ``id``, ``point`` (grid index), ``sample`` (the draw, with dispersions on
 one column per axis and then per dispersion (named by its path, holding the value set or
 drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
-``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no), actuator use on the excited x
+``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no, ``verdict`` as ``ACCEPT`` or
+``CHECK``, the run's verdict of :func:`runs.console.verdict`), actuator use on the excited x
 wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
 ``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), then per truth mode
 (``pole1``, ``zero1``, ... in order of the truth's modes of each kind) its truth and identified
@@ -38,7 +39,7 @@ TIMING = ("wall_seconds", "cpu_seconds")
 """The columns that differ between two runs of the same trade."""
 
 _OUTCOME = ("iterations", "experiment_seconds", "max_weighted_uncertainty_db",
-            "reached_threshold", "max_wheel_speed_rad_s", "wheel_speed_fraction",
+            "reached_threshold", "verdict", "max_wheel_speed_rad_s", "wheel_speed_fraction",
             "max_applied_torque_nm", "torque_fraction")
 _MODE_FIELDS = ("truth_hz", "hz", "error_percent", "truth_damping", "damping",
                 "damping_error_percent")
