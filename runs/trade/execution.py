@@ -11,6 +11,7 @@ writes its point's run folder there.
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import os
@@ -20,18 +21,21 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from threadpoolctl import threadpool_limits
 
 from identification import CampaignResult
 from runs.campaign import run_study
+from runs.console import verdict
 from runs.study import StudyConfig
 from runs.trade.spec import apply_values
 from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
-__all__ = ["PointTimeoutError", "check_workers", "dask_executor", "default_workers",
-           "failed_row", "local_executor", "point_row", "run_point"]
+__all__ = ["PointTimeoutError", "check_workers", "control_row", "dask_executor",
+           "default_workers", "failed_row", "local_executor", "point_row", "run_point",
+           "verdict_status"]
 
 
 class PointTimeoutError(Exception):
@@ -139,7 +143,8 @@ def run_point(task: dict[str, Any]) -> dict[str, Any]:
             message = str(err) if plain else f"{type(err).__name__}: {err}"
             row.update(status="failed", reason=" ".join(message.split()))
         else:
-            row.update(status="ok", reason="", **point_row(study, result, summary))
+            row.update(status="ok", reason="", **point_row(study, result, summary),
+                       **control_row(study, Path(task["folder"])))
     row["wall_seconds"] = time.perf_counter() - started
     row["cpu_seconds"] = time.process_time() - cpu
     return row
@@ -167,7 +172,7 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
         "experiment_seconds": summary["experiment_seconds"],
         "max_weighted_uncertainty_db": summary["max_weighted_uncertainty_db"],
         "reached_threshold": summary["reached_threshold"],
-        "verdict": summary["verdict"]["status"],
+        "verdict": verdict_status(summary),
         "max_wheel_speed_rad_s": speed,
         "wheel_speed_fraction": speed / wheel.speed_limit,
         "max_applied_torque_nm": torque,
@@ -186,6 +191,49 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
             row[prefix + "damping_error_percent"] = _percent(mode["identified_damping"],
                                                              mode["truth_damping"])
     return row
+
+
+def control_row(study: StudyConfig, folder: Path) -> dict[str, Any]:
+    """The controller's columns (:data:`runs.trade.table.CONTROL`) from a point's
+    ``controller.json``; empty when the study does not synthesise.
+
+    Examples
+    --------
+    >>> control_row(StudyConfig(), Path("unused"))
+    {}
+    """
+    if not study.control.synthesize:
+        return {}
+    document = json.loads((folder / "controller.json").read_text(encoding="utf-8"))
+    margins, slew = document["margins"], document["validation"]["slew"]
+    wheel = study.spacecraft.wheels[0]
+    settling, gain = slew["settling_s"], margins["gain_margin_db"]
+    return {"certified": document["certified"], "crossover_hz": margins["crossover_hz"],
+            "gain_margin_db": math.inf if gain is None else gain,  # null: no phase crossover
+            "phase_margin_deg": margins["phase_margin_deg"],
+            "overshoot_percent": slew["overshoot_percent"],
+            "settling_s": math.inf if settling is None else settling,  # null: never settled
+            "slew_peak_torque_nm": slew["peak_torque"],
+            "slew_torque_fraction": slew["peak_torque"] / wheel.torque_limit,
+            "slew_momentum_fraction": slew["peak_momentum"] / wheel.momentum_capacity}
+
+
+def verdict_status(summary: dict[str, Any]) -> str:
+    """The campaign's verdict, ``"ACCEPT"`` or ``"CHECK"``: the one the console prints.
+
+    ``summary.json`` states it as ``verdict.status``; a summary without one (an older run
+    folder) gets it from :func:`runs.console.verdict`, as ``satid run`` prints it.
+
+    Examples
+    --------
+    >>> verdict_status({"verdict": {"status": "CHECK", "reasons": ["threshold not reached"]}})
+    'CHECK'
+    >>> verdict_status({"reached_threshold": True, "fit_percent": 97.0})
+    'ACCEPT'
+    """
+    if "verdict" in summary:
+        return summary["verdict"]["status"]
+    return verdict(summary)["status"]
 
 
 def _percent(value: float, truth: float) -> float | None:
