@@ -85,6 +85,7 @@ __all__ = [
     "State",
     "Validator",
     "band_energy",
+    "crossing_warning",
     "design_excitation",
     "dwell_duration",
     "evaluate_iteration",
@@ -589,6 +590,21 @@ def evaluate_iteration(
     )
 
 
+
+def crossing_warning(kind: str, bias_momentum: float) -> str:
+    """The warning of a designed experiment that takes the wheel across zero speed.
+
+    The campaign's log prints it as the experiment starts; ``summary.json`` lists it too.
+
+    Examples
+    --------
+    >>> crossing_warning("chirp", 0.0)
+    'the designed chirp takes the wheel across zero speed (bias momentum 0 N m s): friction is \
+nonlinear there'
+    """
+    return (f"the designed {kind} takes the wheel across zero speed (bias momentum "
+            f"{bias_momentum:g} N m s): friction is nonlinear there")
+
 def run_campaign(
     experimenter: Experimenter,
     settings: CampaignSettings,
@@ -725,9 +741,8 @@ class _Run:
                                            self.next_duration)
         crosses = crosses_zero(excitation.momentum(), self.settings.bias_momentum)
         if crosses and self.log is not None:
-            self.log(f"{State.EXPERIMENT.value}: iteration {index}: WARNING: the designed "
-                     f"{excitation.kind} takes the wheel across zero speed (bias momentum "
-                     f"{self.settings.bias_momentum:g} N m s): friction is nonlinear there")
+            self.log(f"{State.EXPERIMENT.value}: iteration {index}: WARNING: "
+                     f"{crossing_warning(excitation.kind, self.settings.bias_momentum)}")
         if index <= len(self.recorded):
             measured = self.recorded[index - 1]
             _check_replay(index, excitation, measured)

@@ -18,6 +18,7 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification.loop import crossing_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.console import verdict
@@ -38,9 +39,9 @@ from runs.study import StudyConfig
 from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 
-__all__ = ["finish_summary", "match_modes", "nominal_response", "residual_verdicts", "run_study",
-           "signals", "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
-           "truth_document", "zero_speed_warnings"]
+__all__ = ["finish_summary", "logged_warnings", "match_modes", "nominal_response",
+           "residual_verdicts", "run_study", "signals", "simulated_experimenter", "summarise",
+           "synthesis_warnings", "timing", "truth_document", "zero_speed_warnings"]
 
 
 def run_study(
@@ -136,8 +137,8 @@ def run_study(
         compute = time.perf_counter() - started
         summary = summarise(result, reference, wall_seconds=compute)
         summary["signals"] = signals(study)
-        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result),
-                               *plausibility_warnings(study)]
+        summary["warnings"] = [*plausibility_warnings(study), *logged_warnings(result),
+                               *summary.get("warnings", []), *synthesis_warnings(result)]
         if validator is not None and validator.validation is not None:
             found = validator.validation
             summary["warnings"] += [*found.failures, *(f"truth validation: {line}"
@@ -208,6 +209,39 @@ def _saver(folder: RunFolder, experimenter: Experimenter
         if flight is not None:
             folder.save_flight(index, flight_arrays(flight))
     return save
+
+
+def logged_warnings(result: CampaignResult) -> list[str]:
+    """The log's WARNING lines that the final model's warnings do not already state.
+
+    A designed experiment that takes the wheel across zero speed, and the warnings of an
+    earlier iteration's model (the final one's are in ``summary.json`` already), each named
+    by its iteration.
+
+    Examples
+    --------
+    >>> from identification import CampaignSettings, Excitation, Experiment
+    >>> from identification.loop import evaluate_iteration
+    >>> from dataclasses import replace
+    >>> u = np.random.default_rng(1).standard_normal(400)
+    >>> y = np.concatenate([[0.0], u[:-1]])
+    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)
+    >>> record = evaluate_iteration(1, Excitation(u, 0.05, "white", (0.5, 5.0)),
+    ...                             [Experiment(u, y, 0.05)], settings)
+    >>> crossed = replace(record, design_crosses_zero=True)
+    >>> logged_warnings(CampaignResult(settings, (crossed,), False, "iteration limit", ()))
+    ... # doctest: +ELLIPSIS
+    ['iteration 1: the designed white takes the wheel across zero speed (bias momentum ...']
+    """
+    final = set(result.iterations[-1].warnings) if result.iterations else set()
+    found = []
+    for record in result.iterations:
+        if record.design_crosses_zero:
+            text = crossing_warning(record.excitation.kind, result.settings.bias_momentum)
+            found.append(f"iteration {record.index}: {text}")
+        found += [f"iteration {record.index}: {text}" for text in record.warnings
+                  if text not in final]
+    return found
 
 
 def synthesis_warnings(result: CampaignResult) -> list[str]:

@@ -8,13 +8,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-from collections.abc import Mapping
 from pathlib import Path
-from typing import TextIO
 
+from runs.progress import TradeProgress
 from runs.store import exclusive
-from runs.trade.execution import check_workers
+from runs.trade.execution import check_workers, default_workers
 from runs.trade.report import SUMMARY_METRICS, grid_summary, write_trade_report
 from runs.trade.run import (
     TradeResult,
@@ -28,37 +26,7 @@ from runs.trade.run import (
 from runs.trade.sizing import SIZING_FILE, size, sizing_lines
 from runs.trade.spec import check_grid
 
-__all__ = ["TradeProgress", "add_arguments", "execute", "format_trade_summary"]
-
-
-class TradeProgress:
-    """A progress bar over the points of a trade, one line per finished point.
-
-    Examples
-    --------
-    >>> import io
-    >>> out = io.StringIO()
-    >>> progress = TradeProgress(4, out, already=1)
-    >>> progress({"id": "p1-s0", "status": "ok", "reason": "", "wall_seconds": "1.25"})
-    >>> print(out.getvalue().strip())
-    [##########..........] 2/4 p1-s0 ok (1.2 s)
-    """
-
-    def __init__(self, total: int, stream: TextIO | None = None, width: int = 20,
-                 already: int = 0):
-        self.total = total
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self.done = already
-
-    def __call__(self, row: Mapping[str, str]) -> None:
-        """Show one finished point (a table row)."""
-        self.done += 1
-        filled = round(self.width * self.done / self.total)
-        bar = "#" * filled + "." * (self.width - filled)
-        status = row["status"] if row["status"] == "ok" else f"FAILED: {row['reason']}"
-        print(f"[{bar}] {self.done}/{self.total} {row['id']} {status} "
-              f"({float(row['wall_seconds']):.1f} s)", file=self.stream, flush=True)
+__all__ = ["add_arguments", "execute", "format_trade_summary"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -116,7 +84,8 @@ def execute(args: argparse.Namespace) -> int:
     timeout = _timeout(getattr(args, "point_timeout", None))
     with exclusive(args.out, "trade folder"):
         claim_folder(spec, args.out)
-        progress = TradeProgress(len(spec.points()),
+        workers = 1 if args.scheduler is not None else (args.workers or default_workers())
+        progress = TradeProgress(len(spec.points()), workers=workers,
                                  already=len(trade_table(spec, args.out).finished()))
         kwargs = {"point_reports": args.point_reports, "on_row": progress,
                   "point_timeout": timeout}
