@@ -11,7 +11,6 @@ from collections.abc import Collection, Sequence
 from typing import NoReturn
 
 from runs.provenance import package_version, set_command
-from tomlconfig.echo import safe_text
 
 __all__ = ["COMMANDS", "MESSAGE_LIMIT", "build_parser", "entry", "main"]
 
@@ -61,8 +60,8 @@ def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentPa
     parser = argparse.ArgumentParser(
         prog="satid", description="Automated system identification of spacecraft attitude dynamics."
     )
-    parser.add_argument("--version", action="version",
-                        version=f"satid {package_version('satid') or 'unknown'}")
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module_name, text) in COMMANDS.items():
         # argparse %-formats help strings (not descriptions): a literal % must be doubled.
@@ -72,6 +71,14 @@ def build_parser(commands: Collection[str] | None = None) -> argparse.ArgumentPa
             module.add_arguments(command)
             command.set_defaults(execute=module.execute)
     return parser
+
+
+class _Version(argparse.Action):
+    """``--version``: looks the version up only when asked (importlib.metadata is slow)."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"satid {package_version('satid') or 'unknown'}")
+        parser.exit()
 
 
 def _command(argv: Sequence[str]) -> list[str]:
@@ -112,6 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as err:
         if os.environ.get("SATID_DEBUG"):
             raise
+        from tomlconfig.echo import safe_text
+
         print(f"satid: error: {safe_text(str(err), MESSAGE_LIMIT)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -26,7 +26,6 @@ import re
 import sys
 import time
 from collections.abc import Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +57,8 @@ def package_version(name: str) -> str | None:
     >>> package_version("numpy") is not None, package_version("no-such-package-satid")
     (True, None)
     """
+    from importlib import metadata  # ~40 ms of imports: only when a version is asked for
+
     try:
         return metadata.version(name)
     except metadata.PackageNotFoundError:

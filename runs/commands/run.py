@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from runs.console import mode_table, truth_table, verdict_lines
 from runs.progress import CampaignProgress
 
 __all__ = ["add_arguments", "execute", "format_summary", "wall_time_line"]
@@ -144,6 +143,8 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     >>> format_summary(summary, Path("out/default"), report=False).splitlines()[-1]
     'run folder: out/default'
     """
+    from runs.console import mode_table, truth_table, verdict_lines
+
     reached = "yes" if summary["reached_threshold"] else "no"
     lines = [
         f"iterations                {summary['iterations']}  (stopped: {summary['stop_reason']})",
