@@ -7,6 +7,7 @@ now ends itself once its files are complete, with status 0 (or 130 when interrup
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import subprocess
@@ -37,10 +38,8 @@ def test_a_ctrl_c_after_the_last_line_ends_with_status_0_or_130(tmp_path):
     for line in process.stdout:  # read up to the last line, then Ctrl-C at once
         lines.append(line)
         if line.startswith("run folder:"):
-            try:
+            with contextlib.suppress(ProcessLookupError):  # already gone: as prompt as can be
                 process.send_signal(signal.SIGINT)
-            except ProcessLookupError:  # already gone: as prompt as can be
-                pass
             break
     status = process.wait(timeout=60)
     assert lines and lines[-1].startswith("run folder:"), lines
