@@ -113,7 +113,7 @@ class CampaignProgress:
     >>> progress("EXPERIMENT -> PROCESSING: iteration 1: ran white 300 s")
     >>> progress("PROCESSING -> DECIDE: iteration 1: max weighted uncertainty -12.0 dB at 0.8 Hz")
     >>> print(out.getvalue().strip())  # doctest: +NORMALIZE_WHITESPACE
-    [....................] 0/4 iteration 1: ran white 300 s
+    [....................] 0 of at most 4: iteration 1: ran white 300 s
     [#####...............] 1 of at most 4, 4 s, <= ~12 s left: iteration 1: max weighted
     uncertainty -12.0 dB at 0.8 Hz
     """
@@ -137,7 +137,8 @@ class CampaignProgress:
             self._replaying = True
             why = f"{why} (resuming: stored experiment, not measured again)"
         if not transition.startswith("PROCESSING"):
-            print(f"{bar} {self.done}/{self.total} {why}", file=self.stream, flush=True)
+            print(f"{bar} {self.done} of at most {self.total}: {why}", file=self.stream,
+                  flush=True)
             return
         self.done += 1
         now = self._clock()

@@ -102,7 +102,7 @@ def wall_time_line(summary: dict) -> str:
     >>> wall_time_line({"wall_seconds": 12.34, "resume_wall_seconds": 0.21,
     ...                 "process_seconds": 3.5})  # doctest: +NORMALIZE_WHITESPACE
     'wall time                 12.3 s computing the campaign (first run); this resume 0.2 s;
-     whole process 3.5 s (with start-up and report)'
+     whole process 3.5 s (with start-up, imports and any report)'
     """
     resumed = summary.get("resume_wall_seconds")
     process = summary.get("process_seconds")
@@ -110,7 +110,7 @@ def wall_time_line(summary: dict) -> str:
     if resumed is not None:
         text += f" (first run); this resume {resumed:.1f} s"
     if process is not None:
-        return text + f"; whole process {process:.1f} s (with start-up and report)"
+        return text + f"; whole process {process:.1f} s (with start-up, imports and any report)"
     return text + " (without start-up and report)"
 
 

@@ -650,6 +650,9 @@ def _base_study(study: Any, base_dir: Path) -> StudyConfig:
     if study == "default":
         return StudyConfig()
     path = base_dir / study
+    if not path.is_file():
+        raise ConfigError("study", f"{study!r}: no study file {path} (a study path is taken "
+                                   f"relative to the trade spec's folder, {base_dir})")
     try:
         return StudyConfig.from_toml(path)
     except ConfigError as err:
