@@ -113,6 +113,15 @@ def test_messages_name_the_flags_the_user_typed(tmp_path):
     assert code == 2 and "--dt gives dt = 0.05 s but the 't' column gives 0.1 s" in err
     code, _, err = _run(["allan", "--rate", "7", "--out", str(tmp_path / "a.png")])
     assert code == 2 and err.startswith("satid: error: --rate must be one of")
+    for args, start in ((["run", "--seed", "-1"], "--seed must be"),
+                        (["run", "--timeout", "-1", "--hardware", "o", "i"], "--timeout must"),
+                        (["run", "--poll", "0", "--hardware", "o", "i"], "--poll must"),
+                        (["allan", "--seed", "-1"], "--seed must be"),
+                        (["linearize", "--csv", str(tmp_path / "no" / "x.csv")], "--csv ")):
+        code, _, err = _run([*args, "--out", str(tmp_path / "o")] if args[0] != "linearize"
+                            else args)
+        assert code == 2 and err.startswith(f"satid: error: {start}"), (args, err)
+        assert not (tmp_path / "o").exists()
 
 
 def test_a_trade_spec_names_where_it_looked_for_its_study(tmp_path):

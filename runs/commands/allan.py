@@ -113,6 +113,8 @@ def execute(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.hours) and args.hours > 0):
         raise ValueError(f"--hours must be a positive number, got {args.hours!r}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
     try:
         config = GyroConfig(preset=args.preset, output_rate=args.rate)
     except ConfigError as err:  # named by the flag the user typed, not the config field

@@ -103,6 +103,8 @@ def _table(exudyn: list[Mode], analytic: list[Mode]) -> list[str]:
 
 
 def _write_csv(path: str, f_hz: np.ndarray, response: np.ndarray) -> None:
+    if not Path(path).parent.is_dir():
+        raise ValueError(f"--csv {path}: the folder {Path(path).parent} does not exist")
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(["f_hz", "magnitude", "phase_deg", "re", "im"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -64,6 +65,11 @@ def execute(args: argparse.Namespace) -> int:
     from runs.plausibility import plausibility_warnings
     from runs.study import StudyConfig
 
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
+    for flag, value, least in (("--timeout", args.timeout, ">= 0"), ("--poll", args.poll, "> 0")):
+        if not (math.isfinite(value) and (value >= 0 if least == ">= 0" else value > 0)):
+            raise ValueError(f"{flag} must be a finite number of seconds {least}, got {value}")
     study = StudyConfig.from_toml(args.study) if args.study else StudyConfig()
     if args.seed is not None:
         study = study.with_value("run.seed", args.seed)
