@@ -41,9 +41,12 @@ from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 from spacecraft.linear import AXES, inertia_tensor
 
-__all__ = ["finish_summary", "logged_warnings", "match_modes", "nominal_response",
+__all__ = ["RUN_SPECIFIC", "finish_summary", "logged_warnings", "match_modes", "nominal_response",
            "residual_verdicts", "run_study", "signals", "simulated_experimenter", "summarise",
            "synthesis_warnings", "timing", "truth_document", "zero_speed_warnings"]
+
+RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
+"""``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
 
 
 def run_study(
@@ -116,6 +119,8 @@ def run_study(
     folder = RunFolder(out)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
+        for warning in plausibility_warnings(study) if log is not None else ():
+            log(f"WARNING: {warning}")  # the input is valid: the run goes on, warned
         outcomes = []
         for number, (plan, driver, reference) in enumerate(zip(plans, drivers, references,
                                                                strict=True)):

@@ -132,6 +132,9 @@ class CampaignProgress:
     def __call__(self, line: str) -> None:
         """Show one transition line of :func:`identification.run_campaign`'s log."""
         transition, _, why = line.partition(": ")
+        if transition == "WARNING":  # a warning of the run, not a transition
+            print(f"warning: {why}", file=self.stream, flush=True)
+            return
         bar = _bar(self.done, self.total, self.width)
         if "replayed recorded" in why:
             self._replaying = True

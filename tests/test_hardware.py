@@ -18,6 +18,7 @@ from hypothesis.extra.numpy import arrays
 import spacecraft.testbed as tb
 from gyro import GyroConfig
 from identification import CampaignSettings, Excitation, loop, run_campaign
+from runs.campaign import RUN_SPECIFIC
 from runs.experimenters import testbed as tx
 from runs.experimenters.hardware import (
     FileExperimenter,
@@ -81,7 +82,8 @@ def _snapshot(path: Path) -> dict[str, object]:
     for p in sorted(path.rglob("*")):
         if p.suffix == ".json":
             document = json.loads(p.read_text())
-            document.pop("wall_seconds", None)
+            for key in RUN_SPECIFIC:
+                document.pop(key, None)
             files[str(p.relative_to(path))] = document
         elif p.is_file():
             files[str(p.relative_to(path))] = p.read_bytes()

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runs.campaign import run_study
+from runs.campaign import RUN_SPECIFIC, run_study
 from runs.cli import main
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.store import RunFolder
@@ -28,7 +28,7 @@ SHORT = {
     },
     "run": {"seed": 4},
 }
-TIMING_KEYS = {"wall_seconds"}
+TIMING_KEYS = set(RUN_SPECIFIC)
 
 
 def _write_study(path: Path, tables: dict) -> Path:

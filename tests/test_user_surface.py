@@ -41,7 +41,7 @@ def test_a_run_records_its_verdict_provenance_warnings_and_keeps_its_time_on_res
     typos = [w for w in summary["warnings"] if "far outside a 12U's range" in w]
     assert [w.split(" = ")[0] for w in typos] == ["spacecraft.wheels[0].torque_limit",
                                                   "star_tracker.latency_s"]
-    assert all(f"satid: warning: {w}" in err for w in typos)  # printed before the run too
+    assert all(f"warning: {w}" in err for w in typos)  # printed as the run starts too
     assert all(f"warning                   {w}" in printed for w in typos)
     # the verdict is the one the console printed, computed by the same function
     line = next(x for x in printed.splitlines() if x.startswith("verdict "))

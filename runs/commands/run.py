@@ -62,7 +62,6 @@ def execute(args: argparse.Namespace) -> int:
     """
     from runs.campaign import nominal_response, run_study  # the heavy imports: not for --help
     from runs.experimenters.hardware import FileExperimenter, SensorLimits
-    from runs.plausibility import plausibility_warnings
     from runs.study import StudyConfig
 
     if args.seed is not None and args.seed < 0:
@@ -73,8 +72,6 @@ def execute(args: argparse.Namespace) -> int:
     study = StudyConfig.from_toml(args.study) if args.study else StudyConfig()
     if args.seed is not None:
         study = study.with_value("run.seed", args.seed)
-    for warning in plausibility_warnings(study):
-        print(f"satid: warning: {warning}", file=sys.stderr)
     settings = study.campaign_settings()
     progress = CampaignProgress(settings.max_iterations)
     experimenter = None
