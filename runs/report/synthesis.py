@@ -1,11 +1,12 @@
 """The report's controller-synthesis section, drawn from ``controller.json`` and ``synthesis.npz``.
 
-Five figures (model blue, truth black, requirements and limits red, as in
-:mod:`runs.report.figures`): the open-loop Bode diagram of ``L = z^-1 C P`` with the margins
-marked; the Nyquist diagram of ``L`` with the 95 % uncertainty discs (radius
-``|L| k sigma_G / |G|``) around ``-1``; the robust index ``|T| k sigma_G / |G|`` against 1;
-``|S|`` and ``|T|`` with the peak-sensitivity requirement; the nonlinear slew with the torque
-command and the wheel momentum against the wheel's limits.
+Six figures (model blue, truth black, requirements and limits red, as in
+:mod:`runs.report.style`): the open-loop Bode diagram of ``L = z^-1 C P`` with the margins
+marked; the controller ``C(z)``'s own Bode diagram with the crossover marked; the Nyquist
+diagram of ``L`` with the 95 % uncertainty discs (radius ``|L| k sigma_G / |G|``) around
+``-1``; the robust index ``|T| k sigma_G / |G|`` against 1; ``|S|`` and ``|T|`` with the
+peak-sensitivity requirement; the nonlinear slew with the torque command and the wheel
+momentum against the wheel's limits.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
 
-from runs.report.figures import BAND, MODEL, THRESHOLD, TRUTH
+from runs.report.style import BAND, MODEL, THRESHOLD, TRUTH
 from runs.store import RunFolder
 
 __all__ = ["figure_plan", "section_rows"]
@@ -51,9 +53,14 @@ def figure_plan(folder: RunFolder) -> list[tuple[str, Callable[[], Figure], str]
          f"{verdict}) on the identified model (blue) and on the truth (black): crossover "
          f"{m['crossover_hz']:.3g} Hz, gain margin {m['gain_margin_db']:.1f} dB, phase margin "
          f"{m['phase_margin_deg']:.1f} deg (marked)."),
+        ("synthesis_controller", lambda: controller_figure(data, document),
+         f"The synthesised controller C(z) itself ({document['structure']}; attitude error "
+         "[rad] to torque command [N m], without the computational delay): magnitude and "
+         f"phase, crossover of the loop {m['crossover_hz']:.3g} Hz marked."),
         ("synthesis_nyquist", lambda: nyquist_figure(data),
          "Nyquist diagram of L near -1 with the 95 % uncertainty discs of the identified "
-         "model (radius |L| k sigma_G/|G|, k = 2.45); the loop is robustly stable when no disc "
+         "model (radius |L| k sigma_G/|G|, k = 2.45), evenly spaced along the curve; right: "
+         "zoom on the disc that comes closest to -1. The loop is robustly stable when no disc "
          "reaches -1 while |L| > 0, which is the robust index below 1."),
         ("synthesis_robust", lambda: robust_figure(data),
          f"Robust stability index |T| k sigma_G/|G| against 1: maximum "
@@ -149,36 +156,120 @@ def bode_figure(data: dict[str, np.ndarray], document: dict[str, Any]) -> Figure
 
 
 def nyquist_figure(data: dict[str, np.ndarray]) -> Figure:
-    """``L`` near ``-1`` with 95 % discs of the identified model's uncertainty."""
+    """``L`` near ``-1`` with 95 % discs of the identified model's uncertainty, and a zoom.
+
+    Left: the view ``[-3.5, 1.5] x [-2.5, 2.5]`` with :data:`DISCS` discs evenly spaced along
+    the curve's length in view (outlined, so a small one still shows).  Right: the
+    neighbourhood of the disc that comes closest to ``-1`` (smallest ``|L + 1| - radius``),
+    with the discs there and an arrow towards ``-1``.
+    """
     loop, truth = data["loop"], data["truth_loop"]
     radius = np.abs(loop) * data["sigma_ratio"]
-    fig = Figure(figsize=(6.5, 6.0), layout="constrained")
-    ax = fig.subplots()
-    near = np.abs(loop + 1.0) < 4.0
-    picks = np.flatnonzero(near)[:: max(1, int(near.sum()) // DISCS)]
-    for i in picks:
-        ax.add_patch(_circle(loop[i], radius[i]))
-    ax.plot(loop.real, loop.imag, color=MODEL, label="identified model")
-    ax.plot(truth.real, truth.imag, color=TRUTH, ls="--", lw=1.0, label="truth")
-    ax.plot([-1.0], [0.0], marker="+", color=THRESHOLD, ms=14, mew=2, ls="none",
-            label="-1")
+    fig = Figure(figsize=(11.0, 6.0), layout="constrained")
+    ax, zoom = fig.subplots(1, 2)
+    view = (np.abs(loop.real + 1.0) < 2.5) & (np.abs(loop.imag) < 2.5)
+    gap = np.abs(loop + 1.0) - radius
+    closest = int(np.argmin(np.where(np.abs(loop) > 0.05, gap, np.inf)))
+    half = max(6.0 * float(radius[closest]), 0.25 * float(np.abs(loop[closest] + 1.0)), 0.05)
+    centre = loop[closest]
+    local = (np.abs(loop.real - centre.real) < half) & (np.abs(loop.imag - centre.imag) < half)
+    for axis, shown in ((ax, view), (zoom, local)):
+        for i in _spaced(loop, shown, DISCS):
+            axis.add_patch(_circle(loop[i], radius[i]))
+        axis.plot(loop.real, loop.imag, color=MODEL, lw=1.2, label="identified model")
+        axis.plot(truth.real, truth.imag, color=TRUTH, ls="--", lw=1.0, label="truth")
+        axis.plot([-1.0], [0.0], marker="+", color=THRESHOLD, ms=14, mew=2, ls="none",
+                  label="-1")
+        axis.set_aspect("equal")
+        axis.set_xlabel("Re L")
+        axis.grid(True, alpha=0.3)
     unit = np.exp(1j * np.linspace(0, 2 * np.pi, 200)) - 1.0
     ax.plot(unit.real, unit.imag, color="0.7", lw=0.6)
+    ax.add_patch(Rectangle((centre.real - half, centre.imag - half), 2 * half, 2 * half,
+                           fill=False, edgecolor="0.3", lw=0.8, ls=":"))
     ax.set_xlim(-3.5, 1.5)
     ax.set_ylim(-2.5, 2.5)
-    ax.set_aspect("equal")
-    ax.set_xlabel("Re L")
     ax.set_ylabel("Im L")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
-    ax.set_title("Nyquist of L with 95 % uncertainty discs")
+    ax.legend(loc="upper right", fontsize=8)
+    f = data["f_hz"][closest]
+    ax.set_title(f"Nyquist of L with 95 % uncertainty discs\n(radius {radius[view].min():.2g} "
+                 f"to {radius[view].max():.2g} in view)", fontsize=10)
+    towards = -(centre + 1.0) / abs(centre + 1.0) * 0.8 * half  # -1 lies this way
+    zoom.annotate("", xy=(centre.real + towards.real, centre.imag + towards.imag),
+                  xytext=(centre.real, centre.imag),
+                  arrowprops={"arrowstyle": "->", "color": THRESHOLD})
+    zoom.text(centre.real + towards.real, centre.imag + towards.imag, " towards -1",
+              color=THRESHOLD, fontsize=9, va="center")
+    zoom.set_xlim(centre.real - half, centre.real + half)
+    zoom.set_ylim(centre.imag - half, centre.imag + half)
+    zoom.set_title(f"closest disc to -1 (dotted box): at {f:.3g} Hz, |L + 1| = "
+                   f"{abs(centre + 1.0):.3g}, radius {radius[closest]:.2g}", fontsize=10)
     return fig
 
 
+def _spaced(loop: np.ndarray, shown: np.ndarray, count: int) -> list[int]:
+    """Indices of about ``count`` points evenly spaced along the curve's length where shown."""
+    index = np.flatnonzero(shown)
+    if index.size == 0:
+        return []
+    steps = np.abs(np.diff(loop[index], prepend=loop[index[0]]))
+    steps[1:][np.diff(index) > 1] = 0.0  # no length across a gap where the curve left view
+    length = np.cumsum(steps)
+    targets = np.linspace(0.0, length[-1], count)
+    return sorted(set(index[np.searchsorted(length, targets).clip(0, index.size - 1)].tolist()))
+
+
 def _circle(centre: complex, radius: float) -> Any:
-    from matplotlib.patches import Circle
-    return Circle((centre.real, centre.imag), radius, facecolor=MODEL, alpha=0.15,
-                  edgecolor="none")
+    return Circle((centre.real, centre.imag), radius, facecolor=MODEL, alpha=0.25,
+                  edgecolor=MODEL, lw=0.6)
+
+
+def controller_figure(data: dict[str, np.ndarray], document: dict[str, Any]) -> Figure:
+    """Magnitude and phase of ``C(z)`` on the design grid, with the loop's crossover marked.
+
+    Examples
+    --------
+    >>> f = np.geomspace(1e-3, 9.9, 50)
+    >>> document = {"num": [2.0, -1.8], "den": [1.0, -0.5], "dt": 0.05, "structure": "PD",
+    ...             "margins": {"crossover_hz": 0.1}}
+    >>> fig = controller_figure({"f_hz": f}, document)
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['|C| [dB re 1 N m/rad]', 'phase of C [deg]']
+    """
+    f = data["f_hz"]
+    zinv = np.exp(-2j * np.pi * f * document["dt"])
+    num, den = np.asarray(document["num"]), np.asarray(document["den"])
+    c = np.polyval(num[::-1], zinv) / np.polyval(den[::-1], zinv)
+    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    mag, phase = fig.subplots(2, 1, sharex=True)
+    magnitude_db, phase_deg = _db(c), np.degrees(np.unwrap(np.angle(c)))
+    mag.semilogx(f, magnitude_db, color=MODEL)
+    phase.semilogx(f, phase_deg, color=MODEL)
+    top = float(np.max(magnitude_db))
+    mag.set_ylim(max(float(np.min(magnitude_db)), top - 60.0) - 5.0, top + 10.0)
+    fc = document["margins"]["crossover_hz"]
+    if fc is not None and math.isfinite(fc):
+        at = complex(np.polyval(num[::-1], np.exp(-2j * np.pi * fc * document["dt"]))
+                     / np.polyval(den[::-1], np.exp(-2j * np.pi * fc * document["dt"])))
+        for ax in (mag, phase):
+            ax.axvline(fc, color=BAND, lw=0.9, ls=":")
+        mag.plot(fc, _db(at), "o", color=BAND)
+        mag.annotate(f"loop crossover {fc:.3g} Hz: |C| {_db(at):.1f} dB "
+                     f"({abs(at):.3g} N m/rad)", (fc, float(_db(at))),
+                     textcoords="offset points", xytext=(8, -14), color=BAND, fontsize=9)
+        at_deg = float(np.interp(math.log(fc), np.log(f), phase_deg))
+        phase.annotate(f"lead at crossover: {at_deg - phase_deg[0]:+.0f} deg over the "
+                       "low-frequency phase", (fc, at_deg), textcoords="offset points",
+                       xytext=(8, -16), color=BAND, fontsize=9)
+    mag.set_ylabel("|C| [dB re 1 N m/rad]")
+    phase.set_ylabel("phase of C [deg]")
+    phase.set_xlabel("frequency [Hz]")
+    for ax in (mag, phase):
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(f"Controller C(z), {document['structure']}: attitude error [rad] to torque "
+                 "command [N m]\n(sign included: the wheel's torque acts on the bus reversed, "
+                 "so the phase starts near -180 deg)", fontsize=11)
+    return fig
 
 
 def robust_figure(data: dict[str, np.ndarray]) -> Figure:
@@ -212,7 +303,9 @@ def sensitivity_figure(data: dict[str, np.ndarray], document: dict[str, Any]) ->
     ax.axhline(limit, color=THRESHOLD, lw=1.0, label=f"|S| requirement {limit:g} dB")
     ax.set_ylim(-60.0, 15.0)
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("[dB]")
+    ax.set_ylabel("|S|, |T| [dB]")
+    ax.set_title("Sensitivity S = 1 / (1 + L) (disturbance to pointing error) and "
+                 "complementary sensitivity T = L / (1 + L)", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower left", ncol=3, fontsize=8)
     return fig
