@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import re
 
 from report_fixtures import build_run_folder
 
@@ -27,7 +28,12 @@ def test_compare_overlays_two_runs_and_tabulates_both(tmp_path, capsys):
     runs = [read_run(tmp_path / name) for name in ("one", "two")]
     expected = sum(len((run.summary or {}).get("modes") or run.model.modes()) for run in runs)
     assert expected >= 2
-    assert modes.count("<tr>") - 1 == expected  # one row per identified mode of each run
+    lines = modes.split("<tr>")[1:]
+    assert ">mode</th>" in lines[0] and ">one</th>" in lines[0] and ">two</th>" in lines[0]
+    cells = [re.findall(r"<td[^>]*>(.*?)</td>", line) for line in lines[1:]]
+    assert all(len(row) == 3 for row in cells)  # wide: the mode, then one column per run
+    assert sum(cell != "-" for row in cells for cell in row[1:]) == expected  # each mode once
+    assert len(cells) < expected  # the two runs' common modes share rows
 
 
 def test_compare_refuses_a_folder_that_is_no_run_before_writing(tmp_path, capsys):

@@ -2,7 +2,8 @@
 
 Each run is read as its report is (:func:`runs.report.page.read_run`); the page overlays the
 final models' Bode diagrams with their 95 % bands and their weighted uncertainty against each
-run's threshold, and tabulates each run's outcome and identified modes.  Like the report it is
+run's threshold, and tabulates each run's outcome and identified modes (one row per mode,
+one column per run: :func:`mode_table`).  Like the report it is
 self-contained (figures embedded, also written to ``figures/`` beside the page) and written
 atomically.
 """
@@ -30,7 +31,8 @@ from runs.report.page import (
 )
 from runs.store import atomic_write
 
-__all__ = ["bode_overlay_figure", "uncertainty_overlay_figure", "write_compare"]
+__all__ = ["MATCH", "bode_overlay_figure", "mode_table", "uncertainty_overlay_figure",
+           "write_compare"]
 
 
 def _colours(count: int) -> list[tuple[float, float, float, float]]:
@@ -132,16 +134,48 @@ def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[lis
     return rows
 
 
-def _mode_rows(runs: Sequence[RunContents], names: Sequence[str]) -> list[list[str]]:
-    rows = []
-    for run, name in zip(runs, names, strict=True):
-        modes = ((run.summary or {}).get("modes")
-                 or [vars(m) for m in run.model.modes()])
+MATCH = 0.1
+"""Modes of two runs share a row when their frequencies are within this fraction."""
+
+
+def mode_table(runs: Sequence[RunContents], names: Sequence[str]
+               ) -> tuple[list[str], list[list[str]]]:
+    """The wide modes table: one row per mode, one column per run.
+
+    A mode of a run joins the row of the same kind whose first frequency is nearest, within
+    :data:`MATCH` (10 %) of it and not yet holding a mode of that run; otherwise it starts a
+    row.  Rows are ordered by kind and frequency; a cell is ``f +- sd Hz, damping +- sd``
+    (and the mode's class where the summary gives one), ``-`` where the run has no such mode.
+
+    Examples
+    --------
+    See :func:`write_compare`.
+    """
+    rows: list[dict] = []
+    for column, run in enumerate(runs):
+        modes = ((run.summary or {}).get("modes") or [vars(m) for m in run.model.modes()])
         for mode in sorted(modes, key=lambda m: (m["kind"], m["frequency_hz"])):
-            rows.append([name, mode["kind"], _number(mode["frequency_hz"], ".4f"),
-                         _number(mode.get("frequency_sd_hz"), ".2g"),
-                         _number(mode["damping"], ".4f"), _number(mode.get("damping_sd"), ".2g")])
-    return rows
+            f = float(mode["frequency_hz"])
+            near = [r for r in rows if r["kind"] == mode["kind"] and column not in r["cells"]
+                    and abs(f - r["f"]) <= MATCH * max(r["f"], 1e-300)]
+            row = min(near, key=lambda r: abs(f - r["f"])) if near else None
+            if row is None:
+                row = {"kind": mode["kind"], "f": f, "cells": {}}
+                rows.append(row)
+            row["cells"][column] = mode
+    rows.sort(key=lambda r: (r["kind"], r["f"]))
+    body = [[f"{r['kind']} near {r['f']:.3g} Hz",
+             *(_mode_cell(r["cells"].get(k)) for k in range(len(runs)))] for r in rows]
+    return ["mode", *names], body
+
+
+def _mode_cell(mode: dict | None) -> str:
+    if mode is None:
+        return "-"
+    f, f_sd = _number(mode["frequency_hz"], ".4f"), _number(mode.get("frequency_sd_hz"), ".2g")
+    zeta, zeta_sd = _number(mode["damping"], ".4f"), _number(mode.get("damping_sd"), ".2g")
+    text = f"{f} ± {f_sd} Hz, ζ {zeta} ± {zeta_sd}"
+    return f"{text} ({mode['class']})" if mode.get("class") else text
 
 
 def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
@@ -185,8 +219,10 @@ def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
                      "threshold [dB]", "reached", "fit [%]", "residual tests", "model"],
                     _outcome_rows(runs, names)),
              "<h2>Identified modes</h2>",
-             _table(["run", "kind", "f [Hz]", "+- sd [Hz]", "damping", "+- sd"],
-                    _mode_rows(runs, names), text_columns=2),
+             '<p class="sub">One row per mode, one column per run: frequency ± 1 sd and '
+             f"damping ratio ζ ± 1 sd; modes within {100 * MATCH:g} % in frequency share a "
+             "row.</p>",
+             _table(*mode_table(runs, names), text_columns=1 + len(runs)),
              "<h2>Figures</h2>"]
     for number, (stem, caption, png) in enumerate(shown, start=1):
         parts.append(f'<figure id="{stem}"><img src="{embedded_png(png)}" alt="{stem}">'

@@ -40,10 +40,11 @@ from identification.model import PolynomialModel
 from identification.settings import CampaignSettings
 from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
+from runs.report.iterations import drawn_for
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
 
-__all__ = ["DPI", "RunContents", "embedded_png", "read_run", "write_report"]
+__all__ = ["DPI", "ONE_ITERATION_NOTE", "RunContents", "embedded_png", "read_run", "write_report"]
 
 DPI = 150
 
@@ -219,23 +220,14 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          f"iteration (colour by iteration), its in-band maximum (triangles), the final "
          f"unweighted curve (dotted) and the threshold {run.threshold_db:g} dB; shaded: band "
          f"of interest {band}."),
-        ("convergence", lambda: figures.convergence_figure(
-            run.iterations, run.threshold_db, run.experiment_seconds, signals),
-         "Convergence: largest weighted uncertainty in band per iteration against the "
-         f"threshold (top) and RMS one-step prediction error of the {signals.described('output')}"
-         " on all data so far and on each experiment (bottom); the top axis gives the "
-         "cumulative experiment time."),
+        *_iteration_plan(run, "convergence"),
         *_design_plan(run),
         *_compare_plan(run),
         ("poles", lambda: figures.poles_figure(model, run.band_hz),
          "Pole-zero map of the final model's plant in z (x poles, o zeros) with each root's "
          "95 % region (first-order covariance of Re/Im from the parameter covariance, "
          "chi-square 2 dof); right: zoom on the roots in the band of interest (green arc)."),
-        ("validation", lambda: figures.validation_figure(run.iterations, signals),
-         "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
-         f"experiment k before it is fitted (one-step RMS error of the "
-         f"{signals.described('output')} and simulation fit, dashed), beside model k on "
-         "all data so far (in sample, solid)."),
+        *_iteration_plan(run, "validation"),
         ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt),
          f"Residual tests of the final model on all data: autocorrelation of the one-step "
          f"prediction errors and their cross-correlation with the input, with pointwise "
@@ -259,6 +251,32 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
     if any(np.any(record["attitude_sigma"] > 0) for record in flights.values()):
         plan.append(("attitude", lambda: attitude.attitude_figure(flights), attitude.CAPTION))
     return plan
+
+
+def _iteration_plan(run: RunContents, which: str
+                    ) -> list[tuple[str, Callable[[], Figure], str]]:
+    """The convergence or validation figure, which compare iterations: none for one."""
+    if not drawn_for(run.iterations):
+        return []
+    output = run.signals.described("output")
+    if which == "convergence":
+        return [("convergence", lambda: figures.convergence_figure(
+            run.iterations, run.threshold_db, run.experiment_seconds, run.signals),
+            "Convergence: largest weighted uncertainty in band per iteration against the "
+            f"threshold (top) and RMS one-step prediction error of the {output} on all data "
+            "so far and on each experiment (bottom); the top axis gives the cumulative "
+            "experiment time.")]
+    return [("validation", lambda: figures.validation_figure(run.iterations, run.signals),
+             "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
+             f"experiment k before it is fitted (one-step RMS error of the {output} and "
+             "simulation fit, dashed), beside model k on all data so far (in sample, solid).")]
+
+
+ONE_ITERATION_NOTE = (
+    "One iteration: no convergence or fresh-data validation figure (both compare "
+    "iterations, and no earlier model predicted this data before it was fitted); the one "
+    "model's fit and residuals are in the time-domain and residual figures.")
+"""What the report says in place of the iteration figures of a one-iteration folder."""
 
 
 def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
@@ -404,6 +422,8 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         parts += ["<h2>Pointing</h2>", f'<p class="sub">{_e(attitude.POINTING_NOTE)}</p>',
                   _table(["figure", "x", "y", "z", "unit"], pointing)]
     parts.append("<h2>Figures</h2>")
+    if not drawn_for(run.iterations):
+        parts.append(f'<p class="sub">{_e(ONE_ITERATION_NOTE)}</p>')
     for number, (name, caption, png) in enumerate(shown, start=1):
         parts.append(
             f'<figure id="{_e(name)}"><img src="{embedded_png(png)}" '

@@ -16,7 +16,6 @@ from runs.report.style import (
     GENERIC_SIGNALS,
     MODEL,
     THRESHOLD,
-    TRUTH,
     Signals,
     floats,
     scaled_unit,
