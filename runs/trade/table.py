@@ -5,7 +5,8 @@ order: ``id``, ``point`` (grid index), ``sample`` (the draw, with dispersions on
 one column per axis and then per dispersion (named by its path, holding the value set or
 drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
-``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no), actuator use on the excited x
+``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no, ``verdict``: the console's
+``ACCEPT`` or ``CHECK``), actuator use on the excited x
 wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
 ``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), with ``[control] synthesize``
 the controller's figures (:data:`CONTROL`), then per truth mode
@@ -40,7 +41,7 @@ TIMING = ("wall_seconds", "cpu_seconds")
 """The columns that differ between two runs of the same trade."""
 
 _OUTCOME = ("iterations", "experiment_seconds", "max_weighted_uncertainty_db",
-            "reached_threshold", "max_wheel_speed_rad_s", "wheel_speed_fraction",
+            "reached_threshold", "verdict", "max_wheel_speed_rad_s", "wheel_speed_fraction",
             "max_applied_torque_nm", "torque_fraction")
 CONTROL = ("certified", "crossover_hz", "gain_margin_db", "phase_margin_deg",
            "overshoot_percent", "settling_s", "slew_peak_torque_nm", "slew_torque_fraction",
