@@ -202,7 +202,7 @@ def nyquist_figure(data: dict[str, np.ndarray]) -> Figure:
               color=THRESHOLD, fontsize=9, va="center")
     zoom.set_xlim(centre.real - half, centre.real + half)
     zoom.set_ylim(centre.imag - half, centre.imag + half)
-    zoom.set_title(f"closest disc to -1 (dotted box): at {f:.3g} Hz, |L + 1| = "
+    zoom.set_title(f"the disc closest to -1 (dotted box on the left)\nat {f:.3g} Hz: |L + 1| = "
                    f"{abs(centre + 1.0):.3g}, radius {radius[closest]:.2g}", fontsize=10)
     return fig
 

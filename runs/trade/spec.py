@@ -285,8 +285,9 @@ class TradeSpec:
                              control=self.synthesizes)
 
     def metric_columns(self) -> list[str]:
-        """The columns a requirement may name: every outcome column of :meth:`columns`."""
-        given = {"id", "point", "sample", "seed", "status", "reason", *TIMING,
+        """The columns a requirement may name: every numeric or yes/no outcome column of
+        :meth:`columns` (not the text ``verdict``)."""
+        given = {"id", "point", "sample", "seed", "status", "reason", "verdict", *TIMING,
                  *(a.path for a in self.axes), *(d.path for d in self.dispersions)}
         return [c for c in self.columns() if c not in given]
 
