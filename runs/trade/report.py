@@ -323,8 +323,9 @@ def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
     if 1 <= len(spec.axes) <= 2:
         _save_png(_sizing_figure(spec, sizing), out / "figures" / "trade_sizing.png")
         figure = ('<img src="figures/trade_sizing.png" alt="requirements met per grid point">'
-                  "<p>Each grid point's rows meeting each requirement (green: every requirement "
-                  "met; the smallest feasible point is boxed).</p>")
+                  "<p>Green: the grid point meets every requirement; a red cell lists the "
+                  "requirements it misses with its rows meeting each; the smallest feasible point "
+                  "is boxed.</p>")
     return (f"<h2>Sizing</h2><p><b>{_e(sizing_lines(sizing)[0])}</b></p><ul>{answer}</ul>"
             "<p>A requirement is met at a grid point when at least ceil(share x rows) of its "
             f"{spec.seeds * spec.samples} rows (seeds x samples) meet it; failed rows count "

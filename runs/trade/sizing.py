@@ -187,6 +187,8 @@ def write_sizing(out: str | Path, spec: TradeSpec, rows: Sequence[Mapping[str, s
                  ) -> Sizing | None:
     """Write ``out/sizing.json`` atomically when the spec has requirements; return the sizing.
 
+    Without requirements there is nothing to size, and a ``sizing.json`` of earlier ones goes.
+
     Examples
     --------
     >>> import tempfile
@@ -196,6 +198,7 @@ def write_sizing(out: str | Path, spec: TradeSpec, rows: Sequence[Mapping[str, s
     True
     """
     if not spec.requirements:
+        (Path(out) / SIZING_FILE).unlink(missing_ok=True)  # of requirements since removed
         return None
     sizing = size(spec, rows)
     atomic_write(Path(out) / SIZING_FILE,
