@@ -429,7 +429,7 @@ def test_folder_without_iterations_is_refused(tmp_path):
 
 def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
         built, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
+    monkeypatch.setattr(cli, "COMMANDS", {"report": cli.COMMANDS["report"]})
     path = _copy_without(built[0], tmp_path / "bare", "truth.json", "summary.json")
     assert cli.main(["report", str(path)]) == 0
     assert capsys.readouterr().out.strip() == f"report written to {path / 'report.html'}"
@@ -464,7 +464,7 @@ def test_report_command_through_the_cli_on_a_folder_without_truth_or_summary(
 
 
 def test_report_command_reports_a_user_mistake_in_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli, "COMMANDS", {"report": "runs.commands.report"})
+    monkeypatch.setattr(cli, "COMMANDS", {"report": cli.COMMANDS["report"]})
     assert cli.main(["report", str(tmp_path)]) == 2
     error = capsys.readouterr().err
     assert error.startswith("satid: error: ") and "not a run folder" in error

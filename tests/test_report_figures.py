@@ -45,7 +45,7 @@ def test_compare_has_a_residual_panel_per_experiment_in_named_units():
                                  signals=figures.Signals("torque", "N m", "angle", "rad"))
     assert len(fig.axes) == 4  # two panels per experiment
     top, below = fig.axes[:2]
-    assert top.get_ylabel() == "angle [rad]"
+    assert top.get_ylabel() == "angle\n[rad]"
     assert below.get_ylabel() == "measured - model\n[µrad]"
     miss = below.get_lines()[0].get_ydata() * 1e-6
     expected = experiment.y - signal.lfilter(PLANT.b, PLANT.a, u)  # simulation, independently

@@ -146,7 +146,7 @@ def test_a_different_spec_into_the_same_folder_is_refused(local):
 
 def test_a_value_no_point_can_take_is_refused_before_the_trade_starts(tmp_path, monkeypatch,
                                                                       capsys):
-    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
+    monkeypatch.setitem(cli.COMMANDS, "trade", cli.COMMANDS["trade"])
     spec = tmp_path / "trade.toml"
     spec.write_text(
         "[overrides]\nidentification.max_iterations = 1\n"
@@ -163,7 +163,7 @@ def test_a_value_no_point_can_take_is_refused_before_the_trade_starts(tmp_path, 
 
 def test_invalid_point_fails_alone_through_the_cli(tmp_path, monkeypatch, capsys):
     """Only the combination (200 s dwells, at most 120 s) is invalid: that point fails alone."""
-    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
+    monkeypatch.setitem(cli.COMMANDS, "trade", cli.COMMANDS["trade"])
     spec = tmp_path / "trade.toml"
     spec.write_text(
         "[overrides]\nidentification.white_noise_duration = 60.0\n"

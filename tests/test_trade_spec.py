@@ -182,7 +182,7 @@ def test_study_path_is_relative_to_the_spec_file_and_resolved_spec_reads_back(tm
 
 def test_cli_bad_spec_prints_one_line_and_exits_2_before_any_point(tmp_path, monkeypatch,
                                                                     capsys):
-    monkeypatch.setitem(cli.COMMANDS, "trade", "runs.commands.trade")
+    monkeypatch.setitem(cli.COMMANDS, "trade", cli.COMMANDS["trade"])
     spec = tmp_path / "bad.toml"
     spec.write_text('seeds = 1\n[[axis]]\npath = "spacecraft.wheels[0].torque_limt"\n'
                     'values = [0.005]\n')

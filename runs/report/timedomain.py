@@ -56,13 +56,13 @@ def compare_figure(model: Any, experiments: Sequence[Experiment], labels: Sequen
     >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     ['measured', 'simulated, fit 99.5 %', '10-step predicted, fit 99.5 %']
     >>> fig.axes[0].get_ylabel(), fig.axes[1].get_ylabel()
-    ('angle [mrad]', 'measured - model\\n[mrad]')
+    ('angle\\n[mrad]', 'measured - model\\n[mrad]')
     """
     shown = list(zip(experiments, labels, strict=True))[-most:]
     signals = signals.mathtext_safe()
     peak = max(float(np.max(np.abs(e.y))) for e, _ in shown)
     scale, unit = scaled_unit(peak, signals.unit("output"))
-    fig = Figure(figsize=(9.0, 3.6 * len(shown) + 0.8), layout="constrained")
+    fig = Figure(figsize=(9.0, 3.0 * len(shown) + 0.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(2 * len(shown), 1, height_ratios=[2.2, 1.2] * len(shown)))
     for k, (experiment, label) in enumerate(shown):
         ax, below = axes[2 * k], axes[2 * k + 1]
@@ -76,7 +76,7 @@ def compare_figure(model: Any, experiments: Sequence[Experiment], labels: Sequen
                       f"{_fit_percent(experiment.y, predicted):.1f} %")
         low, high = ax.get_ylim()
         ax.set_ylim(low, high + 0.3 * (high - low))  # headroom for the legend
-        ax.set_ylabel(f"{signals.output_name} [{unit}]")
+        ax.set_ylabel(f"{signals.output_name}\n[{unit}]", fontsize=9)
         ax.set_title(f"experiment {label}", fontsize=9, loc="left")
         ax.legend(fontsize=8, loc="upper right", ncol=3, framealpha=0.9)
         _draw_misses(below, experiment, simulated, predicted, horizon, signals)
