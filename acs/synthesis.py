@@ -26,6 +26,7 @@ than ~10 minutes per cycle, which the attitude loop's low-frequency gain dominat
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +38,7 @@ from acs.margins import LoopMargins, loop_margins
 from acs.requirements import Requirements
 from acs.structure import FlexibleMode, Structure, candidate_structures, shape_polynomials
 from identification import ROBUST_K, ArmaxModel, Certification
+from identification.modes import physical_modes
 
 __all__ = ["StepResponse", "SynthesisCertifier", "SynthesisResult", "certifier", "flexible_mode",
            "loop_response", "rigid_body_model", "synthesize"]
@@ -141,9 +143,12 @@ class SynthesisResult:
                              self.index, self.failures)
 
 
-def flexible_mode(model: Any) -> FlexibleMode | None:
-    """The identified flexible mode: the least damped pole pair below 0.9 x Nyquist.
+def flexible_mode(model: Any, band_hz: Sequence[float] | None = None) -> FlexibleMode | None:
+    """The identified flexible mode: the least damped *physical* pole pair below 0.9 x Nyquist.
 
+    Physical as :func:`identification.modes.classify_modes` says for the band ``band_hz``
+    (None: the whole Nyquist band): no pole that cancels a zero within its uncertainty, that
+    the data do not resolve, or that lies outside the band is taken for the flexible mode.
     Poles with damping above ``MAX_FLEX_DAMPING`` (0.2) do not count; None when none is left.
 
     Examples
@@ -154,9 +159,10 @@ def flexible_mode(model: Any) -> FlexibleMode | None:
     >>> mode = flexible_mode(ArmaxModel.from_polynomials(a, [0.0, 1e-3], [1.0], dt=0.05))
     >>> round(mode.frequency_hz, 2), round(mode.damping, 3)
     (1.0, 0.032)
+    >>> flexible_mode(ArmaxModel.from_polynomials(a, [0.0, 1e-3], [1.0], dt=0.05), (2.0, 5.0))
     """
     top = 0.9 * 0.5 / model.dt
-    poles = [m for m in model.modes()
+    poles = [m for m in physical_modes(model, band_hz)
              if m.kind == "pole" and m.damping < MAX_FLEX_DAMPING and m.frequency_hz < top]
     if not poles:
         return None
@@ -201,7 +207,8 @@ def loop_response(num: np.ndarray, den: np.ndarray, plant_g: np.ndarray, f_hz: n
     return zinv * c * plant_g / (1.0 - zinv)
 
 
-def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisResult:
+def synthesize(model: Any, settings: Requirements | None = None, *,
+               band_hz: Sequence[float] | None = None) -> SynthesisResult:
     """Design and certify the attitude controller for an identified model.
 
     Parameters
@@ -211,6 +218,9 @@ def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisRes
     settings : Requirements, optional
         Requirements and the wheel's limits (defaults: DESIGN section 2 wheel, the issue's
         requirements).
+    band_hz : (float, float), optional
+        The band the model was identified in [Hz]: the flexible mode is its least damped
+        physical pole there (:func:`flexible_mode`); None: the whole Nyquist band.
 
     Returns
     -------
@@ -227,14 +237,15 @@ def synthesize(model: Any, settings: Requirements | None = None) -> SynthesisRes
     (True, True)
     """
     requirements = settings if settings is not None else Requirements()
-    design = _Design(model, requirements)
+    design = _Design(model, requirements, band_hz)
     return design.run()
 
 
 class SynthesisCertifier:
     """A :data:`identification.Certifier` that keeps its last synthesis for reuse.
 
-    ``certifier(model)`` is ``synthesize(model, settings).certification()``; ``synthesis(model)``
+    ``certifier(model)`` is ``synthesize(model, settings, band_hz=band_hz).certification()``;
+    ``synthesis(model)``
     returns the full :class:`SynthesisResult`, computed once per model (the campaign certifies
     a model, then SYNTHESIZE and VALIDATE ask for the same one).
 
@@ -246,29 +257,33 @@ class SynthesisCertifier:
     (True, True)
     """
 
-    def __init__(self, settings: Requirements | None = None):
+    def __init__(self, settings: Requirements | None = None,
+                 band_hz: Sequence[float] | None = None):
         self.settings = settings
+        self.band_hz = band_hz
         self._last: tuple[Any, SynthesisResult] | None = None
 
     def synthesis(self, model: Any) -> SynthesisResult:
         """The synthesis for ``model`` (cached for the last model asked)."""
         if self._last is None or self._last[0] is not model:
-            self._last = (model, synthesize(model, self.settings))
+            self._last = (model, synthesize(model, self.settings, band_hz=self.band_hz))
         return self._last[1]
 
     def __call__(self, model: Any) -> Certification:
         return self.synthesis(model).certification()
 
 
-def certifier(settings: Requirements | None = None) -> SynthesisCertifier:
-    """A :class:`SynthesisCertifier` for these requirements (the campaign's certifier).
+def certifier(settings: Requirements | None = None, band_hz: Sequence[float] | None = None
+              ) -> SynthesisCertifier:
+    """A :class:`SynthesisCertifier` for these requirements and identification band (the
+    campaign's certifier).
 
     Examples
     --------
     >>> callable(certifier())
     True
     """
-    return SynthesisCertifier(settings)
+    return SynthesisCertifier(settings, band_hz)
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,13 +302,18 @@ class _Candidate:
 class _Design:
     """One synthesis: the model evaluated once on the grid, then candidates checked on it."""
 
-    def __init__(self, model: Any, requirements: Requirements):
+    def __init__(self, model: Any, requirements: Requirements,
+                 band_hz: Sequence[float] | None):
         self.model = model
         self.req = requirements
         self.dt = float(model.dt)
         nyquist = 0.5 / self.dt
         self.f = np.geomspace(nyquist * 2e-4, 0.999 * nyquist, GRID_POINTS)
         g, sigma = model.frequency_response_uncertainty(self.f)
+        unusable = ~(np.isfinite(g) & (np.abs(g) > 0))
+        if np.any(unusable):
+            raise ValueError(f"the model's frequency response is {abs(g[unusable][0]):.3g} at "
+                             f"{self.f[unusable][0]:.3g} Hz: no loop can be shaped on it")
         self.g = g
         zinv = np.exp(-2j * np.pi * self.f * self.dt)
         # z^-k on the grid and z^-1 P: the loop of any C is then two small matrix products
@@ -304,8 +324,11 @@ class _Design:
         plant = self.g / (1.0 - np.exp(-2j * np.pi * self.f * self.dt))
         # negative feedback on a double integrator: s^2 P and C have the same sign
         self.sign = -1.0 if plant[0].real > 0 else 1.0
-        self.mode = flexible_mode(model)
-        self.flex_band = self.mode.band(requirements.flex_band) if self.mode else None
+        self.mode = flexible_mode(model, band_hz)
+        self.flex_band = None
+        if self.mode is not None:  # the margins are evaluated on it: within Nyquist
+            low, high = self.mode.band(requirements.flex_band)
+            self.flex_band = (low, min(high, nyquist))
         tf = model.to_control()[0]
         self.plant_num = np.atleast_1d(np.squeeze(tf.num[0][0]))
         self.plant_den = np.atleast_1d(np.squeeze(tf.den[0][0]))

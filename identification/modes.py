@@ -239,9 +239,6 @@ def _mode_roots(model: Any) -> list[tuple[ModeEstimate, complex, np.ndarray]]:
         frequency = [float(abs(np.log(roots[i]) / model.dt) / (2 * np.pi)) for i in upper]
         ordered = [upper[i] for i in sorted(range(upper.size), key=frequency.__getitem__)]
         of_kind = [m for m in modes if m.kind == kind]
-        if len(of_kind) != len(ordered):
-            raise ValueError(f"model.modes() lists {len(of_kind)} {kind} pairs, its roots "
-                             f"{len(ordered)}")
         out += [(m, complex(roots[i]), grad[i]) for m, i in zip(of_kind, ordered, strict=True)]
     return out
 

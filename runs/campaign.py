@@ -110,7 +110,7 @@ def run_study(
             folder.discard_from(discard_from)
         certify = validator = None
         if study.control.synthesize or study.identification.stop == "certified":
-            certify = certifier(study.requirements())
+            certify = certifier(study.requirements(), band_hz=study.identification.band_hz)
         if study.control.synthesize:
             validator = CampaignValidator(study, certify)
         result = run_campaign(

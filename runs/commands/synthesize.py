@@ -2,7 +2,8 @@
 
 Reads the run folder's study and final model (``model.json``, else the last iteration's),
 synthesises the attitude controller (:func:`acs.synthesize` with the study's ``[control]``
-requirements and its x wheel's limits), validates it on the truth plant
+requirements, its x wheel's limits and its identification band, so that the flexible mode
+is the model's least damped physical pole there), validates it on the truth plant
 (:func:`runs.validation.validate`), writes ``controller.json`` and ``synthesis.npz``, and
 rebuilds the report with its controller-synthesis section.
 """
@@ -10,11 +11,12 @@ rebuilds the report with its controller-synthesis section.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from acs import synthesize
 from identification import load_model
-from runs.report.page import write_report
+from runs.report.page import read_run, write_report
 from runs.store import RunFolder, exclusive
 from runs.study import folder_study
 from runs.validation import save_synthesis, validate, verdict
@@ -71,7 +73,9 @@ def execute(args: argparse.Namespace) -> int:
     FileNotFoundError
         If ``args.run_dir`` is not a run folder or holds no model.
     ValueError
-        If its study drives the testbed (a speed-commanded wheel), or files are damaged.
+        If its study drives the testbed (a speed-commanded wheel), files are damaged, the
+        model's sample period is not the study's control period, or no loop can be shaped
+        on the model (a zero or non-finite frequency response): one line naming the file.
 
     Examples
     --------
@@ -90,13 +94,31 @@ def execute(args: argparse.Namespace) -> int:
     if study.run.plant != "spacecraft":
         raise ConfigError("run.plant", "must be 'spacecraft' for 'satid synthesize' (the "
                           f"testbed's wheel is speed-commanded), got {study.run.plant!r}")
-    model = load_model(final_model_path(folder))
+    path = final_model_path(folder)
+    model = load_model(path)
+    if not args.no_report:
+        read_run(folder.path)  # a folder the report cannot be read from is refused first
+    if not math.isclose(model.dt, study.control_period, rel_tol=1e-9):
+        raise ValueError(f"{path}: the model's dt = {model.dt:g} s is not the study's "
+                         f"spacecraft.control_period = {study.control_period:g} s")
     with exclusive(folder.path):
-        result = synthesize(model, study.requirements())
-        validation = validate(study, result)
+        try:
+            result = synthesize(model, study.requirements(),
+                                band_hz=study.identification.band_hz)
+        except (ValueError, ArithmeticError) as err:  # a model no loop can be shaped on
+            raise ValueError(f"no controller from {path}: {err}") from None
+        try:
+            validation = validate(study, result)
+        except (ValueError, ArithmeticError) as err:
+            raise ValueError(f"the controller from {path} cannot be validated on the "
+                             f"truth: {err}") from None
         save_synthesis(folder, result, validation)
         if not args.no_report:
             write_report(folder.path)
     print(verdict(result, validation))
+    mode = result.flex_mode
+    print("no flexible mode (no lightly damped physical pole in the band)" if mode is None
+          else f"flexible mode {mode.frequency_hz:.4g} Hz, damping {mode.damping:.3g} (the "
+               "least damped physical pole in the band)")
     print(f"controller written to {folder.path / 'controller.json'}")
     return 0
