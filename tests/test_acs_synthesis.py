@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from acs import DiscreteController, Requirements, loop_margins, synthesize
-from identification import ROBUST_K, Experiment, SettingError, fit_armax
+from acs import DiscreteController, Requirements, flexible_mode, loop_margins, synthesize
+from identification import ROBUST_K, ArmaxModel, Experiment, SettingError, fit_armax
 
 DT = 0.05
 
@@ -236,3 +236,39 @@ def test_no_design_below_the_identified_band():
         "min_crossover_hz" in reason for reason in bounded.failures)
     assert not bounded.certified
     assert any("torque_limit" in reason for reason in bounded.failures)
+
+
+def _over_fitted_model():
+    """ARMAX(8, 8, 8) on 300 s of the one-mode plant (seed 2): its least damped pole below
+    0.9 Nyquist is an 8.2 Hz pair (damping 0.0013) the band 0.05-5 Hz never validated."""
+    b, a = _exact_plant()
+    rng = np.random.default_rng(2)
+    u = 0.0015 * rng.standard_normal(round(300.0 / DT))
+    y = lfilter(b, a, u) + 2e-6 * rng.standard_normal(u.size)
+    return fit_armax(Experiment(u, y, DT), 8, 8, 8)
+
+
+def test_synthesis_on_an_over_fitted_model_uses_the_physical_mode():
+    model = _over_fitted_model()
+    band = (0.05, 5.0)
+    candidates = [m for m in model.modes()
+                  if m.kind == "pole" and m.damping < 0.2 and m.frequency_hz < 9.0]
+    least_damped = min(candidates, key=lambda m: m.damping)
+    assert least_damped.frequency_hz > 5.0  # the rule "least damped below 0.9 Nyquist" fails
+    mode = flexible_mode(model, band)
+    assert mode.frequency_hz == pytest.approx(1.44, rel=0.005)
+    result = synthesize(model, band_hz=band)
+    assert result.flex_mode == mode
+    assert np.isfinite(result.margins.gain_margin_db) and result.failures == () or not (
+        result.certified)
+
+
+def test_a_flexible_mode_near_nyquist_keeps_its_band_within_nyquist():
+    """A physical mode at 8.6 Hz (dt = 0.05 s): its +-20 % band would end at 10.3 Hz, past
+    Nyquist, where the margins cannot be evaluated; it is cut at 10 Hz."""
+    b, a = _exact_plant(f_zero=6.0, f_pole=8.6, zeta=0.01)
+    model = ArmaxModel.from_polynomials(a, b, [1.0], dt=DT)
+    result = synthesize(model)
+    assert result.flex_mode.frequency_hz == pytest.approx(8.6, rel=1e-3)
+    assert np.isfinite(result.margins.gain_margin_db)
+    assert synthesize(model, band_hz=(0.05, 5.0)).flex_mode is None  # out of band
