@@ -259,8 +259,7 @@ def test_synthesis_on_an_over_fitted_model_uses_the_physical_mode():
     assert mode.frequency_hz == pytest.approx(1.44, rel=0.005)
     result = synthesize(model, band_hz=band)
     assert result.flex_mode == mode
-    assert np.isfinite(result.margins.gain_margin_db) and result.failures == () or not (
-        result.certified)
+    assert result.certified, result.failures
 
 
 def test_a_flexible_mode_near_nyquist_keeps_its_band_within_nyquist():

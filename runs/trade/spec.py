@@ -49,11 +49,34 @@ clipped: that row fails with the field's reason.
 axes, dispersions and overrides): ``spacecraft.panels[*].hinge_stiffness`` sets both panels to
 the same draw, so a symmetric spacecraft stays symmetric.
 
-``spacecraft.wheels[N].momentum_capacity`` is accepted (in axes and overrides) although the
-wheel stores no such field: it sets ``spin_inertia = H / speed_limit`` with the wheel's speed
-limit, so capacity, inertia and speed limit stay consistent.  It is applied after every other
-value of the point, so a speed limit set in the same point is the one used; the rotor's
-``transverse_inertia`` and ``mass`` are left as they are.
+Two derived fields are accepted (in axes, dispersions and overrides) although the study
+stores neither; each is applied after every other value of the point, so the values it is
+derived from are the point's own:
+
+- ``spacecraft.wheels[N].momentum_capacity`` sets ``spin_inertia = H / speed_limit`` with the
+  wheel's speed limit, so capacity, inertia and speed limit stay consistent; the rotor's
+  ``transverse_inertia`` and ``mass`` are left as they are.
+- ``spacecraft.panels[N].damping_ratio`` sets ``hinge_damping = 2 zeta sqrt(k I_h)``, the
+  damping ratio ``zeta`` of the panel clamped at its hinge, with the point's hinge stiffness
+  ``k`` and the plate's hinge inertia ``I_h`` (:func:`spacecraft.config.clamped_panel_inertia`
+  of its mass and size), so a population whose stiffness, mass and span vary keeps its modes'
+  damping in the range drawn.
+
+Wheel sizing: ``[[requirement]]`` tables say what a grid point must achieve::
+
+    [[requirement]]
+    metric = "certified"         # a trade.csv column (yes/no columns count as 1/0)
+    at_least = 1                 # or at_most = ...: exactly one, the bound inclusive
+    share = 0.9                  # optional: fraction of the point's rows, default 1.0
+
+    [[requirement]]
+    metric = "slew_torque_fraction"
+    at_most = 1.0
+
+A requirement names an outcome column of the trade's ``trade.csv`` (not an identity, axis,
+status or timing column; the controller's columns need ``[control] synthesize = true``).
+Requirements are applied to the finished table (:mod:`runs.trade.sizing`), so changing them and
+running the trade again into its folder re-sizes without running a campaign.
 
 Unknown spec keys and field paths are spec errors (raised by :func:`load_spec`, naming the key or
 path and the closest valid names); so is an axis value that no grid point can take (every point
@@ -65,6 +88,7 @@ also be a table holding a whole study, which is how the resolved spec that
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import itertools
 import math
@@ -78,12 +102,17 @@ from typing import Any
 import numpy as np
 
 from runs.study import StudyConfig
+from runs.trade.table import TIMING, table_columns
+from spacecraft import linear_model, modes
+from spacecraft.config import clamped_panel_inertia
 from tomlconfig import ConfigError, dumps_toml
 
-__all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "TradePoint", "TradeSpec",
-           "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
+__all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "Requirement", "TradePoint",
+           "TradeSpec", "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
 
-_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion")
+_SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion",
+              "requirement")
+_REQUIREMENT_KEYS = ("metric", "at_most", "at_least", "share")
 DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"),
                  "lognormal": ("median", "sigma")}
 """Each distribution's parameters, in order."""
@@ -93,7 +122,10 @@ _AXIS_KEYS = ("path", "values", "range", "scale")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _SCALES = ("linear", "log")
 _EVERY = "[*]"
-_CAPACITY = re.compile(r"^(spacecraft\.wheels\[\d+\])\.momentum_capacity$")
+_DERIVED = re.compile(r"^(spacecraft\.wheels\[(\d+)\])\.(momentum_capacity)$"
+                      r"|^(spacecraft\.panels\[(\d+)\])\.(damping_ratio)$")
+_STORED = {"momentum_capacity": "spin_inertia", "damping_ratio": "hinge_damping"}
+"""The stored field each derived field sets."""
 
 
 @dataclass(frozen=True)
@@ -145,6 +177,54 @@ class Dispersion:
 
 
 @dataclass(frozen=True)
+class Requirement:
+    """What every grid point must achieve: a metric within a bound in a share of its rows.
+
+    A row meets the requirement when its ``metric`` is a number (``yes``/``no`` read as 1/0)
+    with ``value <= bound`` (``at_most``) or ``value >= bound`` (``at_least``); a failed row
+    or an empty cell never meets it.
+
+    Examples
+    --------
+    >>> r = Requirement("slew_torque_fraction", 1.0, at_most=True)
+    >>> r.meets({"status": "ok", "slew_torque_fraction": "0.99"}), r.text
+    (True, 'slew_torque_fraction <= 1 in every row')
+    >>> Requirement("certified", 1.0, at_most=False, share=0.9).meets(
+    ...     {"status": "ok", "certified": "no"})
+    False
+    """
+
+    metric: str
+    bound: float
+    at_most: bool
+    share: float = 1.0
+
+    def meets(self, row: dict[str, str]) -> bool:
+        """Whether one ``trade.csv`` row (strings) meets the requirement."""
+        text = row.get(self.metric, "")
+        if row.get("status") != "ok" or text == "":
+            return False
+        try:
+            value = {"yes": 1.0, "no": 0.0}[text] if text in ("yes", "no") else float(text)
+        except ValueError:
+            return False
+        if math.isnan(value):
+            return False
+        return value <= self.bound if self.at_most else value >= self.bound
+
+    @property
+    def text(self) -> str:
+        """``metric <= bound in every row`` (or ``in 90 % of rows``)."""
+        share = "every row" if self.share == 1.0 else f"{100 * self.share:g} % of rows"
+        return f"{self.metric} {'<=' if self.at_most else '>='} {self.bound:g} in {share}"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[[requirement]]`` table of this requirement."""
+        return {"metric": self.metric, "at_most" if self.at_most else "at_least": self.bound,
+                "share": self.share}
+
+
+@dataclass(frozen=True)
 class TradePoint:
     """One campaign of the trade: a grid point (its axis values) and a seed.
 
@@ -182,6 +262,33 @@ class TradeSpec:
     seed_start: int = 0
     dispersions: tuple[Dispersion, ...] = ()
     samples: int = 1
+    requirements: tuple[Requirement, ...] = ()
+
+    @property
+    def synthesizes(self) -> bool:
+        """Whether the trade's campaigns synthesise controllers (its rows carry their columns)."""
+        return self.study.control.synthesize or any(
+            a.path == "control.synthesize" and any(a.values) for a in self.axes)
+
+    def columns(self) -> list[str]:
+        """The columns of this trade's ``trade.csv`` (:func:`runs.trade.table.table_columns`).
+
+        Examples
+        --------
+        >>> spec = parse_spec({"axis": [{"path": "run.plant", "values": ["spacecraft"]}]})
+        >>> spec.columns()[:4]
+        ['id', 'point', 'seed', 'run.plant']
+        """
+        kinds = [m.kind for m in modes(linear_model(self.study.spacecraft))]
+        paths = [a.path for a in self.axes] + [d.path for d in self.dispersions]
+        return table_columns(paths, kinds, sampled=bool(self.dispersions),
+                             control=self.synthesizes)
+
+    def metric_columns(self) -> list[str]:
+        """The columns a requirement may name: every outcome column of :meth:`columns`."""
+        given = {"id", "point", "sample", "seed", "status", "reason", *TIMING,
+                 *(a.path for a in self.axes), *(d.path for d in self.dispersions)}
+        return [c for c in self.columns() if c not in given]
 
     @property
     def seed_values(self) -> range:
@@ -234,6 +341,8 @@ class TradeSpec:
         if self.dispersions:
             document["samples"] = self.samples
             document["dispersion"] = [d.to_dict() for d in self.dispersions]
+        if self.requirements:
+            document["requirement"] = [r.to_dict() for r in self.requirements]
         if not self.axes:
             del document["axis"]
         return document
@@ -241,6 +350,18 @@ class TradeSpec:
     def to_toml(self) -> str:
         """The resolved spec as TOML text; :func:`parse_spec` of it gives an equal spec."""
         return dumps_toml(self.to_dict())
+
+    def campaigns_toml(self) -> str:
+        """The resolved spec without its requirements: what decides the campaigns and rows.
+
+        Examples
+        --------
+        >>> spec = parse_spec({"axis": [{"path": "identification.na", "values": [4]}],
+        ...     "requirement": [{"metric": "iterations", "at_most": 3}]})
+        >>> "requirement" in spec.to_toml(), "requirement" in spec.campaigns_toml()
+        (True, False)
+        """
+        return dumps_toml({k: v for k, v in self.to_dict().items() if k != "requirement"})
 
 
 def load_spec(path: str | Path) -> TradeSpec:
@@ -313,7 +434,39 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
     samples = _whole(mapping.get("samples", 1), "samples", 1)
     if "samples" in mapping and not dispersions:
         raise ConfigError("samples", "needs [[dispersion]] tables to draw from")
-    return TradeSpec(study, axes, seeds, seed_start, dispersions, samples)
+    spec = TradeSpec(study, axes, seeds, seed_start, dispersions, samples)
+    if "requirement" not in mapping:
+        return spec
+    raw = mapping["requirement"]
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError("requirement", "must be one or more [[requirement]] tables with "
+                                         "metric and at_most or at_least")
+    allowed = spec.metric_columns()
+    return dataclasses.replace(spec, requirements=tuple(
+        _requirement(table, f"requirement[{i}]", allowed) for i, table in enumerate(raw)))
+
+
+def _requirement(raw: Any, where: str, allowed: Sequence[str]) -> Requirement:
+    """One ``[[requirement]]`` table, its metric one of the trade's outcome columns."""
+    table = _table(raw, where)
+    _check_keys(table, _REQUIREMENT_KEYS, where)
+    metric = table.get("metric")
+    if metric not in allowed:
+        close = difflib.get_close_matches(str(metric), allowed, n=3, cutoff=0.5)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        synthesis = "" if "certified" in allowed else (
+            "; the controller's columns need [control] synthesize = true")
+        raise ConfigError(f"{where}.metric", f"must be a trade.csv column of this trade, got "
+                          f"{metric!r} ({hint}allowed: {', '.join(allowed)}{synthesis})")
+    if ("at_most" in table) == ("at_least" in table):
+        raise ConfigError(where, "must give exactly one of at_most or at_least")
+    key = "at_most" if "at_most" in table else "at_least"
+    bound = float(_number(table[key], f"{where}.{key}"))
+    share = table.get("share", 1.0)
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
+        raise ConfigError(f"{where}.share", f"must be a fraction of rows in (0, 1], got "
+                                            f"{share!r}")
+    return Requirement(metric, bound, key == "at_most", float(share))
 
 
 def _dispersions(mapping: dict[str, Any], study: StudyConfig) -> tuple[Dispersion, ...]:
@@ -334,8 +487,7 @@ def _dispersion(raw: Any, where: str, study: StudyConfig) -> Dispersion:
         raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
     _check_path(study, path, f"{where}.path")
     first = expand_path(study, path)[0]  # [*]: every entry holds the same kind of field
-    match = _CAPACITY.match(first)
-    current = _lookup(study.to_dict(), f"{match.group(1)}.spin_inertia" if match else first)
+    current = _lookup(study.to_dict(), _stored(first))
     if current == "preset" and path.startswith("gyro."):  # the preset's number, resolved
         current = getattr(study.gyro.resolved(), path.removeprefix("gyro."), None)
     if not isinstance(current, float):
@@ -418,11 +570,11 @@ def apply_values(study: StudyConfig, values: Iterable[tuple[str, Any]]) -> Study
     """
     pairs = [(concrete, value) for path, value in values
              for concrete in expand_path(study, path)]
-    derived = [(p, v) for p, v in pairs if _CAPACITY.match(p)]
-    for path, value in [(p, v) for p, v in pairs if not _CAPACITY.match(p)]:
+    derived = [(p, v) for p, v in pairs if _derived(p)]
+    for path, value in [(p, v) for p, v in pairs if not _derived(p)]:
         study = study.with_value(path, value)
     for path, value in derived:
-        study = _set_capacity(study, path, value)
+        study = _set_derived(study, path, value)
     return study
 
 
@@ -452,18 +604,42 @@ def expand_path(study: StudyConfig, path: str) -> list[str]:
             for concrete in expand_path(study, f"{head}[{index}]{tail}")]
 
 
-def _set_capacity(study: StudyConfig, path: str, capacity: Any) -> StudyConfig:
-    wheel_path = _CAPACITY.match(path).group(1)
-    if isinstance(capacity, bool) or not isinstance(capacity, int | float):
-        raise ConfigError(path, f"must be a number [N m s], got {capacity!r}")
-    index = int(wheel_path[wheel_path.index("[") + 1:-1])
-    speed_limit = study.spacecraft.wheels[index].speed_limit
-    inertia = float(capacity) / speed_limit
+def _derived(path: str) -> tuple[str, int, str] | None:
+    """``(owner path, list index, derived field name)`` of a derived field's path, else None."""
+    match = _DERIVED.match(path)
+    if match is None:
+        return None
+    owner, index, name = match.group(1, 2, 3) if match.group(1) else match.group(4, 5, 6)
+    return owner, int(index), name
+
+
+def _stored(path: str) -> str:
+    """The stored field a concrete path sets: a derived field's stored field, else the path."""
+    derived = _derived(path)
+    return path if derived is None else f"{derived[0]}.{_STORED[derived[2]]}"
+
+
+def _set_derived(study: StudyConfig, path: str, value: Any) -> StudyConfig:
+    owner, index, name = _derived(path)
+    if name == "momentum_capacity":
+        unit, told = "N m s", "spin_inertia = H / speed_limit"
+    else:
+        unit, told = "1 (of critical)", "hinge_damping = 2 zeta sqrt(k I_h)"
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(path, f"must be a number [{unit}], got {value!r}")
+    if name == "momentum_capacity":
+        stored = float(value) / study.spacecraft.wheels[index].speed_limit
+        told += f" = {stored:g} kg m^2"
+    else:
+        panel = study.spacecraft.panels[index]
+        stored = 2.0 * float(value) * math.sqrt(
+            panel.hinge_stiffness * clamped_panel_inertia(panel.mass, panel.size))
+        told += f" = {stored:g} N m s/rad"
     try:
-        return study.with_value(f"{wheel_path}.spin_inertia", inertia)
+        return study.with_value(f"{owner}.{_STORED[name]}", stored)
     except ConfigError as err:
-        raise ConfigError(path, f"= {capacity!r} N m s gives spin_inertia = H / speed_limit = "
-                                f"{inertia:g} kg m^2, which {err.problem}") from None
+        shown = f"{value!r} N m s" if name == "momentum_capacity" else f"{value!r}"
+        raise ConfigError(path, f"= {shown} gives {told}, which {err.problem}") from None
 
 
 def _base_study(study: Any, base_dir: Path) -> StudyConfig:
@@ -537,15 +713,14 @@ def _range_values(raw: Any, where: str) -> tuple[tuple[Any, ...], str]:
 
 
 def _check_path(study: StudyConfig, path: str, where: str) -> None:
-    """Raise unless ``path`` names a study field (or a derived wheel capacity), every entry of
-    a ``[*]`` list included."""
+    """Raise unless ``path`` names a study field (or a derived field), every entry of a ``[*]``
+    list included."""
     try:
         concrete = expand_path(study, path)
     except ConfigError as err:
         raise ConfigError(where, f"names no setting: {err}") from None
     for each in concrete:
-        match = _CAPACITY.match(each)
-        target = f"{match.group(1)}.spin_inertia" if match else each
+        target = _stored(each)
         try:
             study.with_value(target, _lookup(study.to_dict(), target))
         except ConfigError as err:
@@ -576,8 +751,8 @@ def _check_distinct(paths: Sequence[tuple[str, str]]) -> None:
     """Refuse two ``(where, path)`` entries (axes, dispersions) that set the same field."""
     seen: list[tuple[str, str]] = []
     for where, path in paths:
-        match = _CAPACITY.match(path.replace(_EVERY, "[0]"))
-        field = f"{path.rsplit('.', 1)[0]}.spin_inertia" if match else path
+        derived = _derived(path.replace(_EVERY, "[0]"))
+        field = path if derived is None else f"{path.rsplit('.', 1)[0]}.{_STORED[derived[2]]}"
         for other, owner in seen:
             if _overlap(field, other):
                 raise ConfigError(f"{where}.path", f"{path} sets the same field as {owner}")
