@@ -11,7 +11,9 @@ wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
 ``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), with ``[control] synthesize``
 the controller's figures (:data:`CONTROL`), then per truth mode
 (``pole1``, ``zero1``, ... in order of the truth's modes of each kind) its truth and identified
-frequency [Hz] and damping ratio and their errors in percent of the truth, and the timing
+frequency [Hz] and damping ratio and their errors in percent of the truth (identified: the
+*physical* mode ``summary.json`` ``mode_errors`` pairs with it, so a cancelling, spurious or
+out-of-band mode never fills these columns; none paired leaves them empty), and the timing
 columns ``wall_seconds`` and ``cpu_seconds`` (CPU time of the worker process over the point; a
 value well below the wall time means the cores were busy with other work).
 
