@@ -568,9 +568,10 @@ def _in_band(run: RunContents, f_hz: float) -> str:
 
 _CLASS_NOTE = (" Class: physical (in band, resolved by the data, no cancelling partner: the "
                "modes synthesis, trades and truth scores use), out of band, cancelling (a pole "
-               "and a zero within 3 sigma of each other), non-minimum phase (a zero outside "
-               "the unit circle) or spurious (3 sd of the frequency or damping at least the "
-               "half-power width: not resolved).")
+               "and a zero within 3 sigma of each other, each inside the other's half-power "
+               "width), non-minimum phase (a zero outside the unit circle) or spurious (not "
+               "resolved: 3 sd of its frequency at least its half-power half-width |zeta| f, "
+               "or 3 sd of its damping at least |zeta|).")
 
 
 def _mode_class(mode: dict[str, Any]) -> _Cell:
