@@ -7,10 +7,14 @@ design never sees either.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 
 import pytest
+from test_acs_synthesis import _over_fitted_model as over_fitted_model
 
+from acs.synthesis import rigid_body_model
+from identification import ArmaxModel
 from runs.campaign import run_study
 from runs.cli import main
 from runs.study import StudyConfig
@@ -100,3 +104,49 @@ def test_run_folder_without_a_model_is_one_line_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "holds no model" in err[0]
     assert not (tmp_path / "controller.json").exists()
+
+
+def _folder_with_model(path, model):
+    path.mkdir()
+    (path / "study.toml").write_text(StudyConfig().to_toml())
+    model.save(path / "model.json")
+    return path
+
+
+@pytest.mark.parametrize(("model", "message"), [
+    (ArmaxModel.from_polynomials([1.0, -1.0], [0.0, 0.0, 0.0], [1.0], dt=0.05),
+     r"no controller from .*model\.json: the model's frequency response is 0 at "),
+    (ArmaxModel.from_polynomials([1.0, -1.0], [0.0, -1e-3, -1e-3], [1.0], dt=0.1),
+     r"model\.json: the model's dt = 0\.1 s is not the study's spacecraft\.control_period "
+     r"= 0\.05 s")])
+def test_a_model_no_loop_can_be_shaped_on_is_one_line_exit_2(tmp_path, capsys, model, message):
+    folder = _folder_with_model(tmp_path / "run", model)
+    assert main(["synthesize", str(folder), "--no-report"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(message, err[0]), err
+    assert not (folder / "controller.json").exists()
+
+
+def test_a_folder_the_report_cannot_read_is_refused_before_anything_is_written(tmp_path, capsys):
+    folder = _folder_with_model(tmp_path / "run", rigid_body_model(0.57, 0.05, 0.01))
+    assert main(["synthesize", str(folder)]) == 2  # no iterations: no report to rebuild
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds no iteration yet" in err[0]
+    assert not (folder / "controller.json").exists()
+
+
+def test_synthesize_on_an_over_fitted_model_designs_on_the_physical_mode(synthesized, tmp_path,
+                                                                        capsys):
+    """ARMAX(8) over-fitted to the one-mode plant, its least damped pole an 8.2 Hz pair out of
+    the band: the controller is designed on the 1.44 Hz mode and validated on the truth."""
+    out, _, _ = synthesized
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    model = over_fitted_model()
+    assert min((m for m in model.modes() if m.kind == "pole"),
+               key=lambda m: m.damping).frequency_hz > 5.0
+    model.save(copy / "model.json")
+    assert main(["synthesize", str(copy), "--no-report"]) == 0
+    printed = capsys.readouterr().out
+    assert "flexible mode 1.44 Hz" in printed
+    assert json.loads((copy / "controller.json").read_text())["certified"]
