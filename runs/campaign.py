@@ -162,7 +162,7 @@ def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
     certify = validator = None
     if plan.name == "x" and (study.control.synthesize
                              or study.identification.stop == "certified"):
-        certify = certifier(study.requirements())
+        certify = certifier(study.requirements(), band_hz=plan.settings.band_hz)
     if plan.name == "x" and study.control.synthesize:
         validator = CampaignValidator(study, certify)
     previous = None if discard_from is not None else _optional_summary(folder)
