@@ -10,6 +10,8 @@ Plain arrays in, small result objects out:
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
   :func:`load_model` reads any saved one;
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
+  the validation gate :func:`validate` (:class:`Validation`) and the structure search
+  :func:`search_structure` (:class:`StructureChoice`);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
@@ -38,14 +40,7 @@ from identification.input_design import (
     design_experiment,
     experiment_time_bound,
 )
-from identification.loop import (
-    CampaignResult,
-    Experimenter,
-    IterationRecord,
-    State,
-    design_excitation,
-    run_campaign,
-)
+from identification.loop import Experimenter, State, design_excitation, run_campaign
 from identification.model import (
     ArmaxModel,
     ArxModel,
@@ -58,10 +53,13 @@ from identification.model import (
 )
 from identification.order import OrderSelection, select_order
 from identification.output_error import fit_bj, fit_oe
+from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
+from identification.search import Candidate, StructureChoice, search_structure
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import stepped_dwell
+from identification.validity import Check, Validation, validate
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
 __all__ = [
@@ -72,8 +70,10 @@ __all__ = [
     "BjModel",
     "CampaignResult",
     "CampaignSettings",
+    "Candidate",
     "Certification",
     "Certifier",
+    "Check",
     "EtfeResult",
     "Excitation",
     "Experiment",
@@ -90,6 +90,8 @@ __all__ = [
     "SettingError",
     "SpeedLimits",
     "State",
+    "StructureChoice",
+    "Validation",
     "amplitude_limit",
     "as_experiments",
     "band_weighting",
@@ -110,9 +112,11 @@ __all__ = [
     "residual_tests",
     "robust_index_curve",
     "run_campaign",
+    "search_structure",
     "select_order",
     "stepped_dwell",
     "uncertain_bands",
+    "validate",
     "weighted_uncertainty_db",
     "white_noise",
     "write_csv",

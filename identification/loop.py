@@ -62,15 +62,17 @@ from identification.excitation import (
 from identification.input_design import ExperimentDesign, design_experiment
 from identification.model import PolynomialModel
 from identification.order import select_model
+from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
-from identification.residuals import ResidualTests, residual_tests
+from identification.residuals import residual_tests
+from identification.search import StructureChoice, residual_lags, search_structure
 from identification.settings import CampaignSettings
 from identification.structures import (
-    STRUCTURES,
     fit_structure,
     model_notes,
     model_warnings,
 )
+from identification.validity import Validation, fresh_check, validate
 from identification.weighting import (
     band_weighting,
     max_in_band,
@@ -142,178 +144,6 @@ class Experimenter(Protocol):
     def run(self, excitation: Excitation) -> Experiment:
         """Apply ``excitation`` and return the measured experiment."""
         ...
-
-
-@dataclass(frozen=True, eq=False)
-class IterationRecord:
-    """Everything one iteration produced.
-
-    Attributes
-    ----------
-    index : int
-        1-based iteration number.
-    excitation : Excitation
-        The designed input of this iteration's experiment.
-    experiment : Experiment
-        The measured record.
-    model : PolynomialModel
-        The model (ArmaxModel, BjModel, ...) fitted to all experiments so far, this one included.
-    f_hz : ndarray
-        Frequency grid [Hz] of the uncertainty curves.
-    relative_db : ndarray
-        20 log10(sigma_G / |G|) on ``f_hz`` [dB].
-    weighted_db : ndarray
-        ``relative_db`` plus the band weighting [dB].
-    max_weighted_db : float
-        Largest ``weighted_db`` inside the band of interest [dB].
-    worst_frequency_hz : float
-        Where that maximum lies [Hz].
-    rms_errors : tuple of float
-        RMS one-step prediction error on each experiment so far.
-    rms_error_all : float
-        RMS one-step prediction error on all data so far.
-    residuals : ResidualTests
-        Whiteness and independence tests of the residuals on all data so far.
-    next_duration : float
-        Length [s] of the next experiment (0 when there is none); with ``design="optimal"``
-        the predicted duration the design needs.
-    next_bands : tuple of (float, float)
-        Bands [Hz] the next dwell experiment will excite (empty when the campaign stops or
-        the next experiment is designed).
-    predicted_weighted_db : ndarray or None
-        With ``design="optimal"``: the weighted uncertainty on ``f_hz`` [dB] predicted after
-        the next experiment, from its realised signal (None otherwise).
-    design_reason : str
-        With ``design="optimal"``: what was designed, or why no experiment within
-        ``max_experiment_duration`` can reach the threshold (then the longest one is run).
-    wall_seconds : float
-        Wall time of the iteration's processing [s] (not part of the result's identity).
-    certification : Certification or None
-        The certification of this iteration's model (``stop = "certified"`` only).
-    warnings : tuple of str
-        What is wrong with this iteration's model: a plant pole outside the unit circle, a
-        search that did not converge, an order selection that had to fall back
-        (:func:`~identification.structures.model_warnings`). A model with warnings never
-        counts as having reached the threshold. Also the notes of
-        :func:`~identification.structures.model_notes` (a noise zero held on the unit
-        circle), which are shown with them but do not block the threshold.
-    fresh_rms_error : float or None
-        Validation on fresh data (the paper's Figure 8): RMS one-step prediction error of the
-        previous iteration's model on this iteration's experiment, which that model was not
-        fitted to (:func:`fresh_validation`; None for iteration 1).
-    fresh_fit_percent : float or None
-        Simulation fit ``100 (1 - |y - y_sim| / |y - mean y|)`` [%] of the previous model on
-        this experiment (None for iteration 1).
-    design_crosses_zero : bool
-        Whether the designed excitation takes the wheel, from ``settings.bias_momentum``,
-        across zero speed (:func:`~identification.excitation.crosses_zero`, checked when the
-        excitation is designed, before the experiment runs; False in folders written before
-        the check).
-
-    Examples
-    --------
-    The record of a first iteration on a first-order plant:
-
-    >>> from scipy.signal import lfilter
-    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.2, 2.0), grid_points=50,
-    ...                             white_noise_duration=60.0)
-    >>> excitation = design_excitation(1, settings)
-    >>> measured = Experiment(excitation.u, lfilter([0.0, 0.05], [1.0, -0.9], excitation.u),
-    ...                       excitation.dt)
-    >>> record = evaluate_iteration(1, excitation, [measured], settings)
-    >>> record.index, record.experiment is measured, record.f_hz.shape, len(record.rms_errors)
-    (1, True, (50,), 1)
-    >>> bool(0.2 <= record.worst_frequency_hz <= 2.0), record.next_bands
-    (True, ())
-    """
-
-    index: int
-    excitation: Excitation
-    experiment: Experiment
-    model: PolynomialModel
-    f_hz: np.ndarray
-    relative_db: np.ndarray
-    weighted_db: np.ndarray
-    max_weighted_db: float
-    worst_frequency_hz: float
-    rms_errors: tuple[float, ...]
-    rms_error_all: float
-    residuals: ResidualTests
-    next_bands: tuple[tuple[float, float], ...] = ()
-    next_duration: float = 0.0
-    wall_seconds: float = 0.0
-    certification: Certification | None = None
-    predicted_weighted_db: np.ndarray | None = None
-    design_reason: str = ""
-    warnings: tuple[str, ...] = ()
-    fresh_rms_error: float | None = None
-    fresh_fit_percent: float | None = None
-    design_crosses_zero: bool = False
-
-
-@dataclass(frozen=True, eq=False)
-class CampaignResult:
-    """The history of a campaign and why it stopped.
-
-    Attributes
-    ----------
-    settings : CampaignSettings
-    iterations : tuple of IterationRecord
-    reached_threshold : bool
-        True when the last model's weighted uncertainty is at or below the threshold in band.
-    stop_reason : str
-        ``"threshold"``, ``"certified"`` or ``"iteration limit"``.
-    transitions : tuple of (str, str, str)
-        Every state transition as (from, to, reason).
-    reduced : ReducedModel or None
-        The reduced plant, when ``settings.reduce``.
-    certification : Certification or None
-        The final model's certification (``stop = "certified"`` or a SYNTHESIZE state).
-    validation : str or None
-        The validator's one-line verdict (VALIDATE state), else None.
-
-    Examples
-    --------
-    A one-iteration history, assembled by hand from :func:`evaluate_iteration`
-    (:func:`run_campaign` builds it in practice):
-
-    >>> from scipy.signal import lfilter
-    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.2, 2.0), grid_points=50,
-    ...                             white_noise_duration=60.0)
-    >>> excitation = design_excitation(1, settings)
-    >>> measured = Experiment(excitation.u, lfilter([0.0, 0.05], [1.0, -0.9], excitation.u),
-    ...                       excitation.dt)
-    >>> record = evaluate_iteration(1, excitation, [measured], settings)
-    >>> result = CampaignResult(settings, (record,), True, "threshold", ())
-    >>> result.model is record.model, result.experiments == [measured]
-    (True, True)
-    >>> result.experiment_seconds, result.reduced is None
-    (60.0, True)
-    """
-
-    settings: CampaignSettings
-    iterations: tuple[IterationRecord, ...]
-    reached_threshold: bool
-    stop_reason: str
-    transitions: tuple[tuple[str, str, str], ...]
-    reduced: ReducedModel | None = None
-    certification: Certification | None = None
-    validation: str | None = None
-
-    @property
-    def model(self) -> PolynomialModel:
-        """The final identified model."""
-        return self.iterations[-1].model
-
-    @property
-    def experiments(self) -> list[Experiment]:
-        """Every experiment of the campaign, in order."""
-        return [record.experiment for record in self.iterations]
-
-    @property
-    def experiment_seconds(self) -> float:
-        """Total duration of all experiments [s]."""
-        return float(sum(e.duration for e in self.experiments))
 
 
 def frequency_grid(settings: CampaignSettings) -> np.ndarray:
@@ -438,8 +268,10 @@ def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> 
     """Fit the campaign's model jointly to all ``experiments`` (structure, orders: ``settings``).
 
     ``order_selection="auto"`` chooses the orders (and with ``structure="auto"`` the
-    structure) by ``settings.criterion`` with :func:`~identification.order.select_model`;
-    a validation choice is refitted on all the data.
+    structure): with ``criterion="bic"`` by the structure search
+    (:func:`~identification.search.search_structure`, started from the settings' order),
+    with ``"validation"`` by :func:`~identification.order.select_model`, whose choice is
+    refitted on all the data.
 
     Examples
     --------
@@ -449,35 +281,75 @@ def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> 
     >>> rng = np.random.default_rng(0)
     >>> u = rng.standard_normal(1000)
     >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + 0.01 * rng.standard_normal(1000)
-    >>> model = fit_model([Experiment(u, y, dt=0.05)], CampaignSettings(na=1, nb=1, nc=1))
+    >>> settings = CampaignSettings(na=1, nb=1, nc=1, order_selection="fixed")
+    >>> model = fit_model([Experiment(u, y, dt=0.05)], settings)
     >>> model.a.round(2).tolist(), model.b.round(3).tolist(), len(model.c)
     ([1.0, -0.9], [0.0, 0.05], 2)
     """
     return _fit(experiments, settings)[0]
 
 
-def _fit(experiments: Sequence[Experiment], settings: CampaignSettings
-         ) -> tuple[PolynomialModel, list[str]]:
-    """The campaign's model and the warnings about it (instability, convergence, selection,
-    and the notes of :func:`~identification.structures.model_notes`, which do not block)."""
+def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
+         previous: IterationRecord | None = None
+         ) -> tuple[PolynomialModel, list[str], StructureChoice | None]:
+    """The campaign's model, the warnings about it (instability, convergence, selection,
+    and the notes of :func:`~identification.structures.model_notes`, which do not block),
+    and the structure search's table (``order_selection = "auto"`` by BIC, else None)."""
     data = list(experiments)
     notes = []
-    if settings.order_selection == "auto":
-        structures = (STRUCTURES if settings.structure == "auto" else (settings.structure,))
-        if settings.noise_integrator:
-            structures = tuple(s for s in structures if s != "oe")
-        table = select_model(data, structures, criterion=settings.criterion, nk=settings.nk,
-                             integrator=settings.noise_integrator)
-        model = table.model
-        if settings.criterion == "validation":
-            model = fit_structure(data, table.structures[table.chosen_index],
-                                  table.orders[table.chosen_index], settings.noise_integrator)
+    choice = None
+    if settings.order_selection == "auto" and settings.criterion == "bic":
+        start, grow = _search_start(settings, previous)
+        choice = search_structure(data, _structures(settings), start, settings.max_order,
+                                  settings.band_hz, nk=settings.nk,
+                                  integrator=settings.noise_integrator, grow=grow)
+        model = choice.model.model
+    elif settings.order_selection == "auto":
+        table = select_model(data, _structures(settings), criterion=settings.criterion,
+                             nk=settings.nk, integrator=settings.noise_integrator)
+        model = fit_structure(data, table.structures[table.chosen_index],
+                              table.orders[table.chosen_index], settings.noise_integrator)
         if table.note:
             notes.append(f"order selection: {table.note}")
     else:
         model = fit_structure(data, settings.structure, settings.all_orders(),
                               settings.noise_integrator)
-    return model, notes + model_warnings(model) + model_notes(model)
+    return model, notes + model_warnings(model) + model_notes(model), choice
+
+
+def _structures(settings: CampaignSettings) -> tuple[str, ...]:
+    """The structures auto selection tries (OE, with no noise model, not with an integrator)."""
+    structures = settings.search_structures()
+    if settings.structure == "auto" and settings.noise_integrator:
+        structures = tuple(s for s in structures if s != "oe")
+    return structures
+
+
+def _search_start(settings: CampaignSettings, previous: IterationRecord | None
+                  ) -> tuple[int, bool]:
+    """Where the structure search starts: the previous iteration's order (growing if its
+    model failed the gate), or the settings' starting order."""
+    if previous is None or previous.structure is None:
+        return settings.start_order(), False
+    failed = previous.validation is not None and not previous.validation.passed
+    return previous.structure.model.order, failed
+
+
+def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
+                 experiments: Sequence[Experiment]) -> PolynomialModel | None:
+    """``model``'s structure fitted to all experiments but the last: the previous iteration's
+    model when the structure did not change, else refitted (None in iteration 1)."""
+    if previous is None:
+        return None
+    same = (type(previous.model) is type(model) and previous.model.orders == model.orders
+            and previous.model.integrator == model.integrator)
+    if same:
+        return previous.model
+    try:
+        return fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
+                             model.integrator)
+    except ValueError:
+        return None  # the earlier data cannot support the new orders
 
 
 def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:
@@ -525,6 +397,7 @@ def evaluate_iteration(
     excitation: Excitation,
     experiments: Sequence[Experiment],
     settings: CampaignSettings,
+    previous: IterationRecord | None = None,
 ) -> IterationRecord:
     """Fit all experiments so far and assess the model: the PROCESSING state of the campaign.
 
@@ -537,12 +410,16 @@ def evaluate_iteration(
     experiments : sequence of Experiment
         All experiments so far, the last one being this iteration's.
     settings : CampaignSettings
+    previous : IterationRecord, optional
+        The previous iteration's record: where the structure search starts, and the model
+        of the fresh-data check.
 
     Returns
     -------
     IterationRecord
         Model, uncertainty curves on :func:`frequency_grid`, the in-band worst point, RMS
-        one-step prediction errors and residual tests on all data.
+        one-step prediction errors, residual tests on all data, the validation gate's
+        checks and (``order_selection = "auto"``) the structure search's table.
 
     Examples
     --------
@@ -550,7 +427,8 @@ def evaluate_iteration(
     the residuals pass the whiteness and independence tests:
 
     >>> from scipy.signal import lfilter
-    >>> settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50)
+    >>> settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50,
+    ...                             order_selection="fixed")
     >>> rng = np.random.default_rng(1)
     >>> u = rng.standard_normal(2000)
     >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + 0.01 * rng.standard_normal(2000)
@@ -558,11 +436,11 @@ def evaluate_iteration(
     >>> record = evaluate_iteration(1, excitation, [Experiment(u, y, dt=0.05)], settings)
     >>> round(record.rms_error_all, 3), record.residuals.passed
     (0.01, True)
-    >>> bool(record.max_weighted_db < settings.threshold_db)
-    True
+    >>> bool(record.max_weighted_db < settings.threshold_db), record.validation.summary
+    (True, 'whiteness pass, independence pass, etfe pass, fresh n/a')
     """
     started = time.perf_counter()
-    model, warnings = _fit(experiments, settings)
+    model, warnings, choice = _fit(experiments, settings, previous)
     f_hz = frequency_grid(settings)
     relative = model.relative_uncertainty_db(f_hz)
     weighted = weighted_uncertainty_db(f_hz, relative, settings.band_hz,
@@ -571,6 +449,16 @@ def evaluate_iteration(
     # The first samples of each experiment condition the predictor; their residuals are zero.
     start = model.polynomials.start
     errors = [e[start:] for e in model.residuals(list(experiments))]
+    if choice is not None:
+        residuals = choice.model.residuals
+    else:
+        residuals = residual_tests(model, list(experiments), max_lag=residual_lags(model))
+    fresh = _fresh_model(previous, model, experiments)
+    if choice is not None:
+        validation = Validation((*choice.model.validation.checks,
+                                 fresh_check(fresh, experiments[-1])))
+    else:
+        validation = validate(model, experiments, residuals, settings.band_hz, fresh)
     return IterationRecord(
         index=index,
         excitation=excitation,
@@ -583,9 +471,11 @@ def evaluate_iteration(
         worst_frequency_hz=worst_hz,
         rms_errors=tuple(float(np.sqrt(np.mean(e**2))) for e in errors),
         rms_error_all=float(np.sqrt(np.mean(np.concatenate(errors) ** 2))),
-        residuals=residual_tests(model, list(experiments), max_lag=max(25, model.nc + 10)),
+        residuals=residuals,
         wall_seconds=time.perf_counter() - started,
         warnings=tuple(warnings),
+        validation=validation,
+        structure=choice,
     )
 
 
@@ -641,7 +531,8 @@ def run_campaign(
     Examples
     --------
     A simulated first-order plant with seeded output noise; the first (white-noise)
-    experiment already brings the uncertainty below the threshold:
+    experiment already brings the uncertainty below the threshold, but the model is valid
+    only once it has predicted fresh data, the second experiment:
 
     >>> from scipy.signal import lfilter
     >>> class Plant:
@@ -652,14 +543,19 @@ def run_campaign(
     ...         noise = 1e-5 * self.rng.standard_normal(len(y))
     ...         return Experiment(excitation.u, y + noise, excitation.dt)
     >>> settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50,
-    ...                             white_noise_duration=60.0, max_iterations=1)
+    ...                             white_noise_duration=60.0, chirp_duration=60.0,
+    ...                             order_selection="fixed")
     >>> result = run_campaign(Plant(seed=0), settings, log=print)  # doctest: +ELLIPSIS
     EXPERIMENT: iteration 1: WARNING: the designed white takes the wheel across zero speed ...
     EXPERIMENT -> PROCESSING: iteration 1: ran white 60 s
-    PROCESSING -> DECIDE: iteration 1: max weighted uncertainty ... dB at ... Hz
+    PROCESSING -> DECIDE: iteration 1: max weighted uncertainty ... dB at ... Hz; checks: ...
+    DECIDE -> EXPERIMENT: stop target met but the model is not valid (not yet validated on \
+fresh data): the next experiment is its fresh data; next: log chirp over the band
+    EXPERIMENT -> PROCESSING: iteration 2: ran log_chirp 60 s
+    PROCESSING -> DECIDE: iteration 2: ... fresh pass
     DECIDE -> DONE: threshold reached
     >>> len(result.iterations), result.stop_reason, result.reached_threshold
-    (1, 'threshold', True)
+    (2, 'threshold', True)
     >>> result.model.a.round(3).tolist(), result.model.b.round(3).tolist()
     ([1.0, -0.9], [0.0, 0.05])
     """
@@ -745,8 +641,9 @@ class _Run:
     def processing(self) -> State:
         assert self.pending is not None
         excitation, measured, crosses = self.pending
+        previous = self.records[-1] if self.records else None
         record = evaluate_iteration(len(self.records) + 1, excitation,
-                                    [*self.experiments(), measured], self.settings)
+                                    [*self.experiments(), measured], self.settings, previous)
         record = replace(record, design_crosses_zero=crosses)
         if self.records:  # the previous model meets this experiment before it is fitted
             rms, fit = fresh_validation(self.records[-1].model, measured)
@@ -759,6 +656,10 @@ class _Run:
             record = replace(record, certification=certification)
             why += (f", robust stability index {certification.robust_index:.3g}"
                     f"{', certified' if certification.certified else ''}")
+        if record.structure is not None:
+            why += f"; structure {record.structure.reason}"
+        if record.validation is not None:
+            why += f"; checks: {record.validation.summary}"
         if record.warnings:
             why += "; WARNING: " + "; ".join(record.warnings)
         self.records.append(record)
@@ -770,15 +671,19 @@ class _Run:
         finish = self._finish()
         # A model with warnings (unstable, not converged) has not reached anything; a note
         # (a noise zero held on the unit circle) is shown but does not make the model wrong.
+        # A model that fails the validation gate (or has no fresh data yet) reaches nothing.
         notes = model_notes(record.model)
-        self.reached = (record.max_weighted_db <= self.settings.threshold_db
-                        and not [w for w in record.warnings if w not in notes])
+        valid = record.validation is None or record.validation.valid
+        sound = not [w for w in record.warnings if w not in notes]
+        below = record.max_weighted_db <= self.settings.threshold_db and sound
+        self.reached = below and valid
         certification = record.certification
         self.certification = certification
+        certified = certification is not None and certification.certified and sound
         if self.settings.stop == "threshold" and self.reached:
             self.stop_reason = "threshold"
             target, why = finish, "threshold reached"
-        elif certification is not None and certification.certified:
+        elif certified and valid:
             self.stop_reason = "certified"
             target, why = finish, "controller certified"
         elif record.index >= self.settings.max_iterations:
@@ -803,9 +708,26 @@ class _Run:
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in self.next_bands)
             target, why = (State.EXPERIMENT,
                            f"next: dwell chirp over {bands}, {self.next_duration:g} s")
+        if (below or certified) and not valid and target is State.EXPERIMENT:
+            why = f"{self._invalid(record)}; {why}"
         if self.on_iteration is not None:
             self.on_iteration(self.records[-1])
         return self._go(State.DECIDE, target, why)
+
+    def _invalid(self, record: IterationRecord) -> str:
+        """Why a model below the stop target does not stop the campaign, and what is done."""
+        assert record.validation is not None
+        failed = record.validation.failed
+        what = (f"failed {', '.join(failed)}" if failed
+                else "not yet validated on fresh data")
+        if self.settings.order_selection == "fixed":
+            action = "fixed structure: more data"
+        elif failed:
+            action = f"the next structure search grows from {record.structure.model.label}" \
+                if record.structure is not None else "the next selection refits"
+        else:
+            action = "the next experiment is its fresh data"
+        return f"stop target met but the model is not valid ({what}): {action}"
 
     def reduce(self) -> State:
         self.reduced = reduce(self.records[-1].model, keep_band=self.settings.band_hz)
@@ -850,8 +772,10 @@ class _Run:
             bands = uncertain_bands(record.f_hz, record.weighted_db, self.settings.threshold_db,
                                     max_bands=self.settings.max_bands,
                                     band_hz=self.settings.band_hz)
-        if not bands:  # above threshold only through rounding: excite around the worst point
+        if not bands:  # below the threshold: excite where the model is worst
             centre = record.worst_frequency_hz
+            if record.validation is not None and "etfe" in record.validation.failed:
+                centre = record.validation.check("etfe").frequency_hz
             bands = [(centre / 1.1, centre * 1.1)]
         return tuple(_playable(band, self.settings.dt) for band in bands)
 

@@ -5,8 +5,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from identification.armax import MIN_SAMPLES_PER_PARAMETER
 from identification.excitation import MIN_PERIODS, ActuatorLimits, SpeedLimits
 from identification.sizes import sample_count, size_problem
+
+_PARAMETERS_PER_ORDER = {"armax": 3, "arx": 2, "bj": 4, "oe": 2}
+"""Parameters of each structure with all its orders ``n``, per unit of ``n``."""
 
 __all__ = ["CampaignSettings", "SettingError"]
 
@@ -36,19 +40,31 @@ class CampaignSettings:
         Orders (``nb`` counts B coefficients, ``nk`` is the input delay in samples).
     structure : {"armax", "bj", "oe", "arx", "auto"}
         Model structure (:mod:`identification.structures`); ``"auto"`` (with
-        ``order_selection = "auto"``) chooses among all four.
+        ``order_selection = "auto"``) chooses among ``structures``.
+    structures : tuple of str
+        The structures ``structure = "auto"`` chooses among (``"armax"``, ``"bj"``,
+        ``"oe"``, ``"arx"``; ``"oe"``, which has no noise model, is left out with
+        ``noise_integrator``).
     nd, nf : int
         Orders of D (BJ) and F (BJ, OE; >= 1).
     noise_integrator : bool
         A fixed integrator ``1 / (1 - q^-1)`` in the noise model (ARMAX, ARX, BJ; OE has no
         noise model): for outputs that integrate their noise, like the testbed's angle.
-    order_selection : {"fixed", "auto"}
-        ``"auto"`` chooses the orders (and with ``structure = "auto"`` the structure) at every
-        refit by ``criterion`` (:func:`identification.order.select_model`), leaving out
-        unstable and non-converged fits unless nothing else is left.
+    order_selection : {"auto", "fixed"}
+        ``"auto"`` (default) chooses the orders (and with ``structure = "auto"`` the
+        structure) at every refit: with ``criterion = "bic"`` by the structure search of
+        :func:`identification.search.search_structure` (the smallest BIC among validated
+        candidates near the previous iteration's order, growing when no candidate passes the
+        checks, up to ``max_order``); with ``"validation"`` over the grid of
+        :func:`identification.order.select_model`.  ``"fixed"`` keeps ``na``, ``nb``, ``nc``
+        (``nd``, ``nf``): the paper's ARMAX(8, 8, 8).
     criterion : {"bic", "validation"}
         What ``order_selection = "auto"`` minimises: BIC on all data, or the one-step error
         on held-out data (the last third of each experiment, one-standard-error rule).
+    max_order : int
+        Largest common order ``n`` the structure search tries (``order_selection =
+        "auto"``); the starting order is ``max(na, nb, nc)`` (at most ``max_order``).  The
+        first experiment must support it: ``10`` prediction errors per parameter.
     band_hz : (float, float)
         Band of interest [Hz]; the stop test looks at this band only.
     threshold_db : float
@@ -109,8 +125,8 @@ class CampaignSettings:
     Examples
     --------
     >>> s = CampaignSettings(threshold_db=-25.0)
-    >>> s.threshold_db, s.na
-    (-25.0, 8)
+    >>> s.threshold_db, s.na, s.order_selection, s.max_order
+    (-25.0, 8, 'auto', 20)
     >>> CampaignSettings(band_hz=(1.0, 0.5))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
@@ -125,8 +141,10 @@ class CampaignSettings:
     nd: int = 8
     nf: int = 8
     noise_integrator: bool = False
-    order_selection: str = "fixed"
+    order_selection: str = "auto"
     criterion: str = "bic"
+    max_order: int = 20
+    structures: tuple[str, ...] = ("armax", "bj", "oe")
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
     stop: str = "threshold"
@@ -153,7 +171,7 @@ class CampaignSettings:
     def __post_init__(self) -> None:
         for name, low in (("na", 0), ("nb", 1), ("nc", 0), ("nk", 0), ("nd", 0), ("nf", 1),
                           ("max_iterations", 1),
-                          ("max_bands", 1), ("grid_points", 16), ("seed", 0)):
+                          ("max_order", 1), ("max_bands", 1), ("grid_points", 16), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SettingError(name, f"must be a whole number >= {low}, got {value!r}")
@@ -210,8 +228,24 @@ class CampaignSettings:
                 raise SettingError("bias_momentum", str(err)) from None
         self._check_sizes()
 
+    def _check_max_order(self) -> None:
+        """Refuse a ``max_order`` the first experiment cannot support (auto orders only)."""
+        if self.order_selection != "auto":
+            return
+        per_order = max(_PARAMETERS_PER_ORDER[s] for s in self.search_structures())
+        samples = sample_count(self.white_noise_duration, self.dt)
+        needed = MIN_SAMPLES_PER_PARAMETER * per_order * self.max_order + self.max_order + self.nk
+        if needed > samples:
+            largest = (samples - self.nk) // (MIN_SAMPLES_PER_PARAMETER * per_order + 1)
+            raise SettingError("max_order", f"must be at most {largest} for "
+                               f"{', '.join(self.search_structures())}: the first experiment "
+                               f"({samples} samples) gives {MIN_SAMPLES_PER_PARAMETER} "
+                               "prediction errors per parameter only up to that order, got "
+                               f"{self.max_order}")
+
     def _check_sizes(self) -> None:
         """Refuse durations, orders and grids whose arrays would not fit in memory."""
+        self._check_max_order()
         parameters = self.na + self.nb + self.nc
         largest = max(("na", "nb", "nc"), key=lambda name: getattr(self, name))
         # the parameter covariance and normal equations: parameters^2 doubles
@@ -263,9 +297,49 @@ class CampaignSettings:
         if self.noise_integrator and self.structure == "oe":
             raise SettingError("noise_integrator", "is not allowed with structure 'oe', which "
                                "has no noise model (use 'bj' or 'armax')")
+        self._check_structures()
         if self.criterion not in ("bic", "validation"):
             raise SettingError("criterion",
                                f"must be 'bic' or 'validation', got {self.criterion!r}")
+
+    def _check_structures(self) -> None:
+        try:
+            names = tuple(self.structures)
+        except TypeError:
+            raise SettingError("structures", f"must be a list of structure names, got "
+                               f"{self.structures!r}") from None
+        allowed = ("armax", "bj", "oe", "arx")
+        if not names or len(set(names)) != len(names) or any(n not in allowed for n in names):
+            raise SettingError("structures", f"must be a non-empty list of distinct names "
+                               f"among {', '.join(allowed)}, got {list(names)!r}")
+        if self.noise_integrator and names == ("oe",) and self.structure == "auto":
+            raise SettingError("structures", "must hold a structure with a noise model for "
+                               "noise_integrator (OE has none), got ['oe']")
+        object.__setattr__(self, "structures", names)
+
+    def search_structures(self) -> tuple[str, ...]:
+        """The structures the structure search tries: ``structures`` for ``structure =
+        "auto"``, else the one ``structure``.
+
+        Examples
+        --------
+        >>> CampaignSettings(structure="auto").search_structures()
+        ('armax', 'bj', 'oe')
+        >>> CampaignSettings().search_structures()
+        ('armax',)
+        """
+        return self.structures if self.structure == "auto" else (self.structure,)
+
+    def start_order(self) -> int:
+        """The order the structure search starts from: ``max(na, nb, nc)``, at most
+        ``max_order``.
+
+        Examples
+        --------
+        >>> CampaignSettings().start_order(), CampaignSettings(max_order=6).start_order()
+        (8, 6)
+        """
+        return min(max(self.na, self.nb, self.nc), self.max_order)
 
     def limits(self) -> ActuatorLimits | SpeedLimits:
         """The actuator limits every excitation of the campaign is shaped by.

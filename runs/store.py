@@ -5,7 +5,8 @@ Layout::
     RUN_DIR/
       study.toml              the resolved study (the folder belongs to exactly this study)
       experiments/NN.npz      u, y, dt and the excitation of iteration NN, as soon as it is measured
-      iterations/NN.json      model, uncertainty curves, statistics, residual tests of iteration NN
+      iterations/NN.json      model, uncertainty curves, statistics, residual tests, validation
+                              checks and structure search (candidates table) of iteration NN
       model.json              the final model (identification.load_model, satid export)
       summary.json            the campaign's outcome (DESIGN.md section 6 keys)
       figures/*.png, report.html
@@ -407,6 +408,10 @@ class RunFolder:
             "fresh_rms_error": jsonable(record.fresh_rms_error),
             "fresh_fit_percent": jsonable(record.fresh_fit_percent),
             "design_crosses_zero": record.design_crosses_zero,
+            "validation": (None if record.validation is None
+                           else jsonable(record.validation.to_dict())),
+            "structure": (None if record.structure is None
+                          else jsonable(record.structure.to_dict())),
         }
         self.write_json(f"iterations/{record.index:02d}.json", document)
 

@@ -116,9 +116,13 @@ class IdentificationConfig:
     nf: int = setting(_CAMPAIGN.nf, doc="BJ/OE order of F")
     noise_integrator: bool = setting(_CAMPAIGN.noise_integrator,
                                      doc="fixed integrator in the noise model")
-    order_selection: str = setting(_CAMPAIGN.order_selection, choices=("fixed", "auto"))
+    order_selection: str = setting(_CAMPAIGN.order_selection, choices=("fixed", "auto"),
+                                   doc="auto: the loop chooses the structure; fixed: na, nb, nc")
     criterion: str = setting(_CAMPAIGN.criterion, choices=("bic", "validation"),
                              doc="order selection criterion")
+    max_order: int = setting(_CAMPAIGN.max_order, doc="largest order the structure search tries")
+    structures: tuple[str, ...] = setting(_CAMPAIGN.structures,
+                                          doc="structures that structure = 'auto' chooses among")
     band_hz: tuple[float, ...] = setting(_CAMPAIGN.band_hz, length=2, doc="band of interest [Hz]")
     threshold_db: float = setting(_CAMPAIGN.threshold_db, doc="stop threshold [dB]")
     stop: str = setting(_CAMPAIGN.stop, choices=("threshold", "certified"),

@@ -115,7 +115,9 @@ def test_excitation_that_takes_the_wheel_across_zero_is_flagged_before_it_runs()
 
 
 def test_threshold_stops_the_campaign_early():
-    """A loose threshold is met after the first experiment, so no second one is run.
+    """A loose threshold is met after the first experiment, but a model that has not met
+    fresh data is not valid yet: the campaign stops after the second, the first with fresh
+    data.
 
     Its model holds a root of C on the unit circle (white noise on the integrating plant:
     C = A, with A's root at z = 1): the note is among the warnings but does not block.
@@ -123,10 +125,12 @@ def test_threshold_stops_the_campaign_early():
     plant = LinearPlant(seed=2)
     result = run_campaign(plant, _settings(threshold_db=-3.0))
     assert result.reached_threshold
-    assert plant.calls == len(result.iterations) == 1
-    assert result.iterations[0].max_weighted_db <= -3.0
-    notes = model_notes(result.iterations[0].model)
-    assert notes and set(notes) <= set(result.iterations[0].warnings)
+    assert plant.calls == len(result.iterations) == 2
+    first, last = result.iterations
+    assert first.max_weighted_db <= -3.0 and first.validation.check("fresh").passed is None
+    assert last.validation.valid
+    notes = model_notes(last.model)
+    assert notes and set(notes) <= set(last.warnings)
 
 
 def test_dwell_experiments_target_the_worst_band():

@@ -25,8 +25,8 @@ def _data(seed: int = 0, n: int = 3000) -> Experiment:
     ({"structure": "oe", "noise_integrator": True},
      "noise_integrator is not allowed with structure 'oe', which has no noise model"),
     ({"criterion": "aic"}, "criterion must be 'bic' or 'validation'"),
-    ({"structure": "auto"}, "structure 'auto' chooses among structures and needs "
-                            "order_selection = 'auto'"),
+    ({"structure": "auto", "order_selection": "fixed"},
+     "structure 'auto' chooses among structures and needs order_selection = 'auto'"),
     ({"nf": 0}, "nf must be a whole number >= 1"),
 ])
 def test_bad_structure_settings_name_the_field(changes, message):
@@ -76,13 +76,13 @@ class _Plant:
 def test_a_model_with_warnings_never_reaches_the_threshold(monkeypatch):
     settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50,
                                 white_noise_duration=60.0, chirp_duration=60.0,
-                                experiment_duration=30.0, max_iterations=2)
-    clean = run_campaign(_Plant(), settings)
-    assert clean.reached_threshold and len(clean.iterations) == 1
+                                experiment_duration=30.0, max_iterations=3)
+    clean = run_campaign(_Plant(), settings)  # stops at the first iteration with fresh data
+    assert clean.reached_threshold and len(clean.iterations) == 2
     monkeypatch.setattr(loop_module, "model_warnings", lambda model: ["model is unstable"])
     lines = []
     flagged = run_campaign(_Plant(), settings, log=lines.append)
-    assert not flagged.reached_threshold and len(flagged.iterations) == 2
+    assert not flagged.reached_threshold and len(flagged.iterations) == 3
     assert flagged.stop_reason == "iteration limit"
     assert flagged.iterations[-1].warnings == ("model is unstable",)
     assert any("WARNING: model is unstable" in line for line in lines)
