@@ -17,14 +17,16 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     data is compared with the *same estimator* applied to the model's noise-free simulation,
     i.e. the ETFE ``D`` of the simulation error ``w = y - G u`` (the estimator is linear in
     ``y``, and its leakage at sharp resonances cancels).  For a correct model ``w`` is noise
-    independent of ``u``, so ``D`` is zero-mean with total variance
-    ``(1 - gamma_uw^2) P_ww / (P_uu n_eff)`` (Bendat & Piersol's H1 error for ``u -> w``); the
-    model's own ``sigma_G^2`` is added.  Only bins inside the band where the data's coherence
-    ``gamma_uy^2 >= COHERENCE_MIN`` (0.9) are judged.  With ``|D|^2 / sigma^2 ~ Exp(1)``
-    (circular complex Gaussian) the bound is ``k`` sigma with ``exp(-k^2) = 1 - (1 -
-    alpha)^(1/m)`` over the ``m`` judged bins (about 3.0 sigma for 100 bins at alpha = 0.01):
-    family-wise ``alpha``, less because neighbouring bins are correlated.  A structure too
-    small to hold a mode leaves a bias there that this check sees.
+    independent of ``u``, so ``D`` is zero-mean, and with ``n`` (``n_eff``) averages and
+    ``s^2 = (1 - gamma_uw^2) P_ww / (P_uu (n - 1))`` the ratio ``|D|^2 / s^2`` is
+    ``F(2, 2 n - 2)`` (Bendat & Piersol, Random Data, eq. 9.90: the H1 confidence region for
+    ``u -> w``); the model's own ``sigma_G^2`` is added to ``s^2``.  Only bins inside the
+    band where the data's coherence ``gamma_uy^2 >= COHERENCE_MIN`` (0.9) are judged.  The
+    bound is ``k`` sigma, ``k^2`` the ``F(2, 2 n - 2)`` quantile at the Šidák level ``1 - (1
+    - alpha)^(1/m)`` over the ``m`` judged bins (``k`` about 3.2 for 50 bins and 25
+    averages at alpha = 0.01): family-wise ``alpha`` (less, as neighbouring bins are
+    correlated).  A structure too small to hold a mode leaves a bias there that this check
+    sees.
 ``fresh``
     Fresh-data validation: the previous iteration's model (fitted without this iteration's
     experiment) predicts it one step ahead.  ``r = mean(e^2) / lambda`` (lambda the model's
@@ -233,11 +235,13 @@ def etfe_check(
     _, sigma_g = model.frequency_response_uncertainty(f[judged])
     if increments:
         sigma_g = sigma_g * np.abs(1.0 - np.exp(-2j * np.pi * f[judged] * model.dt))
-    noise = ((1.0 - miss.coherence[judged]) * miss.output_spectrum[judged]
-             / (miss.input_spectrum[judged] * miss.n_effective))
-    z = np.abs(miss.response[judged]) / np.sqrt(noise + sigma_g**2)
+    averages = miss.n_effective
+    spread = ((1.0 - miss.coherence[judged]) * miss.output_spectrum[judged]
+              / (miss.input_spectrum[judged] * max(averages - 1.0, 1.0)))
+    z = np.abs(miss.response[judged]) / np.sqrt(spread + sigma_g**2)
     m = int(judged.sum())
-    k = math.sqrt(-math.log(-math.expm1(math.log1p(-alpha) / m)))
+    level = -math.expm1(math.log1p(-alpha) / m)  # Sidak: each of m bins at this level
+    k = math.sqrt(float(stats.f.isf(level, 2, max(2.0 * averages - 2.0, 1.0))))
     worst = int(np.argmax(z))
     where = float(f[judged][worst])
     return Check("etfe", bool(z[worst] <= k), float(z[worst]), k, where,

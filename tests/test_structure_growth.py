@@ -1,0 +1,145 @@
+"""The structure the loop chooses: it grows for two wing modes, stays small for one, and a
+merged-mode model never stops the campaign."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from identification import CampaignSettings, Excitation, Experiment, SettingError, run_campaign
+from runs.campaign import run_study
+from runs.study import StudyConfig
+from tomlconfig.errors import ConfigError
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+DT = 0.05
+
+
+def _in_band_errors(summary: dict) -> list[float]:
+    """Relative error [%] of the identified mode nearest each in-band truth mode."""
+    low, high = 0.05, 5.0
+    errors = []
+    for truth in summary["truth_modes"]:
+        if low <= truth["frequency_hz"] <= high:
+            same = [m["frequency_hz"] for m in summary["modes"] if m["kind"] == truth["kind"]]
+            nearest = min(same, key=lambda f: abs(f - truth["frequency_hz"]))
+            errors.append(100.0 * abs(nearest / truth["frequency_hz"] - 1.0))
+    return errors
+
+
+def test_a_two_wing_spacecraft_grows_its_structure_and_ends_accept(tmp_path):
+    study = StudyConfig.from_toml(STUDIES / "two_wings.toml")
+    result, summary = run_study(study, tmp_path / "auto", report=False)
+    assert result.reached_threshold and result.stop_reason == "threshold"
+    orders = [record.structure.model.order for record in result.iterations]
+    assert orders[0] == 8 and orders[-1] > 8  # started from the paper's order and grew
+    assert any("grew" in record.structure.reason for record in result.iterations)
+    assert result.iterations[-1].validation.valid
+    errors = _in_band_errors(summary)
+    assert len(errors) == 4 and max(errors) < 0.1  # both wing modes, poles and zeros
+    stored = json.loads((tmp_path / "auto" / "iterations" / "02.json").read_text())
+    assert stored["structure"]["order"] == orders[1]
+    assert {row["order"] for row in stored["structure"]["candidates"]} >= {orders[0], orders[1]}
+    assert [c["name"] for c in stored["validation"]["checks"]] == [
+        "whiteness", "independence", "etfe", "fresh"]
+
+
+def test_a_merged_mode_model_is_never_reached(tmp_path):
+    """ARMAX(8) on close wing modes: the threshold is met at iteration 2 on a model that
+    merged the two modes, and the residuals say so: the gate does not let it stop."""
+    study = (StudyConfig.from_toml(STUDIES / "close_wings.toml")
+             .with_value("identification.order_selection", "fixed")
+             .with_value("identification.max_iterations", 3))
+    result, summary = run_study(study, tmp_path / "fixed", report=False)
+    assert not result.reached_threshold and result.stop_reason == "iteration limit"
+    second = result.iterations[1]
+    assert second.max_weighted_db <= study.identification.threshold_db  # the old stop
+    assert "whiteness" in second.validation.failed
+    assert not any(record.validation.valid for record in result.iterations)
+    assert max(_in_band_errors(summary)) > 1.0  # the model really is wrong
+
+
+class _OneMode:
+    """A single resonance (0.5 Hz, damping 0.05) with white output noise."""
+
+    def __init__(self, seed: int):
+        self.seed = seed
+
+    def run(self, excitation: Excitation) -> Experiment:
+        pole = np.exp((-0.05 + 1j * np.sqrt(1 - 0.05**2)) * 2 * np.pi * 0.5 * DT)
+        a = np.real(np.poly([pole, np.conj(pole)]))
+        rng = np.random.default_rng([self.seed, excitation.metadata["iteration"]])
+        y = signal.lfilter([0.0, 1.0, 0.5], a, excitation.u) * 10.0
+        return Experiment(excitation.u, y + 1e-4 * rng.standard_normal(len(y)), DT)
+
+
+def _one_mode_settings(**changes) -> CampaignSettings:
+    return CampaignSettings(band_hz=(0.1, 2.0), grid_points=100, white_noise_duration=60.0,
+                            chirp_duration=60.0, experiment_duration=60.0, max_iterations=4,
+                            dt=DT, **changes)
+
+
+def _in_band_poles(model) -> list[float]:
+    return [m.frequency_hz for m in model.modes() if m.kind == "pole" and m.frequency_hz <= 2.0]
+
+
+def test_a_single_mode_plant_keeps_a_small_structure():
+    """From the paper's order 8 the ARMAX search shrinks in the first iteration to 4 (white
+    output noise needs C close to A, which ARMAX(2)'s search does not reach) and keeps it."""
+    result = run_campaign(_OneMode(seed=1), _one_mode_settings())
+    assert result.reached_threshold
+    first = result.iterations[0].structure
+    assert first.start == ("armax", 8) and "shrank" in first.reason
+    assert all(record.structure.model.order <= 4 for record in result.iterations)
+    poles = _in_band_poles(result.model)
+    assert len(poles) == 1 and abs(poles[0] / 0.5 - 1.0) < 0.01
+
+
+def test_the_search_chooses_the_structure_whose_noise_model_is_right():
+    """White output noise is the OE structure's own: among ARMAX, BJ and OE the search
+    ends at OE(2), the plant's true order."""
+    settings = _one_mode_settings(structure="auto", na=2, nb=2, nc=2)
+    result = run_campaign(_OneMode(seed=3), settings)
+    assert result.reached_threshold
+    chosen = result.iterations[-1].structure.model
+    assert (chosen.structure, chosen.order) == ("oe", 2)
+    assert {c.structure for c in result.iterations[-1].structure.candidates} == {
+        "armax", "bj", "oe"}
+    poles = _in_band_poles(result.model)
+    assert len(poles) == 1 and abs(poles[0] / 0.5 - 1.0) < 0.01
+
+
+class _Refuses:
+    def run(self, excitation: Excitation) -> Experiment:
+        raise AssertionError("a replay must not run an experiment")
+
+
+def test_a_replay_rebuilds_the_structure_search_bit_for_bit():
+    first = run_campaign(_OneMode(seed=1), _one_mode_settings())
+    again = run_campaign(_Refuses(), _one_mode_settings(), recorded=first.experiments)
+    for one, two in zip(first.iterations, again.iterations, strict=True):
+        assert one.structure.to_dict() == two.structure.to_dict()
+        assert one.validation.to_dict() == two.validation.to_dict()
+        assert np.array_equal(one.model.parameters, two.model.parameters)
+
+
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"max_order": 80}, "max_order"),
+    ({"max_order": 40, "white_noise_duration": 60.0}, "max_order"),
+    ({"structure": "auto", "structures": ("armax", "ssest")}, "structures"),
+    ({"structure": "auto", "structures": ()}, "structures"),
+    ({"structure": "auto", "structures": ("oe",), "noise_integrator": True}, "structures"),
+])
+def test_orders_or_structures_the_data_cannot_support_are_refused(changes, field):
+    with pytest.raises(SettingError) as caught:
+        CampaignSettings(**changes)
+    assert caught.value.field == field
+
+
+def test_the_study_names_the_identification_field():
+    with pytest.raises(ConfigError, match=r"^identification\.max_order must be at most 77 "):
+        StudyConfig.from_toml_text("[identification]\nmax_order = 78\n")
