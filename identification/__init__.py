@@ -8,10 +8,13 @@ Plain arrays in, small result objects out:
   :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
-  :func:`load_model` reads any saved one;
+  :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
+  parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
   the validation gate :func:`validate` (:class:`Validation`) and the structure search
   :func:`search_structure` (:class:`StructureChoice`);
+  :func:`classify_modes` puts every identified mode in one class (physical, out of band,
+  cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
@@ -35,6 +38,7 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
+from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
 from identification.input_design import (
     ExperimentDesign,
     design_experiment,
@@ -51,6 +55,7 @@ from identification.model import (
     RealPole,
     load_model,
 )
+from identification.modes import ClassifiedMode, classify_modes, mode_warnings, physical_modes
 from identification.order import OrderSelection, select_order
 from identification.output_error import fit_bj, fit_oe
 from identification.records import CampaignResult, IterationRecord
@@ -74,11 +79,13 @@ __all__ = [
     "Certification",
     "Certifier",
     "Check",
+    "ClassifiedMode",
     "EtfeResult",
     "Excitation",
     "Experiment",
     "ExperimentDesign",
     "Experimenter",
+    "GreyboxModel",
     "IterationRecord",
     "ModeEstimate",
     "OeModel",
@@ -87,6 +94,7 @@ __all__ = [
     "RealPole",
     "ReducedModel",
     "ResidualTests",
+    "SampledSensor",
     "SettingError",
     "SpeedLimits",
     "State",
@@ -95,6 +103,7 @@ __all__ = [
     "amplitude_limit",
     "as_experiments",
     "band_weighting",
+    "classify_modes",
     "design_excitation",
     "design_experiment",
     "dwell_chirp",
@@ -103,9 +112,12 @@ __all__ = [
     "fit_armax",
     "fit_arx",
     "fit_bj",
+    "fit_greybox",
     "fit_oe",
     "load_model",
     "log_chirp",
+    "mode_warnings",
+    "physical_modes",
     "read_csv",
     "read_npz",
     "reduce",

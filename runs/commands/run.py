@@ -6,15 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from runs.campaign import nominal_response, run_study
 from runs.console import mode_table, truth_table, verdict_lines
-from runs.experimenters.hardware import FileExperimenter, SensorLimits
 from runs.progress import CampaignProgress
-from runs.study import StudyConfig
 
-__all__ = ["HELP", "add_arguments", "execute", "format_summary"]
-
-HELP = "run the automated identification campaign of a study (default: the built-in 12U study)"
+__all__ = ["add_arguments", "execute", "format_summary", "wall_time_line"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,9 +60,16 @@ def execute(args: argparse.Namespace) -> int:
     ...
     tomlconfig.errors.ConfigError: identification.threshold_db must be a finite number < 0, got 5.0
     """
+    from runs.campaign import nominal_response, run_study  # the heavy imports: not for --help
+    from runs.experimenters.hardware import FileExperimenter, SensorLimits
+    from runs.plausibility import plausibility_warnings
+    from runs.study import StudyConfig
+
     study = StudyConfig.from_toml(args.study) if args.study else StudyConfig()
     if args.seed is not None:
         study = study.with_value("run.seed", args.seed)
+    for warning in plausibility_warnings(study):
+        print(f"satid: warning: {warning}", file=sys.stderr)
     settings = study.campaign_settings()
     progress = CampaignProgress(settings.max_iterations)
     experimenter = None
@@ -91,6 +93,28 @@ def execute(args: argparse.Namespace) -> int:
     return 0
 
 
+def wall_time_line(summary: dict) -> str:
+    """The console's wall-time line: the campaign's compute time, a resume's, the process's.
+
+    See :func:`runs.campaign.timing` for what each of ``summary.json``'s keys measures.
+
+    Examples
+    --------
+    >>> wall_time_line({"wall_seconds": 12.34, "resume_wall_seconds": 0.21,
+    ...                 "process_seconds": 3.5})  # doctest: +NORMALIZE_WHITESPACE
+    'wall time                 12.3 s computing the campaign (first run); this resume 0.2 s;
+     whole process 3.5 s (with start-up and report)'
+    """
+    resumed = summary.get("resume_wall_seconds")
+    process = summary.get("process_seconds")
+    text = f"wall time                 {summary['wall_seconds']:.1f} s computing the campaign"
+    if resumed is not None:
+        text += f" (first run); this resume {resumed:.1f} s"
+    if process is not None:
+        return text + f"; whole process {process:.1f} s (with start-up and report)"
+    return text + " (without start-up and report)"
+
+
 def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     """The final table of ``satid run``: outcome, the checks' verdicts, then identified modes.
 
@@ -111,7 +135,7 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     residual tests            PASS  (whiteness p = 0.42, autocorrelation PASS, independence PASS)
     simulation fit            98.5 %  (all data)
     verdict                   ACCEPT: threshold reached, residual tests pass, fit 98.5 %
-    wall time                 12.3 s
+    wall time                 12.3 s computing the campaign (without start-up and report)
     <BLANKLINE>
     mode    ident. Hz     ± sd  ident. ζ     ± sd
     pole       1.4376   0.0012    0.0050   0.0003
@@ -128,11 +152,49 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
         f"{summary['worst_frequency_hz']:.3g} Hz  (threshold {summary['threshold_db']:g} dB, "
         f"reached: {reached})",
         *verdict_lines(summary),
-        f"wall time                 {summary['wall_seconds']:.1f} s",
+        wall_time_line(summary),
         "",
     ]
-    lines.extend(truth_table(summary["mode_errors"]) if summary["mode_errors"]
+    lines.extend(truth_table(summary["mode_errors"], summary["modes"]) if summary["mode_errors"]
                  else mode_table(summary["modes"]))
+    lines.extend(axes_lines(summary))
     tail = f"  (report: {out / 'report.html'})" if report else ""
     lines.append(f"\nrun folder: {out}{tail}")
     return "\n".join(lines)
+
+
+def axes_lines(summary: dict) -> list[str]:
+    """Per-axis outcome of a run of several axes, and its inertia rows (nothing for one axis).
+
+    Examples
+    --------
+    >>> axis = {"iterations": 1, "experiment_seconds": 60.0, "max_weighted_uncertainty_db": -27.9,
+    ...         "reached_threshold": True}
+    >>> summary = {"axes": {"x": {**axis, "iterations": 2}, "y": axis},
+    ...            "physical": [{"name": "inertia_yy", "value": 0.2981, "sd": 0.0003,
+    ...                          "unit": "kg m^2", "truth": 0.2980}]}
+    >>> print("\\n".join(axes_lines(summary)))
+    <BLANKLINE>
+    axis  iterations  experiment s  max weighted dB  reached
+    x              2            60            -27.9  yes
+    y              1            60            -27.9  yes
+    <BLANKLINE>
+    physical           value        ± sd        truth  unit
+    inertia_yy        0.2981      0.0003       0.2980  kg m^2
+    """
+    axes = summary.get("axes")
+    if not axes:
+        return []
+    lines = ["", "axis  iterations  experiment s  max weighted dB  reached"]
+    for name, axis in axes.items():
+        lines.append(f"{name:<4}  {axis['iterations']:>10}  {axis['experiment_seconds']:>12.0f}  "
+                     f"{axis['max_weighted_uncertainty_db']:>15.1f}  "
+                     f"{'yes' if axis['reached_threshold'] else 'no'}")
+    rows = [row for row in summary.get("physical", []) if row["name"].startswith("inertia_")]
+    if rows:
+        lines += ["", "physical           value        ± sd        truth  unit"]
+        for row in rows:
+            truth = "" if row["truth"] is None else f"{row['truth']:.4f}"
+            lines.append(f"{row['name']:<12}  {row['value']:>10.4f}  {row['sd']:>10.4f}  "
+                         f"{truth:>11}  {row['unit']}")
+    return lines
