@@ -38,5 +38,7 @@ def test_seeded_sub_population_has_no_false_accept(tmp_path: Path):
         (tmp_path / "points" / row["id"] / "summary.json").read_text())) for row in rows}
     # the spacecraft are two-mode spacecraft: there is something to get wrong
     assert sum(s.identifiable for s in scores.values()) >= 2 * N
-    false = {point: s for point, s in scores.items() if s.false_accept}
+    false = {point: ("ACCEPT" if s.accept else "reached",
+                     [(m.kind, round(m.truth_hz, 4), m.error_percent) for m in s.off],
+                     s.spurious) for point, s in scores.items() if s.false_accept}
     assert not false, false
