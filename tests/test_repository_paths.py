@@ -14,8 +14,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SCANNED = ("tests", "benchmarks")
-OUTSIDE = re.compile(r"^(/|~/|[A-Za-z]:[\\/]|(\.\.[\\/])+)[\w.-]+([\\/][\w.-]+)*[\\/]?$|^\.\.$")
-"""A literal that is a whole path, absolute or starting with ``..`` (prose is not a path)."""
+OUTSIDE = re.compile(r"\A(/|~/|[A-Za-z]:[\\/]|(\.\.[\\/])+)[\w.-]+([\\/][\w.-]+)*[\\/]?\Z|\A\.\.\Z")
+"""A literal that is a whole path, absolute or starting with ``..``: prose is not a path, nor
+is a line of file content (it ends in a newline)."""
 
 
 def outside_paths(source: str) -> list[str]:
@@ -27,7 +28,7 @@ def outside_paths(source: str) -> list[str]:
     ['/work/shared/x.csv']
     >>> outside_paths("C = '../../elsewhere/x.csv'; D = 'a/b'; E = '/'; F = 'see ../x and /y/z'")
     ['../../elsewhere/x.csv']
-    >>> outside_paths("G = Path('..') / 'x'; H = 'C:/data/x.csv'; I = '~/x.csv'")
+    >>> outside_paths("G = Path('..') / 'x'; H = 'C:/data/x.csv'; I = '~/x.csv'; J = '../..\\\\n'")
     ['C:/data/x.csv', '~/x.csv', '..']
     """
     return [node.value for node in ast.walk(ast.parse(source))
