@@ -456,7 +456,7 @@ def evaluate_iteration(
     fresh = _fresh_model(previous, model, experiments)
     if choice is not None:
         validation = Validation((*choice.model.validation.checks,
-                                 fresh_check(fresh, experiments[-1])))
+                                 fresh_check(fresh, model, experiments[-1])))
     else:
         validation = validate(model, experiments, residuals, settings.band_hz, fresh)
     return IterationRecord(

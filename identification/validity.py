@@ -29,11 +29,19 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     sees.
 ``fresh``
     Fresh-data validation: the previous iteration's model (fitted without this iteration's
-    experiment) predicts it one step ahead.  ``r = mean(e^2) / lambda`` (lambda the model's
-    noise variance) against ``F(1 - alpha; N_fresh, N_est - d) (1 + d / N_est)``, Akaike's
-    parameter-error inflation of a ``d``-parameter model fitted to ``N_est`` samples:
-    ``alpha`` when the fresh input has the estimation data's spectrum.  Not available in
-    iteration 1 (no fresh data), and a campaign cannot stop without it.
+    experiment) predicts it one step ahead, within its predicted error.  The statistic is
+    ``r = (mean e_prev^2 - mean e_now^2) / lambda``: how much more the previous model's
+    one-step errors on the new record weigh than those of the same structure refitted with
+    it (``lambda`` the refit's noise variance).  Measuring against the refit cancels the
+    record's own noise level (a record noisier than the earlier ones, as a chirp is through
+    the gyro's quantiser, would fail any test against the old ``lambda``).  For a correct
+    structure ``e_prev - e_now = psi^T (theta_now - theta_prev)``, so ``r`` is about ``(s /
+    d) chi2(d)`` with ``s = mean_t psi_t^T P psi_t / lambda`` the error increase the
+    previous model's covariance ``P`` predicts on *this* input (``psi`` the gradient of the
+    prediction errors, ``d`` parameters).  Bound: ``s chi2(1 - alpha; d) / d`` plus the
+    ``1 - alpha`` quantile of the cross term ``2 mean(e_now delta)``: false-alarm rate about
+    ``alpha``.  A biased structure makes ``r`` exceed what ``P`` predicts.  Not available
+    in iteration 1 (no fresh data), and a campaign cannot stop without it.
 
 Criteria that suit the output: a model with a noise integrator (an integrated angle) is
 judged on increments: the ETFE check differences ``y`` and the simulation before comparing,
@@ -41,7 +49,7 @@ and the residual and fresh checks use the one-step prediction errors, which the 
 already differences.  No check uses a simulation fit, which drifts for such outputs.
 
 With all four at ``alpha = 0.01`` a correct model fails the gate with probability at most
-about 5 % per iteration; that costs one more experiment, never a wrong stop.
+about 6 % per iteration; that costs one more experiment, never a wrong stop.
 """
 
 from __future__ import annotations
@@ -56,6 +64,7 @@ from scipy import signal, stats
 from identification.data import Experiment
 from identification.etfe import etfe
 from identification.model import PolynomialModel
+from identification.polynomials import Polynomials
 from identification.residuals import ResidualTests
 
 __all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "Check", "Validation", "etfe_check",
@@ -249,41 +258,72 @@ def etfe_check(
                         f"(<= {k:.2f} over {m} bins with coherence >= {coherence_min:g})")
 
 
-def fresh_check(previous: PolynomialModel | None, experiment: Experiment,
-                alpha: float = ALPHA) -> Check:
+def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
+                experiment: Experiment, alpha: float = ALPHA) -> Check:
     """Does ``previous`` predict ``experiment`` (which it was not fitted to) within its error?
+
+    ``current`` is the same structure fitted to all data, ``experiment`` included; its
+    one-step error on ``experiment`` is the noise the previous model is measured against
+    (so a record noisier than the earlier ones is not held against the model).
 
     Examples
     --------
+    A model 1 % off in its pole, with a parameter covariance far too small to explain it:
+
     >>> from dataclasses import replace
-    >>> from identification.model import ArmaxModel
+    >>> from identification.armax import fit_armax
     >>> rng = np.random.default_rng(2)
     >>> u, e = rng.standard_normal(4000), 0.01 * rng.standard_normal(4000)
     >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + signal.lfilter([1.0], [1.0, -0.9], e)
     >>> fresh = Experiment(u, y, 0.1)
-    >>> def model(pole):  # fitted to 4000 samples with noise variance 1e-4
-    ...     return replace(ArmaxModel.from_polynomials([1.0, -pole], [0.0, 0.5], [1.0], dt=0.1,
-    ...                                                noise_variance=1e-4), n_samples=4000)
-    >>> fresh_check(model(0.9), fresh).passed, fresh_check(model(0.89), fresh).passed
+    >>> current = fit_armax(fresh, 1, 1, 0)
+    >>> wrong = replace(current, a=np.array([1.0, -0.891]))
+    >>> fresh_check(current, current, fresh).passed, fresh_check(wrong, current, fresh).passed
     (True, False)
-    >>> fresh_check(None, fresh).status
+    >>> fresh_check(None, current, fresh).status
     'n/a'
     """
     if previous is None:
         return Check("fresh", None, math.nan, math.nan, detail="no fresh data (iteration 1)")
     p = previous.polynomials
+    theta = p.vector()
     with np.errstate(over="ignore", invalid="ignore"):
-        plant_error = (signal.lfilter(p.a, [1.0], experiment.y)
-                       - signal.lfilter(p.b, p.f, experiment.u))
-        error = signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
-        ratio = float(np.mean(error**2)) / previous.noise_variance
-    d = previous.parameters.size
-    n_est = max(previous.n_samples - d, 1)
-    bound = float(stats.f.ppf(1.0 - alpha, error.size, n_est)) * (1.0 + d / previous.n_samples)
-    ratio = ratio if math.isfinite(ratio) else math.inf
-    return Check("fresh", bool(ratio <= bound), ratio, bound,
-                 detail=f"fresh one-step mean-square error / noise variance = {ratio:.3g} "
-                        f"(<= {bound:.3g})")
+        error = _fresh_errors(p, experiment)
+        floor = _fresh_errors(current.polynomials, experiment)
+        excess = (float(np.mean(error**2)) - float(np.mean(floor**2))) / current.noise_variance
+        spread = _parameter_spread(p, theta, previous.parameter_covariance, experiment, error)
+    d = max(theta.size, 1)
+    expected = spread / current.noise_variance if math.isfinite(spread) else 0.0
+    scaled = expected * float(stats.chi2.ppf(1.0 - alpha, d)) / d
+    z = float(stats.norm.ppf(1.0 - alpha))
+    bound = scaled + 2.0 * z * math.sqrt(scaled / error.size)
+    excess = excess if math.isfinite(excess) else math.inf
+    return Check("fresh", bool(excess <= bound), excess, bound,
+                 detail=f"fresh one-step mean-square error above the refitted model's, / noise "
+                        f"variance = {excess:.3g} (<= {bound:.3g}; predicted from the "
+                        f"parameter error {expected:.3g})")
+
+
+def _fresh_errors(p: Polynomials, experiment: Experiment) -> np.ndarray:
+    """One-step prediction errors ``D (1 - q^-1)^i / C (A y - B / F u)`` from rest."""
+    plant_error = signal.lfilter(p.a, [1.0], experiment.y) - signal.lfilter(p.b, p.f,
+                                                                            experiment.u)
+    return signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
+
+
+def _parameter_spread(p: Polynomials, theta: np.ndarray, covariance: np.ndarray,
+                      experiment: Experiment, error: np.ndarray) -> float:
+    """``mean_t psi_t^T P psi_t``: the one-step error's mean-square increase on this record
+    from the parameter error (``psi`` the errors' gradient, by forward differences)."""
+    if theta.size == 0 or not np.any(covariance):
+        return 0.0
+    steps = 1e-7 * np.maximum(np.abs(theta), 1e-3)
+    gradient = np.empty((theta.size, error.size))
+    for index, step in enumerate(steps):
+        moved = theta.copy()
+        moved[index] += step
+        gradient[index] = (_fresh_errors(p.with_vector(moved), experiment) - error) / step
+    return float(np.einsum("it,ij,jt->", gradient, covariance, gradient) / error.size)
 
 
 def validate(
@@ -316,7 +356,7 @@ def validate(
     whiteness, independence = residual_checks(residuals)
     return Validation((whiteness, independence,
                        etfe_check(model, experiments, band_hz, alpha),
-                       fresh_check(previous, experiments[-1], alpha)))
+                       fresh_check(previous, model, experiments[-1], alpha)))
 
 
 def _difference(x: np.ndarray) -> np.ndarray:

@@ -46,21 +46,25 @@ def test_the_etfe_check_finds_a_resonance_one_percent_off():
 
 
 def test_the_fresh_check_rarely_rejects_a_fitted_correct_structure():
-    """ARX(2, 2) fitted to 2000 samples predicts 2000 fresh ones: the F bound with Akaike's
-    inflation holds the parameter error, so the rejection rate stays at most alpha."""
+    """ARX(2, 2) fitted to 2000 samples predicts 2000 fresh ones no worse than its
+    covariance predicts, against the refit on all 4000: rejections at most alpha."""
     rng = np.random.default_rng(13)
     failures = 0
     for _ in range(RUNS):
-        model = fit_armax(_record(rng, 2000), 2, 2, 0)
-        failures += not fresh_check(model, _record(rng, 2000)).passed
+        old, new = _record(rng, 2000), _record(rng, 2000)
+        previous, current = fit_armax(old, 2, 2, 0), fit_armax([old, new], 2, 2, 0)
+        failures += not fresh_check(previous, current, new).passed
     assert failures <= ALLOWED
 
 
-def test_the_fresh_check_finds_a_wrong_pole():
+def test_the_fresh_check_finds_a_wrong_resonance():
+    """The previous model's resonance 1 % off, its covariance that of a 2000-sample fit:
+    the fresh record's errors exceed what that covariance predicts."""
     rng = np.random.default_rng(14)
-    wrong = replace(ArmaxModel.from_polynomials([1.0, -1.8 * np.cos(0.31), 0.81], B, [1.0],
-                                                dt=DT, noise_variance=1e-4), n_samples=2000)
-    assert not fresh_check(wrong, _record(rng, 2000)).passed
+    old, new = _record(rng, 2000), _record(rng, 2000)
+    fitted = fit_armax(old, 2, 2, 0)
+    wrong = replace(fitted, a=np.array([1.0, -1.8 * np.cos(0.303), 0.81]))
+    assert not fresh_check(wrong, fit_armax([old, new], 2, 2, 0), new).passed
 
 
 def test_an_integrated_output_is_judged_on_increments():
