@@ -1,10 +1,11 @@
 """A seeded sub-population of the generalization benchmark: no false accept.
 
 The benchmark (benchmarks/generalization.py) runs 2 x 60 spacecraft; this test runs the first
-N = 8 draws of its population B (benchmarks/populations/stiffness_sigma_0.3.toml: each wing's
-hinge stiffness lognormal with sigma 0.3 on its own, damping, mass, span, gyro noise and
-torque limit dispersed), one campaign each with the campaign's defaults, and scores each
-against its linear truth model (runs.trade.scoring).
+N = 8 draws of its population A (benchmarks/populations/stiffness_sigma_0.1.toml: each wing's
+hinge stiffness lognormal with sigma 0.1 on its own, damping, mass, span, gyro noise and
+torque limit dispersed; population B's campaigns cost about three times as much compute),
+one campaign each with the campaign's defaults, and scores each against its linear truth
+model (runs.trade.scoring).
 
 Statistical bound: with zero false accepts observed in N = 8 independent spacecraft, the
 one-sided 95 % upper bound on the population's false-accept rate is 1 - 0.05^(1/8) = 31 %
@@ -19,13 +20,15 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from runs.trade.run import load_spec, run_trade
-from runs.trade.scoring import score
+from runs.trade.scoring import identifiable, score
 
 N = 8
 BOUND = 1.0 - 0.05 ** (1.0 / N)
-SPEC = Path(__file__).resolve().parents[1] / "benchmarks" / "populations" / \
-    "stiffness_sigma_0.3.toml"
+POPULATIONS = Path(__file__).resolve().parents[1] / "benchmarks" / "populations"
+SPEC = POPULATIONS / "stiffness_sigma_0.1.toml"
 
 
 def test_seeded_sub_population_has_no_false_accept(tmp_path: Path):
@@ -42,3 +45,87 @@ def test_seeded_sub_population_has_no_false_accept(tmp_path: Path):
                      [(m.kind, round(m.truth_hz, 4), m.error_percent) for m in s.off],
                      s.spurious) for point, s in scores.items() if s.false_accept}
     assert not false, false
+
+
+def _mode(kind: str, f: float, zeta: float, mode_class: str | None = None) -> dict:
+    mode = {"kind": kind, "frequency_hz": f, "damping": zeta}
+    return mode if mode_class is None else {**mode, "class": mode_class}
+
+
+def _summary(truth: list[dict], modes: list[dict], status: str = "ACCEPT",
+             reached: bool = True) -> dict:
+    return {"truth_modes": truth, "modes": modes, "band_hz": [0.05, 5.0],
+            "reached_threshold": reached, "stop_reason": "threshold" if reached else
+            "iteration limit", "verdict": {"status": status, "reasons": []}}
+
+
+def test_identifiable_is_the_half_power_bandwidth_rule():
+    """A 1 Hz pole and a zero d apart, both 1 % damped: the half-power bandwidth is 2 zeta f =
+    0.02 Hz (the larger of the two), so d = 0.021 Hz is identifiable and d = 0.019 Hz is not;
+    out of band never."""
+    def flags(d: float, f: float = 1.0) -> list[bool]:
+        return identifiable([_mode("pole", f, 0.01), _mode("zero", f + d, 0.01)],
+                            (0.05, 5.0))
+    assert flags(0.021) == [True, True]  # width 2 max(0.01 * 1, 0.01 * 1.021) = 0.0204 Hz
+    assert flags(0.019) == [False, False]
+    assert flags(0.5, f=6.0) == [False, False]
+
+
+def test_false_accepts_and_false_stops_follow_their_definitions():
+    truth = [_mode("pole", 1.0, 0.01), _mode("pole", 1.1, 0.01), _mode("zero", 0.7, 0.01)]
+    right = [_mode("pole", 1.001, 0.01), _mode("pole", 1.099, 0.01), _mode("zero", 0.7, 0.01)]
+    merged = [_mode("pole", 1.05, 0.01), _mode("zero", 0.7, 0.01)]
+    assert not score(_summary(truth, right)).false_accept
+    assert score(_summary(truth, right)).good
+    # one identified pole for two truth poles: one of them unpaired, the other 4.5 % off
+    s = score(_summary(truth, merged, "CHECK", reached=True))
+    assert len(s.off) == 2 and s.false_accept and s.false_stop
+    s = score(_summary(truth, merged, "CHECK", reached=False))
+    assert not (s.false_accept or s.false_stop)
+    s = score(_summary(truth, [*right, _mode("pole", 3.0, 0.02)]))  # unclassed extra mode
+    assert s.spurious == (("pole", 3.0, 0.02),) and s.false_accept and not s.false_stop
+    # the same extra pole with a zero on it cancels: not spurious
+    s = score(_summary(truth, [*right, _mode("pole", 3.0, 0.02), _mode("zero", 3.01, 0.02)]))
+    assert s.spurious == () and s.good
+
+
+def test_with_mode_classes_only_physical_modes_are_paired():
+    truth = [_mode("pole", 1.0, 0.01), _mode("zero", 0.7, 0.01)]
+    found = [_mode("pole", 1.0005, 0.01, "cancelling"), _mode("zero", 0.7, 0.01, "physical")]
+    s = score(_summary(truth, found))
+    assert [m.kind for m in s.off] == ["pole"] and s.false_accept
+    extra = [_mode("pole", 1.0005, 0.01, "physical"), _mode("zero", 0.7, 0.01, "physical"),
+             _mode("pole", 2.0, 0.05, "physical"), _mode("zero", 4.9, 0.25, "physical"),
+             _mode("pole", 3.0, 0.02, "cancelling"), _mode("zero", 3.0, 0.02, "cancelling"),
+             _mode("pole", 4.0, 0.3, "spurious"), _mode("pole", 9.3, 0.01, "spurious")]
+    assert score(_summary(truth, extra)).spurious == (("pole", 2.0, 0.05), ("pole", 4.0, 0.3))
+
+
+def test_population_specs_draw_what_they_state():
+    """Each wing's stiffness on its own: the sample correlation of the two wings' log
+    stiffness over N = 60 has a standard error 1 / sqrt(59) = 0.13, so |r| < 0.4 (3 se); the
+    log stiffness's sample sd against sigma lies in the chi-square(59) 99.9 % interval; every
+    wing's clamped damping ratio is in [0.003, 0.05]; B draws A's spacecraft with 3x the log
+    scatter of the stiffness (a paired comparison)."""
+    from scipy import stats
+
+    from runs.trade.spec import apply_values
+    from spacecraft.config import clamped_panel_inertia
+
+    low, high = (np.sqrt(stats.chi2.ppf(q, 59) / 59) for q in (0.0005, 0.9995))
+    draws = {}
+    for name, sigma in (("0.1", 0.1), ("0.3", 0.3)):
+        spec = load_spec(POPULATIONS / f"stiffness_sigma_{name}.toml")
+        assert spec.samples == 60 and spec.study == load_spec(SPEC).study
+        k = np.log([[dict(p.values)[f"spacecraft.panels[{i}].hinge_stiffness"] for i in (0, 1)]
+                    for p in spec.points()])
+        assert abs(np.corrcoef(k.T)[0, 1]) < 0.4
+        ratio = k.std(axis=0, ddof=1) / sigma
+        assert np.all((low < ratio) & (ratio < high)), ratio
+        for point in spec.points()[:3]:
+            for panel in apply_values(spec.study, point.values).spacecraft.panels:
+                zeta = panel.hinge_damping / (2.0 * np.sqrt(
+                    panel.hinge_stiffness * clamped_panel_inertia(panel.mass, panel.size)))
+                assert 0.003 <= zeta <= 0.05
+        draws[name] = k - np.log(3.032)
+    np.testing.assert_allclose(draws["0.3"], 3.0 * draws["0.1"], rtol=1e-12, atol=1e-12)

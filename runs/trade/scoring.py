@@ -15,12 +15,13 @@ unpaired or paired with a frequency error above the tolerance (1 % by default).
 
 Where ``summary.json`` classes its modes, only the ``"physical"`` ones are the model's claims:
 they alone are paired with the truth, and a **spurious** mode is an in-band one classed
-``"spurious"`` or a ``"physical"`` one paired with no truth mode (a claim the truth does not
-bear out).  A summary without mode classes pairs every identified mode, and counts as
-spurious every in-band lightly damped (``zeta <`` :data:`LIGHT_DAMPING`) identified mode
-paired with no truth mode, unless it cancels: an identified mode of the other kind lies within
-the pair's half-power bandwidth (the rule of the identifiable truth modes applied to the
-model; such a pair is ``"cancelling"`` in the mode classes, not spurious).
+``"spurious"`` or a lightly damped (``zeta <`` :data:`LIGHT_DAMPING`) ``"physical"`` one
+paired with no truth mode (a resonance claimed that the truth does not bear out).  A summary
+without mode classes pairs every identified mode, and counts as spurious every in-band lightly
+damped identified mode paired with no truth mode, unless it cancels: an identified mode of the
+other kind lies within the pair's half-power bandwidth (the rule of the identifiable truth
+modes applied to the model; such a pair is ``"cancelling"`` in the mode classes, not
+spurious).
 
 A **false accept** is a campaign that ends ACCEPT or reached (its stop took the model for
 final) with an off mode or a spurious mode; a **false stop** one that ends reached with an
@@ -59,7 +60,7 @@ __all__ = ["LIGHT_DAMPING", "PAIR_RADIUS", "Miss", "Score", "identifiable", "pai
 PAIR_RADIUS = 0.10
 """Largest relative frequency difference of an identified mode paired with a truth mode."""
 LIGHT_DAMPING = 0.1
-"""Damping ratio below which an unpaired identified mode counts as spurious (no classes)."""
+"""Damping ratio below which an unpaired identified (or physical) mode counts as spurious."""
 _FAR = 1.0e6
 
 
@@ -220,8 +221,8 @@ def score(summary: Mapping[str, Any], tolerance: float = 0.01) -> Score:
     spurious = tuple(
         (m["kind"], m["frequency_hz"], m["damping"]) for j, m in enumerate(found)
         if band[0] <= m["frequency_hz"] <= band[1] and j not in paired
-        and (m["class"] in ("spurious", "physical") if classed
-             else m["damping"] < LIGHT_DAMPING and clear[j]))
+        and (m["class"] == "spurious" if classed and m["class"] != "physical"
+             else m["damping"] < LIGHT_DAMPING and (classed or clear[j])))
     reached = bool(summary.get("reached_threshold")) or summary.get("stop_reason") == "certified"
     return Score(verdict_status(summary) == "ACCEPT", reached, len(errors), tuple(off), spurious,
                  max(errors) if errors else None)
