@@ -8,12 +8,13 @@ Plain arrays in, small result objects out:
   :class:`ArmaxModel` ... (frequency response and disturbance
   spectrum with first-order uncertainty, poles, zeros, stability, modes, prediction,
   simulation, JSON); every structure's model is a :class:`PolynomialModel` and
-  :func:`load_model` reads any saved one;
+  :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
+  parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
-  :func:`classify_modes` puts every identified mode in one class (physical, out of band,
-  cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
   the validation gate :func:`validate` (:class:`Validation`) and the structure search
   :func:`search_structure` (:class:`StructureChoice`);
+  :func:`classify_modes` puts every identified mode in one class (physical, out of band,
+  cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
   :mod:`identification.weighting` of the uncertainty over the band of interest,
   least-costly experiments from the information matrix (:func:`design_experiment`,
@@ -37,11 +38,8 @@ from identification.excitation import (
     log_chirp,
     white_noise,
 )
-from identification.input_design import (
-    ExperimentDesign,
-    design_experiment,
-    experiment_time_bound,
-)
+from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
+from identification.input_design import ExperimentDesign, design_experiment
 from identification.loop import Experimenter, State, design_excitation, run_campaign
 from identification.model import (
     ArmaxModel,
@@ -62,6 +60,7 @@ from identification.residuals import ResidualTests, residual_tests
 from identification.search import Candidate, StructureChoice, search_structure
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import stepped_dwell
+from identification.time_bound import experiment_time_bound
 from identification.validity import Check, Validation, validate
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
@@ -83,6 +82,7 @@ __all__ = [
     "Experiment",
     "ExperimentDesign",
     "Experimenter",
+    "GreyboxModel",
     "IterationRecord",
     "ModeEstimate",
     "OeModel",
@@ -91,6 +91,7 @@ __all__ = [
     "RealPole",
     "ReducedModel",
     "ResidualTests",
+    "SampledSensor",
     "SettingError",
     "SpeedLimits",
     "State",
@@ -108,6 +109,7 @@ __all__ = [
     "fit_armax",
     "fit_arx",
     "fit_bj",
+    "fit_greybox",
     "fit_oe",
     "load_model",
     "log_chirp",

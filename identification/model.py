@@ -28,16 +28,18 @@ from scipy import signal
 from identification.data import Experiment, as_experiments
 from identification.polynomials import NAMES, Polynomials
 from identification.predictor import predict_output
-from identification.uncertainty import (
+from identification.roots import (
     INTEGRATOR_SIGMAS,
     ModeEstimate,
     RealPole,
-    check_frequencies,
-    frequency_response_jacobian,
     modes_with_uncertainty,
     plant_roots,
-    re_im_covariance,
     real_poles,
+)
+from identification.uncertainty import (
+    check_frequencies,
+    frequency_response_jacobian,
+    re_im_covariance,
     spectrum_with_variance,
 )
 
@@ -766,7 +768,7 @@ MODEL_CLASSES: dict[str, type[PolynomialModel]] = {
 
 
 def load_model(path: str | Path) -> PolynomialModel:
-    """Read any saved model (ARMAX, ARX, OE, BJ) or the model of a run folder's iteration file.
+    """Read any saved model (ARMAX, ARX, OE, BJ, grey-box) or an iteration file's model.
 
     Examples
     --------
@@ -776,6 +778,14 @@ def load_model(path: str | Path) -> PolynomialModel:
     >>> type(load_model(path)).__name__
     'OeModel'
     """
+    try:
+        kind = json.loads(Path(path).read_text(encoding="utf-8")).get("kind")
+    except (ValueError, AttributeError, UnicodeDecodeError):
+        kind = None
+    if kind == "GreyboxModel":
+        from identification.greybox import GreyboxModel  # it builds on this module
+
+        return GreyboxModel.load(path)
     return PolynomialModel.load(path)
 
 

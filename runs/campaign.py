@@ -18,8 +18,11 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification.loop import crossing_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
+from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
+from runs.console import verdict
 from runs.experimenters.closed_loop import flight_arrays
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.testbed import (
@@ -27,17 +30,23 @@ from runs.experimenters.testbed import (
     testbed_truth_document,
     testbed_truth_response,
 )
-from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.experimenters.truth import sampled_response
+from runs.plausibility import plausibility_warnings
 from runs.progress import Watched
+from runs.provenance import process_seconds, provenance
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
 from runs.study import StudyConfig
 from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
+from spacecraft.linear import AXES, inertia_tensor
 
-__all__ = ["match_modes", "nominal_response", "residual_verdicts", "run_study", "signals",
-           "simulated_experimenter", "summarise", "synthesis_warnings", "truth_document",
-           "zero_speed_warnings"]
+__all__ = ["RUN_SPECIFIC", "finish_summary", "logged_warnings", "match_modes", "nominal_response",
+           "residual_verdicts", "run_study", "signals", "simulated_experimenter", "summarise",
+           "synthesis_warnings", "timing", "truth_document", "zero_speed_warnings"]
+
+RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
+"""``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
 
 
 def run_study(
@@ -98,57 +107,193 @@ def run_study(
      'truth.json']
     """
     started = time.perf_counter()
-    folder = RunFolder(out)
-    if experimenter is None:
-        experimenter = simulated_experimenter(study)
+    plans = axis_plans(study, out)
+    if experimenter is not None and len(plans) > 1:
+        raise ValueError(f"run.axes: a given experimenter (hardware) drives one axis, got "
+                         f"{list(study.run.axes)}; identify one axis per run")
+    drivers = [experimenter if experimenter is not None else
+               simulated_experimenter(study, plan.name) for plan in plans]
     if log is not None:
-        experimenter = Watched(experimenter, log)
-    reference = _checked_truth(study) if truth else None
+        drivers = [Watched(driver, log) for driver in drivers]
+    references = [_checked_truth(study, plan.name) if truth else None for plan in plans]
+    folder = RunFolder(out)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
-        if discard_from is not None:
-            folder.discard_from(discard_from)
-        certify = validator = None
-        if study.control.synthesize or study.identification.stop == "certified":
-            certify = certifier(study.requirements())
-        if study.control.synthesize:
-            validator = CampaignValidator(study, certify)
-        result = run_campaign(
-            experimenter,
-            study.campaign_settings(),
-            recorded=folder.experiments(),
-            on_experiment=_saver(folder, experimenter),
-            on_iteration=folder.save_iteration,
-            log=log,
-            certifier=certify,
-            validator=validator,
-        )
-        if validator is not None and validator.result is not None:
-            save_synthesis(folder, validator.result, validator.validation)
-        folder.save_model(result.model)
-        if reference is not None:
-            folder.write_json("truth.json", reference)
-        summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
-        summary["signals"] = signals(study)
-        summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
-        if validator is not None and validator.validation is not None:
-            summary["warnings"] += [f"truth validation: {line}"
-                                    for line in validator.validation.disagreements]
-        folder.write_json("summary.json", summary)
-        if report:
-            write_report(folder.path)
+        for warning in plausibility_warnings(study) if log is not None else ():
+            log(f"WARNING: {warning}")  # the input is valid: the run goes on, warned
+        outcomes = []
+        for number, (plan, driver, reference) in enumerate(zip(plans, drivers, references,
+                                                               strict=True)):
+            if log is not None and len(plans) > 1:
+                log(f"axis {plan.name} (wheel {plan.index}"
+                    f"{', rigid: short experiments' if plan.rigid else ''})")
+            outcomes.append(_run_axis(study, plan, driver, reference, log, discard_from,
+                                      keep_axes=study.run.axes != ("x",),
+                                      started=started if number == 0 else None))
+            if plan.folder != folder.path:
+                RunFolder(plan.folder).write_json("summary.json", outcomes[-1][1])
+        result, summary = outcomes[0]
+        if len(plans) > 1:
+            summary = {**summary, "axes": {plan.name: axis_summary for plan, (_, axis_summary)
+                                           in zip(plans, outcomes, strict=True)}}
+        if study.run.axes != ("x",):
+            rows, notes = inertia_rows(study, plans, [r for r, _ in outcomes], truth)
+            summary["physical"] = [*summary.get("physical", []), *rows]
+            summary["warnings"] = [*summary["warnings"], *notes]
+            summary["verdict"] = verdict(summary)
+        finish_summary(folder, summary, report)
     return result, summary
 
 
-def _saver(folder: RunFolder, experimenter: Experimenter
+def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
+              reference: dict[str, Any] | None, log: Callable[[str], None] | None,
+              discard_from: int | None, keep_axes: bool, started: float | None
+              ) -> tuple[CampaignResult, dict[str, Any]]:
+    """One axis's campaign in its folder (resumed from its stored experiments) and summary.
+
+    ``started`` is when the run began (the first axis's time includes the set-up), or None
+    for now.
+    """
+    started = time.perf_counter() if started is None else started
+    folder = RunFolder(plan.folder)
+    folder.claim(study.to_toml())
+    if discard_from is not None:
+        folder.discard_from(discard_from)
+    certify = validator = None
+    if plan.name == "x" and (study.control.synthesize
+                             or study.identification.stop == "certified"):
+        certify = certifier(study.requirements(), band_hz=plan.settings.band_hz)
+    if plan.name == "x" and study.control.synthesize:
+        validator = CampaignValidator(study, certify)
+    previous = None if discard_from is not None else _optional_summary(folder)
+    recorded = folder.experiments()
+    result = run_campaign(
+        experimenter,
+        plan.settings,
+        recorded=recorded,
+        on_experiment=_saver(folder, experimenter, keep_axes),
+        on_iteration=folder.save_iteration,
+        log=log,
+        certifier=certify,
+        validator=validator,
+    )
+    if validator is not None and validator.result is not None:
+        save_synthesis(folder, validator.result, validator.validation)
+    folder.save_model(result.model)
+    if reference is not None:
+        folder.write_json("truth.json", reference)
+    compute = time.perf_counter() - started
+    summary = summarise(result, reference, wall_seconds=compute)
+    summary["signals"] = signals(study, plan.name)
+    summary["warnings"] = [*plausibility_warnings(study), *logged_warnings(result),
+                           *summary.get("warnings", []), *synthesis_warnings(result)]
+    if validator is not None and validator.validation is not None:
+        found = validator.validation
+        summary["warnings"] += [*found.failures, *(f"truth validation: {line}"
+                                                   for line in found.disagreements)]
+    summary.update(timing(compute, previous, resumed=bool(recorded)))
+    summary["verdict"] = verdict(summary)
+    summary["provenance"] = provenance()
+    return result, summary
+
+
+def finish_summary(folder: RunFolder, summary: dict[str, Any], report: bool) -> None:
+    """Write ``summary.json``, the report when asked, then ``process_seconds`` into the summary.
+
+    ``summary.json`` is complete before the report is drawn (the report reads it) and is
+    written again, atomically, with the process's time including the report.
+    """
+    folder.write_json("summary.json", summary)
+    if report:
+        write_report(folder.path)
+    summary["process_seconds"] = process_seconds()
+    folder.write_json("summary.json", summary)
+
+
+def timing(compute_seconds: float, previous: dict[str, Any] | None, resumed: bool
+           ) -> dict[str, float | None]:
+    """The wall-time keys of ``summary.json`` (all in seconds).
+
+    ``wall_seconds``
+        Computing the campaign: from claiming the run folder to the summary, without the
+        interpreter's start-up, imports and the report.  A rerun into a folder whose campaign
+        had finished (it only replays) keeps the time of the run that finished it.
+    ``resume_wall_seconds``
+        The same span of this process when it resumed or replayed a folder that held
+        experiments, else ``None``.
+    ``process_seconds``
+        The whole process up to the end of the report (start-up and imports included); set by
+        :func:`finish_summary`, ``None`` until then.
+
+    Examples
+    --------
+    >>> timing(12.0, None, resumed=False)
+    {'wall_seconds': 12.0, 'resume_wall_seconds': None, 'process_seconds': None}
+    >>> timing(0.2, {"wall_seconds": 12.0}, resumed=True)
+    {'wall_seconds': 12.0, 'resume_wall_seconds': 0.2, 'process_seconds': None}
+    """
+    first = (previous or {}).get("wall_seconds")
+    kept = first if resumed and isinstance(first, int | float) else compute_seconds
+    return {"wall_seconds": float(kept),
+            "resume_wall_seconds": compute_seconds if resumed else None, "process_seconds": None}
+
+
+def _optional_summary(folder: RunFolder) -> dict[str, Any] | None:
+    """The folder's ``summary.json`` (of a campaign that finished before), if it can be read."""
+    try:
+        found = folder.read_json("summary.json")
+    except (OSError, ValueError):
+        return None
+    return found if isinstance(found, dict) else None
+
+
+def _saver(folder: RunFolder, experimenter: Experimenter, keep_axes: bool
            ) -> Callable[[int, Any, Any], None]:
-    """Store each new experiment, and its flight record when the plant flew a closed loop."""
+    """Store each new experiment, its flight record when the plant flew a closed loop, and
+    (``keep_axes``) its three gyro axes and wheel torques, those before the experiment so that
+    a stored experiment always has them."""
     def save(index: int, excitation: Any, experiment: Any) -> None:
+        record = getattr(experimenter, "last_axes", None)
+        if keep_axes and record is not None:
+            save_rates(folder, index, record)
         folder.save_experiment(index, excitation, experiment)
         flight = getattr(experimenter, "last_flight", None)
         if flight is not None:
             folder.save_flight(index, flight_arrays(flight))
     return save
+
+
+def logged_warnings(result: CampaignResult) -> list[str]:
+    """The log's WARNING lines that the final model's warnings do not already state.
+
+    A designed experiment that takes the wheel across zero speed, and the warnings of an
+    earlier iteration's model (the final one's are in ``summary.json`` already), each named
+    by its iteration.
+
+    Examples
+    --------
+    >>> from identification import CampaignSettings, Excitation, Experiment
+    >>> from identification.loop import evaluate_iteration
+    >>> from dataclasses import replace
+    >>> u = np.random.default_rng(1).standard_normal(400)
+    >>> y = np.concatenate([[0.0], u[:-1]])
+    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)
+    >>> record = evaluate_iteration(1, Excitation(u, 0.05, "white", (0.5, 5.0)),
+    ...                             [Experiment(u, y, 0.05)], settings)
+    >>> crossed = replace(record, design_crosses_zero=True)
+    >>> logged_warnings(CampaignResult(settings, (crossed,), False, "iteration limit", ()))
+    ... # doctest: +ELLIPSIS
+    ['iteration 1: the designed white takes the wheel across zero speed (bias momentum ...']
+    """
+    final = set(result.iterations[-1].warnings) if result.iterations else set()
+    found = []
+    for record in result.iterations:
+        if record.design_crosses_zero:
+            text = crossing_warning(record.excitation.kind, result.settings.bias_momentum)
+            found.append(f"iteration {record.index}: {text}")
+        found += [f"iteration {record.index}: {text}" for text in record.warnings
+                  if text not in final]
+    return found
 
 
 def synthesis_warnings(result: CampaignResult) -> list[str]:
@@ -165,11 +310,11 @@ def synthesis_warnings(result: CampaignResult) -> list[str]:
     return [f"controller not certified: {reason}" for reason in certification.reasons]
 
 
-def _checked_truth(study: StudyConfig) -> dict[str, Any]:
+def _checked_truth(study: StudyConfig, axis: str = "x") -> dict[str, Any]:
     """The truth document, computed before anything runs; a plant it fails on is refused."""
     try:
         with np.errstate(all="ignore"):
-            reference = truth_document(study)
+            reference = truth_document(study, axis=axis)
         finite = all(np.all(np.isfinite(np.asarray(reference[key], dtype=float)))
                      for key in ("f_hz", "re", "im"))
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
@@ -186,23 +331,28 @@ def _checked_truth(study: StudyConfig) -> dict[str, Any]:
     return reference
 
 
-def signals(study: StudyConfig) -> dict[str, str]:
+def signals(study: StudyConfig, axis: str = "x") -> dict[str, str]:
     """Names and units of the campaign's input and output, for tables and figure labels.
 
     Examples
     --------
     >>> signals(StudyConfig())["input_unit"]
     'N m'
+    >>> signals(StudyConfig(), "y")["output_name"]
+    'gyro y delta angle'
     """
     if study.run.plant == "testbed":
         return {"input_name": "wheel speed command", "input_unit": "rad/s",
                 "output_name": "gyro integrated angle", "output_unit": "rad"}
-    return {"input_name": "x-wheel torque command", "input_unit": "N m",
-            "output_name": "gyro x delta angle", "output_unit": "rad"}
+    return {"input_name": f"{axis}-wheel torque command", "input_unit": "N m",
+            "output_name": f"gyro {axis} delta angle", "output_unit": "rad"}
 
 
-def simulated_experimenter(study: StudyConfig) -> Experimenter:
+def simulated_experimenter(study: StudyConfig, axis: str = "x") -> Experimenter:
     """The study's simulated plant (``run.plant``) read by its gyro, seeded by ``run.seed``.
+
+    On the spacecraft, ``axis``'s wheel carries the excitation; in closed loop the three-axis
+    attitude hold (:class:`acs.AttitudeHold`, each axis's gain from its inertia) flies it.
 
     Examples
     --------
@@ -216,16 +366,20 @@ def simulated_experimenter(study: StudyConfig) -> Experimenter:
         return SimulatedTestbed(study.testbed, study.gyro, study.run.seed)
     controller = None
     if study.run.closed_loop:
-        controller = AttitudeHold(rigid_inertia(study.spacecraft),
+        inertia = np.diag(inertia_tensor(study.spacecraft))
+        controller = AttitudeHold(tuple(float(j) for j in inertia),
                                   study.run.controller_bandwidth_hz, study.run.controller_damping)
     return SimulatedSpacecraft(study.spacecraft, study.gyro, study.run.seed,
-                               controller=controller, star_tracker=study.star_tracker,
+                               axis=AXES.index(axis), controller=controller,
+                               star_tracker=study.star_tracker,
                                attitude_determination=study.run.attitude_determination,
                                disturbances=study.disturbances)
 
 
-def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
+def truth_document(study: StudyConfig, points: int = 600, axis: str = "x") -> dict[str, Any]:
     """The truth for the report: plant linear model x gyro, sampled, and its flexible modes.
+
+    On the spacecraft, about ``axis`` (its wheel's torque to the bus rate about it).
 
     Examples
     --------
@@ -240,11 +394,12 @@ def truth_document(study: StudyConfig, points: int = 600) -> dict[str, Any]:
                                       points)
     period = study.spacecraft.control_period
     f_hz = np.geomspace(study.identification.band_hz[0] / 5.0, 0.99 * 0.5 / period, points)
-    plant = linear_model(study.spacecraft)
+    plant = linear_model(study.spacecraft, axis=axis)
     response = _spacecraft_response(study, plant)(f_hz)
     return {
-        "description": "Exudyn model linearised about rest (x-wheel torque to bus x-rate), "
-                       "sampled through the gyro's filter and delta-angle accumulation",
+        "description": f"Exudyn model linearised about rest ({axis}-wheel torque to bus "
+                       f"{axis}-rate), sampled through the gyro's filter and delta-angle "
+                       "accumulation",
         "f_hz": f_hz,
         "re": response.real,
         "im": response.imag,

@@ -28,9 +28,7 @@ from spacecraft.config import SpacecraftConfig
 from spacecraft.linear import Mode, analytic_model, frequency_response, linear_model, modes
 from spacecraft.testbed import TestbedConfig, testbed_linear_model
 
-__all__ = ["HELP", "add_arguments", "execute", "read_spacecraft_config"]
-
-HELP = "print the flexible modes of the linearized and analytic plant models"
+__all__ = ["add_arguments", "execute", "read_spacecraft_config"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the ``linearize`` options on ``parser``.
@@ -105,6 +103,8 @@ def _table(exudyn: list[Mode], analytic: list[Mode]) -> list[str]:
 
 
 def _write_csv(path: str, f_hz: np.ndarray, response: np.ndarray) -> None:
+    if not Path(path).parent.is_dir():
+        raise ValueError(f"--csv {path}: the folder {Path(path).parent} does not exist")
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(["f_hz", "magnitude", "phase_deg", "re", "im"])

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acs import Mekf, StarTracker, StarTrackerConfig
-from acs.packed_covariance import kernels
+from acs.kernels import rotated_by
 from acs.rotations import (
     check_rotation,
     matrices_from_quaternions,
@@ -294,7 +294,7 @@ class _MekfLoop(_TruthLoop):
         self.previous_rate = mean_rate
         self.carried.append(carried)
         d = self.delay
-        estimate = kernels.turned(quaternion, (carried[0] * d, carried[1] * d, carried[2] * d))
+        estimate = rotated_by(quaternion, (carried[0] * d, carried[1] * d, carried[2] * d))
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
@@ -440,9 +440,10 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
     controller : callable
     torque : ndarray, shape (N, 3)
         Excitation torque of each period [N m].
-    seed : sequence of 2 int
-        ``(seed, iteration)``: the gyro draws from ``(seed, 1, iteration)``, the star tracker
-        and the filter's initial error from ``(seed, 2, iteration)``.
+    seed : sequence of int
+        ``(seed, iteration, ...)``: the gyro draws from ``(seed, 1, iteration, ...)``, the
+        star tracker and the filter's initial error from ``(seed, 2, iteration, ...)`` (a
+        campaign on the y or z axis adds the axis, so that each axis has its own noise).
     reference : optional
         As in :func:`simulate_closed_loop`.
 
@@ -463,7 +464,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         raise ValueError(f"determination must be 'mekf' or 'truth', got {determination!r}")
     period = plant.config.control_period
     periods = len(torque)
-    gyro_seed = [seed[0], GYRO_STREAM, seed[1]]
+    gyro_seed = [seed[0], GYRO_STREAM, *seed[1:]]
     target = _reference_function(reference)
     if determination == "truth":
         loop = _TruthLoop(controller, target, period)
@@ -474,7 +475,7 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         covariance = np.zeros((periods, 6, 6))
         bias = true_bias(gyro, gyro_seed, periods)
     else:
-        rng = np.random.default_rng([seed[0], TRACKER_STREAM, seed[1]])
+        rng = np.random.default_rng([seed[0], TRACKER_STREAM, *seed[1:]])
         error = rng.normal(scale=INITIAL_ATTITUDE_SIGMA, size=3)
         start = matrix_from_quaternion(quaternion_from_vector(error))
         arw, rrw = filter_noise(gyro.resolved())

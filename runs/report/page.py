@@ -39,12 +39,15 @@ from identification.etfe import EtfeResult, etfe
 from identification.model import PolynomialModel
 from identification.modes import MODE_CLASS_LABELS, classify_modes
 from identification.settings import CampaignSettings
+from runs.console import recorded_verdict
 from runs.report import attitude, design, figures, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
+from runs.report.iterations import drawn_for
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
 
-__all__ = ["DPI", "RunContents", "embedded_png", "read_run", "write_report"]
+__all__ = ["DPI", "ONE_ITERATION_NOTE", "RunContents", "embedded_png", "provenance_block",
+           "read_run", "verdict_block", "write_report"]
 
 DPI = 150
 
@@ -220,23 +223,14 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
          f"iteration (colour by iteration), its in-band maximum (triangles), the final "
          f"unweighted curve (dotted) and the threshold {run.threshold_db:g} dB; shaded: band "
          f"of interest {band}."),
-        ("convergence", lambda: figures.convergence_figure(
-            run.iterations, run.threshold_db, run.experiment_seconds, signals),
-         "Convergence: largest weighted uncertainty in band per iteration against the "
-         f"threshold (top) and RMS one-step prediction error of the {signals.described('output')}"
-         " on all data so far and on each experiment (bottom); the top axis gives the "
-         "cumulative experiment time."),
+        *_iteration_plan(run, "convergence"),
         *_design_plan(run),
         *_compare_plan(run),
         ("poles", lambda: figures.poles_figure(model, run.band_hz),
          "Pole-zero map of the final model's plant in z (x poles, o zeros) with each root's "
          "95 % region (first-order covariance of Re/Im from the parameter covariance, "
          "chi-square 2 dof); right: zoom on the roots in the band of interest (green arc)."),
-        ("validation", lambda: figures.validation_figure(run.iterations, signals),
-         "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
-         f"experiment k before it is fitted (one-step RMS error of the "
-         f"{signals.described('output')} and simulation fit, dashed), beside model k on "
-         "all data so far (in sample, solid)."),
+        *_iteration_plan(run, "validation"),
         ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt),
          f"Residual tests of the final model on all data: autocorrelation of the one-step "
          f"prediction errors and their cross-correlation with the input, with pointwise "
@@ -262,6 +256,32 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
     return plan
 
 
+def _iteration_plan(run: RunContents, which: str
+                    ) -> list[tuple[str, Callable[[], Figure], str]]:
+    """The convergence or validation figure, which compare iterations: none for one."""
+    if not drawn_for(run.iterations):
+        return []
+    output = run.signals.described("output")
+    if which == "convergence":
+        return [("convergence", lambda: figures.convergence_figure(
+            run.iterations, run.threshold_db, run.experiment_seconds, run.signals),
+            "Convergence: largest weighted uncertainty in band per iteration against the "
+            f"threshold (top) and RMS one-step prediction error of the {output} on all data "
+            "so far and on each experiment (bottom); the top axis gives the cumulative "
+            "experiment time.")]
+    return [("validation", lambda: figures.validation_figure(run.iterations, run.signals),
+             "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
+             f"experiment k before it is fitted (one-step RMS error of the {output} and "
+             "simulation fit, dashed), beside model k on all data so far (in sample, solid).")]
+
+
+ONE_ITERATION_NOTE = (
+    "One iteration: no convergence or fresh-data validation figure (both compare "
+    "iterations, and no earlier model predicted this data before it was fitted); the one "
+    "model's fit and residuals are in the time-domain and residual figures.")
+"""What the report says in place of the iteration figures of a one-iteration folder."""
+
+
 def _design_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
     """The predicted-against-achieved figure when experiments were designed (else nothing)."""
     if not design.designed_pairs(run.iterations):
@@ -283,7 +303,8 @@ def _compare_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str
                                                        signals=run.signals),
              "Time domain: the measured output of the last experiments (at most three) "
              "against the final model's simulated output and its 10-step-ahead prediction, "
-             "with their fits 100 (1 - |y - y_hat| / |y - mean y|).")]
+             "with their fits 100 (1 - |y - y_hat| / |y - mean y|); below each, the residual "
+             "y - y_hat of both on its own scale (for a good model, the sensor noise).")]
 
 
 def _bode_caption(run: RunContents, measured: EtfeResult | None) -> str:
@@ -380,6 +401,9 @@ figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd
 figcaption { font-size: 0.9em; color: #333; max-width: 60em; }
 pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
 details summary { cursor: pointer; font-weight: 600; }
+.verdict { padding: 0.5em 1em; margin: 0.8em 0; border-left: 6px solid; font-size: 1.05em; }
+.verdict ul { margin: 0.3em 0 0 0; } .verdict.accept { border-color: #1b5e20;
+background: #edf7ee; } .verdict.check { border-color: #b71c1c; background: #fdeeee; }
 """
 
 
@@ -393,10 +417,13 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1>",
         f'<p class="sub">Rebuilt from the run folder alone: {_e(_sources(run))}</p>',
+        *verdict_block(run.summary),
+        *provenance_block(run.summary),
         "<h2>Study summary</h2>",
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
+        *_axes_section(run.summary),
         *_synthesis_section(run.folder),
     ]
     pointing = attitude.pointing_rows(run.folder.flights())
@@ -404,6 +431,8 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         parts += ["<h2>Pointing</h2>", f'<p class="sub">{_e(attitude.POINTING_NOTE)}</p>',
                   _table(["figure", "x", "y", "z", "unit"], pointing)]
     parts.append("<h2>Figures</h2>")
+    if not drawn_for(run.iterations):
+        parts.append(f'<p class="sub">{_e(ONE_ITERATION_NOTE)}</p>')
     for number, (name, caption, png) in enumerate(shown, start=1):
         parts.append(
             f'<figure id="{_e(name)}"><img src="{embedded_png(png)}" '
@@ -419,6 +448,78 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
+
+
+def verdict_block(summary: dict[str, Any] | None) -> list[str]:
+    """The page's header: the verdict the console printed (``ACCEPT`` / ``CHECK``) and why.
+
+    Examples
+    --------
+    >>> print("\\n".join(verdict_block({"verdict": {"status": "CHECK",
+    ...                                           "reasons": ["fit -45.1 % < 0"]}})))
+    <div class="verdict check"><b>Verdict: CHECK</b><ul><li>fit -45.1 % &lt; 0</li></ul></div>
+    >>> verdict_block(None)
+    ['<div class="verdict check"><b>Verdict: not recorded</b> (no summary.json)</div>']
+    """
+    found = recorded_verdict(summary)
+    if found is None:
+        return ['<div class="verdict check"><b>Verdict: not recorded</b> (no summary.json)</div>']
+    status = str(found.get("status", "not recorded"))
+    reasons = found.get("reasons")
+    reasons = reasons if isinstance(reasons, list) else []
+    css = "accept" if status == "ACCEPT" else "check"
+    items = "".join(f"<li>{_e(str(reason))}</li>" for reason in reasons)
+    return [f'<div class="verdict {css}"><b>Verdict: {_e(status)}</b><ul>{items}</ul></div>']
+
+
+def provenance_block(summary: dict[str, Any] | None) -> list[str]:
+    """Where the results came from (``summary.json`` ``provenance``), as one small table.
+
+    Examples
+    --------
+    >>> block = provenance_block({"provenance": {"satid_version": "0.1.0", "git_commit": None,
+    ...     "created_utc": "2026-12-21T00:00:00Z", "command": ["satid", "run"],
+    ...     "python": "3.11.7", "platform": "Linux", "packages": {"numpy": "2.1.0"}}})
+    >>> "satid run" in block[1], "not a git checkout" in block[1]
+    (True, True)
+    """
+    found = (summary or {}).get("provenance")
+    if not isinstance(found, dict):
+        return ['<p class="sub">Provenance: not recorded (summary.json has none).</p>']
+    command = found.get("command")
+    packages = found.get("packages")
+    rows = [
+        ["satid", f"{found.get('satid_version')}, commit "
+                  f"{found.get('git_commit') or 'unknown (not a git checkout)'}"],
+        ["created (UTC)", str(found.get("created_utc"))],
+        ["command", " ".join(map(str, command)) if isinstance(command, list) else str(command)],
+        ["Python, platform", f"{found.get('python')}, {found.get('platform')}"],
+        ["packages", ", ".join(f"{name} {version}" for name, version in packages.items())
+         if isinstance(packages, dict) else str(packages)],
+    ]
+    return ["<details open><summary>Provenance</summary>",
+            _table(["recorded", "value"], rows, text_columns=2), "</details>"]
+
+
+def _axes_section(summary: dict[str, Any] | None) -> list[str]:
+    """Each axis's outcome and the inertia identified from the rigid axes (``[run] axes``);
+    nothing for a one-axis run.  The page above is the first axis's; the others' records are
+    in ``axes/<name>/``."""
+    axes = (summary or {}).get("axes")
+    if not axes:
+        return []
+    rows = [[name, str(axis["iterations"]), _number(axis["experiment_seconds"], ".0f"),
+             _number(axis["max_weighted_uncertainty_db"], ".1f"),
+             "yes" if axis["reached_threshold"] else "no"] for name, axis in axes.items()]
+    parts = ["<h2>Axes</h2>",
+             _table(["axis", "iterations", "experiment [s]", "max weighted [dB]", "reached"],
+                    rows)]
+    inertia = [row for row in summary.get("physical", []) if row["name"].startswith("inertia_")]
+    if inertia:
+        parts.append(_table(["parameter", "value", "sd", "truth", "unit"], [
+            [row["name"], _number(row["value"], ".5f"), _number(row["sd"], ".5f"),
+             _number(row["truth"], ".5f"), row["unit"]] for row in inertia]))
+    return parts
 
 
 def _synthesis_section(folder: RunFolder) -> list[str]:
@@ -478,7 +579,7 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
     final_db = summary.get("max_weighted_uncertainty_db", last["max_weighted_db"])
     reached = summary.get("reached_threshold", final_db <= run.threshold_db)
     if "wall_seconds" in summary:
-        wall = f"{summary['wall_seconds']:.1f} s"
+        wall = _wall_text(summary)
     else:
         processing = sum(doc.get("wall_seconds", 0.0) for doc in run.iterations)
         wall = f"not recorded (model processing {processing:.1f} s)"
@@ -493,7 +594,8 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
         ["band of interest", f"{run.band_hz[0]:g}-{run.band_hz[1]:g} Hz"],
         ["final max weighted uncertainty",
          f"{_number(final_db, '.2f')} dB (threshold {run.threshold_db:g} dB)"],
-        ["threshold reached", ("yes", "pass") if reached else ("no", "fail")],
+        ["uncertainty threshold reached (one check of the verdict)",
+         ("yes", "pass") if reached else ("no", "fail")],
         ["stop reason", str(summary.get("stop_reason", "not recorded"))],
         ["wall time", wall],
         ["final model", f"{run.model.label}, fit {_number(run.model.fit_percent, '.2f')} %"],
@@ -501,6 +603,15 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
     ] + ([["reduced plant order", str(summary["reduced_order"])]]
          if summary.get("reduced_order") is not None else []) + [
         ["warning", (warning, "fail")] for warning in summary.get("warnings", [])]
+
+
+def _wall_text(summary: dict[str, Any]) -> str:
+    """The wall-time keys of ``summary.json`` (see :func:`runs.campaign.timing`) in words."""
+    text = (f"{_number(summary['wall_seconds'], '.1f')} s computing the campaign (without "
+            "start-up and report)")
+    if summary.get("resume_wall_seconds") is not None:
+        text += f"; its last resume {_number(summary['resume_wall_seconds'], '.1f')} s"
+    return text
 
 
 def _modes_section(run: RunContents) -> str:
@@ -567,9 +678,10 @@ def _in_band(run: RunContents, f_hz: float) -> str:
 
 _CLASS_NOTE = (" Class: physical (in band, resolved by the data, no cancelling partner: the "
                "modes synthesis, trades and truth scores use), out of band, cancelling (a pole "
-               "and a zero within 3 sigma of each other), non-minimum phase (a zero outside "
-               "the unit circle) or spurious (3 sd of the frequency or damping at least the "
-               "half-power width: not resolved).")
+               "and a zero within 3 sigma of each other, each inside the other's half-power "
+               "width), non-minimum phase (a zero outside the unit circle) or spurious (not "
+               "resolved: 3 sd of its frequency at least its half-power half-width |zeta| f, "
+               "or 3 sd of its damping at least |zeta|).")
 
 
 def _mode_class(mode: dict[str, Any]) -> _Cell:
