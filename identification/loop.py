@@ -300,7 +300,7 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
     choice = None
     if settings.order_selection == "auto" and settings.criterion == "bic":
         start, grow = _search_start(settings, previous)
-        choice = search_structure(data, _structures(settings), start, settings.max_order,
+        choice = search_structure(data, _structures(settings), start, settings.largest_order(),
                                   settings.band_hz, nk=settings.nk,
                                   integrator=settings.noise_integrator, grow=grow)
         model = choice.model.model

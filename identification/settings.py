@@ -9,10 +9,13 @@ from identification.armax import MIN_SAMPLES_PER_PARAMETER
 from identification.excitation import MIN_PERIODS, ActuatorLimits, SpeedLimits
 from identification.sizes import sample_count, size_problem
 
+AUTO_MAX_ORDER = 20
+"""The largest order ``max_order = 0`` lets the structure search try."""
+
 _PARAMETERS_PER_ORDER = {"armax": 3, "arx": 2, "bj": 4, "oe": 2}
 """Parameters of each structure with all its orders ``n``, per unit of ``n``."""
 
-__all__ = ["CampaignSettings", "SettingError"]
+__all__ = ["AUTO_MAX_ORDER", "CampaignSettings", "SettingError"]
 
 
 class SettingError(ValueError):
@@ -63,8 +66,10 @@ class CampaignSettings:
         on held-out data (the last third of each experiment, one-standard-error rule).
     max_order : int
         Largest common order ``n`` the structure search tries (``order_selection =
-        "auto"``); the starting order is ``max(na, nb, nc)`` (at most ``max_order``).  The
-        first experiment must support it: ``10`` prediction errors per parameter.
+        "auto"``); the starting order is ``max(na, nb, nc)`` (at most the largest order).
+        ``0`` (default): as high as the first experiment supports (``10`` prediction errors
+        per parameter), at most ``AUTO_MAX_ORDER`` (20); a value given must be supported by
+        the first experiment.
     band_hz : (float, float)
         Band of interest [Hz]; the stop test looks at this band only.
     threshold_db : float
@@ -125,7 +130,7 @@ class CampaignSettings:
     Examples
     --------
     >>> s = CampaignSettings(threshold_db=-25.0)
-    >>> s.threshold_db, s.na, s.order_selection, s.max_order
+    >>> s.threshold_db, s.na, s.order_selection, s.largest_order()
     (-25.0, 8, 'auto', 20)
     >>> CampaignSettings(band_hz=(1.0, 0.5))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
@@ -143,7 +148,7 @@ class CampaignSettings:
     noise_integrator: bool = False
     order_selection: str = "auto"
     criterion: str = "bic"
-    max_order: int = 20
+    max_order: int = 0
     structures: tuple[str, ...] = ("armax", "bj", "oe")
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
@@ -171,7 +176,7 @@ class CampaignSettings:
     def __post_init__(self) -> None:
         for name, low in (("na", 0), ("nb", 1), ("nc", 0), ("nk", 0), ("nd", 0), ("nf", 1),
                           ("max_iterations", 1),
-                          ("max_order", 1), ("max_bands", 1), ("grid_points", 16), ("seed", 0)):
+                          ("max_order", 0), ("max_bands", 1), ("grid_points", 16), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SettingError(name, f"must be a whole number >= {low}, got {value!r}")
@@ -228,20 +233,39 @@ class CampaignSettings:
                 raise SettingError("bias_momentum", str(err)) from None
         self._check_sizes()
 
-    def _check_max_order(self) -> None:
-        """Refuse a ``max_order`` the first experiment cannot support (auto orders only)."""
-        if self.order_selection != "auto":
-            return
+    def _supported_order(self) -> int:
+        """The largest common order the first experiment supports for every structure."""
         per_order = max(_PARAMETERS_PER_ORDER[s] for s in self.search_structures())
         samples = sample_count(self.white_noise_duration, self.dt)
-        needed = MIN_SAMPLES_PER_PARAMETER * per_order * self.max_order + self.max_order + self.nk
-        if needed > samples:
-            largest = (samples - self.nk) // (MIN_SAMPLES_PER_PARAMETER * per_order + 1)
+        return max((samples - self.nk) // (MIN_SAMPLES_PER_PARAMETER * per_order + 1), 0)
+
+    def largest_order(self) -> int:
+        """The largest order the structure search tries (``max_order``, or for 0 the
+        supported order up to ``AUTO_MAX_ORDER``, at least 1).
+
+        Examples
+        --------
+        >>> CampaignSettings().largest_order(), CampaignSettings(max_order=12).largest_order()
+        (20, 12)
+        >>> CampaignSettings(white_noise_duration=60.0, dt=0.1, band_hz=(0.05, 4.0)).largest_order()
+        19
+        """
+        if self.max_order:
+            return self.max_order
+        return max(min(AUTO_MAX_ORDER, self._supported_order()), 1)
+
+    def _check_max_order(self) -> None:
+        """Refuse a ``max_order`` the first experiment cannot support (auto orders only)."""
+        if self.order_selection != "auto" or not self.max_order:
+            return
+        largest = self._supported_order()
+        if self.max_order > largest:
             raise SettingError("max_order", f"must be at most {largest} for "
                                f"{', '.join(self.search_structures())}: the first experiment "
-                               f"({samples} samples) gives {MIN_SAMPLES_PER_PARAMETER} "
-                               "prediction errors per parameter only up to that order, got "
-                               f"{self.max_order}")
+                               f"({sample_count(self.white_noise_duration, self.dt)} samples) "
+                               f"gives {MIN_SAMPLES_PER_PARAMETER} prediction errors per "
+                               f"parameter only up to that order (0: as high as supported), "
+                               f"got {self.max_order}")
 
     def _check_sizes(self) -> None:
         """Refuse durations, orders and grids whose arrays would not fit in memory."""
@@ -339,7 +363,7 @@ class CampaignSettings:
         >>> CampaignSettings().start_order(), CampaignSettings(max_order=6).start_order()
         (8, 6)
         """
-        return min(max(self.na, self.nb, self.nc), self.max_order)
+        return min(max(self.na, self.nb, self.nc), self.largest_order())
 
     def limits(self) -> ActuatorLimits | SpeedLimits:
         """The actuator limits every excitation of the campaign is shaped by.

@@ -128,7 +128,8 @@ class IdentificationConfig:
                                    doc="auto: the loop chooses the structure; fixed: na, nb, nc")
     criterion: str = setting(_CAMPAIGN.criterion, choices=("bic", "validation"),
                              doc="order selection criterion")
-    max_order: int = setting(_CAMPAIGN.max_order, doc="largest order the structure search tries")
+    max_order: int = setting(_CAMPAIGN.max_order,
+                             doc="largest order the structure search tries (0: up to 20)")
     structures: tuple[str, ...] = setting(_CAMPAIGN.structures,
                                           doc="structures that structure = 'auto' chooses among")
     band_hz: tuple[float, ...] = setting(_CAMPAIGN.band_hz, length=2, doc="band of interest [Hz]")
