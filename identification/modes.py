@@ -12,9 +12,12 @@ every complex pole and zero pair of :meth:`PolynomialModel.modes`, in this order
    Mahalanobis distance ``d^2`` is within the 2-D k-sigma region, ``d^2 <= CANCEL_CHI2``
    (``-2 ln(1 - erf(k / sqrt 2))`` = 11.83: the chi-square(2) quantile of the same 99.73 %
    as ``|x| <= 3 sigma`` in one dimension), *and* each lies within the other's half-power
-   width, ``|p - q| < 1 - |p|`` and ``< 1 - |q|`` (so a vague root cannot cancel a sharp one:
-   a resonance that the data pin down is not explained away by a zero the data cannot place).
-   Pairs are taken one-to-one, the smallest ``d^2`` first.
+   half-width (its distance to the unit circle), ``|p - q| < |1 - |p||`` and
+   ``< |1 - |q||`` (so a vague root cannot cancel a sharp one: a resonance the data pin down
+   is not explained away by a zero the data cannot place).  Pairs are taken one-to-one, the
+   smallest ``d^2`` first.  For a pair that cancels exactly the delta method understates the
+   scatter of ``p - q`` (over seeded over-fitted OE fits ``d^2`` averages about 4, not 2); an
+   extra pair this rule does not take has so far always been unresolved (rule 3).
 2. ``"non_minimum_phase"``: a zero outside the unit circle (negative damping).
 3. ``"spurious"``: a mode not resolved by the data: its k-sigma uncertainty is at least its
    half-power half-width, ``k sd_f >= |zeta| f`` or ``k sd_zeta >= |zeta|`` (the data place
