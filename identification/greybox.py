@@ -13,9 +13,12 @@ The caller writes the physics: ``model(theta)`` returns the continuous-time plan
    ``noise = (nc, nd)``, optional integrator);
 3. minimises the sum of squared one-step prediction errors over all experiments jointly,
    each experiment with its own initial state (the free response of the sampled plant, as
-   :func:`identification.fit_bj` does), by ``scipy.optimize.least_squares`` (trust-region
-   reflective, bounds honoured). A parameter with a lower bound >= 0 is searched in its
-   logarithm, so a positive parameter stays positive and its steps are relative;
+   :func:`identification.fit_bj` does), by the Levenberg-Marquardt search every structure
+   uses (:func:`identification.pem.minimise`), trial points projected onto the bounds. The
+   gradient is the chain rule of the sampled model's analytic BJ gradient and the
+   derivatives of its coefficients (central differences of the exact sampling). A parameter
+   with a lower bound >= 0 is searched in its logarithm, so a positive parameter stays
+   positive and its steps are relative;
 4. returns the parameter covariance from the Fisher information,
    ``P = lambda (J^T J)^-1`` at the optimum (``J`` the Jacobian of the prediction errors,
    ``lambda = V / (N - d)``), mapped to the natural parameters by the delta method.
@@ -62,11 +65,17 @@ from typing import Any, ClassVar, Self
 
 import control
 import numpy as np
-from scipy import optimize, signal
 
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
-from identification.pem import covariance, inside_unit_circle
+from identification.output_error import _Criterion as _BjCriterion
+from identification.pem import (
+    covariance,
+    inside_unit_circle,
+    minimise,
+    pinned_rows,
+    stabilised_slice,
+)
 from identification.polynomials import Polynomials
 from identification.predictor import condition
 
@@ -167,18 +176,13 @@ def _expm(m: np.ndarray) -> np.ndarray:
     return total
 
 
-def _hold_powers(a: np.ndarray, b: np.ndarray, h: float, count: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """``Phi_i = e^(A i h)`` and ``Gamma_i = int_0^(i h) e^(A s) ds B`` for i = 0..count."""
+def _hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi = e^(A dt)`` and ``Gamma = int_0^dt e^(A s) ds B`` (zero-order hold)."""
     n = a.shape[0]
     block = np.zeros((n + 1, n + 1))
     block[:n, :n], block[:n, n:] = a, b
-    step = _expm(block * h)
-    powers = np.empty((count + 1, n + 1, n + 1))
-    powers[0] = np.eye(n + 1)
-    for i in range(1, count + 1):
-        powers[i] = powers[i - 1] @ step
-    return powers[:, :n, :n], powers[:, :n, n]
+    transition = _expm(block * dt)
+    return transition[:n, :n], transition[:n, n]
 
 
 def _z_to_q(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -249,9 +253,9 @@ def sampled_polynomials(plant: Plant, dt: float, sensor: Sensor = None
     a, b, c, d = _matrices(plant)
     if isinstance(sensor, SampledSensor):
         return _fine_sampled(a, b, c, d, dt, sensor)
-    phis, gammas = _hold_powers(a, b, dt, 1)
-    num, den = signal.ss2tf(phis[1], gammas[1][:, None], c, d)
-    num, den = num[0], den
+    phi, gamma = _hold(a, b, dt)
+    den = _characteristic(phi)
+    num = _numerator(phi, gamma, c[0], float(d[0, 0]), den)
     if sensor is None:
         return num, den
     s_num, s_den = _sensor_polynomials(sensor, dt)
@@ -260,27 +264,58 @@ def sampled_polynomials(plant: Plant, dt: float, sensor: Sensor = None
 
 def _fine_sampled(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, dt: float,
                   sensor: SampledSensor) -> tuple[np.ndarray, np.ndarray]:
-    """``y[k] = sum_s (L_s x_(k-s) + m_s u[k-s])`` gathered per period back, as B/F."""
+    """``y[k] = sum_s (L_s x_(k-s) + m_s u[k-s])`` gathered per period back, as B/F.
+
+    The weight ``w[j]`` reads the output ``i = -j mod D`` fine samples into the period ``s``
+    periods back; the output there is ``C (Phi_i x + Gamma_i u) + D u``, whose rows
+    ``[C Phi_i, C Gamma_i]`` are the rows ``[C, 0] E^i`` of the hold's augmented transition.
+    """
     steps = sensor.substeps
-    phis, gammas = _hold_powers(a, b, dt / steps, steps)
-    lags = np.arange(sensor.weights.size)
-    within = (-lags) % steps  # fine samples into the period the lag falls in
-    back = -np.floor_divide(-lags, steps)  # periods before k (0 for the sample at k dt)
     n = a.shape[0]
-    den = np.poly(phis[steps]) if n else np.ones(1)
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n:] = a, b
+    step = _expm(block * (dt / steps))
+    period = _expm(block * dt)
+    rows = np.concatenate((c[0], [0.0]))[None, :]
+    while rows.shape[0] < steps:  # rows 0..2m-1 from rows 0..m-1 and E^m
+        rows = np.vstack((rows, rows @ step))
+        step = step @ step
+    rows = rows[:steps]
+    lags = np.arange(sensor.weights.size)
+    back = -np.floor_divide(-lags, steps)  # periods before k (0 for the sample at k dt)
+    gathered = np.zeros((int(back.max()) + 1, steps))
+    np.add.at(gathered, (back, (-lags) % steps), sensor.weights)
+    gains = gathered @ rows
+    feeds = gains[:, n] + d[0, 0] * gathered.sum(axis=1)
+    phi, gamma = period[:n, :n], period[:n, n]
+    den = _characteristic(phi)
     total = np.zeros(n + 1 + int(back.max()))
-    for shift in np.unique(back):
-        chosen = back == shift
-        w = sensor.weights[chosen]
-        gain = w @ np.einsum("m,jmn->jn", c[0], phis[within[chosen]])
-        feed = w @ (gammas[within[chosen]] @ c[0] + d[0, 0])
-        if n:
-            num = signal.ss2tf(phis[steps], gammas[steps][:, None], gain[None, :],
-                               [[feed]])[0][0]
-        else:
-            num = np.array([feed])
-        total[shift: shift + num.size] += num
+    for shift in range(gathered.shape[0]):
+        total[shift: shift + n + 1] += _numerator(phi, gamma, gains[shift, :n], feeds[shift],
+                                                  den)
     return total, den
+
+
+def _characteristic(phi: np.ndarray) -> np.ndarray:
+    """Monic characteristic polynomial of ``phi`` in powers of ``q^-1`` (``[1]`` if empty)."""
+    return np.real(np.poly(phi)) if phi.size else np.ones(1)
+
+
+def _numerator(phi: np.ndarray, gamma: np.ndarray, row: np.ndarray, feed: float,
+               den: np.ndarray) -> np.ndarray:
+    """Numerator over ``den`` of ``row (zI - phi)^-1 gamma + feed`` in powers of ``q^-1``.
+
+    With the Markov parameters ``h_0 = feed``, ``h_k = row phi^(k-1) gamma``, the numerator
+    is ``den(q^-1) sum_k h_k q^-k`` truncated at degree n (exact by Cayley-Hamilton).
+    """
+    n = phi.shape[0]
+    markov = np.empty(n + 1)
+    markov[0] = feed
+    vector = gamma
+    for k in range(1, n + 1):
+        markov[k] = row @ vector
+        vector = phi @ vector
+    return np.convolve(den, markov)[: n + 1]
 
 
 # ----- the fit ---------------------------------------------------------------------------
@@ -338,11 +373,38 @@ class _Problem:
         return Polynomials(np.ones(1), b, c, d, f, nk, self.layout.integrator)
 
     def errors(self, phi: np.ndarray) -> np.ndarray:
+        """Prediction errors (t >= start) of all experiments; infinite where the model is not
+        finite (a trial step the search then rejects)."""
+        with np.errstate(all="ignore"):
+            try:
+                p = self.polynomials(phi)
+                out = np.concatenate([condition(p, e.y, e.u).e[p.start:]
+                                      for e in self.experiments])
+            except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
+                out = np.full(1, np.inf)
+        return out if np.all(np.isfinite(out)) else np.full(1, np.inf)
+
+    def jacobian(self, phi: np.ndarray) -> np.ndarray:
+        """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
+        initial-state directions projected out) times the coefficients' derivatives."""
         p = self.polynomials(phi)
         with np.errstate(all="ignore"):
-            parts = [condition(p, e.y, e.u).e[p.start:] for e in self.experiments]
-            out = np.concatenate(parts)
-        return out if np.all(np.isfinite(out)) else np.full(out.size, 1e150)
+            rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
+        if not np.all(np.isfinite(rows)):
+            return np.zeros((rows.shape[1], phi.size))
+        return -(rows.T @ self.coefficient_jacobian(phi))
+
+    def coefficient_jacobian(self, phi: np.ndarray) -> np.ndarray:
+        """``d(b, c, d, f coefficients)/dphi`` (central differences of the sampling)."""
+        k = len(self.layout.free)
+        physical = _central_jacobian(lambda x: self.polynomials(x).vector(), phi, range(k))
+        out = np.zeros((physical.shape[0], phi.size))
+        out[:, :k] = physical
+        cut = self.polynomials(phi).slices()
+        for name, offset in (("c", k), ("d", k + self.layout.nc)):
+            span = cut[name]
+            out[span, offset: offset + span.stop - span.start] = np.eye(span.stop - span.start)
+        return out
 
 
 def _central_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
@@ -438,8 +500,8 @@ def fit_greybox(
     sensor: Sensor = None,
     noise: tuple[int, int] = (2, 2),
     integrator: bool = False,
-    max_evaluations: int = 400,
-    tolerance: float = 1e-10,
+    max_iterations: int = 100,
+    tolerance: float = 1e-9,
 ) -> GreyboxModel:
     """Fit the named parameters of a continuous-time model by the prediction-error method.
 
@@ -464,11 +526,11 @@ def fit_greybox(
         Orders ``(nc, nd)`` of the noise model ``C / D``; ``(0, 0)`` is output error.
     integrator : bool
         A fixed integrator ``1 / (1 - q^-1)`` in the noise model.
-    max_evaluations : int
-        Most evaluations of the prediction errors by the search (>= 1); stopping on it is
-        reported as not converged.
+    max_iterations : int
+        Most Levenberg-Marquardt steps (>= 1); stopping on it is reported as not converged.
     tolerance : float
-        Relative change of the cost, of the step and of the gradient that stop the search.
+        Relative cost decrease (predicted or achieved) and relative step that stop the search
+        (:func:`identification.pem.minimise`).
 
     Returns
     -------
@@ -501,9 +563,9 @@ def fit_greybox(
     fixed = tuple(fixed)
     names, values, low, high = _check_parameters(initial, fixed, bounds)
     nc, nd = _check_noise(noise, integrator)
-    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, numbers.Integral) \
-            or max_evaluations < 1:
-        raise ValueError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral) \
+            or max_iterations < 1:
+        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if not isinstance(tolerance, numbers.Real) or not 0.0 < tolerance < 1.0:
         raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
     if sensor is not None and not isinstance(sensor, SampledSensor):
@@ -524,31 +586,58 @@ def fit_greybox(
                          f"{_MIN_SAMPLES_PER_PARAMETER * d} prediction errors; the data give "
                          f"{n_samples}")
     free_names = [names[i] for i in free]
-    _refuse_unidentifiable(_central_jacobian(problem.errors, start, range(len(free))),
-                           free_names, log)
+    _refuse_unidentifiable(problem.jacobian(start)[:, : len(free)], free_names, log)
     with np.errstate(divide="ignore"):
         lower = np.concatenate((np.where(log, np.log(low[list(free)]), low[list(free)]),
                                 np.full(nc + nd, -np.inf)))
         upper = np.concatenate((np.where(log, np.log(high[list(free)]), high[list(free)]),
                                 np.full(nc + nd, np.inf)))
-    result = optimize.least_squares(problem.errors, start, bounds=(lower, upper),
-                                    method="trf", x_scale="jac", ftol=tolerance,
-                                    xtol=tolerance, gtol=tolerance, max_nfev=max_evaluations)
-    return _finish(problem, result, n_samples, (lower, upper))
+    search = _Search(problem, lower, upper)
+    phi, iterations, termination = minimise(search, search.stabilised(start), max_iterations,
+                                            tolerance)
+    return _finish(problem, phi, iterations, termination, n_samples, (lower, upper))
 
 
-def _finish(problem: _Problem, result: optimize.OptimizeResult, n_samples: int,
-            limits: tuple[np.ndarray, np.ndarray]) -> GreyboxModel:
+class _Search:
+    """The grey-box criterion in the form :func:`identification.pem.minimise` searches.
+
+    Trial points are projected onto the bounds (and the noise numerator into the unit disc),
+    so the search never leaves them; a parameter that ends on a bound is reported.
+    """
+
+    def __init__(self, problem: _Problem, lower: np.ndarray, upper: np.ndarray):
+        self.problem = problem
+        self.lower, self.upper = lower, upper
+        k = len(problem.layout.free)
+        self.c_slice = slice(k, k + problem.layout.nc)
+
+    def errors(self, phi: np.ndarray) -> list[np.ndarray]:
+        return [self.problem.errors(phi)]
+
+    def normal_equations(self, phi: np.ndarray, errors: list[np.ndarray]
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        jacobian = self.problem.jacobian(phi)
+        return jacobian.T @ jacobian, -(jacobian.T @ errors[0])
+
+    def stabilised(self, phi: np.ndarray, reflect: bool = True) -> np.ndarray:
+        clipped = np.clip(phi, self.lower, self.upper)
+        out = stabilised_slice(clipped, self.c_slice, reflect)
+        return phi if np.array_equal(out, phi) else out
+
+    def pinned(self, phi: np.ndarray) -> np.ndarray:
+        return pinned_rows(phi, self.c_slice)
+
+
+def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: str,
+            n_samples: int, limits: tuple[np.ndarray, np.ndarray]) -> GreyboxModel:
     layout = problem.layout
-    phi = result.x.copy()
     k = len(layout.free)
-    c, _ = layout.noise(phi)
-    phi[k: k + layout.nc] = c[1:]  # the stabilised noise numerator the errors used
+    converged = termination != "max_iterations"
     errors = problem.errors(phi)
     cost = float(errors @ errors)
     d = phi.size
     noise_variance = cost / (n_samples - d)
-    jacobian = _central_jacobian(problem.errors, phi)
+    jacobian = problem.jacobian(phi)
     search_covariance = covariance(jacobian.T @ jacobian, noise_variance)
     values = layout.natural(phi)
     chain = np.where(layout.log, values[list(layout.free)], 1.0)
@@ -556,18 +645,17 @@ def _finish(problem: _Problem, result: optimize.OptimizeResult, n_samples: int,
     natural[np.ix_(layout.free, layout.free)] = (
         chain[:, None] * search_covariance[:k, :k] * chain[None, :])
     p = problem.polynomials(phi)
-    coefficient_jacobian = _central_jacobian(lambda x: problem.polynomials(x).vector(), phi)
+    coefficient_jacobian = problem.coefficient_jacobian(phi)
     poly_covariance = coefficient_jacobian @ search_covariance @ coefficient_jacobian.T
     discrete = BjModel(a=np.ones(1), b=p.b, c=p.c, d=p.d, f=p.f, nk=p.nk, dt=problem.dt,
                        noise_variance=noise_variance,
                        parameter_covariance=0.5 * (poly_covariance + poly_covariance.T),
                        loss=cost / n_samples, n_samples=n_samples,
-                       iterations=int(result.nfev), converged=result.status > 0,
-                       termination=_TERMINATIONS.get(result.status, "no_decrease"),
+                       iterations=iterations, converged=converged, termination=termination,
                        integrator=layout.integrator)
     warnings = []
-    if result.status <= 0:
-        warnings.append(f"grey-box fit did not converge ({result.message.strip()}): its values "
+    if not converged:
+        warnings.append(f"grey-box fit did not converge in {iterations} iterations: its values "
                         "are not a minimum of the prediction errors")
     lower, upper = limits
     for index, name in enumerate(layout.names[i] for i in layout.free):
@@ -579,10 +667,7 @@ def _finish(problem: _Problem, result: optimize.OptimizeResult, n_samples: int,
                                                     strict=True))))
     return GreyboxModel(layout.names, values, natural, tuple(n for i, n in enumerate(layout.names)
                                                             if i not in layout.free),
-                        discrete, (a, b, cc, dd), result.status > 0, tuple(warnings))
-
-
-_TERMINATIONS = {1: "gradient", 2: "cost", 3: "step", 4: "cost", 0: "max_iterations"}
+                        discrete, (a, b, cc, dd), converged, tuple(warnings))
 
 
 # ----- result ----------------------------------------------------------------------------

@@ -121,7 +121,7 @@ def test_bound_hit_is_flagged():
 
 
 def test_iteration_limit_is_flagged_not_converged():
-    fit = fit_greybox(record(5), oscillator, START, noise=(1, 1), max_evaluations=2)
+    fit = fit_greybox(record(5), oscillator, START, noise=(1, 1), max_iterations=1)
     assert not fit.converged
     assert any("did not converge" in w for w in fit.warnings)
 
@@ -147,7 +147,7 @@ def test_unidentifiable_combination_is_refused_naming_it():
     ({"sensor": "gyro"}, "sensor must be"),
     ({"sensor": control.tf([1.0], [1.0, 0.0], 0.5)}, "sensor dt"),
     ({"fixed": ("m", "c", "k")}, "nothing to fit"),
-    ({"max_evaluations": 0}, "max_evaluations"),
+    ({"max_iterations": 0}, "max_iterations"),
 ])
 def test_bad_arguments_are_named(kwargs, message):
     arguments = {"initial": START, **kwargs}
