@@ -11,7 +11,8 @@ The caller writes the physics: ``model(theta)`` returns the continuous-time plan
    is solved exactly between the fine samples, so nothing is approximated);
 2. adds a Box-Jenkins-like noise model ``H = C(q) / (D(q) (1 - q^-1)^i)`` (orders
    ``noise = (nc, nd)``, optional integrator);
-3. minimises the sum of squared one-step prediction errors over all experiments jointly,
+3. fits the plant alone first (output error, a loose search), then minimises the sum of
+   squared one-step prediction errors over all experiments jointly,
    each experiment with its own initial state (the free response of the sampled plant, as
    :func:`identification.fit_bj` does), by the Levenberg-Marquardt search every structure
    uses (:func:`identification.pem.minimise`), trial points projected onto the bounds. The
@@ -59,7 +60,7 @@ import json
 import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar, Self
 
@@ -592,10 +593,23 @@ def fit_greybox(
                                 np.full(nc + nd, -np.inf)))
         upper = np.concatenate((np.where(log, np.log(high[list(free)]), high[list(free)]),
                                 np.full(nc + nd, np.inf)))
+    k = len(free)
+    if nc + nd:  # first the plant alone (output error), so a poor noise start cannot lead
+        plant_only = _Problem(experiments, model, replace(layout, nc=0, nd=0), sensor)
+        search = _Search(plant_only, lower[:k], upper[:k])
+        phi, _, _ = minimise(search, search.stabilised(start[:k]), _PLANT_ITERATIONS,
+                             _PLANT_TOLERANCE)
+        start = np.concatenate((phi, start[k:]))
     search = _Search(problem, lower, upper)
     phi, iterations, termination = minimise(search, search.stabilised(start), max_iterations,
                                             tolerance)
     return _finish(problem, phi, iterations, termination, n_samples, (lower, upper))
+
+
+_PLANT_ITERATIONS = 30
+_PLANT_TOLERANCE = 1e-4
+"""Iteration limit and tolerance of the output-error stage that starts a fit with a noise
+model (a start for the full search, not an estimate)."""
 
 
 class _Search:

@@ -7,6 +7,7 @@ and iteration as it completes, then write ``truth.json``, ``summary.json`` and t
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -27,6 +28,7 @@ from runs.experimenters.testbed import (
     testbed_truth_response,
 )
 from runs.experimenters.truth import rigid_inertia, sampled_response
+from runs.physical import physical_summary
 from runs.progress import Watched
 from runs.report.page import write_report
 from runs.store import RunFolder, exclusive
@@ -93,8 +95,8 @@ def run_study(
     >>> [row["kind"] for row in summary["mode_errors"]]
     ['pole', 'zero']
     >>> sorted(p.name for p in out.iterdir())  # doctest: +NORMALIZE_WHITESPACE
-    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'study.toml', 'summary.json',
-     'truth.json']
+    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'physical_model.json',
+     'study.toml', 'summary.json', 'truth.json']
     """
     started = time.perf_counter()
     folder = RunFolder(out)
@@ -130,6 +132,11 @@ def run_study(
         summary = summarise(result, reference, wall_seconds=time.perf_counter() - started)
         summary["signals"] = signals(study)
         summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result)]
+        physical = physical_summary(study, result.experiments, result.model, truth)
+        summary["physical"] = physical.rows
+        summary["warnings"] += physical.warnings
+        if physical.model is not None:
+            folder.write_json("physical_model.json", json.loads(physical.model.to_json()))
         if validator is not None and validator.validation is not None:
             summary["warnings"] += [f"truth validation: {line}"
                                     for line in validator.validation.disagreements]

@@ -50,7 +50,8 @@ from identification import Experiment, GreyboxModel, SampledSensor, fit_greybox
 from spacecraft import SpacecraftConfig
 from spacecraft.tree import tree_layout
 
-__all__ = ["UNITS", "PhysicalResult", "Wing", "identify_physical", "physical_rows",
+__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "gyro_sensor",
+           "identify_physical", "physical_lines", "physical_rows", "physical_summary",
            "physical_truth", "roll_model", "wing_geometry"]
 
 UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "N m/rad",
@@ -235,6 +236,22 @@ def _starting_inertia(black_box: Any, period: float, low_hz: float) -> float:
     return period / (2.0 * math.pi * low_hz * gain)
 
 
+def _bounds(names: Sequence[str], wings: Sequence[Wing]) -> dict[str, tuple[float, float]]:
+    """A wing's hinge inertia is at least its mass at its centre, ``m r^2`` (known geometry).
+
+    This removes the second solution of one wing's bus response: ``(I + m d r)^2 / I`` and
+    ``k / I``, ``c / I`` are the same for ``I`` and ``(m d r)^2 / I``, which is below
+    ``m d^2 < m r^2``.
+    """
+    out = {}
+    for name in names:
+        if name.endswith("hinge_inertia"):
+            index = name.split("[", 1)[1].split("]", 1)[0]
+            wing = wings[0 if index == "*" else int(index)]
+            out[name] = (wing.mass * wing.centre**2, math.inf)
+    return out
+
+
 def _nominal_hinge(spacecraft: SpacecraftConfig, index: int) -> float:
     """A uniform plate's inertia about its hinge line, from the panel's known mass and size."""
     panel = spacecraft.panels[index]
@@ -255,6 +272,8 @@ def _hinge_from_modes(inertia: float, mode: dict[str, Any], wing: Wing, count: i
     half = mu * inertia / count - 2.0 * first
     discriminant = half * half - 4.0 * first * first
     hinge = 0.5 * (half + math.sqrt(discriminant)) if half > 0 and discriminant > 0 else nominal
+    if hinge <= wing.mass * wing.centre**2:  # below the bound: not this wing's mode
+        hinge = nominal
     omega = 2.0 * math.pi * zero_hz
     return hinge, hinge * omega**2, 2.0 * zero_damping * omega * hinge
 
@@ -311,7 +330,7 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     tied_names = _names(True, len(wings))
     tied_fit = fit_greybox(data, _model_function(wings, total_mass, True, sign),
                            dict(zip(tied_names, (inertia, *start_hinge), strict=True)),
-                           sensor=sensor, noise=_NOISE)
+                           bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, 3 * (len(wings) - 1)))
     if len(wings) < 2 or mode is None or len(mode["zeros"]) < len(wings):
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
@@ -339,7 +358,7 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel, mode: dict[str, Any],
                   f"spacecraft.panels[{i}].hinge_damping": 2.0 * damping * omega * hinge}
     try:
         return fit_greybox(data, _model_function(wings, total_mass, False, sign), start,
-                           sensor=sensor, noise=_NOISE)
+                           bounds=_bounds(list(start), wings), sensor=sensor, noise=_NOISE)
     except ValueError:
         return None
 
@@ -414,3 +433,52 @@ def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
     warnings = [f"physical parameters: {w}" for w in fit.warnings]
     warnings += [f"physical parameters: {note}" for note in result.notes]
     return rows, warnings
+
+
+@dataclass(frozen=True)
+class PhysicalSummary:
+    """What a run records of its physical parameters: rows, warnings and the fitted model."""
+
+    rows: list[dict[str, Any]]
+    warnings: list[str]
+    model: GreyboxModel | None
+
+
+def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: Any,
+                     truth: bool) -> PhysicalSummary:
+    """The physical parameters of a spacecraft campaign (none for the testbed).
+
+    A spacecraft the model does not cover, or a fit the data refuse, gives no rows and one
+    warning saying why, never a silent gap.
+    """
+    if study.run.plant != "spacecraft":
+        return PhysicalSummary([], [], None)
+    try:
+        result = identify_physical(experiments, black_box, study.spacecraft, study.gyro,
+                                   study.identification.band_hz)
+    except (ValueError, np.linalg.LinAlgError) as err:
+        return PhysicalSummary([], [f"physical parameters: not identified ({err})"], None)
+    rows, warnings = physical_rows(result, physical_truth(study.spacecraft) if truth else None)
+    return PhysicalSummary(rows, warnings, result.model)
+
+
+def physical_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Console lines: each physical parameter with its sd and 95 % interval (and truth).
+
+    Examples
+    --------
+    >>> rows = [{"name": "inertia_xx", "value": 0.57232, "sd": 0.00017, "unit": "kg m^2",
+    ...          "truth": 0.57218, "flag": "ok"}]
+    >>> print("\\n".join(physical_lines(rows)))
+    physical parameter                          value       ± sd     truth  unit
+    inertia_xx                                0.57232    0.00017   0.57218  kg m^2
+    """
+    if not rows:
+        return []
+    lines = [f"{'physical parameter':<38} {'value':>10} {'± sd':>10} {'truth':>9}  unit"]
+    for row in rows:
+        truth = "-" if row.get("truth") is None else f"{row['truth']:.5g}"
+        flag = "" if row.get("flag", "ok") == "ok" else "  (CHECK: see warnings)"
+        lines.append(f"{row['name']:<38} {row['value']:>10.5g} {row['sd']:>10.2g} "
+                     f"{truth:>9}  {row['unit']}{flag}")
+    return lines

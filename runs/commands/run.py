@@ -9,6 +9,7 @@ from pathlib import Path
 from runs.campaign import nominal_response, run_study
 from runs.console import mode_table, truth_table, verdict_lines
 from runs.experimenters.hardware import FileExperimenter, SensorLimits
+from runs.physical import physical_lines
 from runs.progress import CampaignProgress
 from runs.study import StudyConfig
 
@@ -133,6 +134,8 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     ]
     lines.extend(truth_table(summary["mode_errors"]) if summary["mode_errors"]
                  else mode_table(summary["modes"]))
+    if summary.get("physical"):
+        lines += ["", *physical_lines(summary["physical"])]
     tail = f"  (report: {out / 'report.html'})" if report else ""
     lines.append(f"\nrun folder: {out}{tail}")
     return "\n".join(lines)

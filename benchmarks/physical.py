@@ -1,0 +1,153 @@
+"""Monte Carlo of the physical parameters: the default spacecraft and a dispersed population.
+
+``python benchmarks/physical.py [--seeds N] [--workers W]`` runs, for every seed, the default
+study's campaign on (a) the default spacecraft and (b) one draw of a population whose wings
+vary independently (each wing's hinge stiffness lognormal, sigma 0.25 of the log; damping
+lognormal, sigma 0.3; panel and bus masses normal, 5 %), then the grey-box fit
+(:func:`runs.physical.identify_physical`) and, on the same data, the ARMAX fit of the
+campaign's orders, each timed in the same process.
+
+Printed per population and parameter: the 1-sigma relative error (RMS of value/truth - 1),
+the coverage of the 95 % interval ``value +- 1.96 sd`` (with the central 95 % range of
+Binomial(N, 0.95)/N for the N runs scored: a calibrated interval falls inside it 95 % of the
+time), the hinge damping ratio ``c / (2 sqrt(k I))`` error, how often the per-wing model was
+chosen, and the median ratio of grey-box to ARMAX fit time.  Nothing is cached outside a
+temporary folder; every run is seeded, so the table is reproducible.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+from threadpoolctl import threadpool_limits
+
+from identification import fit_armax, run_campaign
+from runs.campaign import simulated_experimenter
+from runs.physical import identify_physical, physical_rows, physical_truth
+from runs.study import StudyConfig
+
+
+def _dispersed(study: StudyConfig, seed: int) -> StudyConfig:
+    """One draw of the population: wings independent."""
+    rng = np.random.default_rng([seed, 23])
+    config = study.spacecraft
+    panels = tuple(replace(p, hinge_stiffness=p.hinge_stiffness * math.exp(0.25 * rng.normal()),
+                           hinge_damping=p.hinge_damping * math.exp(0.3 * rng.normal()),
+                           mass=p.mass * (1.0 + 0.05 * rng.normal()))
+                   for p in config.panels)
+    bus = replace(config.bus, mass=config.bus.mass * (1.0 + 0.05 * rng.normal()))
+    return replace(study, spacecraft=replace(config, panels=panels, bus=bus))
+
+
+def one_run(arguments: tuple[str, int]) -> dict[str, Any]:
+    """Campaign, grey-box fit and timed ARMAX fit for one population and seed."""
+    population, seed = arguments
+    with threadpool_limits(limits=1):
+        study = StudyConfig.from_dict({"run": {"seed": seed}})
+        if population == "dispersed":
+            study = _dispersed(study, seed)
+        settings = study.campaign_settings()
+        result = run_campaign(simulated_experimenter(study), settings)
+        data = list(result.experiments)
+        started = time.perf_counter()
+        physical = identify_physical(data, result.model, study.spacecraft, study.gyro,
+                                     study.identification.band_hz)
+        grey_seconds = time.perf_counter() - started
+        started = time.perf_counter()
+        fit_armax(data, settings.na, settings.nb, settings.nc, settings.nk)
+        armax_seconds = time.perf_counter() - started
+        truth = physical_truth(study.spacecraft)
+        rows, warnings = physical_rows(physical, truth)
+        rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
+                 for row in rows if row["name"].endswith("hinge_damping")]
+        return {"population": population, "seed": seed, "rows": rows, "tied": physical.tied,
+                "warnings": warnings, "grey_seconds": grey_seconds,
+                "armax_seconds": armax_seconds}
+
+
+def _damping_ratio(prefix: str, rows: list[dict[str, Any]], truth: dict[str, float]
+                   ) -> dict[str, Any]:
+    value = {r["name"].rsplit("_", 1)[-1]: r["value"] for r in rows
+             if r["name"].startswith(prefix)}
+    ratio = value["damping"] / (2.0 * math.sqrt(value["stiffness"] * value["inertia"]))
+    known = {part: truth.get(f"{prefix}.hinge_{part}") for part in ("inertia", "stiffness",
+                                                                   "damping")}
+    true_ratio = None if None in known.values() else (
+        known["damping"] / (2.0 * math.sqrt(known["stiffness"] * known["inertia"])))
+    return {"name": f"{prefix}.damping_ratio", "value": ratio, "sd": None, "unit": "-",
+            "truth": true_ratio}
+
+
+def table(runs: list[dict[str, Any]]) -> list[str]:
+    """The printed table (module docstring)."""
+    lines = []
+    for population in ("default", "dispersed"):
+        chosen = [r for r in runs if r["population"] == population]
+        if not chosen:
+            continue
+        ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
+        per_wing = sum(not r["tied"] for r in chosen)
+        flagged = sum(bool(r["warnings"]) for r in chosen)
+        lines += ["", f"{population}: {len(chosen)} seeds; per-wing model chosen in {per_wing}; "
+                      f"fits with warnings {flagged}; grey-box / ARMAX fit time: median "
+                      f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f}",
+                  f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
+                  f"{'95% coverage':>13} {'binomial 95% range':>19}"]
+        names = sorted({row["name"] for r in chosen for row in r["rows"]})
+        for name in names:
+            scored = [row for r in chosen for row in r["rows"]
+                      if row["name"] == name and row["truth"] is not None]
+            if not scored:
+                continue
+            errors = np.array([row["value"] / row["truth"] - 1.0 for row in scored])
+            n = len(scored)
+            line = (f"{name:<42} {n:>4} {100 * np.sqrt(np.mean(errors**2)):>16.3f}% "
+                    f"{100 * np.max(np.abs(errors)):>9.2f}%")
+            if scored[0]["sd"] is not None:
+                covered = np.mean([abs(row["value"] - row["truth"]) <= 1.959964 * row["sd"]
+                                   for row in scored])
+                low = stats.binom.ppf(0.025, n, 0.95) / n
+                high = stats.binom.isf(0.025, n, 0.95) / n
+                line += f" {100 * covered:>12.1f}% {100 * low:>9.1f}-{100 * high:.1f}%"
+            lines.append(line)
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--populations", default="default,dispersed")
+    parser.add_argument("--log", type=Path, help="also append each run as a JSON line here "
+                        "(a partial table can then be printed with --table)")
+    parser.add_argument("--table", type=Path, help="print the table of a --log file and exit")
+    args = parser.parse_args()
+    if args.table is not None:
+        runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
+        print("\n".join(table(runs)))
+        return
+    jobs = [(population, seed) for seed in range(args.seeds)
+            for population in args.populations.split(",")]
+    started = time.perf_counter()
+    runs = []
+    with ProcessPoolExecutor(max(args.workers, 1)) as pool:
+        for run in pool.map(one_run, jobs):
+            runs.append(run)
+            if args.log is not None:
+                with args.log.open("a") as log:
+                    log.write(json.dumps(run) + "\n")
+    print("\n".join(table(runs)))
+    print(f"\n{len(jobs)} campaigns in {time.perf_counter() - started:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
