@@ -1,7 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and a dispersed population.
 
-``python benchmarks/physical.py [--seeds N] [--workers W]`` runs, for every seed, the default
-study's campaign on (a) the default spacecraft and (b) one draw of a population whose wings
+``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]`` runs,
+for every seed, the default study's campaign on (a) the default spacecraft and (b) one draw of
+a population whose wings
 vary independently (each wing's hinge stiffness lognormal, sigma 0.25 of the log; damping
 lognormal, sigma 0.3; panel and bus masses normal, 5 %), then the grey-box fit
 (:func:`runs.physical.identify_physical`) and, on the same data, the ARMAX fit of the
@@ -13,6 +14,13 @@ Binomial(N, 0.95)/N for the N runs scored: a calibrated interval falls inside it
 time), the hinge damping ratio ``c / (2 sqrt(k I))`` error, how often the per-wing model was
 chosen, and the median ratio of grey-box to ARMAX fit time.  Nothing is cached outside a
 temporary folder; every run is seeded, so the table is reproducible.
+
+The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
+gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
+At the default S = 2 the simulator differs from its own linearisation by about 7e-4 of the
+output (RMS, a chirp of the default excitation; 2.5e-6 at S = 10), more than the 3e-4
+standard deviation of inertia_xx, so coverage of the study's values is then limited by the
+simulator, not by the fit.
 """
 
 from __future__ import annotations
@@ -30,10 +38,13 @@ import numpy as np
 from scipy import stats
 from threadpoolctl import threadpool_limits
 
-from identification import fit_armax, run_campaign
+from gyro import Gyro
+from identification import Experiment, fit_armax, run_campaign
 from runs.campaign import simulated_experimenter
+from runs.experimenters.truth import sampled_output
 from runs.physical import identify_physical, physical_rows, physical_truth
 from runs.study import StudyConfig
+from spacecraft import linear_model
 
 
 def _dispersed(study: StudyConfig, seed: int) -> StudyConfig:
@@ -48,15 +59,41 @@ def _dispersed(study: StudyConfig, seed: int) -> StudyConfig:
     return replace(study, spacecraft=replace(config, panels=panels, bus=bus))
 
 
-def one_run(arguments: tuple[str, int]) -> dict[str, Any]:
-    """Campaign, grey-box fit and timed ARMAX fit for one population and seed."""
-    population, seed = arguments
+class LinearSpacecraft:
+    """The truth model as experimenter: the linearised plant read exactly through the gyro's
+    filter and accumulation (:func:`runs.experimenters.truth.sampled_output`) plus the gyro's
+    noise (its noise, bias instability and quantisation of a still sensor), seeded per
+    iteration like the simulated spacecraft.  It isolates the estimator's calibration from
+    the simulator's own integration error."""
+
+    def __init__(self, study: StudyConfig):
+        self.study = study
+        self.plant = linear_model(study.spacecraft)
+
+    def run(self, excitation: Any) -> Experiment:
+        config, period = self.study.spacecraft, self.study.spacecraft.control_period
+        iteration = int(excitation.metadata.get("iteration", 0))
+        gyro = Gyro(self.study.gyro, np.random.default_rng([self.study.run.seed, 7, iteration]))
+        still = np.zeros(((len(excitation) + 1) * config.substeps, 3))
+        noise = gyro.measure(still, period / config.substeps).delta_angle[: len(excitation), 0]
+        y = sampled_output(self.plant, self.study.gyro, period, excitation.u) + noise
+        return Experiment(excitation.u, y, period, name=f"{iteration:02d} {excitation.kind}")
+
+
+def one_run(arguments: tuple[str, str, int]) -> dict[str, Any]:
+    """Campaign, grey-box fit and timed ARMAX fit for one plant, population and seed."""
+    plant, population, seed = arguments
     with threadpool_limits(limits=1):
-        study = StudyConfig.from_dict({"run": {"seed": seed}})
+        document: dict[str, Any] = {"run": {"seed": seed}}
+        if plant.startswith("exudyn-"):
+            document["spacecraft"] = {"substeps": int(plant.split("-")[1])}
+        study = StudyConfig.from_dict(document)
         if population == "dispersed":
             study = _dispersed(study, seed)
         settings = study.campaign_settings()
-        result = run_campaign(simulated_experimenter(study), settings)
+        experimenter = (LinearSpacecraft(study) if plant == "linear"
+                        else simulated_experimenter(study))
+        result = run_campaign(experimenter, settings)
         data = list(result.experiments)
         started = time.perf_counter()
         physical = identify_physical(data, result.model, study.spacecraft, study.gyro,
@@ -69,7 +106,8 @@ def one_run(arguments: tuple[str, int]) -> dict[str, Any]:
         rows, warnings = physical_rows(physical, truth)
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
-        return {"population": population, "seed": seed, "rows": rows, "tied": physical.tied,
+        return {"plant": plant, "population": population, "seed": seed, "rows": rows,
+                "tied": physical.tied,
                 "warnings": warnings, "grey_seconds": grey_seconds,
                 "armax_seconds": armax_seconds}
 
@@ -90,14 +128,15 @@ def _damping_ratio(prefix: str, rows: list[dict[str, Any]], truth: dict[str, flo
 def table(runs: list[dict[str, Any]]) -> list[str]:
     """The printed table (module docstring)."""
     lines = []
-    for population in ("default", "dispersed"):
-        chosen = [r for r in runs if r["population"] == population]
-        if not chosen:
-            continue
+    groups = sorted({(r.get("plant", "exudyn-2"), r["population"]) for r in runs})
+    for plant, population in groups:
+        chosen = [r for r in runs if r["population"] == population
+                  and r.get("plant", "exudyn-2") == plant]
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(bool(r["warnings"]) for r in chosen)
-        lines += ["", f"{population}: {len(chosen)} seeds; per-wing model chosen in {per_wing}; "
+        lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model chosen "
+                      f"in {per_wing}; "
                       f"fits with warnings {flagged}; grey-box / ARMAX fit time: median "
                       f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f}",
                   f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
@@ -127,6 +166,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=200)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--populations", default="default,dispersed")
+    parser.add_argument("--plant", default="linear", help="linear (the truth model read "
+                        "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
+                        "integration steps per control period; the default study has 2)")
     parser.add_argument("--log", type=Path, help="also append each run as a JSON line here "
                         "(a partial table can then be printed with --table)")
     parser.add_argument("--table", type=Path, help="print the table of a --log file and exit")
@@ -135,7 +177,7 @@ def main() -> None:
         runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
         print("\n".join(table(runs)))
         return
-    jobs = [(population, seed) for seed in range(args.seeds)
+    jobs = [(args.plant, population, seed) for seed in range(args.seeds)
             for population in args.populations.split(",")]
     started = time.perf_counter()
     runs = []

@@ -66,9 +66,11 @@ from typing import Any, ClassVar, Self
 
 import control
 import numpy as np
+from scipy import signal
 
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
+from identification.output_error import _ar_by_bic
 from identification.output_error import _Criterion as _BjCriterion
 from identification.pem import (
     covariance,
@@ -606,6 +608,35 @@ def fit_greybox(
     return _finish(problem, phi, iterations, termination, n_samples, (lower, upper))
 
 
+def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
+                noise_variance: float) -> np.ndarray:
+    """``lambda (J^T J)^-1``, or Ljung's sandwich when the residuals are still coloured.
+
+    The residuals' AR model (order by BIC, :func:`identification.output_error._ar_by_bic`)
+    is of order 0 for an adequate noise model, which gives the Fisher-information covariance;
+    otherwise ``P = H^-1 (J^T R J) H^-1`` with ``R`` the residuals' covariance, so a noise
+    model too simple for the data (slow gyro bias drift, say) widens the intervals instead of
+    leaving them too narrow.
+    """
+    hessian = jacobian.T @ jacobian
+    edges = np.cumsum([0, *sizes])
+    parts = [errors[edges[i]: edges[i + 1]] for i in range(len(sizes))]
+    a, innovation_variance = _ar_by_bic(parts, _COVARIANCE_AR_ORDER)
+    if a.size == 1:
+        return covariance(hessian, noise_variance)
+    middle = 0.0
+    for i in range(len(sizes)):
+        rows = jacobian[edges[i]: edges[i + 1]]
+        rows = signal.lfilter([1.0], a, rows[::-1], axis=0)[::-1]
+        middle = middle + rows.T @ rows
+    inverse = covariance(hessian, 1.0)
+    p = innovation_variance * inverse @ middle @ inverse
+    return 0.5 * (p + p.T)
+
+
+_COVARIANCE_AR_ORDER = 30
+"""Highest AR order of the residuals that the covariance accounts for."""
+
 _PLANT_ITERATIONS = 30
 _PLANT_TOLERANCE = 1e-4
 """Iteration limit and tolerance of the output-error stage that starts a fit with a noise
@@ -652,7 +683,9 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     d = phi.size
     noise_variance = cost / (n_samples - d)
     jacobian = problem.jacobian(phi)
-    search_covariance = covariance(jacobian.T @ jacobian, noise_variance)
+    search_covariance = _covariance(jacobian, errors, [len(e) - problem.polynomials(phi).start
+                                                       for e in problem.experiments],
+                                    noise_variance)
     values = layout.natural(phi)
     chain = np.where(layout.log, values[list(layout.free)], 1.0)
     natural = np.zeros((len(layout.names), len(layout.names)))

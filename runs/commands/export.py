@@ -8,6 +8,14 @@
   response ``G`` with ``sigma_G`` and the disturbance spectrum ``Phi_v``;
 - ``csv``: one row per frequency: f [Hz], |G|, phase [deg], sigma_G and Phi_v.
 
+When the run identified physical parameters (``summary.json`` ``physical`` and the grey-box
+model ``physical_model.json``), every format carries them: the JSON gains ``physical`` (the
+rows {name, value, sd, unit, truth}) and ``physical_state_space`` (the continuous-time
+physical plant ``A``, ``B``, ``C``, ``D``, torque [N m] to bus x-rate [rad/s], at the
+estimate; states: the flap angle(s), the bus x-rate, the flap rate(s)); the MAT file ``PhysicalNames``, ``PhysicalValues``, ``PhysicalSD``,
+``PhysicalTruth`` (NaN where unknown), ``PhysicalUnits`` and ``PhysicalA`` ..
+``PhysicalD``; the CSV starts with the same table and matrices as ``#`` comment lines.
+
 The model is ``RUN_DIR/model.json`` (older folders: the last ``iterations/NN.json``); the
 grid is the last iteration's. Default output ``RUN_DIR/model_export.<format>``.
 """
@@ -18,14 +26,16 @@ import argparse
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.io
 
-from identification import PolynomialModel, load_model
+from identification import GreyboxModel, PolynomialModel, load_model
 from runs.store import atomic_write
 
-__all__ = ["FORMATS", "HELP", "add_arguments", "execute", "export_model", "read_model"]
+__all__ = ["FORMATS", "HELP", "Physical", "add_arguments", "execute", "export_model",
+           "read_model", "read_physical"]
 
 HELP = "export a run folder's final model as JSON, MATLAB .mat or CSV"
 
@@ -54,7 +64,59 @@ def read_model(run_dir: Path) -> tuple[PolynomialModel, np.ndarray]:
     return model, np.asarray(f_hz, dtype=float)
 
 
-def export_model(model: PolynomialModel, f_hz: np.ndarray, fmt: str) -> bytes:
+Physical = tuple[list[dict[str, Any]], dict[str, list[list[float]]]]
+"""A run's physical rows and the continuous-time state space ``{"A", "B", "C", "D"}``."""
+
+
+def read_physical(run_dir: Path) -> Physical | None:
+    """The physical parameters of a run folder, or None when it identified none.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> read_physical(Path(tempfile.mkdtemp())) is None
+    True
+    """
+    summary, path = run_dir / "summary.json", run_dir / "physical_model.json"
+    if not (summary.is_file() and path.is_file()):
+        return None
+    rows = json.loads(summary.read_text(encoding="utf-8")).get("physical") or []
+    if not rows:
+        return None
+    matrices = GreyboxModel.load(path).continuous_matrices
+    return rows, {key: m.tolist() for key, m in zip("ABCD", matrices, strict=True)}
+
+
+def _physical_json(physical: Physical) -> dict[str, Any]:
+    rows, space = physical
+    return {"physical": [{k: row[k] for k in ("name", "value", "sd", "unit", "truth")}
+                         for row in rows],
+            "physical_state_space": space}
+
+
+def _physical_mat(physical: Physical) -> dict[str, Any]:
+    rows, space = physical
+    return {"PhysicalNames": np.array([r["name"] for r in rows], dtype=object),
+            "PhysicalValues": np.array([r["value"] for r in rows]),
+            "PhysicalSD": np.array([r["sd"] for r in rows]),
+            "PhysicalTruth": np.array([np.nan if r["truth"] is None else r["truth"]
+                                       for r in rows]),
+            "PhysicalUnits": np.array([r["unit"] for r in rows], dtype=object),
+            **{f"Physical{key}": np.array(value, dtype=float) for key, value in space.items()}}
+
+
+def _physical_csv(physical: Physical) -> list[str]:
+    rows, space = physical
+    lines = ["# physical parameter,value,sd,unit,truth"]
+    lines += [f"# {r['name']},{r['value']!r},{r['sd']!r},{r['unit']},"
+              f"{'' if r['truth'] is None else repr(r['truth'])}" for r in rows]
+    lines += [f"# physical state space {key} = {json.dumps(value)}"
+              for key, value in space.items()]
+    return lines
+
+
+def export_model(model: PolynomialModel, f_hz: np.ndarray, fmt: str,
+                 physical: Physical | None = None) -> bytes:
     """The bytes of ``model`` in format ``fmt`` (module docstring).
 
     Examples
@@ -70,7 +132,10 @@ def export_model(model: PolynomialModel, f_hz: np.ndarray, fmt: str) -> bytes:
     ([[1.0, -0.5]], 0.1, 'oe')
     """
     if fmt == "json":
-        return (model.to_json() + "\n").encode("utf-8")
+        if physical is None:
+            return (model.to_json() + "\n").encode("utf-8")
+        document = {**json.loads(model.to_json()), **_physical_json(physical)}
+        return (json.dumps(document) + "\n").encode("utf-8")
     G, sigma = model.frequency_response_uncertainty(f_hz)
     with np.errstate(divide="ignore"):
         phi = model.disturbance_spectrum(f_hz)
@@ -82,11 +147,12 @@ def export_model(model: PolynomialModel, f_hz: np.ndarray, fmt: str) -> bytes:
             "NoiseVariance": model.noise_variance, "Covariance": model.parameter_covariance,
             "Structure": model.STRUCTURE, "NoiseIntegrator": int(model.integrator),
             "f_hz": f_hz[:, None], "G": G[:, None], "sigma_G": sigma[:, None],
-            "Phi_v": phi[:, None]})
+            "Phi_v": phi[:, None], **({} if physical is None else _physical_mat(physical))})
         return buffer.getvalue()
     if fmt != "csv":
         raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     lines = [f"# {model.label}, dt = {model.dt:g} s",
+             *([] if physical is None else _physical_csv(physical)),
              "f_hz,magnitude,phase_deg,sigma_G,disturbance_spectrum"]
     phase = np.degrees(np.unwrap(np.angle(G)))
     columns = (f_hz, np.abs(G), phase, sigma, phi)
@@ -136,6 +202,6 @@ def execute(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else args.run_dir / f"model_export.{args.format}"
     if not out.parent.is_dir():
         raise FileNotFoundError(f"--out: folder {out.parent} does not exist")
-    atomic_write(out, export_model(model, f_hz, args.format))
+    atomic_write(out, export_model(model, f_hz, args.format, read_physical(args.run_dir)))
     print(f"model exported to {out}")
     return 0

@@ -38,7 +38,7 @@ from identification.data import Experiment
 from identification.etfe import EtfeResult, etfe
 from identification.model import PolynomialModel
 from identification.settings import CampaignSettings
-from runs.report import attitude, design, figures, synthesis
+from runs.report import attitude, design, figures, physical, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
@@ -255,6 +255,7 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         f"v = ({run.model.noise_text}) e on the {signals.described('output')}, with its 95 % "
         f"confidence band; shaded: band of interest {band}."))
     plan += synthesis.figure_plan(run.folder)
+    plan += physical.figure_plan(run.summary)
     flights = run.folder.flights()
     if any(np.any(record["attitude_sigma"] > 0) for record in flights.values()):
         plan.append(("attitude", lambda: attitude.attitude_figure(flights), attitude.CAPTION))
@@ -396,6 +397,7 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
+        *_physical_section(run.summary),
         *_synthesis_section(run.folder),
     ]
     pointing = attitude.pointing_rows(run.folder.flights())
@@ -418,6 +420,14 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
+
+
+def _physical_section(summary: dict[str, Any] | None) -> list[str]:
+    """The physical-parameter table (grey-box fit), or nothing without one."""
+    rows = physical.section_rows(summary)
+    if not rows:
+        return []
+    return ["<h2>Physical parameters</h2>", _table(physical.HEADERS, rows, text_columns=1)]
 
 
 def _synthesis_section(folder: RunFolder) -> list[str]:
