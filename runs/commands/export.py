@@ -12,9 +12,10 @@ When the run identified physical parameters (``summary.json`` ``physical`` and t
 model ``physical_model.json``), every format carries them: the JSON gains ``physical`` (the
 rows {name, value, sd, unit, truth}) and ``physical_state_space`` (the continuous-time
 physical plant ``A``, ``B``, ``C``, ``D``, torque [N m] to bus x-rate [rad/s], at the
-estimate; states: the flap angle(s), the bus x-rate, the flap rate(s)); the MAT file ``PhysicalNames``, ``PhysicalValues``, ``PhysicalSD``,
-``PhysicalTruth`` (NaN where unknown), ``PhysicalUnits`` and ``PhysicalA`` ..
-``PhysicalD``; the CSV starts with the same table and matrices as ``#`` comment lines.
+estimate; states: the flap angle(s), the bus x-rate, the flap rate(s)); the MAT file
+``PhysicalNames``, ``PhysicalValues``, ``PhysicalSD``, ``PhysicalTruth`` (NaN where
+unknown), ``PhysicalUnits`` and ``PhysicalA`` .. ``PhysicalD``; the CSV starts with the same
+table and matrices as ``#`` comment lines.
 
 The model is ``RUN_DIR/model.json`` (older folders: the last ``iterations/NN.json``); the
 grid is the last iteration's. Default output ``RUN_DIR/model_export.<format>``.

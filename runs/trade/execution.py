@@ -27,6 +27,7 @@ from threadpoolctl import threadpool_limits
 from identification import CampaignResult
 from runs.campaign import run_study
 from runs.study import StudyConfig
+from runs.trade.identified import identified_cells
 from runs.trade.spec import apply_values
 from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
@@ -172,6 +173,7 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
         "max_applied_torque_nm": torque,
         "torque_fraction": torque / wheel.torque_limit,
     }
+    row.update(identified_cells(summary.get("physical") or [], len(study.spacecraft.panels)))
     counts: dict[str, int] = {}
     for mode in summary["mode_errors"]:
         counts[mode["kind"]] = counts.get(mode["kind"], 0) + 1

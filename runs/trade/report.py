@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from runs.store import atomic_write
+from runs.trade.identified import identified_section
 from runs.trade.sensitivity import dispersion_section
 from runs.trade.spec import Axis, TradeSpec, load_spec
 
@@ -279,6 +280,7 @@ def write_trade_report(out: str | Path) -> Path:
         shown.append((metric, f"figures/{name}"))
     dispersed = (dispersion_section(out, spec, rows, metrics, _save_png)
                  if spec.dispersions else "")
+    dispersed += identified_section(out, columns, rows, _save_png)
     page = out / "trade_report.html"
     atomic_write(page, _render_html(spec, columns, rows, shown, dispersed).encode("utf-8"))
     return page

@@ -3,7 +3,8 @@
 One row per (grid point, seed), or per (grid point, draw, seed) with dispersions.  Columns, in
 order: ``id``, ``point`` (grid index), ``sample`` (the draw, with dispersions only), ``seed``,
 one column per axis and then per dispersion (named by its path, holding the value set or
-drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
+drawn), the identified physical parameters beside drawn wing fields
+(:mod:`runs.trade.identified`), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
 ``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no), actuator use on the excited x
 wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from runs.store import atomic_write
+from runs.trade.identified import identified_columns
 
 __all__ = ["FINISHED", "TIMING", "TradeTable", "cell", "mode_columns", "table_columns"]
 
@@ -73,8 +75,8 @@ def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str],
         counts[kind] = counts.get(kind, 0) + 1
         modes += mode_columns(kind, counts[kind])
     sample = ["sample"] if sampled else []
-    return ["id", "point", *sample, "seed", *axis_paths, "status", "reason", *_OUTCOME, *modes,
-            *TIMING]
+    return ["id", "point", *sample, "seed", *axis_paths, *identified_columns(axis_paths),
+            "status", "reason", *_OUTCOME, *modes, *TIMING]
 
 
 def cell(value: Any) -> str:
