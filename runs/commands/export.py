@@ -35,10 +35,8 @@ import scipy.io
 from identification import GreyboxModel, PolynomialModel, load_model
 from runs.store import atomic_write
 
-__all__ = ["FORMATS", "HELP", "Physical", "add_arguments", "execute", "export_model",
-           "read_model", "read_physical"]
-
-HELP = "export a run folder's final model as JSON, MATLAB .mat or CSV"
+__all__ = ["FORMATS", "Physical", "add_arguments", "execute", "export_model", "read_model",
+           "read_physical"]
 
 FORMATS = ("json", "mat", "csv")
 

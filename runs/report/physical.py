@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from runs.report.figures import MODEL, TRUTH
+from runs.report.style import MODEL, TRUTH
 
 __all__ = ["CAPTION", "HEADERS", "figure_plan", "physical_figure", "section_rows"]
 

@@ -3,8 +3,9 @@
 A trade that sets or draws a wing's hinge stiffness or damping (an axis or a dispersion on
 ``spacecraft.panels[i].hinge_stiffness`` or ``.hinge_damping``) records, beside the drawn value,
 the grey-box estimate ``identified:<path>`` and its standard deviation ``identified_sd:<path>``
-(the common value ``panels[*]`` when the data show identical wings); any trade on a
-``spacecraft.`` field also records ``identified:inertia_xx``, its sd and ``truth:inertia_xx``.
+(the common value ``panels[*]`` when the data show identical wings); any trade on a mass
+property (a bus or panel field, a wheel's mass or inertia) also records
+``identified:inertia_xx``, its sd and ``truth:inertia_xx``.
 The trade report then plots identified against drawn, with 95 % intervals and the line
 identified = drawn: the build-to-build check.
 """
@@ -24,6 +25,8 @@ from matplotlib.figure import Figure
 __all__ = ["identified_cells", "identified_columns", "identified_section"]
 
 _WING = re.compile(r"spacecraft\.panels\[(\d+)\]\.(hinge_stiffness|hinge_damping)")
+_MASS = re.compile(r"spacecraft\.(bus\..+|panels\[\d+\]\..+|wheels\[\d+\]\."
+                   r"(mass|spin_inertia|transverse_inertia))")
 _INERTIA = ("identified:inertia_xx", "identified_sd:inertia_xx", "truth:inertia_xx")
 
 
@@ -42,7 +45,7 @@ def identified_columns(paths: Sequence[str]) -> list[str]:
     for path in paths:
         if _WING.fullmatch(path):
             out += [f"identified:{path}", f"identified_sd:{path}"]
-    if any(path.startswith("spacecraft.") for path in paths):
+    if any(_MASS.fullmatch(path) for path in paths):
         out += list(_INERTIA)
     return out
 
