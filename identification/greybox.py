@@ -387,20 +387,22 @@ class _Problem:
                 out = np.full(1, np.inf)
         return out if np.all(np.isfinite(out)) else np.full(1, np.inf)
 
-    def jacobian(self, phi: np.ndarray) -> np.ndarray:
+    def jacobian(self, phi: np.ndarray, central: bool = False) -> np.ndarray:
         """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
-        initial-state directions projected out) times the coefficients' derivatives."""
+        initial-state directions projected out) times the coefficients' derivatives (forward
+        differences for the search, central ones for the covariance)."""
         p = self.polynomials(phi)
         with np.errstate(all="ignore"):
             rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
         if not np.all(np.isfinite(rows)):
             return np.zeros((rows.shape[1], phi.size))
-        return -(rows.T @ self.coefficient_jacobian(phi))
+        return -(rows.T @ self.coefficient_jacobian(phi, central))
 
-    def coefficient_jacobian(self, phi: np.ndarray) -> np.ndarray:
-        """``d(b, c, d, f coefficients)/dphi`` (central differences of the sampling)."""
+    def coefficient_jacobian(self, phi: np.ndarray, central: bool = True) -> np.ndarray:
+        """``d(b, c, d, f coefficients)/dphi`` (differences of the exact sampling)."""
         k = len(self.layout.free)
-        physical = _central_jacobian(lambda x: self.polynomials(x).vector(), phi, range(k))
+        physical = _difference_jacobian(lambda x: self.polynomials(x).vector(), phi, range(k),
+                                        central)
         out = np.zeros((physical.shape[0], phi.size))
         out[:, :k] = physical
         cut = self.polynomials(phi).slices()
@@ -410,17 +412,20 @@ class _Problem:
         return out
 
 
-def _central_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
-                      columns: Sequence[int] | None = None) -> np.ndarray:
-    """Central-difference Jacobian of ``function`` at ``x`` (the given columns, else all)."""
-    columns = range(x.size) if columns is None else columns
+def _difference_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                         columns: Sequence[int], central: bool) -> np.ndarray:
+    """Central- (or forward-) difference Jacobian of ``function`` at ``x``, given columns."""
+    here = None if central else function(x)
     out = []
     for j in columns:
-        h = 1e-5 * max(1.0, abs(x[j]))
+        h = (1e-5 if central else 1e-7) * max(1.0, abs(x[j]))
         up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
-        out.append((function(up) - function(down)) / (2.0 * h))
+        if central:
+            out.append((function(up) - function(down)) / (2.0 * h))
+        else:
+            out.append((function(up) - here) / h)
     return np.column_stack(out)
 
 
@@ -589,7 +594,8 @@ def fit_greybox(
                          f"{_MIN_SAMPLES_PER_PARAMETER * d} prediction errors; the data give "
                          f"{n_samples}")
     free_names = [names[i] for i in free]
-    _refuse_unidentifiable(problem.jacobian(start)[:, : len(free)], free_names, log)
+    _refuse_unidentifiable(problem.jacobian(start, central=True)[:, : len(free)], free_names,
+                           log)
     with np.errstate(divide="ignore"):
         lower = np.concatenate((np.where(log, np.log(low[list(free)]), low[list(free)]),
                                 np.full(nc + nd, -np.inf)))
@@ -682,7 +688,7 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     cost = float(errors @ errors)
     d = phi.size
     noise_variance = cost / (n_samples - d)
-    jacobian = problem.jacobian(phi)
+    jacobian = problem.jacobian(phi, central=True)
     search_covariance = _covariance(jacobian, errors, [len(e) - problem.polynomials(phi).start
                                                        for e in problem.experiments],
                                     noise_variance)
