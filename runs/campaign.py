@@ -7,6 +7,7 @@ and iteration as it completes, then write ``truth.json``, ``summary.json`` and t
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -31,6 +32,7 @@ from runs.experimenters.testbed import (
     testbed_truth_response,
 )
 from runs.experimenters.truth import sampled_response
+from runs.physical import physical_summary
 from runs.plausibility import plausibility_warnings
 from runs.progress import Watched
 from runs.provenance import process_seconds, provenance
@@ -103,8 +105,8 @@ def run_study(
     >>> [row["kind"] for row in summary["mode_errors"]]
     ['pole', 'zero']
     >>> sorted(p.name for p in out.iterdir())  # doctest: +NORMALIZE_WHITESPACE
-    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'study.toml', 'summary.json',
-     'truth.json']
+    ['.satid.lock', 'experiments', 'iterations', 'model.json', 'physical_model.json',
+     'study.toml', 'summary.json', 'truth.json']
     """
     started = time.perf_counter()
     plans = axis_plans(study, out)
@@ -191,6 +193,13 @@ def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
         found = validator.validation
         summary["warnings"] += [*found.failures, *(f"truth validation: {line}"
                                                    for line in found.disagreements)]
+    if plan.name == "x":
+        physical = physical_summary(study, result.experiments, result.model,
+                                    reference is not None)
+        summary["physical"] = physical.rows
+        summary["warnings"] += physical.warnings
+        if physical.model is not None:
+            folder.write_json("physical_model.json", json.loads(physical.model.to_json()))
     summary.update(timing(compute, previous, resumed=bool(recorded)))
     summary["verdict"] = verdict(summary)
     summary["provenance"] = provenance()

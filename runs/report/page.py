@@ -40,7 +40,7 @@ from identification.model import PolynomialModel
 from identification.modes import MODE_CLASS_LABELS, classify_modes
 from identification.settings import CampaignSettings
 from runs.console import recorded_verdict
-from runs.report import attitude, design, figures, synthesis
+from runs.report import attitude, design, figures, physical, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
 from runs.report.iterations import drawn_for
 from runs.store import RunFolder, atomic_write
@@ -250,6 +250,7 @@ def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]
         f"v = ({run.model.noise_text}) e on the {signals.described('output')}, with its 95 % "
         f"confidence band; shaded: band of interest {band}."))
     plan += synthesis.figure_plan(run.folder)
+    plan += physical.figure_plan(run.summary)
     flights = run.folder.flights()
     if any(np.any(record["attitude_sigma"] > 0) for record in flights.values()):
         plan.append(("attitude", lambda: attitude.attitude_figure(flights), attitude.CAPTION))
@@ -423,6 +424,7 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
         _table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
+        *_physical_section(run.summary),
         *_axes_section(run.summary),
         *_synthesis_section(run.folder),
     ]
@@ -499,6 +501,14 @@ def provenance_block(summary: dict[str, Any] | None) -> list[str]:
     ]
     return ["<details open><summary>Provenance</summary>",
             _table(["recorded", "value"], rows, text_columns=2), "</details>"]
+
+
+def _physical_section(summary: dict[str, Any] | None) -> list[str]:
+    """The physical-parameter table (grey-box fit), or nothing without one."""
+    rows = physical.section_rows(summary)
+    if not rows:
+        return []
+    return ["<h2>Physical parameters</h2>", _table(physical.HEADERS, rows, text_columns=1)]
 
 
 def _axes_section(summary: dict[str, Any] | None) -> list[str]:

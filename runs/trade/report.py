@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from runs.store import atomic_write
+from runs.trade.identified import identified_section
 from runs.trade.sensitivity import dispersion_section
 from runs.trade.sizing import Sizing, sizing_lines, write_sizing
 from runs.trade.spec import Axis, TradeSpec, load_spec
@@ -298,6 +299,7 @@ def write_trade_report(out: str | Path) -> Path:
         shown.append((metric, f"figures/{name}"))
     dispersed = (dispersion_section(out, spec, rows, metrics, _save_png)
                  if spec.dispersions else "")
+    dispersed += identified_section(out, columns, rows, _save_png)
     sized = _sizing_section(out, spec, sizing) if sizing is not None else ""
     page = out / "trade_report.html"
     atomic_write(page, _render_html(spec, columns, rows, shown, dispersed + sized
