@@ -264,11 +264,9 @@ def _saver(folder: RunFolder, experimenter: Experimenter, keep_axes: bool
 
 
 def logged_warnings(result: CampaignResult) -> list[str]:
-    """The log's WARNING lines that the final model's warnings do not already state.
-
-    A designed experiment that takes the wheel across zero speed, and the warnings of an
-    earlier iteration's model (the final one's are in ``summary.json`` already), each named
-    by its iteration.
+    """The log's WARNING lines about the experiments: a designed one that takes the wheel
+    across zero speed, named by its iteration (the final model's warnings are the summary's
+    own; an earlier model's, superseded, stay in its ``iterations/NN.json``).
 
     Examples
     --------
@@ -285,15 +283,9 @@ def logged_warnings(result: CampaignResult) -> list[str]:
     ... # doctest: +ELLIPSIS
     ['iteration 1: the designed white takes the wheel across zero speed (bias momentum ...']
     """
-    final = set(result.iterations[-1].warnings) if result.iterations else set()
-    found = []
-    for record in result.iterations:
-        if record.design_crosses_zero:
-            text = crossing_warning(record.excitation.kind, result.settings.bias_momentum)
-            found.append(f"iteration {record.index}: {text}")
-        found += [f"iteration {record.index}: {text}" for text in record.warnings
-                  if text not in final]
-    return found
+    return [f"iteration {record.index}: "
+            f"{crossing_warning(record.excitation.kind, result.settings.bias_momentum)}"
+            for record in result.iterations if record.design_crosses_zero]
 
 
 def synthesis_warnings(result: CampaignResult) -> list[str]:

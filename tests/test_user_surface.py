@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -151,7 +152,7 @@ def test_the_commit_is_read_from_git_files_as_git_reads_it(tmp_path):
     gitdir = repo / ".git" / "worktrees" / "tree"
     gitdir.mkdir(parents=True)
     (gitdir / "HEAD").write_text("ref: refs/heads/other\n")
-    (gitdir / "commondir").write_text("../..\n")
+    (gitdir / "commondir").write_text(os.path.relpath(repo / ".git", gitdir) + "\n")
     (repo / ".git" / "refs" / "heads").mkdir(parents=True)
     (repo / ".git" / "refs" / "heads" / "other").write_text(sha[::-1] + "\n")
     tree.mkdir()
