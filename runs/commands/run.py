@@ -147,6 +147,7 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     'run folder: out/default'
     """
     from runs.console import mode_table, truth_table, verdict_lines
+    from runs.physical import physical_lines
 
     reached = "yes" if summary["reached_threshold"] else "no"
     lines = [
@@ -162,6 +163,10 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     lines.extend(truth_table(summary["mode_errors"], summary["modes"]) if summary["mode_errors"]
                  else mode_table(summary["modes"]))
     lines.extend(axes_lines(summary))
+    shown = [row for row in summary.get("physical", [])  # axes_lines shows the inertias
+             if not (summary.get("axes") and row["name"].startswith("inertia_"))]
+    if shown:
+        lines += ["", *physical_lines(shown)]
     tail = f"  (report: {out / 'report.html'})" if report else ""
     lines.append(f"\nrun folder: {out}{tail}")
     return "\n".join(lines)

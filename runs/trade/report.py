@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from runs.store import atomic_write
+from runs.trade.identified import identified_section
 from runs.trade.sensitivity import dispersion_section
 from runs.trade.sizing import Sizing, sizing_lines, write_sizing
 from runs.trade.spec import Axis, TradeSpec, load_spec
@@ -298,6 +299,7 @@ def write_trade_report(out: str | Path) -> Path:
         shown.append((metric, f"figures/{name}"))
     dispersed = (dispersion_section(out, spec, rows, metrics, _save_png)
                  if spec.dispersions else "")
+    dispersed += identified_section(out, columns, rows, _save_png)
     sized = _sizing_section(out, spec, sizing) if sizing is not None else ""
     page = out / "trade_report.html"
     atomic_write(page, _render_html(spec, columns, rows, shown, dispersed + sized
@@ -323,8 +325,9 @@ def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
     if 1 <= len(spec.axes) <= 2:
         _save_png(_sizing_figure(spec, sizing), out / "figures" / "trade_sizing.png")
         figure = ('<img src="figures/trade_sizing.png" alt="requirements met per grid point">'
-                  "<p>Each grid point's rows meeting each requirement (green: every requirement "
-                  "met; the smallest feasible point is boxed).</p>")
+                  "<p>Green: the grid point meets every requirement; a red cell lists the "
+                  "requirements it misses with its rows meeting each; the smallest feasible point "
+                  "is boxed.</p>")
     return (f"<h2>Sizing</h2><p><b>{_e(sizing_lines(sizing)[0])}</b></p><ul>{answer}</ul>"
             "<p>A requirement is met at a grid point when at least ceil(share x rows) of its "
             f"{spec.seeds * spec.samples} rows (seeds x samples) meet it; failed rows count "

@@ -3,7 +3,8 @@
 One row per (grid point, seed), or per (grid point, draw, seed) with dispersions.  Columns, in
 order: ``id``, ``point`` (grid index), ``sample`` (the draw, with dispersions only), ``seed``,
 one column per axis and then per dispersion (named by its path, holding the value set or
-drawn), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
+drawn), the identified physical parameters beside drawn wing fields
+(:mod:`runs.trade.identified`), ``status`` (``ok`` or ``failed``), ``reason`` (the one-line
 error of a failed point), the campaign outcome (``iterations``, ``experiment_seconds``,
 ``max_weighted_uncertainty_db``, ``reached_threshold`` as yes/no, ``verdict``: the console's
 ``ACCEPT`` or ``CHECK``), actuator use on the excited x
@@ -11,7 +12,9 @@ wheel (``max_wheel_speed_rad_s``, ``wheel_speed_fraction`` of the speed limit,
 ``max_applied_torque_nm``, ``torque_fraction`` of the torque limit), with ``[control] synthesize``
 the controller's figures (:data:`CONTROL`), then per truth mode
 (``pole1``, ``zero1``, ... in order of the truth's modes of each kind) its truth and identified
-frequency [Hz] and damping ratio and their errors in percent of the truth, and the timing
+frequency [Hz] and damping ratio and their errors in percent of the truth (identified: the
+*physical* mode ``summary.json`` ``mode_errors`` pairs with it, so a cancelling, spurious or
+out-of-band mode never fills these columns; none paired leaves them empty), and the timing
 columns ``wall_seconds`` and ``cpu_seconds`` (CPU time of the worker process over the point; a
 value well below the wall time means the cores were busy with other work).
 
@@ -30,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from runs.store import atomic_write
+from runs.trade.identified import identified_columns
 
 __all__ = ["CONTROL", "FINISHED", "TIMING", "TradeTable", "cell", "mode_columns",
            "table_columns"]
@@ -87,8 +91,8 @@ def table_columns(axis_paths: Sequence[str], mode_kinds: Sequence[str],
         modes += mode_columns(kind, counts[kind])
     sample = ["sample"] if sampled else []
     synthesis = list(CONTROL) if control else []
-    return ["id", "point", *sample, "seed", *axis_paths, "status", "reason", *_OUTCOME,
-            *synthesis, *modes, *TIMING]
+    return ["id", "point", *sample, "seed", *axis_paths, *identified_columns(axis_paths),
+            "status", "reason", *_OUTCOME, *synthesis, *modes, *TIMING]
 
 
 def cell(value: Any) -> str:
