@@ -34,6 +34,7 @@ delta-angle accumulation as the known sensor.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,6 +65,9 @@ and quantisation are a short moving average in delta angle."""
 
 _CANCEL = 0.03
 """A black-box zero within this relative distance of a pole cancels it: no wing mode."""
+
+_SWAP_BOUND = float(stats.chi2.isf(0.05, 1))
+"""Likelihood-ratio statistic below which swapped wing assignments fit equally well."""
 
 _SPLIT_ALPHA = 1e-3
 """Significance of the likelihood-ratio test that prefers per-wing parameters to tied ones."""
@@ -349,18 +353,53 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel, mode: dict[str, Any],
                spacecraft: SpacecraftConfig, wings: list[Wing], total_mass: float,
                sign: float, sensor: SampledSensor) -> GreyboxModel | None:
     """The per-wing fit, each wing's clamped frequency and damping started at one of the black
-    box's lowest zeros (a hub with n wings has n), its hinge inertia at the plate's."""
-    start = {"inertia_xx": tied.parameters["inertia_xx"]}
-    for i, (frequency, damping) in enumerate(mode["zeros"][: len(wings)]):
-        hinge, omega = _nominal_hinge(spacecraft, i), 2.0 * math.pi * frequency
-        start |= {f"spacecraft.panels[{i}].hinge_inertia": hinge,
-                  f"spacecraft.panels[{i}].hinge_stiffness": hinge * omega**2,
-                  f"spacecraft.panels[{i}].hinge_damping": 2.0 * damping * omega * hinge}
-    try:
-        return fit_greybox(data, _model_function(wings, total_mass, False, sign), start,
-                           bounds=_bounds(list(start), wings), sensor=sensor, noise=_NOISE)
-    except ValueError:
+    box's lowest zeros (a hub with n wings has n), its hinge inertia at the plate's.
+
+    Mirror-image wings differ in the bus rate only through their (slightly different) known
+    masses and sizes, so which wing has which zero is nearly invisible: both assignments are
+    fitted and the lower loss kept; when the other is within the chi-square 95 % bound of
+    one degree of freedom, the fit's warnings say that the wings may be swapped.
+    """
+    fits = []
+    for zeros in (mode["zeros"][: len(wings)], mode["zeros"][: len(wings)][::-1]):
+        start = {"inertia_xx": tied.parameters["inertia_xx"]}
+        for i, (frequency, damping) in enumerate(zeros):
+            hinge, omega = _nominal_hinge(spacecraft, i), 2.0 * math.pi * frequency
+            start |= {f"spacecraft.panels[{i}].hinge_inertia": hinge,
+                      f"spacecraft.panels[{i}].hinge_stiffness": hinge * omega**2,
+                      f"spacecraft.panels[{i}].hinge_damping": 2.0 * damping * omega * hinge}
+        try:
+            fits.append(fit_greybox(data, _model_function(wings, total_mass, False, sign),
+                                    start, bounds=_bounds(list(start), wings), sensor=sensor,
+                                    noise=_NOISE))
+        except ValueError:
+            continue
+    if not fits:
         return None
+    fits.sort(key=lambda fit: fit.discrete.loss)
+    best = fits[0]
+    if len(fits) > 1:
+        statistic = best.discrete.n_samples * math.log(fits[1].discrete.loss / best.discrete.loss)
+        if statistic < _SWAP_BOUND and not _same_wings(best, fits[1]):
+            best = dataclasses.replace(best, warnings=(*best.warnings, (
+                "which wing is which is not determined by the data: the fit with the wings' "
+                f"modes swapped is as likely (likelihood-ratio statistic {statistic:.2g} < "
+                f"{_SWAP_BOUND:.2f}), with per-wing values that differ beyond their sd")))
+    return best
+
+
+def _same_wings(one: GreyboxModel, other: GreyboxModel) -> bool:
+    """Whether two per-wing fits found the same wings (in either order) within 3 sd."""
+    def wings(fit: GreyboxModel) -> list[np.ndarray]:
+        names = [n for n in fit.names if n != "inertia_xx"]
+        return [np.array([fit.parameters[n] for n in names[i: i + 3]])
+                for i in range(0, len(names), 3)]
+
+    spread = np.concatenate([np.array([one.sd[n] for n in one.names if n != "inertia_xx"])])
+    a, b = wings(one), wings(other)
+    flat = np.concatenate
+    return any(bool(np.all(np.abs(flat(a) - flat(order)) <= 3.0 * spread + 1e-12))
+               for order in (b, b[::-1]))
 
 
 def _ordered(fit: GreyboxModel, count: int, spacecraft: SpacecraftConfig) -> GreyboxModel:
