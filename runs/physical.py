@@ -49,6 +49,7 @@ from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
 from identification import Experiment, GreyboxModel, SampledSensor, fit_greybox
 from spacecraft import SpacecraftConfig
+from spacecraft.config import clamped_panel_inertia
 from spacecraft.tree import tree_layout
 
 __all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "gyro_sensor",
@@ -134,7 +135,7 @@ def roll_model(inertia: float, hinge: Sequence[tuple[float, float, float]],
     >>> config = SpacecraftConfig()
     >>> wings, mass = wing_geometry(config)
     >>> p = config.panels[0]
-    >>> I = p.mass * (p.size[1] ** 2 / 3 + p.size[2] ** 2 / 12)
+    >>> I = clamped_panel_inertia(p.mass, p.size)
     >>> model = roll_model(rigid_inertia(config), [(I, p.hinge_stiffness, p.hinge_damping)],
     ...                    wings, mass, tied=True)
     >>> [(m.kind, round(m.frequency_hz, 4)) for m in modes(model)]
@@ -259,7 +260,7 @@ def _bounds(names: Sequence[str], wings: Sequence[Wing]) -> dict[str, tuple[floa
 def _nominal_hinge(spacecraft: SpacecraftConfig, index: int) -> float:
     """A uniform plate's inertia about its hinge line, from the panel's known mass and size."""
     panel = spacecraft.panels[index]
-    return panel.mass * (panel.size[1] ** 2 / 3.0 + panel.size[2] ** 2 / 12.0)
+    return clamped_panel_inertia(panel.mass, panel.size)
 
 
 def _hinge_from_modes(inertia: float, mode: dict[str, Any], wing: Wing, count: int,
@@ -434,9 +435,8 @@ def physical_truth(config: SpacecraftConfig) -> dict[str, float]:
 
     out = {"inertia_xx": rigid_inertia(config)}
     for index, panel in enumerate(config.panels):
-        hinge = panel.mass * (panel.size[1] ** 2 / 3.0 + panel.size[2] ** 2 / 12.0)
-        values = {"inertia": hinge, "stiffness": panel.hinge_stiffness,
-                  "damping": panel.hinge_damping}
+        values = {"inertia": clamped_panel_inertia(panel.mass, panel.size),
+                  "stiffness": panel.hinge_stiffness, "damping": panel.hinge_damping}
         for part, value in values.items():
             out[f"spacecraft.panels[{index}].hinge_{part}"] = value
             if index == 0 or _identical(config):
