@@ -64,7 +64,7 @@ def physical_figure(rows: Sequence[dict[str, Any]]) -> Figure:
     >>> len(figure.axes)
     1
     """
-    figure = Figure(figsize=(7.5, 0.55 * len(rows) + 1.6), layout="constrained")
+    figure = Figure(figsize=(7.5, max(4.5, 0.55 * len(rows) + 1.6)), layout="constrained")
     axes = figure.add_subplot()
     positions = np.arange(len(rows))[::-1]
     for y, row in zip(positions, rows, strict=True):
