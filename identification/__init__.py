@@ -11,6 +11,8 @@ Plain arrays in, small result objects out:
   :func:`load_model` reads any saved one; :func:`fit_greybox` fits the named physical
   parameters of a continuous-time model (:class:`GreyboxModel`);
 - checks: :func:`etfe`, :func:`residual_tests`, :func:`select_order`, :func:`reduce`;
+  the validation gate :func:`validate` (:class:`Validation`) and the structure search
+  :func:`search_structure` (:class:`StructureChoice`);
   :func:`classify_modes` puts every identified mode in one class (physical, out of band,
   cancelling, non-minimum phase, spurious; :func:`physical_modes` for control design);
 - experiments: :mod:`identification.excitation` signals within actuator limits,
@@ -37,19 +39,8 @@ from identification.excitation import (
     white_noise,
 )
 from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
-from identification.input_design import (
-    ExperimentDesign,
-    design_experiment,
-    experiment_time_bound,
-)
-from identification.loop import (
-    CampaignResult,
-    Experimenter,
-    IterationRecord,
-    State,
-    design_excitation,
-    run_campaign,
-)
+from identification.input_design import ExperimentDesign, design_experiment
+from identification.loop import Experimenter, State, design_excitation, run_campaign
 from identification.model import (
     ArmaxModel,
     ArxModel,
@@ -63,10 +54,14 @@ from identification.model import (
 from identification.modes import ClassifiedMode, classify_modes, mode_warnings, physical_modes
 from identification.order import OrderSelection, select_order
 from identification.output_error import fit_bj, fit_oe
+from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
 from identification.residuals import ResidualTests, residual_tests
+from identification.search import Candidate, StructureChoice, search_structure
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import stepped_dwell
+from identification.time_bound import experiment_time_bound
+from identification.validity import Check, Validation, validate
 from identification.weighting import band_weighting, uncertain_bands, weighted_uncertainty_db
 
 __all__ = [
@@ -77,8 +72,10 @@ __all__ = [
     "BjModel",
     "CampaignResult",
     "CampaignSettings",
+    "Candidate",
     "Certification",
     "Certifier",
+    "Check",
     "ClassifiedMode",
     "EtfeResult",
     "Excitation",
@@ -98,6 +95,8 @@ __all__ = [
     "SettingError",
     "SpeedLimits",
     "State",
+    "StructureChoice",
+    "Validation",
     "amplitude_limit",
     "as_experiments",
     "band_weighting",
@@ -122,9 +121,11 @@ __all__ = [
     "residual_tests",
     "robust_index_curve",
     "run_campaign",
+    "search_structure",
     "select_order",
     "stepped_dwell",
     "uncertain_bands",
+    "validate",
     "weighted_uncertainty_db",
     "white_noise",
     "write_csv",

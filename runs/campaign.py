@@ -19,6 +19,7 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification.loop import crossing_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
@@ -42,9 +43,12 @@ from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 from spacecraft.linear import AXES, inertia_tensor
 
-__all__ = ["finish_summary", "match_modes", "nominal_response", "residual_verdicts", "run_study",
-           "signals", "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
-           "truth_document", "zero_speed_warnings"]
+__all__ = ["RUN_SPECIFIC", "finish_summary", "logged_warnings", "match_modes", "nominal_response",
+           "residual_verdicts", "run_study", "signals", "simulated_experimenter", "summarise",
+           "synthesis_warnings", "timing", "truth_document", "zero_speed_warnings"]
+
+RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
+"""``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
 
 
 def run_study(
@@ -117,6 +121,8 @@ def run_study(
     folder = RunFolder(out)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
+        for warning in plausibility_warnings(study) if log is not None else ():
+            log(f"WARNING: {warning}")  # the input is valid: the run goes on, warned
         outcomes = []
         for number, (plan, driver, reference) in enumerate(zip(plans, drivers, references,
                                                                strict=True)):
@@ -158,7 +164,7 @@ def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
     certify = validator = None
     if plan.name == "x" and (study.control.synthesize
                              or study.identification.stop == "certified"):
-        certify = certifier(study.requirements())
+        certify = certifier(study.requirements(), band_hz=plan.settings.band_hz)
     if plan.name == "x" and study.control.synthesize:
         validator = CampaignValidator(study, certify)
     previous = None if discard_from is not None else _optional_summary(folder)
@@ -181,8 +187,8 @@ def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,
     compute = time.perf_counter() - started
     summary = summarise(result, reference, wall_seconds=compute)
     summary["signals"] = signals(study, plan.name)
-    summary["warnings"] = [*summary.get("warnings", []), *synthesis_warnings(result),
-                           *plausibility_warnings(study)]
+    summary["warnings"] = [*plausibility_warnings(study), *logged_warnings(result),
+                           *summary.get("warnings", []), *synthesis_warnings(result)]
     if validator is not None and validator.validation is not None:
         found = validator.validation
         summary["warnings"] += [*found.failures, *(f"truth validation: {line}"
@@ -264,6 +270,39 @@ def _saver(folder: RunFolder, experimenter: Experimenter, keep_axes: bool
         if flight is not None:
             folder.save_flight(index, flight_arrays(flight))
     return save
+
+
+def logged_warnings(result: CampaignResult) -> list[str]:
+    """The log's WARNING lines that the final model's warnings do not already state.
+
+    A designed experiment that takes the wheel across zero speed, and the warnings of an
+    earlier iteration's model (the final one's are in ``summary.json`` already), each named
+    by its iteration.
+
+    Examples
+    --------
+    >>> from identification import CampaignSettings, Excitation, Experiment
+    >>> from identification.loop import evaluate_iteration
+    >>> from dataclasses import replace
+    >>> u = np.random.default_rng(1).standard_normal(400)
+    >>> y = np.concatenate([[0.0], u[:-1]])
+    >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)
+    >>> record = evaluate_iteration(1, Excitation(u, 0.05, "white", (0.5, 5.0)),
+    ...                             [Experiment(u, y, 0.05)], settings)
+    >>> crossed = replace(record, design_crosses_zero=True)
+    >>> logged_warnings(CampaignResult(settings, (crossed,), False, "iteration limit", ()))
+    ... # doctest: +ELLIPSIS
+    ['iteration 1: the designed white takes the wheel across zero speed (bias momentum ...']
+    """
+    final = set(result.iterations[-1].warnings) if result.iterations else set()
+    found = []
+    for record in result.iterations:
+        if record.design_crosses_zero:
+            text = crossing_warning(record.excitation.kind, result.settings.bias_momentum)
+            found.append(f"iteration {record.index}: {text}")
+        found += [f"iteration {record.index}: {text}" for text in record.warnings
+                  if text not in final]
+    return found
 
 
 def synthesis_warnings(result: CampaignResult) -> list[str]:

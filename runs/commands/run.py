@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
-from runs.console import mode_table, truth_table, verdict_lines
-from runs.physical import physical_lines
 from runs.progress import CampaignProgress
 
 __all__ = ["add_arguments", "execute", "format_summary", "wall_time_line"]
@@ -63,14 +62,16 @@ def execute(args: argparse.Namespace) -> int:
     """
     from runs.campaign import nominal_response, run_study  # the heavy imports: not for --help
     from runs.experimenters.hardware import FileExperimenter, SensorLimits
-    from runs.plausibility import plausibility_warnings
     from runs.study import StudyConfig
 
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
+    for flag, value, least in (("--timeout", args.timeout, ">= 0"), ("--poll", args.poll, "> 0")):
+        if not (math.isfinite(value) and (value >= 0 if least == ">= 0" else value > 0)):
+            raise ValueError(f"{flag} must be a finite number of seconds {least}, got {value}")
     study = StudyConfig.from_toml(args.study) if args.study else StudyConfig()
     if args.seed is not None:
         study = study.with_value("run.seed", args.seed)
-    for warning in plausibility_warnings(study):
-        print(f"satid: warning: {warning}", file=sys.stderr)
     settings = study.campaign_settings()
     progress = CampaignProgress(settings.max_iterations)
     experimenter = None
@@ -104,7 +105,7 @@ def wall_time_line(summary: dict) -> str:
     >>> wall_time_line({"wall_seconds": 12.34, "resume_wall_seconds": 0.21,
     ...                 "process_seconds": 3.5})  # doctest: +NORMALIZE_WHITESPACE
     'wall time                 12.3 s computing the campaign (first run); this resume 0.2 s;
-     whole process 3.5 s (with start-up and report)'
+     whole process 3.5 s (with start-up, imports and any report)'
     """
     resumed = summary.get("resume_wall_seconds")
     process = summary.get("process_seconds")
@@ -112,7 +113,7 @@ def wall_time_line(summary: dict) -> str:
     if resumed is not None:
         text += f" (first run); this resume {resumed:.1f} s"
     if process is not None:
-        return text + f"; whole process {process:.1f} s (with start-up and report)"
+        return text + f"; whole process {process:.1f} s (with start-up, imports and any report)"
     return text + " (without start-up and report)"
 
 
@@ -145,6 +146,9 @@ def format_summary(summary: dict, out: Path, report: bool = True) -> str:
     >>> format_summary(summary, Path("out/default"), report=False).splitlines()[-1]
     'run folder: out/default'
     """
+    from runs.console import mode_table, truth_table, verdict_lines
+    from runs.physical import physical_lines
+
     reached = "yes" if summary["reached_threshold"] else "no"
     lines = [
         f"iterations                {summary['iterations']}  (stopped: {summary['stop_reason']})",

@@ -285,8 +285,9 @@ class TradeSpec:
                              control=self.synthesizes)
 
     def metric_columns(self) -> list[str]:
-        """The columns a requirement may name: every outcome column of :meth:`columns`."""
-        given = {"id", "point", "sample", "seed", "status", "reason", *TIMING,
+        """The columns a requirement may name: every numeric or yes/no outcome column of
+        :meth:`columns` (not the text ``verdict``)."""
+        given = {"id", "point", "sample", "seed", "status", "reason", "verdict", *TIMING,
                  *(a.path for a in self.axes), *(d.path for d in self.dispersions)}
         return [c for c in self.columns() if c not in given]
 
@@ -650,6 +651,9 @@ def _base_study(study: Any, base_dir: Path) -> StudyConfig:
     if study == "default":
         return StudyConfig()
     path = base_dir / study
+    if not path.is_file():
+        raise ConfigError("study", f"{study!r}: no study file {path} (a study path is taken "
+                                   f"relative to the trade spec's folder, {base_dir})")
     try:
         return StudyConfig.from_toml(path)
     except ConfigError as err:
