@@ -1,28 +1,42 @@
 """The spacecraft's inertia tensor from the gyro's three axes under rigid-axis excitation.
 
-A wheel torque ``u_j`` about body axis ``j`` turns a rigid spacecraft with wheel momentum
-``h`` at ``J omega' = -(u + omega x h)`` (the bus feels minus the motor torque, and the
-wheels' momentum turns with the bus: with the x wheel at its bias speed this gyroscopic term
-couples y and z at ``h_x / sqrt(J_yy J_zz)``, about 0.009 Hz on the default spacecraft, as
-much as the excitation itself), so the bus rate about every axis ``i`` answers the effective
-torque ``t = u + omega x h`` with the gain ``P_ij = (J^-1)_ij``: the excited axis's gyro gives
-the diagonal entry, the two off-axis gyros the products' entries of that column.  Each gyro
-axis ``i`` reads
+A wheel torque ``u`` turns a rigid spacecraft with wheel momentum ``h`` at
 
-    y_i[k] = sum_j P_ij r_j[k] + a_i + b_i k + v_i[k],
+    omega' = -P (u + omega x (J omega + h)),      P = J^-1,
 
-where ``r_j`` is the gyro's delta angle of a unit-inverse-inertia body driven by ``t_j``
-(held over each period and integrated exactly through the gyro's filter,
-:func:`runs.experimenters.truth.sampled_output`; ``omega`` is the measured rate of the
-period, ``h`` the wheels' momentum at its middle), ``a_i + b_i k`` the gyro's bias over the
-record and ``v_i`` its noise.  ``P`` is symmetric, so its six entries are shared by the
-channels; the entries no experiment excites are held at given values (``fixed``: at least
-``P_xx``, whose axis carries the panels and is not rigid).  The fit is feasible generalised
-least squares: ordinary least squares, an AR(``order``) model of each channel's residuals,
-then least squares again on the records filtered by it, whose covariance is the parameters'
-(the noise of a gyro axis is coloured by its filter and its bias drift; the prewhitened
-residuals are white).  ``J = P^-1`` with its covariance to first order
-(``dJ = -J dP J``).
+(the bus feels minus the motor torque; the wheels' and the body's momentum turn with the bus:
+with the x wheel at its bias speed the gyroscopic term couples y and z at ``h_x / sqrt(J_yy
+J_zz)``, about 0.009 Hz on the default spacecraft, a rotation of the rate by 3 rad over a
+60 s record, as large as the excitation itself).  The gyro reads the rate through its known
+error matrix ``E`` (scale factor, misalignment), filter and delta-angle sum, plus its turn-on
+bias and noise:
+
+    y[k] = E (T omega_0 + P s[k]) + T b + v[k],     s = S * t,
+
+where ``t`` is the effective torque ``u + omega x (J omega + h)`` held over each period (its
+``omega`` the model's rate at the period's middle, ``h`` the wheels' measured momentum there),
+``S`` the gyro's delta-angle response of a unit-inverse-inertia body to a held torque
+(:func:`runs.experimenters.truth.sampled_output`) and ``omega_0`` each record's initial rate.
+The fit is the prediction-error (maximum-likelihood) estimate of ``P``'s free entries and
+every record's ``omega_0`` under the gyro's own noise law (:func:`noise_autocovariance`: the
+white noise, the bias-instability bank of Gauss-Markov terms, the rate random walk and the
+quantization of :mod:`gyro.noise`, through the filter, exactly): the residuals of each gyro
+axis are whitened by the Cholesky factor of that covariance, the search is
+``scipy.optimize.least_squares`` and the covariance the inverse Fisher information, scaled by
+the whitened residuals' variance (1 when the gyro is as its configuration says).
+
+Why the noise law and the model's rate, not a fitted noise model and the measured rate: the
+rate of a rigid body is the integral of its torque, so nearly all the information about ``P``
+lies below 0.1 Hz, where the gyro's bias instability (flicker, 2.2 deg/h) is several times its
+white noise; a low-order AR model fitted to the residuals at 20 Hz is fitted to the white part
+and leaves the flicker unweighted, and the measured rate in the gyroscopic term puts the
+integral of the other axes' gyro noise (a random walk) into the regressors.  Both made the
+intervals too narrow (inertia_yy's z-scores had sd 1.85).
+
+Entries of ``P`` no experiment excites are held (``fixed``, at least ``P_xx``, whose axis
+carries the panels and is not rigid): with an sd of 0 exactly, otherwise as a prior
+(a pseudo-observation) whose uncertainty enters the other entries.  ``J = P^-1`` with its
+covariance to first order (``dJ = -J dP J``).
 
 Only experiments on rigid axes enter: on a flexible axis the response is not ``P / s``.
 """
@@ -35,21 +49,25 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import scipy.signal
+import scipy.linalg
+import scipy.optimize
 
 from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
+from gyro.noise import DEG, noise_processes
 from gyro.response import delta_angle_weights
+from gyro.sensor import error_matrix
 from runs.experimenters.truth import sampled_output
 
-__all__ = ["ENTRIES", "InertiaEstimate", "RigidRecord", "estimate_inertia", "rate_lag"]
+__all__ = ["ENTRIES", "InertiaEstimate", "RigidRecord", "estimate_inertia",
+           "noise_autocovariance", "rate_lag"]
 
 ENTRIES = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 """Entries (row, column) of a symmetric 3 x 3 tensor in the order of its six parameters."""
 
 _NAMES = ("xx", "yy", "zz", "xy", "xz", "yz")
-_PASSES = 3  # fits: without the body's gyroscopic torque, then twice with the last J
 _UNIT_BODY = control.ss([[0.0]], [[-1.0]], [[1.0]], [[0.0]])  # rate of J = 1 under a wheel torque
+_STEP = 1e-6  # relative finite-difference step of the Jacobian
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,29 +88,23 @@ class RigidRecord:
     applied_torque: np.ndarray
     wheel_momentum: np.ndarray
 
-    def effective_torque(self, period: float, inertia: np.ndarray | None = None,
-                         lag: float = 1.0) -> np.ndarray:
-        """``u + omega x (J omega + h)`` over each period [N m]: the motor torques and the
-        gyroscopic torque of the wheels' and (given ``inertia``) the body's momentum.
-
-        ``omega`` is the measured rate at the period's middle: the delta angles over T read
-        ``lag`` samples later (interpolated; 1 for a gyro without delay, more for a filtered
-        one, :func:`rate_lag`); ``h`` is the wheels' momentum at the period's middle.
+    def measured_rate(self, period: float, lag: float = 1.0) -> np.ndarray:
+        """The gyro's rate at each period's middle: the delta angles over T read ``lag``
+        samples later (interpolated; :func:`rate_lag`) [rad/s].
 
         Examples
         --------
-        >>> delta = np.array([[0.0, 0.0, 0.0], [0.0, 0.05, 0.0]])  # 1 rad/s about y
-        >>> h = np.array([[0.02, 0.0, 0.0], [0.02, 0.0, 0.0]])      # 0.02 N m s about x
-        >>> RigidRecord(delta, np.zeros((2, 3)), h).effective_torque(0.05)[0].tolist()
-        [0.0, 0.0, -0.02]
+        >>> delta = np.array([[0.0, 0.0, 0.0], [0.0, 0.05, 0.0]])
+        >>> RigidRecord(delta, np.zeros((2, 3)), np.zeros((2, 3))).measured_rate(0.05)[0]
+        array([0., 1., 0.])
         """
         index = np.arange(len(self.delta_angle), dtype=float)
-        rate = np.column_stack([np.interp(index + lag, index, self.delta_angle[:, i])
+        return np.column_stack([np.interp(index + lag, index, self.delta_angle[:, i])
                                 for i in range(3)]) / period
-        momentum = self.wheel_momentum + 0.5 * period * self.applied_torque
-        if inertia is not None:
-            momentum = momentum + rate @ inertia.T
-        return self.applied_torque + np.cross(rate, momentum)
+
+    def mid_momentum(self, period: float) -> np.ndarray:
+        """The wheels' momentum at each period's middle [N m s]."""
+        return self.wheel_momentum + 0.5 * period * self.applied_torque
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,16 +116,19 @@ class InertiaEstimate:
     inverse : ndarray, shape (3, 3)
         ``P = J^-1`` [1 / (kg m^2)], fixed entries included.
     inverse_covariance : ndarray, shape (6, 6)
-        Covariance of P's six entries (:data:`ENTRIES` order); zero rows for fixed entries
-        held without a given sd.
+        Covariance of P's six entries (:data:`ENTRIES` order); zero rows for entries held
+        exactly.
     tensor : ndarray, shape (3, 3)
         ``J`` [kg m^2].
     covariance : ndarray, shape (6, 6)
         Covariance of J's six entries (:data:`ENTRIES` order) [(kg m^2)^2].
     identified : tuple of str
         The entries of P the data determined (``"yy"``, ``"xy"``, ...).
-    whiteness : tuple of float
-        Lag-1 autocorrelation of each gyro axis's prewhitened residuals (near 0).
+    noise_scale : float
+        Variance of the whitened residuals: 1 when the gyro's noise is as configured (the
+        covariance is scaled by it).
+    converged : bool
+        Whether the search met its tolerance.
     """
 
     inverse: np.ndarray
@@ -121,7 +136,8 @@ class InertiaEstimate:
     tensor: np.ndarray
     covariance: np.ndarray
     identified: tuple[str, ...]
-    whiteness: tuple[float, ...]
+    noise_scale: float
+    converged: bool
 
     @property
     def sd(self) -> np.ndarray:
@@ -130,8 +146,7 @@ class InertiaEstimate:
 
 
 def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: float,
-                     fixed: Mapping[str, tuple[float, float]], order: int = 8
-                     ) -> InertiaEstimate:
+                     fixed: Mapping[str, tuple[float, float]]) -> InertiaEstimate:
     """Fit ``P = J^-1`` to rigid-axis experiments and invert it.
 
     Parameters
@@ -140,14 +155,12 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
         Experiments on rigid axes (open or closed loop: every wheel's applied torque and
         momentum enter).
     gyro : GyroConfig
-        The gyro that read them (its filter; noise terms do not enter).
+        The gyro that read them: its filter, error terms and noise law.
     period : float
         Control period [s].
     fixed : mapping of str to (value, sd)
-        Entries of P held at a value with its sd (``{"xx": (1 / J_xx, sd)}``); every entry
-        not fixed is fitted and must be excited by some record.
-    order : int
-        Order of each channel's AR noise model.
+        Entries of P held at a value with its sd (``{"xx": (1 / J_xx, sd)}``; sd 0: exactly);
+        every entry not fixed is fitted and must be excited by some record.
 
     Returns
     -------
@@ -160,63 +173,83 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
 
     Examples
     --------
-    A noiseless body of ``J = diag(0.5, 0.3, 0.7)`` with a small ``J_yz``, its y and z
-    wheels driven in turn (the x entry is held):
+    A body of ``J = diag(0.5, 0.3, 0.7)`` with a small ``J_yz`` read by a noiseless gyro,
+    its y and z wheels driven in turn (the x entry is held):
 
-    >>> quiet = GyroConfig(arw=0.0, bias_instability=0.0, rate_random_walk=0.0)
+    >>> quiet = GyroConfig(preset="ideal")
     >>> J = np.array([[0.5, 0.0, 0.0], [0.0, 0.3, 0.01], [0.0, 0.01, 0.7]])
     >>> P = np.linalg.inv(J)
     >>> rng = np.random.default_rng(0)
     >>> records = []
     >>> for axis in (1, 2):
     ...     u = np.zeros((600, 3))
-    ...     u[:, axis] = 1e-3 * rng.standard_normal(600)
+    ...     u[:, axis] = 2e-5 * rng.standard_normal(600)
     ...     y = np.column_stack([sum(P[i, j] * sampled_output(_UNIT_BODY, quiet, 0.05, u[:, j])
     ...                              for j in range(3)) for i in range(3)])
-    ...     noise = 1e-9 * rng.standard_normal((600, 3))
+    ...     noise = 1e-11 * rng.standard_normal((600, 3))
     ...     records.append(RigidRecord(y + noise, u, np.zeros((600, 3))))
-    >>> fit = estimate_inertia(records, quiet, 0.05, {"xx": (P[0, 0], 0.0)}, order=2)
+    >>> fit = estimate_inertia(records, quiet, 0.05, {"xx": (P[0, 0], 0.0)})
     >>> (fit.tensor.round(4) + 0.0).tolist()
     [[0.5, 0.0, 0.0], [0.0, 0.3, 0.01], [0.0, 0.01, 0.7]]
-    >>> fit.identified
-    ('yy', 'zz', 'xy', 'xz', 'yz')
+    >>> fit.identified, fit.converged
+    (('yy', 'zz', 'xy', 'xz', 'yz'), True)
     """
     free = [k for k, name in enumerate(_NAMES) if name not in fixed]
-    known = np.zeros(6)
-    known_sd = np.zeros(6)
+    prior = [k for k, name in enumerate(_NAMES) if name in fixed and fixed[name][1] > 0]
+    searched = free + prior
+    values = np.zeros(6)
+    prior_sd = np.zeros(6)
     for k, name in enumerate(_NAMES):
         if name in fixed:
-            known[k], known_sd[k] = fixed[name]
-    values, tensor = known.copy(), None
-    lag = rate_lag(gyro, period)
-    for _ in range(_PASSES):  # the body's own gyroscopic torque needs J: refit with the last
-        rows = []
-        for record in records:
-            torque = record.effective_torque(period, tensor, lag)
-            response = np.column_stack([sampled_output(_UNIT_BODY, gyro, period, torque[:, j])
-                                        for j in range(3)])
-            rows.append(_channel_rows(response, record.delta_angle, known, free))
-        for k in free:
-            column = free.index(k)
-            if not any(np.any(block[1][:, column]) for per in rows for block in per):
-                raise ValueError(f"inertia entry {_NAMES[k]} has no excitation: drive its "
-                                 "axes or fix it")
-        theta, covariance, whiteness = _gls(rows, len(free), order)
-        values[free] = theta
-        tensor = np.linalg.inv(_symmetric(values))
-    inverse_covariance = np.diag(known_sd**2)
-    inverse_covariance[np.ix_(free, free)] = covariance
-    inverse = _symmetric(values)
-    jacobian = np.empty((6, 6))
+            values[k], prior_sd[k] = fixed[name]
+    model = _Model(records, gyro, period)
+    start = _linear_start(model, values, free)
+    for k in free:
+        if not start.excited[free.index(k)]:
+            raise ValueError(f"inertia entry {_NAMES[k]} has no excitation: drive its "
+                             "axes or fix it")
+    values[free] = start.theta[:len(free)]
+    model.small = [model.small_torque(record, _symmetric(values)) for record in records]
+    x0 = np.concatenate([values[searched], start.theta[len(free):]])
+
+    def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        full = values.copy()
+        full[searched] = x[:len(searched)]
+        return full, x[len(searched):].reshape(len(records), 3)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        full, rates = split(x)
+        data = model.whitened_residuals(full[None], rates[None])[0]
+        prior_rows = (x[len(free):len(searched)] - values[prior]) / prior_sd[prior]
+        return np.concatenate([data, prior_rows])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        return _jacobian(model, split, x, len(searched), free, prior, prior_sd)
+
+    search = scipy.optimize.least_squares(residuals, x0, jac=jacobian, method="lm",
+                                          x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    full, _ = split(search.x)
+    data_count = model.count
+    scale = float(search.fun[:data_count] @ search.fun[:data_count]
+                  / max(data_count - len(search.x), 1))
+    rows = _jacobian(model, split, search.x, len(searched), free, prior, prior_sd)
+    rows[:data_count] /= math.sqrt(scale)
+    covariance = np.linalg.pinv(rows.T @ rows)[:len(searched), :len(searched)]
+    inverse_covariance = np.zeros((6, 6))
+    inverse_covariance[np.ix_(searched, searched)] = covariance
+    inverse = _symmetric(full)
+    tensor = np.linalg.inv(inverse)
+    jacobian_j = np.empty((6, 6))
     for k, (i, j) in enumerate(ENTRIES):
         unit = np.zeros((3, 3))
         unit[i, j] = unit[j, i] = 1.0
         change = -tensor @ unit @ tensor
-        jacobian[:, k] = [change[a, b] for a, b in ENTRIES]
+        jacobian_j[:, k] = [change[a, b] for a, b in ENTRIES]
     return InertiaEstimate(inverse=inverse, inverse_covariance=inverse_covariance,
-                           tensor=tensor, covariance=jacobian @ inverse_covariance @ jacobian.T,
-                           identified=tuple(_NAMES[k] for k in free),
-                           whiteness=tuple(whiteness))
+                           tensor=tensor,
+                           covariance=jacobian_j @ inverse_covariance @ jacobian_j.T,
+                           identified=tuple(_NAMES[k] for k in free), noise_scale=scale,
+                           converged=bool(search.success))
 
 
 def rate_lag(gyro: GyroConfig, period: float) -> float:
@@ -236,103 +269,222 @@ def rate_lag(gyro: GyroConfig, period: float) -> float:
     return 0.5 + (centroid + 0.5 / INTERNAL_RATE) / period
 
 
+def noise_autocovariance(gyro: GyroConfig, count: int) -> np.ndarray:
+    """Autocovariance of one axis's delta-angle noise at lags ``0 .. count-1`` [rad^2].
+
+    The stationary terms of :func:`gyro.noise.noise_processes` (white noise and the
+    bias-instability Gauss-Markov bank, ``r[n] = q^2 a^|n|`` at 2 kHz) through the
+    delta-angle weights ``w``: ``c[L] = sum_d (w * w)[d] r[L D + d]``; plus the delta-angle
+    quantization with its residual carried forward (``e[k] - e[k-1]``, ``e`` uniform over
+    one LSB).  The rate random walk is not stationary: :func:`_noise_covariance` adds it.
+
+    Examples
+    --------
+    White noise through a plain accumulator: ``arw^2 T`` per output, uncorrelated.
+
+    >>> plain = GyroConfig(filter="moving_average", filter_taps=0, bias_instability=0.0,
+    ...                    quantize=False)
+    >>> c = noise_autocovariance(plain, 3)
+    >>> arw = 0.09 * DEG / 60.0
+    >>> (c / (arw**2 * 0.05)).round(12).tolist()
+    [1.0, 0.0, 0.0]
+    """
+    full = gyro.resolved()
+    weights = delta_angle_weights(full)
+    spread = np.correlate(weights, weights, mode="full")
+    offsets = np.arange(-(len(weights) - 1), len(weights))
+    lags = np.abs(np.arange(count)[:, None] * full.decimation + offsets[None, :])
+    covariance = np.zeros(count)
+    for term in noise_processes(full):
+        if term.pole >= 1.0 or term.drive == 0.0:
+            continue
+        variance = term.drive**2 / (1.0 - term.pole**2)
+        covariance += variance * (np.where(lags == 0, 1.0, term.pole ** lags) @ spread)
+    if full.quantize:
+        quantum = (full.rate_lsb * DEG / INTERNAL_RATE) ** 2 / 12.0
+        covariance[0] += 2.0 * quantum
+        if count > 1:
+            covariance[1] -= quantum
+    return covariance
+
+
+def _noise_covariance(gyro: GyroConfig, count: int, period: float) -> np.ndarray:
+    """Covariance of ``count`` delta-angle noise samples of one axis: the stationary part
+    (:func:`noise_autocovariance`) and the rate random walk started at the record's start
+    (``T^2 q^2 min(t_k, t_l)``); the identity for a noiseless gyro (least squares)."""
+    matrix = scipy.linalg.toeplitz(noise_autocovariance(gyro, count))
+    walk = [t for t in noise_processes(gyro.resolved()) if t.pole >= 1.0 and t.drive > 0]
+    if walk:
+        times = period * np.arange(1, count + 1)
+        intensity = walk[0].drive**2 * INTERNAL_RATE
+        matrix += period**2 * intensity * np.minimum.outer(times, times)
+    return matrix if matrix[0, 0] > 0 else np.eye(count)
+
+
+class _Model:
+    """The records' whitened prediction errors for a batch of parameter sets."""
+
+    def __init__(self, records: Sequence[RigidRecord], gyro: GyroConfig, period: float):
+        self.records = records
+        self.period = period
+        self.sensed = error_matrix(gyro.resolved())
+        self.bias = period * DEG * np.asarray(gyro.bias, dtype=float)
+        self.lag = rate_lag(gyro, period)
+        self.count = 3 * sum(len(r.delta_angle) for r in records)
+        self._gyro = gyro
+        self._factors: dict[int, np.ndarray] = {}
+        self._responses: dict[int, np.ndarray] = {}
+        self.small = [np.zeros_like(r.applied_torque) for r in records]
+
+    def factor(self, count: int) -> np.ndarray:
+        """Lower Cholesky factor of a record's noise covariance (one gyro axis)."""
+        if count not in self._factors:
+            self._factors[count] = np.linalg.cholesky(
+                _noise_covariance(self._gyro, count, self.period))
+        return self._factors[count]
+
+    def integrate(self, torque: np.ndarray) -> np.ndarray:
+        """``S * t``: the gyro's delta angles of a unit-inverse-inertia body, along axis -2."""
+        count = torque.shape[-2]
+        if count not in self._responses:
+            impulse = np.zeros(count)
+            impulse[0] = 1.0
+            self._responses[count] = sampled_output(_UNIT_BODY, self._gyro, self.period,
+                                                    impulse)
+        response = self._responses[count]
+        spectrum = np.fft.rfft(response, 2 * count)
+        moved = np.fft.irfft(np.fft.rfft(torque, 2 * count, axis=-2) * spectrum[:, None],
+                             2 * count, axis=-2)
+        return moved[..., :count, :]
+
+    def small_torque(self, record: RigidRecord, inverse: np.ndarray) -> np.ndarray:
+        """``omega x (J omega + h - h_bar)`` from the measured rate: the gyroscopic torque of
+        the body's own momentum and of the wheels' momentum less its record mean ``h_bar``,
+        both a thousandth of the excitation (the measured rate's noise in them is negligible)."""
+        rate = record.measured_rate(self.period, self.lag)
+        momentum = record.mid_momentum(self.period)
+        spin = rate @ np.linalg.inv(inverse).T + momentum - momentum.mean(axis=0)
+        return np.cross(rate, spin)
+
+    def torque(self, number: int, inverse: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """Effective torques ``u + n + omega x h_bar`` (B, N, 3) of record ``number`` for a
+        batch of inverses (B, 3, 3) and initial rates (B, 3): ``omega`` at each period's
+        middle exactly from the linear body ``omega' = P (h_bar x omega - u - n)`` under the
+        held ``u + n`` (``n``: :meth:`small_torque`)."""
+        record = self.records[number]
+        held = record.applied_torque + self.small[number]
+        mean = record.mid_momentum(self.period).mean(axis=0)
+        cross = np.array([[0.0, -mean[2], mean[1]], [mean[2], 0.0, -mean[0]],
+                          [-mean[1], mean[0], 0.0]])
+        system = inverse @ cross
+        count = len(held)
+        _, whole_input = _hold(system, -inverse, self.period)
+        half, half_input = _hold(system, -inverse, 0.5 * self.period)
+        times = self.period * np.arange(count)
+        values, vectors = np.linalg.eig(system)  # e^(A t) for every t at once
+        powers = np.real(np.einsum("bij,bkj,bjl->bkil", vectors,
+                                   np.exp(values[:, None, :] * times[None, :, None]),
+                                   np.linalg.inv(vectors)))
+        kernel = powers @ whole_input[:, None]                     # (B, N, 3, 3)
+        size = 2 * count
+        forced = np.fft.irfft(np.einsum("bfij,fj->bfi", np.fft.rfft(kernel, size, axis=1),
+                                        np.fft.rfft(held, size, axis=0)), size, axis=1)
+        start = np.einsum("bkij,bj->bki", powers, rate)
+        omega = start.copy()
+        omega[:, 1:] += forced[:, :count - 1]
+        middle = (np.einsum("bij,bkj->bki", half, omega)
+                  + np.einsum("bij,kj->bki", half_input, held))
+        return held + np.cross(middle, mean)
+
+    def predicted(self, record: RigidRecord, inverse: np.ndarray, rate: np.ndarray,
+                  torque: np.ndarray) -> np.ndarray:
+        """The gyro's delta angles ``E (T omega_0 + P s) + T b`` of a batch, (B, N, 3)."""
+        angles = self.period * rate[:, None, :] + np.einsum(
+            "bij,bkj->bki", inverse, self.integrate(torque))
+        return angles @ self.sensed.T + self.bias
+
+    def whitened_residuals(self, values: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """Whitened prediction errors (B, count) for entries (B, 6) and rates (B, R, 3)."""
+        inverse = np.array([_symmetric(v) for v in values])
+        pieces = []
+        for number, record in enumerate(self.records):
+            rate = rates[:, number]
+            torque = self.torque(number, inverse, rate)
+            error = record.delta_angle[None] - self.predicted(record, inverse, rate, torque)
+            white = scipy.linalg.solve_triangular(self.factor(len(record.delta_angle)),
+                                                  error.transpose(1, 0, 2).reshape(
+                                                      len(record.delta_angle), -1),
+                                                  lower=True)
+            pieces.append(white.reshape(len(record.delta_angle), len(rate), 3)
+                          .transpose(1, 2, 0).reshape(len(rate), -1))
+        return np.concatenate(pieces, axis=1)
+
+
+@dataclass(frozen=True)
+class _Start:
+    theta: np.ndarray
+    excited: np.ndarray
+
+
+def _linear_start(model: _Model, values: np.ndarray, free: list[int]) -> _Start:
+    """Least squares of the free entries and initial rates with the gyroscopic term taken
+    from the measured rate (linear in them): the search's starting point."""
+    outputs, designs = [], []
+    rates = len(model.records)
+    for number, record in enumerate(model.records):
+        rate = record.measured_rate(model.period, model.lag)
+        torque = record.applied_torque + np.cross(rate, record.mid_momentum(model.period))
+        response = model.integrate(torque[None])[0]
+        count = len(response)
+        for channel in range(3):
+            output = record.delta_angle[:, channel] - model.bias[channel]
+            columns = np.zeros((count, len(free) + 3 * rates))
+            for k, (i, j) in enumerate(ENTRIES):
+                if channel not in (i, j):
+                    continue
+                other = j if channel == i else i
+                if k in free:
+                    columns[:, free.index(k)] = response[:, other]
+                else:
+                    output = output - values[k] * response[:, other]
+            columns[:, len(free) + 3 * number + channel] = model.period
+            outputs.append(output)
+            designs.append(columns)
+    x, y = np.vstack(designs), np.concatenate(outputs)
+    scale = np.linalg.norm(x, axis=0)
+    scale[scale == 0] = 1.0
+    theta, *_ = np.linalg.lstsq(x / scale, y, rcond=None)
+    return _Start(theta / scale, np.any(x[:, :len(free)] != 0.0, axis=0))
+
+
+def _jacobian(model: _Model, split, x: np.ndarray, searched: int, free: list[int],
+              prior: list[int], prior_sd: np.ndarray) -> np.ndarray:
+    """Forward-difference Jacobian of the whitened errors (one batch), prior rows below."""
+    steps = _STEP * np.maximum(np.abs(x), np.max(np.abs(x[:searched])))
+    steps[searched:] = _STEP * max(float(np.max(np.abs(x[searched:]))), 1e-9)
+    batch = np.vstack([x, x + np.diag(steps)])
+    parts = [split(row) for row in batch]
+    errors = model.whitened_residuals(np.array([p[0] for p in parts]),
+                                      np.array([p[1] for p in parts]))
+    data = ((errors[1:] - errors[0]) / steps[:, None]).T
+    prior_rows = np.zeros((len(prior), len(x)))
+    for row, k in enumerate(prior):
+        prior_rows[row, len(free) + row] = 1.0 / prior_sd[k]
+    return np.vstack([data, prior_rows])
+
+
+def _hold(system: np.ndarray, gain: np.ndarray, time: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """``e^(A t)`` and ``int_0^t e^(A s) ds B`` of a batch of 3 x 3 systems."""
+    augmented = np.zeros((len(system), 6, 6))
+    augmented[:, :3, :3] = system
+    augmented[:, :3, 3:] = gain
+    both = scipy.linalg.expm(augmented * time)
+    return both[:, :3, :3], both[:, :3, 3:]
+
+
 def _symmetric(values: np.ndarray) -> np.ndarray:
     tensor = np.zeros((3, 3))
     for value, (i, j) in zip(values, ENTRIES, strict=True):
         tensor[i, j] = tensor[j, i] = value
     return tensor
-
-
-def _channel_rows(response: np.ndarray, delta: np.ndarray, known: np.ndarray, free: list[int]
-                  ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per gyro axis: the output less the fixed entries' part, and the free entries' columns
-    followed by the bias's offset and trend."""
-    count = len(delta)
-    trend = np.linspace(-1.0, 1.0, count)
-    blocks = []
-    for channel in range(3):
-        output = delta[:, channel].astype(float).copy()
-        columns = np.zeros((count, len(free) + 2))
-        for k, (i, j) in enumerate(ENTRIES):
-            if channel not in (i, j):
-                continue
-            other = j if channel == i else i
-            if k in free:
-                columns[:, free.index(k)] = response[:, other]
-            else:
-                output -= known[k] * response[:, other]
-        columns[:, -2] = 1.0
-        columns[:, -1] = trend
-        blocks.append((output, columns))
-    return blocks
-
-
-def _gls(rows: list[list[tuple[np.ndarray, np.ndarray]]], free: int, order: int
-         ) -> tuple[np.ndarray, np.ndarray, list[float]]:
-    """Two-step feasible GLS with each record's own bias terms and each channel's AR noise."""
-    def stacked(filters: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        outputs, designs = [], []
-        nuisance = 2 * 3 * len(rows)
-        for number, per in enumerate(rows):
-            for channel, (output, columns) in enumerate(per):
-                a = filters[channel]
-                skip = len(a) - 1
-                y = scipy.signal.lfilter(a, [1.0], output)[skip:]
-                x = scipy.signal.lfilter(a, [1.0], columns, axis=0)[skip:]
-                design = np.zeros((len(y), free + nuisance))
-                design[:, :free] = x[:, :free]
-                start = free + 2 * (3 * number + channel)
-                design[:, start:start + 2] = x[:, free:]
-                outputs.append(y)
-                designs.append(design)
-        return np.concatenate(outputs), np.vstack(designs)
-
-    def solve(filters):
-        y, x = stacked(filters)
-        scale = np.linalg.norm(x, axis=0)
-        scale[scale == 0] = 1.0
-        theta, *_ = np.linalg.lstsq(x / scale, y, rcond=None)
-        return theta / scale, y - x @ (theta / scale), x
-
-    _, residual, _ = solve([np.array([1.0])] * 3)
-    filters = [_ar_filter(_pieces(residual, rows, c), order) for c in range(3)]
-    theta, residual, x = solve(filters)
-    sd = math.sqrt(residual @ residual / max(len(residual) - x.shape[1], 1))
-    normal = x.T @ x
-    covariance = sd**2 * np.linalg.pinv(normal)[:free, :free]
-    whiteness = [_lag_one(np.concatenate(_pieces(residual, rows, c, skip=order)))
-                 for c in range(3)]
-    return theta[:free], covariance, whiteness
-
-
-def _pieces(residual: np.ndarray, rows, channel: int, skip: int = 0) -> list[np.ndarray]:
-    """The residuals of one channel, record by record (stacked record-major, channel-minor)."""
-    pieces, offset = [], 0
-    for per in rows:
-        for number, (output, _) in enumerate(per):
-            length = len(output) - skip
-            if number == channel:
-                pieces.append(residual[offset:offset + length])
-            offset += length
-    return pieces
-
-
-def _ar_filter(pieces: list[np.ndarray], order: int) -> np.ndarray:
-    """Least-squares AR(order) whitening filter ``[1, a_1, ..., a_p]`` of residual pieces."""
-    lagged, target = [], []
-    for piece in pieces:
-        if len(piece) <= order:
-            continue
-        lagged.append(np.column_stack([piece[order - k - 1:len(piece) - k - 1]
-                                       for k in range(order)]))
-        target.append(piece[order:])
-    if not lagged:
-        return np.array([1.0])
-    coefficients, *_ = np.linalg.lstsq(np.vstack(lagged), np.concatenate(target), rcond=None)
-    return np.concatenate([[1.0], -coefficients])
-
-
-def _lag_one(values: np.ndarray) -> float:
-    values = values - values.mean()
-    power = float(values @ values)
-    return float(values[1:] @ values[:-1] / power) if power > 0 else 0.0
