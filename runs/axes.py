@@ -31,7 +31,7 @@ from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
 from identification import CampaignResult, CampaignSettings
 from identification.excitation import MIN_PERIODS
-from runs.inertia import ENTRIES, RigidRecord, estimate_inertia
+from runs.inertia import ENTRIES, RigidRecord, estimate_inertia, noise_autocovariance
 from runs.store import RunFolder, atomic_write
 from runs.study import StudyConfig
 from spacecraft import linear_model, modes
@@ -194,6 +194,11 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
         notes.append("inertia: x not identified; P_xx held at the study's nominal "
                      f"1 / {1.0 / fixed['xx'][0]:.4g} kg m^2")
     fit = estimate_inertia(records, study.gyro, study.control_period, fixed)
+    if not fit.converged:
+        notes.append("inertia: the fit did not converge; its values are not reliable")
+    if noise_autocovariance(study.gyro, 1)[0] > 0 and not 0.5 < fit.noise_scale < 2.0:
+        notes.append(f"inertia: the residuals' variance is {fit.noise_scale:.3g} times the "
+                     "configured gyro's noise: check [gyro] (the sd is scaled by it)")
     exact = inertia_tensor(study.spacecraft) if truth else None
     whole = {1, 2} <= excited
     rows = []

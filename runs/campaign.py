@@ -132,7 +132,9 @@ def run_study(
                                            in zip(plans, outcomes, strict=True)}}
         if study.run.axes != ("x",):
             rows, notes = inertia_rows(study, plans, [r for r, _ in outcomes], truth)
-            summary["physical"] = [*summary.get("physical", []), *rows]
+            known = summary.get("physical", [])  # the x axis's own fit gives inertia_xx
+            names = {row["name"] for row in known}
+            summary["physical"] = [*known, *(row for row in rows if row["name"] not in names)]
             summary["warnings"] = [*summary["warnings"], *notes]
             summary["verdict"] = verdict(summary)
         finish_summary(folder, summary, report)

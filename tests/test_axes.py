@@ -74,9 +74,11 @@ def three_axes(tmp_path_factory) -> tuple[Path, dict]:
 
 
 def test_three_axis_campaign_identifies_inertia_yy_and_zz_within_4_sd(three_axes):
-    """One draw: |error| < 4 sd fails with probability 6e-5 per entry if the sd is right."""
+    """One draw: |error| < 4 sd fails with probability 6e-5 per entry if the sd is right (the
+    calibration itself: tests/test_inertia.py and benchmarks/inertia.py)."""
     _, summary = three_axes
     found = {row["name"]: row for row in summary["physical"]}
+    assert len(found) == len(summary["physical"])  # each name once
     assert {"inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"} <= set(found)
     for name in ("inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz", "inertia_yz"):
         row = found[name]

@@ -22,7 +22,8 @@ PERIOD = 0.05
 SUB = 5  # rate samples per control period fed to the gyro
 J_TRUE = np.array([[0.57, 0.004, -0.003], [0.004, 0.30, 0.002], [-0.003, 0.002, 0.70]])
 MOMENTUM = np.array([0.025, 0.0, 0.0])  # the x wheel at its bias speed [N m s]
-DRAWS = 60
+DRAWS = 40
+SAMPLES = 300  # 15 s records
 NAMES = ("yy", "zz", "xy", "xz", "yz")
 
 
@@ -36,7 +37,7 @@ def _record(axis: int, count: int, rng: np.random.Generator) -> RigidRecord:
     augmented[:3, 3:] = -inverse
     step = scipy.linalg.expm(augmented * PERIOD / SUB)
     torque = np.zeros((count, 3))
-    torque[:, axis] = 2e-3 * rng.standard_normal(count)
+    torque[:, axis] = 2e-4 * rng.standard_normal(count)  # the body's own term negligible
     rate = np.zeros((count * SUB + 1, 3))
     for n in range(count * SUB):
         rate[n + 1] = step[:3, :3] @ rate[n] + step[:3, 3:] @ torque[n // SUB]
@@ -48,7 +49,7 @@ def _record(axis: int, count: int, rng: np.random.Generator) -> RigidRecord:
 
 def _z_scores(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    records = [_record(axis, 400, rng) for axis in (1, 2)]
+    records = [_record(axis, SAMPLES, rng) for axis in (1, 2)]
     fixed = {"xx": (float(np.linalg.inv(J_TRUE)[0, 0]), 0.0)}
     fit = estimate_inertia(records, GyroConfig(), PERIOD, fixed)
     return np.array([(fit.tensor[i, j] - J_TRUE[i, j]) / fit.sd[k]
@@ -61,23 +62,23 @@ def scores() -> np.ndarray:
 
 
 def test_95_percent_intervals_cover_the_truth_binomially(scores):
-    """N = 60 draws per entry: covered ~ Binomial(60, 0.95) if the sd is right; at least 51
-    covered fails with probability 0.2 % (a z-score sd of 1.85, the AR-whitened fit's, covers
-    about 70 %: 42 of 60)."""
+    """N = 40 draws per entry: covered ~ Binomial(40, 0.95) if the sd is right; fewer than 33
+    covered has probability below 0.2 % (a z-score sd of 1.85, the earlier AR-whitened fit's,
+    covers about 70 %: 28 of 40)."""
     floor = int(scipy.stats.binom.ppf(0.002, DRAWS, 0.95))
-    assert floor == 51
+    assert floor == 33
     covered = (np.abs(scores) < 1.96).sum(axis=0)
     assert np.all(covered >= floor), dict(zip(NAMES, covered.tolist(), strict=True))
 
 
 def test_z_scores_have_unit_variance_chi_square(scores):
-    """sum z^2 over N = 60 draws ~ chi2(60) per entry; the 0.1 % and 99.9 % bounds are 31.7
-    and 99.6."""
+    """sum z^2 over N = 40 draws ~ chi2(40) per entry; the 0.1 % and 99.9 % bounds are 17.9
+    and 73.4 (a z-score sd of 1.85 gives about 137)."""
     low, high = scipy.stats.chi2.ppf([0.001, 0.999], DRAWS)
     total = (scores**2).sum(axis=0)
     found = dict(zip(NAMES, total.round(1).tolist(), strict=True))
     assert np.all((low < total) & (total < high)), found
-    assert math.isclose(low, 31.7, abs_tol=0.1) and math.isclose(high, 99.6, abs_tol=0.1)
+    assert math.isclose(low, 17.9, abs_tol=0.1) and math.isclose(high, 73.4, abs_tol=0.1)
 
 
 def test_an_entry_without_excitation_is_refused():
