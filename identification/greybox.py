@@ -360,12 +360,17 @@ class _Problem:
         self.sensor = sensor
         self.dt = experiments[0].dt
         self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
+        self.size = sum(len(e) for e in experiments)  # of the errors, once they are known
 
     def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = values.tobytes()
         if self._cache is None or self._cache[0] != key:
             theta = dict(zip(self.layout.names, map(float, values), strict=True))
-            self._cache = (key, sampled_polynomials(self.model(theta), self.dt, self.sensor))
+            with np.errstate(all="ignore"):  # an extreme trial point: refused below
+                sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
+            if not all(np.all(np.isfinite(part)) for part in sampled):
+                raise ValueError(f"the sampled model is not finite at {theta}")
+            self._cache = (key, sampled)
         return self._cache[1]
 
     def polynomials(self, phi: np.ndarray) -> Polynomials:
@@ -385,18 +390,25 @@ class _Problem:
                                       for e in self.experiments])
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full(1, np.inf)
-        return out if np.all(np.isfinite(out)) else np.full(1, np.inf)
+        if not np.all(np.isfinite(out)):
+            return np.full(1, np.inf)
+        self.size = out.size
+        return out
 
     def jacobian(self, phi: np.ndarray, central: bool = False) -> np.ndarray:
         """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
         initial-state directions projected out) times the coefficients' derivatives (forward
         differences for the search, central ones for the covariance)."""
-        p = self.polynomials(phi)
         with np.errstate(all="ignore"):
-            rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
-        if not np.all(np.isfinite(rows)):
-            return np.zeros((rows.shape[1], phi.size))
-        return -(rows.T @ self.coefficient_jacobian(phi, central))
+            try:
+                p = self.polynomials(phi)
+                rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
+                out = -(rows.T @ self.coefficient_jacobian(phi, central))
+            except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
+                out = np.full((1, phi.size), np.nan)
+        if not np.all(np.isfinite(out)):  # no direction to trust: the search stops here
+            return np.zeros((self.size, phi.size))
+        return out
 
     def coefficient_jacobian(self, phi: np.ndarray, central: bool = True) -> np.ndarray:
         """``d(b, c, d, f coefficients)/dphi`` (differences of the exact sampling)."""
