@@ -21,6 +21,16 @@ At the default S = 2 the simulator differs from its own linearisation by about 7
 output (RMS, a chirp of the default excitation; 2.5e-6 at S = 10), more than the 3e-4
 standard deviation of inertia_xx, so coverage of the study's values is then limited by the
 simulator, not by the fit.
+
+Measured (``--seeds 200 --workers 2 --plant linear``, 400 campaigns, 3144 s on two shared
+cores): default spacecraft, tied wings in all 200: inertia_xx 0.029 % (1 sigma), hinge
+stiffness 0.049 %, damping 0.060 %, damping ratio 0.044 %, hinge inertia 0.067 %; 95 %
+coverage 95.0 / 95.5 / 97.0 / 95.0 % (the central 95 % range of Binomial(200, 0.95) is
+92.0-98.0 %).  Dispersed wings: the black box resolved two wing modes in 54 of 200 draws;
+inertia_xx 0.141 %, coverage 75 % (the tied model of unequal wings is biased); per-wing
+stiffness 3.9 %, coverage 37-43 % (which wing carries which mode is nearly invisible:
+since then both assignments are fitted and an ambiguous one is flagged).  Grey-box / ARMAX
+fit time: median 3.9 (default), 4.5 (dispersed).
 """
 
 from __future__ import annotations
