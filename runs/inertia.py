@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import control
 import numpy as np
@@ -321,6 +322,13 @@ def _noise_covariance(gyro: GyroConfig, count: int, period: float) -> np.ndarray
     return matrix if matrix[0, 0] > 0 else np.eye(count)
 
 
+@lru_cache(maxsize=8)
+def _whitening(gyro: GyroConfig, count: int, period: float) -> np.ndarray:
+    """``L^-1`` of the noise covariance ``L L^T`` of ``count`` samples of one gyro axis."""
+    factor = np.linalg.cholesky(_noise_covariance(gyro, count, period))
+    return scipy.linalg.solve_triangular(factor, np.eye(count), lower=True)
+
+
 class _Model:
     """The records' whitened prediction errors for a batch of parameter sets."""
 
@@ -332,16 +340,12 @@ class _Model:
         self.lag = rate_lag(gyro, period)
         self.count = 3 * sum(len(r.delta_angle) for r in records)
         self._gyro = gyro
-        self._factors: dict[int, np.ndarray] = {}
         self._responses: dict[int, np.ndarray] = {}
         self.small = [np.zeros_like(r.applied_torque) for r in records]
 
     def factor(self, count: int) -> np.ndarray:
-        """Lower Cholesky factor of a record's noise covariance (one gyro axis)."""
-        if count not in self._factors:
-            self._factors[count] = np.linalg.cholesky(
-                _noise_covariance(self._gyro, count, self.period))
-        return self._factors[count]
+        """Inverse of the lower Cholesky factor of a record's noise covariance (one axis)."""
+        return _whitening(self._gyro, count, self.period)
 
     def integrate(self, torque: np.ndarray) -> np.ndarray:
         """``S * t``: the gyro's delta angles of a unit-inverse-inertia body, along axis -2."""
@@ -378,10 +382,10 @@ class _Model:
                           [-mean[1], mean[0], 0.0]])
         system = inverse @ cross
         count = len(held)
-        _, whole_input = _hold(system, -inverse, self.period)
-        half, half_input = _hold(system, -inverse, 0.5 * self.period)
-        times = self.period * np.arange(count)
         values, vectors = np.linalg.eig(system)  # e^(A t) for every t at once
+        _, whole_input = _hold(values, vectors, -inverse, self.period)
+        half, half_input = _hold(values, vectors, -inverse, 0.5 * self.period)
+        times = self.period * np.arange(count)
         powers = np.real(np.einsum("bij,bkj,bjl->bkil", vectors,
                                    np.exp(values[:, None, :] * times[None, :, None]),
                                    np.linalg.inv(vectors)))
@@ -411,10 +415,8 @@ class _Model:
             rate = rates[:, number]
             torque = self.torque(number, inverse, rate)
             error = record.delta_angle[None] - self.predicted(record, inverse, rate, torque)
-            white = scipy.linalg.solve_triangular(self.factor(len(record.delta_angle)),
-                                                  error.transpose(1, 0, 2).reshape(
-                                                      len(record.delta_angle), -1),
-                                                  lower=True)
+            white = self.factor(len(record.delta_angle)) @ error.transpose(1, 0, 2).reshape(
+                len(record.delta_angle), -1)
             pieces.append(white.reshape(len(record.delta_angle), len(rate), 3)
                           .transpose(1, 2, 0).reshape(len(rate), -1))
         return np.concatenate(pieces, axis=1)
@@ -473,14 +475,18 @@ def _jacobian(model: _Model, split, x: np.ndarray, searched: int, free: list[int
     return np.vstack([data, prior_rows])
 
 
-def _hold(system: np.ndarray, gain: np.ndarray, time: float
+def _hold(values: np.ndarray, vectors: np.ndarray, gain: np.ndarray, time: float
           ) -> tuple[np.ndarray, np.ndarray]:
-    """``e^(A t)`` and ``int_0^t e^(A s) ds B`` of a batch of 3 x 3 systems."""
-    augmented = np.zeros((len(system), 6, 6))
-    augmented[:, :3, :3] = system
-    augmented[:, :3, 3:] = gain
-    both = scipy.linalg.expm(augmented * time)
-    return both[:, :3, :3], both[:, :3, 3:]
+    """``e^(A t)`` and ``int_0^t e^(A s) ds B`` of a batch of 3 x 3 systems ``A = V L V^-1``
+    (eigenvalues ``values``, eigenvectors ``vectors``)."""
+    scaled = values * time
+    small = np.abs(scaled) < 1e-8
+    ratio = np.where(small, time * (1.0 + 0.5 * scaled),
+                     np.expm1(scaled) / np.where(small, 1.0, values))
+    inverse = np.linalg.inv(vectors)
+    transition = np.einsum("bij,bj,bjl->bil", vectors, np.exp(scaled), inverse)
+    integral = np.einsum("bij,bj,bjl->bil", vectors, ratio, inverse)
+    return np.real(transition), np.real(integral) @ gain
 
 
 def _symmetric(values: np.ndarray) -> np.ndarray:
