@@ -551,6 +551,7 @@ def run_campaign(
     PROCESSING -> DECIDE: iteration 1: max weighted uncertainty ... dB at ... Hz; checks: ...
     DECIDE -> EXPERIMENT: stop target met but the model is not valid (not yet validated on \
 fresh data): the next experiment is its fresh data; next: log chirp over the band
+    EXPERIMENT: iteration 2: WARNING: the designed log_chirp takes the wheel across zero speed ...
     EXPERIMENT -> PROCESSING: iteration 2: ran log_chirp 60 s
     PROCESSING -> DECIDE: iteration 2: ... fresh pass
     DECIDE -> DONE: threshold reached
@@ -720,13 +721,13 @@ class _Run:
         failed = record.validation.failed
         what = (f"failed {', '.join(failed)}" if failed
                 else "not yet validated on fresh data")
-        if self.settings.order_selection == "fixed":
+        if not failed:
+            action = "the next experiment is its fresh data"
+        elif self.settings.order_selection == "fixed":
             action = "fixed structure: more data"
-        elif failed:
+        else:
             action = f"the next structure search grows from {record.structure.model.label}" \
                 if record.structure is not None else "the next selection refits"
-        else:
-            action = "the next experiment is its fresh data"
         return f"stop target met but the model is not valid ({what}): {action}"
 
     def reduce(self) -> State:

@@ -447,7 +447,7 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
     >>> for k in range(1, 500):
     ...     y[k] = 0.9 * y[k - 1] + u[k - 1]
     >>> settings = CampaignSettings(na=1, nb=1, nc=0, nk=1, band_hz=(0.5, 5.0), dt=0.05,
-    ...                             max_iterations=1)
+    ...                             max_iterations=1, order_selection="fixed")
     >>> excitation = Excitation(u, 0.05, "white", (0.5, 5.0))
     >>> record = evaluate_iteration(1, excitation, [Experiment(u, y, 0.05)], settings)
     >>> result = CampaignResult(settings, (record,), False, "iteration limit", ())
