@@ -135,7 +135,7 @@ def campaign_settings(max_iterations: int = 3, **changes: object) -> CampaignSet
     values: dict[str, object] = dict(
         na=4, nb=4, nc=2, band_hz=(0.2, 3.0), threshold_db=-20.0, white_noise_duration=60.0,
         chirp_duration=90.0, experiment_duration=60.0, max_iterations=max_iterations,
-        grid_points=120, seed=7, dt=DT)
+        grid_points=120, seed=7, dt=DT, order_selection="fixed")
     return CampaignSettings(**{**values, **changes})
 
 
