@@ -144,6 +144,7 @@ def _study_toml(settings: CampaignSettings, note: str) -> str:
     for name in ("na", "nb", "nc", "nk", "threshold_db", "max_iterations"):
         lines.append(f"{name} = {getattr(settings, name)!r}")
     lines.append(f"band_hz = [{settings.band_hz[0]!r}, {settings.band_hz[1]!r}]")
+    lines.append(f"order_selection = {settings.order_selection!r}".replace("'", '"'))
     lines += ["", "[run]", f"seed = {settings.seed}", ""]
     return "\n".join(lines)
 
