@@ -137,7 +137,7 @@ def campaign_settings(max_iterations: int = 3, **changes: object) -> CampaignSet
     values: dict[str, object] = dict(
         na=4, nb=4, nc=2, band_hz=(0.2, 3.0), threshold_db=-20.0, white_noise_duration=60.0,
         chirp_duration=90.0, experiment_duration=60.0, max_iterations=max_iterations,
-        grid_points=120, seed=7, dt=DT)
+        grid_points=120, seed=7, dt=DT, order_selection="fixed")
     return CampaignSettings(**{**values, **changes})
 
 
@@ -146,6 +146,7 @@ def _study_toml(settings: CampaignSettings, note: str) -> str:
     for name in ("na", "nb", "nc", "nk", "threshold_db", "max_iterations"):
         lines.append(f"{name} = {getattr(settings, name)!r}")
     lines.append(f"band_hz = [{settings.band_hz[0]!r}, {settings.band_hz[1]!r}]")
+    lines.append(f"order_selection = {settings.order_selection!r}".replace("'", '"'))
     lines += ["", "[run]", f"seed = {settings.seed}", ""]
     return "\n".join(lines)
 
