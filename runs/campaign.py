@@ -109,6 +109,9 @@ def run_study(
      'study.toml', 'summary.json', 'truth.json']
     """
     started = time.perf_counter()
+    # the truth is checked first: a plant whose linear model is not finite is refused in its
+    # own words before anything (the axes' rigidity included) is derived from it
+    references = [_checked_truth(study, axis) if truth else None for axis in study.run.axes]
     plans = axis_plans(study, out)
     if experimenter is not None and len(plans) > 1:
         raise ValueError(f"run.axes: a given experimenter (hardware) drives one axis, got "
@@ -117,7 +120,6 @@ def run_study(
                simulated_experimenter(study, plan.name) for plan in plans]
     if log is not None:
         drivers = [Watched(driver, log) for driver in drivers]
-    references = [_checked_truth(study, plan.name) if truth else None for plan in plans]
     folder = RunFolder(out)
     with exclusive(folder.path):
         folder.claim(study.to_toml())
