@@ -82,8 +82,9 @@ def test_z_scores_have_unit_variance_chi_square(scores):
 
 
 def test_an_entry_without_excitation_is_refused():
+    """A record with no wheel torque and no momentum excites nothing."""
     rng = np.random.default_rng(0)
-    drawn = _record(1, 100, rng)
-    record = RigidRecord(drawn.delta_angle, drawn.applied_torque, np.zeros((100, 3)))
-    with pytest.raises(ValueError, match="inertia entry zz has no excitation"):
+    record = RigidRecord(1e-6 * rng.standard_normal((100, 3)), np.zeros((100, 3)),
+                         np.zeros((100, 3)))
+    with pytest.raises(ValueError, match="inertia entry yy has no excitation"):
         estimate_inertia([record], GyroConfig(), PERIOD, {"xx": (1.75, 0.0)})
