@@ -22,8 +22,8 @@ PERIOD = 0.05
 SUB = 5  # rate samples per control period fed to the gyro
 J_TRUE = np.array([[0.57, 0.004, -0.003], [0.004, 0.30, 0.002], [-0.003, 0.002, 0.70]])
 MOMENTUM = np.array([0.025, 0.0, 0.0])  # the x wheel at its bias speed [N m s]
-DRAWS = 40
-SAMPLES = 300  # 15 s records
+DRAWS = 20
+SAMPLES = 1200  # 60 s records, as a campaign's rigid-axis experiment
 NAMES = ("yy", "zz", "xy", "xz", "yz")
 
 
@@ -47,38 +47,43 @@ def _record(axis: int, count: int, rng: np.random.Generator) -> RigidRecord:
     return RigidRecord(delta, torque, np.tile(MOMENTUM, (count, 1)))
 
 
-def _z_scores(seed: int) -> np.ndarray:
+def _scores(seed: int) -> tuple[np.ndarray, float]:
+    """z-scores of the five fitted entries and the joint ``e^T C^-1 e`` (chi2(5))."""
     rng = np.random.default_rng(seed)
     records = [_record(axis, SAMPLES, rng) for axis in (1, 2)]
     fixed = {"xx": (float(np.linalg.inv(J_TRUE)[0, 0]), 0.0)}
     fit = estimate_inertia(records, GyroConfig(), PERIOD, fixed)
-    return np.array([(fit.tensor[i, j] - J_TRUE[i, j]) / fit.sd[k]
-                     for k, (i, j) in enumerate(ENTRIES) if k > 0])
+    error = np.array([fit.tensor[i, j] - J_TRUE[i, j] for i, j in ENTRIES])[1:]
+    joint = float(error @ np.linalg.solve(fit.covariance[1:, 1:], error))
+    return error / fit.sd[1:], joint
 
 
 @pytest.fixture(scope="module")
-def scores() -> np.ndarray:
-    return np.array([_z_scores(seed) for seed in range(DRAWS)])
+def scores() -> tuple[np.ndarray, np.ndarray]:
+    drawn = [_scores(seed) for seed in range(DRAWS)]
+    return np.array([z for z, _ in drawn]), np.array([d for _, d in drawn])
 
 
 def test_95_percent_intervals_cover_the_truth_binomially(scores):
-    """N = 40 draws per entry: covered ~ Binomial(40, 0.95) if the sd is right; fewer than 33
-    covered has probability below 0.2 % (a z-score sd of 1.85, the earlier AR-whitened fit's,
-    covers about 70 %: 28 of 40)."""
+    """N = 20 draws per entry: covered ~ Binomial(20, 0.95) if the sd is right; fewer than 15
+    covered has probability below 0.3 %."""
     floor = int(scipy.stats.binom.ppf(0.002, DRAWS, 0.95))
-    assert floor == 33
-    covered = (np.abs(scores) < 1.96).sum(axis=0)
+    assert floor == 15
+    covered = (np.abs(scores[0]) < 1.96).sum(axis=0)
     assert np.all(covered >= floor), dict(zip(NAMES, covered.tolist(), strict=True))
 
 
 def test_z_scores_have_unit_variance_chi_square(scores):
-    """sum z^2 over N = 40 draws ~ chi2(40) per entry; the 0.1 % and 99.9 % bounds are 17.9
-    and 73.4 (a z-score sd of 1.85 gives about 137)."""
+    """sum z^2 over N = 20 draws ~ chi2(20) per entry (0.1 % and 99.9 % bounds 5.9, 45.3),
+    and the joint ``e^T C^-1 e`` summed ~ chi2(100) (61.9, 149.4).  The earlier AR-whitened
+    fit gave per-entry sums 27-63 over 16 such draws (z sd 1.2-1.95)."""
     low, high = scipy.stats.chi2.ppf([0.001, 0.999], DRAWS)
-    total = (scores**2).sum(axis=0)
+    total = (scores[0] ** 2).sum(axis=0)
     found = dict(zip(NAMES, total.round(1).tolist(), strict=True))
     assert np.all((low < total) & (total < high)), found
-    assert math.isclose(low, 17.9, abs_tol=0.1) and math.isclose(high, 73.4, abs_tol=0.1)
+    assert math.isclose(low, 5.9, abs_tol=0.1) and math.isclose(high, 45.3, abs_tol=0.1)
+    joint_low, joint_high = scipy.stats.chi2.ppf([0.001, 0.999], 5 * DRAWS)
+    assert joint_low < scores[1].sum() < joint_high, scores[1].sum()
 
 
 def test_an_entry_without_excitation_is_refused():
