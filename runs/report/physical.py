@@ -37,7 +37,7 @@ def section_rows(summary: dict[str, Any] | None) -> list[list[Any]]:
     >>> rows = section_rows({"physical": [{"name": "inertia_xx", "value": 0.5723,
     ...     "sd": 0.0002, "unit": "kg m^2", "truth": 0.5722, "flag": "ok"}]})
     >>> rows[0][:4], rows[0][5]
-    (['inertia_xx', '0.5723', '0.0002', '[0.5719, 0.5727]'], ('yes', 'pass'))
+    (['inertia_xx', '0.5723', '0.0002', '[0.57191, 0.57269]'], ('yes', 'pass'))
     """
     out = []
     for row in (summary or {}).get("physical") or []:
