@@ -1,12 +1,12 @@
 """The synthesised controller in the loop: a discrete SISO ``C(z)`` on the x-axis attitude error.
 
-It is a controller of the flight loop (``controller(period, attitude, rate) -> 3 torques``,
-the signature of :class:`acs.AttitudeHold`): ``attitude`` is the body-to-target rotation
-``R_ref^T R`` the loop hands over, whose inverse's rotation vector is DESIGN section 7's error
-``dtheta`` (``R_target = R expm([dtheta x])``).  The x component of ``dtheta`` goes through
-``C(z)`` (direct form II transposed, state kept between calls); the result is the x-wheel
-torque command, which the loop holds over the next period.  Period 0 starts from rest (the
-state is cleared), so one controller can fly several runs.
+It is a controller of the flight loop (``controller(period, attitude, rate) -> 3 torques``, the
+signature of :class:`acs.AttitudeHold`): ``attitude`` is the body-to-target rotation ``R_ref^T
+R`` the loop hands over, whose inverse's rotation vector is the error ``dtheta`` (``R_target = R
+expm([dtheta x])``, docs/conventions.md#attitude).  The x component of ``dtheta`` goes through
+``C(z)`` (direct form II transposed, state kept between calls); the result is the x-wheel torque
+command, which the loop holds over the next period.  Period 0 starts from rest (the state is
+cleared), so one controller can fly several runs.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ Loop = Callable[[np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class LoopMargins:
-    """The margins of one loop (DESIGN section 7 keys).
+    """The margins of one loop (the keys of ``controller.json``, docs/formats.md).
 
     Attributes
     ----------

@@ -1,7 +1,7 @@
 """Six-state multiplicative extended Kalman filter: gyro delta angles plus star tracker fixes.
 
 Formulation (Markley & Crassidis, *Fundamentals of Spacecraft Attitude Determination and
-Control*, ch. 6, in DESIGN section 7's conventions):
+Control*, ch. 6, in the conventions of docs/conventions.md#attitude):
 
 * Reference: the unit quaternion ``q`` of the body-to-inertial attitude, and the gyro bias
   ``b`` (``measured rate = true rate + b + noise``).  States: the body-axis attitude error

@@ -1,9 +1,10 @@
 """Rotations for the flight software: unit quaternions (scalar last), matrices, rotation vectors.
 
-Convention (DESIGN section 7): an attitude is the body-to-inertial rotation ``R`` (``v_inertial
-= R v_body``); its quaternion ``q = (x, y, z, w)`` is Hamilton's, so ``R(p * q) = R(p) R(q)``
-and a body-axis rotation increment ``phi`` moves ``q`` to ``q * exp(phi)``.  Scalar functions
-work on plain floats (the filter's hot path); the ``*_vectors`` ones on stacks of arrays.
+Convention (docs/conventions.md#attitude): an attitude is the body-to-inertial rotation ``R``
+(``v_inertial = R v_body``); its quaternion ``q = (x, y, z, w)`` is Hamilton's, so ``R(p * q) =
+R(p) R(q)`` and a body-axis rotation increment ``phi`` moves ``q`` to ``q * exp(phi)``.  Scalar
+functions work on plain floats (the filter's hot path); the ``*_vectors`` ones on stacks of
+arrays.
 
 Examples
 --------

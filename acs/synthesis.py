@@ -1,9 +1,9 @@
 """Automated synthesis of the attitude controller from an identified model and its uncertainty.
 
-Loop convention (DESIGN section 7): the identified ``G`` maps the x-wheel torque command to the
-gyro's delta angle per period; the plant is ``P = G / (1 - z^-1)`` (torque to attitude angle),
-the controller ``C(z)`` maps the attitude error [rad] to the torque command [N m], and the
-loop with one period of computational delay is ``L = z^-1 C P``.
+Loop convention (docs/conventions.md#the-control-loop): the identified ``G`` maps the x-wheel
+torque command to the gyro's delta angle per period; the plant is ``P = G / (1 - z^-1)`` (torque
+to attitude angle), the controller ``C(z)`` maps the attitude error [rad] to the torque command
+[N m], and the loop with one period of computational delay is ``L = z^-1 C P``.
 
 The search is a 1-D sweep over the crossover frequency ``f_c`` for each of a small set of
 structures (:mod:`acs.structure`); for each ``(structure, f_c)`` the shape comes from the
@@ -269,7 +269,7 @@ def synthesize(model: Any, settings: Requirements | None = None, *,
     model : ArmaxModel (or any model of the seam-1 API)
         x-wheel torque command -> gyro delta angle per period, with its parameter covariance.
     settings : Requirements, optional
-        Requirements and the wheel's limits (defaults: DESIGN section 2 wheel, the issue's
+        Requirements and the wheel's limits (defaults: the 12U wheel of docs/plant.md, the issue's
         requirements).
     band_hz : (float, float), optional
         The band the model was identified in [Hz]: the flexible mode is its least damped

@@ -477,7 +477,7 @@ def match_modes(identified: list[ModeEstimate], truth: list[dict[str, Any]]
 
 def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds: float
               ) -> dict[str, Any]:
-    """The ``summary.json`` document of a campaign (DESIGN.md section 6 keys and more).
+    """The ``summary.json`` document of a campaign (its keys: docs/formats.md#summaryjson).
 
     Examples
     --------

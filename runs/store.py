@@ -8,7 +8,7 @@ Layout::
       iterations/NN.json      model, uncertainty curves, statistics, residual tests, validation
                               checks and structure search (candidates table) of iteration NN
       model.json              the final model (identification.load_model, satid export)
-      summary.json            the campaign's outcome (DESIGN.md section 6 keys)
+      summary.json            the campaign's outcome (docs/formats.md#summaryjson)
       figures/*.png, report.html
       .satid.lock             held (``fcntl.flock``) by the one process working in the folder
 

@@ -24,8 +24,8 @@ def outside_paths(source: str) -> list[str]:
 
     Examples
     --------
-    >>> outside_paths("A = '/work/shared/x.csv'\\nB = Path(__file__).parent / 'data/x.csv'")
-    ['/work/shared/x.csv']
+    >>> outside_paths("A = '/srv/data/x.csv'\\nB = Path(__file__).parent / 'data/x.csv'")
+    ['/srv/data/x.csv']
     >>> outside_paths("C = '../../elsewhere/x.csv'; D = 'a/b'; E = '/'; F = 'see ../x and /y/z'")
     ['../../elsewhere/x.csv']
     >>> outside_paths("G = Path('..') / 'x'; H = 'C:/data/x.csv'; I = '~/x.csv'; J = '../..\\\\n'")

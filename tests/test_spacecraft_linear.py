@@ -56,7 +56,7 @@ def test_frequency_responses_agree(name):
 
 
 def test_antiresonance_is_the_clamped_panel_mode_of_design():
-    # DESIGN.md: the default panel clamped at its hinge has its first mode at 0.80 Hz, 1 %
+    # docs/plant.md: the default panel clamped at its hinge has its first mode at 0.80 Hz, 1 %
     zero = [m for m in modes(linear_model()) if m.kind == "zero"]
     assert len(zero) == 1
     assert zero[0].frequency_hz == pytest.approx(0.80, rel=1e-9)

@@ -5,8 +5,8 @@ Every control period ``k`` (``t_k = k T``) the flight software, like the one on 
 1. reads the attitude it knows at ``t_k`` (``attitude_determination = "truth"``: the plant's
    state; ``"mekf"``: the filter's estimate, see :mod:`acs.mekf`),
 2. asks the controller for a wheel command from the attitude relative to the reference
-   (``R_ref(t_k)^T R``, whose rotation vector is minus DESIGN section 7's ``dtheta`` from
-   ``R`` to the target) and the body rate,
+   (``R_ref(t_k)^T R``, whose rotation vector is minus the ``dtheta`` from ``R`` to the
+   target, docs/conventions.md#attitude) and the body rate,
 3. holds that command over the NEXT period (one period of computational delay: the loop is
    ``L(z) = z^-1 C(z) P(z)``); the excitation of period ``k`` is added to the command decided
    at ``t_(k-1)``.

@@ -23,7 +23,8 @@ per seed, the seed set as ``run.seed``.  Unquoted dotted keys in ``[overrides]``
 tables and are flattened back to dotted paths, so ``identification.max_iterations = 4`` works
 too; a path with a list index must be quoted.
 
-Monte Carlo dispersions (DESIGN.md section 7) draw study fields at random instead::
+Monte Carlo dispersions (docs/trades.md#monte-carlo-dispersions) draw study fields at random
+instead::
 
     samples = 20                 # draws per grid point
     [[dispersion]]
