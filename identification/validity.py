@@ -147,8 +147,15 @@ class Validation:
 
     @property
     def valid(self) -> bool:
-        """Passed and complete: the model may end a campaign."""
-        return self.passed and self.complete
+        """Passed, every check judged but an uninformative ETFE: the model may end a campaign.
+
+        The ETFE is judged only where it is informative (coherence >= :data:`COHERENCE_MIN`
+        in band); a record with no such bin (a weak input or a noisy gyro) leaves that check
+        with nothing to judge, which must not hold the campaign forever.  The fresh-data
+        check must have been made.
+        """
+        return self.passed and all(c.passed is not None for c in self.checks
+                                   if c.name != "etfe")
 
     @property
     def failed(self) -> tuple[str, ...]:
@@ -226,6 +233,9 @@ def etfe_check(
     >>> check.passed, round(check.frequency_hz, 2)
     (False, 0.47)
     """
+    if not model.is_stable:  # its simulation diverges: nothing to compare, and it is wrong
+        return Check("etfe", False, math.inf, math.nan,
+                     detail="the plant model is unstable: its simulation diverges")
     increments = model.polynomials.integrator
     measured, errors = [], []
     for e in experiments:

@@ -81,3 +81,31 @@ def test_an_integrated_output_is_judged_on_increments():
     wrong = ArmaxModel.from_polynomials([1.0, -1.8 * np.cos(0.303), 0.81], B, [1.0], dt=DT,
                                         integrator=True)
     assert not etfe_check(wrong, data, (0.1, 2.0)).passed
+
+
+def test_an_uninformative_etfe_does_not_hold_the_stop_but_missing_fresh_data_does():
+    from identification.validity import Check, Validation
+
+    judged = [Check("whiteness", True, 0.3, 0.01), Check("independence", True, 0.01, 0.02)]
+    no_bin = Check("etfe", None, float("nan"), float("nan"))
+    assert Validation((*judged, no_bin, Check("fresh", True, 0.1, 0.2))).valid
+    assert not Validation((*judged, no_bin, Check("fresh", None, 0.0, 0.0))).valid
+    assert not Validation((*judged, Check("etfe", False, 5.0, 3.0),
+                           Check("fresh", True, 0.1, 0.2))).valid
+
+
+def test_an_unstable_model_fails_the_etfe_check_without_simulating_to_overflow():
+    import warnings
+
+    from identification.data import Experiment
+    from identification.model import ArmaxModel
+    from identification.validity import etfe_check
+
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(4000)
+    data = [Experiment(u, signal.lfilter([0.0, 0.1], [1.0, -0.9], u), 0.1)]
+    unstable = ArmaxModel.from_polynomials([1.0, -1.2], [0.0, 0.1], [1.0], dt=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow would be a RuntimeWarning
+        check = etfe_check(unstable, data, (0.1, 1.0))
+    assert check.passed is False and "unstable" in check.detail
