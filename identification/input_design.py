@@ -461,7 +461,11 @@ class _Problem:
 
         More time at the same tones only adds information, so the tones share out what the
         programme left free (the duration's floor, or the longest experiment when infeasible).
+        When the model already meets the target (no tone needs time) the campaign still needs
+        an experiment, e.g. fresh data for the validation gate: the floor is spread evenly.
         """
+        if not np.any(seconds > 0.0):
+            seconds = np.ones_like(seconds)
         active = seconds > _ACTIVE * np.max(seconds)
         share = seconds[active]
         length = min(max(duration, float(np.sum(share))), self.settings.max_experiment_duration)

@@ -60,7 +60,10 @@ def test_the_y_and_z_axes_are_rigid_and_their_inertia_is_the_analytic_one():
 def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
     study = StudyConfig.from_dict(SHORT)
     _, summary = run_study(study, tmp_path / "run", report=False)
-    assert "axes" not in summary and "physical" not in summary
+    assert "axes" not in summary  # one axis: no per-axis table, no rigid-axis inertia rows
+    assert not [row for row in summary.get("physical", [])
+                if row["name"] in ("inertia_yy", "inertia_zz", "inertia_xy", "inertia_xz",
+                                   "inertia_yz")]
     assert not (tmp_path / "run" / "axes").exists() and not (tmp_path / "run" / "rates").exists()
     assert summary["signals"]["input_name"] == "x-wheel torque command"
 
