@@ -51,7 +51,8 @@ from identification.predictor import (
     start_index,
 )
 
-__all__ = ["MIN_SAMPLES_PER_PARAMETER", "differenced", "fit_armax", "simulation_fit"]
+__all__ = ["MIN_SAMPLES_PER_PARAMETER", "PREDICTION_SECONDS", "differenced", "fit_armax",
+           "simulation_fit"]
 
 MIN_SAMPLES_PER_PARAMETER = 10
 """Fewest prediction errors per estimated parameter that ``fit_armax`` accepts."""
@@ -354,14 +355,20 @@ def _finish(
     )
 
 
+PREDICTION_SECONDS = 2.0
+"""Horizon of the prediction fit of a model with a noise integrator [s]."""
+
+
 def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
     """Return ``100 (1 - |y - y_sim| / |y - mean y|)`` over all experiments (-inf if diverging).
 
-    With a noise integrator (``p.integrator``) the fit is on the increments, ``(1 - q^-1) y``
-    against ``(1 - q^-1) y_sim``: such a model says the output's noise is integrated (an
-    integrated angle's random walk and bias drift), so ``y - y_sim`` wanders without bound
-    however good the plant model is, while its increments are the stationary
-    ``C / D e``.  The increments are what the model claims to explain.
+    With a noise integrator (``p.integrator``) it is the fit of the ``k``-step-ahead
+    prediction instead, ``k`` the samples in :data:`PREDICTION_SECONDS`: such a model says the
+    output's noise is integrated (an integrated angle's random walk and bias drift), so a pure
+    simulation wanders from the output however good the plant model is, and any slow plant
+    error accumulates with it; the ``k``-step predictor restarts from the measured output
+    every ``k`` samples, so it judges the plant over a horizon longer than the periods of the
+    band's modes and no drift accumulates.
 
     Examples
     --------
@@ -372,26 +379,24 @@ def simulation_fit(experiments: list[Experiment], p: Polynomials) -> float:
     >>> simulation_fit([Experiment(u, signal.lfilter(p.b, p.a, u), 1.0)], p)
     100.0
 
-    The same plant's output with a random walk on it: the output fit is poor, the fit of the
-    increments (the integrator's criterion) is not:
+    The same plant's output with a random walk on it: the output's simulation fit is poor, the
+    prediction fit (the integrator's criterion) is not:
 
     >>> rng = np.random.default_rng(0)
     >>> u = rng.standard_normal(4000)
     >>> y = signal.lfilter(p.b, p.a, u) + np.cumsum(0.1 * rng.standard_normal(4000))
     >>> plain, integrated = simulation_fit([Experiment(u, y, 1.0)], p), simulation_fit(
     ...     [Experiment(u, y, 1.0)], p._replace(integrator=True))
-    >>> bool(plain < 0.0 < 90.0 < integrated)
+    >>> bool(plain < 0.0 < 80.0 < integrated)
     True
     """
     miss = spread = 0.0
     with np.errstate(over="ignore", invalid="ignore"):
         for e in experiments:
-            simulated = predict_output(p, e.y, e.u, math.inf)
-            y = e.y
-            if p.integrator:
-                y, simulated = np.diff(y), np.diff(simulated)
-            miss += float(np.sum((y - simulated) ** 2))
-            spread += float(np.sum((y - y.mean()) ** 2))
+            horizon = max(1, round(PREDICTION_SECONDS / e.dt)) if p.integrator else math.inf
+            predicted = predict_output(p, e.y, e.u, horizon)
+            miss += float(np.sum((e.y - predicted) ** 2))
+            spread += float(np.sum((e.y - e.y.mean()) ** 2))
     if not math.isfinite(miss):
         return -math.inf
     return 100.0 * (1.0 - math.sqrt(miss / spread))

@@ -103,8 +103,8 @@ class PolynomialModel:
         conditioning samples).
     fit_percent : float
         Simulation fit ``100 (1 - |y - y_sim| / |y - mean(y)|)`` on the estimation data
-        (norms over all experiments, each with its own mean; see :meth:`predict`), of the
-        increments ``(1 - q^-1) y`` with a noise integrator
+        (norms over all experiments, each with its own mean; see :meth:`predict`); with a noise
+        integrator the fit of the 2 s-ahead prediction instead
         (:func:`identification.armax.simulation_fit`).
     iterations : int
         Accepted Gauss-Newton / Levenberg-Marquardt steps.

@@ -125,7 +125,7 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     summary : mapping
         A ``summary.json`` document; its ``residual_tests`` and ``fit_percent`` (older run
         folders lack them: those lines are left out; with ``noise_integrator`` the fit is of
-        the increments) and ``warnings`` (optional).
+        the 2 s-ahead prediction) and ``warnings`` (optional).
     threshold : bool
         As :func:`verdict`.
 
@@ -165,7 +165,7 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
             f"{_pass(tests['autocorrelation_passed'])}, independence "
             f"{_pass(tests['independence_passed'])})")
     if fit is not None:
-        basis = "increments, all data" if summary.get("noise_integrator") else "all data"
+        basis = "2 s prediction, all data" if summary.get("noise_integrator") else "all data"
         lines.append(f"simulation fit            {fit:.1f} %  ({basis})")
     if tests is not None or fit is not None:
         outcome = verdict(summary, threshold)

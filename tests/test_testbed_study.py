@@ -84,15 +84,17 @@ def test_hardware_output_follows_the_plant(tmp_path: Path):
         FileExperimenter(tmp_path, tmp_path, output="rate")
 
 
-def test_integrator_fit_is_the_fit_of_the_increments():
-    """With a noise integrator the fit is 100 (1 - |dy - dy_sim| / |dy - mean dy|), computed
-    here from the model's polynomials by lfilter from rest (a second simulation; the model's
-    own starts from its first samples, which moves the fit by ~1e-5); the same data's output
-    fit is negative because the integrated noise drifts, whatever the plant model."""
+def test_integrator_fit_is_the_fit_of_the_prediction():
+    """With a noise integrator the fit is 100 (1 - |y - y_k| / |y - mean y|), y_k the k-step
+    prediction over PREDICTION_SECONDS; the same data's simulation fit is negative because
+    the integrated noise drifts, whatever the plant model.  y_k is checked against the k-step
+    predictor written out for this model (no C or D: y_k(t) = y(t - k) plus the simulated
+    plant's change over the last k samples)."""
     from numpy.random import default_rng
     from scipy.signal import lfilter
 
     from identification import Experiment
+    from identification.armax import PREDICTION_SECONDS
     from identification.output_error import fit_bj
 
     rng = default_rng(4)
@@ -101,10 +103,12 @@ def test_integrator_fit_is_the_fit_of_the_increments():
         0.02 * rng.standard_normal(4000))
     model = fit_bj(Experiment(u, y, 0.05), 2, 0, 0, 2, 1, integrator=True)
     p = model.polynomials
+    k = round(PREDICTION_SECONDS / 0.05)
     simulated = lfilter(p.b, np.convolve(p.a, p.f), u)
-    dy, ds = np.diff(y), np.diff(simulated)
-    expected = 100.0 * (1.0 - np.linalg.norm(dy - ds) / np.linalg.norm(dy - dy.mean()))
-    assert model.fit_percent == pytest.approx(expected, rel=1e-4)
+    predicted = y.copy()  # the first k samples: no prediction (their error counts as zero)
+    predicted[k:] = y[:-k] + simulated[k:] - simulated[:-k]
+    expected = 100.0 * (1.0 - np.linalg.norm(y - predicted) / np.linalg.norm(y - y.mean()))
+    assert model.fit_percent == pytest.approx(expected, abs=0.5)
     assert model.fit_percent > 80.0
     output_fit = 1.0 - np.linalg.norm(y - simulated) / np.linalg.norm(y - y.mean())
     assert output_fit < 0.0
@@ -112,7 +116,7 @@ def test_integrator_fit_is_the_fit_of_the_increments():
 
 def test_shipped_testbed_study_ends_accept_with_both_modes(tmp_path: Path, capsys):
     """studies/testbed.toml ends ACCEPT with the ~2 Hz pendulum and ~6 Hz rocking within 5 %:
-    its integrated angle is judged on its increments (the angle itself fit -45 %)."""
+    its integrated angle is judged by its 2 s-ahead prediction (its simulation fit -45 %)."""
     from runs.trade.execution import verdict_status
 
     study = Path(__file__).resolve().parents[1] / "studies" / "testbed.toml"
@@ -120,7 +124,7 @@ def test_shipped_testbed_study_ends_accept_with_both_modes(tmp_path: Path, capsy
     out = capsys.readouterr().out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert verdict_status(summary) == "ACCEPT", out
-    assert "simulation fit" in out and "(increments, all data)" in out
+    assert "simulation fit" in out and "(2 s prediction, all data)" in out
     poles = [row for row in summary["mode_errors"] if row["kind"] == "pole"]
     assert [round(row["truth_hz"]) for row in poles] == [2, 6]
     assert all(abs(row["error_percent"]) < 5.0 for row in poles)
