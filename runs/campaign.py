@@ -43,9 +43,10 @@ from runs.validation import CampaignValidator, save_synthesis
 from spacecraft import linear_model, modes
 from spacecraft.linear import AXES, inertia_tensor
 
-__all__ = ["RUN_SPECIFIC", "finish_summary", "logged_warnings", "match_modes", "nominal_response",
-           "residual_verdicts", "run_study", "signals", "simulated_experimenter", "summarise",
-           "synthesis_warnings", "timing", "truth_document", "zero_speed_warnings"]
+__all__ = ["RUN_SPECIFIC", "axes_verdict", "finish_summary", "logged_warnings", "match_modes",
+           "nominal_response", "residual_verdicts", "run_study", "signals",
+           "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
+           "truth_document", "zero_speed_warnings"]
 
 RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
 """``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
@@ -146,9 +147,32 @@ def run_study(
             names = {row["name"] for row in known}
             summary["physical"] = [*known, *(row for row in rows if row["name"] not in names)]
             summary["warnings"] = [*summary["warnings"], *notes]
-            summary["verdict"] = verdict(summary)
+            summary["verdict"] = axes_verdict(verdict(summary), plans[0].name,
+                                              summary.get("axes", {}))
         finish_summary(folder, summary, report)
     return result, summary
+
+
+def axes_verdict(first: dict[str, Any], name: str, axes: dict[str, dict[str, Any]]
+                 ) -> dict[str, Any]:
+    """The run's verdict: the first axis's, and CHECK if any other axis's campaign is CHECK.
+
+    Examples
+    --------
+    >>> ok = {"status": "ACCEPT", "reasons": ["threshold reached"]}
+    >>> axes_verdict(ok, "x", {"x": {"verdict": ok},
+    ...                        "y": {"verdict": {"status": "CHECK", "reasons": ["fit 5 %"]}}})
+    {'status': 'CHECK', 'reasons': ['axis y: fit 5 %']}
+    >>> axes_verdict(ok, "x", {"x": {"verdict": ok}, "y": {"verdict": ok}})["status"]
+    'ACCEPT'
+    """
+    problems = [] if first["status"] == "ACCEPT" else [f"axis {name}: {r}"
+                                                       for r in first["reasons"]]
+    for other, axis_summary in axes.items():
+        found = axis_summary.get("verdict", {"status": "CHECK", "reasons": ["no verdict"]})
+        if other != name and found["status"] != "ACCEPT":
+            problems += [f"axis {other}: {reason}" for reason in found["reasons"]]
+    return {"status": "CHECK", "reasons": problems} if problems else first
 
 
 def _run_axis(study: StudyConfig, plan: AxisPlan, experimenter: Experimenter,

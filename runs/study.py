@@ -206,6 +206,11 @@ class RunConfig:
     ...
     tomlconfig.errors.ConfigError: axes must list distinct body axes from 'x', 'y', 'z' (at \
 least one), got ['x', 'y', 'x']
+    >>> RunConfig(axes=("y", "x"))
+    Traceback (most recent call last):
+    ...
+    tomlconfig.errors.ConfigError: axes must start with 'x' when it lists x (the run folder's \
+model, truth and controller are x's), got ['y', 'x']
     """
 
     seed: int = setting(0, ge=0, doc="seed of every random number of the run")
@@ -228,6 +233,10 @@ least one), got ['x', 'y', 'x']
                 self.axes):
             raise ConfigError("axes", "must list distinct body axes from 'x', 'y', 'z' (at "
                               f"least one), got {echo(list(self.axes))}")
+        if "x" in self.axes and self.axes[0] != "x":  # x's model, truth and controller are
+            raise ConfigError("axes", "must start with 'x' when it lists x (the run folder's "
+                              f"model, truth and controller are x's), got "
+                              f"{echo(list(self.axes))}")
 
 
 @dataclass(frozen=True)

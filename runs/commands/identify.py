@@ -315,8 +315,12 @@ def _identify_into(out: Path, study_text: str, data: Path, experiment: Experimen
         folder.save_iteration(record)
         folder.save_model(record.model)
         result = CampaignResult(settings=settings, iterations=(record,),
+                                # as a campaign's stop: only a model the gate did not fail
+                                # (one record: no fresh data to judge)
                                 reached_threshold=(record.max_weighted_db <= settings.threshold_db
-                                                   and not record.warnings),
+                                                   and not record.warnings
+                                                   and (record.validation is None
+                                                        or record.validation.passed)),
                                 stop_reason="measured data", transitions=())
         summary = summarise(result, None, wall_seconds=time.perf_counter() - started)
         units = experiment.metadata.get("units", {})
