@@ -90,16 +90,16 @@ def test_feasible_points_smallest_and_support_follow_the_definitions():
                 if 0.004 / t * 0.45 + 0.1 <= 0.9}
     assert feasible == expected and (0.005, 0.004) in feasible
     document = sizing.to_dict()
+    assert document["smallest_point"] == {CAPACITY: 0.005, TORQUE: 0.004}
     assert document["smallest"] == {CAPACITY: 0.005, TORQUE: 0.004}
-    assert document["smallest_each"] == {CAPACITY: 0.005, TORQUE: 0.004}
     assert [(s["meeting"], s["rows"], s["needed"]) for s in document["support"]] == [
         (2, 2, 2), (1, 2, 1)]
     # a point missing a row (not run yet) counts the missing row against it
     fewer = [r for r in rows if r["id"] != spec.points()[2].id]  # (0.005, 0.004), seed 0
     assert size(spec, fewer).points[1].support[0].rows == 2
-    assert size(spec, fewer).to_dict()["smallest"] == {CAPACITY: 0.005, TORQUE: 0.007}
+    assert size(spec, fewer).to_dict()["smallest_point"] == {CAPACITY: 0.005, TORQUE: 0.007}
     failed = [dict(r, status="failed") if r["point"] == "1" else r for r in rows]
-    assert size(spec, failed).to_dict()["smallest"] == {CAPACITY: 0.005, TORQUE: 0.007}
+    assert size(spec, failed).to_dict()["smallest_point"] == {CAPACITY: 0.005, TORQUE: 0.007}
 
 
 def test_smallest_orders_by_the_first_axis_and_pareto_keeps_the_trade_offs():
@@ -108,8 +108,8 @@ def test_smallest_orders_by_the_first_axis_and_pareto_keeps_the_trade_offs():
     rows = _rows(spec, lambda h, t, s: 0.0 if (h >= 0.02 or t >= 0.007) else 2.0,
                  lambda h, t, s: True)
     document = size(spec, rows).to_dict()
-    assert document["smallest"] == {CAPACITY: 0.005, TORQUE: 0.007}
-    assert document["smallest_each"] == {CAPACITY: 0.005, TORQUE: 0.002}
+    assert document["smallest_point"] == {CAPACITY: 0.005, TORQUE: 0.007}
+    assert document["smallest"] == {CAPACITY: 0.005, TORQUE: 0.002}  # per axis (the contract)
     assert document["pareto"] == [{CAPACITY: 0.005, TORQUE: 0.007},
                                   {CAPACITY: 0.02, TORQUE: 0.002}]
 
@@ -141,7 +141,7 @@ def test_report_writes_sizing_json_section_and_figures(tmp_path):
     trade_table(spec, tmp_path).start(rows)
     page = write_trade_report(tmp_path).read_text(encoding="utf-8")
     document = json.loads((tmp_path / SIZING_FILE).read_text())
-    assert document["smallest"] == {CAPACITY: 0.005, TORQUE: 0.004}
+    assert document["smallest_point"] == {CAPACITY: 0.005, TORQUE: 0.004}
     section = page.split("<h2>Sizing</h2>", 1)[1]
     assert "6 of 9 grid points meet every requirement" in section
     assert f"{CAPACITY} = 0.005, {TORQUE} = 0.004" in section

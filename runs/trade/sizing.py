@@ -10,9 +10,9 @@ Definitions (the trade's ``sizing.json``):
 - Axis values are ordered by number (numeric axes) or by their order in the spec (any other
   axis).  The *smallest* feasible point is the one with the smallest value of the first axis,
   among those the smallest of the second, and so on: list the axis you most want small
-  first.  With one axis it is the smallest feasible value.  ``smallest_each`` gives, for each
-  axis separately, the smallest value any feasible point holds (together they need not be a
-  feasible point), and ``pareto`` the feasible points no other feasible point undercuts on
+  first (``sizing.json`` ``smallest_point``).  With one axis it is the smallest feasible
+  value.  ``sizing.json`` ``smallest`` gives, for each axis separately, the smallest value any
+  feasible point holds (together they need not be a feasible point), and ``pareto`` the feasible points no other feasible point undercuts on
   every axis (the choices between, say, a smaller rotor and a weaker motor).
 - The support of a requirement at a point is how many of its rows meet it, with the one-sided
   95 % Clopper-Pearson lower bound on the share of all such campaigns that would (how much a
@@ -120,17 +120,19 @@ class Sizing:
         return {
             "requirements": [r.text for r in self.requirements],
             "feasible": [dict(p.values) for p in self.feasible],
-            "smallest": dict(smallest.values) if smallest is not None else None,
-            "smallest_point": smallest.index if smallest is not None else None,
+            "smallest": self.smallest_each or None,
+            "smallest_point": dict(smallest.values) if smallest is not None else None,
+            "smallest_point_index": smallest.index if smallest is not None else None,
             "support": ([s.to_dict() for s in smallest.support] if smallest is not None
                         else None),
-            "smallest_each": self.smallest_each or None,
             "pareto": [dict(p.values) for p in self.pareto],
             "points": [p.to_dict() for p in self.points],
             "definition": "feasible: every requirement met by at least ceil(share x rows) of "
                           "the point's seeds x samples rows (failed or missing rows count "
-                          "against); smallest: the feasible point with the smallest first-axis "
-                          "value, then second, ... (numbers by value, others in spec order)",
+                          "against); smallest: each axis's smallest value over the feasible "
+                          "points (together not necessarily a feasible point); smallest_point: "
+                          "the feasible point with the smallest first-axis value, then second, "
+                          "... (numbers by value, others in spec order), whose support is given",
         }
 
 
