@@ -194,6 +194,7 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
         notes.append("inertia: x not identified; P_xx held at the study's nominal "
                      f"1 / {1.0 / fixed['xx'][0]:.4g} kg m^2")
     fit = estimate_inertia(records, study.gyro, study.control_period, fixed)
+    flagged = len(notes)
     if not fit.converged:
         notes.append("inertia: the fit did not converge; its values are not reliable")
     if noise_autocovariance(study.gyro, 1)[0] > 0 and not 0.5 < fit.noise_scale < 2.0:
@@ -201,6 +202,7 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
                      "configured gyro's noise: check [gyro] (the sd is scaled by it)")
     exact = inertia_tensor(study.spacecraft) if truth else None
     whole = {1, 2} <= excited
+    flag = "ok" if len(notes) == flagged else "check"  # never a value without its fit's flag
     rows = []
     for k, (i, j) in enumerate(ENTRIES):
         name = f"{AXES[i]}{AXES[j]}"
@@ -212,7 +214,7 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
         else:
             continue
         rows.append({"name": f"inertia_{name}", "value": float(value), "sd": float(sd),
-                     "unit": "kg m^2",
+                     "unit": "kg m^2", "flag": flag,
                      "truth": None if exact is None else float(exact[i, j])})
     if not whole:
         notes.append("inertia: products of inertia need rigid y and z axes ([run] axes = "

@@ -12,8 +12,9 @@ Definitions (the trade's ``sizing.json``):
   among those the smallest of the second, and so on: list the axis you most want small
   first (``sizing.json`` ``smallest_point``).  With one axis it is the smallest feasible
   value.  ``sizing.json`` ``smallest`` gives, for each axis separately, the smallest value any
-  feasible point holds (together they need not be a feasible point), and ``pareto`` the feasible points no other feasible point undercuts on
-  every axis (the choices between, say, a smaller rotor and a weaker motor).
+  feasible point holds (together they need not be a feasible point), and ``pareto`` the
+  feasible points no other feasible point undercuts on every axis (the choices between, say,
+  a smaller rotor and a weaker motor).
 - The support of a requirement at a point is how many of its rows meet it, with the one-sided
   95 % Clopper-Pearson lower bound on the share of all such campaigns that would (how much a
   ``9 of 10`` is worth).
