@@ -28,7 +28,7 @@ from threadpoolctl import threadpool_limits
 
 from identification import CampaignResult
 from runs.campaign import run_study
-from runs.console import verdict
+from runs.console import recorded_verdict
 from runs.study import StudyConfig
 from runs.trade.identified import identified_cells
 from runs.trade.spec import apply_values
@@ -223,8 +223,7 @@ def control_row(study: StudyConfig, folder: Path) -> dict[str, Any]:
 def verdict_status(summary: dict[str, Any]) -> str:
     """The campaign's verdict, ``"ACCEPT"`` or ``"CHECK"``: the one the console prints.
 
-    ``summary.json`` states it as ``verdict.status``; a summary without one (an older run
-    folder) gets it from :func:`runs.console.verdict`, as ``satid run`` prints it.
+    :func:`runs.console.recorded_verdict` of the summary (``CHECK`` when it records none).
 
     Examples
     --------
@@ -233,9 +232,8 @@ def verdict_status(summary: dict[str, Any]) -> str:
     >>> verdict_status({"reached_threshold": True, "fit_percent": 97.0})
     'ACCEPT'
     """
-    if "verdict" in summary:
-        return summary["verdict"]["status"]
-    return verdict(summary)["status"]
+    found = recorded_verdict(summary)
+    return "CHECK" if found is None else str(found["status"])
 
 
 def _percent(value: float, truth: float) -> float | None:
