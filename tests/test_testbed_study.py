@@ -21,6 +21,10 @@ white_noise_duration = 40.0
 chirp_duration = 60.0
 experiment_duration = 30.0
 max_iterations = 3
+# the paper's fixed ARMAX(8): the automatic search has no noise-integrator dimension, and
+# without one no ARMAX order up to 20 passes the gate on this integrated angle (the shipped
+# studies/testbed.toml fixes its BJ with the integrator)
+order_selection = "fixed"
 """
 
 
