@@ -2,8 +2,9 @@
 
 One switch, ``SATID_PURE_PYTHON=1`` in the environment (read once, at import), makes this
 module take the Python form even where the extension (``acs/_mekf.c``) was built; the choice
-is :data:`COMPILED`.  ``gyro.kernels`` makes the same choice the same way.  The compiled forms
-get the Python forms' constants (time tolerance, series cut-offs) here, at construction.
+is :data:`COMPILED`.  ``gyro.kernels`` makes the same choice (:mod:`tomlconfig.extensions`).
+The compiled forms get the Python forms' constants (time tolerance, series cut-offs) here, at
+construction.
 
 Examples
 --------
@@ -14,26 +15,14 @@ Examples
 from __future__ import annotations
 
 import functools
-import importlib
-import os
 
 from acs import filter_core, rotations
 from acs.mekf_algebra import SERIES_BELOW
+from tomlconfig.extensions import PURE_PYTHON, extension
 
 __all__ = ["COMPILED", "PURE_PYTHON", "DelayedStateFilter", "rotated_by"]
 
-PURE_PYTHON = os.environ.get("SATID_PURE_PYTHON", "") == "1"
-
-
-def _extension(name: str):
-    """The compiled module ``name``, or None (not built, or ``SATID_PURE_PYTHON=1``)."""
-    try:
-        return None if PURE_PYTHON else importlib.import_module(name)
-    except ImportError:
-        return None
-
-
-_mekf = _extension("acs._mekf")
+_mekf = extension("acs._mekf")
 COMPILED = _mekf is not None
 """True where the compiled form runs."""
 

@@ -2,7 +2,7 @@
 
 One switch, ``SATID_PURE_PYTHON=1`` in the environment (read once, at import), makes this
 module take the Python form even where the extension (``gyro/_stream.c``) was built; the
-choice is :data:`COMPILED`.  ``acs.kernels`` makes the same choice the same way.
+choice is :data:`COMPILED`.  ``acs.kernels`` makes the same choice (:mod:`tomlconfig.extensions`).
 
 Examples
 --------
@@ -14,26 +14,14 @@ Examples
 from __future__ import annotations
 
 import functools
-import importlib
-import os
 
 from gyro import stream_output
 from gyro.quantizer import FRACTION_BITS, LIMIT_LSB
+from tomlconfig.extensions import PURE_PYTHON, extension
 
 __all__ = ["COMPILED", "PURE_PYTHON", "DeltaAngleOutput"]
 
-PURE_PYTHON = os.environ.get("SATID_PURE_PYTHON", "") == "1"
-
-
-def _extension(name: str):
-    """The compiled module ``name``, or None (not built, or ``SATID_PURE_PYTHON=1``)."""
-    try:
-        return None if PURE_PYTHON else importlib.import_module(name)
-    except ImportError:
-        return None
-
-
-_stream = _extension("gyro._stream")
+_stream = extension("gyro._stream")
 COMPILED = _stream is not None
 """True where the compiled form runs."""
 
