@@ -2,9 +2,8 @@
 
 Each command is started as a fresh process (as a user's shell does) several times; the median
 wall time is printed next to the median of ``python -c pass`` measured in the same run, and
-the ratio of the two.  The target (issue 25): at most 0.5 s for ``satid --help`` and
-``satid --version`` (it was 3.4 s: every command's imports).  ``satid run --help`` and
-``satid identify --help`` are shown for information: they import their command's module.
+the ratio of the two.  The target: at most 0.5 s for ``satid --help``, ``satid --version`` and
+every command's ``--help`` shown (``satid --help`` was 3.4 s: every command's imports).
 
 Run: ``.venv/bin/python benchmarks/startup.py [REPEATS]``
 """
@@ -31,17 +30,14 @@ def _median_seconds(command: list[str], repeats: int) -> float:
 
 
 def main(repeats: int) -> int:
-    """Print the table; return 1 when ``--help`` or ``--version`` misses its target."""
+    """Print the table; return 1 when a command misses its target."""
     bare = _median_seconds([sys.executable, "-c", "pass"], repeats)
     print(f"python -c pass          {bare:7.3f} s  (reference, median of {repeats})")
     missed = False
-    for words, targeted in ((["--help"], True), (["--version"], True),
-                            (["run", "--help"], False), (["identify", "--help"], False)):
+    for words in (["--help"], ["--version"], ["run", "--help"], ["identify", "--help"]):
         seconds = _median_seconds([str(_PROGRAM), *words], repeats)
-        verdict = ""
-        if targeted:
-            verdict = "  ok" if seconds <= TARGET_SECONDS else f"  OVER {TARGET_SECONDS} s"
-            missed |= seconds > TARGET_SECONDS
+        verdict = "  ok" if seconds <= TARGET_SECONDS else f"  OVER {TARGET_SECONDS} s"
+        missed |= seconds > TARGET_SECONDS
         print(f"satid {' '.join(words):17} {seconds:7.3f} s  {seconds / bare:6.1f} x bare"
               f"{verdict}")
     return 1 if missed else 0

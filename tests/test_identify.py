@@ -12,6 +12,7 @@ import pytest
 from scipy import signal
 
 from identification import Experiment, write_csv
+from runs import measured
 from runs.commands import identify as identify_command
 from runs.report.page import read_run
 from runs.store import RunFolder
@@ -39,7 +40,7 @@ def _parse(argv):
 
 def test_identifies_a_known_mode_and_writes_a_run_folder(tmp_path):
     _resonant_data(tmp_path / "d.csv")
-    record, summary = identify_command.identify_file(
+    record, summary = measured.identify_file(
         tmp_path / "d.csv", tmp_path / "run", orders=(2, 3, 2, 0), band_hz=(0.2, 4.0),
         report=False)
     poles = [m for m in record.model.modes() if m.kind == "pole"]
@@ -62,19 +63,19 @@ def test_signal_units_come_from_the_csv_header(tmp_path):
     u = rng.standard_normal(800)
     write_csv(Experiment(u, signal.lfilter([0.0, 0.5], [1.0, -0.8], u), DT), tmp_path / "v.csv",
               units={"u": "V", "y": "m/s"})
-    _, summary = identify_command.identify_file(tmp_path / "v.csv", tmp_path / "run",
+    _, summary = measured.identify_file(tmp_path / "v.csv", tmp_path / "run",
                                                 orders=(1, 1, 1, 1), report=False)
     assert summary["signals"] == {"input_name": "u", "input_unit": "V", "output_name": "y",
                                   "output_unit": "m/s"}
     _resonant_data(tmp_path / "plain.csv", n=600)
-    _, plain = identify_command.identify_file(tmp_path / "plain.csv", tmp_path / "run2",
+    _, plain = measured.identify_file(tmp_path / "plain.csv", tmp_path / "run2",
                                               orders=(2, 3, 2, 0), report=False)
     assert plain["signals"]["input_unit"] == plain["signals"]["output_unit"] == ""
 
 
 def test_report_is_written(tmp_path):
     _resonant_data(tmp_path / "d.csv", n=600)
-    identify_command.identify_file(tmp_path / "d.csv", tmp_path / "run", orders=(2, 3, 2, 0))
+    measured.identify_file(tmp_path / "d.csv", tmp_path / "run", orders=(2, 3, 2, 0))
     assert (tmp_path / "run" / "report.html").stat().st_size > 0
     assert (tmp_path / "run" / "figures" / "bode.png").exists()
     assert (tmp_path / "run" / "figures" / "residuals.png").exists()
@@ -97,9 +98,9 @@ def test_daisy_robot_arm_needs_dt_then_identifies(tmp_path, capsys):
 
 def test_same_file_same_bits(tmp_path):
     _resonant_data(tmp_path / "d.csv", n=500, time_column=False)
-    first, _ = identify_command.identify_file(tmp_path / "d.csv", tmp_path / "a", dt=DT,
+    first, _ = measured.identify_file(tmp_path / "d.csv", tmp_path / "a", dt=DT,
                                               report=False)
-    second, _ = identify_command.identify_file(tmp_path / "d.csv", tmp_path / "b", dt=DT,
+    second, _ = measured.identify_file(tmp_path / "d.csv", tmp_path / "b", dt=DT,
                                                report=False)
     assert np.array_equal(first.model.a, second.model.a)
     assert np.array_equal(first.model.parameter_covariance, second.model.parameter_covariance)
@@ -112,7 +113,7 @@ def test_same_file_same_bits(tmp_path):
 ])
 def test_bad_orders(values, message):
     with pytest.raises(ValueError, match=message):
-        identify_command.parse_orders(values)
+        measured.parse_orders(values)
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -124,7 +125,7 @@ def test_bad_orders(values, message):
 def test_bad_options_name_the_flag(tmp_path, kwargs, message):
     _resonant_data(tmp_path / "d.csv", n=300)
     with pytest.raises(ValueError, match=message):
-        identify_command.identify_file(tmp_path / "d.csv", tmp_path / "run", report=False,
+        measured.identify_file(tmp_path / "d.csv", tmp_path / "run", report=False,
                                        **kwargs)
 
 
@@ -181,3 +182,21 @@ def test_units_label_the_report_and_the_band_follows_the_input(tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert (summary["signals"]["input_unit"], summary["signals"]["output_unit"]) == ("N m", "rad")
     assert 1.2 < summary["band_hz"][1] < 1.7
+
+
+def test_the_commands_structure_choices_are_the_identification_packages():
+    from identification.structures import STRUCTURES
+
+    assert identify_command.STRUCTURES == STRUCTURES
+
+
+def test_identify_help_imports_no_numerics():
+    import subprocess
+    import sys
+
+    code = ("import sys; from runs.cli import main\ntry:\n    main(['identify', '--help'])\n"
+            "except SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', 'scipy', "
+            "'identification') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
