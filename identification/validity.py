@@ -48,6 +48,12 @@ judged on increments: the ETFE check differences ``y`` and the simulation before
 and the residual and fresh checks use the one-step prediction errors, which the integrator
 already differences.  No check uses a simulation fit, which drifts for such outputs.
 
+The same whiteness, independence and ETFE checks also choose the structure
+(:mod:`identification.search` keeps only candidates that pass them), so for the chosen model
+their rates are those of a selected model: a correct structure fails them less often than
+stated, a wrong one passes more often than an unselected test would.  The fresh-data check is
+made on an experiment the model was not fitted to, after the choice, and keeps its rate.
+
 With all four at ``alpha = 0.01`` a correct model fails the gate with probability at most
 about 6 % per iteration; that costs one more experiment, never a wrong stop.
 """
