@@ -318,7 +318,7 @@ def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
         cells = [f"<td>{_e(_tick(v))}</td>" for _, v in point.values]
         cells += [f"<td class='{'' if s.met else 'failed'}'>{s.meeting}/{s.rows}"
                   f"{'' if s.met else f' (needs {s.needed})'}</td>" for s in point.support]
-        mark = " (smallest)" if point is sizing.smallest else ""
+        mark = " (smallest)" if point is sizing.smallest_point else ""
         cells.append(f"<td>{'yes' if point.feasible else 'no'}{mark}</td>")
         lines.append(f"<tr>{''.join(cells)}</tr>")
     figure = ""
@@ -364,7 +364,7 @@ def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
                 "\n".join(f"{s.requirement.metric} {s.meeting}/{s.rows}" for s in missed))
         ax.text(x, y, text, ha="center", va="center", fontsize=7.5,
                 color=_FEASIBLE_COLOUR if not missed else "#8b1a1a")
-        if point is sizing.smallest:
+        if point is sizing.smallest_point:
             ax.add_patch(Rectangle((x - 0.47, y - 0.47), 0.94, 0.94, fill=False, lw=2.5,
                                    edgecolor="black"))
     if two:
@@ -377,8 +377,8 @@ def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
         ax.set_xlabel(axis_label(spec, first))
         ax.set_yticks([])
     smallest = ("smallest feasible (boxed): " + ", ".join(
-        f"{p.rsplit('.', 1)[-1]} = {_tick(v)}" for p, v in sizing.smallest.values)
-        if sizing.smallest is not None else "no feasible grid point")
+        f"{p.rsplit('.', 1)[-1]} = {_tick(v)}" for p, v in sizing.smallest_point.values)
+        if sizing.smallest_point is not None else "no feasible grid point")
     ax.set_title("Sizing: green meets every requirement, red lists those missed (rows "
                  f"meeting / rows)\n{smallest}", fontsize=10)
     return figure
@@ -420,8 +420,8 @@ def _outline_feasible(ax: Any, spec: TradeSpec, sizing: Sizing) -> None:
         r, c = divmod(point.index, columns)
         ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1.0, 1.0, fill=False, hatch="//",
                                edgecolor=_FEASIBLE_COLOUR, lw=1.5, alpha=0.9))
-    if sizing.smallest is not None:
-        r, c = divmod(sizing.smallest.index, columns)
+    if sizing.smallest_point is not None:
+        r, c = divmod(sizing.smallest_point.index, columns)
         ax.add_patch(Rectangle((c - 0.46, r - 0.46), 0.92, 0.92, fill=False, lw=3.0,
                                edgecolor="black"))
 
@@ -432,8 +432,8 @@ def _shade_feasible(ax: Any, spec: TradeSpec, sizing: Sizing) -> None:
     where = dict(zip(spec.axes[0].values, positions, strict=True))
     for point in sizing.feasible:
         ax.axvline(where[point.values[0][1]], color=_FEASIBLE_COLOUR, lw=10, alpha=0.15)
-    if sizing.smallest is not None:
-        ax.axvline(where[sizing.smallest.values[0][1]], color=_FEASIBLE_COLOUR, lw=1.5,
+    if sizing.smallest_point is not None:
+        ax.axvline(where[sizing.smallest_point.values[0][1]], color=_FEASIBLE_COLOUR, lw=1.5,
                    ls="--", label="smallest meeting every requirement")
         ax.legend(loc="best", fontsize=8)
 

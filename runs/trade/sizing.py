@@ -106,8 +106,8 @@ class Sizing:
 
     requirements: tuple[Requirement, ...]
     points: tuple[PointSizing, ...]
-    smallest: PointSizing | None
-    smallest_each: dict[str, Any]
+    smallest_point: PointSizing | None
+    smallest_values: dict[str, Any]
     pareto: tuple[PointSizing, ...]
 
     @property
@@ -117,11 +117,11 @@ class Sizing:
 
     def to_dict(self) -> dict[str, Any]:
         """``sizing.json``: ``feasible``, ``smallest`` and the details behind them."""
-        smallest = self.smallest
+        smallest = self.smallest_point
         return {
             "requirements": [r.text for r in self.requirements],
             "feasible": [dict(p.values) for p in self.feasible],
-            "smallest": self.smallest_each or None,
+            "smallest": self.smallest_values or None,
             "smallest_point": dict(smallest.values) if smallest is not None else None,
             "smallest_point_index": smallest.index if smallest is not None else None,
             "support": ([s.to_dict() for s in smallest.support] if smallest is not None
@@ -226,18 +226,18 @@ def sizing_lines(sizing: Sizing) -> list[str]:
     feasible = sizing.feasible
     lines = [f"sizing: {len(feasible)} of {len(sizing.points)} grid points meet every "
              "requirement"]
-    if sizing.smallest is None:
+    if sizing.smallest_point is None:
         lines.append("no grid point meets every requirement: widen the axes")
         return lines
     lines.append("smallest: " + ", ".join(f"{path} = {_text(value)}"
-                                           for path, value in sizing.smallest.values))
-    for s in sizing.smallest.support:
+                                           for path, value in sizing.smallest_point.values))
+    for s in sizing.smallest_point.support:
         lines.append(f"  {s.requirement.text}: {s.meeting} of {s.rows} rows (95 % lower bound "
                      f"on the share {s.share_lower_95:.2g})")
     if len(sizing.pareto) > 1:
         lines.append("other smallest choices (no feasible point is smaller on every axis): "
                      + "; ".join(", ".join(f"{path} = {_text(v)}" for path, v in p.values)
-                                 for p in sizing.pareto if p is not sizing.smallest))
+                                 for p in sizing.pareto if p is not sizing.smallest_point))
     return lines
 
 
