@@ -43,7 +43,7 @@ import time
 
 import numpy as np
 
-from identification import ArmaxModel, Experiment, loop
+from identification import ArmaxModel, Experiment, campaign_design, campaign_fit
 from identification.input_design import input_information, noise_information_rate
 from identification.time_bound import certified_time_bound, experiment_time_bound
 from identification.weighting import band_weighting
@@ -74,12 +74,13 @@ def study(name: str, seed: int, design: str) -> StudyConfig:
 
 
 class _DesignTimer:
-    """Wraps :func:`identification.loop.design_experiment` to time each call (CPU and wall)."""
+    """Wraps :func:`identification.input_design.design_experiment` as the campaign calls it
+    (:mod:`identification.campaign_design`) to time each call (CPU and wall)."""
 
     def __init__(self) -> None:
         self.seconds: list[float] = []
         self.wall: list[float] = []
-        self.inner = loop.design_experiment
+        self.inner = campaign_design.design_experiment
 
     def __call__(self, *args, **kwargs):
         started, wall = time.process_time(), time.perf_counter()
@@ -104,7 +105,7 @@ def reference_model(config: StudyConfig, pooled: list, scale: float = 0.1) -> Ar
     for e in pooled:
         truth = sampled_output(plant, config.gyro, e.dt, e.u)
         records.append(Experiment(e.u, truth + scale * (e.y - truth), e.dt))
-    model = loop.fit_model(records, config.campaign_settings())
+    model = campaign_fit.fit_model(records, config.campaign_settings())
     return dataclasses.replace(model, noise_variance=model.noise_variance / scale**2,
                                parameter_covariance=model.parameter_covariance / scale**2)
 
@@ -123,7 +124,7 @@ def time_bound(config: StudyConfig, pooled: list, first: list) -> dict:
     model = reference_model(config, pooled)
     rate = noise_information_rate(model, pooled)
     prior = sum(input_information(model, e.u) + len(e.u) * rate for e in first)
-    f = loop.frequency_grid(settings)
+    f = campaign_design.frequency_grid(settings)
     low, high = settings.band_hz
     weight = band_weighting(f, settings.band_hz, settings.rolloff_decades)
     target = np.where((f >= low) & (f <= high), settings.threshold_db - weight, np.nan)
@@ -153,7 +154,7 @@ def _energy_outside(certificate, band: tuple[float, float]) -> str:
 
 def main(seeds: range, names: list[str], designs: list[str]) -> int:
     timer = _DesignTimer()
-    loop.design_experiment = timer
+    campaign_design.design_experiment = timer
     print(f"{'study':>7} {'design':>8} {'seed':>4} {'reached':>7} {'iter':>4} {'exp. s':>7} "
           f"{'max dB':>7} {'pole err %':>10} {'zero err %':>10} {'power %':>7}")
     totals: dict[tuple[str, str], list[dict]] = {}

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from identification.loop import design_excitation
+from identification import design_excitation
 from runs.campaign import nominal_response, simulated_experimenter
 from runs.experimenters.plausibility import reply_plausibility
 from runs.study import StudyConfig

@@ -25,6 +25,7 @@ Plain arrays in, small result objects out:
 
 from identification.armax import fit_armax
 from identification.arx import fit_arx
+from identification.campaign_design import design_excitation
 from identification.certification import ROBUST_K, Certification, Certifier, robust_index_curve
 from identification.data import Experiment, as_experiments
 from identification.dataio import read_csv, read_npz, write_csv, write_npz
@@ -40,7 +41,7 @@ from identification.excitation import (
 )
 from identification.greybox import GreyboxModel, SampledSensor, fit_greybox
 from identification.input_design import ExperimentDesign, design_experiment
-from identification.loop import Experimenter, State, design_excitation, run_campaign
+from identification.loop import Experimenter, State, run_campaign
 from identification.model import (
     ArmaxModel,
     ArxModel,

@@ -24,78 +24,47 @@ uncertainty of the plant frequency response is highest (``design="heuristic"``),
 shortest stepped dwell (tones one after another, each at its limit) predicted to bring it
 below the threshold everywhere in the band
 (``design="optimal"``, :mod:`identification.input_design`; the prediction is recorded with the
-iteration that designed it).  Every iteration refits the ARMAX model
+iteration that designed it).  Every iteration refits the model
 on *all* experiments so far (jointly, never concatenated) and records the model, its uncertainty
 curve, its prediction-error statistics and the experiment that produced it.
 
 Resuming: pass the experiments already collected as ``recorded``.  The campaign is a pure
 function of its settings and the data, so replaying the recorded experiments rebuilds every
 model and every designed excitation bit for bit; the experimenter is asked only for the rest.
+
+The states' arithmetic lives beside the machine: what each experiment is in
+:mod:`identification.campaign_design`, the fit and assessment of PROCESSING in
+:mod:`identification.campaign_fit`, the stamp and replay checks in
+:mod:`identification.replay`.
 """
 
 from __future__ import annotations
 
-import hashlib
-import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Protocol
 
-import numpy as np
-from scipy import signal
-
-from identification.certification import ROBUST_K, Certification, Certifier
-from identification.data import Experiment
-from identification.excitation import (
-    MIN_PERIODS,
-    ActuatorLimits,
-    Excitation,
-    SpeedLimits,
-    amplitude_limit,
-    crosses_zero,
-    dwell_chirp,
-    log_chirp,
-    white_noise,
+from identification.campaign_design import (
+    crossing_warning,
+    design_excitation,
+    next_dwell_bands,
+    next_dwell_duration,
+    optimal_design,
 )
-from identification.input_design import ExperimentDesign, design_experiment
+from identification.campaign_fit import evaluate_iteration, fresh_validation
+from identification.certification import Certification, Certifier
+from identification.data import Experiment
+from identification.excitation import Excitation, crosses_zero
 from identification.model import PolynomialModel
-from identification.order import select_model
 from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
-from identification.residuals import residual_tests
-from identification.search import StructureChoice, residual_lags, search_structure
+from identification.replay import check_measured, check_replay, stamped
 from identification.settings import CampaignSettings
-from identification.structures import (
-    fit_structure,
-    model_notes,
-    model_warnings,
-)
-from identification.validity import Validation, fresh_check, validate
-from identification.weighting import (
-    band_weighting,
-    max_in_band,
-    uncertain_bands,
-    weighted_uncertainty_db,
-)
+from identification.structures import model_notes
+from identification.weighting import weighted_uncertainty_db
 
-__all__ = [
-    "CampaignResult",
-    "Experimenter",
-    "IterationRecord",
-    "State",
-    "Validator",
-    "band_energy",
-    "crossing_warning",
-    "design_excitation",
-    "dwell_duration",
-    "evaluate_iteration",
-    "fit_model",
-    "frequency_grid",
-    "fresh_validation",
-    "run_campaign",
-]
+__all__ = ["Experimenter", "State", "Validator", "run_campaign"]
 
 
 Validator = Callable[[PolynomialModel, Certification], str]
@@ -133,6 +102,7 @@ class Experimenter(Protocol):
     --------
     Any class with such a ``run`` method will do, here a static gain of 2:
 
+    >>> import numpy as np
     >>> class Gain:
     ...     def run(self, excitation):
     ...         return Experiment(excitation.u, 2.0 * excitation.u, excitation.dt)
@@ -146,354 +116,6 @@ class Experimenter(Protocol):
         """Apply ``excitation`` and return the measured experiment."""
         ...
 
-
-def frequency_grid(settings: CampaignSettings) -> np.ndarray:
-    """Return the log-spaced grid [Hz] on which uncertainty is evaluated.
-
-    It spans a third of the band's lower edge up to the smaller of 1.5 x its upper edge and
-    0.98 x the Nyquist frequency, so the band weighting's roll-off is visible around the band.
-
-    Examples
-    --------
-    >>> f = frequency_grid(CampaignSettings(band_hz=(0.1, 2.0), grid_points=50, dt=0.05))
-    >>> len(f), round(float(f[0]), 4), round(float(f[-1]), 4)
-    (50, 0.0333, 3.0)
-    """
-    low, high = settings.band_hz
-    top = min(1.5 * high, 0.98 * 0.5 / settings.dt)
-    return np.geomspace(low / 3.0, top, settings.grid_points)
-
-
-def design_excitation(
-    index: int,
-    settings: CampaignSettings,
-    bands: Sequence[tuple[float, float]] = (),
-    duration: float | None = None,
-) -> Excitation:
-    """Design the input of iteration ``index`` (1-based).
-
-    1: white noise over the band; 2: log chirp over the band; later: dwell chirps over
-    ``bands`` (the worst first), one after the other, sharing ``experiment_duration`` equally
-    (a band whose lowest frequency needs a longer record, ``MIN_PERIODS / f_lo``, gets it).
-
-    Parameters
-    ----------
-    index : int
-        Iteration number, >= 1.
-    settings : CampaignSettings
-        Its ``dt`` is the control period the signal is held over.
-    bands : sequence of (float, float)
-        Uncertain bands [Hz] for a dwell experiment (required for ``index >= 3``).
-    duration : float, optional
-        Length of a dwell experiment [s] (default ``settings.experiment_duration``).
-
-    Examples
-    --------
-    >>> s = CampaignSettings(white_noise_duration=60.0)
-    >>> e = design_excitation(1, s)
-    >>> e.kind, e.duration, e.metadata["iteration"]
-    ('white', 60.0, 1)
-    >>> design_excitation(3, s, [(0.7, 0.9)]).kind
-    'dwell_chirp'
-    """
-    limits = settings.limits()
-    dt = settings.dt
-    band = _playable(settings.band_hz, dt)
-    if index == 1:
-        rng = np.random.default_rng([settings.seed, index])
-        excitation = white_noise(band, settings.white_noise_duration, dt, limits, rng)
-    elif index == 2:
-        excitation = log_chirp(band, settings.chirp_duration, dt, limits)
-    else:
-        if not bands:
-            raise ValueError(f"iteration {index} is a dwell experiment and needs bands")
-        length = settings.experiment_duration if duration is None else duration
-        excitation = _dwell_sequence(bands, length, dt, limits)
-    return replace(excitation, metadata={**excitation.metadata, "iteration": index})
-
-
-def band_energy(u: np.ndarray, dt: float, band_hz: tuple[float, float]) -> float:
-    """Energy of a held input inside a band: the band's share of ``sum(u**2) dt`` [unit^2 s].
-
-    Examples
-    --------
-    A sinusoid of amplitude 2 for 100 s carries ``A^2 T / 2 = 200`` at its frequency:
-
-    >>> t = np.arange(2000) * 0.05
-    >>> round(band_energy(2.0 * np.sin(2 * np.pi * 1.0 * t), 0.05, (0.9, 1.1)), 6)
-    200.0
-    """
-    u = np.asarray(u, dtype=float)
-    spectrum = np.fft.rfft(u)
-    f = np.fft.rfftfreq(u.size, dt)
-    weight = np.where((f == 0) | (2 * f == 1 / dt), 1.0, 2.0)
-    inside = (f >= band_hz[0]) & (f <= band_hz[1])
-    return float(np.sum(weight[inside] * np.abs(spectrum[inside]) ** 2) * dt / u.size)
-
-
-def dwell_duration(
-    experiments: Sequence[Experiment],
-    band_hz: tuple[float, float],
-    excess_db: float,
-    settings: CampaignSettings,
-) -> float:
-    """Length [s] of a dwell chirp over ``band_hz`` that should remove ``excess_db`` of uncertainty.
-
-    The variance of a frequency response estimate falls as the inverse of the input energy at
-    that frequency (Ljung's asymptotic result), so bringing the relative uncertainty down by
-    ``excess_db`` needs ``10^(excess_db / 10) - 1`` times the energy the experiments so far put
-    in the band.  A dwell chirp at the amplitude the limits allow at the band's centre, ``A``,
-    adds ``A^2 / 2`` per second.  The result is clipped to ``[experiment_duration,
-    max_experiment_duration]`` and rounded up to whole periods ``dt``; for a parametric model
-    the law is optimistic, so the campaign may still need another iteration.
-
-    Examples
-    --------
-    >>> s = CampaignSettings(experiment_duration=60.0, max_experiment_duration=600.0)
-    >>> t = np.arange(1200) * 0.05
-    >>> past = [Experiment(0.007 * np.sin(2 * np.pi * 0.8 * t), np.zeros(1200), 0.05)]
-    >>> dwell_duration(past, (0.7, 0.9), 10.0, s)  # 9 more times the 60 s already there
-    540.0
-    >>> dwell_duration(past, (0.7, 0.9), 1.0, s)  # never shorter than experiment_duration
-    60.0
-    """
-    energy = sum(band_energy(e.u, e.dt, band_hz) for e in experiments)
-    centre = math.sqrt(band_hz[0] * band_hz[1])
-    amplitude = float(amplitude_limit([centre], settings.limits())[0])
-    needed = energy * (10.0 ** (excess_db / 10.0) - 1.0) / (0.5 * amplitude**2)
-    length = min(max(needed, settings.experiment_duration), settings.max_experiment_duration)
-    return math.ceil(round(length / settings.dt, 9)) * settings.dt
-
-
-def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> PolynomialModel:
-    """Fit the campaign's model jointly to all ``experiments`` (structure, orders: ``settings``).
-
-    ``order_selection="auto"`` chooses the orders (and with ``structure="auto"`` the
-    structure): with ``criterion="bic"`` by the structure search
-    (:func:`~identification.search.search_structure`, started from the settings' order),
-    with ``"validation"`` by :func:`~identification.order.select_model`, whose choice is
-    refitted on all the data.
-
-    Examples
-    --------
-    A first-order plant with white output noise, fitted with the orders it has:
-
-    >>> from scipy.signal import lfilter
-    >>> rng = np.random.default_rng(0)
-    >>> u = rng.standard_normal(1000)
-    >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + 0.01 * rng.standard_normal(1000)
-    >>> settings = CampaignSettings(na=1, nb=1, nc=1, order_selection="fixed")
-    >>> model = fit_model([Experiment(u, y, dt=0.05)], settings)
-    >>> model.a.round(2).tolist(), model.b.round(3).tolist(), len(model.c)
-    ([1.0, -0.9], [0.0, 0.05], 2)
-    """
-    return _fit(experiments, settings)[0]
-
-
-def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
-         previous: IterationRecord | None = None
-         ) -> tuple[PolynomialModel, list[str], StructureChoice | None]:
-    """The campaign's model, the warnings about it (instability, convergence, selection,
-    and the notes of :func:`~identification.structures.model_notes`, which do not block),
-    and the structure search's table (``order_selection = "auto"`` by BIC, else None)."""
-    data = list(experiments)
-    notes = []
-    choice = None
-    if settings.order_selection == "auto" and settings.criterion == "bic":
-        start, grow = _search_start(settings, previous)
-        choice = search_structure(data, _structures(settings), start, settings.largest_order(),
-                                  settings.band_hz, nk=settings.nk,
-                                  integrator=settings.noise_integrator, grow=grow)
-        model = choice.model.model
-    elif settings.order_selection == "auto":
-        table = select_model(data, _structures(settings), criterion=settings.criterion,
-                             nk=settings.nk, integrator=settings.noise_integrator)
-        model = fit_structure(data, table.structures[table.chosen_index],
-                              table.orders[table.chosen_index], settings.noise_integrator)
-        if table.note:
-            notes.append(f"order selection: {table.note}")
-    else:
-        model = fit_structure(data, settings.structure, settings.all_orders(),
-                              settings.noise_integrator)
-    return model, notes + model_warnings(model) + model_notes(model), choice
-
-
-def _structures(settings: CampaignSettings) -> tuple[str, ...]:
-    """The structures auto selection tries (OE, with no noise model, not with an integrator)."""
-    structures = settings.search_structures()
-    if settings.structure == "auto" and settings.noise_integrator:
-        structures = tuple(s for s in structures if s != "oe")
-    return structures
-
-
-def _search_start(settings: CampaignSettings, previous: IterationRecord | None
-                  ) -> tuple[int, bool]:
-    """Where the structure search starts: the previous iteration's order (growing if its
-    model failed the gate), or the settings' starting order."""
-    if previous is None or previous.structure is None:
-        return settings.start_order(), False
-    failed = previous.validation is not None and not previous.validation.passed
-    return previous.structure.model.order, failed
-
-
-def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
-                 experiments: Sequence[Experiment]) -> PolynomialModel | None:
-    """``model``'s structure fitted to all experiments but the last: the previous iteration's
-    model when the structure did not change, else refitted (None in iteration 1)."""
-    if previous is None:
-        return None
-    same = (type(previous.model) is type(model) and previous.model.orders == model.orders
-            and previous.model.integrator == model.integrator)
-    if same:
-        return previous.model
-    try:
-        return fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
-                             model.integrator)
-    except ValueError:
-        return None  # the earlier data cannot support the new orders
-
-
-def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:
-    """How well ``model`` predicts an experiment it was not fitted to: (RMS error, fit %).
-
-    The one-step prediction error ``e = D (1 - q^-1)^i / C (A y - B / F u)`` is run from rest
-    (the experiment starts with the plant at rest, as every campaign experiment does) and its
-    RMS taken after the predictor's conditioning samples, as :func:`evaluate_iteration`
-    leaves them out.  Starting from rest, not from the first samples: a model whose noise
-    model C has a root near 1 (a rigid body's integrator) keeps an initial-state error in
-    those samples as a near-constant error offset for the whole record.  The fit is the
-    simulation fit ``100 (1 - |y - B/(A F) u| / |y - mean y|)`` from rest (``-inf`` if the
-    simulation diverges).
-
-    Examples
-    --------
-    The true first-order ARX model on fresh data, ``A y = B u + e`` with e of 0.01 RMS,
-    predicts one step ahead to the innovation:
-
-    >>> from scipy.signal import lfilter
-    >>> rng = np.random.default_rng(3)
-    >>> u, e = rng.standard_normal(4000), 0.01 * rng.standard_normal(4000)
-    >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + lfilter([1.0], [1.0, -0.9], e)
-    >>> from identification import ArmaxModel
-    >>> model = ArmaxModel.from_polynomials([1.0, -0.9], [0.0, 0.05], [1.0], dt=0.05)
-    >>> rms, fit = fresh_validation(model, Experiment(u, y, 0.05))
-    >>> round(rms, 3), bool(fit > 70.0)  # the output noise is a fifth of the output
-    (0.01, True)
-    """
-    p = model.polynomials
-    with np.errstate(over="ignore", invalid="ignore"):
-        plant_error = signal.lfilter(p.a, [1.0], experiment.y) - signal.lfilter(
-            p.b, p.f, experiment.u)
-        error = signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
-        simulated = signal.lfilter(p.b, np.convolve(p.a, p.f), experiment.u)
-        miss = float(np.sum((experiment.y - simulated) ** 2))
-        rms = float(np.sqrt(np.mean(error**2)))
-    spread = float(np.sum((experiment.y - np.mean(experiment.y)) ** 2))
-    fit = 100.0 * (1.0 - math.sqrt(miss / spread)) if math.isfinite(miss) else -math.inf
-    return rms if math.isfinite(rms) else math.inf, fit
-
-
-def evaluate_iteration(
-    index: int,
-    excitation: Excitation,
-    experiments: Sequence[Experiment],
-    settings: CampaignSettings,
-    previous: IterationRecord | None = None,
-) -> IterationRecord:
-    """Fit all experiments so far and assess the model: the PROCESSING state of the campaign.
-
-    Parameters
-    ----------
-    index : int
-        1-based iteration number.
-    excitation : Excitation
-        The input of the last experiment (recorded with the iteration).
-    experiments : sequence of Experiment
-        All experiments so far, the last one being this iteration's.
-    settings : CampaignSettings
-    previous : IterationRecord, optional
-        The previous iteration's record: where the structure search starts, and the model
-        of the fresh-data check.
-
-    Returns
-    -------
-    IterationRecord
-        Model, uncertainty curves on :func:`frequency_grid`, the in-band worst point, RMS
-        one-step prediction errors, residual tests on all data, the validation gate's
-        checks and (``order_selection = "auto"``) the structure search's table.
-
-    Examples
-    --------
-    With the true orders, the one-step prediction error is the output noise (0.01 RMS) and
-    the residuals pass the whiteness and independence tests:
-
-    >>> from scipy.signal import lfilter
-    >>> settings = CampaignSettings(na=1, nb=1, nc=1, band_hz=(0.2, 2.0), grid_points=50,
-    ...                             order_selection="fixed")
-    >>> rng = np.random.default_rng(1)
-    >>> u = rng.standard_normal(2000)
-    >>> y = lfilter([0.0, 0.05], [1.0, -0.9], u) + 0.01 * rng.standard_normal(2000)
-    >>> excitation = Excitation(u, 0.05, "white", (0.2, 2.0))
-    >>> record = evaluate_iteration(1, excitation, [Experiment(u, y, dt=0.05)], settings)
-    >>> round(record.rms_error_all, 3), record.residuals.passed
-    (0.01, True)
-    >>> bool(record.max_weighted_db < settings.threshold_db), record.validation.summary
-    (True, 'whiteness pass, independence pass, etfe pass, fresh n/a')
-    """
-    started = time.perf_counter()
-    model, warnings, choice = _fit(experiments, settings, previous)
-    f_hz = frequency_grid(settings)
-    relative = model.relative_uncertainty_db(f_hz)
-    weighted = weighted_uncertainty_db(f_hz, relative, settings.band_hz,
-                                       rolloff_decades=settings.rolloff_decades)
-    worst_hz, worst_db = max_in_band(f_hz, weighted, settings.band_hz)
-    # The first samples of each experiment condition the predictor; their residuals are zero.
-    start = model.polynomials.start
-    errors = [e[start:] for e in model.residuals(list(experiments))]
-    if choice is not None:
-        residuals = choice.model.residuals
-    else:
-        residuals = residual_tests(model, list(experiments), max_lag=residual_lags(model))
-    fresh = _fresh_model(previous, model, experiments)
-    if choice is not None:
-        validation = Validation((*choice.model.validation.checks,
-                                 fresh_check(fresh, model, experiments[-1])))
-    else:
-        validation = validate(model, experiments, residuals, settings.band_hz, fresh)
-    return IterationRecord(
-        index=index,
-        excitation=excitation,
-        experiment=experiments[-1],
-        model=model,
-        f_hz=f_hz,
-        relative_db=relative,
-        weighted_db=weighted,
-        max_weighted_db=worst_db,
-        worst_frequency_hz=worst_hz,
-        rms_errors=tuple(float(np.sqrt(np.mean(e**2))) for e in errors),
-        rms_error_all=float(np.sqrt(np.mean(np.concatenate(errors) ** 2))),
-        residuals=residuals,
-        wall_seconds=time.perf_counter() - started,
-        warnings=tuple(warnings),
-        validation=validation,
-        structure=choice,
-    )
-
-
-
-def crossing_warning(kind: str, bias_momentum: float) -> str:
-    """The warning of a designed experiment that takes the wheel across zero speed.
-
-    The campaign's log prints it as the experiment starts; ``summary.json`` lists it too.
-
-    Examples
-    --------
-    >>> crossing_warning("chirp", 0.0)
-    'the designed chirp takes the wheel across zero speed (bias momentum 0 N m s): friction is \
-nonlinear there'
-    """
-    return (f"the designed {kind} takes the wheel across zero speed (bias momentum "
-            f"{bias_momentum:g} N m s): friction is nonlinear there")
 
 def run_campaign(
     experimenter: Experimenter,
@@ -550,6 +172,7 @@ def run_campaign(
     experiment already brings the uncertainty below the threshold, but the model is valid
     only once it has predicted fresh data, the second experiment:
 
+    >>> import numpy as np
     >>> from scipy.signal import lfilter
     >>> class Plant:
     ...     def __init__(self, seed):
@@ -642,12 +265,12 @@ class _Run:
                      f"{crossing_warning(excitation.kind, self.settings.bias_momentum)}")
         if index <= len(self.recorded):
             measured = self.recorded[index - 1]
-            _check_replay(index, excitation, measured)
+            check_replay(index, excitation, measured)
             why = f"iteration {index}: replayed recorded {excitation.kind} experiment"
         else:
             measured = self.experimenter.run(excitation)
-            _check_measured(index, excitation, measured)
-            measured = _stamped(measured, excitation)
+            check_measured(index, excitation, measured)
+            measured = stamped(measured, excitation)
             if self.on_experiment is not None:
                 self.on_experiment(index, excitation, measured)
             why = f"iteration {index}: ran {excitation.kind} {excitation.duration:g} s"
@@ -707,7 +330,7 @@ class _Run:
         elif record.index == 1:
             target, why = State.EXPERIMENT, "next: log chirp over the band"
         elif self.settings.design == "optimal":
-            design = self._design(record)
+            design = optimal_design(record, self.experiments(), self.settings)
             self.next_design = design.excitation
             weighted = weighted_uncertainty_db(record.f_hz, design.predicted_relative_db,
                                                self.settings.band_hz,
@@ -717,8 +340,9 @@ class _Run:
                                        design_reason=design.reason)
             target, why = State.EXPERIMENT, f"next: {design.reason}"
         else:
-            self.next_bands = self._uncertain_bands(record)
-            self.next_duration = self._dwell_duration(record)
+            self.next_bands = next_dwell_bands(record, self.settings)
+            self.next_duration = next_dwell_duration(record, self.experiments(),
+                                                     self.next_bands, self.settings)
             self.records[-1] = replace(record, next_bands=self.next_bands,
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in self.next_bands)
@@ -775,138 +399,9 @@ class _Run:
     def experiments(self) -> list[Experiment]:
         return [record.experiment for record in self.records]
 
-    def _uncertain_bands(self, record: IterationRecord) -> tuple[tuple[float, float], ...]:
-        """Where the next dwell goes: the index above 1 (stop "certified"), else the weighted
-        uncertainty above the threshold, else around the worst point."""
-        bands: list[tuple[float, float]] = []
-        certification = record.certification
-        if certification is not None:
-            bands = uncertain_bands(certification.f_hz, _index_db(certification), 0.0,
-                                    max_bands=self.settings.max_bands,
-                                    band_hz=self.settings.band_hz)
-        if not bands:
-            bands = uncertain_bands(record.f_hz, record.weighted_db, self.settings.threshold_db,
-                                    max_bands=self.settings.max_bands,
-                                    band_hz=self.settings.band_hz)
-        if not bands:  # below the threshold: excite where the model is worst
-            centre = record.worst_frequency_hz
-            if record.validation is not None and "etfe" in record.validation.failed:
-                centre = record.validation.check("etfe").frequency_hz
-            bands = [(centre / 1.1, centre * 1.1)]
-        return tuple(_playable(band, self.settings.dt) for band in bands)
-
-    def _design(self, record: IterationRecord) -> ExperimentDesign:
-        """The least-costly experiment that should bring the uncertainty to the stop target.
-
-        ``stop = "threshold"``: the weighted uncertainty at the threshold in the band;
-        ``stop = "certified"``: the robust index ``|T| k sigma_G / |G|`` below 1 wherever the
-        certification evaluates it, i.e. ``20 log10(sigma_G / |G|) <= -20 log10(k |T|)``.
-        """
-        if record.certification is not None:
-            target = _certified_target(record.certification, record.f_hz)
-        else:
-            weight = band_weighting(record.f_hz, self.settings.band_hz,
-                                    self.settings.rolloff_decades)
-            low, high = self.settings.band_hz
-            inside = (record.f_hz >= low) & (record.f_hz <= high)
-            target = np.where(inside, self.settings.threshold_db - weight, np.nan)
-        return design_experiment(record.model, self.experiments(), self.settings,
-                                 record.f_hz, target)
-
-    def _dwell_duration(self, record: IterationRecord) -> float:
-        """The next dwell's length: fixed, or sized for the worst band (each band its share)."""
-        if not self.settings.adaptive_duration:
-            return self.settings.experiment_duration
-        excess = record.max_weighted_db - self.settings.threshold_db
-        if record.certification is not None and record.certification.robust_index > 1.0:
-            excess = 20.0 * math.log10(record.certification.robust_index)
-        one = dwell_duration(self.experiments(), self.next_bands[0], excess, self.settings)
-        total = one * len(self.next_bands)
-        return min(max(total, self.settings.experiment_duration),
-                   self.settings.max_experiment_duration)
-
     def _go(self, source: State, target: State, why: str) -> State:
         self.transitions.append((source.value, target.value, why))
         if self.log is not None:
             self.log(f"{source.value} -> {target.value}: {why}")
         return target
 
-
-def _index_db(certification: Certification) -> np.ndarray:
-    """The certification's robust index curve in dB (0 dB = the robust stability limit)."""
-    with np.errstate(divide="ignore"):
-        return 20.0 * np.log10(np.maximum(certification.index, 1e-300))
-
-
-def _certified_target(certification: Certification, f_hz: np.ndarray) -> np.ndarray:
-    """``-20 log10(k |T|)`` [dB] interpolated in log frequency onto ``f_hz`` (NaN outside)."""
-    f = np.asarray(certification.f_hz, dtype=float)
-    magnitude = np.maximum(np.asarray(certification.complementary_sensitivity, dtype=float),
-                           1e-12)
-    allowed = -20.0 * np.log10(ROBUST_K * magnitude)
-    inside = (f_hz >= f[0]) & (f_hz <= f[-1])
-    values = np.interp(np.log(f_hz), np.log(f), allowed)
-    return np.where(inside, values, np.nan)
-
-
-def _dwell_sequence(
-    bands: Sequence[tuple[float, float]], duration: float, dt: float,
-    limits: ActuatorLimits | SpeedLimits,
-) -> Excitation:
-    share = duration / len(bands)
-    parts = [dwell_chirp(band, max(share, _shortest(band, dt)), dt, limits) for band in bands]
-    if len(parts) == 1:
-        return parts[0]
-    u = np.concatenate([p.u for p in parts])
-    low = min(b[0] for b in bands)
-    high = max(b[1] for b in bands)
-    metadata = {"bands_hz": [list(b) for b in bands],
-                "parts": [dict(p.metadata) for p in parts]}
-    return Excitation(u, dt, "dwell_chirp", (low, high), metadata)
-
-
-def _shortest(band: tuple[float, float], dt: float) -> float:
-    """Shortest record [s] a chirp over ``band`` may have (whole periods ``dt``)."""
-    return math.ceil(MIN_PERIODS / band[0] / dt) * dt
-
-
-def _playable(band: tuple[float, float], dt: float) -> tuple[float, float]:
-    """Clip a band below 0.95 x Nyquist so that a chirp can be sampled at ``dt``."""
-    top = 0.95 * 0.5 / dt
-    low, high = band
-    return (min(low, top / 1.2), min(high, top))
-
-
-def _digest(u: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(u, dtype="<f8").tobytes()).hexdigest()
-
-
-def _stamped(measured: Experiment, excitation: Excitation) -> Experiment:
-    """The experiment with the SHA-256 of the excitation that produced it in its metadata.
-
-    In closed loop the measured input is excitation plus controller, so the replay check
-    compares this stamp rather than the input itself.  The period is the excitation's (the
-    experimenter's may differ from it in the last bits, and joint fits need one period).
-    """
-    metadata = {**measured.metadata, "excitation_sha256": _digest(excitation.u)}
-    return Experiment(measured.u, measured.y, excitation.dt, measured.name, metadata)
-
-
-def _check_replay(index: int, excitation: Excitation, measured: Experiment) -> None:
-    stamp = measured.metadata.get("excitation_sha256")
-    same = (stamp == _digest(excitation.u) if stamp is not None
-            else np.array_equal(measured.u, excitation.u))
-    if len(measured) != len(excitation) or not same:
-        raise ValueError(
-            f"recorded experiment {index} does not hold the input this study designs for "
-            f"iteration {index}; it was made by a different study, seed or satid version "
-            "(use another --out, or delete the folder to start over)"
-        )
-
-
-def _check_measured(index: int, excitation: Excitation, measured: Experiment) -> None:
-    if len(measured) != len(excitation):
-        raise ValueError(f"experiment {index} returned {len(measured)} samples for an "
-                         f"excitation of {len(excitation)}")
-    if not np.isclose(measured.dt, excitation.dt, rtol=1e-9):
-        raise ValueError(f"experiment {index} has dt = {measured.dt} s, expected {excitation.dt}")

@@ -98,7 +98,8 @@ class IterationRecord:
     The record of a first iteration on a first-order plant:
 
     >>> from scipy.signal import lfilter
-    >>> from identification.loop import design_excitation, evaluate_iteration
+    >>> from identification.campaign_design import design_excitation
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> settings = CampaignSettings(na=1, nb=1, nc=0, order_selection="fixed",
     ...                             band_hz=(0.2, 2.0), grid_points=50, white_noise_duration=60.0)
     >>> excitation = design_excitation(1, settings)
@@ -165,7 +166,8 @@ class CampaignResult:
     (:func:`run_campaign` builds it in practice):
 
     >>> from scipy.signal import lfilter
-    >>> from identification.loop import design_excitation, evaluate_iteration
+    >>> from identification.campaign_design import design_excitation
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> settings = CampaignSettings(na=1, nb=1, nc=0, order_selection="fixed",
     ...                             band_hz=(0.2, 2.0), grid_points=50, white_noise_duration=60.0)
     >>> excitation = design_excitation(1, settings)

@@ -99,7 +99,7 @@ class CampaignSettings:
         How many uncertain bands one dwell experiment may cover (the worst first).
     adaptive_duration : bool
         Size each dwell experiment from the uncertainty still to remove
-        (:func:`identification.loop.dwell_duration`), between ``experiment_duration`` and
+        (:func:`identification.campaign_design.dwell_duration`), between ``experiment_duration`` and
         ``max_experiment_duration``, instead of always ``experiment_duration``.
     max_experiment_duration : float
         Longest adaptive dwell or designed experiment [s], >= ``experiment_duration``.

@@ -19,7 +19,7 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
-from identification.loop import crossing_warning
+from identification.campaign_design import crossing_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
@@ -308,7 +308,7 @@ def logged_warnings(result: CampaignResult) -> list[str]:
     Examples
     --------
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> from dataclasses import replace
     >>> u = np.random.default_rng(1).standard_normal(400)
     >>> y = np.concatenate([[0.0], u[:-1]])
@@ -508,7 +508,7 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
     The summary of one iteration on a hand-made first-order record (no truth to score):
 
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> rng = np.random.default_rng(1)
     >>> u = rng.standard_normal(500)
     >>> y = np.zeros(500)
@@ -576,7 +576,7 @@ def zero_speed_warnings(result: CampaignResult) -> list[str]:
     Examples
     --------
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> u = np.random.default_rng(1).standard_normal(400)
     >>> y = np.concatenate([[0.0], u[:-1]])
     >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)

@@ -43,9 +43,9 @@ from identification import (
     SettingError,
     read_csv,
 )
+from identification.campaign_fit import evaluate_iteration
 from identification.etfe import etfe
 from identification.excitation import MIN_PERIODS
-from identification.loop import evaluate_iteration
 from identification.order import ModelSelection, select_model
 from identification.structures import ORDER_NAMES, STRUCTURES
 from runs.campaign import finish_summary, summarise, timing

@@ -22,9 +22,8 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from identification import Experiment
+from identification import CampaignResult, Experiment, run_campaign
 from identification.excitation import Excitation
-from identification.loop import CampaignResult, run_campaign
 from identification.settings import CampaignSettings
 from runs.console import verdict
 from runs.provenance import provenance

@@ -12,8 +12,9 @@ import pytest
 from scipy import signal
 
 from identification import Experiment
+from identification.campaign_design import design_excitation
 from identification.excitation import Excitation
-from identification.loop import State, design_excitation, run_campaign
+from identification.loop import State, run_campaign
 from identification.settings import CampaignSettings, SettingError
 from identification.structures import model_notes
 
@@ -226,7 +227,7 @@ def test_each_model_is_validated_on_the_next_experiment_before_it_is_fitted(tmp_
     same conditioning samples.  Bound: with 1e-5 white output noise a good model predicts to
     within 1.5x the noise.
     """
-    from identification.loop import fresh_validation
+    from identification.campaign_fit import fresh_validation
     from runs.store import RunFolder
 
     result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=2, threshold_db=-80.0))

@@ -11,7 +11,7 @@ import pytest
 
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignSettings, Experiment, design_excitation
-from identification.loop import _check_replay, _digest, _stamped
+from identification.replay import check_replay, excitation_digest, stamped
 from runs.campaign import RUN_SPECIFIC, run_study
 from runs.experimenters.truth import rigid_inertia
 from runs.store import RunFolder
@@ -83,7 +83,7 @@ def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_pa
     stored = RunFolder(tmp_path / "closed").experiments()
     designed = design_excitation(1, study(True).campaign_settings())
     assert not np.array_equal(stored[0].u, designed.u)
-    assert stored[0].metadata["excitation_sha256"] == _digest(designed.u)
+    assert stored[0].metadata["excitation_sha256"] == excitation_digest(designed.u)
     assert np.max(np.abs(designed.u)) <= 0.7 * 0.007 + 1e-12
     assert not any(e.metadata["torque_limited"] for e in stored)
     # Resuming a closed-loop run replays its experiments (the stamp, not u, is checked).
@@ -131,8 +131,8 @@ def test_closed_loop_settings_are_checked():
 
 def test_stamp_is_what_replay_checks():
     excitation = design_excitation(1, CampaignSettings(white_noise_duration=60.0))
-    measured = _stamped(Experiment(excitation.u * 2.0, excitation.u, 0.05), excitation)
-    _check_replay(1, excitation, measured)
+    measured = stamped(Experiment(excitation.u * 2.0, excitation.u, 0.05), excitation)
+    check_replay(1, excitation, measured)
     other = design_excitation(1, CampaignSettings(white_noise_duration=60.0, seed=5))
     with pytest.raises(ValueError, match="different study"):
-        _check_replay(1, other, measured)
+        check_replay(1, other, measured)

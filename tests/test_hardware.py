@@ -17,7 +17,7 @@ from hypothesis.extra.numpy import arrays
 
 import spacecraft.testbed as tb
 from gyro import GyroConfig
-from identification import CampaignSettings, Excitation, loop, run_campaign
+from identification import CampaignSettings, Excitation, design_excitation, run_campaign
 from runs.campaign import RUN_SPECIFIC
 from runs.experimenters import testbed as tx
 from runs.experimenters.hardware import (
@@ -121,7 +121,7 @@ def test_rig_campaign_identifies_both_modes_and_resumes_from_the_folder(tmp_path
 def half_run(tmp_path_factory):
     """A run folder after iteration 1, and the rig's valid answer to iteration 2's profile."""
     root = tmp_path_factory.mktemp("half")
-    first, second = (loop.design_excitation(i, SETTINGS) for i in (1, 2))
+    first, second = (design_excitation(i, SETTINGS) for i in (1, 2))
     bed = tx.SimulatedTestbed(TESTBED, GyroConfig(), seed=7)
     files = FileExperimenter(root / "outbox", root / "inbox", timeout=0.0)
     for excitation in (first, second):

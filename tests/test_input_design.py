@@ -13,7 +13,8 @@ import pytest
 from scipy import signal
 from test_campaign_loop import LinearPlant
 
-from identification import Experiment, fit_armax
+from identification import Experiment, fit_armax, run_campaign
+from identification.campaign_design import frequency_grid
 from identification.excitation import ActuatorLimits, SpeedLimits
 from identification.input_design import (
     design_experiment,
@@ -22,7 +23,6 @@ from identification.input_design import (
     predicted_uncertainty,
     spectral_information,
 )
-from identification.loop import frequency_grid, run_campaign
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import SQUARE_POWER, stepped_dwell, tone_limit
 from identification.time_bound import certified_time_bound, experiment_time_bound

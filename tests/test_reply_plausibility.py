@@ -29,7 +29,7 @@ from scipy import stats
 from scipy.signal import lfilter
 
 from gyro import Gyro
-from identification.loop import design_excitation
+from identification import design_excitation
 from runs.campaign import nominal_response, simulated_experimenter
 from runs.experimenters.hardware import FileExperimenter, read_profile, write_measurement
 from runs.experimenters.plausibility import GAIN_FACTOR, reply_plausibility

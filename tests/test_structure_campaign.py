@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from identification import ArmaxModel, CampaignSettings, Experiment, SettingError, run_campaign
-from identification import loop as loop_module
+from identification import (
+    ArmaxModel,
+    CampaignSettings,
+    Experiment,
+    SettingError,
+    campaign_fit,
+    run_campaign,
+)
 from identification.order import select_model
 from runs.study import StudyConfig
 from tomlconfig import ConfigError
@@ -79,7 +85,7 @@ def test_a_model_with_warnings_never_reaches_the_threshold(monkeypatch):
                                 experiment_duration=30.0, max_iterations=3)
     clean = run_campaign(_Plant(), settings)  # stops at the first iteration with fresh data
     assert clean.reached_threshold and len(clean.iterations) == 2
-    monkeypatch.setattr(loop_module, "model_warnings", lambda model: ["model is unstable"])
+    monkeypatch.setattr(campaign_fit, "model_warnings", lambda model: ["model is unstable"])
     lines = []
     flagged = run_campaign(_Plant(), settings, log=lines.append)
     assert not flagged.reached_threshold and len(flagged.iterations) == 3
