@@ -22,11 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from identification.arguments import finite, frequency_array, number_pair, positive
 from identification.data import SampledRecord
 
 __all__ = [
     "KINDS",
     "MIN_PERIODS",
+    "SHORTEST_TAPER",
     "ActuatorLimits",
     "Excitation",
     "SpeedLimits",
@@ -34,7 +36,9 @@ __all__ = [
     "crosses_zero",
     "dwell_chirp",
     "log_chirp",
+    "taper_window",
     "white_noise",
+    "within_limits",
 ]
 
 KINDS = ("white", "log_chirp", "dwell_chirp", "stepped_dwell")
@@ -43,7 +47,9 @@ KINDS = ("white", "log_chirp", "dwell_chirp", "stepped_dwell")
 MIN_PERIODS = 3.0
 """A signal must last at least this many periods of the lowest frequency of its band."""
 
-_SHORTEST_TAPER = 2.0
+SHORTEST_TAPER = 2.0
+"""The shortest raised-cosine taper [s] a signal gets (unless it is shorter than 4 of them)."""
+
 _TAPER_PERIODS = 2.0
 _MAX_DRIFT_TERMS = 32
 # The final rescale aims this far below the binding limit so that rounding cannot cross it.
@@ -104,26 +110,26 @@ class ActuatorLimits:
     zero_margin: float = 0.05
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "torque_limit", _positive("torque_limit", self.torque_limit))
-        zero_margin = _finite("zero_margin", self.zero_margin)
+        object.__setattr__(self, "torque_limit", positive("torque_limit", self.torque_limit))
+        zero_margin = finite("zero_margin", self.zero_margin)
         if not 0.0 <= zero_margin < 0.5:
             raise ValueError(f"zero_margin must be in [0, 0.5), got {self.zero_margin!r}")
-        bias = _finite("bias_momentum", self.bias_momentum)
+        bias = finite("bias_momentum", self.bias_momentum)
         if abs(bias) > self.momentum_capacity:
             raise ValueError(f"bias_momentum must be within +-momentum_capacity "
                              f"({self.momentum_capacity:g} N m s), got {bias!r}")
         object.__setattr__(self, "bias_momentum", bias)
         object.__setattr__(
-            self, "momentum_capacity", _positive("momentum_capacity", self.momentum_capacity)
+            self, "momentum_capacity", positive("momentum_capacity", self.momentum_capacity)
         )
-        margin = _finite("margin", self.margin)
+        margin = finite("margin", self.margin)
         if not 0.0 < margin <= 1.0:
             raise ValueError(f"margin must be in (0, 1], got {self.margin!r}")
         object.__setattr__(self, "margin", margin)
         for name in ("angle_limit", "inertia"):
             value = getattr(self, name)
             if value is not None:
-                object.__setattr__(self, name, _positive(name, value))
+                object.__setattr__(self, name, positive(name, value))
         if self.angle_limit is not None and self.inertia is None:
             raise ValueError("inertia must be given (> 0 kg m^2) when angle_limit is set")
 
@@ -203,8 +209,8 @@ class SpeedLimits:
 
     def __post_init__(self) -> None:
         for name in ("torque_limit", "speed_limit", "wheel_inertia"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        margin = _finite("margin", self.margin)
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        margin = finite("margin", self.margin)
         if not 0.0 < margin <= 1.0:
             raise ValueError(f"margin must be in (0, 1], got {self.margin!r}")
         object.__setattr__(self, "margin", margin)
@@ -243,7 +249,7 @@ def amplitude_limit(f_hz: Any, limits: ActuatorLimits | SpeedLimits) -> np.ndarr
     >>> np.round(amplitude_limit([0.01, 1.0, 5.0], speed), 2)
     array([314. ,  14. ,   2.8])
     """
-    omega = 2.0 * np.pi * _frequencies(f_hz)
+    omega = 2.0 * np.pi * frequency_array(f_hz)
     if isinstance(limits, SpeedLimits):
         return np.minimum(limits.speed_amplitude,
                           limits.torque_limit / (limits.wheel_inertia * omega))
@@ -291,10 +297,10 @@ class Excitation(SampledRecord):
             raise ValueError("u must hold finite torques only")
         u.setflags(write=False)
         object.__setattr__(self, "u", u)
-        object.__setattr__(self, "dt", _positive("dt", self.dt))
+        object.__setattr__(self, "dt", positive("dt", self.dt))
         if self.kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
-        f_lo, f_hi = _pair("band_hz", self.band_hz)
+        f_lo, f_hi = number_pair("band_hz", self.band_hz)
         if not 0.0 < f_lo < f_hi:
             raise ValueError(f"band_hz must satisfy 0 < f_lo < f_hi, got {self.band_hz!r}")
         object.__setattr__(self, "band_hz", (f_lo, f_hi))
@@ -323,7 +329,7 @@ class Excitation(SampledRecord):
         >>> Excitation([1.0, -1.0], 1.0, "white", (0.1, 0.2)).angle(inertia=2.0)
         array([0.25, 0.5 ])
         """
-        inertia = _positive("inertia", inertia)
+        inertia = positive("inertia", inertia)
         h = np.concatenate(([0.0], self.momentum()))
         return self.dt * np.cumsum(0.5 * (h[:-1] + h[1:])) / inertia
 
@@ -389,8 +395,8 @@ def white_noise(
     spectrum[in_band] = amplitude_limit(freqs[in_band], limits) * (
         coefficients[0] + 1j * coefficients[1]
     )
-    u = np.fft.irfft(spectrum, n=n) * _taper(n, dt, taper)
-    return _finish(u, dt, "white", (f_lo, f_hi), limits, {"taper_seconds": taper})
+    u = np.fft.irfft(spectrum, n=n) * taper_window(n, dt, taper)
+    return within_limits(u, dt, "white", (f_lo, f_hi), limits, {"taper_seconds": taper})
 
 
 def log_chirp(
@@ -437,11 +443,11 @@ def log_chirp(
     phase = 2.0 * np.pi * f_lo * np.expm1(rate * t) / rate
     # The sweep ends at f_hi: a ramp of two periods of f_lo there would silence the top of the
     # band, so the end ramp spans two periods of f_hi (an explicit taper_seconds sets both).
-    end = taper if taper_seconds is not None else min(taper, max(_SHORTEST_TAPER,
+    end = taper if taper_seconds is not None else min(taper, max(SHORTEST_TAPER,
                                                                  _TAPER_PERIODS / f_hi))
-    u = amplitude_limit(frequency, limits) * _taper(n, dt, taper, end) * np.cos(phase)
-    return _finish(u, dt, "log_chirp", (f_lo, f_hi), limits,
-                   {"taper_seconds": taper, "end_taper_seconds": end})
+    u = amplitude_limit(frequency, limits) * taper_window(n, dt, taper, end) * np.cos(phase)
+    return within_limits(u, dt, "log_chirp", (f_lo, f_hi), limits,
+                         {"taper_seconds": taper, "end_taper_seconds": end})
 
 
 def dwell_chirp(
@@ -491,12 +497,12 @@ def dwell_chirp(
     triangle = 1.0 - np.abs(2.0 * position - 1.0)
     frequency = f_lo + (f_hi - f_lo) * triangle
     phase = 2.0 * np.pi * (f_lo * t + (f_hi - f_lo) * period * (0.5 * whole + partial))
-    u = amplitude_limit(frequency, limits) * _taper(n, dt, taper) * np.cos(phase)
+    u = amplitude_limit(frequency, limits) * taper_window(n, dt, taper) * np.cos(phase)
     extra = {"taper_seconds": taper, "cycles": int(cycles)}
-    return _finish(u, dt, "dwell_chirp", (f_lo, f_hi), limits, extra)
+    return within_limits(u, dt, "dwell_chirp", (f_lo, f_hi), limits, extra)
 
 
-def _finish(
+def within_limits(
     u: np.ndarray,
     dt: float,
     kind: str,
@@ -504,7 +510,24 @@ def _finish(
     limits: ActuatorLimits | SpeedLimits,
     extra: dict[str, Any],
 ) -> Excitation:
-    """Remove the slow drift, rescale the realised sequence into the limits, wrap it up."""
+    """Remove the slow drift, rescale the realised sequence into the limits, wrap it up.
+
+    The sequence ``u`` (held over periods ``dt``) loses the slow sines that carry net momentum
+    and attitude drift, then is scaled once so that its binding peak (torque, momentum or
+    angle; speed or the torque to follow it for :class:`SpeedLimits`) just stays inside the
+    limits.  The metadata records the limits, the scale, the realised peaks and ``extra``.
+
+    Examples
+    --------
+    >>> limits = ActuatorLimits(torque_limit=0.01, momentum_capacity=1.0)
+    >>> t = np.arange(400) * 0.05
+    >>> raw = np.sin(2 * np.pi * 1.0 * t) * taper_window(400, 0.05, 2.0)
+    >>> shaped = within_limits(raw, 0.05, "dwell_chirp", (0.9, 1.1), limits, {"cycles": 20})
+    >>> bool(np.max(np.abs(shaped.u)) <= 0.01), round(float(np.max(np.abs(shaped.u))), 6)
+    (True, 0.01)
+    >>> shaped.kind, shaped.metadata["cycles"]
+    ('dwell_chirp', 20)
+    """
     u = _remove_drift(u, dt, band[0])
     if isinstance(limits, SpeedLimits):
         peaks = _speed_peaks(u, dt, limits.wheel_inertia)
@@ -585,11 +608,18 @@ def _peaks(u: np.ndarray, dt: float, inertia: float | None) -> dict[str, float |
     return peaks
 
 
-def _taper(n: int, dt: float, taper_seconds: float, end_seconds: float | None = None
-           ) -> np.ndarray:
+def taper_window(n: int, dt: float, taper_seconds: float, end_seconds: float | None = None
+                 ) -> np.ndarray:
     """Raised-cosine ramps from 0 at the first and last sample to 1 after ``taper_seconds``.
 
     ``end_seconds`` (default ``taper_seconds``) is the length of the ramp at the end.
+
+    Examples
+    --------
+    >>> taper_window(9, 0.5, 1.0).round(3).tolist()
+    [0.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 0.0]
+    >>> taper_window(9, 0.5, 1.0, end_seconds=2.0).round(3).tolist()
+    [0.0, 0.5, 1.0, 1.0, 1.0, 0.854, 0.5, 0.146, 0.0]
     """
     t = np.arange(n) * dt
     rising = 0.5 * (1.0 - np.cos(np.pi * np.minimum(t / taper_seconds, 1.0)))
@@ -602,14 +632,14 @@ def _check_design(
     band_hz: Any, duration: Any, dt: Any, taper_seconds: Any
 ) -> tuple[float, float, int, float]:
     """Validate the common arguments; return band edges, number of samples and taper length."""
-    dt = _positive("dt", dt)
-    f_lo, f_hi = _pair("band_hz", band_hz)
+    dt = positive("dt", dt)
+    f_lo, f_hi = number_pair("band_hz", band_hz)
     nyquist = 0.5 / dt
     if not 0.0 < f_lo < f_hi < nyquist:
         raise ValueError(
             f"band_hz must satisfy 0 < f_lo < f_hi < Nyquist = {nyquist} Hz, got {band_hz!r}"
         )
-    duration = _positive("duration", duration)
+    duration = positive("duration", duration)
     shortest = MIN_PERIODS / f_lo
     if duration < shortest:
         raise ValueError(
@@ -617,46 +647,11 @@ def _check_design(
             f"({shortest} s), got {duration!r}"
         )
     if taper_seconds is None:
-        taper = min(max(_SHORTEST_TAPER, _TAPER_PERIODS / f_lo), duration / 4.0)
+        taper = min(max(SHORTEST_TAPER, _TAPER_PERIODS / f_lo), duration / 4.0)
     else:
-        taper = _positive("taper_seconds", taper_seconds)
+        taper = positive("taper_seconds", taper_seconds)
         if taper > duration / 4.0:
             raise ValueError(
                 f"taper_seconds must be <= duration / 4 = {duration / 4.0} s, got {taper_seconds!r}"
             )
     return f_lo, f_hi, round(duration / dt), taper
-
-
-def _frequencies(f_hz: Any) -> np.ndarray:
-    """``f_hz`` as a float array, checked to be non-empty, finite and > 0."""
-    f = np.asarray(f_hz, dtype=float)
-    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise ValueError("f_hz must hold finite frequencies > 0 Hz")
-    return f
-
-
-def _pair(name: str, value: Any) -> tuple[float, float]:
-    try:
-        first, second = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (f_lo, f_hi) of numbers, got {value!r}") from None
-    if not (math.isfinite(first) and math.isfinite(second)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return first, second
-
-
-def _finite(name: str, value: Any) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return number
-
-
-def _positive(name: str, value: Any) -> float:
-    number = _finite(name, value)
-    if number <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return number

@@ -68,10 +68,10 @@ import control
 import numpy as np
 from scipy import signal
 
+from identification.autoregressive import ar_by_bic as _ar_by_bic
+from identification.bj_criterion import BjCriterion as _BjCriterion
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
-from identification.output_error import _ar_by_bic
-from identification.output_error import _Criterion as _BjCriterion
 from identification.pem import (
     covariance,
     inside_unit_circle,
@@ -402,7 +402,7 @@ class _Problem:
         with np.errstate(all="ignore"):
             try:
                 p = self.polynomials(phi)
-                rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
+                rows = np.hstack(_BjCriterion(self.experiments, p).projected_rows(p.vector()))
                 out = -(rows.T @ self.coefficient_jacobian(phi, central))
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full((1, phi.size), np.nan)
@@ -630,7 +630,7 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
                 noise_variance: float) -> np.ndarray:
     """``lambda (J^T J)^-1``, or Ljung's sandwich when the residuals are still coloured.
 
-    The residuals' AR model (order by BIC, :func:`identification.output_error._ar_by_bic`)
+    The residuals' AR model (order by BIC, :func:`identification.autoregressive.ar_by_bic`)
     is of order 0 for an adequate noise model, which gives the Fisher-information covariance;
     otherwise ``P = H^-1 (J^T R J) H^-1`` with ``R`` the residuals' covariance, so a noise
     model too simple for the data (slow gyro bias drift, say) widens the intervals instead of

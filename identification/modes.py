@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 from scipy import special
 
-from identification.roots import ModeEstimate, _roots_with_gradient
+from identification.roots import ModeEstimate, roots_with_gradient
 
 __all__ = [
     "CANCEL_CHI2",
@@ -236,7 +236,7 @@ def _mode_roots(model: Any) -> list[tuple[ModeEstimate, complex, np.ndarray]]:
     modes = model.modes()
     out = []
     for kind, names in (("pole", ("a", "f")), ("zero", ("b",))):
-        roots, grad = _roots_with_gradient(p, names)
+        roots, grad = roots_with_gradient(p, names)
         upper = np.flatnonzero(roots.imag > 0)
         # the order of modes_with_uncertainty: by frequency |ln z| / (2 pi dt), stable
         frequency = [float(abs(np.log(roots[i]) / model.dt) / (2 * np.pi)) for i in upper]

@@ -14,7 +14,6 @@ The gradients and the start: docs/identification.md#prediction-error-fit.
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Sequence
 
@@ -22,19 +21,19 @@ import numpy as np
 from scipy import signal
 
 from identification.armax import MIN_SAMPLES_PER_PARAMETER, fit_armax, simulation_fit
+from identification.autoregressive import ar_polynomial, ar_residuals
+from identification.bj_criterion import BjCriterion
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel, OeModel
 from identification.pem import (
     covariance,
     inside_unit_circle,
     minimise,
-    pinned_rows,
     solve,
-    stabilised_slice,
     sum_of_squares,
 )
 from identification.polynomials import Polynomials
-from identification.predictor import Conditioned, condition
+from identification.predictor import condition
 
 __all__ = ["fit_bj", "fit_oe"]
 
@@ -151,7 +150,7 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
         raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
     template = _template(sizes, integrator)
     n_samples = _check_data(experiments, template, sizes)
-    criterion = _Criterion(experiments, template)
+    criterion = BjCriterion(experiments, template)
     theta = criterion.stabilised(_initial_estimate(experiments, template, sizes))
     theta, iterations, termination = minimise(criterion, theta, max_iterations, tolerance)
     errors = criterion.errors(theta)
@@ -200,113 +199,6 @@ def _check_data(experiments: list[Experiment], template: Polynomials, sizes: Siz
     return n_samples
 
 
-class _Criterion:
-    """Prediction errors and projected gradient of B/F + C/(D (1 - q^-1)^i) structures."""
-
-    def __init__(self, experiments: list[Experiment], template: Polynomials):
-        self.experiments = experiments
-        self.template = template
-        self._seen: tuple[bytes, list[Conditioned]] | None = None
-
-    def conditioned(self, theta: np.ndarray) -> list[Conditioned]:
-        key = theta.tobytes()
-        if self._seen is None or self._seen[0] != key:
-            p = self.template.with_vector(theta)
-            self._seen = (key, [condition(p, e.y, e.u) for e in self.experiments])
-        return self._seen[1]
-
-    def errors(self, theta: np.ndarray) -> list[np.ndarray]:
-        return [seen.e for seen in self.conditioned(theta)]
-
-    def stabilised(self, theta: np.ndarray, reflect: bool = True) -> np.ndarray:
-        return stabilised_slice(theta, self.template.slices()["c"], reflect)
-
-    def pinned(self, theta: np.ndarray) -> np.ndarray:
-        return pinned_rows(theta, self.template.slices()["c"])
-
-    def normal_equations(self, theta: np.ndarray, errors: list[np.ndarray]
-                         ) -> tuple[np.ndarray, np.ndarray]:
-        hessian, gradient = 0.0, 0.0
-        for seen, rows in zip(self.conditioned(theta), self._projected_rows(theta), strict=True):
-            hessian = hessian + rows @ rows.T
-            gradient = gradient + rows @ seen.e[self.template.start:]
-        return hessian, gradient
-
-    def coloured_noise_covariance(self, theta: np.ndarray, hessian: np.ndarray) -> np.ndarray:
-        """Ljung's covariance of an estimate whose noise model (here ``H = 1``) is fixed.
-
-        ``P = H^-1 (Psi^T R_v Psi) H^-1`` with ``H = Psi^T Psi`` and ``R_v`` the covariance
-        of the output noise (Ljung 1999, eq. 9.42 and sec. 9.3: the estimate stays
-        consistent when the noise is coloured, but ``lambda H^-1`` is then wrong). ``R_v``
-        is that of an AR model of the residuals (order by BIC, at most
-        ``_COVARIANCE_AR_ORDER``), ``v = e / A_v``, so ``Psi^T R_v Psi = lambda_e Phi^T Phi``
-        with ``Phi`` the rows of ``Psi`` filtered by ``1/A_v`` backwards in time; white
-        residuals give order 0 and ``lambda H^-1`` again.
-        """
-        k0 = self.template.start
-        residuals = [seen.e[k0:] for seen in self.conditioned(theta)]
-        a, innovation_variance = _ar_by_bic(residuals, _COVARIANCE_AR_ORDER)
-        middle = 0.0
-        for rows in self._projected_rows(theta):
-            if a.size > 1:
-                rows = signal.lfilter([1.0], a, rows[:, ::-1], axis=1)[:, ::-1]
-            middle = middle + rows @ rows.T
-        inverse = covariance(hessian, 1.0)
-        p = innovation_variance * inverse @ middle @ inverse
-        return 0.5 * (p + p.T)
-
-    def _projected_rows(self, theta: np.ndarray) -> list[np.ndarray]:
-        """``Psi^T`` of each experiment (t >= start) with the initial-state directions removed."""
-        p = self.template.with_vector(theta)
-        out = []
-        for e, seen in zip(self.experiments, self.conditioned(theta), strict=True):
-            rows = _gradient_rows(p, e.u, seen)
-            if seen.basis is not None:  # the basis is zero after its length
-                q = seen.basis
-                rows[:, : q.shape[0]] -= (rows[:, : q.shape[0]] @ q) @ q.T
-            out.append(rows)
-        return out
-
-
-def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarray:
-    """``Psi^T`` for ``t >= start`` (rows in parameter order).
-
-    Each family of rows is the shifts of one signal: the filters that run from the record's
-    start (``1/F``, ``D (1 - q^-1)^i``) commute with the shifts and are applied once; only
-    ``1/C``, which starts at rest at ``p.start``, is applied to the shifted rows (in one call).
-    """
-    nb, nc, nd, nf = p.sizes[1], p.sizes[2], p.sizes[3], p.sizes[4]
-    k0, n = p.start, u.size
-    denominator = p.noise_denominator
-
-    def noise_filtered(s: np.ndarray) -> np.ndarray:
-        s = signal.lfilter([1.0], p.f, s)
-        return np.convolve(s, denominator)[:n] if denominator.size > 1 else s
-
-    dw = np.diff(seen.w, prepend=0.0) if p.integrator else seen.w
-    families = ((noise_filtered(u), range(p.nk, p.nk + nb), 1.0),
-                (noise_filtered(seen.x), range(1, nf + 1), -1.0),
-                (dw, range(1, nd + 1), -1.0))
-    stacked = np.zeros((nb + nf + nd, n - k0))
-    row = 0
-    for source, lags, sign in families:
-        for lag in lags:  # source(t - lag) for t >= k0 (zero before the record)
-            first = max(lag - k0, 0)
-            stacked[row, first:] = sign * source[k0 + first - lag: n - lag]
-            row += 1
-    if nc and stacked.shape[0]:
-        stacked = signal.lfilter([1.0], p.c, stacked, axis=1)
-    # e is zero before the start, so 1/C commutes with its shifts: one filter for all lags.
-    filtered = signal.lfilter([1.0], p.c, seen.e) if nc else seen.e
-    noise = np.zeros((nc, n - k0))
-    for lag in range(1, nc + 1):
-        noise[lag - 1, lag:] = filtered[k0: n - lag]
-    return np.vstack((stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]))
-
-
-_COVARIANCE_AR_ORDER = 30
-"""Highest order of the AR model of OE residuals behind the coloured-noise covariance."""
-
 _REFINEMENTS = 12
 """Most Steiglitz-McBride refinements of the starting plant."""
 
@@ -352,7 +244,7 @@ def _refined_plant(experiments: list[Experiment], p: Polynomials) -> Polynomials
     refined = p
     for _ in range(_REFINEMENTS):
         residuals = [e.y - signal.lfilter(refined.b, refined.f, e.u) for e in experiments]
-        whitening = _ar_polynomial([r[lag:] for r in residuals if r.size > 2 * lag],
+        whitening = ar_polynomial([r[lag:] for r in residuals if r.size > 2 * lag],
                                    _WHITENING_ORDER)
         hessian, gradient = np.zeros((nf + nb, nf + nb)), np.zeros(nf + nb)
         for e in experiments:
@@ -386,7 +278,7 @@ def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
     plain = p._replace(c=np.ones(1), d=np.ones(1))
     series = [condition(plain, e.y, e.u).v[plain.start:] for e in experiments]
     order = max(3 * max(nd, nc), 8)
-    innovations = _ar_residuals(series, order)
+    innovations = ar_residuals(series, order)
     regressors, targets = [], []
     for v, eps in zip(series, innovations, strict=True):
         lag = order + max(nd, nc)
@@ -398,46 +290,3 @@ def _arma_start(experiments: list[Experiment], p: Polynomials, nd: int, nc: int
     theta = solve(x @ x.T, x @ np.concatenate(targets), 0.0)
     theta[nd:] = inside_unit_circle(np.concatenate(([1.0], theta[nd:])))[1:]
     return theta
-
-
-def _ar_by_bic(series: list[np.ndarray], highest: int) -> tuple[np.ndarray, float]:
-    """Yule-Walker AR model of the series jointly, order 0..highest by BIC: ``A``, variance.
-
-    Levinson-Durbin recursion on the pooled biased autocovariance (which keeps the model
-    stable).
-    """
-    count = sum(v.size for v in series)
-    highest = min(highest, count // 20)
-    r = np.array([sum(float(v[lag:] @ v[: v.size - lag]) for v in series if v.size > lag)
-                  for lag in range(highest + 1)]) / count
-    a, variance = np.ones(1), r[0]
-    best = (math.log(variance), a, variance)
-    for order in range(1, highest + 1):
-        reflection = -(r[order] + a[1:] @ r[order - 1:0:-1]) / variance
-        a = np.concatenate((a, [0.0])) + reflection * np.concatenate((a, [0.0]))[::-1]
-        variance *= 1.0 - reflection ** 2
-        if variance <= 0:
-            break
-        bic = math.log(variance) + order * math.log(count) / count
-        if bic < best[0]:
-            best = (bic, a, variance)
-    return best[1], float(best[2])
-
-
-def _ar_polynomial(series: list[np.ndarray], order: int) -> np.ndarray:
-    """Monic ``A`` of one long AR(order) fitted to all series jointly by least squares."""
-    x = np.hstack([np.vstack([-v[order - i: v.size - i] for i in range(1, order + 1)])
-                   for v in series])
-    target = np.concatenate([v[order:] for v in series])
-    return np.concatenate(([1.0], solve(x @ x.T, x @ target, 0.0)))
-
-
-def _ar_residuals(series: list[np.ndarray], order: int) -> list[np.ndarray]:
-    """Residuals of one long AR(order) fitted to all series jointly (zero for t < order)."""
-    a = _ar_polynomial(series, order)
-    out = []
-    for v in series:
-        r = np.convolve(v, a)[: v.size]
-        r[:order] = 0.0
-        out.append(r)
-    return out

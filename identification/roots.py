@@ -26,6 +26,7 @@ __all__ = [
     "modes_with_uncertainty",
     "plant_roots",
     "real_poles",
+    "roots_with_gradient",
 ]
 
 
@@ -128,9 +129,24 @@ def _pair_modes(
     return sorted(modes, key=lambda m: m.frequency_hz)
 
 
-def _roots_with_gradient(p: Polynomials, names: tuple[str, ...]
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """Roots (in z) of the named polynomials and their gradients w.r.t. the parameter vector."""
+def roots_with_gradient(p: Polynomials, names: tuple[str, ...]
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Roots (in z) of the named polynomials and their gradients w.r.t. the parameter vector.
+
+    ``names`` are polynomial names of ``p`` (``"a"``, ``"b"``, ``"f"``, ...); row ``k`` of the
+    gradient is ``d root_k / d theta`` over :meth:`Polynomials.vector`, zero outside the
+    polynomial the root belongs to.
+
+    Examples
+    --------
+    ``A = 1 - 0.5 q^-1``: its root is ``-a_1``, so the gradient is -1 on ``a_1``:
+
+    >>> p = Polynomials(np.array([1.0, -0.5]), np.array([0.0, 1.0]), np.ones(1), np.ones(1),
+    ...                 np.ones(1), 1, False)
+    >>> roots, gradient = roots_with_gradient(p, ("a",))
+    >>> roots.real.tolist(), gradient.real.tolist()
+    ([0.5], [[-1.0, 0.0]])
+    """
     cut = p.slices()
     d = p.vector().size
     roots, gradients = [np.zeros(0, dtype=complex)], [np.zeros((0, d), dtype=complex)]
@@ -158,7 +174,7 @@ def plant_roots(p: Polynomials, covariance: np.ndarray, kind: str
     >>> np.sort(roots.real).tolist(), np.round(sd, 3).tolist()
     ([0.5, 1.0], [0.1, 0.2])
     """
-    roots, grad = _roots_with_gradient(p, ("a", "f") if kind == "pole" else ("b",))
+    roots, grad = roots_with_gradient(p, ("a", "f") if kind == "pole" else ("b",))
     if roots.size == 0:
         return roots, np.zeros(0)
     unit = np.conj(roots) / np.where(roots == 0, 1.0, np.abs(roots))
@@ -186,7 +202,7 @@ def modes_with_uncertainty(p: Polynomials, covariance: np.ndarray, dt: float
     """
     modes = []
     for kind, names in (("pole", ("a", "f")), ("zero", ("b",))):
-        roots, grad = _roots_with_gradient(p, names)
+        roots, grad = roots_with_gradient(p, names)
         modes += _pair_modes(kind, roots, grad, covariance, dt)
     return sorted(modes, key=lambda m: (m.kind != "pole", m.frequency_hz))
 

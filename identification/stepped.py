@@ -25,15 +25,15 @@ from typing import Any
 
 import numpy as np
 
+from identification.arguments import frequency_array
 from identification.excitation import (
-    _SHORTEST_TAPER,
+    SHORTEST_TAPER,
     ActuatorLimits,
     Excitation,
     SpeedLimits,
-    _finish,
-    _frequencies,
-    _taper,
     amplitude_limit,
+    taper_window,
+    within_limits,
 )
 
 __all__ = ["SQUARE_POWER", "stepped_dwell", "tone_limit", "tone_power"]
@@ -56,7 +56,7 @@ def tone_limit(f_hz: Any, limits: ActuatorLimits | SpeedLimits) -> np.ndarray:
     >>> np.round(tone_limit([0.01, 0.1, 1.0], limits), 5)
     array([0.001, 0.007, 0.007])
     """
-    f = _frequencies(f_hz)
+    f = frequency_array(f_hz)
     if isinstance(limits, SpeedLimits):
         return amplitude_limit(f, limits)
     amplitude = np.minimum(limits.torque_limit, 4.0 * f * limits.momentum_limit)
@@ -121,7 +121,7 @@ def stepped_dwell(
     >>> bool(np.max(np.abs(e.u)) <= 0.007), round(float(np.mean(e.u**2) / 0.007**2), 2)
     (True, 0.94)
     """
-    f = _frequencies(f_hz)
+    f = frequency_array(f_hz)
     wanted = np.asarray(seconds, dtype=float)
     if wanted.shape != f.shape or f.ndim != 1:
         raise ValueError(f"seconds must have the shape of f_hz {f.shape}, got {wanted.shape}")
@@ -155,13 +155,13 @@ def stepped_dwell(
         else:
             parts.append(a * np.sin(phase[:-1]))
     u = np.concatenate(parts)
-    taper = min(_SHORTEST_TAPER, 0.25 * u.size * dt)
-    u = u * _taper(u.size, dt, taper)
+    taper = min(SHORTEST_TAPER, 0.25 * u.size * dt)
+    u = u * taper_window(u.size, dt, taper)
     band = (float(realised[0]), float(realised[-1]))
     if band[0] == band[1]:
         band = (band[0] / 1.05, band[1] * 1.05)
-    excitation = _finish(u, dt, "stepped_dwell", band, limits,
-                         {"taper_seconds": taper, "waveform": "square" if square else "sine"})
+    excitation = within_limits(u, dt, "stepped_dwell", band, limits,
+                               {"taper_seconds": taper, "waveform": "square" if square else "sine"})
     scale = excitation.metadata["scale"]
     tones = [{"f_hz": float(fr), "seconds": float(n * dt), "amplitude": float(scale * a)}
              for fr, n, a in zip(realised, samples, amplitude, strict=True)]

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from identification.excitation import _finite, _frequencies, _pair, _positive
+from identification.arguments import finite, frequency_array, number_pair, positive
 
 __all__ = [
     "band_weighting",
@@ -59,10 +59,10 @@ def band_weighting(
     >>> np.round(band_weighting([0.05, 0.5, 5.0, 5.0 * 10**0.25, 500.0], (0.05, 5.0)), 6)
     array([  0.,   0.,   0., -30., -60.])
     """
-    f = _frequencies(f_hz)
+    f = frequency_array(f_hz)
     f_lo, f_hi = _band(band_hz)
-    rolloff = _positive("rolloff_decades", rolloff_decades)
-    if _finite("floor_db", floor_db) >= 0.0:
+    rolloff = positive("rolloff_decades", rolloff_decades)
+    if finite("floor_db", floor_db) >= 0.0:
         raise ValueError(f"floor_db must be < 0 dB, got {floor_db!r}")
     log_f = np.log10(f)
     decades = np.maximum(np.log10(f_lo) - log_f, log_f - np.log10(f_hi))
@@ -206,7 +206,7 @@ def uncertain_bands(
         ("min_relative_width", min_relative_width, 0.0),
         ("merge_ratio", merge_ratio, 1.0),
     ):
-        if _finite(name, value) < lowest:
+        if finite(name, value) < lowest:
             raise ValueError(f"{name} must be >= {lowest:g}, got {value!r}")
     band = (float(f[0]), float(f[-1])) if band_hz is None else _band(band_hz)
     inside = _inside(f, band)
@@ -280,7 +280,7 @@ def _inside(f: np.ndarray, band_hz: tuple[float, float]) -> np.ndarray:
 
 
 def _curve(f_hz: Any, values_db: Any) -> tuple[np.ndarray, np.ndarray]:
-    f = _frequencies(f_hz)
+    f = frequency_array(f_hz)
     values = np.asarray(values_db, dtype=float)
     if f.ndim != 1 or values.shape != f.shape:
         raise ValueError(
@@ -294,11 +294,11 @@ def _curve(f_hz: Any, values_db: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _band(band_hz: Any) -> tuple[float, float]:
-    f_lo, f_hi = _pair("band_hz", band_hz)
+    f_lo, f_hi = number_pair("band_hz", band_hz)
     if not 0.0 < f_lo < f_hi:
         raise ValueError(f"band_hz must satisfy 0 < f_lo < f_hi, got {band_hz!r}")
     return f_lo, f_hi
 
 
 def _threshold(threshold_db: Any) -> float:
-    return _finite("threshold_db", threshold_db)
+    return finite("threshold_db", threshold_db)

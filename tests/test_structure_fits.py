@@ -21,7 +21,7 @@ from identification import (
     fit_oe,
     residual_tests,
 )
-from identification.output_error import _Criterion, _template
+from identification.bj_criterion import BjCriterion
 
 DT = 0.1
 R = 0.95 * np.exp(0.4j)
@@ -46,7 +46,7 @@ def test_bj_reaches_the_optimum_of_a_second_solver():
     data = [_data(0, 1500, (C, D)), _data(1, 1500, (C, D))]
     model = fit_bj(data, 2, 1, 1, 2)
     assert model.converged
-    criterion = _Criterion(data, _template({"nb": 2, "nc": 1, "nd": 1, "nf": 2, "nk": 1}, False))
+    criterion = BjCriterion(data, model.polynomials)
     start = fit_bj(data, 2, 1, 1, 2, max_iterations=0).parameters
     reference = least_squares(lambda t: np.concatenate(criterion.errors(t)), start,
                               method="lm", x_scale="jac")

@@ -37,10 +37,10 @@ def root_covariances(model: Any, kind: str) -> tuple[np.ndarray, np.ndarray]:
     >>> roots.real.tolist(), np.round(cov, 6).tolist()
     ([0.5], [[[0.01, 0.0], [0.0, 0.0]]])
     """
-    from identification.roots import _roots_with_gradient
+    from identification.roots import roots_with_gradient
 
     names = ("a", "f") if kind == "pole" else ("b",)
-    roots, grad = _roots_with_gradient(model.polynomials, names)
+    roots, grad = roots_with_gradient(model.polynomials, names)
     if roots.size == 0:
         return roots, np.zeros((0, 2, 2))
     jacobian = np.stack([grad.real, grad.imag], axis=1)  # (roots, 2, parameters)
