@@ -52,6 +52,7 @@ from acs.star_tracker import Fix
 from gyro import Gyro, GyroConfig, noise_densities
 from gyro.stream import GyroStream, drift_angles
 from identification import Excitation
+from runs.experimenters.streams import GYRO_STREAM, TRACKER_STREAM
 from spacecraft import Spacecraft
 
 __all__ = ["ClosedLoopResult", "Controller", "Reference", "filter_noise", "flight_arrays", "fly",
@@ -63,8 +64,6 @@ Controller = Callable[[int, np.ndarray, np.ndarray], Sequence[float]]
 Reference = np.ndarray | Callable[[float], np.ndarray]
 """A body-to-inertial target attitude (3, 3), or a function of time [s] returning one."""
 
-GYRO_STREAM = 1  # second word of the gyro's seed sequence: (seed, GYRO_STREAM, iteration)
-TRACKER_STREAM = 2  # ... of the star tracker's, and of the filter's initial error
 INITIAL_ATTITUDE_SIGMA = 1e-3  # rad: the filter's initial attitude error (one rough fix)
 INITIAL_BIAS_SIGMA = 5e-5      # rad/s (10 deg/h): the filter's initial bias uncertainty
 

@@ -20,14 +20,12 @@ import numpy as np
 from acs import StarTrackerConfig
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
-from runs.experimenters.closed_loop import GYRO_STREAM as _GYRO_STREAM
 from runs.experimenters.closed_loop import ClosedLoopResult, fly
+from runs.experimenters.streams import GYRO_STREAM, WHEEL_STREAM
 from spacecraft import DisturbanceConfig, Spacecraft, SpacecraftConfig
 from spacecraft.simulation import Feedback
 
 __all__ = ["SimulatedSpacecraft"]
-
-_WHEEL_STREAM = 2  # second word of the wheel torque-noise seed: (seed, _WHEEL_STREAM, iteration)
 
 
 class SimulatedSpacecraft:
@@ -102,8 +100,8 @@ class SimulatedSpacecraft:
         iteration = int(excitation.metadata.get("iteration", 0))
         if self.controller is None:
             result = self.plant.simulate(
-                torque, period, noise_seed=(self.seed, _WHEEL_STREAM, iteration, *self._stream))
-            gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration,
+                torque, period, noise_seed=(self.seed, WHEEL_STREAM, iteration, *self._stream))
+            gyro = Gyro(self.gyro, np.random.default_rng([self.seed, GYRO_STREAM, iteration,
                                                           *self._stream]))
             substeps = self.plant.config.substeps
             # One control period of rest before t = 0 gives the sample read at t = 0.

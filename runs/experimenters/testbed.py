@@ -26,6 +26,7 @@ import numpy as np
 
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
+from runs.experimenters.streams import GYRO_STREAM
 from runs.experimenters.truth import sampled_response
 from spacecraft import frequency_response, modes
 from spacecraft.testbed import (
@@ -38,8 +39,6 @@ from spacecraft.testbed import (
 
 __all__ = ["TRANSIENT_MARGIN", "SimulatedTestbed", "TestbedMeasurement", "design_torque_limit",
            "testbed_truth_document", "testbed_truth_response"]
-
-_GYRO_STREAM = 1  # second word of the gyro's seed sequence: (seed, _GYRO_STREAM, iteration)
 
 TRANSIENT_MARGIN = 1.1
 """Extra factor on the speed loop's steady-state torque overshoot for transients."""
@@ -132,7 +131,7 @@ class SimulatedTestbed:
         config = self.testbed.config
         period = config.control_period
         result = self.testbed.simulate(command, period)
-        gyro = Gyro(self.gyro, np.random.default_rng([self.seed, _GYRO_STREAM, iteration]))
+        gyro = Gyro(self.gyro, np.random.default_rng([self.seed, GYRO_STREAM, iteration]))
         # One control period of rest before t = 0 gives the sample read at t = 0.
         rest = np.repeat(result.fine_body_rate[:1], config.substeps, axis=0)
         measured = gyro.measure(np.vstack([rest, result.fine_body_rate]), result.fine_dt)
