@@ -46,10 +46,31 @@ from spacecraft.linear import AXES, inertia_tensor
 __all__ = ["RUN_SPECIFIC", "axes_verdict", "finish_summary", "logged_warnings", "match_modes",
            "nominal_response", "residual_verdicts", "run_study", "signals",
            "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
-           "truth_document", "zero_speed_warnings"]
+           "truth_document", "without_run_specific", "zero_speed_warnings"]
 
 RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
 """``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
+
+
+def without_run_specific(document: Any) -> Any:
+    """A copy of a JSON document without its :data:`RUN_SPECIFIC` keys, at every depth.
+
+    A multi-axis summary nests each axis's summary (with its own ``wall_seconds``) under
+    ``axes``; two runs of the same study are equal once these are gone.
+
+    Examples
+    --------
+    >>> without_run_specific({"iterations": 2, "wall_seconds": 1.5,
+    ...                       "axes": {"y": {"iterations": 1, "wall_seconds": 0.3}},
+    ...                       "rows": [{"provenance": {}, "dB": -21.0}]})
+    {'iterations': 2, 'axes': {'y': {'iterations': 1}}, 'rows': [{'dB': -21.0}]}
+    """
+    if isinstance(document, dict):
+        return {key: without_run_specific(value) for key, value in document.items()
+                if key not in RUN_SPECIFIC}
+    if isinstance(document, list):
+        return [without_run_specific(value) for value in document]
+    return document
 
 
 def run_study(

@@ -12,7 +12,7 @@ import pytest
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignSettings, Experiment, design_excitation
 from identification.replay import check_replay, excitation_digest, stamped
-from runs.campaign import RUN_SPECIFIC, run_study
+from runs.campaign import run_study, without_run_specific
 from runs.experimenters.truth import rigid_inertia
 from runs.store import RunFolder
 from runs.study import StudyConfig
@@ -88,8 +88,7 @@ def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_pa
     assert not any(e.metadata["torque_limited"] for e in stored)
     # Resuming a closed-loop run replays its experiments (the stamp, not u, is checked).
     _, again = run_study(study(True), tmp_path / "closed", report=False)
-    assert {k: v for k, v in again.items() if k not in RUN_SPECIFIC} == {
-        k: v for k, v in closed.items() if k not in RUN_SPECIFIC}
+    assert without_run_specific(again) == without_run_specific(closed)
     summary = json.loads((tmp_path / "closed" / "summary.json").read_text())
     assert summary["iterations"] == closed["iterations"]
 

@@ -18,7 +18,7 @@ from hypothesis.extra.numpy import arrays
 import spacecraft.testbed as tb
 from gyro import GyroConfig
 from identification import CampaignSettings, Excitation, design_excitation, run_campaign
-from runs.campaign import RUN_SPECIFIC
+from runs.campaign import without_run_specific
 from runs.experimenters import testbed as tx
 from runs.experimenters.hardware import (
     FileExperimenter,
@@ -81,10 +81,7 @@ def _snapshot(path: Path) -> dict[str, object]:
     files: dict[str, object] = {}
     for p in sorted(path.rglob("*")):
         if p.suffix == ".json":
-            document = json.loads(p.read_text())
-            for key in RUN_SPECIFIC:
-                document.pop(key, None)
-            files[str(p.relative_to(path))] = document
+            files[str(p.relative_to(path))] = without_run_specific(json.loads(p.read_text()))
         elif p.is_file():
             files[str(p.relative_to(path))] = p.read_bytes()
     return files

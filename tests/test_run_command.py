@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runs.campaign import RUN_SPECIFIC, run_study
+from runs.campaign import run_study, without_run_specific
 from runs.cli import main
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.store import RunFolder
@@ -28,9 +28,6 @@ SHORT = {
     },
     "run": {"seed": 4},
 }
-TIMING_KEYS = set(RUN_SPECIFIC)
-
-
 def _write_study(path: Path, tables: dict) -> Path:
     text = []
     for table, values in tables.items():
@@ -38,10 +35,6 @@ def _write_study(path: Path, tables: dict) -> Path:
         text.extend(f"{key} = {json.dumps(value)}" for key, value in values.items())
     path.write_text("\n".join(text) + "\n")
     return path
-
-
-def _without_timing(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +116,7 @@ def test_resume_after_a_stop_gives_the_same_summary(tmp_path):
     assert not (tmp_path / "b" / "summary.json").exists()
     assert len(RunFolder(tmp_path / "b").experiments()) == 2
     _, resumed = run_study(study, tmp_path / "b", report=False)
-    assert _without_timing(resumed) == _without_timing(uninterrupted)
+    assert without_run_specific(resumed) == without_run_specific(uninterrupted)
 
 
 def test_killed_process_resumes_with_the_same_result(tmp_path):
@@ -146,7 +139,7 @@ def test_killed_process_resumes_with_the_same_result(tmp_path):
     assert main(["run", str(study), "--out", str(tmp_path / "fresh"), "--no-report"]) == 0
     resumed = json.loads((out / "summary.json").read_text())
     fresh = json.loads((tmp_path / "fresh" / "summary.json").read_text())
-    assert _without_timing(resumed) == _without_timing(fresh)
+    assert without_run_specific(resumed) == without_run_specific(fresh)
     for a, b in zip(RunFolder(out).experiments(), RunFolder(tmp_path / "fresh").experiments(),
                     strict=True):
         assert np.array_equal(a.y, b.y)
