@@ -317,7 +317,8 @@ def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
     # every designed experiment, and the rendered page embeds it.
     from report_fixtures import build_run_folder
 
-    from runs.report.page import _figure_plan, _render_html, _save_png, embedded_png, read_run
+    from runs.report.html import embedded_png, save_png
+    from runs.report.page import _figure_plan, _render_html, read_run
 
     folder = build_run_folder(tmp_path / "run", max_iterations=3, design="optimal",
                               threshold_db=-30.0, max_experiment_duration=200.0)
@@ -331,7 +332,7 @@ def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
                 for doc in stored[2:]]
     np.testing.assert_allclose(markers["achieved"], achieved)
     assert len(markers["predicted"]) == len(achieved) == 1
-    png = _save_png(figure, folder.figures / "design.png")
+    png = save_png(figure, folder.figures / "design.png")
     assert len(png) > 10_000
     page = _render_html(run, [("design", caption, png)])
     assert embedded_png(png) in page and "Designed experiments" in page

@@ -20,16 +20,8 @@ from matplotlib.figure import Figure
 from runs.console import recorded_verdict
 from runs.report import style
 from runs.report.bode import polar_sigmas
-from runs.report.page import (
-    _CSS,
-    RunContents,
-    _e,
-    _number,
-    _save_png,
-    _table,
-    embedded_png,
-    read_run,
-)
+from runs.report.html import PAGE_CSS, embedded_png, escape, html_table, number_text, save_png
+from runs.report.page import RunContents, read_run
 from runs.store import atomic_write
 
 __all__ = ["MATCH", "bode_overlay_figure", "mode_table", "uncertainty_overlay_figure",
@@ -127,10 +119,10 @@ def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]
         rows.append([
             name, _verdict_cell(summary), str(len(run.iterations)),
             f"{sum(run.experiment_seconds):g}",
-            _number(last["max_weighted_db"], ".2f"), f"{run.threshold_db:g}",
+            number_text(last["max_weighted_db"], ".2f"), f"{run.threshold_db:g}",
             "yes" if summary.get("reached_threshold", last["max_weighted_db"]
                                  <= run.threshold_db) else "no",
-            _number(summary.get("fit_percent"), ".1f"),
+            number_text(summary.get("fit_percent"), ".1f"),
             ("pass" if tests.get("passed") else "fail") if tests else "-",
             getattr(run.model, "label", "model"),
         ])
@@ -186,8 +178,9 @@ def mode_table(runs: Sequence[RunContents], names: Sequence[str]
 def _mode_cell(mode: dict | None) -> str:
     if mode is None:
         return "-"
-    f, f_sd = _number(mode["frequency_hz"], ".4f"), _number(mode.get("frequency_sd_hz"), ".2g")
-    zeta, zeta_sd = _number(mode["damping"], ".4f"), _number(mode.get("damping_sd"), ".2g")
+    f, f_sd = (number_text(mode["frequency_hz"], ".4f"),
+               number_text(mode.get("frequency_sd_hz"), ".2g"))
+    zeta, zeta_sd = number_text(mode["damping"], ".4f"), number_text(mode.get("damping_sd"), ".2g")
     text = f"{f} ± {f_sd} Hz, ζ {zeta} ± {zeta_sd}"
     return f"{text} ({mode['class']})" if mode.get("class") else text
 
@@ -221,26 +214,26 @@ def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
             ("compare_uncertainty", lambda: uncertainty_overlay_figure(runs, names),
              "Final band-weighted relative uncertainty 20 log10(sigma_G/|G|) of each run "
              "against its threshold (dashed).")):
-        png = _save_png(build(), out / "figures" / f"{stem}.png")
+        png = save_png(build(), out / "figures" / f"{stem}.png")
         shown.append((stem, caption, png))
     title = f"satid comparison of {len(runs)} runs"
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-             f"<title>{_e(title)}</title>", f"<style>{_CSS}</style></head><body>",
-             f"<h1>{_e(title)}</h1>",
-             f'<p class="sub">{_e(", ".join(str(run.folder.path) for run in runs))}</p>',
+             f"<title>{escape(title)}</title>", f"<style>{PAGE_CSS}</style></head><body>",
+             f"<h1>{escape(title)}</h1>",
+             f'<p class="sub">{escape(", ".join(str(run.folder.path) for run in runs))}</p>',
              "<h2>Outcome</h2>",
-             _table(["run", "verdict", "iterations", "experiment time [s]",
+             html_table(["run", "verdict", "iterations", "experiment time [s]",
                      "max weighted unc. [dB]", "threshold [dB]", "threshold reached", "fit [%]",
                      "residual tests", "model"], _outcome_rows(runs, names), text_columns=2),
              "<h2>Identified modes</h2>",
              '<p class="sub">One row per mode, one column per run: frequency ± 1 sd and '
              f"damping ratio ζ ± 1 sd; modes within {100 * MATCH:g} % in frequency share a "
              "row.</p>",
-             _table(*mode_table(runs, names), text_columns=1 + len(runs)),
+             html_table(*mode_table(runs, names), text_columns=1 + len(runs)),
              "<h2>Figures</h2>"]
     for number, (stem, caption, png) in enumerate(shown, start=1):
         parts.append(f'<figure id="{stem}"><img src="{embedded_png(png)}" alt="{stem}">'
-                     f"<figcaption><b>Figure {number}.</b> {_e(caption)}</figcaption></figure>")
+                     f"<figcaption><b>Figure {number}.</b> {escape(caption)}</figcaption></figure>")
     parts.append("</body></html>")
     page = out / "compare.html"
     atomic_write(page, ("\n".join(parts) + "\n").encode("utf-8"))

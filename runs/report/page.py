@@ -19,10 +19,7 @@ scripts, every text escaped.  Every file is written atomically (:func:`runs.stor
 
 from __future__ import annotations
 
-import base64
 import dataclasses
-import html
-import io
 import json
 import math
 import tomllib
@@ -42,15 +39,21 @@ from identification.settings import CampaignSettings
 from runs.console import recorded_verdict
 from runs.report import attitude, design, figures, physical, synthesis
 from runs.report.figures import GENERIC_SIGNALS, Signals
+from runs.report.html import (
+    PAGE_CSS,
+    Cell,
+    embedded_png,
+    escape,
+    html_table,
+    number_text,
+    save_png,
+)
 from runs.report.iterations import drawn_for
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
 
-__all__ = ["DPI", "ONE_ITERATION_NOTE", "RunContents", "embedded_png", "provenance_block",
-           "read_run", "verdict_block", "write_report"]
-
-DPI = 150
-
+__all__ = ["ONE_ITERATION_NOTE", "RunContents", "provenance_block", "read_run", "verdict_block",
+           "write_report"]
 
 @dataclass(frozen=True, eq=False)
 class RunContents:
@@ -176,30 +179,11 @@ def write_report(run_dir: str | Path) -> Path:
     shown = []
     for name, build, caption in _figure_plan(run):
         figure = build()
-        png = _save_png(figure, run.folder.figures / f"{name}.png")
+        png = save_png(figure, run.folder.figures / f"{name}.png")
         shown.append((name, caption, png))
     page = run.folder.path / "report.html"
     atomic_write(page, _render_html(run, shown).encode("utf-8"))
     return page
-
-
-def _save_png(figure: Figure, path: Path) -> bytes:
-    """Write the figure as a PNG file and return its bytes (embedded in the page too)."""
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=DPI)
-    atomic_write(path, buffer.getvalue())
-    return buffer.getvalue()
-
-
-def embedded_png(png: bytes) -> str:
-    """A ``data:`` URI holding a PNG, so a page shows its figures without their files.
-
-    Examples
-    --------
-    >>> embedded_png(b"PNG")
-    'data:image/png;base64,UE5H'
-    """
-    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
 def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
@@ -388,24 +372,6 @@ def _band_and_threshold(summary: dict[str, Any] | None, study_text: str
 
 # ----- HTML ------------------------------------------------------------------------------------
 
-_CSS = """
-body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em;
-       color: #1b1b1b; line-height: 1.45; }
-h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { font-size: 1.25em; margin-top: 1.8em;
-     border-bottom: 1px solid #ccc; }
-.sub { color: #555; margin-top: 0; }
-table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
-th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
-th { background: #f0f3f7; } td.text, th.text { text-align: left; }
-td.pass { color: #1b5e20; font-weight: 600; } td.fail { color: #b71c1c; font-weight: 600; }
-figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
-figcaption { font-size: 0.9em; color: #333; max-width: 60em; }
-pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto; font-size: 0.85em; }
-details summary { cursor: pointer; font-weight: 600; }
-.verdict { padding: 0.5em 1em; margin: 0.8em 0; border-left: 6px solid; font-size: 1.05em; }
-.verdict ul { margin: 0.3em 0 0 0; } .verdict.accept { border-color: #1b5e20;
-background: #edf7ee; } .verdict.check { border-color: #b71c1c; background: #fdeeee; }
-"""
 
 
 def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> str:
@@ -414,14 +380,14 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{_e(title)}</title>",
-        f"<style>{_CSS}</style></head><body>",
-        f"<h1>{_e(title)}</h1>",
-        f'<p class="sub">Rebuilt from the run folder alone: {_e(_sources(run))}</p>',
+        f"<title>{escape(title)}</title>",
+        f"<style>{PAGE_CSS}</style></head><body>",
+        f"<h1>{escape(title)}</h1>",
+        f'<p class="sub">Rebuilt from the run folder alone: {escape(_sources(run))}</p>',
         *verdict_block(run.summary),
         *provenance_block(run.summary),
         "<h2>Study summary</h2>",
-        _table(["quantity", "value"], _summary_rows(run), text_columns=2),
+        html_table(["quantity", "value"], _summary_rows(run), text_columns=2),
         "<h2>Identified and truth modes</h2>",
         _modes_section(run),
         *_physical_section(run.summary),
@@ -430,23 +396,23 @@ def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> s
     ]
     pointing = attitude.pointing_rows(run.folder.flights())
     if pointing:
-        parts += ["<h2>Pointing</h2>", f'<p class="sub">{_e(attitude.POINTING_NOTE)}</p>',
-                  _table(["figure", "x", "y", "z", "unit"], pointing)]
+        parts += ["<h2>Pointing</h2>", f'<p class="sub">{escape(attitude.POINTING_NOTE)}</p>',
+                  html_table(["figure", "x", "y", "z", "unit"], pointing)]
     parts.append("<h2>Figures</h2>")
     if not drawn_for(run.iterations):
-        parts.append(f'<p class="sub">{_e(ONE_ITERATION_NOTE)}</p>')
+        parts.append(f'<p class="sub">{escape(ONE_ITERATION_NOTE)}</p>')
     for number, (name, caption, png) in enumerate(shown, start=1):
         parts.append(
-            f'<figure id="{_e(name)}"><img src="{embedded_png(png)}" '
-            f'alt="{_e(name)} figure"><figcaption><b>Figure {number}.</b> {_e(caption)}'
+            f'<figure id="{escape(name)}"><img src="{embedded_png(png)}" '
+            f'alt="{escape(name)} figure"><figcaption><b>Figure {number}.</b> {escape(caption)}'
             "</figcaption></figure>")
     parts += [
         "<h2>Iterations</h2>",
         _iterations_table(run),
         "<h2>Final model</h2>",
-        f"<pre>{_e(run.model.present())}</pre>",
+        f"<pre>{escape(run.model.present())}</pre>",
         "<details><summary>Resolved study (study.toml)</summary>",
-        f"<pre>{_e(run.study_text)}</pre></details>",
+        f"<pre>{escape(run.study_text)}</pre></details>",
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"
@@ -470,8 +436,8 @@ def verdict_block(summary: dict[str, Any] | None) -> list[str]:
     reasons = found.get("reasons")
     reasons = reasons if isinstance(reasons, list) else []
     css = "accept" if status == "ACCEPT" else "check"
-    items = "".join(f"<li>{_e(str(reason))}</li>" for reason in reasons)
-    return [f'<div class="verdict {css}"><b>Verdict: {_e(status)}</b><ul>{items}</ul></div>']
+    items = "".join(f"<li>{escape(str(reason))}</li>" for reason in reasons)
+    return [f'<div class="verdict {css}"><b>Verdict: {escape(status)}</b><ul>{items}</ul></div>']
 
 
 def provenance_block(summary: dict[str, Any] | None) -> list[str]:
@@ -500,7 +466,7 @@ def provenance_block(summary: dict[str, Any] | None) -> list[str]:
          if isinstance(packages, dict) else str(packages)],
     ]
     return ["<details open><summary>Provenance</summary>",
-            _table(["recorded", "value"], rows, text_columns=2), "</details>"]
+            html_table(["recorded", "value"], rows, text_columns=2), "</details>"]
 
 
 def _physical_section(summary: dict[str, Any] | None) -> list[str]:
@@ -508,7 +474,7 @@ def _physical_section(summary: dict[str, Any] | None) -> list[str]:
     rows = physical.section_rows(summary)
     if not rows:
         return []
-    return ["<h2>Physical parameters</h2>", _table(physical.HEADERS, rows, text_columns=1)]
+    return ["<h2>Physical parameters</h2>", html_table(physical.HEADERS, rows, text_columns=1)]
 
 
 def _axes_section(summary: dict[str, Any] | None) -> list[str]:
@@ -518,17 +484,17 @@ def _axes_section(summary: dict[str, Any] | None) -> list[str]:
     axes = (summary or {}).get("axes")
     if not axes:
         return []
-    rows = [[name, str(axis["iterations"]), _number(axis["experiment_seconds"], ".0f"),
-             _number(axis["max_weighted_uncertainty_db"], ".1f"),
+    rows = [[name, str(axis["iterations"]), number_text(axis["experiment_seconds"], ".0f"),
+             number_text(axis["max_weighted_uncertainty_db"], ".1f"),
              "yes" if axis["reached_threshold"] else "no"] for name, axis in axes.items()]
     parts = ["<h2>Axes</h2>",
-             _table(["axis", "iterations", "experiment [s]", "max weighted [dB]", "reached"],
+             html_table(["axis", "iterations", "experiment [s]", "max weighted [dB]", "reached"],
                     rows)]
     inertia = [row for row in summary.get("physical", []) if row["name"].startswith("inertia_")]
     if inertia:
-        parts.append(_table(["parameter", "value", "sd", "truth", "unit"], [
-            [row["name"], _number(row["value"], ".5f"), _number(row["sd"], ".5f"),
-             _number(row["truth"], ".5f"), row["unit"]] for row in inertia]))
+        parts.append(html_table(["parameter", "value", "sd", "truth", "unit"], [
+            [row["name"], number_text(row["value"], ".5f"), number_text(row["sd"], ".5f"),
+             number_text(row["truth"], ".5f"), row["unit"]] for row in inertia]))
     return parts
 
 
@@ -538,7 +504,7 @@ def _synthesis_section(folder: RunFolder) -> list[str]:
     if not rows:
         return []
     return ["<h2>Controller synthesis</h2>",
-            _table(["quantity", "identified model", "truth"], rows, text_columns=1)]
+            html_table(["quantity", "identified model", "truth"], rows, text_columns=1)]
 
 
 def _sources(run: RunContents) -> str:
@@ -549,39 +515,11 @@ def _sources(run: RunContents) -> str:
     return ", ".join(found) + "."
 
 
-def _e(text: str) -> str:
-    return html.escape(text, quote=True)
-
-
-_Cell = str | tuple[str, str]
-
-
-def _table(headers: Sequence[str], rows: Sequence[Sequence[_Cell]], text_columns: int = 1) -> str:
-    """An HTML table; a cell is text, or (text, css class); the first columns are left-aligned."""
-    def cell(tag: str, value: _Cell, column: int) -> str:
-        text, css = (value, "") if isinstance(value, str) else value
-        classes = " ".join(c for c in (css, "text" if column < text_columns else "") if c)
-        attribute = f' class="{classes}"' if classes else ""
-        return f"<{tag}{attribute}>{_e(text)}</{tag}>"
-
-    lines = ["<table>", "<tr>" + "".join(cell("th", h, i) for i, h in enumerate(headers))
-             + "</tr>"]
-    lines += ["<tr>" + "".join(cell("td", v, i) for i, v in enumerate(row)) + "</tr>"
-              for row in rows]
-    return "\n".join([*lines, "</table>"])
-
-
-def _number(value: Any, spec: str) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return format(value, spec)
-
-
 def _verdict(passed: bool) -> tuple[str, str]:
     return ("pass", "pass") if passed else ("fail", "fail")
 
 
-def _summary_rows(run: RunContents) -> list[list[_Cell]]:
+def _summary_rows(run: RunContents) -> list[list[Cell]]:
     summary = run.summary or {}
     last = run.iterations[-1]
     recorded = "" if run.summary is not None else " (no summary.json: from the iterations)"
@@ -603,12 +541,12 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
         ["experiment time", f"{seconds:g} s"],
         ["band of interest", f"{run.band_hz[0]:g}-{run.band_hz[1]:g} Hz"],
         ["final max weighted uncertainty",
-         f"{_number(final_db, '.2f')} dB (threshold {run.threshold_db:g} dB)"],
+         f"{number_text(final_db, '.2f')} dB (threshold {run.threshold_db:g} dB)"],
         ["uncertainty threshold reached (one check of the verdict)",
          ("yes", "pass") if reached else ("no", "fail")],
         ["stop reason", str(summary.get("stop_reason", "not recorded"))],
         ["wall time", wall],
-        ["final model", f"{run.model.label}, fit {_number(run.model.fit_percent, '.2f')} %"],
+        ["final model", f"{run.model.label}, fit {number_text(run.model.fit_percent, '.2f')} %"],
         ["truth", truth],
     ] + ([["reduced plant order", str(summary["reduced_order"])]]
          if summary.get("reduced_order") is not None else []) + [
@@ -617,10 +555,10 @@ def _summary_rows(run: RunContents) -> list[list[_Cell]]:
 
 def _wall_text(summary: dict[str, Any]) -> str:
     """The wall-time keys of ``summary.json`` (see :func:`runs.campaign.timing`) in words."""
-    text = (f"{_number(summary['wall_seconds'], '.1f')} s computing the campaign (without "
+    text = (f"{number_text(summary['wall_seconds'], '.1f')} s computing the campaign (without "
             "start-up and report)")
     if summary.get("resume_wall_seconds") is not None:
-        text += f"; its last resume {_number(summary['resume_wall_seconds'], '.1f')} s"
+        text += f"; its last resume {number_text(summary['resume_wall_seconds'], '.1f')} s"
     return text
 
 
@@ -641,7 +579,7 @@ def _modes_section(run: RunContents) -> str:
     errors = (run.summary or {}).get("mode_errors", [])
     headers = ["kind", "identified f [Hz]", "+- sd [Hz]", "identified damping", "+- sd",
                "in band", "class", "truth f [Hz]", "truth damping", "error [%]"]
-    rows: list[list[_Cell]] = []
+    rows: list[list[Cell]] = []
     for mode in sorted(modes, key=lambda m: (m["frequency_hz"], m["kind"])):
         paired = [e for e in errors if _pairs(e, mode)] or [{}]
         rows += [_mode_cells(run, mode, truth) for truth in paired]
@@ -649,29 +587,30 @@ def _modes_section(run: RunContents) -> str:
     for error in errors:
         if error.get("identified_hz") is None:
             rows.append([error["kind"], ("not identified", "fail"), "-", "-", "-",
-                         _in_band(run, error["truth_hz"]), "-", _number(error["truth_hz"], ".4f"),
-                         _number(error.get("truth_damping"), ".4f"), "-"])
+                         _in_band(run, error["truth_hz"]), "-",
+                         number_text(error["truth_hz"], ".4f"),
+                         number_text(error.get("truth_damping"), ".4f"), "-"])
     note = (" Truth columns from summary.json mode_errors (error = identified / truth - 1)."
             if errors else " No truth modes recorded.")
-    return f"<p>{_e(source + '.' + note + _CLASS_NOTE)}</p>\n" + _table(headers, rows)
+    return f"<p>{escape(source + '.' + note + _CLASS_NOTE)}</p>\n" + html_table(headers, rows)
 
 
-def _real_pole_rows(run: RunContents) -> list[list[_Cell]]:
+def _real_pole_rows(run: RunContents) -> list[list[Cell]]:
     """Real poles and integrators: ``s = ln(z) / dt``, f = |s| / 2 pi, damping +-1."""
     poles = ((run.summary or {}).get("real_poles")
              or [vars(p) for p in run.model.real_poles()])
-    rows: list[list[_Cell]] = []
+    rows: list[list[Cell]] = []
     for pole in poles:
         z, sd, dt = pole["z"], pole["z_sd"], run.model.dt
         name = {"integrator": "integrator", "unstable": "UNSTABLE real pole"}.get(
             pole["kind"], "real pole")
         text = f"{name}, z = {z:.6g} +- {sd:.2g}"
-        kind: _Cell = (text, "fail") if pole["kind"] == "unstable" else text
+        kind: Cell = (text, "fail") if pole["kind"] == "unstable" else text
         f_hz = 0.0 if pole["kind"] == "integrator" else abs(math.log(abs(z))) / (2 * math.pi * dt)
-        damping = "-" if pole["kind"] == "integrator" else _number(
+        damping = "-" if pole["kind"] == "integrator" else number_text(
             math.copysign(1.0, 1.0 - abs(z)), ".0f")
-        rows.append([kind, _number(f_hz, ".4f"),
-                     _number(sd / (abs(z) * 2 * math.pi * dt), ".2g"), damping, "-",
+        rows.append([kind, number_text(f_hz, ".4f"),
+                     number_text(sd / (abs(z) * 2 * math.pi * dt), ".2g"), damping, "-",
                      _in_band(run, f_hz), "-", "-", "-", "-"])
     return rows
 
@@ -694,7 +633,7 @@ _CLASS_NOTE = (" Class: physical (in band, resolved by the data, no cancelling p
                "or 3 sd of its damping at least |zeta|).")
 
 
-def _mode_class(mode: dict[str, Any]) -> _Cell:
+def _mode_class(mode: dict[str, Any]) -> Cell:
     """The class cell: the three that raise a warning in red (older summaries: ``-``)."""
     name = mode.get("class")
     if name is None:
@@ -703,14 +642,14 @@ def _mode_class(mode: dict[str, Any]) -> _Cell:
     return text if name in ("physical", "out_of_band") else (text, "fail")
 
 
-def _mode_cells(run: RunContents, mode: dict[str, Any], truth: dict[str, Any]) -> list[_Cell]:
+def _mode_cells(run: RunContents, mode: dict[str, Any], truth: dict[str, Any]) -> list[Cell]:
     return [
-        mode["kind"], _number(mode["frequency_hz"], ".4f"),
-        _number(mode.get("frequency_sd_hz"), ".2g"), _number(mode["damping"], ".4f"),
-        _number(mode.get("damping_sd"), ".2g"), _in_band(run, mode["frequency_hz"]),
-        _mode_class(mode), _number(truth.get("truth_hz"), ".4f"),
-        _number(truth.get("truth_damping"), ".4f"),
-        _number(truth.get("error_percent"), "+.3f"),
+        mode["kind"], number_text(mode["frequency_hz"], ".4f"),
+        number_text(mode.get("frequency_sd_hz"), ".2g"), number_text(mode["damping"], ".4f"),
+        number_text(mode.get("damping_sd"), ".2g"), _in_band(run, mode["frequency_hz"]),
+        _mode_class(mode), number_text(truth.get("truth_hz"), ".4f"),
+        number_text(truth.get("truth_damping"), ".4f"),
+        number_text(truth.get("error_percent"), "+.3f"),
     ]
 
 
@@ -719,7 +658,7 @@ def _iterations_table(run: RunContents) -> str:
                "max weighted uncertainty [dB]", "at [Hz]",
                f"RMS error, all data [{run.signals.unit('output')}]",
                "Ljung-Box", "autocorrelation", "independence", "next dwell bands [Hz]"]
-    rows: list[list[_Cell]] = []
+    rows: list[list[Cell]] = []
     for doc in run.iterations:
         excitation = doc["excitation"]
         tests = doc["residuals"]
@@ -727,9 +666,9 @@ def _iterations_table(run: RunContents) -> str:
         rows.append([
             str(doc["index"]), excitation["kind"],
             f"{excitation['band_hz'][0]:.3g}-{excitation['band_hz'][1]:.3g}",
-            f"{excitation['duration']:g}", _number(doc["max_weighted_db"], ".2f"),
-            _number(doc["worst_frequency_hz"], ".3g"), _number(doc["rms_error_all"], ".3e"),
+            f"{excitation['duration']:g}", number_text(doc["max_weighted_db"], ".2f"),
+            number_text(doc["worst_frequency_hz"], ".3g"), number_text(doc["rms_error_all"], ".3e"),
             _verdict(tests["whiteness_passed"]), _verdict(tests["autocorrelation_passed"]),
             _verdict(tests["independence_passed"]), bands,
         ])
-    return _table(headers, rows, text_columns=2)
+    return html_table(headers, rows, text_columns=2)

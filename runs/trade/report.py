@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import html
-import io
 import math
 import re
 from dataclasses import dataclass
@@ -30,6 +28,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from runs.report.html import escape, save_png
 from runs.store import atomic_write
 from runs.trade.identified import identified_section
 from runs.trade.sensitivity import dispersion_section
@@ -309,13 +308,13 @@ def write_trade_report(out: str | Path) -> Path:
 
 def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
     """The report's sizing section: the answer, the requirements and the per-point support."""
-    answer = "".join(f"<li>{_e(line.strip())}</li>" for line in sizing_lines(sizing)[1:])
-    header = "".join(f"<th>{_e(h)}</th>" for h in
+    answer = "".join(f"<li>{escape(line.strip())}</li>" for line in sizing_lines(sizing)[1:])
+    header = "".join(f"<th>{escape(h)}</th>" for h in
                      [*(a.path for a in spec.axes),
                       *(r.text for r in sizing.requirements), "feasible"])
     lines = []
     for point in sizing.points:
-        cells = [f"<td>{_e(_tick(v))}</td>" for _, v in point.values]
+        cells = [f"<td>{escape(_tick(v))}</td>" for _, v in point.values]
         cells += [f"<td class='{'' if s.met else 'failed'}'>{s.meeting}/{s.rows}"
                   f"{'' if s.met else f' (needs {s.needed})'}</td>" for s in point.support]
         mark = " (smallest)" if point is sizing.smallest_point else ""
@@ -328,7 +327,7 @@ def _sizing_section(out: Path, spec: TradeSpec, sizing: Sizing) -> str:
                   "<p>Green: the grid point meets every requirement; a red cell lists the "
                   "requirements it misses with its rows meeting each; the smallest feasible point "
                   "is boxed.</p>")
-    return (f"<h2>Sizing</h2><p><b>{_e(sizing_lines(sizing)[0])}</b></p><ul>{answer}</ul>"
+    return (f"<h2>Sizing</h2><p><b>{escape(sizing_lines(sizing)[0])}</b></p><ul>{answer}</ul>"
             "<p>A requirement is met at a grid point when at least ceil(share x rows) of its "
             f"{spec.seeds * spec.samples} rows (seeds x samples) meet it; failed rows count "
             "against. Smallest: the feasible point with the smallest first-axis value, then "
@@ -385,9 +384,7 @@ def _sizing_figure(spec: TradeSpec, sizing: Sizing) -> Figure:
 
 
 def _save_png(figure: Figure, path: Path) -> None:
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=DPI)
-    atomic_write(path, buffer.getvalue())
+    save_png(figure, path, dpi=DPI)
 
 
 def _metric_figure(rows: list[dict[str, str]], spec: TradeSpec, metric: Metric,
@@ -548,11 +545,11 @@ def _render_html(spec: TradeSpec, columns: list[str], rows: list[dict[str, str]]
                  shown: list[tuple[Metric, str]], dispersed: str = "") -> str:
     ok = sum(r["status"] == "ok" for r in rows)
     axes = "".join(
-        f"<li><code>{_e(a.path)}</code> ({a.scale}): "
-        f"{_e(', '.join(_tick(v) for v in a.values))}</li>" for a in spec.axes)
-    figures = "".join(f'<h3>{_e(m.label)}</h3><img src="{_e(src)}" alt="{_e(m.label)}">'
+        f"<li><code>{escape(a.path)}</code> ({a.scale}): "
+        f"{escape(', '.join(_tick(v) for v in a.values))}</li>" for a in spec.axes)
+    figures = "".join(f'<h3>{escape(m.label)}</h3><img src="{escape(src)}" alt="{escape(m.label)}">'
                       for m, src in shown)
-    header = "".join(f"<th>{_e(c)}</th>" for c in columns)
+    header = "".join(f"<th>{escape(c)}</th>" for c in columns)
     body = "".join(
         "<tr>" + "".join(_html_cell(c, r.get(c, "")) for c in columns) + "</tr>" for r in rows)
     return (
@@ -572,7 +569,7 @@ def _render_html(spec: TradeSpec, columns: list[str], rows: list[dict[str, str]]
 
 
 def _summary_table(spec: TradeSpec, rows: list[dict[str, str]]) -> str:
-    header = "".join(f"<th>{_e(h)}</th>" for h in
+    header = "".join(f"<th>{escape(h)}</th>" for h in
                      [*(a.path for a in spec.axes), "ok", *(m.label for m in SUMMARY_METRICS)])
     lines = []
     for combo, ok, total, entries in grid_summary(rows, spec, SUMMARY_METRICS):
@@ -584,20 +581,18 @@ def _summary_table(spec: TradeSpec, rows: list[dict[str, str]]) -> str:
                 cells.append(f"{entry[0]:.3g} ± {entry[1]:.2g}")
             else:
                 cells.append(f"{entry[0]:.3g}")
-        lines.append("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in cells) + "</tr>")
+        lines.append("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in cells) + "</tr>")
     return f"<table><tr>{header}</tr>{''.join(lines)}</table>"
 
 
 def _html_cell(column: str, text: str) -> str:
     if column == "reason" and text:
-        return f"<td class='failed'>{_e(text)}</td>"
+        return f"<td class='failed'>{escape(text)}</td>"
     try:
         number = float(text)
     except ValueError:
-        return f"<td>{_e(text)}</td>"
+        return f"<td>{escape(text)}</td>"
     shown = text if column in ("point", "seed", "iterations") else f"{number:.4g}"
-    return f"<td>{_e(shown)}</td>"
+    return f"<td>{escape(shown)}</td>"
 
 
-def _e(text: str) -> str:
-    return html.escape(text, quote=True)

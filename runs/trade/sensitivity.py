@@ -94,7 +94,8 @@ def dispersion_section(out: Path, spec: TradeSpec, rows: list[dict[str, str]], m
     Examples
     --------
     >>> import tempfile
-    >>> from runs.trade.report import Metric, _save_png
+    >>> from runs.report.html import save_png
+    >>> from runs.trade.report import Metric
     >>> from runs.trade.spec import parse_spec
     >>> spec = parse_spec({"samples": 5, "dispersion": [{"path": "spacecraft.bus.mass",
     ...     "distribution": "normal", "mean": 20.0, "sd": 1.0}]})
@@ -102,7 +103,7 @@ def dispersion_section(out: Path, spec: TradeSpec, rows: list[dict[str, str]], m
     ...         for k in range(5)]
     >>> out = Path(tempfile.mkdtemp())
     >>> text = dispersion_section(out, spec, rows, [Metric("iterations", "iterations")],
-    ...                           _save_png)
+    ...                           save_png)
     >>> sorted(p.name for p in (out / "figures").iterdir()), "1.00" in text
     (['dispersion_outcomes.png', 'dispersion_sensitivity.png'], True)
     """
