@@ -44,7 +44,7 @@ import time
 import numpy as np
 
 from identification import ArmaxModel, Experiment, campaign_design, campaign_fit
-from identification.input_design import input_information, noise_information_rate
+from identification.information import input_information, noise_information_rate
 from identification.time_bound import certified_time_bound, experiment_time_bound
 from identification.weighting import band_weighting
 from runs.campaign import run_study

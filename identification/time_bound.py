@@ -33,17 +33,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from identification.excitation import ActuatorLimits, SpeedLimits
-from identification.input_design import (
-    _ACTIVE,
-    _CANDIDATES,
-    _CUTS_PER_ROUND,
-    _MAX_CUTS,
-    _TOLERANCE,
-    _energy_slopes,
-    _Problem,
-    spectral_information,
+from identification.design_programme import (
+    ACTIVE,
+    CANDIDATES,
+    CUTS_PER_ROUND,
+    MAX_CUTS,
+    TOLERANCE,
+    DesignProgramme,
+    energy_slopes,
 )
+from identification.excitation import ActuatorLimits, SpeedLimits
+from identification.information import spectral_information
 from identification.model import ArmaxModel
 from identification.settings import CampaignSettings
 
@@ -118,11 +118,11 @@ def experiment_time_bound(
     f = np.asarray(f_hz, dtype=float)
     target = np.asarray(target_db, dtype=float)
     constrained = np.isfinite(target)
-    problem = _Problem.build(model, (), settings, f[constrained], target[constrained],
+    problem = DesignProgramme.build(model, (), settings, f[constrained], target[constrained],
                              info0=prior_information, noise_rate=noise_rate,
-                             candidates=6 * _CANDIDATES, span=span_hz)
+                             candidates=6 * CANDIDATES, span=span_hz)
     rates = _peak_rates(problem.candidates, settings.limits())
-    duration, _, feasible = problem.solve(rates, shortest=0.0, tolerance=_TOLERANCE / 10.0)
+    duration, _, feasible = problem.solve(rates, shortest=0.0, tolerance=TOLERANCE / 10.0)
     return duration if feasible else math.inf
 
 
@@ -246,19 +246,19 @@ def certified_time_bound(
     low, high = (0.0, nyquist) if span_hz is None else span_hz
     limits = settings.limits()
     candidates = (max(low, settings.band_hz[0] / 30.0), min(high, 0.95 * nyquist))
-    problem = _Problem.build(model, (), settings, f[constrained], target[constrained],
+    problem = DesignProgramme.build(model, (), settings, f[constrained], target[constrained],
                              info0=prior_information, noise_rate=noise_rate,
-                             candidates=6 * _CANDIDATES, span=candidates)
+                             candidates=6 * CANDIDATES, span=candidates)
     check = _DualCheck.build(model, limits, low, high, points)
     rates = _peak_rates(problem.candidates, limits)
-    duration, seconds, _ = problem.solve(rates, shortest=0.0, tolerance=_TOLERANCE / 10.0)
+    duration, seconds, _ = problem.solve(rates, shortest=0.0, tolerance=TOLERANCE / 10.0)
     best: TimeBoundCertificate | None = None
     for _ in range(_CERTIFICATE_ROUNDS):
         duration, seconds = problem.polish(seconds, duration, rates)
         certificate = check.certify(problem, seconds * rates[0], duration)
         if best is None or certificate.seconds > best.seconds:
             best = certificate
-        if certificate.seconds >= (1.0 - _TOLERANCE) * duration:
+        if certificate.seconds >= (1.0 - TOLERANCE) * duration:
             break
         old = problem.candidates
         problem = problem.with_candidates(np.concatenate((old, certificate.active_hz)))
@@ -297,7 +297,7 @@ class _DualCheck:
         rates = _peak_rates(f, limits)
         return cls(model, limits, f, spectral_information(model, f), rates[0] / rates)
 
-    def certify(self, problem: _Problem, energy: np.ndarray, duration: float
+    def certify(self, problem: DesignProgramme, energy: np.ndarray, duration: float
                 ) -> TimeBoundCertificate:
         """The best multipliers for the tangent point ``(energy, duration)`` and their bound."""
         dt = self.model.dt
@@ -306,18 +306,18 @@ class _DualCheck:
         gamma = problem.gamma
         ratio = np.sum(problem.gradient.T.conj() * v, axis=0).real / gamma
         d_time = -np.sum(v.conj() * (problem.noise_rate @ v), axis=0).real / (dt * gamma)
-        slopes = _energy_slopes(problem.spectral, v) / gamma                  # (K, J)
+        slopes = energy_slopes(problem.spectral, v) / gamma                  # (K, J)
         offset = ratio - 1.0 + energy @ slopes - d_time * duration
         rows = np.unique(np.searchsorted(self.f, np.concatenate(
             (np.geomspace(self.f[0], self.f[-1], 2000), problem.candidates))).clip(
             0, self.f.size - 1))
         # mu_j = column_j m_j with m_j = O(1): the slopes span many decades
-        column = 1.0 / np.max(unit * _energy_slopes(self.spectral[rows], v) / gamma, axis=0)
+        column = 1.0 / np.max(unit * energy_slopes(self.spectral[rows], v) / gamma, axis=0)
         levels = self.inverse_rates.shape[0]
         cost = -np.concatenate((offset * column, np.zeros(levels)))
         time_row = np.concatenate((-d_time * column, np.ones(levels)))[None, :]
-        for _ in range(_MAX_CUTS):
-            block = np.hstack((unit * _energy_slopes(self.spectral[rows], v) * (column / gamma),
+        for _ in range(MAX_CUTS):
+            block = np.hstack((unit * energy_slopes(self.spectral[rows], v) * (column / gamma),
                                -self.inverse_rates[:, rows].T))
             block /= np.max(np.abs(block), axis=1, keepdims=True)
             solution = optimize.linprog(cost, A_ub=np.vstack((time_row, block)),
@@ -330,13 +330,13 @@ class _DualCheck:
             new = np.setdiff1d(worst[shortfall[worst] > _CHECK_TOLERANCE], rows)
             if new.size == 0:
                 break
-            rows = np.union1d(rows, new[np.argsort(shortfall[new])[::-1][:_CUTS_PER_ROUND]])
+            rows = np.union1d(rows, new[np.argsort(shortfall[new])[::-1][:CUTS_PER_ROUND]])
         residual = max(0.0, self._refined_shortfall(v, mu / gamma * unit, nu, shortfall))
         nu = nu * (1.0 + residual)
         spent_time = float(np.concatenate((-d_time, np.ones(levels))) @ np.concatenate((mu, nu)))
         scale = min(1.0, 1.0 / spent_time)
         active = np.unique(self.f[worst[shortfall[worst] > -1e-3]])
-        spent = energy > _ACTIVE * np.max(energy)
+        spent = energy > ACTIVE * np.max(energy)
         return TimeBoundCertificate(float(scale * (offset @ mu)), duration, scale * mu,
                                     scale * nu, self.f.size, residual,
                                     problem.candidates[spent], energy[spent] / unit, active)
@@ -363,7 +363,7 @@ class _DualCheck:
 def _weighted_demand(spectral: np.ndarray, v: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """``sum_j w_j v_j^H Re[F F^H] v_j`` at each row ``F`` of ``spectral`` (``w_j > 0`` only)."""
     used = weights > 0.0
-    return _energy_slopes(spectral, v[:, used]) @ weights[used]
+    return energy_slopes(spectral, v[:, used]) @ weights[used]
 
 
 def _spread(seconds: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.ndarray:

@@ -16,13 +16,13 @@ from test_campaign_loop import LinearPlant
 from identification import Experiment, fit_armax, run_campaign
 from identification.campaign_design import frequency_grid
 from identification.excitation import ActuatorLimits, SpeedLimits
-from identification.input_design import (
-    design_experiment,
+from identification.information import (
     input_information,
     noise_information_rate,
     predicted_uncertainty,
     spectral_information,
 )
+from identification.input_design import design_experiment
 from identification.settings import CampaignSettings, SettingError
 from identification.stepped import SQUARE_POWER, stepped_dwell, tone_limit
 from identification.time_bound import certified_time_bound, experiment_time_bound
