@@ -18,7 +18,7 @@ from runs.study import StudyConfig
 from runs.trade.execution import control_row
 from runs.trade.report import write_trade_report
 from runs.trade.run import claim_folder, parse_spec, trade_table
-from runs.trade.sizing import SIZING_FILE, Support, size
+from runs.trade.sizing import SIZING_FILE, Support, size, sizing_lines
 from runs.trade.spec import Requirement
 from tomlconfig import ConfigError
 
@@ -112,6 +112,10 @@ def test_smallest_orders_by_the_first_axis_and_pareto_keeps_the_trade_offs():
     assert document["smallest"] == {CAPACITY: 0.005, TORQUE: 0.002}  # per axis (the contract)
     assert document["pareto"] == [{CAPACITY: 0.005, TORQUE: 0.007},
                                   {CAPACITY: 0.02, TORQUE: 0.002}]
+    printed = sizing_lines(size(spec, rows))  # what `satid trade` prints names the file's keys
+    assert f"smallest_point: {CAPACITY} = 0.005, {TORQUE} = 0.007" in printed
+    assert any(line.startswith("smallest (each axis on its own")
+               and line.endswith(f"{CAPACITY} = 0.005, {TORQUE} = 0.002") for line in printed)
 
 
 @pytest.mark.parametrize(("meeting", "rows"), [(3, 3), (9, 10), (1, 20), (17, 40)])

@@ -212,6 +212,10 @@ def write_sizing(out: str | Path, spec: TradeSpec, rows: Sequence[Mapping[str, s
 def sizing_lines(sizing: Sizing) -> list[str]:
     """The sizing answer in words: the smallest feasible point and its support.
 
+    Each line names what it shows as ``sizing.json`` does: ``smallest_point`` (the feasible
+    point, lexicographic over the axes) and, with two axes or more, ``smallest`` (each axis's
+    smallest feasible value).
+
     Examples
     --------
     >>> from runs.trade.spec import parse_spec
@@ -220,7 +224,7 @@ def sizing_lines(sizing: Sizing) -> list[str]:
     >>> print("\\n".join(sizing_lines(size(spec, [{"point": "0", "status": "ok",
     ...     "iterations": "4"}, {"point": "1", "status": "ok", "iterations": "2"}]))))
     sizing: 1 of 2 grid points meet every requirement
-    smallest: spacecraft.wheels[0].torque_limit = 0.005
+    smallest_point: spacecraft.wheels[0].torque_limit = 0.005
       iterations <= 3 in every row: 1 of 1 rows (95 % lower bound on the share 0.05)
     """
     feasible = sizing.feasible
@@ -229,11 +233,15 @@ def sizing_lines(sizing: Sizing) -> list[str]:
     if sizing.smallest_point is None:
         lines.append("no grid point meets every requirement: widen the axes")
         return lines
-    lines.append("smallest: " + ", ".join(f"{path} = {_text(value)}"
-                                           for path, value in sizing.smallest_point.values))
+    lines.append("smallest_point: " + ", ".join(f"{path} = {_text(value)}"
+                                                 for path, value in sizing.smallest_point.values))
     for s in sizing.smallest_point.support:
         lines.append(f"  {s.requirement.text}: {s.meeting} of {s.rows} rows (95 % lower bound "
                      f"on the share {s.share_lower_95:.2g})")
+    if len(sizing.smallest_values) > 1:
+        lines.append("smallest (each axis on its own, together not necessarily feasible): "
+                     + ", ".join(f"{path} = {_text(value)}"
+                                 for path, value in sizing.smallest_values.items()))
     if len(sizing.pareto) > 1:
         lines.append("other smallest choices (no feasible point is smaller on every axis): "
                      + "; ".join(", ".join(f"{path} = {_text(v)}" for path, v in p.values)
