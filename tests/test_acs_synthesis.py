@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 import warnings
 from dataclasses import replace
@@ -18,36 +17,10 @@ import control
 import numpy as np
 import pytest
 from scipy.signal import lfilter
+from synthesis_fixtures import DT, exact_plant, identified_model, over_fitted_model
 
 from acs import DiscreteController, Requirements, flexible_mode, loop_margins, synthesize
-from identification import ROBUST_K, ArmaxModel, Experiment, SettingError, fit_armax
-
-DT = 0.05
-
-
-def _exact_plant(inertia=0.57, f_zero=0.8, f_pole=1.44, zeta=0.015):
-    """Exact ZOH delta-angle model (b, a in powers of z^-1, nk = 1) of a rigid body with one
-    collocated flexible mode: torque -> angle sampled, differenced, one period of delay."""
-    wz, wp = 2 * np.pi * f_zero, 2 * np.pi * f_pole
-    num = np.array([1.0, 2 * zeta * wz, wz**2]) * (wp / wz) ** 2 / inertia
-    den = np.polymul([1.0, 0.0, 0.0], [1.0, 2 * zeta * wp, wp**2])  # torque -> angle
-    angle = control.sample_system(control.tf(num, den), DT, method="zoh")
-    b, _rb = np.polydiv(np.ravel(angle.num[0][0]), [1.0])
-    a, ra = np.polydiv(np.ravel(angle.den[0][0]), [1.0, -1.0])  # G = P (1 - z^-1)
-    assert np.allclose(ra, 0, atol=1e-12)
-    b = np.concatenate([np.zeros(a.size - b.size), b]) / a[0]
-    return np.concatenate([[0.0], b]), a / a[0]
-
-
-@functools.lru_cache(maxsize=4)
-def _identified_model(noise=2e-6, seconds=600.0, seed=7):
-    """ARMAX (na = 3, nb = 4, nc = 1) fitted to white torque (1.5 mN m RMS) through the exact
-    plant, with white delta-angle noise of ``noise`` rad: a real parameter covariance."""
-    b, a = _exact_plant()
-    rng = np.random.default_rng(seed)
-    u = 0.0015 * rng.standard_normal(round(seconds / DT))
-    y = lfilter(b, a, u) + noise * rng.standard_normal(u.size)
-    return fit_armax(Experiment(u, y, DT), 3, 4, 1, nk=1)
+from identification import ROBUST_K, ArmaxModel, SettingError
 
 
 def _control_loop(result, model):
@@ -112,7 +85,7 @@ def test_rigid_body_pd_margins_in_closed_form():
 
 
 def test_synthesised_design_meets_every_requirement_and_python_control_agrees():
-    model = _identified_model()
+    model = identified_model()
     result = synthesize(model)
     assert result.certified and result.failures == ()
     req = result.requirements
@@ -139,7 +112,7 @@ def test_synthesised_design_meets_every_requirement_and_python_control_agrees():
 
 
 def test_a_weaker_wheel_lowers_the_crossover():
-    model = _identified_model()
+    model = identified_model()
     strong = synthesize(model)
     weak = synthesize(model, Requirements(torque_limit=0.0035))
     assert weak.certified
@@ -181,7 +154,7 @@ def test_robust_index_below_one_means_no_unstable_plant_in_the_95_percent_region
     until the index is 0.9, so the draws are realistic ones.  Sensitivity check: with the
     covariance as fitted (index 2.5 > 1) some draws are unstable, so the Monte Carlo can see
     instability when it is there."""
-    model = _identified_model(noise=2e-5, seconds=120.0)
+    model = identified_model(noise=2e-5, seconds=120.0)
     result = synthesize(model)
     index0 = result.robust_stability_index
     assert index0 > 1.5
@@ -194,7 +167,7 @@ def test_robust_index_below_one_means_no_unstable_plant_in_the_95_percent_region
 
 
 def test_characteristic_polynomial_helper_matches_python_control():
-    model = _identified_model()
+    model = identified_model()
     result = synthesize(model)
     closed = control.feedback(_control_loop(result, model), 1)
     rng = np.random.default_rng(0)
@@ -204,7 +177,7 @@ def test_characteristic_polynomial_helper_matches_python_control():
 
 
 def test_unstable_nonminimum_phase_plant_is_not_certified_and_does_not_raise():
-    model = _identified_model()
+    model = identified_model()
     # a right-half-plane zero far below any crossover the wheel allows, and an unstable pole
     b = np.convolve(model.b, [1.0, -1.02])
     a = np.convolve(model.a, [1.0, -1.03])
@@ -228,28 +201,19 @@ def test_impossible_requirements_name_the_field(field, value):
 def test_no_design_below_the_identified_band():
     """min_crossover_hz (a study sets the band's lower edge): the search starts there, and a
     wheel too weak for it leaves the model uncertified, naming the torque limit."""
-    model = _identified_model()
+    model = identified_model()
     free = synthesize(model)
     assert free.margins.crossover_hz < 0.2
     bounded = synthesize(model, Requirements(min_crossover_hz=0.2))
-    assert bounded.margins.crossover_hz >= 0.2 * 0.999 or any(
-        "min_crossover_hz" in reason for reason in bounded.failures)
+    # The design honours the bound (0.252 Hz here); what it misses is the wheel, not the bound.
+    assert bounded.margins.crossover_hz >= 0.2
+    assert not any("min_crossover_hz" in reason for reason in bounded.failures)
     assert not bounded.certified
     assert any("torque_limit" in reason for reason in bounded.failures)
 
 
-def _over_fitted_model():
-    """ARMAX(8, 8, 8) on 300 s of the one-mode plant (seed 2): its least damped pole below
-    0.9 Nyquist is an 8.2 Hz pair (damping 0.0013) the band 0.05-5 Hz never validated."""
-    b, a = _exact_plant()
-    rng = np.random.default_rng(2)
-    u = 0.0015 * rng.standard_normal(round(300.0 / DT))
-    y = lfilter(b, a, u) + 2e-6 * rng.standard_normal(u.size)
-    return fit_armax(Experiment(u, y, DT), 8, 8, 8)
-
-
 def test_synthesis_on_an_over_fitted_model_uses_the_physical_mode():
-    model = _over_fitted_model()
+    model = over_fitted_model()
     band = (0.05, 5.0)
     candidates = [m for m in model.modes()
                   if m.kind == "pole" and m.damping < 0.2 and m.frequency_hz < 9.0]
@@ -265,7 +229,7 @@ def test_synthesis_on_an_over_fitted_model_uses_the_physical_mode():
 def test_a_flexible_mode_near_nyquist_keeps_its_band_within_nyquist():
     """A physical mode at 8.6 Hz (dt = 0.05 s): its +-20 % band would end at 10.3 Hz, past
     Nyquist, where the margins cannot be evaluated; it is cut at 10 Hz."""
-    b, a = _exact_plant(f_zero=6.0, f_pole=8.6, zeta=0.01)
+    b, a = exact_plant(f_zero=6.0, f_pole=8.6, zeta=0.01)
     model = ArmaxModel.from_polynomials(a, b, [1.0], dt=DT)
     result = synthesize(model)
     assert result.flex_mode.frequency_hz == pytest.approx(8.6, rel=1e-3)

@@ -11,7 +11,7 @@ import re
 import shutil
 
 import pytest
-from test_acs_synthesis import _over_fitted_model as over_fitted_model
+from synthesis_fixtures import over_fitted_model
 
 from acs.synthesis import rigid_body_model
 from identification import ArmaxModel
