@@ -131,12 +131,12 @@ def roll_model(inertia: float, hinge: Sequence[tuple[float, float, float]],
     The default spacecraft: the zero at the clamped frequency, the pole above it.
 
     >>> from spacecraft import modes, analytic_model
-    >>> from runs.experimenters.truth import rigid_inertia
+    >>> from spacecraft.linear import inertia_tensor
     >>> config = SpacecraftConfig()
     >>> wings, mass = wing_geometry(config)
     >>> p = config.panels[0]
     >>> I = clamped_panel_inertia(p.mass, p.size)
-    >>> model = roll_model(rigid_inertia(config), [(I, p.hinge_stiffness, p.hinge_damping)],
+    >>> model = roll_model(inertia_tensor(config)[0, 0], [(I, p.hinge_stiffness, p.hinge_damping)],
     ...                    wings, mass, tied=True)
     >>> [(m.kind, round(m.frequency_hz, 4)) for m in modes(model)]
     [('pole', 1.4376), ('zero', 0.8)]
@@ -431,9 +431,9 @@ def physical_truth(config: SpacecraftConfig) -> dict[str, float]:
     >>> round(truth["inertia_xx"], 4), round(truth["spacecraft.panels[*].hinge_stiffness"], 4)
     (0.5722, 3.032)
     """
-    from runs.experimenters.truth import rigid_inertia
+    from spacecraft.linear import inertia_tensor
 
-    out = {"inertia_xx": rigid_inertia(config)}
+    out = {"inertia_xx": float(inertia_tensor(config)[0, 0])}
     for index, panel in enumerate(config.panels):
         values = {"inertia": clamped_panel_inertia(panel.mass, panel.size),
                   "stiffness": panel.hinge_stiffness, "damping": panel.hinge_damping}

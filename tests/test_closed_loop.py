@@ -13,10 +13,10 @@ from acs.attitude_hold import AttitudeHold
 from identification import CampaignSettings, Experiment, design_excitation
 from identification.replay import check_replay, excitation_digest, stamped
 from runs.campaign import run_study, without_run_specific
-from runs.experimenters.truth import rigid_inertia
 from runs.store import RunFolder
 from runs.study import StudyConfig
 from spacecraft import Spacecraft, SpacecraftConfig
+from spacecraft.linear import inertia_tensor
 from tomlconfig import ConfigError
 
 SHORT = {"white_noise_duration": 60.0, "chirp_duration": 90.0, "experiment_duration": 60.0,
@@ -38,13 +38,13 @@ def test_rigid_inertia_matches_the_mass_properties():
         centre = abs(panel.hinge_position[1]) + width / 2.0
         plates += panel.mass * ((width**2 + thickness**2) / 12.0 + centre**2)
     wheels = config.wheels[0].spin_inertia + sum(w.transverse_inertia for w in config.wheels[1:])
-    assert rigid_inertia(config) == pytest.approx(bus + plates + wheels, rel=2e-3)
+    assert inertia_tensor(config)[0, 0] == pytest.approx(bus + plates + wheels, rel=2e-3)
 
 
 def test_attitude_hold_settles_a_roll_error_like_a_second_order_loop():
     """From a 0.02 rad roll error, the held bus follows theta(t) of the designed loop."""
     config = SpacecraftConfig()
-    hold = AttitudeHold(rigid_inertia(config), bandwidth_hz=0.05, damping=0.7)
+    hold = AttitudeHold(inertia_tensor(config)[0, 0], bandwidth_hz=0.05, damping=0.7)
     plant = Spacecraft(config)
     state = plant.rest_state()
     tilted = type(state)(state.coordinates, state.velocities, _roll(0.02), state.period)

@@ -10,9 +10,9 @@ import pytest
 from acs import AttitudeHold
 from gyro import Gyro, GyroConfig, delta_angle_weights
 from runs.experimenters.closed_loop import rotation_vectors, simulate_closed_loop, true_bias
-from runs.experimenters.truth import rigid_inertia
 from runs.study import StudyConfig
 from spacecraft import Spacecraft
+from spacecraft.linear import inertia_tensor
 
 
 def _roll(angle: float) -> np.ndarray:
@@ -37,7 +37,7 @@ def test_truth_loop_holds_the_command_one_period_and_tracks_a_step_like_the_desi
     # the x wheel without its bias speed, so that its momentum is the bus's, exchanged
     study = StudyConfig.from_dict({"run": {"attitude_determination": "truth"}, "spacecraft": {
         "wheels": [{"initial_speed": 0.0}, {}, {}]}})
-    inertia = rigid_inertia(study.spacecraft)
+    inertia = inertia_tensor(study.spacecraft)[0, 0]
     hold = AttitudeHold(inertia, bandwidth_hz=0.05, damping=0.7)
     target = _roll(math.radians(1.0))
     run = simulate_closed_loop(study, hold, 60.0, reference=target)
@@ -108,7 +108,7 @@ def test_mekf_loop_estimates_consistently_and_the_controller_acts_on_the_estimat
     near the simulated bias, and every command is the controller's answer to the estimate one
     period earlier; the in-loop gyro is the batch gyro on the same fine-rate record."""
     study = StudyConfig()
-    hold = AttitudeHold(rigid_inertia(study.spacecraft), bandwidth_hz=0.02)
+    hold = AttitudeHold(inertia_tensor(study.spacecraft)[0, 0], bandwidth_hz=0.02)
     rng = np.random.default_rng(0)
     excitation = 5e-4 * rng.standard_normal(6000)
     run = simulate_closed_loop(study, hold, 300.0, excitation=excitation, seed=2)

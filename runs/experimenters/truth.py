@@ -17,17 +17,14 @@ made: the plant is solved exactly between the gyro's internal samples.
 
 from __future__ import annotations
 
-import math
-
 import control
 import numpy as np
 from scipy import linalg
 
 from gyro.config import INTERNAL_RATE, GyroConfig
 from gyro.response import delta_angle_weights
-from spacecraft import SpacecraftConfig, frequency_response, linear_model
 
-__all__ = ["rigid_inertia", "sampled_output", "sampled_response"]
+__all__ = ["sampled_output", "sampled_response"]
 
 
 def sampled_response(plant: control.StateSpace, gyro: GyroConfig, period: float,
@@ -158,18 +155,3 @@ def _hold_transitions(A: np.ndarray, B: np.ndarray, steps: int) -> tuple[np.ndar
     for i in range(1, steps + 1):
         powers[i] = powers[i - 1] @ one_step
     return powers[:, :order, :order], powers[:, :order, order:]
-
-
-def rigid_inertia(config: SpacecraftConfig) -> float:
-    """Rigid-body inertia about body x seen by the x wheel [kg m^2], from the truth model.
-
-    The model's low-frequency asymptote is ``G(s) = -1 / (J s)``.
-
-    Examples
-    --------
-    >>> round(rigid_inertia(SpacecraftConfig()), 4)
-    0.5722
-    """
-    omega = 2.0 * math.pi * 1e-5
-    response = frequency_response(linear_model(config), [omega / (2.0 * math.pi)])[0]
-    return float(np.real(-1.0 / (1j * omega * response)))
