@@ -173,61 +173,61 @@ class Mekf:
         self.max_latency_s = float(max_latency_s)
         self._recording = bool(record_covariance)
         self._last_fix = -math.inf
-        self._core = self._new_core(
+        self._filter = self._new_filter(
             float(t0), quaternion_from_rows(rotation_rows(initial_attitude, "initial_attitude")),
             tuple(bias.tolist()),
             pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)))
 
-    def _new_core(self, t0: float, q: Quaternion, bias: tuple[float, ...],
+    def _new_filter(self, t0: float, q: Quaternion, bias: tuple[float, ...],
                   P: tuple[float, ...]) -> kernels.DelayedStateFilter:
         return kernels.DelayedStateFilter(t0=t0, q=q, bias=bias, P=P, arw=self.arw,
                                           rrw=self.rrw, max_latency=self.max_latency_s,
                                           record=self._recording)
 
-    # -- copy and pickle: the core's state as plain floats, the same layout in both forms ----
+    # -- copy and pickle: the filter's state as plain floats, the same layout in both forms ----
     def __getstate__(self) -> dict:
-        state = {k: v for k, v in self.__dict__.items() if k != "_core"}
-        state["_core_state"] = self._core.state()
+        state = {k: v for k, v in self.__dict__.items() if k != "_filter"}
+        state["_filter_state"] = self._filter.state()
         return state
 
     def __setstate__(self, state: dict) -> None:
         state = dict(state)
-        core_state = state.pop("_core_state")
+        filter_state = state.pop("_filter_state")
         self.__dict__.update(state)
-        self._core = self._new_core(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0,) * 21)
-        self._core.restore(core_state)
+        self._filter = self._new_filter(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0,) * 21)
+        self._filter.restore(filter_state)
 
     # -- estimates --------------------------------------------------------------------------
     @property
     def t(self) -> float:
         """Time of the current estimate [s]."""
-        return self._core.t
+        return self._filter.t
 
     @property
     def quaternion(self) -> Quaternion:
         """Body-to-inertial attitude estimate as a unit quaternion ``(x, y, z, w)``."""
-        return self._core.q
+        return self._filter.q
 
     @property
     def estimate(self) -> tuple[Quaternion, tuple[float, float, float]]:
         """:attr:`quaternion` and :attr:`bias` as plain floats (what a loop reads each step)."""
-        core = self._core
-        return core.q, core.bias
+        delayed = self._filter
+        return delayed.q, delayed.bias
 
     @property
     def attitude(self) -> np.ndarray:
         """Body-to-inertial attitude estimate (3, 3)."""
-        return matrix_from_quaternion(self._core.q)
+        return matrix_from_quaternion(self._filter.q)
 
     @property
     def bias(self) -> np.ndarray:
         """Gyro bias estimate (3,) [rad/s]."""
-        return np.array(self._core.bias)
+        return np.array(self._filter.bias)
 
     @property
     def covariance(self) -> np.ndarray:
         """Error covariance (6, 6): attitude ``dtheta`` [rad^2], then bias [(rad/s)^2]."""
-        return unpack(self._core.covariance())
+        return unpack(self._filter.covariance())
 
     @property
     def covariance_record(self) -> np.ndarray:
@@ -245,8 +245,8 @@ class Mekf:
         """
         if not self._recording:
             raise ValueError("covariance_record needs Mekf(..., record_covariance=True)")
-        starts = self._core.record()
-        kept = [*starts[1:], self._core.covariance()] if starts else []
+        starts = self._filter.record()
+        kept = [*starts[1:], self._filter.covariance()] if starts else []
         return unpack(np.array(kept).reshape(-1, 21))
 
     # -- propagation ------------------------------------------------------------------------
@@ -269,7 +269,7 @@ class Mekf:
             raise ValueError(f"delta_angle must be 3 finite numbers [rad] (|sum| <= "
                              f"{_LARGEST_TURN:g}) and dt a number in (0, {_LONGEST_STEP:g}] "
                              f"[s], got {delta_angle!r}, {dt!r}")
-        self._core.propagate(dx, dy, dz, dt)
+        self._filter.propagate(dx, dy, dz, dt)
 
     # -- update -----------------------------------------------------------------------------
     def update(self, measured_attitude: np.ndarray, covariance: np.ndarray,
@@ -299,8 +299,8 @@ class Mekf:
         """
         fix = rotation_rows(measured_attitude, "measured_attitude")
         noise = _checked_covariance(covariance)
-        core = self._core
-        now = core.t
+        delayed = self._filter
+        now = delayed.t
         tag = now if t_meas is None else t_meas
         if not (isinstance(tag, int | float) and math.isfinite(tag)):
             raise ValueError(f"t_meas must be a finite time [s], got {t_meas!r}")
@@ -309,10 +309,10 @@ class Mekf:
         if tag < self._last_fix - TIME_TOLERANCE:
             raise ValueError(f"t_meas {tag!r} s is before the previous fix's {self._last_fix!r}"
                              " s (fixes must come in time-tag order)")
-        try:  # the core only does its pending steps before it finds the tag too old
-            residual, S = core.update(quaternion_from_rows(fix), noise, float(tag))
+        try:  # the filter only does its pending steps before it finds the tag too old
+            residual, S = delayed.update(quaternion_from_rows(fix), noise, float(tag))
         except LookupError:
-            oldest = core.oldest()
+            oldest = delayed.oldest()
             raise ValueError(f"t_meas {tag!r} s is older than the filter's history (from "
                              f"{now if oldest is None else oldest!r} s; max_latency_s = "
                              f"{self.max_latency_s:g})") from None

@@ -148,7 +148,7 @@ class GyroStream:
         self._limit = float((full.rate_range * DEG - _RANGE_MARGIN) / np.max(
             np.sum(np.abs(errors), axis=1)))
         self._window = len(self._kernel)
-        self._outputs = DeltaAngleOutput(
+        self._output_step = DeltaAngleOutput(
             self._kernel.tolist(), None if np.array_equal(errors, np.eye(3))
             else errors.ravel().tolist(), noise[:outputs].tolist(),
             full.rate_lsb * DEG / 2000.0, full.quantize)
@@ -218,7 +218,7 @@ class GyroStream:
         self._recent.extend(rows)
         self._received += len(rows)
         available = min(self.outputs, max(0, (self._received - 1) // self.per_output))
-        output, K, first = self._outputs.output, self.per_output, self._first
+        output, K, first = self._output_step.output, self.per_output, self._first
         out = [output(self._recent, (m + 1) * K + 1 - first, m)  # the inputs output m spans
                for m in range(self._next, available)]
         self._next = available

@@ -347,7 +347,7 @@ def _random_history(core, rng: np.random.Generator, periods: int) -> list:
     return seen
 
 
-def _core(form, **changes):
+def _delayed_filter(form, **changes):
     settings = dict(t0=0.0, q=(0.1, -0.2, 0.3, 0.927361849549570), bias=(1e-5, 0.0, -2e-5),
                     P=pack(np.diag([1e-6] * 3 + [1e-9] * 3)), arw=ARW, rrw=RRW,
                     max_latency=0.6, record=True)
@@ -362,9 +362,9 @@ def test_compiled_filter_agrees_with_the_numpy_filter():
     algebra is the same, its rounding is not: the numpy form symmetrizes, associates sums
     differently and inverts S by LAPACK)."""
     from acs import _mekf
-    compiled = _core(kernels.DelayedStateFilter)
+    compiled = _delayed_filter(kernels.DelayedStateFilter)
     assert isinstance(compiled, _mekf.DelayedStateFilter)
-    readable = _core(filter_core.DelayedStateFilter)
+    readable = _delayed_filter(filter_core.DelayedStateFilter)
     seen = [_random_history(core, np.random.default_rng(21), 400) for core in (compiled, readable)]
     for got, expected in zip(*seen, strict=True):
         if len(got) == 3:  # (t, q, bias)
@@ -407,7 +407,7 @@ def test_a_zero_quaternion_raises_and_leaves_the_filter_unchanged(form):
     """Both forms refuse to normalise a zero quaternion (the compiled one used to copy
     uninitialised memory into its state)."""
     kind = kernels.DelayedStateFilter if form == "installed" else filter_core.DelayedStateFilter
-    core = _core(kind, q=(0.0, 0.0, 0.0, 0.0))
+    core = _delayed_filter(kind, q=(0.0, 0.0, 0.0, 0.0))
     with pytest.raises(ZeroDivisionError):
         core.propagate(1e-3, 0.0, 0.0, 0.05)
     assert core.t == 0.0 and core.oldest() is None
@@ -419,18 +419,18 @@ def test_a_filter_copies_and_pickles_to_the_same_bits_and_moves_between_forms():
     taken by the other form continues within the forms' tolerance."""
     rng = np.random.default_rng(4)
     original = Mekf(np.eye(3), ARW, RRW, max_latency_s=0.6, record_covariance=True)
-    _random_history(original._core, rng, 37)
-    assert original._core.state()[4] > 0 and original._core.state()[6]  # deferred, waiting
+    _random_history(original._filter, rng, 37)
+    assert original._filter.state()[4] > 0 and original._filter.state()[6]  # deferred, waiting
     copies = [copy.deepcopy(original), pickle.loads(pickle.dumps(original))]
-    seen = [_random_history(f._core, np.random.default_rng(5), 60)
+    seen = [_random_history(f._filter, np.random.default_rng(5), 60)
             for f in (original, *copies)]
     assert seen[0] == seen[1] == seen[2]
     for f in copies:
         assert np.array_equal(f.covariance_record, original.covariance_record)
     other = filter_core.DelayedStateFilter if kernels.COMPILED else None
     if other is not None:
-        moved = _core(other)
-        moved.restore(copies[0]._core.state())
+        moved = _delayed_filter(other)
+        moved.restore(copies[0]._filter.state())
         ahead = [_random_history(core, np.random.default_rng(6), 60)
-                 for core in (copies[0]._core, moved)]
+                 for core in (copies[0]._filter, moved)]
         np.testing.assert_allclose(ahead[0][-1][1], ahead[1][-1][1], rtol=0, atol=1e-12)
