@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from acs import AttitudeHold
+from acs import AttitudeHold, StarTrackerConfig
 from gyro import Gyro, GyroConfig, delta_angle_weights
-from runs.experimenters.closed_loop import rotation_vectors, simulate_closed_loop, true_bias
+from runs.experimenters.closed_loop import fly, rotation_vectors, simulate_closed_loop, true_bias
 from runs.study import StudyConfig
-from spacecraft import Spacecraft
+from spacecraft import Spacecraft, SpacecraftConfig
 from spacecraft.linear import inertia_tensor
+from tomlconfig import from_dict
 
 
 def _roll(angle: float) -> np.ndarray:
@@ -130,3 +131,22 @@ def test_mekf_loop_estimates_consistently_and_the_controller_acts_on_the_estimat
                                    + excitation[k] * np.eye(3)[0], rtol=1e-12, atol=1e-18)
     np.testing.assert_allclose(run.estimated_rate[5:], run.delta_angle[5:] / 0.05
                                - run.bias_estimate[5:], rtol=1e-12, atol=1e-15)
+
+
+def test_the_wheels_torque_noise_is_drawn_per_seed_and_iteration_in_closed_loop():
+    """With an ideal gyro the wheels' torque noise is the only random input of a truth flight:
+    each (seed, iteration) must get its own draw, and the same one again (it was seed (0,),
+    the same noise in every experiment of every seed).  The MEKF flight passes the same seed
+    to the plant; its star tracker's noise would hide the wheel's here."""
+    config = from_dict(SpacecraftConfig, {"wheels": [{"torque_noise": 1e-4}] * 3})
+    plant, gyro = Spacecraft(config), GyroConfig(preset="ideal")
+    hold = AttitudeHold(inertia_tensor(config)[0, 0], bandwidth_hz=0.05)
+    torque = np.zeros((200, 3))
+
+    def rate(seed):
+        return fly(plant, gyro, StarTrackerConfig(), "truth", hold, torque, seed).rate
+
+    first = rate([4, 1])
+    assert np.array_equal(first, rate([4, 1]))
+    for other in ([4, 2], [5, 1]):
+        assert not np.allclose(first, rate(other), rtol=0.0, atol=1e-9 * np.max(np.abs(first)))

@@ -52,7 +52,7 @@ from acs.star_tracker import Fix
 from gyro import Gyro, GyroConfig, noise_densities
 from gyro.stream import GyroStream, drift_angles
 from identification import Excitation
-from runs.experimenters.streams import GYRO_STREAM, TRACKER_STREAM
+from runs.experimenters.streams import FLIGHT_WHEEL_STREAM, GYRO_STREAM, TRACKER_STREAM
 from spacecraft import Spacecraft
 
 __all__ = ["ClosedLoopResult", "Controller", "Reference", "filter_noise", "flight_arrays", "fly",
@@ -258,8 +258,8 @@ class _MekfLoop(_TruthLoop):
         self.substeps = substeps
         self.delay = gyro.delay
         self.rates: list[list[float]] = []
-        self.delta: list[list[float]] = []
-        self.carried: list[tuple[float, float, float]] = []
+        self.delta_angles: list[list[float]] = []
+        self.carried_rates: list[tuple[float, float, float]] = []
         self.previous_rate: list[float] | None = None
         self.pending: list[Fix] = []
         self.target: np.ndarray | None = None
@@ -275,7 +275,7 @@ class _MekfLoop(_TruthLoop):
         t = period * T
         delta = self.gyro.step(self.rates)[0]
         self.rates = []
-        self.delta.append(tuple(delta))  # tuples of floats leave the garbage collector's lists
+        self.delta_angles.append(tuple(delta))  # tuples of floats leave the collector's lists
         mekf = self.mekf
         mekf.propagate(delta, T)
         if t >= self.tracker.next_time - 1e-9:
@@ -291,7 +291,7 @@ class _MekfLoop(_TruthLoop):
         mean_rate = (dx / T - bx, dy / T - by, dz / T - bz)
         carried = carry_rate(mean_rate, self.previous_rate or mean_rate, T, self.delay)
         self.previous_rate = mean_rate
-        self.carried.append(carried)
+        self.carried_rates.append(carried)
         d = self.delay
         estimate = rotated_by(quaternion, (carried[0] * d, carried[1] * d, carried[2] * d))
         target = self.reference(t)
@@ -441,8 +441,9 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
         Excitation torque of each period [N m].
     seed : sequence of int
         ``(seed, iteration, ...)``: the gyro draws from ``(seed, 1, iteration, ...)``, the
-        star tracker and the filter's initial error from ``(seed, 2, iteration, ...)`` (a
-        campaign on the y or z axis adds the axis, so that each axis has its own noise).
+        star tracker and the filter's initial error from ``(seed, 2, iteration, ...)``, the
+        wheels' torque noise from ``(seed, 3, iteration, ...)`` (a campaign on the y or z axis
+        adds the axis, so that each axis has its own noise; :mod:`runs.experimenters.streams`).
     reference : optional
         As in :func:`simulate_closed_loop`.
 
@@ -464,10 +465,11 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
     period = plant.config.control_period
     periods = len(torque)
     gyro_seed = [seed[0], GYRO_STREAM, *seed[1:]]
+    wheel_seed = (seed[0], FLIGHT_WHEEL_STREAM, *seed[1:])
     target = _reference_function(reference)
     if determination == "truth":
         loop = _TruthLoop(controller, target, period)
-        result = plant.simulate(torque, period, feedback=loop)
+        result = plant.simulate(torque, period, feedback=loop, noise_seed=wheel_seed)
         rest = np.repeat(result.fine_bus_rate[:1], plant.config.substeps, axis=0)
         delta = Gyro(gyro, np.random.default_rng(gyro_seed)).measure(
             np.vstack([rest, result.fine_bus_rate]), result.fine_dt).delta_angle[:periods]
@@ -485,12 +487,13 @@ def fly(plant: Spacecraft, gyro: GyroConfig, tracker: StarTrackerConfig, determi
                     max_latency_s=tracker.latency_s + 2 * period, record_covariance=True)
         loop = _MekfLoop(controller, target, period, stream, StarTracker(tracker, rng), mekf,
                          plant.config.substeps)
-        result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor)
-        delta = np.array(loop.delta)
+        result = plant.simulate(torque, period, feedback=loop, monitor=loop.monitor,
+                                noise_seed=wheel_seed)
+        delta = np.array(loop.delta_angles)
         loop.log.estimated_attitude = matrices_from_quaternions(
             np.array(loop.log.estimated_attitude))
         covariance = carried_covariance(
-            mekf.covariance_record, np.array(loop.carried), np.array(loop.log.estimated_rate),
+            mekf.covariance_record, np.array(loop.carried_rates), np.array(loop.log.estimated_rate),
             period, stream.delay, arw, rrw)
         bias = stream.bias_record
     return _result(loop.log, result, plant, delta, covariance, bias, determination)

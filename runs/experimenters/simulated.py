@@ -21,7 +21,7 @@ from acs import StarTrackerConfig
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
 from runs.experimenters.closed_loop import ClosedLoopResult, fly
-from runs.experimenters.streams import GYRO_STREAM, WHEEL_STREAM
+from runs.experimenters.streams import GYRO_STREAM, OPEN_LOOP_WHEEL_STREAM
 from spacecraft import DisturbanceConfig, Spacecraft, SpacecraftConfig
 from spacecraft.simulation import Feedback
 
@@ -99,8 +99,8 @@ class SimulatedSpacecraft:
         torque[:, self.axis] = excitation.u
         iteration = int(excitation.metadata.get("iteration", 0))
         if self.controller is None:
-            result = self.plant.simulate(
-                torque, period, noise_seed=(self.seed, WHEEL_STREAM, iteration, *self._stream))
+            wheel_seed = (self.seed, OPEN_LOOP_WHEEL_STREAM, iteration, *self._stream)
+            result = self.plant.simulate(torque, period, noise_seed=wheel_seed)
             gyro = Gyro(self.gyro, np.random.default_rng([self.seed, GYRO_STREAM, iteration,
                                                           *self._stream]))
             substeps = self.plant.config.substeps
