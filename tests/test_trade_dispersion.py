@@ -9,9 +9,10 @@ import pytest
 
 from runs.study import StudyConfig
 from runs.trade.execution import run_point
+from runs.trade.paths import apply_values
 from runs.trade.report import write_trade_report
 from runs.trade.run import run_trade
-from runs.trade.spec import apply_values, parse_spec
+from runs.trade.spec import parse_spec
 from runs.trade.table import TIMING
 from tomlconfig import ConfigError
 

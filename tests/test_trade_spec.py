@@ -11,7 +11,8 @@ from threadpoolctl import threadpool_info
 from runs import cli
 from runs.study import StudyConfig
 from runs.trade import execution as trade_exec
-from runs.trade.spec import apply_values, load_spec, parse_spec
+from runs.trade.paths import apply_values
+from runs.trade.spec import load_spec, parse_spec
 from tomlconfig import ConfigError
 
 TORQUE = "spacecraft.wheels[0].torque_limit"

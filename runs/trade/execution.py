@@ -31,7 +31,7 @@ from runs.campaign import run_study
 from runs.console import recorded_verdict
 from runs.study import StudyConfig
 from runs.trade.identified import identified_cells
-from runs.trade.spec import apply_values
+from runs.trade.paths import apply_values
 from spacecraft.exudyn_model import DeadlineExpiredError, deadline
 
 __all__ = ["PointTimeoutError", "check_workers", "control_row", "dask_executor",

@@ -33,7 +33,8 @@ from runs.trade.execution import (
     local_executor,
     run_point,
 )
-from runs.trade.spec import Axis, TradePoint, TradeSpec, apply_values, load_spec, parse_spec
+from runs.trade.paths import apply_values
+from runs.trade.spec import Axis, TradePoint, TradeSpec, load_spec, parse_spec
 from runs.trade.table import TradeTable, cell
 from tomlconfig import dumps_toml
 

@@ -93,9 +93,8 @@ import dataclasses
 import difflib
 import itertools
 import math
-import re
 import tomllib
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -103,13 +102,20 @@ from typing import Any
 import numpy as np
 
 from runs.study import StudyConfig
+from runs.trade.paths import (
+    apply_values,
+    check_distinct,
+    check_path,
+    expand_path,
+    lookup,
+    stored_path,
+)
 from runs.trade.table import TIMING, table_columns
 from spacecraft import linear_model, modes
-from spacecraft.config import clamped_panel_inertia
 from tomlconfig import ConfigError, dumps_toml
 
 __all__ = ["DISTRIBUTIONS", "DRAW_STREAM", "Axis", "Dispersion", "Requirement", "TradePoint",
-           "TradeSpec", "apply_values", "check_grid", "expand_path", "load_spec", "parse_spec"]
+           "TradeSpec", "check_grid", "load_spec", "parse_spec"]
 
 _SPEC_KEYS = ("study", "seeds", "seed_start", "overrides", "axis", "samples", "dispersion",
               "requirement")
@@ -122,11 +128,6 @@ DRAW_STREAM = 0xD15
 _AXIS_KEYS = ("path", "values", "range", "scale")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _SCALES = ("linear", "log")
-_EVERY = "[*]"
-_DERIVED = re.compile(r"^(spacecraft\.wheels\[(\d+)\])\.(momentum_capacity)$"
-                      r"|^(spacecraft\.panels\[(\d+)\])\.(damping_ratio)$")
-_STORED = {"momentum_capacity": "spin_inertia", "damping_ratio": "hinge_damping"}
-"""The stored field each derived field sets."""
 
 
 @dataclass(frozen=True)
@@ -418,7 +419,7 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
     study = _base_study(mapping.get("study", "default"), Path(base_dir))
     overrides = _flatten(_table(mapping.get("overrides", {}), "overrides"))
     for path in overrides:
-        _check_path(study, path, "overrides")
+        check_path(study, path, "overrides")
     try:
         study = apply_values(study, overrides.items())
     except ConfigError as err:
@@ -429,7 +430,7 @@ is not a known setting (did you mean torque_limit, torque_lsb, torque_noise?)
                                   "or range (or give [[dispersion]] tables)")
     axes = tuple(_axis(raw, f"axis[{i}]", study) for i, raw in enumerate(raw_axes))
     dispersions = _dispersions(mapping, study)
-    _check_distinct([(f"axis[{i}]", a.path) for i, a in enumerate(axes)]
+    check_distinct([(f"axis[{i}]", a.path) for i, a in enumerate(axes)]
                     + [(f"dispersion[{i}]", d.path) for i, d in enumerate(dispersions)])
     seeds = _whole(mapping.get("seeds", 1), "seeds", 1)
     seed_start = _whole(mapping.get("seed_start", 0), "seed_start", 0)
@@ -487,9 +488,9 @@ def _dispersion(raw: Any, where: str, study: StudyConfig) -> Dispersion:
     path = table.get("path")
     if not isinstance(path, str):
         raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
-    _check_path(study, path, f"{where}.path")
+    check_path(study, path, f"{where}.path")
     first = expand_path(study, path)[0]  # [*]: every entry holds the same kind of field
-    current = _lookup(study.to_dict(), _stored(first))
+    current = lookup(study.to_dict(), stored_path(first))
     if current == "preset" and path.startswith("gyro."):  # the preset's number, resolved
         current = getattr(study.gyro.resolved(), path.removeprefix("gyro."), None)
     if not isinstance(current, float):
@@ -550,100 +551,6 @@ def check_grid(spec: TradeSpec) -> None:
                              f"point holding it: {' '.join(reason.split())}")
 
 
-def apply_values(study: StudyConfig, values: Iterable[tuple[str, Any]]) -> StudyConfig:
-    """Return the study with each ``(path, value)`` set; derived capacities go last.
-
-    Raises
-    ------
-    ConfigError
-        Naming the path, if the study rejects a value.
-
-    Examples
-    --------
-    >>> study = apply_values(StudyConfig(), [("spacecraft.wheels[0].momentum_capacity", 0.1),
-    ...                                      ("spacecraft.wheels[0].speed_limit", 500.0)])
-    >>> wheel = study.spacecraft.wheels[0]
-    >>> wheel.spin_inertia, round(wheel.momentum_capacity, 12)
-    (0.0002, 0.1)
-    >>> apply_values(StudyConfig(), [("spacecraft.wheels[0].torque_limit", -0.001)])
-    Traceback (most recent call last):
-    ...
-    tomlconfig.errors.ConfigError: spacecraft.wheels[0].torque_limit must be > 0, got -0.001
-    """
-    pairs = [(concrete, value) for path, value in values
-             for concrete in expand_path(study, path)]
-    derived = [(p, v) for p, v in pairs if _derived(p)]
-    for path, value in [(p, v) for p, v in pairs if not _derived(p)]:
-        study = study.with_value(path, value)
-    for path, value in derived:
-        study = _set_derived(study, path, value)
-    return study
-
-
-def expand_path(study: StudyConfig, path: str) -> list[str]:
-    """The concrete field paths a path stands for: ``[*]`` addresses every entry of its list.
-
-    Raises
-    ------
-    ConfigError
-        Naming the path, if what precedes a ``[*]`` is not a non-empty list of the study.
-
-    Examples
-    --------
-    >>> expand_path(StudyConfig(), "spacecraft.panels[*].mass")
-    ['spacecraft.panels[0].mass', 'spacecraft.panels[1].mass']
-    >>> expand_path(StudyConfig(), "spacecraft.bus.mass")
-    ['spacecraft.bus.mass']
-    """
-    if _EVERY not in path:
-        return [path]
-    head, _, tail = path.partition(_EVERY)
-    entries = _lookup(study.to_dict(), head)
-    if not isinstance(entries, list) or not entries:
-        raise ConfigError(path, f"{_EVERY} must follow a non-empty list of the study; {head} "
-                                f"holds {entries!r}")
-    return [concrete for index in range(len(entries))
-            for concrete in expand_path(study, f"{head}[{index}]{tail}")]
-
-
-def _derived(path: str) -> tuple[str, int, str] | None:
-    """``(owner path, list index, derived field name)`` of a derived field's path, else None."""
-    match = _DERIVED.match(path)
-    if match is None:
-        return None
-    owner, index, name = match.group(1, 2, 3) if match.group(1) else match.group(4, 5, 6)
-    return owner, int(index), name
-
-
-def _stored(path: str) -> str:
-    """The stored field a concrete path sets: a derived field's stored field, else the path."""
-    derived = _derived(path)
-    return path if derived is None else f"{derived[0]}.{_STORED[derived[2]]}"
-
-
-def _set_derived(study: StudyConfig, path: str, value: Any) -> StudyConfig:
-    owner, index, name = _derived(path)
-    if name == "momentum_capacity":
-        unit, told = "N m s", "spin_inertia = H / speed_limit"
-    else:
-        unit, told = "1 (of critical)", "hinge_damping = 2 zeta sqrt(k I_h)"
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(path, f"must be a number [{unit}], got {value!r}")
-    if name == "momentum_capacity":
-        stored = float(value) / study.spacecraft.wheels[index].speed_limit
-        told += f" = {stored:g} kg m^2"
-    else:
-        panel = study.spacecraft.panels[index]
-        stored = 2.0 * float(value) * math.sqrt(
-            panel.hinge_stiffness * clamped_panel_inertia(panel.mass, panel.size))
-        told += f" = {stored:g} N m s/rad"
-    try:
-        return study.with_value(f"{owner}.{_STORED[name]}", stored)
-    except ConfigError as err:
-        shown = f"{value!r} N m s" if name == "momentum_capacity" else f"{value!r}"
-        raise ConfigError(path, f"= {shown} gives {told}, which {err.problem}") from None
-
-
 def _base_study(study: Any, base_dir: Path) -> StudyConfig:
     if isinstance(study, dict):
         return StudyConfig.from_dict(study)
@@ -669,7 +576,7 @@ def _axis(raw: Any, where: str, study: StudyConfig) -> Axis:
         raise ConfigError(f"{where}.path", f"must be a dotted field path string, got {path!r}")
     if path == "run.seed":
         raise ConfigError(f"{where}.path", "cannot be run.seed: give seeds and seed_start")
-    _check_path(study, path, f"{where}.path")
+    check_path(study, path, f"{where}.path")
     if ("values" in table) == ("range" in table):
         raise ConfigError(where, "must give exactly one of values = [...] or "
                                  "range = {start, stop, num, scale}")
@@ -715,61 +622,6 @@ def _range_values(raw: Any, where: str) -> tuple[tuple[Any, ...], str]:
     if len(set(values)) != len(values):
         raise ConfigError(where, f"gives repeated values {values}")
     return tuple(values), scale
-
-
-def _check_path(study: StudyConfig, path: str, where: str) -> None:
-    """Raise unless ``path`` names a study field (or a derived field), every entry of a ``[*]``
-    list included."""
-    try:
-        concrete = expand_path(study, path)
-    except ConfigError as err:
-        raise ConfigError(where, f"names no setting: {err}") from None
-    for each in concrete:
-        target = _stored(each)
-        try:
-            study.with_value(target, _lookup(study.to_dict(), target))
-        except ConfigError as err:
-            raise ConfigError(where, f"names no setting: {err}{_capacity_hint(each)}") from None
-
-
-def _capacity_hint(path: str) -> str:
-    """Point at the derived wheel capacity when an unknown wheel field's name is close to it."""
-    match = re.fullmatch(r"(spacecraft\.wheels\[\d+\])\.(\w+)", path)
-    if match and difflib.get_close_matches(match.group(2), ["momentum_capacity"], cutoff=0.6):
-        return f"; {match.group(1)}.momentum_capacity is accepted too (it sets spin_inertia)"
-    return ""
-
-
-def _lookup(tree: Any, path: str) -> Any:
-    """The value at a dotted path of a plain study dict, or None if the path names nothing."""
-    node = tree
-    for name, index in re.findall(r"([A-Za-z_]\w*)|\[(\d+)\]", path):
-        key: Any = name if name else int(index)
-        try:
-            node = node[key]
-        except (KeyError, IndexError, TypeError):
-            return None
-    return node
-
-
-def _check_distinct(paths: Sequence[tuple[str, str]]) -> None:
-    """Refuse two ``(where, path)`` entries (axes, dispersions) that set the same field."""
-    seen: list[tuple[str, str]] = []
-    for where, path in paths:
-        derived = _derived(path.replace(_EVERY, "[0]"))
-        field = path if derived is None else f"{path.rsplit('.', 1)[0]}.{_STORED[derived[2]]}"
-        for other, owner in seen:
-            if _overlap(field, other):
-                raise ConfigError(f"{where}.path", f"{path} sets the same field as {owner}")
-        seen.append((field, where))
-
-
-def _overlap(first: str, second: str) -> bool:
-    """Whether two field paths can name the same field (``[*]`` matches any index)."""
-    a, b = re.split(r"(\[[^\]]*\])", first), re.split(r"(\[[^\]]*\])", second)
-    return len(a) == len(b) and all(
-        x == y or (x.startswith("[") and y.startswith("[") and _EVERY in (x, y))
-        for x, y in zip(a, b, strict=True))
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
