@@ -88,6 +88,7 @@ class SimulatedSpacecraft:
         self.last_flight: ClosedLoopResult | None = None
         self.last_axes: dict[str, np.ndarray] | None = None
         self._stream = (axis,) if axis else ()
+        self._spin = np.array([w.spin_inertia for w in spacecraft.wheels])  # rotors [kg m^2]
 
     def run(self, excitation: Excitation) -> Experiment:
         """Apply the excitation's torque on the chosen wheel and return the gyro record."""
@@ -111,7 +112,7 @@ class SimulatedSpacecraft:
             applied, commanded = result.applied_torque, result.commanded_torque
             rate, attitude = result.bus_rate, result.attitude
             start = self.plant.rest_state().velocities[self.plant.wheel_slice]
-            momentum = np.vstack([start[None], wheel[:-1]]) * self.plant._spin
+            momentum = np.vstack([start[None], wheel[:-1]]) * self._spin
         else:
             flight = fly(self.plant, self.gyro, self.star_tracker, self.attitude_determination,
                          self.controller, torque, [self.seed, iteration, *self._stream])
@@ -119,7 +120,7 @@ class SimulatedSpacecraft:
             delta, applied, commanded = (flight.delta_angle, flight.applied_torque,
                                          flight.commanded_torque)
             momentum = flight.wheel_momentum
-            wheel = momentum / self.plant._spin
+            wheel = momentum / self._spin
             rate, attitude = flight.rate, flight.attitude
         self.last_axes = {"delta_angle": delta, "applied_torque": applied,
                           "wheel_momentum": momentum}
