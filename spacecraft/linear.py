@@ -195,10 +195,11 @@ def inertia_tensor(config: SpacecraftConfig | None = None) -> np.ndarray:
     """The inertia the three wheels' torques see at low frequency, body axes [kg m^2].
 
     The linearised model from the three wheel torques to the three bus rates is
-    ``G(s) -> -J^-1 / s`` as ``s -> 0`` (the panels follow the bus on their springs); this
-    returns that ``J``: the whole spacecraft about its centre of mass, less each wheel
-    rotor's spin inertia about its own axis (a torque-driven rotor does not turn with the
-    bus).  Needs three wheels.
+    ``G(s) -> -J^-1 W / s`` as ``s -> 0``, with ``W`` the wheels' unit spin axes as columns
+    (the panels follow the bus on their springs); this returns that ``J``: the whole
+    spacecraft about its centre of mass, less each wheel rotor's spin inertia about its own
+    axis (a torque-driven rotor does not turn with the bus).  Needs three wheels with
+    independent axes.
 
     Examples
     --------
@@ -209,7 +210,8 @@ def inertia_tensor(config: SpacecraftConfig | None = None) -> np.ndarray:
     a, b, c = minimal_part(*_linearised(config, (0, 1, 2)))
     s = 2j * math.pi * 1e-6
     response = c @ np.linalg.solve(s * np.eye(a.shape[0]) - a, b)
-    inverse = -np.real(s * response)
+    axes = np.array([wheel.axis for wheel in config.wheels[:3]], dtype=float).T
+    inverse = -np.real(s * response) @ np.linalg.inv(axes / np.linalg.norm(axes, axis=0))
     return np.linalg.inv(0.5 * (inverse + inverse.T))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -116,3 +117,18 @@ def test_three_axis_resume_gives_the_same_bits(three_axes, tmp_path):
     _, again = run_study(study, copy, report=False)
     assert again["physical"] == summary["physical"]
     assert again["axes"]["z"]["modes"] == summary["axes"]["z"]["modes"]
+
+
+def test_the_inertia_does_not_follow_a_tilted_wheel():
+    """J is the body's: tilting the y wheel from e to a turns its rotor, adding
+    (I_s - I_t)(a a^T - e e^T) to the whole body, and moves the spin inertia the torque-driven
+    rotor leaves out from I_s e e^T to I_s a a^T: together I_t (e e^T - a a^T)."""
+    aligned = SpacecraftConfig()
+    axis = np.array([0.3, 0.95, 0.0]) / np.hypot(0.3, 0.95)
+    wheels = [dataclasses.replace(w, axis=tuple(axis) if i == 1 else w.axis)
+              for i, w in enumerate(aligned.wheels)]
+    tilted = dataclasses.replace(aligned, wheels=tuple(wheels))
+    transverse = aligned.wheels[1].transverse_inertia
+    expected = inertia_tensor(aligned) + transverse * (np.outer([0, 1, 0], [0, 1, 0])
+                                                       - np.outer(axis, axis))
+    np.testing.assert_allclose(inertia_tensor(tilted), expected, rtol=1e-8, atol=1e-10)
