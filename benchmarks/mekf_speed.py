@@ -19,13 +19,16 @@ machine may be shared: the best of the repeats is the figure), twice over:
 - *equal count*: both run the same number of experiments (the larger natural count, the stop
   threshold out of reach), so the ratio is the cost of the filter alone.
 
-Each campaign's wall time is split into its fits (the iterations' own ``wall_seconds``) and
-the rest, the flights: plant, gyro, star tracker, filter and controller.  The speed target
-(mekf / truth <= 1.5) is judged on the flights of the equal-count campaigns, because that is
-what the flight software costs.  The campaign ratios are printed beside it: the natural one
-adds the gate's decision to run another experiment, and even at equal count the fits differ,
-since the structure search meets other data (on seed 0 it tries larger orders on the MEKF
-campaign's records); both are identification outcomes, not the filter's cost.
+Each campaign's wall time is split into its fits (the iterations' own ``wall_seconds``), its
+flights (the time inside the experimenter's ``run``: plant, gyro, star tracker, filter and
+controller, measured around each call) and the rest (the physical-parameter fit, files).
+Three ratios mekf / truth are printed against the 1.5 target: the natural campaigns' (the
+issue's wording: it adds the gate's decision to run another experiment), the equal-count
+campaigns' (even then the fits differ, since the structure search meets other data: on seed 0
+it tries larger orders on the MEKF campaign's records, and the physical fit starts from that
+model), and the flights' at equal count, which is what the flight software costs and the only
+one of the three the filter's speed decides.  Each is said met or missed; the exit status is
+the flights' verdict.
 
 Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]]``
 """
@@ -45,7 +48,8 @@ from acs import kernels as acs_kernels
 from gyro import GyroConfig
 from gyro import kernels as gyro_kernels
 from gyro.stream import GyroStream
-from runs.campaign import run_study
+from identification import Excitation, Experiment, Experimenter
+from runs.campaign import run_study, simulated_experimenter
 from runs.study import StudyConfig
 from spacecraft import Spacecraft
 
@@ -95,8 +99,8 @@ def per_period_costs(periods: int = 2000) -> dict[str, float]:
 
 def campaign(determination: str, seed: int, experiments: int | None = None
              ) -> tuple[dict[str, float], dict]:
-    """Seconds of the closed-loop default study (wall, CPU, and the wall time outside the
-    iterations' fits: the flights), and its summary.
+    """Seconds of the closed-loop default study (wall, CPU, the iterations' fits and the wall
+    time inside the experimenter's runs: the flights), and its summary.
 
     ``experiments``: run exactly that many (the stop threshold out of reach) instead of
     stopping where the gate lets the campaign stop.
@@ -106,12 +110,30 @@ def campaign(determination: str, seed: int, experiments: int | None = None
     if experiments is not None:
         study = study.with_value("identification.max_iterations", experiments).with_value(
             "identification.threshold_db", UNREACHABLE_DB)
+    timed = TimedExperimenter(simulated_experimenter(study))
     with tempfile.TemporaryDirectory() as folder:
         wall, cpu = time.perf_counter(), time.process_time()
-        result, summary = run_study(study, folder, report=False)
+        result, summary = run_study(study, folder, experimenter=timed, report=False)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     fits = sum(record.wall_seconds for record in result.iterations)
-    return {"wall": wall, "cpu": cpu, "fits": fits, "flight": wall - fits}, summary
+    return {"wall": wall, "cpu": cpu, "fits": fits, "flight": timed.wall}, summary
+
+
+class TimedExperimenter:
+    """The study's experimenter with the wall time spent inside its ``run`` summed up."""
+
+    def __init__(self, inner: Experimenter) -> None:
+        self.inner, self.wall = inner, 0.0
+
+    def run(self, excitation: Excitation) -> Experiment:
+        started = time.perf_counter()
+        try:
+            return self.inner.run(excitation)
+        finally:
+            self.wall += time.perf_counter() - started
+
+    def __getattr__(self, name: str):  # last_axes, last_flight, ... of the inner experimenter
+        return getattr(self.inner, name)
 
 
 def main(seed: int, repeats: int) -> int:
@@ -132,12 +154,15 @@ def main(seed: int, repeats: int) -> int:
     print()
     equal, _ = compare(seed, repeats, count)
     print()
-    print("ratios mekf / truth      wall    CPU   fits  flights (wall outside the fits)")
+    print("ratios mekf / truth      wall    CPU   fits  flights (wall inside experimenter.run)")
     for name, ratios in (("natural campaigns", natural), (f"{count} experiments each", equal)):
         print(f"{name:22} {ratios['wall']:6.2f} {ratios['cpu']:6.2f} {ratios['fits']:6.2f} "
               f"{ratios['flight']:8.2f}")
-    print(f"target: flights at {count} experiments each <= 1.5 (the flight software's cost): "
-          f"{'met' if equal['flight'] <= 1.5 else 'missed'}")
+    forms = "" if acs_kernels.COMPILED and gyro_kernels.COMPILED else " (NOT the fast form)"
+    for name, ratio in (("whole natural campaigns (wall)", natural["wall"]),
+                        (f"whole campaigns, {count} experiments each (wall)", equal["wall"]),
+                        (f"flights, {count} experiments each: the filter's cost", equal["flight"])):
+        print(f"target {name} <= 1.5{forms}: {ratio:.2f} {'met' if ratio <= 1.5 else 'missed'}")
     print(f"load average {os.getloadavg()[0]:.1f}")
     natural_ok = all(_identified(summary) for summary in summaries.values())
     return int(not natural_ok or equal["flight"] > 1.5)

@@ -19,14 +19,11 @@ from scipy import optimize
 
 from identification.data import Experiment
 from identification.excitation import MIN_PERIODS, Excitation
-from identification.information import (
-    noise_information_rate,
-    response_jacobian,
-    spectral_information,
-)
+from identification.information import noise_information_rate, spectral_information
 from identification.model import ArmaxModel
 from identification.settings import CampaignSettings
 from identification.stepped import stepped_dwell, tone_limit, tone_power
+from identification.uncertainty import frequency_response_jacobian
 
 __all__ = ["ACTIVE", "CANDIDATES", "CUTS_PER_ROUND", "MAX_CUTS", "TOLERANCE", "DesignProgramme",
            "energy_slopes"]
@@ -91,7 +88,7 @@ class DesignProgramme:
         modes = [m.frequency_hz for m in model.modes() if low <= m.frequency_hz <= top]
         grid = np.unique(np.concatenate((np.geomspace(low, top, candidates), modes)))
         limits = settings.limits()
-        G, jac = response_jacobian(model, f)
+        G, jac = frequency_response_jacobian(model.polynomials, f, model.dt)
         return cls(model, settings, grid,
                    tone_power(limits) * tone_limit(grid, limits) ** 2,
                    spectral_information(model, grid),

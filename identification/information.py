@@ -35,12 +35,12 @@ import numpy as np
 from identification.data import Experiment
 from identification.model import ArmaxModel
 from identification.predictor import gradient_rows
+from identification.uncertainty import frequency_response_jacobian
 
 __all__ = [
     "input_information",
     "noise_information_rate",
     "predicted_uncertainty",
-    "response_jacobian",
     "spectral_information",
 ]
 
@@ -113,7 +113,7 @@ def spectral_information(model: ArmaxModel, f_hz: np.ndarray) -> np.ndarray:
     100.0
     """
     f = np.asarray(f_hz, dtype=float)
-    _, jac = response_jacobian(model, f)
+    _, jac = frequency_response_jacobian(model.polynomials, f, model.dt)
     zinv = _delays(model, f)
     ratio = (zinv[:, : model.a.size] @ model.a) / (zinv[:, : model.c.size] @ model.c)
     if model.integrator:
@@ -137,7 +137,7 @@ def predicted_uncertainty(model: ArmaxModel, added: np.ndarray, f_hz: np.ndarray
     (2.0, 0.1)
     """
     f = np.asarray(f_hz, dtype=float)
-    G, jac = response_jacobian(model, f)
+    G, jac = frequency_response_jacobian(model.polynomials, f, model.dt)
     info = np.linalg.inv(model.parameter_covariance) + added
     solved = np.linalg.solve(info, jac.T)
     variance = np.einsum("fd,df->f", jac.conj(), solved).real
@@ -148,26 +148,3 @@ def _delays(model: ArmaxModel, f: np.ndarray) -> np.ndarray:
     """``z^-i`` on the unit circle at ``f`` [Hz] for every power the model's polynomials hold."""
     count = max(model.a.size, model.b.size, model.c.size, 2)
     return np.exp(-2j * np.pi * np.outer(f * model.dt, np.arange(count)))
-
-
-def response_jacobian(model: ArmaxModel, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``G = B/A`` on ``f`` and ``dG/dtheta`` (F, d) in the order a, b, c (c columns zero).
-
-    Examples
-    --------
-    ``G = b_0 z^-1 / (1 + a_1 z^-1)`` at 0 Hz is ``b_0 / (1 + a_1)``; its derivatives are
-    ``-G / (1 + a_1)`` and ``1 / (1 + a_1)``:
-
-    >>> m = ArmaxModel.from_polynomials([1.0, -0.5], [0.0, 1.0], [1.0], dt=0.1)
-    >>> G, jac = response_jacobian(m, np.array([0.0]))
-    >>> G.real.tolist(), jac.real.round(6).tolist()
-    ([2.0], [[-4.0, 2.0]])
-    """
-    zinv = _delays(model, f)
-    A = zinv[:, : model.a.size] @ model.a
-    G = (zinv[:, : model.b.size] @ model.b) / A
-    na, nb, nk = model.na, model.nb, model.nk
-    jac = np.zeros((f.size, na + nb + model.nc), dtype=complex)
-    jac[:, :na] = -(G / A)[:, None] * zinv[:, 1 : na + 1]
-    jac[:, na : na + nb] = zinv[:, nk : nk + nb] / A[:, None]
-    return G, jac
