@@ -77,7 +77,8 @@ def noise_information_rate(model: ArmaxModel, experiments: Sequence[Experiment])
 
     Examples
     --------
-    A pure ARMA record (zero input) carries only noise information:
+    The noise part of an ARMA record, with sparse impulses as its input, is its output's
+    variance over the innovations':
 
     >>> from identification.armax import fit_armax
     >>> rng = np.random.default_rng(0)

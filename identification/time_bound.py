@@ -1,6 +1,6 @@
 """A first-order lower bound on the time of *any* experiment, and its duality certificate.
 
-The least-costly design programme of :mod:`identification.input_design` (minimise the
+The least-costly design programme of :mod:`identification.design_programme` (minimise the
 duration ``T`` such that the predicted frequency-response uncertainty meets its target at
 every grid frequency) with the tones' power replaced by what *any* input within the peak
 limits can carry: its energy per second is at most the peak squared, and its integral (the

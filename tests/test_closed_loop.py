@@ -28,7 +28,7 @@ def _roll(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def test_rigid_inertia_matches_the_mass_properties():
+def test_inertia_tensor_matches_the_mass_properties():
     """Bus box plus two plates (parallel axis) plus the y and z wheels' transverse inertia."""
     config = SpacecraftConfig()
     bus = config.bus.mass * (config.bus.size[1] ** 2 + config.bus.size[2] ** 2) / 12.0

@@ -1,7 +1,8 @@
 """The self-contained HTML pages' pieces: style sheet, escaping, tables, embedded PNGs.
 
-The campaign report, the compare page and the trade report are built from these, so every
-page escapes text, formats missing numbers and embeds its figures the same way.
+The campaign report and the compare page are built from these, so both escape text, format
+missing numbers and embed their figures the same way; the trade report takes its escaping
+and PNG writer from here and keeps its own style sheet and resolution.
 """
 
 from __future__ import annotations

@@ -33,7 +33,6 @@ from runs.trade.execution import (
     local_executor,
     run_point,
 )
-from runs.trade.paths import apply_values
 from runs.trade.spec import Axis, TradePoint, TradeSpec, load_spec, parse_spec
 from runs.trade.table import TradeTable, cell
 from tomlconfig import dumps_toml
@@ -43,7 +42,6 @@ __all__ = [
     "TradePoint",
     "TradeResult",
     "TradeSpec",
-    "apply_values",
     "claim_folder",
     "dask_executor",
     "default_workers",
