@@ -80,11 +80,10 @@ from identification.pem import (
     stabilised_slice,
 )
 from identification.polynomials import Polynomials
-from identification.predictor import condition
 
 __all__ = ["GreyboxModel", "SampledSensor", "fit_greybox", "sampled_polynomials"]
 
-Plant = control.StateSpace | control.TransferFunction
+Plant = control.StateSpace | control.TransferFunction | tuple
 Sensor = Any  # None | SampledSensor | control.TransferFunction | (num, den)
 
 _RANK_RATIO = 1e-7
@@ -138,10 +137,20 @@ class SampledSensor:
 
 
 def _matrices(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A, B, C, D of a continuous-time SISO plant (a transfer function is realised)."""
+    """A, B, C, D of a continuous-time SISO plant (a transfer function is realised; a tuple
+    ``(A, B, C, D)`` of arrays is taken as it is, checked for shapes)."""
+    if isinstance(plant, tuple) and len(plant) == 4:
+        a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in plant)
+        n = a.shape[0]
+        if a.shape != (n, n) or b.shape != (n, 1) or c.shape != (1, n) or d.shape != (1, 1):
+            raise ValueError("model(theta) as (A, B, C, D) must be one input and one output: "
+                             f"shapes (n, n), (n, 1), (1, n), (1, 1), got {a.shape}, {b.shape}, "
+                             f"{c.shape}, {d.shape}")
+        return a, b, c, d
     if not isinstance(plant, control.StateSpace | control.TransferFunction):
-        raise ValueError("model(theta) must return a control.StateSpace or "
-                         f"control.TransferFunction, got {type(plant).__name__}")
+        raise ValueError("model(theta) must return a control.StateSpace, "
+                         "control.TransferFunction or (A, B, C, D) tuple, got "
+                         f"{type(plant).__name__}")
     if not control.isctime(plant, strict=True):
         raise ValueError(f"model(theta) must be continuous-time (dt = 0), got dt = {plant.dt}")
     if plant.ninputs != 1 or plant.noutputs != 1:
@@ -360,6 +369,7 @@ class _Problem:
         self.sensor = sensor
         self.dt = experiments[0].dt
         self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
+        self._criterion: tuple[bytes, _BjCriterion] | None = None
         self.size = sum(len(e) for e in experiments)  # of the errors, once they are known
 
     def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -380,14 +390,23 @@ class _Problem:
         c, d = self.layout.noise(phi)
         return Polynomials(np.ones(1), b, c, d, f, nk, self.layout.integrator)
 
+    def criterion(self, phi: np.ndarray) -> tuple[Polynomials, _BjCriterion]:
+        """The sampled model's polynomials and BJ criterion at ``phi`` (the last one kept, so
+        the gradient reuses the conditioned records its errors computed)."""
+        p = self.polynomials(phi)
+        key = phi.tobytes()
+        if self._criterion is None or self._criterion[0] != key:
+            self._criterion = (key, _BjCriterion(self.experiments, p))
+        return p, self._criterion[1]
+
     def errors(self, phi: np.ndarray) -> np.ndarray:
         """Prediction errors (t >= start) of all experiments; infinite where the model is not
         finite (a trial step the search then rejects)."""
         with np.errstate(all="ignore"):
             try:
-                p = self.polynomials(phi)
-                out = np.concatenate([condition(p, e.y, e.u).e[p.start:]
-                                      for e in self.experiments])
+                p, criterion = self.criterion(phi)
+                out = np.concatenate([seen.e[p.start:]
+                                      for seen in criterion.conditioned(p.vector())])
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full(1, np.inf)
         if not np.all(np.isfinite(out)):
@@ -395,15 +414,19 @@ class _Problem:
         self.size = out.size
         return out
 
-    def jacobian(self, phi: np.ndarray, central: bool = False) -> np.ndarray:
+    def jacobian(self, phi: np.ndarray, central: bool = False,
+                 coefficients: np.ndarray | None = None) -> np.ndarray:
         """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
         initial-state directions projected out) times the coefficients' derivatives (forward
-        differences for the search, central ones for the covariance)."""
+        differences for the search, central ones for the covariance; or ``coefficients``,
+        that derivative already computed)."""
         with np.errstate(all="ignore"):
             try:
-                p = self.polynomials(phi)
-                rows = np.hstack(_BjCriterion(self.experiments, p)._projected_rows(p.vector()))
-                out = -(rows.T @ self.coefficient_jacobian(phi, central))
+                p, criterion = self.criterion(phi)
+                rows = np.hstack(criterion._projected_rows(p.vector()))
+                if coefficients is None:
+                    coefficients = self.coefficient_jacobian(phi, central)
+                out = -(rows.T @ coefficients)
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full((1, phi.size), np.nan)
         if not np.all(np.isfinite(out)):  # no direction to trust: the search stops here
@@ -532,7 +555,9 @@ def fit_greybox(
         jointly, each with its own initial state. Remove offsets first if the plant has none.
     model : callable
         ``model(theta) -> control.StateSpace | control.TransferFunction``, continuous time,
-        one input, one output, for ``theta`` a dict name -> value (all parameters).
+        one input, one output, for ``theta`` a dict name -> value (all parameters); or the
+        plain arrays ``(A, B, C, D)`` of such a state space (no python-control object per
+        call: the fit evaluates the model tens of times).
     initial : dict
         Starting value of every parameter (its order is that of :attr:`GreyboxModel.names`).
     fixed : sequence of str
@@ -700,7 +725,8 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     cost = float(errors @ errors)
     d = phi.size
     noise_variance = cost / (n_samples - d)
-    jacobian = problem.jacobian(phi, central=True)
+    coefficient_jacobian = problem.coefficient_jacobian(phi)
+    jacobian = problem.jacobian(phi, coefficients=coefficient_jacobian)
     search_covariance = _covariance(jacobian, errors, [len(e) - problem.polynomials(phi).start
                                                        for e in problem.experiments],
                                     noise_variance)
@@ -710,7 +736,6 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     natural[np.ix_(layout.free, layout.free)] = (
         chain[:, None] * search_covariance[:k, :k] * chain[None, :])
     p = problem.polynomials(phi)
-    coefficient_jacobian = problem.coefficient_jacobian(phi)
     poly_covariance = coefficient_jacobian @ search_covariance @ coefficient_jacobian.T
     discrete = BjModel(a=np.ones(1), b=p.b, c=p.c, d=p.d, f=p.f, nk=p.nk, dt=problem.dt,
                        noise_variance=noise_variance,

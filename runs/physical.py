@@ -54,13 +54,13 @@ from spacecraft.tree import tree_layout
 
 __all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "gyro_sensor",
            "identify_physical", "physical_lines", "physical_rows", "physical_summary",
-           "physical_truth", "roll_model", "wing_geometry"]
+           "physical_truth", "roll_matrices", "roll_model", "wing_geometry"]
 
 UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "N m/rad",
          "hinge_damping": "N m s/rad"}
 """Unit of each physical quantity (the last part of a parameter's name)."""
 
-_NOISE = (2, 2)
+_NOISE = (1, 0)
 """Noise model orders (nc, nd) of the grey-box fit: the gyro's filtered angle random walk
 and quantisation are a short moving average in delta angle."""
 
@@ -141,6 +141,13 @@ def roll_model(inertia: float, hinge: Sequence[tuple[float, float, float]],
     >>> [(m.kind, round(m.frequency_hz, 4)) for m in modes(model)]
     [('pole', 1.4376), ('zero', 0.8)]
     """
+    return control.ss(*roll_matrices(inertia, hinge, wings, total_mass, tied=tied, sign=sign))
+
+
+def roll_matrices(inertia: float, hinge: Sequence[tuple[float, float, float]],
+                  wings: Sequence[Wing], total_mass: float, *, tied: bool = False,
+                  sign: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, B, C, D)`` of :func:`roll_model` (the arrays the grey-box fit evaluates)."""
     n = len(wings)
     values = [tuple(hinge[0])] * n if tied else [tuple(h) for h in hinge]
     moment = np.array([w.mass * w.side * w.centre for w in wings])  # m_i rho_i
@@ -170,7 +177,7 @@ def roll_model(inertia: float, hinge: Sequence[tuple[float, float, float]],
     b[size - 1:, 0] = inverse[:, 0] * -sign
     c = np.zeros((1, 2 * size - 1))
     c[0, size - 1] = 1.0
-    return control.ss(a, b, c, 0.0)
+    return a, b, c, np.zeros((1, 1))
 
 
 def _names(tied: bool, count: int) -> list[str]:
@@ -185,7 +192,7 @@ def _model_function(wings: list[Wing], total_mass: float, tied: bool, sign: floa
     def model(theta: dict[str, float]) -> control.StateSpace:
         values = [theta[name] for name in names]
         hinge = [tuple(values[1 + 3 * i: 4 + 3 * i]) for i in range((len(values) - 1) // 3)]
-        return roll_model(values[0], hinge, wings, total_mass, tied=tied, sign=sign)
+        return roll_matrices(values[0], hinge, wings, total_mass, tied=tied, sign=sign)
 
     return model
 
@@ -318,8 +325,8 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     inertia = _starting_inertia(black_box, period, band_hz[0])
     data = list(experiments)
     if not wings:
-        fit = fit_greybox(data, lambda p: control.ss([[0.0]], [[-sign / p["inertia_xx"]]],
-                                                      [[1.0]], 0.0),
+        fit = fit_greybox(data, lambda p: ([[0.0]], [[-sign / p["inertia_xx"]]], [[1.0]],
+                                           [[0.0]]),
                           {"inertia_xx": inertia}, sensor=sensor, noise=_NOISE)
         return PhysicalResult(fit, True, None, math.nan, ())
     mode = _black_box_start(black_box, band_hz)
