@@ -9,8 +9,8 @@ experiment, the gyro's three axes and the three wheels' applied torques in ``rat
 of that axis's folder: the off-axis responses that carry the products of inertia
 (:mod:`runs.inertia`).
 
-A rigid axis (the study's linear model has no flexible mode in the band: the default panels
-hinge about x, so y and z are rigid to first order) needs only short experiments and a small
+A rigid axis (no wing couples to it, by the known geometry: the default panels hinge about
+x, so y and z are rigid to first order) needs only short experiments and a small
 model: every experiment lasts the shortest record the band allows (``MIN_PERIODS`` periods of
 its lower edge) and the ARMAX model is one integrator seen through the gyro's filter
 (:func:`rigid_settings`).
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -34,11 +35,17 @@ from identification.excitation import MIN_PERIODS
 from runs.inertia import ENTRIES, RigidRecord, estimate_inertia, noise_autocovariance
 from runs.store import RunFolder, atomic_write
 from runs.study import StudyConfig
-from spacecraft import linear_model, modes
+from spacecraft import linear_model
 from spacecraft.linear import AXES, inertia_tensor
 
 __all__ = ["AxisPlan", "axis_plans", "inertia_rows", "is_rigid", "load_rates", "rigid_asymptote",
            "rigid_settings", "save_rates"]
+
+
+_PLACEHOLDER_STIFFNESS = 1.0
+_PLACEHOLDER_DAMPING = 0.01
+"""Hinge stiffness [N m/rad] and damping [N m s/rad] that :func:`is_rigid` puts on every
+panel: any positive values give the same coupling, which the geometry alone decides."""
 
 
 @dataclass(frozen=True)
@@ -54,7 +61,7 @@ class AxisPlan:
     folder : Path
         Where its records go: the run folder for the first axis, ``axes/<name>/`` otherwise.
     rigid : bool
-        No flexible mode in the band (:func:`is_rigid`): short experiments, small model.
+        No wing couples to the axis (:func:`is_rigid`): short experiments, small model.
     settings : CampaignSettings
         The campaign's settings on this axis (``stop = "certified"`` is the x axis's: the
         controller synthesis is about x, so the other axes stop at the threshold).
@@ -68,7 +75,16 @@ class AxisPlan:
 
 
 def is_rigid(study: StudyConfig, axis: str) -> bool:
-    """Whether the study's linear model about ``axis`` has no flexible mode in the band.
+    """Whether no wing couples to rotation about ``axis``, whatever its hinge's stiffness.
+
+    The decision reads only what a campaign knows before it has data: the spacecraft's
+    geometry and masses (the hinge axes and positions, the panels' mass and size), never the
+    hinge stiffness and damping, which the campaign is there to identify (in a dispersion
+    trade they are the drawn truth).  It is the order of the axis's minimal linear model
+    with every hinge set to a placeholder stiffness and damping: one state (the rigid body's
+    rate) when no flap is controllable and observable from that axis's wheel and gyro.  An
+    axis a wing couples to is flexible even if that wing's mode turned out to lie out of the
+    band: the campaign then only runs longer experiments than needed.
 
     Examples
     --------
@@ -78,9 +94,11 @@ def is_rigid(study: StudyConfig, axis: str) -> bool:
     """
     if study.run.plant != "spacecraft":
         return False
-    low, high = study.identification.band_hz
-    return not any(low <= m.frequency_hz <= high
-                   for m in modes(linear_model(study.spacecraft, axis=axis)))
+    config = study.spacecraft
+    placeholder = replace(config, panels=tuple(
+        replace(panel, hinge_stiffness=_PLACEHOLDER_STIFFNESS,
+                hinge_damping=_PLACEHOLDER_DAMPING) for panel in config.panels))
+    return linear_model(placeholder, axis=axis).nstates == 1
 
 
 def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSettings:
@@ -160,16 +178,20 @@ def load_rates(folder: RunFolder) -> list[RigidRecord]:
 
 
 def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[CampaignResult],
-                 truth: bool) -> tuple[list[dict[str, Any]], list[str]]:
+                 truth: bool, known: Sequence[dict[str, Any]] = ()
+                 ) -> tuple[list[dict[str, Any]], list[str]]:
     """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and warnings.
 
     With rigid y and z axes (and x rigid too, or identified for its own inertia) the whole
     tensor is resolved: ``inertia_yy``, ``inertia_zz``, the products ``inertia_xy``,
     ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is rigid), with ``P_xx = 1 /
-    J_xx`` of a flexible x axis taken from the x campaign's model at the band's lower edge
-    (:func:`rigid_asymptote`; it enters the products to first order and the diagonal only
-    through the products).  With fewer rigid axes only their diagonal entries ``1 / P_aa``
-    are reported, the products left unresolved (a warning says so).
+    J_xx`` of a flexible x axis held at the x axis's own estimate: its grey-box
+    ``inertia_xx`` among the ``known`` rows (so a run has one estimator of ``J_xx``), or,
+    when the grey-box fit gave none, the x campaign's model at the band's lower edge
+    (:func:`rigid_asymptote`).  ``P_xx`` enters the products to first order and the
+    diagonal only through the products; a flagged ``inertia_xx`` flags every row.  With
+    fewer rigid axes only their diagonal entries ``1 / P_aa`` are reported, the products
+    left unresolved (a warning says so).
 
     Examples
     --------
@@ -185,9 +207,14 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
     nominal = np.linalg.inv(inertia_tensor(study.spacecraft))
     fixed = {f"{AXES[i]}{AXES[j]}": (float(nominal[i, j]), 0.0) for i, j in ENTRIES
              if i not in excited and j not in excited}
-    notes = []
+    notes, inherited = [], False
     by_name = {plan.name: result for plan, result in zip(plans, results, strict=True)}
-    if "xx" in fixed and "x" in by_name:
+    grey = next((row for row in known if row["name"] == "inertia_xx"), None)
+    if "xx" in fixed and grey is not None:
+        inertia, sd = grey["value"], grey["sd"]
+        fixed["xx"] = (1.0 / inertia, sd / inertia**2)
+        inherited = grey.get("flag", "ok") != "ok"
+    elif "xx" in fixed and "x" in by_name:
         inertia, sd = rigid_asymptote(by_name["x"].model, study.identification.band_hz[0])
         fixed["xx"] = (1.0 / inertia, sd / inertia**2)
     elif "xx" in fixed:
@@ -195,6 +222,9 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
                      f"1 / {1.0 / fixed['xx'][0]:.4g} kg m^2")
     fit = estimate_inertia(records, study.gyro, study.control_period, fixed)
     flagged = len(notes)
+    if inherited:
+        notes.append("inertia: P_xx is held at the x axis's flagged grey-box inertia_xx "
+                     "(see its warnings)")
     if not fit.converged:
         notes.append("inertia: the fit did not converge; its values are not reliable")
     if noise_autocovariance(study.gyro, 1)[0] > 0 and not 0.5 < fit.noise_scale < 2.0:

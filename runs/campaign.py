@@ -142,8 +142,8 @@ def run_study(
             summary = {**summary, "axes": {plan.name: axis_summary for plan, (_, axis_summary)
                                            in zip(plans, outcomes, strict=True)}}
         if study.run.axes != ("x",):
-            rows, notes = inertia_rows(study, plans, [r for r, _ in outcomes], truth)
             known = summary.get("physical", [])  # the x axis's own fit gives inertia_xx
+            rows, notes = inertia_rows(study, plans, [r for r, _ in outcomes], truth, known)
             names = {row["name"] for row in known}
             summary["physical"] = [*known, *(row for row in rows if row["name"] not in names)]
             summary["warnings"] = [*summary["warnings"], *notes]
