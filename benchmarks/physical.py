@@ -38,6 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import pickle
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -54,19 +55,26 @@ from runs.campaign import simulated_experimenter
 from runs.experimenters.truth import sampled_output
 from runs.physical import identify_physical, physical_rows, physical_truth
 from runs.study import StudyConfig
+from runs.trade.spec import apply_values, load_spec
 from spacecraft import linear_model
 
+POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}
+"""Dispersed population name -> its trade spec in benchmarks/populations/ (the structure
+benchmark's: each wing's stiffness lognormal on its own, damping ratio 0.3-5 %, panel mass,
+span, bus mass, gyro noise and wheel torque limit drawn)."""
 
-def _dispersed(study: StudyConfig, seed: int) -> StudyConfig:
-    """One draw of the population: wings independent."""
-    rng = np.random.default_rng([seed, 23])
-    config = study.spacecraft
-    panels = tuple(replace(p, hinge_stiffness=p.hinge_stiffness * math.exp(0.25 * rng.normal()),
-                           hinge_damping=p.hinge_damping * math.exp(0.3 * rng.normal()),
-                           mass=p.mass * (1.0 + 0.05 * rng.normal()))
-                   for p in config.panels)
-    bus = replace(config.bus, mass=config.bus.mass * (1.0 + 0.05 * rng.normal()))
-    return replace(study, spacecraft=replace(config, panels=panels, bus=bus))
+
+def population_study(population: str, seed: int) -> StudyConfig:
+    """The study of one run: the default spacecraft, or draw ``seed`` of a population (the
+    same draw whatever the number of seeds), with ``run.seed = seed``."""
+    study = StudyConfig.from_dict({"run": {"seed": seed}})
+    if population == "default":
+        return study
+    spec = load_spec(Path(__file__).parent / "populations" / POPULATIONS[population])
+    spec = replace(spec, samples=seed + 1)
+    point = spec.points()[seed]
+    return apply_values(replace(spec.study, run=replace(spec.study.run, seed=seed)),
+                        point.values)
 
 
 class LinearSpacecraft:
@@ -90,84 +98,128 @@ class LinearSpacecraft:
         return Experiment(excitation.u, y, period, name=f"{iteration:02d} {excitation.kind}")
 
 
-def one_run(arguments: tuple[str, str, int]) -> dict[str, Any]:
-    """Campaign, grey-box fit and timed ARMAX fit for one plant, population and seed."""
-    plant, population, seed = arguments
+def campaign(plant: str, population: str, seed: int, store: Path | None
+             ) -> tuple[StudyConfig, list[Experiment], Any]:
+    """The study, the campaign's experiments and its black-box model for one run; with
+    ``store`` a folder, read from (or written to) ``<plant>-<population>-<seed>.pkl`` there,
+    so the grey-box stage can be rerun without the campaigns (clear it after a change of the
+    campaign or plant code)."""
+    study = population_study(population, seed)
+    if plant.startswith("exudyn-"):
+        study = study.with_value("spacecraft.substeps", int(plant.split("-")[1]))
+    path = None if store is None else store / f"{plant}-{population}-{seed}.pkl"
+    if path is not None and path.exists():
+        record = pickle.loads(path.read_bytes())
+        return study, record["experiments"], record["model"]
+    experimenter = (LinearSpacecraft(study) if plant == "linear"
+                    else simulated_experimenter(study))
+    result = run_campaign(experimenter, study.campaign_settings())
+    if path is not None:
+        partial = path.with_suffix(".part")
+        partial.write_bytes(pickle.dumps({"experiments": list(result.experiments),
+                                          "model": result.model}))
+        partial.replace(path)
+    return study, list(result.experiments), result.model
+
+
+def one_run(arguments: tuple[str, str, int, Path | None]) -> dict[str, Any]:
+    """Campaign, grey-box identification and timed ARMAX fits for one plant, population and
+    seed (CPU seconds of this process, one BLAS thread)."""
+    plant, population, seed, store = arguments
     with threadpool_limits(limits=1):
-        document: dict[str, Any] = {"run": {"seed": seed}}
-        if plant.startswith("exudyn-"):
-            document["spacecraft"] = {"substeps": int(plant.split("-")[1])}
-        study = StudyConfig.from_dict(document)
-        if population == "dispersed":
-            study = _dispersed(study, seed)
-        settings = study.campaign_settings()
-        experimenter = (LinearSpacecraft(study) if plant == "linear"
-                        else simulated_experimenter(study))
-        result = run_campaign(experimenter, settings)
-        data = list(result.experiments)
-        started = time.perf_counter()
-        physical = identify_physical(data, result.model, study.spacecraft, study.gyro,
+        study, data, black_box = campaign(plant, population, seed, store)
+        started = time.process_time()
+        physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                      study.identification.band_hz)
-        grey_seconds = time.perf_counter() - started
-        started = time.perf_counter()
-        fit_armax(data, settings.na, settings.nb, settings.nc, settings.nk)
-        armax_seconds = time.perf_counter() - started
-        truth = physical_truth(study.spacecraft)
+        grey_seconds = time.process_time() - started
+        started = time.process_time()
+        fit_armax(data, black_box.na, black_box.nb, black_box.nc, black_box.nk)
+        armax_seconds = time.process_time() - started
+        started = time.process_time()
+        fit_armax(data, 8, 8, 8, 1)
+        armax8_seconds = time.process_time() - started
+        truth = physical_truth(study.spacecraft, physical.order)
         rows, warnings = physical_rows(physical, truth)
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         return {"plant": plant, "population": population, "seed": seed, "rows": rows,
-                "tied": physical.tied,
+                "tied": physical.tied, "order": physical.order, "score": physical.score,
+                "split_statistic": physical.split_statistic,
                 "warnings": warnings, "grey_seconds": grey_seconds,
-                "armax_seconds": armax_seconds}
+                "armax_seconds": armax_seconds, "armax8_seconds": armax8_seconds,
+                "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
 
 
 def _damping_ratio(prefix: str, rows: list[dict[str, Any]], truth: dict[str, float]
                    ) -> dict[str, Any]:
-    value = {r["name"].rsplit("_", 1)[-1]: r["value"] for r in rows
-             if r["name"].startswith(prefix)}
-    ratio = value["damping"] / (2.0 * math.sqrt(value["stiffness"] * value["inertia"]))
-    known = {part: truth.get(f"{prefix}.hinge_{part}") for part in ("inertia", "stiffness",
-                                                                   "damping")}
-    true_ratio = None if None in known.values() else (
-        known["damping"] / (2.0 * math.sqrt(known["stiffness"] * known["inertia"])))
-    return {"name": f"{prefix}.damping_ratio", "value": ratio, "sd": None, "unit": "-",
-            "truth": true_ratio}
+    """The damping ratio ``c / (2 sqrt(k I))`` of one wing (or ``*``), estimated and true."""
+    by_name = {r["name"]: r["value"] for r in rows}
+
+    def part(values: dict[str, float], name: str) -> float | None:
+        own = f"{prefix}.hinge_{name}"
+        return values.get(own, values.get(f"spacecraft.panels[*].hinge_{name}"))
+
+    def ratio(values: dict[str, float]) -> float | None:
+        found = [part(values, name) for name in ("damping", "stiffness", "inertia")]
+        return None if None in found else found[0] / (2.0 * math.sqrt(found[1] * found[2]))
+
+    return {"name": f"{prefix}.damping_ratio", "value": ratio(by_name), "sd": None, "unit": "-",
+            "truth": ratio(truth)}
+
+
+def _pooled_name(name: str) -> str | None:
+    """The per-wing name with its index replaced by ``i`` (``panels[0]`` and ``[1]`` pooled)."""
+    if "panels[" not in name or "panels[*]" in name:
+        return None
+    head, tail = name.split("panels[", 1)
+    return f"{head}panels[i]{tail.split(']', 1)[1]}"
+
+
+def _line(name: str, scored: list[dict[str, Any]]) -> str:
+    errors = np.array([row["value"] / row["truth"] - 1.0 for row in scored])
+    n = len(scored)
+    line = (f"{name:<42} {n:>4} {100 * np.sqrt(np.mean(errors**2)):>16.3f}% "
+            f"{100 * np.max(np.abs(errors)):>9.2f}%")
+    if scored[0]["sd"] is not None:
+        covered = sum(abs(row["value"] - row["truth"]) <= 1.959964 * row["sd"]
+                      for row in scored)
+        low = stats.binom.ppf(0.025, n, 0.95) / n
+        high = stats.binom.isf(0.025, n, 0.95) / n
+        line += f" {100 * covered / n:>12.1f}% {100 * low:>9.1f}-{100 * high:.1f}%"
+    return line
 
 
 def table(runs: list[dict[str, Any]]) -> list[str]:
-    """The printed table (module docstring)."""
+    """The printed table (module docstring): per population, and pooled over the dispersed
+    ones (``A+B``)."""
     lines = []
-    groups = sorted({(r.get("plant", "exudyn-2"), r["population"]) for r in runs})
+    groups = sorted({(r["plant"], r["population"]) for r in runs})
+    dispersed = sorted({p for _, p in groups if p != "default"})
+    if len(dispersed) > 1:
+        groups += sorted({(plant, "+".join(dispersed)) for plant, _ in groups})
     for plant, population in groups:
-        chosen = [r for r in runs if r["population"] == population
-                  and r.get("plant", "exudyn-2") == plant]
+        chosen = [r for r in runs if r["plant"] == plant
+                  and r["population"] in population.split("+")]
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
+        ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(bool(r["warnings"]) for r in chosen)
-        lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model chosen "
-                      f"in {per_wing}; "
-                      f"fits with warnings {flagged}; grey-box / ARMAX fit time: median "
-                      f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f}",
+        lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
+                      f"{per_wing}; fits with warnings {flagged}",
+                  f"  CPU time grey-box / ARMAX of the campaign's orders: median "
+                  f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f};"
+                  f" / ARMAX(8): median {np.median(ratios8):.2f}, 90th percentile "
+                  f"{np.percentile(ratios8, 90):.2f}",
                   f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
                   f"{'95% coverage':>13} {'binomial 95% range':>19}"]
-        names = sorted({row["name"] for r in chosen for row in r["rows"]})
+        rows = [row for r in chosen for row in r["rows"]
+                if row["truth"] is not None and row["value"] is not None]
+        names = sorted({row["name"] for row in rows})
+        pooled = sorted({_pooled_name(name) for name in names} - {None})
         for name in names:
-            scored = [row for r in chosen for row in r["rows"]
-                      if row["name"] == name and row["truth"] is not None]
-            if not scored:
-                continue
-            errors = np.array([row["value"] / row["truth"] - 1.0 for row in scored])
-            n = len(scored)
-            line = (f"{name:<42} {n:>4} {100 * np.sqrt(np.mean(errors**2)):>16.3f}% "
-                    f"{100 * np.max(np.abs(errors)):>9.2f}%")
-            if scored[0]["sd"] is not None:
-                covered = np.mean([abs(row["value"] - row["truth"]) <= 1.959964 * row["sd"]
-                                   for row in scored])
-                low = stats.binom.ppf(0.025, n, 0.95) / n
-                high = stats.binom.isf(0.025, n, 0.95) / n
-                line += f" {100 * covered:>12.1f}% {100 * low:>9.1f}-{100 * high:.1f}%"
-            lines.append(line)
+            lines.append(_line(name, [row for row in rows if row["name"] == name]))
+        for name in pooled:
+            lines.append(_line(name, [row for row in rows if _pooled_name(row["name"]) == name]))
     return lines
 
 
@@ -175,19 +227,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=200)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--populations", default="default,dispersed")
+    parser.add_argument("--populations", default="default,A,B")
     parser.add_argument("--plant", default="linear", help="linear (the truth model read "
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")
     parser.add_argument("--log", type=Path, help="also append each run as a JSON line here "
                         "(a partial table can then be printed with --table)")
     parser.add_argument("--table", type=Path, help="print the table of a --log file and exit")
+    parser.add_argument("--campaigns", type=Path, help="folder of the campaigns' records: "
+                        "read where present, written where not (rerun the grey-box stage "
+                        "alone; clear it after a change of the campaign or plant code)")
     args = parser.parse_args()
     if args.table is not None:
         runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
         print("\n".join(table(runs)))
         return
-    jobs = [(args.plant, population, seed) for seed in range(args.seeds)
+    if args.campaigns is not None:
+        args.campaigns.mkdir(parents=True, exist_ok=True)
+    jobs = [(args.plant, population, seed, args.campaigns) for seed in range(args.seeds)
             for population in args.populations.split(",")]
     started = time.perf_counter()
     runs = []

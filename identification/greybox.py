@@ -500,6 +500,22 @@ def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
     return names, values, low, high
 
 
+def _check_initial_noise(initial: object, nc: int, nd: int) -> tuple[np.ndarray, np.ndarray]:
+    """The searched noise coefficients ``(c[1:], d[1:])``: given, or ``C = 1`` and ``D`` with
+    its roots at 0.5."""
+    if initial is None:
+        return np.zeros(nc), np.real(np.atleast_1d(np.poly(np.full(nd, 0.5))))[1:]
+    try:
+        c, d = (np.asarray(part, dtype=float) for part in initial)
+    except (TypeError, ValueError):
+        c = d = None
+    if (c is None or c.shape != (nc + 1,) or d.shape != (nd + 1,) or c[0] != 1.0
+            or d[0] != 1.0 or not np.all(np.isfinite(c)) or not np.all(np.isfinite(d))):
+        raise ValueError(f"initial_noise must be (c, d), finite and monic, of lengths {nc + 1} "
+                         f"and {nd + 1} (the noise orders), got {initial!r}")
+    return c[1:], d[1:]
+
+
 def _check_noise(noise: object, integrator: object) -> tuple[int, int]:
     valid = (isinstance(noise, tuple | list) and len(noise) == 2
              and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 0
@@ -543,6 +559,7 @@ def fit_greybox(
     sensor: Sensor = None,
     noise: tuple[int, int] = (2, 2),
     integrator: bool = False,
+    initial_noise: tuple[Sequence[float], Sequence[float]] | None = None,
     max_iterations: int = 100,
     tolerance: float = 1e-9,
 ) -> GreyboxModel:
@@ -571,6 +588,11 @@ def fit_greybox(
         Orders ``(nc, nd)`` of the noise model ``C / D``; ``(0, 0)`` is output error.
     integrator : bool
         A fixed integrator ``1 / (1 - q^-1)`` in the noise model.
+    initial_noise : (c, d), optional
+        Starting noise polynomials (monic, lengths ``nc + 1`` and ``nd + 1``), e.g. those of
+        a neighbouring model's fit (:attr:`GreyboxModel.discrete`). Given, the search starts
+        there at once; otherwise an output-error fit of the plant alone comes first, so a
+        poor noise start cannot lead the plant astray.
     max_iterations : int
         Most Levenberg-Marquardt steps (>= 1); stopping on it is reported as not converged.
     tolerance : float
@@ -621,8 +643,9 @@ def fit_greybox(
     log = low[list(free)] >= 0.0
     layout = _Layout(names, free, log, values, nc, nd, integrator)
     problem = _Problem(experiments, model, layout, sensor)
+    noise_start = _check_initial_noise(initial_noise, nc, nd)
     start = np.concatenate((np.where(log, np.log(values[list(free)]), values[list(free)]),
-                            np.zeros(nc), np.real(np.atleast_1d(np.poly(np.full(nd, 0.5))))[1:]))
+                            *noise_start))
     first = problem.polynomials(start)
     n_samples = sum(max(len(e) - first.start, 0) for e in experiments)
     d = start.size
@@ -639,7 +662,7 @@ def fit_greybox(
         upper = np.concatenate((np.where(log, np.log(high[list(free)]), high[list(free)]),
                                 np.full(nc + nd, np.inf)))
     k = len(free)
-    if nc + nd:  # first the plant alone (output error), so a poor noise start cannot lead
+    if nc + nd and initial_noise is None:  # first the plant alone (output error)
         plant_only = _Problem(experiments, model, replace(layout, nc=0, nd=0), sensor)
         search = _Search(plant_only, lower[:k], upper[:k])
         phi, _, _ = minimise(search, search.stabilised(start[:k]), _PLANT_ITERATIONS,

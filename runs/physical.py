@@ -21,10 +21,24 @@ size (its first moment ``m_i d_i r_i`` and the translation terms) are taken as k
 study, which fixes that scale: then ``J``, and per wing ``I_i``, ``k_i``, ``c_i``, are identified.
 Identical mirrored wings move together and show one combination only (the antisymmetric flap
 is invisible in the roll rate): the tied model with one common ``I``, ``k``, ``c``, reported
-with the index ``*``.  Different wings show two modes and are fitted each; whether the data
-support that is decided by a likelihood-ratio test of the per-wing against the tied fit.  The
-x-rate cannot tell mirror-image wings apart, so per-wing results are assigned to the study's
-panels in the order of their clamped frequencies.
+with the index ``*`` (for unequal wings its values are, to first order in their differences,
+the wings' means, which is what the truth column then gives).  Wings of one known mass and
+geometry (mirror images) that differ in their hinges are fitted with one common hinge
+inertia ``panels[*].hinge_inertia`` (it follows from the mass distribution, which they share)
+and their own stiffness and damping; wings of different geometry each with their own three.
+
+Which model.  Exchanging two mirror-image wings leaves the roll rate unchanged, so the
+per-wing likelihood of nearly equal wings is flat to fourth order about the tied fit and its
+likelihood-ratio statistic is not chi-square there (on equal wings it averages about 6 for
+two extra parameters).  A score test first (:func:`_split_score`, regular because it works
+in the squared differences, 7 model evaluations): below its 95 % bound the tied model
+stands; above it, or when the black box shows one zero per wing, the per-wing fit is made
+and kept when the likelihood-ratio statistic also exceeds its chi-square bound.  The same
+exchange symmetry means the data never say which mirror-image wing is which: per-wing values
+are then reported in order of clamped frequency (``panels[0]`` the lowest), said so in a
+warning and in each row's ``order``, and scored against the truth ranked the same way
+(:func:`physical_truth`).  Nothing the fit reports is ordered or started from the study's
+stiffness or damping.
 
 Start: the black-box model's lowest in-band zero pair (the clamped frequency and damping) and
 the pole pair above it (the coupling), the rigid inertia from its low-frequency gain; then
@@ -47,7 +61,8 @@ from scipy import stats
 from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
-from identification import Experiment, GreyboxModel, SampledSensor, fit_greybox
+from identification import BjModel, Experiment, GreyboxModel, SampledSensor, fit_greybox
+from identification.greybox import sampled_polynomials
 from spacecraft import SpacecraftConfig
 from spacecraft.config import clamped_panel_inertia
 from spacecraft.tree import tree_layout
@@ -60,15 +75,34 @@ UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "
          "hinge_damping": "N m s/rad"}
 """Unit of each physical quantity (the last part of a parameter's name)."""
 
+_PARTS = ("inertia", "stiffness", "damping")
+
 _NOISE = (1, 0)
 """Noise model orders (nc, nd) of the grey-box fit: the gyro's filtered angle random walk
 and quantisation are a short moving average in delta angle."""
+
+_TOLERANCE = 1e-7
+"""Relative cost decrease at which the grey-box searches stop."""
 
 _CANCEL = 0.03
 """A black-box zero within this relative distance of a pole cancels it: no wing mode."""
 
 _SWAP_BOUND = float(stats.chi2.isf(0.05, 1))
 """Likelihood-ratio statistic below which swapped wing assignments fit equally well."""
+
+_SPREAD = 0.05
+"""Relative spread of the clamped frequencies that starts a per-wing fit when the black box
+resolved fewer wing zeros than wings."""
+
+_SCORE_STEP = (0.05, 0.5)
+"""Relative half-differences of the wings' stiffness and damping at which the score
+statistic's second differences are taken."""
+
+_SCORE_ALPHA = 0.05
+"""Significance of the score statistic below which the per-wing fit of mirror-image wings is
+not tried (the likelihood-ratio test, at ``_SPLIT_ALPHA``, decides the rest)."""
+
+_SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
 
 _SPLIT_ALPHA = 1e-3
 """Significance of the likelihood-ratio test that prefers per-wing parameters to tied ones."""
@@ -180,19 +214,35 @@ def roll_matrices(inertia: float, hinge: Sequence[tuple[float, float, float]],
     return a, b, c, np.zeros((1, 1))
 
 
-def _names(tied: bool, count: int) -> list[str]:
-    indices = ["*"] if tied else [str(i) for i in range(count)]
-    return ["inertia_xx"] + [f"spacecraft.panels[{i}].hinge_{part}" for i in indices
-                             for part in ("inertia", "stiffness", "damping")]
+def _field(index: int | str, part: str) -> str:
+    return f"spacecraft.panels[{index}].hinge_{part}"
+
+
+def _names(tied: bool, count: int, common: bool = False) -> list[str]:
+    """Parameter names: tied (one ``*`` triple), per wing, or per wing with a ``common``
+    hinge inertia (wings of one known mass and geometry)."""
+    if tied:
+        return ["inertia_xx"] + [_field("*", part) for part in _PARTS]
+    shared = [_field("*", "inertia")] if common else []
+    return ["inertia_xx", *shared] + [_field(i, part) for i in range(count) for part in _PARTS
+                                      if not (common and part == "inertia")]
+
+
+def _hinge_values(theta: dict[str, float], count: int, tied: bool
+                  ) -> list[tuple[float, float, float]]:
+    """Each wing's (I, k, c) from the named parameters (its own, or the common ``*`` ones)."""
+    def value(index: int | str, part: str) -> float:
+        own = _field(index, part)
+        return theta[own] if own in theta else theta[_field("*", part)]
+
+    return [tuple(value("*" if tied else i, part) for part in _PARTS)
+            for i in range(1 if tied else count)]
 
 
 def _model_function(wings: list[Wing], total_mass: float, tied: bool, sign: float):
-    names = _names(tied, len(wings))
-
-    def model(theta: dict[str, float]) -> control.StateSpace:
-        values = [theta[name] for name in names]
-        hinge = [tuple(values[1 + 3 * i: 4 + 3 * i]) for i in range((len(values) - 1) // 3)]
-        return roll_matrices(values[0], hinge, wings, total_mass, tied=tied, sign=sign)
+    def model(theta: dict[str, float]) -> tuple[np.ndarray, ...]:
+        return roll_matrices(theta["inertia_xx"], _hinge_values(theta, len(wings), tied),
+                             wings, total_mass, tied=tied, sign=sign)
 
     return model
 
@@ -214,7 +264,12 @@ class PhysicalResult:
 
     ``tied`` is True when the wings share one set of values (index ``*``); ``split_statistic``
     is the likelihood-ratio statistic of the per-wing fit against the tied one (None when not
-    tried), compared with the chi-square bound ``split_bound``.
+    tried), compared with the chi-square bound ``split_bound``.  ``order`` says what a
+    per-wing index means: ``"panels"``, the study's panel of that index; ``"frequency"``, the
+    wing of that rank in clamped frequency (``panels[0]`` the lowest), because the data do not
+    tell the wings apart (mirror images in their known mass and geometry); ``"tied"``.
+    ``score`` is the score statistic of splitting mirror-image wings (:func:`_split_score`;
+    None when not computed), below ``_SCORE_BOUND`` of which the per-wing fit is not tried.
     """
 
     model: GreyboxModel
@@ -222,6 +277,8 @@ class PhysicalResult:
     split_statistic: float | None
     split_bound: float
     notes: tuple[str, ...]
+    order: str = "tied"
+    score: float | None = None
 
 
 def _black_box_start(black_box: Any, band_hz: Sequence[float]) -> dict[str, Any] | None:
@@ -290,10 +347,29 @@ def _hinge_from_modes(inertia: float, mode: dict[str, Any], wing: Wing, count: i
     return hinge, hinge * omega**2, 2.0 * zero_damping * omega * hinge
 
 
+def _start_without_zero(black_box: Any, band_hz: Sequence[float], inertia: float,
+                        wing: Wing, count: int, nominal: float) -> tuple[float, float, float]:
+    """(I, k, c) when the black box shows no in-band zero below a pole: the plate's inertia,
+    the clamped frequency below the lowest in-band pole by the coupling that inertia and the
+    known geometry give (``f_zero = f_pole sqrt(1 - mu)``), or the band's centre without one,
+    and 1 % damping.  Nothing of the study's stiffness or damping is read."""
+    poles = sorted(m.frequency_hz for m in black_box.modes()
+                   if m.kind == "pole" and band_hz[0] <= m.frequency_hz <= band_hz[1])
+    mu = min(count * (nominal + wing.mass * wing.offset * wing.centre) ** 2
+             / (nominal * inertia), 0.9)
+    zero_hz = poles[0] * math.sqrt(1.0 - mu) if poles else math.sqrt(band_hz[0] * band_hz[1])
+    omega = 2.0 * math.pi * zero_hz
+    return nominal, nominal * omega**2, 2.0 * 0.01 * omega * nominal
+
+
 def identify_physical(experiments: Sequence[Experiment], black_box: Any,
                       spacecraft: SpacecraftConfig, gyro: GyroConfig,
                       band_hz: Sequence[float]) -> PhysicalResult:
     """Fit the x-axis physical parameters to the campaign's experiments.
+
+    The tied model first; with two or more wings, then the per-wing model (its start: the
+    black box's wing zeros when it resolved one per wing, else the tied fit's clamped
+    frequency spread by ``_SPREAD``), kept when the likelihood-ratio test prefers it.
 
     Parameters
     ----------
@@ -327,59 +403,183 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     if not wings:
         fit = fit_greybox(data, lambda p: ([[0.0]], [[-sign / p["inertia_xx"]]], [[1.0]],
                                            [[0.0]]),
-                          {"inertia_xx": inertia}, sensor=sensor, noise=_NOISE)
+                          {"inertia_xx": inertia}, sensor=sensor, noise=_NOISE,
+                          tolerance=_TOLERANCE)
         return PhysicalResult(fit, True, None, math.nan, ())
     mode = _black_box_start(black_box, band_hz)
     notes = []
     nominal = _nominal_hinge(spacecraft, 0)
     if mode is None:
         notes.append("black-box model shows no in-band flexible zero/pole pair: the grey-box "
-                     "fit starts from the study's nominal panel values")
-        panel = spacecraft.panels[0]
-        start_hinge = (nominal, panel.hinge_stiffness, max(panel.hinge_damping, 1e-6))
+                     "fit starts from the wings' known geometry and the black box's poles")
+        start_hinge = _start_without_zero(black_box, band_hz, inertia, wings[0], len(wings),
+                                          nominal)
     else:
         start_hinge = _hinge_from_modes(inertia, mode, wings[0], len(wings), nominal)
     tied_names = _names(True, len(wings))
     tied_fit = fit_greybox(data, _model_function(wings, total_mass, True, sign),
                            dict(zip(tied_names, (inertia, *start_hinge), strict=True)),
-                           bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE)
-    bound = float(stats.chi2.isf(_SPLIT_ALPHA, 3 * (len(wings) - 1)))
-    if len(wings) < 2 or mode is None or len(mode["zeros"]) < len(wings):
+                           bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
+                           tolerance=_TOLERANCE)
+    common = _common_geometry(wings)
+    extra = (2 if common else 3) * (len(wings) - 1)
+    bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
+    if len(wings) < 2:
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
-    split = _split_fit(data, tied_fit, mode, spacecraft, wings, total_mass, sign, sensor)
+    score = None
+    zeros = _wing_zeros(tied_fit, mode, len(wings))
+    start = _start_from_modes(tied_fit, _split_starts(tied_fit, zeros, len(wings)))
+    if common and len(wings) == 2 and zeros is None:
+        score, start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
+        if score < _SCORE_BOUND:
+            return PhysicalResult(tied_fit, True, None, bound, tuple(notes), score=score)
+    split = _split_fit(data, tied_fit, start, wings, total_mass, sign, sensor, common)
     if split is None:
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
     n = tied_fit.discrete.n_samples
     statistic = n * math.log(tied_fit.discrete.loss / split.discrete.loss)
     if statistic > bound and split.converged:
-        return PhysicalResult(_ordered(split, len(wings), spacecraft), False, statistic, bound,
-                              tuple(notes))
-    return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes))
+        if common:
+            return PhysicalResult(_by_frequency(split, len(wings)), False, statistic, bound,
+                                  (*notes, _UNTOLD), "frequency", score)
+        return PhysicalResult(split, False, statistic, bound, tuple(notes), "panels", score)
+    return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes), score=score)
 
 
-def _split_fit(data: list[Experiment], tied: GreyboxModel, mode: dict[str, Any],
-               spacecraft: SpacecraftConfig, wings: list[Wing], total_mass: float,
-               sign: float, sensor: SampledSensor) -> GreyboxModel | None:
-    """The per-wing fit, each wing's clamped frequency and damping started at one of the black
-    box's lowest zeros (a hub with n wings has n), its hinge inertia at the plate's.
+_UNTOLD = ("which wing is which is not determined by the data: the wings' known mass and "
+           "geometry are mirror images, so exchanging their stiffness and damping leaves the "
+           "roll rate unchanged; per-wing values are listed in order of clamped frequency "
+           "(panels[0] the lowest), and so is their truth")
+"""The note of a per-wing fit whose wing labels are a convention (clamped-frequency order)."""
 
-    Mirror-image wings differ in the bus rate only through their (slightly different) known
-    masses and sizes, so which wing has which zero is nearly invisible: both assignments are
-    fitted and the lower loss kept; when the other is within the chi-square 95 % bound of
-    one degree of freedom, the fit's warnings say that the wings may be swapped.
+
+def _common_geometry(wings: Sequence[Wing]) -> bool:
+    """Whether every wing has the first's known mass, hinge offset and centre distance (mirror
+    images when their sides differ): then one hinge inertia is theirs, and the roll rate does
+    not tell them apart."""
+    first = wings[0]
+    return all(math.isclose(w.mass, first.mass, rel_tol=1e-9)
+               and math.isclose(w.offset, first.offset, rel_tol=1e-9)
+               and math.isclose(w.centre, first.centre, rel_tol=1e-9) for w in wings)
+
+
+def _wing_zeros(tied: GreyboxModel, mode: dict[str, Any] | None, count: int
+                ) -> list[tuple[float, float]] | None:
+    """The black box's lowest zeros, (angular frequency [rad/s], damping ratio), when it shows
+    one per wing within a factor 2 of the tied fit's clamped frequency (a hub with n wings
+    has n); None when it resolved fewer."""
+    clamped, _ = _tied_mode(tied)
+    zeros = [] if mode is None else [(2.0 * math.pi * f, z) for f, z in mode["zeros"]
+                                     if 0.5 < 2.0 * math.pi * f / clamped < 2.0]
+    return zeros[:count] if len(zeros) >= count else None
+
+
+def _tied_mode(tied: GreyboxModel) -> tuple[float, float]:
+    """The tied fit's clamped angular frequency [rad/s] and damping ratio."""
+    inertia, stiffness, damping = (tied.parameters[_field("*", part)] for part in _PARTS)
+    return math.sqrt(stiffness / inertia), damping / (2.0 * math.sqrt(stiffness * inertia))
+
+
+def _split_starts(tied: GreyboxModel, zeros: list[tuple[float, float]] | None, count: int
+                  ) -> list[tuple[float, float]]:
+    """Each wing's starting (clamped angular frequency [rad/s], damping ratio): the black
+    box's wing ``zeros``, or without them the tied fit's clamped frequency spread by
+    ``+- _SPREAD`` (the black box resolved one wing mode: the others hide next to it), each
+    wing at the tied damping ratio."""
+    if zeros is not None:
+        return zeros
+    clamped, ratio = _tied_mode(tied)
+    return [(clamped * (1.0 + _SPREAD * x), ratio) for x in np.linspace(-1.0, 1.0, count)]
+
+
+def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
+                 total_mass: float, sign: float, sensor: SampledSensor
+                 ) -> tuple[float, tuple[float, float, tuple[float, ...], tuple[float, ...]]]:
+    """Score (Lagrange-multiplier) statistic of splitting two mirror-image wings of the tied
+    fit, and the Gauss-Newton step's split: (J, I, (k_0, k_1), (c_0, c_1)), a per-wing start.
+
+    Exchanging two such wings leaves the roll rate unchanged, so the prediction errors depend
+    on the wings' differences ``Dk``, ``Dc`` through ``Dk^2``, ``Dc^2`` and ``Dk Dc`` only,
+    smoothly from the tied fit (``D = 0``).  Their three directions (second differences of the
+    errors, the wings at ``k (1 +- _SCORE_STEP[0])``, ``c (1 +- _SCORE_STEP[1])``) are
+    projected off the tied parameters' directions, and the statistic is ``e' P e /
+    lambda`` with ``P`` the projector on what remains: asymptotically chi-square with three
+    degrees of freedom or fewer (the differences' squares cannot be negative) when the wings
+    are equal.  It costs seven model evaluations, where the per-wing fit of equal wings
+    creeps along a valley that is flat to fourth order (35 iterations on the default run).
     """
+    p = tied.parameters
+    names = _names(True, len(wings))
+    values = np.array([p[name] for name in names])
+    dt = tied.dt
+
+    def errors(inertia: float, hinge: float, stiffness: tuple[float, float],
+               damping: tuple[float, float]) -> np.ndarray:
+        matrices = roll_matrices(inertia, [(hinge, k, c) for k, c in zip(stiffness, damping,
+                                                                          strict=True)],
+                                 wings, total_mass, sign=sign)
+        b, f = sampled_polynomials(matrices, dt, sensor)
+        model = BjModel.from_polynomials(b=b, c=tied.discrete.c, d=tied.discrete.d, f=f, dt=dt)
+        return np.concatenate(model.residuals(data))
+
+    def split(step_k: float, step_c: float, at: np.ndarray = values) -> np.ndarray:
+        return errors(at[0], at[1], (at[2] * (1 + step_k), at[2] * (1 - step_k)),
+                      (at[3] * (1 + step_c), at[3] * (1 - step_c)))
+
+    base = split(0.0, 0.0)
+    hk, hc = _SCORE_STEP
+    along_k, along_c = split(hk, 0.0), split(0.0, hc)
+    directions = np.column_stack([(along_k - base) / hk**2, (along_c - base) / hc**2,
+                                  (split(hk, hc) - along_k - along_c + base) / (hk * hc)])
+    nuisance = np.column_stack([(split(0.0, 0.0, values * (1 + 1e-6 * (np.arange(4) == j)))
+                                 - base) / 1e-6 for j in range(4)])
+    q, _ = np.linalg.qr(nuisance)
+    remaining = directions - q @ (q.T @ directions)
+    w, singular, _ = np.linalg.svd(remaining, full_matrices=False)
+    w = w[:, singular > 1e-9 * singular[0]]
+    projected = w.T @ base
+    statistic = float(projected @ projected / tied.discrete.noise_variance)
+    # the Gauss-Newton step in (u_k, u_c, u_kc, nuisance) from the tied fit: the start
+    step = np.linalg.lstsq(np.hstack((directions, nuisance)), -base, rcond=None)[0]
+    k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
+    c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
+    moved = values * (1.0 + step[3:])
+    stiffness = (moved[2] * (1 + k_diff), moved[2] * (1 - k_diff))
+    damping = (moved[3] * (1 + math.copysign(c_diff, step[2])),
+               moved[3] * (1 - math.copysign(c_diff, step[2])))
+    return statistic, (moved[0], moved[1], stiffness, damping)
+
+
+def _split_fit(data: list[Experiment], tied: GreyboxModel,
+               start: tuple[float, float, Sequence[float], Sequence[float]],
+               wings: list[Wing], total_mass: float, sign: float, sensor: SampledSensor,
+               common: bool) -> GreyboxModel | None:
+    """The per-wing fit from ``start`` = (J, I, each wing's k, each wing's c), warm-started
+    at the tied fit's noise model.
+
+    Wings of one known geometry share one hinge inertia (``*``) and are exchangeable, so one
+    assignment of the starts is fitted.  Otherwise each wing has its own inertia, and with
+    two wings both assignments are fitted and the lower loss kept; when the other is within
+    the chi-square 95 % bound of one degree of freedom with different values, the fit's
+    warnings say that the wings may be swapped.
+    """
+    count = len(wings)
+    inertia, hinge, stiffness, damping = start
+    names = _names(False, count, common)
+    pairs = list(zip(stiffness, damping, strict=True))
+    orders = [pairs] if common or count != 2 else [pairs, pairs[::-1]]
     fits = []
-    for zeros in (mode["zeros"][: len(wings)], mode["zeros"][: len(wings)][::-1]):
-        start = {"inertia_xx": tied.parameters["inertia_xx"]}
-        for i, (frequency, damping) in enumerate(zeros):
-            hinge, omega = _nominal_hinge(spacecraft, i), 2.0 * math.pi * frequency
-            start |= {f"spacecraft.panels[{i}].hinge_inertia": hinge,
-                      f"spacecraft.panels[{i}].hinge_stiffness": hinge * omega**2,
-                      f"spacecraft.panels[{i}].hinge_damping": 2.0 * damping * omega * hinge}
+    for order in orders:
+        values = {"inertia_xx": inertia, _field("*", "inertia"): hinge}
+        for i, (k, c) in enumerate(order):
+            values |= {_field(i, "inertia"): hinge, _field(i, "stiffness"): k,
+                       _field(i, "damping"): c}
         try:
             fits.append(fit_greybox(data, _model_function(wings, total_mass, False, sign),
-                                    start, bounds=_bounds(list(start), wings), sensor=sensor,
-                                    noise=_NOISE))
+                                    {name: values[name] for name in names},
+                                    bounds=_bounds(names, wings), sensor=sensor,
+                                    noise=_NOISE, tolerance=_TOLERANCE,
+                                    initial_noise=(tied.discrete.c, tied.discrete.d)))
         except ValueError:
             continue
     if not fits:
@@ -396,41 +596,63 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel, mode: dict[str, Any],
     return best
 
 
+def _start_from_modes(tied: GreyboxModel, starts: Sequence[tuple[float, float]]
+                      ) -> tuple[float, float, list[float], list[float]]:
+    """(J, I, k, c) of a per-wing start from each wing's (clamped frequency, damping ratio)
+    and the tied fit's inertias."""
+    hinge = tied.parameters[_field("*", "inertia")]
+    return (tied.parameters["inertia_xx"], hinge, [hinge * w**2 for w, _ in starts],
+            [2.0 * z * w * hinge for w, z in starts])
+
+
+def _wing_blocks(names: Sequence[str], count: int) -> list[list[int]]:
+    """The indices of each wing's own parameters in ``names``."""
+    return [[j for j, name in enumerate(names) if name.startswith(f"spacecraft.panels[{i}].")]
+            for i in range(count)]
+
+
 def _same_wings(one: GreyboxModel, other: GreyboxModel) -> bool:
     """Whether two per-wing fits found the same wings (in either order) within 3 sd."""
-    def wings(fit: GreyboxModel) -> list[np.ndarray]:
-        names = [n for n in fit.names if n != "inertia_xx"]
-        return [np.array([fit.parameters[n] for n in names[i: i + 3]])
-                for i in range(0, len(names), 3)]
+    count = sum(name.endswith("hinge_stiffness") for name in one.names)
+    blocks = _wing_blocks(one.names, count)
+    spread = np.sqrt(np.clip(np.diag(one.covariance), 0.0, None))
+    flat = [j for block in blocks for j in block]
+    for order in (blocks, blocks[::-1]):
+        moved = [j for block in order for j in block]
+        if np.all(np.abs(one.values[flat] - other.values[moved]) <= 3.0 * spread[flat] + 1e-12):
+            return True
+    return False
 
-    spread = np.concatenate([np.array([one.sd[n] for n in one.names if n != "inertia_xx"])])
-    a, b = wings(one), wings(other)
-    flat = np.concatenate
-    return any(bool(np.all(np.abs(flat(a) - flat(order)) <= 3.0 * spread + 1e-12))
-               for order in (b, b[::-1]))
 
-
-def _ordered(fit: GreyboxModel, count: int, spacecraft: SpacecraftConfig) -> GreyboxModel:
-    """The per-wing fit with wings renamed so their clamped-frequency order is the study's."""
+def _by_frequency(fit: GreyboxModel, count: int) -> GreyboxModel:
+    """The per-wing fit with its wings renamed in order of their own clamped frequency
+    (``panels[0]`` the lowest): a convention for exchangeable wings, read from the estimate."""
     p = fit.parameters
 
-    def clamped(values: dict[str, float], i: int) -> float:
-        return (values[f"spacecraft.panels[{i}].hinge_stiffness"]
-                / values[f"spacecraft.panels[{i}].hinge_inertia"])
+    def clamped(i: int) -> float:
+        inertia = p.get(_field(i, "inertia"), p.get(_field("*", "inertia")))
+        return p[_field(i, "stiffness")] / inertia
 
-    found = sorted(range(count), key=lambda i: clamped(p, i))
-    nominal = sorted(range(count), key=lambda i: spacecraft.panels[i].hinge_stiffness
-                     / (spacecraft.panels[i].mass * spacecraft.panels[i].size[1] ** 2))
-    target = dict(zip(nominal, found, strict=True))  # study panel -> fitted wing
-    order = [0] + [1 + 3 * target[i] + j for i in range(count) for j in range(3)]
-    names = tuple(_names(False, count))
-    return GreyboxModel(names, fit.values[order], fit.covariance[np.ix_(order, order)],
-                        fit.fixed, fit.discrete, fit.continuous_matrices, fit.converged,
-                        fit.warnings)
+    blocks = _wing_blocks(fit.names, count)
+    ranked = sorted(range(count), key=clamped)
+    order = list(range(len(fit.names)))
+    for target, source in zip(blocks, (blocks[i] for i in ranked), strict=True):
+        for t, s_ in zip(target, source, strict=True):
+            order[t] = s_
+    return dataclasses.replace(fit, values=fit.values[order],
+                               covariance=fit.covariance[np.ix_(order, order)])
 
 
-def physical_truth(config: SpacecraftConfig) -> dict[str, float]:
-    """The study's true value of every name the fit may report (the ``*`` ones: panel 0's).
+def physical_truth(config: SpacecraftConfig, order: str = "panels") -> dict[str, float]:
+    """The study's true value of every name the fit may report.
+
+    Each panel's own values; with ``order = "frequency"`` the panels renamed by the rank of
+    their clamped frequency ``sqrt(k / I)`` (``panels[0]`` the lowest), the convention of a
+    per-wing fit of wings the data do not tell apart (:class:`PhysicalResult`), so a row's
+    truth is that of the same wing whichever label the study gives it.  The ``*`` values are
+    the wings' means: the common value of identical wings, and for unequal wings what the
+    tied model estimates to first order in their differences (the roll rate sees the wings
+    flapping together, whose stiffness and damping are the sums of theirs).
 
     Examples
     --------
@@ -441,24 +663,17 @@ def physical_truth(config: SpacecraftConfig) -> dict[str, float]:
     from runs.experimenters.truth import rigid_inertia
 
     out = {"inertia_xx": rigid_inertia(config)}
-    for index, panel in enumerate(config.panels):
-        values = {"inertia": clamped_panel_inertia(panel.mass, panel.size),
-                  "stiffness": panel.hinge_stiffness, "damping": panel.hinge_damping}
-        for part, value in values.items():
-            out[f"spacecraft.panels[{index}].hinge_{part}"] = value
-            if index == 0 or _identical(config):
-                out.setdefault(f"spacecraft.panels[*].hinge_{part}", value)
-    if config.panels and not _identical(config):
-        for part in ("inertia", "stiffness", "damping"):
-            out.pop(f"spacecraft.panels[*].hinge_{part}", None)
+    values = [{"inertia": clamped_panel_inertia(panel.mass, panel.size),
+               "stiffness": panel.hinge_stiffness, "damping": panel.hinge_damping}
+              for panel in config.panels]
+    if order == "frequency":
+        values.sort(key=lambda v: v["stiffness"] / v["inertia"])
+    for index, panel_values in enumerate(values):
+        for part, value in panel_values.items():
+            out[_field(index, part)] = value
+    if values:
+        out |= {_field("*", part): float(np.mean([v[part] for v in values])) for part in _PARTS}
     return out
-
-
-def _identical(config: SpacecraftConfig) -> bool:
-    first = config.panels[0]
-    return all((p.mass, p.size, p.hinge_stiffness, p.hinge_damping)
-               == (first.mass, first.size, first.hinge_stiffness, first.hinge_damping)
-               for p in config.panels)
 
 
 def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
@@ -467,6 +682,9 @@ def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
 
     Every row is {name, value, sd, unit, truth}; a fit that did not converge or hit a bound
     adds its warnings (and each row's ``flag`` says so), so no value stands without them.
+    A per-wing row whose index is a clamped-frequency rank (``result.order ==
+    "frequency"``: the data do not tell the wings apart) also has ``"order": "clamped
+    frequency"``, and ``truth`` must then come from ``physical_truth(config, "frequency")``.
     """
     fit = result.model
     flagged = bool(fit.warnings)
@@ -476,6 +694,8 @@ def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
         rows.append({"name": name, "value": value, "sd": fit.sd[name], "unit": unit,
                      "truth": None if truth is None else truth.get(name),
                      "flag": "check" if flagged else "ok"})
+        if result.order == "frequency" and "panels[" in name and "panels[*]" not in name:
+            rows[-1]["order"] = "clamped frequency"
     warnings = [f"physical parameters: {w}" for w in fit.warnings]
     warnings += [f"physical parameters: {note}" for note in result.notes]
     return rows, warnings
@@ -504,7 +724,8 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
                                    study.identification.band_hz)
     except (ValueError, np.linalg.LinAlgError) as err:
         return PhysicalSummary([], [f"physical parameters: not identified ({err})"], None)
-    rows, warnings = physical_rows(result, physical_truth(study.spacecraft) if truth else None)
+    rows, warnings = physical_rows(result, physical_truth(study.spacecraft, result.order)
+                                   if truth else None)
     return PhysicalSummary(rows, warnings, result.model)
 
 

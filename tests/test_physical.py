@@ -50,7 +50,7 @@ def _hinge(truth: dict[str, float], index: str) -> tuple[float, float, float]:
 def test_hub_with_wings_model_equals_the_exudyn_linearisation(config):
     truth = physical_truth(config)
     wings, mass = wing_geometry(config)
-    tied = "spacecraft.panels[*].hinge_stiffness" in truth
+    tied = len({(p.mass, p.hinge_stiffness, p.hinge_damping) for p in config.panels}) == 1
     hinge = [_hinge(truth, "*")] if tied else [_hinge(truth, "0"), _hinge(truth, "1")]
     model = roll_model(truth["inertia_xx"], hinge, wings, mass, tied=tied)
     f = np.geomspace(0.01, 8.0, 60)
@@ -83,7 +83,7 @@ def test_identified_parameters_cover_the_study_values(config, tied):
     result = identify_physical(data, black_box, config, GyroConfig(), (0.05, 5.0))
     assert result.tied is tied
     assert result.model.converged and not result.model.warnings
-    truth = physical_truth(config)
+    truth = physical_truth(config, result.order)
     for name, value in result.model.parameters.items():
         assert abs(value - truth[name]) < 4.0 * result.model.sd[name], name
         assert result.model.sd[name] < 0.01 * truth[name], name

@@ -179,7 +179,7 @@ def point_row(study: StudyConfig, result: CampaignResult, summary: dict[str, Any
         "max_applied_torque_nm": torque,
         "torque_fraction": torque / wheel.torque_limit,
     }
-    row.update(identified_cells(summary.get("physical") or [], len(study.spacecraft.panels)))
+    row.update(identified_cells(summary.get("physical") or [], study.spacecraft))
     counts: dict[str, int] = {}
     for mode in summary["mode_errors"]:
         counts[mode["kind"]] = counts.get(mode["kind"], 0) + 1

@@ -22,6 +22,9 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from spacecraft import SpacecraftConfig
+from spacecraft.config import clamped_panel_inertia
+
 __all__ = ["identified_cells", "identified_columns", "identified_section"]
 
 _WING = re.compile(r"spacecraft\.panels\[(\d+)\]\.(hinge_stiffness|hinge_damping)")
@@ -50,17 +53,21 @@ def identified_columns(paths: Sequence[str]) -> list[str]:
     return out
 
 
-def identified_cells(physical: Sequence[Mapping[str, Any]], panels: int) -> dict[str, Any]:
+def identified_cells(physical: Sequence[Mapping[str, Any]], spacecraft: SpacecraftConfig
+                     ) -> dict[str, Any]:
     """The identified values of a campaign's ``summary.json`` ``physical`` rows, by column.
 
-    Every panel's field gets its own estimate, or the common ``panels[*]`` one.
+    Every panel's field gets its own estimate, or the common ``panels[*]`` one.  Per-wing
+    rows indexed by clamped-frequency rank (``"order": "clamped frequency"``: the data do not
+    tell mirror-image wings apart) go to the study panel of the same rank in its drawn
+    clamped frequency: the label-invariant pairing.
 
     Examples
     --------
     >>> rows = [{"name": "inertia_xx", "value": 0.57, "sd": 0.001, "truth": 0.572},
     ...         {"name": "spacecraft.panels[*].hinge_stiffness", "value": 3.0, "sd": 0.01,
     ...          "truth": None}]
-    >>> cells = identified_cells(rows, 2)
+    >>> cells = identified_cells(rows, SpacecraftConfig())
     >>> cells["identified:spacecraft.panels[1].hinge_stiffness"], cells["truth:inertia_xx"]
     (3.0, 0.572)
     """
@@ -69,9 +76,14 @@ def identified_cells(physical: Sequence[Mapping[str, Any]], panels: int) -> dict
     if "inertia_xx" in by_name:
         row = by_name["inertia_xx"]
         out.update(dict(zip(_INERTIA, (row["value"], row["sd"], row.get("truth")), strict=True)))
-    for index in range(panels):
+    panels = spacecraft.panels
+    ranked = sorted(range(len(panels)), key=lambda j: panels[j].hinge_stiffness
+                    / clamped_panel_inertia(panels[j].mass, panels[j].size))
+    by_rank = any(row.get("order") == "clamped frequency" for row in physical)
+    for index in range(len(panels)):
+        source = ranked.index(index) if by_rank else index
         for field in ("hinge_stiffness", "hinge_damping"):
-            row = (by_name.get(f"spacecraft.panels[{index}].{field}")
+            row = (by_name.get(f"spacecraft.panels[{source}].{field}")
                    or by_name.get(f"spacecraft.panels[*].{field}"))
             if row is not None:
                 path = f"spacecraft.panels[{index}].{field}"
