@@ -91,8 +91,13 @@ _SWAP_BOUND = float(stats.chi2.isf(0.05, 1))
 """Likelihood-ratio statistic below which swapped wing assignments fit equally well."""
 
 _SPREAD = 0.05
-"""Relative spread of the clamped frequencies that starts a per-wing fit when the black box
-resolved fewer wing zeros than wings."""
+"""Smallest relative half-difference of the wings' stiffness at the start of a per-wing fit
+(an identified one)."""
+
+_WIDE = (0.1, 0.2, 0.35)
+"""Relative half-differences of the wings' stiffness whose prediction errors are compared
+with the score's Gauss-Newton start: the per-wing fit starts from the lowest (the quadratic
+expansion of the score does not see a large split)."""
 
 _SCORE_STEP = (0.05, 0.5)
 """Relative half-differences of the wings' stiffness and damping at which the score
@@ -103,6 +108,9 @@ _SCORE_ALPHA = 0.05
 not tried (the likelihood-ratio test, at ``_SPLIT_ALPHA``, decides the rest)."""
 
 _SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
+
+_ADEQUACY_ALPHA = 1e-3
+"""Significance of the check that the grey-box fit predicts no worse than the black box."""
 
 _SPLIT_ALPHA = 1e-3
 """Significance of the likelihood-ratio test that prefers per-wing parameters to tied ones."""
@@ -365,18 +373,19 @@ def _start_without_zero(black_box: Any, band_hz: Sequence[float], inertia: float
 def identify_physical(experiments: Sequence[Experiment], black_box: Any,
                       spacecraft: SpacecraftConfig, gyro: GyroConfig,
                       band_hz: Sequence[float]) -> PhysicalResult:
-    """Fit the x-axis physical parameters to the campaign's experiments.
-
-    The tied model first; with two or more wings, then the per-wing model (its start: the
-    black box's wing zeros when it resolved one per wing, else the tied fit's clamped
-    frequency spread by ``_SPREAD``), kept when the likelihood-ratio test prefers it.
+    """Fit the x-axis physical parameters to the campaign's experiments (:func:`_identify`),
+    checked against the black box: a grey-box fit that predicts the same data worse than
+    the black box by more than the likelihood-ratio bound (``_ADEQUACY_ALPHA``, degrees of
+    freedom the difference of their parameter counts) is a local minimum or a model error,
+    and its warnings say so (every row is then flagged).
 
     Parameters
     ----------
     experiments : sequence of Experiment
         The campaign's records (x-wheel torque -> gyro x delta angle).
     black_box : model
-        The campaign's identified model (its modes and gain give the start).
+        The campaign's identified model (its modes and gain give the start; its loss on the
+        same records is the yardstick).
     spacecraft : SpacecraftConfig
         The study's spacecraft: the wings' mass and geometry are taken as known; its
         stiffness, damping and inertias are not used (the start is from the black box).
@@ -394,6 +403,28 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     ValueError
         For a panel layout the model does not cover (named).
     """
+    result = _identify(experiments, black_box, spacecraft, gyro, band_hz)
+    fit, loss = result.model, getattr(black_box, "loss", None)
+    if not loss or not getattr(black_box, "n_samples", 0):
+        return result
+    statistic = fit.discrete.n_samples * math.log(fit.discrete.loss / loss)
+    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed))
+    bound = float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
+    if statistic <= bound:
+        return result
+    return dataclasses.replace(result, model=dataclasses.replace(fit, warnings=(
+        *fit.warnings, f"the grey-box model predicts the data worse than the black box "
+        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}): a local minimum of the "
+        "fit or a wing model that does not hold; its values are not estimates")))
+
+
+def _identify(experiments: Sequence[Experiment], black_box: Any,
+              spacecraft: SpacecraftConfig, gyro: GyroConfig,
+              band_hz: Sequence[float]) -> PhysicalResult:
+    """The tied model first; with two or more wings, then the per-wing model (its start: the
+    black box's wing zeros when it resolved one per wing, else from the score test of
+    mirror-image wings or the tied fit's clamped frequency spread by ``_SPREAD``), kept when
+    the likelihood-ratio test prefers it (module docstring)."""
     period = spacecraft.control_period
     wings, total_mass = wing_geometry(spacecraft)
     sign = math.copysign(1.0, spacecraft.wheels[0].axis[0])
@@ -496,7 +527,8 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
                  total_mass: float, sign: float, sensor: SampledSensor
                  ) -> tuple[float, tuple[float, float, tuple[float, ...], tuple[float, ...]]]:
     """Score (Lagrange-multiplier) statistic of splitting two mirror-image wings of the tied
-    fit, and the Gauss-Newton step's split: (J, I, (k_0, k_1), (c_0, c_1)), a per-wing start.
+    fit, and a per-wing start (J, I, (k_0, k_1), (c_0, c_1)): the Gauss-Newton step's split
+    or a wider one (``_WIDE``), whichever predicts better.
 
     Exchanging two such wings leaves the roll rate unchanged, so the prediction errors depend
     on the wings' differences ``Dk``, ``Dc`` through ``Dk^2``, ``Dc^2`` and ``Dk Dc`` only,
@@ -544,10 +576,15 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
     c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
     moved = values * (1.0 + step[3:])
-    stiffness = (moved[2] * (1 + k_diff), moved[2] * (1 - k_diff))
-    damping = (moved[3] * (1 + math.copysign(c_diff, step[2])),
-               moved[3] * (1 - math.copysign(c_diff, step[2])))
-    return statistic, (moved[0], moved[1], stiffness, damping)
+    sign_c = math.copysign(1.0, step[2])
+    starts = [(moved, k_diff, sign_c * c_diff)] + [(values, wide, 0.0) for wide in _WIDE]
+    costs = []
+    for at, k_half, c_half in starts:  # the local step, and wider splits it cannot see
+        e = split(k_half, c_half, at)
+        costs.append(float(e @ e))
+    at, k_half, c_half = starts[int(np.argmin(costs))]
+    return statistic, (at[0], at[1], (at[2] * (1 + k_half), at[2] * (1 - k_half)),
+                       (at[3] * (1 + c_half), at[3] * (1 - c_half)))
 
 
 def _split_fit(data: list[Experiment], tied: GreyboxModel,

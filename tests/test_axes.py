@@ -116,3 +116,23 @@ def test_three_axis_resume_gives_the_same_bits(three_axes, tmp_path):
     _, again = run_study(study, copy, report=False)
     assert again["physical"] == summary["physical"]
     assert again["axes"]["z"]["modes"] == summary["axes"]["z"]["modes"]
+
+
+def test_rigidity_is_decided_by_geometry_not_by_the_hinges():
+    """A hinge stiffness that puts the wing mode out of the band (or anywhere) changes
+    nothing: the decision reads only the geometry, never the stiffness a trade draws."""
+    base = StudyConfig.from_dict({"run": {"axes": ["x", "y", "z"]}})
+    stiff = base.with_value("spacecraft.panels[0].hinge_stiffness", 30.0).with_value(
+        "spacecraft.panels[1].hinge_stiffness", 0.3)  # wing modes at 2.5 Hz and 0.25 Hz
+    assert [p.rigid for p in axis_plans(stiff, "r")] == [p.rigid for p in axis_plans(base, "r")]
+    assert [p.rigid for p in axis_plans(base, "r")] == [False, True, True]
+
+
+def test_the_inertia_fit_holds_p_xx_at_the_grey_box_inertia_xx(three_axes):
+    """One estimator of J_xx per run: the rigid axes' fit is given the x axis's grey-box
+    inertia_xx, so the run reports that one value (and no second inertia_xx row)."""
+    _, summary = three_axes
+    rows = [row for row in summary["physical"] if row["name"] == "inertia_xx"]
+    assert len(rows) == 1
+    grey = json.loads((three_axes[0] / "physical_model.json").read_text())
+    assert rows[0]["value"] == grey["values"][grey["names"].index("inertia_xx")]

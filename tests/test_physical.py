@@ -11,6 +11,7 @@ import json
 import numpy as np
 import pytest
 import scipy.io
+from scipy import stats
 
 from gyro import Gyro, GyroConfig
 from identification import Experiment, fit_armax
@@ -125,3 +126,95 @@ def test_run_summary_report_and_export_hold_the_physical_parameters(tmp_path):
                                   [r["value"] for r in summary["physical"]])
     csv = export_model(model, f_hz, "csv", physical).decode()
     assert "# inertia_xx," in csv and "# physical state space A = " in csv
+
+
+def test_mirror_wings_are_ranked_by_clamped_frequency_whatever_the_study_calls_them():
+    """The roll rate of two mirror-image wings cannot say which is which: the estimate is the
+    same bits whether the study calls the stiffer wing panels[0] or panels[1] (nothing is
+    read from the study's stiffness), the rows are ranked by clamped frequency and say so,
+    and the truth column is ranked the same way."""
+    config, swapped = _two_wings(2.0, 4.0), _two_wings(4.0, 2.0)
+    data = _campaign_like(config, 3)
+    black_box = fit_armax(data, 8, 8, 8, 1)
+    one = identify_physical(data, black_box, config, GyroConfig(), (0.05, 5.0))
+    other = identify_physical(data, black_box, swapped, GyroConfig(), (0.05, 5.0))
+    assert one.order == "frequency" and one.model.parameters == other.model.parameters
+    assert "spacecraft.panels[*].hinge_inertia" in one.model.parameters
+    rows, warnings = physical_rows(other, physical_truth(swapped, other.order))
+    assert any("which wing is which is not determined by the data" in w for w in warnings)
+    by_name = {row["name"]: row for row in rows}
+    assert by_name["spacecraft.panels[0].hinge_stiffness"]["order"] == "clamped frequency"
+    assert by_name["spacecraft.panels[0].hinge_stiffness"]["truth"] == 2.0
+    assert "order" not in by_name["inertia_xx"]
+    for row in rows:
+        assert abs(row["value"] - row["truth"]) < 4.0 * row["sd"], row["name"]
+
+
+def _draw(seed: int) -> SpacecraftConfig:
+    """Two wings of one geometry, each stiffness lognormal (sigma 0.3) and damping ratio
+    uniform in 0.3-5 % (the structure population's wings)."""
+    rng = np.random.default_rng([seed, 23])
+    config = SpacecraftConfig()
+    inertia = physical_truth(config)["spacecraft.panels[0].hinge_inertia"]
+    panels = []
+    for panel in config.panels:
+        k = panel.hinge_stiffness * float(np.exp(0.3 * rng.normal()))
+        zeta = float(rng.uniform(0.003, 0.05))
+        panels.append(dataclasses.replace(panel, hinge_stiffness=k,
+                                          hinge_damping=2.0 * zeta * np.sqrt(k * inertia)))
+    return dataclasses.replace(config, panels=tuple(panels))
+
+
+def test_dispersed_wings_stiffness_intervals_cover_binomially():
+    """N = 12 seeded draws: every unflagged stiffness (per wing, ranked, or the tied mean) and
+    inertia_xx inside its 95 % interval in at least 9 of 12 (a calibrated interval fails this
+    with probability 0.2 %, Binomial(12, 0.95)); per-wing stiffness within 2 % RMS; at most
+    one draw flagged."""
+    covered: dict[str, list[bool]] = {"stiffness": [], "inertia_xx": []}
+    errors, flagged = [], 0
+    for seed in range(12):
+        config = _draw(seed)
+        data = _campaign_like(config, 100 + seed)
+        result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                                   (0.05, 5.0))
+        if result.model.warnings:
+            flagged += 1
+            continue
+        truth = physical_truth(config, result.order)
+        for name, value in result.model.parameters.items():
+            key = "inertia_xx" if name == "inertia_xx" else name.rsplit("_", 1)[-1]
+            if key in covered:
+                covered[key].append(abs(value - truth[name]) <= 1.96 * result.model.sd[name])
+            if key == "stiffness" and not result.tied:
+                errors.append(value / truth[name] - 1.0)
+    assert flagged <= 1
+    for key, hits in covered.items():
+        assert sum(hits) >= stats.binom.ppf(0.002, len(hits), 0.95), key
+    assert len(errors) >= 12 and np.sqrt(np.mean(np.square(errors))) < 0.02
+
+
+def test_a_fit_worse_than_the_black_box_is_flagged():
+    """Wings 2 and 4 N m/rad seen by 240 s of data and an ARMAX(8) that resolves one wing
+    zero: the per-wing search ends in a local minimum that predicts worse than the black box,
+    and the warning says its values are not estimates (so every row is flagged)."""
+    config = _two_wings(2.0, 4.0)
+    data = _campaign_like(config, 5)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                               (0.05, 5.0))
+    assert any("predicts the data worse than the black box" in w for w in result.model.warnings)
+    rows, _ = physical_rows(result, None)
+    assert {row["flag"] for row in rows} == {"check"}
+
+
+def test_equal_wings_are_rarely_split():
+    """N = 12 seeded data sets of the default (equal) wings: the per-wing model at most twice
+    (the score test's 5 % level, then the likelihood-ratio test; 3 or more in 12 has
+    probability 2 % at a 5 % rate)."""
+    config = SpacecraftConfig()
+    split = 0
+    for seed in range(12):
+        data = _campaign_like(config, 200 + seed)
+        result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                                   (0.05, 5.0))
+        split += not result.tied
+    assert split <= 2
