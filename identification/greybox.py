@@ -68,10 +68,10 @@ import control
 import numpy as np
 from scipy import signal
 
+from identification.autoregressive import ar_by_bic
+from identification.bj_criterion import COVARIANCE_AR_ORDER, BjCriterion
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
-from identification.output_error import _ar_by_bic
-from identification.output_error import _Criterion as _BjCriterion
 from identification.pem import (
     covariance,
     inside_unit_circle,
@@ -369,7 +369,7 @@ class _Problem:
         self.sensor = sensor
         self.dt = experiments[0].dt
         self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
-        self._criterion: tuple[bytes, _BjCriterion] | None = None
+        self._criterion: tuple[bytes, BjCriterion] | None = None
         self.size = sum(len(e) for e in experiments)  # of the errors, once they are known
 
     def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -390,13 +390,13 @@ class _Problem:
         c, d = self.layout.noise(phi)
         return Polynomials(np.ones(1), b, c, d, f, nk, self.layout.integrator)
 
-    def criterion(self, phi: np.ndarray) -> tuple[Polynomials, _BjCriterion]:
+    def criterion(self, phi: np.ndarray) -> tuple[Polynomials, BjCriterion]:
         """The sampled model's polynomials and BJ criterion at ``phi`` (the last one kept, so
         the gradient reuses the conditioned records its errors computed)."""
         p = self.polynomials(phi)
         key = phi.tobytes()
         if self._criterion is None or self._criterion[0] != key:
-            self._criterion = (key, _BjCriterion(self.experiments, p))
+            self._criterion = (key, BjCriterion(self.experiments, p))
         return p, self._criterion[1]
 
     def errors(self, phi: np.ndarray) -> np.ndarray:
@@ -423,7 +423,7 @@ class _Problem:
         with np.errstate(all="ignore"):
             try:
                 p, criterion = self.criterion(phi)
-                rows = np.hstack(criterion._projected_rows(p.vector()))
+                rows = np.hstack(criterion.projected_rows(p.vector()))
                 if coefficients is None:
                     coefficients = self.coefficient_jacobian(phi, central)
                 out = -(rows.T @ coefficients)
@@ -678,7 +678,7 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
                 noise_variance: float) -> np.ndarray:
     """``lambda (J^T J)^-1``, or Ljung's sandwich when the residuals are still coloured.
 
-    The residuals' AR model (order by BIC, :func:`identification.output_error._ar_by_bic`)
+    The residuals' AR model (order by BIC, :func:`identification.autoregressive.ar_by_bic`)
     is of order 0 for an adequate noise model, which gives the Fisher-information covariance;
     otherwise ``P = H^-1 (J^T R J) H^-1`` with ``R`` the residuals' covariance, so a noise
     model too simple for the data (slow gyro bias drift, say) widens the intervals instead of
@@ -687,7 +687,7 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
     hessian = jacobian.T @ jacobian
     edges = np.cumsum([0, *sizes])
     parts = [errors[edges[i]: edges[i + 1]] for i in range(len(sizes))]
-    a, innovation_variance = _ar_by_bic(parts, _COVARIANCE_AR_ORDER)
+    a, innovation_variance = ar_by_bic(parts, COVARIANCE_AR_ORDER)
     if a.size == 1:
         return covariance(hessian, noise_variance)
     middle = 0.0
@@ -699,9 +699,6 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
     p = innovation_variance * inverse @ middle @ inverse
     return 0.5 * (p + p.T)
 
-
-_COVARIANCE_AR_ORDER = 30
-"""Highest AR order of the residuals that the covariance accounts for."""
 
 _PLANT_ITERATIONS = 30
 _PLANT_TOLERANCE = 1e-4

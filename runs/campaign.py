@@ -19,7 +19,7 @@ import numpy as np
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
-from identification.loop import crossing_warning
+from identification.campaign_design import crossing_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
@@ -46,10 +46,31 @@ from spacecraft.linear import AXES, inertia_tensor
 __all__ = ["RUN_SPECIFIC", "axes_verdict", "finish_summary", "logged_warnings", "match_modes",
            "nominal_response", "residual_verdicts", "run_study", "signals",
            "simulated_experimenter", "summarise", "synthesis_warnings", "timing",
-           "truth_document", "zero_speed_warnings"]
+           "truth_document", "without_run_specific", "zero_speed_warnings"]
 
 RUN_SPECIFIC = ("wall_seconds", "resume_wall_seconds", "process_seconds", "provenance")
 """``summary.json`` keys that differ between two runs of the same study (times, when, how)."""
+
+
+def without_run_specific(document: Any) -> Any:
+    """A copy of a JSON document without its :data:`RUN_SPECIFIC` keys, at every depth.
+
+    A multi-axis summary nests each axis's summary (with its own ``wall_seconds``) under
+    ``axes``; two runs of the same study are equal once these are gone.
+
+    Examples
+    --------
+    >>> without_run_specific({"iterations": 2, "wall_seconds": 1.5,
+    ...                       "axes": {"y": {"iterations": 1, "wall_seconds": 0.3}},
+    ...                       "rows": [{"provenance": {}, "dB": -21.0}]})
+    {'iterations': 2, 'axes': {'y': {'iterations': 1}}, 'rows': [{'dB': -21.0}]}
+    """
+    if isinstance(document, dict):
+        return {key: without_run_specific(value) for key, value in document.items()
+                if key not in RUN_SPECIFIC}
+    if isinstance(document, list):
+        return [without_run_specific(value) for value in document]
+    return document
 
 
 def run_study(
@@ -308,7 +329,7 @@ def logged_warnings(result: CampaignResult) -> list[str]:
     Examples
     --------
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> from dataclasses import replace
     >>> u = np.random.default_rng(1).standard_normal(400)
     >>> y = np.concatenate([[0.0], u[:-1]])
@@ -508,7 +529,7 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
     The summary of one iteration on a hand-made first-order record (no truth to score):
 
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> rng = np.random.default_rng(1)
     >>> u = rng.standard_normal(500)
     >>> y = np.zeros(500)
@@ -576,7 +597,7 @@ def zero_speed_warnings(result: CampaignResult) -> list[str]:
     Examples
     --------
     >>> from identification import CampaignSettings, Excitation, Experiment
-    >>> from identification.loop import evaluate_iteration
+    >>> from identification.campaign_fit import evaluate_iteration
     >>> u = np.random.default_rng(1).standard_normal(400)
     >>> y = np.concatenate([[0.0], u[:-1]])
     >>> settings = CampaignSettings(na=1, nb=1, nc=0, band_hz=(0.5, 5.0), max_iterations=1)

@@ -17,8 +17,8 @@ from hypothesis.extra.numpy import arrays
 
 import spacecraft.testbed as tb
 from gyro import GyroConfig
-from identification import CampaignSettings, Excitation, loop, run_campaign
-from runs.campaign import RUN_SPECIFIC
+from identification import CampaignSettings, Excitation, design_excitation, run_campaign
+from runs.campaign import without_run_specific
 from runs.experimenters import testbed as tx
 from runs.experimenters.hardware import (
     FileExperimenter,
@@ -81,10 +81,7 @@ def _snapshot(path: Path) -> dict[str, object]:
     files: dict[str, object] = {}
     for p in sorted(path.rglob("*")):
         if p.suffix == ".json":
-            document = json.loads(p.read_text())
-            for key in RUN_SPECIFIC:
-                document.pop(key, None)
-            files[str(p.relative_to(path))] = document
+            files[str(p.relative_to(path))] = without_run_specific(json.loads(p.read_text()))
         elif p.is_file():
             files[str(p.relative_to(path))] = p.read_bytes()
     return files
@@ -121,7 +118,7 @@ def test_rig_campaign_identifies_both_modes_and_resumes_from_the_folder(tmp_path
 def half_run(tmp_path_factory):
     """A run folder after iteration 1, and the rig's valid answer to iteration 2's profile."""
     root = tmp_path_factory.mktemp("half")
-    first, second = (loop.design_excitation(i, SETTINGS) for i in (1, 2))
+    first, second = (design_excitation(i, SETTINGS) for i in (1, 2))
     bed = tx.SimulatedTestbed(TESTBED, GyroConfig(), seed=7)
     files = FileExperimenter(root / "outbox", root / "inbox", timeout=0.0)
     for excitation in (first, second):
