@@ -112,8 +112,12 @@ _SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
 _ADEQUACY_ALPHA = 1e-3
 """Significance of the check that the grey-box fit predicts no worse than the black box."""
 
-_SPLIT_ALPHA = 1e-3
-"""Significance of the likelihood-ratio test that prefers per-wing parameters to tied ones."""
+_SPLIT_ALPHA = 1e-4
+"""Nominal significance of the likelihood-ratio test that prefers per-wing parameters to tied
+ones.  Next to equal mirror-image wings the statistic is not chi-square (it averaged 6.4 for
+two extra parameters over 22 default runs, the largest 13.9), so the nominal level is low:
+equal wings passed the score test and reached 13.9, 14.5 and 16.9 in 3 of 70 default runs,
+the smallest of about 150 dispersed draws that passed it 17.8 and 18.4."""
 
 
 @dataclass(frozen=True)
