@@ -1,36 +1,46 @@
-"""Monte Carlo of the physical parameters: the default spacecraft and a dispersed population.
+"""Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
-``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]`` runs,
-for every seed, the default study's campaign on (a) the default spacecraft and (b) one draw of
-a population whose wings
-vary independently (each wing's hinge stiffness lognormal, sigma 0.25 of the log; damping
-lognormal, sigma 0.3; panel and bus masses normal, 5 %), then the grey-box fit
-(:func:`runs.physical.identify_physical`) and, on the same data, the ARMAX fit of the
-campaign's orders, each timed in the same process.
+``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
+[--populations default,A,B] [--campaigns DIR [--only-stored]] [--log FILE] [--table FILE]``
+runs, for every seed, the default study's campaign on the default spacecraft and on draw
+``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
+wing's hinge stiffness lognormal on its own, sigma 0.1 (A) or 0.3 (B); each wing's damping
+ratio uniform in 0.3-5 %; panel mass 0.5-3 kg and span 0.4-0.8 m, one per spacecraft; bus mass
+12-40 kg; gyro noise x1-x4; x-wheel torque limit 2-7 mN m), then the grey-box identification
+(:func:`runs.physical.identify_physical`) and, on the same data in the same process, the
+ARMAX fit of the campaign's own orders and of ARMAX(8), all timed in CPU seconds of one BLAS
+thread.  ``--campaigns`` keeps the campaigns' records, so the grey-box stage can be rerun alone.
 
-Printed per population and parameter: the 1-sigma relative error (RMS of value/truth - 1),
-the coverage of the 95 % interval ``value +- 1.96 sd`` (with the central 95 % range of
-Binomial(N, 0.95)/N for the N runs scored: a calibrated interval falls inside it 95 % of the
-time), the hinge damping ratio ``c / (2 sqrt(k I))`` error, how often the per-wing model was
-chosen, and the median ratio of grey-box to ARMAX fit time.  Nothing is cached outside a
-temporary folder; every run is seeded, so the table is reproducible.
+Scoring respects what the data identify.  Mirror-image wings (one known mass and geometry)
+cannot be told apart by the roll rate, so their per-wing rows are ranks in clamped frequency,
+scored against the truth ranked the same way (the label-invariant quantities: the lower- and
+the higher-frequency wing); a tied fit's ``*`` rows are scored against the wings' means (what
+the tied model estimates to first order); the per-wing rows of both ranks are also pooled
+(``panels[i]``).  Printed per population (and pooled, ``A+B``) and parameter: the 1-sigma
+relative error (RMS of value/truth - 1), the largest, and the coverage of ``value +- 1.96 sd``
+with the central 95 % range of Binomial(N, 0.95)/N; the damping ratio ``c / (2 sqrt(k I))``
+(no sd); how often the per-wing model was chosen and fits were flagged; the grey-box / ARMAX
+time ratios.  Every run is seeded, so the table is reproducible.
 
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
-At the default S = 2 the simulator differs from its own linearisation by about 7e-4 of the
-output (RMS, a chirp of the default excitation; 2.5e-6 at S = 10), more than the 3e-4
-standard deviation of inertia_xx, so coverage of the study's values is then limited by the
-simulator, not by the fit.
 
-Measured (``--seeds 200 --workers 2 --plant linear``, 400 campaigns, 3144 s on two shared
-cores): default spacecraft, tied wings in all 200: inertia_xx 0.029 % (1 sigma), hinge
-stiffness 0.049 %, damping 0.060 %, damping ratio 0.044 %, hinge inertia 0.067 %; 95 %
-coverage 95.0 / 95.5 / 97.0 / 95.0 % (the central 95 % range of Binomial(200, 0.95) is
-92.0-98.0 %).  Dispersed wings: the black box resolved two wing modes in 54 of 200 draws;
-inertia_xx 0.141 %, coverage 75 % (the tied model of unequal wings is biased); per-wing
-stiffness 3.9 %, coverage 37-43 % (which wing carries which mode is nearly invisible:
-since then both assignments are fitted and an ambiguous one is flagged).  Grey-box / ARMAX
-fit time: median 3.9 (default), 4.5 (dispersed).
+Measured (linear plant, 404 campaigns: 200 default seeds, draws 0-45, 70-88 and 100-~125 of
+A and B whose campaigns were kept with ``--campaigns``, ``--only-stored``; two workers on two
+shared cores at load about 10).  Default spacecraft, N = 200 (the central 95 % range of
+Binomial(200, 0.95) is 92.0-98.0 %), tied in all 200: inertia_xx 0.029 % (1 sigma), coverage
+93.0 %; hinge stiffness 0.050 %, 93.5 %; damping 0.060 %, 97.0 %; hinge inertia 0.067 %,
+95.0 %; damping ratio 0.043 %; 5 fits flagged by the black-box check.  Dispersed, A and B
+pooled, N = 204 spacecraft (per wing in 153; range for N = 306 wing values 92.5-97.4 %):
+inertia_xx 0.30 %, coverage 94.6 %; per-wing hinge stiffness 0.80 % (largest 7.9 %), coverage
+91.8 %; per-wing damping coverage 87.3 %, damping ratio median |error| 2.6 %, RMS 35 % (9.5 %
+of wings beyond 25 %, 4.2 % beyond 50 %); common hinge inertia 0.67 %, 92.2 %; tied fits of
+unequal wings (51): stiffness 96.1 %, damping 72.5 % of the wings' mean.  CPU time grey-box /
+ARMAX of the campaign's orders: median 1.98 (default), 1.47 (dispersed), 90th percentiles
+3.5 and 4.6; against ARMAX(8) 1.66 and 2.83.  On the Exudyn plant at the default 2 substeps
+(``--plant exudyn-2 --populations default --seeds 40``, the code before the split bound was
+raised): inertia_xx 95.0 %, stiffness 94.7 %, damping 94.7 %, hinge inertia 92.5 % (range
+87.5-100 %); raising the substeps to 5 or 10 moved no z-score of three seeds by more than 0.1.
 """
 
 from __future__ import annotations
@@ -203,9 +213,9 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
         ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
-        flagged = sum(bool(r["warnings"]) for r in chosen)
+        flagged = sum(any(row.get("flag") == "check" for row in r["rows"]) for r in chosen)
         lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
-                      f"{per_wing}; fits with warnings {flagged}",
+                      f"{per_wing}; flagged fits {flagged}",
                   f"  CPU time grey-box / ARMAX of the campaign's orders: median "
                   f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f};"
                   f" / ARMAX(8): median {np.median(ratios8):.2f}, 90th percentile "
@@ -237,6 +247,8 @@ def main() -> None:
     parser.add_argument("--campaigns", type=Path, help="folder of the campaigns' records: "
                         "read where present, written where not (rerun the grey-box stage "
                         "alone; clear it after a change of the campaign or plant code)")
+    parser.add_argument("--only-stored", action="store_true", help="with --campaigns: only "
+                        "the seeds whose campaign records are stored there")
     args = parser.parse_args()
     if args.table is not None:
         runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
@@ -246,6 +258,9 @@ def main() -> None:
         args.campaigns.mkdir(parents=True, exist_ok=True)
     jobs = [(args.plant, population, seed, args.campaigns) for seed in range(args.seeds)
             for population in args.populations.split(",")]
+    if args.only_stored:
+        jobs = [job for job in jobs if args.campaigns is not None
+                and (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}.pkl").exists()]
     started = time.perf_counter()
     runs = []
     with ProcessPoolExecutor(max(args.workers, 1)) as pool:
