@@ -25,9 +25,9 @@ time ratios.  Every run is seeded, so the table is reproducible.
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
 
-Measured (linear plant, 404 campaigns: 200 default seeds, draws 0-45, 70-88 and 100-~125 of
-A and B whose campaigns were kept with ``--campaigns``, ``--only-stored``; two workers on two
-shared cores at load about 10).  Default spacecraft, N = 200 (the central 95 % range of
+Measured (linear plant, 404 campaigns: 200 default seeds; draws 0-50, 70-85, 100-135 of A
+and 0-49, 70-84, 100-135 of B, the campaigns kept with ``--campaigns`` and rerun with
+``--only-stored``; two workers on two shared cores at load about 10).  Default spacecraft, N = 200 (the central 95 % range of
 Binomial(200, 0.95) is 92.0-98.0 %), tied in all 200: inertia_xx 0.029 % (1 sigma), coverage
 93.0 %; hinge stiffness 0.050 %, 93.5 %; damping 0.060 %, 97.0 %; hinge inertia 0.067 %,
 95.0 %; damping ratio 0.043 %; 5 fits flagged by the black-box check.  Dispersed, A and B
