@@ -25,22 +25,23 @@ time ratios.  Every run is seeded, so the table is reproducible.
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
 
-Measured (linear plant, 404 campaigns: 200 default seeds; draws 0-50, 70-85, 100-135 of A
-and 0-49, 70-84, 100-135 of B, the campaigns kept with ``--campaigns`` and rerun with
-``--only-stored``; two workers on two shared cores at load about 10).  Default spacecraft, N = 200 (the central 95 % range of
-Binomial(200, 0.95) is 92.0-98.0 %), tied in all 200: inertia_xx 0.029 % (1 sigma), coverage
-93.0 %; hinge stiffness 0.050 %, 93.5 %; damping 0.060 %, 97.0 %; hinge inertia 0.067 %,
-95.0 %; damping ratio 0.043 %; 5 fits flagged by the black-box check.  Dispersed, A and B
-pooled, N = 204 spacecraft (per wing in 153; range for N = 306 wing values 92.5-97.4 %):
-inertia_xx 0.30 %, coverage 94.6 %; per-wing hinge stiffness 0.80 % (largest 7.9 %), coverage
-91.8 %; per-wing damping coverage 87.3 %, damping ratio median |error| 2.6 %, RMS 35 % (9.5 %
-of wings beyond 25 %, 4.2 % beyond 50 %); common hinge inertia 0.67 %, 92.2 %; tied fits of
-unequal wings (51): stiffness 96.1 %, damping 72.5 % of the wings' mean.  CPU time grey-box /
-ARMAX of the campaign's orders: median 1.98 (default), 1.47 (dispersed), 90th percentiles
-3.5 and 4.6; against ARMAX(8) 1.66 and 2.83.  On the Exudyn plant at the default 2 substeps
-(``--plant exudyn-2 --populations default --seeds 40``, the code before the split bound was
-raised): inertia_xx 95.0 %, stiffness 94.7 %, damping 94.7 %, hinge inertia 92.5 % (range
-87.5-100 %); raising the substeps to 5 or 10 moved no z-score of three seeds by more than 0.1.
+Measured (linear plant, 404 campaigns: 200 default seeds; draws 0-50, 70-85, 100-135 of A and
+0-49, 70-84, 100-135 of B, the campaigns kept with ``--campaigns`` and rerun with
+``--only-stored``; two workers on two shared cores at load about 10). Default spacecraft, N =
+200 (the central 95 % range of Binomial(200, 0.95) is 92.0-98.0 %), tied in all 200: inertia_xx
+0.029 % (1 sigma), coverage 93.0 %; hinge stiffness 0.050 %, 93.5 %; damping 0.060 %, 97.0 %;
+hinge inertia 0.067 %, 95.0 %; damping ratio 0.043 %; 5 fits flagged by the black-box check.
+Dispersed, A and B pooled, N = 204 spacecraft (per wing in 153; range for N = 306 wing values
+92.5-97.4 %): inertia_xx 0.30 %, coverage 94.6 %; per-wing hinge stiffness 0.80 % (largest 7.9
+%), coverage 91.8 %; per-wing damping coverage 87.3 %, damping ratio median |error| 2.6 %, RMS
+35 % (9.5 % of wings beyond 25 %, 4.2 % beyond 50 %); common hinge inertia 0.67 %, 92.2 %; tied
+fits of unequal wings (51): stiffness 96.1 %, damping 72.5 % of the wings' mean. CPU time
+grey-box / ARMAX of the campaign's orders: median 1.98 (default), 1.47 (dispersed), 90th
+percentiles 3.5 and 4.6; against ARMAX(8) 1.66 and 2.83. On the Exudyn plant at the default 2
+substeps (``--plant exudyn-2 --populations default --seeds 40``, the code before the split
+bound was raised): inertia_xx 95.0 %, stiffness 94.7 %, damping 94.7 %, hinge inertia 92.5 %
+(range 87.5-100 %); raising the substeps to 5 or 10 moved no z-score of three seeds by more
+than 0.1.
 """
 
 from __future__ import annotations
