@@ -68,8 +68,8 @@ import control
 import numpy as np
 from scipy import signal
 
-from identification.autoregressive import ar_by_bic as _ar_by_bic
-from identification.bj_criterion import BjCriterion as _BjCriterion
+from identification.autoregressive import ar_by_bic
+from identification.bj_criterion import COVARIANCE_AR_ORDER, BjCriterion
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
 from identification.pem import (
@@ -80,11 +80,10 @@ from identification.pem import (
     stabilised_slice,
 )
 from identification.polynomials import Polynomials
-from identification.predictor import condition
 
 __all__ = ["GreyboxModel", "SampledSensor", "fit_greybox", "sampled_polynomials"]
 
-Plant = control.StateSpace | control.TransferFunction
+Plant = control.StateSpace | control.TransferFunction | tuple
 Sensor = Any  # None | SampledSensor | control.TransferFunction | (num, den)
 
 _RANK_RATIO = 1e-7
@@ -138,10 +137,20 @@ class SampledSensor:
 
 
 def _matrices(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A, B, C, D of a continuous-time SISO plant (a transfer function is realised)."""
+    """A, B, C, D of a continuous-time SISO plant (a transfer function is realised; a tuple
+    ``(A, B, C, D)`` of arrays is taken as it is, checked for shapes)."""
+    if isinstance(plant, tuple) and len(plant) == 4:
+        a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=float)) for m in plant)
+        n = a.shape[0]
+        if a.shape != (n, n) or b.shape != (n, 1) or c.shape != (1, n) or d.shape != (1, 1):
+            raise ValueError("model(theta) as (A, B, C, D) must be one input and one output: "
+                             f"shapes (n, n), (n, 1), (1, n), (1, 1), got {a.shape}, {b.shape}, "
+                             f"{c.shape}, {d.shape}")
+        return a, b, c, d
     if not isinstance(plant, control.StateSpace | control.TransferFunction):
-        raise ValueError("model(theta) must return a control.StateSpace or "
-                         f"control.TransferFunction, got {type(plant).__name__}")
+        raise ValueError("model(theta) must return a control.StateSpace, "
+                         "control.TransferFunction or (A, B, C, D) tuple, got "
+                         f"{type(plant).__name__}")
     if not control.isctime(plant, strict=True):
         raise ValueError(f"model(theta) must be continuous-time (dt = 0), got dt = {plant.dt}")
     if plant.ninputs != 1 or plant.noutputs != 1:
@@ -360,6 +369,7 @@ class _Problem:
         self.sensor = sensor
         self.dt = experiments[0].dt
         self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
+        self._criterion: tuple[bytes, BjCriterion] | None = None
         self.size = sum(len(e) for e in experiments)  # of the errors, once they are known
 
     def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -380,14 +390,23 @@ class _Problem:
         c, d = self.layout.noise(phi)
         return Polynomials(np.ones(1), b, c, d, f, nk, self.layout.integrator)
 
+    def criterion(self, phi: np.ndarray) -> tuple[Polynomials, BjCriterion]:
+        """The sampled model's polynomials and BJ criterion at ``phi`` (the last one kept, so
+        the gradient reuses the conditioned records its errors computed)."""
+        p = self.polynomials(phi)
+        key = phi.tobytes()
+        if self._criterion is None or self._criterion[0] != key:
+            self._criterion = (key, BjCriterion(self.experiments, p))
+        return p, self._criterion[1]
+
     def errors(self, phi: np.ndarray) -> np.ndarray:
         """Prediction errors (t >= start) of all experiments; infinite where the model is not
         finite (a trial step the search then rejects)."""
         with np.errstate(all="ignore"):
             try:
-                p = self.polynomials(phi)
-                out = np.concatenate([condition(p, e.y, e.u).e[p.start:]
-                                      for e in self.experiments])
+                p, criterion = self.criterion(phi)
+                out = np.concatenate([seen.e[p.start:]
+                                      for seen in criterion.conditioned(p.vector())])
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full(1, np.inf)
         if not np.all(np.isfinite(out)):
@@ -395,15 +414,19 @@ class _Problem:
         self.size = out.size
         return out
 
-    def jacobian(self, phi: np.ndarray, central: bool = False) -> np.ndarray:
+    def jacobian(self, phi: np.ndarray, central: bool = False,
+                 coefficients: np.ndarray | None = None) -> np.ndarray:
         """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
         initial-state directions projected out) times the coefficients' derivatives (forward
-        differences for the search, central ones for the covariance)."""
+        differences for the search, central ones for the covariance; or ``coefficients``,
+        that derivative already computed)."""
         with np.errstate(all="ignore"):
             try:
-                p = self.polynomials(phi)
-                rows = np.hstack(_BjCriterion(self.experiments, p).projected_rows(p.vector()))
-                out = -(rows.T @ self.coefficient_jacobian(phi, central))
+                p, criterion = self.criterion(phi)
+                rows = np.hstack(criterion.projected_rows(p.vector()))
+                if coefficients is None:
+                    coefficients = self.coefficient_jacobian(phi, central)
+                out = -(rows.T @ coefficients)
             except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError):
                 out = np.full((1, phi.size), np.nan)
         if not np.all(np.isfinite(out)):  # no direction to trust: the search stops here
@@ -477,6 +500,22 @@ def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
     return names, values, low, high
 
 
+def _check_initial_noise(initial: object, nc: int, nd: int) -> tuple[np.ndarray, np.ndarray]:
+    """The searched noise coefficients ``(c[1:], d[1:])``: given, or ``C = 1`` and ``D`` with
+    its roots at 0.5."""
+    if initial is None:
+        return np.zeros(nc), np.real(np.atleast_1d(np.poly(np.full(nd, 0.5))))[1:]
+    try:
+        c, d = (np.asarray(part, dtype=float) for part in initial)
+    except (TypeError, ValueError):
+        c = d = None
+    if (c is None or c.shape != (nc + 1,) or d.shape != (nd + 1,) or c[0] != 1.0
+            or d[0] != 1.0 or not np.all(np.isfinite(c)) or not np.all(np.isfinite(d))):
+        raise ValueError(f"initial_noise must be (c, d), finite and monic, of lengths {nc + 1} "
+                         f"and {nd + 1} (the noise orders), got {initial!r}")
+    return c[1:], d[1:]
+
+
 def _check_noise(noise: object, integrator: object) -> tuple[int, int]:
     valid = (isinstance(noise, tuple | list) and len(noise) == 2
              and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 0
@@ -520,6 +559,7 @@ def fit_greybox(
     sensor: Sensor = None,
     noise: tuple[int, int] = (2, 2),
     integrator: bool = False,
+    initial_noise: tuple[Sequence[float], Sequence[float]] | None = None,
     max_iterations: int = 100,
     tolerance: float = 1e-9,
 ) -> GreyboxModel:
@@ -532,7 +572,9 @@ def fit_greybox(
         jointly, each with its own initial state. Remove offsets first if the plant has none.
     model : callable
         ``model(theta) -> control.StateSpace | control.TransferFunction``, continuous time,
-        one input, one output, for ``theta`` a dict name -> value (all parameters).
+        one input, one output, for ``theta`` a dict name -> value (all parameters); or the
+        plain arrays ``(A, B, C, D)`` of such a state space (no python-control object per
+        call: the fit evaluates the model tens of times).
     initial : dict
         Starting value of every parameter (its order is that of :attr:`GreyboxModel.names`).
     fixed : sequence of str
@@ -546,6 +588,11 @@ def fit_greybox(
         Orders ``(nc, nd)`` of the noise model ``C / D``; ``(0, 0)`` is output error.
     integrator : bool
         A fixed integrator ``1 / (1 - q^-1)`` in the noise model.
+    initial_noise : (c, d), optional
+        Starting noise polynomials (monic, lengths ``nc + 1`` and ``nd + 1``), e.g. those of
+        a neighbouring model's fit (:attr:`GreyboxModel.discrete`). Given, the search starts
+        there at once; otherwise an output-error fit of the plant alone comes first, so a
+        poor noise start cannot lead the plant astray.
     max_iterations : int
         Most Levenberg-Marquardt steps (>= 1); stopping on it is reported as not converged.
     tolerance : float
@@ -596,8 +643,9 @@ def fit_greybox(
     log = low[list(free)] >= 0.0
     layout = _Layout(names, free, log, values, nc, nd, integrator)
     problem = _Problem(experiments, model, layout, sensor)
+    noise_start = _check_initial_noise(initial_noise, nc, nd)
     start = np.concatenate((np.where(log, np.log(values[list(free)]), values[list(free)]),
-                            np.zeros(nc), np.real(np.atleast_1d(np.poly(np.full(nd, 0.5))))[1:]))
+                            *noise_start))
     first = problem.polynomials(start)
     n_samples = sum(max(len(e) - first.start, 0) for e in experiments)
     d = start.size
@@ -614,7 +662,7 @@ def fit_greybox(
         upper = np.concatenate((np.where(log, np.log(high[list(free)]), high[list(free)]),
                                 np.full(nc + nd, np.inf)))
     k = len(free)
-    if nc + nd:  # first the plant alone (output error), so a poor noise start cannot lead
+    if nc + nd and initial_noise is None:  # first the plant alone (output error)
         plant_only = _Problem(experiments, model, replace(layout, nc=0, nd=0), sensor)
         search = _Search(plant_only, lower[:k], upper[:k])
         phi, _, _ = minimise(search, search.stabilised(start[:k]), _PLANT_ITERATIONS,
@@ -639,7 +687,7 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
     hessian = jacobian.T @ jacobian
     edges = np.cumsum([0, *sizes])
     parts = [errors[edges[i]: edges[i + 1]] for i in range(len(sizes))]
-    a, innovation_variance = _ar_by_bic(parts, _COVARIANCE_AR_ORDER)
+    a, innovation_variance = ar_by_bic(parts, COVARIANCE_AR_ORDER)
     if a.size == 1:
         return covariance(hessian, noise_variance)
     middle = 0.0
@@ -651,9 +699,6 @@ def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
     p = innovation_variance * inverse @ middle @ inverse
     return 0.5 * (p + p.T)
 
-
-_COVARIANCE_AR_ORDER = 30
-"""Highest AR order of the residuals that the covariance accounts for."""
 
 _PLANT_ITERATIONS = 30
 _PLANT_TOLERANCE = 1e-4
@@ -700,7 +745,8 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     cost = float(errors @ errors)
     d = phi.size
     noise_variance = cost / (n_samples - d)
-    jacobian = problem.jacobian(phi, central=True)
+    coefficient_jacobian = problem.coefficient_jacobian(phi)
+    jacobian = problem.jacobian(phi, coefficients=coefficient_jacobian)
     search_covariance = _covariance(jacobian, errors, [len(e) - problem.polynomials(phi).start
                                                        for e in problem.experiments],
                                     noise_variance)
@@ -710,7 +756,6 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     natural[np.ix_(layout.free, layout.free)] = (
         chain[:, None] * search_covariance[:k, :k] * chain[None, :])
     p = problem.polynomials(phi)
-    coefficient_jacobian = problem.coefficient_jacobian(phi)
     poly_covariance = coefficient_jacobian @ search_covariance @ coefficient_jacobian.T
     discrete = BjModel(a=np.ones(1), b=p.b, c=p.c, d=p.d, f=p.f, nk=p.nk, dt=problem.dt,
                        noise_variance=noise_variance,
