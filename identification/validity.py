@@ -21,12 +21,15 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     ``s^2 = (1 - gamma_uw^2) P_ww / (P_uu (n - 1))`` the ratio ``|D|^2 / s^2`` is
     ``F(2, 2 n - 2)`` (Bendat & Piersol, Random Data, eq. 9.90: the H1 confidence region for
     ``u -> w``); the model's own ``sigma_G^2`` is added to ``s^2``.  Only bins inside the
-    band where the data's coherence ``gamma_uy^2 >= COHERENCE_MIN`` (0.9) are judged.  The
+    band where the data's coherence ``gamma_uy^2 >= COHERENCE_MIN`` (0.5) are judged.  The
     bound is ``k`` sigma, ``k^2`` the ``F(2, 2 n - 2)`` quantile at the Šidák level ``1 - (1
     - alpha)^(1/m)`` over the ``m`` judged bins (``k`` about 3.2 for 50 bins and 25
     averages at alpha = 0.01): family-wise ``alpha`` (less, as neighbouring bins are
     correlated).  A structure too small to hold a mode leaves a bias there that this check
-    sees.
+    sees.  The Welch segments are long (:data:`ETFE_SEGMENT_FRACTION`): a merged pair of
+    wing modes is wrong over a few hundredths of a hertz, which a coarser ETFE averages
+    away; and the bins judged go down to coherence 0.5, because the merged model is wrong
+    at the wing's anti-resonance, where the output, hence the coherence, is low.
 ``fresh``
     Fresh-data validation: the previous iteration's model (fitted without this iteration's
     experiment) predicts it one step ahead, within its predicted error.  The statistic is
@@ -73,14 +76,23 @@ from identification.model import PolynomialModel
 from identification.polynomials import Polynomials
 from identification.residuals import ResidualTests
 
-__all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "Check", "Validation", "etfe_check",
-           "fresh_check", "residual_checks", "validate"]
+__all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "ETFE_SEGMENT_FRACTION", "Check", "Validation",
+           "etfe_check", "fresh_check", "residual_checks", "validate"]
 
 ALPHA = 0.01
 """Significance level of every check (the false-alarm rate of each, see the module)."""
 
-COHERENCE_MIN = 0.9
-"""Magnitude-squared coherence above which an ETFE bin is informative enough to judge."""
+COHERENCE_MIN = 0.5
+"""Magnitude-squared coherence above which an ETFE bin is informative enough to judge.
+
+The ``F(2, 2 n - 2)`` region holds at any coherence; the floor only leaves out bins where
+the input barely reaches the output.  At 0.9 the check skipped the anti-resonances, where a
+model that merges two close wing modes is wrong."""
+
+ETFE_SEGMENT_FRACTION = 4
+"""The ETFE check's Welch segments are the largest power of two not above this fraction of
+the shortest experiment (``1/4``: 512 samples, 0.039 Hz bins, for a 120 s record at 20 Hz;
+the ETFE's own default of ``1/8`` gives 0.078 Hz, wider than a wing doublet)."""
 
 CHECKS = ("whiteness", "independence", "etfe", "fresh")
 """The checks of :class:`Validation`, in order."""
@@ -237,7 +249,7 @@ def etfe_check(
     ...                                   dt=0.1)
     >>> check = etfe_check(off, data, (0.1, 1.0))
     >>> check.passed, round(check.frequency_hz, 2)
-    (False, 0.47)
+    (False, 0.3)
     """
     if not model.is_stable:  # its simulation diverges: nothing to compare, and it is wrong
         return Check("etfe", False, math.inf, math.nan,
@@ -250,7 +262,10 @@ def etfe_check(
         error = _difference(e.y - simulated) if increments else e.y - simulated
         measured.append(Experiment(e.u, y, e.dt))
         errors.append(Experiment(e.u, error, e.dt))
-    data, miss = etfe(measured), etfe(errors)
+    shortest = min(len(e) for e in experiments)
+    nperseg = min(shortest, 2 ** max(int(math.log2(max(shortest // ETFE_SEGMENT_FRACTION, 1))),
+                                      4))
+    data, miss = etfe(measured, nperseg=nperseg), etfe(errors, nperseg=nperseg)
     f = data.f_hz
     judged = ((f >= band_hz[0]) & (f <= band_hz[1])
               & (np.nan_to_num(data.coherence) >= coherence_min))
