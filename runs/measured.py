@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import shutil
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +46,7 @@ from identification import (
 from identification.campaign_fit import evaluate_iteration
 from identification.etfe import etfe
 from identification.excitation import MIN_PERIODS
-from identification.order import ModelSelection, select_model
+from identification.search import StructureChoice
 from identification.structures import ORDER_NAMES, STRUCTURES
 from runs.campaign import finish_summary, summarise, timing
 from runs.commands.identify import DEFAULT_ORDERS, DETRENDS
@@ -57,7 +57,7 @@ from runs.store import RunFolder, exclusive
 from tomlconfig import dumps_toml
 
 __all__ = ["MeasuredInput", "bic_table", "default_band", "identify_file", "parse_orders",
-           "selection_rows"]
+           "search_rows"]
 
 
 @dataclass(frozen=True)
@@ -202,7 +202,9 @@ def identify_file(
         Sample period [s], required when the file gives none.
     orders : (na, nb, nc, nk), dict or None
         ARMAX orders, the structure's orders by name (:func:`parse_orders`), or None to
-        choose them by BIC with ``nk = 1``.
+        let the campaign's gated structure search choose them (``nk = 1``): the smallest BIC
+        among the candidates that pass the whiteness, independence and ETFE checks
+        (:func:`identification.search.search_structure`).
     band_hz : (float, float), optional
         Band of interest [Hz]; default where the input has power and the coherence is high
         (:func:`default_band`).
@@ -297,15 +299,8 @@ def _identify_into(out: Path, study_text: str, data: Path, experiment: Experimen
     excitation = MeasuredInput(settings.band_hz, experiment.duration, {"source": str(data)})
     with exclusive(folder.path):
         folder.claim(study_text, hint=", pass --fresh to replace it")
-        selection = None
-        if settings.order_selection == "auto":  # the BIC table is kept for the console
-            selection = select_model([experiment], (settings.structure,), criterion="bic",
-                                     nk=settings.nk, integrator=settings.noise_integrator)
-            chosen = selection.orders[selection.chosen_index]
-            record = evaluate_iteration(1, excitation, [experiment], replace(
-                settings, order_selection="fixed", **chosen))
-        else:
-            record = evaluate_iteration(1, excitation, [experiment], settings)
+        # with order_selection = "auto" the campaign's gated structure search chooses
+        record = evaluate_iteration(1, excitation, [experiment], settings)
         folder.save_experiment(1, excitation, experiment)
         folder.save_iteration(record)
         folder.save_model(record.model)
@@ -322,8 +317,9 @@ def _identify_into(out: Path, study_text: str, data: Path, experiment: Experimen
         given = units if unit_names is None else dict(zip("uy", unit_names, strict=True))
         summary["signals"] = {"input_name": "u", "input_unit": given.get("u", ""),
                               "output_name": "y", "output_unit": given.get("y", "")}
-        if selection is not None:
-            summary["order_selection"] = selection_rows(selection)
+        if record.structure is not None:
+            summary["order_selection"] = search_rows(record.structure)
+            summary["order_selection_reason"] = record.structure.reason
         summary.update(timing(summary["wall_seconds"], None, resumed=False))
         summary["verdict"] = verdict(summary, threshold=False)
         summary["provenance"] = provenance()
@@ -358,47 +354,62 @@ def _check_scale(path: Path, experiment: Experiment) -> None:
                              "magnitude: rescale it)")
 
 
-def selection_rows(selection: ModelSelection) -> list[dict[str, Any]]:
-    """The candidates of an order selection as ``summary.json`` rows (BIC, chosen flag).
+def search_rows(choice: StructureChoice) -> list[dict[str, Any]]:
+    """The candidates of a structure search as ``summary.json`` rows (BIC, checks, chosen).
 
     Examples
     --------
     >>> from scipy import signal
+    >>> from identification.search import search_structure
     >>> rng = np.random.default_rng(0)
-    >>> u = rng.standard_normal(600)
-    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + 0.05 * rng.standard_normal(600)
-    >>> rows = selection_rows(select_model(Experiment(u, y, dt=0.1), ("arx",), max_order=2))
-    >>> [row["orders"] for row in rows], [row["chosen"] for row in rows].count(True)
-    ([{'na': 1, 'nb': 1, 'nk': 1}, {'na': 2, 'nb': 2, 'nk': 1}], 1)
+    >>> u = rng.standard_normal(2000)
+    >>> y = signal.lfilter([0.0, 0.5], [1.0, -0.9], u) + 0.05 * rng.standard_normal(2000)
+    >>> rows = search_rows(search_structure([Experiment(u, y, dt=0.1)], ("armax",), 2, 6,
+    ...                                     (0.1, 2.0)))
+    >>> [(row["orders"]["na"], row["validated"], row["chosen"]) for row in rows]
+    [(2, True, False), (4, True, False), (1, True, True), (3, True, False)]
     """
-    return [{"structure": structure, "orders": dict(orders), "n_parameters": int(count),
-             "bic": float(bic), "stable": bool(stable), "converged": bool(converged),
-             "chosen": k == selection.chosen_index}
-            for k, (structure, orders, count, bic, stable, converged) in enumerate(zip(
-                selection.structures, selection.orders, selection.n_parameters, selection.bic,
-                selection.stable, selection.converged, strict=True))]
+    return [{"structure": c.structure, "orders": dict(c.model.orders),
+             "n_parameters": int(c.model.parameters.size), "bic": float(c.bic),
+             "stable": bool(c.stable), "converged": bool(c.converged),
+             "validated": bool(c.validated),
+             "failed": [check.name for check in c.validation.checks if check.passed is False],
+             "chosen": k == choice.chosen}
+            for k, c in enumerate(choice.candidates)]
 
 
-def bic_table(rows: list[dict[str, Any]]) -> list[str]:
-    """Console lines of the order selection: every candidate's BIC, the chosen one marked.
+def bic_table(rows: list[dict[str, Any]], reason: str = "") -> list[str]:
+    """Console lines of the structure search: every candidate's BIC and checks, the chosen
+    one marked, and why it was chosen.
 
     Examples
     --------
     >>> print("\\n".join(bic_table([
     ...     {"structure": "arx", "orders": {"na": 1, "nb": 1, "nk": 1}, "n_parameters": 2,
-    ...      "bic": -1234.5, "stable": True, "converged": True, "chosen": True}])))
-    order selection by BIC (smallest wins; * chosen)
-      structure  orders                 params          BIC
-    * arx        na=1 nb=1 nk=1              2      -1234.5
+    ...      "bic": -1234.5, "stable": True, "converged": True, "validated": True,
+    ...      "failed": [], "chosen": True},
+    ...     {"structure": "arx", "orders": {"na": 2, "nb": 2, "nk": 1}, "n_parameters": 4,
+    ...      "bic": -1240.0, "stable": True, "converged": True, "validated": False,
+    ...      "failed": ["whiteness"], "chosen": False}],
+    ...     "arx(1): smallest BIC of 1 validated candidates")))
+    structure search: smallest BIC among the candidates that pass the checks (* chosen)
+      structure  orders                 params          BIC  checks
+    * arx        na=1 nb=1 nk=1              2      -1234.5  pass
+      arx        na=2 nb=2 nk=1              4      -1240.0  failed whiteness
+    arx(1): smallest BIC of 1 validated candidates
     """
-    lines = ["order selection by BIC (smallest wins; * chosen)",
-             f"  {'structure':10} {'orders':22} {'params':>6} {'BIC':>12}"]
+    lines = ["structure search: smallest BIC among the candidates that pass the checks "
+             "(* chosen)",
+             f"  {'structure':10} {'orders':22} {'params':>6} {'BIC':>12}  checks"]
     for row in rows:
         orders = " ".join(f"{k}={v}" for k, v in row["orders"].items())
-        flags = "" if row["stable"] and row["converged"] else "  (unstable or not converged)"
+        if not (row["stable"] and row["converged"]):
+            checks = "unstable or not converged"
+        else:
+            checks = "pass" if row["validated"] else "failed " + ", ".join(row["failed"])
         lines.append(f"{'*' if row['chosen'] else ' '} {row['structure']:10} {orders:22} "
-                     f"{row['n_parameters']:6d} {row['bic']:12.1f}{flags}")
-    return lines
+                     f"{row['n_parameters']:6d} {row['bic']:12.1f}  {checks}")
+    return lines + ([reason] if reason else [])
 
 
 def _study_text(data: Path, dt: float, settings: CampaignSettings, detrend: str) -> str:

@@ -89,7 +89,7 @@ def test_daisy_robot_arm_needs_dt_then_identifies(tmp_path, capsys):
     assert code == 0
     printed = capsys.readouterr().out
     assert "ARMAX na=" in printed and "1024 samples" in printed and "pole" in printed
-    assert "order selection by BIC (smallest wins; * chosen)" in printed
+    assert "structure search: smallest BIC among the candidates that pass the checks" in printed
     assert sum(line.startswith("* ") for line in printed.splitlines()) == 1
     # The arm's lightly damped resonances: the selected model has several in band.
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
@@ -200,3 +200,23 @@ def test_identify_help_imports_no_numerics():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_auto_orders_use_the_gated_search_and_keep_a_second_order_plant_small(tmp_path,
+                                                                               capsys):
+    """--orders auto is the campaign's structure search: on a true second-order plant it
+    shrinks from order 8 to a validated order whose only in-band mode is the plant's, with no
+    extra pole/zero pair."""
+    _resonant_data(tmp_path / "d.csv", n=3000)
+    assert identify_command.execute(_parse([str(tmp_path / "d.csv"), "--orders", "auto",
+                                            "--out", str(tmp_path / "run"),
+                                            "--no-report"])) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    chosen = [row for row in summary["order_selection"] if row["chosen"]]
+    assert len(chosen) == 1 and chosen[0]["validated"] and chosen[0]["orders"]["na"] <= 3
+    assert "smallest BIC of" in summary["order_selection_reason"]
+    assert "started from armax(8): shrank" in printed
+    modes = [m for m in summary["modes"] if m["class"] != "out_of_band"]
+    assert [(m["kind"], m["class"]) for m in modes] == [("pole", "physical")]
+    assert abs(modes[0]["frequency_hz"] / F_MODE - 1.0) < 0.01

@@ -48,7 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="fixed integrator in the noise model (integrated outputs)")
     parser.add_argument("--orders", nargs="+", default=None, metavar="N",
                         help="the structure's orders (armax NA NB NC NK, arx NA NB NK, oe NB NF "
-                             "NK, bj NB NC ND NF NK), or 'auto' (BIC, NK = 1); default 8s, NK 1")
+                             "NK, bj NB NC ND NF NK), or 'auto' (the gated structure search, "
+                             "NK = 1); default 8s, NK 1")
     parser.add_argument("--band", nargs=2, type=float, metavar=("LO", "HI"),
                         help="band of interest [Hz] (default: where the input has power and the "
                              "coherence is >= 0.5, within 10 / duration and 0.8 Nyquist)")
@@ -112,7 +113,8 @@ def execute(args: argparse.Namespace) -> int:
           f"{record.worst_frequency_hz:.3g} Hz")
     print("\n".join([*verdict_lines(summary, threshold=False), *mode_table(summary["modes"])]))
     if "order_selection" in summary:
-        print("\n".join(bic_table(summary["order_selection"])))
+        print("\n".join(bic_table(summary["order_selection"],
+                                   summary.get("order_selection_reason", ""))))
     tail = "" if args.no_report else f"  (report: {out / 'report.html'})"
     print(f"run folder: {out}{tail}")
     return 0
