@@ -29,12 +29,19 @@ from identification.excitation import (
     white_noise,
 )
 from identification.input_design import ExperimentDesign, design_experiment
+from identification.modes import physical_modes
 from identification.records import IterationRecord
 from identification.settings import CampaignSettings
 from identification.weighting import band_weighting, uncertain_bands
 
+CONFIRM_WIDTH = 0.1
+"""Half-width of a confirmation dwell's band around each physical mode, relative to its
+frequency: two wing modes the model merged lie within a few per cent of the merged one."""
+
 __all__ = [
+    "CONFIRM_WIDTH",
     "band_energy",
+    "confirmation_bands",
     "crossing_warning",
     "design_excitation",
     "dwell_duration",
@@ -224,6 +231,40 @@ def next_dwell_bands(record: IterationRecord, settings: CampaignSettings
         if record.validation is not None and "etfe" in record.validation.failed:
             centre = record.validation.check("etfe").frequency_hz
         bands = [(centre / 1.1, centre * 1.1)]
+    return tuple(_playable(band, settings.dt) for band in bands)
+
+
+def confirmation_bands(record: IterationRecord, settings: CampaignSettings
+                       ) -> tuple[tuple[float, float], ...]:
+    """The bands [Hz] of a confirmation dwell: each physical in-band mode of the iteration's
+    model +- :data:`CONFIRM_WIDTH`, overlapping bands merged, lowest first (empty when the
+    model has no physical mode in band).
+
+    Examples
+    --------
+    A model with a 1 Hz resonance and a 0.7 Hz anti-resonance, both well determined:
+
+    >>> from types import SimpleNamespace
+    >>> from identification.model import ArmaxModel
+    >>> def pair(f, zeta, dt=0.05):
+    ...     r = np.exp(2 * np.pi * f * dt * (-zeta + 1j * np.sqrt(1 - zeta**2)))
+    ...     return np.real(np.poly([r, np.conj(r)]))
+    >>> m = ArmaxModel.from_polynomials(pair(1.0, 0.02), np.r_[0.0, pair(0.7, 0.02)], [1.0],
+    ...                                 dt=0.05)
+    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(5))
+    >>> bands = confirmation_bands(SimpleNamespace(model=m), CampaignSettings())
+    >>> [(round(lo, 3), round(hi, 3)) for lo, hi in bands]
+    [(0.636, 0.77), (0.909, 1.1)]
+    """
+    width = 1.0 + CONFIRM_WIDTH
+    centres = sorted(mode.frequency_hz for mode in physical_modes(record.model, settings.band_hz))
+    bands: list[tuple[float, float]] = []
+    for f in centres:
+        low, high = f / width, f * width
+        if bands and low <= bands[-1][1]:
+            bands[-1] = (bands[-1][0], high)
+        else:
+            bands.append((low, high))
     return tuple(_playable(band, settings.dt) for band in bands)
 
 

@@ -106,7 +106,15 @@ def _search_start(settings: CampaignSettings, previous: IterationRecord | None
 def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
                  experiments: Sequence[Experiment]) -> PolynomialModel | None:
     """``model``'s structure fitted to all experiments but the last: the previous iteration's
-    model when the structure did not change, else refitted (None in iteration 1)."""
+    model when the structure did not change, else refitted (None in iteration 1).
+
+    A refit the earlier data cannot support (refused, or unstable: the previous search had
+    rejected it) is no judge of the new experiment; the previous iteration's own model, fitted
+    to the same earlier data and validated on them, is.  (On seed 0 of the closed-loop study
+    the search went armax(10) -> armax(8); armax(8) refitted to experiment 1 alone is
+    unstable and failed the fresh check, 1.196 > 0.849, where armax(10) passes, 0.061 <=
+    0.366.)
+    """
     if previous is None:
         return None
     same = (type(previous.model) is type(model) and previous.model.orders == model.orders
@@ -114,10 +122,11 @@ def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
     if same:
         return previous.model
     try:
-        return fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
-                             model.integrator)
+        refit = fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
+                              model.integrator)
     except ValueError:
-        return None  # the earlier data cannot support the new orders
+        return previous.model
+    return refit if refit.is_stable else previous.model
 
 
 def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:

@@ -12,11 +12,14 @@ States and transitions (each state is one small function)::
 "Done" is ``stop = "threshold"``: the weighted uncertainty is below the threshold in band;
 ``stop = "certified"``: the controller a :data:`~identification.certification.Certifier`
 designs from the current model is certified (robust stability index below 1 with every margin
-met); or the iteration limit.  With ``stop = "certified"`` the dwell chirps go where the
-certification's index ``|T| k sigma_G / |G|`` is above 1 (identification for control) rather
-than where the weighted uncertainty is above the threshold.  SYNTHESIZE certifies the final
-model and VALIDATE hands it to the caller's validator (on the truth plant); identification never
-sees the controller itself.
+met); or the iteration limit.  With ``confirm_modes`` (the default) a model that meets the
+stop target first meets a *confirmation*: the next experiment dwells over its physical in-band
+modes (:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops
+only on a valid model below the target after it.  With ``stop = "certified"`` the dwell
+chirps go where the certification's index ``|T| k sigma_G / |G|`` is above 1 (identification
+for control) rather than where the weighted uncertainty is above the threshold.  SYNTHESIZE
+certifies the final model and VALIDATE hands it to the caller's validator (on the truth plant);
+identification never sees the controller itself.
 
 Iteration 1 excites with band-limited white noise, iteration 2 with a log chirp over the band,
 every later iteration with linear dwell chirps over the bands where the weighted relative
@@ -46,6 +49,7 @@ from enum import Enum
 from typing import Protocol
 
 from identification.campaign_design import (
+    confirmation_bands,
     crossing_warning,
     design_excitation,
     next_dwell_bands,
@@ -64,8 +68,11 @@ from identification.settings import CampaignSettings
 from identification.structures import model_notes
 from identification.weighting import weighted_uncertainty_db
 
-__all__ = ["Experimenter", "State", "Validator", "run_campaign"]
+__all__ = ["CONFIRMATION", "Experimenter", "State", "Validator", "run_campaign"]
 
+
+CONFIRMATION = "confirmation"
+"""``metadata["purpose"]`` of a confirmation dwell's excitation."""
 
 Validator = Callable[[PolynomialModel, Certification], str]
 """Validates the final model's controller (on the truth plant); returns a one-line verdict."""
@@ -245,6 +252,7 @@ class _Run:
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
     next_design: Excitation | None = None
+    confirming: bool = False
     reached: bool = False
     stop_reason: str = "iteration limit"
     reduced: ReducedModel | None = None
@@ -259,6 +267,9 @@ class _Run:
         else:
             excitation = design_excitation(index, self.settings, self.next_bands,
                                            self.next_duration)
+        if self.confirming:
+            excitation = replace(excitation, metadata={**excitation.metadata,
+                                                       "purpose": CONFIRMATION})
         crosses = crosses_zero(excitation.momentum(), self.settings.bias_momentum)
         if crosses and self.log is not None:
             self.log(f"{State.EXPERIMENT.value}: iteration {index}: WARNING: "
@@ -315,20 +326,35 @@ class _Run:
         valid = record.validation is None or record.validation.valid
         sound = not [w for w in record.warnings if w not in notes]
         below = record.max_weighted_db <= self.settings.threshold_db and sound
-        self.reached = below and valid
         certification = record.certification
         self.certification = certification
         certified = certification is not None and certification.certified and sound
+        met = valid and (below if self.settings.stop == "threshold" else certified)
+        confirm = confirmation_bands(record, self.settings) if met and not self._confirmed() \
+            else ()
+        self.reached = below and valid and not confirm
+        self.confirming = False
         if self.settings.stop == "threshold" and self.reached:
             self.stop_reason = "threshold"
             target, why = finish, "threshold reached"
-        elif certified and valid:
+        elif certified and valid and not confirm:
             self.stop_reason = "certified"
             target, why = finish, "controller certified"
         elif record.index >= self.settings.max_iterations:
             target, why = finish, "iteration limit reached"
         elif record.index == 1:
             target, why = State.EXPERIMENT, "next: log chirp over the band"
+        elif confirm:
+            self.confirming = True
+            self.next_bands = confirm
+            self.next_duration = self.settings.experiment_duration
+            self.next_design = None
+            self.records[-1] = replace(record, next_bands=confirm,
+                                       next_duration=self.next_duration)
+            bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in confirm)
+            target, why = (State.EXPERIMENT,
+                           "stop target met on a valid model: next, its confirmation, a dwell "
+                           f"chirp over its physical modes {bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)
             self.next_design = design.excitation
@@ -353,6 +379,11 @@ class _Run:
         if self.on_iteration is not None:
             self.on_iteration(self.records[-1])
         return self._go(State.DECIDE, target, why)
+
+    def _confirmed(self) -> bool:
+        """No confirmation is asked for, or one has been run."""
+        return not self.settings.confirm_modes or any(
+            r.excitation.metadata.get("purpose") == CONFIRMATION for r in self.records)
 
     def _invalid(self, record: IterationRecord) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""

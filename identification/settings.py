@@ -82,6 +82,14 @@ class CampaignSettings:
         stability index ``|T| k sigma_G / |G|`` is above 1.
     max_iterations : int
         Iteration limit (one experiment per iteration).
+    confirm_modes : bool
+        Stop only after the model has met a *confirmation*: once the stop target is met on a
+        valid model, one more dwell over its physical in-band modes (each mode +- 10 %,
+        :func:`identification.campaign_design.confirmation_bands`) is its fresh data, and the
+        campaign stops when the model of that data is valid and below the target again.  A
+        white noise and a log chirp put little energy near a lightly damped mode; a model that
+        merges two close wing modes into one passes every check on them and fails on the
+        dwell.  Costs one experiment (``experiment_duration``) on every campaign.
     white_noise_duration, chirp_duration, experiment_duration : float
         Durations [s] of experiment 1 (white noise), 2 (log chirp) and each later dwell chirp.
     torque_limit : float
@@ -154,6 +162,7 @@ class CampaignSettings:
     threshold_db: float = -20.0
     stop: str = "threshold"
     max_iterations: int = 8
+    confirm_modes: bool = True
     white_noise_duration: float = 120.0
     chirp_duration: float = 240.0
     experiment_duration: float = 120.0
@@ -180,6 +189,9 @@ class CampaignSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SettingError(name, f"must be a whole number >= {low}, got {value!r}")
+        if not isinstance(self.confirm_modes, bool):
+            raise SettingError("confirm_modes",
+                               f"must be true or false, got {self.confirm_modes!r}")
         if self.stop not in ("threshold", "certified"):
             raise SettingError("stop", f"must be 'threshold' or 'certified', got {self.stop!r}")
         if self.order_selection not in ("fixed", "auto"):

@@ -7,6 +7,8 @@ the spacecraft (integrator, anti-resonance, resonance), but independent of the E
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -14,7 +16,8 @@ from scipy import signal
 from identification import Experiment
 from identification.campaign_design import design_excitation
 from identification.excitation import Excitation
-from identification.loop import State, run_campaign
+from identification.loop import CONFIRMATION, State, run_campaign
+from identification.modes import physical_modes
 from identification.settings import CampaignSettings, SettingError
 from identification.structures import model_notes
 
@@ -124,7 +127,7 @@ def test_threshold_stops_the_campaign_early():
     C = A, with A's root at z = 1): the note is among the warnings but does not block.
     """
     plant = LinearPlant(seed=2)
-    result = run_campaign(plant, _settings(threshold_db=-3.0))
+    result = run_campaign(plant, _settings(threshold_db=-3.0, confirm_modes=False))
     assert result.reached_threshold
     assert plant.calls == len(result.iterations) == 2
     first, last = result.iterations
@@ -132,6 +135,25 @@ def test_threshold_stops_the_campaign_early():
     assert last.validation.valid
     notes = model_notes(last.model)
     assert notes and set(notes) <= set(last.warnings)
+
+
+def test_a_met_stop_target_is_first_confirmed_by_a_dwell_over_the_physical_modes():
+    """With confirm_modes (the default) the valid model of iteration 2, below the threshold,
+    does not stop the campaign: the next experiment dwells over its physical in-band modes
+    (each +- 10 %), and the campaign stops on the valid model after it."""
+    plant = LinearPlant(seed=2)
+    result = run_campaign(plant, _settings(threshold_db=-3.0))
+    assert result.reached_threshold and result.stop_reason == "threshold"
+    assert plant.calls == len(result.iterations) == 3
+    second, third = result.iterations[1:]
+    assert second.validation.valid and second.max_weighted_db <= -3.0
+    assert third.excitation.metadata["purpose"] == CONFIRMATION
+    modes = sorted(m.frequency_hz for m in physical_modes(second.model, (0.2, 3.0)))
+    assert len(modes) == len(second.next_bands) == 2  # the 0.8 Hz zero and the 1.2 Hz pole
+    for f, (low, high) in zip(modes, second.next_bands, strict=True):
+        assert math.isclose(low, f / 1.1) and math.isclose(high, f * 1.1)
+    assert "its confirmation" in result.transitions[5][2]
+    assert third.validation.valid and third.validation.check("fresh").passed
 
 
 def test_dwell_experiments_target_the_worst_band():

@@ -32,7 +32,8 @@ def _certifier(band_hz=(0.2, 3.0), level=3.0):
 
 def test_certified_stop_ends_at_the_first_certified_model_and_aims_dwells_at_the_index():
     certifier = _certifier()
-    settings = _settings(stop="certified", max_iterations=6, threshold_db=-60.0)
+    settings = _settings(stop="certified", max_iterations=6, threshold_db=-60.0,
+                         confirm_modes=False)
     result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=certifier)
     flags = [r.certification.certified for r in result.iterations]
     assert result.stop_reason == "certified" and flags[-1] and not any(flags[:-1])

@@ -7,13 +7,15 @@ torque limit dispersed; population B's campaigns cost about three times as much 
 one campaign each with the campaign's defaults, and scores each against its linear truth
 model (runs.trade.scoring).
 
-What it asserts, and what it does not.  The target is zero false accepts; the loop does not
-meet it: the benchmark measured 8 of 60 in population A (13 %), and among these 8 draws one
-spacecraft ends ACCEPT with its 0.628 Hz zero 1.01 % off.  The test holds what is achieved,
-at most one false accept in N = 8 (a loop false-accepting at the old fixed ARMAX(8)'s 38 %
-gives two or more with probability 0.87; one observed in 8 bounds the rate below 47 % at
-95 %), and that most of the population is accepted with good modes (at least 5 of 8: a loop
-that never stops cannot pass).  Zero false accepts stays the open target.
+What it asserts.  Zero false accepts and zero false stops, the target: with the gate's finer
+ETFE check and the confirmation dwell (identification.validity, confirm_modes) none of the 8
+draws stops on a model with an identifiable mode more than 1 % off.  Zero observed in N = 8
+bounds the rate below 31 % at 95 % (1 - 0.05^(1/8)); the loop on main before them
+false-accepted 8 of 60 of population A (13 %), and a loop false-accepting at the old fixed
+ARMAX(8)'s 38 % gives one or more in 8 with probability 0.98.  It also asserts that most
+draws end ACCEPT with good modes (at least 5 of 8: a loop that never stops cannot pass); the
+target, 95 %, is not met: a model that merges a wing doublet is now refused, and the loop does
+not yet resolve the doublet.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ POPULATIONS = Path(__file__).resolve().parents[1] / "benchmarks" / "populations"
 SPEC = POPULATIONS / "stiffness_sigma_0.1.toml"
 
 
-def test_seeded_sub_population_accepts_most_and_false_accepts_rarely(tmp_path: Path):
+def test_seeded_sub_population_has_no_false_accept_and_accepts_most(tmp_path: Path):
     assert round(BOUND, 2) == 0.31  # the bound zero observed in N would give (the target)
     spec = replace(load_spec(SPEC), samples=N)
     with ThreadPoolExecutor(1) as pool:
@@ -47,7 +49,8 @@ def test_seeded_sub_population_accepts_most_and_false_accepts_rarely(tmp_path: P
     false = {point: ("ACCEPT" if s.accept else "reached",
                      [(m.kind, round(m.truth_hz, 4), m.error_percent) for m in s.off],
                      s.spurious) for point, s in scores.items() if s.false_accept}
-    assert len(false) <= 1, false
+    assert not false, false
+    assert not any(s.false_stop for s in scores.values())
     assert sum(s.good for s in scores.values()) >= 5, scores
 
 
@@ -133,3 +136,31 @@ def test_population_specs_draw_what_they_state():
                 assert 0.003 <= zeta <= 0.05
         draws[name] = k - np.log(3.032)
     np.testing.assert_allclose(draws["0.3"], 3.0 * draws["0.1"], rtol=1e-12, atol=1e-12)
+
+
+def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tmp_path: Path):
+    """Draw 16 of population A: the wings' zeros at 0.373 and 0.422 Hz with the second wing
+    mode, a pole at 0.412 Hz, between them.  After the white noise and the log chirp the
+    ARMAX(8) that merges the three into one zero passes every check, and without the
+    confirmation the campaign stops on it with the identifiable 0.373 Hz zero 2.35 % off (a
+    false stop).  The confirmation dwell over the model's modes shows the merge: the campaign
+    does not stop."""
+    from runs.campaign import run_study
+    from runs.trade.spec import apply_values
+
+    spec = load_spec(SPEC)
+    point = spec.points()[16]
+    study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
+             .with_value("identification.max_iterations", 3))
+    outcomes = {}
+    for confirm in (False, True):
+        folder = tmp_path / f"confirm-{confirm}"
+        result, _ = run_study(study.with_value("identification.confirm_modes", confirm), folder,
+                              report=False)
+        outcomes[confirm] = (result, score(json.loads((folder / "summary.json").read_text())))
+    plain, plain_score = outcomes[False]
+    assert plain.stop_reason == "threshold" and len(plain.iterations) == 2
+    assert plain_score.false_stop and [round(m.truth_hz, 3) for m in plain_score.off] == [0.373]
+    confirmed, confirmed_score = outcomes[True]
+    assert confirmed.iterations[2].excitation.metadata["purpose"] == "confirmation"
+    assert not confirmed.reached_threshold and not confirmed_score.false_accept
