@@ -229,7 +229,8 @@ def next_dwell_bands(record: IterationRecord, settings: CampaignSettings
     if not bands:  # below the threshold: excite where the model is worst
         centre = record.worst_frequency_hz
         if record.validation is not None and "etfe" in record.validation.failed:
-            centre = record.validation.check("etfe").frequency_hz
+            where = record.validation.check("etfe").frequency_hz
+            centre = where if math.isfinite(where) else centre  # NaN: an unstable model
         bands = [(centre / 1.1, centre * 1.1)]
     return tuple(_playable(band, settings.dt) for band in bands)
 

@@ -268,3 +268,25 @@ def test_each_model_is_validated_on_the_next_experiment_before_it_is_fitted(tmp_
     folder = RunFolder(tmp_path)
     folder.save_iteration(second)
     assert folder.iterations()[0]["fresh_rms_error"] == second.fresh_rms_error
+
+
+def test_a_failed_etfe_check_of_an_unstable_model_still_gives_a_playable_dwell():
+    """An unstable model fails the ETFE check with no frequency (NaN); below the threshold
+    the next dwell then goes around the worst in-band point, not over NaN Hz (which stopped
+    3 of population A's 60 campaigns with 'cannot convert float NaN to integer')."""
+    from dataclasses import replace
+
+    from identification.campaign_design import next_dwell_bands
+    from identification.validity import Check, Validation
+
+    settings = _settings(max_iterations=1, threshold_db=-3.0)
+    record = run_campaign(LinearPlant(seed=2), settings).iterations[0]
+    unstable = Check("etfe", False, math.inf, math.nan,
+                     detail="the plant model is unstable: its simulation diverges")
+    record = replace(record, validation=Validation((unstable,)))
+    bands = next_dwell_bands(record, settings)
+    assert record.max_weighted_db <= settings.threshold_db and len(bands) == 1
+    low, high = bands[0]
+    assert math.isclose(low * 1.1, record.worst_frequency_hz)
+    assert math.isclose(high / 1.1, record.worst_frequency_hz)
+    assert design_excitation(3, settings, bands).kind == "dwell_chirp"
