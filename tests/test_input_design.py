@@ -294,7 +294,7 @@ def test_certified_stop_designs_for_the_robust_index():
     from identification.weighting import band_weighting
 
     settings = _settings(stop="certified", design="optimal", max_iterations=5,
-                         threshold_db=-60.0, grid_points=80)
+                         threshold_db=-60.0, grid_points=80, confirm_modes=False)
     result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=_certifier())
     assert result.stop_reason == "certified"
     designed = [r for r in result.iterations if r.predicted_weighted_db is not None]
