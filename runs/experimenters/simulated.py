@@ -21,7 +21,7 @@ from acs import StarTrackerConfig
 from gyro import Gyro, GyroConfig
 from identification import Excitation, Experiment
 from runs.experimenters.closed_loop import ClosedLoopResult, fly
-from runs.experimenters.streams import GYRO_STREAM, WHEEL_STREAM
+from runs.experimenters.streams import GYRO_STREAM, OPEN_LOOP_WHEEL_STREAM
 from spacecraft import DisturbanceConfig, Spacecraft, SpacecraftConfig
 from spacecraft.simulation import Feedback
 
@@ -88,6 +88,7 @@ class SimulatedSpacecraft:
         self.last_flight: ClosedLoopResult | None = None
         self.last_axes: dict[str, np.ndarray] | None = None
         self._stream = (axis,) if axis else ()
+        self._spin = np.array([w.spin_inertia for w in spacecraft.wheels])  # rotors [kg m^2]
 
     def run(self, excitation: Excitation) -> Experiment:
         """Apply the excitation's torque on the chosen wheel and return the gyro record."""
@@ -99,8 +100,8 @@ class SimulatedSpacecraft:
         torque[:, self.axis] = excitation.u
         iteration = int(excitation.metadata.get("iteration", 0))
         if self.controller is None:
-            result = self.plant.simulate(
-                torque, period, noise_seed=(self.seed, WHEEL_STREAM, iteration, *self._stream))
+            wheel_seed = (self.seed, OPEN_LOOP_WHEEL_STREAM, iteration, *self._stream)
+            result = self.plant.simulate(torque, period, noise_seed=wheel_seed)
             gyro = Gyro(self.gyro, np.random.default_rng([self.seed, GYRO_STREAM, iteration,
                                                           *self._stream]))
             substeps = self.plant.config.substeps
@@ -111,7 +112,7 @@ class SimulatedSpacecraft:
             applied, commanded = result.applied_torque, result.commanded_torque
             rate, attitude = result.bus_rate, result.attitude
             start = self.plant.rest_state().velocities[self.plant.wheel_slice]
-            momentum = np.vstack([start[None], wheel[:-1]]) * self.plant._spin
+            momentum = np.vstack([start[None], wheel[:-1]]) * self._spin
         else:
             flight = fly(self.plant, self.gyro, self.star_tracker, self.attitude_determination,
                          self.controller, torque, [self.seed, iteration, *self._stream])
@@ -119,7 +120,7 @@ class SimulatedSpacecraft:
             delta, applied, commanded = (flight.delta_angle, flight.applied_torque,
                                          flight.commanded_torque)
             momentum = flight.wheel_momentum
-            wheel = momentum / self.plant._spin
+            wheel = momentum / self._spin
             rate, attitude = flight.rate, flight.attitude
         self.last_axes = {"delta_angle": delta, "applied_torque": applied,
                           "wheel_momentum": momentum}
