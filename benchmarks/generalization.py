@@ -35,9 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from runs.trade.paths import apply_values
 from runs.trade.run import dask_executor, load_spec, run_trade
 from runs.trade.scoring import Score, score
-from runs.trade.spec import TradeSpec, apply_values
+from runs.trade.spec import TradeSpec
 
 POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}
 """Population name -> its trade spec in benchmarks/populations/."""

@@ -116,7 +116,7 @@ def test_population_specs_draw_what_they_state():
     scatter of the stiffness (a paired comparison)."""
     from scipy import stats
 
-    from runs.trade.spec import apply_values
+    from runs.trade.paths import apply_values
     from spacecraft.config import clamped_panel_inertia
 
     low, high = (np.sqrt(stats.chi2.ppf(q, 59) / 59) for q in (0.0005, 0.9995))
@@ -146,7 +146,7 @@ def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tm
     false stop).  The confirmation dwell over the model's modes shows the merge: the campaign
     does not stop."""
     from runs.campaign import run_study
-    from runs.trade.spec import apply_values
+    from runs.trade.paths import apply_values
 
     spec = load_spec(SPEC)
     point = spec.points()[16]
