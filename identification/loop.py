@@ -341,7 +341,8 @@ class _Run:
             self.stop_reason = "certified"
             target, why = finish, "controller certified"
         elif record.index >= self.settings.max_iterations:
-            target, why = finish, "iteration limit reached"
+            pending = " (stop target met, its confirmation pending)" if confirm else ""
+            target, why = finish, f"iteration limit reached{pending}"
         elif record.index == 1:
             target, why = State.EXPERIMENT, "next: log chirp over the band"
         elif confirm:
@@ -381,9 +382,13 @@ class _Run:
         return self._go(State.DECIDE, target, why)
 
     def _confirmed(self) -> bool:
-        """No confirmation is asked for, or one has been run."""
-        return not self.settings.confirm_modes or any(
-            r.excitation.metadata.get("purpose") == CONFIRMATION for r in self.records)
+        """No confirmation is asked for, or this model's data end with one.
+
+        Only the experiment just run counts: a confirmation dwelt over an earlier model's
+        modes does not confirm a model the search has since changed.
+        """
+        return (not self.settings.confirm_modes
+                or self.records[-1].excitation.metadata.get("purpose") == CONFIRMATION)
 
     def _invalid(self, record: IterationRecord) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""

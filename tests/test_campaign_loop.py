@@ -156,6 +156,38 @@ def test_a_met_stop_target_is_first_confirmed_by_a_dwell_over_the_physical_modes
     assert third.validation.valid and third.validation.check("fresh").passed
 
 
+class SpoiledConfirmation(LinearPlant):
+    """The first confirmation's record carries a 0.5 Hz sinusoid no model of the plant holds."""
+
+    def __init__(self, seed: int):
+        super().__init__(seed)
+        self.spoiled = False
+
+    def run(self, excitation: Excitation) -> Experiment:
+        measured = super().run(excitation)
+        if excitation.metadata.get("purpose") != CONFIRMATION or self.spoiled:
+            return measured
+        self.spoiled = True
+        t = np.arange(len(measured.y)) * measured.dt
+        return Experiment(measured.u, measured.y + 1e-3 * np.sin(2 * np.pi * 0.5 * t),
+                          measured.dt, name=measured.name)
+
+
+def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
+    """A confirmation confirms the model it dwelt over, not the campaign: after the spoiled
+    one (iteration 3) the search changes structure, and the model that meets the target at
+    iteration 4 is dwelt over again (iteration 5) before the campaign stops."""
+    result = run_campaign(SpoiledConfirmation(seed=2), _settings(threshold_db=-3.0,
+                                                                 max_iterations=6))
+    purposes = [it.excitation.metadata.get("purpose") for it in result.iterations]
+    assert purposes == [None, None, CONFIRMATION, None, CONFIRMATION]
+    second, third, fourth, fifth = result.iterations[1:]
+    assert second.max_weighted_db <= -3.0 and third.max_weighted_db > -3.0
+    assert fourth.validation.valid and fourth.max_weighted_db <= -3.0
+    assert fourth.model.orders != second.model.orders
+    assert result.stop_reason == "threshold" and fifth.validation.valid
+
+
 def test_dwell_experiments_target_the_worst_band():
     result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=3))
     second = result.iterations[1]
