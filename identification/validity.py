@@ -293,9 +293,11 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
                 experiment: Experiment, alpha: float = ALPHA) -> Check:
     """Does ``previous`` predict ``experiment`` (which it was not fitted to) within its error?
 
-    ``current`` is the same structure fitted to all data, ``experiment`` included; its
-    one-step error on ``experiment`` is the noise the previous model is measured against
-    (so a record noisier than the earlier ones is not held against the model).
+    ``previous`` is fitted to all data but ``experiment``: ``current``'s structure, or, where
+    that refit cannot be made or is unstable, the previous iteration's own model (the judge
+    is named in the check's detail).  ``current`` is fitted to all data, ``experiment``
+    included; its one-step error on ``experiment`` is the noise the previous model is
+    measured against (so a record noisier than the earlier ones is not held against it).
 
     Examples
     --------
@@ -330,9 +332,9 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     bound = scaled + 2.0 * z * math.sqrt(scaled / error.size)
     excess = excess if math.isfinite(excess) else math.inf
     return Check("fresh", bool(excess <= bound), excess, bound,
-                 detail=f"fresh one-step mean-square error above the refitted model's, / noise "
-                        f"variance = {excess:.3g} (<= {bound:.3g}; predicted from the "
-                        f"parameter error {expected:.3g})")
+                 detail=f"fresh one-step mean-square error of {previous.label} above the "
+                        f"refitted model's, / noise variance = {excess:.3g} (<= {bound:.3g}; "
+                        f"predicted from the parameter error {expected:.3g})")
 
 
 def _fresh_errors(p: Polynomials, experiment: Experiment) -> np.ndarray:
@@ -367,8 +369,8 @@ def validate(
 ) -> Validation:
     """Run every check of the gate on ``model`` (fitted to ``experiments``).
 
-    ``previous`` is the same structure fitted to all experiments but the last (None in
-    iteration 1); ``residuals`` are the model's residual tests on ``experiments``.
+    ``previous`` is fitted to all experiments but the last (None in iteration 1), as
+    :func:`fresh_check` says; ``residuals`` are the model's residual tests on ``experiments``.
 
     Examples
     --------
