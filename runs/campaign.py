@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
@@ -130,6 +131,15 @@ def run_study(
     ['.satid.lock', 'experiments', 'iterations', 'model.json', 'physical_model.json',
      'study.toml', 'summary.json', 'truth.json']
     """
+    # one BLAS thread, as a trade's workers: the same study gives the same bits whoever runs
+    # it, and two threads cost 1.6x the CPU for no wall time at these sizes
+    with threadpool_limits(limits=1):
+        return _run_study(study, out, experimenter, truth, log, report, discard_from)
+
+
+def _run_study(study: StudyConfig, out: str | Path, experimenter: Experimenter | None,
+               truth: bool, log: Callable[[str], None] | None, report: bool,
+               discard_from: int | None) -> tuple[CampaignResult, dict[str, Any]]:
     started = time.perf_counter()
     # the truth is checked first: a plant whose linear model is not finite is refused in its
     # own words before anything (the axes' rigidity included) is derived from it

@@ -191,8 +191,9 @@ def test_config_prints_the_default_study_which_reads_back_equal(tmp_path, capsys
 
 
 def test_run_pins_blas_to_one_thread_as_a_trade_point_does(tmp_path, monkeypatch):
-    """`satid run` computes with one BLAS thread, like a trade's worker, so a study gives the
-    same bits either way; the process's thread setting is restored afterwards."""
+    """`satid run` and a library call of run_study compute with one BLAS thread, like a
+    trade's worker, so a study gives the same bits either way; the process's thread setting
+    is restored afterwards."""
     from threadpoolctl import threadpool_info
 
     import runs.campaign
@@ -203,9 +204,11 @@ def test_run_pins_blas_to_one_thread_as_a_trade_point_does(tmp_path, monkeypatch
         seen.append([pool["num_threads"] for pool in threadpool_info()])
         raise RuntimeError("probe stops here")
 
-    monkeypatch.setattr(runs.campaign, "run_study", probe)
+    monkeypatch.setattr(runs.campaign, "_run_study", probe)
     outside = [pool["num_threads"] for pool in threadpool_info()]
     with pytest.raises(RuntimeError, match="probe stops here"):
         main(["run", "--out", str(tmp_path / "out"), "--no-report"])
-    assert seen and seen[0] and all(n == 1 for n in seen[0])
+    with pytest.raises(RuntimeError, match="probe stops here"):
+        runs.campaign.run_study(StudyConfig(), tmp_path / "library")
+    assert len(seen) == 2 and all(row and all(n == 1 for n in row) for row in seen)
     assert [pool["num_threads"] for pool in threadpool_info()] == outside

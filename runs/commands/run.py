@@ -60,8 +60,6 @@ def execute(args: argparse.Namespace) -> int:
     ...
     tomlconfig.errors.ConfigError: identification.threshold_db must be a finite number < 0, got 5.0
     """
-    from threadpoolctl import threadpool_limits
-
     from runs.campaign import nominal_response, run_study  # the heavy imports: not for --help
     from runs.experimenters.hardware import FileExperimenter, SensorLimits
     from runs.study import StudyConfig
@@ -90,11 +88,9 @@ def execute(args: argparse.Namespace) -> int:
                                         log=lambda line: print(line, file=sys.stderr))
         if discard is not None:
             experimenter.discard_replies(discard)
-    # one BLAS thread, as a trade's workers: the same study gives the same bits either way
-    with threadpool_limits(limits=1):
-        _, summary = run_study(study, args.out, experimenter=experimenter,
-                               truth=experimenter is None, log=progress,
-                               report=not args.no_report, discard_from=discard)
+    _, summary = run_study(study, args.out, experimenter=experimenter,
+                           truth=experimenter is None, log=progress,
+                           report=not args.no_report, discard_from=discard)
     print(format_summary(summary, args.out, report=not args.no_report))
     return 0
 
