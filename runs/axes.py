@@ -221,7 +221,6 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
         notes.append("inertia: x not identified; P_xx held at the study's nominal "
                      f"1 / {1.0 / fixed['xx'][0]:.4g} kg m^2")
     fit = estimate_inertia(records, study.gyro, study.control_period, fixed)
-    flagged = len(notes)
     if inherited:
         notes.append("inertia: P_xx is held at the x axis's flagged grey-box inertia_xx "
                      "(see its warnings)")
@@ -232,7 +231,9 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
                      "configured gyro's noise: check [gyro] (the sd is scaled by it)")
     exact = inertia_tensor(study.spacecraft) if truth else None
     whole = {1, 2} <= excited
-    flag = "ok" if len(notes) == flagged else "check"  # never a value without its fit's flag
+    # never a value without its fit's flag; a P_xx held at the study's value (in a trade, the
+    # drawn truth) flags the rows too
+    flag = "ok" if not notes else "check"
     rows = []
     for k, (i, j) in enumerate(ENTRIES):
         name = f"{AXES[i]}{AXES[j]}"

@@ -470,7 +470,8 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
             return PhysicalResult(tied_fit, True, None, bound, tuple(notes), score=score)
     split = _split_fit(data, tied_fit, start, wings, total_mass, sign, sensor, common)
     if split is None:
-        return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
+        return PhysicalResult(_unsettled(tied_fit, "failed"), True, None, bound,
+                              tuple(notes), score=score)
     n = tied_fit.discrete.n_samples
     statistic = n * math.log(tied_fit.discrete.loss / split.discrete.loss)
     if statistic > bound and split.converged:
@@ -478,7 +479,17 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
             return PhysicalResult(_by_frequency(split, len(wings)), False, statistic, bound,
                                   (*notes, _UNTOLD), "frequency", score)
         return PhysicalResult(split, False, statistic, bound, tuple(notes), "panels", score)
+    if statistic > bound:
+        tied_fit = _unsettled(tied_fit, f"fits better (likelihood-ratio statistic "
+                                        f"{statistic:.3g} > {bound:.3g}) but did not converge")
     return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes), score=score)
+
+
+def _unsettled(tied: GreyboxModel, why: str) -> GreyboxModel:
+    """The tied fit with a warning that the per-wing fit, which the data ask for, ``why``."""
+    return dataclasses.replace(tied, warnings=(
+        *tied.warnings, f"the per-wing fit {why}: the wings may differ, and the common values "
+        "then average them with intervals that do not hold"))
 
 
 _UNTOLD = ("which wing is which is not determined by the data: the wings' known mass and "
@@ -771,7 +782,8 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
 
 
 def physical_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
-    """Console lines: each physical parameter with its sd and 95 % interval (and truth).
+    """Console lines: each physical parameter with its sd (and truth); a per-wing row ranked by
+    clamped frequency says so.
 
     Examples
     --------
@@ -787,6 +799,7 @@ def physical_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
     for row in rows:
         truth = "-" if row.get("truth") is None else f"{row['truth']:.5g}"
         flag = "" if row.get("flag", "ok") == "ok" else "  (CHECK: see warnings)"
+        rank = "  (ranked by clamped frequency)" if row.get("order") else ""
         lines.append(f"{row['name']:<38} {row['value']:>10.5g} {row['sd']:>10.2g} "
-                     f"{truth:>9}  {row['unit']}{flag}")
+                     f"{truth:>9}  {row['unit']}{rank}{flag}")
     return lines

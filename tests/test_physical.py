@@ -150,6 +150,22 @@ def test_mirror_wings_are_ranked_by_clamped_frequency_whatever_the_study_calls_t
         assert abs(row["value"] - row["truth"]) < 4.0 * row["sd"], row["name"]
 
 
+def test_tied_values_kept_because_the_per_wing_fit_failed_are_flagged(monkeypatch):
+    """Unequal wings whose per-wing fit cannot be made: the tied values average the wings, so
+    they are returned with a warning (every row flagged), never as clean estimates."""
+    import runs.physical
+
+    config = _two_wings(2.0, 4.0)
+    data = _campaign_like(config, 3)
+    monkeypatch.setattr(runs.physical, "_split_fit", lambda *args, **kwargs: None)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                               (0.05, 5.0))
+    assert result.tied
+    assert any("the per-wing fit failed" in w for w in result.model.warnings)
+    rows, _ = physical_rows(result, physical_truth(config))
+    assert rows and all(row["flag"] == "check" for row in rows)
+
+
 def _draw(seed: int) -> SpacecraftConfig:
     """Two wings of one geometry, each stiffness lognormal (sigma 0.3) and damping ratio
     uniform in 0.3-5 % (the structure population's wings)."""
