@@ -66,7 +66,8 @@ from runs.campaign import simulated_experimenter
 from runs.experimenters.truth import sampled_output
 from runs.physical import identify_physical, physical_rows, physical_truth
 from runs.study import StudyConfig
-from runs.trade.spec import apply_values, load_spec
+from runs.trade.paths import apply_values
+from runs.trade.spec import load_spec
 from spacecraft import linear_model
 
 POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}

@@ -77,7 +77,8 @@ class MeasuredInput:
 
 
 def parse_orders(values: list[str], structure: str = "armax") -> dict[str, int] | None:
-    """``["auto"]`` -> None (choose by BIC), else the structure's orders in MATLAB's order.
+    """``["auto"]`` -> None (the gated structure search chooses), else the structure's orders
+    in MATLAB's order.
 
     ARMAX ``NA NB NC NK``, ARX ``NA NB NK``, OE ``NB NF NK``, BJ ``NB NC ND NF NK``.
 

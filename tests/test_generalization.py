@@ -31,13 +31,11 @@ from runs.trade.run import load_spec, run_trade
 from runs.trade.scoring import identifiable, score
 
 N = 8
-BOUND = 1.0 - 0.05 ** (1.0 / N)
 POPULATIONS = Path(__file__).resolve().parents[1] / "benchmarks" / "populations"
 SPEC = POPULATIONS / "stiffness_sigma_0.1.toml"
 
 
 def test_seeded_sub_population_has_no_false_accept_and_accepts_most(tmp_path: Path):
-    assert round(BOUND, 2) == 0.31  # the bound zero observed in N would give (the target)
     spec = replace(load_spec(SPEC), samples=N)
     with ThreadPoolExecutor(1) as pool:
         rows = run_trade(spec, tmp_path, executor=pool).rows
