@@ -11,6 +11,12 @@ import math
 
 import numpy as np
 import pytest
+from campaign_fixtures import (
+    F_POLE,
+    F_ZERO,
+    LinearPlant,
+    campaign_settings,
+)
 from scipy import signal
 
 from identification import Experiment
@@ -18,52 +24,8 @@ from identification.campaign_design import design_excitation
 from identification.excitation import Excitation
 from identification.loop import CONFIRMATION, State, run_campaign
 from identification.modes import physical_modes
-from identification.settings import CampaignSettings, SettingError
+from identification.settings import SettingError
 from identification.structures import model_notes
-
-DT = 0.05
-F_ZERO, F_POLE = 0.8, 1.2
-ZETA = 0.02
-INERTIA = 1.5
-
-
-def _continuous_plant() -> signal.TransferFunction:
-    wz, wp = 2 * np.pi * F_ZERO, 2 * np.pi * F_POLE
-    numerator = np.array([1.0, 2 * ZETA * wz, wz**2]) * (wp / wz) ** 2 / INERTIA
-    denominator = np.polymul([1.0, 0.0], [1.0, 2 * ZETA * wp, wp**2])
-    return signal.TransferFunction(numerator, denominator)
-
-
-def _discrete_plant() -> tuple[np.ndarray, np.ndarray]:
-    num, den, _ = signal.cont2discrete((_continuous_plant().num, _continuous_plant().den), DT,
-                                       method="zoh")
-    return np.ravel(num), np.ravel(den)
-
-
-class LinearPlant:
-    """Experimenter: ZOH-exact plant from torque to rate x DT (a delta angle), plus white noise."""
-
-    def __init__(self, seed: int, noise: float = 1e-5):
-        self.seed = seed
-        self.noise = noise
-        self.calls = 0
-
-    def run(self, excitation: Excitation) -> Experiment:
-        self.calls += 1
-        b, a = _discrete_plant()
-        rng = np.random.default_rng([self.seed, excitation.metadata["iteration"]])
-        rate = signal.lfilter(b, a, excitation.u)
-        noise = rng.standard_normal(len(excitation))
-        return Experiment(excitation.u, rate * DT + self.noise * noise, DT,
-                          name=excitation.kind)
-
-
-def _settings(**changes) -> CampaignSettings:
-    values = dict(na=4, nb=4, nc=4, band_hz=(0.2, 3.0), white_noise_duration=60.0,
-                  chirp_duration=90.0, experiment_duration=60.0, max_iterations=4,
-                  torque_limit=0.007, momentum_capacity=0.05, seed=3, dt=DT)
-    values.update(changes)
-    return CampaignSettings(**values)
 
 
 def _pole_frequencies(model) -> list[float]:
@@ -73,7 +35,7 @@ def _pole_frequencies(model) -> list[float]:
 def test_campaign_identifies_the_resonance_and_records_every_iteration():
     log: list[str] = []
     saved: list[int] = []
-    result = run_campaign(LinearPlant(seed=1), _settings(), log=log.append,
+    result = run_campaign(LinearPlant(seed=1), campaign_settings(), log=log.append,
                           on_iteration=lambda record: saved.append(record.index))
     kinds = [record.excitation.kind for record in result.iterations]
     assert kinds[:2] == ["white", "log_chirp"]
@@ -106,7 +68,7 @@ def test_excitation_that_takes_the_wheel_across_zero_is_flagged_before_it_runs()
             log.append(line)
             calls.append(plant.calls)
 
-        result = run_campaign(plant, _settings(max_iterations=2, bias_momentum=bias),
+        result = run_campaign(plant, campaign_settings(max_iterations=2, bias_momentum=bias),
                               log=logged)
         flags = [record.design_crosses_zero for record in result.iterations]
         assert flags == [expected, expected]
@@ -127,7 +89,7 @@ def test_threshold_stops_the_campaign_early():
     C = A, with A's root at z = 1): the note is among the warnings but does not block.
     """
     plant = LinearPlant(seed=2)
-    result = run_campaign(plant, _settings(threshold_db=-3.0, confirm_modes=False))
+    result = run_campaign(plant, campaign_settings(threshold_db=-3.0, confirm_modes=False))
     assert result.reached_threshold
     assert plant.calls == len(result.iterations) == 2
     first, last = result.iterations
@@ -142,7 +104,7 @@ def test_a_met_stop_target_is_first_confirmed_by_a_dwell_over_the_physical_modes
     does not stop the campaign: the next experiment dwells over its physical in-band modes
     (each +- 10 %), and the campaign stops on the valid model after it."""
     plant = LinearPlant(seed=2)
-    result = run_campaign(plant, _settings(threshold_db=-3.0))
+    result = run_campaign(plant, campaign_settings(threshold_db=-3.0))
     assert result.reached_threshold and result.stop_reason == "threshold"
     assert plant.calls == len(result.iterations) == 3
     second, third = result.iterations[1:]
@@ -177,8 +139,8 @@ def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
     """A confirmation confirms the model it dwelt over, not the campaign: after the spoiled
     one (iteration 3) the search changes structure, and the model that meets the target at
     iteration 4 is dwelt over again (iteration 5) before the campaign stops."""
-    result = run_campaign(SpoiledConfirmation(seed=2), _settings(threshold_db=-3.0,
-                                                                 max_iterations=6))
+    result = run_campaign(SpoiledConfirmation(seed=2), campaign_settings(threshold_db=-3.0,
+                                                                         max_iterations=6))
     purposes = [it.excitation.metadata.get("purpose") for it in result.iterations]
     assert purposes == [None, None, CONFIRMATION, None, CONFIRMATION]
     second, third, fourth, fifth = result.iterations[1:]
@@ -189,7 +151,7 @@ def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
 
 
 def test_dwell_experiments_target_the_worst_band():
-    result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=3))
+    result = run_campaign(LinearPlant(seed=1), campaign_settings(max_iterations=3))
     second = result.iterations[1]
     dwell = result.iterations[2].excitation
     low, high = dwell.band_hz
@@ -200,7 +162,7 @@ def test_dwell_experiments_target_the_worst_band():
 
 
 def test_replaying_recorded_experiments_gives_the_same_campaign_bit_for_bit():
-    settings = _settings(max_iterations=3, threshold_db=-60.0)
+    settings = campaign_settings(max_iterations=3, threshold_db=-60.0)
     full = run_campaign(LinearPlant(seed=5), settings)
     plant = LinearPlant(seed=5)
     resumed = run_campaign(plant, settings, recorded=full.experiments[:2])
@@ -212,21 +174,21 @@ def test_replaying_recorded_experiments_gives_the_same_campaign_bit_for_bit():
 
 
 def test_recorded_experiment_from_another_study_is_refused():
-    other = run_campaign(LinearPlant(seed=6), _settings(max_iterations=1, seed=9))
+    other = run_campaign(LinearPlant(seed=6), campaign_settings(max_iterations=1, seed=9))
     with pytest.raises(ValueError, match="different study"):
-        run_campaign(LinearPlant(seed=6), _settings(max_iterations=2),
+        run_campaign(LinearPlant(seed=6), campaign_settings(max_iterations=2),
                      recorded=other.experiments)
 
 
 def test_reduce_state_runs_when_asked():
-    result = run_campaign(LinearPlant(seed=7), _settings(max_iterations=2, reduce=True))
+    result = run_campaign(LinearPlant(seed=7), campaign_settings(max_iterations=2, reduce=True))
     assert (State.REDUCE.value, State.DONE.value) == result.transitions[-1][:2]
     assert result.reduced is not None
     assert result.reduced.order <= result.model.na
 
 
 def test_excitation_sequence_follows_the_paper():
-    settings = _settings()
+    settings = campaign_settings()
     assert design_excitation(1, settings).kind == "white"
     assert design_excitation(2, settings).kind == "log_chirp"
     two = design_excitation(3, settings, [(0.7, 0.9), (2.0, 2.4)])
@@ -252,13 +214,14 @@ def test_excitation_sequence_follows_the_paper():
 )
 def test_bad_settings_name_the_field(field, value, message):
     with pytest.raises(SettingError, match=message):
-        _settings(**{field: value})
+        campaign_settings(**{field: value})
 
 
 def test_adaptive_dwell_duration_sizes_experiments_from_the_uncertainty_left():
-    fixed = run_campaign(LinearPlant(seed=1), _settings(max_iterations=4, threshold_db=-30.0))
-    settings = _settings(max_iterations=4, threshold_db=-30.0, adaptive_duration=True,
-                         max_experiment_duration=400.0)
+    fixed = run_campaign(LinearPlant(seed=1),
+                         campaign_settings(max_iterations=4, threshold_db=-30.0))
+    settings = campaign_settings(max_iterations=4, threshold_db=-30.0, adaptive_duration=True,
+                                 max_experiment_duration=400.0)
     adaptive = run_campaign(LinearPlant(seed=1), settings)
     dwells = [r.excitation.duration for r in adaptive.iterations[2:]]
     assert dwells and all(60.0 <= d <= 400.0 for d in dwells)
@@ -284,7 +247,8 @@ def test_each_model_is_validated_on_the_next_experiment_before_it_is_fitted(tmp_
     from identification.campaign_fit import fresh_validation
     from runs.store import RunFolder
 
-    result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=2, threshold_db=-80.0))
+    result = run_campaign(LinearPlant(seed=1),
+                          campaign_settings(max_iterations=2, threshold_db=-80.0))
     first, second = result.iterations
     assert first.fresh_rms_error is None and first.fresh_fit_percent is None
     model, experiment = first.model, second.experiment
@@ -311,7 +275,7 @@ def test_a_failed_etfe_check_of_an_unstable_model_still_gives_a_playable_dwell()
     from identification.campaign_design import next_dwell_bands
     from identification.validity import Check, Validation
 
-    settings = _settings(max_iterations=1, threshold_db=-3.0)
+    settings = campaign_settings(max_iterations=1, threshold_db=-3.0)
     record = run_campaign(LinearPlant(seed=2), settings).iterations[0]
     unstable = Check("etfe", False, math.inf, math.nan,
                      detail="the plant model is unstable: its simulation diverges")

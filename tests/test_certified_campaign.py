@@ -9,31 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_campaign_loop import LinearPlant, _settings
+from campaign_fixtures import LinearPlant, band_certifier, campaign_settings
 
-from identification import Certification, robust_index_curve
 from identification.loop import run_campaign
 
 
-def _certifier(band_hz=(0.2, 3.0), level=3.0):
-    calls = []
-
-    def certify(model):
-        calls.append(model)
-        f = np.geomspace(band_hz[0] / 2, band_hz[1], 120)
-        t = np.where((f >= band_hz[0]) & (f <= band_hz[1]), level, 0.0)
-        index = robust_index_curve(model, f, t)
-        ok = bool(index.max() < 1.0)
-        return Certification(ok, f, t, index, () if ok else (f"index {index.max():.3g} >= 1",))
-
-    certify.calls = calls
-    return certify
-
-
 def test_certified_stop_ends_at_the_first_certified_model_and_aims_dwells_at_the_index():
-    certifier = _certifier()
-    settings = _settings(stop="certified", max_iterations=6, threshold_db=-60.0,
-                         confirm_modes=False)
+    certifier = band_certifier()
+    settings = campaign_settings(stop="certified", max_iterations=6, threshold_db=-60.0,
+                                 confirm_modes=False)
     result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=certifier)
     flags = [r.certification.certified for r in result.iterations]
     assert result.stop_reason == "certified" and flags[-1] and not any(flags[:-1])
@@ -51,11 +35,11 @@ def test_certified_stop_ends_at_the_first_certified_model_and_aims_dwells_at_the
 
 
 def test_certified_campaign_resumes_bit_for_bit():
-    settings = _settings(stop="certified", max_iterations=5, threshold_db=-60.0)
-    full = run_campaign(LinearPlant(seed=4, noise=1e-5), settings, certifier=_certifier())
+    settings = campaign_settings(stop="certified", max_iterations=5, threshold_db=-60.0)
+    full = run_campaign(LinearPlant(seed=4, noise=1e-5), settings, certifier=band_certifier())
     plant = LinearPlant(seed=4, noise=1e-5)
     resumed = run_campaign(plant, settings, recorded=full.experiments[:2],
-                           certifier=_certifier())
+                           certifier=band_certifier())
     assert plant.calls == len(full.iterations) - 2
     assert [r.certification.robust_index for r in resumed.iterations] == [
         r.certification.robust_index for r in full.iterations]
@@ -73,8 +57,8 @@ def test_validator_adds_synthesize_and_validate_states():
         seen.append((model, certification))
         return "validated: fine"
 
-    result = run_campaign(LinearPlant(seed=1), _settings(max_iterations=2),
-                          certifier=_certifier(), validator=validator)
+    result = run_campaign(LinearPlant(seed=1), campaign_settings(max_iterations=2),
+                          certifier=band_certifier(), validator=validator)
     states = [(a, b) for a, b, _ in result.transitions]
     assert states[-2:] == [("SYNTHESIZE", "VALIDATE"), ("VALIDATE", "DONE")]
     assert seen[0][0] is result.model and result.validation == "validated: fine"
@@ -83,6 +67,6 @@ def test_validator_adds_synthesize_and_validate_states():
 
 def test_certified_stop_without_a_certifier_is_refused():
     with pytest.raises(ValueError, match="needs a certifier"):
-        run_campaign(LinearPlant(seed=1), _settings(stop="certified"))
+        run_campaign(LinearPlant(seed=1), campaign_settings(stop="certified"))
     with pytest.raises(ValueError, match="stop must be 'threshold' or 'certified'"):
-        _settings(stop="never")
+        campaign_settings(stop="never")

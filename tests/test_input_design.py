@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from campaign_fixtures import LinearPlant, band_certifier, campaign_settings
 from scipy import signal
-from test_campaign_loop import LinearPlant
 
 from identification import Experiment, fit_armax, run_campaign
 from identification.campaign_design import frequency_grid
@@ -287,15 +287,12 @@ def test_design_setting_is_validated():
 
 
 def test_certified_stop_designs_for_the_robust_index():
-    from test_campaign_loop import _settings
-    from test_certified_campaign import _certifier
-
     from identification.certification import ROBUST_K
     from identification.weighting import band_weighting
 
-    settings = _settings(stop="certified", design="optimal", max_iterations=5,
-                         threshold_db=-60.0, grid_points=80, confirm_modes=False)
-    result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=_certifier())
+    settings = campaign_settings(stop="certified", design="optimal", max_iterations=5,
+                                 threshold_db=-60.0, grid_points=80, confirm_modes=False)
+    result = run_campaign(LinearPlant(seed=2, noise=1e-5), settings, certifier=band_certifier())
     assert result.stop_reason == "certified"
     designed = [r for r in result.iterations if r.predicted_weighted_db is not None]
     assert any("infeasible" not in r.design_reason for r in designed)
