@@ -115,15 +115,25 @@ def experiment_time_bound(
     >>> round(exact, 2), bool(0.97 * exact <= bound <= exact)
     (76.53, True)
     """
+    problem, rates = _relaxed_programme(model, prior_information, noise_rate, settings, f_hz,
+                                        target_db, span_hz)
+    duration, _, feasible = problem.solve(rates, shortest=0.0, tolerance=TOLERANCE / 10.0)
+    return duration if feasible else math.inf
+
+
+def _relaxed_programme(model: ArmaxModel, prior_information: np.ndarray,
+                       noise_rate: np.ndarray, settings: CampaignSettings, f_hz: np.ndarray,
+                       target_db: np.ndarray, span_hz: tuple[float, float] | None
+                       ) -> tuple[DesignProgramme, np.ndarray]:
+    """The design programme on six times the candidates over ``span_hz``, constrained where
+    ``target_db`` is finite, and the peak limits' energy rates on its candidates."""
     f = np.asarray(f_hz, dtype=float)
     target = np.asarray(target_db, dtype=float)
     constrained = np.isfinite(target)
     problem = DesignProgramme.build(model, (), settings, f[constrained], target[constrained],
-                             info0=prior_information, noise_rate=noise_rate,
-                             candidates=6 * CANDIDATES, span=span_hz)
-    rates = _peak_rates(problem.candidates, settings.limits())
-    duration, _, feasible = problem.solve(rates, shortest=0.0, tolerance=TOLERANCE / 10.0)
-    return duration if feasible else math.inf
+                                    info0=prior_information, noise_rate=noise_rate,
+                                    candidates=6 * CANDIDATES, span=span_hz)
+    return problem, _peak_rates(problem.candidates, settings.limits())
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,18 +249,13 @@ def certified_time_bound(
     >>> round(c.seconds, 2), bool(c.seconds <= exact), bool(c.residual < 1e-9)
     (76.53, True, True)
     """
-    f = np.asarray(f_hz, dtype=float)
-    target = np.asarray(target_db, dtype=float)
-    constrained = np.isfinite(target)
     nyquist = 0.5 / settings.dt
     low, high = (0.0, nyquist) if span_hz is None else span_hz
-    limits = settings.limits()
     candidates = (max(low, settings.band_hz[0] / 30.0), min(high, 0.95 * nyquist))
-    problem = DesignProgramme.build(model, (), settings, f[constrained], target[constrained],
-                             info0=prior_information, noise_rate=noise_rate,
-                             candidates=6 * CANDIDATES, span=candidates)
+    problem, rates = _relaxed_programme(model, prior_information, noise_rate, settings, f_hz,
+                                        target_db, candidates)
+    limits = settings.limits()
     check = _DualCheck.build(model, limits, low, high, points)
-    rates = _peak_rates(problem.candidates, limits)
     duration, seconds, _ = problem.solve(rates, shortest=0.0, tolerance=TOLERANCE / 10.0)
     best: TimeBoundCertificate | None = None
     for _ in range(_CERTIFICATE_ROUNDS):
