@@ -179,7 +179,7 @@ class Mekf:
             pack(np.diag([initial_attitude_sigma**2] * 3 + [initial_bias_sigma**2] * 3)))
 
     def _new_filter(self, t0: float, q: Quaternion, bias: tuple[float, ...],
-                  P: tuple[float, ...]) -> kernels.DelayedStateFilter:
+                    P: tuple[float, ...]) -> kernels.DelayedStateFilter:
         return kernels.DelayedStateFilter(t0=t0, q=q, bias=bias, P=P, arw=self.arw,
                                           rrw=self.rrw, max_latency=self.max_latency_s,
                                           record=self._recording)
