@@ -258,9 +258,9 @@ class Mekf:
         ValueError
             For a non-finite delta angle or a ``dt`` that is not a finite number > 0.
         """
-        values = delta_angle.tolist() if isinstance(delta_angle, np.ndarray) else delta_angle
         try:
-            dx, dy, dz = map(float, values)
+            dx, dy, dz = delta_angle
+            dx, dy, dz = float(dx), float(dy), float(dz)
             finite = (abs(dx) + abs(dy) + abs(dz) <= _LARGEST_TURN
                       and 0 < dt <= _LONGEST_STEP)  # NaN fails too
         except (TypeError, ValueError):

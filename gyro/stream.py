@@ -199,33 +199,42 @@ class GyroStream:
         [[0.0, 0.0, 0.0]]
         """
         rows = rate if type(rate) is list else _array_rows(rate)
-        if self._received + len(rows) > self._capacity:
+        received = self._received + len(rows)
+        if received > self._capacity:
             raise ValueError(f"the stream was built for {self.outputs} outputs "
                              f"({self._capacity} input samples)")
         limit = self._limit
+        inside = True
         try:
-            inside = all(abs(x) <= limit and abs(y) <= limit and abs(z) <= limit  # NaN: False
-                         for x, y, z in rows)
+            for x, y, z in rows:
+                if not (abs(x) <= limit and abs(y) <= limit and abs(z) <= limit):  # NaN too
+                    inside = False
+                    break
         except (TypeError, ValueError):  # a row that is not 3 numbers
             raise ValueError("rate must be a finite (n, 3) array [rad/s] or rows of 3 floats"
                              ) from None
         if not inside:
             raise ValueError(f"rate must be finite and stay below {limit:g} rad/s (the "
                              "range less 1 deg/s) for the streamed gyro")
-        if self._received == 0 and rows:  # the sensor was running at rate[0] before
-            self._recent = [rows[0]] * self._window
+        recent = self._recent
+        if not self._received and rows:  # the sensor was running at rate[0] before
+            recent.extend([rows[0]] * self._window)
             self._first = -self._window
-        self._recent.extend(rows)
-        self._received += len(rows)
-        available = min(self.outputs, max(0, (self._received - 1) // self.per_output))
-        output, K, first = self._output_step.output, self.per_output, self._first
-        out = [output(self._recent, (m + 1) * K + 1 - first, m)  # the inputs output m spans
-               for m in range(self._next, available)]
-        self._next = available
-        spent = (available + 1) * self.per_output + 1 - self._window - self._first
+        recent.extend(rows)
+        self._received = received
+        K, first, done = self.per_output, self._first, self._next
+        available = (received - 1) // K
+        if available > self.outputs:
+            available = self.outputs
+        output = self._output_step.output
+        out = [output(recent, (m + 1) * K + 1 - first, m)  # the inputs output m spans
+               for m in range(done, available)]
+        if available > done:
+            self._next = available
+        spent = (available + 1) * K + 1 - self._window - first
         if spent > 0:
-            del self._recent[:spent]
-            self._first += spent
+            del recent[:spent]
+            self._first = first + spent
         return out
 
 

@@ -213,23 +213,25 @@ class _TruthLoop:
         self.reference = reference
         self.period = period
         self.held = [0.0, 0.0, 0.0]
-        self.log = _Log([], [], [], [], [], [])
+        self.log = log = _Log([], [], [], [], [], [])
+        # the log's appends, bound once (the loop records six rows every period)
+        self._record = (log.attitude.append, log.rate.append, log.estimated_attitude.append,
+                        log.estimated_rate.append, log.bias_estimate.append,
+                        log.reference.append)
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         target = self.reference(period * self.period)
-        self._record(attitude, rate, attitude, rate, (0.0, 0.0, 0.0), target)
+        record_attitude, record_rate, record_estimate, record_estimated_rate, record_bias, \
+            record_target = self._record
+        record_attitude(attitude)
+        record_rate(rate)
+        record_estimate(attitude)
+        record_estimated_rate(rate)
+        record_bias((0.0, 0.0, 0.0))
+        record_target(target)
         applied, self.held = self.held, [float(c) for c in
                                          self.controller(period, target.T @ attitude, rate)]
         return applied
-
-    def _record(self, attitude, rate, estimate, estimated_rate, bias, target):
-        log = self.log
-        log.attitude.append(attitude)
-        log.rate.append(rate)
-        log.estimated_attitude.append(estimate)
-        log.estimated_rate.append(estimated_rate)
-        log.bias_estimate.append(bias)
-        log.reference.append(target)
 
 
 class _MekfLoop(_TruthLoop):
@@ -246,6 +248,11 @@ class _MekfLoop(_TruthLoop):
     filter's, carried forward over ``delay`` at the rate extrapolated from the last two gyro
     periods (:mod:`acs.sensor_delay`, which also gives the covariance of the carried estimate).
     The controller's rate is the bias-corrected mean rate of the last gyro period.
+
+    The loop runs between two Exudyn integrations every period, so it keeps its per-period
+    Python work small: the fine-rate samples of a period are gathered in one list handed to
+    the gyro in one step, the tracker is asked only when its next fix is due, and the
+    records are bound list appends.
     """
 
     def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
@@ -257,11 +264,12 @@ class _MekfLoop(_TruthLoop):
         self.mekf = mekf
         self.substeps = substeps
         self.delay = gyro.delay
-        self.rates: list[list[float]] = []
-        self.delta_angles: list[list[float]] = []
+        self.rates: list[list[float]] = []  # this period's fine-rate samples, so far
+        self.delta_angles: list[tuple[float, float, float]] = []
         self.carried_rates: list[tuple[float, float, float]] = []
-        self.previous_rate: list[float] | None = None
+        self.previous_rate: tuple[float, float, float] | None = None
         self.pending: list[Fix] = []
+        self.next_fix = tracker.next_time - 1e-9  # the first period start that takes a fix
         self.target: np.ndarray | None = None
         self.target_inverse = (0.0, 0.0, 0.0, 1.0)
 
@@ -273,13 +281,16 @@ class _MekfLoop(_TruthLoop):
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         T = self.period
         t = period * T
-        delta = self.gyro.step(self.rates)[0]
-        self.rates = []
-        self.delta_angles.append(tuple(delta))  # tuples of floats leave the collector's lists
+        rates = self.rates
+        dx, dy, dz = delta = self.gyro.step(rates)[0]
+        rates.clear()  # the stream keeps what it still needs of them
+        self.delta_angles.append((dx, dy, dz))  # tuples of floats leave the collector's lists
         mekf = self.mekf
         mekf.propagate(delta, T)
-        if t >= self.tracker.next_time - 1e-9:
-            fix = self.tracker.take(t, attitude)
+        if t >= self.next_fix:
+            tracker = self.tracker
+            fix = tracker.take(t, attitude)
+            self.next_fix = tracker.next_time - 1e-9
             if fix is not None:
                 self.pending.append(fix)
         pending = self.pending
@@ -287,7 +298,7 @@ class _MekfLoop(_TruthLoop):
             fix = pending.pop(0)
             mekf.update(fix.attitude, fix.covariance, fix.t)
         quaternion, bias = mekf.estimate
-        (dx, dy, dz), (bx, by, bz) = delta, bias
+        bx, by, bz = bias
         mean_rate = (dx / T - bx, dy / T - by, dz / T - bz)
         carried = carry_rate(mean_rate, self.previous_rate or mean_rate, T, self.delay)
         self.previous_rate = mean_rate
@@ -297,7 +308,14 @@ class _MekfLoop(_TruthLoop):
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
-        self._record(attitude, rate, estimate, mean_rate, bias, target)
+        record_attitude, record_rate, record_estimate, record_estimated_rate, record_bias, \
+            record_target = self._record
+        record_attitude(attitude)
+        record_rate(rate)
+        record_estimate(estimate)
+        record_estimated_rate(mean_rate)
+        record_bias(bias)
+        record_target(target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, matrix_from_quaternion(multiply(self.target_inverse, estimate)),
             np.array(mean_rate))]
