@@ -192,7 +192,9 @@ class Mekf:
 
     def __setstate__(self, state: dict) -> None:
         state = dict(state)
-        filter_state = state.pop("_filter_state")
+        # "_core_state": the same layout, as a Mekf pickled before the holder's rename wrote it
+        filter_state = state.pop("_filter_state") if "_filter_state" in state else state.pop(
+            "_core_state")
         self.__dict__.update(state)
         self._filter = self._new_filter(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0,) * 21)
         self._filter.restore(filter_state)

@@ -10,7 +10,9 @@ algebra as 20 Hz / 5 Hz, a quarter of the steps) so that 30 runs of 600 s take s
 
 from __future__ import annotations
 
+import base64
 import copy
+import io
 import math
 import os
 import pickle
@@ -434,3 +436,79 @@ def test_a_filter_copies_and_pickles_to_the_same_bits_and_moves_between_forms():
         ahead = [_random_history(core, np.random.default_rng(6), 60)
                  for core in (copies[0]._filter, moved)]
         np.testing.assert_allclose(ahead[0][-1][1], ahead[1][-1][1], rtol=0, atol=1e-12)
+
+# A Mekf pickled by acs/mekf.py as it was before its filter holder was renamed (commit
+# 4f3dea5's parent, Python form): its state under the old key "_core_state".  Made by: Mekf(eye,
+# 2.6e-5, 3.9e-6, initial_attitude_sigma=1e-3, initial_bias_sigma=5e-5, max_latency_s=0.12),
+# three propagations by (1e-4 (k + 1), -2e-5, 3e-5) over 0.05 s, a fix 2e-4 rad about x tagged
+# 0.07 s back (covariance 1e-8 I), one more propagation by (1e-4, 0, 0); pickle protocol 4.
+OLD_LAYOUT_PICKLE = base64.b64decode(
+    "gASVcAgAAAAAAACMCGFjcy5tZWtmlIwETWVrZpSTlCmBlH2UKIwDYXJ3lEc++0NSZSeiBYwDcnJ3lEc+0FuX1kr6"
+    "0IwNbWF4X2xhdGVuY3lfc5RHP764UeuFHriMCl9yZWNvcmRpbmeUiYwJX2xhc3RfZml4lEc/tHrhR64UfIwLX2Nv"
+    "cmVfc3RhdGWUKEc/yZmZmZmZmihHPzZJ6QvUhstHvu2xZvjUPnlHPvZEpmqA/T5HP+///+DGpQR0lEc+MQNCTfGc"
+    "30e+OzhqDM3bh0c+RGpPkllED4eUKEc+RWQJQecqAEe7zfvqUblx0Ec71n0y9tgIAEc+RWQJQeWSAEe7mtig1rN2"
+    "oEc+RWQJQeWVAEe96Fco3/S89ke88SV/mWhmmke85t5cdqiPVEc88SZQF/4kvUe96Fco1GPrpEe9JLQS/aUDQEc8"
+    "5tvq+DP0DEc9JLQVvorYq0e96Fco1HZHNEc+JX588xOxvUc7OudIC2wLoEe7RC2QVhCFF0c+JX588xOzIkc7GIYj"
+    "xZ0cskc+JX588xOzF3SUSwEoRz+0euFHrhR8Rz8c1fmbLEoFR77wxtizmkk/Rz75KogNyQ+jRz/v///8h1HaRwAA"
+    "AAAAAAAARwAAAAAAAAAARwAAAAAAAAAARz6wx0SvNSr0R7vFO+s74xQtRzvP2mmbeClmRz6wx0SvNSnbR7ujXcQz"
+    "M7SHRz6wx0SvNSnjR73rfpY/k++OR7z1nmU8q8BhR7zs1FEER8j+Rzz1nwAAR7BGR73rfpY69MCJR70c/vg0tI3m"
+    "Rzzs0oC2A+A4Rz0c/v/DEqCMR73rfpY7DfDuRz4lfDvhjOzwRwAAAAAAAAAARwAAAAAAAAAARz4lfDvhjOzwRwAA"
+    "AAAAAAAARz4lfDvhjOzwRz8U+LWI42juR77gxvegte2LRz7pKnNxEORQRz+UeuFHrhR4Rz/v////8bTTRz7pKkd1"
+    "mh+2Rz7gxzmY5ilkR7+UeuFHqwfYR76AGxhivJvuR751eccpnshnR77pKp9rmZTeRz/v///+Pky8Rz8U+LS1ZQQD"
+    "Rz6AGz3qanEVR7+UeuFHTiTXR76q1/Hhe67aR77gxrWn5vmqR78U+LZbm2fPRz/v///+Q8wcRz51eVaSlUj0Rz6q"
+    "1/NJxWbXR7+UeuFHT1EURz8U+LWI42juR77gxvegte2LRz7pKnNxEORQRz/wAAAAAAAARz+5mZmZmZmaRz8jqSov"
+    "Bj3YR770+IH9NOGYRz7/dTKnHLNERz/v///5nHn5RwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARz6wx11yuHeU"
+    "R7vdhz7xyIp2RzvmJdiHSn4zRz6wx11yuHQWR7u3oJkug3LYRz6wx11yuHQpR73xL2JnlRKDR70A49Mvfi0mR7z2"
+    "hlldYlL7Rz0A5Hk4oo1OR73xL2JiIk/4R70ooh76dK+HRzz2hGc93XYtRz0ooiZbjq7GR73xL2JiOumHRz4lfOch"
+    "ZAUeRwAAAAAAAAAARwAAAAAAAAAARz4lfOchZAUeRwAAAAAAAAAARz4lfOchZAUeRz8zqSowVTJiR770+LWI42jx"
+    "Rz7/dRBNVR1pRz+pmZmZmZmaRz/v////pqopRz7/dEIcvm/8Rz70+erAXv2lR7+pmZmZgcb6R76pKgV6gm3IR76g"
+    "x5yL6vjoR77/dd5t3AGCRz/v///nmWZNRz8zqSjhdcVqRz6pKuFhgTdeR7+pmZmTF9cDR77fdQ7pqkkoR77094BG"
+    "sqNbR78zqSt1KsGGRz/v///nu8JlRz6gxlKxbMqHRz7fdRGpWkVIR7+pmZmTIQCjRz8zqSowVTJiR770+LWI42jx"
+    "Rz7/dRBNVR1pRz/wAAAAAAAARz/DMzMzMzM0Rz8zAw0eE19ER77tsg6xfNWfRz72RIYYBklORz/v///pO/tZRz4x"
+    "A0JN8ZzfR747OGoMzduHRz5Eak+SWUQPRwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAA"
+    "AAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAA"
+    "RwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAA"
+    "AAAAAAAARwAAAAAAAAAARz8aNuLrHEMtRwAAAAAAAAAARwAAAAAAAAAARz+pmZmZmZmaRwAAAAAAAAAARwAAAAAA"
+    "AAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAA"
+    "RwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAAAAAAAAAARwAA"
+    "AAAAAAAARwAAAAAAAAAARz8aNt+EDwBjRz31xrs9cXxsR74AVQx1FDZzRwAAAAAAAAAAdJQoRz+0euFHrhR8Rz/D"
+    "MzMzMzM0Rz6wx0SvNSr0R7vFO+s74xQtRzvP2mmbeClmR7vFO+s74xQtRz6wx0SvNSnbR7ujXcQzM7SHRzvP2mmb"
+    "eClmR7ujXcQzM7SHRz6wx0SvNSnjR73rfpY/k++ORzz1nwAAR7BGRzzs0oC2A+A4R7z1nmU8q8BhR73rfpY69MCJ"
+    "Rz0c/v/DEqCMR7zs1FEER8j+R70c/vg0tI3mR73rfpY7DfDuRz6w8jfM+YwMR7vFO+s74xQtRzvP2mmbeClmRz6w"
+    "8jfM+YrzR7ujXcQzM7SHRz6w8jfM+Yr7R770+LWJ0YAPRz8AxjPEdwcOR78JKvX+ciCBdJROdJR1Yi4=")
+
+
+def test_a_filter_pickled_in_the_old_layout_loads_and_continues():
+    """The pickle of a Mekf written before the rename restores exactly the state it holds and
+    continues as a filter given the same data now (within the two forms' tolerance)."""
+    class Holder:  # reads the pickled state without the Mekf class
+        def __setstate__(self, state):
+            self.state = state
+
+    class Reader(pickle.Unpickler):
+        def find_class(self, module, name):
+            return Holder if (module, name) == ("acs.mekf", "Mekf") else super().find_class(
+                module, name)
+
+    held = Reader(io.BytesIO(OLD_LAYOUT_PICKLE)).load().state
+    assert "_core_state" in held and "_filter_state" not in held
+    restored = pickle.loads(OLD_LAYOUT_PICKLE)
+    assert restored._filter.state() == held["_core_state"]
+    assert restored.t == 0.2 and restored.max_latency_s == 0.12
+    fresh = Mekf(np.eye(3), 2.6e-5, 3.9e-6, initial_attitude_sigma=1e-3,
+                 initial_bias_sigma=5e-5, max_latency_s=0.12)
+    for k in range(3):
+        fresh.propagate((1e-4 * (k + 1), -2e-5, 3e-5), 0.05)
+    c, s = math.cos(2e-4), math.sin(2e-4)
+    fix = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    fresh.update(fix, np.eye(3) * 1e-8, fresh.t - 0.07)
+    fresh.propagate((1e-4, 0.0, 0.0), 0.05)
+    for f in (restored, fresh):  # both go on: a delayed fix and two more gyro periods
+        f.update(fix, np.eye(3) * 1e-8, f.t - 0.06)
+        f.propagate((2e-4, 1e-5, 0.0), 0.05)
+        f.propagate((2e-4, 1e-5, 0.0), 0.05)
+    np.testing.assert_allclose(restored.quaternion, fresh.quaternion, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(restored.covariance, fresh.covariance, rtol=0,
+                               atol=1e-12 * np.abs(fresh.covariance).max())
+    np.testing.assert_allclose(restored.bias, fresh.bias, rtol=0, atol=1e-18)
+
