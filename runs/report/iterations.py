@@ -2,7 +2,8 @@
 
 Both compare iterations, so a folder with one iteration (``satid identify``, or a campaign
 that stopped at its first model) has nothing to draw: the report leaves them out
-(:func:`drawn_for`).
+(:func:`drawn_for`).  The convergence figure marks the confirmation dwells (an iteration
+whose excitation's ``metadata["purpose"]`` is :data:`identification.loop.CONFIRMATION`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,10 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from identification.loop import CONFIRMATION
 from runs.report.style import (
+    BAND,
+    BAND_ALPHA,
     GENERIC_SIGNALS,
     MODEL,
     THRESHOLD,
@@ -24,7 +28,7 @@ from runs.report.style import (
     scaled_unit,
 )
 
-__all__ = ["convergence_figure", "drawn_for", "validation_figure"]
+__all__ = ["confirmation_indices", "convergence_figure", "drawn_for", "validation_figure"]
 
 
 def drawn_for(iterations: Sequence[Mapping[str, Any]]) -> bool:
@@ -36,6 +40,23 @@ def drawn_for(iterations: Sequence[Mapping[str, Any]]) -> bool:
     (False, True)
     """
     return len(iterations) > 1
+
+
+def confirmation_indices(iterations: Sequence[Mapping[str, Any]]) -> list[int]:
+    """The iterations whose experiment was a confirmation dwell over the model's modes.
+
+    Read from each iteration document's ``excitation.metadata.purpose`` (absent in folders
+    written before confirmations existed: none).
+
+    Examples
+    --------
+    >>> dwell = {"metadata": {"purpose": "confirmation"}}
+    >>> confirmation_indices([{"index": 1, "excitation": {"metadata": {}}},
+    ...                       {"index": 2, "excitation": dwell}])
+    [2]
+    """
+    return [doc["index"] for doc in iterations
+            if doc.get("excitation", {}).get("metadata", {}).get("purpose") == CONFIRMATION]
 
 
 def convergence_figure(
@@ -50,13 +71,15 @@ def convergence_figure(
     (markers in that experiment's colour, side by side in experiment order: experiment ``j``
     is the one iteration ``j`` added).
     The top axis gives the cumulative experiment time after each iteration.  Errors are in the
-    output's unit with an SI prefix chosen from the largest (:func:`scaled_unit`).
+    output's unit with an SI prefix chosen from the largest (:func:`scaled_unit`).  A
+    confirmation dwell's iteration (:func:`confirmation_indices`) is shaded on both axes and
+    its tick reads "confirmation".
 
     Parameters
     ----------
     iterations : sequence of mapping
         Iteration documents (keys ``index``, ``max_weighted_db``, ``rms_error_all``,
-        ``rms_errors``).
+        ``rms_errors``, and ``excitation.metadata.purpose`` where recorded).
     threshold_db : float
         Stop threshold [dB].
     experiment_seconds : sequence of float
@@ -71,6 +94,10 @@ def convergence_figure(
     >>> fig = convergence_figure(docs, -20.0, [60.0, 90.0], Signals(output_unit="rad"))
     >>> fig.axes[1].get_xlabel(), fig.axes[1].get_ylabel()
     ('iteration', 'RMS one-step prediction error [µrad]')
+    >>> docs[1]["excitation"] = {"metadata": {"purpose": "confirmation"}}
+    >>> fig = convergence_figure(docs, -20.0, [60.0, 90.0], Signals(output_unit="rad"))
+    >>> [t.get_text() for t in fig.axes[1].get_xticklabels()]
+    ['1', '2\\nconfirmation']
     """
     index = np.array([doc["index"] for doc in iterations])
     cumulative = np.cumsum(np.asarray(experiment_seconds, dtype=float))
@@ -81,6 +108,12 @@ def convergence_figure(
               lw=1.6, label="max weighted uncertainty in band")
     ax_u.axhline(threshold_db, color=THRESHOLD, ls="--", lw=1.3,
                  label=f"threshold {threshold_db:g} dB")
+    confirming = confirmation_indices(iterations)
+    for k in confirming:
+        for ax in (ax_u, ax_e):
+            ax.axvspan(k - 0.4, k + 0.4, color=BAND, alpha=BAND_ALPHA, lw=0,
+                       label="confirmation dwell over the model's modes"
+                       if ax is ax_u and k == confirming[0] else None)
     ax_u.set_ylabel("max weighted uncertainty [dB]")
     ax_u.legend(fontsize=8, loc="upper right")
     ax_u.grid(True, alpha=0.3)
@@ -103,7 +136,8 @@ def convergence_figure(
     low, high = ax_e.get_ylim()
     ax_e.set_ylim(low, high + 0.35 * (high - low))
     ax_e.legend(fontsize=8, loc="upper center", ncol=min(4, len(iterations) + 1))
-    ax_e.set_xticks(index)
+    ax_e.set_xticks(index, [f"{k}\nconfirmation" if k in confirming else f"{k}"
+                            for k in index])
     ax_e.set_xlim(index[0] - 0.5, index[-1] + 0.5)
     top = ax_u.twiny()
     top.set_xlim(ax_e.get_xlim())
