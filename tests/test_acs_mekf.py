@@ -15,6 +15,7 @@ import copy
 import io
 import math
 import os
+import pathlib
 import pickle
 import subprocess
 import sys
@@ -37,6 +38,7 @@ from acs.mekf import joseph_update, process_noise, propagate_covariance, transit
 from acs.mekf_algebra import pack, skew
 from acs.rotations import rotation_vectors
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 ARW = 2.6e-5   # rad/sqrt(s): 0.09 deg/sqrt(h), the G364's
 RRW = 2e-7     # rad/s^1.5
 DEG = math.pi / 180.0
@@ -391,17 +393,32 @@ def test_the_compiled_filter_is_built_unless_the_python_form_is_asked_for():
 
 
 def test_the_python_switch_loads_no_compiled_extension():
-    """With SATID_PURE_PYTHON=1 the closed loop's modules import, and a filter and a streamed
-    gyro step, without any extension of satid's loaded."""
-    code = ("import sys, numpy as np; import runs.experimenters.closed_loop; "
-            "from acs import Mekf; from gyro import GyroConfig; from gyro.stream import "
-            "GyroStream; Mekf(np.eye(3), 1e-5, 1e-7).propagate((0.0, 0.0, 0.0), 0.05); "
-            "GyroStream(GyroConfig(), np.random.default_rng(0), 0.025, 2).step([[0.0] * 3] * 3); "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('acs', 'gyro') and m.split('.')[-1].startswith('_')))")
+    """With SATID_PURE_PYTHON=1 every module of satid's packages imports, and a closed-loop
+    MEKF flight and a campaign fit run, without any compiled module of the repository loaded
+    (whatever its package or name: every loaded module's file under the repository is .py)."""
+    code = ("import importlib, pathlib, pkgutil, sys, numpy as np\n"
+            "root = pathlib.Path.cwd().resolve()\n"
+            "for package in ('acs', 'gyro', 'identification', 'runs', 'spacecraft', "
+            "'tomlconfig'):\n"
+            "    top = importlib.import_module(package)\n"
+            "    for info in pkgutil.walk_packages(top.__path__, package + '.'):\n"
+            "        spec = info.module_finder.find_spec(info.name)\n"
+            "        if spec.origin.endswith('.py'):  # what the product imports, not the .so\n"
+            "            importlib.import_module(info.name)\n"
+            "from acs import AttitudeHold\n"
+            "from runs.experimenters.closed_loop import simulate_closed_loop\n"
+            "from runs.study import StudyConfig\n"
+            "simulate_closed_loop(StudyConfig(), AttitudeHold(0.57, 0.03), 1.0)\n"
+            "loaded = [m.__file__ for m in list(sys.modules.values())\n"
+            "          if getattr(m, '__file__', None) and not m.__file__.endswith('.py')\n"
+            "          and pathlib.Path(m.__file__).resolve().is_relative_to(root)\n"
+            "          and '.venv' not in pathlib.Path(m.__file__).parts]\n"
+            "print(loaded, sorted(m for m in sys.modules if m.startswith(('acs.', 'gyro.'))"
+            " and m.rsplit('.', 1)[-1].startswith('_')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env={**os.environ, "SATID_PURE_PYTHON": "1"})
-    assert out.stdout.strip() == "[]"
+                         check=True, cwd=ROOT, env={**os.environ, "SATID_PURE_PYTHON": "1"})
+    assert out.stdout.strip() == "[] []"
+    assert {path.name.split(".")[0] for path in ROOT.glob("*/_*.so")} <= {"_mekf", "_stream"}
 
 
 @pytest.mark.parametrize("form", ["installed", "numpy"])
