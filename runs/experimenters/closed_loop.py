@@ -213,25 +213,23 @@ class _TruthLoop:
         self.reference = reference
         self.period = period
         self.held = [0.0, 0.0, 0.0]
-        self.log = log = _Log([], [], [], [], [], [])
-        # the log's appends, bound once (the loop records six rows every period)
-        self._record = (log.attitude.append, log.rate.append, log.estimated_attitude.append,
-                        log.estimated_rate.append, log.bias_estimate.append,
-                        log.reference.append)
+        self.log = _Log([], [], [], [], [], [])
 
     def __call__(self, period: int, attitude: np.ndarray, rate: np.ndarray) -> list[float]:
         target = self.reference(period * self.period)
-        record_attitude, record_rate, record_estimate, record_estimated_rate, record_bias, \
-            record_target = self._record
-        record_attitude(attitude)
-        record_rate(rate)
-        record_estimate(attitude)
-        record_estimated_rate(rate)
-        record_bias((0.0, 0.0, 0.0))
-        record_target(target)
+        self._record(attitude, rate, attitude, rate, (0.0, 0.0, 0.0), target)
         applied, self.held = self.held, [float(c) for c in
                                          self.controller(period, target.T @ attitude, rate)]
         return applied
+
+    def _record(self, attitude, rate, estimate, estimated_rate, bias, target):
+        log = self.log
+        log.attitude.append(attitude)
+        log.rate.append(rate)
+        log.estimated_attitude.append(estimate)
+        log.estimated_rate.append(estimated_rate)
+        log.bias_estimate.append(bias)
+        log.reference.append(target)
 
 
 class _MekfLoop(_TruthLoop):
@@ -251,8 +249,7 @@ class _MekfLoop(_TruthLoop):
 
     The loop runs between two Exudyn integrations every period, so it keeps its per-period
     Python work small: the fine-rate samples of a period are gathered in one list handed to
-    the gyro in one step, the tracker is asked only when its next fix is due, and the
-    records are bound list appends.
+    the gyro in one step, and the tracker is asked only when its next fix is due.
     """
 
     def __init__(self, controller: Controller, reference: Callable[[float], np.ndarray],
@@ -308,14 +305,7 @@ class _MekfLoop(_TruthLoop):
         target = self.reference(t)
         if target is not self.target:  # a fixed reference is the same array every period
             self.target, self.target_inverse = target, _inverse(quaternion_from_matrix(target))
-        record_attitude, record_rate, record_estimate, record_estimated_rate, record_bias, \
-            record_target = self._record
-        record_attitude(attitude)
-        record_rate(rate)
-        record_estimate(estimate)
-        record_estimated_rate(mean_rate)
-        record_bias(bias)
-        record_target(target)
+        self._record(attitude, rate, estimate, mean_rate, bias, target)
         applied, self.held = self.held, [float(c) for c in self.controller(
             period, matrix_from_quaternion(multiply(self.target_inverse, estimate)),
             np.array(mean_rate))]
