@@ -28,7 +28,9 @@ campaigns' (even then the fits differ, since the structure search meets other da
 it tries larger orders on the MEKF campaign's records, and the physical fit starts from that
 model), and the flights' at equal count, which is what the flight software costs and the only
 one of the three the filter's speed decides.  Each is said met or missed; the exit status is
-the flights' verdict.
+the flights' verdict.  Beside them, "flights equal": the whole campaign's wall ratio with the
+MEKF flights' time replaced by the truth flights' (what the fits and the rest leave of it, so
+the share of the ratio no flight-loop speed-up can remove).
 
 Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]]``
 """
@@ -154,10 +156,11 @@ def main(seed: int, repeats: int) -> int:
     print()
     equal, _ = compare(seed, repeats, count)
     print()
-    print("ratios mekf / truth      wall    CPU   fits  flights (wall inside experimenter.run)")
+    print("ratios mekf / truth      wall    CPU   fits  flights (wall inside experimenter.run)"
+          "  wall, flights equal")
     for name, ratios in (("natural campaigns", natural), (f"{count} experiments each", equal)):
         print(f"{name:22} {ratios['wall']:6.2f} {ratios['cpu']:6.2f} {ratios['fits']:6.2f} "
-              f"{ratios['flight']:8.2f}")
+              f"{ratios['flight']:8.2f} {ratios['flights equal']:41.2f}")
     forms = "" if acs_kernels.COMPILED and gyro_kernels.COMPILED else " (NOT the fast form)"
     for name, ratio in (("whole natural campaigns (wall)", natural["wall"]),
                         (f"whole campaigns, {count} experiments each (wall)", equal["wall"]),
@@ -197,7 +200,11 @@ def compare(seed: int, repeats: int, experiments: int | None
               f"{summary['experiment_seconds']:6.0f} {summary['max_weighted_uncertainty_db']:7.1f} "
               f"{'yes' if summary['reached_threshold'] else 'no':>7} "
               f"{errors['pole']:10.3f} {errors['zero']:10.3f}")
-    return {key: best["mekf"][key] / best["truth"][key] for key in best["mekf"]}, summaries
+    ratios = {key: best["mekf"][key] / best["truth"][key] for key in best["mekf"]}
+    # what is left of the wall ratio were the MEKF flights as cheap as the truth flights
+    ratios["flights equal"] = (best["mekf"]["wall"] - best["mekf"]["flight"]
+                               + best["truth"]["flight"]) / best["truth"]["wall"]
+    return ratios, summaries
 
 
 if __name__ == "__main__":
