@@ -192,7 +192,9 @@ class Mekf:
 
     def __setstate__(self, state: dict) -> None:
         state = dict(state)
-        filter_state = state.pop("_filter_state")
+        # "_core_state": the same layout, as a Mekf pickled before the holder's rename wrote it
+        filter_state = state.pop("_filter_state") if "_filter_state" in state else state.pop(
+            "_core_state")
         self.__dict__.update(state)
         self._filter = self._new_filter(0.0, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0,) * 21)
         self._filter.restore(filter_state)
@@ -258,9 +260,9 @@ class Mekf:
         ValueError
             For a non-finite delta angle or a ``dt`` that is not a finite number > 0.
         """
-        values = delta_angle.tolist() if isinstance(delta_angle, np.ndarray) else delta_angle
         try:
-            dx, dy, dz = map(float, values)
+            dx, dy, dz = delta_angle
+            dx, dy, dz = float(dx), float(dy), float(dz)
             finite = (abs(dx) + abs(dy) + abs(dz) <= _LARGEST_TURN
                       and 0 < dt <= _LONGEST_STEP)  # NaN fails too
         except (TypeError, ValueError):
