@@ -21,7 +21,7 @@ from identification.pem import covariance, pinned_rows, stabilised_slice
 from identification.polynomials import Polynomials
 from identification.predictor import Conditioned, condition
 
-__all__ = ["COVARIANCE_AR_ORDER", "BjCriterion"]
+__all__ = ["COVARIANCE_AR_ORDER", "BjCriterion", "sandwich_covariance"]
 
 COVARIANCE_AR_ORDER = 30
 """Highest order of the AR model of OE residuals behind the coloured-noise covariance."""
@@ -83,27 +83,11 @@ class BjCriterion:
         return hessian, gradient
 
     def coloured_noise_covariance(self, theta: np.ndarray, hessian: np.ndarray) -> np.ndarray:
-        """Ljung's covariance of an estimate whose noise model (here ``H = 1``) is fixed.
-
-        ``P = H^-1 (Psi^T R_v Psi) H^-1`` with ``H = Psi^T Psi`` and ``R_v`` the covariance
-        of the output noise (Ljung 1999, eq. 9.42 and sec. 9.3: the estimate stays
-        consistent when the noise is coloured, but ``lambda H^-1`` is then wrong). ``R_v``
-        is that of an AR model of the residuals (order by BIC, at most
-        ``COVARIANCE_AR_ORDER``), ``v = e / A_v``, so ``Psi^T R_v Psi = lambda_e Phi^T Phi``
-        with ``Phi`` the rows of ``Psi`` filtered by ``1/A_v`` backwards in time; white
-        residuals give order 0 and ``lambda H^-1`` again.
-        """
+        """Ljung's covariance of an estimate whose noise model (here ``H = 1``) is fixed
+        (:func:`sandwich_covariance` of this criterion's residuals and projected rows)."""
         k0 = self.template.start
         residuals = [seen.e[k0:] for seen in self.conditioned(theta)]
-        a, innovation_variance = ar_by_bic(residuals, COVARIANCE_AR_ORDER)
-        middle = 0.0
-        for rows in self.projected_rows(theta):
-            if a.size > 1:
-                rows = signal.lfilter([1.0], a, rows[:, ::-1], axis=1)[:, ::-1]
-            middle = middle + rows @ rows.T
-        inverse = covariance(hessian, 1.0)
-        p = innovation_variance * inverse @ middle @ inverse
-        return 0.5 * (p + p.T)
+        return sandwich_covariance(residuals, self.projected_rows(theta), hessian)
 
     def projected_rows(self, theta: np.ndarray) -> list[np.ndarray]:
         """``Psi^T`` of each experiment (t >= start) with the initial-state directions removed."""
@@ -152,3 +136,42 @@ def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarr
     for lag in range(1, nc + 1):
         noise[lag - 1, lag:] = filtered[k0: n - lag]
     return np.vstack((stacked[:nb], noise, stacked[nb + nf:], stacked[nb:nb + nf]))
+
+
+def sandwich_covariance(residuals: list[np.ndarray], rows: list[np.ndarray],
+                        hessian: np.ndarray, white_variance: float | None = None
+                        ) -> np.ndarray:
+    """Ljung's covariance ``P = H^-1 (Psi^T R_v Psi) H^-1`` of residuals that may be coloured.
+
+    ``H = Psi^T Psi`` (``hessian``), ``rows`` each experiment's ``Psi^T`` (parameters x
+    samples, aligned with its ``residuals``) and ``R_v`` the covariance of the residuals
+    (Ljung 1999, eq. 9.42 and sec. 9.3: an estimate whose noise model does not whiten the
+    errors stays consistent, but ``lambda H^-1`` is then wrong).  ``R_v`` is that of an AR
+    model of the residuals (order by BIC, at most ``COVARIANCE_AR_ORDER``), ``v = e / A_v``,
+    so ``Psi^T R_v Psi = lambda_e Phi^T Phi`` with ``Phi`` the rows filtered by ``1/A_v``
+    backwards in time.  White residuals (order 0) give ``lambda H^-1``: with
+    ``white_variance`` given, ``lambda`` is it (the Fisher-information covariance of a fit
+    whose ``lambda = V / (N - d)``), else the residuals' mean square.
+
+    Examples
+    --------
+    White residuals and ``white_variance``: the Fisher-information covariance.
+
+    >>> rng = np.random.default_rng(0)
+    >>> rows = [rng.standard_normal((2, 4000))]
+    >>> hessian = rows[0] @ rows[0].T
+    >>> p = sandwich_covariance([rng.standard_normal(4000)], rows, hessian, 2.0)
+    >>> bool(np.allclose(p, covariance(hessian, 2.0)))
+    True
+    """
+    a, innovation_variance = ar_by_bic(residuals, COVARIANCE_AR_ORDER)
+    if a.size == 1 and white_variance is not None:
+        return covariance(hessian, white_variance)
+    middle = 0.0
+    for part in rows:
+        if a.size > 1:
+            part = signal.lfilter([1.0], a, part[:, ::-1], axis=1)[:, ::-1]
+        middle = middle + part @ part.T
+    inverse = covariance(hessian, 1.0)
+    p = innovation_variance * inverse @ middle @ inverse
+    return 0.5 * (p + p.T)

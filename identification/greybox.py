@@ -66,14 +66,11 @@ from typing import Any, ClassVar, Self
 
 import control
 import numpy as np
-from scipy import signal
 
-from identification.autoregressive import ar_by_bic
-from identification.bj_criterion import COVARIANCE_AR_ORDER, BjCriterion
+from identification.bj_criterion import BjCriterion, sandwich_covariance
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel
 from identification.pem import (
-    covariance,
     inside_unit_circle,
     minimise,
     pinned_rows,
@@ -676,28 +673,15 @@ def fit_greybox(
 
 def _covariance(jacobian: np.ndarray, errors: np.ndarray, sizes: Sequence[int],
                 noise_variance: float) -> np.ndarray:
-    """``lambda (J^T J)^-1``, or Ljung's sandwich when the residuals are still coloured.
-
-    The residuals' AR model (order by BIC, :func:`identification.autoregressive.ar_by_bic`)
-    is of order 0 for an adequate noise model, which gives the Fisher-information covariance;
-    otherwise ``P = H^-1 (J^T R J) H^-1`` with ``R`` the residuals' covariance, so a noise
-    model too simple for the data (slow gyro bias drift, say) widens the intervals instead of
-    leaving them too narrow.
-    """
-    hessian = jacobian.T @ jacobian
+    """``lambda (J^T J)^-1``, or Ljung's sandwich when the residuals are still coloured
+    (:func:`identification.bj_criterion.sandwich_covariance`): a noise model too simple for
+    the data (slow gyro bias drift, say) widens the intervals instead of leaving them too
+    narrow."""
     edges = np.cumsum([0, *sizes])
-    parts = [errors[edges[i]: edges[i + 1]] for i in range(len(sizes))]
-    a, innovation_variance = ar_by_bic(parts, COVARIANCE_AR_ORDER)
-    if a.size == 1:
-        return covariance(hessian, noise_variance)
-    middle = 0.0
-    for i in range(len(sizes)):
-        rows = jacobian[edges[i]: edges[i + 1]]
-        rows = signal.lfilter([1.0], a, rows[::-1], axis=0)[::-1]
-        middle = middle + rows.T @ rows
-    inverse = covariance(hessian, 1.0)
-    p = innovation_variance * inverse @ middle @ inverse
-    return 0.5 * (p + p.T)
+    parts = [slice(edges[i], edges[i + 1]) for i in range(len(sizes))]
+    return sandwich_covariance([errors[part] for part in parts],
+                               [jacobian[part].T for part in parts], jacobian.T @ jacobian,
+                               noise_variance)
 
 
 _PLANT_ITERATIONS = 30
