@@ -64,7 +64,7 @@ from gyro import Gyro
 from identification import Experiment, fit_armax, run_campaign
 from runs.campaign import simulated_experimenter
 from runs.experimenters.truth import sampled_output
-from runs.physical import identify_physical, physical_rows, physical_truth
+from runs.physical import identify_physical, physical_rows, physical_truth, result_truth
 from runs.study import StudyConfig
 from runs.trade.paths import apply_values
 from runs.trade.spec import load_spec
@@ -150,11 +150,18 @@ def one_run(arguments: tuple[str, str, int, Path | None]) -> dict[str, Any]:
         started = time.process_time()
         fit_armax(data, 8, 8, 8, 1)
         armax8_seconds = time.process_time() - started
-        truth = physical_truth(study.spacecraft, physical.order)
+        truth = result_truth(physical, data, study.spacecraft, study.gyro)
         rows, warnings = physical_rows(physical, truth)
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
+        fit = physical.model
         return {"plant": plant, "population": population, "seed": seed, "rows": rows,
+                "panel_truth": physical_truth(study.spacecraft, "panels"),
+
+                "adequacy": [fit.discrete.n_samples * math.log(fit.discrete.loss
+                                                               / black_box.loss),
+                             black_box.parameter_covariance.shape[0],
+                             len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
                 "split_statistic": physical.split_statistic,
                 "warnings": warnings, "grey_seconds": grey_seconds,

@@ -21,8 +21,12 @@ size (its first moment ``m_i d_i r_i`` and the translation terms) are taken as k
 study, which fixes that scale: then ``J``, and per wing ``I_i``, ``k_i``, ``c_i``, are identified.
 Identical mirrored wings move together and show one combination only (the antisymmetric flap
 is invisible in the roll rate): the tied model with one common ``I``, ``k``, ``c``, reported
-with the index ``*`` (for unequal wings its values are, to first order in their differences,
-the wings' means, which is what the truth column then gives).  Wings of one known mass and
+with the index ``*``.  For unequal wings that the data cannot split, the tied values are
+effective ones, not the wings' means: the antisymmetric flap couples in through the wings'
+differences, and close to the clamped resonance two close wing modes look like one broader
+one (the effective damping lies above the mean, by up to 3.4 of its sd in the dispersed
+draws); the truth column of such rows is the tied model's own best fit to the truth
+(:func:`effective_tied_truth`).  Wings of one known mass and
 geometry (mirror images) that differ in their hinges are fitted with one common hinge
 inertia ``panels[*].hinge_inertia`` (it follows from the mass distribution, which they share)
 and their own stiffness and damping; wings of different geometry each with their own three.
@@ -56,20 +60,22 @@ from typing import Any
 
 import control
 import numpy as np
-from scipy import stats
+from scipy import signal, stats
 
 from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
 from identification import BjModel, Experiment, GreyboxModel, SampledSensor, fit_greybox
 from identification.greybox import sampled_polynomials
-from spacecraft import SpacecraftConfig
+from runs.experimenters.truth import sampled_output
+from spacecraft import SpacecraftConfig, linear_model
 from spacecraft.config import clamped_panel_inertia
 from spacecraft.tree import tree_layout
 
-__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "gyro_sensor",
-           "identify_physical", "physical_lines", "physical_rows", "physical_summary",
-           "physical_truth", "roll_matrices", "roll_model", "wing_geometry"]
+__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "effective_tied_truth",
+           "gyro_sensor", "identify_physical", "physical_lines", "physical_rows",
+           "physical_summary", "physical_truth", "result_truth", "roll_matrices", "roll_model",
+           "wing_geometry"]
 
 UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "N m/rad",
          "hinge_damping": "N m s/rad"}
@@ -702,9 +708,8 @@ def physical_truth(config: SpacecraftConfig, order: str = "panels") -> dict[str,
     their clamped frequency ``sqrt(k / I)`` (``panels[0]`` the lowest), the convention of a
     per-wing fit of wings the data do not tell apart (:class:`PhysicalResult`), so a row's
     truth is that of the same wing whichever label the study gives it.  The ``*`` values are
-    the wings' means: the common value of identical wings, and for unequal wings what the
-    tied model estimates to first order in their differences (the roll rate sees the wings
-    flapping together, whose stiffness and damping are the sums of theirs).
+    the wings' means: the common value of identical wings; for unequal wings a tied fit
+    estimates something else (:func:`effective_tied_truth`, used by :func:`result_truth`).
 
     Examples
     --------
@@ -726,6 +731,54 @@ def physical_truth(config: SpacecraftConfig, order: str = "panels") -> dict[str,
     if values:
         out |= {_field("*", part): float(np.mean([v[part] for v in values])) for part in _PARTS}
     return out
+
+
+def effective_tied_truth(experiments: Sequence[Experiment], config: SpacecraftConfig,
+                         gyro: GyroConfig, start: dict[str, float],
+                         noise: tuple[np.ndarray, np.ndarray] = (np.ones(1), np.ones(1))
+                         ) -> dict[str, float]:
+    """What a tied fit of unequal wings estimates: its pseudo-true (effective) values.
+
+    The tied model says the wings flap together; for wings that differ it is a wrong model,
+    and its fit tends to the values that minimise the expected prediction errors, not to the
+    wings' means.  Near the clamped resonance, where the data weigh most, two close wing
+    modes look like one broader one, so the effective damping lies above the mean.  The
+    values returned are the tied model's fit to the truth's noise-free response
+    (:func:`spacecraft.linear_model` read by the gyro) to the same inputs, weighted as the
+    fit weighted its errors: inputs and outputs filtered by its inverse noise model ``D / C``
+    (``noise = (C, D)``, the fit's :attr:`GreyboxModel.discrete` ``c`` and ``d``), searched
+    from ``start`` (the fit's values, named as :func:`physical_truth`'s ``*`` rows).
+
+    Examples
+    --------
+    Wings 2.7 and 3.3 N m/rad, 1 % and 4 % damping ratio: the effective damping is not
+    their mean.
+
+    >>> config = SpacecraftConfig()
+    >>> config = dataclasses.replace(config, panels=tuple(
+    ...     dataclasses.replace(p, hinge_stiffness=k, hinge_damping=c)
+    ...     for p, k, c in zip(config.panels, (2.7, 3.3), (0.0045, 0.02))))
+    >>> t = np.arange(4800) * config.control_period
+    >>> u = 0.004 * np.sin(2 * np.pi * (0.05 + 0.0125 * t) * t)
+    >>> data = [Experiment(u, u, config.control_period)]  # only the inputs are used
+    >>> mean = physical_truth(config)
+    >>> tied = {name: mean[name] for name in _names(True, 2)}
+    >>> effective = effective_tied_truth(data, config, GyroConfig(), tied)
+    >>> damping = "spacecraft.panels[*].hinge_damping"
+    >>> round(effective[damping] / mean[damping], 2)
+    1.06
+    """
+    plant = linear_model(config)
+    period = config.control_period
+    c, d = noise
+    clean = [Experiment(signal.lfilter(d, c, e.u),
+                        signal.lfilter(d, c, sampled_output(plant, gyro, period, e.u)), e.dt)
+             for e in experiments]
+    wings, total_mass = wing_geometry(config)
+    sign = math.copysign(1.0, config.wheels[0].axis[0])
+    fit = fit_greybox(clean, _model_function(wings, total_mass, True, sign), start,
+                      sensor=gyro_sensor(gyro, period), noise=(0, 0), tolerance=1e-10)
+    return fit.parameters
 
 
 def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
@@ -776,9 +829,24 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
                                    study.identification.band_hz)
     except (ValueError, np.linalg.LinAlgError) as err:
         return PhysicalSummary([], [f"physical parameters: not identified ({err})"], None)
-    rows, warnings = physical_rows(result, physical_truth(study.spacecraft, result.order)
-                                   if truth else None)
+    rows, warnings = physical_rows(result, result_truth(result, experiments, study.spacecraft,
+                                                        study.gyro) if truth else None)
     return PhysicalSummary(rows, warnings, result.model)
+
+
+def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],
+                 config: SpacecraftConfig, gyro: GyroConfig) -> dict[str, float]:
+    """The truth column of a result: :func:`physical_truth` in the result's order, with the
+    ``*`` rows of a tied fit of wings that differ in the study replaced by the values that
+    fit estimates (:func:`effective_tied_truth`; their mean is not one of them)."""
+    truth = physical_truth(config, result.order)
+    if not result.tied or len({(p.hinge_stiffness, p.hinge_damping)
+                               for p in config.panels}) < 2:
+        return truth
+    fit = result.model
+    effective = effective_tied_truth(experiments, config, gyro, fit.parameters,
+                                     (fit.discrete.c, fit.discrete.d))
+    return truth | {name: value for name, value in effective.items() if "[*]" in name}
 
 
 def physical_lines(rows: Sequence[dict[str, Any]]) -> list[str]:

@@ -14,12 +14,17 @@ import scipy.io
 from scipy import stats
 
 from gyro import Gyro, GyroConfig
-from identification import Experiment, fit_armax
+from identification import Experiment, fit_armax, fit_greybox
 from identification.excitation import ActuatorLimits, log_chirp, white_noise
 from runs.campaign import run_study
 from runs.commands.export import export_model, read_model, read_physical
 from runs.experimenters.truth import sampled_output
 from runs.physical import (
+    _bounds,
+    _model_function,
+    _names,
+    effective_tied_truth,
+    gyro_sensor,
     identify_physical,
     physical_rows,
     physical_truth,
@@ -207,6 +212,31 @@ def test_dispersed_wings_stiffness_intervals_cover_binomially():
     for key, hits in covered.items():
         assert sum(hits) >= stats.binom.ppf(0.002, len(hits), 0.95), key
     assert len(errors) >= 12 and np.sqrt(np.mean(np.square(errors))) < 0.02
+
+
+def test_a_tied_fit_of_unequal_wings_estimates_its_effective_values_not_the_mean():
+    """Wings 2.95 and 3.11 N m/rad, 0.3 % and 2 % damping ratio, fitted tied on N = 6 seeded
+    data sets: every value is within 3.29 sd (two-sided 1e-3 each, 24 values) of the
+    effective values, while the damping is more than 5 sd above the wings' mean in every
+    one (it averages about 19 sd): the mean is not what the tied fit estimates."""
+    config = SpacecraftConfig()
+    config = dataclasses.replace(config, panels=tuple(
+        dataclasses.replace(p, hinge_stiffness=k, hinge_damping=c)
+        for p, k, c in zip(config.panels, (2.95, 3.11), (0.003, 0.02), strict=True)))
+    wings, mass = wing_geometry(config)
+    mean = physical_truth(config)
+    names = _names(True, 2)
+    for seed in range(6):
+        data = _campaign_like(config, 300 + seed)
+        fit = fit_greybox(data, _model_function(wings, mass, True, 1.0),
+                          {name: mean[name] for name in names}, bounds=_bounds(names, wings),
+                          sensor=gyro_sensor(GyroConfig(), PERIOD), noise=(1, 0))
+        effective = effective_tied_truth(data, config, GyroConfig(), fit.parameters,
+                                         (fit.discrete.c, fit.discrete.d))
+        for name in names:
+            assert abs(fit.parameters[name] - effective[name]) < 3.29 * fit.sd[name], name
+        damping = names[-1]
+        assert fit.parameters[damping] - mean[damping] > 5.0 * fit.sd[damping]
 
 
 def test_a_fit_worse_than_the_black_box_is_flagged():
