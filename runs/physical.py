@@ -65,7 +65,14 @@ from scipy import signal, stats
 from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
-from identification import BjModel, Experiment, GreyboxModel, SampledSensor, fit_greybox
+from identification import (
+    BjModel,
+    Experiment,
+    GreyboxModel,
+    SampledSensor,
+    fit_greybox,
+    residual_tests,
+)
 from identification.greybox import sampled_polynomials
 from runs.experimenters.truth import sampled_output
 from spacecraft import SpacecraftConfig, linear_model
@@ -116,7 +123,12 @@ not tried (the likelihood-ratio test, at ``_SPLIT_ALPHA``, decides the rest)."""
 _SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
 
 _ADEQUACY_ALPHA = 1e-3
-"""Significance of the check that the grey-box fit predicts no worse than the black box."""
+"""Level of the check that the grey-box model holds (:func:`identify_physical`): the
+Ljung-Box whiteness test of its residuals, which alone bounds the share of correct fits
+flagged, and the likelihood-ratio bound by which the black box must predict better."""
+
+_ADEQUACY_LAGS = 25
+"""Lags [samples] of the whiteness test of the grey-box residuals (1.25 s at 20 Hz)."""
 
 _SPLIT_ALPHA = 1e-4
 """Nominal significance of the likelihood-ratio test that prefers per-wing parameters to tied
@@ -385,9 +397,18 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
                       band_hz: Sequence[float]) -> PhysicalResult:
     """Fit the x-axis physical parameters to the campaign's experiments (:func:`_identify`),
     checked against the black box: a grey-box fit that predicts the same data worse than
-    the black box by more than the likelihood-ratio bound (``_ADEQUACY_ALPHA``, degrees of
-    freedom the difference of their parameter counts) is a local minimum or a model error,
+    the black box and whose residuals are not white is a local minimum or a model error,
     and its warnings say so (every row is then flagged).
+
+    The check's level is that of the Ljung-Box whiteness test of the grey-box residuals
+    (``_ADEQUACY_ALPHA``, lags 1..``_ADEQUACY_LAGS``, degrees of freedom the lags less the
+    noise parameters): a correct model is flagged at most that often.  The comparison with
+    the black box, ``N log(V_grey / V_black)`` against the chi-square bound of the
+    difference of their parameter counts (noise parameters included), is not a test at
+    that level and is only the direction: the models are not nested (the ARMAX noise model
+    shares the plant's poles) and the ARMAX loss leaves out each experiment's first ``n_a``
+    samples, so on correct fits the statistic is mostly negative, and alone it flagged 5 of
+    200 correct default fits at a nominal 1e-3.
 
     Parameters
     ----------
@@ -418,14 +439,20 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     if not loss or not getattr(black_box, "n_samples", 0):
         return result
     statistic = fit.discrete.n_samples * math.log(fit.discrete.loss / loss)
-    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed))
+    noise = len(fit.discrete.c) + len(fit.discrete.d) - 2
+    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed)) - noise
     bound = float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
     if statistic <= bound:
         return result
+    whiteness = residual_tests(fit.discrete, list(experiments), _ADEQUACY_LAGS, _ADEQUACY_ALPHA)
+    if whiteness.whiteness_passed:
+        return result
     return dataclasses.replace(result, model=dataclasses.replace(fit, warnings=(
         *fit.warnings, f"the grey-box model predicts the data worse than the black box "
-        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}): a local minimum of the "
-        "fit or a wing model that does not hold; its values are not estimates")))
+        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are not "
+        f"white (Ljung-Box p = {whiteness.ljung_box_p_value:.2g} < {_ADEQUACY_ALPHA:g}): a "
+        "local minimum of the fit or a wing model that does not hold; its values are not "
+        "estimates")))
 
 
 def _identify(experiments: Sequence[Experiment], black_box: Any,

@@ -255,12 +255,15 @@ def test_a_fit_worse_than_the_black_box_is_flagged():
 def test_equal_wings_are_rarely_split():
     """N = 12 seeded data sets of the default (equal) wings: the per-wing model at most twice
     (the score test's 5 % level, then the likelihood-ratio test; 3 or more in 12 has
-    probability 2 % at a 5 % rate)."""
+    probability 2 % at a 5 % rate), and no correct fit flagged by the adequacy check (its
+    level 1e-3: one or more in 12 has probability 1.2 %)."""
     config = SpacecraftConfig()
-    split = 0
+    split = flagged = 0
     for seed in range(12):
         data = _campaign_like(config, 200 + seed)
         result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
                                    (0.05, 5.0))
         split += not result.tied
+        flagged += any("worse than the black box" in w for w in result.model.warnings)
     assert split <= 2
+    assert flagged == 0
