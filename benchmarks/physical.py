@@ -208,6 +208,87 @@ def _line(name: str, scored: list[dict[str, Any]]) -> str:
     return line
 
 
+def _wing(run: dict[str, Any], index: int) -> dict[str, dict[str, Any]]:
+    """One per-wing row set of a run: part -> row (``inertia`` the common one if shared)."""
+    rows = {row["name"]: row for row in run["rows"]}
+    return {part: rows.get(f"spacecraft.panels[{index}].hinge_{part}",
+                           rows.get(f"spacecraft.panels[*].hinge_{part}"))
+            for part in ("inertia", "stiffness", "damping")}
+
+
+def _separation(run: dict[str, Any]) -> float:
+    """The true wings' clamped-frequency separation over their mean half-power bandwidth,
+    ``|w_1 - w_0| / (z_0 w_0 + z_1 w_1)`` (below about 1 the two wing modes overlap)."""
+    modes = []
+    for index in range(2):
+        wing = {part: row["truth"] for part, row in _wing(run, index).items()}
+        omega = math.sqrt(wing["stiffness"] / wing["inertia"])
+        modes.append((omega, wing["damping"] / (2.0 * wing["inertia"] * omega)))
+    return abs(modes[1][0] - modes[0][0]) / (modes[0][0] * modes[0][1] + modes[1][0] * modes[1][1])
+
+
+def _covered(row: dict[str, Any], truth: float | None = None) -> bool:
+    truth = row["truth"] if truth is None else truth
+    return abs(row["value"] - truth) <= 1.959964 * row["sd"]
+
+
+def _band(n: int) -> str:
+    low, high = (stats.binom.ppf(q, n, 0.95) / n for q in (0.025, 0.975))
+    return f"{100 * low:.1f}-{100 * high:.1f} %"
+
+
+def _unequal(truth: dict[str, float]) -> bool:
+    """Whether the panels' true hinges differ (``truth`` in panel order)."""
+    return len({tuple(truth[f"spacecraft.panels[{i}].hinge_{part}"]
+                      for part in ("stiffness", "damping")) for i in range(2)}) > 1
+
+
+def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
+    """Per-wing damping by the wings' separation, draws with a miss, tied fits of unequal
+    wings against their effective value and the wings' mean, the adequacy check, and the
+    time ratio by the ARMAX order."""
+    lines = []
+    split = [r for r in chosen if not r["tied"] and len(r["rows"]) > 4]
+    for name, keep in (("overlapping (separation / bandwidth < 1.5)", lambda x: x < 1.5),
+                       ("apart (>= 1.5)", lambda x: x >= 1.5)):
+        group = [r for r in split if keep(_separation(r))]
+        hits = [_covered(_wing(r, i)["damping"]) for r in group for i in range(2)]
+        if hits:
+            lines.append(f"  per-wing damping, wings {name}: {len(group)} draws, coverage "
+                         f"{100 * np.mean(hits):.1f} % (band for N = {len(hits)}: "
+                         f"{_band(len(hits))})")
+    missed = sum(not all(_covered(_wing(r, i)["damping"]) for i in range(2)) for r in split)
+    if split:
+        lines.append(f"  draws with a wing's damping outside its interval: {missed} of "
+                     f"{len(split)} ({100 * missed / len(split):.1f} %; 5 % if the two "
+                     "errors are fully correlated, 9.75 % if independent)")
+    unequal = [r for r in chosen if r["tied"] and _unequal(r["panel_truth"])]
+    if unequal:
+        parts = []
+        for part in ("stiffness", "damping"):
+            name = f"spacecraft.panels[*].hinge_{part}"
+            rows = [next(row for row in r["rows"] if row["name"] == name) for r in unequal]
+            means = [r["panel_truth"][name] for r in unequal]
+            effective = np.mean([_covered(row) for row in rows])
+            mean = np.mean([_covered(row, m) for row, m in zip(rows, means, strict=True)])
+            parts.append(f"{part} covers the effective value in {100 * effective:.1f} %, the "
+                         f"mean in {100 * mean:.1f} %")
+        lines.append(f"  tied fits of unequal wings ({len(unequal)}; band "
+                     f"{_band(len(unequal))}): {'; '.join(parts)}")
+    old = sum(stat > stats.chi2.isf(1e-3, max(black - grey, 1))
+              for stat, black, grey in (r["adequacy"] for r in chosen))
+    lines.append(f"  adequacy: black box better beyond the LR bound alone (the wave-4 rule) in "
+                 f"{old} of {len(chosen)}")
+    for name, keep in (("<= 8", lambda n: n <= 8), ("> 8", lambda n: n > 8)):
+        ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen
+                  if keep(r["armax_orders"][0])]
+        if ratios:
+            lines.append(f"  time ratio, campaigns of ARMAX order {name}: {len(ratios)}, median "
+                         f"{np.median(ratios):.2f}, 90th percentile "
+                         f"{np.percentile(ratios, 90):.2f}")
+    return lines
+
+
 def table(runs: list[dict[str, Any]]) -> list[str]:
     """The printed table (module docstring): per population, and pooled over the dispersed
     ones (``A+B``)."""
@@ -239,6 +320,7 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
             lines.append(_line(name, [row for row in rows if row["name"] == name]))
         for name in pooled:
             lines.append(_line(name, [row for row in rows if _pooled_name(row["name"]) == name]))
+        lines += _diagnostics(chosen)
     return lines
 
 
