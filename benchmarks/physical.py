@@ -248,7 +248,8 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
     wings against their effective value and the wings' mean, the adequacy check, and the
     time ratio by the ARMAX order."""
     lines = []
-    split = [r for r in chosen if not r["tied"] and len(r["rows"]) > 4]
+    estimates = [r for r in chosen if not any(row.get("flag") == "check" for row in r["rows"])]
+    split = [r for r in estimates if not r["tied"] and len(r["rows"]) > 4]
     for name, keep in (("overlapping (separation / bandwidth < 1.5)", lambda x: x < 1.5),
                        ("apart (>= 1.5)", lambda x: x >= 1.5)):
         group = [r for r in split if keep(_separation(r))]
@@ -262,7 +263,7 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
         lines.append(f"  draws with a wing's damping outside its interval: {missed} of "
                      f"{len(split)} ({100 * missed / len(split):.1f} %; 5 % if the two "
                      "errors are fully correlated, 9.75 % if independent)")
-    unequal = [r for r in chosen if r["tied"] and _unequal(r["panel_truth"])]
+    unequal = [r for r in estimates if r["tied"] and _unequal(r["panel_truth"])]
     if unequal:
         parts = []
         for part in ("stiffness", "damping"):
@@ -305,15 +306,16 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(any(row.get("flag") == "check" for row in r["rows"]) for r in chosen)
         lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
-                      f"{per_wing}; flagged fits {flagged}",
+                      f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
+                      "are left out of the scores)",
                   f"  CPU time grey-box / ARMAX of the campaign's orders: median "
                   f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f};"
                   f" / ARMAX(8): median {np.median(ratios8):.2f}, 90th percentile "
                   f"{np.percentile(ratios8, 90):.2f}",
                   f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
                   f"{'95% coverage':>13} {'binomial 95% range':>19}"]
-        rows = [row for r in chosen for row in r["rows"]
-                if row["truth"] is not None and row["value"] is not None]
+        rows = [row for r in chosen for row in r["rows"] if row["truth"] is not None
+                and row["value"] is not None and row.get("flag") != "check"]
         names = sorted({row["name"] for row in rows})
         pooled = sorted({_pooled_name(name) for name in names} - {None})
         for name in names:

@@ -22,7 +22,10 @@ The caller writes the physics: ``model(theta)`` returns the continuous-time plan
    positive and its steps are relative;
 4. returns the parameter covariance from the Fisher information,
    ``P = lambda (J^T J)^-1`` at the optimum (``J`` the Jacobian of the prediction errors,
-   ``lambda = V / (N - d)``), mapped to the natural parameters by the delta method.
+   ``lambda = V / (N - d)``), mapped to the natural parameters by the delta method. A
+   positive parameter that the search drove towards 0 (its logarithm towards -inf, where the
+   errors stop depending on it, so its sd collapses with it) or whose relative sd exceeds 1
+   is reported as not a free minimum.
 
 The result (:class:`GreyboxModel`) keeps the sampled model as a
 :class:`~identification.model.BjModel` whose coefficient covariance is the delta-method
@@ -88,6 +91,12 @@ _RANK_RATIO = 1e-7
 which the initial point's Fisher information counts as rank-deficient."""
 
 _MIN_SAMPLES_PER_PARAMETER = 10
+
+_LOG_SPREAD = 1.0
+"""Largest sd of the logarithm of a parameter bounded below by 0 (its relative sd) with which
+the data still hold it away from 0: beyond it (its covariance, or its Fisher information
+alone, the search having drifted towards log 0 = -inf where the errors no longer depend on
+it), the fit says its value is not that of a free minimum."""
 
 
 @dataclass(frozen=True)
@@ -752,11 +761,21 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
         warnings.append(f"grey-box fit did not converge in {iterations} iterations: its values "
                         "are not a minimum of the prediction errors")
     lower, upper = limits
+    information = np.sum(jacobian**2, axis=0) / noise_variance  # of each search parameter alone
     for index, name in enumerate(layout.names[i] for i in layout.free):
         span = 1e-6 * max(1.0, abs(phi[index]))
         if phi[index] - lower[index] <= span or upper[index] - phi[index] <= span:
             warnings.append(f"grey-box parameter {name} = {values[layout.free[index]]:.6g} is "
                             "at its bound: its value and sd are not those of a free minimum")
+        elif layout.log[index] and lower[index] == -np.inf and (
+                information[index] * _LOG_SPREAD**2 < 1.0
+                or search_covariance[index, index] > _LOG_SPREAD**2):
+            spread = math.sqrt(max(search_covariance[index, index],
+                                   1.0 / max(information[index], 1e-300)))
+            shown = f"{spread:.2g}" if spread < 1e6 else "unbounded"
+            warnings.append(f"grey-box parameter {name} = {values[layout.free[index]]:.6g} is "
+                            f"not bounded away from 0 by the data (relative sd {shown}): its "
+                            "value and sd are not those of a free minimum")
     a, b, cc, dd = _matrices(problem.model(dict(zip(layout.names, map(float, values),
                                                     strict=True))))
     return GreyboxModel(layout.names, values, natural, tuple(n for i, n in enumerate(layout.names)
@@ -791,7 +810,9 @@ class GreyboxModel:
     converged : bool
         Whether the search stopped on a tolerance.
     warnings : tuple of str
-        Not converged; a parameter at its bound. A value is never to be quoted without them.
+        Not converged; a parameter at its bound, or bounded below by 0 and not held away
+        from it by the data (relative sd above ``_LOG_SPREAD``, or no Fisher information
+        left). A value is never to be quoted without them.
 
     Examples
     --------

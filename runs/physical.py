@@ -112,6 +112,10 @@ _WIDE = (0.1, 0.2, 0.35)
 with the score's Gauss-Newton start: the per-wing fit starts from the lowest (the quadratic
 expansion of the score does not see a large split)."""
 
+_DAMPING_SPLIT = 0.8
+"""Relative half-difference of the wings' dampings of the restarts of a flagged per-wing fit
+of mirror-image wings (one wing at 0.2 times the mean damping, the other at 1.8)."""
+
 _SCORE_STEP = (0.05, 0.5)
 """Relative half-differences of the wings' stiffness and damping at which the score
 statistic's second differences are taken."""
@@ -643,33 +647,46 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
     at the tied fit's noise model.
 
     Wings of one known geometry share one hinge inertia (``*``) and are exchangeable, so one
-    assignment of the starts is fitted.  Otherwise each wing has its own inertia, and with
-    two wings both assignments are fitted and the lower loss kept; when the other is within
-    the chi-square 95 % bound of one degree of freedom with different values, the fit's
-    warnings say that the wings may be swapped.
+    assignment of the starts is fitted; when that fit ends flagged (a damping driven to 0,
+    say), it is fitted again from the dampings split ``1 +- _DAMPING_SPLIT`` both ways (one
+    light wing, one heavily damped: the start the score step cannot see) and the lowest loss
+    kept.  Otherwise each wing has its own inertia, and with two wings both assignments are
+    fitted and the lower loss kept; when the other is within the chi-square 95 % bound of one
+    degree of freedom with different values, the fit's warnings say that the wings may be
+    swapped.
     """
     count = len(wings)
     inertia, hinge, stiffness, damping = start
     names = _names(False, count, common)
-    pairs = list(zip(stiffness, damping, strict=True))
-    orders = [pairs] if common or count != 2 else [pairs, pairs[::-1]]
-    fits = []
-    for order in orders:
+
+    def fit(pairs: Sequence[tuple[float, float]]) -> list[GreyboxModel]:
         values = {"inertia_xx": inertia, _field("*", "inertia"): hinge}
-        for i, (k, c) in enumerate(order):
+        for i, (k, c) in enumerate(pairs):
             values |= {_field(i, "inertia"): hinge, _field(i, "stiffness"): k,
                        _field(i, "damping"): c}
         try:
-            fits.append(fit_greybox(data, _model_function(wings, total_mass, False, sign),
-                                    {name: values[name] for name in names},
-                                    bounds=_bounds(names, wings), sensor=sensor,
-                                    noise=_NOISE, tolerance=_TOLERANCE,
-                                    initial_noise=(tied.discrete.c, tied.discrete.d)))
+            return [fit_greybox(data, _model_function(wings, total_mass, False, sign),
+                                {name: values[name] for name in names},
+                                bounds=_bounds(names, wings), sensor=sensor, noise=_NOISE,
+                                tolerance=_TOLERANCE,
+                                initial_noise=(tied.discrete.c, tied.discrete.d))]
         except ValueError:
-            continue
+            return []
+
+    pairs = list(zip(stiffness, damping, strict=True))
+    if common:
+        fits = fit(pairs)
+        if not fits or fits[0].warnings:
+            mean = float(np.mean(damping))
+            for way in (1.0, -1.0):
+                fits += fit([(k, mean * (1.0 + way * _DAMPING_SPLIT * x))
+                             for k, x in zip(stiffness, np.linspace(1.0, -1.0, count),
+                                             strict=True)])
+        return min(fits, key=lambda f: f.discrete.loss) if fits else None
+    fits = fit(pairs) + (fit(pairs[::-1]) if count == 2 else [])
     if not fits:
         return None
-    fits.sort(key=lambda fit: fit.discrete.loss)
+    fits.sort(key=lambda f: f.discrete.loss)
     best = fits[0]
     if len(fits) > 1:
         statistic = best.discrete.n_samples * math.log(fits[1].discrete.loss / best.discrete.loss)

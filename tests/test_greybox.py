@@ -120,6 +120,21 @@ def test_bound_hit_is_flagged():
     assert fit.parameters["k"] == pytest.approx(3.0, rel=1e-4)
 
 
+def test_a_positive_parameter_driven_to_zero_is_flagged():
+    """A lag ``1 / (tau s + 1)`` the data do not have (tau = 0): the search drives log tau
+    towards -inf, where the errors stop depending on it and its sd collapses with it; the
+    fit must say so rather than report tau = 0 +- 0."""
+    def lagged(p: dict[str, float]) -> control.StateSpace:
+        return control.series(control.tf([1.0], [p["tau"], 1.0]), oscillator(p))
+
+    fit = fit_greybox(record(6), lagged, {**START, "tau": 0.05}, noise=(1, 1))
+    assert fit.parameters["tau"] < 1e-6
+    assert [w for w in fit.warnings if "not bounded away from 0" in w] == [
+        w for w in fit.warnings if w.startswith("grey-box parameter tau ")]
+    assert len(fit.warnings) == 1
+    assert not fit_greybox(record(6), oscillator, START, noise=(1, 1)).warnings
+
+
 def test_iteration_limit_is_flagged_not_converged():
     fit = fit_greybox(record(5), oscillator, START, noise=(1, 1), max_iterations=1)
     assert not fit.converged
