@@ -237,6 +237,11 @@ def _band(n: int) -> str:
     return f"{100 * low:.1f}-{100 * high:.1f} %"
 
 
+def _flagged(run: dict[str, Any]) -> bool:
+    """Whether a run's fit is flagged (its rows are then not estimates)."""
+    return any(row.get("flag") == "check" for row in run["rows"])
+
+
 def _unequal(truth: dict[str, float]) -> bool:
     """Whether the panels' true hinges differ (``truth`` in panel order)."""
     return len({tuple(truth[f"spacecraft.panels[{i}].hinge_{part}"]
@@ -248,7 +253,7 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
     wings against their effective value and the wings' mean, the adequacy check, and the
     time ratio by the ARMAX order."""
     lines = []
-    estimates = [r for r in chosen if not any(row.get("flag") == "check" for row in r["rows"])]
+    estimates = [r for r in chosen if not _flagged(r)]
     split = [r for r in estimates if not r["tied"] and len(r["rows"]) > 4]
     for name, keep in (("overlapping (separation / bandwidth < 1.5)", lambda x: x < 1.5),
                        ("apart (>= 1.5)", lambda x: x >= 1.5)):
@@ -263,7 +268,8 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
         lines.append(f"  draws with a wing's damping outside its interval: {missed} of "
                      f"{len(split)} ({100 * missed / len(split):.1f} %; 5 % if the two "
                      "errors are fully correlated, 9.75 % if independent)")
-    unequal = [r for r in estimates if r["tied"] and _unequal(r["panel_truth"])]
+    unequal = [r for r in estimates if r["tied"] and "panel_truth" in r
+               and _unequal(r["panel_truth"])]
     if unequal:
         parts = []
         for part in ("stiffness", "damping"):
@@ -276,10 +282,11 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
                          f"mean in {100 * mean:.1f} %")
         lines.append(f"  tied fits of unequal wings ({len(unequal)}; band "
                      f"{_band(len(unequal))}): {'; '.join(parts)}")
-    old = sum(stat > stats.chi2.isf(1e-3, max(black - grey, 1))
-              for stat, black, grey in (r["adequacy"] for r in chosen))
-    lines.append(f"  adequacy: black box better beyond the LR bound alone (the wave-4 rule) in "
-                 f"{old} of {len(chosen)}")
+    checked = [r["adequacy"] for r in chosen if "adequacy" in r]
+    old = sum(stat > stats.chi2.isf(1e-3, max(black - grey, 1)) for stat, black, grey in checked)
+    if checked:
+        lines.append(f"  adequacy: black box better beyond the LR bound alone (the wave-4 rule) "
+                     f"in {old} of {len(checked)}")
     for name, keep in (("<= 8", lambda n: n <= 8), ("> 8", lambda n: n > 8)):
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen
                   if keep(r["armax_orders"][0])]
@@ -304,7 +311,7 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
         ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
-        flagged = sum(any(row.get("flag") == "check" for row in r["rows"]) for r in chosen)
+        flagged = sum(_flagged(r) for r in chosen)
         lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
                       f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
                       "are left out of the scores)",
@@ -314,8 +321,8 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
                   f"{np.percentile(ratios8, 90):.2f}",
                   f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
                   f"{'95% coverage':>13} {'binomial 95% range':>19}"]
-        rows = [row for r in chosen for row in r["rows"] if row["truth"] is not None
-                and row["value"] is not None and row.get("flag") != "check"]
+        rows = [row for r in chosen if not _flagged(r) for row in r["rows"]
+                if row["truth"] is not None and row["value"] is not None]
         names = sorted({row["name"] for row in rows})
         pooled = sorted({_pooled_name(name) for name in names} - {None})
         for name in names:

@@ -127,12 +127,14 @@ not tried (the likelihood-ratio test, at ``_SPLIT_ALPHA``, decides the rest)."""
 _SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
 
 _ADEQUACY_ALPHA = 1e-3
-"""Level of the check that the grey-box model holds (:func:`identify_physical`): the
-Ljung-Box whiteness test of its residuals, which alone bounds the share of correct fits
-flagged, and the likelihood-ratio bound by which the black box must predict better."""
+"""Level of the check that the grey-box plant model holds (:func:`identify_physical`): the
+family-wise test that its residuals are independent of the input, which alone bounds the
+share of correct fits flagged, and the likelihood-ratio bound by which the black box must
+predict better."""
 
-_ADEQUACY_LAGS = 25
-"""Lags [samples] of the whiteness test of the grey-box residuals (1.25 s at 20 Hz)."""
+_ADEQUACY_LAGS = 200
+"""Most lags [samples] of the residual-input independence test (10 s at 20 Hz: a lightly
+damped wing mode that the fit missed rings that long)."""
 
 _SPLIT_ALPHA = 1e-4
 """Nominal significance of the likelihood-ratio test that prefers per-wing parameters to tied
@@ -404,9 +406,14 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     the black box and whose residuals are not white is a local minimum or a model error,
     and its warnings say so (every row is then flagged).
 
-    The check's level is that of the Ljung-Box whiteness test of the grey-box residuals
-    (``_ADEQUACY_ALPHA``, lags 1..``_ADEQUACY_LAGS``, degrees of freedom the lags less the
-    noise parameters): a correct model is flagged at most that often.  The comparison with
+    The check's level is that of the test that the grey-box residuals are independent of
+    the input (:func:`identification.residual_tests`: the family-wise bound over lags
+    0..``_ADEQUACY_LAGS`` at ``_ADEQUACY_ALPHA``, its variance from the residuals' own
+    correlation): a correct plant model is flagged at most that often, whatever the colour
+    of the residuals.  Whiteness is not tested: the gyro's slow noise leaves the MA(1)
+    noise model's residuals coloured in some correct fits (Ljung-Box p down to 1e-20 in 5 of
+    200 default runs of correct values, |z| < 1.5), which the coloured-noise covariance
+    already accounts for.  The comparison with
     the black box, ``N log(V_grey / V_black)`` against the chi-square bound of the
     difference of their parameter counts (noise parameters included), is not a test at
     that level and is only the direction: the models are not nested (the ARMAX noise model
@@ -448,15 +455,17 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     bound = float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
     if statistic <= bound:
         return result
-    whiteness = residual_tests(fit.discrete, list(experiments), _ADEQUACY_LAGS, _ADEQUACY_ALPHA)
-    if whiteness.whiteness_passed:
+    data = list(experiments)
+    lags = min(_ADEQUACY_LAGS, min(len(e) for e in data) - fit.discrete.polynomials.start - 1)
+    tests = residual_tests(fit.discrete, data, lags, _ADEQUACY_ALPHA)
+    if tests.independence_passed:
         return result
     return dataclasses.replace(result, model=dataclasses.replace(fit, warnings=(
         *fit.warnings, f"the grey-box model predicts the data worse than the black box "
-        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are not "
-        f"white (Ljung-Box p = {whiteness.ljung_box_p_value:.2g} < {_ADEQUACY_ALPHA:g}): a "
-        "local minimum of the fit or a wing model that does not hold; its values are not "
-        "estimates")))
+        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are "
+        f"correlated with the input (beyond the {_ADEQUACY_ALPHA:g} family-wise bound over "
+        f"lags 0..{lags}): a local minimum of the fit or a wing model that does not hold; its "
+        "values are not estimates")))
 
 
 def _identify(experiments: Sequence[Experiment], black_box: Any,
