@@ -14,8 +14,8 @@ thread.  ``--campaigns`` keeps the campaigns' records, so the grey-box stage can
 Scoring respects what the data identify.  Mirror-image wings (one known mass and geometry)
 cannot be told apart by the roll rate, so their per-wing rows are ranks in clamped frequency,
 scored against the truth ranked the same way (the label-invariant quantities: the lower- and
-the higher-frequency wing); a tied fit's ``*`` rows are scored against the wings' means (what
-the tied model estimates to first order); the per-wing rows of both ranks are also pooled
+the higher-frequency wing); a tied fit's ``*`` rows are scored against the study's values
+(its truth column, below); the per-wing rows of both ranks are also pooled
 (``panels[i]``).  Printed per population (and pooled, ``A+B``) and parameter: the 1-sigma
 relative error (RMS of value/truth - 1), the largest, and the coverage of ``value +- 1.96 sd``
 with the central 95 % range of Binomial(N, 0.95)/N; the damping ratio ``c / (2 sqrt(k I))``
@@ -25,23 +25,43 @@ time ratios.  Every run is seeded, so the table is reproducible.
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
 
-Measured (linear plant, 404 campaigns: 200 default seeds; draws 0-50, 70-85, 100-135 of A and
-0-49, 70-84, 100-135 of B, the campaigns kept with ``--campaigns`` and rerun with
-``--only-stored``; two workers on two shared cores at load about 10). Default spacecraft, N =
-200 (the central 95 % range of Binomial(200, 0.95) is 92.0-98.0 %), tied in all 200: inertia_xx
-0.029 % (1 sigma), coverage 93.0 %; hinge stiffness 0.050 %, 93.5 %; damping 0.060 %, 97.0 %;
-hinge inertia 0.067 %, 95.0 %; damping ratio 0.043 %; 5 fits flagged by the black-box check.
-Dispersed, A and B pooled, N = 204 spacecraft (per wing in 153; range for N = 306 wing values
-92.5-97.4 %): inertia_xx 0.30 %, coverage 94.6 %; per-wing hinge stiffness 0.80 % (largest 7.9
-%), coverage 91.8 %; per-wing damping coverage 87.3 %, damping ratio median |error| 2.6 %, RMS
-35 % (9.5 % of wings beyond 25 %, 4.2 % beyond 50 %); common hinge inertia 0.67 %, 92.2 %; tied
-fits of unequal wings (51): stiffness 96.1 %, damping 72.5 % of the wings' mean. CPU time
-grey-box / ARMAX of the campaign's orders: median 1.98 (default), 1.47 (dispersed), 90th
-percentiles 3.5 and 4.6; against ARMAX(8) 1.66 and 2.83. On the Exudyn plant at the default 2
-substeps (``--plant exudyn-2 --populations default --seeds 40``, the code before the split
-bound was raised): inertia_xx 95.0 %, stiffness 94.7 %, damping 94.7 %, hinge inertia 92.5 %
-(range 87.5-100 %); raising the substeps to 5 or 10 moved no z-score of three seeds by more
-than 0.1.
+Scored are the rows of unflagged fits (a flagged fit's rows are not estimates: counted, left
+out); a tied fit of unequal wings is scored against its effective values
+(:func:`runs.physical.effective_tied_truth`, what that fit estimates), and against the mean
+for comparison.  Also printed: per-wing damping coverage by the true wings' separation over
+their mean half-power bandwidth (below about 1 the modes overlap and their two dampings are
+about -0.98 correlated, so misses come in opposite-sign pairs and the binomial range of N
+wing values is too narrow: the draws with a miss are shown too, 5 % expected if the pair is
+fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
+by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
+
+Measured (linear plant, one worker). On the last stop's 404 campaigns (200 default seeds; draws
+0-50, 70-85, 100-135 of A and 0-49, 70-84, 100-135 of B; generated before the confirmation
+dwell, kept with ``--campaigns``, the grey-box stage rerun with ``--only-stored``; before = the
+code of that stop on the same campaigns, reproduced bit for bit). Default, N = 200 (range
+92.0-98.0%), tied in all, none flagged (5 before): inertia_xx 0.029% (1 sigma), coverage 93.0%;
+hinge stiffness 0.050%, 93.5%; damping 0.060%, 97.0%; hinge inertia 0.067%, 95.0%; damping
+ratio 0.043%. A and B pooled, 204 spacecraft, per wing in 153, 3 flagged (a damping the data do
+not hold away from 0; 2 before): inertia_xx 0.18%, coverage 98.5% (N = 201, range 92.0-98.0%; A
+alone 100% of 103, above its range 90.3-99.0%: slightly wide); per-wing hinge stiffness 0.47%
+(largest 1.8%), coverage 96.3% (N = 300, range 92.3-97.3%; before 91.8% with the fits then
+flagged, 93.0% scored as here); per-wing damping 93.7% (before 87.3%, 88.4% scored as here,
+85.8% where the wings are apart), 93.9% where the wings overlap (49 draws), 93.6% where apart
+(101), a miss in 11 of 150 draws (7.3%; before 19 of 151, 8 of them a damping driven to 0 with
+sd 0, unflagged); damping ratio median |error| 2.3%, RMS 9.3% (before 35%, 19% scored as here),
+4.7% of wings beyond 25% (before 8.3%), 0.3% beyond 50% (3.3%); common hinge inertia 0.39%,
+96.0%; tied fits of unequal wings (51, range 88.2-100%): damping covers the effective value in
+94.1%, the mean in 72.5%, stiffness 96.1% either way. On 63 campaigns of the present code (A
+and B draws 0-31): per-wing stiffness and damping coverage 97.3% each (N = 112, range
+91.1-98.2%), inertia_xx 96.8% (N = 63), damping ratio RMS 6.6%. CPU time grey-box / ARMAX of
+the campaign's orders, last stop's campaigns: median 1.97 (default), 1.42 (dispersed); 90th
+percentiles 3.54 and 4.95, all of it from campaigns whose ARMAX is of order <= 8 (fitted in
+about 0.05-0.09 s; the grey-box costs 0.27 s median, 0.59 s 90th percentile, whatever the
+order): there 90th percentiles 3.69 (default) and 7.17 (dispersed), above order 8 1.44 and
+2.06. On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
+--seeds 40``, an earlier stop's code): inertia_xx 95.0%, stiffness 94.7%, damping 94.7%, hinge
+inertia 92.5% (range 87.5-100%); raising the substeps to 5 or 10 moved no z-score of three
+seeds by more than 0.1.
 """
 
 from __future__ import annotations

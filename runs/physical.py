@@ -23,9 +23,10 @@ Identical mirrored wings move together and show one combination only (the antisy
 is invisible in the roll rate): the tied model with one common ``I``, ``k``, ``c``, reported
 with the index ``*``.  For unequal wings that the data cannot split, the tied values are
 effective ones, not the wings' means: the antisymmetric flap couples in through the wings'
-differences, and close to the clamped resonance two close wing modes look like one broader
-one (the effective damping lies above the mean, by up to 3.4 of its sd in the dispersed
-draws); the truth column of such rows is the tied model's own best fit to the truth
+differences, and close to the clamped resonance two close wing modes are seen as one,
+whose damping depends on their spread and on how the inputs weigh them (over 51 tied fits of
+unequal dispersed wings the effective damping lay -8.4 to +5.9 of its sd from the mean); the
+truth column of such rows is the tied model's own best fit to the truth
 (:func:`effective_tied_truth`).  Wings of one known mass and
 geometry (mirror images) that differ in their hinges are fitted with one common hinge
 inertia ``panels[*].hinge_inertia`` (it follows from the mass distribution, which they share)
@@ -795,7 +796,7 @@ def effective_tied_truth(experiments: Sequence[Experiment], config: SpacecraftCo
     The tied model says the wings flap together; for wings that differ it is a wrong model,
     and its fit tends to the values that minimise the expected prediction errors, not to the
     wings' means.  Near the clamped resonance, where the data weigh most, two close wing
-    modes look like one broader one, so the effective damping lies above the mean.  The
+    modes are seen as one, whose damping depends on their spread and on the inputs.  The
     values returned are the tied model's fit to the truth's noise-free response
     (:func:`spacecraft.linear_model` read by the gyro) to the same inputs, weighted as the
     fit weighted its errors: inputs and outputs filtered by its inverse noise model ``D / C``
