@@ -9,6 +9,14 @@ that cover the truth, with the binomial 95 % acceptance band for N seeds.
 
 Usage: ``python benchmarks/inertia.py [seeds]`` (default 200; about 6 s per seed on an idle
 core).
+
+Measured (40 seeds, 16 s per seed on a shared core, after the truth inertia became the body's
+less each rotor's spin inertia and P_xx came from the study): NOT calibrated. rms error
+inertia_yy 0.079 %, inertia_zz 0.444 %, z sd 1.09 and 1.11, but coverage 0 % for both (band
+87.5-100 %): a bias of several sd between the fit and the truth column (seed 0: yy +0.065 %,
+z 6.8; zz +0.45 %, z 11.4; xz z -2.5), far above the rotors' 8e-5 kg m^2; products: xy 92.5
+%, xz 15 %, yz 65 %. The cause is open (the truth column's definition against what the fit's
+rigid model estimates is the first suspect).
 """
 
 from __future__ import annotations
