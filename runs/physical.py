@@ -21,8 +21,13 @@ size (its first moment ``m_i d_i r_i`` and the translation terms) are taken as k
 study, which fixes that scale: then ``J``, and per wing ``I_i``, ``k_i``, ``c_i``, are identified.
 Identical mirrored wings move together and show one combination only (the antisymmetric flap
 is invisible in the roll rate): the tied model with one common ``I``, ``k``, ``c``, reported
-with the index ``*`` (for unequal wings its values are, to first order in their differences,
-the wings' means, which is what the truth column then gives).  Wings of one known mass and
+with the index ``*``.  For unequal wings that the data cannot split, the tied values are
+effective ones, not the wings' means: the antisymmetric flap couples in through the wings'
+differences, and close to the clamped resonance two close wing modes are seen as one,
+whose damping depends on their spread and on how the inputs weigh them (over 51 tied fits of
+unequal dispersed wings the effective damping lay -8.4 to +5.9 of its sd from the mean); the
+truth column of such rows is the tied model's own best fit to the truth
+(:func:`effective_tied_truth`).  Wings of one known mass and
 geometry (mirror images) that differ in their hinges are fitted with one common hinge
 inertia ``panels[*].hinge_inertia`` (it follows from the mass distribution, which they share)
 and their own stiffness and damping; wings of different geometry each with their own three.
@@ -56,20 +61,29 @@ from typing import Any
 
 import control
 import numpy as np
-from scipy import stats
+from scipy import signal, stats
 
 from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
-from identification import BjModel, Experiment, GreyboxModel, SampledSensor, fit_greybox
+from identification import (
+    BjModel,
+    Experiment,
+    GreyboxModel,
+    SampledSensor,
+    fit_greybox,
+    residual_tests,
+)
 from identification.greybox import sampled_polynomials
-from spacecraft import SpacecraftConfig
+from runs.experimenters.truth import sampled_output
+from spacecraft import SpacecraftConfig, linear_model
 from spacecraft.config import clamped_panel_inertia
 from spacecraft.tree import tree_layout
 
-__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "gyro_sensor",
-           "identify_physical", "physical_lines", "physical_rows", "physical_summary",
-           "physical_truth", "roll_matrices", "roll_model", "wing_geometry"]
+__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "effective_tied_truth",
+           "gyro_sensor", "identify_physical", "physical_lines", "physical_rows",
+           "physical_summary", "physical_truth", "result_truth", "roll_matrices", "roll_model",
+           "wing_geometry"]
 
 UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "N m/rad",
          "hinge_damping": "N m s/rad"}
@@ -99,6 +113,10 @@ _WIDE = (0.1, 0.2, 0.35)
 with the score's Gauss-Newton start: the per-wing fit starts from the lowest (the quadratic
 expansion of the score does not see a large split)."""
 
+_DAMPING_SPLIT = 0.8
+"""Relative half-difference of the wings' dampings of the restarts of a flagged per-wing fit
+of mirror-image wings (one wing at 0.2 times the mean damping, the other at 1.8)."""
+
 _SCORE_STEP = (0.05, 0.5)
 """Relative half-differences of the wings' stiffness and damping at which the score
 statistic's second differences are taken."""
@@ -110,7 +128,14 @@ not tried (the likelihood-ratio test, at ``_SPLIT_ALPHA``, decides the rest)."""
 _SCORE_BOUND = float(stats.chi2.isf(_SCORE_ALPHA, 3))
 
 _ADEQUACY_ALPHA = 1e-3
-"""Significance of the check that the grey-box fit predicts no worse than the black box."""
+"""Level of the check that the grey-box plant model holds (:func:`identify_physical`): the
+family-wise test that its residuals are independent of the input, which alone bounds the
+share of correct fits flagged, and the likelihood-ratio bound by which the black box must
+predict better."""
+
+_ADEQUACY_LAGS = 200
+"""Most lags [samples] of the residual-input independence test (10 s at 20 Hz: a lightly
+damped wing mode that the fit missed rings that long)."""
 
 _SPLIT_ALPHA = 1e-4
 """Nominal significance of the likelihood-ratio test that prefers per-wing parameters to tied
@@ -379,9 +404,23 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
                       band_hz: Sequence[float]) -> PhysicalResult:
     """Fit the x-axis physical parameters to the campaign's experiments (:func:`_identify`),
     checked against the black box: a grey-box fit that predicts the same data worse than
-    the black box by more than the likelihood-ratio bound (``_ADEQUACY_ALPHA``, degrees of
-    freedom the difference of their parameter counts) is a local minimum or a model error,
+    the black box and whose residuals are not white is a local minimum or a model error,
     and its warnings say so (every row is then flagged).
+
+    The check's level is that of the test that the grey-box residuals are independent of
+    the input (:func:`identification.residual_tests`: the family-wise bound over lags
+    0..``_ADEQUACY_LAGS`` at ``_ADEQUACY_ALPHA``, its variance from the residuals' own
+    correlation): a correct plant model is flagged at most that often, whatever the colour
+    of the residuals.  Whiteness is not tested: the gyro's slow noise leaves the MA(1)
+    noise model's residuals coloured in some correct fits (Ljung-Box p down to 1e-20 in 5 of
+    200 default runs of correct values, |z| < 1.5), which the coloured-noise covariance
+    already accounts for.  The comparison with
+    the black box, ``N log(V_grey / V_black)`` against the chi-square bound of the
+    difference of their parameter counts (noise parameters included), is not a test at
+    that level and is only the direction: the models are not nested (the ARMAX noise model
+    shares the plant's poles) and the ARMAX loss leaves out each experiment's first ``n_a``
+    samples, so on correct fits the statistic is mostly negative, and alone it flagged 5 of
+    200 correct default fits at a nominal 1e-3.
 
     Parameters
     ----------
@@ -412,14 +451,22 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     if not loss or not getattr(black_box, "n_samples", 0):
         return result
     statistic = fit.discrete.n_samples * math.log(fit.discrete.loss / loss)
-    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed))
+    noise = len(fit.discrete.c) + len(fit.discrete.d) - 2
+    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed)) - noise
     bound = float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
     if statistic <= bound:
         return result
+    data = list(experiments)
+    lags = min(_ADEQUACY_LAGS, min(len(e) for e in data) - fit.discrete.polynomials.start - 1)
+    tests = residual_tests(fit.discrete, data, lags, _ADEQUACY_ALPHA)
+    if tests.independence_passed:
+        return result
     return dataclasses.replace(result, model=dataclasses.replace(fit, warnings=(
         *fit.warnings, f"the grey-box model predicts the data worse than the black box "
-        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}): a local minimum of the "
-        "fit or a wing model that does not hold; its values are not estimates")))
+        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are "
+        f"correlated with the input (beyond the {_ADEQUACY_ALPHA:g} family-wise bound over "
+        f"lags 0..{lags}): a local minimum of the fit or a wing model that does not hold; its "
+        "values are not estimates")))
 
 
 def _identify(experiments: Sequence[Experiment], black_box: Any,
@@ -610,33 +657,46 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
     at the tied fit's noise model.
 
     Wings of one known geometry share one hinge inertia (``*``) and are exchangeable, so one
-    assignment of the starts is fitted.  Otherwise each wing has its own inertia, and with
-    two wings both assignments are fitted and the lower loss kept; when the other is within
-    the chi-square 95 % bound of one degree of freedom with different values, the fit's
-    warnings say that the wings may be swapped.
+    assignment of the starts is fitted; when that fit ends flagged (a damping driven to 0,
+    say), it is fitted again from the dampings split ``1 +- _DAMPING_SPLIT`` both ways (one
+    light wing, one heavily damped: the start the score step cannot see) and the lowest loss
+    kept.  Otherwise each wing has its own inertia, and with two wings both assignments are
+    fitted and the lower loss kept; when the other is within the chi-square 95 % bound of one
+    degree of freedom with different values, the fit's warnings say that the wings may be
+    swapped.
     """
     count = len(wings)
     inertia, hinge, stiffness, damping = start
     names = _names(False, count, common)
-    pairs = list(zip(stiffness, damping, strict=True))
-    orders = [pairs] if common or count != 2 else [pairs, pairs[::-1]]
-    fits = []
-    for order in orders:
+
+    def fit(pairs: Sequence[tuple[float, float]]) -> list[GreyboxModel]:
         values = {"inertia_xx": inertia, _field("*", "inertia"): hinge}
-        for i, (k, c) in enumerate(order):
+        for i, (k, c) in enumerate(pairs):
             values |= {_field(i, "inertia"): hinge, _field(i, "stiffness"): k,
                        _field(i, "damping"): c}
         try:
-            fits.append(fit_greybox(data, _model_function(wings, total_mass, False, sign),
-                                    {name: values[name] for name in names},
-                                    bounds=_bounds(names, wings), sensor=sensor,
-                                    noise=_NOISE, tolerance=_TOLERANCE,
-                                    initial_noise=(tied.discrete.c, tied.discrete.d)))
+            return [fit_greybox(data, _model_function(wings, total_mass, False, sign),
+                                {name: values[name] for name in names},
+                                bounds=_bounds(names, wings), sensor=sensor, noise=_NOISE,
+                                tolerance=_TOLERANCE,
+                                initial_noise=(tied.discrete.c, tied.discrete.d))]
         except ValueError:
-            continue
+            return []
+
+    pairs = list(zip(stiffness, damping, strict=True))
+    if common:
+        fits = fit(pairs)
+        if not fits or fits[0].warnings:
+            mean = float(np.mean(damping))
+            for way in (1.0, -1.0):
+                fits += fit([(k, mean * (1.0 + way * _DAMPING_SPLIT * x))
+                             for k, x in zip(stiffness, np.linspace(1.0, -1.0, count),
+                                             strict=True)])
+        return min(fits, key=lambda f: f.discrete.loss) if fits else None
+    fits = fit(pairs) + (fit(pairs[::-1]) if count == 2 else [])
     if not fits:
         return None
-    fits.sort(key=lambda fit: fit.discrete.loss)
+    fits.sort(key=lambda f: f.discrete.loss)
     best = fits[0]
     if len(fits) > 1:
         statistic = best.discrete.n_samples * math.log(fits[1].discrete.loss / best.discrete.loss)
@@ -702,9 +762,8 @@ def physical_truth(config: SpacecraftConfig, order: str = "panels") -> dict[str,
     their clamped frequency ``sqrt(k / I)`` (``panels[0]`` the lowest), the convention of a
     per-wing fit of wings the data do not tell apart (:class:`PhysicalResult`), so a row's
     truth is that of the same wing whichever label the study gives it.  The ``*`` values are
-    the wings' means: the common value of identical wings, and for unequal wings what the
-    tied model estimates to first order in their differences (the roll rate sees the wings
-    flapping together, whose stiffness and damping are the sums of theirs).
+    the wings' means: the common value of identical wings; for unequal wings a tied fit
+    estimates something else (:func:`effective_tied_truth`, used by :func:`result_truth`).
 
     Examples
     --------
@@ -726,6 +785,54 @@ def physical_truth(config: SpacecraftConfig, order: str = "panels") -> dict[str,
     if values:
         out |= {_field("*", part): float(np.mean([v[part] for v in values])) for part in _PARTS}
     return out
+
+
+def effective_tied_truth(experiments: Sequence[Experiment], config: SpacecraftConfig,
+                         gyro: GyroConfig, start: dict[str, float],
+                         noise: tuple[np.ndarray, np.ndarray] = (np.ones(1), np.ones(1))
+                         ) -> dict[str, float]:
+    """What a tied fit of unequal wings estimates: its pseudo-true (effective) values.
+
+    The tied model says the wings flap together; for wings that differ it is a wrong model,
+    and its fit tends to the values that minimise the expected prediction errors, not to the
+    wings' means.  Near the clamped resonance, where the data weigh most, two close wing
+    modes are seen as one, whose damping depends on their spread and on the inputs.  The
+    values returned are the tied model's fit to the truth's noise-free response
+    (:func:`spacecraft.linear_model` read by the gyro) to the same inputs, weighted as the
+    fit weighted its errors: inputs and outputs filtered by its inverse noise model ``D / C``
+    (``noise = (C, D)``, the fit's :attr:`GreyboxModel.discrete` ``c`` and ``d``), searched
+    from ``start`` (the fit's values, named as :func:`physical_truth`'s ``*`` rows).
+
+    Examples
+    --------
+    Wings 2.7 and 3.3 N m/rad, 1 % and 4 % damping ratio: the effective damping is not
+    their mean.
+
+    >>> config = SpacecraftConfig()
+    >>> config = dataclasses.replace(config, panels=tuple(
+    ...     dataclasses.replace(p, hinge_stiffness=k, hinge_damping=c)
+    ...     for p, k, c in zip(config.panels, (2.7, 3.3), (0.0045, 0.02))))
+    >>> t = np.arange(4800) * config.control_period
+    >>> u = 0.004 * np.sin(2 * np.pi * (0.05 + 0.0125 * t) * t)
+    >>> data = [Experiment(u, u, config.control_period)]  # only the inputs are used
+    >>> mean = physical_truth(config)
+    >>> tied = {name: mean[name] for name in _names(True, 2)}
+    >>> effective = effective_tied_truth(data, config, GyroConfig(), tied)
+    >>> damping = "spacecraft.panels[*].hinge_damping"
+    >>> round(effective[damping] / mean[damping], 2)
+    1.06
+    """
+    plant = linear_model(config)
+    period = config.control_period
+    c, d = noise
+    clean = [Experiment(signal.lfilter(d, c, e.u),
+                        signal.lfilter(d, c, sampled_output(plant, gyro, period, e.u)), e.dt)
+             for e in experiments]
+    wings, total_mass = wing_geometry(config)
+    sign = math.copysign(1.0, config.wheels[0].axis[0])
+    fit = fit_greybox(clean, _model_function(wings, total_mass, True, sign), start,
+                      sensor=gyro_sensor(gyro, period), noise=(0, 0), tolerance=1e-10)
+    return fit.parameters
 
 
 def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
@@ -776,9 +883,24 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
                                    study.identification.band_hz)
     except (ValueError, np.linalg.LinAlgError) as err:
         return PhysicalSummary([], [f"physical parameters: not identified ({err})"], None)
-    rows, warnings = physical_rows(result, physical_truth(study.spacecraft, result.order)
-                                   if truth else None)
+    rows, warnings = physical_rows(result, result_truth(result, experiments, study.spacecraft,
+                                                        study.gyro) if truth else None)
     return PhysicalSummary(rows, warnings, result.model)
+
+
+def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],
+                 config: SpacecraftConfig, gyro: GyroConfig) -> dict[str, float]:
+    """The truth column of a result: :func:`physical_truth` in the result's order, with the
+    ``*`` rows of a tied fit of wings that differ in the study replaced by the values that
+    fit estimates (:func:`effective_tied_truth`; their mean is not one of them)."""
+    truth = physical_truth(config, result.order)
+    if not result.tied or len({(p.hinge_stiffness, p.hinge_damping)
+                               for p in config.panels}) < 2:
+        return truth
+    fit = result.model
+    effective = effective_tied_truth(experiments, config, gyro, fit.parameters,
+                                     (fit.discrete.c, fit.discrete.d))
+    return truth | {name: value for name, value in effective.items() if "[*]" in name}
 
 
 def physical_lines(rows: Sequence[dict[str, Any]]) -> list[str]:

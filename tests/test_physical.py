@@ -14,12 +14,17 @@ import scipy.io
 from scipy import stats
 
 from gyro import Gyro, GyroConfig
-from identification import Experiment, fit_armax
+from identification import Experiment, fit_armax, fit_greybox
 from identification.excitation import ActuatorLimits, log_chirp, white_noise
 from runs.campaign import run_study
 from runs.commands.export import export_model, read_model, read_physical
 from runs.experimenters.truth import sampled_output
 from runs.physical import (
+    _bounds,
+    _model_function,
+    _names,
+    effective_tied_truth,
+    gyro_sensor,
     identify_physical,
     physical_rows,
     physical_truth,
@@ -209,6 +214,31 @@ def test_dispersed_wings_stiffness_intervals_cover_binomially():
     assert len(errors) >= 12 and np.sqrt(np.mean(np.square(errors))) < 0.02
 
 
+def test_a_tied_fit_of_unequal_wings_estimates_its_effective_values_not_the_mean():
+    """Wings 2.95 and 3.11 N m/rad, 0.3 % and 2 % damping ratio, fitted tied on N = 6 seeded
+    data sets: every value is within 3.29 sd (two-sided 1e-3 each, 24 values) of the
+    effective values, while the damping is more than 5 sd above the wings' mean in every
+    one (it averages about 19 sd): the mean is not what the tied fit estimates."""
+    config = SpacecraftConfig()
+    config = dataclasses.replace(config, panels=tuple(
+        dataclasses.replace(p, hinge_stiffness=k, hinge_damping=c)
+        for p, k, c in zip(config.panels, (2.95, 3.11), (0.003, 0.02), strict=True)))
+    wings, mass = wing_geometry(config)
+    mean = physical_truth(config)
+    names = _names(True, 2)
+    for seed in range(6):
+        data = _campaign_like(config, 300 + seed)
+        fit = fit_greybox(data, _model_function(wings, mass, True, 1.0),
+                          {name: mean[name] for name in names}, bounds=_bounds(names, wings),
+                          sensor=gyro_sensor(GyroConfig(), PERIOD), noise=(1, 0))
+        effective = effective_tied_truth(data, config, GyroConfig(), fit.parameters,
+                                         (fit.discrete.c, fit.discrete.d))
+        for name in names:
+            assert abs(fit.parameters[name] - effective[name]) < 3.29 * fit.sd[name], name
+        damping = names[-1]
+        assert fit.parameters[damping] - mean[damping] > 5.0 * fit.sd[damping]
+
+
 def test_a_fit_worse_than_the_black_box_is_flagged():
     """Wings 2 and 4 N m/rad seen by 240 s of data and an ARMAX(8) that resolves one wing
     zero: the per-wing search ends in a local minimum that predicts worse than the black box,
@@ -225,12 +255,15 @@ def test_a_fit_worse_than_the_black_box_is_flagged():
 def test_equal_wings_are_rarely_split():
     """N = 12 seeded data sets of the default (equal) wings: the per-wing model at most twice
     (the score test's 5 % level, then the likelihood-ratio test; 3 or more in 12 has
-    probability 2 % at a 5 % rate)."""
+    probability 2 % at a 5 % rate), and no correct fit flagged by the adequacy check (its
+    level 1e-3: one or more in 12 has probability 1.2 %)."""
     config = SpacecraftConfig()
-    split = 0
+    split = flagged = 0
     for seed in range(12):
         data = _campaign_like(config, 200 + seed)
         result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
                                    (0.05, 5.0))
         split += not result.tied
+        flagged += any("worse than the black box" in w for w in result.model.warnings)
     assert split <= 2
+    assert flagged == 0
