@@ -38,10 +38,27 @@ CONFIRM_WIDTH = 0.1
 """Half-width of a confirmation dwell's band around each physical mode, relative to its
 frequency: two wing modes the model merged lie within a few per cent of the merged one."""
 
+CONFIRM_MARGIN = 0.05
+"""A model's mode counts as dwelt over when the band +- this share of its frequency lies
+inside one of its experiment's confirmation bands (:func:`confirms`)."""
+
+CONFIRM_SHARE = 0.5
+"""Share of a designed dwell experiment's duration spent over the designing model's physical
+modes (its confirmation bands); the log chirp of iteration 2 gives them
+:data:`CONFIRM_CHIRP_SHARE`."""
+
+CONFIRM_CHIRP_SHARE = 0.25
+"""Share of iteration 2's duration dwelling over iteration 1's physical modes after the log
+chirp."""
+
 __all__ = [
+    "CONFIRM_CHIRP_SHARE",
+    "CONFIRM_MARGIN",
+    "CONFIRM_SHARE",
     "CONFIRM_WIDTH",
     "band_energy",
     "confirmation_bands",
+    "confirms",
     "crossing_warning",
     "design_excitation",
     "dwell_duration",
@@ -74,12 +91,17 @@ def design_excitation(
     settings: CampaignSettings,
     bands: Sequence[tuple[float, float]] = (),
     duration: float | None = None,
+    confirm: Sequence[tuple[float, float]] = (),
 ) -> Excitation:
     """Design the input of iteration ``index`` (1-based).
 
     1: white noise over the band; 2: log chirp over the band; later: dwell chirps over
     ``bands`` (the worst first), one after the other, sharing ``experiment_duration`` equally
     (a band whose lowest frequency needs a longer record, ``MIN_PERIODS / f_lo``, gets it).
+    ``confirm`` (the designing model's :func:`confirmation_bands`) adds dwell chirps over
+    them after the rest: :data:`CONFIRM_CHIRP_SHARE` of iteration 2's duration,
+    :data:`CONFIRM_SHARE` of a later one's (all of it with no ``bands``: a confirmation
+    dwell); ``metadata["confirm_bands"]`` lists them for :func:`confirms`.
 
     Parameters
     ----------
@@ -88,9 +110,12 @@ def design_excitation(
     settings : CampaignSettings
         Its ``dt`` is the control period the signal is held over.
     bands : sequence of (float, float)
-        Uncertain bands [Hz] for a dwell experiment (required for ``index >= 3``).
+        Uncertain bands [Hz] for a dwell experiment (``bands`` or ``confirm`` is required for
+        ``index >= 3``).
     duration : float, optional
         Length of a dwell experiment [s] (default ``settings.experiment_duration``).
+    confirm : sequence of (float, float)
+        Bands [Hz] around the designing model's physical modes (ignored at iteration 1).
 
     Examples
     --------
@@ -100,21 +125,70 @@ def design_excitation(
     ('white', 60.0, 1)
     >>> design_excitation(3, s, [(0.7, 0.9)]).kind
     'dwell_chirp'
+    >>> e = design_excitation(2, s, confirm=[(0.7, 0.9)])
+    >>> e.kind, e.duration, e.metadata["confirm_bands"]
+    ('log_chirp', 240.0, [[0.7, 0.9]])
     """
     limits = settings.limits()
     dt = settings.dt
     band = _playable(settings.band_hz, dt)
+    confirm = [_playable(b, dt) for b in confirm]
     if index == 1:
         rng = np.random.default_rng([settings.seed, index])
         excitation = white_noise(band, settings.white_noise_duration, dt, limits, rng)
     elif index == 2:
-        excitation = log_chirp(band, settings.chirp_duration, dt, limits)
+        length = settings.chirp_duration
+        share = _whole(CONFIRM_CHIRP_SHARE * length, dt) if confirm else 0.0
+        excitation = log_chirp(band, length - share, dt, limits)
+        if confirm:
+            excitation = _joined(excitation, _dwell_sequence(confirm, share, dt, limits))
     else:
-        if not bands:
+        if not bands and not confirm:
             raise ValueError(f"iteration {index} is a dwell experiment and needs bands")
         length = settings.experiment_duration if duration is None else duration
-        excitation = _dwell_sequence(bands, length, dt, limits)
-    return replace(excitation, metadata={**excitation.metadata, "iteration": index})
+        share = 0.0 if not confirm else _whole(CONFIRM_SHARE * length, dt) if bands else length
+        parts = [_dwell_sequence(bands, length - share, dt, limits)] if bands else []
+        if confirm:
+            parts.append(_dwell_sequence(confirm, share, dt, limits))
+        excitation = parts[0] if len(parts) == 1 else _joined(*parts)
+    metadata = {**excitation.metadata, "iteration": index}
+    if confirm and index > 1:
+        metadata["confirm_bands"] = [list(b) for b in confirm]
+    return replace(excitation, metadata=metadata)
+
+
+def confirms(record: IterationRecord, settings: CampaignSettings) -> bool:
+    """Whether the iteration's experiment dwelt over every physical in-band mode of its model.
+
+    True when each mode's band +- :data:`CONFIRM_MARGIN` lies inside one of the experiment's
+    ``metadata["confirm_bands"]`` (the designing model's modes +- :data:`CONFIRM_WIDTH`);
+    False for an experiment with none, or a model with no physical mode in band.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from identification.model import ArmaxModel
+    >>> def pair(f, zeta, dt=0.05):
+    ...     r = np.exp(2 * np.pi * f * dt * (-zeta + 1j * np.sqrt(1 - zeta**2)))
+    ...     return np.real(np.poly([r, np.conj(r)]))
+    >>> m = ArmaxModel.from_polynomials(pair(1.0, 0.02), np.r_[0.0, pair(0.7, 0.02)], [1.0],
+    ...                                 dt=0.05)
+    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(5))
+    >>> def record(bands):
+    ...     return SimpleNamespace(model=m, excitation=SimpleNamespace(
+    ...         metadata={"confirm_bands": bands}))
+    >>> confirms(record([[0.64, 0.77], [0.91, 1.1]]), CampaignSettings())
+    True
+    >>> confirms(record([[0.64, 0.77], [0.98, 1.2]]), CampaignSettings())  # 1 Hz at the edge
+    False
+    """
+    bands = record.excitation.metadata.get("confirm_bands", ())
+    modes = physical_modes(record.model, settings.band_hz)
+    margin = 1.0 + CONFIRM_MARGIN
+    return bool(modes) and all(
+        any(lo <= mode.frequency_hz / margin and mode.frequency_hz * margin <= hi
+            for lo, hi in bands)
+        for mode in modes)
 
 
 def band_energy(u: np.ndarray, dt: float, band_hz: tuple[float, float]) -> float:
@@ -375,12 +449,22 @@ def _dwell_sequence(
     parts = [dwell_chirp(band, max(share, _shortest(band, dt)), dt, limits) for band in bands]
     if len(parts) == 1:
         return parts[0]
+    joined = _joined(*parts)
+    return replace(joined, metadata={"bands_hz": [list(b) for b in bands], **joined.metadata})
+
+
+def _joined(*parts: Excitation) -> Excitation:
+    """The parts played one after the other: the first one's kind and the widest band."""
     u = np.concatenate([p.u for p in parts])
-    low = min(b[0] for b in bands)
-    high = max(b[1] for b in bands)
-    metadata = {"bands_hz": [list(b) for b in bands],
-                "parts": [dict(p.metadata) for p in parts]}
-    return Excitation(u, dt, "dwell_chirp", (low, high), metadata)
+    low = min(p.band_hz[0] for p in parts)
+    high = max(p.band_hz[1] for p in parts)
+    metadata = {"parts": [dict(p.metadata) for p in parts]}
+    return Excitation(u, parts[0].dt, parts[0].kind, (low, high), metadata)
+
+
+def _whole(seconds: float, dt: float) -> float:
+    """``seconds`` rounded to whole periods ``dt``."""
+    return round(seconds / dt) * dt
 
 
 def _shortest(band: tuple[float, float], dt: float) -> float:

@@ -50,6 +50,7 @@ from typing import Protocol
 
 from identification.campaign_design import (
     confirmation_bands,
+    confirms,
     crossing_warning,
     design_excitation,
     next_dwell_bands,
@@ -252,6 +253,7 @@ class _Run:
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
     next_design: Excitation | None = None
+    next_confirm: tuple[tuple[float, float], ...] = ()
     confirming: bool = False
     reached: bool = False
     stop_reason: str = "iteration limit"
@@ -266,7 +268,7 @@ class _Run:
                                  metadata={**self.next_design.metadata, "iteration": index})
         else:
             excitation = design_excitation(index, self.settings, self.next_bands,
-                                           self.next_duration)
+                                           self.next_duration, self.next_confirm)
         if self.confirming:
             excitation = replace(excitation, metadata={**excitation.metadata,
                                                        "purpose": CONFIRMATION})
@@ -330,8 +332,8 @@ class _Run:
         self.certification = certification
         certified = certification is not None and certification.certified and sound
         met = valid and (below if self.settings.stop == "threshold" else certified)
-        confirm = confirmation_bands(record, self.settings) if met and not self._confirmed() \
-            else ()
+        modes = confirmation_bands(record, self.settings) if self.settings.confirm_modes else ()
+        confirm = modes if met and not self._confirmed() else ()
         self.reached = below and valid and not confirm
         self.confirming = False
         if self.settings.stop == "threshold" and self.reached:
@@ -344,10 +346,12 @@ class _Run:
             pending = " (stop target met, its confirmation pending)" if confirm else ""
             target, why = finish, f"iteration limit reached{pending}"
         elif record.index == 1:
-            target, why = State.EXPERIMENT, "next: log chirp over the band"
+            self.next_confirm = modes
+            self.records[-1] = replace(record, next_bands=modes)
+            target, why = State.EXPERIMENT, "next: log chirp over the band" + _dwelling(modes)
         elif confirm:
             self.confirming = True
-            self.next_bands = confirm
+            self.next_bands, self.next_confirm = (), confirm
             self.next_duration = self.settings.experiment_duration
             self.next_design = None
             self.records[-1] = replace(record, next_bands=confirm,
@@ -358,7 +362,7 @@ class _Run:
                            f"chirp over its physical modes {bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)
-            self.next_design = design.excitation
+            self.next_design, self.next_confirm = design.excitation, ()
             weighted = weighted_uncertainty_db(record.f_hz, design.predicted_relative_db,
                                                self.settings.band_hz,
                                                rolloff_decades=self.settings.rolloff_decades)
@@ -370,11 +374,12 @@ class _Run:
             self.next_bands = next_dwell_bands(record, self.settings)
             self.next_duration = next_dwell_duration(record, self.experiments(),
                                                      self.next_bands, self.settings)
-            self.records[-1] = replace(record, next_bands=self.next_bands,
+            self.next_confirm = modes
+            self.records[-1] = replace(record, next_bands=self.next_bands + modes,
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in self.next_bands)
-            target, why = (State.EXPERIMENT,
-                           f"next: dwell chirp over {bands}, {self.next_duration:g} s")
+            target, why = (State.EXPERIMENT, f"next: dwell chirp over {bands}, "
+                           f"{self.next_duration:g} s{_dwelling(modes)}")
         if (below or certified) and not valid and target is State.EXPERIMENT:
             why = f"{self._invalid(record)}; {why}"
         if self.on_iteration is not None:
@@ -382,13 +387,14 @@ class _Run:
         return self._go(State.DECIDE, target, why)
 
     def _confirmed(self) -> bool:
-        """No confirmation is asked for, or this model's data end with one.
+        """No confirmation is asked for, or the experiment just run dwelt over this model's
+        physical modes (:func:`~identification.campaign_design.confirms`).
 
-        Only the experiment just run counts: a confirmation dwelt over an earlier model's
-        modes does not confirm a model the search has since changed.
+        Only the experiment just run counts, and only where it dwelt: a confirmation dwelt
+        over an earlier model's modes does not confirm a model the search has since changed
+        unless the new model's modes lie where the dwell went.
         """
-        return (not self.settings.confirm_modes
-                or self.records[-1].excitation.metadata.get("purpose") == CONFIRMATION)
+        return not self.settings.confirm_modes or confirms(self.records[-1], self.settings)
 
     def _invalid(self, record: IterationRecord) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""
@@ -441,3 +447,11 @@ class _Run:
             self.log(f"{source.value} -> {target.value}: {why}")
         return target
 
+
+
+def _dwelling(bands: tuple[tuple[float, float], ...]) -> str:
+    """The log's note of an experiment's dwell over the designing model's physical modes."""
+    if not bands:
+        return ""
+    return ", then dwells over its physical modes " + ", ".join(
+        f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in bands)

@@ -8,6 +8,7 @@ the spacecraft (integrator, anti-resonance, resonance), but independent of the E
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from campaign_fixtures import (
 from scipy import signal
 
 from identification import Experiment
-from identification.campaign_design import design_excitation
+from identification.campaign_design import confirmation_bands, confirms, design_excitation
 from identification.excitation import Excitation
 from identification.loop import CONFIRMATION, State, run_campaign
 from identification.modes import physical_modes
@@ -136,29 +137,63 @@ class SpoiledConfirmation(LinearPlant):
 
 
 def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
-    """A confirmation confirms the model it dwelt over, not the campaign: after the spoiled
-    one (iteration 3) the search changes structure, and the model that meets the target at
-    iteration 4 is dwelt over again (iteration 5) before the campaign stops."""
-    result = run_campaign(SpoiledConfirmation(seed=2), campaign_settings(threshold_db=-3.0,
-                                                                         max_iterations=6))
+    """A confirmation confirms the modes it dwelt over, not the campaign.  Iteration 2's model
+    grew a 0.8 Hz zero that iteration 1's model (and so iteration 2's dwell) did not have: it
+    is met but not confirmed, and gets a confirmation dwell (iteration 3), which is spoiled;
+    the search changes structure, and the campaign stops only on a later model met on an
+    experiment that dwelt over each of its physical modes."""
+    settings = campaign_settings(threshold_db=-3.0, max_iterations=6)
+    result = run_campaign(SpoiledConfirmation(seed=2), settings)
     purposes = [it.excitation.metadata.get("purpose") for it in result.iterations]
-    assert purposes == [None, None, CONFIRMATION, None, CONFIRMATION]
-    second, third, fourth, fifth = result.iterations[1:]
-    assert second.max_weighted_db <= -3.0 and third.max_weighted_db > -3.0
-    assert fourth.validation.valid and fourth.max_weighted_db <= -3.0
-    assert fourth.model.orders != second.model.orders
-    assert result.stop_reason == "threshold" and fifth.validation.valid
+    assert purposes[:3] == [None, None, CONFIRMATION]
+    first, second, third = result.iterations[:3]
+    assert second.validation.valid and second.max_weighted_db <= -3.0
+    assert second.excitation.metadata["confirm_bands"] and not confirms(second, settings)
+    assert len(physical_modes(second.model, (0.2, 3.0))) > len(physical_modes(first.model,
+                                                                              (0.2, 3.0)))
+    assert third.max_weighted_db > -3.0 and third.model.orders != second.model.orders
+    assert result.stop_reason == "threshold" and len(result.iterations) > 3
+    last = result.iterations[-1]
+    assert last.validation.valid and confirms(last, settings)
+    for record in result.iterations[3:-1]:  # never met, or met without a dwell over its modes
+        assert record.max_weighted_db > -3.0 or not confirms(record, settings)
+
+
+def test_a_designed_experiment_confirms_the_model_met_on_it():
+    """Every experiment designed from a model also dwells over its physical modes (the log
+    chirp of iteration 2 its last quarter, a later dwell half of it), so a model met on such
+    an experiment whose modes lie in those bands stops at once, at the iteration limit too;
+    with confirm_modes = false no experiment carries such a dwell."""
+    settings = campaign_settings(threshold_db=-10.0)
+    result = run_campaign(LinearPlant(seed=0), settings)
+    first, second = result.iterations
+    assert result.stop_reason == "threshold"
+    bands = confirmation_bands(first, settings)
+    assert bands and second.excitation.metadata["confirm_bands"] == [list(b) for b in bands]
+    assert second.excitation.kind == "log_chirp" and second.excitation.duration == 90.0
+    assert confirms(second, settings) and "purpose" not in second.excitation.metadata
+    limited = campaign_settings(threshold_db=-18.0, max_iterations=3)
+    result = run_campaign(LinearPlant(seed=3), limited)
+    last = result.iterations[-1]
+    assert result.stop_reason == "threshold" and len(result.iterations) == 3
+    assert result.iterations[1].max_weighted_db > -18.0 >= last.max_weighted_db
+    assert "purpose" not in last.excitation.metadata and confirms(last, limited)
+    plain = run_campaign(LinearPlant(seed=3), replace(limited, confirm_modes=False))
+    assert not any("confirm_bands" in it.excitation.metadata for it in plain.iterations)
 
 
 def test_dwell_experiments_target_the_worst_band():
     result = run_campaign(LinearPlant(seed=1), campaign_settings(max_iterations=3))
     second = result.iterations[1]
     dwell = result.iterations[2].excitation
-    low, high = dwell.band_hz
+    low, high = dwell.metadata["parts"][0]["band_hz"]
     assert second.next_bands and low <= second.worst_frequency_hz <= high
     assert second.max_weighted_db > -20.0
-    # Only the anti-resonance is still uncertain, so the dwell chirp stays near it.
+    # Only the anti-resonance is still uncertain, so the dwell chirp stays near it (the
+    # second half of the experiment dwells over the model's modes, as every designed one).
     assert 0.6 < low < F_ZERO < high < 1.0
+    assert dwell.metadata["confirm_bands"] == [list(b) for b in confirmation_bands(
+        second, campaign_settings())]
 
 
 def test_replaying_recorded_experiments_gives_the_same_campaign_bit_for_bit():
@@ -198,6 +233,11 @@ def test_excitation_sequence_follows_the_paper():
     assert np.max(np.abs(two.momentum())) <= settings.momentum_margin * settings.momentum_capacity
     with pytest.raises(ValueError, match="needs bands"):
         design_excitation(3, settings)
+    both = design_excitation(3, settings, [(0.7, 0.9)], confirm=[(1.1, 1.3)])
+    assert both.duration == pytest.approx(settings.experiment_duration)
+    assert [part["band_hz"] for part in both.metadata["parts"]] == [[0.7, 0.9], [1.1, 1.3]]
+    assert both.metadata["confirm_bands"] == [[1.1, 1.3]]
+    assert np.max(np.abs(both.u)) <= settings.torque_limit
 
 
 @pytest.mark.parametrize(

@@ -141,8 +141,8 @@ def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tm
     mode, a pole at 0.412 Hz, between them.  After the white noise and the log chirp the
     ARMAX(8) that merges the three into one zero passes every check, and without the
     confirmation the campaign stops on it with the identifiable 0.373 Hz zero 2.35 % off (a
-    false stop).  The confirmation dwell over the model's modes shows the merge: the campaign
-    does not stop."""
+    false stop).  With the confirmation the log chirp ends with a dwell over the first model's
+    modes, which shows the merge: the campaign does not stop."""
     from runs.campaign import run_study
     from runs.trade.paths import apply_values
 
@@ -160,5 +160,6 @@ def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tm
     assert plain.stop_reason == "threshold" and len(plain.iterations) == 2
     assert plain_score.false_stop and [round(m.truth_hz, 3) for m in plain_score.off] == [0.373]
     confirmed, confirmed_score = outcomes[True]
-    assert confirmed.iterations[2].excitation.metadata["purpose"] == "confirmation"
+    assert confirmed.iterations[1].excitation.metadata["confirm_bands"]
+    assert len(confirmed.iterations) == 3
     assert not confirmed.reached_threshold and not confirmed_score.false_accept
