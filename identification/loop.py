@@ -12,12 +12,15 @@ States and transitions (each state is one small function)::
 "Done" is ``stop = "threshold"``: the weighted uncertainty is below the threshold in band;
 ``stop = "certified"``: the controller a :data:`~identification.certification.Certifier`
 designs from the current model is certified (robust stability index below 1 with every margin
-met); or the iteration limit.  With ``confirm_modes`` (the default) a model that meets the
-stop target first meets a *confirmation*: the next experiment dwells over its physical in-band
-modes (:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops
-only on a valid model below the target after it.  With ``stop = "certified"`` the dwell
-chirps go where the certification's index ``|T| k sigma_G / |G|`` is above 1 (identification
-for control) rather than where the weighted uncertainty is above the threshold.  SYNTHESIZE
+met); or the iteration limit.  With ``confirm_modes`` (the default) every experiment designed
+from a model also dwells over its physical in-band modes
+(:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops only on a
+valid model below the target whose newest experiment dwelt over each of its modes
+(:func:`~identification.campaign_design.confirms`); a met model whose modes moved elsewhere
+first gets a *confirmation*, a dwell over its modes for the whole next experiment.  With
+``stop = "certified"`` the dwell chirps go where the certification's index
+``|T| k sigma_G / |G|`` is above 1 (identification for control) rather than where the
+weighted uncertainty is above the threshold.  SYNTHESIZE
 certifies the final model and VALIDATE hands it to the caller's validator (on the truth plant);
 identification never sees the controller itself.
 

@@ -83,15 +83,14 @@ class CampaignSettings:
     max_iterations : int
         Iteration limit (one experiment per iteration).
     confirm_modes : bool
-        Stop only after the model has met a *confirmation*: once the stop target is met on a
-        valid model, one more dwell over its physical in-band modes (each mode +- 10 %,
-        :func:`identification.campaign_design.confirmation_bands`) is its fresh data, and the
-        campaign stops when the model of that data is valid and below the target again; a
-        model met after any other experiment is confirmed anew.  A white noise and a log
-        chirp put little energy near a lightly damped mode; a model that merges two close
-        wing modes into one passes every check on them and fails on the dwell.  Costs one
-        experiment (``experiment_duration``) on each campaign that meets its target with an
-        in-band physical mode.
+        Stop only on a model *confirmed* by its newest experiment: every designed experiment
+        also dwells over its designing model's physical in-band modes (each +- 10 %,
+        :func:`identification.campaign_design.confirmation_bands`), and a valid model below
+        the target stops when each of its own modes lies in those bands
+        (:func:`identification.campaign_design.confirms`); else the next experiment is a
+        confirmation dwell over its modes.  A white noise and a log chirp put little energy
+        near a lightly damped mode; a model that merges two close wing modes into one passes
+        every check on them and fails on the dwell.
     white_noise_duration, chirp_duration, experiment_duration : float
         Durations [s] of experiment 1 (white noise), 2 (log chirp) and each later dwell chirp.
     torque_limit : float
