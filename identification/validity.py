@@ -29,7 +29,11 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     sees.  The Welch segments are long (:data:`ETFE_SEGMENT_FRACTION`): a merged pair of
     wing modes is wrong over a few hundredths of a hertz, which a coarser ETFE averages
     away; and the bins judged go down to coherence 0.5, because the merged model is wrong
-    at the wing's anti-resonance, where the output, hence the coherence, is low.
+    at the wing's anti-resonance, where the output, hence the coherence, is low.  Where the
+    shortest record holds it, the check is also made with segments twice as long (half the
+    bin width, half the averages), and the Šidák level is taken over the bins of both
+    resolutions together: a zero 1.2 % off that the first resolution's bins straddle shows
+    in the second's.
 ``fresh``
     Fresh-data validation: the previous iteration's model (fitted without this iteration's
     experiment) predicts it one step ahead, within its predicted error.  The statistic is
@@ -265,28 +269,45 @@ def etfe_check(
     shortest = min(len(e) for e in experiments)
     nperseg = min(shortest, 2 ** max(int(math.log2(max(shortest // ETFE_SEGMENT_FRACTION, 1))),
                                       4))
+    lengths = [nperseg, *([2 * nperseg] if 2 * nperseg <= shortest else [])]
+    scores = [s for s in (_etfe_scores(model, measured, errors, n, band_hz, coherence_min)
+                          for n in lengths) if s is not None]
+    if not scores:
+        return Check("etfe", None, math.nan, math.nan,
+                     detail=f"no in-band ETFE bin with coherence >= {coherence_min:g}")
+    m = sum(z.size for _, z, _, _ in scores)
+    level = -math.expm1(math.log1p(-alpha) / m)  # Sidak: each of m bins at this level
+    bounds = [math.sqrt(float(stats.f.isf(level, 2, max(2.0 * averages - 2.0, 1.0))))
+              for _, _, averages, _ in scores]
+    ratio, f, z, k, n = max((float(np.max(z)) / k, f, z, k, n)
+                            for (f, z, _, n), k in zip(scores, bounds, strict=True))
+    worst = int(np.argmax(z))
+    where = float(f[worst])
+    return Check("etfe", bool(ratio <= 1.0), float(z[worst]), k, where,
+                 detail=f"max |G_etfe - G_model| / sigma = {z[worst]:.2f} at {where:.3g} Hz "
+                        f"with {n}-sample segments (<= {k:.2f} over {m} bins of "
+                        f"{len(scores)} resolutions with coherence >= {coherence_min:g})")
+
+
+def _etfe_scores(model: PolynomialModel, measured: list[Experiment], errors: list[Experiment],
+                 nperseg: int, band_hz: tuple[float, float], coherence_min: float
+                 ) -> tuple[np.ndarray, np.ndarray, float, int] | None:
+    """The ETFE check at one Welch segment length: the judged bins [Hz], each one's
+    ``|D| / s``, the averages ``n`` and the segment length (None: no bin to judge)."""
     data, miss = etfe(measured, nperseg=nperseg), etfe(errors, nperseg=nperseg)
     f = data.f_hz
     judged = ((f >= band_hz[0]) & (f <= band_hz[1])
               & (np.nan_to_num(data.coherence) >= coherence_min))
     if not judged.any():
-        return Check("etfe", None, math.nan, math.nan,
-                     detail=f"no in-band ETFE bin with coherence >= {coherence_min:g}")
+        return None
     _, sigma_g = model.frequency_response_uncertainty(f[judged])
-    if increments:
+    if model.polynomials.integrator:
         sigma_g = sigma_g * np.abs(1.0 - np.exp(-2j * np.pi * f[judged] * model.dt))
     averages = miss.n_effective
     spread = ((1.0 - miss.coherence[judged]) * miss.output_spectrum[judged]
               / (miss.input_spectrum[judged] * max(averages - 1.0, 1.0)))
     z = np.abs(miss.response[judged]) / np.sqrt(spread + sigma_g**2)
-    m = int(judged.sum())
-    level = -math.expm1(math.log1p(-alpha) / m)  # Sidak: each of m bins at this level
-    k = math.sqrt(float(stats.f.isf(level, 2, max(2.0 * averages - 2.0, 1.0))))
-    worst = int(np.argmax(z))
-    where = float(f[judged][worst])
-    return Check("etfe", bool(z[worst] <= k), float(z[worst]), k, where,
-                 detail=f"max |G_etfe - G_model| / sigma = {z[worst]:.2f} at {where:.3g} Hz "
-                        f"(<= {k:.2f} over {m} bins with coherence >= {coherence_min:g})")
+    return f[judged], z, float(averages), nperseg
 
 
 def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,

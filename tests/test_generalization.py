@@ -163,3 +163,41 @@ def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tm
     assert confirmed.iterations[1].excitation.metadata["confirm_bands"]
     assert len(confirmed.iterations) == 3
     assert not confirmed.reached_threshold and not confirmed_score.false_accept
+
+
+def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
+        tmp_path: Path, monkeypatch):
+    """Draw 30 of population A: after four experiments the model's 0.823 Hz zero is 1.46 % off
+    (a false stop), and the ETFE check with its first resolution alone (segments a quarter of
+    the shortest record) passes it.  With the second resolution (segments twice as long, the
+    Sidak level over the bins of both) the check fails there and the campaign does not stop
+    on that model."""
+    from identification import validity
+    from runs.campaign import run_study
+    from runs.trade.paths import apply_values
+
+    spec = load_spec(SPEC)
+    point = spec.points()[30]
+    study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
+             .with_value("identification.max_iterations", 4))
+    scores = validity._etfe_scores
+
+    def coarse_only(model, measured, errors, nperseg, *args):
+        """The first resolution only: the segments twice as long judge nothing."""
+        if nperseg > min(len(e) for e in measured) // validity.ETFE_SEGMENT_FRACTION:
+            return None
+        return scores(model, measured, errors, nperseg, *args)
+
+    outcomes = {}
+    for resolutions in (1, 2):
+        monkeypatch.setattr(validity, "_etfe_scores", coarse_only if resolutions == 1
+                            else scores)
+        folder = tmp_path / f"resolutions-{resolutions}"
+        result, _ = run_study(study, folder, report=False)
+        outcomes[resolutions] = (result, score(json.loads((folder / "summary.json").read_text())))
+    coarse, coarse_score = outcomes[1]
+    assert coarse.stop_reason == "threshold" and len(coarse.iterations) == 4
+    assert coarse_score.false_stop and [round(m.truth_hz, 3) for m in coarse_score.off] == [0.823]
+    fine, fine_score = outcomes[2]
+    assert not fine_score.false_accept
+    assert not (fine.reached_threshold and len(fine.iterations) == 4)
