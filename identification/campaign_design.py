@@ -138,7 +138,10 @@ def design_excitation(
         excitation = white_noise(band, settings.white_noise_duration, dt, limits, rng)
     elif index == 2:
         length = settings.chirp_duration
-        share = _whole(CONFIRM_CHIRP_SHARE * length, dt) if confirm else 0.0
+        # the chirp keeps the periods its lowest frequency needs: a short one dwells less
+        share = max(min(_whole(CONFIRM_CHIRP_SHARE * length, dt), length - _shortest(band, dt)),
+                    0.0) if confirm else 0.0
+        confirm = confirm if share > 0.0 else []
         excitation = log_chirp(band, length - share, dt, limits)
         if confirm:
             excitation = _joined(excitation, _dwell_sequence(confirm, share, dt, limits))

@@ -116,21 +116,24 @@ def test_rig_campaign_identifies_both_modes_and_resumes_from_the_folder(tmp_path
 
 @pytest.fixture(scope="module")
 def half_run(tmp_path_factory):
-    """A run folder after iteration 1, and the rig's valid answer to iteration 2's profile."""
+    """A run folder after iteration 1, and the rig's valid answer to iteration 2's profile
+    (which the campaign designs from iteration 1's model: it writes it, then waits)."""
     root = tmp_path_factory.mktemp("half")
-    first, second = (design_excitation(i, SETTINGS) for i in (1, 2))
     bed = tx.SimulatedTestbed(TESTBED, GyroConfig(), seed=7)
     files = FileExperimenter(root / "outbox", root / "inbox", timeout=0.0)
-    for excitation in (first, second):
-        profile = read_profile(files.write_profile(excitation))
+    folder = RunFolder(root / "run")
+    for index in (1, 2):
+        written = (files.write_profile(design_excitation(1, SETTINGS)) if index == 1
+                   else root / "outbox" / "profile_02.csv")
+        profile = read_profile(written)
         logged = bed.measure(profile.command, profile.iteration)
         write_measurement(files.measurement_path(profile.iteration), profile, logged.angle,
                           logged.wheel_speed)
+        if index == 1:
+            with pytest.raises(TimeoutError, match=r"measurement_02\.csv"):
+                _campaign(folder, files)
     valid = files.measurement_path(2).read_text()
     files.measurement_path(2).unlink()
-    folder = RunFolder(root / "run")
-    with pytest.raises(TimeoutError, match=r"measurement_02\.csv"):
-        _campaign(folder, files)
     return root, valid
 
 
