@@ -169,20 +169,20 @@ def confirms(record: IterationRecord, settings: CampaignSettings) -> bool:
 
     Examples
     --------
+    A well-determined 1 Hz resonance, dwelt over at 0.91-1.1 Hz, or with 1 Hz near the edge:
+
     >>> from types import SimpleNamespace
     >>> from identification.model import ArmaxModel
-    >>> def pair(f, zeta, dt=0.05):
-    ...     r = np.exp(2 * np.pi * f * dt * (-zeta + 1j * np.sqrt(1 - zeta**2)))
-    ...     return np.real(np.poly([r, np.conj(r)]))
-    >>> m = ArmaxModel.from_polynomials(pair(1.0, 0.02), np.r_[0.0, pair(0.7, 0.02)], [1.0],
-    ...                                 dt=0.05)
-    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(5))
+    >>> root = np.exp(2 * np.pi * 0.05 * (-0.02 + 1j))
+    >>> m = ArmaxModel.from_polynomials(np.real(np.poly([root, np.conj(root)])), [0.0, 1.0],
+    ...                                 [1.0], dt=0.05)
+    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(3))
     >>> def record(bands):
     ...     return SimpleNamespace(model=m, excitation=SimpleNamespace(
     ...         metadata={"confirm_bands": bands}))
-    >>> confirms(record([[0.64, 0.77], [0.91, 1.1]]), CampaignSettings())
+    >>> confirms(record([[0.91, 1.1]]), CampaignSettings())
     True
-    >>> confirms(record([[0.64, 0.77], [0.98, 1.2]]), CampaignSettings())  # 1 Hz at the edge
+    >>> confirms(record([[0.98, 1.2]]), CampaignSettings())
     False
     """
     bands = record.excitation.metadata.get("confirm_bands", ())
