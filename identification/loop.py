@@ -65,6 +65,7 @@ from identification.certification import Certification, Certifier
 from identification.data import Experiment
 from identification.excitation import Excitation, crosses_zero
 from identification.model import PolynomialModel
+from identification.modes import classify_modes
 from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
 from identification.replay import check_measured, check_replay, stamped
@@ -328,7 +329,8 @@ class _Run:
         # (a noise zero held on the unit circle) is shown but does not make the model wrong.
         # A model that fails the validation gate (or has no fresh data yet) reaches nothing.
         notes = model_notes(record.model)
-        valid = record.validation is None or record.validation.valid
+        spurious = _spurious(record, self.settings)
+        valid = (record.validation is None or record.validation.valid) and not spurious
         sound = not [w for w in record.warnings if w not in notes]
         below = record.max_weighted_db <= self.settings.threshold_db and sound
         certification = record.certification
@@ -384,7 +386,7 @@ class _Run:
             target, why = (State.EXPERIMENT, f"next: dwell chirp over {bands}, "
                            f"{self.next_duration:g} s{_dwelling(modes)}")
         if (below or certified) and not valid and target is State.EXPERIMENT:
-            why = f"{self._invalid(record)}; {why}"
+            why = f"{self._invalid(record, spurious)}; {why}"
         if self.on_iteration is not None:
             self.on_iteration(self.records[-1])
         return self._go(State.DECIDE, target, why)
@@ -399,13 +401,15 @@ class _Run:
         """
         return not self.settings.confirm_modes or confirms(self.records[-1], self.settings)
 
-    def _invalid(self, record: IterationRecord) -> str:
+    def _invalid(self, record: IterationRecord, spurious: list[str]) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""
-        assert record.validation is not None
-        failed = record.validation.failed
+        failed = record.validation.failed if record.validation is not None else ()
         what = (f"failed {', '.join(failed)}" if failed
+                else f"spurious in-band {', '.join(spurious)}" if spurious
                 else "not yet validated on fresh data")
-        if not failed:
+        if spurious and not failed:
+            action = "more data"
+        elif not failed:
             action = "the next experiment is its fresh data"
         elif self.settings.order_selection == "fixed":
             action = "fixed structure: more data"
@@ -450,6 +454,15 @@ class _Run:
             self.log(f"{source.value} -> {target.value}: {why}")
         return target
 
+
+
+def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
+    """The model's in-band modes classed spurious (a mode its data do not support: the stop
+    would take it for a claim), e.g. ``["zero at 4.77 Hz"]``."""
+    low, high = settings.band_hz
+    return [f"{c.mode.kind} at {c.mode.frequency_hz:.3g} Hz"
+            for c in classify_modes(record.model, settings.band_hz)
+            if c.mode_class == "spurious" and low <= c.mode.frequency_hz <= high]
 
 
 def _dwelling(bands: tuple[tuple[float, float], ...]) -> str:

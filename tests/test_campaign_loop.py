@@ -23,7 +23,7 @@ from scipy import signal
 from identification import Experiment
 from identification.campaign_design import confirmation_bands, confirms, design_excitation
 from identification.excitation import Excitation
-from identification.loop import CONFIRMATION, State, run_campaign
+from identification.loop import CONFIRMATION, State, _spurious, run_campaign
 from identification.modes import physical_modes
 from identification.settings import SettingError
 from identification.structures import model_notes
@@ -141,7 +141,7 @@ def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
     grew a 0.8 Hz zero that iteration 1's model (and so iteration 2's dwell) did not have: it
     is met but not confirmed, and gets a confirmation dwell (iteration 3), which is spoiled;
     the search changes structure, and the campaign stops only on a later model met on an
-    experiment that dwelt over each of its physical modes."""
+    experiment that dwelt over each of its physical modes, with no spurious in-band mode."""
     settings = campaign_settings(threshold_db=-3.0, max_iterations=6)
     result = run_campaign(SpoiledConfirmation(seed=2), settings)
     purposes = [it.excitation.metadata.get("purpose") for it in result.iterations]
@@ -152,11 +152,14 @@ def test_a_model_met_after_a_failed_confirmation_is_confirmed_anew():
     assert len(physical_modes(second.model, (0.2, 3.0))) > len(physical_modes(first.model,
                                                                               (0.2, 3.0)))
     assert third.max_weighted_db > -3.0 and third.model.orders != second.model.orders
-    assert result.stop_reason == "threshold" and len(result.iterations) > 3
-    last = result.iterations[-1]
-    assert last.validation.valid and confirms(last, settings)
-    for record in result.iterations[3:-1]:  # never met, or met without a dwell over its modes
-        assert record.max_weighted_db > -3.0 or not confirms(record, settings)
+    assert len(result.iterations) > 3
+    # the spoil's 0.5 Hz sinusoid is taken by a later model for a poorly determined pole: a
+    # spurious in-band mode, which holds the stop even where the dwell confirms the rest
+    assert any("spurious in-band pole at 0.5 Hz" in why for _, _, why in result.transitions)
+    for record in result.iterations[3:]:
+        stops = (record.max_weighted_db <= -3.0 and record.validation.valid
+                 and confirms(record, settings) and not _spurious(record, settings))
+        assert stops == (record is result.iterations[-1] and result.reached_threshold)
 
 
 def test_a_designed_experiment_confirms_the_model_met_on_it():
@@ -326,3 +329,30 @@ def test_a_failed_etfe_check_of_an_unstable_model_still_gives_a_playable_dwell()
     assert math.isclose(low * 1.1, record.worst_frequency_hz)
     assert math.isclose(high / 1.1, record.worst_frequency_hz)
     assert design_excitation(3, settings, bands).kind == "dwell_chirp"
+
+
+def test_a_model_with_a_spurious_in_band_mode_does_not_stop_the_campaign(monkeypatch):
+    """A mode the data do not support (classed spurious, in band) would be taken for a claim
+    by the stop: such a model is not reached, and the log says why.  The helper finds the
+    lone lightly damped pole known only to +- 0.011 Hz in band, not out of it; the loop
+    with it forced on every model runs to the iteration limit where it stopped at 2."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from identification import loop
+    from identification.model import OeModel
+
+    r = np.exp(0.05 * 2 * np.pi * 2.0 * (-0.01 + 1j))
+    model = OeModel.from_polynomials(b=[0.0, 1.0], f=np.real(np.poly([r, r.conjugate()])),
+                                     dt=0.05)
+    model = dataclasses.replace(model, parameter_covariance=np.diag([0.0, 1e-5, 1e-5]))
+    record = SimpleNamespace(model=model)
+    assert loop._spurious(record, campaign_settings(band_hz=(0.2, 3.0))) == ["pole at 2 Hz"]
+    assert loop._spurious(record, campaign_settings(band_hz=(0.2, 1.5))) == []
+    settings = campaign_settings(threshold_db=-10.0)
+    assert run_campaign(LinearPlant(seed=0), settings).stop_reason == "threshold"
+    monkeypatch.setattr(loop, "_spurious", lambda record, settings: ["pole at 1 Hz"])
+    result = run_campaign(LinearPlant(seed=0), settings)
+    assert not result.reached_threshold and result.stop_reason == "iteration limit"
+    assert len(result.iterations) == settings.max_iterations
+    assert any("spurious in-band pole at 1 Hz" in why for _, _, why in result.transitions)
