@@ -12,12 +12,15 @@ States and transitions (each state is one small function)::
 "Done" is ``stop = "threshold"``: the weighted uncertainty is below the threshold in band;
 ``stop = "certified"``: the controller a :data:`~identification.certification.Certifier`
 designs from the current model is certified (robust stability index below 1 with every margin
-met); or the iteration limit.  With ``confirm_modes`` (the default) a model that meets the
-stop target first meets a *confirmation*: the next experiment dwells over its physical in-band
-modes (:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops
-only on a valid model below the target after it.  With ``stop = "certified"`` the dwell
-chirps go where the certification's index ``|T| k sigma_G / |G|`` is above 1 (identification
-for control) rather than where the weighted uncertainty is above the threshold.  SYNTHESIZE
+met); or the iteration limit.  With ``confirm_modes`` (the default) every experiment designed
+from a model also dwells over its physical in-band modes
+(:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops only on a
+valid model below the target whose newest experiment dwelt over each of its modes
+(:func:`~identification.campaign_design.confirms`); a met model whose modes moved elsewhere
+first gets a *confirmation*, a dwell over its modes for the whole next experiment.  With
+``stop = "certified"`` the dwell chirps go where the certification's index
+``|T| k sigma_G / |G|`` is above 1 (identification for control) rather than where the
+weighted uncertainty is above the threshold.  SYNTHESIZE
 certifies the final model and VALIDATE hands it to the caller's validator (on the truth plant);
 identification never sees the controller itself.
 
@@ -50,6 +53,7 @@ from typing import Protocol
 
 from identification.campaign_design import (
     confirmation_bands,
+    confirms,
     crossing_warning,
     design_excitation,
     next_dwell_bands,
@@ -61,6 +65,7 @@ from identification.certification import Certification, Certifier
 from identification.data import Experiment
 from identification.excitation import Excitation, crosses_zero
 from identification.model import PolynomialModel
+from identification.modes import classify_modes
 from identification.records import CampaignResult, IterationRecord
 from identification.reduction import ReducedModel, reduce
 from identification.replay import check_measured, check_replay, stamped
@@ -252,6 +257,7 @@ class _Run:
     next_bands: tuple[tuple[float, float], ...] = ()
     next_duration: float | None = None
     next_design: Excitation | None = None
+    next_confirm: tuple[tuple[float, float], ...] = ()
     confirming: bool = False
     reached: bool = False
     stop_reason: str = "iteration limit"
@@ -266,7 +272,7 @@ class _Run:
                                  metadata={**self.next_design.metadata, "iteration": index})
         else:
             excitation = design_excitation(index, self.settings, self.next_bands,
-                                           self.next_duration)
+                                           self.next_duration, self.next_confirm)
         if self.confirming:
             excitation = replace(excitation, metadata={**excitation.metadata,
                                                        "purpose": CONFIRMATION})
@@ -323,15 +329,16 @@ class _Run:
         # (a noise zero held on the unit circle) is shown but does not make the model wrong.
         # A model that fails the validation gate (or has no fresh data yet) reaches nothing.
         notes = model_notes(record.model)
-        valid = record.validation is None or record.validation.valid
+        spurious = _spurious(record, self.settings)
+        valid = (record.validation is None or record.validation.valid) and not spurious
         sound = not [w for w in record.warnings if w not in notes]
         below = record.max_weighted_db <= self.settings.threshold_db and sound
         certification = record.certification
         self.certification = certification
         certified = certification is not None and certification.certified and sound
         met = valid and (below if self.settings.stop == "threshold" else certified)
-        confirm = confirmation_bands(record, self.settings) if met and not self._confirmed() \
-            else ()
+        modes = confirmation_bands(record, self.settings) if self.settings.confirm_modes else ()
+        confirm = modes if met and not self._confirmed() else ()
         self.reached = below and valid and not confirm
         self.confirming = False
         if self.settings.stop == "threshold" and self.reached:
@@ -344,10 +351,12 @@ class _Run:
             pending = " (stop target met, its confirmation pending)" if confirm else ""
             target, why = finish, f"iteration limit reached{pending}"
         elif record.index == 1:
-            target, why = State.EXPERIMENT, "next: log chirp over the band"
+            self.next_confirm = modes
+            self.records[-1] = replace(record, next_bands=modes)
+            target, why = State.EXPERIMENT, "next: log chirp over the band" + _dwelling(modes)
         elif confirm:
             self.confirming = True
-            self.next_bands = confirm
+            self.next_bands, self.next_confirm = (), confirm
             self.next_duration = self.settings.experiment_duration
             self.next_design = None
             self.records[-1] = replace(record, next_bands=confirm,
@@ -358,7 +367,7 @@ class _Run:
                            f"chirp over its physical modes {bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)
-            self.next_design = design.excitation
+            self.next_design, self.next_confirm = design.excitation, ()
             weighted = weighted_uncertainty_db(record.f_hz, design.predicted_relative_db,
                                                self.settings.band_hz,
                                                rolloff_decades=self.settings.rolloff_decades)
@@ -370,33 +379,37 @@ class _Run:
             self.next_bands = next_dwell_bands(record, self.settings)
             self.next_duration = next_dwell_duration(record, self.experiments(),
                                                      self.next_bands, self.settings)
-            self.records[-1] = replace(record, next_bands=self.next_bands,
+            self.next_confirm = modes
+            self.records[-1] = replace(record, next_bands=self.next_bands + modes,
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in self.next_bands)
-            target, why = (State.EXPERIMENT,
-                           f"next: dwell chirp over {bands}, {self.next_duration:g} s")
+            target, why = (State.EXPERIMENT, f"next: dwell chirp over {bands}, "
+                           f"{self.next_duration:g} s{_dwelling(modes)}")
         if (below or certified) and not valid and target is State.EXPERIMENT:
-            why = f"{self._invalid(record)}; {why}"
+            why = f"{self._invalid(record, spurious)}; {why}"
         if self.on_iteration is not None:
             self.on_iteration(self.records[-1])
         return self._go(State.DECIDE, target, why)
 
     def _confirmed(self) -> bool:
-        """No confirmation is asked for, or this model's data end with one.
+        """No confirmation is asked for, or the experiment just run dwelt over this model's
+        physical modes (:func:`~identification.campaign_design.confirms`).
 
-        Only the experiment just run counts: a confirmation dwelt over an earlier model's
-        modes does not confirm a model the search has since changed.
+        Only the experiment just run counts, and only where it dwelt: a confirmation dwelt
+        over an earlier model's modes does not confirm a model the search has since changed
+        unless the new model's modes lie where the dwell went.
         """
-        return (not self.settings.confirm_modes
-                or self.records[-1].excitation.metadata.get("purpose") == CONFIRMATION)
+        return not self.settings.confirm_modes or confirms(self.records[-1], self.settings)
 
-    def _invalid(self, record: IterationRecord) -> str:
+    def _invalid(self, record: IterationRecord, spurious: list[str]) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""
-        assert record.validation is not None
-        failed = record.validation.failed
+        failed = record.validation.failed if record.validation is not None else ()
         what = (f"failed {', '.join(failed)}" if failed
+                else f"spurious in-band {', '.join(spurious)}" if spurious
                 else "not yet validated on fresh data")
-        if not failed:
+        if spurious and not failed:
+            action = "more data"
+        elif not failed:
             action = "the next experiment is its fresh data"
         elif self.settings.order_selection == "fixed":
             action = "fixed structure: more data"
@@ -441,3 +454,20 @@ class _Run:
             self.log(f"{source.value} -> {target.value}: {why}")
         return target
 
+
+
+def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
+    """The model's in-band modes classed spurious (a mode its data do not support: the stop
+    would take it for a claim), e.g. ``["zero at 4.77 Hz"]``."""
+    low, high = settings.band_hz
+    return [f"{c.mode.kind} at {c.mode.frequency_hz:.3g} Hz"
+            for c in classify_modes(record.model, settings.band_hz)
+            if c.mode_class == "spurious" and low <= c.mode.frequency_hz <= high]
+
+
+def _dwelling(bands: tuple[tuple[float, float], ...]) -> str:
+    """The log's note of an experiment's dwell over the designing model's physical modes."""
+    if not bands:
+        return ""
+    return ", then dwells over its physical modes " + ", ".join(
+        f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in bands)
