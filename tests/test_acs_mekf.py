@@ -19,6 +19,7 @@ import pathlib
 import pickle
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -418,7 +419,9 @@ def test_the_python_switch_loads_no_compiled_extension():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT, env={**os.environ, "SATID_PURE_PYTHON": "1"})
     assert out.stdout.strip() == "[] []"
-    assert {path.name.split(".")[0] for path in ROOT.glob("*/_*.so")} <= {"_mekf", "_stream"}
+    # the extensions the build declares (not whatever .so an older checkout left behind)
+    build = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert {module["name"] for module in build["ext-modules"]} == {"acs._mekf", "gyro._stream"}
 
 
 @pytest.mark.parametrize("form", ["installed", "numpy"])
