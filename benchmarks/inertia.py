@@ -1,22 +1,27 @@
 """Monte Carlo of the rigid-axis inertia (``[run] axes = ["y", "z"]``): error and interval
 calibration of ``inertia_yy``, ``inertia_zz`` and the three products over seeds.
 
-Each seed runs the y and z campaigns of the default study on the Exudyn plant (one 60 s
-white-noise experiment per axis, G364 gyro) and its inertia fit (:mod:`runs.inertia`); the
+Each seed runs the y and z campaigns of the default study on the Exudyn plant (G364 gyro;
+on seed 0 eight experiments per axis: white noise, a log chirp and dwells) and its inertia fit (:mod:`runs.inertia`); the
 table gives per entry the rms error (% of the truth for the diagonal, kg m^2 for the
 products), the sd of the z-scores ``(value - truth) / sd`` and the share of 95 % intervals
 that cover the truth, with the binomial 95 % acceptance band for N seeds.
 
-Usage: ``python benchmarks/inertia.py [seeds]`` (default 200; about 6 s per seed on an idle
-core).
+Usage: ``python benchmarks/inertia.py [seeds]`` (default 200; about 55 s per seed on a shared
+core, most of it the fit's repeated searches).
 
-Measured (40 seeds, 16 s per seed on a shared core, after the truth inertia became the body's
-less each rotor's spin inertia and P_xx came from the study): NOT calibrated. rms error
-inertia_yy 0.079 %, inertia_zz 0.444 %, z sd 1.09 and 1.11, but coverage 0 % for both (band
-87.5-100 %): a bias of several sd between the fit and the truth column (seed 0: yy +0.065 %,
-z 6.8; zz +0.45 %, z 11.4; xz z -2.5), far above the rotors' 8e-5 kg m^2; products: xy 92.5
-%, xz 15 %, yz 65 %. The cause is open (the truth column's definition against what the fit's
-rigid model estimates is the first suspect).
+Measured on the same 14 seeds (0-13, Exudyn plant, band 78.6-100 %), before and after the
+fit took the gyroscopic torque of the wheels' varying momentum from its own model rate
+(searches repeated) instead of once from the measured rate.  A campaign's slow dwell at the
+band's lower edge swings a wheel by 0.016 N m s at 0.1 rad/s; that record alone had residual
+variance 1.26 times the gyro's noise and carried the bias.  Coverage before -> after:
+inertia_yy 0 -> 100 % (z mean 8.18 -> -0.21, z sd 1.06 -> 1.06), inertia_zz 0 -> 92.9 %
+(10.90 -> -0.12, sd 1.32 -> 1.33), xy 92.9 -> 100 %, xz 14.3 -> 92.9 % (z mean -3.02 ->
+-0.38), yz 78.6 -> 85.7 % (0.66 -> -0.72, sd 1.29 -> 1.30); rms error after: inertia_yy
+0.010 %, inertia_zz 0.050 %.  The earlier 40-seed run (before) gave coverage 0 % for both
+diagonal entries.  Neither P_xx (held at the truth's ``(J^-1)_xx`` here; a wide prior moves
+inertia_zz by 0.01 %) nor the truth column (unchanged for the default's aligned wheels) was
+the cause.
 """
 
 from __future__ import annotations

@@ -17,6 +17,13 @@ where ``t`` is the effective torque ``u + omega x (J omega + h)`` held over each
 ``omega`` the model's rate at the period's middle, ``h`` the wheels' measured momentum there),
 ``S`` the gyro's delta-angle response of a unit-inverse-inertia body to a held torque
 (:func:`runs.experimenters.truth.sampled_output`) and ``omega_0`` each record's initial rate.
+The part ``omega x h_bar`` of the wheels' record-mean momentum is solved exactly with ``P``;
+the rest, ``omega x (J omega + h - h_bar)``, is held at the previous search's model rate and
+the search repeated until the entries move by less than 1e-5 of the largest (the first search
+takes it from the measured rate).  It is not small: a campaign's slow dwell at the band's
+lower edge swings a wheel's momentum by 0.016 N m s at 0.1 rad/s, a third of the drive, and
+taken once from the measured rate it biased inertia_zz by +0.45 % (11 sd) on the default
+spacecraft.
 The fit is the prediction-error (maximum-likelihood) estimate of ``P``'s free entries and
 every record's ``omega_0`` under the gyro's own noise law (:func:`noise_autocovariance`: the
 white noise, the bias-instability bank of Gauss-Markov terms, the rate random walk and the
@@ -69,6 +76,8 @@ ENTRIES = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 _NAMES = ("xx", "yy", "zz", "xy", "xz", "yz")
 _UNIT_BODY = control.ss([[0.0]], [[-1.0]], [[1.0]], [[0.0]])  # rate of J = 1 under a wheel torque
 _STEP = 1e-6  # relative finite-difference step of the Jacobian
+_PASSES = 12  # searches at most, each with the gyroscopic torque of the last one's rate
+_SETTLED = 1e-5  # change of the entries, of the largest, below which the passes stop
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,8 +219,10 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
             raise ValueError(f"inertia entry {_NAMES[k]} has no excitation: drive its "
                              "axes or fix it")
     values[free] = start.theta[:len(free)]
-    model.small = [model.small_torque(record, _symmetric(values)) for record in records]
-    x0 = np.concatenate([values[searched], start.theta[len(free):]])
+    model.small = [model.small_torque(record, _symmetric(values),
+                                      record.measured_rate(period, model.lag))
+                   for record in records]
+    x = np.concatenate([values[searched], start.theta[len(free):]])
 
     def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         full = values.copy()
@@ -227,9 +238,23 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
     def jacobian(x: np.ndarray) -> np.ndarray:
         return _jacobian(model, split, x, len(searched), free, prior, prior_sd)
 
-    search = scipy.optimize.least_squares(residuals, x0, jac=jacobian, method="lm",
-                                          x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12)
-    full, _ = split(search.x)
+    settled = False
+    for _ in range(_PASSES):
+        search = scipy.optimize.least_squares(residuals, x, jac=jacobian, method="lm",
+                                              x_scale="jac", xtol=1e-12, ftol=1e-12,
+                                              gtol=1e-12, max_nfev=None if settled else 3)
+        moved = (np.max(np.abs(search.x - x)[:len(searched)])
+                 / np.max(np.abs(search.x[:len(searched)])))
+        x = search.x
+        full, rates = split(x)
+        inverse = _symmetric(full)
+        model.small = [model.small_torque(record, inverse,
+                                          model.middle_rate(number, inverse[None],
+                                                            rates[number][None])[0])
+                       for number, record in enumerate(records)]
+        if settled:
+            break
+        settled = moved < _SETTLED
     data_count = model.count
     scale = float(search.fun[:data_count] @ search.fun[:data_count]
                   / max(data_count - len(search.x), 1))
@@ -250,7 +275,7 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
                            tensor=tensor,
                            covariance=jacobian_j @ inverse_covariance @ jacobian_j.T,
                            identified=tuple(_NAMES[k] for k in free), noise_scale=scale,
-                           converged=bool(search.success))
+                           converged=bool(search.success and moved < _SETTLED))
 
 
 def rate_lag(gyro: GyroConfig, period: float) -> float:
@@ -361,20 +386,26 @@ class _Model:
                              2 * count, axis=-2)
         return moved[..., :count, :]
 
-    def small_torque(self, record: RigidRecord, inverse: np.ndarray) -> np.ndarray:
-        """``omega x (J omega + h - h_bar)`` from the measured rate: the gyroscopic torque of
-        the body's own momentum and of the wheels' momentum less its record mean ``h_bar``,
-        both a thousandth of the excitation (the measured rate's noise in them is negligible)."""
-        rate = record.measured_rate(self.period, self.lag)
+    def small_torque(self, record: RigidRecord, inverse: np.ndarray,
+                     rate: np.ndarray) -> np.ndarray:
+        """``omega x (J omega + h - h_bar)`` at each period's middle for a rate ``omega``
+        (N, 3): the gyroscopic torque of the body's own momentum and of the wheels' momentum
+        less its record mean ``h_bar``, held fixed while the search runs."""
         momentum = record.mid_momentum(self.period)
         spin = rate @ np.linalg.inv(inverse).T + momentum - momentum.mean(axis=0)
         return np.cross(rate, spin)
 
     def torque(self, number: int, inverse: np.ndarray, rate: np.ndarray) -> np.ndarray:
         """Effective torques ``u + n + omega x h_bar`` (B, N, 3) of record ``number`` for a
-        batch of inverses (B, 3, 3) and initial rates (B, 3): ``omega`` at each period's
-        middle exactly from the linear body ``omega' = P (h_bar x omega - u - n)`` under the
-        held ``u + n`` (``n``: :meth:`small_torque`)."""
+        batch of inverses (B, 3, 3) and initial rates (B, 3) (:meth:`middle_rate`)."""
+        held = self.records[number].applied_torque + self.small[number]
+        mean = self.records[number].mid_momentum(self.period).mean(axis=0)
+        return held + np.cross(self.middle_rate(number, inverse, rate), mean)
+
+    def middle_rate(self, number: int, inverse: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """The model's rate ``omega`` (B, N, 3) at each period's middle of record ``number``,
+        exactly from the linear body ``omega' = P (h_bar x omega - u - n)`` under the held
+        ``u + n`` (``n``: :meth:`small_torque`)."""
         record = self.records[number]
         held = record.applied_torque + self.small[number]
         mean = record.mid_momentum(self.period).mean(axis=0)
@@ -398,7 +429,7 @@ class _Model:
         omega[:, 1:] += forced[:, :count - 1]
         middle = (np.einsum("bij,bkj->bki", half, omega)
                   + np.einsum("bij,kj->bki", half_input, held))
-        return held + np.cross(middle, mean)
+        return middle
 
     def predicted(self, record: RigidRecord, inverse: np.ndarray, rate: np.ndarray,
                   torque: np.ndarray) -> np.ndarray:

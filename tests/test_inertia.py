@@ -93,3 +93,45 @@ def test_an_entry_without_excitation_is_refused():
                          np.zeros((100, 3)))
     with pytest.raises(ValueError, match="inertia entry yy has no excitation"):
         estimate_inertia([record], GyroConfig(), PERIOD, {"xx": (1.75, 0.0)})
+
+
+def _swinging_record(axis: int, count: int) -> RigidRecord:
+    """A slow sine torque on ``axis``'s wheel (0.1 Hz, 5 mN m): the wheel's momentum swings by
+    +-8e-3 N m s and the body turns at up to 0.03 rad/s, so the gyroscopic torque of the
+    varying momentum is a fifth of the drive.  The body ``omega' = -P (u + omega x (J omega +
+    h))``, ``h' = u``, by RK4 at 40 steps a period, read by the ideal gyro."""
+    inverse = np.linalg.inv(J_TRUE)
+    steps = 40
+    dt = PERIOD / steps
+    torque = np.zeros((count, 3))
+    torque[:, axis] = 5e-3 * np.sin(2 * math.pi * 0.1 * PERIOD * (np.arange(count) + 0.5))
+
+    def slope(state: np.ndarray, u: np.ndarray) -> np.ndarray:
+        omega, wheel = state[:3], state[3:]
+        return np.concatenate([-inverse @ (u + np.cross(omega, J_TRUE @ omega + wheel)), u])
+
+    state = np.concatenate([np.zeros(3), MOMENTUM])
+    rate, momentum = [state[:3].copy()], np.empty((count, 3))
+    for k in range(count):
+        momentum[k] = state[3:]
+        for _ in range(steps):
+            a = slope(state, torque[k])
+            b = slope(state + 0.5 * dt * a, torque[k])
+            c = slope(state + 0.5 * dt * b, torque[k])
+            state = state + dt / 6.0 * (a + 2 * b + 2 * c + slope(state + dt * c, torque[k]))
+            rate.append(state[:3].copy())
+    measured = Gyro(GyroConfig(preset="ideal"), np.random.default_rng(0)).measure(
+        np.array(rate), dt).delta_angle
+    return RigidRecord(np.vstack([np.zeros((1, 3)), measured[:-1]]), torque, momentum)
+
+
+def test_the_wheels_swinging_momentum_leaves_no_bias():
+    """Noise-free records whose wheel momentum swings: the fit recovers J to 5e-6 kg m^2.
+    The gyroscopic torque of the varying momentum taken once from the measured rate (the
+    earlier fit) left inertia_yy 1.0e-3 (+0.34 %), inertia_zz 3.6e-3 (+0.51 %) and inertia_yz
+    1.5e-4 kg m^2 off on these records."""
+    records = [_swinging_record(axis, 600) for axis in (1, 2)]
+    fixed = {"xx": (float(np.linalg.inv(J_TRUE)[0, 0]), 0.0)}
+    fit = estimate_inertia(records, GyroConfig(preset="ideal"), PERIOD, fixed)
+    np.testing.assert_allclose(fit.tensor[1:, 1:], J_TRUE[1:, 1:], rtol=0, atol=5e-6)
+    assert fit.converged
