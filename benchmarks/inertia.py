@@ -2,10 +2,11 @@
 calibration of ``inertia_yy``, ``inertia_zz`` and the three products over seeds.
 
 Each seed runs the y and z campaigns of the default study on the Exudyn plant (G364 gyro;
-on seed 0 eight experiments per axis: white noise, a log chirp and dwells) and its inertia fit (:mod:`runs.inertia`); the
-table gives per entry the rms error (% of the truth for the diagonal, kg m^2 for the
-products), the sd of the z-scores ``(value - truth) / sd`` and the share of 95 % intervals
-that cover the truth, with the binomial 95 % acceptance band for N seeds.
+on seed 0 eight experiments per axis: white noise, a log chirp and dwells) and its inertia
+fit (:mod:`runs.inertia`); the table gives per entry the rms error (% of the truth for the
+diagonal, kg m^2 for the products), the sd of the z-scores ``(value - truth) / sd`` and the
+share of 95 % intervals that cover the truth, with the binomial 95 % acceptance band for N
+seeds.
 
 Usage: ``python benchmarks/inertia.py [seeds]`` (default 200; about 55 s per seed on a shared
 core, most of it the fit's repeated searches).
