@@ -11,15 +11,15 @@ seeds.
 Usage: ``python benchmarks/inertia.py [seeds]`` (default 200; about 55 s per seed on a shared
 core, most of it the fit's repeated searches).
 
-Measured on the same 14 seeds (0-13, Exudyn plant, band 78.6-100 %), before and after the
+Measured on the same 23 seeds (0-22, Exudyn plant, band 82.6-100 %), before and after the
 fit took the gyroscopic torque of the wheels' varying momentum from its own model rate
 (searches repeated) instead of once from the measured rate.  A campaign's slow dwell at the
 band's lower edge swings a wheel by 0.016 N m s at 0.1 rad/s; that record alone had residual
 variance 1.26 times the gyro's noise and carried the bias.  Coverage before -> after:
-inertia_yy 0 -> 100 % (z mean 8.18 -> -0.21, z sd 1.06 -> 1.06), inertia_zz 0 -> 92.9 %
-(10.90 -> -0.12, sd 1.32 -> 1.33), xy 92.9 -> 100 %, xz 14.3 -> 92.9 % (z mean -3.02 ->
--0.38), yz 78.6 -> 85.7 % (0.66 -> -0.72, sd 1.29 -> 1.30); rms error after: inertia_yy
-0.010 %, inertia_zz 0.050 %.  The earlier 40-seed run (before) gave coverage 0 % for both
+inertia_yy 0 -> 95.7 % (z mean 8.16 -> -0.22, z sd 1.11 -> 1.11), inertia_zz 0 -> 87.0 %
+(11.00 -> 0.13, sd 1.19 -> 1.26), xy 95.7 -> 100 %, xz 8.7 -> 91.3 % (z mean -3.30 ->
+-0.44), yz 69.6 -> 91.3 % (0.97 -> -0.42, sd 1.21 -> 1.21); rms error after: inertia_yy
+0.011 %, inertia_zz 0.049 %.  The earlier 40-seed run (before) gave coverage 0 % for both
 diagonal entries.  Neither P_xx (held at the truth's ``(J^-1)_xx`` here; a wide prior moves
 inertia_zz by 0.01 %) nor the truth column (unchanged for the default's aligned wheels) was
 the cause.
