@@ -184,12 +184,22 @@ def confirms(record: IterationRecord, settings: CampaignSettings) -> bool:
     True
     >>> confirms(record([[0.98, 1.2]]), CampaignSettings())
     False
+
+    A 9.2 Hz mode, within 5 % of 0.95 x Nyquist, counts when the dwell reaches that top:
+
+    >>> root = np.exp(2 * np.pi * 0.05 * 9.2 * (-0.02 + 1j))
+    >>> m = ArmaxModel.from_polynomials(np.real(np.poly([root, np.conj(root)])), [0.0, 1.0],
+    ...                                 [1.0], dt=0.05)
+    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(3))
+    >>> confirms(record([[7.92, 9.5]]), CampaignSettings(band_hz=(0.05, 9.8)))
+    True
     """
     bands = record.excitation.metadata.get("confirm_bands", ())
     modes = physical_modes(record.model, settings.band_hz)
     margin = 1.0 + CONFIRM_MARGIN
+    top = _playable((0.0, np.inf), settings.dt)[1]  # the dwell bands are clipped there too
     return bool(modes) and all(
-        any(lo <= mode.frequency_hz / margin and mode.frequency_hz * margin <= hi
+        any(lo <= mode.frequency_hz / margin and min(mode.frequency_hz * margin, top) <= hi
             for lo, hi in bands)
         for mode in modes)
 
