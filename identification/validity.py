@@ -279,8 +279,10 @@ def etfe_check(
     level = -math.expm1(math.log1p(-alpha) / m)  # Sidak: each of m bins at this level
     bounds = [math.sqrt(float(stats.f.isf(level, 2, max(2.0 * averages - 2.0, 1.0))))
               for _, _, averages, _ in scores]
-    ratio, f, z, k, n = max((float(np.max(z)) / k, f, z, k, n)
-                            for (f, z, _, n), k in zip(scores, bounds, strict=True))
+    ranked = [(float(np.max(z)) / k, f, z, k, n)
+              for (f, z, _, n), k in zip(scores, bounds, strict=True)]
+    # the worst resolution by its ratio alone; a NaN one is the worst (and fails the check)
+    ratio, f, z, k, n = max(ranked, key=lambda s: math.inf if math.isnan(s[0]) else s[0])
     worst = int(np.argmax(z))
     where = float(f[worst])
     return Check("etfe", bool(ratio <= 1.0), float(z[worst]), k, where,

@@ -109,3 +109,24 @@ def test_an_unstable_model_fails_the_etfe_check_without_simulating_to_overflow()
         warnings.simplefilter("error")  # an overflow would be a RuntimeWarning
         check = etfe_check(unstable, data, (0.1, 1.0))
     assert check.passed is False and "unstable" in check.detail
+
+
+def test_the_etfe_check_fails_on_a_nan_score_at_either_resolution(monkeypatch):
+    """The worst resolution is chosen by its ratio alone: equal ratios pick one (no array
+    comparison), and a NaN score fails the check at the second resolution as at the first."""
+    import identification.validity as validity
+
+    truth = ArmaxModel.from_polynomials(A, B, [1.0], dt=DT)
+    data = [_record(np.random.default_rng(13), 3000)]  # 512- and 1024-sample segments
+    f = np.array([0.5, 1.0])
+
+    def stub(first: list[float], second: list[float]):
+        def scores(model, measured, errors, nperseg, band_hz, coherence_min):
+            return f, np.array(first if nperseg == 512 else second), 8.0, nperseg
+        return scores
+
+    for first, second, passed in (([1.0, 1.0], [1.0, 1.0], True),
+                                  ([1.0, 1.0], [1.0, np.nan], False),
+                                  ([np.nan, 1.0], [1.0, 1.0], False)):
+        monkeypatch.setattr(validity, "_etfe_scores", stub(first, second))
+        assert etfe_check(truth, data, (0.1, 2.0)).passed is passed
