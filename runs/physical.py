@@ -404,8 +404,8 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
                       band_hz: Sequence[float]) -> PhysicalResult:
     """Fit the x-axis physical parameters to the campaign's experiments (:func:`_identify`),
     checked against the black box: a grey-box fit that predicts the same data worse than
-    the black box and whose residuals are not white is a local minimum or a model error,
-    and its warnings say so (every row is then flagged).
+    the black box and whose residuals are correlated with the input is a local minimum or a
+    model error, and its warnings say so (every row is then flagged).
 
     The check's level is that of the test that the grey-box residuals are independent of
     the input (:func:`identification.residual_tests`: the family-wise bound over lags

@@ -129,9 +129,9 @@ def test_a_positive_parameter_driven_to_zero_is_flagged():
 
     fit = fit_greybox(record(6), lagged, {**START, "tau": 0.05}, noise=(1, 1))
     assert fit.parameters["tau"] < 1e-6
-    assert [w for w in fit.warnings if "not bounded away from 0" in w] == [
-        w for w in fit.warnings if w.startswith("grey-box parameter tau ")]
     assert len(fit.warnings) == 1
+    assert fit.warnings[0].startswith("grey-box parameter tau ")
+    assert "not bounded away from 0" in fit.warnings[0]
     assert not fit_greybox(record(6), oscillator, START, noise=(1, 1)).warnings
 
 
