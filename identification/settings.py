@@ -83,8 +83,9 @@ class CampaignSettings:
     max_iterations : int
         Iteration limit (one experiment per iteration).
     confirm_modes : bool
-        Stop only on a model *confirmed* by its newest experiment: every designed experiment
-        also dwells over its designing model's physical in-band modes (each +- 10 %,
+        Stop only on a model *confirmed* by its newest experiment: every heuristic designed
+        experiment (not an optimal design's) also dwells over its designing model's
+        physical in-band modes (each +- 10 %,
         :func:`identification.campaign_design.confirmation_bands`), and a valid model below
         the target stops when each of its own modes lies in those bands
         (:func:`identification.campaign_design.confirms`); else the next experiment is a
