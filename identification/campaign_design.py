@@ -197,7 +197,7 @@ def confirms(record: IterationRecord, settings: CampaignSettings) -> bool:
     bands = record.excitation.metadata.get("confirm_bands", ())
     modes = physical_modes(record.model, settings.band_hz)
     margin = 1.0 + CONFIRM_MARGIN
-    top = _playable((0.0, np.inf), settings.dt)[1]  # the dwell bands are clipped there too
+    top = _playable_top(settings.dt)  # the dwell bands are clipped there too
     return bool(modes) and all(
         any(lo <= mode.frequency_hz / margin and min(mode.frequency_hz * margin, top) <= hi
             for lo, hi in bands)
@@ -486,8 +486,13 @@ def _shortest(band: tuple[float, float], dt: float) -> float:
 
 
 def _playable(band: tuple[float, float], dt: float) -> tuple[float, float]:
-    """Clip a band below 0.95 x Nyquist so that a chirp can be sampled at ``dt``."""
-    top = 0.95 * 0.5 / dt
+    """Clip a band below :func:`_playable_top` so that a chirp can be sampled at ``dt``."""
+    top = _playable_top(dt)
     low, high = band
     return (min(low, top / 1.2), min(high, top))
+
+
+def _playable_top(dt: float) -> float:
+    """The highest frequency a chirp sampled at ``dt`` may reach: 0.95 x Nyquist [Hz]."""
+    return 0.95 * 0.5 / dt
 
