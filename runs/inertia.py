@@ -263,7 +263,6 @@ def estimate_inertia(records: Sequence[RigidRecord], gyro: GyroConfig, period: f
     covariance = np.linalg.pinv(rows.T @ rows)[:len(searched), :len(searched)]
     inverse_covariance = np.zeros((6, 6))
     inverse_covariance[np.ix_(searched, searched)] = covariance
-    inverse = _symmetric(full)
     tensor = np.linalg.inv(inverse)
     jacobian_j = np.empty((6, 6))
     for k, (i, j) in enumerate(ENTRIES):
