@@ -478,7 +478,7 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     the likelihood-ratio test prefers it (module docstring)."""
     period = spacecraft.control_period
     wings, total_mass = wing_geometry(spacecraft)
-    sign = math.copysign(1.0, spacecraft.wheels[0].axis[0])
+    sign = _torque_sign(spacecraft)
     sensor = gyro_sensor(gyro, period)
     inertia = _starting_inertia(black_box, period, band_hz[0])
     data = list(experiments)
@@ -829,10 +829,16 @@ def effective_tied_truth(experiments: Sequence[Experiment], config: SpacecraftCo
                         signal.lfilter(d, c, sampled_output(plant, gyro, period, e.u)), e.dt)
              for e in experiments]
     wings, total_mass = wing_geometry(config)
-    sign = math.copysign(1.0, config.wheels[0].axis[0])
+    sign = _torque_sign(config)
     fit = fit_greybox(clean, _model_function(wings, total_mass, True, sign), start,
                       sensor=gyro_sensor(gyro, period), noise=(0, 0), tolerance=1e-10)
     return fit.parameters
+
+
+def _torque_sign(config: SpacecraftConfig) -> float:
+    """+1 or -1: the sign of the x wheel's axis along the body x axis (the roll models'
+    input sign)."""
+    return math.copysign(1.0, config.wheels[0].axis[0])
 
 
 def physical_rows(result: PhysicalResult, truth: dict[str, float] | None
