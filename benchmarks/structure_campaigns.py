@@ -1,4 +1,4 @@
-"""Structures on whole campaigns: the default spacecraft and the testbed (issue 14 figures).
+"""Structures on whole campaigns: the default spacecraft and the testbed.
 
 ``python benchmarks/structure_campaigns.py STUDY|default [field=json ...]`` runs the study's
 campaign with ``[identification]`` overrides (e.g. ``structure='"bj"' noise_integrator=true``)

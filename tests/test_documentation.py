@@ -15,8 +15,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".c", ".h", ".cfg", ".ini", ".yml", ".yaml"}
-FOREIGN = re.compile(r"DESIGN(\.md)? section|DESIGN\.md|EXUDYN_NOTES|issue \d+ note|"
-                     r"/work/shared|\.\./shared", re.IGNORECASE)
+FOREIGN = re.compile(r"DESIGN(\.md)? section|DESIGN\.md|EXUDYN_NOTES|issue \d+ (note|figures)|"
+                     r"(note|notes|figures) of issue \d+|/work/shared|\.\./shared", re.IGNORECASE)
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
 DOC_CITATION = re.compile(r"docs/[\w.-]+\.md(?:#[\w-]+)?")
 

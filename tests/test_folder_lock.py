@@ -24,7 +24,7 @@ from runs.cli import main
 from runs.store import LOCK_FILE, FolderBusyError, exclusive
 
 ROOT = Path(__file__).resolve().parents[1]
-ROUNDS = 3  # the pre-lock code failed in round 1 (see the note of issue 17)
+ROUNDS = 3  # the code before the folder lock already failed in round 1
 
 TINY = """[identification]
 na = 2
