@@ -19,6 +19,7 @@ and the convergence test is that of this constrained step (the KKT point on the 
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -93,7 +94,7 @@ def inside_unit_circle(coefficients: np.ndarray, reflect: bool = True) -> np.nda
     """
     if coefficients.size < 2:
         return coefficients
-    roots = np.roots(coefficients)
+    roots = _roots(coefficients)
     radius = np.abs(roots)
     if np.all(radius < MAX_ROOT_RADIUS):
         return coefficients
@@ -137,8 +138,25 @@ def roots_at_limit(coefficients: np.ndarray) -> np.ndarray:
     """
     if coefficients.size < 2:
         return np.zeros(0, dtype=complex)
-    roots = np.roots(coefficients)
+    roots = _roots(coefficients)
     return roots[(np.abs(roots) >= _AT_LIMIT) & (roots.imag >= 0.0)]
+
+
+def _roots(coefficients: np.ndarray) -> np.ndarray:
+    """``np.roots(coefficients)`` (read-only), remembered for the last few polynomials.
+
+    The search asks for the roots of one C up to three times (a trial's stabilisation, its
+    clipped alternative, the next iteration's :func:`pinned_rows`); each is solved once. The
+    same coefficients give the same roots bit for bit.
+    """
+    return _roots_of(np.ascontiguousarray(coefficients, dtype=float).tobytes())
+
+
+@lru_cache(maxsize=8)
+def _roots_of(key: bytes) -> np.ndarray:
+    roots = np.roots(np.frombuffer(key))
+    roots.flags.writeable = False
+    return roots
 
 
 def pinned_rows(theta: np.ndarray, cut: slice) -> np.ndarray:
