@@ -315,12 +315,12 @@ def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
     from report_fixtures import build_run_folder
 
     from runs.report.html import embedded_png, save_png
-    from runs.report.page import _figure_plan, _render_html, read_run
+    from runs.report.page import figure_plan, read_run, render_html
 
     folder = build_run_folder(tmp_path / "run", max_iterations=3, design="optimal",
                               threshold_db=-30.0, max_experiment_duration=200.0)
     run = read_run(folder.path)
-    plan = {name: (build, caption) for name, build, caption in _figure_plan(run)}
+    plan = {name: (build, caption) for name, build, caption in figure_plan(run)}
     build, caption = plan["design"]
     figure = build()
     markers = {line.get_label(): line.get_ydata() for line in figure.axes[1].get_lines()}
@@ -331,5 +331,5 @@ def test_report_overlays_predicted_and_achieved_uncertainty(tmp_path):
     assert len(markers["predicted"]) == len(achieved) == 1
     png = save_png(figure, folder.figures / "design.png")
     assert len(png) > 10_000
-    page = _render_html(run, [("design", caption, png)])
+    page = render_html(run, [("design", caption, png)])
     assert embedded_png(png) in page and "Designed experiments" in page

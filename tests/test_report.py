@@ -176,7 +176,7 @@ def test_modes_table_lists_shared_and_missing_partners(built):
          "truth_damping": 0.02, "identified_damping": None},
     ]
     changed = dataclasses.replace(run, summary={**run.summary, "mode_errors": errors})
-    rows = _rows("<h2>M</h2>" + report._modes_section(changed), "M")[1:]
+    rows = _rows(report.render_html(changed, []), "Identified and truth modes")[1:]
     poles = [row for row in rows if row[0] == "pole"]
     assert [row[7] for row in poles] == ["1.0700", "1.2000", "2.5000"]
     assert poles[0][1] == poles[1][1] == f"{pole['frequency_hz']:.4f}"
@@ -219,7 +219,7 @@ def test_rebuilding_gives_the_same_files_bit_for_bit(built):
 
 def _figures_of(run: report.RunContents) -> dict:
     """The report's figures of ``run`` as Figure objects, by file stem (nothing is saved)."""
-    return {name: build() for name, build, _ in report._figure_plan(run)}
+    return {name: build() for name, build, _ in report.figure_plan(run)}
 
 
 def _texts(figure) -> list[str]:
@@ -349,17 +349,20 @@ def test_etfe_pools_every_experiment_of_the_folder(built):
     run = read_run(built[0])
     count = len(run.experiments)
     assert count >= 2
-    pooled = report._etfe(run.experiments, run.band_hz)
-    alone = [etfe(e, nperseg=pooled.nperseg) for e in run.experiments]
-    assert pooled.n_averages == sum(one.n_averages for one in alone)
-    assert pooled.nperseg <= min(len(e) for e in run.experiments)
-    _, build, caption = report._figure_plan(run)[0]
+    _, build, caption = report.figure_plan(run)[0]
+    averaged = re.search(r"averaged over (\d+) Welch segments of (\d+) samples", caption)
+    averages, nperseg = int(averaged[1]), int(averaged[2])
+    alone = [etfe(e, nperseg=nperseg) for e in run.experiments]
+    assert averages == sum(one.n_averages for one in alone)
+    assert nperseg <= min(len(e) for e in run.experiments)
     labels = [t.get_text() for t in build().axes[0].get_legend().get_texts()]
     assert f"ETFE, all {count} experiments, coherence >= {figures.COHERENCE_MIN:g}" in labels
     assert f"Points: ETFE pooled over all {count} experiments" in caption
     # Long legend entries (a measured ETFE, a band of many digits) still fit the figure.
-    fig = figures.bode_figure(run.model, (1 / 102.4, 0.4), truth=report._truth_curve(run.truth),
-                              measured=report._etfe(run.experiments[:1], run.band_hz),
+    truth = (np.asarray(run.truth["f_hz"]), np.asarray(run.truth["re"]) + 1j * np.asarray(
+        run.truth["im"]))
+    fig = figures.bode_figure(run.model, (1 / 102.4, 0.4), truth=truth,
+                              measured=etfe(run.experiments[0], nperseg=nperseg),
                               measured_label="ETFE, experiment 1 (measured)")
     fig.canvas.draw()
     legend = fig.axes[0].get_legend().get_window_extent()

@@ -52,8 +52,8 @@ from runs.report.iterations import drawn_for
 from runs.store import RunFolder, atomic_write
 from runs.study import folder_study
 
-__all__ = ["ONE_ITERATION_NOTE", "RunContents", "provenance_block", "read_run", "verdict_block",
-           "write_report"]
+__all__ = ["ONE_ITERATION_NOTE", "RunContents", "figure_plan", "provenance_block", "read_run",
+           "render_html", "verdict_block", "write_report"]
 
 @dataclass(frozen=True, eq=False)
 class RunContents:
@@ -177,17 +177,50 @@ def write_report(run_dir: str | Path) -> Path:
     """
     run = read_run(run_dir)
     shown = []
-    for name, build, caption in _figure_plan(run):
+    for name, build, caption in figure_plan(run):
         figure = build()
         png = save_png(figure, run.folder.figures / f"{name}.png")
         shown.append((name, caption, png))
     page = run.folder.path / "report.html"
-    atomic_write(page, _render_html(run, shown).encode("utf-8"))
+    atomic_write(page, render_html(run, shown).encode("utf-8"))
     return page
 
 
-def _figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
-    """Each figure's file stem, how to draw it, and its caption (plain text)."""
+def figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]:
+    """The report's figures of ``run``: each one's file stem, how to draw it, and its caption.
+
+    Nothing is drawn until a figure's builder is called, so one figure can be drawn (or
+    tested) alone; :func:`write_report` draws them all, in this order.
+
+    Parameters
+    ----------
+    run : RunContents
+        As :func:`read_run` gives it.
+
+    Returns
+    -------
+    list of (str, callable, str)
+        ``(stem, build, caption)``: ``build()`` returns the matplotlib Figure saved as
+        ``figures/<stem>.png``; the caption is plain text.
+
+    Examples
+    --------
+    A one-iteration folder (``satid identify`` on a simulated record) has no iteration
+    figures:
+
+    >>> import tempfile
+    >>> from identification import Experiment, write_csv
+    >>> from runs.measured import identify_file
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal(800)
+    >>> y = np.convolve(u, [0.0, 0.5, 0.3])[:800] + 0.01 * rng.standard_normal(800)
+    >>> write_csv(Experiment(u, y, 0.1), folder / "data.csv")
+    >>> _ = identify_file(folder / "data.csv", folder / "run", orders=(1, 2, 1, 1),
+    ...                   band_hz=(0.1, 2.0), report=False)
+    >>> [stem for stem, _, _ in figure_plan(read_run(folder / "run"))]
+    ['bode', 'uncertainty', 'compare', 'poles', 'residuals', 'excitation', 'disturbance']
+    """
     band = f"{run.band_hz[0]:g}-{run.band_hz[1]:g} Hz"
     last = run.iterations[-1]
     model = run.model
@@ -374,8 +407,37 @@ def _band_and_threshold(summary: dict[str, Any] | None, study_text: str
 
 
 
-def _render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> str:
-    """Return the report page for ``run`` with the figures ``shown`` as (stem, caption, PNG)."""
+def render_html(run: RunContents, shown: Sequence[tuple[str, str, bytes]]) -> str:
+    """The report page of ``run`` (self-contained HTML) with the figures ``shown``.
+
+    Parameters
+    ----------
+    run : RunContents
+        As :func:`read_run` gives it.
+    shown : sequence of (str, str, bytes)
+        ``(stem, caption, PNG)`` of each figure, numbered in this order (:func:`write_report`
+        passes every figure of :func:`figure_plan`; any subset renders).
+
+    Returns
+    -------
+    str
+        The page; every text escaped, the PNGs embedded as ``data:`` URIs.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from identification import Experiment, write_csv
+    >>> from runs.measured import identify_file
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> u = np.random.default_rng(0).standard_normal(800)
+    >>> write_csv(Experiment(u, np.convolve(u, [0.0, 0.5, 0.3])[:800] + 0.01 * u[::-1], 0.1),
+    ...           folder / "data.csv")
+    >>> _ = identify_file(folder / "data.csv", folder / "run", orders=(1, 2, 1, 1),
+    ...                   band_hz=(0.1, 2.0), report=False)
+    >>> page = render_html(read_run(folder / "run"), [])
+    >>> page.startswith("<!DOCTYPE html>"), "<h2>Identified and truth modes</h2>" in page
+    (True, True)
+    """
     title = f"satid campaign report: {run.folder.path.name}"
     parts = [
         "<!DOCTYPE html>",
