@@ -27,12 +27,13 @@ from report_fixtures import DT, SIGNALS, build_run_folder, truth_modes
 from scipy import signal
 
 from identification.data import Experiment
-from identification.model import ArmaxModel
+from identification.model import ArmaxModel, PolynomialModel
 from runs import cli
 from runs.commands import report as report_command
 from runs.report import figures
 from runs.report import page as report
 from runs.report.figures import Signals
+from runs.report.iterations import confirmation_indices
 from runs.report.page import read_run, write_report
 
 FIGURES = ("bode", "uncertainty", "convergence", "compare", "poles", "validation",
@@ -423,6 +424,29 @@ def test_uncertainty_and_convergence_figures_draw_every_iteration(built):
     expected = np.cumsum(run.experiment_seconds)
     assert [t.get_text() for t in top.get_xticklabels()] == [f"{s:g}" for s in expected]
     assert list(fig.axes[1].get_xticks()) == [doc["index"] for doc in run.iterations]
+
+
+def test_convergence_figure_marks_the_iterations_whose_dwell_confirmed_the_model(built):
+    # Designed experiments dwell over the designing model's modes (confirm_bands); an
+    # iteration is confirmed when every in-band mode of the model fitted after it lies, +- 5 %,
+    # inside one of those bands (reference: the model's own mode list, checked here by hand).
+    run = read_run(built[0])
+    assert not confirmation_indices(run.iterations)  # no whole confirmation dwell
+    expected = []
+    for doc in run.iterations:
+        bands = doc["excitation"]["metadata"].get("confirm_bands") or []
+        modes = [m.frequency_hz for m in PolynomialModel.from_json(json.dumps(doc["model"])).modes()
+                 if run.band_hz[0] <= m.frequency_hz <= run.band_hz[1]]
+        if bands and modes and all(any(lo <= f / 1.05 and f * 1.05 <= hi for lo, hi in bands)
+                                   for f in modes):
+            expected.append(doc["index"])
+    assert expected == [3]  # iteration 2's log chirp dwelt over the pole only, not the zero
+    fig = report.figure_plan(run)[2][1]()
+    ticks = [t.get_text() for t in fig.axes[1].get_xticklabels()]
+    assert ticks == [f"{k}\nconfirmed" if k in expected else f"{k}"
+                     for k in (doc["index"] for doc in run.iterations)]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "its experiment dwelt over the model's modes (confirmed)" in labels
 
 
 def test_residual_figure_titles_carry_the_verdicts(built):

@@ -2,19 +2,29 @@
 
 Both compare iterations, so a folder with one iteration (``satid identify``, or a campaign
 that stopped at its first model) has nothing to draw: the report leaves them out
-(:func:`drawn_for`).  The convergence figure marks the confirmation dwells (an iteration
-whose excitation's ``metadata["purpose"]`` is :data:`identification.loop.CONFIRMATION`).
+(:func:`drawn_for`).  The convergence figure marks the iterations whose experiment confirmed
+its model's modes: a whole confirmation dwell (an excitation whose ``metadata["purpose"]`` is
+:data:`identification.loop.CONFIRMATION`), or a designed experiment whose dwell part
+(``metadata["confirm_bands"]``: the iteration-2 log chirp's last quarter, half of every later
+heuristic dwell) covered every physical in-band mode of the model fitted after it, the test
+the stop rule makes (:func:`identification.campaign_design.confirms`).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 
+from identification.campaign_design import confirms
 from identification.loop import CONFIRMATION
+from identification.model import PolynomialModel
+from identification.settings import CampaignSettings
 from runs.report.style import (
     BAND,
     BAND_ALPHA,
@@ -28,7 +38,8 @@ from runs.report.style import (
     scaled_unit,
 )
 
-__all__ = ["confirmation_indices", "convergence_figure", "drawn_for", "validation_figure"]
+__all__ = ["confirmation_indices", "confirmed_indices", "convergence_figure", "drawn_for",
+           "validation_figure"]
 
 
 def drawn_for(iterations: Sequence[Mapping[str, Any]]) -> bool:
@@ -59,11 +70,51 @@ def confirmation_indices(iterations: Sequence[Mapping[str, Any]]) -> list[int]:
             if doc.get("excitation", {}).get("metadata", {}).get("purpose") == CONFIRMATION]
 
 
+def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[float, float]
+                      ) -> list[int]:
+    """The iterations whose experiment's dwell part covered every mode of their model.
+
+    An iteration counts when its excitation's ``metadata["confirm_bands"]`` (the bands a
+    designed experiment dwelt over: the designing model's modes +- 10 %) hold each physical
+    mode in ``band_hz`` of the model fitted after it, +- 5 %: the confirmation the stop rule
+    asks of a model below the threshold (:func:`identification.campaign_design.confirms`,
+    applied to the stored documents). Experiments without such bands (white noise, a plain
+    log chirp, older folders) count as not confirming.
+
+    Examples
+    --------
+    A model with a 1 Hz resonance, after experiments that dwelt at 0.91-1.1 Hz and at
+    1.2-1.4 Hz:
+
+    >>> from identification.model import ArmaxModel
+    >>> root = np.exp(2 * np.pi * 0.05 * (-0.02 + 1j))
+    >>> m = ArmaxModel.from_polynomials(np.real(np.poly([root, np.conj(root)])), [0.0, 1.0],
+    ...                                 [1.0], dt=0.05)
+    >>> model = json.loads(m.to_json()) | {"parameter_covariance": (1e-12 * np.eye(3)).tolist()}
+    >>> docs = [{"index": k, "model": model, "excitation": {"metadata": {"confirm_bands": b}}}
+    ...         for k, b in ((1, []), (2, [[0.91, 1.1]]), (3, [[1.2, 1.4]]))]
+    >>> confirmed_indices(docs, (0.05, 5.0))
+    [2]
+    """
+    found = []
+    for doc in iterations:
+        bands = doc.get("excitation", {}).get("metadata", {}).get("confirm_bands")
+        if not bands:
+            continue
+        model = PolynomialModel.from_json(json.dumps(doc["model"]))
+        record = SimpleNamespace(model=model, excitation=SimpleNamespace(
+            metadata={"confirm_bands": [tuple(band) for band in bands]}))
+        if confirms(record, CampaignSettings(band_hz=tuple(band_hz), dt=model.dt)):
+            found.append(doc["index"])
+    return found
+
+
 def convergence_figure(
     iterations: Sequence[Mapping[str, Any]],
     threshold_db: float,
     experiment_seconds: Sequence[float],
     signals: Signals = GENERIC_SIGNALS,
+    band_hz: tuple[float, float] | None = None,
 ) -> Figure:
     """Max weighted uncertainty and RMS one-step prediction error against iteration number.
 
@@ -73,7 +124,10 @@ def convergence_figure(
     The top axis gives the cumulative experiment time after each iteration.  Errors are in the
     output's unit with an SI prefix chosen from the largest (:func:`scaled_unit`).  A
     confirmation dwell's iteration (:func:`confirmation_indices`) is shaded on both axes and
-    its tick reads "confirmation".
+    its tick reads "confirmation"; with ``band_hz``, an iteration whose designed experiment
+    dwelt over its model's modes (:func:`confirmed_indices`) is hatched and its tick reads
+    "confirmed", so the figure shows both conditions of a stop: below the threshold (top)
+    and confirmed.
 
     Parameters
     ----------
@@ -86,6 +140,9 @@ def convergence_figure(
         Duration [s] of each iteration's experiment.
     signals : Signals
         Names and units of input and output (the error is in the output's unit).
+    band_hz : (float, float), optional
+        Band of interest [Hz]: mark the iterations whose experiment's dwell part confirmed
+        their model (the documents then need ``model``); None marks whole dwells only.
 
     Examples
     --------
@@ -109,11 +166,19 @@ def convergence_figure(
     ax_u.axhline(threshold_db, color=THRESHOLD, ls="--", lw=1.3,
                  label=f"threshold {threshold_db:g} dB")
     confirming = confirmation_indices(iterations)
+    confirmed = [k for k in (confirmed_indices(iterations, band_hz) if band_hz else ())
+                 if k not in confirming]
     for k in confirming:
         for ax in (ax_u, ax_e):
             ax.axvspan(k - 0.4, k + 0.4, color=BAND, alpha=BAND_ALPHA, lw=0,
                        label="confirmation dwell over the model's modes"
                        if ax is ax_u and k == confirming[0] else None)
+    for k in confirmed:
+        for ax in (ax_u, ax_e):
+            ax.axvspan(k - 0.4, k + 0.4, facecolor="none", edgecolor=to_rgba(BAND, 0.35),
+                       hatch="/", lw=0,
+                       label="its experiment dwelt over the model's modes (confirmed)"
+                       if ax is ax_u and k == confirmed[0] else None)
     ax_u.set_ylabel("max weighted uncertainty [dB]")
     ax_u.legend(fontsize=8, loc="upper right")
     ax_u.grid(True, alpha=0.3)
@@ -136,7 +201,8 @@ def convergence_figure(
     low, high = ax_e.get_ylim()
     ax_e.set_ylim(low, high + 0.35 * (high - low))
     ax_e.legend(fontsize=8, loc="upper center", ncol=min(4, len(iterations) + 1))
-    ax_e.set_xticks(index, [f"{k}\nconfirmation" if k in confirming else f"{k}"
+    ax_e.set_xticks(index, [f"{k}\nconfirmation" if k in confirming
+                            else f"{k}\nconfirmed" if k in confirmed else f"{k}"
                             for k in index])
     ax_e.set_xlim(index[0] - 0.5, index[-1] + 0.5)
     top = ax_u.twiny()
