@@ -21,7 +21,9 @@ machine may be shared: the best of the repeats is the figure), twice over:
 
 Each campaign's wall time is split into its fits (the iterations' own ``wall_seconds``), its
 flights (the time inside the experimenter's ``run``: plant, gyro, star tracker, filter and
-controller, measured around each call) and the rest (the physical-parameter fit, files).
+controller, measured around each call) and the rest (the physical-parameter fit, files); the
+fits and the flights are also timed in CPU seconds of this process (around each iteration's
+evaluation and each ``run``), which a loaded machine disturbs less than wall time.
 Three ratios mekf / truth are printed against the 1.5 target: the natural campaigns' (the
 issue's wording: it adds the gate's decision to run another experiment), the equal-count
 campaigns' (even then the fits differ, since the structure search meets other data: on seed 0
@@ -32,16 +34,25 @@ the flights' verdict.  Beside them, "flights equal": the whole campaign's wall r
 MEKF flights' time replaced by the truth flights' (what the fits and the rest leave of it, so
 the share of the ratio no flight-loop speed-up can remove).
 
-Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]]``
+Part 3 (``--seeds K``): the natural campaigns of seeds SEED .. SEED+K-1, once each, and
+the ratios of their sums.  Which candidates the structure search fits depends on the data:
+on seed 0 the MEKF campaign's first armax(8) has a spurious root outside the circle, so its
+search climbs to armax(12) and starts iteration 2 from armax(10), where the truth campaign
+stays at armax(8); a single seed's fit ratio says which path that seed took, the pooled one
+what the campaigns cost.  This is a second view beside the seed's own figure, not a new
+target.
+
+Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]] [--seeds K]``
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
-import sys
 import tempfile
 import time
+from unittest import mock
 
 import numpy as np
 
@@ -51,6 +62,7 @@ from gyro import GyroConfig
 from gyro import kernels as gyro_kernels
 from gyro.stream import GyroStream
 from identification import Excitation, Experiment, Experimenter
+from identification import loop as campaign_loop
 from runs.campaign import run_study, simulated_experimenter
 from runs.study import StudyConfig
 from spacecraft import Spacecraft
@@ -100,9 +112,9 @@ def per_period_costs(periods: int = 2000) -> dict[str, float]:
 
 
 def campaign(determination: str, seed: int, experiments: int | None = None
-             ) -> tuple[dict[str, float], dict]:
-    """Seconds of the closed-loop default study (wall, CPU, the iterations' fits and the wall
-    time inside the experimenter's runs: the flights), and its summary.
+             ) -> tuple[dict[str, float], dict, int]:
+    """Seconds of the closed-loop default study (wall, CPU, the iterations' fits and the time
+    inside the experimenter's runs: the flights), its summary and its fitted candidates.
 
     ``experiments``: run exactly that many (the stop threshold out of reach) instead of
     stopping where the gate lets the campaign stop.
@@ -113,32 +125,46 @@ def campaign(determination: str, seed: int, experiments: int | None = None
         study = study.with_value("identification.max_iterations", experiments).with_value(
             "identification.threshold_db", UNREACHABLE_DB)
     timed = TimedExperimenter(simulated_experimenter(study))
-    with tempfile.TemporaryDirectory() as folder:
+    fits_cpu = [0.0]
+    evaluate = campaign_loop.evaluate_iteration
+
+    def timed_evaluation(*args, **kwargs):
+        started = time.process_time()
+        try:
+            return evaluate(*args, **kwargs)
+        finally:
+            fits_cpu[0] += time.process_time() - started
+
+    with tempfile.TemporaryDirectory() as folder, mock.patch.object(
+            campaign_loop, "evaluate_iteration", timed_evaluation):
         wall, cpu = time.perf_counter(), time.process_time()
         result, summary = run_study(study, folder, experimenter=timed, report=False)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     fits = sum(record.wall_seconds for record in result.iterations)
-    return {"wall": wall, "cpu": cpu, "fits": fits, "flight": timed.wall}, summary
+    candidates = sum(len(r.structure.candidates) for r in result.iterations if r.structure)
+    return {"wall": wall, "cpu": cpu, "fits": fits, "fits cpu": fits_cpu[0],
+            "flight": timed.wall, "flight cpu": timed.cpu}, summary, candidates
 
 
 class TimedExperimenter:
-    """The study's experimenter with the wall time spent inside its ``run`` summed up."""
+    """The study's experimenter with the wall and CPU time spent inside its ``run`` summed."""
 
     def __init__(self, inner: Experimenter) -> None:
-        self.inner, self.wall = inner, 0.0
+        self.inner, self.wall, self.cpu = inner, 0.0, 0.0
 
     def run(self, excitation: Excitation) -> Experiment:
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         try:
             return self.inner.run(excitation)
         finally:
             self.wall += time.perf_counter() - started
+            self.cpu += time.process_time() - cpu
 
     def __getattr__(self, name: str):  # last_axes, last_flight, ... of the inner experimenter
         return getattr(self.inner, name)
 
 
-def main(seed: int, repeats: int) -> int:
+def main(seed: int, repeats: int, seeds: int = 0) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"forms: MEKF {'compiled' if acs_kernels.COMPILED else 'numpy (readable)'}, gyro "
           f"output {'compiled' if gyro_kernels.COMPILED else 'numpy (readable)'}")
@@ -156,19 +182,49 @@ def main(seed: int, repeats: int) -> int:
     print()
     equal, _ = compare(seed, repeats, count)
     print()
-    print("ratios mekf / truth      wall    CPU   fits  flights (wall inside experimenter.run)"
-          "  wall, flights equal")
+    print("ratios mekf / truth      wall    CPU   fits (CPU)  flights (CPU; inside "
+          "experimenter.run)  wall, flights equal")
     for name, ratios in (("natural campaigns", natural), (f"{count} experiments each", equal)):
         print(f"{name:22} {ratios['wall']:6.2f} {ratios['cpu']:6.2f} {ratios['fits']:6.2f} "
-              f"{ratios['flight']:8.2f} {ratios['flights equal']:41.2f}")
+              f"({ratios['fits cpu']:4.2f}) {ratios['flight']:8.2f} ({ratios['flight cpu']:4.2f})"
+              f" {ratios['flights equal']:34.2f}")
     forms = "" if acs_kernels.COMPILED and gyro_kernels.COMPILED else " (NOT the fast form)"
     for name, ratio in (("whole natural campaigns (wall)", natural["wall"]),
                         (f"whole campaigns, {count} experiments each (wall)", equal["wall"]),
                         (f"flights, {count} experiments each: the filter's cost", equal["flight"])):
         print(f"target {name} <= 1.5{forms}: {ratio:.2f} {'met' if ratio <= 1.5 else 'missed'}")
+    if seeds:
+        print()
+        pooled(seed, seeds)
     print(f"load average {os.getloadavg()[0]:.1f}")
     natural_ok = all(_identified(summary) for summary in summaries.values())
     return int(not natural_ok or equal["flight"] > 1.5)
+
+
+def pooled(first: int, count: int) -> dict[str, float]:
+    """The natural campaigns of ``count`` seeds from ``first``, once each (truth, then MEKF):
+    each seed's ratios and those of the sums over the seeds (returned)."""
+    keys = ("wall", "cpu", "fits cpu", "flight cpu")
+    sums = {d: dict.fromkeys(keys, 0.0) for d in ("truth", "mekf")}
+    print(f"natural campaigns, seeds {first}..{first + count - 1}, mekf / truth (iterations, "
+          "fitted candidates)")
+    print(f"{'seed':>4} {'wall':>6} {'CPU':>6} {'fits CPU':>9} {'flights CPU':>12}   iterations"
+          "  candidates")
+    for seed in range(first, first + count):
+        seconds, counts = {}, {}
+        for determination in sums:
+            seconds[determination], summary, candidates = campaign(determination, seed)
+            counts[determination] = (summary["iterations"], candidates)
+            for key in keys:
+                sums[determination][key] += seconds[determination][key]
+        ratio = {key: seconds["mekf"][key] / seconds["truth"][key] for key in keys}
+        print(f"{seed:4d} {ratio['wall']:6.2f} {ratio['cpu']:6.2f} {ratio['fits cpu']:9.2f} "
+              f"{ratio['flight cpu']:12.2f}   {counts['truth'][0]} / {counts['mekf'][0]}"
+              f"{counts['truth'][1]:9d} / {counts['mekf'][1]}")
+    total = {key: sums["mekf"][key] / sums["truth"][key] for key in keys}
+    print(f"{'sum':>4} {total['wall']:6.2f} {total['cpu']:6.2f} {total['fits cpu']:9.2f} "
+          f"{total['flight cpu']:12.2f}   (ratio of the sums over {count} seeds)")
+    return total
 
 
 def _identified(summary: dict) -> bool:
@@ -180,12 +236,12 @@ def _identified(summary: dict) -> bool:
 def compare(seed: int, repeats: int, experiments: int | None
             ) -> tuple[dict[str, float], dict[str, dict]]:
     """Best-of-``repeats`` ratios mekf / truth (wall, CPU, fits, flight) and each summary."""
-    best = {d: dict.fromkeys(("wall", "cpu", "fits", "flight"), math.inf)
-            for d in ("truth", "mekf")}
+    best = {d: dict.fromkeys(("wall", "cpu", "fits", "fits cpu", "flight", "flight cpu"),
+                             math.inf) for d in ("truth", "mekf")}
     summaries = {}
     for _ in range(repeats):
         for determination, kept in best.items():
-            seconds, summaries[determination] = campaign(determination, seed, experiments)
+            seconds, summaries[determination], _ = campaign(determination, seed, experiments)
             for key, value in seconds.items():
                 kept[key] = min(kept[key], value)
     title = "natural stop" if experiments is None else f"{experiments} experiments each"
@@ -208,5 +264,10 @@ def compare(seed: int, repeats: int, experiments: int | None
 
 
 if __name__ == "__main__":
-    sys.exit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 0,
-                  int(sys.argv[2]) if len(sys.argv) > 2 else 3))
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("seed", nargs="?", type=int, default=0)
+    parser.add_argument("repeats", nargs="?", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=0,
+                        help="also the natural campaigns of this many seeds, pooled")
+    args = parser.parse_args()
+    raise SystemExit(main(args.seed, args.repeats, args.seeds))
