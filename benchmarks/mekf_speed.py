@@ -206,7 +206,7 @@ def pooled(first: int, count: int) -> dict[str, float]:
     each seed's ratios and those of the sums over the seeds (returned)."""
     keys = ("wall", "cpu", "fits cpu", "flight cpu")
     sums = {d: dict.fromkeys(keys, 0.0) for d in ("truth", "mekf")}
-    print(f"natural campaigns, seeds {first}..{first + count - 1}, mekf / truth (iterations, "
+    print(f"natural campaigns, seeds {first} to {first + count - 1}, mekf / truth (iterations, "
           "fitted candidates)")
     print(f"{'seed':>4} {'wall':>6} {'CPU':>6} {'fits CPU':>9} {'flights CPU':>12}   iterations"
           "  candidates")
