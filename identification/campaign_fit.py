@@ -106,7 +106,8 @@ def _search_start(settings: CampaignSettings, previous: IterationRecord | None
 def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
                  experiments: Sequence[Experiment]) -> PolynomialModel | None:
     """``model``'s structure fitted to all experiments but the last: the previous iteration's
-    model when the structure did not change, else refitted (None in iteration 1).
+    model when the structure did not change, else the previous structure search's candidate of
+    that structure (the same fit of the same data), else refitted (None in iteration 1).
 
     A refit the earlier data cannot support (refused, or unstable: the previous search had
     rejected it) is no judge of the new experiment; the previous iteration's own model, fitted
@@ -117,16 +118,25 @@ def _fresh_model(previous: IterationRecord | None, model: PolynomialModel,
     """
     if previous is None:
         return None
-    same = (type(previous.model) is type(model) and previous.model.orders == model.orders
-            and previous.model.integrator == model.integrator)
-    if same:
+    if _same_structure(previous.model, model):
         return previous.model
-    try:
-        refit = fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
-                              model.integrator)
-    except ValueError:
-        return previous.model
+    fitted = [c.model for c in (previous.structure.candidates if previous.structure else ())
+              if _same_structure(c.model, model)]
+    if fitted:  # the previous search fitted this structure to these data: the refit, as is
+        refit = fitted[0]
+    else:
+        try:
+            refit = fit_structure(list(experiments[:-1]), model.STRUCTURE, model.orders,
+                                  model.integrator)
+        except ValueError:
+            return previous.model
     return refit if refit.is_stable else previous.model
+
+
+def _same_structure(one: PolynomialModel, other: PolynomialModel) -> bool:
+    """Same structure, orders and noise integrator."""
+    return (type(one) is type(other) and one.orders == other.orders
+            and one.integrator == other.integrator)
 
 
 def fresh_validation(model: PolynomialModel, experiment: Experiment) -> tuple[float, float]:
