@@ -34,13 +34,14 @@ the flights' verdict.  Beside them, "flights equal": the whole campaign's wall r
 MEKF flights' time replaced by the truth flights' (what the fits and the rest leave of it, so
 the share of the ratio no flight-loop speed-up can remove).
 
-Part 3 (``--seeds K``): the natural campaigns of seeds SEED .. SEED+K-1, once each, and
-the ratios of their sums.  Which candidates the structure search fits depends on the data:
-on seed 0 the MEKF campaign's first armax(8) has a spurious root outside the circle, so its
-search climbs to armax(12) and starts iteration 2 from armax(10), where the truth campaign
-stays at armax(8); a single seed's fit ratio says which path that seed took, the pooled one
-what the campaigns cost.  This is a second view beside the seed's own figure, not a new
-target.
+Part 3: the natural campaigns of the ``--seeds`` K seeds from SEED (default 10: seeds 0 to
+9), once each, every seed's ratios and the ratios of the sums.  Which candidates the
+structure search fits depends on the data: on seed 0 the MEKF campaign's first armax(8) has
+a spurious root outside the circle, so its search climbs to armax(12) and starts iteration 2
+from armax(10), where the truth campaign stays at armax(8); one seed's fit ratio says which
+path that seed took (0.6 to 2.1 over seeds 0 to 9), the pooled one what the campaigns cost.
+This is a second view beside the seed's own figures, not a new target; ``--seeds 0`` leaves
+it out.
 
 Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]] [--seeds K]``
 """
@@ -164,7 +165,7 @@ class TimedExperimenter:
         return getattr(self.inner, name)
 
 
-def main(seed: int, repeats: int, seeds: int = 0) -> int:
+def main(seed: int, repeats: int, seeds: int = 10) -> int:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"forms: MEKF {'compiled' if acs_kernels.COMPILED else 'numpy (readable)'}, gyro "
           f"output {'compiled' if gyro_kernels.COMPILED else 'numpy (readable)'}")
@@ -267,7 +268,7 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("seed", nargs="?", type=int, default=0)
     parser.add_argument("repeats", nargs="?", type=int, default=3)
-    parser.add_argument("--seeds", type=int, default=0,
-                        help="also the natural campaigns of this many seeds, pooled")
+    parser.add_argument("--seeds", type=int, default=10,
+                        help="also the natural campaigns of this many seeds, pooled (0: none)")
     args = parser.parse_args()
     raise SystemExit(main(args.seed, args.repeats, args.seeds))
