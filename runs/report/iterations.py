@@ -24,7 +24,6 @@ from matplotlib.figure import Figure
 from identification.campaign_design import confirms
 from identification.loop import CONFIRMATION
 from identification.model import PolynomialModel
-from identification.settings import CampaignSettings
 from runs.report.style import (
     BAND,
     BAND_ALPHA,
@@ -93,8 +92,8 @@ def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[fl
     >>> model = json.loads(m.to_json()) | {"parameter_covariance": (1e-12 * np.eye(3)).tolist()}
     >>> docs = [{"index": k, "model": model, "excitation": {"metadata": {"confirm_bands": b}}}
     ...         for k, b in ((1, []), (2, [[0.91, 1.1]]), (3, [[1.2, 1.4]]))]
-    >>> confirmed_indices(docs, (0.05, 5.0))
-    [2]
+    >>> confirmed_indices(docs, (0.05, 5.0)), confirmed_indices(docs, (0.002, 5.0))
+    ([2], [2])
     """
     found = []
     for doc in iterations:
@@ -104,7 +103,9 @@ def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[fl
         model = PolynomialModel.from_json(json.dumps(doc["model"]))
         record = SimpleNamespace(model=model, excitation=SimpleNamespace(
             metadata={"confirm_bands": [tuple(band) for band in bands]}))
-        if confirms(record, CampaignSettings(band_hz=tuple(band_hz), dt=model.dt)):
+        # confirms() reads the band and the sample period only; the run's other settings
+        # (durations checked against the band's lower edge) are not the report's to rebuild
+        if confirms(record, SimpleNamespace(band_hz=tuple(band_hz), dt=model.dt)):
             found.append(doc["index"])
     return found
 
