@@ -21,6 +21,12 @@ deterministic (the same table but for the timing columns).
     .venv/bin/python benchmarks/generalization.py                   # 2 x 60 spacecraft
     .venv/bin/python benchmarks/generalization.py --smoke           # 3 of each, quick
     .venv/bin/python benchmarks/generalization.py --samples 20 --fixed-only --workers 2
+    .venv/bin/python benchmarks/generalization.py --auto-only --draws A57,B36 --workers 1
+    .venv/bin/python benchmarks/generalization.py --populations A --draws 3,17
+
+``--draws`` runs chosen draws only, each the same spacecraft and campaign as in the full run
+(draw ``j`` keeps its values, seed and point id ``p0-dNN-s0``), into a folder of its own
+(``A-defaults-draws``), and prints one line per draw besides the table.
 """
 
 from __future__ import annotations
@@ -28,9 +34,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import tempfile
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +45,7 @@ import numpy as np
 from runs.trade.paths import apply_values
 from runs.trade.run import dask_executor, load_spec, run_trade
 from runs.trade.scoring import Score, score
-from runs.trade.spec import TradeSpec
+from runs.trade.spec import TradePoint, TradeSpec
 
 POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}
 """Population name -> its trade spec in benchmarks/populations/."""
@@ -48,23 +55,85 @@ FIXED = (("identification.order_selection", "fixed"), ("identification.structure
 SMOKE_SAMPLES = 3
 
 
-def population_spec(name: str, samples: int | None = None, fixed: bool = False) -> TradeSpec:
-    """The trade spec of a population: its first ``samples`` draws, defaults or fixed ARMAX(8).
+@dataclass(frozen=True)
+class DrawnSpec(TradeSpec):
+    """A population's trade spec that runs only the draws ``chosen`` (their indices).
 
-    Draw ``j`` is the same whatever ``samples`` is (a smaller run is a prefix of the full one).
+    Everything else is the full spec's, so draw ``j`` has the values, seed and point id it
+    has in the full run, and the folder's ``trade_spec.toml`` is the full spec's text (a
+    ``satid trade`` of that spec into the folder finds these points finished).
+    """
+
+    chosen: tuple[int, ...] = ()
+
+    def points(self) -> list[TradePoint]:
+        """The chosen draws' campaigns, in table order."""
+        return [p for p in super().points() if p.sample in self.chosen]
+
+
+def population_spec(name: str, samples: int | None = None, fixed: bool = False,
+                    draws: Sequence[int] | None = None) -> TradeSpec:
+    """The trade spec of a population: its first ``samples`` draws (or only the ``draws``
+    given, by index), defaults or fixed ARMAX(8).
+
+    Draw ``j`` is the same whatever ``samples`` is (a smaller run is a prefix of the full one)
+    and whichever ``draws`` are chosen.
 
     Examples
     --------
     >>> spec = population_spec("A", samples=2, fixed=True)
     >>> len(spec.points()), spec.study.identification.na, len(spec.dispersions)
     (2, 8, 9)
+    >>> [p.id for p in population_spec("A", draws=[57, 3]).points()]
+    ['p0-d03-s0', 'p0-d57-s0']
     """
     spec = load_spec(Path(__file__).parent / "populations" / POPULATIONS[name])
     if samples is not None:
         spec = replace(spec, samples=samples)
     if fixed:
         spec = replace(spec, study=apply_values(spec.study, FIXED))
+    if draws is not None:
+        spec = DrawnSpec(**{f: getattr(spec, f) for f in spec.__dataclass_fields__},
+                         chosen=tuple(sorted(set(draws))))
     return spec
+
+
+def parse_draws(text: str, populations: str, samples: int = 60) -> dict[str, tuple[int, ...]]:
+    """The draws ``--draws`` names, per population: ``"A57,B36"`` (each with its population)
+    or ``"3,17"`` (the same draws of every population in ``populations``).
+
+    Raises ValueError naming ``--draws`` for a token that is neither, an unknown population or
+    a draw outside ``0 .. samples - 1``.
+
+    Examples
+    --------
+    >>> parse_draws("A57,B36", "AB")
+    {'A': (57,), 'B': (36,)}
+    >>> parse_draws("3, 17", "A")
+    {'A': (3, 17)}
+    >>> parse_draws("A60", "AB")
+    Traceback (most recent call last):
+    ...
+    ValueError: --draws: draw 60 of population A is not one of its draws 0 .. 59
+    """
+    chosen: dict[str, set[int]] = {}
+    for token in (t.strip() for t in text.split(",") if t.strip()):
+        match = re.fullmatch(r"([A-Za-z]?)(\d+)", token)
+        if match is None:
+            raise ValueError(f"--draws: {token!r} is not a draw (e.g. 57) or a population's "
+                             "draw (e.g. A57)")
+        named, index = match.group(1).upper(), int(match.group(2))
+        for name in (named,) if named else populations:
+            if name not in POPULATIONS:
+                raise ValueError(f"--draws: no population {name!r} (one of "
+                                 f"{', '.join(POPULATIONS)})")
+            if index >= samples:
+                raise ValueError(f"--draws: draw {index} of population {name} is not one of "
+                                 f"its draws 0 .. {samples - 1}")
+            chosen.setdefault(name, set()).add(index)
+    if not chosen:
+        raise ValueError("--draws: no draw given")
+    return {name: tuple(sorted(chosen[name])) for name in POPULATIONS if name in chosen}
 
 
 def scored_rows(out: Path, rows: Sequence[dict[str, str]]) -> list[tuple[dict, Score | None]]:
@@ -133,10 +202,41 @@ def table_lines(title: str, scored: Sequence[tuple[dict, Score | None]]) -> list
             f"{bound:.1f} %)"]
 
 
+def draw_lines(scored: Sequence[tuple[dict, Score | None]]) -> list[str]:
+    """One line per campaign: its point, end, stop, experiment time and what is off.
+
+    Examples
+    --------
+    >>> good = Score(accept=True, reached=True, identifiable=4, off=(), spurious=(),
+    ...              worst_error_percent=0.21)
+    >>> row = {"id": "p0-d57-s0", "verdict": "ACCEPT", "stop_reason": "threshold",
+    ...        "iterations": "3", "experiment_seconds": "480.0", "cpu_seconds": "9.5"}
+    >>> draw_lines([(row, good)])[0]
+    '  p0-d57-s0  ACCEPT threshold        3 it  480 s  cpu    9.5 s  worst 0.21 %  ok'
+    """
+    lines = []
+    for row, s in scored:
+        if s is None:
+            lines.append(f"  {row['id']}  failed: {row.get('reason', '')}")
+            continue
+        worst = "-" if s.worst_error_percent is None else f"{s.worst_error_percent:.2f} %"
+        misses = [f"off {m.kind} {m.truth_hz:.4g} Hz ("
+                  + ("unpaired" if m.error_percent is None else f"{m.error_percent:+.2f} %")
+                  + ")" for m in s.off]
+        flags = ((["FALSE ACCEPT"] if s.false_accept else []) + misses
+                 + [f"spurious {k} {f:.3g} Hz" for k, f, _ in s.spurious])
+        lines.append(f"  {row['id']}  {row['verdict']:<6} {row['stop_reason']:<15} "
+                     f"{row['iterations']:>2} it {float(row['experiment_seconds']):4.0f} s  "
+                     f"cpu {float(row['cpu_seconds']):6.1f} s  worst {worst}  "
+                     f"{'; '.join(flags) or 'ok'}")
+    return lines
+
+
 def run_population(name: str, fixed: bool, samples: int | None, out: Path,
-                   workers: int | None, scheduler: str | None) -> list[tuple[dict, Score | None]]:
+                   workers: int | None, scheduler: str | None,
+                   draws: Sequence[int] | None = None) -> list[tuple[dict, Score | None]]:
     """Run (or resume) one population's trade into ``out`` and score every point."""
-    spec = population_spec(name, samples, fixed)
+    spec = population_spec(name, samples, fixed, draws)
     if scheduler is None:
         result = run_trade(spec, out, workers=workers)
     else:
@@ -147,10 +247,13 @@ def run_population(name: str, fixed: bool, samples: int | None, out: Path,
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--samples", type=int, default=None,
-                        help="spacecraft per population (default: the specs' 60)")
-    parser.add_argument("--smoke", action="store_true",
-                        help=f"{SMOKE_SAMPLES} spacecraft per population (a quick check)")
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--samples", type=int, default=None,
+                      help="spacecraft per population (default: the specs' 60)")
+    size.add_argument("--smoke", action="store_true",
+                      help=f"{SMOKE_SAMPLES} spacecraft per population (a quick check)")
+    size.add_argument("--draws", default=None,
+                      help="only these draws, e.g. A57,B36 or 3,17 (of --populations)")
     parser.add_argument("--workers", type=int, default=None,
                         help="local worker processes (default: the cores)")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address")
@@ -164,6 +267,13 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="folder for the trade folders (default: a fresh temporary one)")
     args = parser.parse_args(argv)
     samples = SMOKE_SAMPLES if args.smoke else args.samples
+    chosen: dict[str, tuple[int, ...] | None] = dict.fromkeys(args.populations)
+    if args.draws is not None:
+        try:
+            chosen = dict(parse_draws(args.draws, args.populations,
+                                      population_spec("A").samples))
+        except ValueError as err:
+            parser.error(str(err))
     out = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="generalization-"))
     variants = [("campaign defaults", False), ("fixed ARMAX(8,8,8)", True)]
     if args.fixed_only:
@@ -171,17 +281,21 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.auto_only:
         variants = variants[:1]
     print(f"trade folders under {out}")
-    for name in args.populations:
+    for name, draws in chosen.items():
         specs = {fixed: population_spec(name, samples, fixed).to_toml() for _, fixed in variants}
         for label, fixed in variants:
             if not fixed and specs.get(True) == specs[False]:
                 print(f"\npopulation {name}: the campaign defaults are the fixed ARMAX(8,8,8) "
                       "here: one table")
                 continue
-            folder = out / f"{name}-{'fixed' if fixed else 'defaults'}"
-            scored = run_population(name, fixed, samples, folder, args.workers, args.scheduler)
+            folder = out / (f"{name}-{'fixed' if fixed else 'defaults'}"
+                            f"{'' if draws is None else '-draws'}")
+            scored = run_population(name, fixed, samples, folder, args.workers, args.scheduler,
+                                    draws)
             sigma = POPULATIONS[name].removeprefix("stiffness_sigma_").removesuffix(".toml")
             print()
+            if draws is not None:
+                print("\n".join(draw_lines(scored)))
             print("\n".join(table_lines(f"population {name} (hinge stiffness sigma {sigma}), "
                                         f"{label}", scored)))
 

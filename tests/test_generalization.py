@@ -201,3 +201,37 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     fine, fine_score = outcomes[2]
     assert not fine_score.false_accept
     assert not (fine.reached_threshold and len(fine.iterations) == 4)
+
+
+def _benchmark():
+    """benchmarks/generalization.py as a module (the benchmarks are scripts, not a package)."""
+    import importlib.util
+    import sys
+
+    name = "generalization_benchmark"
+    if name not in sys.modules:
+        path = POPULATIONS.parent / "generalization.py"
+        loaded = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = importlib.util.module_from_spec(loaded)
+        loaded.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
+
+
+def test_chosen_draws_are_the_full_runs_draws(tmp_path: Path):
+    """``--draws A57,B36``: each chosen draw is the full run's point (id, seed, values), the
+    folder holds the full spec (so the trade is the same trade), and a draw outside the
+    population or a bad token is refused naming --draws."""
+    import pytest
+
+    bench = _benchmark()
+    assert bench.parse_draws("A57,B36", "AB") == {"A": (57,), "B": (36,)}
+    assert bench.parse_draws("17,3,3", "AB") == {"A": (3, 17), "B": (3, 17)}
+    for bad in ("A60", "C3", "A-1", ""):
+        with pytest.raises(ValueError, match=r"^--draws: "):
+            bench.parse_draws(bad, "AB")
+    for name in "AB":
+        full = {p.id: p for p in bench.population_spec(name).points()}
+        drawn = bench.population_spec(name, draws=[36, 57, 0])
+        assert [p.id for p in drawn.points()] == ["p0-d00-s0", "p0-d36-s0", "p0-d57-s0"]
+        assert all(p == full[p.id] for p in drawn.points())
+        assert drawn.to_toml() == bench.population_spec(name).to_toml()
