@@ -19,11 +19,13 @@ every complex pole and zero pair of :meth:`PolynomialModel.modes`, in this order
    scatter of ``p - q`` (over seeded over-fitted OE fits ``d^2`` averages about 4, not 2); an
    extra pair this rule does not take has so far always been unresolved (rule 3).
 2. ``"non_minimum_phase"``: a zero outside the unit circle (negative damping).
-3. ``"spurious"``: a mode not resolved by the data: its k-sigma uncertainty is at least its
-   half-power half-width, ``k sd_f >= |zeta| f`` or ``k sd_zeta >= |zeta|`` (the data place
-   the resonance no better than its own width, or cannot tell its damping from zero), or its
-   uncertainty cannot be computed (a repeated root).
-4. ``"out_of_band"``: a resolved mode outside the band of interest (not validated there).
+3. ``"out_of_band"``: a mode outside the band of interest, resolved or not: the campaign
+   neither excites nor validates it there, so it makes no claim about it (an over-fitted
+   9.3 Hz pole above a 5 Hz band is out of band, not spurious).
+4. ``"spurious"``: an in-band mode not resolved by the data: its k-sigma uncertainty is at
+   least its half-power half-width, ``k sd_f >= |zeta| f`` or ``k sd_zeta >= |zeta|`` (the
+   data place the resonance no better than its own width, or cannot tell its damping from
+   zero), or its uncertainty cannot be computed (a repeated root).
 5. ``"physical"``: the rest: in band, resolved, no cancelling partner.
 
 The rules use the model alone (its roots and parameter covariance), so they hold for every
@@ -168,7 +170,7 @@ def classify_modes(model: Any, band_hz: Sequence[float] | None = None,
     >>> c = classify_modes(m, (0.1, 5.0))[0]
     >>> c.mode_class, c.reason  # doctest: +ELLIPSIS
     ('spurious', '3 sd_f 0.033 Hz >= half-power half-width 0.02 Hz')
-    >>> classify_modes(m, (0.1, 1.0), sigmas=0.1)[0].mode_class
+    >>> classify_modes(m, (0.1, 1.0))[0].mode_class  # unresolved, but above the band
     'out_of_band'
     """
     if not (isinstance(sigmas, int | float) and math.isfinite(sigmas) and sigmas > 0):
@@ -289,6 +291,8 @@ def _single(mode: ModeEstimate, low: float, high: float, sigmas: float) -> Class
     if mode.kind == "zero" and zeta < 0:
         return ClassifiedMode(mode, "non_minimum_phase", f"damping {zeta:.3g} < 0: outside "
                               "the unit circle")
+    if not low <= f <= high:
+        return ClassifiedMode(mode, "out_of_band", f"outside the band {low:g}-{high:g} Hz")
     width = abs(zeta) * f
     if not (math.isfinite(mode.frequency_sd_hz) and math.isfinite(mode.damping_sd)):
         return ClassifiedMode(mode, "spurious", "uncertainty not computable (repeated root)")
@@ -299,6 +303,4 @@ def _single(mode: ModeEstimate, low: float, high: float, sigmas: float) -> Class
     if sigmas * mode.damping_sd >= abs(zeta):
         return ClassifiedMode(mode, "spurious", f"{sigmas:g} sd_zeta "
                               f"{sigmas * mode.damping_sd:.2g} >= damping {abs(zeta):.2g}")
-    if not low <= f <= high:
-        return ClassifiedMode(mode, "out_of_band", f"outside the band {low:g}-{high:g} Hz")
     return ClassifiedMode(mode, "physical", "in band, resolved, no cancelling partner")

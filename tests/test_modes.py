@@ -230,3 +230,25 @@ def _identify_args(tmp_path):
     identify_command.add_arguments(parser)
     return parser.parse_args([str(tmp_path / "d.csv"), "--out", str(tmp_path / "run"),
                               "--no-report"])
+
+
+def test_an_unresolved_mode_outside_the_band_is_out_of_band_not_spurious():
+    """The default run's over-fitted 9.32 Hz pole, above the 5 Hz band and unresolved (3 sd_f
+    above its half-power half-width): the band is not excited or validated there, so the
+    mode is "out of band", with no warning; the same pole with the band reaching it stays
+    spurious, and a non-minimum-phase zero above the band keeps its own class."""
+    dt = 0.05  # the campaign's 20 Hz: Nyquist 10 Hz
+    root = _root(9.32, 0.02, dt)
+    outside = complex(1.05 * np.exp(2j * np.pi * 7.5 * dt))
+    base = ArmaxModel.from_polynomials(_quadratic(root),
+                                       np.concatenate([[0.0], _quadratic(outside)]), [1.0],
+                                       dt=dt)
+    model = _with_covariance(base, np.diag([1e-3, 1e-3, 0.0, 0.0, 0.0]))
+    pole = model.modes()[0]
+    assert pole.kind == "pole" and 3 * pole.frequency_sd_hz >= pole.damping * 9.32
+    classified = classify_modes(model, (0.05, 5.0))
+    assert [(c.mode.kind, c.mode_class) for c in classified] == [
+        ("pole", "out_of_band"), ("zero", "non_minimum_phase")]
+    assert classified[0].reason == "outside the band 0.05-5 Hz"
+    assert mode_warnings(classified) == [classified[1].warning()]
+    assert classify_modes(model, (0.05, 9.5))[0].mode_class == "spurious"
