@@ -203,16 +203,17 @@ def table_lines(title: str, scored: Sequence[tuple[dict, Score | None]]) -> list
 
 
 def draw_lines(scored: Sequence[tuple[dict, Score | None]]) -> list[str]:
-    """One line per campaign: its point, end, stop, experiment time and what is off.
+    """One line per campaign: its point, end, whether it reached, iterations, experiment and
+    CPU time, worst identifiable mode error and what is off.
 
     Examples
     --------
     >>> good = Score(accept=True, reached=True, identifiable=4, off=(), spurious=(),
     ...              worst_error_percent=0.21)
-    >>> row = {"id": "p0-d57-s0", "verdict": "ACCEPT", "stop_reason": "threshold",
+    >>> row = {"id": "p0-d57-s0", "verdict": "ACCEPT", "reached_threshold": "yes",
     ...        "iterations": "3", "experiment_seconds": "480.0", "cpu_seconds": "9.5"}
     >>> draw_lines([(row, good)])[0]
-    '  p0-d57-s0  ACCEPT threshold        3 it  480 s  cpu    9.5 s  worst 0.21 %  ok'
+    '  p0-d57-s0  ACCEPT reached      3 it  480 s  cpu    9.5 s  worst 0.21 %  ok'
     """
     lines = []
     for row, s in scored:
@@ -225,7 +226,8 @@ def draw_lines(scored: Sequence[tuple[dict, Score | None]]) -> list[str]:
                   + ")" for m in s.off]
         flags = ((["FALSE ACCEPT"] if s.false_accept else []) + misses
                  + [f"spurious {k} {f:.3g} Hz" for k, f, _ in s.spurious])
-        lines.append(f"  {row['id']}  {row['verdict']:<6} {row['stop_reason']:<15} "
+        stop = "reached" if row["reached_threshold"] == "yes" else "not reached"
+        lines.append(f"  {row['id']}  {row['verdict']:<6} {stop:<11} "
                      f"{row['iterations']:>2} it {float(row['experiment_seconds']):4.0f} s  "
                      f"cpu {float(row['cpu_seconds']):6.1f} s  worst {worst}  "
                      f"{'; '.join(flags) or 'ok'}")
