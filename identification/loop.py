@@ -16,8 +16,10 @@ met); or the iteration limit.  With ``confirm_modes`` (the default) every experi
 from a model also dwells over its physical in-band modes
 (:func:`~identification.campaign_design.confirmation_bands`), and the campaign stops only on a
 valid model below the target whose newest experiment dwelt over each of its modes
-(:func:`~identification.campaign_design.confirms`); a met model whose modes moved elsewhere
-first gets a *confirmation*, a dwell over its modes for the whole next experiment.  With
+(:func:`~identification.campaign_design.confirms`) and which agrees with that dwell (the
+``dwell`` check, :func:`~identification.validity.dwell_check`); a met model whose modes moved
+elsewhere, or whose riding dwell disagrees with it, first gets a *confirmation*, a dwell over
+its modes for the whole next experiment.  With
 ``stop = "certified"`` the dwell chirps go where the certification's index
 ``|T| k sigma_G / |G|`` is above 1 (identification for control) rather than where the
 weighted uncertainty is above the threshold.  SYNTHESIZE
@@ -71,6 +73,7 @@ from identification.reduction import ReducedModel, reduce
 from identification.replay import check_measured, check_replay, stamped
 from identification.settings import CampaignSettings
 from identification.structures import model_notes
+from identification.validity import Validation, dwell_check
 from identification.weighting import weighted_uncertainty_db
 
 __all__ = ["CONFIRMATION", "Experimenter", "State", "Validator", "run_campaign"]
@@ -339,6 +342,8 @@ class _Run:
         met = valid and (below if self.settings.stop == "threshold" else certified)
         modes = confirmation_bands(record, self.settings) if self.settings.confirm_modes else ()
         confirm = modes if met and not self._confirmed() else ()
+        if met and not confirm and not self._dwell_agrees():
+            record, confirm = self.records[-1], modes  # a full confirmation first
         self.reached = below and valid and not confirm
         self.confirming = False
         if self.settings.stop == "threshold" and self.reached:
@@ -363,8 +368,9 @@ class _Run:
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in confirm)
             target, why = (State.EXPERIMENT,
-                           "stop target met on a valid model: next, its confirmation, a dwell "
-                           f"chirp over its physical modes {bands}, {self.next_duration:g} s")
+                           f"stop target met on a valid model{_disagreeing(record)}: next, its "
+                           "confirmation, a dwell chirp over its physical modes "
+                           f"{bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)
             self.next_design, self.next_confirm = design.excitation, ()
@@ -400,6 +406,26 @@ class _Run:
         unless the new model's modes lie where the dwell went.
         """
         return not self.settings.confirm_modes or confirms(self.records[-1], self.settings)
+
+    def _dwell_agrees(self) -> bool:
+        """A model about to stop on a dwell that rode on a designed experiment agrees with
+        it: the ``dwell`` check (:func:`~identification.validity.dwell_check`) inside the
+        bands that experiment dwelt over, added to the record's validation.
+
+        True with no such bands, and after a full confirmation dwell, where the gate's own
+        checks judge a whole experiment over the modes.  Only a stop is judged so: a
+        campaign that never reaches one runs as it would without the check.  The caller
+        answers a disagreement with a full confirmation dwell.
+        """
+        record = self.records[-1]
+        bands = record.excitation.metadata.get("confirm_bands", ())
+        if (not bands or record.validation is None
+                or record.excitation.metadata.get("purpose") == CONFIRMATION):
+            return True
+        check = dwell_check(record.model, self.experiments(), bands)
+        self.records[-1] = replace(record, validation=Validation(
+            (*record.validation.checks, check)))
+        return check.passed is not False
 
     def _invalid(self, record: IterationRecord, spurious: list[str]) -> str:
         """Why a model below the stop target does not stop the campaign, and what is done."""
@@ -463,6 +489,15 @@ def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
     return [f"{c.mode.kind} at {c.mode.frequency_hz:.3g} Hz"
             for c in classify_modes(record.model, settings.band_hz)
             if c.mode_class == "spurious" and low <= c.mode.frequency_hz <= high]
+
+
+def _disagreeing(record: IterationRecord) -> str:
+    """The log's note of a model whose dwell check failed (empty when it did not)."""
+    if record.validation is None or "dwell" not in record.validation.failed:
+        return ""
+    check = record.validation.check("dwell")
+    return (f", but the dwell its experiment rode on disagrees with it ({check.statistic:.2f} "
+            f"> {check.bound:.2f} at {check.frequency_hz:.3g} Hz)")
 
 
 def _dwelling(bands: tuple[tuple[float, float], ...]) -> str:

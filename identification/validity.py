@@ -49,6 +49,18 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     ``1 - alpha`` quantile of the cross term ``2 mean(e_now delta)``: false-alarm rate about
     ``alpha``.  A biased structure makes ``r`` exceed what ``P`` predicts.  Not available
     in iteration 1 (no fresh data), and a campaign cannot stop without it.
+``dwell``
+    Agreement with the confirmation data where they were designed to look: the ``etfe``
+    comparison restricted to the bins inside the newest experiment's confirmation bands
+    (its dwell over the designing model's physical modes, chosen before the experiment
+    ran), at both resolutions, *every* bin there whatever its coherence, with its own
+    Šidák level over those few bins (some 20-40, against some 300 of the whole band; ``k``
+    about 3.2 instead of 3.9).  A model that merges a wing zero with an adjacent,
+    near-cancelling pole/zero pair into one more heavily damped zero is wrong over a few
+    hundredths of a hertz at the anti-resonance, where the coherence is low: the ``etfe``
+    check skips those bins or drowns them in the band's family, and this one sees them.
+    Made by the campaign only for a model that would otherwise stop
+    (:func:`dwell_check`); false-alarm rate ``alpha`` for a correct model.
 
 Criteria that suit the output: a model with a noise integrator (an integrated angle) is
 judged on increments: the ETFE check differences ``y`` and the simulation before comparing,
@@ -61,8 +73,8 @@ their rates are those of a selected model: a correct structure fails them less o
 stated, a wrong one passes more often than an unselected test would.  The fresh-data check is
 made on an experiment the model was not fitted to, after the choice, and keeps its rate.
 
-With all four at ``alpha = 0.01`` a correct model fails the gate with probability at most
-about 6 % per iteration; that costs one more experiment, never a wrong stop.
+With all five at ``alpha = 0.01`` a correct model fails the gate with probability at most
+about 7 % per iteration; that costs one more experiment, never a wrong stop.
 """
 
 from __future__ import annotations
@@ -81,7 +93,7 @@ from identification.polynomials import Polynomials
 from identification.residuals import ResidualTests
 
 __all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "ETFE_SEGMENT_FRACTION", "Check", "Validation",
-           "etfe_check", "fresh_check", "residual_checks", "validate"]
+           "dwell_check", "etfe_check", "fresh_check", "residual_checks", "validate"]
 
 ALPHA = 0.01
 """Significance level of every check (the false-alarm rate of each, see the module)."""
@@ -98,8 +110,11 @@ ETFE_SEGMENT_FRACTION = 4
 the shortest experiment (``1/4``: 512 samples, 0.039 Hz bins, for a 120 s record at 20 Hz;
 the ETFE's own default of ``1/8`` gives 0.078 Hz, wider than a wing doublet)."""
 
-CHECKS = ("whiteness", "independence", "etfe", "fresh")
-"""The checks of :class:`Validation`, in order."""
+CHECKS = ("whiteness", "independence", "etfe", "fresh", "dwell")
+"""The checks of :class:`Validation`, in order (``dwell`` only where the campaign made it)."""
+
+_OPTIONAL = ("etfe", "dwell")
+"""Checks that may have nothing to judge without holding the stop (:attr:`Validation.valid`)."""
 
 
 @dataclass(frozen=True)
@@ -174,10 +189,11 @@ class Validation:
         The ETFE is judged only where it is informative (coherence >= :data:`COHERENCE_MIN`
         in band); a record with no such bin (a weak input or a noisy gyro) leaves that check
         with nothing to judge, which must not hold the campaign forever.  The fresh-data
-        check must have been made.
+        check must have been made.  So must a ``dwell`` check where it was made, but for a
+        dwell band with no bin to judge.
         """
         return self.passed and all(c.passed is not None for c in self.checks
-                                   if c.name != "etfe")
+                                   if c.name not in _OPTIONAL)
 
     @property
     def failed(self) -> tuple[str, ...]:
@@ -255,8 +271,57 @@ def etfe_check(
     >>> check.passed, round(check.frequency_hz, 2)
     (False, 0.3)
     """
+    return _etfe_family("etfe", model, experiments, [band_hz], alpha, coherence_min,
+                        f"with coherence >= {coherence_min:g}",
+                        f"no in-band ETFE bin with coherence >= {coherence_min:g}")
+
+
+def dwell_check(
+    model: PolynomialModel,
+    experiments: Sequence[Experiment],
+    bands_hz: Sequence[Sequence[float]],
+    alpha: float = ALPHA,
+) -> Check:
+    """The ETFE comparison inside the confirmation bands ``bands_hz`` (module docstring).
+
+    Every bin inside a band is judged, whatever its coherence, with the Šidák level over
+    those bins of both resolutions alone.
+
+    Examples
+    --------
+    A resonance at 0.48 Hz and an anti-resonance at 0.32 Hz; the model's zero pair 2 % off
+    fails a dwell over the zero, the true model passes it:
+
+    >>> from identification.model import ArmaxModel
+    >>> rng = np.random.default_rng(4)
+    >>> a = [1.0, -1.8 * np.cos(0.3), 0.81]
+    >>> def zeros(w, r=0.98):
+    ...     return [0.0, *np.real(np.poly([r * np.exp(1j * w), r * np.exp(-1j * w)]))]
+    >>> u = rng.standard_normal(12000)
+    >>> y = signal.lfilter(zeros(0.2), a, u) + 0.02 * rng.standard_normal(u.size)
+    >>> data = [Experiment(u, y, 0.1)]
+    >>> truth = ArmaxModel.from_polynomials(a, zeros(0.2), [1.0], dt=0.1)
+    >>> off = ArmaxModel.from_polynomials(a, zeros(0.204), [1.0], dt=0.1)
+    >>> band = [(0.29, 0.35)]
+    >>> dwell_check(truth, data, band).passed
+    True
+    >>> check = dwell_check(off, data, band)
+    >>> check.passed, round(check.frequency_hz, 2)
+    (False, 0.32)
+    """
+    bands = [(float(lo), float(hi)) for lo, hi in bands_hz]
+    where = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in bands)
+    return _etfe_family("dwell", model, experiments, bands, alpha, 0.0,
+                        f"in the dwell bands {where}", f"no ETFE bin in the dwell bands {where}")
+
+
+def _etfe_family(name: str, model: PolynomialModel, experiments: Sequence[Experiment],
+                 bands: Sequence[tuple[float, float]], alpha: float, coherence_min: float,
+                 judged: str, empty: str) -> Check:
+    """The ETFE comparison over the bins of ``bands`` with coherence >= ``coherence_min`` at
+    both resolutions, Šidák-corrected over all of them (the ``etfe`` and ``dwell`` checks)."""
     if not model.is_stable:  # its simulation diverges: nothing to compare, and it is wrong
-        return Check("etfe", False, math.inf, math.nan,
+        return Check(name, False, math.inf, math.nan,
                      detail="the plant model is unstable: its simulation diverges")
     increments = model.polynomials.integrator
     measured, errors = [], []
@@ -270,11 +335,10 @@ def etfe_check(
     nperseg = min(shortest, 2 ** max(int(math.log2(max(shortest // ETFE_SEGMENT_FRACTION, 1))),
                                       4))
     lengths = [nperseg, *([2 * nperseg] if 2 * nperseg <= shortest else [])]
-    scores = [s for s in (_etfe_scores(model, measured, errors, n, band_hz, coherence_min)
+    scores = [s for s in (_etfe_scores(model, measured, errors, n, bands, coherence_min)
                           for n in lengths) if s is not None]
     if not scores:
-        return Check("etfe", None, math.nan, math.nan,
-                     detail=f"no in-band ETFE bin with coherence >= {coherence_min:g}")
+        return Check(name, None, math.nan, math.nan, detail=empty)
     m = sum(z.size for _, z, _, _ in scores)
     level = -math.expm1(math.log1p(-alpha) / m)  # Sidak: each of m bins at this level
     bounds = [math.sqrt(float(stats.f.isf(level, 2, max(2.0 * averages - 2.0, 1.0))))
@@ -285,20 +349,24 @@ def etfe_check(
     ratio, f, z, k, n = max(ranked, key=lambda s: math.inf if math.isnan(s[0]) else s[0])
     worst = int(np.argmax(z))
     where = float(f[worst])
-    return Check("etfe", bool(ratio <= 1.0), float(z[worst]), k, where,
+    return Check(name, bool(ratio <= 1.0), float(z[worst]), k, where,
                  detail=f"max |G_etfe - G_model| / sigma = {z[worst]:.2f} at {where:.3g} Hz "
                         f"with {n}-sample segments (<= {k:.2f} over {m} bins of "
-                        f"{len(scores)} resolutions with coherence >= {coherence_min:g})")
+                        f"{len(scores)} resolutions {judged})")
 
 
 def _etfe_scores(model: PolynomialModel, measured: list[Experiment], errors: list[Experiment],
-                 nperseg: int, band_hz: tuple[float, float], coherence_min: float
+                 nperseg: int, bands: Sequence[tuple[float, float]], coherence_min: float
                  ) -> tuple[np.ndarray, np.ndarray, float, int] | None:
-    """The ETFE check at one Welch segment length: the judged bins [Hz], each one's
-    ``|D| / s``, the averages ``n`` and the segment length (None: no bin to judge)."""
+    """The ETFE comparison at one Welch segment length: the judged bins [Hz] (inside one of
+    ``bands``, coherence defined and >= ``coherence_min``), each one's ``|D| / s``, the
+    averages ``n`` and the segment length (None: no bin to judge)."""
     data, miss = etfe(measured, nperseg=nperseg), etfe(errors, nperseg=nperseg)
     f = data.f_hz
-    judged = ((f >= band_hz[0]) & (f <= band_hz[1])
+    inside = np.zeros(f.shape, dtype=bool)
+    for low, high in bands:
+        inside |= (f >= low) & (f <= high)
+    judged = (inside & np.isfinite(data.coherence)
               & (np.nan_to_num(data.coherence) >= coherence_min))
     if not judged.any():
         return None

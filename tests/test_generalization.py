@@ -235,3 +235,34 @@ def test_chosen_draws_are_the_full_runs_draws(tmp_path: Path):
         assert [p.id for p in drawn.points()] == ["p0-d00-s0", "p0-d36-s0", "p0-d57-s0"]
         assert all(p == full[p.id] for p in drawn.points())
         assert drawn.to_toml() == bench.population_spec(name).to_toml()
+
+
+def test_a_stop_its_riding_dwell_disagrees_with_waits_for_a_full_confirmation(
+        tmp_path: Path, monkeypatch):
+    """Draw 57 of population A: truth zeros 0.617 and 0.668 Hz, the second wing's pole at
+    0.657 Hz, 0.011 Hz from the upper zero (a pair the scoring does not require).  After the
+    white noise and the log chirp, whose last quarter dwelt over iteration 1's modes, the
+    ARMAX(8) merges the three into one zero at 0.628 Hz (1.7 % off the identifiable 0.617 Hz
+    one) and passes every check of the gate.  Without the dwell check the campaign stops on
+    it (a false stop).  With it, the ETFE inside the dwell's bands (any coherence, its own
+    Sidak level) disagrees at the anti-resonance, so iteration 3 is a full confirmation dwell
+    over the model's modes and the campaign does not stop on the merged model."""
+    from identification import loop
+    from runs.campaign import run_study
+    from runs.trade.paths import apply_values
+
+    spec = load_spec(SPEC)
+    point = spec.points()[57]
+    study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
+             .with_value("identification.max_iterations", 3))
+    result, _ = run_study(study, tmp_path / "dwell", report=False)
+    second = result.iterations[1].validation
+    assert second.failed == ("dwell",) and second.check("dwell").frequency_hz < 0.7
+    assert result.iterations[2].excitation.metadata["purpose"] == loop.CONFIRMATION
+    assert "but the dwell its experiment rode on disagrees" in result.transitions[5][2]
+    assert not score(json.loads((tmp_path / "dwell" / "summary.json").read_text())).false_accept
+    monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
+    plain, _ = run_study(study, tmp_path / "plain", report=False)
+    plain_score = score(json.loads((tmp_path / "plain" / "summary.json").read_text()))
+    assert plain.stop_reason == "threshold" and len(plain.iterations) == 2
+    assert plain_score.false_stop and [round(m.truth_hz, 3) for m in plain_score.off] == [0.617]

@@ -8,7 +8,7 @@ import numpy as np
 from scipy import signal, stats
 
 from identification import ArmaxModel, Experiment, fit_armax
-from identification.validity import ALPHA, etfe_check, fresh_check
+from identification.validity import ALPHA, dwell_check, etfe_check, fresh_check
 
 DT = 0.1
 A = [1.0, -1.8 * np.cos(0.3), 0.81]  # a resonance at 0.48 Hz, damping 0.07
@@ -43,6 +43,55 @@ def test_the_etfe_check_finds_a_resonance_one_percent_off():
               for _ in range(20)]
     assert not any(c.passed for c in checks)
     assert all(0.3 < c.frequency_hz < 0.7 for c in checks)  # the bias is near the resonance
+
+
+def _zeros(w: float, r: float = 0.99) -> list[float]:
+    """B of an anti-resonance pair at ``w`` rad/sample, radius ``r``, one sample delay."""
+    return [0.0, *np.real(np.poly([r * np.exp(1j * w), r * np.exp(-1j * w)]))]
+
+
+def _dwell_data(rng: np.random.Generator, b: list[float], centre_hz: float, noise: float
+                ) -> list[Experiment]:
+    """A white record and one that dwells (a linear sweep up and down) over ``centre_hz``
+    +- 10 %, as the campaign's confirmation does; white output noise."""
+    t = np.arange(3000) * DT
+    sweep = signal.sawtooth(2 * np.pi * t / t[-1], 0.5)  # -1 .. 1 .. -1: up, then down
+    dwell = np.cos(2 * np.pi * np.cumsum(centre_hz * (1.0 + 0.1 * sweep)) * DT)
+    u = rng.standard_normal(3000)
+    return [Experiment(x, signal.lfilter(b, A, x) + noise * rng.standard_normal(3000), DT)
+            for x in (u, dwell)]
+
+
+ZERO_HZ = 0.2 / (2 * np.pi * DT)  # 0.318 Hz, below the 0.48 Hz resonance
+ZERO_BAND = [(ZERO_HZ / 1.1, ZERO_HZ * 1.1)]
+
+
+def test_the_dwell_check_rarely_rejects_the_true_model():
+    """N = 200 seeded draws of the true model's data (an anti-resonance and a resonance,
+    the dwell over the anti-resonance): every bin of the dwell band judged, at any
+    coherence, Sidak over those bins alone; at most 6 failures (the bound above)."""
+    truth = ArmaxModel.from_polynomials(A, _zeros(0.2), [1.0], dt=DT)
+    rng = np.random.default_rng(16)
+    checks = [dwell_check(truth, _dwell_data(rng, _zeros(0.2), ZERO_HZ, 0.05), ZERO_BAND)
+              for _ in range(RUNS)]
+    assert all(c.passed is not None for c in checks)
+    assert sum(not c.passed for c in checks) <= ALLOWED
+
+
+def test_the_dwell_check_sees_a_zero_the_whole_band_check_misses():
+    """The model's anti-resonance 0.5 % off, where the output (so the coherence) is low:
+    the whole-band ETFE check (coherence >= 0.5, Sidak over some 200 bins) fails 3 of 20
+    seeded draws, the dwell check over the zero 12 of 20, at the zero."""
+    b = _zeros(0.2)
+    wrong = ArmaxModel.from_polynomials(A, _zeros(0.2 * 1.005), [1.0], dt=DT)
+    rng = np.random.default_rng(18)
+    data = [_dwell_data(rng, b, ZERO_HZ, 0.05) for _ in range(20)]
+    dwell = [dwell_check(wrong, d, ZERO_BAND) for d in data]
+    whole = [etfe_check(wrong, d, (0.1, 2.0)) for d in data]
+    assert sum(not c.passed for c in whole) <= 4
+    assert sum(not c.passed for c in dwell) >= 10
+    assert all(ZERO_BAND[0][0] <= c.frequency_hz <= ZERO_BAND[0][1]
+               for c in dwell if not c.passed)
 
 
 def test_the_fresh_check_rarely_rejects_a_fitted_correct_structure():
