@@ -171,8 +171,9 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     (a false stop), and the ETFE check with its first resolution alone (segments a quarter of
     the shortest record) passes it.  With the second resolution (segments twice as long, the
     Sidak level over the bins of both) the check fails there and the campaign does not stop
-    on that model."""
-    from identification import validity
+    on that model.  The stop's dwell check, which sees the zero even at one resolution, is
+    left out here so that the test isolates the etfe check's resolutions."""
+    from identification import loop, validity
     from runs.campaign import run_study
     from runs.trade.paths import apply_values
 
@@ -181,6 +182,7 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
              .with_value("identification.max_iterations", 4))
     scores = validity._etfe_scores
+    monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
 
     def coarse_only(model, measured, errors, nperseg, *args):
         """The first resolution only: the segments twice as long judge nothing."""
