@@ -171,8 +171,9 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     (a false stop), and the ETFE check with its first resolution alone (segments a quarter of
     the shortest record) passes it.  With the second resolution (segments twice as long, the
     Sidak level over the bins of both) the check fails there and the campaign does not stop
-    on that model."""
-    from identification import validity
+    on that model.  The stop's dwell check, which sees the zero even at one resolution, is
+    left out here so that the test isolates the etfe check's resolutions."""
+    from identification import loop, validity
     from runs.campaign import run_study
     from runs.trade.paths import apply_values
 
@@ -181,6 +182,7 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
              .with_value("identification.max_iterations", 4))
     scores = validity._etfe_scores
+    monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
 
     def coarse_only(model, measured, errors, nperseg, *args):
         """The first resolution only: the segments twice as long judge nothing."""
@@ -201,3 +203,68 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     fine, fine_score = outcomes[2]
     assert not fine_score.false_accept
     assert not (fine.reached_threshold and len(fine.iterations) == 4)
+
+
+def _benchmark():
+    """benchmarks/generalization.py as a module (the benchmarks are scripts, not a package)."""
+    import importlib.util
+    import sys
+
+    name = "generalization_benchmark"
+    if name not in sys.modules:
+        path = POPULATIONS.parent / "generalization.py"
+        loaded = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = importlib.util.module_from_spec(loaded)
+        loaded.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
+
+
+def test_chosen_draws_are_the_full_runs_draws(tmp_path: Path):
+    """``--draws A57,B36``: each chosen draw is the full run's point (id, seed, values), the
+    folder holds the full spec (so the trade is the same trade), and a draw outside the
+    population or a bad token is refused naming --draws."""
+    import pytest
+
+    bench = _benchmark()
+    assert bench.parse_draws("A57,B36", "AB") == {"A": (57,), "B": (36,)}
+    assert bench.parse_draws("17,3,3", "AB") == {"A": (3, 17), "B": (3, 17)}
+    for bad in ("A60", "C3", "A-1", ""):
+        with pytest.raises(ValueError, match=r"^--draws: "):
+            bench.parse_draws(bad, "AB")
+    for name in "AB":
+        full = {p.id: p for p in bench.population_spec(name).points()}
+        drawn = bench.population_spec(name, draws=[36, 57, 0])
+        assert [p.id for p in drawn.points()] == ["p0-d00-s0", "p0-d36-s0", "p0-d57-s0"]
+        assert all(p == full[p.id] for p in drawn.points())
+        assert drawn.to_toml() == bench.population_spec(name).to_toml()
+
+
+def test_a_stop_its_riding_dwell_disagrees_with_waits_for_a_full_confirmation(
+        tmp_path: Path, monkeypatch):
+    """Draw 57 of population A: truth zeros 0.617 and 0.668 Hz, the second wing's pole at
+    0.657 Hz, 0.011 Hz from the upper zero (a pair the scoring does not require).  After the
+    white noise and the log chirp, whose last quarter dwelt over iteration 1's modes, the
+    ARMAX(8) merges the three into one zero at 0.628 Hz (1.7 % off the identifiable 0.617 Hz
+    one) and passes every check of the gate.  Without the dwell check the campaign stops on
+    it (a false stop).  With it, the ETFE inside the dwell's bands (any coherence, its own
+    Sidak level) disagrees at the anti-resonance, so iteration 3 is a full confirmation dwell
+    over the model's modes and the campaign does not stop on the merged model."""
+    from identification import loop
+    from runs.campaign import run_study
+    from runs.trade.paths import apply_values
+
+    spec = load_spec(SPEC)
+    point = spec.points()[57]
+    study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
+             .with_value("identification.max_iterations", 3))
+    result, _ = run_study(study, tmp_path / "dwell", report=False)
+    second = result.iterations[1].validation
+    assert second.failed == ("dwell",) and second.check("dwell").frequency_hz < 0.7
+    assert result.iterations[2].excitation.metadata["purpose"] == loop.CONFIRMATION
+    assert "but the dwell its experiment rode on disagrees" in result.transitions[5][2]
+    assert not score(json.loads((tmp_path / "dwell" / "summary.json").read_text())).false_accept
+    monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
+    plain, _ = run_study(study, tmp_path / "plain", report=False)
+    plain_score = score(json.loads((tmp_path / "plain" / "summary.json").read_text()))
+    assert plain.stop_reason == "threshold" and len(plain.iterations) == 2
+    assert plain_score.false_stop and [round(m.truth_hz, 3) for m in plain_score.off] == [0.617]
