@@ -12,8 +12,13 @@ of that axis's folder: the off-axis responses that carry the products of inertia
 A rigid axis (no wing couples to it, by the known geometry: the default panels hinge about
 x, so y and z are rigid to first order) needs only short experiments and a small
 model: every experiment lasts the shortest record the band allows (``MIN_PERIODS`` periods of
-its lower edge) and the ARMAX model is one integrator seen through the gyro's filter
-(:func:`rigid_settings`).
+its lower edge) and the structure search starts at the order of the gyro's delta-angle span
+(:func:`rigid_settings`).  Not at a fixed integrator: the other wheels' bias momentum ``h``
+turns a rigid axis into a gyroscopic pair (with the x wheel's ``h_x``, y and z at ``h_x /
+sqrt(J_yy J_zz)``, 0.0087 Hz on the default spacecraft: ``-P_yy s / (s^2 + w^2)`` from the y
+torque, two poles and a zero at DC), and the G364's delta-angle noise is coloured (its paired
+filter correlates neighbouring outputs by 0.40); one integrator with a first-order noise model
+held neither and never passed the whiteness check.
 """
 
 from __future__ import annotations
@@ -102,25 +107,32 @@ def is_rigid(study: StudyConfig, axis: str) -> bool:
 
 
 def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSettings:
-    """The settings of a rigid axis: shortest experiments, an integrator through the gyro.
+    """The settings of a rigid axis: shortest experiments, the structure search started small.
 
-    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge; the model is
-    ARMAX with ``na = 1`` (the rigid body's integrator), ``nb`` the control periods the
-    gyro's delta-angle weights span plus the hold's one, ``nc = 1``.
+    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge.  The orders are
+    chosen by the BIC structure search (:func:`identification.search_structure`) of the
+    study's structures, started at the control periods the gyro's delta-angle weights span
+    plus the hold's one (the numerator a rigid body needs) and growing only while the
+    validation gate fails; whatever orders the study fixes are the flexible axis's.  A
+    ``max_order`` the short record cannot support is lowered to what it supports.
 
     Examples
     --------
     >>> s = rigid_settings(StudyConfig().campaign_settings("y"), GyroConfig())
-    >>> s.orders(), s.white_noise_duration, s.experiment_duration
-    ((1, 4, 1, 1), 60.0, 60.0)
+    >>> s.order_selection, s.start_order(), s.white_noise_duration, s.experiment_duration
+    ('auto', 4, 60.0, 60.0)
     """
     shortest = MIN_PERIODS / settings.band_hz[0]
     steps = round(settings.dt * INTERNAL_RATE)
     span = math.ceil(len(delta_angle_weights(gyro)) / steps) + 1
-    return replace(settings, structure="armax", order_selection="fixed", na=1, nb=span, nc=1,
-                   white_noise_duration=shortest, chirp_duration=shortest,
-                   experiment_duration=shortest,
-                   max_experiment_duration=max(shortest, settings.max_experiment_duration))
+    short = replace(settings, order_selection="auto", criterion="bic", max_order=0,
+                    na=span, nb=span, nc=span, nd=span, nf=span,
+                    white_noise_duration=shortest, chirp_duration=shortest,
+                    experiment_duration=shortest,
+                    max_experiment_duration=max(shortest, settings.max_experiment_duration))
+    if settings.max_order:
+        short = replace(short, max_order=min(settings.max_order, short.largest_order()))
+    return short
 
 
 def axis_plans(study: StudyConfig, out: str | Path) -> list[AxisPlan]:

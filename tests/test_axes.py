@@ -21,6 +21,9 @@ from spacecraft.tree import tree_layout
 from tomlconfig import ConfigError
 
 SHORT = {"identification": {"white_noise_duration": 60.0, "max_iterations": 1}}
+THREE = {"identification": {"white_noise_duration": 60.0, "max_iterations": 4},
+         "run": {"axes": ["x", "y", "z"]}}
+"""Room for the rigid axes' validated stop (seed 0: y and z stop at iteration 3)."""
 
 
 @pytest.mark.parametrize("axes", [["x", "w"], ["x", "y", "x"], [], ["X"]])
@@ -72,7 +75,7 @@ def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
 @pytest.fixture(scope="module")
 def three_axes(tmp_path_factory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("axes") / "run"
-    study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y", "z"]}})
+    study = StudyConfig.from_dict(THREE)
     _, summary = run_study(study, out, report=False)
     return out, summary
 
@@ -90,6 +93,24 @@ def test_three_axis_campaign_identifies_inertia_yy_and_zz_within_4_sd(three_axes
         assert abs(row["value"] - row["truth"]) < 4 * row["sd"], row
     assert found["inertia_yy"]["sd"] < 0.01 * found["inertia_yy"]["truth"]
     assert found["inertia_zz"]["sd"] < 0.01 * found["inertia_zz"]["truth"]
+
+
+def test_the_rigid_axes_stop_on_a_valid_model_after_short_experiments(three_axes):
+    """The validated stop on y and z: below the threshold, every check of the last
+    iteration passed (fresh data included), each experiment the shortest the band allows.
+    The fixed ARMAX(1, 4, 1) of before held neither the x wheel's gyroscopic pair nor the
+    gyro's coloured noise: whiteness failed at every iteration and both axes ran to the
+    limit."""
+    out, _ = three_axes
+    for axis in ("y", "z"):
+        folder = out / "axes" / axis
+        stored = json.loads((folder / "summary.json").read_text())
+        assert stored["stop_reason"] == "threshold", (axis, stored["stop_reason"])
+        assert stored["verdict"]["status"] == "ACCEPT"
+        assert stored["experiment_seconds"] == 60.0 * stored["iterations"]
+        last = json.loads((folder / "iterations" / f"{stored['iterations']:02d}.json")
+                          .read_text())
+        assert [check["passed"] for check in last["validation"]["checks"]] == [True] * 4
 
 
 def test_three_axis_folder_layout_and_per_axis_summaries(three_axes):
@@ -113,8 +134,7 @@ def test_three_axis_resume_gives_the_same_bits(three_axes, tmp_path):
         path.unlink()  # z's experiment lost: measured again from its seed
     for path in (copy / "axes" / "z" / "iterations").glob("*.json"):
         path.unlink()
-    study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y", "z"]}})
-    _, again = run_study(study, copy, report=False)
+    _, again = run_study(StudyConfig.from_dict(THREE), copy, report=False)
     assert again["physical"] == summary["physical"]
     assert again["axes"]["z"]["modes"] == summary["axes"]["z"]["modes"]
 
