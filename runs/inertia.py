@@ -416,40 +416,40 @@ class _Model:
         _, whole_input = _hold(values, vectors, -inverse, self.period)
         half, half_input = _hold(values, vectors, -inverse, 0.5 * self.period)
         times = self.period * np.arange(count)
-        powers = np.real(np.einsum("bij,bkj,bjl->bkil", vectors,
-                                   np.exp(values[:, None, :] * times[None, :, None]),
-                                   np.linalg.inv(vectors)))
+        modal = np.exp(values[:, None, None, :] * times[None, :, None, None])
+        powers = np.real((vectors[:, None] * modal) @ np.linalg.inv(vectors)[:, None])
         kernel = powers @ whole_input[:, None]                     # (B, N, 3, 3)
         size = 2 * count
-        forced = np.fft.irfft(np.einsum("bfij,fj->bfi", np.fft.rfft(kernel, size, axis=1),
-                                        np.fft.rfft(held, size, axis=0)), size, axis=1)
-        start = np.einsum("bkij,bj->bki", powers, rate)
+        spectrum = np.fft.rfft(kernel, size, axis=1) @ np.fft.rfft(held, size, axis=0)[..., None]
+        forced = np.fft.irfft(spectrum[..., 0], size, axis=1)
+        start = (powers @ rate[:, None, :, None])[..., 0]
         omega = start.copy()
         omega[:, 1:] += forced[:, :count - 1]
-        middle = (np.einsum("bij,bkj->bki", half, omega)
-                  + np.einsum("bij,kj->bki", half_input, held))
-        return middle
+        return omega @ half.transpose(0, 2, 1) + held @ half_input.transpose(0, 2, 1)
 
     def predicted(self, record: RigidRecord, inverse: np.ndarray, rate: np.ndarray,
                   torque: np.ndarray) -> np.ndarray:
         """The gyro's delta angles ``E (T omega_0 + P s) + T b`` of a batch, (B, N, 3)."""
-        angles = self.period * rate[:, None, :] + np.einsum(
-            "bij,bkj->bki", inverse, self.integrate(torque))
+        angles = (self.period * rate[:, None, :]
+                  + self.integrate(torque) @ inverse.transpose(0, 2, 1))
         return angles @ self.sensed.T + self.bias
 
     def whitened_residuals(self, values: np.ndarray, rates: np.ndarray) -> np.ndarray:
         """Whitened prediction errors (B, count) for entries (B, 6) and rates (B, R, 3)."""
         inverse = np.array([_symmetric(v) for v in values])
-        pieces = []
-        for number, record in enumerate(self.records):
-            rate = rates[:, number]
-            torque = self.torque(number, inverse, rate)
-            error = record.delta_angle[None] - self.predicted(record, inverse, rate, torque)
-            white = self.factor(len(record.delta_angle)) @ error.transpose(1, 0, 2).reshape(
-                len(record.delta_angle), -1)
-            pieces.append(white.reshape(len(record.delta_angle), len(rate), 3)
-                          .transpose(1, 2, 0).reshape(len(rate), -1))
-        return np.concatenate(pieces, axis=1)
+        return np.concatenate([self.record_residuals(number, inverse, rates[:, number])
+                               for number in range(len(self.records))], axis=1)
+
+    def record_residuals(self, number: int, inverse: np.ndarray, rate: np.ndarray
+                         ) -> np.ndarray:
+        """Whitened prediction errors (B, 3 N) of record ``number`` (axis by axis) for
+        inverses (B, 3, 3) and its initial rates (B, 3)."""
+        record = self.records[number]
+        count = len(record.delta_angle)
+        torque = self.torque(number, inverse, rate)
+        error = record.delta_angle[None] - self.predicted(record, inverse, rate, torque)
+        white = self.factor(count) @ error.transpose(1, 0, 2).reshape(count, -1)
+        return white.reshape(count, len(rate), 3).transpose(1, 2, 0).reshape(len(rate), -1)
 
 
 @dataclass(frozen=True)
@@ -491,14 +491,28 @@ def _linear_start(model: _Model, values: np.ndarray, free: list[int]) -> _Start:
 
 def _jacobian(model: _Model, split, x: np.ndarray, searched: int, free: list[int],
               prior: list[int], prior_sd: np.ndarray) -> np.ndarray:
-    """Forward-difference Jacobian of the whitened errors (one batch), prior rows below."""
+    """Forward-difference Jacobian of the whitened errors (one batch), prior rows below.
+
+    A record's errors depend on the searched entries and on its own initial rate only, so
+    each record is evaluated at the entries' steps and at its three rate steps: the other
+    records' rate columns are zero."""
     steps = _STEP * np.maximum(np.abs(x), np.max(np.abs(x[:searched])))
     steps[searched:] = _STEP * max(float(np.max(np.abs(x[searched:]))), 1e-9)
-    batch = np.vstack([x, x + np.diag(steps)])
-    parts = [split(row) for row in batch]
-    errors = model.whitened_residuals(np.array([p[0] for p in parts]),
-                                      np.array([p[1] for p in parts]))
-    data = ((errors[1:] - errors[0]) / steps[:, None]).T
+    moved = np.vstack([x, x[None] + np.diag(steps)[:searched]])
+    parts = [split(row) for row in moved]
+    inverse = np.array([_symmetric(p[0]) for p in parts])
+    rates = np.array([p[1] for p in parts])
+    data = np.zeros((model.count, len(x)))
+    row = 0
+    for number in range(len(model.records)):
+        errors = model.record_residuals(number, inverse, rates[:, number])
+        rows = slice(row, row + errors.shape[1])
+        data[rows, :searched] = ((errors[1:] - errors[0]) / steps[:searched, None]).T
+        columns = searched + 3 * number + np.arange(3)
+        stepped = model.record_residuals(number, inverse[:1].repeat(3, axis=0),
+                                         rates[0, number] + np.diag(steps[columns]))
+        data[rows, columns] = ((stepped - errors[0]) / steps[columns, None]).T
+        row = rows.stop
     prior_rows = np.zeros((len(prior), len(x)))
     for row, k in enumerate(prior):
         prior_rows[row, len(free) + row] = 1.0 / prior_sd[k]
