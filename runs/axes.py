@@ -113,8 +113,10 @@ def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSett
     chosen by the BIC structure search (:func:`identification.search_structure`) of the
     study's structures, started at the control periods the gyro's delta-angle weights span
     plus the hold's one (the numerator a rigid body needs) and growing only while the
-    validation gate fails; whatever orders the study fixes are the flexible axis's.  A
-    ``max_order`` the short record cannot support is lowered to what it supports.
+    validation gate fails; whatever orders the study fixes are the flexible axis's.  The
+    study's ``max_order`` is kept up to the automatic limit (``max_order = 0``: what the short
+    record supports, at most ``AUTO_MAX_ORDER``), so one the record cannot support is lowered,
+    not refused.
 
     Examples
     --------

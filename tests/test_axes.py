@@ -61,6 +61,18 @@ def test_the_y_and_z_axes_are_rigid_and_their_inertia_is_the_analytic_one():
         (False, 120.0), (True, 60.0), (True, 60.0)]
 
 
+def test_a_rigid_axis_searches_from_the_gyro_span_within_what_its_record_supports():
+    """Fixed orders are the flexible axis's; the rigid axis searches from the G364's span (4
+    periods), and a max_order its 60 s record cannot support (ARMAX: 38 at 1200 samples) is
+    lowered to the automatic limit (AUTO_MAX_ORDER, 20), not refused."""
+    study = StudyConfig.from_dict({"run": {"axes": ["x", "y"]}, "identification": {
+        "order_selection": "fixed", "max_order": 60}})
+    flexible, rigid = (plan.settings for plan in axis_plans(study, "r"))
+    assert (flexible.order_selection, flexible.orders()) == ("fixed", (8, 8, 8, 1))
+    assert (rigid.order_selection, rigid.criterion) == ("auto", "bic")
+    assert (rigid.start_order(), rigid.largest_order()) == (4, 20)
+
+
 def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
     study = StudyConfig.from_dict(SHORT)
     _, summary = run_study(study, tmp_path / "run", report=False)
