@@ -97,6 +97,45 @@ def test_identified_parameters_cover_the_study_values(config, tied):
         assert result.split_statistic > result.split_bound
 
 
+# identify_physical's values and sd on the records of the test above (seed 3), made by the
+# code before the speed-ups (b44d6cc: an output-error stage first, a forward-difference
+# Jacobian of the noise coefficients too, every score start computed, an 18-term Taylor
+# series and a second exponential per sampling), with its score or split statistic.
+_REFERENCE = {
+    "equal": (5.063053685146449, {
+        "inertia_xx": (0.5723456159942071, 0.0002829114520295141),
+        "spacecraft.panels[*].hinge_inertia": (0.12005106810541626, 0.00014134952875495852),
+        "spacecraft.panels[*].hinge_stiffness": (3.033757717281003, 0.002496801502404137),
+        "spacecraft.panels[*].hinge_damping": (0.012070728131669308, 1.2288209770318135e-05)}),
+    "unequal": (15013.60554598162, {
+        "inertia_xx": (0.5723314382791339, 0.00026199254590394516),
+        "spacecraft.panels[*].hinge_inertia": (0.1200394626403826, 0.00012012434645316157),
+        "spacecraft.panels[0].hinge_stiffness": (2.000482233784929, 0.0023012636755524235),
+        "spacecraft.panels[0].hinge_damping": (0.01213589661991406, 5.3125383886567686e-05),
+        "spacecraft.panels[1].hinge_stiffness": (4.00240551193107, 0.0029089870350953173),
+        "spacecraft.panels[1].hinge_damping": (0.012021810689274244, 3.5872717914115964e-05)}),
+}
+
+
+@pytest.mark.parametrize(("config", "case"), [(SpacecraftConfig(), "equal"),
+                                              (_two_wings(2.0, 4.0), "unequal")])
+def test_the_faster_fit_gives_the_values_of_the_reference_fit(config, case):
+    """The same model choice, every value within 0.01 sd and every sd within 0.1 % of the
+    unoptimised code's (a search that stops on a relative cost decrease of 1e-7 is itself
+    only that precise: the two codes take slightly different paths to the same minimum)."""
+    data = _campaign_like(config, 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                               (0.05, 5.0))
+    statistic, reference = _REFERENCE[case]
+    assert result.tied is (case == "equal")
+    found = result.score if result.tied else result.split_statistic
+    assert found == pytest.approx(statistic, rel=1e-4)
+    assert list(result.model.parameters) == list(reference)
+    for name, (value, sd) in reference.items():
+        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+        assert result.model.sd[name] == pytest.approx(sd, rel=1e-3), name
+
+
 def test_rows_carry_units_truth_and_the_fit_flags():
     config = SpacecraftConfig()
     data = _campaign_like(config, 4)
