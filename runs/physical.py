@@ -36,7 +36,7 @@ Which model.  Exchanging two mirror-image wings leaves the roll rate unchanged, 
 per-wing likelihood of nearly equal wings is flat to fourth order about the tied fit and its
 likelihood-ratio statistic is not chi-square there (on equal wings it averages about 6 for
 two extra parameters).  A score test first (:func:`_split_score`, regular because it works
-in the squared differences, 7 model evaluations): below its 95 % bound the tied model
+in the squared differences, 8 model evaluations): below its 95 % bound the tied model
 stands; above it, or when the black box shows one zero per wing, the per-wing fit is made
 and kept when the likelihood-ratio statistic also exceeds its chi-square bound.  The same
 exchange symmetry means the data never say which mirror-image wing is which: per-wing values
@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,7 +67,6 @@ from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
 from identification import (
-    BjModel,
     Experiment,
     GreyboxModel,
     SampledSensor,
@@ -75,6 +74,7 @@ from identification import (
     residual_tests,
 )
 from identification.greybox import sampled_polynomials
+from identification.predictor import condition
 from runs.experimenters.truth import sampled_output
 from spacecraft import SpacecraftConfig, linear_model
 from spacecraft.config import clamped_panel_inertia
@@ -512,9 +512,10 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     zeros = _wing_zeros(tied_fit, mode, len(wings))
     start = _start_from_modes(tied_fit, _split_starts(tied_fit, zeros, len(wings)))
     if common and len(wings) == 2 and zeros is None:
-        score, start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
+        score, split_start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
         if score < _SCORE_BOUND:
             return PhysicalResult(tied_fit, True, None, bound, tuple(notes), score=score)
+        start = split_start()
     split = _split_fit(data, tied_fit, start, wings, total_mass, sign, sensor, common)
     if split is None:
         return PhysicalResult(_unsettled(tied_fit, "failed"), True, None, bound,
@@ -587,10 +588,12 @@ def _split_starts(tied: GreyboxModel, zeros: list[tuple[float, float]] | None, c
 
 def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
                  total_mass: float, sign: float, sensor: SampledSensor
-                 ) -> tuple[float, tuple[float, float, tuple[float, ...], tuple[float, ...]]]:
+                 ) -> tuple[float, Callable[[], tuple[float, float, tuple[float, ...],
+                                                     tuple[float, ...]]]]:
     """Score (Lagrange-multiplier) statistic of splitting two mirror-image wings of the tied
-    fit, and a per-wing start (J, I, (k_0, k_1), (c_0, c_1)): the Gauss-Newton step's split
-    or a wider one (``_WIDE``), whichever predicts better.
+    fit, and the function that gives a per-wing start (J, I, (k_0, k_1), (c_0, c_1)): the
+    Gauss-Newton step's split or a wider one (``_WIDE``), whichever predicts better (four
+    more model evaluations, made only when the per-wing fit is tried).
 
     Exchanging two such wings leaves the roll rate unchanged, so the prediction errors depend
     on the wings' differences ``Dk``, ``Dc`` through ``Dk^2``, ``Dc^2`` and ``Dk Dc`` only,
@@ -599,13 +602,14 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     projected off the tied parameters' directions, and the statistic is ``e' P e /
     lambda`` with ``P`` the projector on what remains: asymptotically chi-square with three
     degrees of freedom or fewer (the differences' squares cannot be negative) when the wings
-    are equal.  It costs seven model evaluations, where the per-wing fit of equal wings
+    are equal.  It costs eight model evaluations, where the per-wing fit of equal wings
     creeps along a valley that is flat to fourth order (35 iterations on the default run).
     """
     p = tied.parameters
     names = _names(True, len(wings))
     values = np.array([p[name] for name in names])
     dt = tied.dt
+    noise = tied.discrete.polynomials
 
     def errors(inertia: float, hinge: float, stiffness: tuple[float, float],
                damping: tuple[float, float]) -> np.ndarray:
@@ -613,8 +617,9 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
                                                                           strict=True)],
                                  wings, total_mass, sign=sign)
         b, f = sampled_polynomials(matrices, dt, sensor)
-        model = BjModel.from_polynomials(b=b, c=tied.discrete.c, d=tied.discrete.d, f=f, dt=dt)
-        return np.concatenate(model.residuals(data))
+        nonzero = np.flatnonzero(b)
+        model = noise._replace(b=b, f=f, nk=int(nonzero[0]) if nonzero.size else 0)
+        return np.concatenate([condition(model, e.y, e.u).e for e in data])
 
     def split(step_k: float, step_c: float, at: np.ndarray = values) -> np.ndarray:
         return errors(at[0], at[1], (at[2] * (1 + step_k), at[2] * (1 - step_k)),
@@ -633,20 +638,24 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     w = w[:, singular > 1e-9 * singular[0]]
     projected = w.T @ base
     statistic = float(projected @ projected / tied.discrete.noise_variance)
-    # the Gauss-Newton step in (u_k, u_c, u_kc, nuisance) from the tied fit: the start
-    step = np.linalg.lstsq(np.hstack((directions, nuisance)), -base, rcond=None)[0]
-    k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
-    c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
-    moved = values * (1.0 + step[3:])
-    sign_c = math.copysign(1.0, step[2])
-    starts = [(moved, k_diff, sign_c * c_diff)] + [(values, wide, 0.0) for wide in _WIDE]
-    costs = []
-    for at, k_half, c_half in starts:  # the local step, and wider splits it cannot see
-        e = split(k_half, c_half, at)
-        costs.append(float(e @ e))
-    at, k_half, c_half = starts[int(np.argmin(costs))]
-    return statistic, (at[0], at[1], (at[2] * (1 + k_half), at[2] * (1 - k_half)),
-                       (at[3] * (1 + c_half), at[3] * (1 - c_half)))
+
+    def start() -> tuple[float, float, tuple[float, ...], tuple[float, ...]]:
+        # the Gauss-Newton step in (u_k, u_c, u_kc, nuisance) from the tied fit
+        step = np.linalg.lstsq(np.hstack((directions, nuisance)), -base, rcond=None)[0]
+        k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
+        c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
+        moved = values * (1.0 + step[3:])
+        sign_c = math.copysign(1.0, step[2])
+        starts = [(moved, k_diff, sign_c * c_diff)] + [(values, wide, 0.0) for wide in _WIDE]
+        costs = []
+        for at, k_half, c_half in starts:  # the local step, and wider splits it cannot see
+            e = split(k_half, c_half, at)
+            costs.append(float(e @ e))
+        at, k_half, c_half = starts[int(np.argmin(costs))]
+        return (at[0], at[1], (at[2] * (1 + k_half), at[2] * (1 - k_half)),
+                (at[3] * (1 + c_half), at[3] * (1 - c_half)))
+
+    return statistic, start
 
 
 def _split_fit(data: list[Experiment], tied: GreyboxModel,
