@@ -171,8 +171,9 @@ def _expm(m: np.ndarray) -> np.ndarray:
 
     NumPy products only: ``scipy.linalg.expm`` goes through threaded BLAS calls that cost
     milliseconds for a 4 x 4 matrix on a busy machine, and the fit calls this hundreds of
-    times. The series is summed to 18 terms on ``m / 2^s`` with ``|m / 2^s|_1 <= 1/2``
-    (truncation below 1e-21).
+    times. The series is summed on ``x = m / 2^s`` with ``|x|_1 <= 1/2`` to the first
+    term ``K`` whose bound ``|x|^(K+1) / (K+1)!`` falls below 1e-18 (at most 18 terms; 9
+    for the gyro's fine step of a spacecraft mode).
 
     Examples
     --------
@@ -180,13 +181,20 @@ def _expm(m: np.ndarray) -> np.ndarray:
     >>> from scipy import linalg
     >>> bool(np.allclose(_expm(m), linalg.expm(m), rtol=1e-13, atol=1e-15))
     True
+    >>> small = m * 1e-3
+    >>> bool(np.allclose(_expm(small), linalg.expm(small), rtol=1e-15, atol=1e-17))
+    True
     """
     norm = float(np.abs(m).sum(axis=0).max()) if m.size else 0.0
     squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     x = m / 2.0**squarings
+    scaled, bound, terms = norm / 2.0**squarings, 1.0, 0
+    while terms < 18 and bound > 1e-18:
+        terms += 1
+        bound *= scaled / (terms + 1)
     term = np.eye(m.shape[0])
     total = term.copy()
-    for k in range(1, 19):
+    for k in range(1, terms + 1):
         term = term @ x / k
         total += term
     for _ in range(squarings):
@@ -273,7 +281,7 @@ def sampled_polynomials(plant: Plant, dt: float, sensor: Sensor = None
         return _fine_sampled(a, b, c, d, dt, sensor)
     phi, gamma = _hold(a, b, dt)
     den = _characteristic(phi)
-    num = _numerator(phi, gamma, c[0], float(d[0, 0]), den)
+    num = _numerators(phi, gamma, c, d[0], den)[0]
     if sensor is None:
         return num, den
     s_num, s_den = _sensor_polynomials(sensor, dt)
@@ -293,25 +301,45 @@ def _fine_sampled(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, dt
     block = np.zeros((n + 1, n + 1))
     block[:n, :n], block[:n, n:] = a, b
     step = _expm(block * (dt / steps))
-    period = _expm(block * dt)
-    rows = np.concatenate((c[0], [0.0]))[None, :]
-    while rows.shape[0] < steps:  # rows 0..2m-1 from rows 0..m-1 and E^m
-        rows = np.vstack((rows, rows @ step))
+    period = np.linalg.matrix_power(step, steps)  # E^steps: the fine steps' own product
+    rows = np.empty((1 << (steps - 1).bit_length(), n + 1))
+    rows[0] = np.concatenate((c[0], [0.0]))
+    done = 1
+    while done < steps:  # rows 0..2m-1 from rows 0..m-1 and E^m
+        rows[done: 2 * done] = rows[:done] @ step
         step = step @ step
-    rows = rows[:steps]
-    lags = np.arange(sensor.weights.size)
-    back = -np.floor_divide(-lags, steps)  # periods before k (0 for the sample at k dt)
-    gathered = np.zeros((int(back.max()) + 1, steps))
-    np.add.at(gathered, (back, (-lags) % steps), sensor.weights)
-    gains = gathered @ rows
+        done *= 2
+    gathered = _gathered(sensor)
+    gains = gathered @ rows[:steps]
     feeds = gains[:, n] + d[0, 0] * gathered.sum(axis=1)
     phi, gamma = period[:n, :n], period[:n, n]
     den = _characteristic(phi)
-    total = np.zeros(n + 1 + int(back.max()))
-    for shift in range(gathered.shape[0]):
-        total[shift: shift + n + 1] += _numerator(phi, gamma, gains[shift, :n], feeds[shift],
-                                                  den)
+    numerators = _numerators(phi, gamma, gains[:, :n], feeds, den)
+    total = np.zeros(n + gathered.shape[0])
+    for shift, numerator in enumerate(numerators):
+        total[shift: shift + n + 1] += numerator
     return total, den
+
+
+_GATHERED: dict[tuple[bytes, int], np.ndarray] = {}
+"""The last sensors' weights gathered per period back (:func:`_gathered`)."""
+
+
+def _gathered(sensor: SampledSensor) -> np.ndarray:
+    """``(periods back, fine sample)`` matrix of the sensor's weights: the weight ``w[j]``
+    reads fine sample ``-j mod D`` of the period ``ceil(j / D)`` back (kept per sensor)."""
+    key = (sensor.weights.tobytes(), sensor.substeps)
+    if key not in _GATHERED:
+        steps = sensor.substeps
+        lags = np.arange(sensor.weights.size)
+        back = -np.floor_divide(-lags, steps)  # periods before k (0 for the sample at k dt)
+        gathered = np.zeros((int(back.max()) + 1, steps))
+        np.add.at(gathered, (back, (-lags) % steps), sensor.weights)
+        gathered.setflags(write=False)
+        if len(_GATHERED) >= 8:
+            _GATHERED.clear()
+        _GATHERED[key] = gathered
+    return _GATHERED[key]
 
 
 def _characteristic(phi: np.ndarray) -> np.ndarray:
@@ -319,21 +347,22 @@ def _characteristic(phi: np.ndarray) -> np.ndarray:
     return np.real(np.poly(phi)) if phi.size else np.ones(1)
 
 
-def _numerator(phi: np.ndarray, gamma: np.ndarray, row: np.ndarray, feed: float,
-               den: np.ndarray) -> np.ndarray:
-    """Numerator over ``den`` of ``row (zI - phi)^-1 gamma + feed`` in powers of ``q^-1``.
+def _numerators(phi: np.ndarray, gamma: np.ndarray, rows: np.ndarray, feeds: np.ndarray,
+                den: np.ndarray) -> np.ndarray:
+    """Numerators over ``den`` of ``row (zI - phi)^-1 gamma + feed`` in powers of ``q^-1``,
+    one per row of ``rows`` (and entry of ``feeds``).
 
     With the Markov parameters ``h_0 = feed``, ``h_k = row phi^(k-1) gamma``, the numerator
     is ``den(q^-1) sum_k h_k q^-k`` truncated at degree n (exact by Cayley-Hamilton).
     """
     n = phi.shape[0]
-    markov = np.empty(n + 1)
-    markov[0] = feed
+    krylov = np.empty((n, n))  # columns phi^k gamma, k = 0..n-1
     vector = gamma
-    for k in range(1, n + 1):
-        markov[k] = row @ vector
+    for k in range(n):
+        krylov[:, k] = vector
         vector = phi @ vector
-    return np.convolve(den, markov)[: n + 1]
+    markov = np.column_stack((feeds, rows @ krylov))
+    return np.array([np.convolve(den, h)[: n + 1] for h in markov])
 
 
 # ----- the fit ---------------------------------------------------------------------------
@@ -376,18 +405,24 @@ class _Problem:
         self.dt = experiments[0].dt
         self._cache: tuple[bytes, tuple[np.ndarray, np.ndarray]] | None = None
         self._criterion: tuple[bytes, BjCriterion] | None = None
+        self._central: tuple[bytes, np.ndarray] | None = None
         self.size = sum(len(e) for e in experiments)  # of the errors, once they are known
 
     def plant(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = values.tobytes()
         if self._cache is None or self._cache[0] != key:
-            theta = dict(zip(self.layout.names, map(float, values), strict=True))
-            with np.errstate(all="ignore"):  # an extreme trial point: refused below
-                sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
-            if not all(np.all(np.isfinite(part)) for part in sampled):
-                raise ValueError(f"the sampled model is not finite at {theta}")
-            self._cache = (key, sampled)
+            self._cache = (key, self.sampled(values))
         return self._cache[1]
+
+    def sampled(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(b, f)`` of the sampled plant at ``values`` (not cached: the difference
+        Jacobian's trial points leave the cached search point in place)."""
+        theta = dict(zip(self.layout.names, map(float, values), strict=True))
+        with np.errstate(all="ignore"):  # an extreme trial point: refused below
+            sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
+        if not all(np.all(np.isfinite(part)) for part in sampled):
+            raise ValueError(f"the sampled model is not finite at {theta}")
+        return sampled
 
     def polynomials(self, phi: np.ndarray) -> Polynomials:
         b, f = self.plant(self.layout.natural(phi))
@@ -425,7 +460,11 @@ class _Problem:
         """``de/dphi`` by the chain rule: the sampled model's analytic gradient (the BJ rows,
         initial-state directions projected out) times the coefficients' derivatives (forward
         differences for the search, central ones for the covariance; or ``coefficients``,
-        that derivative already computed)."""
+        that derivative already computed).  The last central one is kept and serves a
+        search step from the same point (the start's, made for the identifiability check)."""
+        key = phi.tobytes()
+        if coefficients is None and self._central is not None and self._central[0] == key:
+            return self._central[1]
         with np.errstate(all="ignore"):
             try:
                 p, criterion = self.criterion(phi)
@@ -437,16 +476,28 @@ class _Problem:
                 out = np.full((1, phi.size), np.nan)
         if not np.all(np.isfinite(out)):  # no direction to trust: the search stops here
             return np.zeros((self.size, phi.size))
+        if central:
+            self._central = (key, out)
         return out
 
     def coefficient_jacobian(self, phi: np.ndarray, central: bool = True) -> np.ndarray:
-        """``d(b, c, d, f coefficients)/dphi`` (differences of the exact sampling)."""
+        """``d(b, c, d, f coefficients)/dphi``: differences of the exact sampling for the
+        physical parameters (the plant's ``b`` and ``f`` alone: the noise coefficients do not
+        depend on them), the identity for the noise coefficients."""
         k = len(self.layout.free)
-        physical = _difference_jacobian(lambda x: self.polynomials(x).vector(), phi, range(k),
-                                        central)
-        out = np.zeros((physical.shape[0], phi.size))
-        out[:, :k] = physical
-        cut = self.polynomials(phi).slices()
+        p = self.polynomials(phi)
+        cut = p.slices()
+
+        def plant(x: np.ndarray) -> np.ndarray:
+            b, f = self.sampled(self.layout.natural(x))
+            return np.concatenate((b[p.nk:], f[1:]))
+
+        physical = _difference_jacobian(plant, phi, range(k), central,
+                                        np.concatenate((p.b[p.nk:], p.f[1:])))
+        out = np.zeros((p.vector().size, phi.size))
+        size = cut["b"].stop - cut["b"].start
+        out[cut["b"], :k] = physical[:size]
+        out[cut["f"], :k] = physical[size:]
         for name, offset in (("c", k), ("d", k + self.layout.nc)):
             span = cut[name]
             out[span, offset: offset + span.stop - span.start] = np.eye(span.stop - span.start)
@@ -454,9 +505,10 @@ class _Problem:
 
 
 def _difference_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
-                         columns: Sequence[int], central: bool) -> np.ndarray:
-    """Central- (or forward-) difference Jacobian of ``function`` at ``x``, given columns."""
-    here = None if central else function(x)
+                         columns: Sequence[int], central: bool, here: np.ndarray
+                         ) -> np.ndarray:
+    """Central- (or forward-) difference Jacobian of ``function`` at ``x`` (whose value there
+    is ``here``), given columns."""
     out = []
     for j in columns:
         h = (1e-5 if central else 1e-7) * max(1.0, abs(x[j]))
