@@ -46,9 +46,9 @@ warning and in each row's ``order``, and scored against the truth ranked the sam
 stiffness or damping.
 
 Start: the black-box model's lowest in-band zero pair (the clamped frequency and damping) and
-the pole pair above it (the coupling), the rigid inertia from its low-frequency gain; then
-:func:`identification.fit_greybox` refines on all experiments jointly with the gyro's filter and
-delta-angle accumulation as the known sensor.
+the pole pair above it (the coupling), the rigid inertia from its low-frequency gain, white
+noise; then :func:`identification.fit_greybox` refines plant and noise model together on all
+experiments jointly with the gyro's filter and delta-angle accumulation as the known sensor.
 """
 
 from __future__ import annotations
@@ -97,6 +97,13 @@ and quantisation are a short moving average in delta angle."""
 
 _TOLERANCE = 1e-7
 """Relative cost decrease at which the grey-box searches stop."""
+
+_WHITE = (np.array([1.0, 0.0]), np.ones(1))
+"""The tied fit's starting noise model ``C = 1``, ``D = 1`` when it starts from the black
+box's wing mode: plant and noise are then searched jointly from the start.  That start puts
+the plant near its minimum, so the output-error stage :func:`identification.fit_greybox`
+makes first without a noise start (2-5 iterations) only repeated what the joint search's
+first steps do; a start from the geometry alone (no wing zero) keeps it."""
 
 _CANCEL = 0.03
 """A black-box zero within this relative distance of a pole cancels it: no wing mode."""
@@ -502,7 +509,7 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     tied_fit = fit_greybox(data, _model_function(wings, total_mass, True, sign),
                            dict(zip(tied_names, (inertia, *start_hinge), strict=True)),
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
-                           tolerance=_TOLERANCE)
+                           tolerance=_TOLERANCE, initial_noise=None if mode is None else _WHITE)
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
