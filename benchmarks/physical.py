@@ -1,7 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B] [--campaigns DIR [--only-stored]] [--log FILE] [--table FILE]``
+[--populations default,A,B] [--campaigns DIR [--only-stored]] [--noise-repeats R] [--log FILE]
+[--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
 ``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
 wing's hinge stiffness lognormal on its own, sigma 0.1 (A) or 0.3 (B); each wing's damping
@@ -10,6 +11,12 @@ ratio uniform in 0.3-5 %; panel mass 0.5-3 kg and span 0.4-0.8 m, one per spacec
 (:func:`runs.physical.identify_physical`) and, on the same data in the same process, the
 ARMAX fit of the campaign's own orders and of ARMAX(8), all timed in CPU seconds of one BLAS
 thread.  ``--campaigns`` keeps the campaigns' records, so the grey-box stage can be rerun alone.
+``--noise-repeats R`` (linear plant) also fits each campaign's inputs R times with a fresh
+gyro noise (:func:`renoised`): the grey-box stage's calibration on the same inputs, R times
+as many fits as campaigns at the cost of the grey-box stage alone (a campaign costs some
+15 s of CPU, its grey-box stage 0.1-0.6 s), printed in its own table.  Those fits share
+each draw's spacecraft and inputs, so their coverage is conditional on the campaigns and its
+binomial range holds only if the draws do not differ in calibration.
 
 Scoring respects what the data identify.  Mirror-image wings (one known mass and geometry)
 cannot be told apart by the roll rate, so their per-wing rows are ranks in clamped frequency,
@@ -121,13 +128,19 @@ class LinearSpacecraft:
         self.plant = linear_model(study.spacecraft)
 
     def run(self, excitation: Any) -> Experiment:
-        config, period = self.study.spacecraft, self.study.spacecraft.control_period
         iteration = int(excitation.metadata.get("iteration", 0))
-        gyro = Gyro(self.study.gyro, np.random.default_rng([self.study.run.seed, 7, iteration]))
-        still = np.zeros(((len(excitation) + 1) * config.substeps, 3))
-        noise = gyro.measure(still, period / config.substeps).delta_angle[: len(excitation), 0]
-        y = sampled_output(self.plant, self.study.gyro, period, excitation.u) + noise
-        return Experiment(excitation.u, y, period, name=f"{iteration:02d} {excitation.kind}")
+        return Experiment(excitation.u, self.output(excitation.u, [iteration]),
+                          self.study.spacecraft.control_period,
+                          name=f"{iteration:02d} {excitation.kind}")
+
+    def output(self, u: np.ndarray, stream: list[int]) -> np.ndarray:
+        """The gyro's delta angles for the torques ``u``, the noise seeded on ``[run.seed, 7,
+        *stream]`` (an experiment's own noise: ``stream = [iteration]``)."""
+        config, period = self.study.spacecraft, self.study.spacecraft.control_period
+        gyro = Gyro(self.study.gyro, np.random.default_rng([self.study.run.seed, 7, *stream]))
+        still = np.zeros(((len(u) + 1) * config.substeps, 3))
+        noise = gyro.measure(still, period / config.substeps).delta_angle[: len(u), 0]
+        return sampled_output(self.plant, self.study.gyro, period, u) + noise
 
 
 def campaign(plant: str, population: str, seed: int, store: Path | None
@@ -154,39 +167,52 @@ def campaign(plant: str, population: str, seed: int, store: Path | None
     return study, list(result.experiments), result.model
 
 
-def one_run(arguments: tuple[str, str, int, Path | None]) -> dict[str, Any]:
+def one_run(arguments: tuple[str, str, int, Path | None, int]) -> dict[str, Any]:
     """Campaign, grey-box identification and timed ARMAX fits for one plant, population and
-    seed (CPU seconds of this process, one BLAS thread)."""
-    plant, population, seed, store = arguments
+    seed (CPU seconds of this process, one BLAS thread); with ``repeat`` > 0 the grey-box
+    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`)."""
+    plant, population, seed, store, repeat = arguments
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
+        if repeat:
+            data = renoised(study, data, repeat)
         started = time.process_time()
         physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                      study.identification.band_hz)
         grey_seconds = time.process_time() - started
-        started = time.process_time()
-        fit_armax(data, black_box.na, black_box.nb, black_box.nc, black_box.nk)
-        armax_seconds = time.process_time() - started
-        started = time.process_time()
-        fit_armax(data, 8, 8, 8, 1)
-        armax8_seconds = time.process_time() - started
+        times = {"grey_seconds": grey_seconds}
+        if not repeat:
+            started = time.process_time()
+            fit_armax(data, black_box.na, black_box.nb, black_box.nc, black_box.nk)
+            times["armax_seconds"] = time.process_time() - started
+            started = time.process_time()
+            fit_armax(data, 8, 8, 8, 1)
+            times["armax8_seconds"] = time.process_time() - started
         truth = result_truth(physical, data, study.spacecraft, study.gyro)
         rows, warnings = physical_rows(physical, truth)
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         fit = physical.model
-        return {"plant": plant, "population": population, "seed": seed, "rows": rows,
-                "panel_truth": physical_truth(study.spacecraft, "panels"),
-
+        return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
+                "rows": rows, "panel_truth": physical_truth(study.spacecraft, "panels"),
                 "adequacy": [fit.discrete.n_samples * math.log(fit.discrete.loss
                                                                / black_box.loss),
                              black_box.parameter_covariance.shape[0],
                              len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
                 "split_statistic": physical.split_statistic,
-                "warnings": warnings, "grey_seconds": grey_seconds,
-                "armax_seconds": armax_seconds, "armax8_seconds": armax8_seconds,
+                "warnings": warnings, **times,
                 "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
+
+
+def renoised(study: StudyConfig, data: list[Experiment], repeat: int) -> list[Experiment]:
+    """The campaign's experiments with the same torques and a fresh gyro noise (seeded on
+    ``[run.seed, 7, index, repeat]``, the plant read exactly as :class:`LinearSpacecraft`
+    reads it): the calibration of the grey-box stage on the same inputs, ``repeat`` times
+    as many fits as campaigns."""
+    spacecraft = LinearSpacecraft(study)
+    return [Experiment(e.u, spacecraft.output(e.u, [index, repeat]), e.dt, name=e.name)
+            for index, e in enumerate(data)]
 
 
 def _damping_ratio(prefix: str, rows: list[dict[str, Any]], truth: dict[str, float]
@@ -309,7 +335,7 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
                      f"in {old} of {len(checked)}")
     for name, keep in (("<= 8", lambda n: n <= 8), ("> 8", lambda n: n > 8)):
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen
-                  if keep(r["armax_orders"][0])]
+                  if "armax_seconds" in r and keep(r["armax_orders"][0])]
         if ratios:
             lines.append(f"  time ratio, campaigns of ARMAX order {name}: {len(ratios)}, median "
                          f"{np.median(ratios):.2f}, 90th percentile "
@@ -319,28 +345,35 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
 
 def table(runs: list[dict[str, Any]]) -> list[str]:
     """The printed table (module docstring): per population, and pooled over the dispersed
-    ones (``A+B``)."""
+    ones (``A+B``); the campaigns' own data, then their re-noised copies (``--noise-repeats``)
+    apart."""
     lines = []
-    groups = sorted({(r["plant"], r["population"]) for r in runs})
-    dispersed = sorted({p for _, p in groups if p != "default"})
-    if len(dispersed) > 1:
-        groups += sorted({(plant, "+".join(dispersed)) for plant, _ in groups})
-    for plant, population in groups:
-        chosen = [r for r in runs if r["plant"] == plant
+    groups = sorted({(r["plant"], bool(r.get("repeat")), r["population"]) for r in runs})
+    for plant, repeated in sorted({(plant, repeated) for plant, repeated, _ in groups}):
+        dispersed = sorted({p for g, r, p in groups if (g, r) == (plant, repeated)
+                            and p != "default"})
+        if len(dispersed) > 1:
+            groups.append((plant, repeated, "+".join(dispersed)))
+    for plant, repeated, population in groups:
+        chosen = [r for r in runs if r["plant"] == plant and bool(r.get("repeat")) == repeated
                   and r["population"] in population.split("+")]
-        ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
-        ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(_flagged(r) for r in chosen)
-        lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
+        what = ("fits on the campaigns' inputs with fresh gyro noise" if repeated
+                else "seeds")
+        lines += ["", f"{plant} plant, {population}: {len(chosen)} {what}; per-wing model in "
                       f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
-                      "are left out of the scores)",
-                  f"  CPU time grey-box / ARMAX of the campaign's orders: median "
-                  f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f};"
-                  f" / ARMAX(8): median {np.median(ratios8):.2f}, 90th percentile "
-                  f"{np.percentile(ratios8, 90):.2f}",
-                  f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
-                  f"{'95% coverage':>13} {'binomial 95% range':>19}"]
+                      "are left out of the scores)"]
+        if not repeated:
+            ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
+            ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
+            lines.append(f"  CPU time grey-box / ARMAX of the campaign's orders: median "
+                         f"{np.median(ratios):.2f}, 90th percentile "
+                         f"{np.percentile(ratios, 90):.2f}; / ARMAX(8): median "
+                         f"{np.median(ratios8):.2f}, 90th percentile "
+                         f"{np.percentile(ratios8, 90):.2f}")
+        lines.append(f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
+                     f"{'95% coverage':>13} {'binomial 95% range':>19}")
         rows = [row for r in chosen if not _flagged(r) for row in r["rows"]
                 if row["truth"] is not None and row["value"] is not None]
         names = sorted({row["name"] for row in rows})
@@ -369,7 +402,13 @@ def main() -> None:
                         "alone; clear it after a change of the campaign or plant code)")
     parser.add_argument("--only-stored", action="store_true", help="with --campaigns: only "
                         "the seeds whose campaign records are stored there")
+    parser.add_argument("--noise-repeats", type=int, default=0, help="linear plant: also fit "
+                        "each campaign's inputs this many times with a fresh gyro noise "
+                        "(the grey-box stage's calibration on the same inputs, its own table)")
     args = parser.parse_args()
+    if args.noise_repeats < 0 or (args.noise_repeats and args.plant != "linear"):
+        parser.exit(2, "physical.py: error: --noise-repeats must be >= 0, and needs "
+                       "--plant linear\n")
     if args.table is not None:
         runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
         print("\n".join(table(runs)))
@@ -381,6 +420,7 @@ def main() -> None:
     if args.only_stored:
         jobs = [job for job in jobs if args.campaigns is not None
                 and (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}.pkl").exists()]
+    jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
     started = time.perf_counter()
     runs = []
     with ProcessPoolExecutor(max(args.workers, 1)) as pool:
