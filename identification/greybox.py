@@ -434,11 +434,11 @@ class _Problem:
     def criterion(self, phi: np.ndarray) -> tuple[Polynomials, BjCriterion]:
         """The sampled model's polynomials and BJ criterion at ``phi`` (the last one kept, so
         the gradient reuses the conditioned records its errors computed)."""
-        p = self.polynomials(phi)
         key = phi.tobytes()
         if self._criterion is None or self._criterion[0] != key:
-            self._criterion = (key, BjCriterion(self.experiments, p))
-        return p, self._criterion[1]
+            self._criterion = (key, BjCriterion(self.experiments, self.polynomials(phi)))
+        criterion = self._criterion[1]
+        return criterion.template, criterion
 
     def errors(self, phi: np.ndarray) -> np.ndarray:
         """Prediction errors (t >= start) of all experiments; infinite where the model is not
