@@ -11,21 +11,23 @@ The caller writes the physics: ``model(theta)`` returns the continuous-time plan
    is solved exactly between the fine samples, so nothing is approximated);
 2. adds a Box-Jenkins-like noise model ``H = C(q) / (D(q) (1 - q^-1)^i)`` (orders
    ``noise = (nc, nd)``, optional integrator);
-3. fits the plant alone first (output error, a loose search), then minimises the sum of
-   squared one-step prediction errors over all experiments jointly,
-   each experiment with its own initial state (the free response of the sampled plant, as
-   :func:`identification.fit_bj` does), by the Levenberg-Marquardt search every structure
-   uses (:func:`identification.pem.minimise`), trial points projected onto the bounds. The
-   gradient is the chain rule of the sampled model's analytic BJ gradient and the
-   derivatives of its coefficients (central differences of the exact sampling). A parameter
-   with a lower bound >= 0 is searched in its logarithm, so a positive parameter stays
-   positive and its steps are relative;
-4. returns the parameter covariance from the Fisher information,
-   ``P = lambda (J^T J)^-1`` at the optimum (``J`` the Jacobian of the prediction errors,
-   ``lambda = V / (N - d)``), mapped to the natural parameters by the delta method. A
-   positive parameter that the search drove towards 0 (its logarithm towards -inf, where the
-   errors stop depending on it, so its sd collapses with it) or whose relative sd exceeds 1
-   is reported as not a free minimum.
+3. fits the plant alone first (output error, a loose search; skipped when a noise start is
+   given), then minimises the sum of squared one-step prediction errors over all experiments
+   jointly, each experiment with its own initial state (the free response of the sampled
+   plant, as :func:`identification.fit_bj` does), by the Levenberg-Marquardt search every
+   structure uses (:func:`identification.pem.minimise`), trial points projected onto the
+   bounds. The gradient is the chain rule of the sampled model's analytic BJ gradient and
+   the derivatives of its plant coefficients (forward differences of the exact sampling for
+   the search, central ones for the covariance). A parameter with a lower bound >= 0 is
+   searched in its logarithm, so a positive parameter stays positive and its steps are
+   relative;
+4. returns the parameter covariance from the Fisher information, ``P = lambda (J^T J)^-1``
+   at the optimum (``J`` the Jacobian of the prediction errors, ``lambda = V / (N - d)``),
+   or Ljung's sandwich when an AR model of the residuals (order by BIC) finds them still
+   coloured (:func:`identification.bj_criterion.sandwich_covariance`), mapped to the
+   natural parameters by the delta method. A positive parameter that the search drove
+   towards 0 (its logarithm towards -inf, where the errors stop depending on it, so its sd
+   collapses with it) or whose relative sd exceeds 1 is reported as not a free minimum.
 
 The result (:class:`GreyboxModel`) keeps the sampled model as a
 :class:`~identification.model.BjModel` whose coefficient covariance is the delta-method
