@@ -124,18 +124,49 @@ def condition(p: Polynomials, y: np.ndarray, u: np.ndarray) -> Conditioned:
     x = signal.lfilter(p.b, p.f, u)
     w = np.convolve(y, p.a)[:n] - x
     first = _finish(p, w, x, None, k0)
-    shifts, basis = _transient_basis(p, n)
+    shifts, basis, solver = _transient(p, n)
     if not (np.all(np.isfinite(basis)) and np.all(np.isfinite(first.e))):
         return first  # a diverging (unstable) B/F: the errors are not finite either
     length = basis.shape[1]
-    # Least squares by the SVD, whose left singular vectors the gradient's projection reuses.
-    left, singular, right = np.linalg.svd(basis[:, k0:].T, full_matrices=False)
-    rank = int(np.sum(singular > singular[0] * max(basis.shape) * np.finfo(float).eps))
-    left, singular, right = left[:, :rank], singular[:rank], right[:rank]
+    left, singular, right = solver
     state = right.T @ ((left.T @ first.e[k0:length]) / singular)
     transient = np.zeros(n)
     transient[:length] = state @ shifts
     return _finish(p, w - transient, x + transient, left, k0)
+
+
+_TRANSIENTS: dict[tuple, tuple] = {}
+"""The last few :func:`_transient` results by key: the experiments of one criterion
+evaluation share their polynomials, and those of one length their whole transient part."""
+
+
+def _transient(p: Polynomials, n: int) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+    """:func:`_transient_basis` and its least-squares solver, remembered for the last few.
+
+    The solver is the rank-truncated SVD of ``basis[:, start:].T`` (left vectors, singular
+    values, right vectors; the gradient's projection reuses the left ones), None when the
+    basis is not finite.  It depends on F, C, ``D (1 - q^-1)^i``, the start, the number of
+    initial-state coefficients and the record length only, so the experiments of one length
+    share it: the same arithmetic on the same arrays, the same bits.  The arrays are
+    read-only.
+    """
+    key = (p.f.tobytes(), p.c.tobytes(), p.noise_denominator.tobytes(), p.start,
+           p.transient_states, n)
+    if key in _TRANSIENTS:
+        return _TRANSIENTS[key]
+    shifts, basis = _transient_basis(p, n)
+    solver = None
+    if np.all(np.isfinite(basis)):
+        # Least squares by the SVD, whose left singular vectors the gradient's projection reuses.
+        left, singular, right = np.linalg.svd(basis[:, p.start:].T, full_matrices=False)
+        rank = int(np.sum(singular > singular[0] * max(basis.shape) * np.finfo(float).eps))
+        solver = (left[:, :rank], singular[:rank], right[:rank])
+    for array in (shifts, basis, *(solver or ())):
+        array.flags.writeable = False
+    if len(_TRANSIENTS) >= 4:
+        _TRANSIENTS.clear()
+    _TRANSIENTS[key] = (shifts, basis, solver)
+    return shifts, basis, solver
 
 
 _TRANSIENT_FLOOR = 1e-17

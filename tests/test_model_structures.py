@@ -261,3 +261,30 @@ def test_initial_state_cut_to_its_decay_equals_the_full_length_least_squares(rad
     if radius < 0.99:  # the fast decay is cut short
         assert seen.basis.shape[0] < (n - k0) / 2
     np.testing.assert_allclose(seen.e, expected, atol=1e-10 * np.abs(expected).max())
+
+
+def test_experiments_of_one_length_share_one_initial_state_solve(monkeypatch):
+    """The transient basis and its SVD depend on the polynomials and the length only: a
+    criterion's experiments of one length solve them once, with the same errors."""
+    from identification.predictor import condition
+
+    pole = 0.95 * np.exp(0.4j)
+    p = BjModel.from_polynomials(b=[0.0, 0.4, 0.2], c=[1.0, -0.81], d=[1.0, -0.55],
+                                 f=np.real(np.poly([pole, np.conj(pole)])), dt=DT).polynomials
+    rng = np.random.default_rng(11)
+    records = [(rng.standard_normal(1500), rng.standard_normal(1500)) for _ in range(3)]
+    alone = [condition(p, y, u) for u, y in records]  # the first solves, the others reuse
+    solves = []
+    original = np.linalg.svd
+
+    def counted(*args, **kwargs):
+        solves.append(args[0].shape)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(np.linalg, "svd", counted)
+    together = [condition(p, y, u) for u, y in records]
+    assert solves == []
+    for one, other in zip(alone, together, strict=True):
+        assert np.array_equal(one.e, other.e) and np.array_equal(one.basis, other.basis)
+    with pytest.raises(ValueError, match="read-only"):
+        together[0].basis[0, 0] = 0.0
