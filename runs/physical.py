@@ -100,10 +100,16 @@ _TOLERANCE = 1e-7
 
 _WHITE = (np.array([1.0, 0.0]), np.ones(1))
 """The tied fit's starting noise model ``C = 1``, ``D = 1`` when it starts from the black
-box's wing mode: plant and noise are then searched jointly from the start.  That start puts
-the plant near its minimum, so the output-error stage :func:`identification.fit_greybox`
-makes first without a noise start (2-5 iterations) only repeated what the joint search's
-first steps do; a start from the geometry alone (no wing zero) keeps it."""
+box's wing mode: plant and noise are then searched jointly from the start, in at most
+``_JOINT_ITERATIONS``.  That start is near the minimum on most campaigns, where the
+output-error stage :func:`identification.fit_greybox` makes first without a noise start (2-5
+iterations) only repeats what the joint search's first steps do.  A joint fit that ends
+flagged (not converged, at a bound: B draw 26 of the physical benchmark ran 100 iterations
+into a local minimum that the adequacy check then flagged) is made again with that stage,
+as is every start from the geometry alone (no wing zero)."""
+
+_JOINT_ITERATIONS = 30
+"""Most iterations of the tied fit's joint search from white noise (it converges in 4-6)."""
 
 _CANCEL = 0.03
 """A black-box zero within this relative distance of a pole cancels it: no wing mode."""
@@ -506,10 +512,17 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     else:
         start_hinge = _hinge_from_modes(inertia, mode, wings[0], len(wings), nominal)
     tied_names = _names(True, len(wings))
-    tied_fit = fit_greybox(data, _model_function(wings, total_mass, True, sign),
-                           dict(zip(tied_names, (inertia, *start_hinge), strict=True)),
+    tied_start = dict(zip(tied_names, (inertia, *start_hinge), strict=True))
+
+    def tied(**search: Any) -> GreyboxModel:
+        return fit_greybox(data, _model_function(wings, total_mass, True, sign), tied_start,
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
-                           tolerance=_TOLERANCE, initial_noise=None if mode is None else _WHITE)
+                           tolerance=_TOLERANCE, **search)
+
+    tied_fit = None if mode is None else tied(initial_noise=_WHITE,
+                                              max_iterations=_JOINT_ITERATIONS)
+    if tied_fit is None or tied_fit.warnings:  # the output-error stage first, as a fallback
+        tied_fit = tied()
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))

@@ -136,6 +136,22 @@ def test_the_faster_fit_gives_the_values_of_the_reference_fit(config, case):
         assert result.model.sd[name] == pytest.approx(sd, rel=1e-3), name
 
 
+def test_a_joint_tied_fit_that_ends_flagged_is_made_again_with_the_output_error_stage(
+        monkeypatch):
+    """One joint iteration cannot converge: the tied fit is then made again with the
+    output-error stage first, and gives the reference values, unflagged (without the
+    fallback it would end "did not converge")."""
+    import runs.physical
+
+    monkeypatch.setattr(runs.physical, "_JOINT_ITERATIONS", 1)
+    data = _campaign_like(SpacecraftConfig(), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
+                               GyroConfig(), (0.05, 5.0))
+    assert result.tied and result.model.converged and not result.model.warnings
+    for name, (value, sd) in _REFERENCE["equal"][1].items():
+        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+
+
 def test_rows_carry_units_truth_and_the_fit_flags():
     config = SpacecraftConfig()
     data = _campaign_like(config, 4)
