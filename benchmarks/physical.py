@@ -42,30 +42,33 @@ wing values is too narrow: the draws with a miss are shown too, 5 % expected if 
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
 
-Measured (linear plant, one worker). On the last stop's 404 campaigns (200 default seeds; draws
-0-50, 70-85, 100-135 of A and 0-49, 70-84, 100-135 of B; generated before the confirmation
-dwell, kept with ``--campaigns``, the grey-box stage rerun with ``--only-stored``; before = the
-code of that stop on the same campaigns, reproduced bit for bit). Default, N = 200 (range
-92.0-98.0%), tied in all, none flagged (5 before): inertia_xx 0.029% (1 sigma), coverage 93.0%;
-hinge stiffness 0.050%, 93.5%; damping 0.060%, 97.0%; hinge inertia 0.067%, 95.0%; damping
-ratio 0.043%. A and B pooled, 204 spacecraft, per wing in 153, 3 flagged (a damping the data do
-not hold away from 0; 2 before): inertia_xx 0.18%, coverage 98.5% (N = 201, range 92.0-98.0%; A
-alone 100% of 103, above its range 90.3-99.0%: slightly wide); per-wing hinge stiffness 0.47%
-(largest 1.8%), coverage 96.3% (N = 300, range 92.3-97.3%; before 91.8% with the fits then
-flagged, 93.0% scored as here); per-wing damping 93.7% (before 87.3%, 88.4% scored as here,
-85.8% where the wings are apart), 93.9% where the wings overlap (49 draws), 93.6% where apart
-(101), a miss in 11 of 150 draws (7.3%; before 19 of 151, 8 of them a damping driven to 0 with
-sd 0, unflagged); damping ratio median |error| 2.3%, RMS 9.3% (before 35%, 19% scored as here),
-4.7% of wings beyond 25% (before 8.3%), 0.3% beyond 50% (3.3%); common hinge inertia 0.39%,
-96.0%; tied fits of unequal wings (51, range 88.2-100%): damping covers the effective value in
-94.1%, the mean in 72.5%, stiffness 96.1% either way. On 63 campaigns of the present code (A
-and B draws 0-31): per-wing stiffness and damping coverage 97.3% each (N = 112, range
-91.1-98.2%), inertia_xx 96.8% (N = 63), damping ratio RMS 6.6%. CPU time grey-box / ARMAX of
-the campaign's orders, last stop's campaigns: median 1.97 (default), 1.42 (dispersed); 90th
-percentiles 3.54 and 4.95, all of it from campaigns whose ARMAX is of order <= 8 (fitted in
-about 0.05-0.09 s; the grey-box costs 0.27 s median, 0.59 s 90th percentile, whatever the
-order): there 90th percentiles 3.69 (default) and 7.17 (dispersed), above order 8 1.44 and
-2.06. On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
+Measured (linear plant, one worker), wave 6: 113 campaigns of b44d6cc's campaign code (default
+seeds 0-37, A 0-37, B 0-36; kept with ``--campaigns``, the grey-box stage rerun with
+``--only-stored``; before = b44d6cc's grey-box stage, logged as the campaigns were made beside
+other work, load about 3 per core; after = the present code on the same records, load about
+2). The same model choice in all 112 logged both ways; the 111 fits unflagged before move by
+at most 0.021 sd (median 1e-4 sd); A draw 31 is flagged both ways. CPU time grey-box / ARMAX
+of the campaign's orders, before -> after: default (N = 38) median 1.91 -> 1.06, 90th
+percentile 3.26 -> 1.73; A (37) 3.39 -> 1.88, 9.42 -> 5.63; B (37) 0.81 -> 0.61, 4.29 -> 3.38;
+A+B 1.55 -> 1.05, 7.52 -> 4.75. The dispersed excess is the campaigns whose ARMAX is of order
+<= 8 (24 of 74, fitted in 0.04-0.09 s, where the grey-box stage makes a tied fit, the score
+and a per-wing fit): median 6.42 -> 3.71, 90th 12.85 -> 8.47; above order 8 the 90th is 1.68.
+Back to back on the first 20 of them (same load, without the predictor's basis memo): median
+1.58 -> 0.96, 90th percentile 2.85 -> 1.92. After, N = 38 default (range 86.8-100%), tied
+in all, none flagged: inertia_xx 0.042% (1 sigma), coverage 94.7%; hinge stiffness 0.069%,
+94.7%; damping 0.068%, 97.4%; hinge inertia 0.097%, 94.7%; damping ratio 0.032%. A: inertia_xx
+0.31%, 94.6% (N = 37, 86.5-100%); per-wing stiffness 0.56%, 95.0%, damping 100% (N = 60,
+88.3-100%), damping ratio RMS 10.2%. B: inertia_xx 0.22%, 91.9% (N = 37); per-wing stiffness
+0.43%, 94.3%, damping 92.9% (N = 70, 90.0-100%), damping ratio RMS 6.1%. A+B: inertia_xx
+0.27%, 93.2% (N = 74, 89.2-98.6%; z RMS 1.01, A 0.92, B 1.09); per-wing stiffness 0.49%
+(largest 2.0%), 94.6%, damping 96.2% (N = 130, 90.8-98.5%), damping ratio RMS 8.2%, a damping
+miss in 3 of 65 draws; common hinge inertia 0.64%, 94.6%; 1 flagged fit; tied fits of unequal
+wings 9 (damping covers the effective value in 88.9%). Last stop's inertia_xx over-coverage
+(98.5%, A 100% of 103, on campaigns made before the confirmation dwell) is not seen on these.
+Earlier, on the last stop's 404 campaigns (the code of that stop): default inertia_xx 0.029%,
+93.0%; A+B inertia_xx 0.18%, 98.5%, per-wing stiffness 0.47%, 96.3% (N = 300), damping 93.7%,
+damping ratio RMS 9.3%.
+On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
 --seeds 40``, an earlier stop's code): inertia_xx 95.0%, stiffness 94.7%, damping 94.7%, hinge
 inertia 92.5% (range 87.5-100%); raising the substeps to 5 or 10 moved no z-score of three
 seeds by more than 0.1.
