@@ -1,7 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B] [--campaigns DIR [--only-stored]] [--log FILE] [--table FILE]``
+[--populations default,A,B] [--campaigns DIR [--only-stored]] [--noise-repeats R] [--log FILE]
+[--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
 ``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
 wing's hinge stiffness lognormal on its own, sigma 0.1 (A) or 0.3 (B); each wing's damping
@@ -10,6 +11,12 @@ ratio uniform in 0.3-5 %; panel mass 0.5-3 kg and span 0.4-0.8 m, one per spacec
 (:func:`runs.physical.identify_physical`) and, on the same data in the same process, the
 ARMAX fit of the campaign's own orders and of ARMAX(8), all timed in CPU seconds of one BLAS
 thread.  ``--campaigns`` keeps the campaigns' records, so the grey-box stage can be rerun alone.
+``--noise-repeats R`` (linear plant) also fits each campaign's inputs R times with a fresh
+gyro noise (:func:`renoised`): the grey-box stage's calibration on the same inputs, R times
+as many fits as campaigns at the cost of the grey-box stage alone (a campaign costs some
+15 s of CPU, its grey-box stage 0.1-0.6 s), printed in its own table.  Those fits share
+each draw's spacecraft and inputs, so their coverage is conditional on the campaigns and its
+binomial range holds only if the draws do not differ in calibration.
 
 Scoring respects what the data identify.  Mirror-image wings (one known mass and geometry)
 cannot be told apart by the roll rate, so their per-wing rows are ranks in clamped frequency,
@@ -35,30 +42,33 @@ wing values is too narrow: the draws with a miss are shown too, 5 % expected if 
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
 
-Measured (linear plant, one worker). On the last stop's 404 campaigns (200 default seeds; draws
-0-50, 70-85, 100-135 of A and 0-49, 70-84, 100-135 of B; generated before the confirmation
-dwell, kept with ``--campaigns``, the grey-box stage rerun with ``--only-stored``; before = the
-code of that stop on the same campaigns, reproduced bit for bit). Default, N = 200 (range
-92.0-98.0%), tied in all, none flagged (5 before): inertia_xx 0.029% (1 sigma), coverage 93.0%;
-hinge stiffness 0.050%, 93.5%; damping 0.060%, 97.0%; hinge inertia 0.067%, 95.0%; damping
-ratio 0.043%. A and B pooled, 204 spacecraft, per wing in 153, 3 flagged (a damping the data do
-not hold away from 0; 2 before): inertia_xx 0.18%, coverage 98.5% (N = 201, range 92.0-98.0%; A
-alone 100% of 103, above its range 90.3-99.0%: slightly wide); per-wing hinge stiffness 0.47%
-(largest 1.8%), coverage 96.3% (N = 300, range 92.3-97.3%; before 91.8% with the fits then
-flagged, 93.0% scored as here); per-wing damping 93.7% (before 87.3%, 88.4% scored as here,
-85.8% where the wings are apart), 93.9% where the wings overlap (49 draws), 93.6% where apart
-(101), a miss in 11 of 150 draws (7.3%; before 19 of 151, 8 of them a damping driven to 0 with
-sd 0, unflagged); damping ratio median |error| 2.3%, RMS 9.3% (before 35%, 19% scored as here),
-4.7% of wings beyond 25% (before 8.3%), 0.3% beyond 50% (3.3%); common hinge inertia 0.39%,
-96.0%; tied fits of unequal wings (51, range 88.2-100%): damping covers the effective value in
-94.1%, the mean in 72.5%, stiffness 96.1% either way. On 63 campaigns of the present code (A
-and B draws 0-31): per-wing stiffness and damping coverage 97.3% each (N = 112, range
-91.1-98.2%), inertia_xx 96.8% (N = 63), damping ratio RMS 6.6%. CPU time grey-box / ARMAX of
-the campaign's orders, last stop's campaigns: median 1.97 (default), 1.42 (dispersed); 90th
-percentiles 3.54 and 4.95, all of it from campaigns whose ARMAX is of order <= 8 (fitted in
-about 0.05-0.09 s; the grey-box costs 0.27 s median, 0.59 s 90th percentile, whatever the
-order): there 90th percentiles 3.69 (default) and 7.17 (dispersed), above order 8 1.44 and
-2.06. On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
+Measured (linear plant, one worker), wave 6: 113 campaigns of b44d6cc's campaign code (default
+seeds 0-37, A 0-37, B 0-36; kept with ``--campaigns``, the grey-box stage rerun with
+``--only-stored``; before = b44d6cc's grey-box stage, logged as the campaigns were made beside
+other work, load about 3 per core; after = the present code on the same records, load about
+2). The same model choice in all 112 logged both ways; the 111 fits unflagged before move by
+at most 0.021 sd (median 1e-4 sd); A draw 31 is flagged both ways. CPU time grey-box / ARMAX
+of the campaign's orders, before -> after: default (N = 38) median 1.91 -> 1.06, 90th
+percentile 3.26 -> 1.73; A (37) 3.39 -> 1.88, 9.42 -> 5.63; B (37) 0.81 -> 0.61, 4.29 -> 3.38;
+A+B 1.55 -> 1.05, 7.52 -> 4.75. The dispersed excess is the campaigns whose ARMAX is of order
+<= 8 (24 of 74, fitted in 0.04-0.09 s, where the grey-box stage makes a tied fit, the score
+and a per-wing fit): median 6.42 -> 3.71, 90th 12.85 -> 8.47; above order 8 the 90th is 1.68.
+Back to back on the first 20 of them (same load, without the predictor's basis memo): median
+1.58 -> 0.96, 90th percentile 2.85 -> 1.92. After, N = 38 default (range 86.8-100%), tied
+in all, none flagged: inertia_xx 0.042% (1 sigma), coverage 94.7%; hinge stiffness 0.069%,
+94.7%; damping 0.068%, 97.4%; hinge inertia 0.097%, 94.7%; damping ratio 0.032%. A: inertia_xx
+0.31%, 94.6% (N = 37, 86.5-100%); per-wing stiffness 0.56%, 95.0%, damping 100% (N = 60,
+88.3-100%), damping ratio RMS 10.2%. B: inertia_xx 0.22%, 91.9% (N = 37); per-wing stiffness
+0.43%, 94.3%, damping 92.9% (N = 70, 90.0-100%), damping ratio RMS 6.1%. A+B: inertia_xx
+0.27%, 93.2% (N = 74, 89.2-98.6%; z RMS 1.01, A 0.92, B 1.09); per-wing stiffness 0.49%
+(largest 2.0%), 94.6%, damping 96.2% (N = 130, 90.8-98.5%), damping ratio RMS 8.2%, a damping
+miss in 3 of 65 draws; common hinge inertia 0.64%, 94.6%; 1 flagged fit; tied fits of unequal
+wings 9 (damping covers the effective value in 88.9%). Last stop's inertia_xx over-coverage
+(98.5%, A 100% of 103, on campaigns made before the confirmation dwell) is not seen on these.
+Earlier, on the last stop's 404 campaigns (the code of that stop): default inertia_xx 0.029%,
+93.0%; A+B inertia_xx 0.18%, 98.5%, per-wing stiffness 0.47%, 96.3% (N = 300), damping 93.7%,
+damping ratio RMS 9.3%.
+On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
 --seeds 40``, an earlier stop's code): inertia_xx 95.0%, stiffness 94.7%, damping 94.7%, hinge
 inertia 92.5% (range 87.5-100%); raising the substeps to 5 or 10 moved no z-score of three
 seeds by more than 0.1.
@@ -121,13 +131,19 @@ class LinearSpacecraft:
         self.plant = linear_model(study.spacecraft)
 
     def run(self, excitation: Any) -> Experiment:
-        config, period = self.study.spacecraft, self.study.spacecraft.control_period
         iteration = int(excitation.metadata.get("iteration", 0))
-        gyro = Gyro(self.study.gyro, np.random.default_rng([self.study.run.seed, 7, iteration]))
-        still = np.zeros(((len(excitation) + 1) * config.substeps, 3))
-        noise = gyro.measure(still, period / config.substeps).delta_angle[: len(excitation), 0]
-        y = sampled_output(self.plant, self.study.gyro, period, excitation.u) + noise
-        return Experiment(excitation.u, y, period, name=f"{iteration:02d} {excitation.kind}")
+        return Experiment(excitation.u, self.output(excitation.u, [iteration]),
+                          self.study.spacecraft.control_period,
+                          name=f"{iteration:02d} {excitation.kind}")
+
+    def output(self, u: np.ndarray, stream: list[int]) -> np.ndarray:
+        """The gyro's delta angles for the torques ``u``, the noise seeded on ``[run.seed, 7,
+        *stream]`` (an experiment's own noise: ``stream = [iteration]``)."""
+        config, period = self.study.spacecraft, self.study.spacecraft.control_period
+        gyro = Gyro(self.study.gyro, np.random.default_rng([self.study.run.seed, 7, *stream]))
+        still = np.zeros(((len(u) + 1) * config.substeps, 3))
+        noise = gyro.measure(still, period / config.substeps).delta_angle[: len(u), 0]
+        return sampled_output(self.plant, self.study.gyro, period, u) + noise
 
 
 def campaign(plant: str, population: str, seed: int, store: Path | None
@@ -154,39 +170,52 @@ def campaign(plant: str, population: str, seed: int, store: Path | None
     return study, list(result.experiments), result.model
 
 
-def one_run(arguments: tuple[str, str, int, Path | None]) -> dict[str, Any]:
+def one_run(arguments: tuple[str, str, int, Path | None, int]) -> dict[str, Any]:
     """Campaign, grey-box identification and timed ARMAX fits for one plant, population and
-    seed (CPU seconds of this process, one BLAS thread)."""
-    plant, population, seed, store = arguments
+    seed (CPU seconds of this process, one BLAS thread); with ``repeat`` > 0 the grey-box
+    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`)."""
+    plant, population, seed, store, repeat = arguments
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
+        if repeat:
+            data = renoised(study, data, repeat)
         started = time.process_time()
         physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                      study.identification.band_hz)
         grey_seconds = time.process_time() - started
-        started = time.process_time()
-        fit_armax(data, black_box.na, black_box.nb, black_box.nc, black_box.nk)
-        armax_seconds = time.process_time() - started
-        started = time.process_time()
-        fit_armax(data, 8, 8, 8, 1)
-        armax8_seconds = time.process_time() - started
+        times = {"grey_seconds": grey_seconds}
+        if not repeat:
+            started = time.process_time()
+            fit_armax(data, black_box.na, black_box.nb, black_box.nc, black_box.nk)
+            times["armax_seconds"] = time.process_time() - started
+            started = time.process_time()
+            fit_armax(data, 8, 8, 8, 1)
+            times["armax8_seconds"] = time.process_time() - started
         truth = result_truth(physical, data, study.spacecraft, study.gyro)
         rows, warnings = physical_rows(physical, truth)
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         fit = physical.model
-        return {"plant": plant, "population": population, "seed": seed, "rows": rows,
-                "panel_truth": physical_truth(study.spacecraft, "panels"),
-
+        return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
+                "rows": rows, "panel_truth": physical_truth(study.spacecraft, "panels"),
                 "adequacy": [fit.discrete.n_samples * math.log(fit.discrete.loss
                                                                / black_box.loss),
                              black_box.parameter_covariance.shape[0],
                              len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
                 "split_statistic": physical.split_statistic,
-                "warnings": warnings, "grey_seconds": grey_seconds,
-                "armax_seconds": armax_seconds, "armax8_seconds": armax8_seconds,
+                "warnings": warnings, **times,
                 "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
+
+
+def renoised(study: StudyConfig, data: list[Experiment], repeat: int) -> list[Experiment]:
+    """The campaign's experiments with the same torques and a fresh gyro noise (seeded on
+    ``[run.seed, 7, index, repeat]``, the plant read exactly as :class:`LinearSpacecraft`
+    reads it): the calibration of the grey-box stage on the same inputs, ``repeat`` times
+    as many fits as campaigns."""
+    spacecraft = LinearSpacecraft(study)
+    return [Experiment(e.u, spacecraft.output(e.u, [index, repeat]), e.dt, name=e.name)
+            for index, e in enumerate(data)]
 
 
 def _damping_ratio(prefix: str, rows: list[dict[str, Any]], truth: dict[str, float]
@@ -309,7 +338,7 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
                      f"in {old} of {len(checked)}")
     for name, keep in (("<= 8", lambda n: n <= 8), ("> 8", lambda n: n > 8)):
         ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen
-                  if keep(r["armax_orders"][0])]
+                  if "armax_seconds" in r and keep(r["armax_orders"][0])]
         if ratios:
             lines.append(f"  time ratio, campaigns of ARMAX order {name}: {len(ratios)}, median "
                          f"{np.median(ratios):.2f}, 90th percentile "
@@ -319,28 +348,35 @@ def _diagnostics(chosen: list[dict[str, Any]]) -> list[str]:
 
 def table(runs: list[dict[str, Any]]) -> list[str]:
     """The printed table (module docstring): per population, and pooled over the dispersed
-    ones (``A+B``)."""
+    ones (``A+B``); the campaigns' own data, then their re-noised copies (``--noise-repeats``)
+    apart."""
     lines = []
-    groups = sorted({(r["plant"], r["population"]) for r in runs})
-    dispersed = sorted({p for _, p in groups if p != "default"})
-    if len(dispersed) > 1:
-        groups += sorted({(plant, "+".join(dispersed)) for plant, _ in groups})
-    for plant, population in groups:
-        chosen = [r for r in runs if r["plant"] == plant
+    groups = sorted({(r["plant"], bool(r.get("repeat")), r["population"]) for r in runs})
+    for plant, repeated in sorted({(plant, repeated) for plant, repeated, _ in groups}):
+        dispersed = sorted({p for g, r, p in groups if (g, r) == (plant, repeated)
+                            and p != "default"})
+        if len(dispersed) > 1:
+            groups.append((plant, repeated, "+".join(dispersed)))
+    for plant, repeated, population in groups:
+        chosen = [r for r in runs if r["plant"] == plant and bool(r.get("repeat")) == repeated
                   and r["population"] in population.split("+")]
-        ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
-        ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(_flagged(r) for r in chosen)
-        lines += ["", f"{plant} plant, {population}: {len(chosen)} seeds; per-wing model in "
+        what = ("fits on the campaigns' inputs with fresh gyro noise" if repeated
+                else "seeds")
+        lines += ["", f"{plant} plant, {population}: {len(chosen)} {what}; per-wing model in "
                       f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
-                      "are left out of the scores)",
-                  f"  CPU time grey-box / ARMAX of the campaign's orders: median "
-                  f"{np.median(ratios):.2f}, 90th percentile {np.percentile(ratios, 90):.2f};"
-                  f" / ARMAX(8): median {np.median(ratios8):.2f}, 90th percentile "
-                  f"{np.percentile(ratios8, 90):.2f}",
-                  f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
-                  f"{'95% coverage':>13} {'binomial 95% range':>19}"]
+                      "are left out of the scores)"]
+        if not repeated:
+            ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
+            ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
+            lines.append(f"  CPU time grey-box / ARMAX of the campaign's orders: median "
+                         f"{np.median(ratios):.2f}, 90th percentile "
+                         f"{np.percentile(ratios, 90):.2f}; / ARMAX(8): median "
+                         f"{np.median(ratios8):.2f}, 90th percentile "
+                         f"{np.percentile(ratios8, 90):.2f}")
+        lines.append(f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
+                     f"{'95% coverage':>13} {'binomial 95% range':>19}")
         rows = [row for r in chosen if not _flagged(r) for row in r["rows"]
                 if row["truth"] is not None and row["value"] is not None]
         names = sorted({row["name"] for row in rows})
@@ -369,7 +405,13 @@ def main() -> None:
                         "alone; clear it after a change of the campaign or plant code)")
     parser.add_argument("--only-stored", action="store_true", help="with --campaigns: only "
                         "the seeds whose campaign records are stored there")
+    parser.add_argument("--noise-repeats", type=int, default=0, help="linear plant: also fit "
+                        "each campaign's inputs this many times with a fresh gyro noise "
+                        "(the grey-box stage's calibration on the same inputs, its own table)")
     args = parser.parse_args()
+    if args.noise_repeats < 0 or (args.noise_repeats and args.plant != "linear"):
+        parser.exit(2, "physical.py: error: --noise-repeats must be >= 0, and needs "
+                       "--plant linear\n")
     if args.table is not None:
         runs = [json.loads(line) for line in args.table.read_text().splitlines() if line]
         print("\n".join(table(runs)))
@@ -381,6 +423,7 @@ def main() -> None:
     if args.only_stored:
         jobs = [job for job in jobs if args.campaigns is not None
                 and (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}.pkl").exists()]
+    jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
     started = time.perf_counter()
     runs = []
     with ProcessPoolExecutor(max(args.workers, 1)) as pool:

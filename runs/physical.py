@@ -36,7 +36,7 @@ Which model.  Exchanging two mirror-image wings leaves the roll rate unchanged, 
 per-wing likelihood of nearly equal wings is flat to fourth order about the tied fit and its
 likelihood-ratio statistic is not chi-square there (on equal wings it averages about 6 for
 two extra parameters).  A score test first (:func:`_split_score`, regular because it works
-in the squared differences, 7 model evaluations): below its 95 % bound the tied model
+in the squared differences, 8 model evaluations): below its 95 % bound the tied model
 stands; above it, or when the black box shows one zero per wing, the per-wing fit is made
 and kept when the likelihood-ratio statistic also exceeds its chi-square bound.  The same
 exchange symmetry means the data never say which mirror-image wing is which: per-wing values
@@ -46,16 +46,16 @@ warning and in each row's ``order``, and scored against the truth ranked the sam
 stiffness or damping.
 
 Start: the black-box model's lowest in-band zero pair (the clamped frequency and damping) and
-the pole pair above it (the coupling), the rigid inertia from its low-frequency gain; then
-:func:`identification.fit_greybox` refines on all experiments jointly with the gyro's filter and
-delta-angle accumulation as the known sensor.
+the pole pair above it (the coupling), the rigid inertia from its low-frequency gain, white
+noise; then :func:`identification.fit_greybox` refines plant and noise model together on all
+experiments jointly with the gyro's filter and delta-angle accumulation as the known sensor.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,7 +67,6 @@ from gyro import GyroConfig
 from gyro.config import INTERNAL_RATE
 from gyro.response import delta_angle_weights
 from identification import (
-    BjModel,
     Experiment,
     GreyboxModel,
     SampledSensor,
@@ -75,6 +74,7 @@ from identification import (
     residual_tests,
 )
 from identification.greybox import sampled_polynomials
+from identification.predictor import condition
 from runs.experimenters.truth import sampled_output
 from spacecraft import SpacecraftConfig, linear_model
 from spacecraft.config import clamped_panel_inertia
@@ -97,6 +97,19 @@ and quantisation are a short moving average in delta angle."""
 
 _TOLERANCE = 1e-7
 """Relative cost decrease at which the grey-box searches stop."""
+
+_WHITE = (np.array([1.0, 0.0]), np.ones(1))
+"""The tied fit's starting noise model ``C = 1``, ``D = 1`` when it starts from the black
+box's wing mode: plant and noise are then searched jointly from the start, in at most
+``_JOINT_ITERATIONS``.  That start is near the minimum on most campaigns, where the
+output-error stage :func:`identification.fit_greybox` makes first without a noise start (2-5
+iterations) only repeats what the joint search's first steps do.  A joint fit that ends
+flagged (not converged, at a bound: B draw 26 of the physical benchmark ran 100 iterations
+into a local minimum that the adequacy check then flagged) is made again with that stage,
+as is every start from the geometry alone (no wing zero)."""
+
+_JOINT_ITERATIONS = 30
+"""Most iterations of the tied fit's joint search from white noise (it converges in 4-6)."""
 
 _CANCEL = 0.03
 """A black-box zero within this relative distance of a pole cancels it: no wing mode."""
@@ -499,10 +512,17 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     else:
         start_hinge = _hinge_from_modes(inertia, mode, wings[0], len(wings), nominal)
     tied_names = _names(True, len(wings))
-    tied_fit = fit_greybox(data, _model_function(wings, total_mass, True, sign),
-                           dict(zip(tied_names, (inertia, *start_hinge), strict=True)),
+    tied_start = dict(zip(tied_names, (inertia, *start_hinge), strict=True))
+
+    def tied(**search: Any) -> GreyboxModel:
+        return fit_greybox(data, _model_function(wings, total_mass, True, sign), tied_start,
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
-                           tolerance=_TOLERANCE)
+                           tolerance=_TOLERANCE, **search)
+
+    tied_fit = None if mode is None else tied(initial_noise=_WHITE,
+                                              max_iterations=_JOINT_ITERATIONS)
+    if tied_fit is None or tied_fit.warnings:  # the output-error stage first, as a fallback
+        tied_fit = tied()
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
@@ -512,9 +532,10 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     zeros = _wing_zeros(tied_fit, mode, len(wings))
     start = _start_from_modes(tied_fit, _split_starts(tied_fit, zeros, len(wings)))
     if common and len(wings) == 2 and zeros is None:
-        score, start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
+        score, split_start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
         if score < _SCORE_BOUND:
             return PhysicalResult(tied_fit, True, None, bound, tuple(notes), score=score)
+        start = split_start()
     split = _split_fit(data, tied_fit, start, wings, total_mass, sign, sensor, common)
     if split is None:
         return PhysicalResult(_unsettled(tied_fit, "failed"), True, None, bound,
@@ -587,10 +608,12 @@ def _split_starts(tied: GreyboxModel, zeros: list[tuple[float, float]] | None, c
 
 def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
                  total_mass: float, sign: float, sensor: SampledSensor
-                 ) -> tuple[float, tuple[float, float, tuple[float, ...], tuple[float, ...]]]:
+                 ) -> tuple[float, Callable[[], tuple[float, float, tuple[float, ...],
+                                                     tuple[float, ...]]]]:
     """Score (Lagrange-multiplier) statistic of splitting two mirror-image wings of the tied
-    fit, and a per-wing start (J, I, (k_0, k_1), (c_0, c_1)): the Gauss-Newton step's split
-    or a wider one (``_WIDE``), whichever predicts better.
+    fit, and the function that gives a per-wing start (J, I, (k_0, k_1), (c_0, c_1)): the
+    Gauss-Newton step's split or a wider one (``_WIDE``), whichever predicts better (four
+    more model evaluations, made only when the per-wing fit is tried).
 
     Exchanging two such wings leaves the roll rate unchanged, so the prediction errors depend
     on the wings' differences ``Dk``, ``Dc`` through ``Dk^2``, ``Dc^2`` and ``Dk Dc`` only,
@@ -599,13 +622,14 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     projected off the tied parameters' directions, and the statistic is ``e' P e /
     lambda`` with ``P`` the projector on what remains: asymptotically chi-square with three
     degrees of freedom or fewer (the differences' squares cannot be negative) when the wings
-    are equal.  It costs seven model evaluations, where the per-wing fit of equal wings
+    are equal.  It costs eight model evaluations, where the per-wing fit of equal wings
     creeps along a valley that is flat to fourth order (35 iterations on the default run).
     """
     p = tied.parameters
     names = _names(True, len(wings))
     values = np.array([p[name] for name in names])
     dt = tied.dt
+    noise = tied.discrete.polynomials
 
     def errors(inertia: float, hinge: float, stiffness: tuple[float, float],
                damping: tuple[float, float]) -> np.ndarray:
@@ -613,8 +637,9 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
                                                                           strict=True)],
                                  wings, total_mass, sign=sign)
         b, f = sampled_polynomials(matrices, dt, sensor)
-        model = BjModel.from_polynomials(b=b, c=tied.discrete.c, d=tied.discrete.d, f=f, dt=dt)
-        return np.concatenate(model.residuals(data))
+        nonzero = np.flatnonzero(b)
+        model = noise._replace(b=b, f=f, nk=int(nonzero[0]) if nonzero.size else 0)
+        return np.concatenate([condition(model, e.y, e.u).e for e in data])
 
     def split(step_k: float, step_c: float, at: np.ndarray = values) -> np.ndarray:
         return errors(at[0], at[1], (at[2] * (1 + step_k), at[2] * (1 - step_k)),
@@ -633,20 +658,24 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     w = w[:, singular > 1e-9 * singular[0]]
     projected = w.T @ base
     statistic = float(projected @ projected / tied.discrete.noise_variance)
-    # the Gauss-Newton step in (u_k, u_c, u_kc, nuisance) from the tied fit: the start
-    step = np.linalg.lstsq(np.hstack((directions, nuisance)), -base, rcond=None)[0]
-    k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
-    c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
-    moved = values * (1.0 + step[3:])
-    sign_c = math.copysign(1.0, step[2])
-    starts = [(moved, k_diff, sign_c * c_diff)] + [(values, wide, 0.0) for wide in _WIDE]
-    costs = []
-    for at, k_half, c_half in starts:  # the local step, and wider splits it cannot see
-        e = split(k_half, c_half, at)
-        costs.append(float(e @ e))
-    at, k_half, c_half = starts[int(np.argmin(costs))]
-    return statistic, (at[0], at[1], (at[2] * (1 + k_half), at[2] * (1 - k_half)),
-                       (at[3] * (1 + c_half), at[3] * (1 - c_half)))
+
+    def start() -> tuple[float, float, tuple[float, ...], tuple[float, ...]]:
+        # the Gauss-Newton step in (u_k, u_c, u_kc, nuisance) from the tied fit
+        step = np.linalg.lstsq(np.hstack((directions, nuisance)), -base, rcond=None)[0]
+        k_diff = min(max(math.sqrt(max(step[0], 0.0)), _SPREAD), 0.5)  # split, so identified
+        c_diff = min(math.sqrt(max(step[1], 0.0)), 0.9)
+        moved = values * (1.0 + step[3:])
+        sign_c = math.copysign(1.0, step[2])
+        starts = [(moved, k_diff, sign_c * c_diff)] + [(values, wide, 0.0) for wide in _WIDE]
+        costs = []
+        for at, k_half, c_half in starts:  # the local step, and wider splits it cannot see
+            e = split(k_half, c_half, at)
+            costs.append(float(e @ e))
+        at, k_half, c_half = starts[int(np.argmin(costs))]
+        return (at[0], at[1], (at[2] * (1 + k_half), at[2] * (1 - k_half)),
+                (at[3] * (1 + c_half), at[3] * (1 - c_half)))
+
+    return statistic, start
 
 
 def _split_fit(data: list[Experiment], tied: GreyboxModel,
