@@ -5,6 +5,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 
@@ -54,6 +55,23 @@ def test_a_point_past_its_timeout_is_a_failed_row(tmp_path):
                      "timeout": 0.5})
     assert row["status"] == "failed" and row["reason"].startswith("timed out after 0.5 s")
     assert row["wall_seconds"] < 30.0
+
+
+def test_a_timeout_that_surfaces_as_another_error_is_still_a_timeout(tmp_path, monkeypatch):
+    """Before: an alarm landing while a compiled call converted its result (seen in Exudyn's
+    ``GetODE2Coordinates``) surfaced as a SystemError, and the row read "SystemError: ..."."""
+    def converting(*args, **kwargs):
+        try:
+            while True:
+                time.sleep(0.01)
+        except KeyboardInterrupt as err:
+            raise SystemError("<built-in method> returned a result with an exception set") from err
+
+    monkeypatch.setattr("runs.trade.execution.run_study", converting)
+    row = run_point({"id": "p0-s0", "point": 0, "seed": 0, "study": StudyConfig().to_dict(),
+                     "values": [], "folder": str(tmp_path / "p0"), "report": False,
+                     "timeout": 0.2})
+    assert row["status"] == "failed" and row["reason"].startswith("timed out after 0.2 s")
 
 
 def test_a_bad_point_timeout_is_refused_before_anything_is_written(tmp_path, capsys):

@@ -94,7 +94,9 @@ def _deadline(seconds: float | None) -> Iterator[None]:
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield
-    except KeyboardInterrupt:
+    except BaseException:
+        # The interrupt may surface as another error where it lands, e.g. a SystemError when
+        # a compiled call is converting its result: after the alarm, any error is the timeout.
         if not expired:
             raise
         raise PointTimeoutError(message) from None
