@@ -71,14 +71,16 @@ def confirmation_indices(iterations: Sequence[Mapping[str, Any]]) -> list[int]:
 
 def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[float, float]
                       ) -> list[int]:
-    """The iterations whose experiment's dwell part covered every mode of their model.
+    """The iterations whose valid model had every mode covered by its experiment's dwell.
 
     An iteration counts when its excitation's ``metadata["confirm_bands"]`` (the bands a
     designed experiment dwelt over: the designing model's modes +- 10 %) hold each physical
     mode in ``band_hz`` of the model fitted after it, +- 5 %: the confirmation the stop rule
     asks of a model below the threshold (:func:`identification.campaign_design.confirms`,
-    applied to the stored documents). Experiments without such bands (white noise, a plain
-    log chirp, older folders) count as not confirming.
+    applied to the stored documents), and the model passed the validation gate (which holds
+    the stop's ``dwell`` check, :func:`identification.validity.dwell_check`, where it was
+    made): a model the data refute confirms nothing. Experiments without such bands (white
+    noise, a plain log chirp, older folders) count as not confirming.
 
     Examples
     --------
@@ -94,11 +96,17 @@ def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[fl
     ...         for k, b in ((1, []), (2, [[0.91, 1.1]]), (3, [[1.2, 1.4]]))]
     >>> confirmed_indices(docs, (0.05, 5.0)), confirmed_indices(docs, (0.002, 5.0))
     ([2], [2])
+
+    A model that failed the gate, here its dwell check, confirms nothing:
+
+    >>> docs[1]["validation"] = {"passed": False, "checks": [{"name": "dwell", "passed": False}]}
+    >>> confirmed_indices(docs, (0.05, 5.0))
+    []
     """
     found = []
     for doc in iterations:
         bands = doc.get("excitation", {}).get("metadata", {}).get("confirm_bands")
-        if not bands:
+        if not bands or (doc.get("validation") or {}).get("passed") is False:
             continue
         model = PolynomialModel.from_json(json.dumps(doc["model"]))
         record = SimpleNamespace(model=model, excitation=SimpleNamespace(
@@ -126,7 +134,7 @@ def convergence_figure(
     output's unit with an SI prefix chosen from the largest (:func:`scaled_unit`).  A
     confirmation dwell's iteration (:func:`confirmation_indices`) is shaded on both axes and
     its tick reads "confirmation"; with ``band_hz``, an iteration whose designed experiment
-    dwelt over its model's modes (:func:`confirmed_indices`) is hatched and its tick reads
+    dwelt over its valid model's modes (:func:`confirmed_indices`) is hatched and its tick reads
     "confirmed", so the figure shows both conditions of a stop: below the threshold (top)
     and confirmed.
 
