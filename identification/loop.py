@@ -343,7 +343,11 @@ class _Run:
         modes = confirmation_bands(record, self.settings) if self.settings.confirm_modes else ()
         confirm = modes if met and not self._confirmed() else ()
         if met and not confirm and not self._dwell_agrees():
-            record, confirm = self.records[-1], modes  # a full confirmation first
+            # a full confirmation first: over the new model's modes, or, where it has none in
+            # the band (the disagreeing pair now classed cancelling), over the refuted dwell's
+            record = self.records[-1]
+            confirm = modes or tuple(tuple(band) for band in
+                                     record.excitation.metadata["confirm_bands"])
         self.reached = below and valid and not confirm
         self.confirming = False
         if self.settings.stop == "threshold" and self.reached:
@@ -368,8 +372,7 @@ class _Run:
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in confirm)
             target, why = (State.EXPERIMENT,
-                           f"stop target met on a valid model{_disagreeing(record)}: next, its "
-                           "confirmation, a dwell chirp over its physical modes "
+                           f"{_met(record)}: next, its confirmation, a dwell chirp over "
                            f"{bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)
@@ -491,13 +494,15 @@ def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
             if c.mode_class == "spurious" and low <= c.mode.frequency_hz <= high]
 
 
-def _disagreeing(record: IterationRecord) -> str:
-    """The log's note of a model whose dwell check failed (empty when it did not)."""
+def _met(record: IterationRecord) -> str:
+    """The log's reason for a confirmation: the stop target met, and the dwell check's
+    disagreement where it failed."""
     if record.validation is None or "dwell" not in record.validation.failed:
-        return ""
+        return "stop target met on a valid model"
     check = record.validation.check("dwell")
-    return (f", but the dwell its experiment rode on disagrees with it ({check.statistic:.2f} "
-            f"> {check.bound:.2f} at {check.frequency_hz:.3g} Hz)")
+    return ("stop target met, but the model disagrees with the dwell its experiment rode on "
+            f"(dwell check {check.statistic:.2f} > {check.bound:.2f} at "
+            f"{check.frequency_hz:.3g} Hz)")
 
 
 def _dwelling(bands: tuple[tuple[float, float], ...]) -> str:

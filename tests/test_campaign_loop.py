@@ -356,3 +356,40 @@ def test_a_model_with_a_spurious_in_band_mode_does_not_stop_the_campaign(monkeyp
     assert not result.reached_threshold and result.stop_reason == "iteration limit"
     assert len(result.iterations) == settings.max_iterations
     assert any("spurious in-band pole at 1 Hz" in why for _, _, why in result.transitions)
+
+
+def test_a_refuted_riding_dwell_is_confirmed_though_the_new_model_has_no_physical_mode(
+        monkeypatch):
+    """Before: a model below the threshold with no physical in-band mode (its pair now classed
+    cancelling, say) counted as confirmed, so a failed dwell check left nothing to confirm
+    over and the campaign stopped on a model its own record marked invalid.  Now the next
+    experiment is a full confirmation over the refuted dwell's bands, and nothing is reached.
+    The decision is driven with stand-ins for the model's checks (only ``decide`` runs)."""
+    from types import SimpleNamespace
+
+    from identification import loop
+    from identification.settings import CampaignSettings
+    from identification.validity import Check, Validation
+
+    settings = CampaignSettings()
+    gate = Validation(tuple(Check(name, True, 0.0, 1.0)
+                            for name in ("whiteness", "independence", "etfe", "fresh")))
+    bands = ((0.55, 0.72),)
+    record = SimpleNamespace(
+        index=2, model=None, warnings=(), max_weighted_db=settings.threshold_db - 5.0,
+        certification=None, validation=gate, experiment=None,
+        excitation=SimpleNamespace(metadata={"confirm_bands": bands, "purpose": "design"}))
+    monkeypatch.setattr(loop, "model_notes", lambda model: [])
+    monkeypatch.setattr(loop, "_spurious", lambda record, settings: [])
+    monkeypatch.setattr(loop, "confirmation_bands", lambda record, settings: ())
+    monkeypatch.setattr(loop, "confirms", lambda record, settings: True)  # no mode to confirm
+    monkeypatch.setattr(loop, "dwell_check",
+                        lambda model, experiments, bands: Check("dwell", False, 3.9, 3.2, 0.62))
+    monkeypatch.setattr(loop, "replace", lambda obj, **kw: SimpleNamespace(**{**vars(obj), **kw}))
+    run = loop._Run(experimenter=None, settings=settings, recorded=[], on_experiment=None,
+                    on_iteration=None, log=None)
+    run.records = [record]
+    assert run.decide() == State.EXPERIMENT
+    assert not run.reached and run.confirming and run.next_confirm == bands
+    assert run.records[-1].validation.failed == ("dwell",)
+    assert "disagrees with the dwell" in run.transitions[-1][2]

@@ -261,7 +261,8 @@ def test_a_stop_its_riding_dwell_disagrees_with_waits_for_a_full_confirmation(
     second = result.iterations[1].validation
     assert second.failed == ("dwell",) and second.check("dwell").frequency_hz < 0.7
     assert result.iterations[2].excitation.metadata["purpose"] == loop.CONFIRMATION
-    assert "but the dwell its experiment rode on disagrees" in result.transitions[5][2]
+    assert ("but the model disagrees with the dwell its experiment rode on (dwell check"
+            in result.transitions[5][2])
     assert not score(json.loads((tmp_path / "dwell" / "summary.json").read_text())).false_accept
     monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
     plain, _ = run_study(study, tmp_path / "plain", report=False)
