@@ -371,8 +371,9 @@ class _Run:
             self.records[-1] = replace(record, next_bands=confirm,
                                        next_duration=self.next_duration)
             bands = ", ".join(f"{lo:.3g}-{hi:.3g} Hz" for lo, hi in confirm)
+            over = "its physical modes" if confirm == modes else "the refuted dwell's bands"
             target, why = (State.EXPERIMENT,
-                           f"{_met(record)}: next, its confirmation, a dwell chirp over "
+                           f"{_met(record)}: next, its confirmation, a dwell chirp over {over} "
                            f"{bands}, {self.next_duration:g} s")
         elif self.settings.design == "optimal":
             design = optimal_design(record, self.experiments(), self.settings)

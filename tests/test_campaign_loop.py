@@ -393,3 +393,4 @@ def test_a_refuted_riding_dwell_is_confirmed_though_the_new_model_has_no_physica
     assert not run.reached and run.confirming and run.next_confirm == bands
     assert run.records[-1].validation.failed == ("dwell",)
     assert "disagrees with the dwell" in run.transitions[-1][2]
+    assert "over the refuted dwell's bands 0.55-0.72 Hz" in run.transitions[-1][2]

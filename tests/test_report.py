@@ -441,10 +441,19 @@ def test_convergence_figure_marks_the_iterations_whose_dwell_confirmed_the_model
                                    for f in modes):
             expected.append(doc["index"])
     assert expected == [3]  # iteration 2's log chirp dwelt over the pole only, not the zero
+
+    def ticks() -> list[str]:
+        fig = report.figure_plan(run)[2][1]()
+        return [t.get_text() for t in fig.axes[1].get_xticklabels()]
+
+    # iteration 3's model fails whiteness: a model the gate refutes confirms nothing
+    third = run.iterations[2]["validation"]
+    assert third["passed"] is False
+    assert ticks() == ["1", "2", "3"]
+    third["passed"] = True  # the same documents with that model valid
+    assert ticks() == [f"{k}\nconfirmed" if k in expected else f"{k}"
+                       for k in (doc["index"] for doc in run.iterations)]
     fig = report.figure_plan(run)[2][1]()
-    ticks = [t.get_text() for t in fig.axes[1].get_xticklabels()]
-    assert ticks == [f"{k}\nconfirmed" if k in expected else f"{k}"
-                     for k in (doc["index"] for doc in run.iterations)]
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "its experiment dwelt over the model's modes (confirmed)" in labels
 
