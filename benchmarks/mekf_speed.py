@@ -40,8 +40,12 @@ structure search fits depends on the data: on seed 0 the MEKF campaign's first a
 a spurious root outside the circle, so its search climbs to armax(12) and starts iteration 2
 from armax(10), where the truth campaign stays at armax(8); one seed's fit ratio says which
 path that seed took (0.6 to 2.1 over seeds 0 to 9), the pooled one what the campaigns cost.
-This is a second view beside the seed's own figures, not a new target; ``--seeds 0`` leaves
-it out.
+With ``--seeds`` K > 0 the pooled ratios decide (the exit status: the whole natural
+campaigns' wall ratio and the flights' CPU ratio, both <= 1.5): one seed's campaign lasts
+about a second, and on a quiet machine (load 0.3-1.1) three consecutive runs of this script
+gave seed 0's natural wall ratio 1.13, 2.02 and 1.47 and its flights 0.95, 1.93 and 1.32 for
+the same work, while the sums over seeds 0 to 9 gave 1.25, 1.16 and 1.28.  ``--seeds 0``
+leaves part 3 out and the seed's own flights at equal count decide, as before.
 
 Run: ``.venv/bin/python benchmarks/mekf_speed.py [SEED [REPEATS]] [--seeds K]``
 """
@@ -194,12 +198,17 @@ def main(seed: int, repeats: int, seeds: int = 10) -> int:
                         (f"whole campaigns, {count} experiments each (wall)", equal["wall"]),
                         (f"flights, {count} experiments each: the filter's cost", equal["flight"])):
         print(f"target {name} <= 1.5{forms}: {ratio:.2f} {'met' if ratio <= 1.5 else 'missed'}")
-    if seeds:
-        print()
-        pooled(seed, seeds)
-    print(f"load average {os.getloadavg()[0]:.1f}")
     natural_ok = all(_identified(summary) for summary in summaries.values())
-    return int(not natural_ok or equal["flight"] > 1.5)
+    if not seeds:
+        print(f"load average {os.getloadavg()[0]:.1f}")
+        return int(not natural_ok or equal["flight"] > 1.5)
+    print()
+    total = pooled(seed, seeds)
+    for name, ratio in ((f"whole natural campaigns, {seeds} seeds pooled (wall)", total["wall"]),
+                        (f"flights, {seeds} seeds pooled (CPU)", total["flight cpu"])):
+        print(f"target {name} <= 1.5{forms}: {ratio:.2f} {'met' if ratio <= 1.5 else 'missed'}")
+    print(f"load average {os.getloadavg()[0]:.1f}")
+    return int(not natural_ok or total["wall"] > 1.5 or total["flight cpu"] > 1.5)
 
 
 def pooled(first: int, count: int) -> dict[str, float]:
