@@ -10,12 +10,13 @@ model (runs.trade.scoring).
 What it asserts.  Zero false accepts and zero false stops, the target: with the gate's finer
 ETFE check and the confirmation dwell (identification.validity, confirm_modes) none of the 8
 draws stops on a model with an identifiable mode more than 1 % off.  Zero observed in N = 8
-bounds the rate below 31 % at 95 % (1 - 0.05^(1/8)); the loop before them false-accepted
-8 of 60 of population A (13 %) and 5 of 60 of B, with them and the stop's dwell check
-(identification.validity.dwell_check) 0 of 60 in each; a loop false-accepting at the old
-fixed ARMAX(8)'s 38 % gives one or more in 8 with probability 0.98.  It also asserts that most draws end ACCEPT with good modes (at least 5 of 8: a loop
-that never stops cannot pass); the target, 95 %, is not met: a model that merges a wing
-doublet is now refused, and the loop does not yet resolve the doublet.
+bounds the rate below 31 % at 95 % (1 - 0.05^(1/8)); the loop before them false-accepted 8 of
+60 of population A (13 %) and 5 of 60 of B, with them and the stop's dwell check
+(identification.validity.dwell_check) 0 of 60 in each; a loop false-accepting at the old fixed
+ARMAX(8)'s 38 % gives one or more in 8 with probability 0.98.  It also asserts that most draws
+end ACCEPT with good modes (at least 5 of 8: a loop that never stops cannot pass); the target,
+95 %, is not met: a model that merges a wing doublet is now refused, and the loop does not yet
+resolve the doublet.
 """
 
 from __future__ import annotations
