@@ -487,12 +487,12 @@ class _Run:
 
 
 def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
-    """The model's in-band modes classed spurious (a mode its data do not support: the stop
-    would take it for a claim), e.g. ``["zero at 4.77 Hz"]``."""
-    low, high = settings.band_hz
+    """The model's modes classed spurious (a mode its data do not support: the stop would
+    take it for a claim), e.g. ``["zero at 4.77 Hz"]``; in band by the class rules, which
+    class a mode outside ``settings.band_hz`` out of band first."""
     return [f"{c.mode.kind} at {c.mode.frequency_hz:.3g} Hz"
             for c in classify_modes(record.model, settings.band_hz)
-            if c.mode_class == "spurious" and low <= c.mode.frequency_hz <= high]
+            if c.mode_class == "spurious"]
 
 
 def _met(record: IterationRecord) -> str:
