@@ -288,8 +288,9 @@ def _iteration_plan(run: RunContents, which: str
             f"threshold (top) and RMS one-step prediction error of the {output} on all data "
             "so far and on each experiment (bottom); the top axis gives the cumulative "
             "experiment time. Shaded: a whole confirmation dwell; hatched: an iteration whose "
-            "designed experiment dwelt over every in-band mode of the model fitted after it "
-            "(the confirmation a model below the threshold needs to stop).")]
+            "designed experiment dwelt over every physical in-band mode of the model fitted "
+            "after it, a model that passed the validation gate (the confirmation a model below "
+            "the threshold needs to stop).")]
     return [("validation", lambda: figures.validation_figure(run.iterations, run.signals),
              "Validation on fresh data: at iteration k the model of iteration k-1 predicts "
              f"experiment k before it is fitted (one-step RMS error of the {output} and "
