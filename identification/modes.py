@@ -21,7 +21,9 @@ every complex pole and zero pair of :meth:`PolynomialModel.modes`, in this order
 2. ``"non_minimum_phase"``: a zero outside the unit circle (negative damping).
 3. ``"out_of_band"``: a mode outside the band of interest, resolved or not: the campaign
    neither excites nor validates it there, so it makes no claim about it (an over-fitted
-   9.3 Hz pole above a 5 Hz band is out of band, not spurious).
+   9.3 Hz pole above a 5 Hz band is out of band, not spurious).  One that fails rule 4's
+   resolution tests says so in its reason, and a pole raises a warning: a lightly damped pole
+   above the band that the data cannot place is a spillover risk for the controller.
 4. ``"spurious"``: an in-band mode not resolved by the data: its k-sigma uncertainty is at
    least its half-power half-width, ``k sd_f >= |zeta| f`` or ``k sd_zeta >= |zeta|`` (the
    data place the resonance no better than its own width, or cannot tell its damping from
@@ -92,6 +94,7 @@ CANCEL_CHI2 = -2.0 * math.log1p(-math.erf(MODE_SIGMAS / math.sqrt(2.0)))
 
 _PHRASES = {"cancelling": "cancelling pole/zero pair", "non_minimum_phase":
             "non-minimum-phase zero", "spurious": "spurious {kind}"}
+_UNRESOLVED_OUTSIDE = "spillover risk: {kind}"
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,10 @@ class ClassifiedMode:
         Why, in a few words (with the numbers that decided it).
     partner : ModeEstimate or None
         The zero (or pole) a ``"cancelling"`` mode cancels.
+    unresolved : bool
+        An ``"out_of_band"`` mode that fails rule 4's resolution tests; a pole raises a
+        warning (a lightly damped pole the data cannot place above the band is a spillover
+        risk).
 
     Examples
     --------
@@ -121,6 +128,7 @@ class ClassifiedMode:
     mode_class: str
     reason: str
     partner: ModeEstimate | None = None
+    unresolved: bool = False
 
     def summary_entry(self) -> dict[str, Any]:
         """The ``summary.json`` ``modes`` entry: the mode's fields and its ``class``."""
@@ -130,8 +138,10 @@ class ClassifiedMode:
                 "class": self.mode_class}
 
     def warning(self) -> str | None:
-        """The ``summary.json`` warning this mode raises (None for physical, out of band)."""
-        phrase = _PHRASES.get(self.mode_class)
+        """The ``summary.json`` warning this mode raises (None for physical, resolved out of
+        band)."""
+        spillover = self.unresolved and self.mode.kind == "pole"
+        phrase = _UNRESOLVED_OUTSIDE if spillover else _PHRASES.get(self.mode_class)
         if phrase is None:
             return None
         return (f"{phrase.format(kind=self.mode.kind)} at {self.mode.frequency_hz:.3g} Hz "
@@ -170,8 +180,10 @@ def classify_modes(model: Any, band_hz: Sequence[float] | None = None,
     >>> c = classify_modes(m, (0.1, 5.0))[0]
     >>> c.mode_class, c.reason  # doctest: +ELLIPSIS
     ('spurious', '3 sd_f 0.033 Hz >= half-power half-width 0.02 Hz')
-    >>> classify_modes(m, (0.1, 1.0))[0].mode_class  # unresolved, but above the band
-    'out_of_band'
+    >>> above = classify_modes(m, (0.1, 1.0))[0]  # unresolved, but above the band
+    >>> above.mode_class, above.warning()
+    ('out_of_band', 'spillover risk: pole at 2 Hz (outside the band 0.1-1 Hz; unresolved: 3 \
+sd_f 0.033 Hz >= half-power half-width 0.02 Hz)')
     """
     if not (isinstance(sigmas, int | float) and math.isfinite(sigmas) and sigmas > 0):
         raise ValueError(f"sigmas must be a finite number > 0, got {sigmas!r}")
@@ -203,7 +215,8 @@ def physical_modes(model: Any, band_hz: Sequence[float] | None = None) -> list[M
 
 
 def mode_warnings(classified: Sequence[ClassifiedMode]) -> list[str]:
-    """One warning per cancelling pair, non-minimum-phase zero and spurious mode.
+    """One warning per cancelling pair, non-minimum-phase zero, spurious mode and unresolved
+    out-of-band pole.
 
     Examples
     --------
@@ -291,16 +304,27 @@ def _single(mode: ModeEstimate, low: float, high: float, sigmas: float) -> Class
     if mode.kind == "zero" and zeta < 0:
         return ClassifiedMode(mode, "non_minimum_phase", f"damping {zeta:.3g} < 0: outside "
                               "the unit circle")
+    unresolved = _unresolved(mode, sigmas)
     if not low <= f <= high:
-        return ClassifiedMode(mode, "out_of_band", f"outside the band {low:g}-{high:g} Hz")
-    width = abs(zeta) * f
-    if not (math.isfinite(mode.frequency_sd_hz) and math.isfinite(mode.damping_sd)):
-        return ClassifiedMode(mode, "spurious", "uncertainty not computable (repeated root)")
-    if sigmas * mode.frequency_sd_hz >= width:
-        return ClassifiedMode(mode, "spurious", f"{sigmas:g} sd_f "
-                              f"{sigmas * mode.frequency_sd_hz:.2g} Hz >= half-power "
-                              f"half-width {width:.2g} Hz")
-    if sigmas * mode.damping_sd >= abs(zeta):
-        return ClassifiedMode(mode, "spurious", f"{sigmas:g} sd_zeta "
-                              f"{sigmas * mode.damping_sd:.2g} >= damping {abs(zeta):.2g}")
+        outside = f"outside the band {low:g}-{high:g} Hz"
+        if unresolved is None:
+            return ClassifiedMode(mode, "out_of_band", outside)
+        return ClassifiedMode(mode, "out_of_band", f"{outside}; unresolved: {unresolved}",
+                              unresolved=True)
+    if unresolved is not None:
+        return ClassifiedMode(mode, "spurious", unresolved)
     return ClassifiedMode(mode, "physical", "in band, resolved, no cancelling partner")
+
+
+def _unresolved(mode: ModeEstimate, sigmas: float) -> str | None:
+    """Why the data do not resolve ``mode`` (rule 4's tests), or None when they do."""
+    width = abs(mode.damping) * mode.frequency_hz
+    if not (math.isfinite(mode.frequency_sd_hz) and math.isfinite(mode.damping_sd)):
+        return "uncertainty not computable (repeated root)"
+    if sigmas * mode.frequency_sd_hz >= width:
+        return (f"{sigmas:g} sd_f {sigmas * mode.frequency_sd_hz:.2g} Hz >= half-power "
+                f"half-width {width:.2g} Hz")
+    if sigmas * mode.damping_sd >= abs(mode.damping):
+        return (f"{sigmas:g} sd_zeta {sigmas * mode.damping_sd:.2g} >= damping "
+                f"{abs(mode.damping):.2g}")
+    return None

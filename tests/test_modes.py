@@ -182,7 +182,8 @@ def test_every_structure_over_fitted_keeps_only_the_true_mode_physical(fit):
     assert [m.kind for m in physical] == ["pole"]
     assert physical[0].frequency_hz == pytest.approx(F_MODE, rel=0.01)
     flagged = [c for c in classified if c.mode_class in ("cancelling", "spurious",
-                                                         "non_minimum_phase")]
+                                                         "non_minimum_phase")
+               or (c.unresolved and c.mode.kind == "pole")]
     assert len(mode_warnings(classified)) == len(
         [c for c in flagged if not (c.mode_class == "cancelling" and c.mode.kind == "zero")])
 
@@ -235,8 +236,9 @@ def _identify_args(tmp_path):
 def test_an_unresolved_mode_outside_the_band_is_out_of_band_not_spurious():
     """The default run's over-fitted 9.32 Hz pole, above the 5 Hz band and unresolved (3 sd_f
     above its half-power half-width): the band is not excited or validated there, so the
-    mode is "out of band", with no warning; the same pole with the band reaching it stays
-    spurious, and a non-minimum-phase zero above the band keeps its own class."""
+    mode is "out of band", but its reason and a warning say that it is unresolved (a spillover
+    risk); the same pole with the band reaching it stays spurious, and a non-minimum-phase
+    zero above the band keeps its own class."""
     dt = 0.05  # the campaign's 20 Hz: Nyquist 10 Hz
     root = _root(9.32, 0.02, dt)
     outside = complex(1.05 * np.exp(2j * np.pi * 7.5 * dt))
@@ -249,6 +251,12 @@ def test_an_unresolved_mode_outside_the_band_is_out_of_band_not_spurious():
     classified = classify_modes(model, (0.05, 5.0))
     assert [(c.mode.kind, c.mode_class) for c in classified] == [
         ("pole", "out_of_band"), ("zero", "non_minimum_phase")]
-    assert classified[0].reason == "outside the band 0.05-5 Hz"
-    assert mode_warnings(classified) == [classified[1].warning()]
+    assert classified[0].reason.startswith("outside the band 0.05-5 Hz; unresolved: 3 sd_f ")
+    assert classified[0].unresolved
+    assert mode_warnings(classified) == [classified[0].warning(), classified[1].warning()]
+    assert classified[0].warning().startswith("spillover risk: pole at 9.32 Hz (outside")
+    resolved = classify_modes(_with_covariance(base, np.diag([1e-9, 1e-9, 0.0, 0.0, 0.0])),
+                              (0.05, 5.0))[0]
+    assert (resolved.mode_class, resolved.reason, resolved.warning()) == (
+        "out_of_band", "outside the band 0.05-5 Hz", None)
     assert classify_modes(model, (0.05, 9.5))[0].mode_class == "spurious"
