@@ -98,12 +98,12 @@ def population_spec(name: str, samples: int | None = None, fixed: bool = False,
     return spec
 
 
-def parse_draws(text: str, populations: str, samples: int = 60) -> dict[str, tuple[int, ...]]:
+def parse_draws(text: str, populations: str) -> dict[str, tuple[int, ...]]:
     """The draws ``--draws`` names, per population: ``"A57,B36"`` (each with its population)
     or ``"3,17"`` (the same draws of every population in ``populations``).
 
     Raises ValueError naming ``--draws`` for a token that is neither, an unknown population or
-    a draw outside ``0 .. samples - 1``.
+    a draw outside ``0 .. samples - 1`` of that population's spec.
 
     Examples
     --------
@@ -127,6 +127,7 @@ def parse_draws(text: str, populations: str, samples: int = 60) -> dict[str, tup
             if name not in POPULATIONS:
                 raise ValueError(f"--draws: no population {name!r} (one of "
                                  f"{', '.join(POPULATIONS)})")
+            samples = population_spec(name).samples
             if index >= samples:
                 raise ValueError(f"--draws: draw {index} of population {name} is not one of "
                                  f"its draws 0 .. {samples - 1}")
@@ -272,8 +273,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     chosen: dict[str, tuple[int, ...] | None] = dict.fromkeys(args.populations)
     if args.draws is not None:
         try:
-            chosen = dict(parse_draws(args.draws, args.populations,
-                                      population_spec("A").samples))
+            chosen = dict(parse_draws(args.draws, args.populations))
         except ValueError as err:
             parser.error(str(err))
     out = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="generalization-"))
