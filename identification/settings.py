@@ -110,7 +110,9 @@ class CampaignSettings:
     adaptive_duration : bool
         Size each dwell experiment from the uncertainty still to remove
         (:func:`identification.campaign_design.dwell_duration`), between ``experiment_duration`` and
-        ``max_experiment_duration``, instead of always ``experiment_duration``.
+        ``max_experiment_duration``, instead of always ``experiment_duration`` (the default:
+        a fixed length gains some 0.5-1 dB per iteration, so a spacecraft a few dB above the
+        threshold ran out of iterations).
     max_experiment_duration : float
         Longest adaptive dwell or designed experiment [s], >= ``experiment_duration``.
     design : {"heuristic", "optimal"}
@@ -174,7 +176,7 @@ class CampaignSettings:
     bias_momentum: float = 0.0
     rolloff_decades: float = 0.5
     max_bands: int = 2
-    adaptive_duration: bool = False
+    adaptive_duration: bool = True
     max_experiment_duration: float = 600.0
     design: str = "heuristic"
     grid_points: int = 400

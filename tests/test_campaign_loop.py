@@ -262,7 +262,8 @@ def test_bad_settings_name_the_field(field, value, message):
 
 def test_adaptive_dwell_duration_sizes_experiments_from_the_uncertainty_left():
     fixed = run_campaign(LinearPlant(seed=1),
-                         campaign_settings(max_iterations=4, threshold_db=-30.0))
+                         campaign_settings(max_iterations=4, threshold_db=-30.0,
+                                           adaptive_duration=False))
     settings = campaign_settings(max_iterations=4, threshold_db=-30.0, adaptive_duration=True,
                                  max_experiment_duration=400.0)
     adaptive = run_campaign(LinearPlant(seed=1), settings)

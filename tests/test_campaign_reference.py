@@ -29,12 +29,12 @@ REFERENCE = Path(__file__).with_name("campaign_reference.json")
 DT = 0.05
 
 CASES = {
-    "heuristic_fixed": dict(threshold_db=-42.0, max_iterations=4),
+    "heuristic_fixed": dict(threshold_db=-42.0, max_iterations=4, adaptive_duration=False),
     "heuristic_adaptive": dict(threshold_db=-42.0, max_iterations=4, adaptive_duration=True,
                                max_bands=2, max_experiment_duration=240.0),
     "optimal": dict(threshold_db=-45.0, max_iterations=4, design="optimal"),
     "search": dict(order_selection="auto", na=2, nb=2, nc=2, max_iterations=3,
-                   threshold_db=-60.0),
+                   threshold_db=-60.0, adaptive_duration=False),
 }
 
 
