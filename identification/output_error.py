@@ -3,9 +3,10 @@
 ``fit_bj`` estimates ``y = B/F u(t - nk) + C/(D (1 - q^-1)^i) e`` and ``fit_oe`` the case
 ``C = D = 1`` (MATLAB ``bj`` and ``oe``) by the search of :mod:`identification.pem` on all
 experiments jointly.  Each experiment's initial state of ``1/F`` is estimated by least squares
-at every evaluation and projected out of the gradient (variable projection); the start is a
-Hannan-Rissanen ARMAX refined by whitened Steiglitz-McBride iterations; OE's covariance is
-Ljung's sandwich for coloured output noise.
+at every evaluation and projected out of the gradient (variable projection); OE's start is a
+Hannan-Rissanen ARMAX, BJ's the better of that refined by whitened Steiglitz-McBride
+iterations and an OE fit's plant; OE's covariance is Ljung's sandwich for coloured output
+noise.
 
 Notes
 -----
@@ -49,6 +50,7 @@ def fit_bj(
     integrator: bool = False,
     max_iterations: int = 100,
     tolerance: float = 1e-7,
+    initial: OeModel | BjModel | None = None,
 ) -> BjModel:
     """Estimate the Box-Jenkins model ``y = B/F u(t - nk) + C/D e`` (MATLAB ``bj``).
 
@@ -69,6 +71,16 @@ def fit_bj(
         Fix an integrator in the noise model, ``C / (D (1 - q^-1))``.
     max_iterations, tolerance
         As for :func:`~identification.armax.fit_armax`.
+    initial : OeModel or BjModel, optional
+        Start the plant at this model's ``B/F`` (the same ``nb``, ``nf``, ``nk``) and the
+        noise model at an ARMA fit of its output error.  Without it the search runs from two
+        starts and keeps the lower minimum (the first unless the second's cost is lower by
+        more than a relative 1e-6): the Hannan-Rissanen ARMAX start refined by whitened
+        Steiglitz-McBride iterations, and the plant of an OE fit of the same ``nb``, ``nf``
+        (consistent in open loop whatever the noise).  A pole between two close zeros, the
+        near-cancelling cluster of two wings that differ a little, is merged into one zero
+        by the first start on some spacecraft and kept by the second, at a lower cost
+        (docs/identification.md#prediction-error-fit).
 
     Returns
     -------
@@ -93,7 +105,7 @@ def fit_bj(
     (array([ 1.  ,  0.5 ,  0.39, -0.95, -1.5 ,  0.7 ]), True)
     """
     sizes = _check_orders({"nb": nb, "nc": nc, "nd": nd, "nf": nf, "nk": nk})
-    return _fit(BjModel, data, sizes, bool(integrator), max_iterations, tolerance)
+    return _fit(BjModel, data, sizes, bool(integrator), max_iterations, tolerance, initial)
 
 
 def fit_oe(
@@ -140,8 +152,8 @@ def _check_orders(orders: dict[str, object]) -> Sizes:
 
 
 def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experiment],
-         sizes: Sizes, integrator: bool, max_iterations: int, tolerance: float
-         ) -> OeModel | BjModel:
+         sizes: Sizes, integrator: bool, max_iterations: int, tolerance: float,
+         initial: OeModel | BjModel | None = None) -> OeModel | BjModel:
     experiments = as_experiments(data)
     if (isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral)
             or max_iterations < 0):
@@ -151,10 +163,21 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
     template = _template(sizes, integrator)
     n_samples = _check_data(experiments, template, sizes)
     criterion = BjCriterion(experiments, template)
-    theta = criterion.stabilised(_initial_estimate(experiments, template, sizes))
-    theta, iterations, termination = minimise(criterion, theta, max_iterations, tolerance)
+    start = (_initial_estimate(experiments, template, sizes) if initial is None
+             else _plant_start(experiments, template, sizes, initial))
+    theta, iterations, termination = minimise(criterion, criterion.stabilised(start),
+                                              max_iterations, tolerance)
     errors = criterion.errors(theta)
     cost = sum_of_squares(errors)
+    if cls is BjModel and initial is None:  # the second start (fit_bj's docstring)
+        oe = _fit(OeModel, experiments, sizes | {"nc": 0, "nd": 0}, False, max_iterations,
+                  tolerance)
+        second = minimise(criterion, criterion.stabilised(
+            _plant_start(experiments, template, sizes, oe)), max_iterations, tolerance)
+        second_errors = criterion.errors(second[0])
+        second_cost = sum_of_squares(second_errors)
+        if second_cost < (1.0 - _DISTINCT_MINIMUM) * cost:
+            (theta, iterations, termination), errors, cost = second, second_errors, second_cost
     noise_variance = cost / (n_samples - theta.size)
     hessian, _ = criterion.normal_equations(theta, errors)
     p = template.with_vector(theta)
@@ -202,6 +225,11 @@ def _check_data(experiments: list[Experiment], template: Polynomials, sizes: Siz
 _REFINEMENTS = 12
 """Most Steiglitz-McBride refinements of the starting plant."""
 
+_DISTINCT_MINIMUM = 1e-6
+"""Relative cost by which BJ's second start (from an OE fit) must beat the first to be kept:
+ten times the search's tolerance, so two starts that reach the same minimum keep the first's
+bits, and only a distinct, lower minimum replaces it."""
+
 _WHITENING_ORDER = 20
 """Order of the AR model of the output error that whitens the refinement's regression."""
 
@@ -212,9 +240,31 @@ def _initial_estimate(experiments: list[Experiment], template: Polynomials, size
     plant = fit_armax(experiments, nf, nb, nf, nk, max_iterations=0)
     f = inside_unit_circle(plant.a)  # an unstable start would make the simulation diverge
     p = template._replace(b=plant.b, f=f)
-    noise = np.zeros(sizes["nc"] + sizes["nd"])
-    if noise.size or template.integrator:  # BJ, whose criterion whitens the output error
+    if sizes["nc"] + sizes["nd"] or template.integrator:  # BJ: its criterion whitens
         p = _refined_plant(experiments, p)
+    return _vector(experiments, template, sizes, p)
+
+
+def _plant_start(experiments: list[Experiment], template: Polynomials, sizes: Sizes,
+                 initial: OeModel | BjModel) -> np.ndarray:
+    """The start at ``initial``'s plant (:func:`fit_bj`'s ``initial``)."""
+    if not isinstance(initial, OeModel | BjModel):
+        raise ValueError(f"initial must be an OeModel or BjModel, got {type(initial).__name__}")
+    theirs = {"nb": initial.orders["nb"], "nf": initial.orders["nf"],
+              "nk": initial.orders["nk"]}
+    if theirs != {name: sizes[name] for name in theirs}:
+        raise ValueError(f"initial has orders {theirs}; the fit's are nb={sizes['nb']}, "
+                         f"nf={sizes['nf']}, nk={sizes['nk']}")
+    p = template._replace(b=np.asarray(initial.b, float), f=inside_unit_circle(initial.f))
+    return _vector(experiments, template, sizes, p)
+
+
+def _vector(experiments: list[Experiment], template: Polynomials, sizes: Sizes,
+            p: Polynomials) -> np.ndarray:
+    """The parameter vector of the start plant ``p``, with an ARMA start of its output
+    error as the noise model."""
+    nk = sizes["nk"]
+    noise = np.zeros(sizes["nc"] + sizes["nd"])
     if noise.size:
         noise = _arma_start(experiments, p, sizes["nd"], sizes["nc"])
     cut = template.slices()
