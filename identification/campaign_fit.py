@@ -68,8 +68,8 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
     choice = None
     if settings.order_selection == "auto" and settings.criterion == "bic":
         start, grow = _search_start(settings, previous)
-        choice = search_structure(data, _structures(settings), start, settings.largest_order(),
-                                  settings.band_hz, nk=settings.nk,
+        choice = search_structure(data, _searched(settings, previous), start,
+                                  settings.largest_order(), settings.band_hz, nk=settings.nk,
                                   integrator=settings.noise_integrator, grow=grow)
         model = choice.model.model
     elif settings.order_selection == "auto":
@@ -91,6 +91,18 @@ def _structures(settings: CampaignSettings) -> tuple[str, ...]:
     if settings.structure == "auto" and settings.noise_integrator:
         structures = tuple(s for s in structures if s != "oe")
     return structures
+
+
+def _searched(settings: CampaignSettings, previous: IterationRecord | None
+              ) -> tuple[str, ...]:
+    """The structures the search tries: the study's, after the previous iteration's choice
+    where the search rescued it (:data:`~identification.search.RESCUE`), so the search
+    starts from the structure that last held the data."""
+    structures = _structures(settings)
+    if previous is None or previous.structure is None:
+        return structures
+    chosen = previous.structure.model.structure
+    return structures if chosen in structures else (chosen, *structures)
 
 
 def _search_start(settings: CampaignSettings, previous: IterationRecord | None

@@ -22,6 +22,15 @@ The search starts from the previous iteration's order ``n`` and tries ``n - 2, n
 So a structure too small to hold the plant's modes (whiteness or the ETFE check fails) grows,
 and one with modes the data do not support shrinks, without a full grid each iteration; the
 search is a pure function of the data and its start, so a replay rebuilds it bit for bit.
+
+- **rescue**: if no candidate of the study's structures is validated up to ``max_order``,
+  :data:`RESCUE` (Box-Jenkins) is fitted at the orders ``m - 2, m, m + 2`` around the
+  smallest-BIC failed candidate's ``m``, and the smallest BIC of all validated candidates
+  wins.  ARMAX shares its denominator between plant and noise; on spacecraft whose two wings
+  differ a little (a pole between two close zeros) and whose gyro noise is coloured, its
+  prediction-error minimum merges the cluster into one zero at every order up to 20, and the
+  data refute it (independence and the ETFE check fail), while Box-Jenkins keeps it.  The
+  campaign then starts the next search from the rescued structure.
 """
 
 from __future__ import annotations
@@ -35,7 +44,13 @@ from identification.residuals import ResidualTests, residual_tests
 from identification.structures import fit_structure, structure_orders
 from identification.validity import ALPHA, Validation, etfe_check, residual_checks
 
-__all__ = ["Candidate", "StructureChoice", "residual_lags", "search_structure"]
+__all__ = ["RESCUE", "Candidate", "StructureChoice", "residual_lags", "search_structure"]
+
+RESCUE = "bj"
+"""The structure :func:`search_structure` tries when none of the study's validates: a
+Box-Jenkins model's plant has its own denominator, so a noise model that needs other poles
+does not bias it (as ARMAX's shared ``A`` can), and :func:`~identification.fit_bj` starts it
+from an output-error fit as well."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +158,7 @@ def search_structure(
     integrator: bool = False,
     grow: bool = False,
     alpha: float = ALPHA,
+    rescue: str | None = RESCUE,
 ) -> StructureChoice:
     """Choose a structure and order by the local search of the module docstring.
 
@@ -166,6 +182,9 @@ def search_structure(
         The previous model failed the gate: try ``start + 4`` too.
     alpha : float
         Level of every check.
+    rescue : str or None
+        A structure not in ``structures`` tried at the orders around the best failed one
+        when no candidate of ``structures`` is validated (module docstring); None: none.
 
     Examples
     --------
@@ -215,6 +234,20 @@ def search_structure(
     candidates = tuple(c for c in table.values() if c is not None)
     if not candidates:
         raise ValueError("max_order: the data support no candidate order")
+    rescued = ""
+    if best is None and rescue is not None and rescue not in structures:
+        failed = min((c for c in candidates if c.stable and c.converged),
+                     key=lambda c: c.bic, default=None)
+        if failed is not None:
+            others = {(s, n): table[(s, n)] for s, n in table}
+            for n in (failed.order - 2, failed.order, failed.order + 2):
+                if 1 <= n <= max_order:
+                    table[(rescue, n)] = _candidate(experiments, rescue, n, nk, integrator,
+                                                    band_hz, alpha)
+            best = _best(table)
+            candidates = tuple(c for c in table.values() if c is not None)
+            rescued = (f"; no {'/'.join(structures)} candidate up to order "
+                       f"{_highest(others)} passed the checks, so {rescue} was tried")
     if best is None:
         pool = [c for c in candidates if c.stable and c.converged] or list(candidates)
         best = min(pool, key=lambda c: c.bic)
@@ -222,7 +255,7 @@ def search_structure(
                "the smallest BIC kept")
     else:
         count = sum(c.validated for c in candidates)
-        why = f"{best.label}: smallest BIC of {count} validated candidates"
+        why = f"{best.label}: smallest BIC of {count} validated candidates{rescued}"
     change = ("kept" if (best.structure, best.order) == (first, start) and len(structures) == 1
               else "grew" if best.order > start else "shrank" if best.order < start
               else "changed structure" if best.structure != first else "kept")
