@@ -239,7 +239,7 @@ def search_structure(
         failed = min((c for c in candidates if c.stable and c.converged),
                      key=lambda c: c.bic, default=None)
         if failed is not None:
-            others = {(s, n): table[(s, n)] for s, n in table}
+            highest = _highest(table)
             for n in (failed.order - 2, failed.order, failed.order + 2):
                 if 1 <= n <= max_order:
                     table[(rescue, n)] = _candidate(experiments, rescue, n, nk, integrator,
@@ -247,7 +247,7 @@ def search_structure(
             best = _best(table)
             candidates = tuple(c for c in table.values() if c is not None)
             rescued = (f"; no {'/'.join(structures)} candidate up to order "
-                       f"{_highest(others)} passed the checks, so {rescue} was tried")
+                       f"{highest} passed the checks, so {rescue} was tried")
     if best is None:
         pool = [c for c in candidates if c.stable and c.converged] or list(candidates)
         best = min(pool, key=lambda c: c.bic)

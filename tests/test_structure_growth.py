@@ -143,3 +143,25 @@ def test_orders_or_structures_the_data_cannot_support_are_refused(changes, field
 def test_the_study_names_the_identification_field():
     with pytest.raises(ConfigError, match=r"^identification\.max_order must be at most 77 "):
         StudyConfig.from_toml_text("[identification]\nmax_order = 78\n")
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_when_no_armax_order_validates_the_search_tries_box_jenkins(seed):
+    """A resonance seen through AR(2) noise of other poles: ARMAX at equal orders n <= 2
+    cannot hold both denominators (it needs 4), so with max_order 2 no ARMAX candidate is
+    white; the rescue's BJ(2) has the plant and the noise each their own and passes every
+    check, with the smaller BIC.  Without the rescue the failed ARMAX(2) is kept."""
+    from identification.search import search_structure
+
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal(4000)
+    y = signal.lfilter([0.0, 0.1, 0.05], [1.0, -1.8 * np.cos(0.3), 0.81], u)
+    y += signal.lfilter([0.02], [1.0, -1.5, 0.7], rng.standard_normal(4000))
+    data = [Experiment(u, y, 0.1)]
+    rescued = search_structure(data, ("armax",), 2, 2, (0.1, 1.0))
+    assert rescued.model.label == "bj(2)" and rescued.model.validated
+    assert "no armax candidate up to order 2 passed the checks, so bj was tried" in \
+        rescued.reason
+    assert rescued.model.bic < min(c.bic for c in rescued.candidates if c.structure == "armax")
+    kept = search_structure(data, ("armax",), 2, 2, (0.1, 1.0), rescue=None)
+    assert kept.model.label == "armax(2)" and not kept.model.validated
