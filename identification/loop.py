@@ -76,7 +76,8 @@ from identification.structures import model_notes
 from identification.validity import Validation, dwell_check
 from identification.weighting import weighted_uncertainty_db
 
-__all__ = ["CONFIRMATION", "Experimenter", "State", "Validator", "run_campaign"]
+__all__ = ["CONFIRMATION", "Experimenter", "State", "Validator", "confirmation_warning",
+           "run_campaign"]
 
 
 CONFIRMATION = "confirmation"
@@ -493,6 +494,40 @@ def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
     return [f"{c.mode.kind} at {c.mode.frequency_hz:.3g} Hz"
             for c in classify_modes(record.model, settings.band_hz)
             if c.mode_class == "spurious"]
+
+
+def confirmation_warning(result: CampaignResult) -> str | None:
+    """The warning of a campaign stopped on a full confirmation dwell that its model disagrees
+    with inside the dwell's bands (the ``dwell`` check, which the stop does not make after a
+    full confirmation), else None.
+
+    After a full confirmation the gate's own checks decide; its ETFE check drops bins of
+    coherence below 0.5 and takes the whole band's Šidák family, so a model that merged a
+    near-cancelling pole/zero pair at an anti-resonance can pass it and still disagree with
+    the dwell there.  Refusing such stops would cost good ones (docs/identification.md), so
+    the disagreement is reported, not acted on: ``summary.json`` ``warnings`` and the console
+    carry it.
+
+    Examples
+    --------
+    A campaign that stops on its model's first dwell has nothing to say:
+
+    >>> from identification.records import CampaignResult
+    >>> confirmation_warning(CampaignResult(CampaignSettings(), (), False, "iteration limit", ()))
+    """
+    if not result.reached_threshold or not result.iterations:
+        return None
+    metadata = result.iterations[-1].excitation.metadata
+    bands = metadata.get("confirm_bands", ())
+    if metadata.get("purpose") != CONFIRMATION or not bands:
+        return None
+    check = dwell_check(result.model, result.experiments, bands)
+    if check.passed is not False:
+        return None
+    return ("the model disagrees with the confirmation dwell it stopped on (max |G_etfe - G| "
+            f"/ sigma {check.statistic:.2f} > {check.bound:.2f} at {check.frequency_hz:.3g} Hz, "
+            "inside the dwell's bands): a mode near there may be merged with a "
+            "near-cancelling pair")
 
 
 def _met(record: IterationRecord) -> str:

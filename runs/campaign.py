@@ -21,6 +21,7 @@ from acs import certifier
 from acs.attitude_hold import AttitudeHold
 from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
 from identification.campaign_design import crossing_warning
+from identification.loop import confirmation_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
@@ -578,7 +579,8 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
         "converged": result.model.converged,
         "real_poles": [vars(p) for p in result.model.real_poles()],
         "warnings": [*final.warnings, *zero_speed_warnings(result),
-                     *mode_warnings(classified)],
+                     *mode_warnings(classified),
+                     *filter(None, [confirmation_warning(result)])],
         "modes": [c.summary_entry() for c in classified],  # each with its class
         "truth_modes": truth_modes,
         "mode_errors": match_modes(physical, truth_modes),  # the physical modes scored

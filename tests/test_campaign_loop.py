@@ -23,7 +23,13 @@ from scipy import signal
 from identification import Experiment
 from identification.campaign_design import confirmation_bands, confirms, design_excitation
 from identification.excitation import Excitation
-from identification.loop import CONFIRMATION, State, _spurious, run_campaign
+from identification.loop import (
+    CONFIRMATION,
+    State,
+    _spurious,
+    confirmation_warning,
+    run_campaign,
+)
 from identification.modes import physical_modes
 from identification.settings import SettingError
 from identification.structures import model_notes
@@ -117,6 +123,30 @@ def test_a_met_stop_target_is_first_confirmed_by_a_dwell_over_the_physical_modes
         assert math.isclose(low, f / 1.1) and math.isclose(high, f * 1.1)
     assert "its confirmation" in result.transitions[5][2]
     assert third.validation.valid and third.validation.check("fresh").passed
+
+
+def test_a_stop_on_a_confirmation_its_model_disagrees_with_is_reported():
+    """After a full confirmation the stop does not make the dwell check; the summary says
+    when the model disagrees with that dwell.  The campaign of the test above agrees with its
+    confirmation (no warning); the same record with its 0.8 Hz zero pair 2 % off disagrees,
+    and the warning names where, inside the dwell's bands."""
+    result = run_campaign(LinearPlant(seed=2), campaign_settings(threshold_db=-3.0))
+    last = result.iterations[-1]
+    assert last.excitation.metadata["purpose"] == CONFIRMATION
+    assert confirmation_warning(result) is None
+    model = last.model
+    zeros = np.roots(model.b[model.nk:])
+    moved = [z * np.exp(0.02j * np.angle(z)) if abs(abs(np.angle(z)) / (2 * np.pi * model.dt) - 0.8) < 0.1
+             else z for z in zeros]
+    b = np.concatenate([np.zeros(model.nk), model.b[model.nk] * np.real(np.poly(moved))])
+    off = replace(model, b=b)
+    spoiled = replace(result, iterations=(*result.iterations[:-1], replace(last, model=off)))
+    warning = confirmation_warning(spoiled)
+    assert warning is not None and warning.startswith(
+        "the model disagrees with the confirmation dwell it stopped on")
+    frequency = float(warning.split(" Hz, inside")[0].rsplit(" at ", 1)[1])
+    bands = last.excitation.metadata["confirm_bands"]
+    assert any(0.995 * low <= frequency <= 1.005 * high for low, high in bands)  # 3 digits
 
 
 class SpoiledConfirmation(LinearPlant):
