@@ -73,8 +73,10 @@ their rates are those of a selected model: a correct structure fails them less o
 stated, a wrong one passes more often than an unselected test would.  The fresh-data check is
 made on an experiment the model was not fitted to, after the choice, and keeps its rate.
 
-With all five at ``alpha = 0.01`` a correct model fails the gate with probability at most
-about 7 % per iteration; that costs one more experiment, never a wrong stop.
+With all five at ``alpha = 0.01`` a correct model fails the gate with probability
+``1 - 0.99^5 = 4.9 %`` per iteration were the checks independent, at most ``5 x 1 % = 5 %``
+by the union bound whatever their dependence, before the selection above lowers it; a false
+alarm costs one more experiment, never a wrong stop.
 """
 
 from __future__ import annotations
