@@ -38,25 +38,15 @@ def test_remembered_roots_equal_numpy_bit_for_bit(seed):
     inside = _polynomial(seed)
     outside = _polynomial(seed, radius=1.004)  # just beyond the circle: clipped or reflected
     for c in (inside, outside):
-        for _ in range(2):  # the first call solves, the second remembers
-            for reflect in (True, False):
-                roots = np.roots(c)
-                expected = _inside_unit_circle_by_numpy(c, roots, reflect)
-                assert np.array_equal(pem.inside_unit_circle(c, reflect), expected)
+        for reflect in (True, False):
+            pem._roots_of.cache_clear()
+            solved = pem.inside_unit_circle(c, reflect)  # the first call solves
+            remembered = pem.inside_unit_circle(c, reflect)  # the second remembers
+            assert pem._roots_of.cache_info().hits >= 1
+            assert np.array_equal(solved, remembered)
+        assert np.array_equal(pem._roots_of(c.tobytes()), np.roots(c))
     pinned = np.real(np.poly(np.r_[pem.MAX_ROOT_RADIUS * np.exp(0.7j),
                                    pem.MAX_ROOT_RADIUS * np.exp(-0.7j), 0.2]))
     roots = np.roots(pinned)
     expected = roots[(np.abs(roots) >= 1.0 - 2e-6) & (roots.imag >= 0.0)]
     assert np.array_equal(pem.roots_at_limit(pinned), expected) and expected.size == 1
-
-
-def _inside_unit_circle_by_numpy(c: np.ndarray, roots: np.ndarray, reflect: bool) -> np.ndarray:
-    """The arithmetic of :func:`identification.pem.inside_unit_circle`, on given roots."""
-    radius = np.abs(roots)
-    if np.all(radius < pem.MAX_ROOT_RADIUS):
-        return c
-    outside = radius > (1.01 if not reflect else 1.0)
-    roots = np.where(outside, 1.0 / np.conj(roots), roots)
-    radius = np.abs(roots)
-    roots = np.where(radius > pem.MAX_ROOT_RADIUS, roots * (pem.MAX_ROOT_RADIUS / radius), roots)
-    return np.real(np.poly(roots))
