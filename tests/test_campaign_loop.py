@@ -136,8 +136,8 @@ def test_a_stop_on_a_confirmation_its_model_disagrees_with_is_reported():
     assert confirmation_warning(result) is None
     model = last.model
     zeros = np.roots(model.b[model.nk:])
-    moved = [z * np.exp(0.02j * np.angle(z)) if abs(abs(np.angle(z)) / (2 * np.pi * model.dt) - 0.8) < 0.1
-             else z for z in zeros]
+    near = np.abs(np.abs(np.angle(zeros)) / (2 * np.pi * model.dt) - 0.8) < 0.1
+    moved = np.where(near, zeros * np.exp(0.02j * np.angle(zeros)), zeros)
     b = np.concatenate([np.zeros(model.nk), model.b[model.nk] * np.real(np.poly(moved))])
     off = replace(model, b=b)
     spoiled = replace(result, iterations=(*result.iterations[:-1], replace(last, model=off)))
