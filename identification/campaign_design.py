@@ -29,6 +29,7 @@ from identification.excitation import (
     white_noise,
 )
 from identification.input_design import ExperimentDesign, design_experiment
+from identification.model import PolynomialModel
 from identification.modes import physical_modes
 from identification.records import IterationRecord
 from identification.settings import CampaignSettings
@@ -62,6 +63,7 @@ __all__ = [
     "crossing_warning",
     "design_excitation",
     "dwell_duration",
+    "dwelt_over",
     "frequency_grid",
     "next_dwell_bands",
     "next_dwell_duration",
@@ -194,10 +196,29 @@ def confirms(record: IterationRecord, settings: CampaignSettings) -> bool:
     >>> confirms(record([[7.92, 9.5]]), CampaignSettings(band_hz=(0.05, 9.8)))
     True
     """
-    bands = record.excitation.metadata.get("confirm_bands", ())
-    modes = physical_modes(record.model, settings.band_hz)
+    return dwelt_over(record.model, record.excitation.metadata.get("confirm_bands", ()),
+                      settings.band_hz, settings.dt)
+
+
+def dwelt_over(model: PolynomialModel, bands: Sequence[Sequence[float]],
+               band_hz: tuple[float, float], dt: float) -> bool:
+    """Whether the dwell ``bands`` [Hz] hold every physical mode of ``model`` in ``band_hz``
+    (each +- :data:`CONFIRM_MARGIN`, clipped where the dwells are, below Nyquist for the
+    sample period ``dt`` [s]): :func:`confirms` on the parts of a record it reads.
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel
+    >>> root = np.exp(2 * np.pi * 0.05 * (-0.02 + 1j))
+    >>> m = ArmaxModel.from_polynomials(np.real(np.poly([root, np.conj(root)])), [0.0, 1.0],
+    ...                                 [1.0], dt=0.05)
+    >>> m = replace(m, parameter_covariance=1e-12 * np.eye(3))
+    >>> dwelt_over(m, [(0.91, 1.1)], (0.05, 5.0), 0.05), dwelt_over(m, [], (0.05, 5.0), 0.05)
+    (True, False)
+    """
+    modes = physical_modes(model, band_hz)
     margin = 1.0 + CONFIRM_MARGIN
-    top = _playable_top(settings.dt)  # the dwell bands are clipped there too
+    top = _playable_top(dt)  # the dwell bands are clipped there too
     return bool(modes) and all(
         any(lo <= mode.frequency_hz / margin and min(mode.frequency_hz * margin, top) <= hi
             for lo, hi in bands)

@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 
-from identification.campaign_design import confirms
+from identification.campaign_design import dwelt_over
 from identification.loop import CONFIRMATION
 from identification.model import PolynomialModel
 from runs.report.style import (
@@ -76,7 +75,7 @@ def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[fl
     An iteration counts when its excitation's ``metadata["confirm_bands"]`` (the bands a
     designed experiment dwelt over: the designing model's modes +- 10 %) hold each physical
     mode in ``band_hz`` of the model fitted after it, +- 5 %: the confirmation the stop rule
-    asks of a model below the threshold (:func:`identification.campaign_design.confirms`,
+    asks of a model below the threshold (:func:`identification.campaign_design.dwelt_over`,
     applied to the stored documents), and the model passed the validation gate (which holds
     the stop's ``dwell`` check, :func:`identification.validity.dwell_check`, where it was
     made): a model the data refute confirms nothing. Experiments without such bands (white
@@ -109,11 +108,7 @@ def confirmed_indices(iterations: Sequence[Mapping[str, Any]], band_hz: tuple[fl
         if not bands or (doc.get("validation") or {}).get("passed") is False:
             continue
         model = PolynomialModel.from_json(json.dumps(doc["model"]))
-        record = SimpleNamespace(model=model, excitation=SimpleNamespace(
-            metadata={"confirm_bands": [tuple(band) for band in bands]}))
-        # confirms() reads the band and the sample period only; the run's other settings
-        # (durations checked against the band's lower edge) are not the report's to rebuild
-        if confirms(record, SimpleNamespace(band_hz=tuple(band_hz), dt=model.dt)):
+        if dwelt_over(model, [tuple(band) for band in bands], tuple(band_hz), model.dt):
             found.append(doc["index"])
     return found
 
