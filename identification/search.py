@@ -26,11 +26,13 @@ search is a pure function of the data and its start, so a replay rebuilds it bit
 - **rescue**: if no candidate of the study's structures is validated up to ``max_order``,
   :data:`RESCUE` (Box-Jenkins) is fitted at the orders ``m - 2, m, m + 2`` around the
   smallest-BIC failed candidate's ``m``, and the smallest BIC of all validated candidates
-  wins.  ARMAX shares its denominator between plant and noise; on spacecraft whose two wings
-  differ a little (a pole between two close zeros) and whose gyro noise is coloured, its
-  prediction-error minimum merges the cluster into one zero at every order up to 20, and the
-  data refute it (independence and the ETFE check fail), while Box-Jenkins keeps it.  The
-  campaign then starts the next search from the rescued structure.
+  wins; if none of those validates either, the choice is the study's structures' as
+  without the rescue (the record says the rescue was tried).  ARMAX shares its denominator
+  between plant and noise; on spacecraft whose two wings differ a little (a pole between two
+  close zeros) and whose gyro noise is coloured, its prediction-error minimum merges the
+  cluster into one zero at every order up to 20, and the data refute it (independence and
+  the ETFE check fail), while Box-Jenkins keeps it.  The campaign then starts the next search
+  from the rescued structure.
 """
 
 from __future__ import annotations
@@ -218,7 +220,7 @@ def search_structure(
 
     fit([start - 2, start, start + 2, *([start + 4] if grow else [])])
     while not _validated(table) and _highest(table) < max_order:
-        fit([_highest(table) + 2])
+        fit([min(_highest(table) + 2, max_order)])  # max_order itself when 1 short of it
     best = _best(table)
     if best is not None:
         for step in (-2, 2):  # follow the BIC down (shrink) or up (grow) while it falls
@@ -231,31 +233,34 @@ def search_structure(
                 if better is best:
                     break
                 best = better
-    candidates = tuple(c for c in table.values() if c is not None)
-    if not candidates:
+    studied = tuple(c for c in table.values() if c is not None)
+    if not studied:
         raise ValueError("max_order: the data support no candidate order")
-    rescued = ""
+    highest = _highest(table)
+    tried: tuple[int, ...] = ()
     if best is None and rescue is not None and rescue not in structures:
-        failed = min((c for c in candidates if c.stable and c.converged),
+        failed = min((c for c in studied if c.stable and c.converged),
                      key=lambda c: c.bic, default=None)
         if failed is not None:
-            highest = _highest(table)
-            for n in (failed.order - 2, failed.order, failed.order + 2):
-                if 1 <= n <= max_order:
-                    table[(rescue, n)] = _candidate(experiments, rescue, n, nk, integrator,
-                                                    band_hz, alpha)
+            tried = tuple(n for n in (failed.order - 2, failed.order, failed.order + 2)
+                          if 1 <= n <= max_order)
+            for n in tried:
+                table[(rescue, n)] = _candidate(experiments, rescue, n, nk, integrator,
+                                                band_hz, alpha)
             best = _best(table)
-            candidates = tuple(c for c in table.values() if c is not None)
-            rescued = (f"; no {'/'.join(structures)} candidate up to order "
-                       f"{highest} passed the checks, so {rescue} was tried")
-    if best is None:
-        pool = [c for c in candidates if c.stable and c.converged] or list(candidates)
+    candidates = tuple(c for c in table.values() if c is not None)
+    if best is None:  # the study's structures only: a rescue that failed changes nothing
+        pool = [c for c in studied if c.stable and c.converged] or list(studied)
         best = min(pool, key=lambda c: c.bic)
-        why = (f"{best.label}: no candidate up to order {_highest(table)} passed the checks; "
+        nor = f", nor {rescue} at orders {tried[0]}-{tried[-1]}" if tried else ""
+        why = (f"{best.label}: no candidate up to order {highest} passed the checks{nor}; "
                "the smallest BIC kept")
     else:
         count = sum(c.validated for c in candidates)
-        why = f"{best.label}: smallest BIC of {count} validated candidates{rescued}"
+        why = f"{best.label}: smallest BIC of {count} validated candidates"
+        if tried:
+            why += (f"; no {'/'.join(structures)} candidate up to order {highest} passed the "
+                    f"checks, so {rescue} was tried")
     change = ("kept" if (best.structure, best.order) == (first, start) and len(structures) == 1
               else "grew" if best.order > start else "shrank" if best.order < start
               else "changed structure" if best.structure != first else "kept")
