@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from scipy import signal
@@ -74,8 +75,9 @@ def fit_bj(
     initial : OeModel or BjModel, optional
         Start the plant at this model's ``B/F`` (the same ``nb``, ``nf``, ``nk``) and the
         noise model at an ARMA fit of its output error.  Without it the search runs from two
-        starts and keeps the lower minimum (the first unless the second's cost is lower by
-        more than a relative 1e-6): the Hannan-Rissanen ARMAX start refined by whitened
+        starts and keeps the better minimum (a converged search over one that stopped at the
+        iteration limit, else the first unless the second's cost is lower by more than a
+        relative 1e-6): the Hannan-Rissanen ARMAX start refined by whitened
         Steiglitz-McBride iterations, and the plant of an OE fit of the same ``nb``, ``nf``
         (consistent in open loop whatever the noise).  A pole between two close zeros, the
         near-cancelling cluster of two wings that differ a little, is merged into one zero
@@ -165,21 +167,15 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
     criterion = BjCriterion(experiments, template)
     start = (_initial_estimate(experiments, template, sizes) if initial is None
              else _plant_start(experiments, template, sizes, initial))
-    theta, iterations, termination = minimise(criterion, criterion.stabilised(start),
-                                              max_iterations, tolerance)
-    errors = criterion.errors(theta)
-    cost = sum_of_squares(errors)
+    found = _search(criterion, start, max_iterations, tolerance)
     if cls is BjModel and initial is None:  # the second start (fit_bj's docstring)
-        oe = _fit(OeModel, experiments, sizes | {"nc": 0, "nd": 0}, False, max_iterations,
-                  tolerance)
-        second = minimise(criterion, criterion.stabilised(
-            _plant_start(experiments, template, sizes, oe)), max_iterations, tolerance)
-        second_errors = criterion.errors(second[0])
-        second_cost = sum_of_squares(second_errors)
-        if second_cost < (1.0 - _DISTINCT_MINIMUM) * cost:
-            (theta, iterations, termination), errors, cost = second, second_errors, second_cost
+        second = _second_start(experiments, template, sizes, criterion, max_iterations,
+                               tolerance)
+        if second is not None and _better(second, found, tolerance):
+            found = second
+    theta, cost = found.theta, found.cost
     noise_variance = cost / (n_samples - theta.size)
-    hessian, _ = criterion.normal_equations(theta, errors)
+    hessian, _ = criterion.normal_equations(theta, found.errors)
     p = template.with_vector(theta)
     if cls is OeModel:
         p_theta = criterion.coloured_noise_covariance(theta, hessian)
@@ -187,8 +183,62 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
         p_theta = covariance(hessian, noise_variance)
     return cls(p.a, p.b, p.c, p.nk, experiments[0].dt, noise_variance,
                p_theta, cost / n_samples, n_samples,
-               simulation_fit(experiments, p), iterations, termination != "max_iterations",
-               termination, d=p.d, f=p.f, integrator=integrator)
+               simulation_fit(experiments, p), found.iterations, found.converged,
+               found.termination, d=p.d, f=p.f, integrator=integrator)
+
+
+class _Minimum(NamedTuple):
+    """Where one search from one start ended."""
+
+    theta: np.ndarray
+    iterations: int
+    termination: str
+    errors: list[np.ndarray]
+    cost: float
+
+    @property
+    def converged(self) -> bool:
+        return self.termination != "max_iterations"
+
+
+def _search(criterion: BjCriterion, start: np.ndarray, max_iterations: int,
+            tolerance: float) -> _Minimum:
+    theta, iterations, termination = minimise(criterion, criterion.stabilised(start),
+                                              max_iterations, tolerance)
+    errors = criterion.errors(theta)
+    return _Minimum(theta, iterations, termination, errors, sum_of_squares(errors))
+
+
+def _second_start(experiments: list[Experiment], template: Polynomials, sizes: Sizes,
+                  criterion: BjCriterion, max_iterations: int, tolerance: float
+                  ) -> _Minimum | None:
+    """BJ's search from the plant of an OE fit of the same ``nb``, ``nf`` (None where that
+    fit or its start cannot be made: the first start's result stands)."""
+    plain = sizes | {"nc": 0, "nd": 0}
+    oe_template = _template(plain, False)
+    try:
+        oe = _search(BjCriterion(experiments, oe_template),
+                     _initial_estimate(experiments, oe_template, plain), max_iterations,
+                     tolerance)
+        plant = oe_template.with_vector(oe.theta)
+        start = _vector(experiments, template, sizes,
+                        template._replace(b=plant.b, f=inside_unit_circle(plant.f)))
+        return _search(criterion, start, max_iterations, tolerance)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+
+
+def _better(second: _Minimum, first: _Minimum, tolerance: float) -> bool:
+    """Whether the second start's minimum replaces the first's: a converged search beats one
+    that stopped at the iteration limit; between two of the same kind, a cost lower by more
+    than :data:`_DISTINCT_MINIMUM` (or ten times the tolerance, if larger) relative; a finite
+    cost beats a non-finite one."""
+    if not np.isfinite(first.cost):
+        return bool(np.isfinite(second.cost))
+    if second.converged != first.converged:
+        return second.converged
+    margin = max(_DISTINCT_MINIMUM, 10.0 * tolerance)
+    return bool(second.cost < (1.0 - margin) * first.cost)
 
 
 def _template(sizes: Sizes, integrator: bool) -> Polynomials:
@@ -226,9 +276,10 @@ _REFINEMENTS = 12
 """Most Steiglitz-McBride refinements of the starting plant."""
 
 _DISTINCT_MINIMUM = 1e-6
-"""Relative cost by which BJ's second start (from an OE fit) must beat the first to be kept:
-ten times the search's tolerance, so two starts that reach the same minimum keep the first's
-bits, and only a distinct, lower minimum replaces it."""
+"""Relative cost by which BJ's second start (from an OE fit) must beat the first to be kept
+(or ten times the search's tolerance, if larger; the default tolerance is 1e-7), so two
+starts that reach the same minimum keep the first's bits, and only a distinct, lower minimum
+replaces it."""
 
 _WHITENING_ORDER = 20
 """Order of the AR model of the output error that whitens the refinement's regression."""
