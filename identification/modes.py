@@ -22,8 +22,8 @@ every complex pole and zero pair of :meth:`PolynomialModel.modes`, in this order
 3. ``"out_of_band"``: a mode outside the band of interest, resolved or not: the campaign
    neither excites nor validates it there, so it makes no claim about it (an over-fitted
    9.3 Hz pole above a 5 Hz band is out of band, not spurious).  One that fails rule 4's
-   resolution tests says so in its reason, and a pole raises a warning: a lightly damped pole
-   above the band that the data cannot place is a spillover risk for the controller.
+   resolution tests says so in its reason, and a pole above the band raises a warning: a
+   pole the data cannot place above the controller's band is a spillover risk.
 4. ``"spurious"``: an in-band mode not resolved by the data: its k-sigma uncertainty is at
    least its half-power half-width, ``k sd_f >= |zeta| f`` or ``k sd_zeta >= |zeta|`` (the
    data place the resonance no better than its own width, or cannot tell its damping from
@@ -112,9 +112,11 @@ class ClassifiedMode:
     partner : ModeEstimate or None
         The zero (or pole) a ``"cancelling"`` mode cancels.
     unresolved : bool
-        An ``"out_of_band"`` mode that fails rule 4's resolution tests; a pole raises a
-        warning (a lightly damped pole the data cannot place above the band is a spillover
-        risk).
+        An ``"out_of_band"`` mode that fails rule 4's resolution tests; one that is a pole
+        and ``above`` the band raises a warning (a pole the data cannot place above the
+        controller's band is a spillover risk; below it, no).
+    above : bool
+        An ``"out_of_band"`` mode above the band.
 
     Examples
     --------
@@ -129,6 +131,7 @@ class ClassifiedMode:
     reason: str
     partner: ModeEstimate | None = None
     unresolved: bool = False
+    above: bool = False
 
     def summary_entry(self) -> dict[str, Any]:
         """The ``summary.json`` ``modes`` entry: the mode's fields and its ``class``."""
@@ -140,7 +143,7 @@ class ClassifiedMode:
     def warning(self) -> str | None:
         """The ``summary.json`` warning this mode raises (None for physical, resolved out of
         band)."""
-        spillover = self.unresolved and self.mode.kind == "pole"
+        spillover = self.unresolved and self.mode.kind == "pole" and self.above
         phrase = _UNRESOLVED_OUTSIDE if spillover else _PHRASES.get(self.mode_class)
         if phrase is None:
             return None
@@ -216,7 +219,7 @@ def physical_modes(model: Any, band_hz: Sequence[float] | None = None) -> list[M
 
 def mode_warnings(classified: Sequence[ClassifiedMode]) -> list[str]:
     """One warning per cancelling pair, non-minimum-phase zero, spurious mode and unresolved
-    out-of-band pole.
+    pole above the band.
 
     Examples
     --------
@@ -310,7 +313,7 @@ def _single(mode: ModeEstimate, low: float, high: float, sigmas: float) -> Class
         if unresolved is None:
             return ClassifiedMode(mode, "out_of_band", outside)
         return ClassifiedMode(mode, "out_of_band", f"{outside}; unresolved: {unresolved}",
-                              unresolved=True)
+                              unresolved=True, above=f > high)
     if unresolved is not None:
         return ClassifiedMode(mode, "spurious", unresolved)
     return ClassifiedMode(mode, "physical", "in band, resolved, no cancelling partner")

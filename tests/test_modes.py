@@ -183,7 +183,7 @@ def test_every_structure_over_fitted_keeps_only_the_true_mode_physical(fit):
     assert physical[0].frequency_hz == pytest.approx(F_MODE, rel=0.01)
     flagged = [c for c in classified if c.mode_class in ("cancelling", "spurious",
                                                          "non_minimum_phase")
-               or (c.unresolved and c.mode.kind == "pole")]
+               or (c.unresolved and c.mode.kind == "pole" and c.mode.frequency_hz > 4.0)]
     assert len(mode_warnings(classified)) == len(
         [c for c in flagged if not (c.mode_class == "cancelling" and c.mode.kind == "zero")])
 
@@ -259,4 +259,6 @@ def test_an_unresolved_mode_outside_the_band_is_out_of_band_not_spurious():
                               (0.05, 5.0))[0]
     assert (resolved.mode_class, resolved.reason, resolved.warning()) == (
         "out_of_band", "outside the band 0.05-5 Hz", None)
+    below = classify_modes(model, (9.5, 9.9))[0]  # the same pole, unresolved, below a band
+    assert below.mode_class == "out_of_band" and below.unresolved and below.warning() is None
     assert classify_modes(model, (0.05, 9.5))[0].mode_class == "spurious"
