@@ -145,6 +145,15 @@ def test_the_study_names_the_identification_field():
         StudyConfig.from_toml_text("[identification]\nmax_order = 78\n")
 
 
+def _two_denominators(seed: int) -> list[Experiment]:
+    """A resonance seen through AR(2) noise of other poles (4000 samples at 10 Hz)."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal(4000)
+    y = signal.lfilter([0.0, 0.1, 0.05], [1.0, -1.8 * np.cos(0.3), 0.81], u)
+    y += signal.lfilter([0.02], [1.0, -1.5, 0.7], rng.standard_normal(4000))
+    return [Experiment(u, y, 0.1)]
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_when_no_armax_order_validates_the_search_tries_box_jenkins(seed):
     """A resonance seen through AR(2) noise of other poles: ARMAX at equal orders n <= 2
@@ -153,11 +162,7 @@ def test_when_no_armax_order_validates_the_search_tries_box_jenkins(seed):
     check, with the smaller BIC.  Without the rescue the failed ARMAX(2) is kept."""
     from identification.search import search_structure
 
-    rng = np.random.default_rng(seed)
-    u = rng.standard_normal(4000)
-    y = signal.lfilter([0.0, 0.1, 0.05], [1.0, -1.8 * np.cos(0.3), 0.81], u)
-    y += signal.lfilter([0.02], [1.0, -1.5, 0.7], rng.standard_normal(4000))
-    data = [Experiment(u, y, 0.1)]
+    data = _two_denominators(seed)
     rescued = search_structure(data, ("armax",), 2, 2, (0.1, 1.0))
     assert rescued.model.label == "bj(2)" and rescued.model.validated
     assert "no armax candidate up to order 2 passed the checks, so bj was tried" in \
@@ -165,3 +170,31 @@ def test_when_no_armax_order_validates_the_search_tries_box_jenkins(seed):
     assert rescued.model.bic < min(c.bic for c in rescued.candidates if c.structure == "armax")
     kept = search_structure(data, ("armax",), 2, 2, (0.1, 1.0), rescue=None)
     assert kept.model.label == "armax(2)" and not kept.model.validated
+
+
+def test_a_failed_rescue_keeps_the_study_structure():
+    """Seed 2 of the same record: BJ(2) fails the gate too, so the choice is ARMAX's, as
+    without the rescue, and the reason says the rescue was tried (a failed BJ chosen would
+    steer the next search to BJ)."""
+    from identification.search import search_structure
+
+    choice = search_structure(_two_denominators(2), ("armax",), 2, 2, (0.1, 1.0))
+    assert any(c.structure == "bj" and not c.validated for c in choice.candidates)
+    assert choice.model.label == "armax(2)"
+    assert "no candidate up to order 2 passed the checks, nor bj at orders 2-2" in choice.reason
+
+
+def test_the_climb_ends_at_an_odd_max_order():
+    """Nothing validates up to max_order 3 from order 2: the climb must fit order 3 and end
+    (it asked for order 4, which is skipped, for ever)."""
+    import threading
+
+    from identification.search import search_structure
+
+    found = []
+    worker = threading.Thread(target=lambda: found.append(search_structure(
+        _two_denominators(0), ("armax",), 2, 3, (0.1, 1.0), rescue=None)), daemon=True)
+    worker.start()
+    worker.join(timeout=120.0)
+    assert not worker.is_alive(), "the structure search did not end"
+    assert 3 in {c.order for c in found[0].candidates}
