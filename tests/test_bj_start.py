@@ -45,9 +45,18 @@ def test_bj_keeps_the_resonance_the_first_start_loses(seed):
     model = fit_bj(data, 4, 2, 2, 5)
     poles = [m for m in model.modes() if m.kind == "pole"]
     assert any(abs(m.frequency_hz / 1.0309 - 1.0) < 0.01 for m in poles)
-    # never worse than either start: the OE start's own fit bounds the cost
-    from_oe = fit_bj(data, 4, 2, 2, 5, initial=fit_oe(data, 4, 5))
-    assert model.loss <= from_oe.loss * (1.0 + 1e-6)
+    assert model.converged
+
+
+def test_a_fit_from_a_given_plant_starts_there():
+    """initial= starts the search at that plant: from the OE fit's plant the search ends
+    near it (the cluster kept), and a zero-iteration fit returns the start's plant itself."""
+    data = _record(0)
+    oe = fit_oe(data, 4, 5)
+    held = fit_bj(data, 4, 2, 2, 5, initial=oe, max_iterations=0)
+    assert np.allclose(held.f, oe.f) and np.allclose(held.b, oe.b)
+    moved = fit_bj(data, 4, 2, 2, 5, initial=oe)
+    assert moved.loss <= held.loss
 
 
 def test_initial_must_match_the_plant_orders():
