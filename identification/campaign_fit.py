@@ -23,7 +23,7 @@ from identification.model import PolynomialModel
 from identification.order import select_model
 from identification.records import IterationRecord
 from identification.residuals import residual_tests
-from identification.search import StructureChoice, residual_lags, search_structure
+from identification.search import RESCUE, StructureChoice, residual_lags, search_structure
 from identification.settings import CampaignSettings
 from identification.structures import fit_structure, model_notes, model_warnings
 from identification.validity import Validation, fresh_check, validate
@@ -70,7 +70,8 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
         start, grow = _search_start(settings, previous)
         choice = search_structure(data, _searched(settings, previous), start,
                                   settings.largest_order(), settings.band_hz, nk=settings.nk,
-                                  integrator=settings.noise_integrator, grow=grow)
+                                  integrator=settings.noise_integrator, grow=grow,
+                                  rescue=RESCUE if settings.rescue else None)
         model = choice.model.model
     elif settings.order_selection == "auto":
         table = select_model(data, _structures(settings), criterion=settings.criterion,

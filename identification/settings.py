@@ -70,6 +70,11 @@ class CampaignSettings:
         ``0`` (default): as high as the first experiment supports (``10`` prediction errors
         per parameter), at most ``AUTO_MAX_ORDER`` (20); a value given must be supported by
         the first experiment.
+    rescue : bool
+        With the BIC search: when no candidate of the searched structures validates, try
+        Box-Jenkins around the best failed order (:data:`identification.search.RESCUE`),
+        so a ``structure = "armax"`` study can end with a BJ model; ``False`` keeps the
+        search to the study's structures.
     band_hz : (float, float)
         Band of interest [Hz]; the stop test looks at this band only.
     threshold_db : float
@@ -162,6 +167,7 @@ class CampaignSettings:
     criterion: str = "bic"
     max_order: int = 0
     structures: tuple[str, ...] = ("armax", "bj", "oe")
+    rescue: bool = True
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
     stop: str = "threshold"
@@ -193,9 +199,9 @@ class CampaignSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SettingError(name, f"must be a whole number >= {low}, got {value!r}")
-        if not isinstance(self.confirm_modes, bool):
-            raise SettingError("confirm_modes",
-                               f"must be true or false, got {self.confirm_modes!r}")
+        for name in ("confirm_modes", "rescue"):
+            if not isinstance(getattr(self, name), bool):
+                raise SettingError(name, f"must be true or false, got {getattr(self, name)!r}")
         if self.stop not in ("threshold", "certified"):
             raise SettingError("stop", f"must be 'threshold' or 'certified', got {self.stop!r}")
         if self.order_selection not in ("fixed", "auto"):

@@ -137,6 +137,8 @@ class IdentificationConfig:
     stop: str = setting(_CAMPAIGN.stop, choices=("threshold", "certified"),
                         doc="stop at the threshold, or once a synthesised controller is certified")
     max_iterations: int = setting(_CAMPAIGN.max_iterations, doc="iteration limit")
+    rescue: bool = setting(_CAMPAIGN.rescue,
+                           doc="try Box-Jenkins when no searched structure validates")
     confirm_modes: bool = setting(_CAMPAIGN.confirm_modes,
                                   doc="stop only after a dwell over the physical modes")
     white_noise_duration: float = setting(_CAMPAIGN.white_noise_duration, doc="[s]")

@@ -283,6 +283,7 @@ def test_excitation_sequence_follows_the_paper():
         ("order_selection", "magic", "order_selection must be 'fixed' or 'auto'"),
         ("max_experiment_duration", 30.0, "max_experiment_duration must be >= experiment"),
         ("band_hz", (0.2, 10.0), "band_hz must end below the Nyquist frequency 10 Hz"),
+        ("rescue", "yes", "rescue must be true or false, got 'yes'"),
     ],
 )
 def test_bad_settings_name_the_field(field, value, message):
