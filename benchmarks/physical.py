@@ -1,8 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B] [--campaigns DIR [--only-stored]] [--noise-repeats R] [--log FILE]
-[--table FILE]``
+[--populations default,A,B] [--axes x|xyz] [--campaigns DIR [--only-stored]]
+[--noise-repeats R] [--log FILE] [--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
 ``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
 wing's hinge stiffness lognormal on its own, sigma 0.1 (A) or 0.3 (B); each wing's damping
@@ -31,6 +31,17 @@ time ratios.  Every run is seeded, so the table is reproducible.
 
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
+
+``--axes xyz`` (the default) also runs, on the same draw, the y and z campaigns of ``[run]
+axes = ["y", "z"]`` and the inertia fit of their three-axis records with ``P_xx`` held at this
+seed's grey-box ``inertia_xx`` and its sd (:func:`runs.axes.rigid_inertia_rows`, what a
+three-axis run does), and prints ``inertia_yy``, ``inertia_zz`` and the products in
+``benchmarks/inertia.py``'s table (rms error, z-score mean and sd, coverage with its binomial
+band; flagged fits left out).  The rigid axes always fly on the Exudyn plant (``--plant
+exudyn-S``'s substeps, else the study's 2): the linear truth model is linearised about rest,
+so it has neither the x wheel's bias momentum (which makes y and z a gyroscopic pair at
+0.0087 Hz) nor the off-axis gyro responses the products need; its y model is one state.  The
+records are those ``run_study`` stores (bit for bit).  ``--axes x`` leaves them out.
 
 Scored are the rows of unflagged fits (a flagged fit's rows are not estimates: counted, left
 out); a tied fit of unequal wings is scored against its effective values
@@ -87,13 +98,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from inertia import table as inertia_table  # benchmarks/inertia.py (run as a script)
 from scipy import stats
 from threadpoolctl import threadpool_limits
 
 from gyro import Gyro
 from identification import Experiment, fit_armax, run_campaign
+from runs.axes import axis_plans, rigid_inertia_rows
 from runs.campaign import simulated_experimenter
 from runs.experimenters.truth import sampled_output
+from runs.inertia import RigidRecord
 from runs.physical import identify_physical, physical_rows, physical_truth, result_truth
 from runs.study import StudyConfig
 from runs.trade.paths import apply_values
@@ -170,11 +184,49 @@ def campaign(plant: str, population: str, seed: int, store: Path | None
     return study, list(result.experiments), result.model
 
 
-def one_run(arguments: tuple[str, str, int, Path | None, int]) -> dict[str, Any]:
+def rigid_campaigns(plant: str, population: str, seed: int, store: Path | None
+                    ) -> dict[str, Any]:
+    """The y and z campaigns of one run on the Exudyn plant (``plant``'s substeps, or the
+    study's for the linear one, whose truth is linearised about rest and has neither the x
+    wheel's gyroscopic pair nor three gyro axes): each rigid axis's three-axis records
+    (:class:`runs.inertia.RigidRecord`) and its stop reason and experiment count, as
+    ``run_study`` runs them for ``[run] axes = ["y", "z"]``; stored as
+    ``<plant>-<population>-<seed>-yz.pkl`` beside the x campaign's."""
+    study = population_study(population, seed).with_value("run.axes", ["y", "z"])
+    if plant.startswith("exudyn-"):
+        study = study.with_value("spacecraft.substeps", int(plant.split("-")[1]))
+    path = None if store is None else store / f"{plant}-{population}-{seed}-yz.pkl"
+    if path is not None and path.exists():
+        return pickle.loads(path.read_bytes())
+    found: dict[str, Any] = {"records": [], "stops": []}
+    for plan in axis_plans(study, "unused"):
+        experimenter = simulated_experimenter(study, plan.name)
+        result = run_campaign(experimenter, plan.settings,
+                              on_experiment=_keeper(experimenter, found["records"]))
+        found["stops"].append((result.stop_reason, len(result.iterations)))
+    if path is not None:
+        partial = path.with_suffix(".part")
+        partial.write_bytes(pickle.dumps(found))
+        partial.replace(path)
+    return found
+
+
+def _keeper(experimenter: Any, records: list[RigidRecord]):
+    """The campaign's ``on_experiment``: keep each new experiment's three-axis record."""
+    def keep(*_: Any) -> None:
+        axes = experimenter.last_axes
+        records.append(RigidRecord(axes["delta_angle"], axes["applied_torque"],
+                                   axes["wheel_momentum"]))
+    return keep
+
+
+def one_run(arguments: tuple[str, str, int, Path | None, bool, int]) -> dict[str, Any]:
     """Campaign, grey-box identification and timed ARMAX fits for one plant, population and
-    seed (CPU seconds of this process, one BLAS thread); with ``repeat`` > 0 the grey-box
+    seed (CPU seconds of this process, one BLAS thread); with ``rigid`` the y and z campaigns
+    (:func:`rigid_campaigns`) and the inertia fit with ``P_xx`` held at the grey-box
+    ``inertia_xx`` (:func:`runs.axes.rigid_inertia_rows`); with ``repeat`` > 0 the grey-box
     stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`)."""
-    plant, population, seed, store, repeat = arguments
+    plant, population, seed, store, rigid, repeat = arguments
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
         if repeat:
@@ -193,6 +245,12 @@ def one_run(arguments: tuple[str, str, int, Path | None, int]) -> dict[str, Any]
             times["armax8_seconds"] = time.process_time() - started
         truth = result_truth(physical, data, study.spacecraft, study.gyro)
         rows, warnings = physical_rows(physical, truth)
+        rigid_part = {}
+        if rigid and not repeat:
+            found = rigid_campaigns(plant, population, seed, store)
+            inertia, notes = rigid_inertia_rows(study, found["records"], {1, 2}, True, rows)
+            rigid_part = {"inertia_rows": inertia, "inertia_warnings": notes,
+                          "rigid_stops": found["stops"]}
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         fit = physical.model
@@ -204,7 +262,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, int]) -> dict[str, Any]
                              len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
                 "split_statistic": physical.split_statistic,
-                "warnings": warnings, **times,
+                "warnings": warnings, **times, **rigid_part,
                 "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
 
 
@@ -386,6 +444,27 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         for name in pooled:
             lines.append(_line(name, [row for row in rows if _pooled_name(row["name"]) == name]))
         lines += _diagnostics(chosen)
+        lines += _rigid_lines(chosen)
+    return lines
+
+
+def _rigid_lines(chosen: list[dict[str, Any]]) -> list[str]:
+    """The rigid axes' inertia (``--axes xyz``) of the runs whose fit is unflagged, in
+    :func:`inertia.table`'s columns, and how their campaigns stopped."""
+    rigid = [r for r in chosen if "inertia_rows" in r]
+    if not rigid:
+        return []
+    kept = [r for r in rigid if all(row["flag"] == "ok" for row in r["inertia_rows"])]
+    stops = [stop for r in rigid for stop in r["rigid_stops"]]
+    counts = np.array([count for _, count in stops])
+    lines = [f"  rigid axes y, z (Exudyn plant): {len(rigid)} seeds, inertia fit flagged in "
+             f"{len(rigid) - len(kept)} (left out); campaigns stopped on the threshold "
+             f"{sum(reason == 'threshold' for reason, _ in stops)} of {len(stops)}, "
+             f"experiments per axis mean {counts.mean():.2f}, max {counts.max()}"]
+    if kept:
+        draws = [{row["name"]: (row["value"], row["sd"], row["truth"])
+                  for row in r["inertia_rows"]} for r in kept]
+        lines += [f"  {line}" for line in inertia_table(draws)]
     return lines
 
 
@@ -405,6 +484,8 @@ def main() -> None:
                         "alone; clear it after a change of the campaign or plant code)")
     parser.add_argument("--only-stored", action="store_true", help="with --campaigns: only "
                         "the seeds whose campaign records are stored there")
+    parser.add_argument("--axes", choices=("x", "xyz"), default="xyz", help="xyz: also the "
+                        "rigid y and z campaigns (Exudyn plant) and the inertia fit, per seed")
     parser.add_argument("--noise-repeats", type=int, default=0, help="linear plant: also fit "
                         "each campaign's inputs this many times with a fresh gyro noise "
                         "(the grey-box stage's calibration on the same inputs, its own table)")
@@ -418,11 +499,13 @@ def main() -> None:
         return
     if args.campaigns is not None:
         args.campaigns.mkdir(parents=True, exist_ok=True)
-    jobs = [(args.plant, population, seed, args.campaigns) for seed in range(args.seeds)
+    rigid = args.axes == "xyz"
+    jobs = [(args.plant, population, seed, args.campaigns, rigid) for seed in range(args.seeds)
             for population in args.populations.split(",")]
     if args.only_stored:
-        jobs = [job for job in jobs if args.campaigns is not None
-                and (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}.pkl").exists()]
+        jobs = [job for job in jobs if args.campaigns is not None and all(
+            (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}{tail}.pkl").exists()
+            for tail in ("", "-yz")[:1 + rigid])]
     jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
     started = time.perf_counter()
     runs = []

@@ -44,7 +44,7 @@ from spacecraft import linear_model
 from spacecraft.linear import AXES, inertia_tensor
 
 __all__ = ["AxisPlan", "axis_plans", "inertia_rows", "is_rigid", "load_rates", "rigid_asymptote",
-           "rigid_settings", "save_rates"]
+           "rigid_inertia_rows", "rigid_settings", "save_rates"]
 
 
 _PLACEHOLDER_STIFFNESS = 1.0
@@ -196,16 +196,9 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
                  ) -> tuple[list[dict[str, Any]], list[str]]:
     """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and warnings.
 
-    With rigid y and z axes (and x rigid too, or identified for its own inertia) the whole
-    tensor is resolved: ``inertia_yy``, ``inertia_zz``, the products ``inertia_xy``,
-    ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is rigid), with ``P_xx = 1 /
-    J_xx`` of a flexible x axis held at the x axis's own estimate: its grey-box
-    ``inertia_xx`` among the ``known`` rows (so a run has one estimator of ``J_xx``), or,
-    when the grey-box fit gave none, the x campaign's model at the band's lower edge
-    (:func:`rigid_asymptote`).  ``P_xx`` enters the products to first order and the
-    diagonal only through the products; a flagged ``inertia_xx`` flags every row.  With
-    fewer rigid axes only their diagonal entries ``1 / P_aa`` are reported, the products
-    left unresolved (a warning says so).
+    The stored three-axis records of every rigid axis's folder (:func:`load_rates`) go to
+    :func:`rigid_inertia_rows`, with the x axis's campaign model, when x was identified, as
+    the fallback for ``P_xx``.
 
     Examples
     --------
@@ -217,19 +210,64 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
     if not rigid:
         return [], []
     records = [record for plan in rigid for record in load_rates(RunFolder(plan.folder))]
-    excited = {plan.index for plan in rigid}
+    x_model = next((result.model for plan, result in zip(plans, results, strict=True)
+                    if plan.name == "x"), None)
+    return rigid_inertia_rows(study, records, {plan.index for plan in rigid}, truth, known,
+                              x_model)
+
+
+def rigid_inertia_rows(study: StudyConfig, records: Sequence[RigidRecord], excited: set[int],
+                       truth: bool, known: Sequence[dict[str, Any]] = (),
+                       x_model: Any = None) -> tuple[list[dict[str, Any]], list[str]]:
+    """The inertia rows of rigid-axis records (:func:`runs.inertia.estimate_inertia`), and
+    warnings.
+
+    With rigid y and z axes (``excited`` holds 1 and 2; and x rigid too, or identified for
+    its own inertia) the whole tensor is resolved: ``inertia_yy``, ``inertia_zz``, the
+    products ``inertia_xy``, ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is
+    rigid), with ``P_xx = 1 / J_xx`` of a flexible x axis held at the x axis's own estimate:
+    its grey-box ``inertia_xx`` among the ``known`` rows (so a run has one estimator of
+    ``J_xx``), or, when the grey-box fit gave none, the x campaign's model ``x_model`` at the
+    band's lower edge (:func:`rigid_asymptote`).  ``P_xx`` enters the products to first order
+    and the diagonal only through the products; a flagged ``inertia_xx`` flags every row.
+    With fewer rigid axes only their diagonal entries ``1 / P_aa`` are reported, the products
+    left unresolved (a warning says so).
+
+    Examples
+    --------
+    Two noiseless 60 s records of a rigid body, its y and z wheels driven in turn, ``P_xx``
+    held at a known ``inertia_xx`` (the nominal one; the rows' truth is the study's):
+
+    >>> from runs.experimenters.truth import sampled_output
+    >>> study = StudyConfig.from_dict({"gyro": {"preset": "ideal"}})
+    >>> J = inertia_tensor(study.spacecraft)
+    >>> body = linear_model(study.spacecraft, axis="y")  # -1 / (J_yy s): scaled per entry
+    >>> rng = np.random.default_rng(0)
+    >>> records = []
+    >>> for axis in (1, 2):
+    ...     u = np.zeros((1200, 3))
+    ...     u[:, axis] = 1e-4 * rng.standard_normal(1200)
+    ...     unit = [sampled_output(body, study.gyro, 0.05, u[:, j]) * J[1, 1] for j in range(3)]
+    ...     y = np.column_stack([sum(np.linalg.inv(J)[i, j] * unit[j] for j in range(3))
+    ...                          for i in range(3)])
+    ...     records.append(RigidRecord(y + 1e-12 * rng.standard_normal(y.shape), u,
+    ...                                np.zeros((1200, 3))))
+    >>> known = [{"name": "inertia_xx", "value": J[0, 0], "sd": 1e-4, "flag": "ok"}]
+    >>> rows, notes = rigid_inertia_rows(study, records, {1, 2}, True, known)
+    >>> [(r["name"], round(r["value"] / r["truth"], 6)) for r in rows[:2]], notes
+    ([('inertia_yy', 1.0), ('inertia_zz', 1.0)], [])
+    """
     nominal = np.linalg.inv(inertia_tensor(study.spacecraft))
     fixed = {f"{AXES[i]}{AXES[j]}": (float(nominal[i, j]), 0.0) for i, j in ENTRIES
              if i not in excited and j not in excited}
     notes, inherited = [], False
-    by_name = {plan.name: result for plan, result in zip(plans, results, strict=True)}
     grey = next((row for row in known if row["name"] == "inertia_xx"), None)
     if "xx" in fixed and grey is not None:
         inertia, sd = grey["value"], grey["sd"]
         fixed["xx"] = (1.0 / inertia, sd / inertia**2)
         inherited = grey.get("flag", "ok") != "ok"
-    elif "xx" in fixed and "x" in by_name:
-        inertia, sd = rigid_asymptote(by_name["x"].model, study.identification.band_hz[0])
+    elif "xx" in fixed and x_model is not None:
+        inertia, sd = rigid_asymptote(x_model, study.identification.band_hz[0])
         fixed["xx"] = (1.0 / inertia, sd / inertia**2)
     elif "xx" in fixed:
         notes.append("inertia: x not identified; P_xx held at the study's nominal "
