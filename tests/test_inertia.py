@@ -16,7 +16,7 @@ import scipy.linalg
 import scipy.stats
 
 from gyro import Gyro, GyroConfig
-from runs.inertia import ENTRIES, RigidRecord, estimate_inertia
+from runs.inertia import ENTRIES, RigidRecord, _jacobian, _Model, estimate_inertia
 
 PERIOD = 0.05
 SUB = 5  # rate samples per control period fed to the gyro
@@ -135,3 +135,46 @@ def test_the_wheels_swinging_momentum_leaves_no_bias():
     fit = estimate_inertia(records, GyroConfig(preset="ideal"), PERIOD, fixed)
     np.testing.assert_allclose(fit.tensor[1:, 1:], J_TRUE[1:, 1:], rtol=0, atol=5e-6)
     assert fit.converged
+
+
+def test_the_per_record_jacobian_equals_the_dense_central_difference():
+    """The fit's Jacobian steps each record only at the entries and its own three initial
+    rates (the other records' rate columns left zero); against central differences of the
+    whole residual vector in every parameter (the x entry searched under a prior, two records
+    with different rates and the gyroscopic torque of a measured rate held) it agrees to 1e-5
+    of each column's norm (7e-7 found: the forward step's own error), where a record's rate
+    columns put in the other record's rows are off by the whole column (the mutation fails
+    by 1e6 of it)."""
+    rng = np.random.default_rng(5)
+    records = [_record(axis, 300, rng) for axis in (1, 2)]
+    model = _Model(records, GyroConfig(), PERIOD)
+    truth = np.linalg.inv(J_TRUE)
+    values = np.array([truth[i, j] for i, j in ENTRIES]) * (1.0 + 0.01 * rng.standard_normal(6))
+    model.small = [model.small_torque(r, truth, r.measured_rate(PERIOD, model.lag))
+                   for r in records]
+    free, prior = [1, 2, 3, 4, 5], [0]
+    searched = free + prior
+    prior_sd = np.zeros(6)
+    prior_sd[0] = 0.01 * values[0]
+    x = np.concatenate([values[searched], 1e-3 * rng.standard_normal(6)])
+
+    def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        full = values.copy()
+        full[searched] = x[:6]
+        return full, x[6:].reshape(2, 3)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        full, rates = split(x)
+        return np.concatenate([model.whitened_residuals(full[None], rates[None])[0],
+                               (x[5:6] - values[prior]) / prior_sd[prior]])
+
+    sparse = _jacobian(model, split, x, len(searched), free, prior, prior_sd)
+    dense = np.empty_like(sparse)
+    for column in range(len(x)):
+        step = np.zeros(len(x))
+        step[column] = 1e-4 * max(abs(x[column]), 1e-3 * np.max(np.abs(x[:6])))
+        dense[:, column] = (residuals(x + step) - residuals(x - step)) / (2 * step[column])
+    assert sparse.shape == dense.shape == (model.count + 1, 12)
+    norms = np.linalg.norm(dense, axis=0)
+    assert np.all(norms > 0)
+    np.testing.assert_array_less(np.linalg.norm(sparse - dense, axis=0), 1e-5 * norms)
