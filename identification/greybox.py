@@ -20,7 +20,8 @@ The caller writes the physics: ``model(theta)`` returns the continuous-time plan
    the derivatives of its plant coefficients (forward differences of the exact sampling for
    the search, central ones for the covariance). A parameter with a lower bound >= 0 is
    searched in its logarithm, so a positive parameter stays positive and its steps are
-   relative;
+   relative, unless it is named in ``linear`` (searched in its own units, projected onto its
+   bounds: for parameters whose valley is straight in them and curved in their logarithms);
 4. returns the parameter covariance from the Fisher information, ``P = lambda (J^T J)^-1``
    at the optimum (``J`` the Jacobian of the prediction errors, ``lambda = V / (N - d)``),
    or Ljung's sandwich when an AR model of the residuals (order by BIC) finds them still
@@ -95,10 +96,11 @@ which the initial point's Fisher information counts as rank-deficient."""
 _MIN_SAMPLES_PER_PARAMETER = 10
 
 _LOG_SPREAD = 1.0
-"""Largest sd of the logarithm of a parameter bounded below by 0 (its relative sd) with which
+"""Largest relative sd of a parameter bounded below by 0 (the sd of its logarithm) with which
 the data still hold it away from 0: beyond it (its covariance, or its Fisher information
 alone, the search having drifted towards log 0 = -inf where the errors no longer depend on
-it), the fit says its value is not that of a free minimum."""
+it), the fit says its value is not that of a free minimum.  A parameter searched in its own
+units (``linear``) is held to the same relative sd."""
 
 
 @dataclass(frozen=True)
@@ -525,7 +527,8 @@ def _difference_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.nda
 
 
 def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
-                      bounds: Mapping[str, tuple[float, float]] | None
+                      bounds: Mapping[str, tuple[float, float]] | None,
+                      linear: Sequence[str] = ()
                       ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
     if not isinstance(initial, Mapping) or not initial:
         raise ValueError("initial must be a non-empty dict of parameter name -> value")
@@ -535,9 +538,9 @@ def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
             raise ValueError(f"initial: parameter names must be non-empty strings, got {name!r}")
     values = np.array([initial[n] for n in names], dtype=float)
     bounds = {} if bounds is None else dict(bounds)
-    unknown = sorted(set(bounds) - set(names)) + sorted(set(fixed) - set(names))
+    unknown = sorted((set(bounds) | set(fixed) | set(linear)) - set(names))
     if unknown:
-        raise ValueError(f"fixed/bounds name {unknown[0]!r}, which is not in initial "
+        raise ValueError(f"fixed/bounds/linear name {unknown[0]!r}, which is not in initial "
                          f"(parameters: {', '.join(names)})")
     low, high = np.zeros(len(names)), np.full(len(names), np.inf)
     for index, name in enumerate(names):
@@ -553,7 +556,7 @@ def _check_parameters(initial: Mapping[str, float], fixed: Sequence[str],
         if not math.isfinite(value) or not low[index] <= value <= high[index]:
             raise ValueError(f"initial[{name!r}] = {initial[name]!r} must be finite and within "
                              f"its bounds [{low[index]:g}, {high[index]:g}]")
-        if low[index] >= 0.0 and value <= 0.0 and name not in fixed:
+        if low[index] >= 0.0 and value <= 0.0 and name not in fixed and name not in linear:
             raise ValueError(f"initial[{name!r}] = {value:g}: a parameter bounded below by "
                              f"{low[index]:g} >= 0 is searched in its logarithm and must "
                              "start > 0 (or give it bounds that allow <= 0)")
@@ -616,6 +619,7 @@ def fit_greybox(
     *,
     fixed: Sequence[str] = (),
     bounds: Mapping[str, tuple[float, float]] | None = None,
+    linear: Sequence[str] = (),
     sensor: Sensor = None,
     noise: tuple[int, int] = (2, 2),
     integrator: bool = False,
@@ -642,6 +646,13 @@ def fit_greybox(
     bounds : dict, optional
         ``name -> (low, high)``; default ``(0, inf)`` for every parameter. A parameter
         whose lower bound is >= 0 is searched in its logarithm (it must start > 0).
+    linear : sequence of str
+        Parameters searched in their own units even when bounded below by 0 (projected onto
+        their bounds). For those whose valley is straight in them: the dampings of two
+        overlapping modes trade at a nearly constant sum, a valley that is curved in their
+        logarithms, along which a log search creeps (and can stall with one driven to 0).
+        Their covariance and warnings are as for any parameter (a relative sd above
+        ``_LOG_SPREAD`` says the data do not hold it away from 0).
     sensor : None, SampledSensor, control.TransferFunction or (num, den)
         Known, fixed sensor dynamics (see :func:`sampled_polynomials`).
     noise : (int, int)
@@ -687,8 +698,8 @@ def fit_greybox(
     if not callable(model):
         raise ValueError(f"model must be a callable theta -> control.StateSpace, got "
                          f"{type(model).__name__}")
-    fixed = tuple(fixed)
-    names, values, low, high = _check_parameters(initial, fixed, bounds)
+    fixed, linear = tuple(fixed), tuple(linear)
+    names, values, low, high = _check_parameters(initial, fixed, bounds, linear)
     nc, nd = _check_noise(noise, integrator)
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, numbers.Integral) \
             or max_iterations < 1:
@@ -700,7 +711,7 @@ def fit_greybox(
     free = tuple(i for i, name in enumerate(names) if name not in fixed)
     if not free:
         raise ValueError("fixed holds every parameter: nothing to fit")
-    log = low[list(free)] >= 0.0
+    log = np.array([low[i] >= 0.0 and names[i] not in linear for i in free], dtype=bool)
     layout = _Layout(names, free, log, values, nc, nd, integrator)
     problem = _Problem(experiments, model, layout, sensor)
     noise_start = _check_initial_noise(initial_noise, nc, nd)
@@ -816,16 +827,17 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
                         "are not a minimum of the prediction errors")
     lower, upper = limits
     information = np.sum(jacobian**2, axis=0) / noise_variance  # of each search parameter alone
+    scale = np.where(layout.log, 1.0, np.abs(phi[:k]))  # relative sd = search sd / scale
     for index, name in enumerate(layout.names[i] for i in layout.free):
         span = 1e-6 * max(1.0, abs(phi[index]))
         if phi[index] - lower[index] <= span or upper[index] - phi[index] <= span:
             warnings.append(f"grey-box parameter {name} = {values[layout.free[index]]:.6g} is "
                             "at its bound: its value and sd are not those of a free minimum")
-        elif layout.log[index] and lower[index] == -np.inf and (
-                information[index] * _LOG_SPREAD**2 < 1.0
-                or search_covariance[index, index] > _LOG_SPREAD**2):
+        elif _positive(layout.log[index], lower[index]) and (
+                information[index] * (_LOG_SPREAD * scale[index])**2 < 1.0
+                or search_covariance[index, index] > (_LOG_SPREAD * scale[index])**2):
             spread = math.sqrt(max(search_covariance[index, index],
-                                   1.0 / max(information[index], 1e-300)))
+                                   1.0 / max(information[index], 1e-300))) / scale[index]
             shown = f"{spread:.2g}" if spread < 1e6 else "unbounded"
             warnings.append(f"grey-box parameter {name} = {values[layout.free[index]]:.6g} is "
                             f"not bounded away from 0 by the data (relative sd {shown}): its "
@@ -835,6 +847,12 @@ def _finish(problem: _Problem, phi: np.ndarray, iterations: int, termination: st
     return GreyboxModel(layout.names, values, natural, tuple(n for i, n in enumerate(layout.names)
                                                             if i not in layout.free),
                         discrete, (a, b, cc, dd), converged, tuple(warnings))
+
+
+def _positive(log: bool, lower: float) -> bool:
+    """Whether a searched parameter is bounded below by 0 exactly: in its logarithm (lower
+    bound -inf there) or, named in ``linear``, in its own units."""
+    return lower == -np.inf if log else lower == 0.0
 
 
 # ----- result ----------------------------------------------------------------------------

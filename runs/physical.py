@@ -683,7 +683,11 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
                wings: list[Wing], total_mass: float, sign: float, sensor: SampledSensor,
                common: bool) -> GreyboxModel | None:
     """The per-wing fit from ``start`` = (J, I, each wing's k, each wing's c), warm-started
-    at the tied fit's noise model.
+    at the tied fit's noise model, the dampings searched in their own units (``linear``):
+    two overlapping wing modes trade their dampings at a nearly constant sum, a valley
+    straight in ``c`` and curved in ``log c``, along which the log search crept (13-73
+    iterations on the dispersed campaigns of ARMAX order <= 8, 4-9 now) and on one campaign
+    stalled with a damping driven to 0.
 
     Wings of one known geometry share one hinge inertia (``*``) and are exchangeable, so one
     assignment of the starts is fitted; when that fit ends flagged (a damping driven to 0,
@@ -697,6 +701,7 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
     count = len(wings)
     inertia, hinge, stiffness, damping = start
     names = _names(False, count, common)
+    dampings = [name for name in names if name.endswith("hinge_damping")]
 
     def fit(pairs: Sequence[tuple[float, float]]) -> list[GreyboxModel]:
         values = {"inertia_xx": inertia, _field("*", "inertia"): hinge}
@@ -706,8 +711,8 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
         try:
             return [fit_greybox(data, _model_function(wings, total_mass, False, sign),
                                 {name: values[name] for name in names},
-                                bounds=_bounds(names, wings), sensor=sensor, noise=_NOISE,
-                                tolerance=_TOLERANCE,
+                                bounds=_bounds(names, wings), linear=dampings, sensor=sensor,
+                                noise=_NOISE, tolerance=_TOLERANCE,
                                 initial_noise=(tied.discrete.c, tied.discrete.d))]
         except ValueError:
             return []

@@ -135,6 +135,42 @@ def test_a_positive_parameter_driven_to_zero_is_flagged():
     assert not fit_greybox(record(6), oscillator, START, noise=(1, 1)).warnings
 
 
+def test_a_parameter_searched_in_its_own_units_reaches_the_same_minimum():
+    """``linear`` changes the search's coordinates, not the criterion: the same minimum (to
+    1e-3 sd) and the same sd (to 1e-3) as the log search, on a damping and a stiffness."""
+    data = record(2)
+    plain = fit_greybox(data, oscillator, START, noise=(1, 1))
+    linear = fit_greybox(data, oscillator, START, noise=(1, 1), linear=("c", "k"))
+    assert plain.converged and linear.converged and not linear.warnings
+    for name in TRUTH:
+        assert abs(linear.parameters[name] - plain.parameters[name]) < 1e-3 * plain.sd[name]
+        assert linear.sd[name] == pytest.approx(plain.sd[name], rel=1e-3)
+
+
+def test_a_parameter_searched_in_its_own_units_near_zero_is_flagged_as_in_logs():
+    """An undamped oscillator's damping (truth 0), 8 noise draws: searched in its own units it
+    is flagged in the same draws as searched in its logarithm (6 of 8) -- stopped on its
+    bound 0 (draw 0) or held above 0 with a relative sd over 1 (draw 7) -- and where neither
+    flags it the two give the same value."""
+    b, f = sampled_polynomials(oscillator({**TRUTH, "c": 0.0}), DT)
+    reasons = []
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        u = rng.standard_normal(1000)
+        data = Experiment(u, signal.lfilter(b, f, u) + 0.3 * rng.standard_normal(1000), DT)
+        fits = [fit_greybox(data, oscillator, START, noise=(0, 0), linear=linear)
+                for linear in ((), ("c",))]
+        flagged = [[w for w in fit.warnings if w.startswith("grey-box parameter c ")]
+                   for fit in fits]
+        assert bool(flagged[0]) == bool(flagged[1]), (seed, flagged)
+        if not flagged[1]:
+            assert fits[1].parameters["c"] == pytest.approx(fits[0].parameters["c"], rel=1e-4)
+        reasons.append("bound" if flagged[1] and "at its bound" in flagged[1][0]
+                       else "spread" if flagged[1] else "")
+    assert sum(map(bool, reasons)) == 6
+    assert (reasons[0], reasons[7]) == ("bound", "spread")
+
+
 def test_iteration_limit_is_flagged_not_converged():
     fit = fit_greybox(record(5), oscillator, START, noise=(1, 1), max_iterations=1)
     assert not fit.converged
@@ -156,6 +192,7 @@ def test_unidentifiable_combination_is_refused_naming_it():
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"initial": {}}, "initial must be a non-empty dict"),
     ({"fixed": ("q",)}, "'q', which is not in initial"),
+    ({"linear": ("q",)}, "'q', which is not in initial"),
     ({"bounds": {"k": (5.0, 1.0)}}, r"bounds\['k'\] must be"),
     ({"initial": {**START, "k": -1.0}}, r"initial\['k'\]"),
     ({"noise": (1,)}, "noise must be"),
