@@ -70,6 +70,10 @@ class AxisPlan:
     settings : CampaignSettings
         The campaign's settings on this axis (``stop = "certified"`` is the x axis's: the
         controller synthesis is about x, so the other axes stop at the threshold).
+    warnings : tuple of str
+        What the axis does differently from the study's words (a rigid axis's ``max_order``
+        lowered to what its short records support), one line each, for the run's log and
+        ``summary.json`` ``warnings``.
     """
 
     name: str
@@ -77,6 +81,7 @@ class AxisPlan:
     folder: Path
     rigid: bool
     settings: CampaignSettings
+    warnings: tuple[str, ...] = ()
 
 
 def is_rigid(study: StudyConfig, axis: str) -> bool:
@@ -116,7 +121,7 @@ def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSett
     validation gate fails; whatever orders the study fixes are the flexible axis's.  The
     study's ``max_order`` is kept up to the automatic limit (``max_order = 0``: what the short
     record supports, at most ``AUTO_MAX_ORDER``), so one the record cannot support is lowered,
-    not refused.
+    not refused (:func:`axis_plans` says so in the axis's :attr:`AxisPlan.warnings`).
 
     Examples
     --------
@@ -152,10 +157,16 @@ def axis_plans(study: StudyConfig, out: str | Path) -> list[AxisPlan]:
         settings = study.campaign_settings(name)
         if name != "x":  # the certified stop synthesises the x-axis controller
             settings = replace(settings, stop="threshold")
+        used = rigid_settings(settings, study.gyro) if rigid else settings
+        warnings = ()
+        if rigid and settings.max_order > used.max_order:
+            warnings = (f"identification.max_order = {settings.max_order} is more than axis "
+                        f"{name}'s rigid-axis records of {used.experiment_duration:g} s "
+                        f"support: max_order = {used.max_order} is used on that axis",)
         plans.append(AxisPlan(
             name=name, index=AXES.index(name), rigid=rigid,
             folder=Path(out) if number == 0 else Path(out) / "axes" / name,
-            settings=rigid_settings(settings, study.gyro) if rigid else settings))
+            settings=used, warnings=warnings))
     return plans
 
 
@@ -194,11 +205,13 @@ def load_rates(folder: RunFolder) -> list[RigidRecord]:
 def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[CampaignResult],
                  truth: bool, known: Sequence[dict[str, Any]] = ()
                  ) -> tuple[list[dict[str, Any]], list[str]]:
-    """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and warnings.
+    """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and the rigid
+    axes' warnings.
 
     The stored three-axis records of every rigid axis's folder (:func:`load_rates`) go to
     :func:`rigid_inertia_rows`, with the x axis's campaign model, when x was identified, as
-    the fallback for ``P_xx``.
+    the fallback for ``P_xx``; the warnings are each rigid axis's own (:attr:`AxisPlan.
+    warnings`: a ``max_order`` lowered) and the fit's.
 
     Examples
     --------
@@ -212,8 +225,9 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
     records = [record for plan in rigid for record in load_rates(RunFolder(plan.folder))]
     x_model = next((result.model for plan, result in zip(plans, results, strict=True)
                     if plan.name == "x"), None)
-    return rigid_inertia_rows(study, records, {plan.index for plan in rigid}, truth, known,
-                              x_model)
+    rows, notes = rigid_inertia_rows(study, records, {plan.index for plan in rigid}, truth,
+                                     known, x_model)
+    return rows, [*(warning for plan in rigid for warning in plan.warnings), *notes]
 
 
 def rigid_inertia_rows(study: StudyConfig, records: Sequence[RigidRecord], excited: set[int],

@@ -7,10 +7,12 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from runs import axes
 from runs.axes import axis_plans
 from runs.campaign import run_study
 from runs.study import StudyConfig
@@ -71,6 +73,26 @@ def test_a_rigid_axis_searches_from_the_gyro_span_within_what_its_record_support
     assert (flexible.order_selection, flexible.orders()) == ("fixed", (8, 8, 8, 1))
     assert (rigid.order_selection, rigid.criterion) == ("auto", "bic")
     assert (rigid.start_order(), rigid.largest_order()) == (4, 20)
+
+
+def test_a_rigid_axis_that_lowers_max_order_says_so_in_the_runs_warnings(monkeypatch):
+    """One line naming max_order and the value used, in the rigid axis's plan and in the
+    warnings inertia_rows hands to summary.json (before the fit's own); none when the
+    study's max_order fits the record, or is automatic."""
+    study = StudyConfig.from_dict({"run": {"axes": ["x", "y"]},
+                                   "identification": {"max_order": 60}})
+    plans = axis_plans(study, "r")
+    assert plans[0].warnings == ()
+    assert plans[1].warnings == ("identification.max_order = 60 is more than axis y's "
+                                 "rigid-axis records of 60 s support: max_order = 20 is used "
+                                 "on that axis",)
+    monkeypatch.setattr(axes, "rigid_inertia_rows", lambda *args: ([], ["fit note"]))
+    results = [SimpleNamespace(model=None)] * 2
+    assert axes.inertia_rows(study, plans, results, truth=True)[1] == [
+        plans[1].warnings[0], "fit note"]
+    for max_order in (0, 12):
+        quiet = study.with_value("identification.max_order", max_order)
+        assert [p.warnings for p in axis_plans(quiet, "r")] == [(), ()]
 
 
 def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
