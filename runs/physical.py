@@ -106,7 +106,11 @@ output-error stage :func:`identification.fit_greybox` makes first without a nois
 iterations) only repeats what the joint search's first steps do.  A joint fit that ends
 flagged (not converged, at a bound: B draw 26 of the physical benchmark ran 100 iterations
 into a local minimum that the adequacy check then flagged) is made again with that stage,
-as is every start from the geometry alone (no wing zero)."""
+as is every start from the geometry alone (no wing zero).  When the tied model is the
+answer and the black box predicts better beyond the adequacy check's likelihood-ratio bound
+(:func:`_against_black_box`: the joint minimum may be a local one), the identification is
+made again from that stage and the unflagged result of lower loss kept
+(:func:`identify_physical`)."""
 
 _JOINT_ITERATIONS = 30
 """Most iterations of the tied fit's joint search from white noise (it converges in 4-6)."""
@@ -460,15 +464,16 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
         For a panel layout the model does not cover (named).
     """
     result = _identify(experiments, black_box, spacecraft, gyro, band_hz)
-    fit, loss = result.model, getattr(black_box, "loss", None)
-    if not loss or not getattr(black_box, "n_samples", 0):
-        return result
-    statistic = fit.discrete.n_samples * math.log(fit.discrete.loss / loss)
-    noise = len(fit.discrete.c) + len(fit.discrete.d) - 2
-    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed)) - noise
-    bound = float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
+    statistic, bound = _against_black_box(result.model, black_box)
+    if statistic > bound and result.tied:  # the joint tied minimum may be a local one
+        again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
+        if (bool(again.model.warnings), again.model.discrete.loss) < (
+                bool(result.model.warnings), result.model.discrete.loss):
+            result = again
+            statistic, bound = _against_black_box(result.model, black_box)
     if statistic <= bound:
         return result
+    fit = result.model
     data = list(experiments)
     lags = min(_ADEQUACY_LAGS, min(len(e) for e in data) - fit.discrete.polynomials.start - 1)
     tests = residual_tests(fit.discrete, data, lags, _ADEQUACY_ALPHA)
@@ -482,13 +487,30 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
         "values are not estimates")))
 
 
+def _against_black_box(fit: GreyboxModel, black_box: Any) -> tuple[float, float]:
+    """The likelihood-ratio statistic ``N log(V_grey / V_black)`` of a grey-box fit against
+    the black box on the same data and its chi-square bound at ``_ADEQUACY_ALPHA`` for the
+    difference of their parameter counts (noise parameters included); ``(-inf, inf)`` for a
+    black box without a loss (:func:`identify_physical`: the direction of the adequacy
+    check, not a test)."""
+    loss = getattr(black_box, "loss", None)
+    if not loss or not getattr(black_box, "n_samples", 0):
+        return -math.inf, math.inf
+    statistic = fit.discrete.n_samples * math.log(fit.discrete.loss / loss)
+    noise = len(fit.discrete.c) + len(fit.discrete.d) - 2
+    extra = black_box.parameter_covariance.shape[0] - (len(fit.names) - len(fit.fixed)) - noise
+    return statistic, float(stats.chi2.isf(_ADEQUACY_ALPHA, max(extra, 1)))
+
+
 def _identify(experiments: Sequence[Experiment], black_box: Any,
               spacecraft: SpacecraftConfig, gyro: GyroConfig,
-              band_hz: Sequence[float]) -> PhysicalResult:
-    """The tied model first; with two or more wings, then the per-wing model (its start: the
-    black box's wing zeros when it resolved one per wing, else from the score test of
-    mirror-image wings or the tied fit's clamped frequency spread by ``_SPREAD``), kept when
-    the likelihood-ratio test prefers it (module docstring)."""
+              band_hz: Sequence[float], joint: bool = True) -> PhysicalResult:
+    """The tied model first (``joint``: plant and noise searched together from the black
+    box's wing mode, else the output-error stage first); with two or more wings, then the
+    per-wing model (its start: the black box's wing zeros when it resolved one per wing,
+    else from the score test of mirror-image wings or the tied fit's clamped frequency
+    spread by ``_SPREAD``), kept when the likelihood-ratio test prefers it (module
+    docstring)."""
     period = spacecraft.control_period
     wings, total_mass = wing_geometry(spacecraft)
     sign = _torque_sign(spacecraft)
@@ -519,8 +541,8 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
                            tolerance=_TOLERANCE, **search)
 
-    tied_fit = None if mode is None else tied(initial_noise=_WHITE,
-                                              max_iterations=_JOINT_ITERATIONS)
+    tied_fit = None if mode is None or not joint else tied(initial_noise=_WHITE,
+                                                           max_iterations=_JOINT_ITERATIONS)
     if tied_fit is None or tied_fit.warnings:  # the output-error stage first, as a fallback
         tied_fit = tied()
     common = _common_geometry(wings)

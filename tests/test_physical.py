@@ -152,6 +152,32 @@ def test_a_joint_tied_fit_that_ends_flagged_is_made_again_with_the_output_error_
         assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
 
 
+def test_a_tied_answer_the_black_box_beats_is_made_again_with_the_output_error_stage(
+        monkeypatch):
+    """Review M5: a joint tied fit that stops early but unflagged (one iteration, its
+    convergence and warnings forced clean: a stand-in for a local joint minimum) predicts
+    worse than the black box beyond the bound; the identification is made again from the
+    output-error stage and gives the reference values, unflagged.  Without the rerun the
+    one-iteration fit would be the answer."""
+    import runs.physical
+
+    original = runs.physical.fit_greybox
+
+    def stopped_early(*args, **kwargs):
+        if kwargs.get("initial_noise") is runs.physical._WHITE:
+            fit = original(*args, **{**kwargs, "max_iterations": 1})
+            return dataclasses.replace(fit, converged=True, warnings=())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runs.physical, "fit_greybox", stopped_early)
+    data = _campaign_like(SpacecraftConfig(), 3)
+    black_box = fit_armax(data, 8, 8, 8, 1)
+    result = identify_physical(data, black_box, SpacecraftConfig(), GyroConfig(), (0.05, 5.0))
+    assert result.tied and result.model.converged and not result.model.warnings
+    for name, (value, sd) in _REFERENCE["equal"][1].items():
+        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+
+
 def test_rows_carry_units_truth_and_the_fit_flags():
     config = SpacecraftConfig()
     data = _campaign_like(config, 4)
