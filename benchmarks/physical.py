@@ -1,7 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B] [--axes x|xyz] [--campaigns DIR [--only-stored]]
+[--populations default,A,B (NAME*R: R times the rate)] [--axes x|xyz]
+[--campaigns DIR [--only-stored]]
 [--noise-repeats R] [--log FILE] [--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
 ``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
@@ -118,6 +119,23 @@ POPULATIONS = {"A": "stiffness_sigma_0.1.toml", "B": "stiffness_sigma_0.3.toml"}
 """Dispersed population name -> its trade spec in benchmarks/populations/ (the structure
 benchmark's: each wing's stiffness lognormal on its own, damping ratio 0.3-5 %, panel mass,
 span, bus mass, gyro noise and wheel torque limit drawn)."""
+
+
+def job_order(populations: str, seeds: int) -> list[tuple[str, int]]:
+    """The (population, seed) runs in the order they are made: seeds ``0 .. seeds-1`` of
+    every population interleaved, a population written ``NAME*R`` at R times the others'
+    rate, so a run stopped at any point holds about R times as many of its seeds.
+
+    Examples
+    --------
+    >>> job_order("default*2,A", 3)
+    [('default', 0), ('A', 0), ('default', 1), ('default', 2), ('A', 1), ('A', 2)]
+    """
+    runs = []
+    for position, entry in enumerate(populations.split(",")):
+        name, _, rate = entry.partition("*")
+        runs += [(seed / float(rate or 1), position, name, seed) for seed in range(seeds)]
+    return [(name, seed) for *_, name, seed in sorted(runs)]
 
 
 def population_study(population: str, seed: int) -> StudyConfig:
@@ -472,7 +490,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=200)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--populations", default="default,A,B")
+    parser.add_argument("--populations", default="default,A,B", help="comma-separated; "
+                        "'NAME*R' runs that population's seeds R times as fast as the others "
+                        "(the jobs interleaved, so a run stopped early is balanced)")
     parser.add_argument("--plant", default="linear", help="linear (the truth model read "
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")
@@ -500,8 +520,8 @@ def main() -> None:
     if args.campaigns is not None:
         args.campaigns.mkdir(parents=True, exist_ok=True)
     rigid = args.axes == "xyz"
-    jobs = [(args.plant, population, seed, args.campaigns, rigid) for seed in range(args.seeds)
-            for population in args.populations.split(",")]
+    jobs = [(args.plant, population, seed, args.campaigns, rigid)
+            for population, seed in job_order(args.populations, args.seeds)]
     if args.only_stored:
         jobs = [job for job in jobs if args.campaigns is not None and all(
             (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}{tail}.pkl").exists()
