@@ -1,7 +1,7 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B (NAME*R: R times the rate)] [--axes x|xyz]
+[--populations default,A,B (NAME*R: R times the rate, NAME:x: no rigid axes)] [--axes x|xyz]
 [--campaigns DIR [--only-stored]]
 [--noise-repeats R] [--log FILE] [--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
@@ -121,21 +121,25 @@ benchmark's: each wing's stiffness lognormal on its own, damping ratio 0.3-5 %, 
 span, bus mass, gyro noise and wheel torque limit drawn)."""
 
 
-def job_order(populations: str, seeds: int) -> list[tuple[str, int]]:
-    """The (population, seed) runs in the order they are made: seeds ``0 .. seeds-1`` of
-    every population interleaved, a population written ``NAME*R`` at R times the others'
-    rate, so a run stopped at any point holds about R times as many of its seeds.
+def job_order(populations: str, seeds: int, axes: str = "xyz") -> list[tuple[str, int, bool]]:
+    """The (population, seed, rigid) runs in the order they are made: seeds ``0 .. seeds-1``
+    of every population interleaved, a population written ``NAME*R`` at R times the others'
+    rate (a run stopped at any point holds about R times as many of its seeds), ``NAME:x``
+    without the rigid axes whatever ``axes`` says.
 
     Examples
     --------
-    >>> job_order("default*2,A", 3)
-    [('default', 0), ('A', 0), ('default', 1), ('default', 2), ('A', 1), ('A', 2)]
+    >>> job_order("default*2,A:x", 3)  # doctest: +NORMALIZE_WHITESPACE
+    [('default', 0, True), ('A', 0, False), ('default', 1, True), ('default', 2, True),
+     ('A', 1, False), ('A', 2, False)]
     """
     runs = []
     for position, entry in enumerate(populations.split(",")):
+        entry, _, only = entry.partition(":")
         name, _, rate = entry.partition("*")
-        runs += [(seed / float(rate or 1), position, name, seed) for seed in range(seeds)]
-    return [(name, seed) for *_, name, seed in sorted(runs)]
+        rigid = axes == "xyz" and only != "x"
+        runs += [(seed / float(rate or 1), position, name, seed, rigid) for seed in range(seeds)]
+    return [(name, seed, rigid) for *_, name, seed, rigid in sorted(runs)]
 
 
 def population_study(population: str, seed: int) -> StudyConfig:
@@ -470,12 +474,16 @@ def _rigid_lines(chosen: list[dict[str, Any]]) -> list[str]:
     """The rigid axes' inertia (``--axes xyz``) of the runs whose fit is unflagged, in
     :func:`inertia.table`'s columns, and how their campaigns stopped."""
     rigid = [r for r in chosen if "inertia_rows" in r]
+    paired = {"A", "B"} <= {r["population"] for r in rigid}
+    if paired:  # B draws A's spacecraft but for the hinges, which y and z do not see
+        rigid = [r for r in rigid if r["population"] != "B"]
     if not rigid:
         return []
     kept = [r for r in rigid if all(row["flag"] == "ok" for row in r["inertia_rows"])]
     stops = [stop for r in rigid for stop in r["rigid_stops"]]
     counts = np.array([count for _, count in stops])
-    lines = [f"  rigid axes y, z (Exudyn plant): {len(rigid)} seeds, inertia fit flagged in "
+    which = "; A's only: B's draws are A's but for the hinges" if paired else ""
+    lines = [f"  rigid axes y, z (Exudyn plant{which}): {len(rigid)} seeds, inertia fit flagged in "
              f"{len(rigid) - len(kept)} (left out); campaigns stopped on the threshold "
              f"{sum(reason == 'threshold' for reason, _ in stops)} of {len(stops)}, "
              f"experiments per axis mean {counts.mean():.2f}, max {counts.max()}"]
@@ -492,7 +500,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--populations", default="default,A,B", help="comma-separated; "
                         "'NAME*R' runs that population's seeds R times as fast as the others "
-                        "(the jobs interleaved, so a run stopped early is balanced)")
+                        "(the jobs interleaved, so a run stopped early is balanced); 'NAME:x' "
+                        "leaves its rigid axes out")
     parser.add_argument("--plant", default="linear", help="linear (the truth model read "
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")
@@ -519,13 +528,12 @@ def main() -> None:
         return
     if args.campaigns is not None:
         args.campaigns.mkdir(parents=True, exist_ok=True)
-    rigid = args.axes == "xyz"
     jobs = [(args.plant, population, seed, args.campaigns, rigid)
-            for population, seed in job_order(args.populations, args.seeds)]
+            for population, seed, rigid in job_order(args.populations, args.seeds, args.axes)]
     if args.only_stored:
         jobs = [job for job in jobs if args.campaigns is not None and all(
             (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}{tail}.pkl").exists()
-            for tail in ("", "-yz")[:1 + rigid])]
+            for tail in ("", "-yz")[:1 + job[4]])]
     jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
     started = time.perf_counter()
     runs = []
