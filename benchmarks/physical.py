@@ -506,7 +506,8 @@ def main() -> None:
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")
     parser.add_argument("--log", type=Path, help="also append each run as a JSON line here "
-                        "(a partial table can then be printed with --table)")
+                        "(a partial table can then be printed with --table); the runs it "
+                        "already holds are not made again (a stopped run resumes)")
     parser.add_argument("--table", type=Path, help="print the table of a --log file and exit")
     parser.add_argument("--campaigns", type=Path, help="folder of the campaigns' records: "
                         "read where present, written where not (rerun the grey-box stage "
@@ -535,8 +536,12 @@ def main() -> None:
             (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}{tail}.pkl").exists()
             for tail in ("", "-yz")[:1 + job[4]])]
     jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
-    started = time.perf_counter()
     runs = []
+    if args.log is not None and args.log.exists():  # resume: what the log holds stands
+        runs = [json.loads(line) for line in args.log.read_text().splitlines() if line]
+        done = {(r["plant"], r["population"], r["seed"], r["repeat"]) for r in runs}
+        jobs = [job for job in jobs if (*job[:3], job[5]) not in done]
+    started = time.perf_counter()
     with ProcessPoolExecutor(max(args.workers, 1)) as pool:
         for run in pool.map(one_run, jobs):
             runs.append(run)
