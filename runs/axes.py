@@ -114,7 +114,10 @@ def is_rigid(study: StudyConfig, axis: str) -> bool:
 def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSettings:
     """The settings of a rigid axis: shortest experiments, the structure search started small.
 
-    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge.  The orders are
+    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge (dwells too: the
+    flexible axis's ``adaptive_duration`` sizing is off, a rigid body's few parameters
+    settle on short records; with it, 4 % of the rigid experiments of the physical
+    benchmark's draws ran 63-600 s).  The orders are
     chosen by the BIC structure search (:func:`identification.search_structure`) of the
     study's structures, started at the control periods the gyro's delta-angle weights span
     plus the hold's one (the numerator a rigid body needs) and growing only while the
@@ -128,6 +131,8 @@ def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSett
     >>> s = rigid_settings(StudyConfig().campaign_settings("y"), GyroConfig())
     >>> s.order_selection, s.start_order(), s.white_noise_duration, s.experiment_duration
     ('auto', 4, 60.0, 60.0)
+    >>> s.adaptive_duration
+    False
     """
     shortest = MIN_PERIODS / settings.band_hz[0]
     steps = round(settings.dt * INTERNAL_RATE)
@@ -135,7 +140,7 @@ def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSett
     short = replace(settings, order_selection="auto", criterion="bic", max_order=0,
                     na=span, nb=span, nc=span, nd=span, nf=span,
                     white_noise_duration=shortest, chirp_duration=shortest,
-                    experiment_duration=shortest,
+                    experiment_duration=shortest, adaptive_duration=False,
                     max_experiment_duration=max(shortest, settings.max_experiment_duration))
     if settings.max_order:
         short = replace(short, max_order=min(settings.max_order, short.largest_order()))

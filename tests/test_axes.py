@@ -75,6 +75,19 @@ def test_a_rigid_axis_searches_from_the_gyro_span_within_what_its_record_support
     assert (rigid.start_order(), rigid.largest_order()) == (4, 20)
 
 
+def test_a_rigid_axis_keeps_every_experiment_at_the_shortest_record():
+    """The flexible axis sizes its dwells from the uncertainty left (adaptive_duration, the
+    default since fe20e6a); a rigid axis does not: every experiment lasts the 60 s its band
+    allows (with the sizing, 41 of 1113 rigid experiments of the physical benchmark's draws
+    ran 63-600 s)."""
+    study = StudyConfig.from_dict({"run": {"axes": ["x", "y", "z"]}})
+    flexible, *rigid = (plan.settings for plan in axis_plans(study, "r"))
+    assert flexible.adaptive_duration
+    for settings in rigid:
+        assert not settings.adaptive_duration
+        assert settings.experiment_duration == settings.white_noise_duration == 60.0
+
+
 def test_a_rigid_axis_that_lowers_max_order_says_so_in_the_runs_warnings(monkeypatch):
     """One line naming max_order and the value used, in the rigid axis's plan and in the
     warnings inertia_rows hands to summary.json (before the fit's own); none when the
@@ -93,6 +106,21 @@ def test_a_rigid_axis_that_lowers_max_order_says_so_in_the_runs_warnings(monkeyp
     for max_order in (0, 12):
         quiet = study.with_value("identification.max_order", max_order)
         assert [p.warnings for p in axis_plans(quiet, "r")] == [(), ()]
+
+
+def test_the_lowered_max_order_reaches_the_log_and_the_summary(tmp_path):
+    """The whole route: a short x + y run (one 60 s experiment each) with max_order = 60
+    logs the warning when axis y starts and lists it in summary.json warnings."""
+    study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y"]},
+                                   "identification": {**SHORT["identification"],
+                                                      "max_order": 60}})
+    lines = []
+    _, summary = run_study(study, tmp_path / "run", log=lines.append, report=False)
+    warning = axis_plans(study, "r")[1].warnings[0]
+    assert f"WARNING: {warning}" in lines
+    assert lines.index(f"WARNING: {warning}") == lines.index("axis y (wheel 1, rigid: short "
+                                                             "experiments)") + 1
+    assert summary["warnings"].count(warning) == 1
 
 
 def test_x_only_default_keeps_its_folder_and_summary_keys(tmp_path):
