@@ -163,6 +163,8 @@ def _run_study(study: StudyConfig, out: str | Path, experimenter: Experimenter |
             if log is not None and len(plans) > 1:
                 log(f"axis {plan.name} (wheel {plan.index}"
                     f"{', rigid: short experiments' if plan.rigid else ''})")
+            for warning in plan.warnings if log is not None else ():
+                log(f"WARNING: {warning}")  # also in summary.json warnings (inertia_rows)
             outcomes.append(_run_axis(study, plan, driver, reference, log, discard_from,
                                       keep_axes=study.run.axes != ("x",),
                                       started=started if number == 0 else None))

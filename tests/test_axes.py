@@ -109,11 +109,12 @@ def test_a_rigid_axis_that_lowers_max_order_says_so_in_the_runs_warnings(monkeyp
 
 
 def test_the_lowered_max_order_reaches_the_log_and_the_summary(tmp_path):
-    """The whole route: a short x + y run (one 60 s experiment each) with max_order = 60
-    logs the warning when axis y starts and lists it in summary.json warnings."""
+    """The whole route: a short x + y run (one 60 s experiment each) with max_order = 30
+    (x's record supports 38, the rigid y axis's automatic limit is 20) logs the warning when
+    axis y starts and lists it in summary.json warnings."""
     study = StudyConfig.from_dict({**SHORT, "run": {"axes": ["x", "y"]},
                                    "identification": {**SHORT["identification"],
-                                                      "max_order": 60}})
+                                                      "max_order": 30}})
     lines = []
     _, summary = run_study(study, tmp_path / "run", log=lines.append, report=False)
     warning = axis_plans(study, "r")[1].warnings[0]
