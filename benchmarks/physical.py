@@ -2,8 +2,8 @@
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
 [--populations default,A,B (NAME*R: R times the rate, NAME:x: no rigid axes)] [--axes x|xyz]
-[--campaigns DIR [--only-stored]]
-[--noise-repeats R] [--log FILE] [--table FILE]``
+[--campaigns DIR [--only-stored]] [--noise-repeats R] [--departure] [--log FILE]
+[--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
 ``seed`` of populations A and B, the structure benchmark's (``benchmarks/populations/``: each
 wing's hinge stiffness lognormal on its own, sigma 0.1 (A) or 0.3 (B); each wing's damping
@@ -26,12 +26,16 @@ the higher-frequency wing); a tied fit's ``*`` rows are scored against the study
 (its truth column, below); the per-wing rows of both ranks are also pooled
 (``panels[i]``).  Printed per population (and pooled, ``A+B``) and parameter: the 1-sigma
 relative error (RMS of value/truth - 1), the largest, and the coverage of ``value +- 1.96 sd``
-with the central 95 % range of Binomial(N, 0.95)/N; the damping ratio ``c / (2 sqrt(k I))``
+with the central 95 % range of Binomial(N, 0.95)/N and the sd of the z-scores ``(value -
+truth) / sd``; the damping ratio ``c / (2 sqrt(k I))``
 (no sd); how often the per-wing model was chosen and fits were flagged; the grey-box / ARMAX
 time ratios.  Every run is seeded, so the table is reproducible.
 
 The plant: ``linear`` (default) is the truth model itself read exactly by the gyro, with the
 gyro's noise; ``exudyn-S`` the Exudyn simulator with S integration steps per control period.
+``--departure`` (Exudyn plant) also fits every campaign with the plant's departure from the
+linear truth taken out of its records (:func:`without_departure`: the same inputs and gyro
+noise, the linear truth's response) and prints how far that moves each value, in its sd.
 
 ``--axes xyz`` (the default) also runs, on the same draw, the y and z campaigns of ``[run]
 axes = ["y", "z"]`` and the inertia fit of their three-axis records with ``P_xx`` held at this
@@ -54,36 +58,65 @@ wing values is too narrow: the draws with a miss are shown too, 5 % expected if 
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
 
-Measured (linear plant, one worker), wave 6: 113 campaigns of b44d6cc's campaign code (default
-seeds 0-37, A 0-37, B 0-36; kept with ``--campaigns``, the grey-box stage rerun with
-``--only-stored``; before = b44d6cc's grey-box stage, logged as the campaigns were made beside
-other work, load about 3 per core; after = the present code on the same records, load about
-2). The same model choice in all 112 logged both ways; the 111 fits unflagged before move by
-at most 0.021 sd (median 1e-4 sd); A draw 31 is flagged both ways. CPU time grey-box / ARMAX
-of the campaign's orders, before -> after: default (N = 38) median 1.91 -> 1.06, 90th
-percentile 3.26 -> 1.73; A (37) 3.39 -> 1.88, 9.42 -> 5.63; B (37) 0.81 -> 0.61, 4.29 -> 3.38;
-A+B 1.55 -> 1.05, 7.52 -> 4.75. The dispersed excess is the campaigns whose ARMAX is of order
-<= 8 (24 of 74, fitted in 0.04-0.09 s, where the grey-box stage makes a tied fit, the score
-and a per-wing fit): median 6.42 -> 3.71, 90th 12.85 -> 8.47; above order 8 the 90th is 1.68.
-Back to back on the first 20 of them (same load, without the predictor's basis memo): median
-1.58 -> 0.96, 90th percentile 2.85 -> 1.92. After, N = 38 default (range 86.8-100%), tied
-in all, none flagged: inertia_xx 0.042% (1 sigma), coverage 94.7%; hinge stiffness 0.069%,
-94.7%; damping 0.068%, 97.4%; hinge inertia 0.097%, 94.7%; damping ratio 0.032%. A: inertia_xx
-0.31%, 94.6% (N = 37, 86.5-100%); per-wing stiffness 0.56%, 95.0%, damping 100% (N = 60,
-88.3-100%), damping ratio RMS 10.2%. B: inertia_xx 0.22%, 91.9% (N = 37); per-wing stiffness
-0.43%, 94.3%, damping 92.9% (N = 70, 90.0-100%), damping ratio RMS 6.1%. A+B: inertia_xx
-0.27%, 93.2% (N = 74, 89.2-98.6%; z RMS 1.01, A 0.92, B 1.09); per-wing stiffness 0.49%
-(largest 2.0%), 94.6%, damping 96.2% (N = 130, 90.8-98.5%), damping ratio RMS 8.2%, a damping
-miss in 3 of 65 draws; common hinge inertia 0.64%, 94.6%; 1 flagged fit; tied fits of unequal
-wings 9 (damping covers the effective value in 88.9%). Last stop's inertia_xx over-coverage
-(98.5%, A 100% of 103, on campaigns made before the confirmation dwell) is not seen on these.
-Earlier, on the last stop's 404 campaigns (the code of that stop): default inertia_xx 0.029%,
-93.0%; A+B inertia_xx 0.18%, 98.5%, per-wing stiffness 0.47%, 96.3% (N = 300), damping 93.7%,
-damping ratio RMS 9.3%.
+Measured, wave 7 (x on the linear plant, y and z on Exudyn at 2 substeps, one BLAS thread,
+the machine shared; campaigns of fe20e6a's campaign code with the rigid axes' dwells pinned
+at 60 s, 517e980; ``--seeds 200 --populations 'default*6,A,B:x' --axes xyz``, stopped at the
+session's end): N = 200 default, 37 A, 37 B (B without rigid axes: its draws are A's but for
+the hinges).  Binomial 95 % ranges: N = 200 92.0-98.0 %, N = 37 86.5-100 %, N = 74
+89.2-98.6 %.  No fit flagged.
+
+    population  parameter (1 sigma rel. error, largest)     coverage      N
+    default     inertia_xx 0.040 % (0.13 %)                  95.0 %      200
+                hinge stiffness* / damping* / inertia*
+                0.066 / 0.069 / 0.094 %                      95.0 / 96.0 / 95.5 %
+                damping ratio* 0.03 %                        -
+                inertia_yy 0.032 %, inertia_zz 0.069 %       98.0 / 96.0 %  (z sd 0.90 / 0.97)
+                products xy / xz / yz (rms, kg m^2)
+                1.9e-4 / 3.8e-4 / 1.6e-4                     96.5 / 96.5 / 95.5 %
+    A           inertia_xx 0.208 % (0.70 %)                  97.3 %       37
+                inertia_yy 0.118 %, inertia_zz 0.328 %       94.6 / 91.9 %  (z sd 0.94 / 1.15)
+                products 1.1e-3 / 3.2e-3 / 8.0e-4            94.6 / 94.6 / 100 %
+    B           inertia_xx 0.164 % (0.66 %)                  94.6 %       37
+    A+B         inertia_xx 0.187 % (0.70 %)                  95.9 %       74
+                per-wing stiffness 0.43 % (2.46 %)           94.7 %      132
+                per-wing damping 7.4 % (34 %)                95.5 %      132
+                damping ratio rms 7.2 %, 97.1 % within 25 %  -           140
+                common hinge inertia 0.46 % (2.1 %)          97.3 %       74
+
+Per-wing model chosen in 30 of 37 A and 36 of 37 B draws; a per-wing damping miss in 3 of
+66 draws.  A and B are paired draws (the same masses, gyro, seeds and noise streams, B's
+stiffness scatter three times A's): their inertia_xx z-scores correlate 0.67 over the 37
+seeds, so the A+B rows are not 74 independent draws and their binomial range is too narrow.
+The rigid axes of 7 of A's 74 y/z campaigns ran to the iteration limit (the validated stop
+failed; mean 4.0 experiments per axis, default 3.3, all 400 default ones stopped on the
+threshold); their inertia rows are not flagged and are scored.  The targets of the issue are
+met where measured (inertia_xx <= 0.3 %, yy / zz <= 0.5 %, stiffness <= 2 %, damping ratio
+within 25 % in 97 %, coverage in its binomial range everywhere) but at N = 37 per dispersed
+population, not 200.  CPU time grey-box / ARMAX of the campaign's orders: default median
+0.94, 90th percentile 1.74; A 1.24, 3.06; B 0.52, 2.43; A+B 0.79, 2.71 (ARMAX order <= 8:
+2.43, 4.17).
+
+Grey-box speed on the same 113 stored campaigns of wave 6 (``--axes x --campaigns DIR
+--only-stored``, before -> after the per-wing fit searched its dampings in their own units,
+load 3-4): CPU time grey-box / ARMAX median / 90th percentile, default 0.97 / 1.57 -> 0.89 /
+1.65, A+B 0.85 / 5.00 -> 0.73 / 2.90, dispersed campaigns of ARMAX order <= 8 (24) 2.99 /
+7.82 -> 2.35 / 4.14; per-wing fit iterations on those 13-73 -> 4-9.  The same model choice
+in all 113; the fits unflagged both ways move by at most 0.0041 sd (median 8e-5), sd within
+3e-4; A draw 31, flagged in waves 5 and 6 (a damping stalled at 3e-14, inertia_xx 13 sd
+off), now converges to a lower cost with every z-score under 0.5.
+
+Wave 6 (b44d6cc's campaign code, N = 37-38 per population): default inertia_xx 0.042 %, 94.7
+%; A 0.31 %, 94.6 %; B 0.22 %, 91.9 %; A+B per-wing stiffness 0.49 %, 94.6 %, damping 96.2 %,
+damping ratio rms 8.2 %.
 On the Exudyn plant at the default 2 substeps (``--plant exudyn-2 --populations default
---seeds 40``, an earlier stop's code): inertia_xx 95.0%, stiffness 94.7%, damping 94.7%, hinge
-inertia 92.5% (range 87.5-100%); raising the substeps to 5 or 10 moved no z-score of three
-seeds by more than 0.1.
+--seeds 60 --axes x --departure``, wave 7, the campaigns stored): inertia_xx 0.046 %, z sd
+1.19, coverage 91.7 % (seeds 0-19: 1.44 and 85 %, seeds 20-59: 1.04 and 95 %); hinge
+stiffness, damping, inertia z sd 1.20, 1.08, 1.15, coverage 90.0 % each (range 88.3-100 %).
+Taking the plant's departure from the linear truth out of the records moves inertia_xx by
+at most 0.029 sd, stiffness 0.070, hinge inertia 0.036, damping 0.21 (rms 0.18: a small
+common bias): the spread above 1 is not the Exudyn model's error.  Earlier (an earlier
+stop's code, 40 seeds): inertia_xx 95.0 %, stiffness 94.7 %, damping 94.7 %, hinge inertia
+92.5 %; raising the substeps to 5 or 10 moved no z-score of three seeds by more than 0.1.
 """
 
 from __future__ import annotations
@@ -105,8 +138,10 @@ from threadpoolctl import threadpool_limits
 
 from gyro import Gyro
 from identification import Experiment, fit_armax, run_campaign
+from identification.excitation import Excitation
 from runs.axes import axis_plans, rigid_inertia_rows
 from runs.campaign import simulated_experimenter
+from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.truth import sampled_output
 from runs.inertia import RigidRecord
 from runs.physical import identify_physical, physical_rows, physical_truth, result_truth
@@ -242,13 +277,16 @@ def _keeper(experimenter: Any, records: list[RigidRecord]):
     return keep
 
 
-def one_run(arguments: tuple[str, str, int, Path | None, bool, int]) -> dict[str, Any]:
+def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> dict[str, Any]:
     """Campaign, grey-box identification and timed ARMAX fits for one plant, population and
     seed (CPU seconds of this process, one BLAS thread); with ``rigid`` the y and z campaigns
     (:func:`rigid_campaigns`) and the inertia fit with ``P_xx`` held at the grey-box
     ``inertia_xx`` (:func:`runs.axes.rigid_inertia_rows`); with ``repeat`` > 0 the grey-box
-    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`)."""
-    plant, population, seed, store, rigid, repeat = arguments
+    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`); with
+    ``departure`` (an Exudyn plant) also the grey-box stage on the records with the plant's
+    departure from the linear truth taken out (:func:`without_departure`), each value's move
+    in its sd kept as ``departure``."""
+    plant, population, seed, store, rigid, repeat, departure = arguments
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
         if repeat:
@@ -267,12 +305,20 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int]) -> dict[str
             times["armax8_seconds"] = time.process_time() - started
         truth = result_truth(physical, data, study.spacecraft, study.gyro)
         rows, warnings = physical_rows(physical, truth)
-        rigid_part = {}
+        extra = {}
         if rigid and not repeat:
             found = rigid_campaigns(plant, population, seed, store)
             inertia, notes = rigid_inertia_rows(study, found["records"], {1, 2}, True, rows)
-            rigid_part = {"inertia_rows": inertia, "inertia_warnings": notes,
+            extra = {"inertia_rows": inertia, "inertia_warnings": notes,
                           "rigid_stops": found["stops"]}
+        if departure:
+            clean = without_departure(study, data)
+            again = identify_physical(clean, black_box, study.spacecraft, study.gyro,
+                                      study.identification.band_hz)
+            moved = {name: value - again.model.parameters.get(name, math.nan)
+                     for name, value in physical.model.parameters.items()}
+            extra["departure"] = {name: moved[name] / physical.model.sd[name]
+                                       for name in moved if physical.model.sd[name] > 0}
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         fit = physical.model
@@ -284,8 +330,26 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int]) -> dict[str
                              len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
                 "split_statistic": physical.split_statistic,
-                "warnings": warnings, **times, **rigid_part,
+                "warnings": warnings, **times, **extra,
                 "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
+
+
+def without_departure(study: StudyConfig, data: list[Experiment]) -> list[Experiment]:
+    """The Exudyn campaign's experiments with the plant's departure from the linear truth
+    taken out of ``y``: ``d = Exudyn(u) - linear(u)``, both read by the study's gyro with its
+    noise off (the same filter and accumulation), so what is left is the linear truth under
+    the very same inputs and gyro noise (the Exudyn model error's own effect on the fit)."""
+    quiet = replace(study.gyro, arw=0.0, bias_instability=0.0, rate_random_walk=0.0,
+                    quantize=False)
+    plant = SimulatedSpacecraft(study.spacecraft, quiet, study.run.seed)
+    truth = linear_model(study.spacecraft)
+    band = study.identification.band_hz
+    out = []
+    for index, e in enumerate(data):
+        ideal = plant.run(Excitation(e.u, e.dt, "white", band, {"iteration": index + 1})).y
+        gap = ideal - sampled_output(truth, study.gyro, e.dt, e.u)
+        out.append(Experiment(e.u, e.y - gap, e.dt, name=e.name))
+    return out
 
 
 def renoised(study: StudyConfig, data: list[Experiment], repeat: int) -> list[Experiment]:
@@ -333,7 +397,9 @@ def _line(name: str, scored: list[dict[str, Any]]) -> str:
                       for row in scored)
         low = stats.binom.ppf(0.025, n, 0.95) / n
         high = stats.binom.isf(0.025, n, 0.95) / n
-        line += f" {100 * covered / n:>12.1f}% {100 * low:>9.1f}-{100 * high:.1f}%"
+        z = [(row["value"] - row["truth"]) / row["sd"] for row in scored if row["sd"] > 0]
+        spread = f"{np.std(z, ddof=1):>6.2f}" if len(z) > 1 else f"{'-':>6}"
+        line += f" {100 * covered / n:>12.1f}% {100 * low:>9.1f}-{100 * high:.1f}% {spread}"
     return line
 
 
@@ -456,7 +522,7 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
                          f"{np.median(ratios8):.2f}, 90th percentile "
                          f"{np.percentile(ratios8, 90):.2f}")
         lines.append(f"{'parameter':<42} {'N':>4} {'rel. err 1 sigma':>17} {'max |err|':>10} "
-                     f"{'95% coverage':>13} {'binomial 95% range':>19}")
+                     f"{'95% coverage':>13} {'binomial 95% range':>19} {'z sd':>6}")
         rows = [row for r in chosen if not _flagged(r) for row in r["rows"]
                 if row["truth"] is not None and row["value"] is not None]
         names = sorted({row["name"] for row in rows})
@@ -466,8 +532,21 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         for name in pooled:
             lines.append(_line(name, [row for row in rows if _pooled_name(row["name"]) == name]))
         lines += _diagnostics(chosen)
+        lines += _departure_lines(chosen)
         lines += _rigid_lines(chosen)
     return lines
+
+
+def _departure_lines(chosen: list[dict[str, Any]]) -> list[str]:
+    """How far the Exudyn plant's departure from the linear truth moves each value
+    (``--departure``), in its sd: the largest and the rms over the runs."""
+    moves: dict[str, list[float]] = {}
+    for run in chosen:
+        for name, move in run.get("departure", {}).items():
+            moves.setdefault(name, []).append(move)
+    return [f"  plant departure moves {name}: at most {np.nanmax(np.abs(found)):.3f} sd, rms "
+            f"{np.sqrt(np.nanmean(np.square(found))):.3f} sd ({len(found)} runs)"
+            for name, found in sorted(moves.items())]
 
 
 def _rigid_lines(chosen: list[dict[str, Any]]) -> list[str]:
@@ -516,10 +595,15 @@ def main() -> None:
                         "the seeds whose campaign records are stored there")
     parser.add_argument("--axes", choices=("x", "xyz"), default="xyz", help="xyz: also the "
                         "rigid y and z campaigns (Exudyn plant) and the inertia fit, per seed")
+    parser.add_argument("--departure", action="store_true", help="exudyn-S plant: also fit "
+                        "each campaign with the Exudyn plant's departure from the linear truth "
+                        "taken out (same inputs and gyro noise): how far that moves the values")
     parser.add_argument("--noise-repeats", type=int, default=0, help="linear plant: also fit "
                         "each campaign's inputs this many times with a fresh gyro noise "
                         "(the grey-box stage's calibration on the same inputs, its own table)")
     args = parser.parse_args()
+    if args.departure and not args.plant.startswith("exudyn-"):
+        parser.exit(2, "physical.py: error: --departure needs --plant exudyn-S\n")
     if args.noise_repeats < 0 or (args.noise_repeats and args.plant != "linear"):
         parser.exit(2, "physical.py: error: --noise-repeats must be >= 0, and needs "
                        "--plant linear\n")
@@ -535,7 +619,8 @@ def main() -> None:
         jobs = [job for job in jobs if args.campaigns is not None and all(
             (args.campaigns / f"{job[0]}-{job[1]}-{job[2]}{tail}.pkl").exists()
             for tail in ("", "-yz")[:1 + job[4]])]
-    jobs = [(*job, repeat) for job in jobs for repeat in range(args.noise_repeats + 1)]
+    jobs = [(*job, repeat, args.departure) for job in jobs
+            for repeat in range(args.noise_repeats + 1)]
     runs = []
     if args.log is not None and args.log.exists():  # resume: what the log holds stands
         runs = [json.loads(line) for line in args.log.read_text().splitlines() if line]
