@@ -35,7 +35,16 @@ coverage 95.0 %), inertia_zz 0.062 % (0.23, 0.95, 95.0 %), xy 100 %, xz 95.0 %, 
 (z sd 1.21); the grey-box inertia_xx 0.054 % (0.07, sd 1.45, 85.0 %).  Against the yz runs
 of the same seeds (the same rigid records, P_xx held at the truth) the grey-box P_xx moves
 inertia_yy / zz by at most 0.08 / 0.15 sd and leaves their sd unchanged to 1e-4.  About 11 s
-CPU per seed.
+CPU per seed.  That inertia_xx spread is the draw of seeds 0-19, not the Exudyn plant (wave 7,
+``benchmarks/physical.py --plant exudyn-2 --populations default --seeds 60 --axes x
+--departure``, the same x campaigns): taking the plant's departure from the linear truth out
+of the records (same inputs, same gyro noise) moves each z-score by at most 0.03; seeds 0-19
+give z sd 1.44 (coverage 85 %), seeds 20-59 1.04 (95 %), all 60 1.19 (91.7 %, band 88.3 -
+100 %; sum of z^2 84.7, chi-square upper p 0.02).
+
+``benchmarks/physical.py --axes xyz`` makes the same y and z campaigns and inertia fit on
+the dispersed populations too, with ``P_xx`` at the linear-plant x campaign's grey-box
+``inertia_xx`` (figures there).
 
 Wave 5, on the same 23 seeds (0-22, Exudyn plant, band 82.6-100 %), before and after the
 fit took the gyroscopic torque of the wheels' varying momentum from its own model rate
