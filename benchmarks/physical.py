@@ -60,7 +60,7 @@ by more than the likelihood-ratio bound, and the time ratio by the campaign's AR
 
 Measured, wave 7 (x on the linear plant, y and z on Exudyn at 2 substeps, one BLAS thread,
 the machine shared; campaigns of fe20e6a's campaign code with the rigid axes' dwells pinned
-at 60 s, 517e980; ``--seeds 200 --populations 'default*6,A,B:x' --axes xyz``, stopped at the
+at 60 s, c778fee; ``--seeds 200 --populations 'default*6,A,B:x' --axes xyz``, stopped at the
 session's end): N = 200 default, 37 A, 37 B (B without rigid axes: its draws are A's but for
 the hinges).  Binomial 95 % ranges: N = 200 92.0-98.0 %, N = 37 86.5-100 %, N = 74
 89.2-98.6 %.  No fit flagged.
