@@ -44,7 +44,7 @@ from spacecraft import linear_model
 from spacecraft.linear import AXES, inertia_tensor
 
 __all__ = ["AxisPlan", "axis_plans", "inertia_rows", "is_rigid", "load_rates", "rigid_asymptote",
-           "rigid_settings", "save_rates"]
+           "rigid_inertia_rows", "rigid_settings", "save_rates"]
 
 
 _PLACEHOLDER_STIFFNESS = 1.0
@@ -70,6 +70,10 @@ class AxisPlan:
     settings : CampaignSettings
         The campaign's settings on this axis (``stop = "certified"`` is the x axis's: the
         controller synthesis is about x, so the other axes stop at the threshold).
+    warnings : tuple of str
+        What the axis does differently from the study's words (a rigid axis's ``max_order``
+        lowered to what its short records support), one line each, for the run's log and
+        ``summary.json`` ``warnings``.
     """
 
     name: str
@@ -77,6 +81,7 @@ class AxisPlan:
     folder: Path
     rigid: bool
     settings: CampaignSettings
+    warnings: tuple[str, ...] = ()
 
 
 def is_rigid(study: StudyConfig, axis: str) -> bool:
@@ -109,20 +114,25 @@ def is_rigid(study: StudyConfig, axis: str) -> bool:
 def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSettings:
     """The settings of a rigid axis: shortest experiments, the structure search started small.
 
-    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge.  The orders are
+    Every experiment lasts ``MIN_PERIODS`` periods of the band's lower edge (dwells too: the
+    flexible axis's ``adaptive_duration`` sizing is off, a rigid body's few parameters
+    settle on short records; with it, 4 % of the rigid experiments of the physical
+    benchmark's draws ran 63-600 s).  The orders are
     chosen by the BIC structure search (:func:`identification.search_structure`) of the
     study's structures, started at the control periods the gyro's delta-angle weights span
     plus the hold's one (the numerator a rigid body needs) and growing only while the
     validation gate fails; whatever orders the study fixes are the flexible axis's.  The
     study's ``max_order`` is kept up to the automatic limit (``max_order = 0``: what the short
     record supports, at most ``AUTO_MAX_ORDER``), so one the record cannot support is lowered,
-    not refused.
+    not refused (:func:`axis_plans` says so in the axis's :attr:`AxisPlan.warnings`).
 
     Examples
     --------
     >>> s = rigid_settings(StudyConfig().campaign_settings("y"), GyroConfig())
     >>> s.order_selection, s.start_order(), s.white_noise_duration, s.experiment_duration
     ('auto', 4, 60.0, 60.0)
+    >>> s.adaptive_duration
+    False
     """
     shortest = MIN_PERIODS / settings.band_hz[0]
     steps = round(settings.dt * INTERNAL_RATE)
@@ -130,7 +140,7 @@ def rigid_settings(settings: CampaignSettings, gyro: GyroConfig) -> CampaignSett
     short = replace(settings, order_selection="auto", criterion="bic", max_order=0,
                     na=span, nb=span, nc=span, nd=span, nf=span,
                     white_noise_duration=shortest, chirp_duration=shortest,
-                    experiment_duration=shortest,
+                    experiment_duration=shortest, adaptive_duration=False,
                     max_experiment_duration=max(shortest, settings.max_experiment_duration))
     if settings.max_order:
         short = replace(short, max_order=min(settings.max_order, short.largest_order()))
@@ -152,10 +162,16 @@ def axis_plans(study: StudyConfig, out: str | Path) -> list[AxisPlan]:
         settings = study.campaign_settings(name)
         if name != "x":  # the certified stop synthesises the x-axis controller
             settings = replace(settings, stop="threshold")
+        used = rigid_settings(settings, study.gyro) if rigid else settings
+        warnings = ()
+        if rigid and settings.max_order > used.max_order:
+            warnings = (f"identification.max_order = {settings.max_order} is more than axis "
+                        f"{name}'s rigid-axis records of {used.experiment_duration:g} s "
+                        f"support: max_order = {used.max_order} is used on that axis",)
         plans.append(AxisPlan(
             name=name, index=AXES.index(name), rigid=rigid,
             folder=Path(out) if number == 0 else Path(out) / "axes" / name,
-            settings=rigid_settings(settings, study.gyro) if rigid else settings))
+            settings=used, warnings=warnings))
     return plans
 
 
@@ -194,18 +210,13 @@ def load_rates(folder: RunFolder) -> list[RigidRecord]:
 def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[CampaignResult],
                  truth: bool, known: Sequence[dict[str, Any]] = ()
                  ) -> tuple[list[dict[str, Any]], list[str]]:
-    """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and warnings.
+    """``summary.json`` ``physical`` rows of the inertia from the rigid axes, and the rigid
+    axes' warnings.
 
-    With rigid y and z axes (and x rigid too, or identified for its own inertia) the whole
-    tensor is resolved: ``inertia_yy``, ``inertia_zz``, the products ``inertia_xy``,
-    ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is rigid), with ``P_xx = 1 /
-    J_xx`` of a flexible x axis held at the x axis's own estimate: its grey-box
-    ``inertia_xx`` among the ``known`` rows (so a run has one estimator of ``J_xx``), or,
-    when the grey-box fit gave none, the x campaign's model at the band's lower edge
-    (:func:`rigid_asymptote`).  ``P_xx`` enters the products to first order and the
-    diagonal only through the products; a flagged ``inertia_xx`` flags every row.  With
-    fewer rigid axes only their diagonal entries ``1 / P_aa`` are reported, the products
-    left unresolved (a warning says so).
+    The stored three-axis records of every rigid axis's folder (:func:`load_rates`) go to
+    :func:`rigid_inertia_rows`, with the x axis's campaign model, when x was identified, as
+    the fallback for ``P_xx``; the warnings are each rigid axis's own (:attr:`AxisPlan.
+    warnings`: a ``max_order`` lowered) and the fit's.
 
     Examples
     --------
@@ -217,19 +228,65 @@ def inertia_rows(study: StudyConfig, plans: list[AxisPlan], results: list[Campai
     if not rigid:
         return [], []
     records = [record for plan in rigid for record in load_rates(RunFolder(plan.folder))]
-    excited = {plan.index for plan in rigid}
+    x_model = next((result.model for plan, result in zip(plans, results, strict=True)
+                    if plan.name == "x"), None)
+    rows, notes = rigid_inertia_rows(study, records, {plan.index for plan in rigid}, truth,
+                                     known, x_model)
+    return rows, [*(warning for plan in rigid for warning in plan.warnings), *notes]
+
+
+def rigid_inertia_rows(study: StudyConfig, records: Sequence[RigidRecord], excited: set[int],
+                       truth: bool, known: Sequence[dict[str, Any]] = (),
+                       x_model: Any = None) -> tuple[list[dict[str, Any]], list[str]]:
+    """The inertia rows of rigid-axis records (:func:`runs.inertia.estimate_inertia`), and
+    warnings.
+
+    With rigid y and z axes (``excited`` holds 1 and 2; and x rigid too, or identified for
+    its own inertia) the whole tensor is resolved: ``inertia_yy``, ``inertia_zz``, the
+    products ``inertia_xy``, ``inertia_xz``, ``inertia_yz`` (and ``inertia_xx`` when x is
+    rigid), with ``P_xx = 1 / J_xx`` of a flexible x axis held at the x axis's own estimate:
+    its grey-box ``inertia_xx`` among the ``known`` rows (so a run has one estimator of
+    ``J_xx``), or, when the grey-box fit gave none, the x campaign's model ``x_model`` at the
+    band's lower edge (:func:`rigid_asymptote`).  ``P_xx`` enters the products to first order
+    and the diagonal only through the products; a flagged ``inertia_xx`` flags every row.
+    With fewer rigid axes only their diagonal entries ``1 / P_aa`` are reported, the products
+    left unresolved (a warning says so).
+
+    Examples
+    --------
+    Two noiseless 60 s records of a rigid body, its y and z wheels driven in turn, ``P_xx``
+    held at a known ``inertia_xx`` (the nominal one; the rows' truth is the study's):
+
+    >>> from runs.experimenters.truth import sampled_output
+    >>> study = StudyConfig.from_dict({"gyro": {"preset": "ideal"}})
+    >>> J = inertia_tensor(study.spacecraft)
+    >>> body = linear_model(study.spacecraft, axis="y")  # -1 / (J_yy s): scaled per entry
+    >>> rng = np.random.default_rng(0)
+    >>> records = []
+    >>> for axis in (1, 2):
+    ...     u = np.zeros((1200, 3))
+    ...     u[:, axis] = 1e-4 * rng.standard_normal(1200)
+    ...     unit = [sampled_output(body, study.gyro, 0.05, u[:, j]) * J[1, 1] for j in range(3)]
+    ...     y = np.column_stack([sum(np.linalg.inv(J)[i, j] * unit[j] for j in range(3))
+    ...                          for i in range(3)])
+    ...     records.append(RigidRecord(y + 1e-12 * rng.standard_normal(y.shape), u,
+    ...                                np.zeros((1200, 3))))
+    >>> known = [{"name": "inertia_xx", "value": J[0, 0], "sd": 1e-4, "flag": "ok"}]
+    >>> rows, notes = rigid_inertia_rows(study, records, {1, 2}, True, known)
+    >>> [(r["name"], round(r["value"] / r["truth"], 6)) for r in rows[:2]], notes
+    ([('inertia_yy', 1.0), ('inertia_zz', 1.0)], [])
+    """
     nominal = np.linalg.inv(inertia_tensor(study.spacecraft))
     fixed = {f"{AXES[i]}{AXES[j]}": (float(nominal[i, j]), 0.0) for i, j in ENTRIES
              if i not in excited and j not in excited}
     notes, inherited = [], False
-    by_name = {plan.name: result for plan, result in zip(plans, results, strict=True)}
     grey = next((row for row in known if row["name"] == "inertia_xx"), None)
     if "xx" in fixed and grey is not None:
         inertia, sd = grey["value"], grey["sd"]
         fixed["xx"] = (1.0 / inertia, sd / inertia**2)
         inherited = grey.get("flag", "ok") != "ok"
-    elif "xx" in fixed and "x" in by_name:
-        inertia, sd = rigid_asymptote(by_name["x"].model, study.identification.band_hz[0])
+    elif "xx" in fixed and x_model is not None:
+        inertia, sd = rigid_asymptote(x_model, study.identification.band_hz[0])
         fixed["xx"] = (1.0 / inertia, sd / inertia**2)
     elif "xx" in fixed:
         notes.append("inertia: x not identified; P_xx held at the study's nominal "
