@@ -209,11 +209,11 @@ def search_structure(
     first = structures[0]
     table: dict[tuple[str, int], Candidate | None] = {}
 
-    def fit(orders: Sequence[int]) -> None:
+    def fit(orders: Sequence[int], among: Sequence[str] = structures) -> None:
         for n in orders:
             if not 1 <= n <= max_order:
                 continue
-            for structure in structures:
+            for structure in among:
                 if (structure, n) not in table:
                     table[(structure, n)] = _candidate(experiments, structure, n, nk,
                                                        integrator, band_hz, alpha)
@@ -237,21 +237,17 @@ def search_structure(
     if not studied:
         raise ValueError("max_order: the data support no candidate order")
     highest = _highest(table)
+    settled = [c for c in studied if c.stable and c.converged]
     tried: tuple[int, ...] = ()
-    if best is None and rescue is not None and rescue not in structures:
-        failed = min((c for c in studied if c.stable and c.converged),
-                     key=lambda c: c.bic, default=None)
-        if failed is not None:
-            tried = tuple(n for n in (failed.order - 2, failed.order, failed.order + 2)
-                          if 1 <= n <= max_order)
-            for n in tried:
-                table[(rescue, n)] = _candidate(experiments, rescue, n, nk, integrator,
-                                                band_hz, alpha)
-            best = _best(table)
+    if best is None and rescue is not None and rescue not in structures and settled:
+        failed = min(settled, key=lambda c: c.bic)
+        tried = tuple(n for n in (failed.order - 2, failed.order, failed.order + 2)
+                      if 1 <= n <= max_order)
+        fit(tried, among=(rescue,))
+        best = _best(table)
     candidates = tuple(c for c in table.values() if c is not None)
     if best is None:  # the study's structures only: a rescue that failed changes nothing
-        pool = [c for c in studied if c.stable and c.converged] or list(studied)
-        best = min(pool, key=lambda c: c.bic)
+        best = min(settled or studied, key=lambda c: c.bic)
         nor = f", nor {rescue} at orders {tried[0]}-{tried[-1]}" if tried else ""
         why = (f"{best.label}: no candidate up to order {highest} passed the checks{nor}; "
                "the smallest BIC kept")
