@@ -221,8 +221,7 @@ def _second_start(experiments: list[Experiment], template: Polynomials, sizes: S
                      _initial_estimate(experiments, oe_template, plain), max_iterations,
                      tolerance)
         plant = oe_template.with_vector(oe.theta)
-        start = _vector(experiments, template, sizes,
-                        template._replace(b=plant.b, f=inside_unit_circle(plant.f)))
+        start = _start_at(experiments, template, sizes, plant.b, plant.f)
         return _search(criterion, start, max_iterations, tolerance)
     except (ValueError, np.linalg.LinAlgError):
         return None
@@ -306,8 +305,15 @@ def _plant_start(experiments: list[Experiment], template: Polynomials, sizes: Si
     if theirs != {name: sizes[name] for name in theirs}:
         raise ValueError(f"initial has orders {theirs}; the fit's are nb={sizes['nb']}, "
                          f"nf={sizes['nf']}, nk={sizes['nk']}")
-    p = template._replace(b=np.asarray(initial.b, float), f=inside_unit_circle(initial.f))
-    return _vector(experiments, template, sizes, p)
+    return _start_at(experiments, template, sizes, np.asarray(initial.b, float), initial.f)
+
+
+def _start_at(experiments: list[Experiment], template: Polynomials, sizes: Sizes,
+              b: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The start at the plant ``B/F`` (``F`` reflected inside the unit circle, so the
+    simulation does not diverge), with an ARMA start of its output error as the noise."""
+    return _vector(experiments, template, sizes,
+                   template._replace(b=b, f=inside_unit_circle(f)))
 
 
 def _vector(experiments: list[Experiment], template: Polynomials, sizes: Sizes,
