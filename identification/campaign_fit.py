@@ -256,7 +256,8 @@ def evaluate_iteration(
     fresh = _fresh_model(previous, model, experiments)
     if choice is not None:
         validation = Validation((*choice.model.validation.checks,
-                                 fresh_check(fresh, model, experiments[-1])))
+                                 fresh_check(fresh, model, experiments[-1],
+                                             band_hz=settings.band_hz)))
     else:
         validation = validate(model, experiments, residuals, settings.band_hz, fresh)
     return IterationRecord(

@@ -36,19 +36,27 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     in the second's.
 ``fresh``
     Fresh-data validation: the previous iteration's model (fitted without this iteration's
-    experiment) predicts it one step ahead, within its predicted error.  The statistic is
-    ``r = (mean e_prev^2 - mean e_now^2) / lambda``: how much more the previous model's
-    one-step errors on the new record weigh than those of the same structure refitted with
-    it (``lambda`` the refit's noise variance).  Measuring against the refit cancels the
-    record's own noise level (a record noisier than the earlier ones, as a chirp is through
-    the gyro's quantiser, would fail any test against the old ``lambda``).  For a correct
-    structure ``e_prev - e_now = psi^T (theta_now - theta_prev)``, so ``r`` is about ``(s /
-    d) chi2(d)`` with ``s = mean_t psi_t^T P psi_t / lambda`` the error increase the
-    previous model's covariance ``P`` predicts on *this* input (``psi`` the gradient of the
-    prediction errors, ``d`` parameters).  Bound: ``s chi2(1 - alpha; d) / d`` plus the
-    ``1 - alpha`` quantile of the cross term ``2 mean(e_now delta)``: false-alarm rate about
-    ``alpha``.  A biased structure makes ``r`` exceed what ``P`` predicts.  Not available
-    in iteration 1 (no fresh data), and a campaign cannot stop without it.
+    experiment) predicts it one step ahead, within its predicted error, inside the band of
+    interest (both models' errors band-pass filtered: a model claims nothing outside the
+    band, and a confirmation dwell over a mode at the band's edge reaches past it, where the
+    earlier data said little).  The statistic is ``r = (mean e_prev^2 - mean e_now^2) /
+    lambda``: how much more the previous model's one-step errors on the new record weigh
+    than those of the same structure refitted with it (``lambda`` the refit's noise
+    variance).  Measuring against the refit cancels the record's own noise level (a record
+    noisier than the earlier ones, as a chirp is through the gyro's quantiser, would fail any
+    test against the old ``lambda``).  For a correct structure ``e_prev - e_now = psi^T
+    (theta_now - theta_prev)``, so ``r`` is the previous model's error increase ``sum w_i
+    chi2(1)`` (``w`` the eigenvalues of ``P^(1/2) G P^(1/2) / lambda``, ``G = mean_t psi_t
+    psi_t^T`` on *this* input, ``P`` the previous model's covariance, ``psi`` the gradient of
+    the prediction errors), plus the refit's in-sample advantage on the record (the same
+    form with the refit's covariance), plus cross terms ``2 mean(e psi^T delta)``.  Bound: the
+    ``1 - alpha`` quantile of the scaled chi-square with that mean and variance
+    (Satterthwaite): false-alarm rate about ``alpha``.  A new record that excites one
+    direction the old data hardly saw puts the weight on one or two ``w_i``, and the
+    quantile widens towards ``chi2(1)``'s (a ``(s / d) chi2(d)`` bound rejects such correct
+    structures several times too often).  A biased structure makes ``r`` exceed what ``P``
+    predicts.  Not available in iteration 1 (no fresh data), and a campaign cannot stop
+    without it.
 ``dwell``
     Agreement with the confirmation data where they were designed to look: the ``etfe``
     comparison restricted to the bins inside the newest experiment's confirmation bands
@@ -383,7 +391,8 @@ def _etfe_scores(model: PolynomialModel, measured: list[Experiment], errors: lis
 
 
 def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
-                experiment: Experiment, alpha: float = ALPHA) -> Check:
+                experiment: Experiment, alpha: float = ALPHA,
+                band_hz: tuple[float, float] | None = None) -> Check:
     """Does ``previous`` predict ``experiment`` (which it was not fitted to) within its error?
 
     ``previous`` is fitted to all data but ``experiment``: ``current``'s structure, or, where
@@ -391,6 +400,8 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     is named in the check's detail).  ``current`` is fitted to all data, ``experiment``
     included; its one-step error on ``experiment`` is the noise the previous model is
     measured against (so a record noisier than the earlier ones is not held against it).
+    With ``band_hz`` both models' errors are judged inside that band only (the campaign's
+    band of interest: a model claims nothing outside it).
 
     Examples
     --------
@@ -406,50 +417,96 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     >>> wrong = replace(current, a=np.array([1.0, -0.891]))
     >>> fresh_check(current, current, fresh).passed, fresh_check(wrong, current, fresh).passed
     (True, False)
+    >>> fresh_check(wrong, current, fresh, band_hz=(0.1, 2.0)).passed
+    False
     >>> fresh_check(None, current, fresh).status
     'n/a'
     """
     if previous is None:
         return Check("fresh", None, math.nan, math.nan, detail="no fresh data (iteration 1)")
-    p = previous.polynomials
-    theta = p.vector()
+    passband = _passband(band_hz, experiment.dt)
     with np.errstate(over="ignore", invalid="ignore"):
-        error = _fresh_errors(p, experiment)
-        floor = _fresh_errors(current.polynomials, experiment)
+        error = _fresh_errors(previous.polynomials, experiment, passband)
+        floor = _fresh_errors(current.polynomials, experiment, passband)
         excess = (float(np.mean(error**2)) - float(np.mean(floor**2))) / current.noise_variance
-        spread = _parameter_spread(p, theta, previous.parameter_covariance, experiment, error)
-    d = max(theta.size, 1)
-    expected = spread / current.noise_variance if math.isfinite(spread) else 0.0
-    scaled = expected * float(stats.chi2.ppf(1.0 - alpha, d)) / d
-    z = float(stats.norm.ppf(1.0 - alpha))
-    bound = scaled + 2.0 * z * math.sqrt(scaled / error.size)
+        spread = _spread_weights(previous, experiment, error, passband) / current.noise_variance
+        optimism = _spread_weights(current, experiment, floor, passband) / current.noise_variance
+    bound = _excess_quantile(spread, optimism, error.size, alpha)
     excess = excess if math.isfinite(excess) else math.inf
+    where = "" if band_hz is None else f" in {band_hz[0]:g}-{band_hz[1]:g} Hz"
     return Check("fresh", bool(excess <= bound), excess, bound,
-                 detail=f"fresh one-step mean-square error of {previous.label} above the "
-                        f"refitted model's, / noise variance = {excess:.3g} (<= {bound:.3g}; "
-                        f"predicted from the parameter error {expected:.3g})")
+                 detail=f"fresh one-step mean-square error{where} of {previous.label} above "
+                        f"the refitted model's, / noise variance = {excess:.3g} (<= "
+                        f"{bound:.3g}; predicted from the parameter errors "
+                        f"{float(np.sum(spread) + np.sum(optimism)):.3g})")
 
 
-def _fresh_errors(p: Polynomials, experiment: Experiment) -> np.ndarray:
-    """One-step prediction errors ``D (1 - q^-1)^i / C (A y - B / F u)`` from rest."""
+def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | None:
+    """Second-order sections of the fourth-order Butterworth pass band ``band_hz`` (a high
+    pass where the band reaches 0.45 of the sample rate), or None for the whole spectrum."""
+    if band_hz is None:
+        return None
+    nyquist = 0.5 / dt
+    low, high = band_hz[0] / nyquist, band_hz[1] / nyquist
+    if high >= 0.9:
+        return signal.butter(4, low, btype="highpass", output="sos")
+    return signal.butter(4, [low, high], btype="bandpass", output="sos")
+
+
+def _fresh_errors(p: Polynomials, experiment: Experiment,
+                  passband: np.ndarray | None = None) -> np.ndarray:
+    """One-step prediction errors ``D (1 - q^-1)^i / C (A y - B / F u)`` from rest, in the
+    pass band (zero-phase filtered) where one is given."""
     plant_error = signal.lfilter(p.a, [1.0], experiment.y) - signal.lfilter(p.b, p.f,
                                                                             experiment.u)
-    return signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
+    errors = signal.lfilter(p.noise_denominator, p.c, plant_error)[p.start:]
+    return errors if passband is None else signal.sosfiltfilt(passband, errors)
 
 
-def _parameter_spread(p: Polynomials, theta: np.ndarray, covariance: np.ndarray,
-                      experiment: Experiment, error: np.ndarray) -> float:
-    """``mean_t psi_t^T P psi_t``: the one-step error's mean-square increase on this record
-    from the parameter error (``psi`` the errors' gradient, by forward differences)."""
+def _spread_weights(model: PolynomialModel, experiment: Experiment, error: np.ndarray,
+                    passband: np.ndarray | None) -> np.ndarray:
+    """Eigenvalues ``w`` of ``P^(1/2) G P^(1/2)``, ``G = mean_t psi_t psi_t^T``: the one-step
+    error's mean-square change on this record from the parameter error is ``sum w_i
+    chi2(1)`` (``psi`` the errors' gradient, by forward differences; ``P`` the covariance)."""
+    p = model.polynomials
+    theta, covariance = p.vector(), model.parameter_covariance
     if theta.size == 0 or not np.any(covariance):
-        return 0.0
+        return np.zeros(0)
     steps = 1e-7 * np.maximum(np.abs(theta), 1e-3)
     gradient = np.empty((theta.size, error.size))
     for index, step in enumerate(steps):
         moved = theta.copy()
         moved[index] += step
-        gradient[index] = (_fresh_errors(p.with_vector(moved), experiment) - error) / step
-    return float(np.einsum("it,ij,jt->", gradient, covariance, gradient) / error.size)
+        gradient[index] = (_fresh_errors(p.with_vector(moved), experiment, passband)
+                           - error) / step
+    values, vectors = np.linalg.eigh(0.5 * (covariance + covariance.T))
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))
+    if not np.all(np.isfinite(gradient)):
+        return np.array([math.inf])
+    return np.linalg.svd(root.T @ gradient, compute_uv=False) ** 2 / error.size
+
+
+def _excess_quantile(spread: np.ndarray, optimism: np.ndarray, n: int, alpha: float) -> float:
+    """The ``1 - alpha`` quantile of the fresh excess of a correct structure.
+
+    The excess is the previous model's error increase ``sum w_i chi2(1)`` (``w`` its
+    ``spread``), plus the refit's in-sample advantage on the record (mean ``sum
+    optimism``, the same form), plus the cross terms ``2 mean(e psi^T delta)`` (variance
+    ``4 sum w / n``).  Its mean ``m`` and variance ``v`` matched by ``g chi2(h)``, ``g = v /
+    2 m``, ``h = 2 m^2 / v`` (Satterthwaite's approximation; with ``d`` equal weights it is
+    the exact ``(m / d) chi2(d)``, and one dominant weight gives the wide ``chi2(1)``).
+
+    >>> round(_excess_quantile(np.full(4, 0.25), np.zeros(0), 10**9, 0.01) / 0.25, 2)
+    13.28
+    >>> round(float(stats.chi2.ppf(0.99, 4)), 2)
+    13.28
+    """
+    mean = float(np.sum(spread) + np.sum(optimism))
+    if not mean > 0.0:
+        return 0.0 if mean == 0.0 else math.inf
+    variance = 2.0 * float(np.sum(spread**2) + np.sum(optimism**2)) + 4.0 * mean / n
+    scale, dof = variance / (2.0 * mean), 2.0 * mean**2 / variance
+    return scale * float(stats.chi2.ppf(1.0 - alpha, dof))
 
 
 def validate(
@@ -482,7 +539,7 @@ def validate(
     whiteness, independence = residual_checks(residuals)
     return Validation((whiteness, independence,
                        etfe_check(model, experiments, band_hz, alpha),
-                       fresh_check(previous, model, experiments[-1], alpha)))
+                       fresh_check(previous, model, experiments[-1], alpha, band_hz)))
 
 
 def _difference(x: np.ndarray) -> np.ndarray:

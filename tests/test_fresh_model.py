@@ -41,7 +41,8 @@ def test_a_changed_structure_is_judged_by_the_previous_searchs_fit_not_a_refit(m
     changed = evaluate_iteration(2, excitation, [first, second], settings, previous)
     assert refits == []  # the previous search fitted this structure to these data already
     reference = fit_structure([first], chosen.STRUCTURE, chosen.orders, chosen.integrator)
-    expected = fresh_check(reference if reference.is_stable else other, chosen, second)
+    expected = fresh_check(reference if reference.is_stable else other, chosen, second,
+                           band_hz=settings.band_hz)
     got = next(c for c in changed.validation.checks if c.name == "fresh")
     assert (got.passed, got.statistic, got.bound) == (expected.passed, expected.statistic,
                                                        expected.bound)

@@ -106,6 +106,36 @@ def test_the_fresh_check_rarely_rejects_a_fitted_correct_structure():
     assert failures <= ALLOWED
 
 
+def test_the_fresh_check_keeps_its_rate_where_the_new_record_excites_one_direction():
+    """N = 200 seeded draws: a two-resonance ARMAX(4, 4, 1) fitted to 4000 samples of
+    low-passed input (corner 0.5 Hz), the fresh record a 100 s dwell at the upper resonance
+    (1.43 Hz), where the old data say little: the error increase is then one or two
+    parameter directions' chi2(1), not (s / d) chi2(d).  The chi2(d) bound rejected 10 of
+    these 200 correct structures (a rate above 2.5 %, refuted at the bound above); the
+    matched-moment bound keeps to at most 6."""
+    lowpass = signal.butter(4, 0.1, output="sos")
+    slow = np.poly([0.985 * np.exp(1j * 0.30), 0.985 * np.exp(-1j * 0.30)])
+    fast = np.poly([0.99 * np.exp(1j * 0.9), 0.99 * np.exp(-1j * 0.9)])
+    a = np.real(np.convolve(slow, fast))
+    b, c = [0.0, 0.1, 0.05, 0.02, 0.01], [1.0, -0.5]
+    t = np.arange(1000) * DT
+    sweep = signal.sawtooth(2 * np.pi * t / t[-1], 0.5)
+    dwell = np.cos(2 * np.pi * np.cumsum(0.9 / (2 * np.pi * DT) * (1.0 + 0.05 * sweep)) * DT)
+    rng = np.random.default_rng(7)
+
+    def record(u: np.ndarray) -> Experiment:
+        noise = signal.lfilter(c, a, 0.02 * rng.standard_normal(u.size))
+        return Experiment(u, signal.lfilter(b, a, u) + noise, DT)
+
+    failures = 0
+    for _ in range(RUNS):
+        old = record(3.0 * signal.sosfilt(lowpass, rng.standard_normal(4000)))
+        new = record(dwell)
+        failures += not fresh_check(fit_armax(old, 4, 4, 1), fit_armax([old, new], 4, 4, 1),
+                                    new).passed
+    assert failures <= ALLOWED
+
+
 def test_the_fresh_check_finds_a_wrong_resonance():
     """The previous model's resonance 1 % off, its covariance that of a 2000-sample fit:
     the fresh record's errors exceed what that covariance predicts."""
@@ -113,7 +143,10 @@ def test_the_fresh_check_finds_a_wrong_resonance():
     old, new = _record(rng, 2000), _record(rng, 2000)
     fitted = fit_armax(old, 2, 2, 0)
     wrong = replace(fitted, a=np.array([1.0, -1.8 * np.cos(0.303), 0.81]))
-    assert not fresh_check(wrong, fit_armax([old, new], 2, 2, 0), new).passed
+    current = fit_armax([old, new], 2, 2, 0)
+    assert not fresh_check(wrong, current, new).passed
+    assert not fresh_check(wrong, current, new, band_hz=(0.1, 2.0)).passed  # in band: seen
+    assert fresh_check(fitted, current, new, band_hz=(0.1, 2.0)).passed
 
 
 def test_an_integrated_output_is_judged_on_increments():
