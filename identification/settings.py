@@ -86,7 +86,11 @@ class CampaignSettings:
         :func:`identification.run_campaign`), and aim the dwell chirps where the robust
         stability index ``|T| k sigma_G / |G|`` is above 1.
     max_iterations : int
-        Iteration limit (one experiment per iteration).
+        Iteration limit (one experiment per iteration).  Twelve: on the dispersed
+        populations of ``benchmarks/generalization.py`` every campaign still short of the
+        threshold at iteration 8 had every mode right and was 0-2 dB above it, falling some
+        1.5 dB per iteration (an experiment is at most ``max_experiment_duration`` long); the
+        default spacecraft stops at iteration 3.
     confirm_modes : bool
         Stop only on a model *confirmed* by its newest experiment: every heuristic designed
         experiment (not an optimal design's) also dwells over its designing model's
@@ -171,7 +175,7 @@ class CampaignSettings:
     band_hz: tuple[float, float] = (0.05, 5.0)
     threshold_db: float = -20.0
     stop: str = "threshold"
-    max_iterations: int = 8
+    max_iterations: int = 12
     confirm_modes: bool = True
     white_noise_duration: float = 120.0
     chirp_duration: float = 240.0
