@@ -264,7 +264,9 @@ def minimise(
             step = _step(hessian, gradient, damping, normals)
             predicted = step @ (2 * gradient - hessian @ step)
             trial = _trial(criterion, theta + step)
-            gain = (cost - trial[2]) / predicted if trial is not None and predicted > 0 else -1.0
+            with np.errstate(over="ignore"):  # a decrease the model all but failed to predict
+                gain = (cost - trial[2]) / predicted if trial is not None and predicted > 0 \
+                    else -1.0
             if gain > 0:
                 damping = max(damping * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
                               _MIN_DAMPING)
