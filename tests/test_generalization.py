@@ -22,6 +22,7 @@ resolve the doublet.
 from __future__ import annotations
 
 import json
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -172,7 +173,8 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     (a false stop), and the ETFE check with its first resolution alone (segments a quarter of
     the shortest record) passes it.  With the second resolution (segments twice as long, the
     Sidak level over the bins of both) the check fails there and the campaign does not stop
-    on that model.  The stop's dwell check, which sees the zero even at one resolution, is
+    on that model.  The stop's dwell check, which sees the zero even at one resolution, and
+    the fresh check judged in band, which sees it too (0.0143 > 0.0125 at iteration 4), are
     left out here so that the test isolates the etfe check's resolutions."""
     from identification import loop, validity
     from runs.campaign import run_study
@@ -184,6 +186,7 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
              .with_value("identification.max_iterations", 4))
     scores = validity._etfe_scores
     monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
+    monkeypatch.setattr(validity, "_excess_quantile", lambda *args: math.inf)
 
     def coarse_only(model, measured, errors, nperseg, *args):
         """The first resolution only: the segments twice as long judge nothing."""
