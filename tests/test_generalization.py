@@ -172,13 +172,16 @@ def test_the_confirmation_dwell_refuses_a_merged_doublet_that_passes_the_gate(tm
 
 def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
         tmp_path: Path, monkeypatch):
-    """Draw 30 of population A: after four experiments the model's 0.823 Hz zero is 1.46 % off
-    (a false stop), and the ETFE check with its first resolution alone (segments a quarter of
-    the shortest record) passes it.  With the second resolution (segments twice as long, the
-    Sidak level over the bins of both) the check fails there and the campaign does not stop
-    on that model.  The stop's dwell check, which sees the zero even at one resolution, and
-    the fresh check judged in band, which sees it too (0.0143 > 0.0125 at iteration 4), are
-    left out here so that the test isolates the etfe check's resolutions."""
+    """Draw 30 of population A: after four experiments the ARMAX(10)'s 0.823 Hz zero is
+    1.44 % off (a false stop), and the ETFE check with its first resolution alone (segments a
+    quarter of the shortest record) passes it.  With the second resolution (segments twice
+    as long, the Sidak level over the bins of both) the check refuses that ARMAX(10) in
+    iteration 4's search.  The stop's dwell check, which sees the zero even at one
+    resolution, and the fresh check judged in band, which sees it too (0.0143 > 0.0125), are
+    left out so that the test isolates the etfe check's resolutions.  Without them the
+    search's next candidate, ARMAX(16) with the zero 1.23 % off, passes both resolutions,
+    and the fresh check too (0.012 within its bound); with the whole gate (the dwell check
+    back) the campaign does not stop on a model with that zero off."""
     from identification import loop, validity
     from runs.campaign import run_study
     from runs.trade.paths import apply_values
@@ -187,9 +190,8 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     point = spec.points()[30]
     study = (apply_values(spec.study, point.values).with_value("run.seed", point.seed)
              .with_value("identification.max_iterations", 4))
-    scores = validity._etfe_scores
-    monkeypatch.setattr(loop._Run, "_dwell_agrees", lambda self: True)
-    monkeypatch.setattr(validity, "_excess_quantile", lambda *args: math.inf)
+    scores, quantile = validity._etfe_scores, validity._excess_quantile
+    agrees = loop._Run._dwell_agrees
 
     def coarse_only(model, measured, errors, nperseg, *args):
         """The first resolution only: the segments twice as long judge nothing."""
@@ -197,19 +199,27 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
             return None
         return scores(model, measured, errors, nperseg, *args)
 
-    outcomes = {}
-    for resolutions in (1, 2):
+    def run(name: str, resolutions: int, whole_gate: bool = False):
         monkeypatch.setattr(validity, "_etfe_scores", coarse_only if resolutions == 1
                             else scores)
-        folder = tmp_path / f"resolutions-{resolutions}"
-        result, _ = run_study(study, folder, report=False)
-        outcomes[resolutions] = (result, score(json.loads((folder / "summary.json").read_text())))
-    coarse, coarse_score = outcomes[1]
+        monkeypatch.setattr(validity, "_excess_quantile", quantile if whole_gate
+                            else lambda *args: math.inf)
+        monkeypatch.setattr(loop._Run, "_dwell_agrees", agrees if whole_gate
+                            else lambda self: True)
+        result, _ = run_study(study, tmp_path / name, report=False)
+        return result, score(json.loads((tmp_path / name / "summary.json").read_text()))
+
+    coarse, coarse_score = run("coarse", 1)
     assert coarse.stop_reason == "threshold" and len(coarse.iterations) == 4
+    assert coarse.model.orders["na"] == 10
     assert coarse_score.false_stop and [round(m.truth_hz, 3) for m in coarse_score.off] == [0.823]
-    fine, fine_score = outcomes[2]
-    assert not fine_score.false_accept
-    assert not (fine.reached_threshold and len(fine.iterations) == 4)
+    fine, _ = run("fine", 2)
+    refused = [c for c in fine.iterations[3].structure.candidates
+               if c.structure == "armax" and c.order == 10]
+    assert refused and refused[0].validation.check("etfe").passed is False
+    assert fine.model.orders["na"] != 10
+    _, gated_score = run("gated", 2, whole_gate=True)
+    assert not gated_score.false_accept
 
 
 def _benchmark():
