@@ -86,11 +86,12 @@ class CampaignSettings:
         :func:`identification.run_campaign`), and aim the dwell chirps where the robust
         stability index ``|T| k sigma_G / |G|`` is above 1.
     max_iterations : int
-        Iteration limit (one experiment per iteration).  Twelve: on the dispersed
-        populations of ``benchmarks/generalization.py`` every campaign still short of the
-        threshold at iteration 8 had every mode right and was 0-2 dB above it, falling some
-        1.5 dB per iteration (an experiment is at most ``max_experiment_duration`` long); the
-        default spacecraft stops at iteration 3.
+        Iteration limit (one experiment per iteration).  Twelve: on population A of
+        ``benchmarks/generalization.py`` every campaign still short of the threshold at
+        iteration 8 (7 of 60) had every mode right and was at most 2.1 dB above it, falling
+        some 1.5 dB per iteration (an experiment is at most ``max_experiment_duration``
+        long); with 12, draws 02, 31 and 37 reach at iterations 11, 11 and 9.  The default
+        spacecraft stops at iteration 2.
     confirm_modes : bool
         Stop only on a model *confirmed* by its newest experiment: every heuristic designed
         experiment (not an optimal design's) also dwells over its designing model's
