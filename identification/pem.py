@@ -268,7 +268,8 @@ def minimise(
                 gain = (cost - trial[2]) / predicted if trial is not None and predicted > 0 \
                     else -1.0
             if gain > 0:
-                damping = max(damping * max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
+                # the factor is 1/3 for any gain above 0.94: cap it, so a huge one cannot overflow
+                damping = max(damping * max(1.0 / 3.0, 1.0 - (2.0 * min(gain, 1.0) - 1.0) ** 3),
                               _MIN_DAMPING)
                 break
             damping *= growth

@@ -442,8 +442,10 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
 
 
 def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | None:
-    """Second-order sections of the fourth-order Butterworth pass band ``band_hz`` (a high
-    pass where the band reaches 0.45 of the sample rate), or None for the whole spectrum."""
+    """Second-order sections of a Butterworth pass band ``band_hz`` (4th-order edges; a high
+    pass where the band reaches 0.45 of the sample rate), or None for the whole spectrum.
+    Run forwards and backwards its power gain is ``|H|^4``: 1 well inside the band, 0.25 at
+    its edges (-6 dB), 0.06 a tenth of the band's top above it."""
     if band_hz is None:
         return None
     nyquist = 0.5 / dt
@@ -467,7 +469,9 @@ def _spread_weights(model: PolynomialModel, experiment: Experiment, error: np.nd
                     passband: np.ndarray | None) -> np.ndarray:
     """Eigenvalues ``w`` of ``P^(1/2) G P^(1/2)``, ``G = mean_t psi_t psi_t^T``: the one-step
     error's mean-square change on this record from the parameter error is ``sum w_i
-    chi2(1)`` (``psi`` the errors' gradient, by forward differences; ``P`` the covariance)."""
+    chi2(1)`` (``psi`` the errors' gradient, by forward differences; ``P`` the covariance,
+    its negative eigenvalues, if any, taken as 0).  ``[nan]`` where the gradient or the
+    covariance is not finite."""
     p = model.polynomials
     theta, covariance = p.vector(), model.parameter_covariance
     if theta.size == 0 or not np.any(covariance):
@@ -479,10 +483,10 @@ def _spread_weights(model: PolynomialModel, experiment: Experiment, error: np.nd
         moved[index] += step
         gradient[index] = (_fresh_errors(p.with_vector(moved), experiment, passband)
                            - error) / step
+    if not (np.all(np.isfinite(gradient)) and np.all(np.isfinite(covariance))):
+        return np.array([math.nan])  # no law to judge by: the check fails (_excess_quantile)
     values, vectors = np.linalg.eigh(0.5 * (covariance + covariance.T))
-    root = vectors * np.sqrt(np.clip(values, 0.0, None))
-    if not np.all(np.isfinite(gradient)):
-        return np.array([math.inf])
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))  # a covariance not quite PSD
     return np.linalg.svd(root.T @ gradient, compute_uv=False) ** 2 / error.size
 
 
@@ -491,22 +495,32 @@ def _excess_quantile(spread: np.ndarray, optimism: np.ndarray, n: int, alpha: fl
 
     The excess is the previous model's error increase ``sum w_i chi2(1)`` (``w`` its
     ``spread``), plus the refit's in-sample advantage on the record (mean ``sum
-    optimism``, the same form), plus the cross terms ``2 mean(e psi^T delta)`` (variance
-    ``4 sum w / n``).  Its mean ``m`` and variance ``v`` matched by ``g chi2(h)``, ``g = v /
-    2 m``, ``h = 2 m^2 / v`` (Satterthwaite's approximation; with ``d`` equal weights it is
-    the exact ``(m / d) chi2(d)``, and one dominant weight gives the wide ``chi2(1)``).
+    optimism``, the same form), plus the cross terms ``2 mean(e psi^T delta)``, about
+    normal with variance ``4 / n`` times the quadratic part.  The quadratic part's mean
+    ``m`` and variance ``v`` are matched by ``g chi2(h)``, ``g = v / 2 m``, ``h = 2 m^2 /
+    v`` (Satterthwaite's approximation; with ``d`` equal weights it is the exact ``(m / d)
+    chi2(d)``, and one dominant weight gives the wide ``chi2(1)``); its quantile ``q`` gets
+    the cross terms' ``2 z sqrt(q / n)`` on top (a short record, ``n sum w`` small, is then
+    judged mainly on them).  Zero where there is no parameter error to expect, 0 (the check
+    fails) where the weights are not finite.
 
-    >>> round(_excess_quantile(np.full(4, 0.25), np.zeros(0), 10**9, 0.01) / 0.25, 2)
-    13.28
-    >>> round(float(stats.chi2.ppf(0.99, 4)), 2)
-    13.28
+    Examples
+    --------
+    Four equal weights and a long record: the exact ``(m / 4) chi2(4)`` quantile.
+
+    >>> q = _excess_quantile(np.full(4, 0.25), np.zeros(0), 10**12, 0.01)
+    >>> math.isclose(q, 0.25 * stats.chi2.ppf(0.99, 4), rel_tol=1e-5)
+    True
+    >>> _excess_quantile(np.array([math.nan]), np.zeros(0), 1000, 0.01)
+    0.0
     """
-    mean = float(np.sum(spread) + np.sum(optimism))
-    if not mean > 0.0:
-        return 0.0 if mean == 0.0 else math.inf
-    variance = 2.0 * float(np.sum(spread**2) + np.sum(optimism**2)) + 4.0 * mean / n
-    scale, dof = variance / (2.0 * mean), 2.0 * mean**2 / variance
-    return scale * float(stats.chi2.ppf(1.0 - alpha, dof))
+    weights = np.concatenate((spread, optimism))
+    mean = float(np.sum(weights))
+    if not (math.isfinite(mean) and mean > 0.0):
+        return 0.0
+    dof = 1.0 / float(np.sum((weights / mean) ** 2))  # m^2 / sum w^2, safe from underflow
+    quantile = mean / dof * float(stats.chi2.ppf(1.0 - alpha, dof))
+    return quantile + 2.0 * float(stats.norm.ppf(1.0 - alpha)) * math.sqrt(quantile / n)
 
 
 def validate(

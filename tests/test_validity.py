@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from scipy import signal, stats
 
 from identification import ArmaxModel, Experiment, fit_armax
@@ -94,15 +95,32 @@ def test_the_dwell_check_sees_a_zero_the_whole_band_check_misses():
                for c in dwell if not c.passed)
 
 
-def test_the_fresh_check_rarely_rejects_a_fitted_correct_structure():
+@pytest.mark.parametrize("band_hz", [None, (0.1, 2.0)])
+def test_the_fresh_check_rarely_rejects_a_fitted_correct_structure(band_hz):
     """ARX(2, 2) fitted to 2000 samples predicts 2000 fresh ones no worse than its
-    covariance predicts, against the refit on all 4000: rejections at most alpha."""
+    covariance predicts, against the refit on all 4000: rejections at most alpha, over the
+    whole spectrum and in band (as the campaign judges)."""
     rng = np.random.default_rng(13)
     failures = 0
     for _ in range(RUNS):
         old, new = _record(rng, 2000), _record(rng, 2000)
         previous, current = fit_armax(old, 2, 2, 0), fit_armax([old, new], 2, 2, 0)
-        failures += not fresh_check(previous, current, new).passed
+        failures += not fresh_check(previous, current, new, band_hz=band_hz).passed
+    assert failures <= ALLOWED
+
+
+def test_the_fresh_check_keeps_its_rate_on_a_short_fresh_record():
+    """N = 200: ARX(2, 2) fitted to 40000 samples, the fresh record 100 samples, judged in
+    1-2 Hz.  The new record adds little, so the excess is mostly the cross term ``2 mean(e
+    psi^T delta)``, about normal; a chi-square matched to the sum's mean and variance has
+    almost no degrees of freedom there, and its quantile fell to nothing (159 of 200 correct
+    structures rejected in the review of this check).  At most 6 (the bound above)."""
+    rng = np.random.default_rng(17)
+    failures = 0
+    for _ in range(RUNS):
+        old, new = _record(rng, 40000), _record(rng, 100)
+        previous, current = fit_armax(old, 2, 2, 0), fit_armax([old, new], 2, 2, 0)
+        failures += not fresh_check(previous, current, new, band_hz=(1.0, 2.0)).passed
     assert failures <= ALLOWED
 
 
@@ -110,9 +128,10 @@ def test_the_fresh_check_keeps_its_rate_where_the_new_record_excites_one_directi
     """N = 200 seeded draws: a two-resonance ARMAX(4, 4, 1) fitted to 4000 samples of
     low-passed input (corner 0.5 Hz), the fresh record a 100 s dwell at the upper resonance
     (1.43 Hz), where the old data say little: the error increase is then one or two
-    parameter directions' chi2(1), not (s / d) chi2(d).  The chi2(d) bound rejected 10 of
-    these 200 correct structures (a rate above 2.5 %, refuted at the bound above); the
-    matched-moment bound keeps to at most 6."""
+    parameter directions' chi2(1), not (s / d) chi2(d).  The chi2(d) bound of 0c77103
+    rejected 10 of these 200 correct structures (which refutes alpha = 1 %: P(X >= 10) =
+    4e-5); the matched-moment bound keeps to at most 6, over the whole spectrum and in
+    band."""
     lowpass = signal.butter(4, 0.1, output="sos")
     slow = np.poly([0.985 * np.exp(1j * 0.30), 0.985 * np.exp(-1j * 0.30)])
     fast = np.poly([0.99 * np.exp(1j * 0.9), 0.99 * np.exp(-1j * 0.9)])
@@ -127,13 +146,14 @@ def test_the_fresh_check_keeps_its_rate_where_the_new_record_excites_one_directi
         noise = signal.lfilter(c, a, 0.02 * rng.standard_normal(u.size))
         return Experiment(u, signal.lfilter(b, a, u) + noise, DT)
 
-    failures = 0
+    failures = {None: 0, (0.1, 2.0): 0}
     for _ in range(RUNS):
         old = record(3.0 * signal.sosfilt(lowpass, rng.standard_normal(4000)))
         new = record(dwell)
-        failures += not fresh_check(fit_armax(old, 4, 4, 1), fit_armax([old, new], 4, 4, 1),
-                                    new).passed
-    assert failures <= ALLOWED
+        previous, current = fit_armax(old, 4, 4, 1), fit_armax([old, new], 4, 4, 1)
+        for band in failures:
+            failures[band] += not fresh_check(previous, current, new, band_hz=band).passed
+    assert max(failures.values()) <= ALLOWED, failures
 
 
 def test_the_fresh_check_finds_a_wrong_resonance():
