@@ -50,8 +50,10 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     psi_t^T`` on *this* input, ``P`` the previous model's covariance, ``psi`` the gradient of
     the prediction errors), plus the refit's in-sample advantage on the record (the same
     form with the refit's covariance), plus cross terms ``2 mean(e psi^T delta)``.  Bound: the
-    ``1 - alpha`` quantile of the scaled chi-square with that mean and variance
-    (Satterthwaite): false-alarm rate about ``alpha``.  A new record that excites one
+    ``1 - alpha`` quantile ``q`` of the scaled chi-square with the quadratic part's mean and
+    variance (Satterthwaite), plus the cross terms' ``2 z sqrt(q / n)``: false-alarm rate
+    about ``alpha``.  The band is soft: the 4th-order Butterworth edges run forwards and
+    backwards weigh the error power by 0.25 at the band's edges.  A new record that excites one
     direction the old data hardly saw puts the weight on one or two ``w_i``, and the
     quantile widens towards ``chi2(1)``'s (a ``(s / d) chi2(d)`` bound rejects such correct
     structures several times too often).  A biased structure makes ``r`` exceed what ``P``
@@ -400,8 +402,8 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     is named in the check's detail).  ``current`` is fitted to all data, ``experiment``
     included; its one-step error on ``experiment`` is the noise the previous model is
     measured against (so a record noisier than the earlier ones is not held against it).
-    With ``band_hz`` both models' errors are judged inside that band only (the campaign's
-    band of interest: a model claims nothing outside it).
+    With ``band_hz`` both models' errors are judged in that band, the campaign's band of
+    interest (a model claims nothing outside it; the edges are soft, -6 dB).
 
     Examples
     --------

@@ -17,8 +17,9 @@ ARMAX(8)'s 38 % gives one or more in 8 with probability 0.98.  It also asserts t
 end ACCEPT with good modes (at least 5 of 8: a loop that never stops cannot pass); the target,
 95 %, is not met: a model that merges a wing doublet is now refused, and the loop does not yet
 resolve the doublet.  The campaigns run to 8 iterations, not the default 12, for the suite's
-time (the first 8 iterations are the default's: the limit only ends the loop; draws 02 and 04
-reach at iterations 11 and 9, draw 00 not in 12, and its BJ iterations cost some 40-90 s each).
+time (the first 8 iterations are the default's: the limit only ends the loop).  In the full
+population run of this wave's code draws 02 and 04 reach at iterations 11 and 9, draw 00 not in
+12, and draw 00's BJ iterations cost some 40-90 s each.
 """
 
 from __future__ import annotations
