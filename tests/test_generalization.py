@@ -178,11 +178,11 @@ def test_the_etfe_check_at_two_resolutions_refuses_a_zero_one_resolution_passes(
     quarter of the shortest record) passes it.  With the second resolution (segments twice
     as long, the Sidak level over the bins of both) the check refuses that ARMAX(10) in
     iteration 4's search.  The stop's dwell check, which sees the zero even at one
-    resolution, and the fresh check judged in band, which sees it too (0.0143 > 0.0125), are
-    left out so that the test isolates the etfe check's resolutions.  Without them the
-    search's next candidate, ARMAX(16) with the zero 1.23 % off, passes both resolutions,
-    and the fresh check too (0.012 within its bound); with the whole gate (the dwell check
-    back) the campaign does not stop on a model with that zero off."""
+    resolution, and the fresh check (which passes that ARMAX(10), 0.0143 <= 0.0158, but
+    judges every model of the run) are left out so that the test isolates the etfe check's
+    resolutions.  Without them the search's next candidate, ARMAX(16) with the zero 1.23 %
+    off, passes both resolutions, and the fresh check too (0.012); with the whole gate (the
+    dwell check back) the campaign does not stop on a model with that zero off."""
     from identification import loop, validity
     from runs.campaign import run_study
     from runs.trade.paths import apply_values
