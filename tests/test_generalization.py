@@ -18,8 +18,8 @@ end ACCEPT with good modes (at least 5 of 8: a loop that never stops cannot pass
 95 %, is not met: a model that merges a wing doublet is now refused, and the loop does not yet
 resolve the doublet.  The campaigns run to 8 iterations, not the default 12, for the suite's
 time (the first 8 iterations are the default's: the limit only ends the loop).  In the full
-population run of this wave's code draws 02 and 04 reach at iterations 11 and 9, draw 00 not in
-12, and draw 00's BJ iterations cost some 40-90 s each.
+population run of 9ffaac1 draw 02 reaches at iteration 11 and draw 00 not in 12, and draw 00's
+BJ iterations cost some 40-90 s each; the other 6 end good within 8.
 """
 
 from __future__ import annotations
