@@ -16,10 +16,11 @@ bounds the rate below 31 % at 95 % (1 - 0.05^(1/8)); the loop before them false-
 ARMAX(8)'s 38 % gives one or more in 8 with probability 0.98.  It also asserts that most draws
 end ACCEPT with good modes (at least 5 of 8: a loop that never stops cannot pass); the target,
 95 %, is not met: a model that merges a wing doublet is now refused, and the loop does not yet
-resolve the doublet.  The campaigns run to 8 iterations, not the default 12, for the suite's
-time (the first 8 iterations are the default's: the limit only ends the loop).  In the full
+resolve the doublet.  The campaigns run to 6 iterations, not the default 12, for the suite's
+time (the first 6 iterations are the default's: the limit only ends the loop).  In the full
 population run of 9ffaac1 draw 02 reaches at iteration 11 and draw 00 not in 12, and draw 00's
-BJ iterations cost some 40-90 s each; the other 6 end good within 8.
+BJ iterations from the 7th on cost 60-230 s each (some 490 s of this test with 8); the other
+6 end good within 6.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ SPEC = POPULATIONS / "stiffness_sigma_0.1.toml"
 
 def test_seeded_sub_population_has_no_false_accept_and_accepts_most(tmp_path: Path):
     spec = replace(load_spec(SPEC), samples=N)
-    spec = replace(spec, study=spec.study.with_value("identification.max_iterations", 8))
+    spec = replace(spec, study=spec.study.with_value("identification.max_iterations", 6))
     with ThreadPoolExecutor(1) as pool:
         rows = run_trade(spec, tmp_path, executor=pool).rows
     assert [row["status"] for row in rows] == ["ok"] * N, [row["reason"] for row in rows]
