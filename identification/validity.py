@@ -403,7 +403,8 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     included; its one-step error on ``experiment`` is the noise the previous model is
     measured against (so a record noisier than the earlier ones is not held against it).
     With ``band_hz`` both models' errors are judged in that band, the campaign's band of
-    interest (a model claims nothing outside it; the edges are soft, -6 dB).
+    interest (a model claims nothing outside it; the edges are soft, -6 dB); it must lie
+    strictly between 0 and the Nyquist frequency (ValueError otherwise).
 
     Examples
     --------
@@ -451,6 +452,9 @@ def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | No
     if band_hz is None:
         return None
     nyquist = 0.5 / dt
+    if not 0.0 < band_hz[0] < band_hz[1] < nyquist:
+        raise ValueError(f"band_hz must be (low, high) with 0 < low < high < {nyquist:g} Hz "
+                         f"(the Nyquist frequency), got {tuple(band_hz)}")
     low, high = band_hz[0] / nyquist, band_hz[1] / nyquist
     if high >= 0.9:
         return signal.butter(4, low, btype="highpass", output="sos")

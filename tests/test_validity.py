@@ -169,6 +169,17 @@ def test_the_fresh_check_finds_a_wrong_resonance():
     assert fresh_check(fitted, current, new, band_hz=(0.1, 2.0)).passed
 
 
+@pytest.mark.parametrize("band_hz", [(0.0, 2.0), (2.0, 1.0), (0.1, 5.0)])
+def test_the_fresh_check_refuses_a_band_outside_zero_to_nyquist(band_hz):
+    """The record's Nyquist frequency is 5 Hz: a band touching 0 or it, or reversed, is
+    refused naming ``band_hz`` (not scipy's normalised-frequency message)."""
+    rng = np.random.default_rng(15)
+    new = _record(rng, 500)
+    current = fit_armax(new, 2, 2, 0)
+    with pytest.raises(ValueError, match=r"band_hz .* 0 < low < high < 5 Hz"):
+        fresh_check(current, current, new, band_hz=band_hz)
+
+
 def test_an_integrated_output_is_judged_on_increments():
     """Random-walk output noise (an integrated angle) and a model with its noise integrator:
     the check differences the record and the simulation, so the true plant passes and a
