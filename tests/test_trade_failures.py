@@ -101,3 +101,57 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
     assert slow["status"] == "failed" and slow["reason"].startswith("timed out after 3 s")
     assert float(slow["wall_seconds"]) < 30.0  # stopped: its whole campaign takes minutes
     assert fast["status"] == "ok" and fast["iterations"] == "1"
+
+
+ORPHAN_SCRIPT = '''
+import os, sys, time
+from runs.trade.execution import local_executor
+
+def late_write(path):
+    time.sleep(30)
+    with open(path, "w") as stream:
+        stream.write("written by a worker of a killed trade")
+
+if __name__ == "__main__":
+    with local_executor(1) as pool:
+        print(pool.submit(os.getpid).result(), flush=True)
+        pool.submit(late_write, sys.argv[1])
+        time.sleep(120)
+'''
+
+
+def _alive(pid: int) -> bool:
+    """Is process ``pid`` running (a zombie, dead but not yet reaped, counts as ended)?"""
+    try:
+        with open(f"/proc/{pid}/stat") as stream:
+            return stream.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads process states in /proc")
+def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
+    """The trade process is killed (SIGKILL: no clean-up runs) while its worker is mid-point:
+    the worker ends within seconds instead of finishing the point and writing it into a
+    folder a later trade may have made at the same path."""
+    import subprocess
+    import sys
+
+    script, late = tmp_path / "orphan.py", tmp_path / "late.txt"
+    script.write_text(ORPHAN_SCRIPT)
+    trade = subprocess.Popen([sys.executable, str(script), str(late)], stdout=subprocess.PIPE,
+                             text=True, cwd=os.path.dirname(os.path.dirname(__file__)))
+    try:
+        worker = int(trade.stdout.readline())
+        assert _alive(worker)
+    finally:
+        trade.kill()
+        trade.wait()
+    deadline = time.monotonic() + 10.0
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    ended = not _alive(worker)
+    if not ended:
+        os.kill(worker, signal.SIGKILL)
+    assert ended, "the worker outlived its trade by 10 s"
+    assert not late.exists()

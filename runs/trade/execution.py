@@ -21,6 +21,7 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -268,12 +269,33 @@ def check_workers(workers: int) -> int:
     return workers
 
 
+def _end_with_trade(lifeline: Connection) -> None:
+    """Worker initializer: end this process as soon as the trade process ends.
+
+    ``lifeline`` is the read end of a pipe whose write end only the trade process holds, so
+    it reads end-of-file when that process ends, however it was stopped.  A trade killed
+    without clean-up (SIGKILL or SIGTERM) would otherwise leave its workers finishing their
+    points and writing them into the points' folders, where a later trade at the same path
+    would take them for its own finished points.  (The workers' own parent, the fork server,
+    lives on while they do, so it cannot tell them.)
+    """
+    def watch() -> None:
+        try:
+            lifeline.recv_bytes()
+        except EOFError:
+            os._exit(1)
+
+    threading.Thread(target=watch, name="end-with-trade", daemon=True).start()
+
+
 @contextmanager
 def local_executor(workers: int | None = None) -> Iterator[Executor]:
     """A process pool of ``workers`` processes (default: the cores), shut down on exit.
 
     Workers start from a fork server that has imported the campaign code once, so starting a
-    worker costs a fork, not the imports, and no thread of the caller is forked.  As with any
+    worker costs a fork, not the imports, and no thread of the caller is forked.  A worker
+    ends within a fraction of a second of the trade process, however that was stopped, so no
+    point of a killed trade is written afterwards.  As with any
     non-fork process pool, a script that uses it must guard its entry point with
     ``if __name__ == "__main__":`` (the workers import the main module).
 
@@ -286,11 +308,15 @@ def local_executor(workers: int | None = None) -> Iterator[Executor]:
     workers = default_workers() if workers is None else check_workers(workers)
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["runs.trade.execution"])
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    lifeline, held = context.Pipe(duplex=False)  # only this process holds ``held`` open
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_end_with_trade, initargs=(lifeline,))
     try:
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        held.close()
+        lifeline.close()
 
 
 @contextmanager
