@@ -403,8 +403,9 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     included; its one-step error on ``experiment`` is the noise the previous model is
     measured against (so a record noisier than the earlier ones is not held against it).
     With ``band_hz`` both models' errors are judged in that band, the campaign's band of
-    interest (a model claims nothing outside it; the edges are soft, -6 dB); it must lie
-    strictly between 0 and the Nyquist frequency (ValueError otherwise).
+    interest (a model claims nothing outside it; the edges are soft, -6 dB); ``0 < low <
+    high`` with ``low`` below the Nyquist frequency, or ValueError, in iteration 1 too (a
+    ``high`` at or above 0.45 of the sample rate makes the band a high pass).
 
     Examples
     --------
@@ -425,6 +426,7 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
     >>> fresh_check(None, current, fresh).status
     'n/a'
     """
+    _check_band(band_hz, experiment.dt)
     if previous is None:
         return Check("fresh", None, math.nan, math.nan, detail="no fresh data (iteration 1)")
     passband = _passband(band_hz, experiment.dt)
@@ -444,6 +446,14 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
                         f"{float(np.sum(spread) + np.sum(optimism)):.3g})")
 
 
+def _check_band(band_hz: tuple[float, float] | None, dt: float) -> None:
+    """Refuse a band with no pass band at sample time ``dt``: ``0 < low < high`` and ``low``
+    below the Nyquist frequency (a ``high`` at or above it makes a high pass)."""
+    if band_hz is not None and not (0.0 < band_hz[0] < band_hz[1] and band_hz[0] < 0.5 / dt):
+        raise ValueError(f"band_hz must be (low, high) with 0 < low < high and low below the "
+                         f"Nyquist frequency {0.5 / dt:g} Hz, got {tuple(band_hz)}")
+
+
 def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | None:
     """Second-order sections of a Butterworth pass band ``band_hz`` (4th-order edges; a high
     pass where the band reaches 0.45 of the sample rate), or None for the whole spectrum.
@@ -452,9 +462,6 @@ def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | No
     if band_hz is None:
         return None
     nyquist = 0.5 / dt
-    if not 0.0 < band_hz[0] < band_hz[1] < nyquist:
-        raise ValueError(f"band_hz must be (low, high) with 0 < low < high < {nyquist:g} Hz "
-                         f"(the Nyquist frequency), got {tuple(band_hz)}")
     low, high = band_hz[0] / nyquist, band_hz[1] / nyquist
     if high >= 0.9:
         return signal.butter(4, low, btype="highpass", output="sos")
