@@ -5,9 +5,12 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import subprocess
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
@@ -103,21 +106,22 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
     assert fast["status"] == "ok" and fast["iterations"] == "1"
 
 
-ORPHAN_SCRIPT = '''
+
+ORPHAN_SCRIPT = """
 import os, sys, time
+from pathlib import Path
 from runs.trade.execution import local_executor
 
-def late_write(path):
-    time.sleep(30)
-    with open(path, "w") as stream:
-        stream.write("written by a worker of a killed trade")
+def point(folder):
+    (Path(folder) / "started").write_text(str(os.getpid()))  # the point is under way
+    time.sleep(4.0)
+    (Path(folder) / "late").write_text("written by a worker of a killed trade")
 
 if __name__ == "__main__":
     with local_executor(1) as pool:
-        print(pool.submit(os.getpid).result(), flush=True)
-        pool.submit(late_write, sys.argv[1])
+        pool.submit(point, sys.argv[1])
         time.sleep(120)
-'''
+"""
 
 
 def _alive(pid: int) -> bool:
@@ -129,29 +133,33 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _wait(condition, seconds: float) -> bool:
+    """Poll ``condition()`` every 0.05 s for up to ``seconds``; its last value."""
+    deadline = time.monotonic() + seconds
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return condition()
+
+
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads process states in /proc")
 def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
-    """The trade process is killed (SIGKILL: no clean-up runs) while its worker is mid-point:
-    the worker ends within seconds instead of finishing the point and writing it into a
-    folder a later trade may have made at the same path."""
-    import subprocess
-    import sys
-
-    script, late = tmp_path / "orphan.py", tmp_path / "late.txt"
+    """The trade process is killed (SIGKILL: no clean-up runs) while its worker is mid-point,
+    4 s before the point writes: the worker ends within 2 s and never writes, instead of
+    finishing the point into a folder a later trade may have made at the same path."""
+    script, started, late = tmp_path / "trade.py", tmp_path / "started", tmp_path / "late"
     script.write_text(ORPHAN_SCRIPT)
-    trade = subprocess.Popen([sys.executable, str(script), str(late)], stdout=subprocess.PIPE,
-                             text=True, cwd=os.path.dirname(os.path.dirname(__file__)))
-    try:
-        worker = int(trade.stdout.readline())
-        assert _alive(worker)
-    finally:
-        trade.kill()
-        trade.wait()
-    deadline = time.monotonic() + 10.0
-    while _alive(worker) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    ended = not _alive(worker)
+    environment = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    with subprocess.Popen([sys.executable, str(script), str(tmp_path)], env=environment) as trade:
+        try:
+            assert _wait(lambda: started.exists() and started.read_text(), 60.0), \
+                "the trade's point did not start within 60 s"
+            worker = int(started.read_text())
+            assert _alive(worker)
+        finally:
+            trade.kill()
+    ended = _wait(lambda: not _alive(worker), 2.0)
     if not ended:
         os.kill(worker, signal.SIGKILL)
-    assert ended, "the worker outlived its trade by 10 s"
+    assert ended, "the worker outlived its trade by 2 s"
+    time.sleep(max(0.0, started.stat().st_mtime + 5.0 - time.time()))  # past the write's time
     assert not late.exists()

@@ -293,11 +293,12 @@ def local_executor(workers: int | None = None) -> Iterator[Executor]:
     """A process pool of ``workers`` processes (default: the cores), shut down on exit.
 
     Workers start from a fork server that has imported the campaign code once, so starting a
-    worker costs a fork, not the imports, and no thread of the caller is forked.  A worker
-    ends within a fraction of a second of the trade process, however that was stopped, so no
-    point of a killed trade is written afterwards.  As with any
-    non-fork process pool, a script that uses it must guard its entry point with
-    ``if __name__ == "__main__":`` (the workers import the main module).
+    worker costs a fork, not the imports, and no thread of the caller is forked.  However the
+    trade process ends, its workers end as soon as they next run Python code (at once in an
+    Exudyn solve, whose pre-step function runs every step), so a killed trade's points are
+    not written on after it.  As with any non-fork process pool, a script that uses it must
+    guard its entry point with ``if __name__ == "__main__":`` (the workers import the main
+    module).
 
     Examples
     --------
