@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
 import signal
 import threading
@@ -21,7 +22,6 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -269,21 +269,22 @@ def check_workers(workers: int) -> int:
     return workers
 
 
-def _end_with_trade(lifeline: Connection) -> None:
+def _end_with_trade() -> None:
     """Worker initializer: end this process as soon as the trade process ends.
 
-    ``lifeline`` is the read end of a pipe whose write end only the trade process holds, so
-    it reads end-of-file when that process ends, however it was stopped.  A trade killed
-    without clean-up (SIGKILL or SIGTERM) would otherwise leave its workers finishing their
-    points and writing them into the points' folders, where a later trade at the same path
-    would take them for its own finished points.  (The workers' own parent, the fork server,
-    lives on while they do, so it cannot tell them.)
+    A trade killed without clean-up (SIGKILL or SIGTERM) would otherwise leave its workers
+    finishing their points and writing them into the points' folders, where a later trade at
+    the same path would take them for its own finished points.  The worker's own parent is
+    the fork server, which lives on while the workers do; ``parent_process()`` is the trade
+    process, and its sentinel (a pipe's read end whose write end only the trade holds, with
+    the fork server start method) becomes ready when the trade ends, however it ended.
     """
+    sentinel = multiprocessing.parent_process().sentinel
+
     def watch() -> None:
-        try:
-            lifeline.recv_bytes()
-        except EOFError:
-            os._exit(1)
+        signal.pthread_sigmask(signal.SIG_BLOCK, signal.valid_signals())  # the main thread's
+        multiprocessing.connection.wait([sentinel])
+        os._exit(1)
 
     threading.Thread(target=watch, name="end-with-trade", daemon=True).start()
 
@@ -309,15 +310,12 @@ def local_executor(workers: int | None = None) -> Iterator[Executor]:
     workers = default_workers() if workers is None else check_workers(workers)
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["runs.trade.execution"])
-    lifeline, held = context.Pipe(duplex=False)  # only this process holds ``held`` open
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_end_with_trade, initargs=(lifeline,))
+                               initializer=_end_with_trade)
     try:
         yield pool
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-        held.close()
-        lifeline.close()
 
 
 @contextmanager
