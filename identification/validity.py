@@ -449,9 +449,15 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
 def _check_band(band_hz: tuple[float, float] | None, dt: float) -> None:
     """Refuse a band with no pass band at sample time ``dt``: ``0 < low < high`` and ``low``
     below the Nyquist frequency (a ``high`` at or above it makes a high pass)."""
-    if band_hz is not None and not (0.0 < band_hz[0] < band_hz[1] and band_hz[0] < 0.5 / dt):
-        raise ValueError(f"band_hz must be (low, high) with 0 < low < high and low below the "
-                         f"Nyquist frequency {0.5 / dt:g} Hz, got {tuple(band_hz)}")
+    if band_hz is None:
+        return
+    try:
+        low, high = (float(edge) for edge in band_hz)
+    except (TypeError, ValueError):
+        low = high = math.nan
+    if not (0.0 < low < high and low < 0.5 / dt):
+        raise ValueError(f"band_hz must be (low, high) in Hz with 0 < low < high and low below "
+                         f"the Nyquist frequency {0.5 / dt:.6g} Hz, got {band_hz!r}")
 
 
 def _passband(band_hz: tuple[float, float] | None, dt: float) -> np.ndarray | None:

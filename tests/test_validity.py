@@ -169,7 +169,7 @@ def test_the_fresh_check_finds_a_wrong_resonance():
     assert fresh_check(fitted, current, new, band_hz=(0.1, 2.0)).passed
 
 
-@pytest.mark.parametrize("band_hz", [(0.0, 2.0), (2.0, 1.0), (5.0, 6.0)])
+@pytest.mark.parametrize("band_hz", [(0.0, 2.0), (2.0, 1.0), (5.0, 6.0), (1.0,), "1-2"])
 @pytest.mark.parametrize("iteration", [1, 2])
 def test_the_fresh_check_refuses_a_band_with_no_pass_band(band_hz, iteration):
     """The record's Nyquist frequency is 5 Hz: a band starting at 0 or at Nyquist, or
@@ -179,8 +179,8 @@ def test_the_fresh_check_refuses_a_band_with_no_pass_band(band_hz, iteration):
     new = _record(rng, 500)
     current = fit_armax(new, 2, 2, 0)
     previous = None if iteration == 1 else current
-    with pytest.raises(ValueError, match=r"band_hz .* 0 < low < high and low below the "
-                                         r"Nyquist frequency 5 Hz"):
+    with pytest.raises(ValueError, match=r"band_hz .* 0 < low < high and low below "
+                                         r"the Nyquist frequency 5 Hz"):
         fresh_check(previous, current, new, band_hz=band_hz)
     assert fresh_check(previous, current, new, band_hz=(0.1, 6.0)).status in ("n/a", "pass")
 
