@@ -58,6 +58,36 @@ wing values is too narrow: the draws with a miss are shown too, 5 % expected if 
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
 
+Measured, wave 9 (the final campaign code of wave 8, 5c799c6: in-band fresh check, 12
+iterations; x on the linear plant, y and z on Exudyn at 2 substeps; ``--seeds 200
+--populations A`` and ``B:x``, stopped at the session's end): N = 157 A, 52 B.  Flagged x
+fits: 3 of A's 157 (seeds 50, 97, 114), none of B's; their inertia rows (yy, zz, products:
+``P_xx`` is held at the flagged ``inertia_xx``) are flagged too and left out.  Binomial 95 %
+ranges: N = 154 91.6-98.1 %, 112 91.1-98.2 %, 52 88.5-100 %, 51 88.2-100 %.
+
+    population  parameter (1 sigma rel. error, largest)     coverage      N   z sd
+    A           inertia_xx 0.254 % (1.65 %)                  94.8 %      154  0.97
+                inertia_yy 0.104 %, inertia_zz 0.270 %       96.8 / 96.8 %  154  0.89 / 0.94
+                products xy / xz / yz (rms, kg m^2)
+                1.2e-3 / 3.7e-3 / 8.0e-4                     97.4 / 94.8 / 95.5 %
+                per-wing stiffness [0] / [1] 0.41 / 0.38 %   97.3 / 99.1 %  112  0.89 / 0.84
+                per-wing damping [0] / [1] 6.3 / 9.1 %       95.5 / 94.6 %  112
+                damping ratio rms 7.8 %, 97.8 % within 25 % (largest 41.9 %)  224
+                common hinge inertia 0.52 % (2.7 %)          96.1 %      154
+    B           inertia_xx 0.187 % (0.66 %)                  96.2 %       52  1.07
+                per-wing stiffness [0] / [1] 0.38 / 0.43 %   96.1 / 90.2 %   51  1.03 / 1.08
+                per-wing damping [0] / [1] 4.4 / 7.2 %       92.2 / 92.2 %   51
+                damping ratio rms 5.9 %, 97.1 % within 25 % (largest 28.3 %)  102
+
+Every accuracy target holds.  Coverage is inside its binomial range everywhere but A's
+``panels[1].hinge_stiffness``: 111 of 112 (99.1 %, z sd 0.84), conservative; P(>= 111 | 112,
+0.95) = 0.02.  The per-wing rows are ordered by clamped frequency, so ``panels[1]`` is the
+stiffer wing of each draw.  The rigid axes stopped on the threshold in 307 of 314
+campaigns (3.7 experiments per axis, at most 12).  CPU time grey-box / ARMAX of the
+campaign's orders, median / 90th percentile: A 0.98 / 2.54, B 1.02 / 5.24, A+B 1.00 /
+2.66.  The default spacecraft's campaigns are those of wave 7 bit for bit (7 seeds of the 200
+rerun on this code), so its N = 200 row below stands.
+
 Measured, wave 7 (x on the linear plant, y and z on Exudyn at 2 substeps, one BLAS thread,
 the machine shared; campaigns of fe20e6a's campaign code with the rigid axes' dwells pinned
 at 60 s, c778fee; ``--seeds 200 --populations 'default*6,A,B:x' --axes xyz``, stopped at the
