@@ -108,11 +108,13 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
 
 
 ORPHAN_SCRIPT = """
-import os, sys, time
+import fcntl, os, sys, time
 from pathlib import Path
 from runs.trade.execution import local_executor
 
 def point(folder):
+    alive = open(Path(folder) / "alive", "w")  # locked for as long as this process lives
+    fcntl.flock(alive, fcntl.LOCK_EX)
     (Path(folder) / "started").write_text(str(os.getpid()))  # the point is under way
     time.sleep(4.0)
     (Path(folder) / "late").write_text("written by a worker of a killed trade")
@@ -124,15 +126,6 @@ if __name__ == "__main__":
 """
 
 
-def _alive(pid: int) -> bool:
-    """Is process ``pid`` running (a zombie, dead but not yet reaped, counts as ended)?"""
-    try:
-        with open(f"/proc/{pid}/stat") as stream:
-            return stream.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def _wait(condition, seconds: float) -> bool:
     """Poll ``condition()`` every 0.05 s for up to ``seconds``; its last value."""
     deadline = time.monotonic() + seconds
@@ -141,11 +134,24 @@ def _wait(condition, seconds: float) -> bool:
     return condition()
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads process states in /proc")
+def _unlocked(path: Path) -> bool:
+    """Can this process take ``path``'s exclusive lock (nobody else holds it)?"""
+    fcntl = pytest.importorskip("fcntl")
+    with open(path) as stream:
+        try:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        fcntl.flock(stream, fcntl.LOCK_UN)
+        return True
+
+
 def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
     """The trade process is killed (SIGKILL: no clean-up runs) while its worker is mid-point,
-    4 s before the point writes: the worker ends within 2 s and never writes, instead of
-    finishing the point into a folder a later trade may have made at the same path."""
+    4 s before the point writes: the worker ends within 2 s (the lock it holds is free) and
+    never writes, instead of finishing the point into a folder a later trade may have made at
+    the same path."""
+    pytest.importorskip("fcntl")
     script, started, late = tmp_path / "trade.py", tmp_path / "started", tmp_path / "late"
     script.write_text(ORPHAN_SCRIPT)
     environment = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
@@ -154,10 +160,10 @@ def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
             assert _wait(lambda: started.exists() and started.read_text(), 60.0), \
                 "the trade's point did not start within 60 s"
             worker = int(started.read_text())
-            assert _alive(worker)
+            assert not _unlocked(tmp_path / "alive")
         finally:
             trade.kill()
-    ended = _wait(lambda: not _alive(worker), 2.0)
+    ended = _wait(lambda: _unlocked(tmp_path / "alive"), 2.0)
     if not ended:
         os.kill(worker, signal.SIGKILL)
     assert ended, "the worker outlived its trade by 2 s"
