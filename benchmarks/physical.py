@@ -79,10 +79,14 @@ ranges: N = 154 91.6-98.1 %, 112 91.1-98.2 %, 52 88.5-100 %, 51 88.2-100 %.
                 per-wing damping [0] / [1] 4.4 / 7.2 %       92.2 / 92.2 %   51
                 damping ratio rms 5.9 %, 97.1 % within 25 % (largest 28.3 %)  102
 
-Every accuracy target holds.  Coverage is inside its binomial range everywhere but A's
-``panels[1].hinge_stiffness``: 111 of 112 (99.1 %, z sd 0.84), conservative; P(>= 111 | 112,
-0.95) = 0.02.  The per-wing rows are ordered by clamped frequency, so ``panels[1]`` is the
-stiffer wing of each draw.  The rigid axes stopped on the threshold in 307 of 314
+Every accuracy target holds.  Of the per-parameter rows, one coverage is outside its
+binomial range: A's ``panels[1].hinge_stiffness``, 111 of 112 (99.1 %, z sd 0.84),
+conservative; P(>= 111 | 112, 0.95) = 0.02.  The per-wing rows are ordered by clamped
+frequency, so ``panels[1]`` is the stiffer wing of each draw.  Two rows that pool or split
+wings (whose printed ranges are too narrow: a draw's two wings are correlated) are outside
+theirs as well: A's pooled stiffness, 98.2 % of 224 (range 92.0-97.8 %), and B's damping of
+overlapping wings, 81.8 % of 22 values from 11 draws (range 86.4-100 %), too narrow there.
+The rigid axes stopped on the threshold in 307 of 314
 campaigns (3.7 experiments per axis, at most 12).  CPU time grey-box / ARMAX of the
 campaign's orders, median / 90th percentile: A 0.98 / 2.54, B 1.02 / 5.24, A+B 1.00 /
 2.66.  The default spacecraft's campaigns are those of wave 7 bit for bit (7 seeds of the 200
