@@ -448,7 +448,7 @@ def fresh_check(previous: PolynomialModel | None, current: PolynomialModel,
 
 def _check_band(band_hz: tuple[float, float] | None, dt: float) -> None:
     """Refuse a band with no pass band at sample time ``dt``: ``0 < low < high`` and ``low``
-    below the Nyquist frequency (a ``high`` at or above it makes a high pass)."""
+    below the Nyquist frequency (a ``high`` at or above 0.9 of it makes a high pass)."""
     if band_hz is None:
         return
     try:
@@ -569,6 +569,7 @@ def validate(
     >>> v.summary, v.valid
     ('whiteness pass, independence pass, etfe pass, fresh n/a', False)
     """
+    _check_band(band_hz, experiments[-1].dt)
     whiteness, independence = residual_checks(residuals)
     return Validation((whiteness, independence,
                        etfe_check(model, experiments, band_hz, alpha),

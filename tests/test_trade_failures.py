@@ -106,7 +106,6 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
     assert fast["status"] == "ok" and fast["iterations"] == "1"
 
 
-
 ORPHAN_SCRIPT = """
 import fcntl, os, sys, time
 from pathlib import Path

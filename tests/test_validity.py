@@ -9,7 +9,8 @@ import pytest
 from scipy import signal, stats
 
 from identification import ArmaxModel, Experiment, fit_armax
-from identification.validity import ALPHA, dwell_check, etfe_check, fresh_check
+from identification.residuals import residual_tests
+from identification.validity import ALPHA, dwell_check, etfe_check, fresh_check, validate
 
 DT = 0.1
 A = [1.0, -1.8 * np.cos(0.3), 0.81]  # a resonance at 0.48 Hz, damping 0.07
@@ -183,6 +184,8 @@ def test_the_fresh_check_refuses_a_band_with_no_pass_band(band_hz, iteration):
                                          r"the Nyquist frequency 5 Hz"):
         fresh_check(previous, current, new, band_hz=band_hz)
     assert fresh_check(previous, current, new, band_hz=(0.1, 6.0)).status in ("n/a", "pass")
+    with pytest.raises(ValueError, match=r"band_hz .* 0 < low < high"):
+        validate(current, [new], residual_tests(current, [new]), band_hz, previous)
 
 
 def test_an_integrated_output_is_judged_on_increments():
