@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from runs.cli import main
+from runs.store import FolderBusyError, exclusive
 from runs.study import StudyConfig
 from runs.trade.execution import run_point
 from runs.trade.run import _run_tasks, run_trade
@@ -107,16 +108,16 @@ def test_point_timeout_works_on_a_dask_cluster_and_the_trade_goes_on(tmp_path):
 
 
 ORPHAN_SCRIPT = """
-import fcntl, os, sys, time
+import os, sys, time
 from pathlib import Path
+from runs.store import exclusive
 from runs.trade.execution import local_executor
 
 def point(folder):
-    alive = open(Path(folder) / "alive", "w")  # locked for as long as this process lives
-    fcntl.flock(alive, fcntl.LOCK_EX)
-    (Path(folder) / "started").write_text(str(os.getpid()))  # the point is under way
-    time.sleep(4.0)
-    (Path(folder) / "late").write_text("written by a worker of a killed trade")
+    with exclusive(Path(folder) / "point"):  # held, as a point's run folder is, while it runs
+        (Path(folder) / "started").write_text(str(os.getpid()))  # the point is under way
+        time.sleep(4.0)
+        (Path(folder) / "late").write_text("written by a worker of a killed trade")
 
 if __name__ == "__main__":
     with local_executor(1) as pool:
@@ -133,24 +134,20 @@ def _wait(condition, seconds: float) -> bool:
     return condition()
 
 
-def _unlocked(path: Path) -> bool:
-    """Can this process take ``path``'s exclusive lock (nobody else holds it)?"""
-    fcntl = pytest.importorskip("fcntl")
-    with open(path) as stream:
-        try:
-            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return False
-        fcntl.flock(stream, fcntl.LOCK_UN)
-        return True
+def _free(folder: Path) -> bool:
+    """Is ``folder`` held by no process (:func:`runs.store.exclusive`)?"""
+    try:
+        with exclusive(folder):
+            return True
+    except FolderBusyError:
+        return False
 
 
 def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
     """The trade process is killed (SIGKILL: no clean-up runs) while its worker is mid-point,
-    4 s before the point writes: the worker ends within 2 s (the lock it holds is free) and
+    4 s before the point writes: the worker ends within 2 s (the point's folder is free) and
     never writes, instead of finishing the point into a folder a later trade may have made at
     the same path."""
-    pytest.importorskip("fcntl")
     script, started, late = tmp_path / "trade.py", tmp_path / "started", tmp_path / "late"
     script.write_text(ORPHAN_SCRIPT)
     environment = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
@@ -159,10 +156,10 @@ def test_a_killed_trade_leaves_no_worker_writing_into_its_folders(tmp_path):
             assert _wait(lambda: started.exists() and started.read_text(), 60.0), \
                 "the trade's point did not start within 60 s"
             worker = int(started.read_text())
-            assert not _unlocked(tmp_path / "alive")
+            assert not _free(tmp_path / "point")
         finally:
             trade.kill()
-    ended = _wait(lambda: _unlocked(tmp_path / "alive"), 2.0)
+    ended = _wait(lambda: _free(tmp_path / "point"), 2.0)
     if not ended:
         os.kill(worker, signal.SIGKILL)
     assert ended, "the worker outlived its trade by 2 s"
