@@ -70,6 +70,7 @@ from identification import (
     Experiment,
     GreyboxModel,
     SampledSensor,
+    classify_modes,
     fit_greybox,
     residual_tests,
 )
@@ -114,9 +115,6 @@ made again from that stage and the unflagged result of lower loss kept
 
 _JOINT_ITERATIONS = 30
 """Most iterations of the tied fit's joint search from white noise (it converges in 4-6)."""
-
-_CANCEL = 0.03
-"""A black-box zero within this relative distance of a pole cancels it: no wing mode."""
 
 _SWAP_BOUND = float(stats.chi2.isf(0.05, 1))
 """Likelihood-ratio statistic below which swapped wing assignments fit equally well."""
@@ -336,14 +334,23 @@ class PhysicalResult:
 
 
 def _black_box_start(black_box: Any, band_hz: Sequence[float]) -> dict[str, Any] | None:
-    """The black box's in-band flexible zeros (not cancelled by a pole) and the pole above the
-    lowest: ``zeros`` [(frequency [Hz], damping)] by frequency and ``pole_hz``."""
-    modes = [m for m in black_box.modes()
-             if band_hz[0] <= m.frequency_hz <= band_hz[1] and 0.0 < m.damping < 0.3]
+    """The black box's in-band flexible zeros and the pole above the lowest: ``zeros``
+    [(frequency [Hz], damping)] by frequency and ``pole_hz``.
+
+    Used are the modes :func:`identification.classify_modes` finds in band, minimum phase
+    and without a cancelling partner (physical, or unresolved: a vague zero is still the
+    data's best start), of damping ratio below 0.3.  Its cancelling rule, not nearness in
+    frequency alone, is what keeps the wing modes of close wings: two clamped zeros a few
+    per cent apart have the pole of their antisymmetric flap between them, and a 3 %
+    frequency rule once took that pole for the cancelling partner of both (B draw 52 of the
+    physical benchmark: zeros 1.210 and 1.259 Hz about a pole at 1.239 Hz, damping ratios
+    0.026, 0.007 and 0.019), leaving the fit a start from geometry alone, from which it
+    diverged.
+    """
+    modes = [c.mode for c in classify_modes(black_box, band_hz)
+             if c.mode_class in ("physical", "spurious") and 0.0 < c.mode.damping < 0.3]
     poles = sorted((m for m in modes if m.kind == "pole"), key=lambda m: m.frequency_hz)
-    zeros = sorted((m for m in modes if m.kind == "zero"
-                    and not any(abs(math.log(p.frequency_hz / m.frequency_hz)) < _CANCEL
-                                for p in poles)), key=lambda m: m.frequency_hz)
+    zeros = sorted((m for m in modes if m.kind == "zero"), key=lambda m: m.frequency_hz)
     for zero in zeros:
         above = [p for p in poles if p.frequency_hz > zero.frequency_hz]
         if above:
@@ -550,6 +557,11 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
     if len(wings) < 2:
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
+    if not all(0.0 < tied_fit.parameters[_field("*", part)] < math.inf
+               for part in ("inertia", "stiffness")):  # no clamped mode to split
+        return PhysicalResult(_unsettled(tied_fit, "has no start: the tied fit ran off to a "
+                                         "hinge without a clamped mode"), True, None, bound,
+                              tuple(notes))
     score = None
     zeros = _wing_zeros(tied_fit, mode, len(wings))
     start = _start_from_modes(tied_fit, _split_starts(tied_fit, zeros, len(wings)))
@@ -954,11 +966,14 @@ def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],
                  config: SpacecraftConfig, gyro: GyroConfig) -> dict[str, float]:
     """The truth column of a result: :func:`physical_truth` in the result's order, with the
     ``*`` rows of a tied fit of wings that differ in the study replaced by the values that
-    fit estimates (:func:`effective_tied_truth`; their mean is not one of them)."""
+    fit estimates (:func:`effective_tied_truth`; their mean is not one of them).  A flagged
+    fit (its rows not estimates) keeps the study's values: the effective values are the
+    tied model's fit from the result's, and a fit that ran off to a degenerate point (a
+    hinge inertia of 1e32) is no start for one."""
     truth = physical_truth(config, result.order)
-    if not result.tied or len({(p.hinge_stiffness, p.hinge_damping)
-                               for p in config.panels}) < 2:
-        return truth
+    if result.model.warnings or not result.tied or len(
+            {(p.hinge_stiffness, p.hinge_damping) for p in config.panels}) < 2:
+        return truth  # a flagged fit's values are not estimates: there is nothing to match
     fit = result.model
     effective = effective_tied_truth(experiments, config, gyro, fit.parameters,
                                      (fit.discrete.c, fit.discrete.d))

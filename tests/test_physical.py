@@ -28,6 +28,7 @@ from runs.physical import (
     identify_physical,
     physical_rows,
     physical_truth,
+    result_truth,
     roll_model,
     wing_geometry,
 )
@@ -250,6 +251,71 @@ def test_tied_values_kept_because_the_per_wing_fit_failed_are_flagged(monkeypatc
     assert any("the per-wing fit failed" in w for w in result.model.warnings)
     rows, _ = physical_rows(result, physical_truth(config))
     assert rows and all(row["flag"] == "check" for row in rows)
+    # a flagged fit's truth column is the study's: no effective values are fitted from it
+    monkeypatch.setattr(runs.physical, "effective_tied_truth", _never)
+    assert result_truth(result, data, config, GyroConfig()) == physical_truth(config, "tied")
+
+
+def _never(*args, **kwargs):
+    raise AssertionError("called")
+
+
+def test_a_tied_fit_that_runs_off_to_a_degenerate_hinge_is_flagged_not_split(monkeypatch):
+    """B draw 52 of the physical benchmark: a tied fit ran off to a hinge inertia of 1e32 and
+    a stiffness of 1e-213 (no clamped mode).  Such a fit (here its stiffness forced to 0) is
+    returned tied and flagged; the per-wing stage, which starts from its clamped frequency,
+    is not tried (it divided by zero) and the truth column is the study's."""
+    import runs.physical
+
+    config = _two_wings(2.0, 4.0)
+    data = _campaign_like(config, 3)
+    original = runs.physical.fit_greybox
+    stiffness = "spacecraft.panels[*].hinge_stiffness"
+
+    def run_off(*args, **kwargs):
+        fit = original(*args, **kwargs)
+        if stiffness not in fit.names:
+            return fit
+        values = np.array(fit.values, dtype=float)
+        values[fit.names.index(stiffness)] = 0.0
+        return dataclasses.replace(fit, values=values)
+
+    monkeypatch.setattr(runs.physical, "fit_greybox", run_off)
+    monkeypatch.setattr(runs.physical, "_split_fit", _never)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                               (0.05, 5.0))
+    assert result.tied
+    assert any("the tied fit ran off" in w for w in result.model.warnings)
+    monkeypatch.setattr(runs.physical, "effective_tied_truth", _never)
+    assert result_truth(result, data, config, GyroConfig()) == physical_truth(config, "tied")
+
+
+def _resonance(f_hz: float, zeta: float) -> list[complex]:
+    s = 2 * np.pi * f_hz * (-zeta + 1j * np.sqrt(1 - zeta**2))
+    return [np.exp(s * PERIOD), np.exp(np.conj(s) * PERIOD)]
+
+
+def test_the_start_keeps_close_wing_zeros_about_their_antisymmetric_pole():
+    """Two wings 4 % apart (B draw 52's black box): zeros 1.210 and 1.259 Hz with the
+    antisymmetric flap's pole at 1.239 Hz between them and the coupled pole at 1.497 Hz, plus
+    an over-fitted pair at 3.07 / 3.065 Hz that cancels within its uncertainty.  The start
+    takes both wing zeros and the pole above the lowest, and leaves the cancelling pair out
+    (a rule of 3 % in frequency called both wing zeros cancelled and gave no start)."""
+    from identification.model import ArmaxModel
+    from runs.physical import _black_box_start
+
+    poles = [(1.2388, 0.0191), (1.4972, 0.0172), (3.0677, 0.0216)]
+    zeros = [(1.2103, 0.0263), (1.2594, 0.0067), (3.0653, 0.0217)]
+    a = np.real(np.poly([r for f, z in poles for r in _resonance(f, z)]))
+    b = np.concatenate([[0.0], np.real(np.poly([r for f, z in zeros for r in _resonance(f, z)]))])
+    model = ArmaxModel.from_polynomials(a, b, [1.0], dt=PERIOD)
+    size = sum(model.polynomials.sizes)
+    model = ArmaxModel(model.a, model.b, model.c, 1, PERIOD, 1.0, 1e-8 * np.eye(size), 1.0,
+                       10000)  # the 3.07 Hz pair then cancels within 3 sigma, the rest not
+    start = _black_box_start(model, (0.05, 5.0))
+    assert start is not None
+    assert [round(f, 4) for f, _ in start["zeros"]] == [1.2103, 1.2594]
+    assert round(start["pole_hz"], 4) == 1.2388
 
 
 def _draw(seed: int) -> SpacecraftConfig:
