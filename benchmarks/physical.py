@@ -178,7 +178,13 @@ from runs.campaign import simulated_experimenter
 from runs.experimenters.simulated import SimulatedSpacecraft
 from runs.experimenters.truth import sampled_output
 from runs.inertia import RigidRecord
-from runs.physical import identify_physical, physical_rows, physical_truth, result_truth
+from runs.physical import (
+    FIT_FAILURES,
+    identify_physical,
+    physical_rows,
+    physical_truth,
+    result_truth,
+)
 from runs.study import StudyConfig
 from runs.trade.paths import apply_values
 from runs.trade.spec import load_spec
@@ -326,8 +332,12 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
         if repeat:
             data = renoised(study, data, repeat)
         started = time.process_time()
-        physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
-                                     study.identification.band_hz)
+        try:
+            physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
+                                         study.identification.band_hz)
+        except FIT_FAILURES as err:  # counted by the table, not a crash of the Monte Carlo
+            return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
+                    "failed": str(err)}
         grey_seconds = time.process_time() - started
         times = {"grey_seconds": grey_seconds}
         if not repeat:
@@ -337,7 +347,11 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
             started = time.process_time()
             fit_armax(data, 8, 8, 8, 1)
             times["armax8_seconds"] = time.process_time() - started
-        truth = result_truth(physical, data, study.spacecraft, study.gyro)
+        try:
+            truth = result_truth(physical, data, study.spacecraft, study.gyro)
+        except FIT_FAILURES as err:  # the effective values of a tied fit: not scored without
+            return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
+                    "failed": f"truth: {err}"}
         rows, warnings = physical_rows(physical, truth)
         extra = {}
         if rigid and not repeat:
@@ -540,14 +554,18 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
     for plant, repeated, population in groups:
         chosen = [r for r in runs if r["plant"] == plant and bool(r.get("repeat")) == repeated
                   and r["population"] in population.split("+")]
+        failed = [r for r in chosen if "failed" in r]
+        chosen = [r for r in chosen if "failed" not in r]
         per_wing = sum(not r["tied"] for r in chosen)
         flagged = sum(_flagged(r) for r in chosen)
         what = ("fits on the campaigns' inputs with fresh gyro noise" if repeated
                 else "seeds")
-        lines += ["", f"{plant} plant, {population}: {len(chosen)} {what}; per-wing model in "
+        lines += ["", f"{plant} plant, {population}: {len(chosen) + len(failed)} {what}; "
+                      f"not identified {len(failed)} (left out); per-wing model in "
                       f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
                       "are left out of the scores)"]
-        if not repeated:
+        lines += [f"  not identified, seed {r['seed']}: {r['failed']}" for r in failed]
+        if not repeated and chosen:
             ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
             ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
             lines.append(f"  CPU time grey-box / ARMAX of the campaign's orders: median "

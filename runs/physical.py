@@ -46,7 +46,9 @@ warning and in each row's ``order``, and scored against the truth ranked the sam
 stiffness or damping.
 
 Start: the black-box model's lowest in-band zero pair (the clamped frequency and damping) and
-the pole pair above it (the coupling), the rigid inertia from its low-frequency gain, white
+the pole pair above it (the coupling; for close wings the antisymmetric flap's pole, and the
+start then rests on the plate's inertia), as :func:`identification.classify_modes` sees them
+(resolved first, no cancelling pair), the rigid inertia from its low-frequency gain, white
 noise; then :func:`identification.fit_greybox` refines plant and noise model together on all
 experiments jointly with the gyro's filter and delta-angle accumulation as the known sensor.
 """
@@ -81,10 +83,14 @@ from spacecraft import SpacecraftConfig, linear_model
 from spacecraft.config import clamped_panel_inertia
 from spacecraft.tree import tree_layout
 
-__all__ = ["UNITS", "PhysicalResult", "PhysicalSummary", "Wing", "effective_tied_truth",
-           "gyro_sensor", "identify_physical", "physical_lines", "physical_rows",
-           "physical_summary", "physical_truth", "result_truth", "roll_matrices", "roll_model",
-           "wing_geometry"]
+__all__ = ["FIT_FAILURES", "UNITS", "PhysicalResult", "PhysicalSummary", "Wing",
+           "effective_tied_truth", "gyro_sensor", "identify_physical", "physical_lines",
+           "physical_rows", "physical_summary", "physical_truth", "result_truth",
+           "roll_matrices", "roll_model", "wing_geometry"]
+
+FIT_FAILURES = (ValueError, ArithmeticError, np.linalg.LinAlgError)
+"""What a fit the data refuse raises (a start they do not determine, a tied fit that ran off,
+a singular matrix): :func:`physical_summary` turns it into a warning."""
 
 UNITS = {"inertia_xx": "kg m^2", "hinge_inertia": "kg m^2", "hinge_stiffness": "N m/rad",
          "hinge_damping": "N m s/rad"}
@@ -333,30 +339,50 @@ class PhysicalResult:
     score: float | None = None
 
 
-def _black_box_start(black_box: Any, band_hz: Sequence[float]) -> dict[str, Any] | None:
-    """The black box's in-band flexible zeros and the pole above the lowest: ``zeros``
-    [(frequency [Hz], damping)] by frequency and ``pole_hz``.
+def _usable_modes(black_box: Any, band_hz: Sequence[float]) -> list[tuple[Any, bool]]:
+    """The black box's in-band modes that may start a wing, each with whether the data resolve
+    it: those :func:`identification.classify_modes` calls physical (True) or unresolved
+    (False; a vague root is still the data's best guess), of damping ratio in (0, 0.3).
+    Cancelling pairs, non-minimum-phase zeros and out-of-band modes are left out."""
+    return [(c.mode, c.mode_class == "physical") for c in classify_modes(black_box, band_hz)
+            if c.mode_class in ("physical", "spurious") and 0.0 < c.mode.damping < 0.3]
 
-    Used are the modes :func:`identification.classify_modes` finds in band, minimum phase
-    and without a cancelling partner (physical, or unresolved: a vague zero is still the
-    data's best start), of damping ratio below 0.3.  Its cancelling rule, not nearness in
-    frequency alone, is what keeps the wing modes of close wings: two clamped zeros a few
-    per cent apart have the pole of their antisymmetric flap between them, and a 3 %
-    frequency rule once took that pole for the cancelling partner of both (B draw 52 of the
-    physical benchmark: zeros 1.210 and 1.259 Hz about a pole at 1.239 Hz, damping ratios
-    0.026, 0.007 and 0.019), leaving the fit a start from geometry alone, from which it
-    diverged.
+
+def _black_box_start(usable: Sequence[tuple[Any, bool]]) -> dict[str, Any] | None:
+    """The tied fit's start from the black box's modes (:func:`_usable_modes`).
+
+    Parameters
+    ----------
+    usable : sequence of (ModeEstimate, bool)
+        The in-band modes and whether each is resolved.
+
+    Returns
+    -------
+    dict or None
+        ``zeros``, [(frequency [Hz], damping ratio)] by frequency from the lowest zero with a
+        pole above it; ``pole_hz``, the lowest pole above that zero; ``resolved``, whether
+        these are resolved modes (only then do they count as one zero per wing,
+        :func:`_wing_zeros`).  Resolved modes are tried first, then all.  None without such
+        a zero.
+
+    Notes
+    -----
+    The classifier's cancelling rule (a pole and a zero within 3 sigma and each other's
+    half-power width), not nearness in frequency alone, keeps the zeros of close wings: two
+    clamped zeros a few per cent apart have the pole of their antisymmetric flap between
+    them, which a 3 % frequency rule took for the cancelling partner of both (B draw 52 of
+    the physical benchmark).  That pole is then ``pole_hz``: its small ratio to the zero
+    gives no hinge inertia and the start rests on the plate's (:func:`_hinge_from_modes`).
     """
-    modes = [c.mode for c in classify_modes(black_box, band_hz)
-             if c.mode_class in ("physical", "spurious") and 0.0 < c.mode.damping < 0.3]
-    poles = sorted((m for m in modes if m.kind == "pole"), key=lambda m: m.frequency_hz)
-    zeros = sorted((m for m in modes if m.kind == "zero"), key=lambda m: m.frequency_hz)
-    for zero in zeros:
-        above = [p for p in poles if p.frequency_hz > zero.frequency_hz]
-        if above:
-            chosen = zeros[zeros.index(zero):]
-            return {"zeros": [(z.frequency_hz, z.damping) for z in chosen],
-                    "pole_hz": above[0].frequency_hz}
+    for resolved in (True, False):
+        modes = [m for m, sure in usable if sure or not resolved]
+        poles = sorted((m for m in modes if m.kind == "pole"), key=lambda m: m.frequency_hz)
+        zeros = sorted((m for m in modes if m.kind == "zero"), key=lambda m: m.frequency_hz)
+        for index, zero in enumerate(zeros):
+            above = [p for p in poles if p.frequency_hz > zero.frequency_hz]
+            if above:
+                return {"zeros": [(z.frequency_hz, z.damping) for z in zeros[index:]],
+                        "pole_hz": above[0].frequency_hz, "resolved": resolved}
     return None
 
 
@@ -408,14 +434,15 @@ def _hinge_from_modes(inertia: float, mode: dict[str, Any], wing: Wing, count: i
     return hinge, hinge * omega**2, 2.0 * zero_damping * omega * hinge
 
 
-def _start_without_zero(black_box: Any, band_hz: Sequence[float], inertia: float,
-                        wing: Wing, count: int, nominal: float) -> tuple[float, float, float]:
+def _start_without_zero(usable: Sequence[tuple[Any, bool]], band_hz: Sequence[float],
+                        inertia: float, wing: Wing, count: int, nominal: float
+                        ) -> tuple[float, float, float]:
     """(I, k, c) when the black box shows no in-band zero below a pole: the plate's inertia,
-    the clamped frequency below the lowest in-band pole by the coupling that inertia and the
-    known geometry give (``f_zero = f_pole sqrt(1 - mu)``), or the band's centre without one,
-    and 1 % damping.  Nothing of the study's stiffness or damping is read."""
-    poles = sorted(m.frequency_hz for m in black_box.modes()
-                   if m.kind == "pole" and band_hz[0] <= m.frequency_hz <= band_hz[1])
+    the clamped frequency below the lowest usable pole (:func:`_usable_modes`) by the
+    coupling that inertia and the known geometry give (``f_zero = f_pole sqrt(1 - mu)``), or
+    the band's centre without one, and 1 % damping.  Nothing of the study's stiffness or
+    damping is read."""
+    poles = sorted(m.frequency_hz for m, _ in usable if m.kind == "pole")
     mu = min(count * (nominal + wing.mass * wing.offset * wing.centre) ** 2
              / (nominal * inertia), 0.9)
     zero_hz = poles[0] * math.sqrt(1.0 - mu) if poles else math.sqrt(band_hz[0] * band_hz[1])
@@ -450,9 +477,9 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     ----------
     experiments : sequence of Experiment
         The campaign's records (x-wheel torque -> gyro x delta angle).
-    black_box : model
-        The campaign's identified model (its modes and gain give the start; its loss on the
-        same records is the yardstick).
+    black_box : PolynomialModel
+        The campaign's identified model (its classified modes and gain give the start; its
+        loss on the same records is the yardstick).
     spacecraft : SpacecraftConfig
         The study's spacecraft: the wings' mass and geometry are taken as known; its
         stiffness, damping and inertias are not used (the start is from the black box).
@@ -468,7 +495,8 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     Raises
     ------
     ValueError
-        For a panel layout the model does not cover (named).
+        For a panel layout the model does not cover (named), or a tied fit that ran off to a
+        point that is no wing (its values named: :func:`_tied_mode`).
     """
     result = _identify(experiments, black_box, spacecraft, gyro, band_hz)
     statistic, bound = _against_black_box(result.model, black_box)
@@ -517,7 +545,8 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     per-wing model (its start: the black box's wing zeros when it resolved one per wing,
     else from the score test of mirror-image wings or the tied fit's clamped frequency
     spread by ``_SPREAD``), kept when the likelihood-ratio test prefers it (module
-    docstring)."""
+    docstring).  A tied fit that ran off (:func:`_tied_mode`) raises ValueError: its values
+    are not estimates, and no per-wing start can be taken from them."""
     period = spacecraft.control_period
     wings, total_mass = wing_geometry(spacecraft)
     sign = _torque_sign(spacecraft)
@@ -530,13 +559,14 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
                           {"inertia_xx": inertia}, sensor=sensor, noise=_NOISE,
                           tolerance=_TOLERANCE)
         return PhysicalResult(fit, True, None, math.nan, ())
-    mode = _black_box_start(black_box, band_hz)
+    usable = _usable_modes(black_box, band_hz)
+    mode = _black_box_start(usable)
     notes = []
     nominal = _nominal_hinge(spacecraft, 0)
     if mode is None:
         notes.append("black-box model shows no in-band flexible zero/pole pair: the grey-box "
                      "fit starts from the wings' known geometry and the black box's poles")
-        start_hinge = _start_without_zero(black_box, band_hz, inertia, wings[0], len(wings),
+        start_hinge = _start_without_zero(usable, band_hz, inertia, wings[0], len(wings),
                                           nominal)
     else:
         start_hinge = _hinge_from_modes(inertia, mode, wings[0], len(wings), nominal)
@@ -555,16 +585,18 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
+    clamped = _tied_mode(tied_fit, band_hz[0], period)
+    if clamped is None:
+        values = ", ".join(f"{part} {tied_fit.parameters[_field('*', part)]:.3g}"
+                           for part in _PARTS)
+        raise ValueError(f"the tied grey-box fit ran off to a hinge with no clamped mode "
+                         f"between a tenth of the band's low edge and the Nyquist frequency "
+                         f"({values}; SI units)")
     if len(wings) < 2:
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
-    if not all(0.0 < tied_fit.parameters[_field("*", part)] < math.inf
-               for part in ("inertia", "stiffness")):  # no clamped mode to split
-        return PhysicalResult(_unsettled(tied_fit, "has no start: the tied fit ran off to a "
-                                         "hinge without a clamped mode"), True, None, bound,
-                              tuple(notes))
     score = None
-    zeros = _wing_zeros(tied_fit, mode, len(wings))
-    start = _start_from_modes(tied_fit, _split_starts(tied_fit, zeros, len(wings)))
+    zeros = _wing_zeros(clamped[0], mode, len(wings))
+    start = _start_from_modes(tied_fit, _split_starts(clamped, zeros, len(wings)))
     if common and len(wings) == 2 and zeros is None:
         score, split_start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
         if score < _SCORE_BOUND:
@@ -611,33 +643,43 @@ def _common_geometry(wings: Sequence[Wing]) -> bool:
                and math.isclose(w.centre, first.centre, rel_tol=1e-9) for w in wings)
 
 
-def _wing_zeros(tied: GreyboxModel, mode: dict[str, Any] | None, count: int
+def _wing_zeros(clamped: float, mode: dict[str, Any] | None, count: int
                 ) -> list[tuple[float, float]] | None:
     """The black box's lowest zeros, (angular frequency [rad/s], damping ratio), when it shows
-    one per wing within a factor 2 of the tied fit's clamped frequency (a hub with n wings
-    has n); None when it resolved fewer."""
-    clamped, _ = _tied_mode(tied)
-    zeros = [] if mode is None else [(2.0 * math.pi * f, z) for f, z in mode["zeros"]
-                                     if 0.5 < 2.0 * math.pi * f / clamped < 2.0]
+    one resolved zero per wing within a factor 2 of the tied fit's clamped angular frequency
+    ``clamped`` (a hub with n wings has n); None when it resolved fewer."""
+    zeros = [] if mode is None or not mode["resolved"] else [
+        (2.0 * math.pi * f, z) for f, z in mode["zeros"] if 0.5 < 2.0 * math.pi * f / clamped < 2.0]
     return zeros[:count] if len(zeros) >= count else None
 
 
-def _tied_mode(tied: GreyboxModel) -> tuple[float, float]:
-    """The tied fit's clamped angular frequency [rad/s] and damping ratio."""
+def _tied_mode(tied: GreyboxModel, low_hz: float, period: float) -> tuple[float, float] | None:
+    """The tied fit's clamped angular frequency [rad/s] and damping ratio; None when the fit
+    ran off to a point that is no wing: an inertia or stiffness not finite and positive, a
+    damping not finite, or a clamped frequency below a tenth of ``low_hz`` (the band's low
+    edge) or above the Nyquist frequency of ``period`` (B draw 52 of the physical benchmark
+    once ran off to a hinge inertia of 2e32 kg m^2 and a stiffness of 7e-213 N m/rad)."""
     inertia, stiffness, damping = (tied.parameters[_field("*", part)] for part in _PARTS)
-    return math.sqrt(stiffness / inertia), damping / (2.0 * math.sqrt(stiffness * inertia))
+    if not (0.0 < inertia < math.inf and 0.0 < stiffness < math.inf
+            and 0.0 <= damping < math.inf):
+        return None
+    omega, product = math.sqrt(stiffness / inertia), stiffness * inertia
+    if not (0.2 * math.pi * low_hz <= omega <= math.pi / period and 0.0 < product < math.inf):
+        return None
+    ratio = damping / (2.0 * math.sqrt(product))
+    return (omega, ratio) if math.isfinite(ratio) else None
 
 
-def _split_starts(tied: GreyboxModel, zeros: list[tuple[float, float]] | None, count: int
-                  ) -> list[tuple[float, float]]:
+def _split_starts(clamped: tuple[float, float], zeros: list[tuple[float, float]] | None,
+                  count: int) -> list[tuple[float, float]]:
     """Each wing's starting (clamped angular frequency [rad/s], damping ratio): the black
-    box's wing ``zeros``, or without them the tied fit's clamped frequency spread by
-    ``+- _SPREAD`` (the black box resolved one wing mode: the others hide next to it), each
-    wing at the tied damping ratio."""
+    box's wing ``zeros``, or without them the tied fit's ``clamped`` mode (frequency, damping
+    ratio) spread by ``+- _SPREAD`` in frequency (the black box resolved one wing mode: the
+    others hide next to it), each wing at the tied damping ratio."""
     if zeros is not None:
         return zeros
-    clamped, ratio = _tied_mode(tied)
-    return [(clamped * (1.0 + _SPREAD * x), ratio) for x in np.linspace(-1.0, 1.0, count)]
+    omega, ratio = clamped
+    return [(omega * (1.0 + _SPREAD * x), ratio) for x in np.linspace(-1.0, 1.0, count)]
 
 
 def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
@@ -955,11 +997,22 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
     try:
         result = identify_physical(experiments, black_box, study.spacecraft, study.gyro,
                                    study.identification.band_hz)
-    except (ValueError, np.linalg.LinAlgError) as err:
+    except FIT_FAILURES as err:
         return PhysicalSummary([], [f"physical parameters: not identified ({err})"], None)
-    rows, warnings = physical_rows(result, result_truth(result, experiments, study.spacecraft,
-                                                        study.gyro) if truth else None)
-    return PhysicalSummary(rows, warnings, result.model)
+    notes = []
+    reference = None
+    if truth:
+        try:
+            reference = result_truth(result, experiments, study.spacecraft, study.gyro)
+        except FIT_FAILURES as err:
+            reference = physical_truth(study.spacecraft, result.order)
+            notes.append(f"physical parameters: the truth of the common (*) rows is the "
+                         f"wings' mean, not the tied fit's effective values, which could not "
+                         f"be fitted ({err})")
+    rows, warnings = physical_rows(result, reference)
+    return PhysicalSummary(rows, [*warnings, *notes], result.model)
+
+
 
 
 def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],
@@ -968,8 +1021,7 @@ def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],
     ``*`` rows of a tied fit of wings that differ in the study replaced by the values that
     fit estimates (:func:`effective_tied_truth`; their mean is not one of them).  A flagged
     fit (its rows not estimates) keeps the study's values: the effective values are the
-    tied model's fit from the result's, and a fit that ran off to a degenerate point (a
-    hinge inertia of 1e32) is no start for one."""
+    tied model's fit started from the result's values, which are then no start."""
     truth = physical_truth(config, result.order)
     if result.model.warnings or not result.tied or len(
             {(p.hinge_stiffness, p.hinge_damping) for p in config.panels}) < 2:

@@ -27,6 +27,7 @@ from runs.physical import (
     gyro_sensor,
     identify_physical,
     physical_rows,
+    physical_summary,
     physical_truth,
     result_truth,
     roll_model,
@@ -260,34 +261,75 @@ def _never(*args, **kwargs):
     raise AssertionError("called")
 
 
-def test_a_tied_fit_that_runs_off_to_a_degenerate_hinge_is_flagged_not_split(monkeypatch):
-    """B draw 52 of the physical benchmark: a tied fit ran off to a hinge inertia of 1e32 and
-    a stiffness of 1e-213 (no clamped mode).  Such a fit (here its stiffness forced to 0) is
-    returned tied and flagged; the per-wing stage, which starts from its clamped frequency,
-    is not tried (it divided by zero) and the truth column is the study's."""
+def _run_off(monkeypatch, inertia: float, stiffness: float) -> None:
+    """Force every tied grey-box fit to end at hinge ``inertia`` and ``stiffness``."""
     import runs.physical
 
-    config = _two_wings(2.0, 4.0)
-    data = _campaign_like(config, 3)
     original = runs.physical.fit_greybox
-    stiffness = "spacecraft.panels[*].hinge_stiffness"
+    names = {"spacecraft.panels[*].hinge_inertia": inertia,
+             "spacecraft.panels[*].hinge_stiffness": stiffness}
 
     def run_off(*args, **kwargs):
         fit = original(*args, **kwargs)
-        if stiffness not in fit.names:
+        if not set(names) <= set(fit.names):
             return fit
         values = np.array(fit.values, dtype=float)
-        values[fit.names.index(stiffness)] = 0.0
+        for name, value in names.items():
+            values[fit.names.index(name)] = value
         return dataclasses.replace(fit, values=values)
 
     monkeypatch.setattr(runs.physical, "fit_greybox", run_off)
     monkeypatch.setattr(runs.physical, "_split_fit", _never)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
-                               (0.05, 5.0))
-    assert result.tied
-    assert any("the tied fit ran off" in w for w in result.model.warnings)
-    monkeypatch.setattr(runs.physical, "effective_tied_truth", _never)
-    assert result_truth(result, data, config, GyroConfig()) == physical_truth(config, "tied")
+
+
+@pytest.mark.parametrize(("inertia", "stiffness"), [(2.05e32, 7.28e-213), (1e30, 1e-300),
+                                                    (0.18, 0.0), (np.inf, 3.0),
+                                                    (0.18, 1e10)])
+def test_a_tied_fit_that_runs_off_to_a_hinge_without_a_clamped_mode_is_refused(
+        monkeypatch, inertia, stiffness):
+    """B draw 52 of the physical benchmark: a tied fit ran off to a hinge inertia of 2e32 and
+    a stiffness of 7e-213 (a clamped mode at 1e-123 rad/s).  Such a fit, and one whose
+    ratio k / I underflows to 0, or is infinite, or puts the clamped mode above the
+    Nyquist frequency, is refused with a ValueError naming its values (no per-wing stage
+    is started from it: it once divided by zero), which the run summary turns into one
+    warning and no rows."""
+    config = _two_wings(2.0, 4.0)
+    data = _campaign_like(config, 3)
+    _run_off(monkeypatch, inertia, stiffness)
+    with pytest.raises(ValueError, match="ran off to a hinge with no clamped mode"):
+        identify_physical(data, fit_armax(data, 8, 8, 8, 1), config, GyroConfig(),
+                          (0.05, 5.0))
+
+
+def test_the_summary_of_a_run_off_fit_is_one_warning_and_no_rows(monkeypatch):
+    study = StudyConfig()
+    data = _campaign_like(study.spacecraft, 3)
+    _run_off(monkeypatch, 2.05e32, 7.28e-213)
+    summary = physical_summary(study, data, fit_armax(data, 8, 8, 8, 1), True)
+    assert summary.rows == [] and summary.model is None
+    assert len(summary.warnings) == 1
+    assert summary.warnings[0].startswith("physical parameters: not identified (the tied "
+                                          "grey-box fit ran off")
+
+
+def test_a_truth_that_cannot_be_fitted_costs_the_truth_column_not_the_run(monkeypatch):
+    """The effective values of a tied fit are a fit of their own; when it fails, the rows
+    keep the study's values as their truth and a warning says so (it once raised out of
+    the run's summary)."""
+    import runs.physical
+
+    def refuse(*args, **kwargs):
+        raise ValueError("unidentifiable parametrisation: stand-in")
+
+    study = StudyConfig()
+    data = _campaign_like(study.spacecraft, 3)
+    monkeypatch.setattr(runs.physical, "result_truth", refuse)
+    summary = physical_summary(study, data, fit_armax(data, 8, 8, 8, 1), True)
+    truth = physical_truth(study.spacecraft, "tied")
+    assert summary.rows and all(row["truth"] == truth[row["name"]] for row in summary.rows)
+    assert summary.warnings == ["physical parameters: the truth of the common (*) rows is the "
+                                "wings' mean, not the tied fit's effective values, which could "
+                                "not be fitted (unidentifiable parametrisation: stand-in)"]
 
 
 def _resonance(f_hz: float, zeta: float) -> list[complex]:
@@ -296,24 +338,26 @@ def _resonance(f_hz: float, zeta: float) -> list[complex]:
 
 
 def test_the_start_keeps_close_wing_zeros_about_their_antisymmetric_pole():
-    """Two wings 4 % apart (B draw 52's black box): zeros 1.210 and 1.259 Hz with the
-    antisymmetric flap's pole at 1.239 Hz between them and the coupled pole at 1.497 Hz, plus
-    an over-fitted pair at 3.07 / 3.065 Hz that cancels within its uncertainty.  The start
-    takes both wing zeros and the pole above the lowest, and leaves the cancelling pair out
-    (a rule of 3 % in frequency called both wing zeros cancelled and gave no start)."""
+    """Two wings 4 % apart (B draw 52's black box): resolved zeros at 1.210 and 1.259 Hz with
+    the antisymmetric flap's pole at 1.239 Hz between them and the coupled pole at 1.497
+    Hz, plus an over-fitted pole/zero pair on one root at 3.068 Hz.  The start takes both
+    wing zeros (resolved) and the pole above the lowest, the antisymmetric one, and leaves
+    the cancelling pair out; a rule of 3 % in frequency called both wing zeros cancelled
+    and gave no start."""
     from identification.model import ArmaxModel
-    from runs.physical import _black_box_start
+    from runs.physical import _black_box_start, _usable_modes
 
     poles = [(1.2388, 0.0191), (1.4972, 0.0172), (3.0677, 0.0216)]
-    zeros = [(1.2103, 0.0263), (1.2594, 0.0067), (3.0653, 0.0217)]
+    zeros = [(1.2103, 0.0263), (1.2594, 0.0067), (3.0677, 0.0216)]
     a = np.real(np.poly([r for f, z in poles for r in _resonance(f, z)]))
     b = np.concatenate([[0.0], np.real(np.poly([r for f, z in zeros for r in _resonance(f, z)]))])
-    model = ArmaxModel.from_polynomials(a, b, [1.0], dt=PERIOD)
-    size = sum(model.polynomials.sizes)
-    model = ArmaxModel(model.a, model.b, model.c, 1, PERIOD, 1.0, 1e-8 * np.eye(size), 1.0,
-                       10000)  # the 3.07 Hz pair then cancels within 3 sigma, the rest not
-    start = _black_box_start(model, (0.05, 5.0))
-    assert start is not None
+    model = ArmaxModel.from_polynomials(a, b, [1.0], dt=PERIOD)  # no parameter uncertainty
+    usable = _usable_modes(model, (0.05, 5.0))
+    assert sorted((m.kind, round(m.frequency_hz, 4), sure) for m, sure in usable) == [
+        ("pole", 1.2388, True), ("pole", 1.4972, True), ("zero", 1.2103, True),
+        ("zero", 1.2594, True)]
+    start = _black_box_start(usable)
+    assert start is not None and start["resolved"]
     assert [round(f, 4) for f, _ in start["zeros"]] == [1.2103, 1.2594]
     assert round(start["pole_hz"], 4) == 1.2388
 
