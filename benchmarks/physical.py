@@ -58,39 +58,53 @@ wing values is too narrow: the draws with a miss are shown too, 5 % expected if 
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
 
-Measured, wave 9 (the final campaign code of wave 8, 5c799c6: in-band fresh check, 12
-iterations; x on the linear plant, y and z on Exudyn at 2 substeps; ``--seeds 200
---populations A`` and ``B:x``, stopped at the session's end): N = 157 A, 52 B.  Flagged x
-fits: 3 of A's 157 (seeds 50, 97, 114), none of B's; their inertia rows (yy, zz, products:
-``P_xx`` is held at the flagged ``inertia_xx``) are flagged too and left out.  Binomial 95 %
-ranges: N = 154 91.6-98.1 %, 112 91.1-98.2 %, 52 88.5-100 %, 51 88.2-100 %.
+Measured, wave 10 (campaigns of the final campaign code, unchanged since 5c799c6: in-band
+fresh check, 12 iterations; the grey-box stage of 60a36ea on all of them; x on the linear
+plant, y and z on Exudyn at 2 substeps; ``--seeds 200 --populations A,B:x --axes xyz
+--campaigns DIR``): N = 200 A, 200 B.  Not identified: B seed 178 (a fit met NaN, "Array must
+not contain infs or NaNs").  Flagged x fits: A 4 (seeds 50, 97, 109, 114), B 9 (69, 97, 109,
+119, 120, 145, 157, 197, 198): per-wing fits with a damping driven to 0, or tied fits the black
+box beats; their rows (and A's inertia rows, ``P_xx`` held at the flagged ``inertia_xx``)
+are left out.  Binomial 95 % ranges: N = 196 91.8-98.0 %, 190 91.6-97.9 %, 180 91.7-97.8 %,
+147 91.2-98.0 %.
 
     population  parameter (1 sigma rel. error, largest)     coverage      N   z sd
-    A           inertia_xx 0.254 % (1.65 %)                  94.8 %      154  0.97
-                inertia_yy 0.104 %, inertia_zz 0.270 %       96.8 / 96.8 %  154  0.89 / 0.94
+    A           inertia_xx 0.248 % (1.65 %)                  94.9 %      196  1.00
+                inertia_yy 0.108 %, inertia_zz 0.283 %       96.4 / 96.9 %  196  0.92 / 0.97
                 products xy / xz / yz (rms, kg m^2)
-                1.2e-3 / 3.7e-3 / 8.0e-4                     97.4 / 94.8 / 95.5 %
-                per-wing stiffness [0] / [1] 0.41 / 0.38 %   97.3 / 99.1 %  112  0.89 / 0.84
-                per-wing damping [0] / [1] 6.3 / 9.1 %       95.5 / 94.6 %  112
-                damping ratio rms 7.8 %, 97.8 % within 25 % (largest 41.9 %)  224
-                common hinge inertia 0.52 % (2.7 %)          96.1 %      154
-    B           inertia_xx 0.187 % (0.66 %)                  96.2 %       52  1.07
-                per-wing stiffness [0] / [1] 0.38 / 0.43 %   96.1 / 90.2 %   51  1.03 / 1.08
-                per-wing damping [0] / [1] 4.4 / 7.2 %       92.2 / 92.2 %   51
-                damping ratio rms 5.9 %, 97.1 % within 25 % (largest 28.3 %)  102
+                1.2e-3 / 3.6e-3 / 1.0e-3                     96.4 / 95.4 / 95.4 %
+                per-wing stiffness [0] / [1] 0.41 / 0.39 %   98.0 / 98.6 %  147  0.88 / 0.89
+                per-wing damping [0] / [1] 6.7 / 9.4 %       95.9 / 95.2 %  147
+                damping ratio rms 8.2 %, 97.6 % within 25 % (largest 52 %)  294
+                common hinge inertia 0.52 % (2.7 %)          95.9 %      196
+    B           inertia_xx 0.202 % (1.03 %)                  95.8 %      190  0.98
+                per-wing stiffness [0] / [1] 0.46 / 0.40 %   95.0 / 95.0 %  180  1.02 / 1.01
+                per-wing damping [0] / [1] 4.2 / 5.5 %       93.9 / 94.4 %  180
+                damping ratio rms 4.9 %, 98.6 % within 25 % (largest 29 %)  360
+                common hinge inertia 0.45 % (2.1 %)          97.4 %      190
 
-Every accuracy target holds.  Of the per-parameter rows, one coverage is outside its
-binomial range: A's ``panels[1].hinge_stiffness``, 111 of 112 (99.1 %, z sd 0.84),
-conservative; P(>= 111 | 112, 0.95) = 0.02.  The per-wing rows are ordered by clamped
-frequency, so ``panels[1]`` is the stiffer wing of each draw.  Two rows that pool or split
-wings (whose printed ranges are too narrow: a draw's two wings are correlated) are outside
-theirs as well: A's pooled stiffness, 98.2 % of 224 (range 92.0-97.8 %), and B's damping of
-overlapping wings, 81.8 % of 22 values from 11 draws (range 86.4-100 %), too narrow there.
-The rigid axes stopped on the threshold in 307 of 314
-campaigns (3.7 experiments per axis, at most 12).  CPU time grey-box / ARMAX of the
-campaign's orders, median / 90th percentile: A 0.98 / 2.54, B 1.02 / 5.24, A+B 1.00 /
-2.66.  The default spacecraft's campaigns are those of wave 7 bit for bit (7 seeds of the 200
-rerun on this code), so its N = 200 row below stands.
+Every accuracy target holds.  Of the per-parameter rows one coverage is outside its
+binomial range: A's ``panels[1].hinge_stiffness``, 145 of 147 (98.6 %), conservative, and
+its ``panels[0]`` is at the range's edge (98.0 %); A's pooled stiffness is 98.3 % of 294
+(range 92.5-97.3 %).  The conservative sd is that of overlapping wings (separation under
+1.5 half-power bandwidths: 83 draws, stiffness z sd 0.87, coverage 99.4 %; apart, 61
+draws: 0.92, 96.7 %), where the per-wing likelihood is far from quadratic (it is flat to
+fourth order at equal wings); B's overlapping wings miss the other way (their damping
+covers 83.8 % of 80, range 90.0-98.8 %).  So the linearised covariance of two overlapping
+wing modes is not calibrated, in either direction.  The rigid axes stopped on the threshold
+in 393 of 400 campaigns (3.6 experiments per axis, at most 12).  CPU time grey-box / ARMAX,
+median / 90th percentile: against ARMAX(8) A 1.64 / 3.47, B 2.19 / 8.07; against the
+campaign's orders A 0.96 / 3.00, B 0.84 / 3.60 (for an OE or BJ campaign that is an
+"ARMAX" of na = 0, a cheap fit).  The tail is the per-wing fits of B's spread wings: a
+tied fit that converges slowly (a wrong model there: 30 joint and 34 output-error
+iterations on B draw 24), then a per-wing fit that ends flagged and its two restarts.
+The start of 60a36ea keeps both zeros of close wings (44 of the 285 campaigns stored
+before), so those fits always try the per-wing model from them, with the same model choice
+and values within 8e-5 relative where both ran.  The default spacecraft: its 200 stored
+wave-7 campaigns give, on 60a36ea, the wave-7 rows below bit for bit.
+
+Wave 9 (5c799c6, the start's former 3 % rule; stopped at B draw 52, which crashed the run):
+N = 157 A, 52 B, the same accuracy, A's stiffer-wing stiffness 99.1 % of 112.
 
 Measured, wave 7 (x on the linear plant, y and z on Exudyn at 2 substeps, one BLAS thread,
 the machine shared; campaigns of fe20e6a's campaign code with the rigid axes' dwells pinned
