@@ -61,11 +61,13 @@ by more than the likelihood-ratio bound, and the time ratio by the campaign's AR
 Measured, wave 10 (campaigns of the final campaign code, unchanged since 5c799c6: in-band
 fresh check, 12 iterations; the grey-box stage of 60a36ea on all of them; x on the linear
 plant, y and z on Exudyn at 2 substeps; ``--seeds 200 --populations A,B:x --axes xyz
---campaigns DIR``): N = 200 A, 200 B.  Not identified: B seed 178 (a fit met NaN, "Array must
-not contain infs or NaNs").  Flagged x fits: A 4 (seeds 50, 97, 109, 114), B 9 (69, 97, 109,
-119, 120, 145, 157, 197, 198): per-wing fits with a damping driven to 0, or tied fits the black
-box beats; their rows (and A's inertia rows, ``P_xx`` held at the flagged ``inertia_xx``)
-are left out.  Binomial 95 % ranges: N = 196 91.8-98.0 %, 190 91.6-97.9 %, 180 91.7-97.8 %,
+--campaigns DIR``): N = 200 A, 200 B (B draw 178's grey-box stage on the commit after
+60a36ea: its joint tied search met a point the model could not be sampled at, which lost
+the draw on 60a36ea; the output-error stage is now the fallback).  Flagged x fits: A 4
+(seeds 50, 97, 109, 114), B 9 (69, 97, 109, 119, 120, 145, 157, 197, 198): per-wing fits
+with a damping driven to 0 or a hinge inertia at its bound, or tied fits the black box
+beats; their rows (and A's inertia rows, ``P_xx`` held at the flagged ``inertia_xx``) are
+left out.  Binomial 95 % ranges: N = 196 91.8-98.0 %, 191 91.6-97.9 %, 181 91.7-97.8 %,
 147 91.2-98.0 %.
 
     population  parameter (1 sigma rel. error, largest)     coverage      N   z sd
@@ -77,31 +79,34 @@ are left out.  Binomial 95 % ranges: N = 196 91.8-98.0 %, 190 91.6-97.9 %, 180 9
                 per-wing damping [0] / [1] 6.7 / 9.4 %       95.9 / 95.2 %  147
                 damping ratio rms 8.2 %, 97.6 % within 25 % (largest 52 %)  294
                 common hinge inertia 0.52 % (2.7 %)          95.9 %      196
-    B           inertia_xx 0.202 % (1.03 %)                  95.8 %      190  0.98
-                per-wing stiffness [0] / [1] 0.46 / 0.40 %   95.0 / 95.0 %  180  1.02 / 1.01
-                per-wing damping [0] / [1] 4.2 / 5.5 %       93.9 / 94.4 %  180
-                damping ratio rms 4.9 %, 98.6 % within 25 % (largest 29 %)  360
-                common hinge inertia 0.45 % (2.1 %)          97.4 %      190
+    B           inertia_xx 0.201 % (1.03 %)                  95.8 %      191  0.98
+                per-wing stiffness [0] / [1] 0.45 / 0.40 %   95.0 / 95.0 %  181  1.01 / 1.01
+                per-wing damping [0] / [1] 4.2 / 5.5 %       93.9 / 94.5 %  181
+                damping ratio rms 4.9 %, 98.6 % within 25 % (largest 29 %)  362
+                common hinge inertia 0.44 % (2.1 %)          97.4 %      191
 
-Every accuracy target holds.  Of the per-parameter rows one coverage is outside its
-binomial range: A's ``panels[1].hinge_stiffness``, 145 of 147 (98.6 %), conservative, and
-its ``panels[0]`` is at the range's edge (98.0 %); A's pooled stiffness is 98.3 % of 294
-(range 92.5-97.3 %).  The conservative sd is that of overlapping wings (separation under
-1.5 half-power bandwidths: 83 draws, stiffness z sd 0.87, coverage 99.4 %; apart, 61
-draws: 0.92, 96.7 %), where the per-wing likelihood is far from quadratic (it is flat to
-fourth order at equal wings); B's overlapping wings miss the other way (their damping
-covers 83.8 % of 80, range 90.0-98.8 %).  So the linearised covariance of two overlapping
-wing modes is not calibrated, in either direction.  The rigid axes stopped on the threshold
-in 393 of 400 campaigns (3.6 experiments per axis, at most 12).  CPU time grey-box / ARMAX,
-median / 90th percentile: against ARMAX(8) A 1.64 / 3.47, B 2.19 / 8.07; against the
-campaign's orders A 0.96 / 3.00, B 0.84 / 3.60 (for an OE or BJ campaign that is an
-"ARMAX" of na = 0, a cheap fit).  The tail is the per-wing fits of B's spread wings: a
-tied fit that converges slowly (a wrong model there: 30 joint and 34 output-error
-iterations on B draw 24), then a per-wing fit that ends flagged and its two restarts.
-The start of 60a36ea keeps both zeros of close wings (44 of the 285 campaigns stored
-before), so those fits always try the per-wing model from them, with the same model choice
-and values within 8e-5 relative where both ran.  The default spacecraft: its 200 stored
-wave-7 campaigns give, on 60a36ea, the wave-7 rows below bit for bit.
+Every accuracy target holds.  Of the per-parameter rows one coverage is outside its binomial
+range: A's ``panels[1].hinge_stiffness``, 145 of 147 (98.6 %), conservative, and its
+``panels[0]`` is at the range's edge (98.0 %); A's pooled stiffness is 98.3 % of 294 (range
+92.5-97.3 %).  The conservative sd is that of overlapping wings (separation under 1.5
+half-power bandwidths: 83 draws, stiffness z sd 0.87, coverage 99.4 %; apart, 64 draws:
+0.91, 96.9 %), where the per-wing likelihood is far from quadratic (it is flat to fourth
+order at equal wings); B's overlapping wings miss the other way (40 draws: damping covers
+83.8 % of 80, range 90.0-98.8 %; stiffness z sd 1.26, 90.0 %).  So the linearised covariance
+of two overlapping wing modes is not calibrated, in either direction.  The rigid axes
+stopped on the threshold in 393 of 400 campaigns (3.6 experiments per axis, at most 12).
+CPU time grey-box / ARMAX, median / 90th percentile: against ARMAX(8) A 1.64 / 3.47, B 2.19
+/ 8.06; against the campaign's orders A 0.96 / 3.00, B 0.84 / 3.60 (for an OE or BJ campaign
+that is an "ARMAX" of na = 0, a cheap fit).  The tail is the per-wing fits of B's spread
+wings: a tied fit that converges slowly (a wrong model there: 30 joint and 34 output-error
+iterations on B draw 24), then a per-wing fit that ends flagged and its two restarts.  The
+start of 60a36ea keeps both zeros of close wings (44 of the 285 campaigns stored before), so
+those fits always try the per-wing model from them.  Of the 30 such draws that ran on both
+starts, 28 kept their model choice (values within 2.2e-4 relative); A draw 109 went from an
+unflagged per-wing fit to a flagged tied one (the per-wing search from the black box's zeros
+ended far above the tied loss), and A draw 97 changed its choice too.  The default
+spacecraft: its 200 stored wave-7 campaigns give, on 60a36ea, the wave-7 rows below bit for
+bit.
 
 Wave 9 (5c799c6, the start's former 3 % rule; stopped at B draw 52, which crashed the run):
 N = 157 A, 52 B, the same accuracy, A's stiffer-wing stiffness 99.1 % of 112.

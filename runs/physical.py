@@ -501,7 +501,10 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
     result = _identify(experiments, black_box, spacecraft, gyro, band_hz)
     statistic, bound = _against_black_box(result.model, black_box)
     if statistic > bound and result.tied:  # the joint tied minimum may be a local one
-        again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
+        try:
+            again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
+        except FIT_FAILURES:  # the retry failed: the first result stands
+            again = result
         if (bool(again.model.warnings), again.model.discrete.loss) < (
                 bool(result.model.warnings), result.model.discrete.loss):
             result = again
@@ -578,10 +581,15 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
                            tolerance=_TOLERANCE, **search)
 
-    tied_fit = None if mode is None or not joint else tied(initial_noise=_WHITE,
-                                                           max_iterations=_JOINT_ITERATIONS)
-    if tied_fit is None or tied_fit.warnings:  # the output-error stage first, as a fallback
-        tied_fit = tied()
+    tied_fit = None
+    if mode is not None and joint:
+        try:
+            tied_fit = tied(initial_noise=_WHITE, max_iterations=_JOINT_ITERATIONS)
+        except FIT_FAILURES:  # a point of the joint search the model cannot be sampled at
+            tied_fit = None
+    if tied_fit is None or tied_fit.warnings or _tied_mode(tied_fit, band_hz[0],
+                                                           period) is None:
+        tied_fit = tied()  # the output-error stage first, as a fallback
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
@@ -1011,8 +1019,6 @@ def physical_summary(study: Any, experiments: Sequence[Experiment], black_box: A
                          f"be fitted ({err})")
     rows, warnings = physical_rows(result, reference)
     return PhysicalSummary(rows, [*warnings, *notes], result.model)
-
-
 
 
 def result_truth(result: PhysicalResult, experiments: Sequence[Experiment],

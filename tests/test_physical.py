@@ -154,6 +154,52 @@ def test_a_joint_tied_fit_that_ends_flagged_is_made_again_with_the_output_error_
         assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
 
 
+def test_a_joint_tied_fit_that_fails_is_made_again_with_the_output_error_stage(monkeypatch):
+    """B draw 52's sibling, B draw 178: a trial point of the joint tied search could not be
+    sampled (LinAlgError from np.poly) and the whole identification failed, where the
+    output-error stage first gives the per-wing fit.  A joint fit that raises is now made
+    again that way: the reference values, unflagged."""
+    import runs.physical
+
+    original = runs.physical.fit_greybox
+
+    def joint_fails(*args, **kwargs):
+        if kwargs.get("initial_noise") is runs.physical._WHITE:
+            raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runs.physical, "fit_greybox", joint_fails)
+    data = _campaign_like(SpacecraftConfig(), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
+                               GyroConfig(), (0.05, 5.0))
+    assert result.tied and result.model.converged and not result.model.warnings
+    for name, (value, sd) in _REFERENCE["equal"][1].items():
+        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+
+
+def test_a_retry_that_fails_keeps_the_first_result(monkeypatch):
+    """The identification is made again from the output-error stage when the black box
+    beats the tied answer; when that retry raises, the first result stands (it was lost:
+    the draw became "not identified")."""
+    import runs.physical
+
+    original = runs.physical._identify
+
+    def retry_fails(*args, **kwargs):
+        if kwargs.get("joint", True) is False:
+            raise ValueError("stand-in: the retry ran off")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runs.physical, "_identify", retry_fails)
+    monkeypatch.setattr(runs.physical, "_against_black_box", lambda fit, box: (1.0, 0.0))
+    data = _campaign_like(SpacecraftConfig(), 3)
+    black_box = fit_armax(data, 8, 8, 8, 1)
+    first = original(data, black_box, SpacecraftConfig(), GyroConfig(), (0.05, 5.0))
+    result = identify_physical(data, black_box, SpacecraftConfig(), GyroConfig(), (0.05, 5.0))
+    assert result.tied
+    assert result.model.parameters == first.model.parameters
+
+
 def test_a_tied_answer_the_black_box_beats_is_made_again_with_the_output_error_stage(
         monkeypatch):
     """Review M5: a joint tied fit that stops early but unflagged (one iteration, its
@@ -288,7 +334,7 @@ def _run_off(monkeypatch, inertia: float, stiffness: float) -> None:
 def test_a_tied_fit_that_runs_off_to_a_hinge_without_a_clamped_mode_is_refused(
         monkeypatch, inertia, stiffness):
     """B draw 52 of the physical benchmark: a tied fit ran off to a hinge inertia of 2e32 and
-    a stiffness of 7e-213 (a clamped mode at 1e-123 rad/s).  Such a fit, and one whose
+    a stiffness of 7e-213 (a clamped mode at 6e-123 rad/s).  Such a fit, and one whose
     ratio k / I underflows to 0, or is infinite, or puts the clamped mode above the
     Nyquist frequency, is refused with a ValueError naming its values (no per-wing stage
     is started from it: it once divided by zero), which the run summary turns into one
