@@ -138,6 +138,16 @@ def test_the_faster_fit_gives_the_values_of_the_reference_fit(config, case):
         assert result.model.sd[name] == pytest.approx(sd, rel=1e-3), name
 
 
+def _assert_equal_wings_reference() -> None:
+    """The default (equal) wings identified tied, unflagged, at the reference values."""
+    data = _campaign_like(SpacecraftConfig(), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
+                               GyroConfig(), (0.05, 5.0))
+    assert result.tied and result.model.converged and not result.model.warnings
+    for name, (value, sd) in _REFERENCE["equal"][1].items():
+        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+
+
 def test_a_joint_tied_fit_that_ends_flagged_is_made_again_with_the_output_error_stage(
         monkeypatch):
     """One joint iteration cannot converge: the tied fit is then made again with the
@@ -146,12 +156,7 @@ def test_a_joint_tied_fit_that_ends_flagged_is_made_again_with_the_output_error_
     import runs.physical
 
     monkeypatch.setattr(runs.physical, "_JOINT_ITERATIONS", 1)
-    data = _campaign_like(SpacecraftConfig(), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
-                               GyroConfig(), (0.05, 5.0))
-    assert result.tied and result.model.converged and not result.model.warnings
-    for name, (value, sd) in _REFERENCE["equal"][1].items():
-        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+    _assert_equal_wings_reference()
 
 
 def test_a_joint_tied_fit_that_fails_is_made_again_with_the_output_error_stage(monkeypatch):
@@ -169,12 +174,7 @@ def test_a_joint_tied_fit_that_fails_is_made_again_with_the_output_error_stage(m
         return original(*args, **kwargs)
 
     monkeypatch.setattr(runs.physical, "fit_greybox", joint_fails)
-    data = _campaign_like(SpacecraftConfig(), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
-                               GyroConfig(), (0.05, 5.0))
-    assert result.tied and result.model.converged and not result.model.warnings
-    for name, (value, sd) in _REFERENCE["equal"][1].items():
-        assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
+    _assert_equal_wings_reference()
 
 
 def test_a_retry_that_fails_keeps_the_first_result(monkeypatch):
