@@ -346,6 +346,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
     departure from the linear truth taken out (:func:`without_departure`), each value's move
     in its sd kept as ``departure``."""
     plant, population, seed, store, rigid, repeat, departure = arguments
+    run = {"plant": plant, "population": population, "seed": seed, "repeat": repeat}
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
         if repeat:
@@ -355,8 +356,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
             physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                          study.identification.band_hz)
         except FIT_FAILURES as err:  # counted by the table, not a crash of the Monte Carlo
-            return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
-                    "failed": str(err)}
+            return {**run, "failed": str(err)}
         grey_seconds = time.process_time() - started
         times = {"grey_seconds": grey_seconds}
         if not repeat:
@@ -369,8 +369,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
         try:
             truth = result_truth(physical, data, study.spacecraft, study.gyro)
         except FIT_FAILURES as err:  # the effective values of a tied fit: not scored without
-            return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
-                    "failed": f"truth: {err}"}
+            return {**run, "failed": f"truth: {err}"}
         rows, warnings = physical_rows(physical, truth)
         extra = {}
         if rigid and not repeat:
@@ -389,8 +388,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
         rows += [_damping_ratio(row["name"].rsplit(".", 1)[0], rows, truth)  # of each wing
                  for row in rows if row["name"].endswith("hinge_damping")]
         fit = physical.model
-        return {"plant": plant, "population": population, "seed": seed, "repeat": repeat,
-                "rows": rows, "panel_truth": physical_truth(study.spacecraft, "panels"),
+        return {**run, "rows": rows, "panel_truth": physical_truth(study.spacecraft, "panels"),
                 "adequacy": [fit.discrete.n_samples * math.log(fit.discrete.loss
                                                                / black_box.loss),
                              black_box.parameter_covariance.shape[0],

@@ -581,19 +581,20 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
                            bounds=_bounds(tied_names, wings), sensor=sensor, noise=_NOISE,
                            tolerance=_TOLERANCE, **search)
 
-    tied_fit = None
+    tied_fit, clamped = None, None
     if mode is not None and joint:
         try:
             tied_fit = tied(initial_noise=_WHITE, max_iterations=_JOINT_ITERATIONS)
         except FIT_FAILURES:  # a point of the joint search the model cannot be sampled at
             tied_fit = None
-    if tied_fit is None or tied_fit.warnings or _tied_mode(tied_fit, band_hz[0],
-                                                           period) is None:
-        tied_fit = tied()  # the output-error stage first, as a fallback
+        if tied_fit is not None and not tied_fit.warnings:
+            clamped = _tied_mode(tied_fit, band_hz[0], period)
+    if clamped is None:  # the output-error stage first, as a fallback
+        tied_fit = tied()
+        clamped = _tied_mode(tied_fit, band_hz[0], period)
     common = _common_geometry(wings)
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
-    clamped = _tied_mode(tied_fit, band_hz[0], period)
     if clamped is None:
         values = ", ".join(f"{part} {tied_fit.parameters[_field('*', part)]:.3g}"
                            for part in _PARTS)
