@@ -394,7 +394,7 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
                              black_box.parameter_covariance.shape[0],
                              len(fit.names) - len(fit.fixed)],
                 "tied": physical.tied, "order": physical.order, "score": physical.score,
-                "split_statistic": physical.split_statistic,
+                "split_statistic": physical.split_statistic, "split_test": physical.split_test,
                 "warnings": warnings, **times, **extra,
                 "armax_orders": [black_box.na, black_box.nb, black_box.nc, black_box.nk]}
 
@@ -574,12 +574,14 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
         failed = [r for r in chosen if "failed" in r]
         chosen = [r for r in chosen if "failed" not in r]
         per_wing = sum(not r["tied"] for r in chosen)
+        direct = sum(r.get("split_test") == "Wald" for r in chosen)
         flagged = sum(_flagged(r) for r in chosen)
         what = ("fits on the campaigns' inputs with fresh gyro noise" if repeated
                 else "seeds")
         lines += ["", f"{plant} plant, {population}: {len(chosen) + len(failed)} {what}; "
                       f"not identified {len(failed)} (left out); per-wing model in "
-                      f"{per_wing}; flagged fits {flagged} (their rows are not estimates and "
+                      f"{per_wing} ({direct} straight from the black box's wing zeros, by the "
+                      f"Wald test); flagged fits {flagged} (their rows are not estimates and "
                       "are left out of the scores)"]
         lines += [f"  not identified, seed {r['seed']}: {r['failed']}" for r in failed]
         if not repeated and chosen:

@@ -37,8 +37,11 @@ per-wing likelihood of nearly equal wings is flat to fourth order about the tied
 likelihood-ratio statistic is not chi-square there (on equal wings it averages about 6 for
 two extra parameters).  A score test first (:func:`_split_score`, regular because it works
 in the squared differences, 8 model evaluations): below its 95 % bound the tied model
-stands; above it, or when the black box shows one zero per wing, the per-wing fit is made
-and kept when the likelihood-ratio statistic also exceeds its chi-square bound.  The same
+stands; above it the per-wing fit is made and kept when the likelihood-ratio statistic also
+exceeds its chi-square bound.  When the black box shows one zero per wing, the per-wing fit
+is made first, straight from those zeros, and kept without a tied fit when it converges
+unflagged and the Wald statistic of equal wings exceeds the same bound
+(:func:`_direct_split`); otherwise the tied path above decides.  The same
 exchange symmetry means the data never say which mirror-image wing is which: per-wing values
 are then reported in order of clamped frequency (``panels[0]`` the lowest), said so in a
 warning and in each row's ``order``, and scored against the truth ranked the same way
@@ -321,8 +324,10 @@ class PhysicalResult:
     """The identified physical parameters: the fit, its parametrisation and the test that chose it.
 
     ``tied`` is True when the wings share one set of values (index ``*``); ``split_statistic``
-    is the likelihood-ratio statistic of the per-wing fit against the tied one (None when not
-    tried), compared with the chi-square bound ``split_bound``.  ``order`` says what a
+    is the statistic of the per-wing fit against the tied one (None when not tried), of the
+    test ``split_test`` (``"likelihood-ratio"``, or ``"Wald"`` for a per-wing fit made
+    straight from the black box's wing zeros, :func:`_direct_split`), compared with the
+    chi-square bound ``split_bound``.  ``order`` says what a
     per-wing index means: ``"panels"``, the study's panel of that index; ``"frequency"``, the
     wing of that rank in clamped frequency (``panels[0]`` the lowest), because the data do not
     tell the wings apart (mirror images in their known mass and geometry); ``"tied"``.
@@ -337,6 +342,7 @@ class PhysicalResult:
     notes: tuple[str, ...]
     order: str = "tied"
     score: float | None = None
+    split_test: str = "likelihood-ratio"
 
 
 def _usable_modes(black_box: Any, band_hz: Sequence[float]) -> list[tuple[Any, bool]]:
@@ -543,9 +549,11 @@ def _against_black_box(fit: GreyboxModel, black_box: Any) -> tuple[float, float]
 def _identify(experiments: Sequence[Experiment], black_box: Any,
               spacecraft: SpacecraftConfig, gyro: GyroConfig,
               band_hz: Sequence[float], joint: bool = True) -> PhysicalResult:
-    """The tied model first (``joint``: plant and noise searched together from the black
-    box's wing mode, else the output-error stage first); with two or more wings, then the
-    per-wing model (its start: the black box's wing zeros when it resolved one per wing,
+    """With two or more wings that the black box resolves (one zero each) and ``joint``, the
+    per-wing fit straight from them, when the Wald test prefers it (:func:`_direct_split`).
+    Otherwise the tied model first (``joint``: plant and noise searched together from the
+    black box's wing mode, else the output-error stage first); with two or more wings, then
+    the per-wing model (its start: the black box's wing zeros when it resolved one per wing,
     else from the score test of mirror-image wings or the tied fit's clamped frequency
     spread by ``_SPREAD``), kept when the likelihood-ratio test prefers it (module
     docstring).  A tied fit that ran off (:func:`_tied_mode`) raises ValueError: its values
@@ -573,6 +581,15 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
                                           nominal)
     else:
         start_hinge = _hinge_from_modes(inertia, mode, wings[0], len(wings), nominal)
+    common = _common_geometry(wings)
+    extra = (2 if common else 3) * (len(wings) - 1)
+    bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
+    if mode is not None and joint and len(wings) > 1:
+        direct = _direct_split(data, inertia, start_hinge, mode, wings, total_mass, sign,
+                               sensor, common, bound)
+        if direct is not None:
+            return _per_wing(direct, common, len(wings), _equal_wings_wald(direct, len(wings)),
+                             bound, tuple(notes), None, "Wald")
     tied_names = _names(True, len(wings))
     tied_start = dict(zip(tied_names, (inertia, *start_hinge), strict=True))
 
@@ -592,9 +609,6 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     if clamped is None:  # the output-error stage first, as a fallback
         tied_fit = tied()
         clamped = _tied_mode(tied_fit, band_hz[0], period)
-    common = _common_geometry(wings)
-    extra = (2 if common else 3) * (len(wings) - 1)
-    bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
     if clamped is None:
         values = ", ".join(f"{part} {tied_fit.parameters[_field('*', part)]:.3g}"
                            for part in _PARTS)
@@ -605,27 +619,106 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
         return PhysicalResult(tied_fit, True, None, bound, tuple(notes))
     score = None
     zeros = _wing_zeros(clamped[0], mode, len(wings))
-    start = _start_from_modes(tied_fit, _split_starts(clamped, zeros, len(wings)))
+    start = _start_from_modes(tied_fit.parameters["inertia_xx"],
+                              tied_fit.parameters[_field("*", "inertia")],
+                              _split_starts(clamped, zeros, len(wings)))
     if common and len(wings) == 2 and zeros is None:
         score, split_start = _split_score(data, tied_fit, wings, total_mass, sign, sensor)
         if score < _SCORE_BOUND:
             return PhysicalResult(tied_fit, True, None, bound, tuple(notes), score=score)
         start = split_start()
-    split = _split_fit(data, tied_fit, start, wings, total_mass, sign, sensor, common)
+    split = _split_fit(data, (tied_fit.discrete.c, tied_fit.discrete.d), start, wings,
+                       total_mass, sign, sensor, common)
     if split is None:
         return PhysicalResult(_unsettled(tied_fit, "failed"), True, None, bound,
                               tuple(notes), score=score)
     n = tied_fit.discrete.n_samples
     statistic = n * math.log(tied_fit.discrete.loss / split.discrete.loss)
     if statistic > bound and split.converged:
-        if common:
-            return PhysicalResult(_by_frequency(split, len(wings)), False, statistic, bound,
-                                  (*notes, _UNTOLD), "frequency", score)
-        return PhysicalResult(split, False, statistic, bound, tuple(notes), "panels", score)
+        return _per_wing(split, common, len(wings), statistic, bound, tuple(notes), score,
+                         "likelihood-ratio")
     if statistic > bound:
         tied_fit = _unsettled(tied_fit, f"fits better (likelihood-ratio statistic "
                                         f"{statistic:.3g} > {bound:.3g}) but did not converge")
     return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes), score=score)
+
+
+def _per_wing(split: GreyboxModel, common: bool, count: int, statistic: float, bound: float,
+              notes: tuple[str, ...], score: float | None, test: str) -> PhysicalResult:
+    """The result of a per-wing fit that the ``test`` (its ``statistic`` above ``bound``)
+    preferred to the tied model: mirror-image wings (``common``) renamed by clamped frequency
+    and said so, others by panel."""
+    if common:
+        return PhysicalResult(_by_frequency(split, count), False, statistic, bound,
+                              (*notes, _UNTOLD), "frequency", score, test)
+    return PhysicalResult(split, False, statistic, bound, notes, "panels", score, test)
+
+
+def _direct_split(data: list[Experiment], inertia: float,
+                  start_hinge: tuple[float, float, float], mode: dict[str, Any],
+                  wings: list[Wing], total_mass: float, sign: float, sensor: SampledSensor,
+                  common: bool, bound: float) -> GreyboxModel | None:
+    """The per-wing fit made straight from the black box when it resolves one zero per wing
+    (:func:`_wing_zeros`, within a factor 2 of its lowest): plant and white noise searched
+    jointly from those zeros, the rigid inertia of the low-frequency gain and the common
+    hinge inertia of the tied start ``start_hinge``, in at most ``_JOINT_ITERATIONS``, with
+    no restart (a flagged fit gives way to the tied path, whose per-wing fit has them).
+
+    Returned only when it converged unflagged and the Wald statistic of equal wings
+    (:func:`_equal_wings_wald`) exceeds ``bound``, the likelihood-ratio test's: the tied
+    fit is then not made.  On the campaigns of the physical benchmark whose black box
+    resolved one zero per wing, the tied fit was never preferred when the per-wing fit
+    succeeded (likelihood-ratio statistic 140 or more against a bound of 18.4), and it cost
+    most of the time: 15-30 iterations of a model that does not hold, then 5 of the per-wing
+    fit from it.  Otherwise (None) the tied path decides, as for wings the black box does not
+    resolve; near equal wings the Wald statistic is small (the per-wing likelihood is flat
+    there, so the differences' sd is large), and this path then gives way to it.
+    """
+    hinge, stiffness, _ = start_hinge
+    zeros = _wing_zeros(math.sqrt(stiffness / hinge), mode, len(wings))
+    if zeros is None:
+        return None
+    try:
+        fit = _split_fit(data, _WHITE, _start_from_modes(inertia, hinge, zeros), wings,
+                         total_mass, sign, sensor, common, _JOINT_ITERATIONS, restart=False)
+    except FIT_FAILURES:  # a point of the joint search the model cannot be sampled at
+        return None
+    if fit is None or fit.warnings or not fit.converged:
+        return None
+    return fit if _equal_wings_wald(fit, len(wings)) > bound else None
+
+
+def _equal_wings_wald(fit: GreyboxModel, count: int) -> float:
+    """Wald statistic ``d' (R P R')^-1 d`` of a per-wing fit against the tied model: ``d = R
+    theta`` each wing's own values less the first wing's (as many as the tied model has
+    fewer parameters), ``P`` the fit's covariance; 0 when that of ``d`` is singular.
+
+    Examples
+    --------
+    >>> import types
+    >>> names = ["inertia_xx", "spacecraft.panels[*].hinge_inertia",
+    ...          "spacecraft.panels[0].hinge_stiffness", "spacecraft.panels[0].hinge_damping",
+    ...          "spacecraft.panels[1].hinge_stiffness", "spacecraft.panels[1].hinge_damping"]
+    >>> fit = types.SimpleNamespace(names=names, values=np.array([1, 0.2, 3, 0.02, 3.3, 0.02]),
+    ...                             covariance=np.diag([1e-4, 1e-6, 0.01, 1e-6, 0.01, 1e-6]))
+    >>> round(_equal_wings_wald(fit, 2), 6)  # 0.3^2 / (0.01 + 0.01)
+    4.5
+    """
+    names = list(fit.names)
+    rows = []
+    for part in _PARTS:
+        first = _field(0, part)
+        for i in range(1, count):
+            if first in names:
+                row = np.zeros(len(names))
+                row[names.index(_field(i, part))], row[names.index(first)] = 1.0, -1.0
+                rows.append(row)
+    r = np.array(rows)
+    d = r @ np.asarray(fit.values, dtype=float)
+    try:
+        return float(d @ np.linalg.solve(r @ fit.covariance @ r.T, d))
+    except np.linalg.LinAlgError:
+        return 0.0
 
 
 def _unsettled(tied: GreyboxModel, why: str) -> GreyboxModel:
@@ -763,12 +856,15 @@ def _split_score(data: list[Experiment], tied: GreyboxModel, wings: list[Wing],
     return statistic, start
 
 
-def _split_fit(data: list[Experiment], tied: GreyboxModel,
+def _split_fit(data: list[Experiment], noise: tuple[np.ndarray, np.ndarray],
                start: tuple[float, float, Sequence[float], Sequence[float]],
                wings: list[Wing], total_mass: float, sign: float, sensor: SampledSensor,
-               common: bool) -> GreyboxModel | None:
+               common: bool, max_iterations: int = 100, restart: bool = True
+               ) -> GreyboxModel | None:
     """The per-wing fit from ``start`` = (J, I, each wing's k, each wing's c), warm-started
-    at the tied fit's noise model, the dampings searched in their own units (``linear``):
+    at the ``noise`` model (c, d): the tied fit's, or white for the fit made straight from the
+    black box's wing zeros (:func:`_direct_split`, which does not ``restart``), in at most
+    ``max_iterations`` per search; the dampings searched in their own units (``linear``):
     two overlapping wing modes trade their dampings at a nearly constant sum, a valley
     straight in ``c`` and curved in ``log c``, along which the log search crept (13-73
     iterations on the dispersed campaigns of ARMAX order <= 8, 4-9 now) and on one campaign
@@ -797,15 +893,15 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
             return [fit_greybox(data, _model_function(wings, total_mass, False, sign),
                                 {name: values[name] for name in names},
                                 bounds=_bounds(names, wings), linear=dampings, sensor=sensor,
-                                noise=_NOISE, tolerance=_TOLERANCE,
-                                initial_noise=(tied.discrete.c, tied.discrete.d))]
+                                noise=_NOISE, tolerance=_TOLERANCE, initial_noise=noise,
+                                max_iterations=max_iterations)]
         except ValueError:
             return []
 
     pairs = list(zip(stiffness, damping, strict=True))
     if common:
         fits = fit(pairs)
-        if not fits or fits[0].warnings:
+        if restart and (not fits or fits[0].warnings):
             mean = float(np.mean(damping))
             for way in (1.0, -1.0):
                 fits += fit([(k, mean * (1.0 + way * _DAMPING_SPLIT * x))
@@ -827,12 +923,11 @@ def _split_fit(data: list[Experiment], tied: GreyboxModel,
     return best
 
 
-def _start_from_modes(tied: GreyboxModel, starts: Sequence[tuple[float, float]]
+def _start_from_modes(inertia: float, hinge: float, starts: Sequence[tuple[float, float]]
                       ) -> tuple[float, float, list[float], list[float]]:
-    """(J, I, k, c) of a per-wing start from each wing's (clamped frequency, damping ratio)
-    and the tied fit's inertias."""
-    hinge = tied.parameters[_field("*", "inertia")]
-    return (tied.parameters["inertia_xx"], hinge, [hinge * w**2 for w, _ in starts],
+    """(J, I, k, c) of a per-wing start from the rigid ``inertia`` J, the common ``hinge``
+    inertia I and each wing's (clamped angular frequency, damping ratio)."""
+    return (inertia, hinge, [hinge * w**2 for w, _ in starts],
             [2.0 * z * w * hinge for w, z in starts])
 
 

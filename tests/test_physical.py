@@ -130,12 +130,54 @@ def test_the_faster_fit_gives_the_values_of_the_reference_fit(config, case):
                                (0.05, 5.0))
     statistic, reference = _REFERENCE[case]
     assert result.tied is (case == "equal")
-    found = result.score if result.tied else result.split_statistic
-    assert found == pytest.approx(statistic, rel=1e-4)
+    if result.tied:
+        assert result.score == pytest.approx(statistic, rel=1e-4)
+    else:  # the per-wing fit made straight from the black box's two zeros
+        assert result.split_test == "Wald" and result.split_statistic > result.split_bound
+    _assert_reference(result, reference)
+
+
+def _assert_reference(result, reference: dict[str, tuple[float, float]]) -> None:
     assert list(result.model.parameters) == list(reference)
     for name, (value, sd) in reference.items():
         assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
         assert result.model.sd[name] == pytest.approx(sd, rel=1e-3), name
+
+
+def test_unequal_wings_the_black_box_resolves_take_one_per_wing_fit(monkeypatch):
+    """The black box shows one zero per wing (2 and 4 N m/rad): the per-wing fit is made
+    straight from them and is the only grey-box fit (no tied fit, no restart)."""
+    import runs.physical
+
+    original, calls = runs.physical.fit_greybox, []
+
+    def counted(*args, **kwargs):
+        calls.append(sorted(args[2]))
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runs.physical, "fit_greybox", counted)
+    data = _campaign_like(_two_wings(2.0, 4.0), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
+                               GyroConfig(), (0.05, 5.0))
+    assert not result.tied and result.split_test == "Wald"
+    assert calls == [sorted(_REFERENCE["unequal"][1])]
+
+
+def test_a_direct_per_wing_fit_that_does_not_converge_gives_way_to_the_tied_path(
+        monkeypatch):
+    """With one joint iteration the straight per-wing fit cannot converge: the tied path
+    (its output-error stage, the joint one capped too) then decides by the likelihood-ratio
+    test, at the reference statistic and values."""
+    import runs.physical
+
+    monkeypatch.setattr(runs.physical, "_JOINT_ITERATIONS", 1)
+    data = _campaign_like(_two_wings(2.0, 4.0), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
+                               GyroConfig(), (0.05, 5.0))
+    statistic, reference = _REFERENCE["unequal"]
+    assert not result.tied and result.split_test == "likelihood-ratio"
+    assert result.split_statistic == pytest.approx(statistic, rel=1e-4)
+    _assert_reference(result, reference)
 
 
 def _assert_equal_wings_reference() -> None:
@@ -308,7 +350,8 @@ def _never(*args, **kwargs):
 
 
 def _run_off(monkeypatch, inertia: float, stiffness: float) -> None:
-    """Force every tied grey-box fit to end at hinge ``inertia`` and ``stiffness``."""
+    """Force every tied grey-box fit to end at hinge ``inertia`` and ``stiffness`` (the tied
+    path taken even where the black box resolves one zero per wing)."""
     import runs.physical
 
     original = runs.physical.fit_greybox
@@ -325,6 +368,7 @@ def _run_off(monkeypatch, inertia: float, stiffness: float) -> None:
         return dataclasses.replace(fit, values=values)
 
     monkeypatch.setattr(runs.physical, "fit_greybox", run_off)
+    monkeypatch.setattr(runs.physical, "_direct_split", lambda *args, **kwargs: None)
     monkeypatch.setattr(runs.physical, "_split_fit", _never)
 
 
