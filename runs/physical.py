@@ -37,11 +37,13 @@ per-wing likelihood of nearly equal wings is flat to fourth order about the tied
 likelihood-ratio statistic is not chi-square there (on equal wings it averages about 6 for
 two extra parameters).  A score test first (:func:`_split_score`, regular because it works
 in the squared differences, 8 model evaluations): below its 95 % bound the tied model
-stands; above it the per-wing fit is made and kept when the likelihood-ratio statistic also
-exceeds its chi-square bound.  When the black box shows one zero per wing, the per-wing fit
-is made first, straight from those zeros, and kept without a tied fit when it converges
-unflagged and the Wald statistic of equal wings exceeds the same bound
-(:func:`_direct_split`); otherwise the tied path above decides.  The same
+stands; above it, or when the black box shows one zero per wing, the per-wing fit is made
+and kept when the likelihood-ratio statistic also exceeds its chi-square bound.  When the
+black box shows one zero per wing, the per-wing fit is first made straight from those zeros
+and kept without a tied fit when it converges unflagged and the Wald statistic of equal
+wings exceeds ``_DIRECT_FACTOR`` times that bound (:func:`_direct_split`); otherwise the
+tied fit is made and the per-wing fit from the zeros is decided by the likelihood-ratio
+test alone.  The same
 exchange symmetry means the data never say which mirror-image wing is which: per-wing values
 are then reported in order of clamped frequency (``panels[0]`` the lowest), said so in a
 warning and in each row's ``order``, and scored against the truth ranked the same way
@@ -109,21 +111,25 @@ _TOLERANCE = 1e-7
 """Relative cost decrease at which the grey-box searches stop."""
 
 _WHITE = (np.array([1.0, 0.0]), np.ones(1))
-"""The tied fit's starting noise model ``C = 1``, ``D = 1`` when it starts from the black
-box's wing mode: plant and noise are then searched jointly from the start, in at most
-``_JOINT_ITERATIONS``.  That start is near the minimum on most campaigns, where the
-output-error stage :func:`identification.fit_greybox` makes first without a noise start (2-5
-iterations) only repeats what the joint search's first steps do.  A joint fit that ends
-flagged (not converged, at a bound: B draw 26 of the physical benchmark ran 100 iterations
-into a local minimum that the adequacy check then flagged) is made again with that stage,
-as is every start from the geometry alone (no wing zero).  When the tied model is the
-answer and the black box predicts better beyond the adequacy check's likelihood-ratio bound
-(:func:`_against_black_box`: the joint minimum may be a local one), the identification is
-made again from that stage and the unflagged result of lower loss kept
-(:func:`identify_physical`)."""
+"""The starting noise model ``C = 1``, ``D = 1`` of the tied fit that starts from the black
+box's wing mode and of the per-wing fit straight from its wing zeros (:func:`_direct_split`):
+plant and noise are then searched jointly from the start, in at most ``_JOINT_ITERATIONS``.
+That start is near the minimum on most campaigns, where the output-error stage
+:func:`identification.fit_greybox` makes first without a noise start (2-5 iterations) only
+repeats what the joint search's first steps do.  A joint tied fit that ends flagged (not
+converged, at a bound: B draw 26 of the physical benchmark ran 100 iterations into a local
+minimum that the adequacy check then flagged) is made again with that stage, as is every
+start from the geometry alone (no wing zero).  When the tied model is the answer and the black
+box predicts better beyond the adequacy check's likelihood-ratio bound
+(:func:`_against_black_box`: the joint minimum may be a local one), the identification is made
+again from that stage and the unflagged result of lower loss kept; a direct per-wing fit
+(:func:`_direct_split`) that the adequacy check flags is made again by the tied path, whose
+result stands when it is not flagged (:func:`identify_physical`)."""
 
 _JOINT_ITERATIONS = 30
-"""Most iterations of the tied fit's joint search from white noise (it converges in 4-6)."""
+"""Most iterations of a joint search from white noise: the tied fit's (4-6 on equal wings,
+15-30 on spread ones, whose tied model does not hold) and the direct per-wing fit's (4-14 on
+the physical benchmark's campaigns)."""
 
 _SWAP_BOUND = float(stats.chi2.isf(0.05, 1))
 """Likelihood-ratio statistic below which swapped wing assignments fit equally well."""
@@ -167,6 +173,16 @@ ones.  Next to equal mirror-image wings the statistic is not chi-square (it aver
 two extra parameters over 22 default runs, the largest 13.9), so the nominal level is low:
 equal wings passed the score test and reached 13.9, 14.5 and 16.9 in 3 of 70 default runs,
 the smallest of about 150 dispersed draws that passed it 17.8 and 18.4."""
+
+_DIRECT_FACTOR = 10.0
+"""How many times the likelihood-ratio test's bound the Wald statistic of equal wings must
+exceed for the per-wing fit made straight from the black box's zeros to stand without a tied
+fit (:func:`_direct_split`).  Next to equal wings the Wald statistic is no more chi-square
+than the likelihood ratio (the exchange symmetry): on equal default wings whose black box was
+made to show two zeros 5 % either side of the one it found, 31 of 40 direct fits converged
+unflagged with Wald statistics up to 25.9 (3 above the bound of 18.4; the likelihood ratio
+of the largest 7.7); the smallest of the dispersed campaigns that took the shortcut was 591
+(A) and 717 (B)."""
 
 
 @dataclass(frozen=True)
@@ -324,10 +340,11 @@ class PhysicalResult:
     """The identified physical parameters: the fit, its parametrisation and the test that chose it.
 
     ``tied`` is True when the wings share one set of values (index ``*``); ``split_statistic``
-    is the statistic of the per-wing fit against the tied one (None when not tried), of the
-    test ``split_test`` (``"likelihood-ratio"``, or ``"Wald"`` for a per-wing fit made
-    straight from the black box's wing zeros, :func:`_direct_split`), compared with the
-    chi-square bound ``split_bound``.  ``order`` says what a
+    is the statistic of the per-wing fit against the tied one, of the test ``split_test``
+    (``"likelihood-ratio"``, or ``"Wald"`` for a per-wing fit made straight from the black
+    box's wing zeros, :func:`_direct_split`; both None when no per-wing fit was compared),
+    compared with ``split_bound`` (the chi-square bound, ``_DIRECT_FACTOR`` times it for the
+    Wald test).  ``order`` says what a
     per-wing index means: ``"panels"``, the study's panel of that index; ``"frequency"``, the
     wing of that rank in clamped frequency (``panels[0]`` the lowest), because the data do not
     tell the wings apart (mirror images in their known mass and geometry); ``"tied"``.
@@ -342,7 +359,7 @@ class PhysicalResult:
     notes: tuple[str, ...]
     order: str = "tied"
     score: float | None = None
-    split_test: str = "likelihood-ratio"
+    split_test: str | None = None
 
 
 def _usable_modes(black_box: Any, band_hz: Sequence[float]) -> list[tuple[Any, bool]]:
@@ -514,21 +531,38 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
         if (bool(again.model.warnings), again.model.discrete.loss) < (
                 bool(result.model.warnings), result.model.discrete.loss):
             result = again
-            statistic, bound = _against_black_box(result.model, black_box)
-    if statistic <= bound:
+    flag = _inadequacy(result.model, black_box, experiments)
+    if flag and result.split_test == "Wald":  # the direct per-wing minimum may be a local one
+        try:
+            again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
+        except FIT_FAILURES:  # the retry failed: the first result stands, flagged
+            again = None
+        if again is not None and not again.model.warnings and not _inadequacy(
+                again.model, black_box, experiments):
+            return again
+    if flag is None:
         return result
-    fit = result.model
+    return dataclasses.replace(result, model=dataclasses.replace(
+        result.model, warnings=(*result.model.warnings, flag)))
+
+
+def _inadequacy(fit: GreyboxModel, black_box: Any, experiments: Sequence[Experiment]
+                ) -> str | None:
+    """The warning of a grey-box fit that predicts the data worse than the black box beyond
+    the likelihood-ratio bound (:func:`_against_black_box`) and whose residuals are correlated
+    with the input (:func:`identify_physical`); None when it is not both."""
+    statistic, bound = _against_black_box(fit, black_box)
+    if statistic <= bound:
+        return None
     data = list(experiments)
     lags = min(_ADEQUACY_LAGS, min(len(e) for e in data) - fit.discrete.polynomials.start - 1)
-    tests = residual_tests(fit.discrete, data, lags, _ADEQUACY_ALPHA)
-    if tests.independence_passed:
-        return result
-    return dataclasses.replace(result, model=dataclasses.replace(fit, warnings=(
-        *fit.warnings, f"the grey-box model predicts the data worse than the black box "
-        f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are "
-        f"correlated with the input (beyond the {_ADEQUACY_ALPHA:g} family-wise bound over "
-        f"lags 0..{lags}): a local minimum of the fit or a wing model that does not hold; its "
-        "values are not estimates")))
+    if residual_tests(fit.discrete, data, lags, _ADEQUACY_ALPHA).independence_passed:
+        return None
+    return (f"the grey-box model predicts the data worse than the black box "
+            f"(likelihood-ratio statistic {statistic:.3g} > {bound:.3g}) and its residuals are "
+            f"correlated with the input (beyond the {_ADEQUACY_ALPHA:g} family-wise bound over "
+            f"lags 0..{lags}): a local minimum of the fit or a wing model that does not hold; "
+            "its values are not estimates")
 
 
 def _against_black_box(fit: GreyboxModel, black_box: Any) -> tuple[float, float]:
@@ -550,7 +584,9 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
               spacecraft: SpacecraftConfig, gyro: GyroConfig,
               band_hz: Sequence[float], joint: bool = True) -> PhysicalResult:
     """With two or more wings that the black box resolves (one zero each) and ``joint``, the
-    per-wing fit straight from them, when the Wald test prefers it (:func:`_direct_split`).
+    per-wing fit straight from them, when it converges unflagged and its Wald statistic of
+    equal wings exceeds ``_DIRECT_FACTOR`` times the likelihood-ratio bound
+    (:func:`_direct_split`).
     Otherwise the tied model first (``joint``: plant and noise searched together from the
     black box's wing mode, else the output-error stage first); with two or more wings, then
     the per-wing model (its start: the black box's wing zeros when it resolved one per wing,
@@ -585,11 +621,11 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     extra = (2 if common else 3) * (len(wings) - 1)
     bound = float(stats.chi2.isf(_SPLIT_ALPHA, max(extra, 1)))
     if mode is not None and joint and len(wings) > 1:
-        direct = _direct_split(data, inertia, start_hinge, mode, wings, total_mass, sign,
-                               sensor, common, bound)
-        if direct is not None:
-            return _per_wing(direct, common, len(wings), _equal_wings_wald(direct, len(wings)),
-                             bound, tuple(notes), None, "Wald")
+        direct = _direct_split(data, inertia, mode, wings, total_mass, sign, sensor, common,
+                               start_hinge[0])
+        if direct is not None and direct[1] > _DIRECT_FACTOR * bound:
+            return _per_wing(direct[0], common, len(wings), direct[1], _DIRECT_FACTOR * bound,
+                             tuple(notes), None, "Wald")
     tied_names = _names(True, len(wings))
     tied_start = dict(zip(tied_names, (inertia, *start_hinge), strict=True))
 
@@ -640,7 +676,8 @@ def _identify(experiments: Sequence[Experiment], black_box: Any,
     if statistic > bound:
         tied_fit = _unsettled(tied_fit, f"fits better (likelihood-ratio statistic "
                                         f"{statistic:.3g} > {bound:.3g}) but did not converge")
-    return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes), score=score)
+    return PhysicalResult(tied_fit, True, statistic, bound, tuple(notes), score=score,
+                          split_test="likelihood-ratio")
 
 
 def _per_wing(split: GreyboxModel, common: bool, count: int, statistic: float, bound: float,
@@ -654,28 +691,26 @@ def _per_wing(split: GreyboxModel, common: bool, count: int, statistic: float, b
     return PhysicalResult(split, False, statistic, bound, notes, "panels", score, test)
 
 
-def _direct_split(data: list[Experiment], inertia: float,
-                  start_hinge: tuple[float, float, float], mode: dict[str, Any],
+def _direct_split(data: list[Experiment], inertia: float, mode: dict[str, Any],
                   wings: list[Wing], total_mass: float, sign: float, sensor: SampledSensor,
-                  common: bool, bound: float) -> GreyboxModel | None:
+                  common: bool, hinge: float) -> tuple[GreyboxModel, float] | None:
     """The per-wing fit made straight from the black box when it resolves one zero per wing
-    (:func:`_wing_zeros`, within a factor 2 of its lowest): plant and white noise searched
-    jointly from those zeros, the rigid inertia of the low-frequency gain and the common
-    hinge inertia of the tied start ``start_hinge``, in at most ``_JOINT_ITERATIONS``, with
-    no restart (a flagged fit gives way to the tied path, whose per-wing fit has them).
+    (:func:`_wing_zeros`, within a factor 2 of its lowest), and its Wald statistic of equal
+    wings (:func:`_equal_wings_wald`): plant and white noise searched jointly from those
+    zeros, the rigid ``inertia`` of the low-frequency gain and the common ``hinge`` inertia
+    of the tied start, in at most ``_JOINT_ITERATIONS``, with no restart.  None when the
+    black box resolves fewer zeros, or the fit raises, does not converge or ends flagged.
 
-    Returned only when it converged unflagged and the Wald statistic of equal wings
-    (:func:`_equal_wings_wald`) exceeds ``bound``, the likelihood-ratio test's: the tied
-    fit is then not made.  On the campaigns of the physical benchmark whose black box
-    resolved one zero per wing, the tied fit was never preferred when the per-wing fit
-    succeeded (likelihood-ratio statistic 140 or more against a bound of 18.4), and it cost
-    most of the time: 15-30 iterations of a model that does not hold, then 5 of the per-wing
-    fit from it.  Otherwise (None) the tied path decides, as for wings the black box does not
-    resolve; near equal wings the Wald statistic is small (the per-wing likelihood is flat
-    there, so the differences' sd is large), and this path then gives way to it.
+    :func:`_identify` keeps it, without a tied fit, when the statistic exceeds
+    ``_DIRECT_FACTOR`` times the likelihood-ratio test's bound.  On the campaigns of the
+    physical benchmark whose black box resolved one zero per wing, the tied fit was never
+    preferred when the per-wing fit succeeded (likelihood-ratio statistic 140 or more against
+    a bound of 18.4), and it cost most of the time: 15-30 iterations of a model that does not
+    hold, then 5 of the per-wing fit from it.  Otherwise the tied path decides (whose
+    per-wing fit has the restarts this one leaves out).  The margin is there because near
+    equal wings the Wald statistic is not chi-square either (``_DIRECT_FACTOR``).
     """
-    hinge, stiffness, _ = start_hinge
-    zeros = _wing_zeros(math.sqrt(stiffness / hinge), mode, len(wings))
+    zeros = _wing_zeros(2.0 * math.pi * mode["zeros"][0][0], mode, len(wings))
     if zeros is None:
         return None
     try:
@@ -685,7 +720,7 @@ def _direct_split(data: list[Experiment], inertia: float,
         return None
     if fit is None or fit.warnings or not fit.converged:
         return None
-    return fit if _equal_wings_wald(fit, len(wings)) > bound else None
+    return fit, _equal_wings_wald(fit, len(wings))
 
 
 def _equal_wings_wald(fit: GreyboxModel, count: int) -> float:
@@ -703,6 +738,17 @@ def _equal_wings_wald(fit: GreyboxModel, count: int) -> float:
     ...                             covariance=np.diag([1e-4, 1e-6, 0.01, 1e-6, 0.01, 1e-6]))
     >>> round(_equal_wings_wald(fit, 2), 6)  # 0.3^2 / (0.01 + 0.01)
     4.5
+
+    Wings of their own geometry differ in three values each; a singular covariance gives 0:
+
+    >>> own = types.SimpleNamespace(names=["inertia_xx"] + [f"spacecraft.panels[{i}].hinge_{p}"
+    ...     for i in range(2) for p in ("inertia", "stiffness", "damping")],
+    ...     values=np.array([1, 0.2, 3, 0.02, 0.3, 3, 0.02]), covariance=np.eye(7) * 0.005)
+    >>> round(_equal_wings_wald(own, 2), 6)  # 0.1^2 / 0.01
+    1.0
+    >>> _equal_wings_wald(types.SimpleNamespace(names=names, values=fit.values,
+    ...                                         covariance=np.zeros((6, 6))), 2)
+    0.0
     """
     names = list(fit.names)
     rows = []
@@ -748,8 +794,9 @@ def _common_geometry(wings: Sequence[Wing]) -> bool:
 def _wing_zeros(clamped: float, mode: dict[str, Any] | None, count: int
                 ) -> list[tuple[float, float]] | None:
     """The black box's lowest zeros, (angular frequency [rad/s], damping ratio), when it shows
-    one resolved zero per wing within a factor 2 of the tied fit's clamped angular frequency
-    ``clamped`` (a hub with n wings has n); None when it resolved fewer."""
+    one resolved zero per wing within a factor 2 of the angular frequency ``clamped`` (the
+    tied fit's clamped one, or the black box's lowest zero: a hub with n wings has n); None
+    when it resolved fewer."""
     zeros = [] if mode is None or not mode["resolved"] else [
         (2.0 * math.pi * f, z) for f, z in mode["zeros"] if 0.5 < 2.0 * math.pi * f / clamped < 2.0]
     return zeros[:count] if len(zeros) >= count else None

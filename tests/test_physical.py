@@ -133,8 +133,15 @@ def test_the_faster_fit_gives_the_values_of_the_reference_fit(config, case):
     if result.tied:
         assert result.score == pytest.approx(statistic, rel=1e-4)
     else:  # the per-wing fit made straight from the black box's two zeros
-        assert result.split_test == "Wald" and result.split_statistic > result.split_bound
+        assert result.split_test == "Wald"
+        assert result.split_statistic == pytest.approx(_WALD_UNEQUAL, rel=1e-3)
+        assert result.split_bound == pytest.approx(10.0 * stats.chi2.isf(1e-4, 2))
     _assert_reference(result, reference)
+
+
+_WALD_UNEQUAL = 2316952.1171902786
+"""The Wald statistic of equal wings of the direct per-wing fit of the 2 / 4 N m/rad case
+(9d74d0b); its likelihood-ratio statistic is ``_REFERENCE["unequal"][0]``."""
 
 
 def _assert_reference(result, reference: dict[str, tuple[float, float]]) -> None:
@@ -161,6 +168,73 @@ def test_unequal_wings_the_black_box_resolves_take_one_per_wing_fit(monkeypatch)
                                GyroConfig(), (0.05, 5.0))
     assert not result.tied and result.split_test == "Wald"
     assert calls == [sorted(_REFERENCE["unequal"][1])]
+
+
+def test_equal_wings_a_black_box_shows_as_two_zeros_keep_the_tied_model(monkeypatch):
+    """Review 11's H1: equal default wings (seed 12) whose black box is made to show two
+    resolved zeros 5 % either side of the one it found (its pole moved with the lower one,
+    so the start's hinge inertia is the black box's).  The direct per-wing fit converges
+    unflagged with a Wald statistic of 25.7, above the likelihood-ratio bound of 18.4 but not
+    ten times it: the tied path decides, and its likelihood-ratio test (7.7) keeps the tied
+    model (with the bound alone the split would stand, every value 3-3.5 sd off)."""
+    import runs.physical
+
+    original = runs.physical._black_box_start
+
+    def two_zeros(usable):
+        mode = original(usable)
+        (f, zeta), *_ = mode["zeros"]
+        return dict(mode, resolved=True, zeros=[(0.95 * f, zeta), (1.05 * f, zeta)],
+                    pole_hz=0.95 * mode["pole_hz"])
+
+    monkeypatch.setattr(runs.physical, "_black_box_start", two_zeros)
+    data = _campaign_like(SpacecraftConfig(), 12)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
+                               GyroConfig(), (0.05, 5.0))
+    assert result.tied and result.split_test == "likelihood-ratio"
+    assert result.split_statistic < result.split_bound
+
+
+def test_a_flagged_direct_per_wing_fit_is_made_again_by_the_tied_path(monkeypatch):
+    """Review 11's M1: the direct per-wing fit, like a joint tied one, may be a local
+    minimum; when the adequacy check flags it (forced here, for the first fit only), the
+    identification is made again by the tied path, whose unflagged result stands: the
+    reference values, unflagged."""
+    import runs.physical
+
+    original, joints, checked = runs.physical._identify, [], []
+
+    def spied(*args, **kwargs):
+        joints.append(kwargs.get("joint", True))
+        return original(*args, **kwargs)
+
+    def first_flagged(fit, box, experiments):
+        checked.append(fit)
+        return "stand-in: inadequate" if len(checked) == 1 else None
+
+    monkeypatch.setattr(runs.physical, "_identify", spied)
+    monkeypatch.setattr(runs.physical, "_inadequacy", first_flagged)
+    data = _campaign_like(_two_wings(2.0, 4.0), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
+                               GyroConfig(), (0.05, 5.0))
+    assert joints == [True, False] and len(checked) == 2
+    assert not result.tied and result.split_test == "likelihood-ratio"
+    assert not result.model.warnings
+    _assert_reference(result, _REFERENCE["unequal"][1])
+
+
+def test_a_flagged_direct_per_wing_fit_whose_retry_is_flagged_too_keeps_its_flag(
+        monkeypatch):
+    """When the tied path's result is flagged as well, the direct fit stands with the
+    adequacy check's warning (never a value without its flag)."""
+    import runs.physical
+
+    monkeypatch.setattr(runs.physical, "_inadequacy", lambda *args: "stand-in: inadequate")
+    data = _campaign_like(_two_wings(2.0, 4.0), 3)
+    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
+                               GyroConfig(), (0.05, 5.0))
+    assert result.split_test == "Wald"
+    assert result.model.warnings == ("stand-in: inadequate",)
 
 
 def test_a_direct_per_wing_fit_that_does_not_converge_gives_way_to_the_tied_path(
