@@ -14,8 +14,9 @@ ARMAX fit of the campaign's own orders and of ARMAX(8), all timed in CPU seconds
 thread.  ``--campaigns`` keeps the campaigns' records, so the grey-box stage can be rerun alone.
 ``--noise-repeats R`` (linear plant) also fits each campaign's inputs R times with a fresh
 gyro noise (:func:`renoised`): the grey-box stage's calibration on the same inputs, R times
-as many fits as campaigns at the cost of the grey-box stage alone (a campaign costs some
-15 s of CPU, its grey-box stage 0.1-0.6 s), printed in its own table.  Those fits share
+as many fits as campaigns at the cost of the grey-box stage and of the campaign model's
+structure fitted again to each such copy (its start and adequacy yardstick; a campaign costs
+some 15 s of CPU), printed in its own table.  Those fits share
 each draw's spacecraft and inputs, so their coverage is conditional on the campaigns and its
 binomial range holds only if the draws do not differ in calibration.
 
@@ -192,6 +193,7 @@ from threadpoolctl import threadpool_limits
 from gyro import Gyro
 from identification import Experiment, fit_armax, run_campaign
 from identification.excitation import Excitation
+from identification.structures import fit_structure
 from runs.axes import axis_plans, rigid_inertia_rows
 from runs.campaign import simulated_experimenter
 from runs.experimenters.simulated import SimulatedSpacecraft
@@ -341,7 +343,8 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
     seed (CPU seconds of this process, one BLAS thread); with ``rigid`` the y and z campaigns
     (:func:`rigid_campaigns`) and the inertia fit with ``P_xx`` held at the grey-box
     ``inertia_xx`` (:func:`runs.axes.rigid_inertia_rows`); with ``repeat`` > 0 the grey-box
-    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`); with
+    stage alone on the campaign's inputs with a fresh gyro noise (:func:`renoised`), from the
+    campaign model's structure and orders fitted again to those records; with
     ``departure`` (an Exudyn plant) also the grey-box stage on the records with the plant's
     departure from the linear truth taken out (:func:`without_departure`), each value's move
     in its sd kept as ``departure``."""
@@ -349,8 +352,10 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
     run = {"plant": plant, "population": population, "seed": seed, "repeat": repeat}
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
-        if repeat:
+        if repeat:  # its own black box: the start and the adequacy check read the same data
             data = renoised(study, data, repeat)
+            black_box = fit_structure(data, black_box.STRUCTURE, black_box.orders,
+                                      black_box.integrator)
         started = time.process_time()
         try:
             physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
