@@ -1,7 +1,8 @@
 """Monte Carlo of the physical parameters: the default spacecraft and the dispersed populations.
 
 ``python benchmarks/physical.py [--seeds N] [--workers W] [--plant linear|exudyn-S]
-[--populations default,A,B (NAME*R: R times the rate, NAME:x: no rigid axes)] [--axes x|xyz]
+[--populations default,A,B (NAME*R: R times the rate, NAME:x: no rigid axes, NAME@N: a
+campaign that cannot stop on its data, N iterations)] [--axes x|xyz]
 [--campaigns DIR [--only-stored]] [--noise-repeats R] [--departure] [--log FILE]
 [--table FILE]``
 runs, for every seed, the default study's campaign on the default spacecraft and on draw
@@ -58,6 +59,38 @@ about -0.98 correlated, so misses come in opposite-sign pairs and the binomial r
 wing values is too narrow: the draws with a miss are shown too, 5 % expected if the pair is
 fully correlated, 9.75 % if independent), how often the black box alone beat the grey-box
 by more than the likelihood-ratio bound, and the time ratio by the campaign's ARMAX order.
+
+Measured, wave 11 (the same 400 stored campaigns, the grey-box stage of d6250f5: the
+per-wing fit made straight from the black box's wing zeros when it resolves one per wing,
+kept on the Wald test at ten times the likelihood-ratio bound): the values are those of wave
+10 below (every move under 0.006 sd) but in six draws, A 97 and B 69, 145, 157, 197, 198,
+flagged in wave 10 and now unflagged per-wing fits, every value within 2.03 sd of the
+truth.  Flagged x fits: A 3 (50, 109, 114), B 4 (97, 109, 119, 120), all on the tied path.
+The direct fit stood in 91 of A's draws and 154 of B's.  Table, where it differs from wave
+10's: A per-wing N = 148, stiffness [0] / [1] 98.0 / 98.6 % (z sd 0.88 / 0.89), damping
+95.9 / 95.3 %, inertia_xx 94.4 % of 197 (z sd 1.01); B per-wing N = 186, stiffness 95.2 /
+94.6 % (1.02 / 1.01), damping 94.1 / 94.6 %, inertia_xx 95.4 % of 196.  CPU time
+grey-box / ARMAX(8), median / 90th percentile: A 1.00 / 2.29, B 0.67 / 2.07 (against the
+campaign's orders A 0.70 / 2.57, B 0.20 / 1.80), within the issue's 3x; summed over the
+population 2.04 (A) and 2.38 (B); above 3x in 4.0 % (A) and 5.5 % (B) of draws, at most 26x
+and 43x: draws whose direct fit does not settle and that take the tied path with its
+restarts (A 109, B 119, both flagged, are the slowest).  The default's 200 stored campaigns
+give the wave-7 rows bit for bit, 0.86 / 1.27.
+
+A's stiffness over-covers on the campaigns' own records only.  ``--noise-repeats`` on A (207
+fits, one per draw and 7 second repeats, each with its own black box): per-wing stiffness
+covers 95.6 / 93.7 % of 158 (z sd
+1.04 / 1.01; pooled 94.6 % of 316, range 92.4-97.2 %), inertia_xx 94.1 % of 204, damping
+93.7 / 94.3 % (z sd 1.43 / 1.40: a few lightly damped wings that these inputs, designed for
+another noise realisation, leave poorly determined, up to 385 % off within their wide
+intervals).  And A's campaigns made unable to stop on their data (``--populations A@4:x``:
+``identification`` ``threshold_db = -100``, ``adaptive_duration = false``, ``confirm_modes =
+false``, ``max_iterations = 4``): stiffness 93.1 / 91.1 % of 101 (range 90.1-99.0 %, z sd
+0.95 / 1.10; pooled 92.1 % of 202, range 91.6-97.5 %), damping 96.0 / 95.0 %, inertia_xx
+95.9 % of 196.  So the fit's intervals are calibrated for the records they are given, and
+the over-coverage comes with the campaign's stop; the likely mechanism is that the stop waits
+for the fresh-data check (the previous model predicting the new record within its error),
+which favours records on which the estimate is already good.
 
 Measured, wave 10 (campaigns of the final campaign code, unchanged since 5c799c6: in-band
 fresh check, 12 iterations; the grey-box stage of 60a36ea on all of them; x on the linear
@@ -240,15 +273,37 @@ def job_order(populations: str, seeds: int, axes: str = "xyz") -> list[tuple[str
 
 def population_study(population: str, seed: int) -> StudyConfig:
     """The study of one run: the default spacecraft, or draw ``seed`` of a population (the
-    same draw whatever the number of seeds), with ``run.seed = seed``."""
+    same draw whatever the number of seeds), with ``run.seed = seed``; ``NAME@N``, that study
+    with a campaign that cannot stop on its data (:func:`unstoppable`, N iterations).
+
+    Examples
+    --------
+    >>> population_study("A@4", 3).identification.max_iterations
+    4
+    """
+    name, _, iterations = population.partition("@")
     study = StudyConfig.from_dict({"run": {"seed": seed}})
-    if population == "default":
-        return study
-    spec = load_spec(Path(__file__).parent / "populations" / POPULATIONS[population])
-    spec = replace(spec, samples=seed + 1)
-    point = spec.points()[seed]
-    return apply_values(replace(spec.study, run=replace(spec.study.run, seed=seed)),
-                        point.values)
+    if name != "default":
+        spec = load_spec(Path(__file__).parent / "populations" / POPULATIONS[name])
+        spec = replace(spec, samples=seed + 1)
+        point = spec.points()[seed]
+        study = apply_values(replace(spec.study, run=replace(spec.study.run, seed=seed)),
+                             point.values)
+    return unstoppable(study, int(iterations)) if iterations else study
+
+
+def unstoppable(study: StudyConfig, iterations: int) -> StudyConfig:
+    """The study with a campaign that cannot stop on its data: a threshold of -100 dB no
+    model reaches, fixed experiment durations, no confirmation dwell, so it runs exactly
+    ``iterations`` iterations.  Its dwells are still designed from the data; what it leaves
+    out is the stop's choice of when, which waits for the fresh-data check (the coverage of
+    stopped campaigns against these shows what that choice does to the intervals)."""
+    for key, value in (("identification.threshold_db", -100.0),
+                       ("identification.adaptive_duration", False),
+                       ("identification.confirm_modes", False),
+                       ("identification.max_iterations", iterations)):
+        study = study.with_value(key, value)
+    return study
 
 
 class LinearSpacecraft:
@@ -570,7 +625,7 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
     groups = sorted({(r["plant"], bool(r.get("repeat")), r["population"]) for r in runs})
     for plant, repeated in sorted({(plant, repeated) for plant, repeated, _ in groups}):
         dispersed = sorted({p for g, r, p in groups if (g, r) == (plant, repeated)
-                            and p != "default"})
+                            and p in POPULATIONS})
         if len(dispersed) > 1:
             groups.append((plant, repeated, "+".join(dispersed)))
     for plant, repeated, population in groups:
@@ -656,7 +711,8 @@ def main() -> None:
     parser.add_argument("--populations", default="default,A,B", help="comma-separated; "
                         "'NAME*R' runs that population's seeds R times as fast as the others "
                         "(the jobs interleaved, so a run stopped early is balanced); 'NAME:x' "
-                        "leaves its rigid axes out")
+                        "leaves its rigid axes out; 'NAME@N' gives it campaigns that cannot "
+                        "stop on their data, of N iterations")
     parser.add_argument("--plant", default="linear", help="linear (the truth model read "
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")
