@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
@@ -59,6 +60,21 @@ def test_a_point_past_its_timeout_is_a_failed_row(tmp_path):
                      "timeout": 0.5})
     assert row["status"] == "failed" and row["reason"].startswith("timed out after 0.5 s")
     assert row["wall_seconds"] < 30.0
+
+
+def test_a_timeout_interrupt_swallowed_where_it_lands_is_raised_again():
+    """The alarm's interrupt once landed in a weakref callback run by the garbage collector,
+    which printed "Exception ignored" and went on: the point ran to its end and was "ok"
+    past its timeout.  Here the first interrupt is swallowed the same way; the alarm repeats
+    and the next one ends the point (within a few re-arm periods, not the 30 s sleep)."""
+    from runs.trade.execution import PointTimeoutError, _deadline
+
+    started = time.perf_counter()
+    with pytest.raises(PointTimeoutError, match=r"timed out after 0\.2 s"), _deadline(0.2):
+        with contextlib.suppress(KeyboardInterrupt):  # swallowed where it landed
+            time.sleep(30.0)
+        time.sleep(30.0)
+    assert time.perf_counter() - started < 10.0
 
 
 def test_a_timeout_that_surfaces_as_another_error_is_still_a_timeout(tmp_path, monkeypatch):

@@ -58,6 +58,10 @@ def failed_row(task: dict[str, Any], reason: str) -> dict[str, Any]:
             "reason": " ".join(reason.split())}
 
 
+_REARM = 1.0
+"""Seconds between the repeated alarms after a local worker's deadline (:func:`_deadline`)."""
+
+
 @contextmanager
 def _deadline(seconds: float | None) -> Iterator[None]:
     """Raise PointTimeoutError in this thread after ``seconds`` (None: no limit).
@@ -65,10 +69,10 @@ def _deadline(seconds: float | None) -> Iterator[None]:
     In a process's main thread (a local worker) the alarm acts like a Ctrl-C (whatever SIGINT
     handler is in force: inside an Exudyn solve the interrupt is held until the solver
     returns, see :class:`spacecraft.exudyn_model.DeferredInterrupt`), then becomes the
-    timeout.  No signal reaches another thread (a Dask worker runs its tasks in threads):
-    there the deadline is cooperative (:func:`spacecraft.exudyn_model.deadline`), checked
-    before every integration step of every experiment; a campaign stops at the first step
-    after it.
+    timeout; it repeats every ``_REARM`` seconds until one surfaces.  No signal reaches
+    another thread (a Dask worker runs its tasks in threads): there the deadline is
+    cooperative (:func:`spacecraft.exudyn_model.deadline`), checked before every integration
+    step of every experiment; a campaign stops at the first step after it.
     """
     if seconds is None:
         yield
@@ -92,10 +96,14 @@ def _deadline(seconds: float | None) -> Iterator[None]:
         handler(signal.SIGINT, frame)
 
     previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    # After the deadline the alarm repeats every _REARM seconds: an interrupt that lands where
+    # Python swallows exceptions (a weakref callback the garbage collector runs prints
+    # "Exception ignored" and goes on) is raised again, instead of the point running on.
+    signal.setitimer(signal.ITIMER_REAL, seconds, _REARM)
     try:
         yield
     except BaseException:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
         # The interrupt may surface as another error where it lands, e.g. a SystemError when
         # a compiled call is converting its result: after the alarm, any error is the timeout.
         if not expired:
