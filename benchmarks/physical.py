@@ -71,7 +71,7 @@ The direct fit stood in 91 of A's draws and 154 of B's.  Table, where it differs
 95.9 / 95.3 %, inertia_xx 94.4 % of 197 (z sd 1.01); B per-wing N = 186, stiffness 95.2 /
 94.6 % (1.02 / 1.01), damping 94.1 / 94.6 %, inertia_xx 95.4 % of 196.  CPU time
 grey-box / ARMAX(8), median / 90th percentile: A 1.00 / 2.29, B 0.67 / 2.07 (against the
-campaign's orders A 0.70 / 2.57, B 0.20 / 1.80), within the issue's 3x; summed over the
+campaign's orders A 0.70 / 2.57, B 0.20 / 1.80), within the 3x target; summed over the
 population 2.04 (A) and 2.38 (B); above 3x in 4.0 % (A) and 5.5 % (B) of draws, at most 26x
 and 43x: draws whose direct fit does not settle and that take the tied path with its
 restarts (A 109, B 119, both flagged, are the slowest).  The default's 200 stored campaigns
@@ -407,12 +407,14 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
     run = {"plant": plant, "population": population, "seed": seed, "repeat": repeat}
     with threadpool_limits(limits=1):
         study, data, black_box = campaign(plant, population, seed, store)
-        if repeat:  # its own black box: the start and the adequacy check read the same data
+        if repeat:
             data = renoised(study, data, repeat)
-            black_box = fit_structure(data, black_box.STRUCTURE, black_box.orders,
-                                      black_box.integrator)
         started = time.process_time()
         try:
+            if repeat:  # its own black box: the start and the adequacy check read these data
+                black_box = fit_structure(data, black_box.STRUCTURE, black_box.orders,
+                                          black_box.integrator)
+                started = time.process_time()
             physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                          study.identification.band_hz)
         except FIT_FAILURES as err:  # counted by the table, not a crash of the Monte Carlo
@@ -712,7 +714,7 @@ def main() -> None:
                         "'NAME*R' runs that population's seeds R times as fast as the others "
                         "(the jobs interleaved, so a run stopped early is balanced); 'NAME:x' "
                         "leaves its rigid axes out; 'NAME@N' gives it campaigns that cannot "
-                        "stop on their data, of N iterations")
+                        "stop on their data, of N iterations (written NAME@N*R:x)")
     parser.add_argument("--plant", default="linear", help="linear (the truth model read "
                         "exactly by the gyro, plus gyro noise) or exudyn-S (the simulator, S "
                         "integration steps per control period; the default study has 2)")

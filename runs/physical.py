@@ -179,10 +179,11 @@ _DIRECT_FACTOR = 10.0
 exceed for the per-wing fit made straight from the black box's zeros to stand without a tied
 fit (:func:`_direct_split`).  Next to equal wings the Wald statistic is no more chi-square
 than the likelihood ratio (the exchange symmetry): on equal default wings whose black box was
-made to show two zeros 5 % either side of the one it found, 31 of 40 direct fits converged
-unflagged with Wald statistics up to 25.9 (3 above the bound of 18.4; the likelihood ratio
-of the largest 7.7); the smallest of the dispersed campaigns that took the shortcut was 591
-(A) and 717 (B)."""
+made to show two zeros 5 % either side of the one it found (the test suite's seeded
+records of seeds 0-39, ARMAX(8) black boxes), 31 of 40 direct fits converged unflagged with
+Wald statistics up to 25.9, 3 of them above the bound of 18.4 (seed 12: Wald 25.7,
+likelihood ratio 7.7); the smallest of the dispersed campaigns that took the shortcut was
+591 (A) and 717 (B)."""
 
 
 @dataclass(frozen=True)

@@ -171,7 +171,7 @@ def test_unequal_wings_the_black_box_resolves_take_one_per_wing_fit(monkeypatch)
 
 
 def test_equal_wings_a_black_box_shows_as_two_zeros_keep_the_tied_model(monkeypatch):
-    """Review 11's H1: equal default wings (seed 12) whose black box is made to show two
+    """Equal default wings (seed 12) whose black box is made to show two
     resolved zeros 5 % either side of the one it found (its pole moved with the lower one,
     so the start's hinge inertia is the black box's).  The direct per-wing fit converges
     unflagged with a Wald statistic of 25.7, above the likelihood-ratio bound of 18.4 but not
@@ -187,16 +187,26 @@ def test_equal_wings_a_black_box_shows_as_two_zeros_keep_the_tied_model(monkeypa
         return dict(mode, resolved=True, zeros=[(0.95 * f, zeta), (1.05 * f, zeta)],
                     pole_hz=0.95 * mode["pole_hz"])
 
+    direct, found = runs.physical._direct_split, []
+
+    def recorded(*args, **kwargs):
+        found.append(direct(*args, **kwargs))
+        return found[-1]
+
     monkeypatch.setattr(runs.physical, "_black_box_start", two_zeros)
+    monkeypatch.setattr(runs.physical, "_direct_split", recorded)
     data = _campaign_like(SpacecraftConfig(), 12)
     result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
                                GyroConfig(), (0.05, 5.0))
+    (fit, wald), = found  # the direct fit converged unflagged, between the bound and 10x it
+    assert fit.converged and not fit.warnings
+    assert stats.chi2.isf(1e-4, 2) < wald < 10.0 * stats.chi2.isf(1e-4, 2)
     assert result.tied and result.split_test == "likelihood-ratio"
     assert result.split_statistic < result.split_bound
 
 
 def test_a_flagged_direct_per_wing_fit_is_made_again_by_the_tied_path(monkeypatch):
-    """Review 11's M1: the direct per-wing fit, like a joint tied one, may be a local
+    """The direct per-wing fit, like a joint tied one, may be a local
     minimum; when the adequacy check flags it (forced here, for the first fit only), the
     identification is made again by the tied path, whose unflagged result stands: the
     reference values, unflagged."""
@@ -260,6 +270,7 @@ def _assert_equal_wings_reference() -> None:
     result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), SpacecraftConfig(),
                                GyroConfig(), (0.05, 5.0))
     assert result.tied and result.model.converged and not result.model.warnings
+    assert result.split_test is None  # the score test kept the tied model: no split compared
     for name, (value, sd) in _REFERENCE["equal"][1].items():
         assert abs(result.model.parameters[name] - value) < 0.01 * sd, name
 
