@@ -77,7 +77,8 @@ and 43x: draws whose direct fit does not settle and that take the tied path with
 restarts (A 109, B 119, both flagged, are the slowest).  The default's 200 stored campaigns
 give the wave-7 rows bit for bit, 0.86 / 1.27.
 
-A's stiffness over-covers on the campaigns' own records only.  ``--noise-repeats`` on A (207
+A's stiffness over-covers on the campaigns' own records; two checks of the fit's covariance
+do not (both made with 7b81bbf's benchmark, the same grey-box code).  ``--noise-repeats`` on A (207
 fits, one per draw and 7 second repeats, each with its own black box): per-wing stiffness
 covers 95.6 / 93.7 % of 158 (z sd
 1.04 / 1.01; pooled 94.6 % of 316, range 92.4-97.2 %), inertia_xx 94.1 % of 204, damping
@@ -87,10 +88,12 @@ intervals).  And A's campaigns made unable to stop on their data (``--population
 ``identification`` ``threshold_db = -100``, ``adaptive_duration = false``, ``confirm_modes =
 false``, ``max_iterations = 4``): stiffness 93.1 / 91.1 % of 101 (range 90.1-99.0 %, z sd
 0.95 / 1.10; pooled 92.1 % of 202, range 91.6-97.5 %), damping 96.0 / 95.0 %, inertia_xx
-95.9 % of 196.  So the fit's intervals are calibrated for the records they are given, and
-the over-coverage comes with the campaign's stop; the likely mechanism is that the stop waits
-for the fresh-data check (the previous model predicting the new record within its error),
-which favours records on which the estimate is already good.
+95.9 % of 196.  That is consistent with an over-coverage that comes with the campaign's
+data-dependent stop, not with the covariance (the stop waits for the fresh-data check, the
+previous model predicting the new record within its error, which favours records on which
+the estimate is already good), but does not prove it: the stiffer wing's 146 of 148 against
+the repeats' 148 of 158 is Fisher p 0.04, the other wing's p 0.3; the sets are not the same
+draws; B stops the same way and does not over-cover.
 
 Measured, wave 10 (campaigns of the final campaign code, unchanged since 5c799c6: in-band
 fresh check, 12 iterations; the grey-box stage of 60a36ea on all of them; x on the linear
@@ -295,9 +298,10 @@ def population_study(population: str, seed: int) -> StudyConfig:
 def unstoppable(study: StudyConfig, iterations: int) -> StudyConfig:
     """The study with a campaign that cannot stop on its data: a threshold of -100 dB no
     model reaches, fixed experiment durations, no confirmation dwell, so it runs exactly
-    ``iterations`` iterations.  Its dwells are still designed from the data; what it leaves
-    out is the stop's choice of when, which waits for the fresh-data check (the coverage of
-    stopped campaigns against these shows what that choice does to the intervals)."""
+    ``iterations`` iterations.  Its dwells are still designed from the data; it leaves out
+    the stop's choice of when (which waits for the fresh-data check), the durations' and the
+    confirmation dwell's dependence on the data, and the data length's (all its campaigns
+    have the same number of experiments)."""
     for key, value in (("identification.threshold_db", -100.0),
                        ("identification.adaptive_duration", False),
                        ("identification.confirm_modes", False),

@@ -233,12 +233,20 @@ def test_a_flagged_direct_per_wing_fit_is_made_again_by_the_tied_path(monkeypatc
     _assert_reference(result, _REFERENCE["unequal"][1])
 
 
-def test_a_flagged_direct_per_wing_fit_whose_retry_is_flagged_too_keeps_its_flag(
-        monkeypatch):
-    """When the tied path's result is flagged as well, the direct fit stands with the
-    adequacy check's warning (never a value without its flag)."""
+@pytest.mark.parametrize("retry", ["flagged", "raises"])
+def test_a_flagged_direct_per_wing_fit_whose_retry_fails_keeps_its_flag(monkeypatch, retry):
+    """When the tied path's result is flagged as well, or the retry raises, the direct fit
+    stands with the adequacy check's warning (never a value without its flag)."""
     import runs.physical
 
+    original = runs.physical._identify
+
+    def retried(*args, **kwargs):
+        if retry == "raises" and kwargs.get("joint", True) is False:
+            raise ValueError("stand-in: the retry ran off")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(runs.physical, "_identify", retried)
     monkeypatch.setattr(runs.physical, "_inadequacy", lambda *args: "stand-in: inadequate")
     data = _campaign_like(_two_wings(2.0, 4.0), 3)
     result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
