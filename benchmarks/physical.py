@@ -88,12 +88,18 @@ intervals).  And A's campaigns made unable to stop on their data (``--population
 ``identification`` ``threshold_db = -100``, ``adaptive_duration = false``, ``confirm_modes =
 false``, ``max_iterations = 4``): stiffness 93.1 / 91.1 % of 101 (range 90.1-99.0 %, z sd
 0.95 / 1.10; pooled 92.1 % of 202, range 91.6-97.5 %), damping 96.0 / 95.0 %, inertia_xx
-95.9 % of 196.  That is consistent with an over-coverage that comes with the campaign's
-data-dependent stop, not with the covariance (the stop waits for the fresh-data check, the
-previous model predicting the new record within its error, which favours records on which
-the estimate is already good), but does not prove it: the stiffer wing's 146 of 148 against
-the repeats' 148 of 158 is Fisher p 0.04, the other wing's p 0.3; the sets are not the same
-draws; B stops the same way and does not over-cover.
+95.9 % of 196.  Paired on the 143 draws fitted per wing both on the campaign's records and
+on their fresh-noise copy, the mean squared z-score of the stiffness is 0.77 against 1.07
+(Wilcoxon p 0.016; McNemar on the stiffer wing's coverage, 141 against 133 of 143, p 0.04).
+The one difference is that the campaign's decisions (designs, durations, stop) depended on
+its own noise: what excess there is goes with that dependence, not with the covariance;
+most likely with the stop, which waits for the fresh-data check (the previous model predicting the
+new record within its error) and so favours records on which the estimate is already good.
+B, whose wings are further apart, does not show it.  But A's seeds 200-324 (``--seeds 400
+--populations A:x``, stopped at 325; their campaigns made on the same code) cover 93.7 /
+96.8 % of 95 (z sd 1.01), and all 325 draws 96.3 / 97.9 % of 243 (range 92.2-97.5 %), pooled
+97.1 % of 486 (range 93.0-96.9 %): the next 125 draws did not repeat the first 200's excess,
+and what is left is a little conservative, the stiffer wing one draw above its range.
 
 Measured, wave 10 (campaigns of the final campaign code, unchanged since 5c799c6: in-band
 fresh check, 12 iterations; the grey-box stage of 60a36ea on all of them; x on the linear
