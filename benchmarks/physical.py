@@ -419,12 +419,11 @@ def one_run(arguments: tuple[str, str, int, Path | None, bool, int, bool]) -> di
         study, data, black_box = campaign(plant, population, seed, store)
         if repeat:
             data = renoised(study, data, repeat)
-        started = time.process_time()
         try:
             if repeat:  # its own black box: the start and the adequacy check read these data
                 black_box = fit_structure(data, black_box.STRUCTURE, black_box.orders,
                                           black_box.integrator)
-                started = time.process_time()
+            started = time.process_time()
             physical = identify_physical(data, black_box, study.spacecraft, study.gyro,
                                          study.identification.band_hz)
         except FIT_FAILURES as err:  # counted by the table, not a crash of the Monte Carlo

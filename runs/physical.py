@@ -522,22 +522,24 @@ def identify_physical(experiments: Sequence[Experiment], black_box: Any,
         For a panel layout the model does not cover (named), or a tied fit that ran off to a
         point that is no wing (its values named: :func:`_tied_mode`).
     """
+    def retried() -> PhysicalResult | None:
+        """The identification from the output-error stage, by the tied path; None when it
+        fails (the first result then stands)."""
+        try:
+            return _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
+        except FIT_FAILURES:
+            return None
+
     result = _identify(experiments, black_box, spacecraft, gyro, band_hz)
     statistic, bound = _against_black_box(result.model, black_box)
     if statistic > bound and result.tied:  # the joint tied minimum may be a local one
-        try:
-            again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
-        except FIT_FAILURES:  # the retry failed: the first result stands
-            again = result
-        if (bool(again.model.warnings), again.model.discrete.loss) < (
+        again = retried()
+        if again is not None and (bool(again.model.warnings), again.model.discrete.loss) < (
                 bool(result.model.warnings), result.model.discrete.loss):
             result = again
     flag = _inadequacy(result.model, black_box, experiments)
     if flag and result.split_test == "Wald":  # the direct per-wing minimum may be a local one
-        try:
-            again = _identify(experiments, black_box, spacecraft, gyro, band_hz, joint=False)
-        except FIT_FAILURES:  # the retry failed: the first result stands, flagged
-            again = None
+        again = retried()
         if again is not None and not again.model.warnings and not _inadequacy(
                 again.model, black_box, experiments):
             return again
