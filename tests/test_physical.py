@@ -144,6 +144,13 @@ _WALD_UNEQUAL = 2316952.1171902786
 (9d74d0b); its likelihood-ratio statistic is ``_REFERENCE["unequal"][0]``."""
 
 
+def _identify_unequal_wings():
+    """identify_physical on the 2 / 4 N m/rad wings' records of the reference (seed 3)."""
+    data = _campaign_like(_two_wings(2.0, 4.0), 3)
+    return identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
+                             GyroConfig(), (0.05, 5.0))
+
+
 def _assert_reference(result, reference: dict[str, tuple[float, float]]) -> None:
     assert list(result.model.parameters) == list(reference)
     for name, (value, sd) in reference.items():
@@ -163,9 +170,7 @@ def test_unequal_wings_the_black_box_resolves_take_one_per_wing_fit(monkeypatch)
         return original(*args, **kwargs)
 
     monkeypatch.setattr(runs.physical, "fit_greybox", counted)
-    data = _campaign_like(_two_wings(2.0, 4.0), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
-                               GyroConfig(), (0.05, 5.0))
+    result = _identify_unequal_wings()
     assert not result.tied and result.split_test == "Wald"
     assert calls == [sorted(_REFERENCE["unequal"][1])]
 
@@ -224,9 +229,7 @@ def test_a_flagged_direct_per_wing_fit_is_made_again_by_the_tied_path(monkeypatc
 
     monkeypatch.setattr(runs.physical, "_identify", spied)
     monkeypatch.setattr(runs.physical, "_inadequacy", first_flagged)
-    data = _campaign_like(_two_wings(2.0, 4.0), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
-                               GyroConfig(), (0.05, 5.0))
+    result = _identify_unequal_wings()
     assert joints == [True, False] and len(checked) == 2
     assert not result.tied and result.split_test == "likelihood-ratio"
     assert not result.model.warnings
@@ -248,9 +251,7 @@ def test_a_flagged_direct_per_wing_fit_whose_retry_fails_keeps_its_flag(monkeypa
 
     monkeypatch.setattr(runs.physical, "_identify", retried)
     monkeypatch.setattr(runs.physical, "_inadequacy", lambda *args: "stand-in: inadequate")
-    data = _campaign_like(_two_wings(2.0, 4.0), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
-                               GyroConfig(), (0.05, 5.0))
+    result = _identify_unequal_wings()
     assert result.split_test == "Wald"
     assert result.model.warnings == ("stand-in: inadequate",)
 
@@ -263,9 +264,7 @@ def test_a_direct_per_wing_fit_that_does_not_converge_gives_way_to_the_tied_path
     import runs.physical
 
     monkeypatch.setattr(runs.physical, "_JOINT_ITERATIONS", 1)
-    data = _campaign_like(_two_wings(2.0, 4.0), 3)
-    result = identify_physical(data, fit_armax(data, 8, 8, 8, 1), _two_wings(2.0, 4.0),
-                               GyroConfig(), (0.05, 5.0))
+    result = _identify_unequal_wings()
     statistic, reference = _REFERENCE["unequal"]
     assert not result.tied and result.split_test == "likelihood-ratio"
     assert result.split_statistic == pytest.approx(statistic, rel=1e-4)
