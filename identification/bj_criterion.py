@@ -24,7 +24,7 @@ from identification.predictor import Conditioned, condition
 __all__ = ["COVARIANCE_AR_ORDER", "BjCriterion", "sandwich_covariance"]
 
 COVARIANCE_AR_ORDER = 30
-"""Highest order of the AR model of OE residuals behind the coloured-noise covariance."""
+"""Highest order of the AR model of OE or BJ residuals behind the coloured-noise covariance."""
 
 
 class BjCriterion:
@@ -82,12 +82,16 @@ class BjCriterion:
             gradient = gradient + rows @ seen.e[self.template.start:]
         return hessian, gradient
 
-    def coloured_noise_covariance(self, theta: np.ndarray, hessian: np.ndarray) -> np.ndarray:
-        """Ljung's covariance of an estimate whose noise model (here ``H = 1``) is fixed
-        (:func:`sandwich_covariance` of this criterion's residuals and projected rows)."""
+    def coloured_noise_covariance(self, theta: np.ndarray, hessian: np.ndarray,
+                                  white_variance: float) -> np.ndarray:
+        """Ljung's covariance of the estimate, valid when its noise model (OE's ``H = 1``,
+        or BJ's ``C / D``) does not whiten the errors: :func:`sandwich_covariance` of this
+        criterion's residuals and projected rows (``lambda H^-1``, ``lambda`` the
+        ``white_variance``, where the residuals are white)."""
         k0 = self.template.start
         residuals = [seen.e[k0:] for seen in self.conditioned(theta)]
-        return sandwich_covariance(residuals, self.projected_rows(theta), hessian)
+        return sandwich_covariance(residuals, self.projected_rows(theta), hessian,
+                                   white_variance)
 
     def projected_rows(self, theta: np.ndarray) -> list[np.ndarray]:
         """``Psi^T`` of each experiment (t >= start) with the initial-state directions removed."""

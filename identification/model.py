@@ -148,6 +148,11 @@ class PolynomialModel:
     """The polynomials this structure estimates; the others must be ``[1]``."""
     NOISE_MODEL: ClassVar[bool] = True
     """Whether the structure has a noise model (else ``H = 1`` and no integrator)."""
+    SEPARATE_PLANT: ClassVar[bool] = False
+    """Whether the plant ``B / F`` is parametrised apart from the noise model (OE, BJ): fitted
+    to open-loop data it is consistent whatever the noise's colour, and its covariance is
+    Ljung's sandwich form, which holds when the residuals are not white
+    (:func:`identification.validity.whiteness_binds`)."""
 
     def __post_init__(self) -> None:
         for name in NAMES:
@@ -738,6 +743,7 @@ class OeModel(PolynomialModel):
     STRUCTURE: ClassVar[str] = "oe"
     FREE: ClassVar[tuple[str, ...]] = ("b", "f")
     NOISE_MODEL: ClassVar[bool] = False
+    SEPARATE_PLANT: ClassVar[bool] = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -756,6 +762,7 @@ class BjModel(PolynomialModel):
 
     STRUCTURE: ClassVar[str] = "bj"
     FREE: ClassVar[tuple[str, ...]] = ("b", "c", "d", "f")
+    SEPARATE_PLANT: ClassVar[bool] = True
 
 
 _STRUCTURES: dict[str, type[PolynomialModel]] = {

@@ -5,8 +5,9 @@
 experiments jointly.  Each experiment's initial state of ``1/F`` is estimated by least squares
 at every evaluation and projected out of the gradient (variable projection); OE's start is a
 Hannan-Rissanen ARMAX, BJ's the better of that refined by whitened Steiglitz-McBride
-iterations and an OE fit's plant; OE's covariance is Ljung's sandwich for coloured output
-noise.
+iterations and an OE fit's plant.  Both covariances are Ljung's sandwich form, which holds
+when the residuals are coloured (OE's output noise, or noise BJ's ``C / D`` does not whiten),
+and is the Fisher-information one where they are white.
 
 Notes
 -----
@@ -28,7 +29,6 @@ from identification.bj_criterion import BjCriterion
 from identification.data import Experiment, as_experiments
 from identification.model import BjModel, OeModel
 from identification.pem import (
-    covariance,
     inside_unit_circle,
     minimise,
     solve,
@@ -177,10 +177,7 @@ def _fit(cls: type[OeModel] | type[BjModel], data: Experiment | Sequence[Experim
     noise_variance = cost / (n_samples - theta.size)
     hessian, _ = criterion.normal_equations(theta, found.errors)
     p = template.with_vector(theta)
-    if cls is OeModel:
-        p_theta = criterion.coloured_noise_covariance(theta, hessian)
-    else:
-        p_theta = covariance(hessian, noise_variance)
+    p_theta = criterion.coloured_noise_covariance(theta, hessian, noise_variance)
     return cls(p.a, p.b, p.c, p.nk, experiments[0].dt, noise_variance,
                p_theta, cost / n_samples, n_samples,
                simulation_fit(experiments, p), found.iterations, found.converged,

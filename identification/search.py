@@ -3,9 +3,10 @@
 Every candidate has all its orders equal, ``n`` (``na = nb = nc = n`` for ARMAX, ``nb = nc =
 nd = nf = n`` for BJ, ``nb = nf = n`` for OE), with the campaign's delay and noise
 integrator.  A candidate is *validated* when it is stable, its search converged, and it
-passes the gate's checks on the data it was fitted to (whiteness, independence and the ETFE
-check of :mod:`identification.validity`; the fresh-data check needs the next experiment and
-is made by the campaign for the chosen model only).  Among validated candidates the smallest
+passes the gate's checks on the data it was fitted to (whiteness, advisory for an open-loop
+OE or BJ fit, independence and the ETFE check of :mod:`identification.validity`; the
+fresh-data check needs the next experiment and is made by the campaign for the chosen model
+only).  Among validated candidates the smallest
 BIC wins (parsimony).
 
 The search starts from the previous iteration's order ``n`` and tries ``n - 2, n, n + 2``
@@ -44,7 +45,13 @@ from identification.data import Experiment
 from identification.model import PolynomialModel
 from identification.residuals import ResidualTests, residual_tests
 from identification.structures import fit_structure, structure_orders
-from identification.validity import ALPHA, Validation, etfe_check, residual_checks
+from identification.validity import (
+    ALPHA,
+    Validation,
+    etfe_check,
+    residual_checks,
+    whiteness_binds,
+)
 
 __all__ = ["RESCUE", "Candidate", "StructureChoice", "residual_lags", "search_structure"]
 
@@ -274,7 +281,7 @@ def _candidate(experiments: list[Experiment], structure: str, n: int, nk: int,
     except ValueError:
         return None  # orders the data cannot support
     tests = residual_tests(model, experiments, max_lag=residual_lags(model), alpha=alpha)
-    validation = Validation((*residual_checks(tests),
+    validation = Validation((*residual_checks(tests, whiteness_binds(model, experiments)),
                              etfe_check(model, experiments, band_hz, alpha)))
     return Candidate(structure, n, float(model.bic), bool(model.is_stable),
                      bool(model.converged), validation, model, tests)

@@ -72,6 +72,17 @@ and its variance then means nothing.  Four checks, each a test with a stated fal
     Made by the campaign only for a model that would otherwise stop
     (:func:`dwell_check`); false-alarm rate ``alpha`` for a correct model.
 
+Whiteness binds every structure but one kind of fit (:func:`whiteness_binds`): a model whose
+plant is parametrised apart from its noise model (OE, BJ), fitted to open-loop data.  Its
+plant estimate is consistent whatever the noise's colour, and its covariance is Ljung's
+sandwich form, which holds for coloured residuals: the two things whiteness guards.  The
+check is still made and reported, as advisory.  The campaign fits all data so far, so ``N``
+grows with every iteration and the test resolves residual correlations of about ``2.6 /
+sqrt(N)``; a gyro's bias instability, a flicker no finite-order rational noise model
+matches, then fails every noise model in the end, however right its plant.  ARMAX, whose
+noise misfit biases the plant through the shared ``A``, and every closed-loop fit, where the
+noise model's error biases any plant, keep the strict rule.
+
 Criteria that suit the output: a model with a noise integrator (an integrated angle) is
 judged on increments: the ETFE check differences ``y`` and the simulation before comparing,
 and the residual and fresh checks use the one-step prediction errors, which the integrator
@@ -105,7 +116,8 @@ from identification.polynomials import Polynomials
 from identification.residuals import ResidualTests
 
 __all__ = ["ALPHA", "CHECKS", "COHERENCE_MIN", "ETFE_SEGMENT_FRACTION", "Check", "Validation",
-           "dwell_check", "etfe_check", "fresh_check", "residual_checks", "validate"]
+           "dwell_check", "etfe_check", "fresh_check", "residual_checks", "validate",
+           "whiteness_binds"]
 
 ALPHA = 0.01
 """Significance level of every check (the false-alarm rate of each, see the module)."""
@@ -145,11 +157,16 @@ class Check:
         Where an ETFE check is worst [Hz] (NaN for the other checks).
     detail : str
         One line saying what was compared.
+    advisory : bool
+        Reported, but a failure does not fail the gate (the whiteness of a model
+        :func:`whiteness_binds` exempts).
 
     Examples
     --------
     >>> Check("fresh", None, math.nan, math.nan, detail="no fresh data").status
     'n/a'
+    >>> Check("whiteness", False, 1e-5, 0.01, advisory=True).status
+    'FAIL (advisory)'
     """
 
     name: str
@@ -158,17 +175,21 @@ class Check:
     bound: float
     frequency_hz: float = math.nan
     detail: str = ""
+    advisory: bool = False
 
     @property
     def status(self) -> str:
-        """``"pass"``, ``"FAIL"`` or ``"n/a"``."""
-        return "n/a" if self.passed is None else ("pass" if self.passed else "FAIL")
+        """``"pass"``, ``"FAIL"`` (``"FAIL (advisory)"``) or ``"n/a"``."""
+        if self.passed is None:
+            return "n/a"
+        return "pass" if self.passed else "FAIL (advisory)" if self.advisory else "FAIL"
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready dict (NaN as None)."""
         return {"name": self.name, "passed": self.passed,
                 "statistic": _number(self.statistic), "bound": _number(self.bound),
-                "frequency_hz": _number(self.frequency_hz), "detail": self.detail}
+                "frequency_hz": _number(self.frequency_hz), "detail": self.detail,
+                "advisory": self.advisory}
 
 
 @dataclass(frozen=True)
@@ -180,13 +201,15 @@ class Validation:
     >>> v = Validation((Check("whiteness", True, 0.2, 0.01), Check("fresh", None, 0.0, 0.0)))
     >>> v.passed, v.complete, v.failed, v.summary
     (True, False, (), 'whiteness pass, fresh n/a')
+    >>> Validation((Check("whiteness", False, 1e-5, 0.01, advisory=True),)).passed
+    True
     """
 
     checks: tuple[Check, ...]
 
     @property
     def passed(self) -> bool:
-        """No check failed (checks with nothing to judge do not count)."""
+        """No check failed (checks with nothing to judge and advisory ones do not count)."""
         return not self.failed
 
     @property
@@ -209,8 +232,8 @@ class Validation:
 
     @property
     def failed(self) -> tuple[str, ...]:
-        """Names of the failed checks."""
-        return tuple(c.name for c in self.checks if c.passed is False)
+        """Names of the failed checks (advisory ones left out)."""
+        return tuple(c.name for c in self.checks if c.passed is False and not c.advisory)
 
     @property
     def summary(self) -> str:
@@ -227,8 +250,34 @@ class Validation:
                 "checks": [c.to_dict() for c in self.checks]}
 
 
-def residual_checks(tests: ResidualTests) -> tuple[Check, Check]:
-    """The whiteness and independence checks from residual tests.
+def whiteness_binds(model: PolynomialModel, experiments: Sequence[Experiment]) -> bool:
+    """Whether failing the whiteness check fails the gate for ``model`` fitted to
+    ``experiments`` (the module docstring says why).
+
+    It does unless the model's plant is parametrised apart from its noise model
+    (``SEPARATE_PLANT``: OE, BJ) and every experiment is open loop, which its experimenter
+    states as ``metadata["open_loop"] = True`` (a record that does not say so counts as
+    closed loop).
+
+    Examples
+    --------
+    >>> from identification.model import ArmaxModel, BjModel
+    >>> bj = BjModel.from_polynomials(b=[0.0, 0.5], f=[1.0, -0.5], dt=0.1)
+    >>> armax = ArmaxModel.from_polynomials([1.0, -0.5], [0.0, 0.5], [1.0], dt=0.1)
+    >>> free = Experiment(np.ones(4), np.ones(4), 0.1, metadata={"open_loop": True})
+    >>> held = Experiment(np.ones(4), np.ones(4), 0.1)
+    >>> whiteness_binds(bj, [free]), whiteness_binds(bj, [free, held])
+    (False, True)
+    >>> whiteness_binds(armax, [free])
+    True
+    """
+    return not (model.SEPARATE_PLANT
+                and all(e.metadata.get("open_loop") is True for e in experiments))
+
+
+def residual_checks(tests: ResidualTests, binds: bool = True) -> tuple[Check, Check]:
+    """The whiteness and independence checks from residual tests (whiteness advisory where it
+    does not ``binds``, :func:`whiteness_binds`).
 
     Examples
     --------
@@ -247,7 +296,10 @@ def residual_checks(tests: ResidualTests) -> tuple[Check, Check]:
     return (
         Check("whiteness", bool(white), tests.ljung_box_p_value, tests.alpha,
               detail=f"Ljung-Box p = {tests.ljung_box_p_value:.3g} (>= {tests.alpha:g}), "
-                     f"max |r_e| {worst_auto:.3g} (<= {tests.autocorrelation_family_bound:.3g})"),
+                     f"max |r_e| {worst_auto:.3g} (<= {tests.autocorrelation_family_bound:.3g})"
+                     + ("" if binds else "; advisory: an open-loop plant apart from its noise "
+                                         "model, with the sandwich covariance"),
+              advisory=not binds),
         Check("independence", bool(tests.independence_passed), worst_cross,
               tests.cross_correlation_family_bound,
               detail=f"max |r_eu| {worst_cross:.3g} (<= "
@@ -570,7 +622,7 @@ def validate(
     ('whiteness pass, independence pass, etfe pass, fresh n/a', False)
     """
     _check_band(band_hz, experiments[-1].dt)
-    whiteness, independence = residual_checks(residuals)
+    whiteness, independence = residual_checks(residuals, whiteness_binds(model, experiments))
     return Validation((whiteness, independence,
                        etfe_check(model, experiments, band_hz, alpha),
                        fresh_check(previous, model, experiments[-1], alpha, band_hz)))

@@ -24,6 +24,7 @@ from identification.campaign_design import crossing_warning
 from identification.loop import confirmation_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
+from identification.validity import whiteness_binds
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
 from runs.console import verdict
 from runs.experimenters.closed_loop import flight_arrays
@@ -593,7 +594,8 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
                            "rms_error_all": r.rms_error_all} for r in result.iterations],
         "reduced_order": result.reduced.order if result.reduced is not None else None,
         "fit_percent": result.model.fit_percent,
-        "residual_tests": residual_verdicts(final.residuals),
+        "residual_tests": residual_verdicts(final.residuals,
+                                            whiteness_binds(result.model, result.experiments)),
         "certification": None if result.certification is None else {
             "certified": result.certification.certified,
             "robust_stability_index": result.certification.robust_index,
@@ -632,8 +634,10 @@ set spacecraft.wheels[0].initial_speed (a bias speed)']
     return warnings
 
 
-def residual_verdicts(tests: ResidualTests) -> dict[str, Any]:
-    """The verdicts of the final residual tests, for ``summary.json`` and the console.
+def residual_verdicts(tests: ResidualTests, binds: bool = True) -> dict[str, Any]:
+    """The verdicts of the final residual tests, for ``summary.json`` and the console;
+    ``whiteness_binds`` is ``binds``, whether failing whiteness fails the model
+    (:func:`identification.validity.whiteness_binds`).
 
     Examples
     --------
@@ -646,9 +650,10 @@ def residual_verdicts(tests: ResidualTests) -> dict[str, Any]:
     >>> verdicts = residual_verdicts(residual_tests(model, [Experiment(u, y, 1.0)]))
     >>> verdicts["passed"], sorted(verdicts)  # doctest: +NORMALIZE_WHITESPACE
     (True, ['alpha', 'autocorrelation_passed', 'independence_passed', 'ljung_box_p_value',
-            'passed', 'whiteness_passed'])
+            'passed', 'whiteness_binds', 'whiteness_passed'])
     """
     return {"passed": bool(tests.passed), "whiteness_passed": bool(tests.whiteness_passed),
+            "whiteness_binds": bool(binds),
             "autocorrelation_passed": bool(tests.autocorrelation_passed),
             "independence_passed": bool(tests.independence_passed),
             "ljung_box_p_value": float(tests.ljung_box_p_value), "alpha": float(tests.alpha)}

@@ -51,7 +51,9 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     ----------
     summary : mapping
         A ``summary.json`` document: its ``reached_threshold``, ``stop_reason``,
-        ``residual_tests``, ``fit_percent`` and ``certification`` are read (each optional).
+        ``residual_tests`` (a whiteness failure counts where its ``whiteness_binds``, absent
+        in older folders: true), ``fit_percent`` and ``certification`` are read (each
+        optional).
     threshold : bool
         Whether reaching the uncertainty threshold is part of the verdict (not for
         ``satid identify``, which runs no campaign).
@@ -68,6 +70,12 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     {'status': 'CHECK', 'reasons': ['fit -45.1 % < 0: the simulated output is worse than its mean']}
     >>> verdict({"reached_threshold": False, "fit_percent": 90.0}, threshold=False)
     {'status': 'ACCEPT', 'reasons': ['fit 90.0 %']}
+    >>> tests = {"whiteness_passed": False, "autocorrelation_passed": True,
+    ...          "independence_passed": True, "whiteness_binds": False}
+    >>> verdict({"residual_tests": tests}, threshold=False)["status"]
+    'ACCEPT'
+    >>> verdict({"residual_tests": tests | {"whiteness_binds": True}}, threshold=False)["reasons"]
+    ['residuals not white (noise model or orders too small?)']
     """
     problems = []
     tests = summary.get("residual_tests")
@@ -75,8 +83,9 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
     if threshold and not certified and not summary.get("reached_threshold", False):
         problems.append("uncertainty threshold not reached")
+    white = tests is None or (tests["whiteness_passed"] and tests["autocorrelation_passed"])
     if tests is not None:
-        if not (tests["whiteness_passed"] and tests["autocorrelation_passed"]):
+        if not white and tests.get("whiteness_binds", True):
             problems.append("residuals not white (noise model or orders too small?)")
         if not tests["independence_passed"]:
             problems.append("residuals correlate with the input (plant dynamics missed?)")
@@ -88,7 +97,9 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     passed += [f"controller certified (robust index "
                f"{summary['certification']['robust_stability_index']:.2g})"
                ] if threshold and certified else []
-    passed += ["residual tests pass"] if tests is not None else []
+    passed += [] if tests is None else ["residual tests pass"] if white else [
+        "residuals independent of the input (not white: advisory for an open-loop plant "
+        "apart from its noise model)"]
     passed += [f"fit {fit:.1f} %"] if fit is not None else []
     return {"status": "ACCEPT", "reasons": passed}
 

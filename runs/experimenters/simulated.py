@@ -70,7 +70,8 @@ class SimulatedSpacecraft:
     (40, 0.05, 0.0)
     >>> sorted(experiment.metadata)  # doctest: +NORMALIZE_WHITESPACE
     ['iteration', 'max_applied_torque', 'max_attitude_angle', 'max_bus_rate',
-     'max_wheel_speed', 'min_wheel_speed', 'torque_limited', 'wheel_zero_crossings']
+     'max_wheel_speed', 'min_wheel_speed', 'open_loop', 'torque_limited',
+     'wheel_zero_crossings']
     """
 
     def __init__(self, spacecraft: SpacecraftConfig, gyro: GyroConfig, seed: int, axis: int = 0,
@@ -128,6 +129,7 @@ class SimulatedSpacecraft:
         applied, commanded = applied[:, self.axis], commanded[:, self.axis]
         metadata = {
             "iteration": iteration,
+            "open_loop": self.controller is None,  # identification.validity.whiteness_binds
             "max_wheel_speed": float(np.max(np.abs(wheel[:, self.axis]))),
             "min_wheel_speed": float(np.min(np.abs(wheel[:, self.axis]))),
             "wheel_zero_crossings": int(np.count_nonzero(np.diff(np.signbit(wheel[:, self.axis])))),

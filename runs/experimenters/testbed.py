@@ -139,6 +139,8 @@ class SimulatedTestbed:
         limit = config.wheel.torque_limit
         metadata = {
             "iteration": int(iteration),
+            # the command is the designed profile: the gyro's noise never reaches it
+            "open_loop": True,
             "max_wheel_speed": float(np.max(np.abs(result.wheel_speed))),
             "max_applied_torque": float(np.max(np.abs(result.torque))),
             "torque_limited": bool(np.any(np.abs(result.torque) >= limit * (1.0 - 1e-12))),
