@@ -78,6 +78,10 @@ def test_closed_loop_campaign_identifies_the_plant_and_holds_the_attitude(tmp_pa
     held = [e.metadata["max_attitude_angle"] for e in RunFolder(tmp_path / "closed").experiments()]
     free = [e.metadata["max_attitude_angle"] for e in RunFolder(tmp_path / "open").experiments()]
     assert max(held) < 0.6 * max(free)
+    # Only the free flights say they are open loop (identification.validity.whiteness_binds).
+    assert {e.metadata["open_loop"] for e in RunFolder(tmp_path / "open").experiments()} == {True}
+    assert {e.metadata["open_loop"] for e in RunFolder(tmp_path / "closed").experiments()} == {
+        False}
     # The identification input is the total torque, not the bare excitation; the excitation
     # leaves the controller room, so the wheel never reaches its torque limit.
     stored = RunFolder(tmp_path / "closed").experiments()

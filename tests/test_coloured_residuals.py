@@ -1,0 +1,104 @@
+"""Residuals that stay coloured: BJ's sandwich covariance is calibrated (Monte Carlo), and
+for an open-loop BJ fit whiteness is advisory while it binds ARMAX and closed-loop records."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal, special, stats
+
+from identification import Experiment
+from identification.bj_criterion import BjCriterion
+from identification.output_error import fit_bj
+from identification.pem import covariance
+from identification.residuals import residual_tests
+from identification.search import search_structure
+from identification.validity import validate
+
+RUNS = 200
+# The sample sd of N(0, 1) z-scores over 200 draws has sd 1 / sqrt(2 * 200) = 0.05; the band
+# [0.85, 1.20] is 3 of them below and 4 above 1 (the sandwich's own estimate spreads it up).
+Z_SD = (0.85, 1.20)
+# 95 % intervals over 200 draws: the count is Binomial(200, 0.95), sd 3.1; 99.9 % two-sided.
+COVERED = stats.binom.ppf([0.0005, 0.9995], RUNS, 0.95) / RUNS
+NOISE_POLES = [0.97 * np.exp(0.15j), 0.97 * np.exp(-0.15j)]  # a bump near 0.24 Hz at 10 Hz
+
+
+def _misspecified(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A BJ(1, 0, 1, 1) fit of ``0.5 q^-1 / (1 - 0.8 q^-1)`` with a low-pass input and a
+    second-order noise bump its one noise pole cannot whiten: the estimate, the sandwich
+    covariance and the Fisher form ``lambda H^-1`` of the same fit."""
+    rng = np.random.default_rng([7, seed])
+    n = 3000
+    u = signal.lfilter([1.0], [1.0, -0.9], rng.standard_normal(n))
+    noise = 0.05 * signal.lfilter([1.0], np.real(np.poly(NOISE_POLES)), rng.standard_normal(n))
+    record = Experiment(u, signal.lfilter([0.0, 0.5], [1.0, -0.8], u) + noise, 0.1)
+    model = fit_bj(record, nb=1, nc=0, nd=1, nf=1)
+    template = model.polynomials
+    criterion = BjCriterion([record], template)
+    theta = template.vector()
+    hessian, _ = criterion.normal_equations(theta, criterion.errors(theta))
+    return model.parameters, model.parameter_covariance, covariance(hessian,
+                                                                    model.noise_variance)
+
+
+def test_the_bj_sandwich_covariance_is_calibrated_where_the_noise_model_is_too_small():
+    truth = np.array([0.5, -0.8])  # b1 and f1 (parameters 0 and 2; d1 has no true value)
+    z_sandwich, z_fisher = [], []
+    for seed in range(RUNS):
+        theta, sandwich, fisher = _misspecified(seed)
+        error = theta[[0, 2]] - truth
+        z_sandwich.append(error / np.sqrt(np.diag(sandwich)[[0, 2]]))
+        z_fisher.append(error / np.sqrt(np.diag(fisher)[[0, 2]]))
+    z_sandwich, z_fisher = np.array(z_sandwich), np.array(z_fisher)
+    spread = z_sandwich.std(axis=0)
+    covered = np.mean(np.abs(z_sandwich) < stats.norm.ppf(0.975), axis=0)
+    assert np.all((Z_SD[0] < spread) & (spread < Z_SD[1])), spread
+    assert np.all((COVERED[0] <= covered) & (covered <= COVERED[1])), covered
+    # The Fisher form the fit had before is twice too narrow here: the test can fail.
+    assert np.all(z_fisher.std(axis=0) > 1.5)
+
+
+def _flicker_record(n: int = 20000, seed: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """A resonant plant and fractionally integrated noise ``(1 - q^-1)^-0.45 e`` (a flicker
+    no finite-order rational noise model whitens, like a gyro's bias instability)."""
+    rng = np.random.default_rng(seed)
+    taps = np.arange(4000)
+    memory = np.exp(special.gammaln(taps + 0.45) - special.gammaln(0.45)
+                    - special.gammaln(taps + 1.0))
+    u = rng.standard_normal(n)
+    noise = 0.01 * signal.fftconvolve(rng.standard_normal(n + taps.size), memory)[taps.size:
+                                                                                 n + taps.size]
+    y = signal.lfilter([0.0, 0.1, 0.05], [1.0, -1.8 * np.cos(0.3), 0.81], u) + noise
+    return u, y
+
+
+def test_whiteness_is_advisory_for_an_open_loop_bj_fit_and_binds_a_closed_loop_one():
+    u, y = _flicker_record()
+    free = Experiment(u, y, 0.1, metadata={"open_loop": True})
+    held = Experiment(u, y, 0.1)  # says nothing: counts as closed loop
+    model = fit_bj(free, nb=2, nc=2, nd=2, nf=2)
+    tests = residual_tests(model, [free])
+    assert not tests.whiteness_passed and tests.independence_passed
+    open_loop = validate(model, [free], tests, (0.1, 1.0))
+    closed_loop = validate(model, [held], tests, (0.1, 1.0))
+    assert open_loop.passed and open_loop.check("whiteness").status == "FAIL (advisory)"
+    assert not closed_loop.passed and closed_loop.failed == ("whiteness",)
+
+
+@pytest.mark.parametrize("open_loop", [True, False])
+def test_the_search_keeps_the_true_order_only_where_whiteness_is_advisory(open_loop):
+    """On open-loop records the search keeps BJ(2), the plant's order; where whiteness binds
+    the BJ(2) fails it, and the search climbs to a BJ(4) with a pole pair the
+    plant does not have, which whitens the flicker a little more (ARMAX(2) fails whiteness
+    in both)."""
+    u, y = _flicker_record()
+    record = Experiment(u, y, 0.1, metadata={"open_loop": open_loop})
+    choice = search_structure([record], ("armax", "bj"), 2, 6, (0.1, 1.0), rescue=None)
+    table = {c.label: c for c in choice.candidates}
+    assert not table["armax(2)"].validated  # ARMAX keeps the strict rule
+    assert table["armax(2)"].validation.failed == ("whiteness",)
+    assert choice.model.label == ("bj(2)" if open_loop else "bj(4)")
+    if open_loop:
+        b = choice.model.model.parameters[:2]
+        assert np.allclose(b, [0.1, 0.05], atol=2e-3)
