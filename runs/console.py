@@ -158,6 +158,16 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
                               fit -12.0 % < 0: the simulated output is worse than its mean
     warning                   wheel 0 crosses zero speed in experiment 3
 
+    The same tests of an open-loop BJ fit, whose whiteness is advisory:
+
+    >>> summary["residual_tests"]["whiteness_binds"] = False
+    >>> print("\\n".join(verdict_lines(summary)[::2]))  # doctest: +NORMALIZE_WHITESPACE
+    residual tests            FAIL  (whiteness p = 1.2e-09, autocorrelation FAIL,
+                              independence PASS; whiteness advisory: an open-loop plant apart
+                              from its noise model)
+    verdict                   CHECK: fit -12.0 % < 0: the simulated output is worse than its
+                              mean
+
     A ``stop = "certified"`` campaign ends when its controller is certified, which is its
     verdict (the uncertainty threshold is not its goal):
 
@@ -170,11 +180,14 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     tests = summary.get("residual_tests")
     fit = summary.get("fit_percent")
     if tests is not None:
+        advisory = "" if tests.get("whiteness_binds", True) or (
+            tests["whiteness_passed"] and tests["autocorrelation_passed"]) else (
+            "; whiteness advisory: an open-loop plant apart from its noise model")
         lines.append(
             f"residual tests            {_pass(tests['passed'])}  (whiteness p = "
             f"{tests['ljung_box_p_value']:.2g}, autocorrelation "
             f"{_pass(tests['autocorrelation_passed'])}, independence "
-            f"{_pass(tests['independence_passed'])})")
+            f"{_pass(tests['independence_passed'])}{advisory})")
     if fit is not None:
         basis = "2 s prediction, all data" if summary.get("noise_integrator") else "all data"
         lines.append(f"simulation fit            {fit:.1f} %  ({basis})")

@@ -3,6 +3,8 @@ for an open-loop BJ fit whiteness is advisory while it binds ARMAX and closed-lo
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy import signal, special, stats
@@ -14,6 +16,8 @@ from identification.pem import covariance
 from identification.residuals import residual_tests
 from identification.search import search_structure
 from identification.validity import validate
+from runs.report.timedomain import residuals_figure
+from runs.store import jsonable
 
 RUNS = 200
 # The sample sd of N(0, 1) z-scores over 200 draws has sd 1 / sqrt(2 * 200) = 0.05; the band
@@ -102,3 +106,18 @@ def test_the_search_keeps_the_true_order_only_where_whiteness_is_advisory(open_l
     if open_loop:
         b = choice.model.model.parameters[:2]
         assert np.allclose(b, [0.1, 0.05], atol=2e-3)
+
+
+def test_the_report_titles_an_advisory_whiteness_failure_so():
+    u, y = _flicker_record(4000)
+    record = Experiment(u, y, 0.1, metadata={"open_loop": True})
+    model = fit_bj(record, nb=2, nc=0, nd=0, nf=2)  # no noise model at all
+    tests = residual_tests(model, [record])
+    assert not tests.whiteness_passed
+    document = json.loads(json.dumps(jsonable(tests)))  # as iterations/NN.json holds it
+    figures = {advisory: residuals_figure(document, 0.1, advisory) for advisory in (True, False)}
+    titles = {advisory: (f.axes[0].get_title(), f.get_suptitle()) for advisory, f in
+              figures.items()}
+    assert titles[True][0].startswith("Residual autocorrelation (advisory): Ljung-Box FAIL")
+    assert titles[True][1].endswith("PASS but for whiteness, which is advisory for this fit")
+    assert "advisory" not in titles[False][0] and titles[False][1].endswith(": FAIL")

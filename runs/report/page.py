@@ -248,11 +248,15 @@ def figure_plan(run: RunContents) -> list[tuple[str, Callable[[], Figure], str]]
          "95 % region (first-order covariance of Re/Im from the parameter covariance, "
          "chi-square 2 dof); right: zoom on the roots in the band of interest (green arc)."),
         *_iteration_plan(run, "validation"),
-        ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt),
+        ("residuals", lambda: figures.residuals_figure(last["residuals"], model.dt,
+                                                       _whiteness_advisory(last)),
          f"Residual tests of the final model on all data: autocorrelation of the one-step "
          f"prediction errors and their cross-correlation with the input, with pointwise "
          f"(shaded) and family-wise (dashed) {100 * (1 - last['residuals']['alpha']):g} % "
-         f"bounds."),
+         f"bounds."
+         + (" Whiteness is advisory for this open-loop fit, whose plant is apart from its "
+            "noise model and whose covariance is the sandwich form "
+            "(docs/identification.md)." if _whiteness_advisory(last) else "")),
     ]
     if run.experiments:
         labels = [f"{k + 1}: {kind['kind']}" for k, kind in enumerate(run.kinds)]
@@ -581,8 +585,24 @@ def _sources(run: RunContents) -> str:
     return ", ".join(found) + "."
 
 
-def _verdict(passed: bool) -> tuple[str, str]:
-    return ("pass", "pass") if passed else ("fail", "fail")
+def _verdict(passed: bool, advisory: bool = False) -> Cell:
+    """A pass/fail cell; a failure of an advisory check is plain text."""
+    return ("pass", "pass") if passed else "fail (advisory)" if advisory else ("fail", "fail")
+
+
+def _whiteness_advisory(doc: dict[str, Any]) -> bool:
+    """Whether an iteration record's whiteness check was advisory
+    (:func:`identification.validity.whiteness_binds`; older records: no).
+
+    Examples
+    --------
+    >>> _whiteness_advisory({"validation": {"checks": [{"name": "whiteness", "advisory": True}]}})
+    True
+    >>> _whiteness_advisory({"validation": None})
+    False
+    """
+    checks = (doc.get("validation") or {}).get("checks", [])
+    return any(c["name"] == "whiteness" and c.get("advisory", False) for c in checks)
 
 
 def _summary_rows(run: RunContents) -> list[list[Cell]]:
@@ -728,13 +748,15 @@ def _iterations_table(run: RunContents) -> str:
     for doc in run.iterations:
         excitation = doc["excitation"]
         tests = doc["residuals"]
+        advisory = _whiteness_advisory(doc)
         bands = ", ".join(f"{lo:.3g}-{hi:.3g}" for lo, hi in doc.get("next_bands", [])) or "-"
         rows.append([
             str(doc["index"]), excitation["kind"],
             f"{excitation['band_hz'][0]:.3g}-{excitation['band_hz'][1]:.3g}",
             f"{excitation['duration']:g}", number_text(doc["max_weighted_db"], ".2f"),
             number_text(doc["worst_frequency_hz"], ".3g"), number_text(doc["rms_error_all"], ".3e"),
-            _verdict(tests["whiteness_passed"]), _verdict(tests["autocorrelation_passed"]),
+            _verdict(tests["whiteness_passed"], advisory),
+            _verdict(tests["autocorrelation_passed"], advisory),
             _verdict(tests["independence_passed"]), bands,
         ])
     return html_table(headers, rows, text_columns=2)

@@ -108,7 +108,7 @@ def _draw_misses(ax: Any, experiment: Experiment, simulated: np.ndarray,
     ax.legend(fontsize=7.5, loc="upper right", ncol=2, framealpha=0.9)
 
 
-def residuals_figure(tests: Mapping[str, Any], dt: float) -> Figure:
+def residuals_figure(tests: Mapping[str, Any], dt: float, advisory: bool = False) -> Figure:
     """Residual autocorrelation and residual-input cross-correlation with their bounds.
 
     The shaded strip is the pointwise ``1 - alpha`` bound (what MATLAB ``resid`` draws), the
@@ -122,6 +122,9 @@ def residuals_figure(tests: Mapping[str, Any], dt: float) -> Figure:
         :class:`identification.residuals.ResidualTests` as plain values).
     dt : float
         Sample period [s], to state a lag in seconds.
+    advisory : bool
+        Whether whiteness was advisory for the model
+        (:func:`identification.validity.whiteness_binds`): the titles say so.
 
     Examples
     --------
@@ -165,10 +168,10 @@ def residuals_figure(tests: Mapping[str, Any], dt: float) -> Figure:
     ax_a.annotate("r_e(0) = 1 (off scale)", xy=(0, ax_a.get_ylim()[1]), xytext=(4, -12),
                   textcoords="offset points", fontsize=8, color="0.3")
     ax_a.set_title(
-        f"Residual autocorrelation: Ljung-Box {_verdict(tests['whiteness_passed'])} "
-        f"(Q = {tests['ljung_box']:.3g}, {tests['ljung_box_dof']} dof, "
-        f"p = {tests['ljung_box_p_value']:.2g}); lags 1..M within family bound: "
-        f"{_verdict(tests['autocorrelation_passed'])}", fontsize=9)
+        f"Residual autocorrelation{' (advisory)' if advisory else ''}: Ljung-Box "
+        f"{_verdict(tests['whiteness_passed'])} (Q = {tests['ljung_box']:.3g}, "
+        f"{tests['ljung_box_dof']} dof, p = {tests['ljung_box_p_value']:.2g}); lags 1..M "
+        f"within family bound: {_verdict(tests['autocorrelation_passed'])}", fontsize=9)
     ax_c.set_title(
         "Residual-input cross-correlation (k > 0: past inputs): lags 0..M within family "
         f"bound: {_verdict(tests['independence_passed'])}", fontsize=9)
@@ -176,8 +179,12 @@ def residuals_figure(tests: Mapping[str, Any], dt: float) -> Figure:
     ax_a.set_xlabel(f"lag [samples of {dt:g} s]")
     ax_c.set_ylabel("cross-correlation")
     ax_c.set_xlabel(f"lag [samples of {dt:g} s]")
-    fig.suptitle(f"Residual tests on {tests['n_samples']} prediction errors: "
-                 f"{_verdict(tests['passed'])}", fontsize=11)
+    white = tests["whiteness_passed"] and tests["autocorrelation_passed"]
+    outcome = ("PASS but for whiteness, which is advisory for this fit"
+               if advisory and not white and tests["independence_passed"]
+               else _verdict(tests["passed"]))
+    fig.suptitle(f"Residual tests on {tests['n_samples']} prediction errors: {outcome}",
+                 fontsize=11)
     return fig
 
 
