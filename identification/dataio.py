@@ -12,12 +12,14 @@ CSV layout written by :func:`write_csv` (and read by :func:`read_csv`)::
 
 Comment lines start with ``#``; the recognised ones are ``dt = <value> s``, ``units: ...``
 (column units, free text kept in the metadata under ``"units"``), ``name = ...`` and
-``metadata = <JSON object>``; other comments are ignored. The first other line is the header
-of column names; ``u`` and ``y`` are required (other names can be chosen), a time column
-``t`` [s] is optional. The sample period comes from, in this order of precedence, the
-``dt`` argument, the ``# dt`` header line, or a uniformly spaced time column; all that are
-present must agree. Files with only ``u`` and ``y`` columns and no ``# dt`` line (for
-example data from other groups) need ``dt=`` from the caller.
+``metadata = <JSON object>`` (``"open_loop": true`` says the input was not fed back from
+the output, which lets an OE or BJ fit's whiteness be advisory:
+:func:`identification.validity.whiteness_binds`); other comments are ignored.  The first
+other line is the header of column names; ``u`` and ``y`` are required (other names can be
+chosen), a time column ``t`` [s] is optional. The sample period comes from, in this order
+of precedence, the ``dt`` argument, the ``# dt`` header line, or a uniformly spaced time
+column; all that are present must agree. Files with only ``u`` and ``y`` columns and no
+``# dt`` line (for example data from other groups) need ``dt=`` from the caller.
 """
 
 from __future__ import annotations
@@ -329,7 +331,8 @@ def _uniform_step(path: Path, times: np.ndarray, name: str) -> float:
 _METADATA_DEPTH = 32  # nesting levels a '# metadata' object may have
 _METADATA_TYPES = {"units": "an object of strings (column -> unit)",
                    "wheel_zero_crossings": "a whole number >= 0",
-                   "excitation_sha256": "a string"}
+                   "excitation_sha256": "a string",
+                   "open_loop": "true or false"}
 """Metadata keys the tools read, and the JSON type each must have."""
 
 
@@ -358,6 +361,8 @@ def _has_type(key: str, value: object) -> bool:
         return isinstance(value, dict) and all(isinstance(v, str) for v in value.values())
     if key == "wheel_zero_crossings":
         return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+    if key == "open_loop":
+        return isinstance(value, bool)
     return isinstance(value, str)
 
 

@@ -63,11 +63,18 @@ def test_time_column_alone_gives_the_sample_period_and_custom_names(tmp_path):
         ("u,y\n0,1\n", {"dt": -1.0}, r"dt must be a finite number > 0"),
         ("# only comments\n", {}, r"no header line of column names followed by data rows"),
         ("# metadata = [1]\nu,y\n0,1\n", {"dt": 1.0}, r"must hold a JSON object"),
+        ('# metadata = {"open_loop": "yes"}\nu,y\n0,1\n', {"dt": 1.0},
+         r"'# metadata' open_loop must be true or false, got \"yes\""),
     ],
 )
 def test_malformed_files_name_the_line_and_column(tmp_path, text, kwargs, message):
     with pytest.raises(ValueError, match=message):
         read_csv(written(tmp_path, text), **kwargs)
+
+
+def test_an_open_loop_record_says_so_in_its_metadata(tmp_path):
+    path = written(tmp_path, '# metadata = {"open_loop": true}\nu,y\n0,1\n1,2\n')
+    assert read_csv(path, dt=1.0).metadata == {"open_loop": True}
 
 
 def test_missing_file_raises_oserror(tmp_path):

@@ -87,7 +87,7 @@ JSON_LEAVES = st.recursive(
                                                max_size=3)),
     max_leaves=12)
 METADATA_KEYS = st.sampled_from(["units", "wheel_zero_crossings", "excitation_sha256", "name",
-                                 "seed", "other"])
+                                 "open_loop", "seed", "other"])
 
 
 @st.composite
