@@ -331,7 +331,8 @@ class LinearSpacecraft:
         iteration = int(excitation.metadata.get("iteration", 0))
         return Experiment(excitation.u, self.output(excitation.u, [iteration]),
                           self.study.spacecraft.control_period,
-                          name=f"{iteration:02d} {excitation.kind}")
+                          name=f"{iteration:02d} {excitation.kind}",
+                          metadata={"open_loop": True})  # as the simulated spacecraft
 
     def output(self, u: np.ndarray, stream: list[int]) -> np.ndarray:
         """The gyro's delta angles for the torques ``u``, the noise seeded on ``[run.seed, 7,

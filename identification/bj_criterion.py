@@ -143,8 +143,7 @@ def _gradient_rows(p: Polynomials, u: np.ndarray, seen: Conditioned) -> np.ndarr
 
 
 def sandwich_covariance(residuals: list[np.ndarray], rows: list[np.ndarray],
-                        hessian: np.ndarray, white_variance: float | None = None
-                        ) -> np.ndarray:
+                        hessian: np.ndarray, white_variance: float) -> np.ndarray:
     """Ljung's covariance ``P = H^-1 (Psi^T R_v Psi) H^-1`` of residuals that may be coloured.
 
     ``H = Psi^T Psi`` (``hessian``), ``rows`` each experiment's ``Psi^T`` (parameters x
@@ -153,9 +152,12 @@ def sandwich_covariance(residuals: list[np.ndarray], rows: list[np.ndarray],
     errors stays consistent, but ``lambda H^-1`` is then wrong).  ``R_v`` is that of an AR
     model of the residuals (order by BIC, at most ``COVARIANCE_AR_ORDER``), ``v = e / A_v``,
     so ``Psi^T R_v Psi = lambda_e Phi^T Phi`` with ``Phi`` the rows filtered by ``1/A_v``
-    backwards in time.  White residuals (order 0) give ``lambda H^-1``: with
-    ``white_variance`` given, ``lambda`` is it (the Fisher-information covariance of a fit
-    whose ``lambda = V / (N - d)``), else the residuals' mean square.
+    backwards in time.  White residuals (order 0) give ``lambda H^-1`` with ``lambda`` the
+    ``white_variance`` (the Fisher-information covariance of a fit whose ``lambda = V / (N -
+    d)``).  Where a BJ noise model is too small for the data only the plant's block is
+    calibrated (in open loop, where the plant and noise blocks of ``H`` are uncorrelated),
+    not the noise parameters': the Gauss-Newton ``H`` leaves out second derivatives that do
+    not average out when the model is wrong.
 
     Examples
     --------
@@ -169,12 +171,11 @@ def sandwich_covariance(residuals: list[np.ndarray], rows: list[np.ndarray],
     True
     """
     a, innovation_variance = ar_by_bic(residuals, COVARIANCE_AR_ORDER)
-    if a.size == 1 and white_variance is not None:
+    if a.size == 1:
         return covariance(hessian, white_variance)
     middle = 0.0
     for part in rows:
-        if a.size > 1:
-            part = signal.lfilter([1.0], a, part[:, ::-1], axis=1)[:, ::-1]
+        part = signal.lfilter([1.0], a, part[:, ::-1], axis=1)[:, ::-1]
         middle = middle + part @ part.T
     inverse = covariance(hessian, 1.0)
     p = innovation_variance * inverse @ middle @ inverse

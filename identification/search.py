@@ -6,8 +6,7 @@ integrator.  A candidate is *validated* when it is stable, its search converged,
 passes the gate's checks on the data it was fitted to (whiteness, advisory for an open-loop
 OE or BJ fit, independence and the ETFE check of :mod:`identification.validity`; the
 fresh-data check needs the next experiment and is made by the campaign for the chosen model
-only).  Among validated candidates the smallest
-BIC wins (parsimony).
+only).  Among validated candidates the smallest BIC wins (parsimony).
 
 The search starts from the previous iteration's order ``n`` and tries ``n - 2, n, n + 2``
 (``n + 4`` as well when the previous model failed the gate), for every allowed structure:
@@ -20,9 +19,10 @@ The search starts from the previous iteration's order ``n`` and tries ``n - 2, n
   tried while the BIC keeps falling: modes the data do not support cost more in BIC
   (``d log N``) than they gain in fit, so they go.
 
-So a structure too small to hold the plant's modes (whiteness or the ETFE check fails) grows,
-and one with modes the data do not support shrinks, without a full grid each iteration; the
-search is a pure function of the data and its start, so a replay rebuilds it bit for bit.
+So a structure too small to hold the plant's modes (the ETFE check or independence fails, and
+whiteness where it binds) grows, and one with modes the data do not support shrinks, without a
+full grid each iteration; the search is a pure function of the data and its start, so a
+replay rebuilds it bit for bit.
 
 - **rescue**: if no candidate of the study's structures is validated up to ``max_order``,
   :data:`RESCUE` (Box-Jenkins) is fitted at the orders ``m - 2, m, m + 2`` around the
@@ -103,7 +103,8 @@ class Candidate:
         return {"structure": self.structure, "order": self.order,
                 "orders": self.model.orders, "bic": self.bic, "stable": self.stable,
                 "converged": self.converged, "validated": self.validated,
-                "checks": {c.name: c.passed for c in self.validation.checks}}
+                "checks": {c.name: c.passed for c in self.validation.checks},
+                "advisory": [c.name for c in self.validation.checks if c.advisory]}
 
 
 @dataclass(frozen=True, eq=False)

@@ -606,6 +606,7 @@ def validate(
 
     ``previous`` is fitted to all experiments but the last (None in iteration 1), as
     :func:`fresh_check` says; ``residuals`` are the model's residual tests on ``experiments``.
+    Whiteness is advisory where :func:`whiteness_binds` says it does not bind.
 
     Examples
     --------

@@ -19,12 +19,17 @@ from threadpoolctl import threadpool_limits
 
 from acs import certifier
 from acs.attitude_hold import AttitudeHold
-from identification import CampaignResult, Experimenter, ModeEstimate, run_campaign
+from identification import (
+    CampaignResult,
+    Experimenter,
+    IterationRecord,
+    ModeEstimate,
+    run_campaign,
+)
 from identification.campaign_design import crossing_warning
 from identification.loop import confirmation_warning
 from identification.modes import classify_modes, mode_warnings
 from identification.residuals import ResidualTests
-from identification.validity import whiteness_binds
 from runs.axes import AxisPlan, axis_plans, inertia_rows, save_rates
 from runs.console import verdict
 from runs.experimenters.closed_loop import flight_arrays
@@ -594,8 +599,7 @@ def summarise(result: CampaignResult, truth: dict[str, Any] | None, wall_seconds
                            "rms_error_all": r.rms_error_all} for r in result.iterations],
         "reduced_order": result.reduced.order if result.reduced is not None else None,
         "fit_percent": result.model.fit_percent,
-        "residual_tests": residual_verdicts(final.residuals,
-                                            whiteness_binds(result.model, result.experiments)),
+        "residual_tests": residual_verdicts(final.residuals, _whiteness_binds(final)),
         "certification": None if result.certification is None else {
             "certified": result.certification.certified,
             "robust_stability_index": result.certification.robust_index,
@@ -632,6 +636,13 @@ set spacecraft.wheels[0].initial_speed (a bias speed)']
                             "times): friction is nonlinear there; set "
                             "spacecraft.wheels[0].initial_speed (a bias speed)")
     return warnings
+
+
+def _whiteness_binds(record: IterationRecord) -> bool:
+    """Whether the record's whiteness check bound its model (not advisory,
+    :func:`identification.validity.whiteness_binds`); a record without a gate: yes."""
+    checks = record.validation.checks if record.validation is not None else ()
+    return not any(c.name == "whiteness" and c.advisory for c in checks)
 
 
 def residual_verdicts(tests: ResidualTests, binds: bool = True) -> dict[str, Any]:

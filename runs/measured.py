@@ -374,7 +374,9 @@ def search_rows(choice: StructureChoice) -> list[dict[str, Any]]:
              "n_parameters": int(c.model.parameters.size), "bic": float(c.bic),
              "stable": bool(c.stable), "converged": bool(c.converged),
              "validated": bool(c.validated),
-             "failed": [check.name for check in c.validation.checks if check.passed is False],
+             "failed": list(c.validation.failed),
+             "advisory": [check.name for check in c.validation.checks
+                          if check.advisory and check.passed is False],
              "chosen": k == choice.chosen}
             for k, c in enumerate(choice.candidates)]
 
@@ -391,13 +393,17 @@ def bic_table(rows: list[dict[str, Any]], reason: str = "") -> list[str]:
     ...      "failed": [], "chosen": True},
     ...     {"structure": "arx", "orders": {"na": 2, "nb": 2, "nk": 1}, "n_parameters": 4,
     ...      "bic": -1240.0, "stable": True, "converged": True, "validated": False,
-    ...      "failed": ["whiteness"], "chosen": False}],
-    ...     "arx(1): smallest BIC of 1 validated candidates")))
+    ...      "failed": ["whiteness"], "chosen": False},
+    ...     {"structure": "bj", "orders": {"nb": 1, "nc": 1, "nd": 1, "nf": 1, "nk": 1},
+    ...      "n_parameters": 4, "bic": -1230.0, "stable": True, "converged": True,
+    ...      "validated": True, "failed": [], "advisory": ["whiteness"], "chosen": False}],
+    ...     "arx(1): smallest BIC of 2 validated candidates")))
     structure search: smallest BIC among the candidates that pass the checks (* chosen)
       structure  orders                 params          BIC  checks
     * arx        na=1 nb=1 nk=1              2      -1234.5  pass
       arx        na=2 nb=2 nk=1              4      -1240.0  failed whiteness
-    arx(1): smallest BIC of 1 validated candidates
+      bj         nb=1 nc=1 nd=1 nf=1 nk=1      4      -1230.0  pass (whiteness failed, advisory)
+    arx(1): smallest BIC of 2 validated candidates
     """
     lines = ["structure search: smallest BIC among the candidates that pass the checks "
              "(* chosen)",
@@ -408,6 +414,8 @@ def bic_table(rows: list[dict[str, Any]], reason: str = "") -> list[str]:
             checks = "unstable or not converged"
         else:
             checks = "pass" if row["validated"] else "failed " + ", ".join(row["failed"])
+            if row.get("advisory"):
+                checks += f" ({', '.join(row['advisory'])} failed, advisory)"
         lines.append(f"{'*' if row['chosen'] else ' '} {row['structure']:10} {orders:22} "
                      f"{row['n_parameters']:6d} {row['bic']:12.1f}  {checks}")
     return lines + ([reason] if reason else [])

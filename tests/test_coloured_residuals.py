@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 from scipy import signal, special, stats
 
-from identification import Experiment
+from identification import Experiment, write_csv
 from identification.bj_criterion import BjCriterion
-from identification.output_error import fit_bj
+from identification.output_error import fit_bj, fit_oe
 from identification.pem import covariance
 from identification.residuals import residual_tests
 from identification.search import search_structure
 from identification.validity import validate
+from runs import measured
 from runs.report.timedomain import residuals_figure
 from runs.store import jsonable
 
@@ -28,15 +29,26 @@ COVERED = stats.binom.ppf([0.0005, 0.9995], RUNS, 0.95) / RUNS
 NOISE_POLES = [0.97 * np.exp(0.15j), 0.97 * np.exp(-0.15j)]  # a bump near 0.24 Hz at 10 Hz
 
 
-def _misspecified(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A BJ(1, 0, 1, 1) fit of ``0.5 q^-1 / (1 - 0.8 q^-1)`` with a low-pass input and a
-    second-order noise bump its one noise pole cannot whiten: the estimate, the sandwich
-    covariance and the Fisher form ``lambda H^-1`` of the same fit."""
+def _coloured(seed: int, n: int = 3000) -> Experiment:
+    """``0.5 q^-1 / (1 - 0.8 q^-1)`` driven by a low-pass input, with a second-order noise
+    bump."""
     rng = np.random.default_rng([7, seed])
-    n = 3000
     u = signal.lfilter([1.0], [1.0, -0.9], rng.standard_normal(n))
     noise = 0.05 * signal.lfilter([1.0], np.real(np.poly(NOISE_POLES)), rng.standard_normal(n))
-    record = Experiment(u, signal.lfilter([0.0, 0.5], [1.0, -0.8], u) + noise, 0.1)
+    return Experiment(u, signal.lfilter([0.0, 0.5], [1.0, -0.8], u) + noise, 0.1)
+
+
+def _z(model, truth: list[float], which: list[int]) -> np.ndarray:
+    """The z-scores of parameters ``which`` against ``truth``."""
+    sd = np.sqrt(np.diag(model.parameter_covariance))[which]
+    return (model.parameters[which] - truth) / sd
+
+
+def _misspecified(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A BJ(1, 0, 1, 1) fit of :func:`_coloured`, whose one noise pole cannot whiten the
+    bump: the estimate, the sandwich covariance and the Fisher form ``lambda H^-1`` of the
+    same fit."""
+    record = _coloured(seed)
     model = fit_bj(record, nb=1, nc=0, nd=1, nf=1)
     template = model.polynomials
     criterion = BjCriterion([record], template)
@@ -44,6 +56,15 @@ def _misspecified(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     hessian, _ = criterion.normal_equations(theta, criterion.errors(theta))
     return model.parameters, model.parameter_covariance, covariance(hessian,
                                                                     model.noise_variance)
+
+
+def test_the_oe_sandwich_covariance_is_calibrated_on_the_same_coloured_noise():
+    z = np.array([_z(fit_oe(_coloured(seed), nb=1, nf=1), [0.5, -0.8], [0, 1])
+                  for seed in range(RUNS)])
+    spread = z.std(axis=0)
+    covered = np.mean(np.abs(z) < stats.norm.ppf(0.975), axis=0)
+    assert np.all((Z_SD[0] < spread) & (spread < Z_SD[1])), spread
+    assert np.all((COVERED[0] <= covered) & (covered <= COVERED[1])), covered
 
 
 def test_the_bj_sandwich_covariance_is_calibrated_where_the_noise_model_is_too_small():
@@ -90,6 +111,19 @@ def test_whiteness_is_advisory_for_an_open_loop_bj_fit_and_binds_a_closed_loop_o
     assert not closed_loop.passed and closed_loop.failed == ("whiteness",)
 
 
+def test_an_open_loop_oe_fit_of_flicker_noise_is_valid_with_its_plant_right():
+    """OE has no noise model at all, so its residuals are the flicker itself: whiteness fails
+    by far, is advisory in open loop, and the plant is right within its sandwich interval."""
+    u, y = _flicker_record()
+    free = Experiment(u, y, 0.1, metadata={"open_loop": True})
+    model = fit_oe(free, nb=2, nf=2)
+    tests = residual_tests(model, [free])
+    assert tests.ljung_box_p_value < 1e-10 and tests.independence_passed
+    assert validate(model, [free], tests, (0.1, 1.0)).failed == ()
+    z = _z(model, [0.1, 0.05, -1.8 * np.cos(0.3), 0.81], [0, 1, 2, 3])
+    assert np.all(np.abs(z) < 4.0), z
+
+
 @pytest.mark.parametrize("open_loop", [True, False])
 def test_the_search_keeps_the_true_order_only_where_whiteness_is_advisory(open_loop):
     """On open-loop records the search keeps BJ(2), the plant's order; where whiteness binds
@@ -102,7 +136,7 @@ def test_the_search_keeps_the_true_order_only_where_whiteness_is_advisory(open_l
     table = {c.label: c for c in choice.candidates}
     assert not table["armax(2)"].validated  # ARMAX keeps the strict rule
     assert table["armax(2)"].validation.failed == ("whiteness",)
-    assert choice.model.label == ("bj(2)" if open_loop else "bj(4)")
+    assert choice.model.label == ("bj(2)" if open_loop else "bj(4)") and choice.model.validated
     if open_loop:
         b = choice.model.model.parameters[:2]
         assert np.allclose(b, [0.1, 0.05], atol=2e-3)
@@ -121,3 +155,21 @@ def test_the_report_titles_an_advisory_whiteness_failure_so():
     assert titles[True][0].startswith("Residual autocorrelation (advisory): Ljung-Box FAIL")
     assert titles[True][1].endswith("PASS but for whiteness, which is advisory for this fit")
     assert "advisory" not in titles[False][0] and titles[False][1].endswith(": FAIL")
+
+
+@pytest.mark.parametrize("open_loop", [True, False])
+def test_identify_on_an_open_loop_file_accepts_a_bj_fit_with_coloured_residuals(tmp_path,
+                                                                              open_loop):
+    """``satid identify`` end to end: the file's metadata reaches the gate, summary.json
+    records whether whiteness bound, and the verdict reads it."""
+    u, y = _flicker_record()
+    write_csv(Experiment(u, y, 0.1, metadata={"open_loop": open_loop}), tmp_path / "d.csv")
+    _, summary = measured.identify_file(
+        tmp_path / "d.csv", tmp_path / "run", structure="bj", band_hz=(0.1, 1.0), report=False,
+        orders={"nb": 2, "nc": 2, "nd": 2, "nf": 2, "nk": 1})
+    tests = summary["residual_tests"]
+    assert not tests["whiteness_passed"] and tests["independence_passed"]
+    assert tests["whiteness_binds"] is not open_loop
+    assert summary["verdict"]["status"] == ("ACCEPT" if open_loop else "CHECK")
+    stored = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert stored["residual_tests"] == tests and stored["verdict"] == summary["verdict"]

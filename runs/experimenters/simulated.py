@@ -127,14 +127,17 @@ class SimulatedSpacecraft:
                           "wheel_momentum": momentum}
         y = delta[:, self.axis]
         applied, commanded = applied[:, self.axis], commanded[:, self.axis]
+        limited = bool(np.any(np.abs(applied - commanded) > 1e-12))
         metadata = {
             "iteration": iteration,
-            "open_loop": self.controller is None,  # identification.validity.whiteness_binds
+            # identification.validity.whiteness_binds: a wheel limit that bound made the
+            # recorded torque depend on the wheel's past, and so on its noise
+            "open_loop": self.controller is None and not limited,
             "max_wheel_speed": float(np.max(np.abs(wheel[:, self.axis]))),
             "min_wheel_speed": float(np.min(np.abs(wheel[:, self.axis]))),
             "wheel_zero_crossings": int(np.count_nonzero(np.diff(np.signbit(wheel[:, self.axis])))),
             "max_applied_torque": float(np.max(np.abs(applied))),
-            "torque_limited": bool(np.any(np.abs(applied - commanded) > 1e-12)),
+            "torque_limited": limited,
             "max_bus_rate": float(np.max(np.abs(rate))),
             "max_attitude_angle": float(np.max(np.arccos(np.clip(
                 (np.trace(attitude, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))),

@@ -10,7 +10,7 @@ atomically.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -123,7 +123,7 @@ def _outcome_rows(runs: Sequence[RunContents], names: Sequence[str]
             "yes" if summary.get("reached_threshold", last["max_weighted_db"]
                                  <= run.threshold_db) else "no",
             number_text(summary.get("fit_percent"), ".1f"),
-            ("pass" if tests.get("passed") else "fail") if tests else "-",
+            _residual_cell(tests),
             getattr(run.model, "label", "model"),
         ])
     return rows
@@ -238,3 +238,22 @@ def write_compare(run_dirs: Sequence[str | Path], out: str | Path) -> Path:
     page = out / "compare.html"
     atomic_write(page, ("\n".join(parts) + "\n").encode("utf-8"))
     return page
+
+
+def _residual_cell(tests: Mapping[str, object]) -> str:
+    """The residual tests' outcome: pass, fail, "fail (advisory)" where only a whiteness that
+    does not bind failed (``whiteness_binds``), or "-" for a run without them.
+
+    Examples
+    --------
+    >>> _residual_cell({"passed": False, "whiteness_binds": False, "independence_passed": True})
+    'fail (advisory)'
+    >>> _residual_cell({"passed": False, "independence_passed": True}), _residual_cell({})
+    ('fail', '-')
+    """
+    if not tests:
+        return "-"
+    if tests.get("passed"):
+        return "pass"
+    advisory = not tests.get("whiteness_binds", True) and tests.get("independence_passed")
+    return "fail (advisory)" if advisory else "fail"
