@@ -204,7 +204,8 @@ def identify_file(
     orders : (na, nb, nc, nk), dict or None
         ARMAX orders, the structure's orders by name (:func:`parse_orders`), or None to
         let the campaign's gated structure search choose them (``nk = 1``): the smallest BIC
-        among the candidates that pass the whiteness, independence and ETFE checks
+        among the candidates that pass the whiteness (advisory for an open-loop OE or BJ
+        fit), independence and ETFE checks
         (:func:`identification.search.search_structure`).
     band_hz : (float, float), optional
         Band of interest [Hz]; default where the input has power and the coherence is high

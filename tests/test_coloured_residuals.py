@@ -58,7 +58,8 @@ def _misspecified(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                                                                     model.noise_variance)
 
 
-def test_the_oe_sandwich_covariance_is_calibrated_on_the_same_coloured_noise():
+def test_the_oe_sandwich_covariance_holds_on_the_same_coloured_noise():
+    """OE's z-scores have sd 1.11 and 1.09 here, a little narrow, inside the band."""
     z = np.array([_z(fit_oe(_coloured(seed), nb=1, nf=1), [0.5, -0.8], [0, 1])
                   for seed in range(RUNS)])
     spread = z.std(axis=0)
@@ -113,7 +114,7 @@ def test_whiteness_is_advisory_for_an_open_loop_bj_fit_and_binds_a_closed_loop_o
 
 def test_an_open_loop_oe_fit_of_flicker_noise_is_valid_with_its_plant_right():
     """OE has no noise model at all, so its residuals are the flicker itself: whiteness fails
-    by far, is advisory in open loop, and the plant is right within its sandwich interval."""
+    by far, is advisory in open loop, and every parameter is within 2.2 of its sandwich sd."""
     u, y = _flicker_record()
     free = Experiment(u, y, 0.1, metadata={"open_loop": True})
     model = fit_oe(free, nb=2, nf=2)
@@ -121,7 +122,7 @@ def test_an_open_loop_oe_fit_of_flicker_noise_is_valid_with_its_plant_right():
     assert tests.ljung_box_p_value < 1e-10 and tests.independence_passed
     assert validate(model, [free], tests, (0.1, 1.0)).failed == ()
     z = _z(model, [0.1, 0.05, -1.8 * np.cos(0.3), 0.81], [0, 1, 2, 3])
-    assert np.all(np.abs(z) < 4.0), z
+    assert np.all(np.abs(z) < 2.2), z  # 2.10, 0.93, 1.48, 1.86
 
 
 @pytest.mark.parametrize("open_loop", [True, False])

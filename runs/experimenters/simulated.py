@@ -130,7 +130,7 @@ class SimulatedSpacecraft:
         limited = bool(np.any(np.abs(applied - commanded) > 1e-12))
         metadata = {
             "iteration": iteration,
-            # identification.validity.whiteness_binds: a wheel limit that bound made the
+            # identification.validity.whiteness_binds: a wheel limit reached makes the
             # recorded torque depend on the wheel's past, and so on its noise
             "open_loop": self.controller is None and not limited,
             "max_wheel_speed": float(np.max(np.abs(wheel[:, self.axis]))),
