@@ -53,6 +53,7 @@ CONFIRM_CHIRP_SHARE = 0.25
 chirp."""
 
 __all__ = [
+    "CONFIRMATION",
     "CONFIRM_CHIRP_SHARE",
     "CONFIRM_MARGIN",
     "CONFIRM_SHARE",
@@ -69,6 +70,9 @@ __all__ = [
     "next_dwell_duration",
     "optimal_design",
 ]
+
+CONFIRMATION = "confirmation"
+"""``metadata["purpose"]`` of a confirmation dwell's excitation."""
 
 
 def frequency_grid(settings: CampaignSettings) -> np.ndarray:

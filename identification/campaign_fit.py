@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import signal
 
-from identification.campaign_design import frequency_grid
+from identification.campaign_design import CONFIRMATION, frequency_grid
 from identification.data import Experiment
 from identification.excitation import Excitation
 from identification.model import PolynomialModel
@@ -29,7 +29,7 @@ from identification.structures import fit_structure, model_notes, model_warnings
 from identification.validity import Validation, fresh_check, validate
 from identification.weighting import max_in_band, weighted_uncertainty_db
 
-__all__ = ["evaluate_iteration", "fit_model", "fresh_validation"]
+__all__ = ["evaluate_iteration", "fit_model", "fresh_validation", "refuted_dwell"]
 
 
 def fit_model(experiments: Sequence[Experiment], settings: CampaignSettings) -> PolynomialModel:
@@ -71,7 +71,8 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
         choice = search_structure(data, _searched(settings, previous), start,
                                   settings.largest_order(), settings.band_hz, nk=settings.nk,
                                   integrator=settings.noise_integrator, grow=grow,
-                                  rescue=RESCUE if settings.rescue else None)
+                                  rescue=RESCUE if settings.rescue else None,
+                                  dwell_bands=refuted_dwell(previous))
         model = choice.model.model
     elif settings.order_selection == "auto":
         table = select_model(data, _structures(settings), criterion=settings.criterion,
@@ -84,6 +85,27 @@ def _fit(experiments: Sequence[Experiment], settings: CampaignSettings,
         model = fit_structure(data, settings.structure, settings.all_orders(),
                               settings.noise_integrator)
     return model, notes + model_warnings(model) + model_notes(model), choice
+
+
+def refuted_dwell(previous: IterationRecord | None) -> tuple[tuple[float, float], ...]:
+    """The bands of the full confirmation dwell that refuted a model of this campaign (the
+    stop's ``dwell`` check failed there, :mod:`identification.loop`), carried from search to
+    search once it happened; ``()`` before.
+
+    Examples
+    --------
+    >>> refuted_dwell(None)
+    ()
+    """
+    if previous is None or previous.structure is None:
+        return ()
+    if previous.structure.dwell_bands:
+        return previous.structure.dwell_bands
+    metadata = previous.excitation.metadata
+    refuted = (metadata.get("purpose") == CONFIRMATION and previous.validation is not None
+               and "dwell" in previous.validation.failed)
+    return tuple((float(lo), float(hi)) for lo, hi in metadata.get("confirm_bands", ())
+                 ) if refuted else ()
 
 
 def _structures(settings: CampaignSettings) -> tuple[str, ...]:

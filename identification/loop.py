@@ -54,6 +54,7 @@ from enum import Enum
 from typing import Protocol
 
 from identification.campaign_design import (
+    CONFIRMATION,
     confirmation_bands,
     confirms,
     crossing_warning,
@@ -79,9 +80,6 @@ from identification.weighting import weighted_uncertainty_db
 __all__ = ["CONFIRMATION", "Experimenter", "State", "Validator", "confirmation_warning",
            "run_campaign"]
 
-
-CONFIRMATION = "confirmation"
-"""``metadata["purpose"]`` of a confirmation dwell's excitation."""
 
 Validator = Callable[[PolynomialModel, Certification], str]
 """Validates the final model's controller (on the truth plant); returns a one-line verdict."""
@@ -417,15 +415,21 @@ class _Run:
         it: the ``dwell`` check (:func:`~identification.validity.dwell_check`) inside the
         bands that experiment dwelt over, added to the record's validation.
 
-        True with no such bands, and after a full confirmation dwell, where the gate's own
-        checks judge a whole experiment over the modes.  Only a stop is judged so: a
-        campaign that never reaches one runs as it would without the check.  The caller
-        answers a disagreement with a full confirmation dwell.
+        True with no such bands.  After a full confirmation dwell it is judged once: its
+        disagreement refuses the stop, and every later structure search judges its
+        candidates by that dwell too (:func:`~identification.search.search_structure`'s
+        ``dwell_bands``), so a later model either agrees with it or none of the search does
+        (then it is advisory and the stop carries :func:`confirmation_warning`).  Without a
+        structure search (fixed orders) a full confirmation is not judged: the gate's own
+        checks decide and the warning tells.  Only a stop is judged so: a campaign that
+        never reaches one runs as it would without the check.  The caller answers a
+        disagreement with a full confirmation dwell.
         """
         record = self.records[-1]
         bands = record.excitation.metadata.get("confirm_bands", ())
-        if (not bands or record.validation is None
-                or record.excitation.metadata.get("purpose") == CONFIRMATION):
+        confirmation = record.excitation.metadata.get("purpose") == CONFIRMATION
+        if (not bands or record.validation is None or (confirmation and (
+                record.structure is None or record.structure.dwell_bands))):
             return True
         check = dwell_check(record.model, self.experiments(), bands)
         self.records[-1] = replace(record, validation=Validation(

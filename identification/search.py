@@ -34,12 +34,23 @@ replay rebuilds it bit for bit.
   cluster into one zero at every order up to 20, and the data refute it (independence and
   the ETFE check fail), while Box-Jenkins keeps it.  The campaign then starts the next search
   from the rescued structure.
+- **refuted dwell**: once a full confirmation dwell has refuted a model of the campaign (the
+  stop's ``dwell`` check failed over its bands, :mod:`identification.loop`), every later
+  search also judges each candidate by the dwell check over those bands (``dwell_bands``).
+  Where no candidate of the local search agrees, every order of the start's parity up to
+  ``max_order`` is fitted, the rescue structure too; where none of those agrees either, the
+  dwell check is advisory and the choice is the one the search makes without it.  Such a
+  model merges a wing zero with a near-cancelling pole/zero pair into one zero: the ETFE
+  check skips the anti-resonance's low-coherence bins, independence and whiteness pass, and
+  the BIC prefers the smaller merged model, while a larger BJ holds all three (population B
+  draw 51: ARMAX(16), the 0.433 Hz zero 1.40 % off, against BJ(10) and BJ(12), within
+  0.05 %, on the same data).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from identification.data import Experiment
 from identification.model import PolynomialModel
@@ -48,6 +59,7 @@ from identification.structures import fit_structure, structure_orders
 from identification.validity import (
     ALPHA,
     Validation,
+    dwell_check,
     etfe_check,
     residual_checks,
     whiteness_binds,
@@ -104,7 +116,8 @@ class Candidate:
                 "orders": self.model.orders, "bic": self.bic, "stable": self.stable,
                 "converged": self.converged, "validated": self.validated,
                 "checks": {c.name: c.passed for c in self.validation.checks},
-                "advisory": [c.name for c in self.validation.checks if c.advisory]}
+                "advisory": [c.name for c in self.validation.checks
+                             if c.advisory and c.passed is False]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,6 +134,9 @@ class StructureChoice:
         Why this one (and why it changed from the start).
     start : (str, int)
         Structure and order the search started from.
+    dwell_bands : tuple of (float, float)
+        The refuted confirmation dwell's bands [Hz] every candidate was also judged in
+        (:func:`search_structure`), or ``()``.
 
     Examples
     --------
@@ -131,6 +147,7 @@ class StructureChoice:
     chosen: int
     reason: str
     start: tuple[str, int]
+    dwell_bands: tuple[tuple[float, float], ...] = ()
 
     @property
     def model(self) -> Candidate:
@@ -142,7 +159,8 @@ class StructureChoice:
         chosen = self.model
         return {"structure": chosen.structure, "order": chosen.order,
                 "start": {"structure": self.start[0], "order": self.start[1]},
-                "reason": self.reason, "candidates": [c.to_dict() for c in self.candidates]}
+                "reason": self.reason, "dwell_bands": [list(b) for b in self.dwell_bands],
+                "candidates": [c.to_dict() for c in self.candidates]}
 
 
 def residual_lags(model: PolynomialModel) -> int:
@@ -169,6 +187,7 @@ def search_structure(
     grow: bool = False,
     alpha: float = ALPHA,
     rescue: str | None = RESCUE,
+    dwell_bands: Sequence[Sequence[float]] = (),
 ) -> StructureChoice:
     """Choose a structure and order by the local search of the module docstring.
 
@@ -195,6 +214,10 @@ def search_structure(
     rescue : str or None
         A structure not in ``structures`` tried at the orders around the best failed one
         when no candidate of ``structures`` is validated (module docstring); None: none.
+    dwell_bands : sequence of (float, float)
+        The bands [Hz] of a confirmation dwell that refuted an earlier model: every
+        candidate is also judged by the dwell check there (module docstring, **refuted
+        dwell**); ``()``: no such check.
 
     Examples
     --------
@@ -216,6 +239,7 @@ def search_structure(
     experiments = list(experiments)
     first = structures[0]
     table: dict[tuple[str, int], Candidate | None] = {}
+    dwell = tuple((float(lo), float(hi)) for lo, hi in dwell_bands)
 
     def fit(orders: Sequence[int], among: Sequence[str] = structures) -> None:
         for n in orders:
@@ -224,7 +248,7 @@ def search_structure(
             for structure in among:
                 if (structure, n) not in table:
                     table[(structure, n)] = _candidate(experiments, structure, n, nk,
-                                                       integrator, band_hz, alpha)
+                                                       integrator, band_hz, alpha, dwell)
 
     fit([start - 2, start, start + 2, *([start + 4] if grow else [])])
     while not _validated(table) and _highest(table) < max_order:
@@ -253,6 +277,17 @@ def search_structure(
                       if 1 <= n <= max_order)
         fit(tried, among=(rescue,))
         best = _best(table)
+    grid = ()
+    if best is None and dwell:  # every order of the start's parity, before giving up
+        grid = tuple(range(2 - start % 2, max_order + 1, 2))
+        fit(grid, among=(*structures, *([rescue] if rescue and rescue not in structures
+                                        else [])))
+        best = _best(table)
+    if best is None and dwell:  # none agrees with the dwell: judged as if it were not made
+        table = {key: _without_dwell(c) for key, c in table.items()}
+        best = _best(table)
+        settled, studied = ([table[(c.structure, c.order)] for c in group]
+                            for group in (settled, studied))
     candidates = tuple(c for c in table.values() if c is not None)
     if best is None:  # the study's structures only: a rescue that failed changes nothing
         best = min(settled or studied, key=lambda c: c.bic)
@@ -265,16 +300,21 @@ def search_structure(
         if tried:
             why += (f"; no {'/'.join(structures)} candidate up to order {highest} passed the "
                     f"checks, so {rescue} was tried")
+        if dwell:
+            agrees = best.validation.check("dwell").passed is not False
+            why += ("; judged by the refuted dwell too" if agrees else
+                    f"; none agrees with the refuted dwell at orders {grid[0]}-{grid[-1]}, "
+                    "so it is advisory")
     change = ("kept" if (best.structure, best.order) == (first, start) and len(structures) == 1
               else "grew" if best.order > start else "shrank" if best.order < start
               else "changed structure" if best.structure != first else "kept")
     why += f" (started from {first}({start}): {change})"
-    return StructureChoice(candidates, candidates.index(best), why, (first, start))
+    return StructureChoice(candidates, candidates.index(best), why, (first, start), dwell)
 
 
 def _candidate(experiments: list[Experiment], structure: str, n: int, nk: int,
-               integrator: bool, band_hz: tuple[float, float], alpha: float
-               ) -> Candidate | None:
+               integrator: bool, band_hz: tuple[float, float], alpha: float,
+               dwell: tuple[tuple[float, float], ...] = ()) -> Candidate | None:
     orders = structure_orders(structure, dict.fromkeys(("na", "nb", "nc", "nd", "nf"), n)
                               | {"nk": nk})
     try:
@@ -283,9 +323,19 @@ def _candidate(experiments: list[Experiment], structure: str, n: int, nk: int,
         return None  # orders the data cannot support
     tests = residual_tests(model, experiments, max_lag=residual_lags(model), alpha=alpha)
     validation = Validation((*residual_checks(tests, whiteness_binds(model, experiments)),
-                             etfe_check(model, experiments, band_hz, alpha)))
+                             etfe_check(model, experiments, band_hz, alpha),
+                             *([dwell_check(model, experiments, dwell, alpha)] if dwell else [])))
     return Candidate(structure, n, float(model.bic), bool(model.is_stable),
                      bool(model.converged), validation, model, tests)
+
+
+def _without_dwell(candidate: Candidate | None) -> Candidate | None:
+    """The candidate with its dwell check advisory (none of the search agrees with it)."""
+    if candidate is None:
+        return None
+    checks = tuple(replace(c, advisory=True) if c.name == "dwell" else c
+                   for c in candidate.validation.checks)
+    return replace(candidate, validation=Validation(checks))
 
 
 def _validated(table: dict[tuple[str, int], Candidate | None]) -> bool:

@@ -21,7 +21,9 @@ from campaign_fixtures import (
 from scipy import signal
 
 from identification import Experiment
+from identification import loop as loop_module
 from identification.campaign_design import confirmation_bands, confirms, design_excitation
+from identification.campaign_fit import refuted_dwell
 from identification.excitation import Excitation
 from identification.loop import (
     CONFIRMATION,
@@ -33,6 +35,7 @@ from identification.loop import (
 from identification.modes import physical_modes
 from identification.settings import SettingError
 from identification.structures import model_notes
+from identification.validity import Check
 
 
 def _pole_frequencies(model) -> list[float]:
@@ -147,6 +150,38 @@ def test_a_stop_on_a_confirmation_its_model_disagrees_with_is_reported():
     frequency = float(warning.split(" Hz, inside")[0].rsplit(" at ", 1)[1])
     bands = last.excitation.metadata["confirm_bands"]
     assert any(0.995 * low <= frequency <= 1.005 * high for low, high in bands)  # 3 digits
+
+
+@pytest.mark.parametrize("order_selection", ["auto", "fixed"])
+def test_a_full_confirmation_that_refutes_its_model_holds_the_stop_once(monkeypatch,
+                                                                        order_selection):
+    """The stop's dwell check on a full confirmation: made to disagree the first time, it
+    refuses the stop, the next experiment is another full confirmation, and every later
+    structure search judges its candidates in the refuted bands (the real check: this plant's
+    models agree), so the campaign stops one iteration later.  Fixed orders have no search
+    to answer with: the first full confirmation's stop stands, as before."""
+    calls = []
+
+    def refute_once(model, experiments, bands, alpha=0.01):
+        calls.append(tuple(map(tuple, bands)))
+        return Check("dwell", len(calls) > 1, 5.0, 3.0, 0.8)
+
+    monkeypatch.setattr(loop_module, "dwell_check", refute_once)
+    settings = campaign_settings(threshold_db=-3.0, order_selection=order_selection)
+    result = run_campaign(LinearPlant(seed=2), settings)
+    purposes = [it.excitation.metadata.get("purpose") for it in result.iterations]
+    assert result.reached_threshold
+    if order_selection == "fixed":
+        assert purposes == [None, None, CONFIRMATION] and calls == []
+        return
+    assert purposes == [None, None, CONFIRMATION, CONFIRMATION] and len(calls) == 1
+    refuted, again = result.iterations[2:]
+    assert refuted.validation.failed == ("dwell",)
+    bands = tuple(tuple(b) for b in refuted.excitation.metadata["confirm_bands"])
+    assert calls == [bands] and again.structure.dwell_bands == bands
+    assert {c.validation.check("dwell").passed for c in again.structure.candidates} == {True}
+    assert "judged by the refuted dwell too" in again.structure.reason
+    assert refuted_dwell(again) == bands  # carried on to any later search
 
 
 class SpoiledConfirmation(LinearPlant):

@@ -11,6 +11,7 @@ import pytest
 from scipy import signal
 
 from identification import CampaignSettings, Excitation, Experiment, SettingError, run_campaign
+from identification.search import search_structure
 from runs.campaign import run_study
 from runs.study import StudyConfig
 from tomlconfig.errors import ConfigError
@@ -198,3 +199,57 @@ def test_the_climb_ends_at_an_odd_max_order():
     worker.join(timeout=120.0)
     assert not worker.is_alive(), "the structure search did not end"
     assert 3 in {c.order for c in found[0].candidates}
+
+
+def _second_order_record() -> Experiment:
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(4000)
+    a = [1.0, -1.8 * np.cos(0.3), 0.81]
+    return Experiment(u, signal.lfilter([0.0, 0.1, 0.05], a, u)
+                      + 0.01 * rng.standard_normal(4000), 0.1)
+
+
+@pytest.mark.parametrize("agreeing", [{4}, set()])
+def test_a_refuted_dwell_judges_every_candidate_and_is_advisory_where_none_agrees(
+        monkeypatch, agreeing):
+    """With ``dwell_bands`` each candidate is also judged by the dwell check there (made to
+    agree only at the orders ``agreeing``): the choice is the smallest BIC of those that
+    agree; where none does, over every even order up to ``max_order``, the check is advisory
+    and the choice is the one the search makes without it."""
+    from identification import search as search_module
+    from identification.validity import Check
+
+    def by_order(model, experiments, bands, alpha=0.01):
+        return Check("dwell", max(model.orders.values()) in agreeing, 1.0, 3.0, 0.5)
+
+    record = [_second_order_record()]
+    free = search_module.search_structure(record, ("armax", "oe"), 4, 10, (0.1, 1.0))
+    monkeypatch.setattr(search_module, "dwell_check", by_order)
+    judged = search_module.search_structure(record, ("armax", "oe"), 4, 10, (0.1, 1.0),
+                                            dwell_bands=[(0.4, 0.6)])
+    assert judged.dwell_bands == ((0.4, 0.6),)
+    assert judged.to_dict()["dwell_bands"] == [[0.4, 0.6]]
+    assert all(c.validation.check("dwell") for c in judged.candidates)
+    if agreeing:
+        best = min((c for c in judged.candidates if c.order == 4 and c.validated),
+                   key=lambda c: c.bic)
+        assert judged.model is best and "judged by the refuted dwell too" in judged.reason
+    else:
+        orders = {c.order for c in judged.candidates}
+        assert {2, 4, 6, 8, 10} <= orders  # the whole even grid was tried
+        assert all(c.validation.check("dwell").advisory for c in judged.candidates)
+        assert judged.model.label == free.model.label == "oe(2)"
+        assert "none agrees with the refuted dwell at orders 2-10" in judged.reason
+
+
+def test_a_refuted_dwell_search_with_no_valid_candidate_keeps_the_smallest_bic():
+    """Nothing validates at all (order 1 of a second-order plant), with or without the dwell:
+    the search keeps the smallest BIC of the fits, as it does without ``dwell_bands``."""
+    record = [_second_order_record()]
+    kwargs = {"rescue": None}
+    free = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), **kwargs)
+    judged = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), dwell_bands=[(0.4, 0.6)],
+                              **kwargs)
+    assert not free.model.validated and judged.model.label == free.model.label == "armax(1)"
+    assert "no candidate up to order 1 passed the checks" in judged.reason
+    assert judged.model.validation.check("dwell").advisory
