@@ -501,16 +501,17 @@ def _spurious(record: IterationRecord, settings: CampaignSettings) -> list[str]:
 
 
 def confirmation_warning(result: CampaignResult) -> str | None:
-    """The warning of a campaign stopped on a full confirmation dwell that its model disagrees
-    with inside the dwell's bands (the ``dwell`` check, which the stop does not make after a
-    full confirmation), else None.
+    """The warning of a campaign that stopped on a model disagreeing with a confirmation
+    dwell, else None: with the refuted dwell a search made advisory (no candidate agreed
+    with it, :func:`~identification.search.search_structure`), or with the full
+    confirmation it stopped on, which is not judged again once a search carries a refuted
+    dwell, nor ever without a structure search (fixed orders, ``criterion =
+    "validation"``).
 
-    After a full confirmation the gate's own checks decide; its ETFE check drops bins of
-    coherence below 0.5 and takes the whole band's Šidák family, so a model that merged a
-    near-cancelling pole/zero pair at an anti-resonance can pass it and still disagree with
-    the dwell there.  Refusing such stops would cost good ones (docs/identification.md), so
-    the disagreement is reported, not acted on: ``summary.json`` ``warnings`` and the console
-    carry it.
+    The ETFE check drops bins of coherence below 0.5 and takes the whole band's Šidák
+    family, so a model that merged a near-cancelling pole/zero pair at an anti-resonance can
+    pass it and still disagree with the dwell there; the engineer is told
+    (``summary.json`` ``warnings`` and the console).
 
     Examples
     --------
@@ -521,7 +522,16 @@ def confirmation_warning(result: CampaignResult) -> str | None:
     """
     if not result.reached_threshold or not result.iterations:
         return None
-    metadata = result.iterations[-1].excitation.metadata
+    final = result.iterations[-1]
+    advisory = [c for c in (final.validation.checks if final.validation else ())
+                if c.name == "dwell" and c.advisory and c.passed is False]
+    if advisory:
+        return ("the model disagrees with the confirmation dwell that refuted an earlier "
+                f"model (max |G_etfe - G| / sigma {advisory[0].statistic:.2f} > "
+                f"{advisory[0].bound:.2f} at {advisory[0].frequency_hz:.3g} Hz), as did "
+                "every candidate of the search: a mode near there may be merged with a "
+                "near-cancelling pair")
+    metadata = final.excitation.metadata
     bands = metadata.get("confirm_bands", ())
     if metadata.get("purpose") != CONFIRMATION or not bands:
         return None
@@ -539,7 +549,8 @@ def _met(record: IterationRecord) -> str:
     disagreement where it failed."""
     if record.validation is None or "dwell" not in record.validation.failed:
         return "stop target met on a valid model"
-    check = record.validation.check("dwell")
+    check = next(c for c in record.validation.checks  # the stop's, not the search's
+                 if c.name == "dwell" and c.passed is False and not c.advisory)
     return ("stop target met, but the model disagrees with the dwell its experiment rode on "
             f"(dwell check {check.statistic:.2f} > {check.bound:.2f} at "
             f"{check.frequency_hz:.3g} Hz)")

@@ -39,7 +39,8 @@ replay rebuilds it bit for bit.
   search also judges each candidate by the dwell check over those bands (``dwell_bands``).
   Where no candidate of the local search agrees, every order of the start's parity up to
   ``max_order`` is fitted, the rescue structure too; where none of those agrees either, the
-  dwell check is advisory and the choice is the one the search makes without it.  Such a
+  dwell check is advisory and the choice is the smallest BIC of the candidates that pass the
+  other checks, over every order and structure fitted.  Such a
   model merges a wing zero with a near-cancelling pole/zero pair into one zero: the ETFE
   check skips the anti-resonance's low-coherence bins, independence and whiteness pass, and
   the BIC prefers the smaller merged model, while a larger BJ holds all three (population B

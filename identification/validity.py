@@ -159,7 +159,8 @@ class Check:
         One line saying what was compared.
     advisory : bool
         Reported, but a failure does not fail the gate (the whiteness of a model
-        :func:`whiteness_binds` exempts).
+        :func:`whiteness_binds` exempts; a refuted dwell no candidate of a structure search
+        agrees with, :func:`identification.search.search_structure`).
 
     Examples
     --------
@@ -194,7 +195,9 @@ class Check:
 
 @dataclass(frozen=True)
 class Validation:
-    """The gate's verdict on one model: its checks, in :data:`CHECKS` order.
+    """The gate's verdict on one model: its checks, in :data:`CHECKS` order (after a refuted
+    confirmation, a search's ``dwell`` check comes before the fresh one, and a stop's own
+    ``dwell`` check may follow it).
 
     Examples
     --------

@@ -35,7 +35,7 @@ from identification.loop import (
 from identification.modes import physical_modes
 from identification.settings import SettingError
 from identification.structures import model_notes
-from identification.validity import Check
+from identification.validity import Check, Validation
 
 
 def _pole_frequencies(model) -> list[float]:
@@ -129,10 +129,10 @@ def test_a_met_stop_target_is_first_confirmed_by_a_dwell_over_the_physical_modes
 
 
 def test_a_stop_on_a_confirmation_its_model_disagrees_with_is_reported():
-    """After a full confirmation the stop does not make the dwell check; the summary says
-    when the model disagrees with that dwell.  The campaign of the test above agrees with its
-    confirmation (no warning); the same record with its 0.8 Hz zero pair 2 % off disagrees,
-    and the warning names where, inside the dwell's bands."""
+    """A model that stopped on a full confirmation it disagrees with is reported by the
+    summary.  The campaign of the test above agrees with its confirmation (no warning); the
+    same record with its 0.8 Hz zero pair 2 % off disagrees, and the warning names where,
+    inside the dwell's bands."""
     result = run_campaign(LinearPlant(seed=2), campaign_settings(threshold_db=-3.0))
     last = result.iterations[-1]
     assert last.excitation.metadata["purpose"] == CONFIRMATION
@@ -182,6 +182,19 @@ def test_a_full_confirmation_that_refutes_its_model_holds_the_stop_once(monkeypa
     assert {c.validation.check("dwell").passed for c in again.structure.candidates} == {True}
     assert "judged by the refuted dwell too" in again.structure.reason
     assert refuted_dwell(again) == bands  # carried on to any later search
+
+
+def test_a_stop_on_a_model_no_candidate_could_make_agree_with_a_refuted_dwell_is_reported():
+    result = run_campaign(LinearPlant(seed=2), campaign_settings(threshold_db=-3.0))
+    last = result.iterations[-1]
+    advisory = Check("dwell", False, 5.0, 3.0, 0.8, advisory=True)
+    judged = replace(last, validation=Validation((*last.validation.checks, advisory)))
+    warning = confirmation_warning(replace(result, iterations=(*result.iterations[:-1],
+                                                               judged)))
+    assert confirmation_warning(result) is None
+    assert warning is not None and warning.startswith(
+        "the model disagrees with the confirmation dwell that refuted an earlier model "
+        "(max |G_etfe - G| / sigma 5.00 > 3.00 at 0.8 Hz)")
 
 
 class SpoiledConfirmation(LinearPlant):

@@ -215,7 +215,7 @@ def test_a_refuted_dwell_judges_every_candidate_and_is_advisory_where_none_agree
     """With ``dwell_bands`` each candidate is also judged by the dwell check there (made to
     agree only at the orders ``agreeing``): the choice is the smallest BIC of those that
     agree; where none does, over every even order up to ``max_order``, the check is advisory
-    and the choice is the one the search makes without it."""
+    and the choice is the smallest BIC of those that pass the other checks."""
     from identification import search as search_module
     from identification.validity import Check
 
@@ -223,22 +223,25 @@ def test_a_refuted_dwell_judges_every_candidate_and_is_advisory_where_none_agree
         return Check("dwell", max(model.orders.values()) in agreeing, 1.0, 3.0, 0.5)
 
     record = [_second_order_record()]
-    free = search_module.search_structure(record, ("armax", "oe"), 4, 10, (0.1, 1.0))
     monkeypatch.setattr(search_module, "dwell_check", by_order)
-    judged = search_module.search_structure(record, ("armax", "oe"), 4, 10, (0.1, 1.0),
+    judged = search_module.search_structure(record, ("armax", "oe"), 8, 10, (0.1, 1.0),
                                             dwell_bands=[(0.4, 0.6)])
     assert judged.dwell_bands == ((0.4, 0.6),)
     assert judged.to_dict()["dwell_bands"] == [[0.4, 0.6]]
     assert all(c.validation.check("dwell") for c in judged.candidates)
-    if agreeing:
+    if agreeing:  # found below the local search's 6-10 (by the rescue's or the grid's fits)
         best = min((c for c in judged.candidates if c.order == 4 and c.validated),
                    key=lambda c: c.bic)
         assert judged.model is best and "judged by the refuted dwell too" in judged.reason
     else:
-        orders = {c.order for c in judged.candidates}
-        assert {2, 4, 6, 8, 10} <= orders  # the whole even grid was tried
+        # from order 8 the local search tries 6-10 only: orders 2 and 4 come from the grid,
+        # and BJ (the rescue) at every even order
+        assert {(c.structure, c.order) for c in judged.candidates} >= {
+            (s, n) for s in ("armax", "oe", "bj") for n in (2, 4, 6, 8, 10)}
         assert all(c.validation.check("dwell").advisory for c in judged.candidates)
-        assert judged.model.label == free.model.label == "oe(2)"
+        valid = [c for c in judged.candidates if c.validated]
+        assert judged.model is min(valid, key=lambda c: (c.bic, c.order))
+        assert judged.model.label == "oe(2)"
         assert "none agrees with the refuted dwell at orders 2-10" in judged.reason
 
 
