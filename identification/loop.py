@@ -420,10 +420,10 @@ class _Run:
         candidates by that dwell too (:func:`~identification.search.search_structure`'s
         ``dwell_bands``), so a later model either agrees with it or none of the search does
         (then it is advisory and the stop carries :func:`confirmation_warning`).  Without a
-        structure search (fixed orders) a full confirmation is not judged: the gate's own
-        checks decide and the warning tells.  Only a stop is judged so: a campaign that
-        never reaches one runs as it would without the check.  The caller answers a
-        disagreement with a full confirmation dwell.
+        structure search (fixed orders, or ``criterion = "validation"``) a full confirmation
+        is not judged: the gate's own checks decide and the warning tells.  Only a stop is
+        judged so: a campaign that never reaches one runs as it would without the check.
+        The caller answers a disagreement with a full confirmation dwell.
         """
         record = self.records[-1]
         bands = record.excitation.metadata.get("confirm_bands", ())

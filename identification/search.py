@@ -40,12 +40,12 @@ replay rebuilds it bit for bit.
   Where no candidate of the local search agrees, every order of the start's parity up to
   ``max_order`` is fitted, the rescue structure too; where none of those agrees either, the
   dwell check is advisory and the choice is the smallest BIC of the candidates that pass the
-  other checks, over every order and structure fitted.  Such a
-  model merges a wing zero with a near-cancelling pole/zero pair into one zero: the ETFE
-  check skips the anti-resonance's low-coherence bins, independence and whiteness pass, and
-  the BIC prefers the smaller merged model, while a larger BJ holds all three (population B
-  draw 51: ARMAX(16), the 0.433 Hz zero 1.40 % off, against BJ(10) and BJ(12), within
-  0.05 %, on the same data).
+  other checks, over every order and structure fitted.  The model such a dwell refutes
+  merges a wing zero with a near-cancelling pole/zero pair into one zero: the ETFE check
+  skips the anti-resonance's low-coherence bins, independence and whiteness pass, and the
+  BIC prefers the smaller merged model, while a larger BJ holds all three (population B draw
+  51: ARMAX(16), the 0.433 Hz zero 1.40 % off, against BJ(10) and BJ(12), within 0.05 %, on
+  the same data).
 """
 
 from __future__ import annotations
