@@ -117,8 +117,7 @@ class Candidate:
                 "orders": self.model.orders, "bic": self.bic, "stable": self.stable,
                 "converged": self.converged, "validated": self.validated,
                 "checks": {c.name: c.passed for c in self.validation.checks},
-                "advisory": [c.name for c in self.validation.checks
-                             if c.advisory and c.passed is False]}
+                "advisory": list(self.validation.advisory_failures)}
 
 
 @dataclass(frozen=True, eq=False)

@@ -239,6 +239,18 @@ class Validation:
         return tuple(c.name for c in self.checks if c.passed is False and not c.advisory)
 
     @property
+    def advisory_failures(self) -> tuple[str, ...]:
+        """Names of the failed advisory checks (which do not fail the gate).
+
+        Examples
+        --------
+        >>> Validation((Check("whiteness", False, 1e-5, 0.01, advisory=True),
+        ...             Check("etfe", False, 5.0, 3.0))).advisory_failures
+        ('whiteness',)
+        """
+        return tuple(c.name for c in self.checks if c.passed is False and c.advisory)
+
+    @property
     def summary(self) -> str:
         """One line: each check and its status."""
         return ", ".join(f"{c.name} {c.status}" for c in self.checks)

@@ -24,7 +24,8 @@ from typing import Any
 
 from identification.modes import MODE_CLASS_LABELS
 
-__all__ = ["mode_table", "recorded_verdict", "sd", "truth_table", "verdict", "verdict_lines"]
+__all__ = ["mode_table", "recorded_verdict", "sd", "truth_table", "verdict", "verdict_lines",
+           "whiteness_excused"]
 
 
 def sd(value: float | None) -> str:
@@ -83,9 +84,9 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
     certified = summary.get("stop_reason") == "certified"  # the goal of stop = "certified"
     if threshold and not certified and not summary.get("reached_threshold", False):
         problems.append("uncertainty threshold not reached")
-    white = tests is None or (tests["whiteness_passed"] and tests["autocorrelation_passed"])
+    white = tests is None or _white(tests)
     if tests is not None:
-        if not white and tests.get("whiteness_binds", True):
+        if not white and not whiteness_excused(tests):
             problems.append("residuals not white (noise model or orders too small?)")
         if not tests["independence_passed"]:
             problems.append("residuals correlate with the input (plant dynamics missed?)")
@@ -102,6 +103,24 @@ def verdict(summary: Mapping[str, Any], threshold: bool = True) -> dict[str, Any
         "apart from its noise model)"]
     passed += [f"fit {fit:.1f} %"] if fit is not None else []
     return {"status": "ACCEPT", "reasons": passed}
+
+
+def whiteness_excused(tests: Mapping[str, Any]) -> bool:
+    """Whether the ``residual_tests`` of a ``summary.json`` failed whiteness where it does not
+    bind (``whiteness_binds`` false: :func:`identification.validity.whiteness_binds`; older
+    folders lack the key and bind).
+
+    Examples
+    --------
+    >>> failed = {"whiteness_passed": False, "autocorrelation_passed": True}
+    >>> whiteness_excused(failed | {"whiteness_binds": False}), whiteness_excused(failed)
+    (True, False)
+    """
+    return not _white(tests) and not tests.get("whiteness_binds", True)
+
+
+def _white(tests: Mapping[str, Any]) -> bool:
+    return bool(tests["whiteness_passed"] and tests["autocorrelation_passed"])
 
 
 def recorded_verdict(summary: Mapping[str, Any] | None) -> dict[str, Any] | None:
@@ -180,9 +199,8 @@ def verdict_lines(summary: Mapping[str, Any], threshold: bool = True) -> list[st
     tests = summary.get("residual_tests")
     fit = summary.get("fit_percent")
     if tests is not None:
-        advisory = "" if tests.get("whiteness_binds", True) or (
-            tests["whiteness_passed"] and tests["autocorrelation_passed"]) else (
-            "; whiteness advisory: an open-loop plant apart from its noise model")
+        advisory = ("; whiteness advisory: an open-loop plant apart from its noise model"
+                    if whiteness_excused(tests) else "")
         lines.append(
             f"residual tests            {_pass(tests['passed'])}  (whiteness p = "
             f"{tests['ljung_box_p_value']:.2g}, autocorrelation "

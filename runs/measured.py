@@ -376,8 +376,7 @@ def search_rows(choice: StructureChoice) -> list[dict[str, Any]]:
              "stable": bool(c.stable), "converged": bool(c.converged),
              "validated": bool(c.validated),
              "failed": list(c.validation.failed),
-             "advisory": [check.name for check in c.validation.checks
-                          if check.advisory and check.passed is False],
+             "advisory": list(c.validation.advisory_failures),
              "chosen": k == choice.chosen}
             for k, c in enumerate(choice.candidates)]
 

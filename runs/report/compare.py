@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from runs.console import recorded_verdict
+from runs.console import recorded_verdict, whiteness_excused
 from runs.report import style
 from runs.report.bode import polar_sigmas
 from runs.report.html import PAGE_CSS, embedded_png, escape, html_table, number_text, save_png
@@ -246,14 +246,16 @@ def _residual_cell(tests: Mapping[str, object]) -> str:
 
     Examples
     --------
-    >>> _residual_cell({"passed": False, "whiteness_binds": False, "independence_passed": True})
+    >>> failed = {"passed": False, "whiteness_passed": False, "autocorrelation_passed": True,
+    ...           "independence_passed": True}
+    >>> _residual_cell(failed | {"whiteness_binds": False})
     'fail (advisory)'
-    >>> _residual_cell({"passed": False, "independence_passed": True}), _residual_cell({})
+    >>> _residual_cell(failed), _residual_cell({})
     ('fail', '-')
     """
     if not tests:
         return "-"
     if tests.get("passed"):
         return "pass"
-    advisory = not tests.get("whiteness_binds", True) and tests.get("independence_passed")
+    advisory = whiteness_excused(tests) and tests.get("independence_passed")
     return "fail (advisory)" if advisory else "fail"
