@@ -3,12 +3,21 @@
 import csv
 import json
 import shutil
+from dataclasses import dataclass
 
 import pytest
 
 from runs import cli
 from runs.campaign import run_study
-from runs.trade.run import TABLE_FILE, claim_folder, load_spec, parse_spec, run_trade
+from runs.trade.run import (
+    TABLE_FILE,
+    TradeSpec,
+    claim_folder,
+    load_spec,
+    parse_spec,
+    run_trade,
+    trade_table,
+)
 from runs.trade.table import TIMING
 
 INERTIA = "spacecraft.wheels[0].spin_inertia"
@@ -132,6 +141,38 @@ def test_point_stopped_mid_campaign_resumes_from_its_run_folder(local, tmp_path)
     assert (folder / "experiments" / "02.npz").exists()
     assert _without_timing(result.rows) == _without_timing(reference.rows)
     assert _without_timing(_read(tmp_path / TABLE_FILE)) == _without_timing(reference.rows)
+
+
+@dataclass(frozen=True)
+class _SomePoints(TradeSpec):
+    """The trade, running only its points ``chosen`` (as the generalization benchmark's
+    ``--draws`` does)."""
+
+    chosen: tuple[int, ...] = ()
+
+    def points(self):
+        return [p for p in super().points() if p.index in self.chosen]
+
+
+def test_a_spec_running_some_points_keeps_the_other_rows(local, tmp_path):
+    """Running points 1 and 3 into a folder that holds rows of points 0 and 3 keeps point
+    0's row, runs point 1 only, and leaves the table in point order; the result holds the
+    chosen points' rows only.  (The folder is a copy of the 2 x 2 trade with points 1 and 2
+    removed, so nothing runs but point 1.)"""
+    spec, out, reference = local
+    shutil.copytree(out, tmp_path, dirs_exist_ok=True)
+    kept = [reference.rows[0], reference.rows[3]]
+    trade_table(spec, tmp_path).start(kept)
+    for row in reference.rows[1:3]:
+        shutil.rmtree(tmp_path / "points" / row["id"])
+    some = _SomePoints(**{f: getattr(spec, f) for f in spec.__dataclass_fields__}, chosen=(1, 3))
+    result = run_trade(some, tmp_path, workers=1)
+    assert result.ran == [reference.rows[1]["id"]]
+    assert [r["id"] for r in result.rows] == [reference.rows[i]["id"] for i in (1, 3)]
+    table = _read(tmp_path / TABLE_FILE)
+    assert [r["id"] for r in table] == [reference.rows[i]["id"] for i in (0, 1, 3)]
+    assert table[0] == reference.rows[0] and table[2] == reference.rows[3]
+    assert _without_timing(table[1:2]) == _without_timing(reference.rows[1:2])
 
 
 def test_a_different_spec_into_the_same_folder_is_refused(local):

@@ -49,11 +49,13 @@ def failed_row(task: dict[str, Any], reason: str) -> dict[str, Any]:
 
     Examples
     --------
-    >>> failed_row({"id": "p0-s0", "point": 0, "seed": 0, "values": [["run.seed", 1]]},
-    ...            "its worker process died")["status"]
-    'failed'
+    >>> row = failed_row({"id": "p0-d3-s0", "point": 0, "sample": 3, "seed": 0,
+    ...                   "values": [["run.seed", 1]]}, "its worker process died")
+    >>> row["status"], row["sample"], row["reason"]
+    ('failed', 3, 'its worker process died')
     """
-    return {"id": task["id"], "point": task["point"], "seed": task["seed"],
+    return {"id": task["id"], "point": task["point"], "sample": task.get("sample"),
+            "seed": task["seed"],
             **{path: value for path, value in task["values"]}, "status": "failed",
             "reason": " ".join(reason.split())}
 

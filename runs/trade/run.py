@@ -9,7 +9,8 @@ Trade folder layout::
       figures/*.png, trade_report.html   (runs.trade.report)
 
 Rows are appended and flushed as points finish, and the table is rewritten sorted by point at
-the end, so it is the same whatever order the workers finished in.  Rerunning into the same
+the end, so it is the same whatever order the workers finished in; rows of points a spec does
+not run (a benchmark's chosen draws) stay.  Rerunning into the same
 folder skips every point whose row is finished (``ok`` or ``failed``); a point stopped in the
 middle of its campaign resumes from its run folder, where ``run_study`` replays the experiments
 already measured.
@@ -17,8 +18,9 @@ already measured.
 
 from __future__ import annotations
 
+import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager
@@ -63,7 +65,7 @@ class TradeResult:
     Attributes
     ----------
     rows : list of dict
-        Every row of ``trade.csv`` (strings, as in the file), in point order.
+        The row of each of the spec's points (strings, as in ``trade.csv``), in point order.
     ran : list of str
         Ids of the points run by this call (the others were already finished).
 
@@ -199,8 +201,7 @@ def run_trade(
         table = trade_table(spec, out)
         finished = table.finished()
         points = spec.points()
-        order = {p.id: n for n, p in enumerate(points)}
-        table.start(sorted(finished.values(), key=lambda r: order.get(r["id"], len(order))))
+        table.start(_in_table_order(finished.values()))
         todo = [p for p in points if p.id not in finished]
         rows = dict(finished)
         if todo:
@@ -212,8 +213,24 @@ def run_trade(
             else:
                 _run_tasks(executor, tasks, table, rows, on_row)
         ordered = [rows[p.id] for p in points]
-        table.start(ordered)
+        table.start(_in_table_order(rows.values()))
     return TradeResult(ordered, [p.id for p in todo])
+
+
+def _in_table_order(rows: Iterable[Mapping[str, str]]) -> list[Mapping[str, str]]:
+    """The rows sorted as the trade's points are: by grid point, draw, then seed (read from
+    the point ids, ``p<point>[-d<draw>]-s<seed>``).
+
+    A spec may run only some of its folder's points (the generalization benchmark's chosen
+    draws); the rows of the others stay in the table, in their places.
+
+    >>> [r["id"] for r in _in_table_order([{"id": "p10-s0"}, {"id": "p2-s1"}, {"id": "p2-s0"}])]
+    ['p2-s0', 'p2-s1', 'p10-s0']
+    """
+    def key(row: Mapping[str, str]) -> tuple[int, ...]:
+        return tuple(int(n) for n in re.findall(r"\d+", row["id"]))
+
+    return sorted(rows, key=key)
 
 
 def _task(spec: TradeSpec, point: TradePoint, out: Path, report: bool) -> dict:
