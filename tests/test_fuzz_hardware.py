@@ -62,7 +62,7 @@ def test_a_reply_is_used_only_when_whole_and_usable(case):
         path = Path(folder) / "measurement_01.csv"
         path.write_text(text, encoding="utf-8")
         try:
-            y, wheel = rig.read_measurement(path, excitation)
+            y, wheel, _ = rig.read_measurement(path, excitation)
         except ValueError as err:
             message = str(err)
             assert str(path) in message and "\n" not in message, message

@@ -15,6 +15,8 @@ import pytest
 
 from gyro import GyroConfig
 from identification import Excitation
+from identification.model import BjModel
+from identification.validity import whiteness_binds
 from runs.cli import main
 from runs.experimenters.hardware import (
     FileExperimenter,
@@ -54,6 +56,32 @@ def test_a_sealed_reply_is_used(tmp_path):
     rig, excitation = _rig(tmp_path), _excitation()
     _reply(rig, excitation, _good_angle())
     np.testing.assert_array_equal(rig.run(excitation).y, _good_angle())
+
+
+@pytest.mark.parametrize("stated", [True, False, None])
+def test_a_reply_says_whether_its_loop_was_open_and_the_record_keeps_it(tmp_path, stated):
+    """``# open_loop = true`` makes the record open loop, which lets an OE or BJ fit's
+    whiteness be advisory; ``false`` or no line leaves it closed loop, where whiteness binds."""
+    rig, excitation = _rig(tmp_path), _excitation()
+    profile = read_profile(rig.write_profile(excitation))
+    rig.inbox.mkdir(parents=True)
+    write_measurement(rig.measurement_path(2), profile, _good_angle(), np.zeros(200),
+                      open_loop=stated)
+    record = rig.run(excitation)
+    assert record.metadata.get("open_loop", "absent") == ("absent" if stated is None
+                                                          else stated)
+    bj = BjModel.from_polynomials(b=[0.0, 0.5], f=[1.0, -0.5], dt=DT)
+    assert whiteness_binds(bj, [record]) is (stated is not True)
+
+
+def test_an_open_loop_line_other_than_true_or_false_is_rejected(tmp_path):
+    rig, excitation = _rig(tmp_path), _excitation()
+    _reply(rig, excitation, _good_angle())
+    path = rig.measurement_path(2)
+    path.write_text(path.read_text().replace("# dt =", "# open_loop = yes\n# dt =", 1))
+    with pytest.raises(ValueError, match="open_loop must be true or false, got 'yes'") as caught:
+        rig.run(excitation)
+    assert "measurement_02.rejected-1.csv" in str(caught.value) and not path.exists()
 
 
 def test_a_reply_cut_in_its_last_row_is_never_used(tmp_path):

@@ -3,12 +3,13 @@
 For every experiment :class:`FileExperimenter` writes the command profile to
 ``OUTBOX/profile_NN.csv`` (atomically, with the SHA-256 of its command column) and waits for
 the rig's sealed answer ``INBOX/measurement_NN.csv`` (the profile's checksum, the sample
-period, one row per command sample, and a last line ``# end: rows = N, data_sha256 = ...``; a
-file without it is still being written).  A reply is used only if it is well-formed and usable
-(:meth:`FileExperimenter.usability_problem`, :mod:`runs.experimenters.plausibility`); a
-rejected one is moved aside with its reason and the run waits.  A missing answer raises
-``TimeoutError`` after ``timeout`` seconds, a rejected one ``ValueError``, both naming the file
-and neither touching the run folder, so rerunning resumes.
+period, optionally ``# open_loop = true|false``, one row per command sample, and a last line
+``# end: rows = N, data_sha256 = ...``; a file without it is still being written).  A reply
+is used only if it is well-formed and usable (:meth:`FileExperimenter.usability_problem`,
+:mod:`runs.experimenters.plausibility`); a rejected one is moved aside with its reason and the
+run waits.  A missing answer raises ``TimeoutError`` after ``timeout`` seconds, a rejected one
+``ValueError``, both naming the file and neither touching the run folder, so rerunning
+resumes.
 
 Notes
 -----
@@ -25,6 +26,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,8 +34,9 @@ from identification import Excitation, Experiment
 from runs.experimenters.plausibility import reply_plausibility
 from runs.store import atomic_write
 
-__all__ = ["FileExperimenter", "IncompleteMeasurementError", "Profile", "SensorLimits",
-           "profile_checksum", "read_profile", "seal_line", "write_measurement"]
+__all__ = ["FileExperimenter", "IncompleteMeasurementError", "Profile", "Reply",
+           "SensorLimits", "profile_checksum", "read_profile", "seal_line",
+           "write_measurement"]
 
 _TIME_TOLERANCE = 1e-6  # relative to dt
 _SEAL = re.compile(r"^# end: rows = (\d+), data_sha256 = ([0-9a-f]{64})$")
@@ -41,6 +44,30 @@ _SEAL = re.compile(r"^# end: rows = (\d+), data_sha256 = ([0-9a-f]{64})$")
 
 class IncompleteMeasurementError(ValueError):
     """A measurement file without its end line: still being written, or cut off."""
+
+
+class Reply(NamedTuple):
+    """What a validated measurement file holds.
+
+    Attributes
+    ----------
+    output : numpy.ndarray
+        The identification output (the experimenter's ``output`` form) per command sample.
+    wheel_speed : numpy.ndarray
+        The measured wheel speed [rad/s] per command sample.
+    open_loop : bool or None
+        The reply's ``# open_loop`` line: True if the command reached the wheel with no loop
+        of the rig's own feeding the output back, None if the reply does not say.
+
+    Examples
+    --------
+    >>> Reply(np.zeros(2), np.zeros(2), None).open_loop is None
+    True
+    """
+
+    output: np.ndarray
+    wheel_speed: np.ndarray
+    open_loop: bool | None
 
 
 @dataclass(frozen=True)
@@ -154,6 +181,17 @@ def _comments(lines: list[str]) -> dict[str, str]:
     return found
 
 
+def _open_loop(path: Path, comments: dict[str, str]) -> bool | None:
+    """The reply's ``# open_loop = true|false`` line, or None where it has none."""
+    if "open_loop" not in comments:
+        return None
+    value = comments["open_loop"].lower()
+    if value not in ("true", "false"):
+        raise ValueError(f"{path}: open_loop must be true or false, got "
+                         f"{comments['open_loop'][:40]!r}")
+    return value == "true"
+
+
 def _table(path: Path, lines: list[str]) -> tuple[list[str], np.ndarray]:
     """Column names and float rows of the non-comment lines; errors name line and column."""
     body = [(n, line) for n, line in enumerate(lines, start=1)
@@ -226,8 +264,12 @@ def read_profile(path: str | Path) -> Profile:
 
 
 def write_measurement(path: str | Path, profile: Profile, angle: Sequence[float],
-                      wheel_speed: Sequence[float]) -> None:
+                      wheel_speed: Sequence[float], open_loop: bool | None = None) -> None:
     """Write the rig's answer to ``profile`` atomically (the rig's side; used by tests).
+
+    ``open_loop`` (True or False) writes the ``# open_loop`` header line: whether the command
+    reached the wheel unaltered, with no loop of the rig's own feeding the output back.
+    Without it the reply says nothing, and the campaign counts it as closed loop.
 
     Examples
     --------
@@ -243,6 +285,7 @@ def write_measurement(path: str | Path, profile: Profile, angle: Sequence[float]
     rows = [f"{k * profile.dt!r},{a!r},{w!r}" for k, (a, w) in
             enumerate(zip(angle.tolist(), wheel.tolist(), strict=True))]
     header = [f"# profile_sha256 = {profile.checksum}", f"# dt = {profile.dt!r} s",
+              *([] if open_loop is None else [f"# open_loop = {str(open_loop).lower()}"]),
               "# units: t [s], angle [rad], wheel_speed [rad/s]", "t,angle,wheel_speed"]
     text = "\n".join([*header, *rows, seal_line(rows)]) + "\n"
     atomic_write(Path(path), text.encode("utf-8"))
@@ -357,7 +400,7 @@ class FileExperimenter:
         while True:
             if path.exists():
                 try:
-                    angle, wheel = self.read_measurement(path, excitation)
+                    reply = self.read_measurement(path, excitation)
                     break
                 except IncompleteMeasurementError as err:  # the rig may still be writing it
                     incomplete = str(err)
@@ -372,8 +415,10 @@ class FileExperimenter:
                     "kept and replayed)"))
             time.sleep(min(self.poll, max(deadline - time.monotonic(), 0.0)))
         metadata = {"iteration": iteration, "measurement": path.name,
-                    "max_wheel_speed": float(np.max(np.abs(wheel)))}
-        return Experiment(excitation.u, angle, excitation.dt,
+                    "max_wheel_speed": float(np.max(np.abs(reply.wheel_speed)))}
+        if reply.open_loop is not None:
+            metadata["open_loop"] = reply.open_loop
+        return Experiment(excitation.u, reply.output, excitation.dt,
                           name=f"{iteration:02d} {excitation.kind}", metadata=metadata)
 
     def discard_replies(self, first: int) -> list[Path]:
@@ -465,18 +510,17 @@ class FileExperimenter:
             return self.model
         return lambda f_hz: self.model(f_hz) * (1.0 - np.exp(-2j * np.pi * f_hz * dt))
 
-    def read_measurement(self, path: str | Path, excitation: Excitation
-                         ) -> tuple[np.ndarray, np.ndarray]:
-        """Validate a measurement file against the excitation; return the output and wheel speed.
+    def read_measurement(self, path: str | Path, excitation: Excitation) -> Reply:
+        """Validate a measurement file against the excitation; return what it measured.
 
         Raises
         ------
         ValueError
             Naming the file and the problem: missing column, wrong length, wrong or
             non-uniform sample times, wrong sample period, non-finite values, a checksum
-            of another profile, a broken seal, or an unusable output
-            (:meth:`usability_problem`).  :class:`IncompleteMeasurementError` (a ValueError)
-            if the end line is missing.
+            of another profile, an ``open_loop`` line other than true or false, a broken
+            seal, or an unusable output (:meth:`usability_problem`).
+            :class:`IncompleteMeasurementError` (a ValueError) if the end line is missing.
         """
         path = Path(path)
         try:
@@ -501,6 +545,7 @@ class FileExperimenter:
             raise ValueError(f"{path}: profile_sha256 {found[:16]}... does not match the "
                              f"profile {profile} "
                              f"({expected[:16]}...): it answers another profile")
+        open_loop = _open_loop(path, comments)
         dt = _dt(path, comments)
         if abs(dt - excitation.dt) > _TIME_TOLERANCE * excitation.dt:
             raise ValueError(f"{path}: dt = {dt} s, the profile's sample period is "
@@ -534,7 +579,7 @@ class FileExperimenter:
         problem = self.usability_problem(y, excitation)
         if problem:
             raise ValueError(f"{path}: unusable reply: {problem}")
-        return y, rows[:, names.index("wheel_speed")]
+        return Reply(y, rows[:, names.index("wheel_speed")], open_loop)
 
 
 def _check_seal(path: Path, lines: list[str], last: str) -> None:
