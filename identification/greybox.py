@@ -423,7 +423,10 @@ class _Problem:
         Jacobian's trial points leave the cached search point in place)."""
         theta = dict(zip(self.layout.names, map(float, values), strict=True))
         with np.errstate(all="ignore"):  # an extreme trial point: refused below
-            sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
+            try:
+                sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
+            except np.linalg.LinAlgError:  # the characteristic polynomial of a non-finite matrix
+                sampled = (np.full(1, np.nan),)
         if not all(np.all(np.isfinite(part)) for part in sampled):
             raise ValueError(f"the sampled model is not finite at {theta}")
         return sampled

@@ -23,7 +23,7 @@ from identification import (
     fit_greybox,
     load_model,
 )
-from identification.greybox import sampled_polynomials
+from identification.greybox import _Layout, _Problem, sampled_polynomials
 from runs.experimenters.truth import sampled_output, sampled_response
 from spacecraft import SpacecraftConfig, linear_model
 
@@ -111,6 +111,25 @@ def test_fixed_parameter_is_held_and_has_zero_sd():
     fit = fit_greybox(record(4), oscillator, {**START, "m": 1.0}, fixed=("m",), noise=(1, 1))
     assert fit.parameters["m"] == 1.0 and fit.sd["m"] == 0.0 and fit.fixed == ("m",)
     assert abs(fit.parameters["k"] - 4.0) < 4 * fit.sd["k"]
+
+
+def test_a_point_whose_neighbour_cannot_be_sampled_is_refused_by_name():
+    """The covariance's central differences step beside the fit's point; where that step's
+    model overflows (here any k above the point's), the sampled model is refused with the
+    ValueError that names the point, which every caller catches, not numpy's LinAlgError
+    from the characteristic polynomial of a non-finite matrix, which escaped them."""
+    def brittle(p: dict[str, float]) -> control.StateSpace:
+        if p["k"] <= TRUTH["k"] * (1 + 1e-9):
+            return oscillator(p)
+        return control.ss([[0.0, 1.0], [-1e300, -1.0]], [[0.0], [1.0]], [[1.0, 0.0]], 0.0)
+
+    values = np.array([TRUTH["m"], TRUTH["c"], TRUTH["k"]])
+    layout = _Layout(("m", "c", "k"), (0, 1, 2), np.ones(3, dtype=bool), values, 0, 0, False)
+    problem = _Problem([record(1, n=200)], brittle, layout, None)
+    phi = np.log(values)
+    assert np.all(np.isfinite(problem.errors(phi)))
+    with pytest.raises(ValueError, match=r"the sampled model is not finite at \{'m': 1.0"):
+        problem.coefficient_jacobian(phi)
 
 
 def test_bound_hit_is_flagged():
