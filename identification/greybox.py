@@ -422,13 +422,15 @@ class _Problem:
         """``(b, f)`` of the sampled plant at ``values`` (not cached: the difference
         Jacobian's trial points leave the cached search point in place)."""
         theta = dict(zip(self.layout.names, map(float, values), strict=True))
+        plant = self.model(theta)
+        refused = f"the sampled model is not finite at {theta}"
         with np.errstate(all="ignore"):  # an extreme trial point: refused below
             try:
-                sampled = sampled_polynomials(self.model(theta), self.dt, self.sensor)
-            except np.linalg.LinAlgError:  # the characteristic polynomial of a non-finite matrix
-                sampled = (np.full(1, np.nan),)
+                sampled = sampled_polynomials(plant, self.dt, self.sensor)
+            except np.linalg.LinAlgError:  # numpy's unnamed refusal of a non-finite matrix
+                raise ValueError(refused) from None
         if not all(np.all(np.isfinite(part)) for part in sampled):
-            raise ValueError(f"the sampled model is not finite at {theta}")
+            raise ValueError(refused)
         return sampled
 
     def polynomials(self, phi: np.ndarray) -> Polynomials:

@@ -116,8 +116,9 @@ def test_fixed_parameter_is_held_and_has_zero_sd():
 def test_a_point_whose_neighbour_cannot_be_sampled_is_refused_by_name():
     """The covariance's central differences step beside the fit's point; where that step's
     model overflows (here any k above the point's), the sampled model is refused with the
-    ValueError that names the point, which every caller catches, not numpy's LinAlgError
-    from the characteristic polynomial of a non-finite matrix, which escaped them."""
+    message that names the point, not numpy's unnamed LinAlgError ("Array must not contain
+    infs or NaNs", a ValueError too) from the characteristic polynomial of the non-finite
+    matrix."""
     def brittle(p: dict[str, float]) -> control.StateSpace:
         if p["k"] <= TRUTH["k"] * (1 + 1e-9):
             return oscillator(p)
