@@ -74,12 +74,18 @@ def test_a_reply_says_whether_its_loop_was_open_and_the_record_keeps_it(tmp_path
     assert whiteness_binds(bj, [record]) is (stated is not True)
 
 
-def test_an_open_loop_line_other_than_true_or_false_is_rejected(tmp_path):
+@pytest.mark.parametrize(("lines", "message"), [
+    ("# open_loop = yes\n", "open_loop must be true or false, got 'yes'"),
+    ("# open_loop = True\n", "open_loop must be true or false, got 'True'"),
+    ("# open_loop = true\n# open_loop = false\n", "2 '# open_loop' lines; give one"),
+])
+def test_an_open_loop_statement_other_than_one_true_or_false_is_rejected(tmp_path, lines,
+                                                                          message):
     rig, excitation = _rig(tmp_path), _excitation()
     _reply(rig, excitation, _good_angle())
     path = rig.measurement_path(2)
-    path.write_text(path.read_text().replace("# dt =", "# open_loop = yes\n# dt =", 1))
-    with pytest.raises(ValueError, match="open_loop must be true or false, got 'yes'") as caught:
+    path.write_text(path.read_text().replace("# dt =", lines + "# dt =", 1))
+    with pytest.raises(ValueError, match=message) as caught:
         rig.run(excitation)
     assert "measurement_02.rejected-1.csv" in str(caught.value) and not path.exists()
 

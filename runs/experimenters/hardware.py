@@ -171,25 +171,32 @@ def _profile_text(excitation: Excitation, iteration: int, units: str) -> str:
     return "\n".join(header + rows) + "\n"
 
 
-def _comments(lines: list[str]) -> dict[str, str]:
-    found = {}
+def _comment_pairs(lines: list[str]) -> list[tuple[str, str]]:
+    """``(key, value)`` of every ``# key = value`` line, in file order."""
+    pairs = []
     for line in lines:
         text = line.strip()
         if text.startswith("#") and "=" in text:
             key, _, value = text[1:].partition("=")
-            found[key.strip()] = value.strip()
-    return found
+            pairs.append((key.strip(), value.strip()))
+    return pairs
 
 
-def _open_loop(path: Path, comments: dict[str, str]) -> bool | None:
-    """The reply's ``# open_loop = true|false`` line, or None where it has none."""
-    if "open_loop" not in comments:
+def _comments(lines: list[str]) -> dict[str, str]:
+    return dict(_comment_pairs(lines))
+
+
+def _open_loop(path: Path, lines: list[str]) -> bool | None:
+    """The reply's one ``# open_loop = true|false`` line, or None where it has none (it
+    relaxes a check, so a second line or another value is refused, not guessed at)."""
+    stated = [value for key, value in _comment_pairs(lines) if key == "open_loop"]
+    if not stated:
         return None
-    value = comments["open_loop"].lower()
-    if value not in ("true", "false"):
-        raise ValueError(f"{path}: open_loop must be true or false, got "
-                         f"{comments['open_loop'][:40]!r}")
-    return value == "true"
+    if len(stated) > 1:
+        raise ValueError(f"{path}: {len(stated)} '# open_loop' lines; give one")
+    if stated[0] not in ("true", "false"):
+        raise ValueError(f"{path}: open_loop must be true or false, got {stated[0][:40]!r}")
+    return stated[0] == "true"
 
 
 def _table(path: Path, lines: list[str]) -> tuple[list[str], np.ndarray]:
@@ -545,7 +552,7 @@ class FileExperimenter:
             raise ValueError(f"{path}: profile_sha256 {found[:16]}... does not match the "
                              f"profile {profile} "
                              f"({expected[:16]}...): it answers another profile")
-        open_loop = _open_loop(path, comments)
+        open_loop = _open_loop(path, lines)
         dt = _dt(path, comments)
         if abs(dt - excitation.dt) > _TIME_TOLERANCE * excitation.dt:
             raise ValueError(f"{path}: dt = {dt} s, the profile's sample period is "
