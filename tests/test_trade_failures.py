@@ -23,7 +23,7 @@ from runs.trade.run import _run_tasks, run_trade
 from runs.trade.spec import parse_spec
 from runs.trade.table import TradeTable
 
-COLUMNS = ["id", "point", "seed", "status", "reason", "wall_seconds"]
+COLUMNS = ["id", "point", "sample", "seed", "status", "reason", "wall_seconds"]
 
 
 def _kill_p1(task: dict) -> dict:
@@ -41,7 +41,8 @@ def _forked(workers: int):
 
 
 def test_a_worker_that_dies_becomes_a_failed_row_and_the_others_finish(tmp_path):
-    tasks = [{"id": f"p{n}-s0", "point": n, "seed": 0, "values": []} for n in range(4)]
+    tasks = [{"id": f"p{n}-s0", "point": n, "sample": 10 + n, "seed": 0, "values": []}
+             for n in range(4)]
     table = TradeTable(tmp_path / "trade.csv", COLUMNS)
     table.start([])
     rows: dict = {}
@@ -50,6 +51,7 @@ def test_a_worker_that_dies_becomes_a_failed_row_and_the_others_finish(tmp_path)
     assert sorted(rows) == ["p0-s0", "p1-s0", "p2-s0", "p3-s0"]
     assert rows["p1-s0"]["status"] == "failed"
     assert "worker process died" in rows["p1-s0"]["reason"]
+    assert rows["p1-s0"]["sample"] == "11"  # the failed point's draw is recorded
     assert all(rows[i]["status"] == "ok" for i in ("p0-s0", "p2-s0", "p3-s0"))
     assert sorted(table.finished()) == sorted(rows)  # streamed to trade.csv as well
 

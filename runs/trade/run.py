@@ -10,10 +10,9 @@ Trade folder layout::
 
 Rows are appended and flushed as points finish, and the table is rewritten sorted by point at
 the end, so it is the same whatever order the workers finished in; rows of points a spec does
-not run (a benchmark's chosen draws) stay.  Rerunning into the same
-folder skips every point whose row is finished (``ok`` or ``failed``); a point stopped in the
-middle of its campaign resumes from its run folder, where ``run_study`` replays the experiments
-already measured.
+not run (a benchmark's chosen draws) stay.  Rerunning into the same folder skips every point
+whose row is finished (``ok`` or ``failed``); a point stopped in the middle of its campaign
+resumes from its run folder, where ``run_study`` replays the experiments already measured.
 """
 
 from __future__ import annotations
@@ -218,12 +217,14 @@ def run_trade(
 
 
 def _in_table_order(rows: Iterable[Mapping[str, str]]) -> list[Mapping[str, str]]:
-    """The rows sorted as the trade's points are: by grid point, draw, then seed (read from
-    the point ids, ``p<point>[-d<draw>]-s<seed>``).
+    """The rows in the order of the trade's points: grid point, draw, seed (from the ids).
 
-    A spec may run only some of its folder's points (the generalization benchmark's chosen
-    draws); the rows of the others stay in the table, in their places.
+    The ids read ``p<point>[-d<draw>]-s<seed>``.  A spec may run only some of its folder's
+    points (the generalization benchmark's chosen draws); the rows of the others stay in the
+    table, in their places.
 
+    Examples
+    --------
     >>> [r["id"] for r in _in_table_order([{"id": "p10-s0"}, {"id": "p2-s1"}, {"id": "p2-s0"}])]
     ['p2-s0', 'p2-s1', 'p10-s0']
     """
