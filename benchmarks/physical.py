@@ -655,7 +655,8 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
                       f"{per_wing} ({direct} straight from the black box's wing zeros, by the "
                       f"Wald test); flagged fits {flagged} (their rows are not estimates and "
                       "are left out of the scores)"]
-        lines += [f"  not identified, seed {r['seed']}: {r['failed']}" for r in failed]
+        lines += [f"  not identified, {r['population']} seed {r['seed']}: {r['failed']}"
+                  for r in failed]
         if not repeated and chosen:
             ratios = [r["grey_seconds"] / r["armax_seconds"] for r in chosen]
             ratios8 = [r["grey_seconds"] / r["armax8_seconds"] for r in chosen]
