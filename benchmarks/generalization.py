@@ -28,10 +28,12 @@ deterministic (the same table but for the timing columns).
 (draw ``j`` keeps its values, seed and point id ``p0-dNN-s0``), into a folder of its own
 (``A-defaults-draws``), and prints one line per draw besides the table.
 
-Measured, wave 13 (2 workers on 2 cores; the campaign code of 082d4ae, unchanged since: A's
-defaults run fresh on 89ba0a1, B's on a27d5c9, both fixed ARMAX(8) tables on e133fc3; B's
-fresh run gives, draw by draw, the ``model.json``, verdict, iterations and experiment time of
-the table wave 12 composed from reruns)::
+Measured 2026-12-22, 2 workers on 2 cores, with the campaign decisions of 082d4ae (no later
+commit changes a model, a design or a stop; 5161b74 adds a warning and rewords the log): A's
+defaults on 89ba0a1; B's on a27d5c9 (draw 01 recorded on 89ba0a1, draws 00 and 02 resumed from
+their run folders after a restart); both fixed ARMAX(8) tables on e133fc3.  B's run gives, draw
+by draw, the ``model.json``, verdict, iterations and experiment time of an earlier table
+assembled from reruns on 84fc93e and 082d4ae::
 
                                           A defaults  A fixed(8)  B defaults  B fixed(8)
     end ACCEPT                                 58          25          58           6
@@ -40,15 +42,16 @@ the table wave 12 composed from reruns)::
     spurious in-band mode                       0           8           0           5
     an identifiable mode not found              0           5           0          38
     experiment time median / 90 % / max [s]  732 / 2417  1560 / 1697  600 / 2050  1560 / 1808
-                                               / 5600      / 4008      / 4656      / 4814
+                                               / 5600      / 4008      / 4655      / 4814
     CPU median / 90 % / max [s]              14 / 76     3.3 / 4.4    7.9 / 109   4.0 / 5.9
                                                / 519       / 12        / 370       / 19
 
-Short of good with the defaults: A and B draws 50 and 51, CHECK at the iteration limit with
-valid models (A 50 -19.78 dB, A 51 -19.75, B 50 -19.92, B 51 -14.26; B 51's zeros at 0.433
-and 0.468 Hz around a pole at 0.464 Hz, its final BJ(18) every mode within 0.27 %).  A rate
-never seen in N = 60 is below 1 - 0.05^(1/60) = 4.9 % (95 %).  The wave-8 fixed table had
-A 23 good; three of its draws (01, 04, 54) end sooner on today's gate, 04 now ACCEPT.
+Short of good with the defaults: A and B draws 50 and 51, CHECK at the iteration limit on
+models that pass every binding check (A 50 -19.78 dB, A 51 -19.75, B 50 -19.92, B 51 -14.26;
+B 51's zeros at 0.433 and 0.468 Hz around a pole at 0.464 Hz, its final BJ(18) every mode
+within 0.27 %).  A rate never seen in N = 60 is below 1 - 0.05^(1/60) = 4.9 % (95 %).  A
+fixed ARMAX(8) table of A run before 082d4ae had 23 good; draws 01, 04 and 54 now end sooner,
+04 ACCEPT.
 """
 
 from __future__ import annotations
