@@ -423,14 +423,13 @@ class _Problem:
         Jacobian's trial points leave the cached search point in place)."""
         theta = dict(zip(self.layout.names, map(float, values), strict=True))
         plant = self.model(theta)
-        refused = f"the sampled model is not finite at {theta}"
         with np.errstate(all="ignore"):  # an extreme trial point: refused below
             try:
                 sampled = sampled_polynomials(plant, self.dt, self.sensor)
             except np.linalg.LinAlgError:  # numpy's unnamed refusal of a non-finite matrix
-                raise ValueError(refused) from None
-        if not all(np.all(np.isfinite(part)) for part in sampled):
-            raise ValueError(refused)
+                sampled = None
+        if sampled is None or not all(np.all(np.isfinite(part)) for part in sampled):
+            raise ValueError(f"the sampled model is not finite at {theta}")
         return sampled
 
     def polynomials(self, phi: np.ndarray) -> Polynomials:
