@@ -249,10 +249,9 @@ def test_a_refuted_dwell_search_with_no_valid_candidate_keeps_the_smallest_bic()
     """Nothing validates at all (order 1 of a second-order plant), with or without the dwell:
     the search keeps the smallest BIC of the fits, as it does without ``dwell_bands``."""
     record = [_second_order_record()]
-    kwargs = {"rescue": None}
-    free = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), **kwargs)
-    judged = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), dwell_bands=[(0.4, 0.6)],
-                              **kwargs)
+    free = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), rescue=None)
+    judged = search_structure(record, ("armax",), 1, 1, (0.1, 1.0), rescue=None,
+                              dwell_bands=[(0.4, 0.6)])
     assert not free.model.validated and judged.model.label == free.model.label == "armax(1)"
     assert "no candidate up to order 1 passed the checks" in judged.reason
     assert judged.model.validation.check("dwell").advisory
